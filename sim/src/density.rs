@@ -1,0 +1,427 @@
+//! Density and smoothing length, solved together (Eq. 3 and Eq. A8):
+//!
+//! ```text
+//! rho_a = sum_b m_b W(|r_a - r_b|, h_a),     h_a = eta (m_a / rho_a)^(1/3),  eta = 1.14
+//! ```
+//!
+//! The pair is solved by Newton-Raphson on `f(h) = rho_sum(h) - m (eta/h)^3`,
+//! safeguarded by a bracket: a Newton step that leaves the bracket is replaced
+//! by bisection (or by doubling `h` while no upper bound is known). The
+//! iteration stops when the Newton step is below `tolerance * h`; the returned
+//! `h`, `rho` and `Omega` are all evaluated at the same `h`, so solving again
+//! from the returned `h` returns it unchanged.
+//!
+//! The grad-h term is `Omega = 1 - (dh/drho) sum_b m_b dW/dh = 1 + h/(3 rho)
+//! sum_b m_b dW/dh` (Springel & Hernquist 2002; Price 2012), used by the
+//! momentum equation in [`crate::forces`].
+//!
+//! The same solver works on arbitrary points (Eq. A8, e.g. the ring of grid
+//! points of the power spectrum diagnostic) as on particles.
+
+use rayon::prelude::*;
+use thiserror::Error;
+
+use crate::kernel::{CubicSpline, SUPPORT};
+use crate::neighbours::KdTree;
+
+/// The gather radius is this factor above `2h`, so that a few Newton steps
+/// that increase `h` reuse the cached neighbour list.
+const CACHE_FACTOR: f64 = 1.2;
+
+/// Parameters of the density / smoothing-length iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DensityParams {
+    /// `eta` of Eq. 3 (1.14 in the paper: about 50 neighbours in 3D).
+    pub eta: f64,
+    /// Convergence tolerance on `h`, relative (1e-4).
+    pub tolerance: f64,
+    /// Iterations before giving up with [`DensityError::NoConvergence`].
+    pub max_iterations: usize,
+}
+
+impl Default for DensityParams {
+    fn default() -> Self {
+        DensityParams {
+            eta: 1.14,
+            tolerance: 1e-4,
+            max_iterations: 100,
+        }
+    }
+}
+
+/// Errors of the density iteration.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum DensityError {
+    /// The iteration did not converge for one particle or point.
+    #[error(
+        "density iteration did not converge for particle/point {index} at {position:?} \
+         after {iterations} iterations (last h = {h:e})"
+    )]
+    NoConvergence {
+        /// Index of the particle (or query point) in the caller's arrays.
+        index: usize,
+        /// Its position.
+        position: [f64; 3],
+        /// The last smoothing length tried.
+        h: f64,
+        /// Iterations done.
+        iterations: usize,
+    },
+    /// An initial guess or mass that is not strictly positive and finite.
+    #[error("particle/point {index}: initial h {h} and mass {mass} must be positive and finite")]
+    BadInput {
+        /// Index of the particle (or query point) in the caller's arrays.
+        index: usize,
+        /// The initial smoothing length given.
+        h: f64,
+        /// The mass given.
+        mass: f64,
+    },
+    /// Parameters out of range.
+    #[error("invalid density parameters: {0}")]
+    BadParams(&'static str),
+}
+
+/// The converged smoothing length, density and grad-h term at one point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DensitySolution {
+    /// Smoothing length `h`.
+    pub h: f64,
+    /// Density `rho = sum_b m_b W(r_ab, h)`.
+    pub rho: f64,
+    /// Grad-h term `Omega = 1 + h/(3 rho) sum_b m_b dW/dh`.
+    pub omega: f64,
+    /// Number of neighbours within `2h` (including the particle itself).
+    pub neighbours: usize,
+}
+
+/// The kernel sums at a fixed `h`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DensitySum {
+    /// `sum_b m_b W(r_ab, h)`.
+    pub rho: f64,
+    /// `sum_b m_b dW/dh (r_ab, h)`.
+    pub drho_dh: f64,
+    /// Number of `b` with `r_ab < 2h`.
+    pub neighbours: usize,
+}
+
+/// The density pair term of Eq. A8: `(m_b W(r, h), m_b dW/dh(r, h))`.
+#[inline]
+pub fn density_pair(kernel: &CubicSpline, m_b: f64, r: f64, h: f64) -> (f64, f64) {
+    (m_b * kernel.w(r, h), m_b * kernel.dw_dh(r, h))
+}
+
+/// The kernel sums of Eq. A8 at `x` with a given `h`, over the particles of
+/// `tree` whose masses are `masses` (indexed as at tree build).
+pub fn sum_at(tree: &KdTree, masses: &[f64], x: [f64; 3], h: f64) -> DensitySum {
+    let kernel = CubicSpline::three_d();
+    let mut s = DensitySum {
+        rho: 0.0,
+        drho_dh: 0.0,
+        neighbours: 0,
+    };
+    tree.gather(x, SUPPORT * h, |j, _, r2| {
+        let (w, dw) = density_pair(&kernel, masses[j], r2.sqrt(), h);
+        s.rho += w;
+        s.drho_dh += dw;
+        s.neighbours += 1;
+    });
+    s
+}
+
+/// Sums over a cached list of `(r, m_b)`.
+fn sum_cached(kernel: &CubicSpline, cache: &[(f64, f64)], h: f64) -> DensitySum {
+    let mut s = DensitySum {
+        rho: 0.0,
+        drho_dh: 0.0,
+        neighbours: 0,
+    };
+    for &(r, m) in cache {
+        if r < SUPPORT * h {
+            let (w, dw) = density_pair(kernel, m, r, h);
+            s.rho += w;
+            s.drho_dh += dw;
+            s.neighbours += 1;
+        }
+    }
+    s
+}
+
+/// Solves Eq. A8 for `(h, rho)` at one point `x` carrying mass `mass`.
+/// `cache` is scratch space reused between calls. On failure returns the last
+/// `h` tried.
+fn iterate(
+    tree: &KdTree,
+    masses: &[f64],
+    x: [f64; 3],
+    mass: f64,
+    h_guess: f64,
+    params: &DensityParams,
+    cache: &mut Vec<(f64, f64)>,
+) -> Result<DensitySolution, f64> {
+    let kernel = CubicSpline::three_d();
+    let eta3 = params.eta.powi(3);
+    let mut h = h_guess;
+    let mut cache_radius = 0.0;
+    let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+    for _ in 0..params.max_iterations {
+        if SUPPORT * h > cache_radius {
+            cache_radius = SUPPORT * h * CACHE_FACTOR;
+            cache.clear();
+            tree.gather(x, cache_radius, |j, _, r2| {
+                cache.push((r2.sqrt(), masses[j]))
+            });
+        }
+        let s = sum_cached(&kernel, cache, h);
+        let rho_h = mass * eta3 / (h * h * h);
+        let f = s.rho - rho_h;
+        let df = s.drho_dh + 3.0 * rho_h / h;
+        if f < 0.0 {
+            lo = h;
+        } else {
+            hi = h;
+        }
+        let newton = h - f / df;
+        let h_new = if df > 0.0 && newton > lo && newton < hi {
+            newton
+        } else if hi.is_finite() {
+            0.5 * (lo + hi)
+        } else {
+            2.0 * h
+        };
+        if (h_new - h).abs() < params.tolerance * h {
+            return Ok(DensitySolution {
+                h,
+                rho: s.rho,
+                omega: 1.0 + h * s.drho_dh / (3.0 * s.rho),
+                neighbours: s.neighbours,
+            });
+        }
+        h = h_new;
+    }
+    Err(h)
+}
+
+fn check_params(params: &DensityParams) -> Result<(), DensityError> {
+    if !(params.eta.is_finite() && params.eta > 0.0) {
+        return Err(DensityError::BadParams("eta must be positive"));
+    }
+    if !(params.tolerance.is_finite() && params.tolerance > 0.0 && params.tolerance < 1.0) {
+        return Err(DensityError::BadParams("tolerance must be in (0, 1)"));
+    }
+    if params.max_iterations == 0 {
+        return Err(DensityError::BadParams("max_iterations must be at least 1"));
+    }
+    Ok(())
+}
+
+/// One point's solve with its inputs checked and its failure named.
+fn solve_one(
+    tree: &KdTree,
+    masses: &[f64],
+    (index, x, mass, h): (usize, [f64; 3], f64, f64),
+    params: &DensityParams,
+    cache: &mut Vec<(f64, f64)>,
+) -> Result<DensitySolution, DensityError> {
+    if !(h.is_finite() && h > 0.0 && mass.is_finite() && mass > 0.0) {
+        return Err(DensityError::BadInput { index, h, mass });
+    }
+    iterate(tree, masses, x, mass, h, params, cache).map_err(|h| DensityError::NoConvergence {
+        index,
+        position: x,
+        h,
+        iterations: params.max_iterations,
+    })
+}
+
+/// Solves Eq. 3 for the particles listed in `targets` (indices into
+/// `positions`, `masses`, `h_guess`, which are the arrays `tree` was built
+/// from), in parallel. Returns one solution per target, in order.
+pub fn solve_particles(
+    tree: &KdTree,
+    positions: &[[f64; 3]],
+    masses: &[f64],
+    h_guess: &[f64],
+    targets: &[usize],
+    params: &DensityParams,
+) -> Result<Vec<DensitySolution>, DensityError> {
+    check_params(params)?;
+    targets
+        .par_iter()
+        .map_init(Vec::new, |cache, &i| {
+            solve_one(
+                tree,
+                masses,
+                (i, positions[i], masses[i], h_guess[i]),
+                params,
+                cache,
+            )
+        })
+        .collect()
+}
+
+/// Solves Eq. A8 at arbitrary points, each carrying mass `mass` (typically
+/// the particle mass), starting from `h_guess`, in parallel. Errors name the
+/// point by its index in `points`.
+pub fn solve_points(
+    tree: &KdTree,
+    masses: &[f64],
+    points: &[[f64; 3]],
+    mass: f64,
+    h_guess: f64,
+    params: &DensityParams,
+) -> Result<Vec<DensitySolution>, DensityError> {
+    check_params(params)?;
+    points
+        .par_iter()
+        .enumerate()
+        .map_init(Vec::new, |cache, (k, &x)| {
+            solve_one(tree, masses, (k, x, mass, h_guess), params, cache)
+        })
+        .collect()
+}
+
+/// SPH interpolation of a particle quantity at `x` with smoothing length `h`:
+/// `A(x) = sum_b m_b / rho_b A_b W(|x - r_b|, h)`.
+pub fn interpolate(
+    tree: &KdTree,
+    masses: &[f64],
+    rho: &[f64],
+    x: [f64; 3],
+    h: f64,
+    value: impl Fn(usize) -> f64,
+) -> f64 {
+    let kernel = CubicSpline::three_d();
+    let mut sum = 0.0;
+    tree.gather(x, SUPPORT * h, |j, _, r2| {
+        sum += masses[j] / rho[j] * value(j) * kernel.w(r2.sqrt(), h);
+    });
+    sum
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbours::PeriodicBox;
+    use crate::rng::Rng;
+
+    /// A cubic lattice of `n^3` particles of spacing `1/n` in the periodic
+    /// unit box, total mass 1: density exactly 1.
+    fn lattice(n: usize) -> (Vec<[f64; 3]>, Vec<f64>, PeriodicBox) {
+        let dx = 1.0 / n as f64;
+        let mut pos = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    pos.push([
+                        (i as f64 + 0.5) * dx,
+                        (j as f64 + 0.5) * dx,
+                        (k as f64 + 0.5) * dx,
+                    ]);
+                }
+            }
+        }
+        let m = vec![1.0 / pos.len() as f64; pos.len()];
+        let b = PeriodicBox::new([Some((0.0, 1.0)); 3]).unwrap();
+        (pos, m, b)
+    }
+
+    #[test]
+    fn uniform_lattice_density_within_one_percent() {
+        let n = 8;
+        let (pos, m, b) = lattice(n);
+        let guess = vec![0.2; pos.len()];
+        let tree = KdTree::build(&pos, &guess, b).unwrap();
+        let targets: Vec<usize> = (0..pos.len()).collect();
+        let params = DensityParams::default();
+        let sol = solve_particles(&tree, &pos, &m, &guess, &targets, &params).unwrap();
+        let dx = 1.0 / n as f64;
+        for s in &sol {
+            assert!((s.rho - 1.0).abs() < 0.01, "rho = {}", s.rho);
+            assert!((s.h / (params.eta * dx) - 1.0).abs() < 0.01, "h = {}", s.h);
+            // Eq. 3 holds to the iteration tolerance (times 3 Omega).
+            let h_eq3 = params.eta * (m[0] / s.rho).cbrt();
+            assert!((s.h - h_eq3).abs() < 4e-4 * s.h);
+            assert!((45..=70).contains(&s.neighbours));
+        }
+        // The same solve on arbitrary points inside the lattice.
+        let mut rng = Rng::new(1);
+        let pts: Vec<[f64; 3]> = (0..20)
+            .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
+            .collect();
+        let sp = solve_points(&tree, &m, &pts, m[0], 0.05, &params).unwrap();
+        for s in &sp {
+            assert!((s.rho - 1.0).abs() < 0.01, "point rho = {}", s.rho);
+        }
+    }
+
+    #[test]
+    fn solving_again_from_the_solution_is_idempotent() {
+        let mut rng = Rng::new(3);
+        let pos: Vec<[f64; 3]> = (0..400)
+            .map(|_| [rng.uniform(), rng.uniform(), rng.normal() * 0.1])
+            .collect();
+        let m = vec![1e-3; pos.len()];
+        let h0 = vec![0.1; pos.len()];
+        let tree = KdTree::build(&pos, &h0, PeriodicBox::open()).unwrap();
+        let t: Vec<usize> = (0..pos.len()).collect();
+        let p = DensityParams::default();
+        let a = solve_particles(&tree, &pos, &m, &h0, &t, &p).unwrap();
+        let h1: Vec<f64> = a.iter().map(|s| s.h).collect();
+        let b = solve_particles(&tree, &pos, &m, &h1, &t, &p).unwrap();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn omega_matches_finite_difference_of_the_sum() {
+        let (pos, m, b) = lattice(6);
+        let mut rng = Rng::new(8);
+        let pos: Vec<[f64; 3]> = pos
+            .iter()
+            .map(|x| x.map(|c| c + 0.03 * (rng.uniform() - 0.5)))
+            .collect();
+        let tree = KdTree::build(&pos, &vec![0.0; pos.len()], b).unwrap();
+        let (x, h, eps) = (pos[5], 0.2, 1e-6);
+        let s = sum_at(&tree, &m, x, h);
+        let fd =
+            (sum_at(&tree, &m, x, h + eps).rho - sum_at(&tree, &m, x, h - eps).rho) / (2.0 * eps);
+        assert!((s.drho_dh - fd).abs() < 1e-6 * s.rho / h);
+    }
+
+    #[test]
+    fn interpolation_of_a_constant_field_on_a_lattice() {
+        let (pos, m, b) = lattice(8);
+        let tree = KdTree::build(&pos, &vec![0.0; pos.len()], b).unwrap();
+        let rho = vec![1.0; pos.len()];
+        // A constant field is reproduced to the density error (< 1 %).
+        let one = interpolate(&tree, &m, &rho, [0.31, 0.47, 0.52], 0.15, |_| 1.0);
+        assert!((one - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn unsolvable_particle_is_named_in_the_error() {
+        // A particle a thousand times heavier than the whole lattice can never
+        // reach its own Eq. 3 density: the iteration must fail and name it.
+        let (mut pos, mut m, _) = lattice(5);
+        pos.push([0.5, 0.5, 0.5]);
+        m.push(1e3);
+        let h = vec![0.3; pos.len()];
+        let tree = KdTree::build(&pos, &h, PeriodicBox::open()).unwrap();
+        let heavy = pos.len() - 1;
+        let params = DensityParams::default();
+        let err = solve_particles(&tree, &pos, &m, &h, &[3, heavy], &params).unwrap_err();
+        match err {
+            DensityError::NoConvergence {
+                index, position, ..
+            } => {
+                assert_eq!(index, heavy);
+                assert_eq!(position, [0.5; 3]);
+            }
+            e => panic!("unexpected {e}"),
+        }
+        let zero_h = vec![0.0; pos.len()];
+        let bad = solve_particles(&tree, &pos, &m, &zero_h, &[0], &params);
+        assert!(matches!(bad, Err(DensityError::BadInput { index: 0, .. })));
+    }
+}

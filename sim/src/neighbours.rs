@@ -1,0 +1,593 @@
+//! Neighbour search: a k-d tree over particle positions whose nodes store their
+//! bounding box and the largest smoothing length they contain.
+//!
+//! The per-node maximum `h` makes the symmetric ("scatter") search, which needs
+//! every `j` with `|r_i - r_j| < 2 max(h_i, h_j)`, prune as efficiently as a
+//! plain gather search even when `h` varies by orders of magnitude across a
+//! disc (as in Phantom and GADGET). Queries work for any point, not only for
+//! particles, and honour an optional periodic box (any subset of the axes).
+
+use thiserror::Error;
+
+use crate::kernel::SUPPORT;
+
+/// Largest number of particles in a leaf of the tree.
+const LEAF_SIZE: usize = 10;
+
+/// Errors building or refitting a [`KdTree`].
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum NeighbourError {
+    /// Positions and smoothing lengths of different lengths.
+    #[error("{positions} positions but {lengths} smoothing lengths")]
+    LengthMismatch {
+        /// Number of positions given.
+        positions: usize,
+        /// Number of smoothing lengths given.
+        lengths: usize,
+    },
+    /// A position or smoothing length is NaN or infinite.
+    #[error("particle {index}: non-finite position or smoothing length")]
+    NonFinite {
+        /// Index of the offending particle in the input arrays.
+        index: usize,
+    },
+    /// A refit with a different number of particles than the tree holds.
+    #[error("tree holds {expected} particles, refit given {got}")]
+    CountChanged {
+        /// Number of particles in the tree.
+        expected: usize,
+        /// Number of particles given to the refit.
+        got: usize,
+    },
+    /// A periodic axis whose upper bound does not exceed its lower bound.
+    #[error("periodic axis {axis}: upper bound {hi} must exceed lower bound {lo}")]
+    EmptyPeriod {
+        /// The axis (0 = x, 1 = y, 2 = z).
+        axis: usize,
+        /// Lower bound given.
+        lo: f64,
+        /// Upper bound given.
+        hi: f64,
+    },
+}
+
+/// An axis-aligned box that is periodic along any subset of the axes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PeriodicBox {
+    /// `(lower bound, period length)` of each periodic axis, `None` if open.
+    axes: [Option<(f64, f64)>; 3],
+}
+
+impl PeriodicBox {
+    /// No periodic axis: open boundaries everywhere.
+    pub fn open() -> Self {
+        PeriodicBox::default()
+    }
+
+    /// Periodic along each axis given as `Some((lo, hi))`, open along `None`.
+    pub fn new(bounds: [Option<(f64, f64)>; 3]) -> Result<Self, NeighbourError> {
+        let mut axes = [None; 3];
+        for (axis, b) in bounds.iter().enumerate() {
+            if let Some((lo, hi)) = *b {
+                if !lo.is_finite() || !hi.is_finite() || hi <= lo {
+                    return Err(NeighbourError::EmptyPeriod { axis, lo, hi });
+                }
+                axes[axis] = Some((lo, hi - lo));
+            }
+        }
+        Ok(PeriodicBox { axes })
+    }
+
+    /// `Some((lo, hi))` for a periodic axis, `None` for an open one.
+    pub fn bounds(&self, axis: usize) -> Option<(f64, f64)> {
+        self.axes[axis].map(|(lo, len)| (lo, lo + len))
+    }
+
+    /// Whether no axis is periodic.
+    pub fn is_open(&self) -> bool {
+        self.axes.iter().all(Option::is_none)
+    }
+
+    /// `x` mapped into `[lo, hi)` along every periodic axis.
+    pub fn wrap(&self, mut x: [f64; 3]) -> [f64; 3] {
+        for (xa, axis) in x.iter_mut().zip(&self.axes) {
+            if let Some((lo, len)) = *axis {
+                let w = *xa - len * ((*xa - lo) / len).floor();
+                // Rounding can land exactly on the upper bound.
+                *xa = if w >= lo + len { lo } else { w };
+            }
+        }
+        x
+    }
+
+    /// The shortest periodic image of a separation vector.
+    pub fn minimum_image(&self, mut d: [f64; 3]) -> [f64; 3] {
+        for (da, axis) in d.iter_mut().zip(&self.axes) {
+            if let Some((_, len)) = *axis {
+                *da -= len * (*da / len).round();
+            }
+        }
+        d
+    }
+
+    /// Calls `f` with every periodic image `p + shift` of a point that may lie
+    /// within `reach` of the box `[lo, hi]`.
+    fn for_each_image(
+        &self,
+        p: [f64; 3],
+        reach: f64,
+        lo: [f64; 3],
+        hi: [f64; 3],
+        mut f: impl FnMut([f64; 3]),
+    ) {
+        let range = |a: usize| -> (i64, i64) {
+            match self.axes[a] {
+                None => (0, 0),
+                Some((_, len)) => (
+                    ((lo[a] - reach - p[a]) / len).ceil() as i64,
+                    ((hi[a] + reach - p[a]) / len).floor() as i64,
+                ),
+            }
+        };
+        let shift = |a: usize, k: i64| self.axes[a].map_or(0.0, |(_, len)| k as f64 * len);
+        let (rx, ry, rz) = (range(0), range(1), range(2));
+        for kx in rx.0..=rx.1 {
+            for ky in ry.0..=ry.1 {
+                for kz in rz.0..=rz.1 {
+                    f([
+                        p[0] + shift(0, kx),
+                        p[1] + shift(1, ky),
+                        p[2] + shift(2, kz),
+                    ]);
+                }
+            }
+        }
+    }
+}
+
+/// A particle as stored in tree order.
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    x: [f64; 3],
+    h: f64,
+}
+
+/// A tree node: bounding box, largest `h`, its slice of points and children.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    hmax: f64,
+    start: usize,
+    end: usize,
+    /// Index of the right child; the left child is the next node. 0 for a leaf.
+    right: usize,
+}
+
+impl Node {
+    /// Squared distance from `p` to the node's bounding box (0 inside).
+    #[inline]
+    fn distance2(&self, p: [f64; 3]) -> f64 {
+        let mut d2 = 0.0;
+        for a in 0..3 {
+            let d = (self.lo[a] - p[a]).max(p[a] - self.hi[a]).max(0.0);
+            d2 += d * d;
+        }
+        d2
+    }
+}
+
+/// How far a query reaches: the pruning radius of a node and the acceptance
+/// test of one point.
+trait Reach {
+    /// Largest distance at which any point of a node with this `hmax` can be
+    /// accepted.
+    fn node_reach(&self, hmax: f64) -> f64;
+    /// Whether a point at squared distance `r2` with smoothing length `h` is
+    /// accepted.
+    fn accepts(&self, r2: f64, h: f64) -> bool;
+}
+
+/// Gather query: all points within a fixed radius.
+struct Gather {
+    radius: f64,
+}
+
+impl Reach for Gather {
+    #[inline]
+    fn node_reach(&self, _hmax: f64) -> f64 {
+        self.radius
+    }
+    #[inline]
+    fn accepts(&self, r2: f64, _h: f64) -> bool {
+        r2 < self.radius * self.radius
+    }
+}
+
+/// Symmetric query: all points with `r < 2 max(h_query, h_j)`.
+struct Symmetric {
+    h: f64,
+}
+
+impl Reach for Symmetric {
+    #[inline]
+    fn node_reach(&self, hmax: f64) -> f64 {
+        SUPPORT * self.h.max(hmax)
+    }
+    #[inline]
+    fn accepts(&self, r2: f64, h: f64) -> bool {
+        let s = SUPPORT * self.h.max(h);
+        r2 < s * s
+    }
+}
+
+/// A k-d tree over particle positions with per-node bounding boxes and
+/// maximum smoothing length.
+#[derive(Debug, Clone)]
+pub struct KdTree {
+    nodes: Vec<Node>,
+    /// Tree slot -> index into the arrays the tree was built from.
+    index: Vec<usize>,
+    points: Vec<Point>,
+    boundary: PeriodicBox,
+}
+
+impl KdTree {
+    /// Builds the tree over `positions` with smoothing lengths `h` (use zeros
+    /// for plain point sets) in the given periodic box. Positions are wrapped
+    /// into the box along periodic axes.
+    pub fn build(
+        positions: &[[f64; 3]],
+        h: &[f64],
+        boundary: PeriodicBox,
+    ) -> Result<Self, NeighbourError> {
+        check_inputs(positions, h)?;
+        let points: Vec<Point> = positions
+            .iter()
+            .zip(h)
+            .map(|(&x, &h)| Point {
+                x: boundary.wrap(x),
+                h,
+            })
+            .collect();
+        let mut index: Vec<usize> = (0..points.len()).collect();
+        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF_SIZE + 1);
+        if !points.is_empty() {
+            split(&mut nodes, &points, &mut index, 0, points.len());
+        }
+        let points = index.iter().map(|&i| points[i]).collect();
+        let mut tree = KdTree {
+            nodes,
+            index,
+            points,
+            boundary,
+        };
+        tree.update_boxes();
+        Ok(tree)
+    }
+
+    /// Updates positions and smoothing lengths (same particles, same order as
+    /// at build) and recomputes the boxes, keeping the tree's topology. Queries
+    /// stay exact; only pruning gets looser as particles move.
+    pub fn refit(&mut self, positions: &[[f64; 3]], h: &[f64]) -> Result<(), NeighbourError> {
+        check_inputs(positions, h)?;
+        if positions.len() != self.points.len() {
+            return Err(NeighbourError::CountChanged {
+                expected: self.points.len(),
+                got: positions.len(),
+            });
+        }
+        for (p, &i) in self.points.iter_mut().zip(&self.index) {
+            p.x = self.boundary.wrap(positions[i]);
+            p.h = h[i];
+        }
+        self.update_boxes();
+        Ok(())
+    }
+
+    /// Number of points in the tree.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether the tree holds no point.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The periodic box the tree was built in.
+    pub fn boundary(&self) -> &PeriodicBox {
+        &self.boundary
+    }
+
+    /// Indices of the points in tree (spatially coherent) order.
+    pub fn order(&self) -> &[usize] {
+        &self.index
+    }
+
+    /// Calls `f(j, dx, r2)` for every point `j` with `|p - x_j| < radius`, where
+    /// `dx = p - x_j` (nearest periodic images included; with a radius above
+    /// half a period a point can appear once per image) and `r2 = |dx|^2`.
+    pub fn gather(&self, p: [f64; 3], radius: f64, f: impl FnMut(usize, [f64; 3], f64)) {
+        self.visit(p, &Gather { radius }, f);
+    }
+
+    /// Calls `f(j, dx, r2)` for every point `j` with
+    /// `|p - x_j| < 2 max(h, h_j)`: the neighbours that interact with a
+    /// particle at `p` of smoothing length `h` in the symmetric SPH sums.
+    pub fn symmetric(&self, p: [f64; 3], h: f64, f: impl FnMut(usize, [f64; 3], f64)) {
+        self.visit(p, &Symmetric { h }, f);
+    }
+
+    fn visit<R: Reach>(&self, p: [f64; 3], reach: &R, mut f: impl FnMut(usize, [f64; 3], f64)) {
+        let Some(root) = self.nodes.first() else {
+            return;
+        };
+        let p = self.boundary.wrap(p);
+        let root_reach = reach.node_reach(root.hmax);
+        let mut stack = Vec::with_capacity(64);
+        self.boundary
+            .for_each_image(p, root_reach, root.lo, root.hi, |q| {
+                stack.push(0usize);
+                while let Some(k) = stack.pop() {
+                    let node = &self.nodes[k];
+                    let r = reach.node_reach(node.hmax);
+                    if node.distance2(q) >= r * r {
+                        continue;
+                    }
+                    if node.right == 0 {
+                        for slot in node.start..node.end {
+                            let pt = &self.points[slot];
+                            let dx = [q[0] - pt.x[0], q[1] - pt.x[1], q[2] - pt.x[2]];
+                            let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+                            if reach.accepts(r2, pt.h) {
+                                f(self.index[slot], dx, r2);
+                            }
+                        }
+                    } else {
+                        stack.push(node.right);
+                        stack.push(k + 1);
+                    }
+                }
+            });
+    }
+
+    /// Recomputes boxes and `hmax` bottom-up (children follow their parent in
+    /// the node array, so a reverse pass sees children first).
+    fn update_boxes(&mut self) {
+        for k in (0..self.nodes.len()).rev() {
+            let node = self.nodes[k];
+            let (lo, hi, hmax) = if node.right == 0 {
+                bounds(&self.points[node.start..node.end])
+            } else {
+                let (a, b) = (&self.nodes[k + 1], &self.nodes[node.right]);
+                (
+                    std::array::from_fn(|i| a.lo[i].min(b.lo[i])),
+                    std::array::from_fn(|i| a.hi[i].max(b.hi[i])),
+                    a.hmax.max(b.hmax),
+                )
+            };
+            let n = &mut self.nodes[k];
+            n.lo = lo;
+            n.hi = hi;
+            n.hmax = hmax;
+        }
+    }
+}
+
+fn check_inputs(positions: &[[f64; 3]], h: &[f64]) -> Result<(), NeighbourError> {
+    if positions.len() != h.len() {
+        return Err(NeighbourError::LengthMismatch {
+            positions: positions.len(),
+            lengths: h.len(),
+        });
+    }
+    match positions
+        .iter()
+        .zip(h)
+        .position(|(x, h)| !(x.iter().all(|c| c.is_finite()) && h.is_finite()))
+    {
+        Some(index) => Err(NeighbourError::NonFinite { index }),
+        None => Ok(()),
+    }
+}
+
+/// Bounding box and largest `h` of a set of points.
+fn bounds(points: &[Point]) -> ([f64; 3], [f64; 3], f64) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    let mut hmax = 0.0f64;
+    for p in points {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p.x[a]);
+            hi[a] = hi[a].max(p.x[a]);
+        }
+        hmax = hmax.max(p.h);
+    }
+    (lo, hi, hmax)
+}
+
+/// Appends the node for `index[start..end]` (and, recursively, its children)
+/// in pre-order, splitting at the median of the widest axis.
+fn split(nodes: &mut Vec<Node>, points: &[Point], index: &mut [usize], start: usize, end: usize) {
+    let k = nodes.len();
+    nodes.push(Node {
+        lo: [0.0; 3],
+        hi: [0.0; 3],
+        hmax: 0.0,
+        start,
+        end,
+        right: 0,
+    });
+    if end - start <= LEAF_SIZE {
+        return;
+    }
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for &i in &index[start..end] {
+        for a in 0..3 {
+            lo[a] = lo[a].min(points[i].x[a]);
+            hi[a] = hi[a].max(points[i].x[a]);
+        }
+    }
+    let axis = (0..3)
+        .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
+        .unwrap_or(0);
+    let mid = (start + end) / 2;
+    index[start..end].select_nth_unstable_by(mid - start, |&i, &j| {
+        points[i].x[axis].total_cmp(&points[j].x[axis])
+    });
+    split(nodes, points, index, start, mid);
+    nodes[k].right = nodes.len();
+    split(nodes, points, index, mid, end);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// Random points in the unit cube with `h` spanning a factor `10^1.5`.
+    fn random_set(n: usize, seed: u64) -> (Vec<[f64; 3]>, Vec<f64>) {
+        let mut rng = Rng::new(seed);
+        let pos = (0..n)
+            .map(|_| [rng.uniform(), rng.uniform(), rng.uniform()])
+            .collect();
+        let h = (0..n)
+            .map(|_| 0.01 * 10f64.powf(1.5 * rng.uniform()))
+            .collect();
+        (pos, h)
+    }
+
+    /// All `(j, image)` pairs within reach, trying the images at -1, 0, +1
+    /// periods along periodic axes (enough for reaches below one period).
+    fn brute_force(
+        pos: &[[f64; 3]],
+        boundary: &PeriodicBox,
+        p: [f64; 3],
+        accept: impl Fn(usize, f64) -> bool,
+    ) -> Vec<usize> {
+        let shifts = |a: usize| -> Vec<f64> {
+            match boundary.bounds(a) {
+                Some((lo, hi)) => vec![lo - hi, 0.0, hi - lo],
+                None => vec![0.0],
+            }
+        };
+        let mut v = Vec::new();
+        for (j, x) in pos.iter().enumerate() {
+            let d = boundary.minimum_image([p[0] - x[0], p[1] - x[1], p[2] - x[2]]);
+            for sx in shifts(0) {
+                for sy in shifts(1) {
+                    for sz in shifts(2) {
+                        let e = [d[0] + sx, d[1] + sy, d[2] + sz];
+                        if accept(j, e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) {
+                            v.push(j);
+                        }
+                    }
+                }
+            }
+        }
+        v
+    }
+
+    fn found(f: impl FnOnce(&mut dyn FnMut(usize, [f64; 3], f64))) -> Vec<usize> {
+        let mut v = Vec::new();
+        f(&mut |j, dx, r2| {
+            assert!((dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2] - r2).abs() < 1e-15);
+            v.push(j)
+        });
+        v.sort_unstable();
+        v
+    }
+
+    fn check_against_brute_force(boundary: PeriodicBox, seed: u64) {
+        let (pos, h) = random_set(2000, seed);
+        let tree = KdTree::build(&pos, &h, boundary).unwrap();
+        let mut rng = Rng::new(seed + 1);
+        for k in 0..200 {
+            // Half the queries on particles, half on arbitrary points.
+            let (p, hq) = if k % 2 == 0 {
+                (pos[k], h[k])
+            } else {
+                let q = [rng.uniform(), rng.uniform(), rng.uniform()];
+                (q, 0.01 + 0.2 * rng.uniform())
+            };
+            let radius = 2.0 * hq;
+            let g = found(|f| tree.gather(p, radius, f));
+            let gb = brute_force(&pos, &boundary, p, |_, r2| r2 < radius * radius);
+            assert_eq!(g, gb, "gather around {p:?}");
+            let s = found(|f| tree.symmetric(p, hq, f));
+            let sb = brute_force(&pos, &boundary, p, |j, r2| {
+                r2 < 4.0 * hq.max(h[j]) * hq.max(h[j])
+            });
+            assert_eq!(s, sb, "symmetric around {p:?}");
+        }
+    }
+
+    #[test]
+    fn matches_brute_force_open() {
+        check_against_brute_force(PeriodicBox::open(), 7);
+    }
+
+    #[test]
+    fn matches_brute_force_periodic_in_y_and_z() {
+        let b = PeriodicBox::new([None, Some((0.0, 1.0)), Some((0.0, 1.0))]).unwrap();
+        check_against_brute_force(b, 11);
+    }
+
+    #[test]
+    fn refit_keeps_queries_exact() {
+        let (mut pos, h) = random_set(500, 3);
+        let mut tree = KdTree::build(&pos, &h, PeriodicBox::open()).unwrap();
+        let mut rng = Rng::new(5);
+        for x in &mut pos {
+            for c in x.iter_mut() {
+                *c += 0.1 * (rng.uniform() - 0.5);
+            }
+        }
+        tree.refit(&pos, &h).unwrap();
+        for i in (0..500).step_by(17) {
+            let s = found(|f| tree.symmetric(pos[i], h[i], f));
+            let sb = brute_force(&pos, &PeriodicBox::open(), pos[i], |j, r2| {
+                r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
+            });
+            assert_eq!(s, sb);
+        }
+    }
+
+    #[test]
+    fn periodic_images_beyond_half_a_period_are_all_found() {
+        // One point in a box of period 1 along x: a radius of 1.5 sees the
+        // images at separations 0, +-1 (three of them).
+        let b = PeriodicBox::new([Some((0.0, 1.0)), None, None]).unwrap();
+        let tree = KdTree::build(&[[0.5, 0.0, 0.0]], &[0.0], b).unwrap();
+        let mut seps = Vec::new();
+        tree.gather([0.5, 0.0, 0.0], 1.5, |_, dx, _| seps.push(dx[0]));
+        seps.sort_by(f64::total_cmp);
+        assert_eq!(seps, vec![-1.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let e = KdTree::build(
+            &[[0.0; 3], [f64::NAN, 0.0, 0.0]],
+            &[1.0, 1.0],
+            PeriodicBox::open(),
+        );
+        assert_eq!(e.unwrap_err(), NeighbourError::NonFinite { index: 1 });
+        let e = KdTree::build(&[[0.0; 3]], &[], PeriodicBox::open());
+        assert!(matches!(e, Err(NeighbourError::LengthMismatch { .. })));
+        assert!(PeriodicBox::new([Some((1.0, 1.0)), None, None]).is_err());
+        let empty = KdTree::build(&[], &[], PeriodicBox::open()).unwrap();
+        assert!(empty.is_empty());
+        empty.gather([0.0; 3], 1.0, |_, _, _| panic!("no points"));
+    }
+
+    #[test]
+    fn wrap_and_minimum_image() {
+        let b = PeriodicBox::new([Some((-1.0, 1.0)), None, None]).unwrap();
+        assert_eq!(b.wrap([1.5, 7.0, 0.0]), [-0.5, 7.0, 0.0]);
+        assert_eq!(b.wrap([-3.25, 0.0, 0.0]), [0.75, 0.0, 0.0]);
+        assert_eq!(b.minimum_image([1.5, 3.0, 0.0]), [-0.5, 3.0, 0.0]);
+    }
+}
