@@ -1,0 +1,187 @@
+//! Arrow IPC files and Parquet, both ways.
+//!
+//! Written files hold the canonical columns plus the snapshot's [`Meta`] as
+//! JSON under the schema metadata key [`META_KEY`], so discdiag reads them
+//! back exactly, while polars, pandas, pyarrow or DuckDB see plain columns.
+//! Files from elsewhere are accepted when their columns carry canonical names
+//! (`mass` and `iorig` are taken as `m` and `id`); numeric columns are cast
+//! to the canonical types and other columns are ignored.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{BufReader, BufWriter};
+use std::path::Path;
+use std::sync::Arc;
+
+use arrow_array::{ArrayRef, RecordBatch};
+use arrow_schema::{ArrowError, Schema};
+use parquet::arrow::ArrowWriter;
+use parquet::arrow::ProjectionMask;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+use super::ReadOptions;
+use crate::error::{Error, Result};
+use crate::meta::{Meta, SourceFormat};
+use crate::snapshot::{Snapshot, canonical_type};
+
+/// Schema metadata key holding the JSON-encoded [`Meta`].
+pub const META_KEY: &str = "discdiag.meta";
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn arrow_err(path: &Path) -> impl Fn(ArrowError) -> Error + '_ {
+    move |source| Error::Arrow {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn parquet_err(path: &Path) -> impl Fn(parquet::errors::ParquetError) -> Error + '_ {
+    move |source| Error::Parquet {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The canonical name a file column stands for, if any.
+fn canonical_name(name: &str) -> Option<&str> {
+    match name {
+        "mass" => Some("m"),
+        "iorig" => Some("id"),
+        n if canonical_type(n).is_some() => Some(n),
+        _ => None,
+    }
+}
+
+/// The batch with the meta JSON attached to its schema.
+fn with_meta(snap: &Snapshot) -> Result<RecordBatch> {
+    let json = serde_json::to_string(&snap.meta).map_err(|e| Error::Invalid(e.to_string()))?;
+    let batch = snap.batch();
+    let schema = Schema::new_with_metadata(
+        batch.schema().fields().clone(),
+        HashMap::from([(META_KEY.to_string(), json)]),
+    );
+    batch
+        .clone()
+        .with_schema(Arc::new(schema))
+        .map_err(|e| Error::Invalid(e.to_string()))
+}
+
+/// Writes an Arrow IPC file.
+pub fn write_ipc(path: &Path, snap: &Snapshot) -> Result<()> {
+    let batch = with_meta(snap)?;
+    let file = BufWriter::new(File::create(path).map_err(io_err(path))?);
+    let mut w = arrow_ipc::writer::FileWriter::try_new(file, &batch.schema())
+        .map_err(arrow_err(path))?;
+    w.write(&batch).map_err(arrow_err(path))?;
+    w.finish().map_err(arrow_err(path))?;
+    Ok(())
+}
+
+/// Writes a Parquet file (uncompressed, for speed; any Parquet reader
+/// accepts it).
+pub fn write_parquet(path: &Path, snap: &Snapshot) -> Result<()> {
+    let batch = with_meta(snap)?;
+    let file = BufWriter::new(File::create(path).map_err(io_err(path))?);
+    let mut w = ArrowWriter::try_new(file, batch.schema(), None).map_err(parquet_err(path))?;
+    w.write(&batch).map_err(parquet_err(path))?;
+    w.close().map_err(parquet_err(path))?;
+    Ok(())
+}
+
+/// Indices of the file columns to load, and the canonical name of each.
+fn projection<'a>(schema: &'a Schema, opts: &ReadOptions) -> Vec<(usize, &'a str)> {
+    schema
+        .fields()
+        .iter()
+        .enumerate()
+        .filter_map(|(i, f)| canonical_name(f.name()).map(|c| (i, c)))
+        .filter(|(_, c)| opts.wants(c))
+        .collect()
+}
+
+/// Builds the snapshot from projected batches: columns concatenated across
+/// batches, cast to canonical types, meta taken from the schema metadata.
+fn assemble(
+    path: &Path,
+    schema: &Schema,
+    names: &[&str],
+    batches: Vec<RecordBatch>,
+    format: SourceFormat,
+) -> Result<Snapshot> {
+    let meta = match schema.metadata().get(META_KEY) {
+        Some(json) => serde_json::from_str::<Meta>(json)
+            .map_err(|e| Error::format(path, format!("schema metadata `{META_KEY}`: {e}")))?,
+        None => Meta {
+            source_format: format,
+            provenance: format!("{} file without discdiag metadata", format.name()),
+            ..Meta::default()
+        },
+    };
+    let mut cols: Vec<(&str, ArrayRef)> = Vec::with_capacity(names.len());
+    for (k, name) in names.iter().enumerate() {
+        let parts: Vec<&dyn arrow_array::Array> =
+            batches.iter().map(|b| b.column(k).as_ref()).collect();
+        let want = canonical_type(name).expect("projection keeps canonical names only");
+        let joined = match parts.as_slice() {
+            [] => arrow_array::new_empty_array(&want),
+            [_] => batches[0].column(k).clone(),
+            _ => arrow_select::concat::concat(&parts).map_err(arrow_err(path))?,
+        };
+        let array = if joined.data_type() == &want {
+            joined
+        } else {
+            arrow_cast::cast(&joined, &want).map_err(|e| {
+                Error::format(path, format!("column `{name}` cannot be read as {want}: {e}"))
+            })?
+        };
+        cols.push((name, array));
+    }
+    Snapshot::from_arrays(cols, meta)
+}
+
+/// Reads an Arrow IPC file.
+pub fn read_ipc(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
+    let file = BufReader::new(File::open(path).map_err(io_err(path))?);
+    let probe = arrow_ipc::reader::FileReader::try_new(file, None).map_err(arrow_err(path))?;
+    let schema = probe.schema();
+    let proj = projection(&schema, opts);
+    drop(probe);
+    let file = BufReader::new(File::open(path).map_err(io_err(path))?);
+    let idx = proj.iter().map(|(i, _)| *i).collect();
+    let reader =
+        arrow_ipc::reader::FileReader::try_new(file, Some(idx)).map_err(arrow_err(path))?;
+    let batches = reader
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(arrow_err(path))?;
+    let names: Vec<&str> = proj.iter().map(|(_, c)| *c).collect();
+    assemble(path, &schema, &names, batches, SourceFormat::Arrow)
+}
+
+/// Reads a Parquet file, decoding only the projected columns.
+pub fn read_parquet(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
+    let file = File::open(path).map_err(io_err(path))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(parquet_err(path))?;
+    let schema = builder.schema().clone();
+    let proj = projection(&schema, opts);
+    let rows = builder.metadata().file_metadata().num_rows().max(1) as usize;
+    let mask = ProjectionMask::roots(
+        builder.parquet_schema(),
+        proj.iter().map(|(i, _)| *i).collect::<Vec<_>>(),
+    );
+    let reader = builder
+        .with_projection(mask)
+        .with_batch_size(rows)
+        .build()
+        .map_err(parquet_err(path))?;
+    let batches = reader
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(arrow_err(path))?;
+    let names: Vec<&str> = proj.iter().map(|(_, c)| *c).collect();
+    assemble(path, &schema, &names, batches, SourceFormat::Parquet)
+}

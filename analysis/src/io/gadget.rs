@@ -1,0 +1,152 @@
+//! GADGET-2/3/4 and SWIFT HDF5 snapshots (gas, `PartType0`).
+//!
+//! Read: `Header` attributes (`NumPart_ThisFile`, `MassTable`, `Time`),
+//! `PartType0/{Coordinates, Velocities, ParticleIDs, Masses, SmoothingLength,
+//! Density}` (SWIFT's plural names `SmoothingLengths`, `Densities` too), the
+//! mass from `MassTable[0]` when there is no `Masses` dataset, and units
+//! (GADGET-4 `Parameters/UnitLength_in_cm, UnitMass_in_g,
+//! UnitVelocity_in_cm_per_s`; SWIFT `Units/Unit length in cgs (U_L)` ...).
+//!
+//! Smoothing lengths are converted to this project's cubic-spline h, whose
+//! kernel support is 2h:
+//! - GADGET stores the support radius itself, so h = `SmoothingLength` / 2;
+//! - SWIFT stores its own h, with support gamma h where gamma is the
+//!   `HydroScheme` attribute `Kernel gamma` (1.825742 for the cubic spline in
+//!   3D), so h = gamma `SmoothingLengths` / 2.
+//!
+//! The conversion applied is recorded in the snapshot's provenance.
+
+use std::path::Path;
+
+use hdf5::Group;
+
+use super::ReadOptions;
+use super::h5::{H5, attr_f64, attr_f64s};
+use crate::error::Result;
+use crate::meta::{Meta, SourceFormat, Units};
+use crate::snapshot::{Columns, Snapshot};
+
+/// Newton's constant in cgs, for G in code units.
+const G_CGS: f64 = 6.674_30e-8;
+
+/// The first dataset of `g` among `names`.
+fn first_dataset(g: &Group, names: &[&str]) -> Option<hdf5::Dataset> {
+    names.iter().find_map(|n| g.dataset(n).ok())
+}
+
+fn units(f: &H5) -> Option<Units> {
+    if let Ok(u) = f.file.group("Units") {
+        let l = attr_f64(&u, "Unit length in cgs (U_L)")?;
+        let m = attr_f64(&u, "Unit mass in cgs (U_M)")?;
+        let t = attr_f64(&u, "Unit time in cgs (U_t)")?;
+        return Some(Units {
+            udist: l,
+            umass: m,
+            utime: t,
+        });
+    }
+    ["Parameters", "Header"].iter().find_map(|g| {
+        let g = f.file.group(g).ok()?;
+        let l = attr_f64(&g, "UnitLength_in_cm")?;
+        let m = attr_f64(&g, "UnitMass_in_g")?;
+        let v = attr_f64(&g, "UnitVelocity_in_cm_per_s")?;
+        Some(Units {
+            udist: l,
+            umass: m,
+            utime: l / v,
+        })
+    })
+}
+
+/// Reads a GADGET or SWIFT snapshot; `format` says which conventions apply.
+pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
+    let f = H5::open(path)?;
+    let swift = f.file.group("HydroScheme").is_ok();
+    let header = f.group("Header")?;
+    let counts = attr_f64s(&header, "NumPart_ThisFile")
+        .ok_or_else(|| f.invalid("missing attribute `/Header/NumPart_ThisFile`"))?;
+    let n_gas = counts.first().copied().unwrap_or(0.0);
+    if n_gas < 1.0 {
+        return Err(f.invalid(format!(
+            "`/Header/NumPart_ThisFile` gives {n_gas} gas particles: nothing to read"
+        )));
+    }
+    let n = n_gas as usize;
+    let gas = f.group("PartType0")?;
+    let xyz = f.read_nx3(&f.dataset(&gas, "Coordinates")?, n)?;
+    let v = match gas.dataset("Velocities") {
+        Ok(ds) if opts.wants("vx") => Some(f.read_nx3(&ds, n)?),
+        _ => None,
+    };
+    let id = match gas.dataset("ParticleIDs") {
+        Ok(ds) if opts.wants("id") => Some(f.read_1d::<u64>(&ds, n)?),
+        _ => None,
+    };
+    let m = match gas.dataset("Masses") {
+        Ok(ds) => f.read_1d::<f64>(&ds, n)?,
+        Err(_) => {
+            let table = attr_f64s(&header, "MassTable").unwrap_or_default();
+            match table.first() {
+                Some(&m0) if m0 > 0.0 => vec![m0; n],
+                _ => {
+                    return Err(f.invalid(
+                        "no `/PartType0/Masses` dataset and `/Header/MassTable[0]` is not positive",
+                    ));
+                }
+            }
+        }
+    };
+    let h_ds = first_dataset(&gas, &["SmoothingLength", "SmoothingLengths"])
+        .ok_or_else(|| f.invalid("missing dataset `/PartType0/SmoothingLength`"))?;
+    let mut h = f.read_1d::<f64>(&h_ds, n)?;
+    let conversion = if swift {
+        let scheme = f.group("HydroScheme")?;
+        let gamma = attr_f64(&scheme, "Kernel gamma").ok_or_else(|| {
+            f.invalid("missing attribute `/HydroScheme/Kernel gamma`: cannot convert h")
+        })?;
+        h.iter_mut().for_each(|v| *v *= 0.5 * gamma);
+        format!("h = {gamma} * SmoothingLengths / 2 (SWIFT h, kernel gamma {gamma})")
+    } else {
+        h.iter_mut().for_each(|v| *v *= 0.5);
+        "h = SmoothingLength / 2 (GADGET stores the kernel support radius)".to_string()
+    };
+    let rho = match first_dataset(&gas, &["Density", "Densities"]) {
+        Some(ds) if opts.wants("rho") => Some(f.read_1d::<f64>(&ds, n)?),
+        _ => None,
+    };
+    let a = match first_dataset(&gas, &["Acceleration", "Accelerations"]) {
+        Some(ds) if opts.wants("ax") => Some(f.read_nx3(&ds, n)?),
+        _ => None,
+    };
+    let units = units(&f);
+    let g = units.map_or(1.0, |u| G_CGS * u.umass * u.utime * u.utime / u.udist.powi(3));
+    let format = if swift {
+        SourceFormat::Swift
+    } else {
+        SourceFormat::Gadget
+    };
+    let meta = Meta {
+        time: attr_f64(&header, "Time").unwrap_or(0.0),
+        units,
+        g,
+        source_format: format,
+        provenance: format!("{} HDF5 snapshot; {conversion}", format.name()),
+        ..Meta::default()
+    };
+    let [x, y, z] = xyz;
+    Snapshot::from_columns(
+        Columns {
+            id,
+            x,
+            y,
+            z,
+            v,
+            m,
+            h,
+            rho,
+            a,
+            itype: None,
+        },
+        meta,
+    )
+}

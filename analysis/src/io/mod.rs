@@ -1,0 +1,213 @@
+//! Readers and writers, one file per format, and format detection.
+//!
+//! [`read`] sniffs the format from the file's first bytes (or takes it from
+//! [`ReadOptions::format`]) and dispatches to the reader; every reader
+//! converts to the canonical schema of [`crate::snapshot`]. [`write`] picks
+//! the format from the output file's extension and writes through a
+//! temporary file that is renamed into place, so an interrupted or failed
+//! write never leaves a partial file.
+
+pub mod arrow;
+pub mod ascii;
+pub mod detect;
+pub mod gadget;
+mod h5;
+pub mod native;
+pub mod phantom;
+#[path = "/tmp/phantom_dump_stub.rs"]
+pub mod phantom_dump;
+pub mod phantom_h5;
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+use crate::meta::SourceFormat;
+use crate::snapshot::{CANONICAL, REQUIRED, Snapshot};
+
+/// How to read a snapshot file.
+#[derive(Clone, Debug, Default)]
+pub struct ReadOptions {
+    /// Format to assume instead of sniffing it from the first bytes.
+    pub format: Option<SourceFormat>,
+    /// Canonical columns to load besides the required `x y z m h`
+    /// (`None`: every column the file holds). Columns not asked for are
+    /// skipped without being read where the format allows it.
+    pub columns: Option<Vec<String>>,
+    /// For ASCII files: the canonical name of each file column, in order,
+    /// replacing the file's own header (`-` skips a column).
+    pub ascii_columns: Option<Vec<String>>,
+}
+
+impl ReadOptions {
+    /// Whether the canonical column `name` should be loaded.
+    pub fn wants(&self, name: &str) -> bool {
+        REQUIRED.contains(&name)
+            || self
+                .columns
+                .as_ref()
+                .is_none_or(|c| c.iter().any(|n| n == name))
+    }
+
+    /// Checks that every requested column is a canonical one.
+    fn validate(&self) -> Result<()> {
+        if let Some(c) = self.columns.as_ref().and_then(|c| {
+            c.iter()
+                .find(|n| !CANONICAL.contains(&n.as_str()))
+                .cloned()
+        }) {
+            return Err(Error::Invalid(format!(
+                "`{c}` is not a snapshot column (known: {})",
+                CANONICAL.join(", ")
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Reads one snapshot file of any supported format.
+pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
+    opts.validate()?;
+    let format = match opts.format {
+        Some(f) => f,
+        None => detect::detect(path)?,
+    };
+    let snap = match format {
+        SourceFormat::Native => native::read(path, opts),
+        SourceFormat::Phantom => phantom::read(path, opts),
+        SourceFormat::PhantomHdf5 => phantom_h5::read(path, opts),
+        SourceFormat::Gadget | SourceFormat::Swift => gadget::read(path, opts),
+        SourceFormat::Ascii => ascii::read(path, opts),
+        SourceFormat::Parquet => arrow::read_parquet(path, opts),
+        SourceFormat::Arrow => arrow::read_ipc(path, opts),
+        SourceFormat::Memory => Err(Error::format(path, "`memory` is not a file format")),
+    };
+    snap.map_err(|e| e.in_file(path))
+}
+
+/// Formats [`write`] can produce, chosen by the output file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutputFormat {
+    /// `.h5` / `.hdf5`: the native HDF5 layout.
+    Native,
+    /// `.parquet`.
+    Parquet,
+    /// `.arrow` / `.feather` / `.ipc`: Arrow IPC file.
+    Arrow,
+}
+
+impl OutputFormat {
+    /// The format implied by a file name's extension.
+    pub fn from_path(path: &Path) -> Result<Self> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("h5" | "hdf5") => Ok(OutputFormat::Native),
+            Some("parquet") => Ok(OutputFormat::Parquet),
+            Some("arrow" | "feather" | "ipc") => Ok(OutputFormat::Arrow),
+            _ => Err(Error::format(
+                path,
+                "cannot tell the output format from the extension (use .h5, .parquet or .arrow)",
+            )),
+        }
+    }
+}
+
+/// How to write a snapshot.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WriteOptions {
+    /// Deflate level 1-9 for native HDF5 (`None`: uncompressed).
+    pub compression: Option<u8>,
+}
+
+/// Writes a snapshot in the format given by `path`'s extension, atomically.
+pub fn write(path: &Path, snap: &Snapshot, opts: &WriteOptions) -> Result<()> {
+    let format = OutputFormat::from_path(path)?;
+    write_atomic(path, |tmp| match format {
+        OutputFormat::Native => native::write(tmp, snap, opts),
+        OutputFormat::Parquet => arrow::write_parquet(tmp, snap),
+        OutputFormat::Arrow => arrow::write_ipc(tmp, snap),
+    })
+}
+
+/// Runs `write` on a temporary file beside `path` and renames it to `path`
+/// only when `write` succeeded; on failure the temporary file is removed.
+/// Errors that name the temporary file are re-labelled with `path`.
+pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let tmp = temp_name(path);
+    let result = write(&tmp).and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    });
+    if result.is_err() {
+        // The temporary file may not exist if `write` failed before creating it.
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(|e| relabel(e, &tmp, path))
+}
+
+fn temp_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+fn relabel(e: Error, tmp: &Path, path: &Path) -> Error {
+    let fix = |p: PathBuf| if p == tmp { path.to_path_buf() } else { p };
+    match e {
+        Error::Format { path: p, what } => Error::Format { path: fix(p), what },
+        Error::Io { path: p, source } => Error::Io {
+            path: fix(p),
+            source,
+        },
+        Error::Hdf5 {
+            path: p,
+            object,
+            source,
+        } => Error::Hdf5 {
+            path: fix(p),
+            object,
+            source,
+        },
+        Error::Arrow { path: p, source } => Error::Arrow {
+            path: fix(p),
+            source,
+        },
+        Error::Parquet { path: p, source } => Error::Parquet {
+            path: fix(p),
+            source,
+        },
+        other => other,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_write_leaves_no_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out.h5");
+        let r = write_atomic(&out, |tmp| {
+            std::fs::write(tmp, b"partial").unwrap();
+            Err(Error::format(tmp, "boom"))
+        });
+        assert_eq!(r.unwrap_err().to_string(), format!("{}: boom", out.display()));
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn output_format_from_extension() {
+        assert_eq!(
+            OutputFormat::from_path(Path::new("a/b.PARQUET")).unwrap(),
+            OutputFormat::Parquet
+        );
+        assert!(OutputFormat::from_path(Path::new("b.csv")).is_err());
+    }
+}

@@ -1,0 +1,1282 @@
+//! Reader for Phantom's native dump format (Fortran unformatted sequential, tagged).
+//!
+//! The layout is described in `shared/formats/phantom-dump.md`. In short: a dump is a
+//! sequence of Fortran records (4-byte length, payload, the same 4-byte length), holding
+//! the magic numbers, a 100-character file identifier, a global header of tagged values
+//! in eight type sections, and the array blocks (gas particles, sinks and, with MHD, two
+//! more), repeated once per MPI domain.
+//!
+//! The reader:
+//!
+//! * takes the byte order from the first record marker and the widths of the default real
+//!   and default integer from the layout of the first record;
+//! * checks both markers of every record and every record length against the remaining
+//!   file size before it allocates anything, so no input can make it panic or allocate
+//!   more than the file holds;
+//! * reads each selected array straight into its `Vec` (one copy, no intermediate buffer)
+//!   and seeks past the arrays the caller did not select;
+//! * accepts records that gfortran split into subrecords (records over 2 GiB);
+//! * concatenates the array blocks of the MPI domains.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{self, BufReader, Read, Seek};
+use std::path::Path;
+
+/// First magic number (`int1` in Phantom).
+const INT1: i64 = 60769;
+/// Second magic number (`int2`), also written as the real `r1`.
+const INT2: i64 = 60878;
+/// Old first magic number (`int1o`); also the third magic number and version-0 marker.
+const INT1_OLD: i64 = 690706;
+/// Old second magic number (`int2o`).
+const INT2_OLD: i64 = 780806;
+/// Length of every tag, in bytes.
+const TAG_LEN: usize = 16;
+/// Longest file identifier accepted (Phantom writes 100 characters).
+const MAX_FILE_ID: u64 = 1024;
+/// Capacity of the read buffer for small records; bigger payloads bypass it.
+const BUF_CAPACITY: usize = 256 * 1024;
+/// Sections searched by [`Header::ints`], in order.
+const INT_SECTIONS: [DataType; 5] = [
+    DataType::DefaultInt,
+    DataType::Int4,
+    DataType::Int8,
+    DataType::Int2,
+    DataType::Int1,
+];
+/// Sections searched by [`Header::reals`], in order.
+const REAL_SECTIONS: [DataType; 3] = [DataType::DefaultReal, DataType::Real8, DataType::Real4];
+
+/// An error found while reading a Phantom dump. Offsets count bytes from the start of the
+/// dump; records are numbered from 1 in file order. The caller adds the file name.
+#[derive(Debug, thiserror::Error)]
+pub enum PhantomError {
+    /// The underlying reader failed.
+    #[error("I/O error at byte {offset}: {source}")]
+    Io {
+        /// Position of the reader when the error happened.
+        offset: u64,
+        /// The error of the reader.
+        #[source]
+        source: io::Error,
+    },
+    /// The file does not start like a Phantom dump.
+    #[error("not a Phantom dump: {0}")]
+    NotPhantom(String),
+    /// A record's leading marker claims more bytes than the file has left.
+    #[error(
+        "truncated file: record {record} at byte {offset} claims {claimed} bytes \
+         (plus a 4-byte trailing marker) but only {remaining} bytes remain"
+    )]
+    Truncated {
+        /// Number of the record.
+        record: u64,
+        /// Offset of the record's leading marker.
+        offset: u64,
+        /// Payload length claimed by the marker.
+        claimed: u64,
+        /// Bytes left in the file after the leading marker.
+        remaining: u64,
+    },
+    /// The file ends where a record marker should be.
+    #[error(
+        "truncated file: record {record} needs a 4-byte record marker at byte {marker_offset} \
+         but only {remaining} bytes remain"
+    )]
+    TruncatedMarker {
+        /// Number of the record.
+        record: u64,
+        /// Offset where the marker should start.
+        marker_offset: u64,
+        /// Bytes left in the file there.
+        remaining: u64,
+    },
+    /// The leading and trailing markers of a record (or subrecord) differ.
+    #[error(
+        "record {record} at byte {offset}: leading record marker {leading} does not match \
+         trailing marker {trailing}"
+    )]
+    MarkerMismatch {
+        /// Number of the record.
+        record: u64,
+        /// Offset of the record's leading marker.
+        offset: u64,
+        /// Value of the (sub)record's leading marker.
+        leading: i64,
+        /// Value of its trailing marker.
+        trailing: i64,
+    },
+    /// A record's length is not what its content requires.
+    #[error("record {record} at byte {offset} ({what}) has {len} bytes, expected {expected}")]
+    RecordLength {
+        /// Number of the record.
+        record: u64,
+        /// Offset of the record's leading marker.
+        offset: u64,
+        /// What the record holds, e.g. the array's tag, type and block.
+        what: String,
+        /// Its payload length.
+        len: u64,
+        /// The length its content requires.
+        expected: u64,
+    },
+    /// A valid Phantom dump of a kind this reader does not handle.
+    #[error("unsupported Phantom dump: {0}")]
+    Unsupported(String),
+    /// A count or a structure that cannot be right (negative, too large, inconsistent).
+    #[error("record {record} at byte {offset}: {reason}")]
+    Invalid {
+        /// Number of the record concerned (or the last record read).
+        record: u64,
+        /// Offset of that record's leading marker.
+        offset: u64,
+        /// What is wrong.
+        reason: String,
+    },
+    /// Bytes follow the last array block.
+    #[error("{extra} bytes of trailing data after the last array block, from byte {offset}")]
+    TrailingData {
+        /// Offset of the first byte after the last record.
+        offset: u64,
+        /// Number of bytes left over.
+        extra: u64,
+    },
+}
+
+/// Byte order of a dump file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ByteOrder {
+    /// Little endian (x86-64, the usual case).
+    Little,
+    /// Big endian (Phantom built with `ENDIAN=BIG`).
+    Big,
+}
+
+impl ByteOrder {
+    /// Whether this is the byte order of the machine running the reader.
+    fn is_native(self) -> bool {
+        match self {
+            ByteOrder::Little => cfg!(target_endian = "little"),
+            ByteOrder::Big => cfg!(target_endian = "big"),
+        }
+    }
+}
+
+/// The eight data types of the format, in the order of their sections.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DataType {
+    /// Default integer (4 bytes, or 8 in builds with 8-byte default integers).
+    DefaultInt,
+    /// 1-byte integer.
+    Int1,
+    /// 2-byte integer.
+    Int2,
+    /// 4-byte integer.
+    Int4,
+    /// 8-byte integer.
+    Int8,
+    /// Default real (8 bytes in full dumps of double-precision builds, else 4).
+    DefaultReal,
+    /// 4-byte real.
+    Real4,
+    /// 8-byte real.
+    Real8,
+}
+
+impl DataType {
+    /// All types in file order (type index k = 1…8).
+    pub const ALL: [DataType; 8] = [
+        DataType::DefaultInt,
+        DataType::Int1,
+        DataType::Int2,
+        DataType::Int4,
+        DataType::Int8,
+        DataType::DefaultReal,
+        DataType::Real4,
+        DataType::Real8,
+    ];
+
+    /// Phantom's name of the type.
+    pub fn name(self) -> &'static str {
+        match self {
+            DataType::DefaultInt => "default int",
+            DataType::Int1 => "int1",
+            DataType::Int2 => "int2",
+            DataType::Int4 => "int4",
+            DataType::Int8 => "int8",
+            DataType::DefaultReal => "default real",
+            DataType::Real4 => "real4",
+            DataType::Real8 => "real8",
+        }
+    }
+
+    /// Size in bytes of one value of this type in a file with the given layout.
+    fn bytes(self, layout: Layout) -> u64 {
+        match self {
+            DataType::Int1 => 1,
+            DataType::Int2 => 2,
+            DataType::Int4 | DataType::Real4 => 4,
+            DataType::Int8 | DataType::Real8 => 8,
+            DataType::DefaultInt => u64::from(layout.int_bytes),
+            DataType::DefaultReal => u64::from(layout.real_bytes),
+        }
+    }
+}
+
+/// The values of one array, in the width stored in the file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArrayData {
+    /// 1-byte integers.
+    I1(Vec<i8>),
+    /// 2-byte integers.
+    I2(Vec<i16>),
+    /// 4-byte integers (int4, or default integers of 4 bytes).
+    I4(Vec<i32>),
+    /// 8-byte integers (int8, or default integers of 8 bytes).
+    I8(Vec<i64>),
+    /// 4-byte reals (real4, or default reals of 4 bytes).
+    F4(Vec<f32>),
+    /// 8-byte reals (real8, or default reals of 8 bytes).
+    F8(Vec<f64>),
+}
+
+impl ArrayData {
+    /// An empty array of the storage used for `data_type` in a file with `layout`.
+    fn empty(data_type: DataType, layout: Layout) -> ArrayData {
+        match (data_type, layout.int_bytes, layout.real_bytes) {
+            (DataType::Int1, _, _) => ArrayData::I1(Vec::new()),
+            (DataType::Int2, _, _) => ArrayData::I2(Vec::new()),
+            (DataType::Int4, _, _) | (DataType::DefaultInt, 4, _) => ArrayData::I4(Vec::new()),
+            (DataType::Int8 | DataType::DefaultInt, _, _) => ArrayData::I8(Vec::new()),
+            (DataType::Real4, _, _) | (DataType::DefaultReal, _, 4) => ArrayData::F4(Vec::new()),
+            (DataType::Real8 | DataType::DefaultReal, _, _) => ArrayData::F8(Vec::new()),
+        }
+    }
+
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        match self {
+            ArrayData::I1(v) => v.len(),
+            ArrayData::I2(v) => v.len(),
+            ArrayData::I4(v) => v.len(),
+            ArrayData::I8(v) => v.len(),
+            ArrayData::F4(v) => v.len(),
+            ArrayData::F8(v) => v.len(),
+        }
+    }
+
+    /// Whether the array has no values.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Size in bytes of one value.
+    pub fn element_bytes(&self) -> usize {
+        match self {
+            ArrayData::I1(_) => 1,
+            ArrayData::I2(_) => 2,
+            ArrayData::I4(_) | ArrayData::F4(_) => 4,
+            ArrayData::I8(_) | ArrayData::F8(_) => 8,
+        }
+    }
+
+    /// The values as `f64`: moved out without a copy if they are `F8`, else converted
+    /// (exactly, except for 8-byte integers beyond ±2⁵³, which are rounded).
+    pub fn into_f64(self) -> Vec<f64> {
+        match self {
+            ArrayData::I1(v) => v.into_iter().map(f64::from).collect(),
+            ArrayData::I2(v) => v.into_iter().map(f64::from).collect(),
+            ArrayData::I4(v) => v.into_iter().map(f64::from).collect(),
+            // Rounding above 2^53 is documented above.
+            ArrayData::I8(v) => v.into_iter().map(|x| x as f64).collect(),
+            ArrayData::F4(v) => v.into_iter().map(f64::from).collect(),
+            ArrayData::F8(v) => v,
+        }
+    }
+
+    /// The values as `i64` if they are integers (moved out without a copy if they are
+    /// `I8`), `None` for reals.
+    pub fn into_i64(self) -> Option<Vec<i64>> {
+        match self {
+            ArrayData::I1(v) => Some(v.into_iter().map(i64::from).collect()),
+            ArrayData::I2(v) => Some(v.into_iter().map(i64::from).collect()),
+            ArrayData::I4(v) => Some(v.into_iter().map(i64::from).collect()),
+            ArrayData::I8(v) => Some(v),
+            ArrayData::F4(_) | ArrayData::F8(_) => None,
+        }
+    }
+}
+
+/// The values of one header tag: integers widened to `i64`, reals to `f64` (exactly).
+#[derive(Debug, Clone, PartialEq)]
+pub enum HeaderValues {
+    /// Values of an integer section.
+    Int(Vec<i64>),
+    /// Values of a real section.
+    Real(Vec<f64>),
+}
+
+impl HeaderValues {
+    /// Number of values (more than one for a tag repeated in its section).
+    pub fn len(&self) -> usize {
+        match self {
+            HeaderValues::Int(v) => v.len(),
+            HeaderValues::Real(v) => v.len(),
+        }
+    }
+
+    /// Whether there are no values.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// An empty list of the same kind.
+    fn empty_like(&self) -> HeaderValues {
+        match self {
+            HeaderValues::Int(_) => HeaderValues::Int(Vec::new()),
+            HeaderValues::Real(_) => HeaderValues::Real(Vec::new()),
+        }
+    }
+
+    /// Appends value `i` of `source` (same kind) to `self`.
+    fn push_from(&mut self, source: &HeaderValues, i: usize) {
+        match (self, source) {
+            (HeaderValues::Int(d), HeaderValues::Int(s)) => d.extend(s.get(i)),
+            (HeaderValues::Real(d), HeaderValues::Real(s)) => d.extend(s.get(i)),
+            _ => {}
+        }
+    }
+}
+
+/// One tag of the global header.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeaderEntry {
+    /// Section (type) the tag is in.
+    pub data_type: DataType,
+    /// Tag, trailing blanks removed.
+    pub tag: String,
+    /// Its values, in file order (one per occurrence of the tag in the section).
+    pub values: HeaderValues,
+}
+
+/// The global header: tagged values kept per type section. A tag repeated within a
+/// section (`npartoftype`, `massoftype`) is an array; the same tag in two sections
+/// (`nparttot` as default int and int8) gives two entries.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Header {
+    entries: Vec<HeaderEntry>,
+}
+
+impl Header {
+    /// All entries, in file order (sections in type order, tags in order of first
+    /// occurrence within their section).
+    pub fn entries(&self) -> &[HeaderEntry] {
+        &self.entries
+    }
+
+    /// The values of `tag` in the section of `data_type`.
+    pub fn get(&self, data_type: DataType, tag: &str) -> Option<&HeaderValues> {
+        self.entries
+            .iter()
+            .find(|e| e.data_type == data_type && e.tag == tag)
+            .map(|e| &e.values)
+    }
+
+    /// The values of an integer tag, from the first section that has it, searched in
+    /// the order default int, int4, int8, int2, int1.
+    pub fn ints(&self, tag: &str) -> Option<&[i64]> {
+        INT_SECTIONS.iter().find_map(|&t| match self.get(t, tag) {
+            Some(HeaderValues::Int(v)) => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
+    /// The first (for a scalar, the only) value of an integer tag; see [`Header::ints`].
+    pub fn int(&self, tag: &str) -> Option<i64> {
+        self.ints(tag)?.first().copied()
+    }
+
+    /// The values of a real tag, from the first section that has it, searched in the
+    /// order default real, real8, real4.
+    pub fn reals(&self, tag: &str) -> Option<&[f64]> {
+        REAL_SECTIONS.iter().find_map(|&t| match self.get(t, tag) {
+            Some(HeaderValues::Real(v)) => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
+    /// The first (for a scalar, the only) value of a real tag; see [`Header::reals`].
+    pub fn real(&self, tag: &str) -> Option<f64> {
+        self.reals(tag)?.first().copied()
+    }
+
+    /// Adds one section: `tags[i]` has value `values[i]`; repeated tags are merged.
+    fn add_section(&mut self, data_type: DataType, tags: Vec<String>, values: &HeaderValues) {
+        let mut index: HashMap<String, usize> = HashMap::new();
+        for (i, tag) in tags.into_iter().enumerate() {
+            let slot = match index.get(&tag) {
+                Some(&slot) => slot,
+                None => {
+                    let slot = self.entries.len();
+                    index.insert(tag.clone(), slot);
+                    self.entries.push(HeaderEntry {
+                        data_type,
+                        tag,
+                        values: values.empty_like(),
+                    });
+                    slot
+                }
+            };
+            if let Some(entry) = self.entries.get_mut(slot) {
+                entry.values.push_from(values, i);
+            }
+        }
+    }
+}
+
+/// One array block (block index 0: gas and other SPH particles; 1: sink particles;
+/// 2 and 3 in MHD dumps: empty, and the magnetic field arrays), concatenated over MPI
+/// domains.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Block {
+    /// Number of elements (particles) in the block, summed over MPI domains.
+    pub n: usize,
+    /// The arrays that were selected, each of length `n`, in file order.
+    pub arrays: Vec<(String, ArrayData)>,
+    /// Every array the file has in this block, loaded or not, in file order.
+    pub available: Vec<(String, DataType)>,
+}
+
+impl Block {
+    /// The loaded array `tag`.
+    pub fn get(&self, tag: &str) -> Option<&ArrayData> {
+        self.arrays.iter().find(|(t, _)| t == tag).map(|(_, a)| a)
+    }
+
+    /// Removes the loaded array `tag` from the block and returns it, without a copy.
+    pub fn take(&mut self, tag: &str) -> Option<ArrayData> {
+        let i = self.arrays.iter().position(|(t, _)| t == tag)?;
+        Some(self.arrays.remove(i).1)
+    }
+}
+
+/// A Phantom dump as read by [`read_dump`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dump {
+    /// Byte order of the file.
+    pub byte_order: ByteOrder,
+    /// Width of the default real, 4 or 8 bytes.
+    pub real_bytes: u8,
+    /// Width of the default integer, 4 or 8 bytes.
+    pub int_bytes: u8,
+    /// Format version, 0 or 1.
+    pub version: u8,
+    /// File identifier, trailing blanks removed, e.g. `FT:Phantom:2026.0.1: (hydro): …`.
+    pub file_id: String,
+    /// Full dump (`F…`), as opposed to a small dump (`S…`).
+    pub full: bool,
+    /// Number of MPI domains whose blocks were concatenated (header `nblocks`).
+    pub mpi_blocks: u64,
+    /// The global header.
+    pub header: Header,
+    /// The array blocks, one per array block index (2 for hydro, 4 for MHD).
+    pub blocks: Vec<Block>,
+}
+
+/// Reads the dump at `path`, loading the arrays for which `select(block index, tag)` is
+/// true and seeking past the others. The error does not name the file.
+pub fn read_dump(
+    path: &Path,
+    select: &dyn Fn(usize, &str) -> bool,
+) -> Result<Dump, PhantomError> {
+    let io_err = |source| PhantomError::Io { offset: 0, source };
+    let file = File::open(path).map_err(io_err)?;
+    let len = file.metadata().map_err(io_err)?.len();
+    read_dump_from(file, len, select)
+}
+
+/// Reads a dump of `len_bytes` bytes from `reader`, starting at its current position;
+/// see [`read_dump`]. `len_bytes` must be the number of bytes from there to the end:
+/// every record is checked against it before anything is allocated.
+pub fn read_dump_from<R: Read + Seek>(
+    reader: R,
+    len_bytes: u64,
+    select: &dyn Fn(usize, &str) -> bool,
+) -> Result<Dump, PhantomError> {
+    let mut src = Source {
+        inner: BufReader::with_capacity(BUF_CAPACITY, reader),
+        pos: 0,
+        len: len_bytes,
+        records: 0,
+        last_offset: 0,
+        order: ByteOrder::Little,
+    };
+    let (layout, version) = read_magic(&mut src)?;
+    let (file_id, full) = read_file_id(&mut src)?;
+    let header = read_header(&mut src, layout)?;
+    let (mpi_blocks, blocks) = read_blocks(&mut src, layout, &header, select)?;
+    if src.pos != src.len {
+        return Err(PhantomError::TrailingData {
+            offset: src.pos,
+            extra: src.remaining(),
+        });
+    }
+    Ok(Dump {
+        byte_order: layout.order,
+        real_bytes: layout.real_bytes,
+        int_bytes: layout.int_bytes,
+        version,
+        file_id,
+        full,
+        mpi_blocks,
+        header,
+        blocks,
+    })
+}
+
+/// Byte order and widths of the default types of a file.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    order: ByteOrder,
+    real_bytes: u8,
+    int_bytes: u8,
+}
+
+/// Position of one record in the file.
+struct Record {
+    /// Record number, from 1.
+    number: u64,
+    /// Offset of the leading marker.
+    offset: u64,
+    /// Payload length (sum of the subrecords).
+    len: u64,
+    /// Lengths of the subrecords if gfortran split the record, else empty.
+    pieces: Vec<u64>,
+    /// Offset just past the record's last trailing marker.
+    end: u64,
+}
+
+/// The file being read, with its position and the number of records read.
+struct Source<R> {
+    inner: BufReader<R>,
+    pos: u64,
+    len: u64,
+    records: u64,
+    last_offset: u64,
+    order: ByteOrder,
+}
+
+/// Numeric types that arrays are read into: no padding and every bit pattern valid.
+trait Element: Copy + Default {
+    /// The value with its bytes reversed.
+    fn byte_swapped(self) -> Self;
+}
+
+macro_rules! int_element {
+    ($($t:ty),*) => {
+        $(impl Element for $t {
+            fn byte_swapped(self) -> Self {
+                self.swap_bytes()
+            }
+        })*
+    };
+}
+int_element!(i8, i16, i32, i64);
+
+impl Element for f32 {
+    fn byte_swapped(self) -> Self {
+        f32::from_bits(self.to_bits().swap_bytes())
+    }
+}
+
+impl Element for f64 {
+    fn byte_swapped(self) -> Self {
+        f64::from_bits(self.to_bits().swap_bytes())
+    }
+}
+
+/// The bytes of a slice of numbers, for reading into it.
+fn as_bytes_mut<T: Element>(values: &mut [T]) -> &mut [u8] {
+    // SAFETY: `Element` is private and implemented only for i8, i16, i32, i64, f32 and
+    // f64, which have no padding and for which every bit pattern is a valid value, so any
+    // bytes written through the view leave valid values. The view covers exactly the
+    // memory of `values` (size_of_val), u8 has alignment 1, and it borrows `values`
+    // mutably for its whole lifetime, so nothing else can access that memory meanwhile.
+    unsafe {
+        std::slice::from_raw_parts_mut(
+            values.as_mut_ptr().cast::<u8>(),
+            std::mem::size_of_val(values),
+        )
+    }
+}
+
+/// Decodes the signed integer of `width` (1, 2, 4 or 8) bytes at `offset` of `bytes`.
+fn int_at(bytes: &[u8], offset: usize, width: u8, order: ByteOrder) -> Option<i64> {
+    let b = bytes.get(offset..offset.checked_add(usize::from(width))?)?;
+    Some(match (width, order) {
+        (4, ByteOrder::Little) => i64::from(i32::from_le_bytes(b.try_into().ok()?)),
+        (4, ByteOrder::Big) => i64::from(i32::from_be_bytes(b.try_into().ok()?)),
+        (8, ByteOrder::Little) => i64::from_le_bytes(b.try_into().ok()?),
+        (8, ByteOrder::Big) => i64::from_be_bytes(b.try_into().ok()?),
+        _ => return None,
+    })
+}
+
+/// Decodes the real of `width` (4 or 8) bytes at `offset` of `bytes`.
+fn real_at(bytes: &[u8], offset: usize, width: u8, order: ByteOrder) -> Option<f64> {
+    let b = bytes.get(offset..offset.checked_add(usize::from(width))?)?;
+    Some(match (width, order) {
+        (4, ByteOrder::Little) => f64::from(f32::from_le_bytes(b.try_into().ok()?)),
+        (4, ByteOrder::Big) => f64::from(f32::from_be_bytes(b.try_into().ok()?)),
+        (8, ByteOrder::Little) => f64::from_le_bytes(b.try_into().ok()?),
+        (8, ByteOrder::Big) => f64::from_be_bytes(b.try_into().ok()?),
+        _ => return None,
+    })
+}
+
+/// A tag with trailing blanks (and NULs) removed.
+fn tag_string(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes)
+        .trim_end_matches([' ', '\0'])
+        .to_owned()
+}
+
+impl<R: Read + Seek> Source<R> {
+    /// Bytes left after the current position.
+    fn remaining(&self) -> u64 {
+        self.len.saturating_sub(self.pos)
+    }
+
+    /// An I/O error at the current position.
+    fn io_error(&self, source: io::Error) -> PhantomError {
+        PhantomError::Io {
+            offset: self.pos,
+            source,
+        }
+    }
+
+    /// An [`PhantomError::Invalid`] about `rec`.
+    fn invalid(rec: &Record, reason: String) -> PhantomError {
+        PhantomError::Invalid {
+            record: rec.number,
+            offset: rec.offset,
+            reason,
+        }
+    }
+
+    /// An [`PhantomError::Invalid`] about the last record read.
+    fn invalid_here(&self, reason: String) -> PhantomError {
+        PhantomError::Invalid {
+            record: self.records,
+            offset: self.last_offset,
+            reason,
+        }
+    }
+
+    /// Reads exactly `buf.len()` bytes (the caller has checked that they are there).
+    fn read_raw(&mut self, buf: &mut [u8]) -> Result<(), PhantomError> {
+        let result = self.inner.read_exact(buf);
+        result.map_err(|e| self.io_error(e))?;
+        self.pos = self.pos.saturating_add(buf.len() as u64);
+        Ok(())
+    }
+
+    /// Moves `delta` bytes forwards or backwards (the caller has checked the range).
+    fn seek_by(&mut self, delta: i64) -> Result<(), PhantomError> {
+        let result = self.inner.seek_relative(delta);
+        result.map_err(|e| self.io_error(e))?;
+        self.pos = self.pos.saturating_add_signed(delta);
+        Ok(())
+    }
+
+    /// Moves `n` bytes forwards (the caller has checked that they are there).
+    fn skip(&mut self, n: u64) -> Result<(), PhantomError> {
+        let delta = i64::try_from(n).map_err(|_| {
+            self.io_error(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                "seek distance too large",
+            ))
+        })?;
+        self.seek_by(delta)
+    }
+
+    /// Reads a record marker of record `record`.
+    fn marker(&mut self, record: u64) -> Result<i32, PhantomError> {
+        if self.remaining() < 4 {
+            return Err(PhantomError::TruncatedMarker {
+                record,
+                marker_offset: self.pos,
+                remaining: self.remaining(),
+            });
+        }
+        let mut b = [0u8; 4];
+        self.read_raw(&mut b)?;
+        Ok(match self.order {
+            ByteOrder::Little => i32::from_le_bytes(b),
+            ByteOrder::Big => i32::from_be_bytes(b),
+        })
+    }
+
+    /// Checks that `len` payload bytes and a trailing marker follow.
+    fn check_fits(&self, record: u64, offset: u64, len: u64) -> Result<(), PhantomError> {
+        let remaining = self.remaining();
+        if len.checked_add(4).is_none_or(|need| need > remaining) {
+            return Err(PhantomError::Truncated {
+                record,
+                offset,
+                claimed: len,
+                remaining,
+            });
+        }
+        Ok(())
+    }
+
+    /// Reads the leading marker of the next record.
+    fn begin(&mut self) -> Result<Record, PhantomError> {
+        let number = self.records.saturating_add(1);
+        let offset = self.pos;
+        self.records = number;
+        self.last_offset = offset;
+        let lead = self.marker(number)?;
+        self.begin_with(number, offset, lead)
+    }
+
+    /// Continues a record whose leading marker `lead` has been read. A negative marker
+    /// starts a chain of gfortran subrecords, which is checked to the end and then
+    /// rewound, so that the total length is known before the payload is read.
+    fn begin_with(&mut self, number: u64, offset: u64, lead: i32) -> Result<Record, PhantomError> {
+        let first = u64::from(lead.unsigned_abs());
+        if lead >= 0 {
+            self.check_fits(number, offset, first)?;
+            return Ok(Record {
+                number,
+                offset,
+                len: first,
+                pieces: Vec::new(),
+                end: self.pos.saturating_add(first).saturating_add(4),
+            });
+        }
+        let payload_start = self.pos;
+        let mut pieces = Vec::new();
+        let mut total: u64 = 0;
+        let (mut lead, mut len) = (lead, first);
+        loop {
+            self.check_fits(number, offset, len)?;
+            self.skip(len)?;
+            let trail = self.marker(number)?;
+            // A negative trailing marker means that a subrecord precedes this one.
+            if u64::from(trail.unsigned_abs()) != len || (trail < 0) != !pieces.is_empty() {
+                return Err(PhantomError::MarkerMismatch {
+                    record: number,
+                    offset,
+                    leading: i64::from(lead),
+                    trailing: i64::from(trail),
+                });
+            }
+            pieces.push(len);
+            total = total.saturating_add(len);
+            // A negative leading marker means that another subrecord follows.
+            if lead >= 0 {
+                break;
+            }
+            lead = self.marker(number)?;
+            len = u64::from(lead.unsigned_abs());
+        }
+        let end = self.pos;
+        let back = end.saturating_sub(payload_start);
+        let delta = i64::try_from(back).map_err(|_| {
+            self.io_error(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                "seek distance too large",
+            ))
+        })?;
+        self.seek_by(-delta)?;
+        Ok(Record {
+            number,
+            offset,
+            len: total,
+            pieces,
+            end,
+        })
+    }
+
+    /// Reads the whole payload of `rec` into `buf` (of exactly `rec.len` bytes), then
+    /// checks and passes its trailing marker.
+    fn read_payload(&mut self, rec: &Record, buf: &mut [u8]) -> Result<(), PhantomError> {
+        if buf.len() as u64 != rec.len {
+            return Err(Self::invalid(
+                rec,
+                format!("payload of {} bytes read into {} bytes", rec.len, buf.len()),
+            ));
+        }
+        if rec.pieces.is_empty() {
+            self.read_raw(buf)?;
+            return self.finish(rec);
+        }
+        let mut rest = buf;
+        for (i, &piece) in rec.pieces.iter().enumerate() {
+            if i > 0 {
+                // Trailing marker of the previous subrecord and leading one of this one.
+                self.skip(8)?;
+            }
+            let split = usize::try_from(piece)
+                .ok()
+                .and_then(|at| rest.split_at_mut_checked(at));
+            let Some((head, tail)) = split else {
+                return Err(Self::invalid(rec, "inconsistent subrecords".to_owned()));
+            };
+            self.read_raw(head)?;
+            rest = tail;
+        }
+        self.finish(rec)
+    }
+
+    /// Skips the payload of `rec` and checks and passes its trailing marker.
+    fn skip_payload(&mut self, rec: &Record) -> Result<(), PhantomError> {
+        if rec.pieces.is_empty() {
+            self.skip(rec.len)?;
+        } else {
+            self.skip(rec.end.saturating_sub(self.pos).saturating_sub(4))?;
+        }
+        self.finish(rec)
+    }
+
+    /// Checks and passes the trailing marker of `rec`, whose payload has been passed.
+    fn finish(&mut self, rec: &Record) -> Result<(), PhantomError> {
+        if !rec.pieces.is_empty() {
+            // The chain of markers was checked in `begin_with`.
+            return self.skip(4);
+        }
+        let trail = self.marker(rec.number)?;
+        if u64::from(trail.unsigned_abs()) != rec.len || trail < 0 {
+            return Err(PhantomError::MarkerMismatch {
+                record: rec.number,
+                offset: rec.offset,
+                leading: i64::try_from(rec.len).unwrap_or(i64::MAX),
+                trailing: i64::from(trail),
+            });
+        }
+        Ok(())
+    }
+
+    /// Reads the payload of `rec` as bytes (its length is bounded by the file size).
+    fn payload_bytes(&mut self, rec: &Record) -> Result<Vec<u8>, PhantomError> {
+        let n = usize::try_from(rec.len)
+            .map_err(|_| Self::invalid(rec, "record too large for this machine".to_owned()))?;
+        let mut buf = vec![0u8; n];
+        self.read_payload(rec, &mut buf)?;
+        Ok(buf)
+    }
+
+    /// Reads a record holding one default integer.
+    fn read_int(&mut self, layout: Layout, what: &str) -> Result<(Record, i64), PhantomError> {
+        let rec = self.begin()?;
+        expect_len(&rec, u64::from(layout.int_bytes), what)?;
+        let bytes = self.payload_bytes(&rec)?;
+        let value = int_at(&bytes, 0, layout.int_bytes, layout.order)
+            .ok_or_else(|| Self::invalid(&rec, format!("cannot decode {what}")))?;
+        Ok((rec, value))
+    }
+
+    /// Appends the `n` values of record `rec` to `data`, after checking the record length.
+    fn read_array(
+        &mut self,
+        rec: &Record,
+        data: &mut ArrayData,
+        n: usize,
+        what: &str,
+    ) -> Result<(), PhantomError> {
+        match data {
+            ArrayData::I1(v) => self.fill(rec, v, n, what),
+            ArrayData::I2(v) => self.fill(rec, v, n, what),
+            ArrayData::I4(v) => self.fill(rec, v, n, what),
+            ArrayData::I8(v) => self.fill(rec, v, n, what),
+            ArrayData::F4(v) => self.fill(rec, v, n, what),
+            ArrayData::F8(v) => self.fill(rec, v, n, what),
+        }
+    }
+
+    /// Appends the `n` values of record `rec` to `out`, reading them straight into its
+    /// memory and then swapping their bytes if the file is not in native order.
+    fn fill<T: Element>(
+        &mut self,
+        rec: &Record,
+        out: &mut Vec<T>,
+        n: usize,
+        what: &str,
+    ) -> Result<(), PhantomError> {
+        let expected = (n as u64).checked_mul(std::mem::size_of::<T>() as u64);
+        match expected {
+            Some(expected) => expect_len(rec, expected, what)?,
+            None => return Err(Self::invalid(rec, format!("{what}: count {n} too large"))),
+        }
+        // The record fits in the file (checked in `begin`), so `n` values do too.
+        let old = out.len();
+        if old == 0 {
+            // Zeroed allocation: fresh pages from the system, not written twice.
+            *out = vec![T::default(); n];
+        } else {
+            let new_len = old
+                .checked_add(n)
+                .ok_or_else(|| Self::invalid(rec, format!("{what}: count {n} too large")))?;
+            out.resize(new_len, T::default());
+        }
+        let Some(dest) = out.get_mut(old..) else {
+            return Err(Self::invalid(rec, format!("{what}: internal length error")));
+        };
+        self.read_payload(rec, as_bytes_mut(dest))?;
+        if !self.order.is_native() {
+            for x in dest.iter_mut() {
+                *x = x.byte_swapped();
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks that `rec` has exactly `expected` payload bytes.
+fn expect_len(rec: &Record, expected: u64, what: &str) -> Result<(), PhantomError> {
+    if rec.len != expected {
+        return Err(PhantomError::RecordLength {
+            record: rec.number,
+            offset: rec.offset,
+            what: what.to_owned(),
+            len: rec.len,
+            expected,
+        });
+    }
+    Ok(())
+}
+
+/// Reads record 1: byte order, widths of the default types and format version.
+fn read_magic<R: Read + Seek>(src: &mut Source<R>) -> Result<(Layout, u8), PhantomError> {
+    if src.len < 4 {
+        return Err(PhantomError::NotPhantom(format!(
+            "the file has only {} bytes",
+            src.len
+        )));
+    }
+    let mut b = [0u8; 4];
+    src.read_raw(&mut b)?;
+    let (le, be) = (i32::from_le_bytes(b), i32::from_be_bytes(b));
+    let (order, lead) = if matches!(le, 20 | 24 | 28) {
+        (ByteOrder::Little, le)
+    } else if matches!(be, 20 | 24 | 28) {
+        (ByteOrder::Big, be)
+    } else {
+        return Err(PhantomError::NotPhantom(format!(
+            "first record marker is {le} read as little endian and {be} as big endian, \
+             expected 20, 24 or 28"
+        )));
+    };
+    src.order = order;
+    src.records = 1;
+    let rec = src.begin_with(1, 0, lead)?;
+    let bytes = src.payload_bytes(&rec)?;
+    // Try each layout (default real width R, default int width I) with 12 + R + I bytes.
+    let layout = [(8u8, 4u8), (4, 4), (4, 8), (8, 8)]
+        .into_iter()
+        .filter(|&(r, i)| u64::from(12 + r + i) == rec.len)
+        .find_map(|(r, i)| {
+            let r8 = usize::from(r);
+            let i1 = int_at(&bytes, 0, 4, order)?;
+            let r1 = real_at(&bytes, 4, r, order)?;
+            let i2 = int_at(&bytes, 4 + r8, 4, order)?;
+            let version = int_at(&bytes, 8 + r8, i, order)?;
+            let i3 = int_at(&bytes, 8 + r8 + usize::from(i), 4, order)?;
+            let magic_ok = (i1 == INT1 || i1 == INT1_OLD)
+                && (i2 == INT2 || i2 == INT2_OLD)
+                && (r1 == INT2 as f64 || r1 == INT2_OLD as f64)
+                && i3 == INT1_OLD;
+            magic_ok.then_some((r, i, version))
+        });
+    let Some((real_bytes, int_bytes, version)) = layout else {
+        return Err(PhantomError::NotPhantom(format!(
+            "the magic numbers of the first record ({} bytes) match no known layout",
+            rec.len
+        )));
+    };
+    let version = match version {
+        INT1_OLD | 0 => 0,
+        1 => 1,
+        v => {
+            return Err(PhantomError::Unsupported(format!(
+                "format version {v} (this reader knows versions 0 and 1)"
+            )));
+        }
+    };
+    let layout = Layout {
+        order,
+        real_bytes,
+        int_bytes,
+    };
+    Ok((layout, version))
+}
+
+/// Reads record 2, the file identifier: returns it and whether the dump is full.
+fn read_file_id<R: Read + Seek>(src: &mut Source<R>) -> Result<(String, bool), PhantomError> {
+    let rec = src.begin()?;
+    if !(2..=MAX_FILE_ID).contains(&rec.len) {
+        return Err(PhantomError::RecordLength {
+            record: rec.number,
+            offset: rec.offset,
+            what: "file identifier".to_owned(),
+            len: rec.len,
+            expected: 100,
+        });
+    }
+    let bytes = src.payload_bytes(&rec)?;
+    let id = tag_string(&bytes);
+    if !matches!(bytes.get(1), Some(b'T' | b't')) {
+        return Err(PhantomError::Unsupported(format!(
+            "untagged dump (file identifier '{id}')"
+        )));
+    }
+    let full = !matches!(bytes.first(), Some(b'S' | b's'));
+    Ok((id, full))
+}
+
+/// Reads the global header: for each type, a count and, if it is not 0, tags and values.
+fn read_header<R: Read + Seek>(src: &mut Source<R>, layout: Layout) -> Result<Header, PhantomError> {
+    let mut header = Header::default();
+    for data_type in DataType::ALL {
+        let name = data_type.name();
+        let (rec, count) = src.read_int(layout, &format!("{name} header count"))?;
+        if count == 0 {
+            continue;
+        }
+        let n = usize::try_from(count)
+            .ok()
+            .filter(|&n| n.checked_mul(TAG_LEN).is_some());
+        let Some(n) = n else {
+            return Err(Source::<R>::invalid(
+                &rec,
+                format!("{name} header count is {count}"),
+            ));
+        };
+        let tags_rec = src.begin()?;
+        expect_len(
+            &tags_rec,
+            (n as u64).saturating_mul(TAG_LEN as u64),
+            &format!("tags of the {n} {name} header values"),
+        )?;
+        let tag_bytes = src.payload_bytes(&tags_rec)?;
+        let tags = tag_bytes.chunks_exact(TAG_LEN).map(tag_string).collect();
+        let values_rec = src.begin()?;
+        let mut data = ArrayData::empty(data_type, layout);
+        src.read_array(
+            &values_rec,
+            &mut data,
+            n,
+            &format!("the {n} {name} header values"),
+        )?;
+        let values = header_values(data);
+        header.add_section(data_type, tags, &values);
+    }
+    Ok(header)
+}
+
+/// Header values from the array read from a values record.
+fn header_values(data: ArrayData) -> HeaderValues {
+    match data {
+        ArrayData::F4(v) => HeaderValues::Real(v.into_iter().map(f64::from).collect()),
+        ArrayData::F8(v) => HeaderValues::Real(v),
+        ints => HeaderValues::Int(ints.into_i64().unwrap_or_default()),
+    }
+}
+
+/// State of one array tag of a block while the MPI domains are read.
+struct Slot {
+    data_type: DataType,
+    /// Index in the block's loaded arrays, if selected.
+    array: Option<usize>,
+    /// Last MPI domain in which the tag appeared.
+    last_domain: u64,
+    /// Values seen so far, over all domains.
+    values: usize,
+}
+
+/// A block while the MPI domains are read.
+#[derive(Default)]
+struct BlockBuilder {
+    block: Block,
+    slots: HashMap<String, Slot>,
+}
+
+/// Reads the array blocks of all MPI domains. Returns the number of domains and the
+/// blocks concatenated over them.
+fn read_blocks<R: Read + Seek>(
+    src: &mut Source<R>,
+    layout: Layout,
+    header: &Header,
+    select: &dyn Fn(usize, &str) -> bool,
+) -> Result<(u64, Vec<Block>), PhantomError> {
+    let (rec, nblockarrays) = src.read_int(layout, "number of array blocks")?;
+    let nblocks = header.int("nblocks").unwrap_or(1);
+    let narraylengths = if nblocks >= 1 && nblockarrays % nblocks == 0 {
+        nblockarrays / nblocks
+    } else {
+        0
+    };
+    let (Ok(domains), Ok(narraylengths @ 1..=4)) =
+        (u64::try_from(nblocks), usize::try_from(narraylengths))
+    else {
+        return Err(Source::<R>::invalid(
+            &rec,
+            format!(
+                "{nblockarrays} array blocks is not 1 to 4 array blocks for each of the \
+                 {nblocks} MPI blocks (header nblocks)"
+            ),
+        ));
+    };
+    let mut builders: Vec<BlockBuilder> = (0..narraylengths).map(|_| BlockBuilder::default()).collect();
+    let head_len = 8 + 8 * u64::from(layout.int_bytes);
+    for domain in 0..domains {
+        let mut heads = Vec::with_capacity(narraylengths);
+        for b in 0..narraylengths {
+            let rec = src.begin()?;
+            let what = format!(
+                "header of array block {} in MPI block {}",
+                b + 1,
+                domain + 1
+            );
+            expect_len(&rec, head_len, &what)?;
+            let bytes = src.payload_bytes(&rec)?;
+            let n = int_at(&bytes, 0, 8, layout.order).and_then(|n| usize::try_from(n).ok());
+            let Some(n) = n else {
+                return Err(Source::<R>::invalid(&rec, format!("{what}: invalid length")));
+            };
+            let mut nums = [0u64; 8];
+            for (k, (num, data_type)) in nums.iter_mut().zip(DataType::ALL).enumerate() {
+                let offset = 8 + k * usize::from(layout.int_bytes);
+                let value = int_at(&bytes, offset, layout.int_bytes, layout.order)
+                    .and_then(|v| u64::try_from(v).ok());
+                let Some(value) = value else {
+                    return Err(Source::<R>::invalid(
+                        &rec,
+                        format!("{what}: invalid number of {} arrays", data_type.name()),
+                    ));
+                };
+                *num = value;
+            }
+            heads.push(BlockPos {
+                domain,
+                block: b,
+                n,
+                nums,
+            });
+        }
+        for (pos, builder) in heads.iter().zip(builders.iter_mut()) {
+            read_block(src, layout, select, pos, builder)?;
+        }
+    }
+    let mut blocks = Vec::with_capacity(narraylengths);
+    for (b, builder) in builders.into_iter().enumerate() {
+        for (tag, _) in &builder.block.available {
+            let values = builder.slots.get(tag).map_or(0, |s| s.values);
+            if values != builder.block.n {
+                return Err(src.invalid_here(format!(
+                    "array '{tag}' of array block {} has {values} values in all but the \
+                     block has {} elements (it is missing from some MPI block)",
+                    b + 1,
+                    builder.block.n
+                )));
+            }
+        }
+        blocks.push(builder.block);
+    }
+    Ok((domains, blocks))
+}
+
+/// Which block of which MPI domain is being read, and its header.
+struct BlockPos {
+    /// MPI domain, from 0.
+    domain: u64,
+    /// Array block index, from 0.
+    block: usize,
+    /// Number of elements in this domain.
+    n: usize,
+    /// Number of arrays of each type.
+    nums: [u64; 8],
+}
+
+/// Reads the arrays of one block of one MPI domain into `builder`.
+fn read_block<R: Read + Seek>(
+    src: &mut Source<R>,
+    layout: Layout,
+    select: &dyn Fn(usize, &str) -> bool,
+    pos: &BlockPos,
+    builder: &mut BlockBuilder,
+) -> Result<(), PhantomError> {
+    let before = builder.block.n;
+    let place = format!("array block {} in MPI block {}", pos.block + 1, pos.domain + 1);
+    builder.block.n = before.checked_add(pos.n).ok_or_else(|| {
+        src.invalid_here(format!("{place}: too many elements over all MPI blocks"))
+    })?;
+    for (data_type, &count) in DataType::ALL.into_iter().zip(pos.nums.iter()) {
+        for _ in 0..count {
+            let tag_rec = src.begin()?;
+            let what = format!("tag of a {} array of {place}", data_type.name());
+            expect_len(&tag_rec, TAG_LEN as u64, &what)?;
+            let tag = tag_string(&src.payload_bytes(&tag_rec)?);
+            let rec = src.begin()?;
+            let what = format!(
+                "array '{tag}' ({}) of {place}, {} elements",
+                data_type.name(),
+                pos.n
+            );
+            let array = match builder.slots.get_mut(&tag) {
+                Some(slot) => {
+                    if slot.last_domain == pos.domain {
+                        let reason = format!("{what}: the tag appears twice in the block");
+                        return Err(Source::<R>::invalid(&rec, reason));
+                    }
+                    if slot.data_type != data_type {
+                        let reason = format!(
+                            "{what}: type differs from earlier MPI blocks ({})",
+                            slot.data_type.name()
+                        );
+                        return Err(Source::<R>::invalid(&rec, reason));
+                    }
+                    slot.last_domain = pos.domain;
+                    slot.values = slot.values.saturating_add(pos.n);
+                    slot.array
+                }
+                None => {
+                    if before != 0 {
+                        let reason = format!("{what}: missing from earlier MPI blocks");
+                        return Err(Source::<R>::invalid(&rec, reason));
+                    }
+                    let array = select(pos.block, &tag).then(|| {
+                        let empty = ArrayData::empty(data_type, layout);
+                        builder.block.arrays.push((tag.clone(), empty));
+                        builder.block.arrays.len() - 1
+                    });
+                    builder.block.available.push((tag.clone(), data_type));
+                    let slot = Slot {
+                        data_type,
+                        array,
+                        last_domain: pos.domain,
+                        values: pos.n,
+                    };
+                    builder.slots.insert(tag, slot);
+                    array
+                }
+            };
+            match array.and_then(|i| builder.block.arrays.get_mut(i)) {
+                Some((_, data)) => src.read_array(&rec, data, pos.n, &what)?,
+                None => {
+                    let expected = (pos.n as u64).checked_mul(data_type.bytes(layout));
+                    let Some(expected) = expected else {
+                        let reason = format!("{what}: too many elements");
+                        return Err(Source::<R>::invalid(&rec, reason));
+                    };
+                    expect_len(&rec, expected, &what)?;
+                    src.skip_payload(&rec)?;
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,121 @@
+//! Phantom dumps converted to HDF5 by `phantom2hdf5`.
+//!
+//! Layout: group `header` with one dataset per header tag (scalars, arrays of
+//! 8 for `massoftype` and `npartoftype`), group `particles` with `xyz` and
+//! `vxyz` (N x 3), `h` (float32, negative for accreted particles), `iorig`,
+//! optional `itype`, and group `sinks`. The values are those of the native
+//! dump, so the same conventions apply ([`super::phantom::assemble`]).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use super::ReadOptions;
+use super::h5::H5;
+use super::phantom::{self, HeaderLookup, RawParticles};
+use crate::error::Result;
+use crate::meta::{Sink, SourceFormat};
+use crate::snapshot::Snapshot;
+
+/// The `header` group, every dataset read as numbers.
+struct Header(HashMap<String, Vec<f64>>);
+
+impl HeaderLookup for Header {
+    fn value(&self, tag: &str) -> Option<f64> {
+        self.0.get(tag).and_then(|v| v.first().copied())
+    }
+
+    fn values(&self, tag: &str) -> Option<Vec<f64>> {
+        self.0.get(tag).cloned()
+    }
+}
+
+fn read_header(f: &H5) -> Result<Header> {
+    let g = f.group("header")?;
+    let mut map = HashMap::new();
+    for name in g.member_names().map_err(|e| f.err("/header", e))? {
+        // Non-numeric entries (strings) are not header values we use.
+        if let Ok(v) = g.dataset(&name).and_then(|d| d.read_raw::<f64>()) {
+            map.insert(name, v);
+        }
+    }
+    Ok(Header(map))
+}
+
+/// Reads a `phantom2hdf5` file.
+pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
+    let f = H5::open(path)?;
+    let header = read_header(&f)?;
+    let p = f.group("particles")?;
+    let h_ds = f.dataset(&p, "h")?;
+    let n = h_ds.size();
+    if n == 0 {
+        return Err(f.invalid("`/particles/h` is empty: the file holds no particles"));
+    }
+    let h = f.read_1d::<f64>(&h_ds, n)?;
+    let xyz = f.read_nx3(&f.dataset(&p, "xyz")?, n)?;
+    let v = match p.dataset("vxyz") {
+        Ok(ds) if opts.wants("vx") => Some(f.read_nx3(&ds, n)?),
+        _ => None,
+    };
+    let id = match p.dataset("iorig") {
+        Ok(ds) if opts.wants("id") => Some(
+            f.read_1d::<i64>(&ds, n)?
+                .into_iter()
+                .map(|i| i as u64)
+                .collect(),
+        ),
+        _ => None,
+    };
+    let itype = match p.dataset("itype") {
+        Ok(ds) => Some(f.read_1d::<i8>(&ds, n)?),
+        Err(_) => None,
+    };
+    let sinks = read_sinks(&f)?;
+    let provenance = format!("phantom2hdf5 conversion of a Phantom dump ({})", path.display());
+    phantom::assemble(
+        &header,
+        RawParticles {
+            id,
+            xyz,
+            v,
+            h,
+            itype,
+            rho: None,
+        },
+        sinks,
+        SourceFormat::PhantomHdf5,
+        provenance,
+        opts,
+    )
+}
+
+fn read_sinks(f: &H5) -> Result<Vec<Sink>> {
+    let Ok(g) = f.file.group("sinks") else {
+        return Ok(Vec::new());
+    };
+    let Ok(xyz_ds) = g.dataset("xyz") else {
+        return Ok(Vec::new());
+    };
+    let n = xyz_ds.shape().first().copied().unwrap_or(0);
+    let xyz = f.read_nx3(&xyz_ds, n)?;
+    let vel = match g.dataset("vxyz") {
+        Ok(ds) => f.read_nx3(&ds, n)?,
+        Err(_) => [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+    };
+    let col = |name: &str| -> Result<Vec<f64>> {
+        match g.dataset(name) {
+            Ok(ds) => f.read_1d::<f64>(&ds, n),
+            Err(_) => Ok(vec![0.0; n]),
+        }
+    };
+    let (m, hacc, hsoft) = (col("m")?, col("h")?, col("hsoft")?);
+    Ok((0..n)
+        .map(|i| Sink {
+            pos: [xyz[0][i], xyz[1][i], xyz[2][i]],
+            vel: [vel[0][i], vel[1][i], vel[2][i]],
+            m: m[i],
+            h_acc: hacc[i],
+            h_soft: hsoft[i],
+        })
+        .collect())
+}

@@ -1,0 +1,381 @@
+//! The particle table: an Arrow record batch in the canonical schema.
+//!
+//! Canonical columns (Arrow names and types): `id` (u64), `x y z` (f64),
+//! `vx vy vz` (f64), `m` (f64), `h` (f64, the cubic-spline smoothing length
+//! with support 2h), and where the file holds them `rho`, `ax ay az` (f64) and
+//! `itype` (i8, Phantom's particle type). `x y z m h` are always present;
+//! the other columns only when the source holds them: readers never invent a
+//! column.
+
+use std::sync::Arc;
+
+use arrow_array::{
+    Array, ArrayRef, Float64Array, Int8Array, RecordBatch, RecordBatchOptions, UInt64Array,
+};
+use arrow_schema::{DataType, Field, Schema};
+
+use crate::error::{Error, Result};
+use crate::meta::Meta;
+
+/// Canonical column names, in table order.
+pub const CANONICAL: [&str; 14] = [
+    "id", "x", "y", "z", "vx", "vy", "vz", "m", "h", "rho", "ax", "ay", "az", "itype",
+];
+
+/// Columns every snapshot holds.
+pub const REQUIRED: [&str; 5] = ["x", "y", "z", "m", "h"];
+
+/// Arrow type of a canonical column, `None` for a name outside the schema.
+pub fn canonical_type(name: &str) -> Option<DataType> {
+    match name {
+        "id" => Some(DataType::UInt64),
+        "itype" => Some(DataType::Int8),
+        n if CANONICAL.contains(&n) => Some(DataType::Float64),
+        _ => None,
+    }
+}
+
+/// Particle columns as plain vectors, the form readers and the simulator
+/// produce; [`Snapshot::from_columns`] turns them into a record batch without
+/// copying.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Columns {
+    /// Permanent particle identifiers.
+    pub id: Option<Vec<u64>>,
+    /// Positions.
+    pub x: Vec<f64>,
+    /// Positions.
+    pub y: Vec<f64>,
+    /// Positions.
+    pub z: Vec<f64>,
+    /// Velocities, as a triple, when the file holds them.
+    pub v: Option<[Vec<f64>; 3]>,
+    /// Masses.
+    pub m: Vec<f64>,
+    /// Cubic-spline smoothing lengths (kernel support 2h).
+    pub h: Vec<f64>,
+    /// Densities.
+    pub rho: Option<Vec<f64>>,
+    /// Accelerations, as a triple.
+    pub a: Option<[Vec<f64>; 3]>,
+    /// Particle types (Phantom's `itype`).
+    pub itype: Option<Vec<i8>>,
+}
+
+impl Columns {
+    /// Keeps only the particles whose `keep` flag is set, compacting every
+    /// column in place (no second copy of the table).
+    pub fn retain(&mut self, keep: &[bool]) {
+        fn compact<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut w = 0;
+            for r in 0..v.len() {
+                if keep[r] {
+                    v[w] = v[r];
+                    w += 1;
+                }
+            }
+            v.truncate(w);
+        }
+        if let Some(id) = &mut self.id {
+            compact(id, keep);
+        }
+        for c in [&mut self.x, &mut self.y, &mut self.z, &mut self.m, &mut self.h] {
+            compact(c, keep);
+        }
+        for triple in [&mut self.v, &mut self.a].into_iter().flatten() {
+            for c in triple.iter_mut() {
+                compact(c, keep);
+            }
+        }
+        if let Some(rho) = &mut self.rho {
+            compact(rho, keep);
+        }
+        if let Some(t) = &mut self.itype {
+            compact(t, keep);
+        }
+    }
+}
+
+/// A snapshot: particles (an Arrow record batch in the canonical schema) and
+/// their [`Meta`].
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    batch: RecordBatch,
+    /// Time, units, EOS, viscosity, accreted totals, sinks, provenance.
+    pub meta: Meta,
+}
+
+fn f64_array(v: Vec<f64>) -> ArrayRef {
+    Arc::new(Float64Array::from(v))
+}
+
+impl Snapshot {
+    /// Builds a snapshot from column vectors (moved, not copied) and validates
+    /// it as [`Snapshot::new`] does.
+    pub fn from_columns(c: Columns, meta: Meta) -> Result<Self> {
+        let mut cols: Vec<(&str, ArrayRef)> = Vec::with_capacity(CANONICAL.len());
+        if let Some(id) = c.id {
+            cols.push(("id", Arc::new(UInt64Array::from(id))));
+        }
+        cols.push(("x", f64_array(c.x)));
+        cols.push(("y", f64_array(c.y)));
+        cols.push(("z", f64_array(c.z)));
+        if let Some([vx, vy, vz]) = c.v {
+            cols.push(("vx", f64_array(vx)));
+            cols.push(("vy", f64_array(vy)));
+            cols.push(("vz", f64_array(vz)));
+        }
+        cols.push(("m", f64_array(c.m)));
+        cols.push(("h", f64_array(c.h)));
+        if let Some(rho) = c.rho {
+            cols.push(("rho", f64_array(rho)));
+        }
+        if let Some([ax, ay, az]) = c.a {
+            cols.push(("ax", f64_array(ax)));
+            cols.push(("ay", f64_array(ay)));
+            cols.push(("az", f64_array(az)));
+        }
+        if let Some(t) = c.itype {
+            cols.push(("itype", Arc::new(Int8Array::from(t))));
+        }
+        Self::from_arrays(cols, meta)
+    }
+
+    /// Builds a snapshot from named Arrow arrays in any order; they are put in
+    /// canonical order and validated.
+    pub fn from_arrays(mut cols: Vec<(&str, ArrayRef)>, meta: Meta) -> Result<Self> {
+        cols.sort_by_key(|(n, _)| CANONICAL.iter().position(|c| c == n));
+        let n = cols.first().map_or(0, |(_, a)| a.len());
+        let fields: Vec<Field> = cols
+            .iter()
+            .map(|(name, a)| Field::new(*name, a.data_type().clone(), false))
+            .collect();
+        for (name, a) in &cols {
+            if a.len() != n {
+                return Err(Error::Invalid(format!(
+                    "column `{name}` has {} values, expected {n}",
+                    a.len()
+                )));
+            }
+        }
+        let schema = Arc::new(Schema::new(fields));
+        let arrays = cols.into_iter().map(|(_, a)| a).collect();
+        let batch = RecordBatch::try_new_with_options(
+            schema,
+            arrays,
+            &RecordBatchOptions::new().with_row_count(Some(n)),
+        )
+        .map_err(|e| Error::Invalid(e.to_string()))?;
+        Self::new(batch, meta)
+    }
+
+    /// Wraps a record batch, checking that it follows the canonical schema:
+    /// the required columns are there, every column has its canonical type,
+    /// no column has nulls, every float is finite and every `h` is positive.
+    pub fn new(batch: RecordBatch, meta: Meta) -> Result<Self> {
+        let schema = batch.schema();
+        for req in REQUIRED {
+            if schema.column_with_name(req).is_none() {
+                return Err(Error::MissingColumn(req.to_string()));
+            }
+        }
+        for (field, col) in schema.fields().iter().zip(batch.columns()) {
+            let name = field.name();
+            let want = canonical_type(name)
+                .ok_or_else(|| Error::Invalid(format!("column `{name}` is not in the schema")))?;
+            if field.data_type() != &want {
+                return Err(Error::Invalid(format!(
+                    "column `{name}` has type {}, expected {want}",
+                    field.data_type()
+                )));
+            }
+            if col.null_count() > 0 {
+                return Err(Error::Invalid(format!("column `{name}` has null values")));
+            }
+            if let Some(f) = col.as_any().downcast_ref::<Float64Array>() {
+                if let Some(i) = f.values().iter().position(|v| !v.is_finite()) {
+                    return Err(Error::Invalid(format!(
+                        "column `{name}`: particle {i} has the non-finite value {}",
+                        f.value(i)
+                    )));
+                }
+                if name == "h" {
+                    if let Some(i) = f.values().iter().position(|&v| v <= 0.0) {
+                        return Err(Error::Invalid(format!(
+                            "column `h`: particle {i} has the non-positive smoothing length {}",
+                            f.value(i)
+                        )));
+                    }
+                }
+            }
+        }
+        Ok(Snapshot { batch, meta })
+    }
+
+    /// The particle table.
+    pub fn batch(&self) -> &RecordBatch {
+        &self.batch
+    }
+
+    /// Number of (gas) particles.
+    pub fn len(&self) -> usize {
+        self.batch.num_rows()
+    }
+
+    /// Whether the snapshot holds no particles.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Names of the columns present, in table order.
+    pub fn column_names(&self) -> Vec<String> {
+        self.batch
+            .schema()
+            .fields()
+            .iter()
+            .map(|f| f.name().clone())
+            .collect()
+    }
+
+    /// Whether the column `name` is present.
+    pub fn has(&self, name: &str) -> bool {
+        self.batch.schema().column_with_name(name).is_some()
+    }
+
+    /// The values of a float column, or [`Error::MissingColumn`].
+    pub fn f64s(&self, name: &str) -> Result<&[f64]> {
+        self.batch
+            .column_by_name(name)
+            .and_then(|c| c.as_any().downcast_ref::<Float64Array>())
+            .map(|a| a.values().as_ref())
+            .ok_or_else(|| Error::MissingColumn(name.to_string()))
+    }
+
+    /// The particle ids, or [`Error::MissingColumn`].
+    pub fn ids(&self) -> Result<&[u64]> {
+        self.batch
+            .column_by_name("id")
+            .and_then(|c| c.as_any().downcast_ref::<UInt64Array>())
+            .map(|a| a.values().as_ref())
+            .ok_or_else(|| Error::MissingColumn("id".to_string()))
+    }
+
+    /// The particle types, when present.
+    pub fn itypes(&self) -> Option<&[i8]> {
+        self.batch
+            .column_by_name("itype")
+            .and_then(|c| c.as_any().downcast_ref::<Int8Array>())
+            .map(|a| a.values().as_ref())
+    }
+
+    /// A snapshot with only the named columns (the required ones are always
+    /// kept); asking for a column that is not present is an error.
+    pub fn project(&self, names: &[&str]) -> Result<Snapshot> {
+        let schema = self.batch.schema();
+        let mut idx = Vec::new();
+        for (i, f) in schema.fields().iter().enumerate() {
+            if REQUIRED.contains(&f.name().as_str()) || names.contains(&f.name().as_str()) {
+                idx.push(i);
+            }
+        }
+        if let Some(missing) = names.iter().find(|n| schema.column_with_name(n).is_none()) {
+            return Err(Error::MissingColumn(missing.to_string()));
+        }
+        let batch = self
+            .batch
+            .project(&idx)
+            .map_err(|e| Error::Invalid(e.to_string()))?;
+        Ok(Snapshot {
+            batch,
+            meta: self.meta.clone(),
+        })
+    }
+
+    /// Particle mass if all particles share one, else `None`.
+    pub fn common_mass(&self) -> Option<f64> {
+        let m = self.f64s("m").ok()?;
+        let first = *m.first()?;
+        m.iter().all(|&v| v == first).then_some(first)
+    }
+
+    /// Smallest and largest smoothing length, `None` when empty.
+    pub fn h_range(&self) -> Option<(f64, f64)> {
+        let h = self.f64s("h").ok()?;
+        h.iter().fold(None, |acc, &v| match acc {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        })
+    }
+
+    /// Size in bytes of the particle columns.
+    pub fn column_bytes(&self) -> usize {
+        self.batch
+            .columns()
+            .iter()
+            .map(|c| c.get_buffer_memory_size())
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cols(n: usize) -> Columns {
+        let f = |k: f64| (0..n).map(|i| k + i as f64).collect::<Vec<_>>();
+        Columns {
+            id: Some((1..=n as u64).collect()),
+            x: f(0.0),
+            y: f(1.0),
+            z: f(2.0),
+            v: None,
+            m: vec![1e-3; n],
+            h: f(0.5),
+            ..Columns::default()
+        }
+    }
+
+    #[test]
+    fn columns_are_moved_not_copied() {
+        let c = cols(10);
+        let ptr = c.x.as_ptr();
+        let s = Snapshot::from_columns(c, Meta::default()).unwrap();
+        assert_eq!(s.f64s("x").unwrap().as_ptr(), ptr);
+        assert_eq!(s.column_names(), ["id", "x", "y", "z", "m", "h"]);
+    }
+
+    #[test]
+    fn non_finite_and_non_positive_h_are_rejected() {
+        let mut c = cols(4);
+        c.y[2] = f64::NAN;
+        let e = Snapshot::from_columns(c, Meta::default()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "column `y`: particle 2 has the non-finite value NaN"
+        );
+        let mut c = cols(4);
+        c.h[3] = 0.0;
+        let e = Snapshot::from_columns(c, Meta::default()).unwrap_err();
+        assert!(e.to_string().contains("particle 3"), "{e}");
+    }
+
+    #[test]
+    fn retain_compacts_every_column() {
+        let mut c = cols(5);
+        c.retain(&[true, false, true, false, true]);
+        assert_eq!(c.id.as_deref(), Some(&[1, 3, 5][..]));
+        assert_eq!(c.x, [0.0, 2.0, 4.0]);
+        assert_eq!(c.h, [0.5, 2.5, 4.5]);
+    }
+
+    #[test]
+    fn projection_keeps_required_and_names_missing() {
+        let s = Snapshot::from_columns(cols(3), Meta::default()).unwrap();
+        let p = s.project(&[]).unwrap();
+        assert_eq!(p.column_names(), ["x", "y", "z", "m", "h"]);
+        assert_eq!(
+            s.project(&["vx"]).unwrap_err().to_string(),
+            "the snapshot has no column `vx`"
+        );
+    }
+}

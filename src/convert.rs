@@ -1,0 +1,42 @@
+//! `discdiag convert`: rewrite a snapshot in another format.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, anyhow};
+use discdiag_analysis::io::{self, WriteOptions};
+
+use crate::input::InputArgs;
+
+/// Arguments of `discdiag convert`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Input snapshot.
+    input_file: PathBuf,
+    /// Output file; the extension picks the format (.h5, .parquet, .arrow).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Keep only these columns (x, y, z, m, h are always kept).
+    #[arg(long, value_delimiter = ',')]
+    columns: Option<Vec<String>>,
+    /// Deflate level 1-9 for HDF5 output (default: uncompressed).
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=9))]
+    compress: Option<u8>,
+    #[command(flatten)]
+    input: InputArgs,
+}
+
+/// Runs `discdiag convert`.
+pub fn run(a: Args) -> Result<()> {
+    let snap = a.input.read(&a.input_file, a.columns.clone())?;
+    let opts = WriteOptions {
+        compression: a.compress,
+    };
+    io::write(&a.output, &snap, &opts).map_err(|e| anyhow!(e))?;
+    eprintln!(
+        "wrote {} particles ({}) to {}",
+        snap.len(),
+        snap.column_names().join(" "),
+        a.output.display()
+    );
+    Ok(())
+}
