@@ -168,12 +168,9 @@ impl Node {
     /// Squared distance from `p` to the node's bounding box (0 inside).
     #[inline]
     fn distance2(&self, p: [f64; 3]) -> f64 {
-        let mut d2 = 0.0;
-        for a in 0..3 {
-            let d = (self.lo[a] - p[a]).max(p[a] - self.hi[a]).max(0.0);
-            d2 += d * d;
-        }
-        d2
+        let d = |a: usize| (self.lo[a] - p[a]).max(p[a] - self.hi[a]).max(0.0);
+        let (dx, dy, dz) = (d(0), d(1), d(2));
+        dx * dx + dy * dy + dz * dz
     }
 }
 

@@ -1,0 +1,363 @@
+//! The momentum equation (Eq. 1): pressure and artificial-viscosity pair
+//! forces in the symmetric grad-h form, plus the softened point-mass star.
+//!
+//! For particle `i` and each neighbour `j` with `r_ij < 2 max(h_i, h_j)`:
+//!
+//! ```text
+//! dv_i/dt = - sum_j m_j [ P_i/(Omega_i rho_i^2) grad_i W(r_ij, h_i)
+//!                       + P_j/(Omega_j rho_j^2) grad_i W(r_ij, h_j)
+//!                       + Pi_ij (grad_i W(r_ij, h_i) + grad_i W(r_ij, h_j)) / 2 ]
+//! ```
+//!
+//! This is Eq. 1 written for a variable `h` (Springel & Hernquist 2002; Price
+//! 2012: the `Omega` terms come from the density iteration, Eq. 3), with the
+//! viscous term `Pi_ij` (Eq. 4-6) multiplied by the mean of the two kernel
+//! gradients. Every pair term is antisymmetric in `i <-> j` and directed
+//! along `r_ij`, so the hydrodynamic forces conserve linear and angular
+//! momentum to round-off.
+
+use rayon::prelude::*;
+use thiserror::Error;
+
+use crate::kernel::{self, CubicSpline};
+use crate::neighbours::KdTree;
+use crate::viscosity::{ArtificialViscosity, mu_ij};
+
+/// Errors building a star.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum StarError {
+    /// A parameter out of range.
+    #[error("star: {name} = {value} must be finite and positive")]
+    Invalid {
+        /// Parameter name.
+        name: &'static str,
+        /// Value given.
+        value: f64,
+    },
+}
+
+/// The central star: a point mass at the origin with a Plummer-softened
+/// potential.
+///
+/// The paper's Eq. 1 writes the star term as `-G M r_a / (r_a + eps h)^(3/2)`,
+/// whose typesetting is ambiguous; this code uses the Plummer form with a
+/// fixed softening length `eps` (0.1 in code units by default):
+///
+/// ```text
+/// a = -G M r / (|r|^2 + eps^2)^(3/2),    Phi = -G M / sqrt(|r|^2 + eps^2)
+/// ```
+///
+/// with `G = 1`. The star is fixed at the origin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Star {
+    mass: f64,
+    softening: f64,
+}
+
+impl Star {
+    /// A star of mass `mass` with Plummer softening length `softening`.
+    pub fn new(mass: f64, softening: f64) -> Result<Self, StarError> {
+        for (name, value) in [("mass", mass), ("softening", softening)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(StarError::Invalid { name, value });
+            }
+        }
+        Ok(Star { mass, softening })
+    }
+
+    /// Mass `M_*` (`G M_*` in code units).
+    pub fn mass(&self) -> f64 {
+        self.mass
+    }
+
+    /// Plummer softening length `eps`.
+    pub fn softening(&self) -> f64 {
+        self.softening
+    }
+
+    /// `a = -G M r / (r^2 + eps^2)^(3/2)` (softened star term of Eq. 1).
+    #[inline]
+    pub fn acceleration(&self, x: [f64; 3]) -> [f64; 3] {
+        let s2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + self.softening * self.softening;
+        let f = -self.mass / (s2 * s2.sqrt());
+        [f * x[0], f * x[1], f * x[2]]
+    }
+
+    /// Potential per unit mass, `Phi = -G M / sqrt(r^2 + eps^2)`.
+    #[inline]
+    pub fn potential(&self, x: [f64; 3]) -> f64 {
+        let s2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + self.softening * self.softening;
+        -self.mass / s2.sqrt()
+    }
+
+    /// Circular speed squared in the mid-plane, `v_K^2 = G M R^2 / (R^2 + eps^2)^(3/2)`.
+    pub fn circular_speed2(&self, r: f64) -> f64 {
+        let s2 = r * r + self.softening * self.softening;
+        self.mass * r * r / (s2 * s2.sqrt())
+    }
+}
+
+/// What the force loop needs of one particle (of any particle: targets and
+/// neighbours alike).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FluidParticle {
+    /// Position.
+    pub x: [f64; 3],
+    /// Velocity (predicted to the current time for inactive particles).
+    pub v: [f64; 3],
+    /// Mass.
+    pub m: f64,
+    /// Smoothing length.
+    pub h: f64,
+    /// Density.
+    pub rho: f64,
+    /// Sound speed.
+    pub c: f64,
+    /// `P / (Omega rho^2)`, the particle's factor in the pressure term of Eq. 1.
+    pub p_term: f64,
+    /// `sigma / h^5`, so that `grad W(r, h) = grad_norm (f'(q)/q) r_vec`.
+    grad_norm: f64,
+    /// `1 / h`.
+    inv_h: f64,
+}
+
+impl FluidParticle {
+    /// A particle at `x` moving at `v`, with mass `m`, smoothing length `h`,
+    /// density `rho`, grad-h term `omega` and sound speed `c` (isothermal:
+    /// `P = c^2 rho`, Eq. 12).
+    pub fn new(x: [f64; 3], v: [f64; 3], m: f64, h: f64, rho: f64, omega: f64, c: f64) -> Self {
+        let kernel = CubicSpline::three_d();
+        FluidParticle {
+            x,
+            v,
+            m,
+            h,
+            rho,
+            c,
+            p_term: c * c / (omega * rho),
+            grad_norm: kernel.norm(h) / (h * h),
+            inv_h: 1.0 / h,
+        }
+    }
+
+    /// `(dW/dr)(r, h) / r` for this particle's `h`.
+    #[inline]
+    fn gradient_factor(&self, r: f64) -> f64 {
+        self.grad_norm * kernel::shape_derivative_over_q(r * self.inv_h)
+    }
+}
+
+/// The pressure pair term of Eq. 1 with grad-h, as a factor of `r_ij`:
+/// `P_i/(Omega_i rho_i^2) F_i + P_j/(Omega_j rho_j^2) F_j`, where
+/// `F = (dW/dr)/r` is evaluated with `h_i` and `h_j` respectively.
+#[inline]
+pub fn pressure_pair(p_term_i: f64, f_i: f64, p_term_j: f64, f_j: f64) -> f64 {
+    p_term_i * f_i + p_term_j * f_j
+}
+
+/// The viscous pair term of Eq. 1, as a factor of `r_ij`: `Pi_ij (F_i + F_j) / 2`
+/// with `Pi_ij` from Eq. 4-6 and the mean of the two kernel gradients.
+#[inline]
+pub fn viscous_pair(pi_ij: f64, f_i: f64, f_j: f64) -> f64 {
+    0.5 * pi_ij * (f_i + f_j)
+}
+
+/// The hydrodynamic acceleration of one particle and what the time step needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HydroForce {
+    /// Pressure + viscous acceleration (Eq. 1 without the star).
+    pub acc: [f64; 3],
+    /// Largest pair signal speed (at least the particle's sound speed).
+    pub vsig: f64,
+    /// Number of interacting neighbours (including the particle itself).
+    pub neighbours: usize,
+}
+
+/// Hydrodynamic accelerations (Eq. 1) of the particles `targets`, in
+/// parallel. `fluid` holds every particle, indexed as at the build of `tree`;
+/// `tree` must hold their current smoothing lengths.
+pub fn hydro_forces(
+    tree: &KdTree,
+    fluid: &[FluidParticle],
+    av: &ArtificialViscosity,
+    targets: &[usize],
+) -> Vec<HydroForce> {
+    targets
+        .par_iter()
+        .map(|&i| hydro_force(tree, fluid, av, i))
+        .collect()
+}
+
+/// Eq. 1 for one particle: the sum of [`pressure_pair`] and [`viscous_pair`]
+/// over its symmetric neighbours.
+fn hydro_force(
+    tree: &KdTree,
+    fluid: &[FluidParticle],
+    av: &ArtificialViscosity,
+    i: usize,
+) -> HydroForce {
+    let pi = &fluid[i];
+    let mut acc = [0.0; 3];
+    let mut vsig = pi.c;
+    let mut neighbours = 0;
+    tree.symmetric(pi.x, pi.h, |j, dx, r2| {
+        let pj = &fluid[j];
+        let r = r2.sqrt();
+        let (f_i, f_j) = (pi.gradient_factor(r), pj.gradient_factor(r));
+        let dv = [pi.v[0] - pj.v[0], pi.v[1] - pj.v[1], pi.v[2] - pj.v[2]];
+        let vr = dv[0] * dx[0] + dv[1] * dx[1] + dv[2] * dx[2];
+        let hbar = 0.5 * (pi.h + pj.h);
+        let cbar = 0.5 * (pi.c + pj.c);
+        let mu = mu_ij(hbar, vr, r2);
+        let visc = av.pi_ij(vr, mu, cbar, 0.5 * (pi.rho + pj.rho));
+        let coeff =
+            pj.m * (pressure_pair(pi.p_term, f_i, pj.p_term, f_j) + viscous_pair(visc, f_i, f_j));
+        for a in 0..3 {
+            acc[a] -= coeff * dx[a];
+        }
+        vsig = vsig.max(av.signal_speed(vr, mu, cbar));
+        neighbours += 1;
+    });
+    HydroForce {
+        acc,
+        vsig,
+        neighbours,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::density::{DensityParams, solve_particles};
+    use crate::neighbours::PeriodicBox;
+    use crate::rng::Rng;
+    use crate::viscosity::AvKind;
+
+    /// A random clump with random velocities and unequal masses, densities
+    /// from the Eq. 3 iteration, and a locally varying sound speed.
+    fn clump(n: usize, seed: u64) -> (KdTree, Vec<FluidParticle>) {
+        let mut rng = Rng::new(seed);
+        let pos: Vec<[f64; 3]> = (0..n)
+            .map(|_| [rng.normal(), rng.normal(), 0.5 * rng.normal()])
+            .collect();
+        let vel: Vec<[f64; 3]> = (0..n)
+            .map(|_| [rng.normal(), rng.normal(), rng.normal()])
+            .collect();
+        let m: Vec<f64> = (0..n).map(|_| 1e-3 * (1.0 + rng.uniform())).collect();
+        let h0 = vec![0.3; n];
+        let tree = KdTree::build(&pos, &h0, PeriodicBox::open()).unwrap();
+        let all: Vec<usize> = (0..n).collect();
+        let sol = solve_particles(&tree, &pos, &m, &h0, &all, &DensityParams::default()).unwrap();
+        let h: Vec<f64> = sol.iter().map(|s| s.h).collect();
+        let tree = KdTree::build(&pos, &h, PeriodicBox::open()).unwrap();
+        let fluid = (0..n)
+            .map(|i| {
+                let c = 0.5 + pos[i][0].abs();
+                FluidParticle::new(pos[i], vel[i], m[i], sol[i].h, sol[i].rho, sol[i].omega, c)
+            })
+            .collect();
+        (tree, fluid)
+    }
+
+    #[test]
+    fn hydro_and_viscosity_conserve_momentum_to_round_off() {
+        let (tree, fluid) = clump(600, 17);
+        let all: Vec<usize> = (0..fluid.len()).collect();
+        for av in [
+            ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap(),
+            ArtificialViscosity::new(AvKind::Mu96, 0.5, 0.0).unwrap(),
+        ] {
+            let f = hydro_forces(&tree, &fluid, &av, &all);
+            let (mut p, mut l, mut scale_p, mut scale_l) = ([0.0f64; 3], [0.0f64; 3], 0.0, 0.0);
+            for (pi, fi) in fluid.iter().zip(&f) {
+                let ma = fi.acc.map(|a| a * pi.m);
+                let x = pi.x;
+                let torque = [
+                    x[1] * ma[2] - x[2] * ma[1],
+                    x[2] * ma[0] - x[0] * ma[2],
+                    x[0] * ma[1] - x[1] * ma[0],
+                ];
+                for a in 0..3 {
+                    p[a] += ma[a];
+                    l[a] += torque[a];
+                }
+                scale_p += ma.iter().map(|c| c.abs()).sum::<f64>();
+                scale_l += torque.iter().map(|c| c.abs()).sum::<f64>();
+                assert!(fi.vsig >= pi.c && fi.neighbours > 1);
+            }
+            for a in 0..3 {
+                assert!(
+                    p[a].abs() < 1e-13 * scale_p,
+                    "{av:?}: dP/dt = {p:?}, scale {scale_p}"
+                );
+                assert!(
+                    l[a].abs() < 1e-13 * scale_l,
+                    "{av:?}: dL/dt = {l:?}, scale {scale_l}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn coincident_particles_feel_finite_forces() {
+        let (tree, mut fluid) = clump(200, 4);
+        fluid[1] = fluid[0];
+        let pos: Vec<[f64; 3]> = fluid.iter().map(|p| p.x).collect();
+        let h: Vec<f64> = fluid.iter().map(|p| p.h).collect();
+        let mut tree = tree;
+        tree.refit(&pos, &h).unwrap();
+        let av = ArtificialViscosity::new(AvKind::Mg83, 5.0, 10.0).unwrap();
+        for f in hydro_forces(&tree, &fluid, &av, &[0, 1]) {
+            assert!(f.acc.iter().all(|a| a.is_finite()) && f.vsig.is_finite());
+        }
+    }
+
+    #[test]
+    fn pressure_gradient_of_a_uniform_isothermal_lattice_vanishes() {
+        // Periodic uniform lattice: by symmetry every acceleration is zero.
+        let n = 6;
+        let dx = 1.0 / n as f64;
+        let pos: Vec<[f64; 3]> = (0..n * n * n)
+            .map(|k| {
+                [
+                    (k / (n * n)) as f64 * dx,
+                    ((k / n) % n) as f64 * dx,
+                    (k % n) as f64 * dx,
+                ]
+            })
+            .collect();
+        let m = vec![dx * dx * dx; pos.len()];
+        let b = PeriodicBox::new([Some((0.0, 1.0)); 3]).unwrap();
+        let h0 = vec![0.25; pos.len()];
+        let tree = KdTree::build(&pos, &h0, b).unwrap();
+        let all: Vec<usize> = (0..pos.len()).collect();
+        let sol = solve_particles(&tree, &pos, &m, &h0, &all, &DensityParams::default()).unwrap();
+        let h: Vec<f64> = sol.iter().map(|s| s.h).collect();
+        let tree = KdTree::build(&pos, &h, b).unwrap();
+        let fluid: Vec<FluidParticle> = (0..pos.len())
+            .map(|i| {
+                FluidParticle::new(pos[i], [0.0; 3], m[i], h[i], sol[i].rho, sol[i].omega, 1.0)
+            })
+            .collect();
+        let av = ArtificialViscosity::new(AvKind::Mu96, 1.0, 0.0).unwrap();
+        for f in hydro_forces(&tree, &fluid, &av, &all) {
+            assert!(f.acc.iter().all(|a| a.abs() < 1e-10), "{:?}", f.acc);
+        }
+    }
+
+    #[test]
+    fn plummer_star() {
+        let star = Star::new(1.0, 0.1).unwrap();
+        let a = star.acceleration([3.0, 4.0, 0.0]);
+        let s3 = (25.01f64).powf(1.5);
+        assert!((a[0] + 3.0 / s3).abs() < 1e-15 && (a[1] + 4.0 / s3).abs() < 1e-15);
+        assert!((star.potential([0.0; 3]) + 10.0).abs() < 1e-12);
+        // a = -grad Phi, by finite differences.
+        let (x, e) = ([0.3, -0.2, 0.1], 1e-6);
+        let fd = -(star.potential([x[0] + e, x[1], x[2]]) - star.potential([x[0] - e, x[1], x[2]]))
+            / (2.0 * e);
+        assert!((star.acceleration(x)[0] - fd).abs() < 1e-6);
+        assert!((star.circular_speed2(2.0) - 4.0 / 4.01f64.powf(1.5)).abs() < 1e-15);
+        assert!(Star::new(1.0, 0.0).is_err());
+    }
+}

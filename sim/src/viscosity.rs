@@ -1,0 +1,207 @@
+//! Artificial viscosity `Pi_ij` (Sect. 2.1.1): Monaghan & Gingold 1983
+//! (MG83, Eq. 4-5) and Murray 1996 (Mu96, Eq. 6), behind one enum.
+
+use std::fmt;
+use std::str::FromStr;
+
+use thiserror::Error;
+
+/// `epsilon^2` of Eq. 5, keeping `mu_ij` finite for close pairs.
+pub const EPSILON2: f64 = 0.01;
+
+/// Coefficient of the viscous terms in the signal speed of the Courant
+/// condition (Monaghan 1992): `v_sig = c + 1.2 (alpha c + beta |mu|)`.
+pub const SIGNAL_COEFFICIENT: f64 = 1.2;
+
+/// Errors building an artificial viscosity.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ViscosityError {
+    /// An unknown scheme name.
+    #[error("unknown artificial viscosity {0:?} (expected \"mg83\" or \"mu96\")")]
+    UnknownKind(String),
+    /// A parameter out of range.
+    #[error("artificial viscosity: {name} = {value} is invalid ({reason})")]
+    Invalid {
+        /// Parameter name.
+        name: &'static str,
+        /// Value given.
+        value: f64,
+        /// What is required.
+        reason: &'static str,
+    },
+}
+
+/// Which artificial viscosity scheme, selected by name (`mg83`, `mu96`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AvKind {
+    /// Monaghan & Gingold 1983, Eq. 4-5: approaching pairs only, `alpha`, `beta`.
+    Mg83,
+    /// Murray 1996, Eq. 6: all pairs, `beta = 0`.
+    Mu96,
+}
+
+impl FromStr for AvKind {
+    type Err = ViscosityError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "mg83" => Ok(AvKind::Mg83),
+            "mu96" => Ok(AvKind::Mu96),
+            _ => Err(ViscosityError::UnknownKind(s.to_owned())),
+        }
+    }
+}
+
+impl fmt::Display for AvKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            AvKind::Mg83 => "mg83",
+            AvKind::Mu96 => "mu96",
+        })
+    }
+}
+
+/// An artificial viscosity scheme with its parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ArtificialViscosity {
+    /// MG83 (Eq. 4-5).
+    Mg83 {
+        /// Linear coefficient `alpha`.
+        alpha: f64,
+        /// Quadratic coefficient `beta`.
+        beta: f64,
+    },
+    /// Mu96 (Eq. 6).
+    Mu96 {
+        /// Linear coefficient `alpha`.
+        alpha: f64,
+    },
+}
+
+/// `mu_ij = hbar (v_ij . r_ij) / (r_ij^2 + eps^2 hbar^2)` (Eq. 5).
+#[inline]
+pub fn mu_ij(hbar: f64, vr: f64, r2: f64) -> f64 {
+    hbar * vr / (r2 + EPSILON2 * hbar * hbar)
+}
+
+impl ArtificialViscosity {
+    /// The scheme `kind` with `alpha` and `beta`; Mu96 requires `beta = 0`
+    /// (Eq. 6), and both parameters must be finite and non-negative.
+    pub fn new(kind: AvKind, alpha: f64, beta: f64) -> Result<Self, ViscosityError> {
+        for (name, value) in [("alpha", alpha), ("beta", beta)] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(ViscosityError::Invalid {
+                    name,
+                    value,
+                    reason: "must be finite and non-negative",
+                });
+            }
+        }
+        match kind {
+            AvKind::Mg83 => Ok(ArtificialViscosity::Mg83 { alpha, beta }),
+            AvKind::Mu96 if beta == 0.0 => Ok(ArtificialViscosity::Mu96 { alpha }),
+            AvKind::Mu96 => Err(ViscosityError::Invalid {
+                name: "beta",
+                value: beta,
+                reason: "Mu96 (Eq. 6) has beta = 0",
+            }),
+        }
+    }
+
+    /// The scheme's kind.
+    pub fn kind(&self) -> AvKind {
+        match self {
+            ArtificialViscosity::Mg83 { .. } => AvKind::Mg83,
+            ArtificialViscosity::Mu96 { .. } => AvKind::Mu96,
+        }
+    }
+
+    /// `alpha`.
+    pub fn alpha(&self) -> f64 {
+        match *self {
+            ArtificialViscosity::Mg83 { alpha, .. } | ArtificialViscosity::Mu96 { alpha } => alpha,
+        }
+    }
+
+    /// `beta` (0 for Mu96).
+    pub fn beta(&self) -> f64 {
+        match *self {
+            ArtificialViscosity::Mg83 { beta, .. } => beta,
+            ArtificialViscosity::Mu96 { .. } => 0.0,
+        }
+    }
+
+    /// Whether the viscosity acts on a pair with `v_ij . r_ij = vr`: MG83
+    /// only on approaching pairs (Eq. 4), Mu96 on all pairs (Eq. 6).
+    #[inline]
+    pub fn acts(&self, vr: f64) -> bool {
+        match self {
+            ArtificialViscosity::Mg83 { .. } => vr < 0.0,
+            ArtificialViscosity::Mu96 { .. } => true,
+        }
+    }
+
+    /// `Pi_ij` from Eq. 4 (MG83) or Eq. 6 (Mu96), given `mu_ij` (Eq. 5), the
+    /// mean sound speed `cbar` and mean density `rhobar` of the pair.
+    #[inline]
+    pub fn pi_ij(&self, vr: f64, mu: f64, cbar: f64, rhobar: f64) -> f64 {
+        if !self.acts(vr) {
+            return 0.0;
+        }
+        match *self {
+            ArtificialViscosity::Mg83 { alpha, beta } => {
+                (-alpha * cbar * mu + beta * mu * mu) / rhobar
+            }
+            ArtificialViscosity::Mu96 { alpha } => -alpha * cbar * mu / rhobar,
+        }
+    }
+
+    /// Pair signal speed for the Courant condition, including the viscous
+    /// terms where the viscosity acts: `cbar + 1.2 (alpha cbar + beta |mu|)`.
+    #[inline]
+    pub fn signal_speed(&self, vr: f64, mu: f64, cbar: f64) -> f64 {
+        if self.acts(vr) {
+            cbar + SIGNAL_COEFFICIENT * (self.alpha() * cbar + self.beta() * mu.abs())
+        } else {
+            cbar
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq4_to_6_by_hand() {
+        // hbar = 0.1, v.r = -0.02, r^2 = 0.01: mu = -0.002 / 0.0101.
+        let mu = mu_ij(0.1, -0.02, 0.01);
+        assert!((mu - (-0.002 / 0.0101)).abs() < 1e-16);
+        let mg = ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap();
+        let expect = (-0.5 * mu + 2.0 * mu * mu) / 1.5;
+        assert!((mg.pi_ij(-0.02, mu, 0.5, 1.5) - expect).abs() < 1e-15);
+        // MG83 switches off for receding pairs; Mu96 does not.
+        assert_eq!(mg.pi_ij(0.02, -mu, 0.5, 1.5), 0.0);
+        let mu96 = ArtificialViscosity::new(AvKind::Mu96, 0.1, 0.0).unwrap();
+        assert!((mu96.pi_ij(0.02, -mu, 0.5, 1.5) - 0.1 * 0.5 * mu / 1.5).abs() < 1e-16);
+        assert!(
+            (mg.signal_speed(-0.02, mu, 0.5) - (0.5 + 1.2 * (0.5 + 2.0 * mu.abs()))).abs() < 1e-15
+        );
+        assert_eq!(mg.signal_speed(0.02, -mu, 0.5), 0.5);
+    }
+
+    #[test]
+    fn names_and_validation() {
+        assert_eq!("MG83".parse(), Ok(AvKind::Mg83));
+        assert_eq!("mu96".parse(), Ok(AvKind::Mu96));
+        assert!("sph".parse::<AvKind>().is_err());
+        assert_eq!(AvKind::Mu96.to_string(), "mu96");
+        assert!(ArtificialViscosity::new(AvKind::Mu96, 0.1, 2.0).is_err());
+        assert!(ArtificialViscosity::new(AvKind::Mg83, -1.0, 2.0).is_err());
+        assert!(ArtificialViscosity::new(AvKind::Mg83, 1.0, f64::INFINITY).is_err());
+        let av = ArtificialViscosity::new(AvKind::Mg83, 5.0, 10.0).unwrap();
+        assert_eq!(
+            (av.kind(), av.alpha(), av.beta()),
+            (AvKind::Mg83, 5.0, 10.0)
+        );
+    }
+}
