@@ -24,7 +24,9 @@ pub struct Args {
 /// The facts `info` reports, as JSON (the keys scripts may rely on).
 pub fn summary(file: &std::path::Path, s: &Snapshot) -> Value {
     let m = &s.meta;
-    let (h_min, h_max) = s.h_range().map_or((None, None), |(a, b)| (Some(a), Some(b)));
+    let (h_min, h_max) = s
+        .h_range()
+        .map_or((None, None), |(a, b)| (Some(a), Some(b)));
     json!({
         "file": file.display().to_string(),
         "format": m.source_format.name(),
@@ -70,7 +72,10 @@ fn human(v: &Value) -> String {
             f("mass_accreted")
         ),
     );
-    line("time", format!("{} code units ({} yr)", f("time"), f("time_years")));
+    line(
+        "time",
+        format!("{} code units ({} yr)", f("time"), f("time_years")),
+    );
     let cols: Vec<&str> = v["columns"]
         .as_array()
         .map(|a| a.iter().filter_map(Value::as_str).collect())
@@ -100,14 +105,24 @@ fn human(v: &Value) -> String {
         "EOS",
         match &v["eos"] {
             Value::Null => "unknown".into(),
-            e => format!("c_s0 {}, q {}, {} radius", e["cs0"], e["q"], e["radius"].as_str().unwrap_or("")),
+            e => format!(
+                "c_s0 {}, q {}, {} radius",
+                e["cs0"],
+                e["q"],
+                e["radius"].as_str().unwrap_or("")
+            ),
         },
     );
     line(
         "AV",
         match &v["av"] {
             Value::Null => "unknown".into(),
-            a => format!("{} alpha {} beta {}", a["kind"].as_str().unwrap_or(""), a["alpha"], a["beta"]),
+            a => format!(
+                "{} alpha {} beta {}",
+                a["kind"].as_str().unwrap_or(""),
+                a["alpha"],
+                a["beta"]
+            ),
         },
     );
     out

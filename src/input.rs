@@ -3,9 +3,9 @@
 use std::path::Path;
 
 use anyhow::{Result, anyhow};
+use discdiag_analysis::Snapshot;
 use discdiag_analysis::io::{self, ReadOptions};
 use discdiag_analysis::meta::SourceFormat;
-use discdiag_analysis::Snapshot;
 
 /// How to read input files.
 #[derive(clap::Args, Clone, Debug, Default)]

@@ -19,8 +19,7 @@ const _: () = assert!(
     std::mem::size_of::<FFI_ArrowArray>() == std::mem::size_of::<polars_arrow::ffi::ArrowArray>()
 );
 const _: () = assert!(
-    std::mem::size_of::<FFI_ArrowSchema>()
-        == std::mem::size_of::<polars_arrow::ffi::ArrowSchema>()
+    std::mem::size_of::<FFI_ArrowSchema>() == std::mem::size_of::<polars_arrow::ffi::ArrowSchema>()
 );
 
 /// Moves one arrow-rs array into a polars series sharing its buffers.
@@ -30,7 +29,10 @@ fn series_from_arrow(name: &str, array: &dyn Array) -> Result<Series> {
     // SAFETY: both types are the C Data Interface's `ArrowArray` and
     // `ArrowSchema` structs (`#[repr(C)]`, sizes asserted above); ownership of
     // the release callbacks passes to polars-arrow, which calls them once.
-    let (pl_array, pl_schema): (polars_arrow::ffi::ArrowArray, polars_arrow::ffi::ArrowSchema) = unsafe {
+    let (pl_array, pl_schema): (
+        polars_arrow::ffi::ArrowArray,
+        polars_arrow::ffi::ArrowSchema,
+    ) = unsafe {
         (
             std::mem::transmute::<FFI_ArrowArray, polars_arrow::ffi::ArrowArray>(ffi_array),
             std::mem::transmute::<FFI_ArrowSchema, polars_arrow::ffi::ArrowSchema>(ffi_schema),

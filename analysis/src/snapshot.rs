@@ -79,7 +79,13 @@ impl Columns {
         if let Some(id) = &mut self.id {
             compact(id, keep);
         }
-        for c in [&mut self.x, &mut self.y, &mut self.z, &mut self.m, &mut self.h] {
+        for c in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.z,
+            &mut self.m,
+            &mut self.h,
+        ] {
             compact(c, keep);
         }
         for triple in [&mut self.v, &mut self.a].into_iter().flatten() {
@@ -199,13 +205,14 @@ impl Snapshot {
                         f.value(i)
                     )));
                 }
-                if name == "h" {
-                    if let Some(i) = f.values().iter().position(|&v| v <= 0.0) {
-                        return Err(Error::Invalid(format!(
-                            "column `h`: particle {i} has the non-positive smoothing length {}",
-                            f.value(i)
-                        )));
-                    }
+                if let Some(i) = (name == "h")
+                    .then(|| f.values().iter().position(|&v| v <= 0.0))
+                    .flatten()
+                {
+                    return Err(Error::Invalid(format!(
+                        "column `h`: particle {i} has the non-positive smoothing length {}",
+                        f.value(i)
+                    )));
                 }
             }
         }

@@ -76,8 +76,8 @@ fn with_meta(snap: &Snapshot) -> Result<RecordBatch> {
 pub fn write_ipc(path: &Path, snap: &Snapshot) -> Result<()> {
     let batch = with_meta(snap)?;
     let file = BufWriter::new(File::create(path).map_err(io_err(path))?);
-    let mut w = arrow_ipc::writer::FileWriter::try_new(file, &batch.schema())
-        .map_err(arrow_err(path))?;
+    let mut w =
+        arrow_ipc::writer::FileWriter::try_new(file, &batch.schema()).map_err(arrow_err(path))?;
     w.write(&batch).map_err(arrow_err(path))?;
     w.finish().map_err(arrow_err(path))?;
     Ok(())
@@ -137,7 +137,10 @@ fn assemble(
             joined
         } else {
             arrow_cast::cast(&joined, &want).map_err(|e| {
-                Error::format(path, format!("column `{name}` cannot be read as {want}: {e}"))
+                Error::format(
+                    path,
+                    format!("column `{name}` cannot be read as {want}: {e}"),
+                )
             })?
         };
         cols.push((name, array));

@@ -87,7 +87,10 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
                 names = Some(toks.iter().map(|s| s.to_string()).collect());
             }
             None => {
-                let bad = toks.iter().find(|t| parse_number(t).is_none()).unwrap_or(&"");
+                let bad = toks
+                    .iter()
+                    .find(|t| parse_number(t).is_none())
+                    .unwrap_or(&"");
                 return Err(format!("line {lineno}: `{bad}` is not a number"));
             }
         }
@@ -128,7 +131,9 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
                         let x = r[k];
                         (x >= 0.0 && x.fract() == 0.0 && x < u64::MAX as f64)
                             .then_some(x as u64)
-                            .ok_or_else(|| format!("data line {}: id {x} is not a whole number", i + 1))
+                            .ok_or_else(|| {
+                                format!("data line {}: id {x} is not a whole number", i + 1)
+                            })
                     })
                     .collect::<std::result::Result<Vec<u64>, String>>()?;
                 cols.id = Some(ids);
@@ -141,7 +146,9 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
                         let x = r[k];
                         (x.fract() == 0.0 && (-128.0..=127.0).contains(&x))
                             .then_some(x as i8)
-                            .ok_or_else(|| format!("data line {}: itype {x} is not a small integer", i + 1))
+                            .ok_or_else(|| {
+                                format!("data line {}: itype {x} is not a small integer", i + 1)
+                            })
                     })
                     .collect::<std::result::Result<Vec<i8>, String>>()?;
                 cols.itype = Some(t);
@@ -160,7 +167,13 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
             _ => a[2] = Some(values()),
         }
     }
-    for (name, col) in [("x", &cols.x), ("y", &cols.y), ("z", &cols.z), ("m", &cols.m), ("h", &cols.h)] {
+    for (name, col) in [
+        ("x", &cols.x),
+        ("y", &cols.y),
+        ("z", &cols.z),
+        ("m", &cols.m),
+        ("h", &cols.h),
+    ] {
         if col.is_empty() {
             return Err(format!("no column `{name}` (columns: {})", names.join(" ")));
         }
@@ -179,11 +192,16 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
 }
 
 /// All three components or none.
-fn triple(c: [Option<Vec<f64>>; 3], what: &str) -> std::result::Result<Option<[Vec<f64>; 3]>, String> {
+fn triple(
+    c: [Option<Vec<f64>>; 3],
+    what: &str,
+) -> std::result::Result<Option<[Vec<f64>; 3]>, String> {
     match c {
         [Some(x), Some(y), Some(z)] => Ok(Some([x, y, z])),
         [None, None, None] => Ok(None),
-        _ => Err(format!("only some of {what}x, {what}y, {what}z are present")),
+        _ => Err(format!(
+            "only some of {what}x, {what}y, {what}z are present"
+        )),
     }
 }
 
@@ -216,7 +234,11 @@ mod tests {
     fn errors_name_the_line() {
         let e = parse("x y z m h\n1 2 3 4 5\n1 2 3 4\n", &ReadOptions::default()).unwrap_err();
         assert_eq!(e, "line 3 has 4 numbers, the first data line has 5");
-        let e = parse("x y z m h\n1 2 3 4 5\n1 2 nan? 4 5\n", &ReadOptions::default()).unwrap_err();
+        let e = parse(
+            "x y z m h\n1 2 3 4 5\n1 2 nan? 4 5\n",
+            &ReadOptions::default(),
+        )
+        .unwrap_err();
         assert_eq!(e, "line 3: `nan?` is not a number");
         let e = parse("x y z h\n1 2 3 4\n", &ReadOptions::default()).unwrap_err();
         assert!(e.starts_with("no column `m`"), "{e}");

@@ -119,7 +119,9 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         _ => None,
     };
     let units = units(&f);
-    let g = units.map_or(1.0, |u| G_CGS * u.umass * u.utime * u.utime / u.udist.powi(3));
+    let g = units.map_or(1.0, |u| {
+        G_CGS * u.umass * u.utime * u.utime / u.udist.powi(3)
+    });
     let format = if swift {
         SourceFormat::Swift
     } else {

@@ -143,5 +143,7 @@ pub fn put_str(loc: &Location, name: &str, v: &str) -> hdf5::Result<()> {
     let s: VarLenUnicode = v
         .parse()
         .map_err(|e| hdf5::Error::from(format!("attribute {name}: {e}")))?;
-    loc.new_attr::<VarLenUnicode>().create(name)?.write_scalar(&s)
+    loc.new_attr::<VarLenUnicode>()
+        .create(name)?
+        .write_scalar(&s)
 }

@@ -14,7 +14,6 @@ pub mod gadget;
 mod h5;
 pub mod native;
 pub mod phantom;
-#[path = "/tmp/phantom_dump_stub.rs"]
 pub mod phantom_dump;
 pub mod phantom_h5;
 
@@ -23,6 +22,15 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 use crate::meta::SourceFormat;
 use crate::snapshot::{CANONICAL, REQUIRED, Snapshot};
+
+/// The unit a column is loaded as: a vector's components go together.
+fn column_group(n: &str) -> &str {
+    match n {
+        "vx" | "vy" | "vz" => "v",
+        "ax" | "ay" | "az" => "a",
+        other => other,
+    }
+}
 
 /// How to read a snapshot file.
 #[derive(Clone, Debug, Default)]
@@ -39,22 +47,24 @@ pub struct ReadOptions {
 }
 
 impl ReadOptions {
-    /// Whether the canonical column `name` should be loaded.
+    /// Whether the canonical column `name` should be loaded. Vector columns
+    /// come as a whole: asking for any of `vx vy vz` loads all three, and
+    /// likewise for `ax ay az`.
     pub fn wants(&self, name: &str) -> bool {
         REQUIRED.contains(&name)
             || self
                 .columns
                 .as_ref()
-                .is_none_or(|c| c.iter().any(|n| n == name))
+                .is_none_or(|c| c.iter().any(|n| column_group(n) == column_group(name)))
     }
 
     /// Checks that every requested column is a canonical one.
     fn validate(&self) -> Result<()> {
-        if let Some(c) = self.columns.as_ref().and_then(|c| {
-            c.iter()
-                .find(|n| !CANONICAL.contains(&n.as_str()))
-                .cloned()
-        }) {
+        if let Some(c) = self
+            .columns
+            .as_ref()
+            .and_then(|c| c.iter().find(|n| !CANONICAL.contains(&n.as_str())).cloned())
+        {
             return Err(Error::Invalid(format!(
                 "`{c}` is not a snapshot column (known: {})",
                 CANONICAL.join(", ")
@@ -198,7 +208,10 @@ mod tests {
             std::fs::write(tmp, b"partial").unwrap();
             Err(Error::format(tmp, "boom"))
         });
-        assert_eq!(r.unwrap_err().to_string(), format!("{}: boom", out.display()));
+        assert_eq!(
+            r.unwrap_err().to_string(),
+            format!("{}: boom", out.display())
+        );
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 

@@ -60,7 +60,9 @@ pub fn write(path: &Path, snap: &Snapshot, opts: &super::WriteOptions) -> Result
         } else if let Some(a) = any.downcast_ref::<Int8Array>() {
             write_column(&particles, name, a.values(), opts)
         } else {
-            return Err(Error::Invalid(format!("column `{name}` has no native type")));
+            return Err(Error::Invalid(format!(
+                "column `{name}` has no native type"
+            )));
         };
         r.map_err(e(&object))?;
     }
@@ -234,9 +236,8 @@ fn read_meta(f: &H5, h: &Group) -> Result<Meta> {
         hfact: attr_f64(h, "hfact"),
         accreted,
         sinks: read_sinks(f)?,
-        source_format: SourceFormat::parse(&source).ok_or_else(|| {
-            f.invalid(format!("`/header/source_format` = {source:?} is unknown"))
-        })?,
+        source_format: SourceFormat::parse(&source)
+            .ok_or_else(|| f.invalid(format!("`/header/source_format` = {source:?} is unknown")))?,
         provenance: attr_string(h, "provenance").unwrap_or_default(),
     })
 }

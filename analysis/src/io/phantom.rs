@@ -22,7 +22,7 @@
 use std::path::Path;
 
 use super::ReadOptions;
-use super::phantom_dump::{self, ArrayData, Dump};
+use super::phantom_dump::{self, ArrayData, Block, Dump};
 use crate::error::{Error, Result};
 use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
 use crate::snapshot::{Columns, Snapshot};
@@ -96,8 +96,8 @@ pub fn assemble(
         let p = v.map(|c| m[i] * c);
         accreted.count += 1;
         accreted.mass += m[i];
-        for k in 0..3 {
-            accreted.momentum[k] += p[k];
+        for (total, pk) in accreted.momentum.iter_mut().zip(p) {
+            *total += pk;
         }
         accreted.angular_momentum[0] += r[1] * p[2] - r[2] * p[1];
         accreted.angular_momentum[1] += r[2] * p[0] - r[0] * p[2];
@@ -164,9 +164,10 @@ fn meta_from_header(
         }),
         _ => None,
     };
-    let m_star = sinks.first().map(|s| s.m).or_else(|| {
-        (h.value("iexternalforce").map(|v| v as i64) == Some(1)).then_some(1.0)
-    });
+    let m_star = sinks
+        .first()
+        .map(|s| s.m)
+        .or_else(|| (h.value("iexternalforce").map(|v| v as i64) == Some(1)).then_some(1.0));
     Meta {
         time: h.value("time").unwrap_or(0.0),
         units,
@@ -192,9 +193,10 @@ impl HeaderLookup for phantom_dump::Header {
     }
 
     fn values(&self, tag: &str) -> Option<Vec<f64>> {
-        self.reals(tag)
-            .map(<[f64]>::to_vec)
-            .or_else(|| self.ints(tag).map(|v| v.iter().map(|&i| i as f64).collect()))
+        self.reals(tag).map(<[f64]>::to_vec).or_else(|| {
+            self.ints(tag)
+                .map(|v| v.iter().map(|&i| i as f64).collect())
+        })
     }
 }
 
@@ -209,26 +211,18 @@ fn gas_tag_wanted(tag: &str, opts: &ReadOptions) -> bool {
     }
 }
 
-fn f64s(a: ArrayData) -> Vec<f64> {
-    match a {
-        ArrayData::F8(v) => v,
-        ArrayData::F4(v) => v.into_iter().map(f64::from).collect(),
-        ArrayData::I1(v) => v.into_iter().map(f64::from).collect(),
-        ArrayData::I2(v) => v.into_iter().map(f64::from).collect(),
-        ArrayData::I4(v) => v.into_iter().map(f64::from).collect(),
-        ArrayData::I8(v) => v.into_iter().map(|x| x as f64).collect(),
-    }
+/// An integer array (ids, types); a real-typed one is a format error.
+fn integers(a: ArrayData, tag: &str) -> Result<Vec<i64>> {
+    a.into_i64()
+        .ok_or_else(|| Error::Invalid(format!("array `{tag}` holds reals, not integers")))
 }
 
-fn ints(a: ArrayData) -> Vec<i64> {
-    match a {
-        ArrayData::I1(v) => v.into_iter().map(i64::from).collect(),
-        ArrayData::I2(v) => v.into_iter().map(i64::from).collect(),
-        ArrayData::I4(v) => v.into_iter().map(i64::from).collect(),
-        ArrayData::I8(v) => v,
-        ArrayData::F4(v) => v.into_iter().map(|x| x as i64).collect(),
-        ArrayData::F8(v) => v.into_iter().map(|x| x as i64).collect(),
-    }
+/// Takes a required array of the gas block.
+fn need(block: &mut Block, tag: &str) -> Result<Vec<f64>> {
+    block
+        .take(tag)
+        .map(ArrayData::into_f64)
+        .ok_or_else(|| Error::Invalid(format!("particle block has no array `{tag}`")))
 }
 
 /// Reads a Phantom native dump.
@@ -247,9 +241,10 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
 
 /// Converts a parsed dump into a snapshot.
 pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
-    let npart = dump.header.int("npartoftype").map_or(0, |_| {
-        dump.header.ints("npartoftype").map_or(0, |v| v.iter().sum::<i64>())
-    });
+    let npart: i64 = dump
+        .header
+        .ints("npartoftype")
+        .map_or(0, |v| v.iter().sum());
     let gas = dump
         .blocks
         .first_mut()
@@ -260,22 +255,33 @@ pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
             gas.n
         )));
     }
-    let mut take = |tag: &str| gas.take(tag);
-    let mut need = |tag: &str| {
-        take(tag).ok_or_else(|| Error::Invalid(format!("particle block has no array `{tag}`")))
-    };
-    let xyz = [f64s(need("x")?), f64s(need("y")?), f64s(need("z")?)];
-    let h = f64s(need("h")?);
-    let v = match (take("vx"), take("vy"), take("vz")) {
-        (Some(a), Some(b), Some(c)) => Some([f64s(a), f64s(b), f64s(c)]),
+    let xyz = [need(gas, "x")?, need(gas, "y")?, need(gas, "z")?];
+    let h = need(gas, "h")?;
+    let v = match (gas.take("vx"), gas.take("vy"), gas.take("vz")) {
+        (Some(a), Some(b), Some(c)) => Some([a.into_f64(), b.into_f64(), c.into_f64()]),
         _ => None,
     };
-    let id = take("iorig").map(|a| ints(a).into_iter().map(|i| i as u64).collect());
-    let itype = take("itype").map(|a| ints(a).into_iter().map(|i| i as i8).collect());
-    let rho = take("rho").map(f64s);
+    let id = match gas.take("iorig") {
+        Some(a) => Some(
+            integers(a, "iorig")?
+                .into_iter()
+                .map(|i| i as u64)
+                .collect(),
+        ),
+        None => None,
+    };
+    let itype = match gas.take("itype") {
+        Some(a) => Some(integers(a, "itype")?.into_iter().map(|i| i as i8).collect()),
+        None => None,
+    };
+    let rho = gas.take("rho").map(ArrayData::into_f64);
     let sinks = match dump.blocks.get_mut(1) {
         Some(b) if b.n > 0 => {
-            let mut col = |tag: &str| b.take(tag).map(f64s).unwrap_or_else(|| vec![0.0; b.n]);
+            let n = b.n;
+            let mut col = |tag: &str| {
+                b.take(tag)
+                    .map_or_else(|| vec![0.0; n], ArrayData::into_f64)
+            };
             let (x, y, z, m) = (col("x"), col("y"), col("z"), col("m"));
             let (vx, vy, vz) = (col("vx"), col("vy"), col("vz"));
             let (hacc, hsoft) = (col("h"), col("hsoft"));

@@ -71,7 +71,10 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         Err(_) => None,
     };
     let sinks = read_sinks(&f)?;
-    let provenance = format!("phantom2hdf5 conversion of a Phantom dump ({})", path.display());
+    let name = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let provenance = format!("phantom2hdf5 conversion of a Phantom dump ({name})");
     phantom::assemble(
         &header,
         RawParticles {

@@ -1,0 +1,266 @@
+//! Every reader against real files written by other codes (Phantom, and
+//! h5py / numpy / pyarrow via `fixtures/make_fixtures.py`), with truth values
+//! computed independently by numpy in `fixtures/phantom/truth.json`.
+
+use std::path::{Path, PathBuf};
+
+use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
+use discdiag_analysis::meta::{EosRadius, SourceFormat};
+use discdiag_analysis::{Error, Snapshot};
+use serde_json::Value;
+
+fn fixture(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../fixtures")
+        .join(rel)
+}
+
+fn truth() -> Value {
+    let text = std::fs::read_to_string(fixture("phantom/truth.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn read(rel: &str) -> Snapshot {
+    io::read(&fixture(rel), &ReadOptions::default()).unwrap()
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap()
+}
+
+/// Relative difference.
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-300)
+}
+
+#[test]
+fn phantom_dump_header_and_particles() {
+    let s = read("phantom/disc20k_00000");
+    let t = truth();
+    let m = &s.meta;
+    assert_eq!(m.source_format, SourceFormat::Phantom);
+    assert_eq!(s.len(), 20000);
+    assert_eq!(m.time, 0.0);
+    assert_eq!(m.hfact, Some(1.14));
+    assert_eq!(s.common_mass(), Some(num(&t["massoftype"])));
+    assert!(rel(num(&t["massoftype"]), 5e-7) < 1e-12);
+    let u = m.units.unwrap();
+    assert_eq!(
+        (u.udist, u.umass, u.utime),
+        (1.496e15, 1.9891e33, 5.022728790082334e9)
+    );
+    let eos = m.eos.unwrap();
+    assert!(rel(eos.cs0, 0.05) < 1e-12, "cs0 {}", eos.cs0);
+    assert_eq!(eos.q, 0.75);
+    assert_eq!(eos.radius, EosRadius::Spherical);
+    assert_eq!(m.m_star, Some(1.0));
+    assert_eq!(m.accreted.count, 0);
+    assert!(
+        m.provenance.starts_with("FT:Phantom:2026.0.1"),
+        "{}",
+        m.provenance
+    );
+    let ids = s.ids().unwrap();
+    assert!(ids.iter().copied().eq(1..=20000));
+    for (end, i) in [("first", 0), ("last", 19999)] {
+        for c in ["x", "y", "z", "vx", "h"] {
+            assert_eq!(s.f64s(c).unwrap()[i], num(&t[end][c]), "{end} {c}");
+        }
+    }
+}
+
+#[test]
+fn phantom_native_and_hdf5_are_identical() {
+    let a = read("phantom/disc20k_00000");
+    let b = read("phantom/disc20k_00000.h5");
+    assert_eq!(b.meta.source_format, SourceFormat::PhantomHdf5);
+    assert_eq!(a.column_names(), b.column_names());
+    for c in ["x", "y", "z", "vx", "vy", "vz", "m", "h", "rho"] {
+        assert_eq!(a.f64s(c).unwrap(), b.f64s(c).unwrap(), "column {c}");
+    }
+    assert_eq!(a.ids().unwrap(), b.ids().unwrap());
+    let (ma, mb) = (&a.meta, &b.meta);
+    assert_eq!(
+        (ma.time, ma.units, ma.eos, ma.hfact, ma.m_star, &ma.av),
+        (mb.time, mb.units, mb.eos, mb.hfact, mb.m_star, &mb.av)
+    );
+}
+
+#[test]
+fn sums_over_particles_match_numpy() {
+    let t = truth();
+    for file in ["phantom/disc20k_00000", "phantom/disc20k_00000.h5"] {
+        let s = read(file);
+        let (x, y) = (s.f64s("x").unwrap(), s.f64s("y").unwrap());
+        let m = s.f64s("m").unwrap();
+        let edges: Vec<f64> = t["annulus_edges"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(num)
+            .collect();
+        for (k, w) in edges.windows(2).enumerate() {
+            let mass: f64 = (0..s.len())
+                .filter(|&i| {
+                    let r = x[i].hypot(y[i]);
+                    r >= w[0] && r < w[1]
+                })
+                .map(|i| m[i])
+                .sum();
+            let sigma = mass / (std::f64::consts::PI * (w[1] * w[1] - w[0] * w[0]));
+            assert!(
+                rel(mass, num(&t["annulus_mass"][k])) < 1e-12,
+                "{file} annulus {k}"
+            );
+            assert!(
+                rel(sigma, num(&t["annulus_sigma"][k])) < 1e-12,
+                "{file} sigma {k}"
+            );
+        }
+        let sum = |c: &str| s.f64s(c).unwrap().iter().sum::<f64>();
+        assert!(rel(m.iter().sum(), num(&t["total_mass"])) < 1e-12);
+        assert!((sum("x") - num(&t["sum_x"])).abs() < 1e-9);
+        assert!(rel(sum("h"), num(&t["sum_h"])) < 1e-12);
+        assert!(rel(sum("rho"), num(&t["sum_rho"])) < 1e-10);
+        let (vx, vy) = (s.f64s("vx").unwrap(), s.f64s("vy").unwrap());
+        let lz: f64 = (0..s.len())
+            .map(|i| m[i] * (x[i] * vy[i] - y[i] * vx[i]))
+            .sum();
+        assert!(rel(lz, num(&t["lz"])) < 1e-10, "{file} lz {lz}");
+    }
+}
+
+#[test]
+fn gadget_and_swift_smoothing_lengths_become_cubic_spline_h() {
+    let phantom = read("phantom/disc20k_00000");
+    let h_true = &phantom.f64s("h").unwrap()[..2000];
+    for (file, format) in [
+        ("gadget/disc2k_gadget.hdf5", SourceFormat::Gadget),
+        ("swift/disc2k_swift.hdf5", SourceFormat::Swift),
+    ] {
+        let s = read(file);
+        assert_eq!(s.meta.source_format, format);
+        assert_eq!(s.len(), 2000);
+        assert_eq!(s.meta.time, 0.25);
+        let h = s.f64s("h").unwrap();
+        let worst = h
+            .iter()
+            .zip(h_true)
+            .map(|(a, b)| rel(*a, *b))
+            .fold(0.0, f64::max);
+        // float32 storage (and float32 kernel gamma for SWIFT): ~1e-7.
+        assert!(worst < 3e-7, "{file}: h differs by {worst}");
+        assert!(s.meta.provenance.contains("h = "), "{}", s.meta.provenance);
+        // Coordinates sit at the middle of the box (+5).
+        let x = s.f64s("x").unwrap();
+        assert!((x[0] - 5.0 - phantom.f64s("x").unwrap()[0]).abs() < 1e-6);
+        assert_eq!(s.ids().unwrap()[1999], 2000);
+        assert!(rel(s.common_mass().unwrap(), 5e-7) < 1e-6);
+        // G in code units from the cgs units: 1 for Phantom's units.
+        assert!(rel(s.meta.g, 1.0) < 1e-3, "G = {}", s.meta.g);
+    }
+}
+
+#[test]
+fn ascii_and_pyarrow_files() {
+    let phantom = read("phantom/disc20k_00000");
+    for file in [
+        "ascii/disc2k.txt",
+        "arrow/disc2k_pyarrow.parquet",
+        "arrow/disc2k_pyarrow.arrow",
+    ] {
+        let s = read(file);
+        assert_eq!(s.len(), 2000, "{file}");
+        assert_eq!(s.ids().unwrap()[0], 1);
+        assert_eq!(
+            s.f64s("x").unwrap(),
+            &phantom.f64s("x").unwrap()[..2000],
+            "{file}"
+        );
+        let h = s.f64s("h").unwrap();
+        assert!(
+            h.iter()
+                .zip(phantom.f64s("h").unwrap())
+                .all(|(a, b)| rel(*a, *b) < 1e-7)
+        );
+        assert!(rel(s.f64s("vy").unwrap()[7], phantom.f64s("vy").unwrap()[7]) < 1e-6);
+        assert!(!s.column_names().contains(&"u".to_string()));
+    }
+}
+
+#[test]
+fn column_projection_reads_only_what_is_asked() {
+    let opts = ReadOptions {
+        columns: Some(vec!["vx".into()]),
+        ..ReadOptions::default()
+    };
+    for file in [
+        "phantom/disc20k_00000",
+        "phantom/disc20k_00000.h5",
+        "arrow/disc2k_pyarrow.parquet",
+    ] {
+        let s = io::read(&fixture(file), &opts).unwrap();
+        assert_eq!(
+            s.column_names(),
+            ["x", "y", "z", "vx", "vy", "vz", "m", "h"],
+            "{file}"
+        );
+    }
+}
+
+#[test]
+fn every_output_format_round_trips_bit_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = read("phantom/disc20k_00000");
+    for (name, compression) in [
+        ("a.h5", None),
+        ("b.h5", Some(4)),
+        ("c.parquet", None),
+        ("d.arrow", None),
+    ] {
+        let out = dir.path().join(name);
+        io::write(&out, &src, &WriteOptions { compression }).unwrap();
+        let back = io::read(&out, &ReadOptions::default()).unwrap();
+        assert_eq!(back.column_names(), src.column_names(), "{name}");
+        for c in ["x", "y", "z", "vx", "vy", "vz", "m", "h", "rho"] {
+            assert_eq!(back.f64s(c).unwrap(), src.f64s(c).unwrap(), "{name} {c}");
+        }
+        assert_eq!(back.ids().unwrap(), src.ids().unwrap());
+        assert_eq!(back.meta, src.meta, "{name}");
+    }
+}
+
+#[test]
+fn truncated_files_give_a_clear_error_never_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    for file in [
+        "phantom/disc20k_00000",
+        "phantom/disc20k_00000.h5",
+        "gadget/disc2k_gadget.hdf5",
+        "swift/disc2k_swift.hdf5",
+        "arrow/disc2k_pyarrow.parquet",
+        "arrow/disc2k_pyarrow.arrow",
+    ] {
+        let bytes = std::fs::read(fixture(file)).unwrap();
+        let cut = dir.path().join("cut");
+        let step = bytes.len() / 37 + 1;
+        let offsets = (0..bytes.len())
+            .step_by(step)
+            .chain([bytes.len() - 1, 7, 100, 1000]);
+        for at in offsets {
+            std::fs::write(&cut, &bytes[..at]).unwrap();
+            let r = std::panic::catch_unwind(|| io::read(&cut, &ReadOptions::default()));
+            let r = r.unwrap_or_else(|_| panic!("{file} cut at {at} panicked"));
+            let e: Error = match r {
+                Ok(s) => panic!("{file} cut at {at} read {} particles", s.len()),
+                Err(e) => e,
+            };
+            let msg = e.to_string();
+            assert!(
+                msg.contains("cut"),
+                "{file} at {at}: message does not name the file: {msg}"
+            );
+            assert!(!msg.contains('\n'), "{file} at {at}: not one line: {msg}");
+        }
+    }
+}

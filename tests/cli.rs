@@ -1,0 +1,185 @@
+//! End-to-end tests of the `discdiag` binary: `info`, `convert`, and the
+//! one-line errors with exit code 2 on bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn fixture(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(rel)
+}
+
+fn discdiag(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_discdiag"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json_of(out: &Output) -> Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// Asserts a failed run: exit code 2 and one stderr line naming `needle`.
+fn assert_clear_error(out: &Output, needle: &str) -> String {
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(err.lines().count(), 1, "not one line: {err}");
+    assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
+    err
+}
+
+#[test]
+fn info_json_of_the_phantom_fixture() {
+    let path = fixture("phantom/disc20k_00000");
+    let v = json_of(&discdiag(&["info", "--json", path.to_str().unwrap()]));
+    assert_eq!(v["format"], "phantom");
+    assert_eq!(v["n_gas"], 20000);
+    assert_eq!(v["n_sink"], 0);
+    assert_eq!(v["n_accreted"], 0);
+    assert_eq!(v["time"], 0.0);
+    assert_eq!(v["mass_accreted"], 0.0);
+    assert_eq!(v["udist"], 1.496e15);
+    assert_eq!(v["umass"], 1.9891e33);
+    assert_eq!(v["utime"], 5.022728790082334e9);
+    assert!((v["particle_mass"].as_f64().unwrap() - 5e-7).abs() < 1e-18);
+    let truth: Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("phantom/truth.json")).unwrap())
+            .unwrap();
+    assert_eq!(v["h_min"], truth["h_min"]);
+    assert_eq!(v["h_max"], truth["h_max"]);
+    let cols: Vec<&str> = v["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        cols,
+        ["id", "x", "y", "z", "vx", "vy", "vz", "m", "h", "rho"]
+    );
+    assert!(v["file"].as_str().unwrap().ends_with("disc20k_00000"));
+}
+
+#[test]
+fn info_of_several_files_is_an_array_and_formats_are_named() {
+    let files = [
+        ("phantom/disc20k_00000.h5", "phantom-hdf5"),
+        ("gadget/disc2k_gadget.hdf5", "gadget"),
+        ("swift/disc2k_swift.hdf5", "swift"),
+        ("ascii/disc2k.txt", "ascii"),
+        ("arrow/disc2k_pyarrow.parquet", "parquet"),
+        ("arrow/disc2k_pyarrow.arrow", "arrow"),
+    ];
+    let paths: Vec<String> = files
+        .iter()
+        .map(|(f, _)| fixture(f).to_string_lossy().into_owned())
+        .collect();
+    let mut args = vec!["info", "--json"];
+    args.extend(paths.iter().map(String::as_str));
+    let v = json_of(&discdiag(&args));
+    let arr = v.as_array().unwrap();
+    assert_eq!(arr.len(), files.len());
+    for (entry, (_, format)) in arr.iter().zip(files) {
+        assert_eq!(entry["format"], format);
+    }
+}
+
+#[test]
+fn convert_to_every_format_keeps_the_particles() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = fixture("phantom/disc20k_00000");
+    let src = src.to_str().unwrap();
+    let base = json_of(&discdiag(&["info", "--json", src]));
+    for ext in ["h5", "parquet", "arrow"] {
+        let out = dir.path().join(format!("snap.{ext}"));
+        let out = out.to_str().unwrap();
+        let run = discdiag(&["convert", src, "-o", out]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let v = json_of(&discdiag(&["info", "--json", out]));
+        for key in [
+            "n_gas",
+            "time",
+            "columns",
+            "particle_mass",
+            "h_min",
+            "h_max",
+            "udist",
+        ] {
+            assert_eq!(v[key], base[key], "{ext}: {key}");
+        }
+    }
+    let out = dir.path().join("few.parquet");
+    let run = discdiag(&[
+        "convert",
+        src,
+        "-o",
+        out.to_str().unwrap(),
+        "--columns",
+        "id,vz",
+    ]);
+    assert!(run.status.success());
+    let v = json_of(&discdiag(&["info", "--json", out.to_str().unwrap()]));
+    assert_eq!(
+        v["columns"],
+        serde_json::json!(["id", "x", "y", "z", "vx", "vy", "vz", "m", "h"])
+    );
+}
+
+#[test]
+fn bad_input_gives_one_line_exit_2_and_no_output_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, bytes: &[u8]| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p.to_string_lossy().into_owned()
+    };
+    let dump = std::fs::read(fixture("phantom/disc20k_00000")).unwrap();
+    let cases = [
+        (write("truncated", &dump[..dump.len() / 2]), "truncated"),
+        (
+            write("garbage.bin", &[0u8, 159, 146, 150, 255, 0, 1, 2]),
+            "unknown format",
+        ),
+        (
+            write("nan.txt", b"x y z m h\n0 0 0 1 0.1\nnan 0 0 1 0.1\n"),
+            "non-finite",
+        ),
+        (write("empty.txt", b""), "empty"),
+        (
+            dir.path().join("missing").to_string_lossy().into_owned(),
+            "No such file",
+        ),
+    ];
+    for (path, why) in &cases {
+        let out = dir.path().join("out.h5");
+        let run = discdiag(&["convert", path, "-o", out.to_str().unwrap()]);
+        let err = assert_clear_error(&run, why);
+        assert!(err.contains(path.as_str()), "{err}");
+        assert!(!out.exists(), "{path}: left an output file");
+        assert_clear_error(&discdiag(&["info", path]), why);
+    }
+    let run = discdiag(&[
+        "convert",
+        &fixture("ascii/disc2k.txt").to_string_lossy(),
+        "-o",
+        "x.csv",
+    ]);
+    assert_clear_error(&run, "extension");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        cases.len() - 1
+    );
+}
