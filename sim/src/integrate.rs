@@ -1,0 +1,554 @@
+//! Time integration: kick-drift-kick leapfrog with individual power-of-two
+//! block time steps (or one global step).
+//!
+//! A call to [`Simulation::advance_to`] integrates one output interval
+//! `[t0, t1]`. Particle `i` lives in bin `b_i` with step `(t1 - t0) / 2^b_i`,
+//! so all steps are nested and every particle ends exactly at `t1`, where the
+//! state is synchronised. Each step of a particle is
+//!
+//! 1. opening kick `v_half = v + a dt/2`,
+//! 2. drift `x += v_half dt` (all particles drift together, to the end of the
+//!    shortest running step),
+//! 3. density (Eq. 3) and force (Eq. 1) at the end of its step, using the
+//!    predicted velocities `v_half + a (t - t_mid)` of the neighbours,
+//! 4. closing kick `v = v_half + a dt/2`.
+//!
+//! The step of a particle is the largest power-of-two fraction of the
+//! interval below `min(C h / v_sig, C_f sqrt(h / |a|), dt_max)` (Courant
+//! factor `C = 0.3` with the viscous signal speed of
+//! [`ArtificialViscosity::signal_speed`](crate::viscosity::ArtificialViscosity::signal_speed),
+//! force factor `C_f = 0.25`). As in Phantom, when a particle is active its
+//! new step can grow by at most a factor two (and only where the longer step
+//! starts on the block grid), and never exceeds twice the smallest step among
+//! its neighbours. In [`StepMode::Global`] every particle takes the smallest
+//! of these steps.
+//!
+//! At the start of each interval the particles are sorted into tree order
+//! and the steps are chosen afresh from the criteria; this makes a run
+//! restarted from the state written at an output time identical, bit for
+//! bit, to the uninterrupted run.
+//!
+//! After each step, particles closer to the origin than the accretion radius
+//! are removed and their mass, momentum and angular momentum added to
+//! [`Accreted`](crate::state::Accreted).
+
+use rayon::prelude::*;
+use thiserror::Error;
+
+use crate::density::{self, DensityError};
+use crate::forces::{self, FluidParticle};
+use crate::neighbours::{KdTree, NeighbourError};
+use crate::state::{self, Record, State, StateError, StepMode};
+
+/// Deepest bin: steps down to `(t1 - t0) / 2^40`.
+const MAX_BIN: u32 = 40;
+/// Integer length of an output interval.
+const TI_END: u64 = 1 << MAX_BIN;
+
+/// Integer length of a step in bin `b`.
+#[inline]
+fn ticks(bin: u32) -> u64 {
+    1 << (MAX_BIN - bin)
+}
+
+/// Errors of a run; each names the particle (by id) and the step.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SimError {
+    /// Invalid initial state or parameters.
+    #[error(transparent)]
+    State(#[from] StateError),
+    /// The density iteration failed.
+    #[error("step {step}: particle {id}: {source}")]
+    Density {
+        /// Particle id.
+        id: u64,
+        /// Step number.
+        step: u64,
+        /// The iteration's error.
+        source: DensityError,
+    },
+    /// A NaN or infinite value appeared.
+    #[error("step {step}: particle {id}: non-finite {quantity}")]
+    NonFinite {
+        /// Particle id.
+        id: u64,
+        /// Step number.
+        step: u64,
+        /// Which quantity.
+        quantity: &'static str,
+    },
+    /// A particle needs a step below the deepest block bin.
+    #[error("step {step}: particle {id} needs dt = {dt:e}, below the smallest step {dt_min:e}")]
+    TimestepTooSmall {
+        /// Particle id.
+        id: u64,
+        /// Step number.
+        step: u64,
+        /// The step the criteria ask for.
+        dt: f64,
+        /// The smallest step of the interval.
+        dt_min: f64,
+    },
+    /// The neighbour tree could not be built.
+    #[error(transparent)]
+    Tree(#[from] NeighbourError),
+    /// The target time is not after the current time.
+    #[error("cannot advance from t = {from} to t = {to}")]
+    BadTarget {
+        /// Current time.
+        from: f64,
+        /// Requested time.
+        to: f64,
+    },
+}
+
+/// Progress of the run, passed to the callback after every step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// Simulated time after the step.
+    pub time: f64,
+    /// Steps done since the simulation was created.
+    pub step: u64,
+    /// Particles updated in this step.
+    pub active: usize,
+    /// Particles in the simulation.
+    pub n: usize,
+    /// Particle updates (density + force) since the simulation was created.
+    pub updates: u64,
+}
+
+/// A running simulation: the state plus the integrator's bookkeeping.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    state: State,
+    tree: KdTree,
+    /// Velocity after the opening kick.
+    vhalf: Vec<[f64; 3]>,
+    /// Time-step bin.
+    bin: Vec<u32>,
+    /// Integer start time of the current step.
+    ti_begin: Vec<u64>,
+    step: u64,
+    updates: u64,
+    dt_range: (f64, f64),
+}
+
+impl Simulation {
+    /// Starts a simulation from `state` (positions are wrapped into the
+    /// periodic box, if any).
+    pub fn new(mut state: State) -> Result<Self, SimError> {
+        state.validate()?;
+        let boundary = state.params.boundary;
+        for x in &mut state.particles.pos {
+            *x = boundary.wrap(*x);
+        }
+        let n = state.particles.len();
+        let tree = build_tree(&state, 0)?;
+        Ok(Simulation {
+            tree,
+            vhalf: state.particles.vel.clone(),
+            bin: vec![0; n],
+            ti_begin: vec![0; n],
+            state,
+            step: 0,
+            updates: 0,
+            dt_range: (0.0, 0.0),
+        })
+    }
+
+    /// The current state (synchronised after [`Simulation::advance_to`]).
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// The state, consuming the simulation.
+    pub fn into_state(self) -> State {
+        self.state
+    }
+
+    /// Steps done so far.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Particle updates (density + force evaluations) done so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// The time-series record of the current state, with the range of steps
+    /// used in the last output interval (zeros before the first).
+    pub fn record(&self) -> Record {
+        let (lo, hi) = self.dt_range;
+        Record::new(&self.state, if lo.is_finite() { lo } else { 0.0 }, hi)
+    }
+
+    /// Integrates to `t_end`, where all particles are synchronised, calling
+    /// `on_step` after every step.
+    pub fn advance_to(
+        &mut self,
+        t_end: f64,
+        mut on_step: impl FnMut(&StepInfo),
+    ) -> Result<(), SimError> {
+        let t0 = self.state.time;
+        if !(t_end.is_finite() && t_end > t0) {
+            return Err(SimError::BadTarget {
+                from: t0,
+                to: t_end,
+            });
+        }
+        let dt_top = t_end - t0;
+        let unit = dt_top / TI_END as f64;
+        self.dt_range = (f64::INFINITY, 0.0);
+        self.accrete();
+        self.reorder()?;
+        let all: Vec<usize> = (0..self.len()).collect();
+        let vsig = self.update(&all)?;
+        for (&i, &v) in all.iter().zip(&vsig) {
+            self.bin[i] = self.desired_bin(i, v, dt_top)?;
+        }
+        self.finish_bins(&all, dt_top);
+        self.ti_begin.iter_mut().for_each(|t| *t = 0);
+        self.opening_kick(&all, unit);
+
+        let mut ti = 0u64;
+        let mut rebuild = false;
+        while ti < TI_END && !self.state.particles.is_empty() {
+            let ti_next = (0..self.len())
+                .map(|i| self.ti_begin[i] + ticks(self.bin[i]))
+                .min()
+                .unwrap_or(TI_END);
+            self.drift((ti_next - ti) as f64 * unit);
+            ti = ti_next;
+            self.state.time = if ti == TI_END {
+                t_end
+            } else {
+                t0 + ti as f64 * unit
+            };
+            let active: Vec<usize> = (0..self.len())
+                .filter(|&i| self.ti_begin[i] + ticks(self.bin[i]) == ti)
+                .collect();
+            self.predict_velocities(t0, unit);
+            if rebuild || 2 * active.len() >= self.len() {
+                self.tree = build_tree(&self.state, self.step)?;
+            } else {
+                self.refit()?;
+            }
+            let old_bins: Vec<u32> = active.iter().map(|&i| self.bin[i]).collect();
+            let vsig = self.update(&active)?;
+            self.closing_kick(&active, unit);
+            self.step += 1;
+            self.updates += active.len() as u64;
+            if ti < TI_END {
+                for (k, &i) in active.iter().enumerate() {
+                    let desired = self.desired_bin(i, vsig[k], dt_top)?;
+                    self.bin[i] = grown_bin(desired, old_bins[k], ti);
+                }
+                self.finish_bins(&active, dt_top);
+                for &i in &active {
+                    self.ti_begin[i] = ti;
+                }
+                self.opening_kick(&active, unit);
+            }
+            rebuild = self.accrete();
+            on_step(&StepInfo {
+                time: self.state.time,
+                step: self.step,
+                active: active.len(),
+                n: self.len(),
+                updates: self.updates,
+            });
+        }
+        self.state.time = t_end;
+        Ok(())
+    }
+
+    fn len(&self) -> usize {
+        self.state.particles.len()
+    }
+
+    /// Sorts the particles into tree order (better memory locality for the
+    /// neighbour loops) and rebuilds the tree.
+    fn reorder(&mut self) -> Result<(), SimError> {
+        let order = build_tree(&self.state, self.step)?.order().to_vec();
+        self.state.particles.permute(&order);
+        state::permute(&mut self.vhalf, &order);
+        state::permute(&mut self.bin, &order);
+        state::permute(&mut self.ti_begin, &order);
+        self.tree = build_tree(&self.state, self.step)?;
+        Ok(())
+    }
+
+    /// Refits the tree to the current positions and smoothing lengths.
+    fn refit(&mut self) -> Result<(), SimError> {
+        let p = &self.state.particles;
+        self.tree
+            .refit(&p.pos, &p.h)
+            .map_err(|e| tree_error(e, &self.state, self.step))
+    }
+
+    /// Density and acceleration of the `active` particles; returns their
+    /// signal speeds.
+    fn update(&mut self, active: &[usize]) -> Result<Vec<f64>, SimError> {
+        let params = self.state.params;
+        let p = &mut self.state.particles;
+        let sol =
+            density::solve_particles(&self.tree, &p.pos, &p.mass, &p.h, active, &params.density)
+                .map_err(|source| density_error(source, &p.id, self.step))?;
+        for (&i, s) in active.iter().zip(&sol) {
+            if !(s.h.is_finite() && s.rho.is_finite() && s.omega.is_finite()) {
+                return Err(non_finite(p.id[i], self.step, "density"));
+            }
+            p.h[i] = s.h;
+            p.rho[i] = s.rho;
+            p.omega[i] = s.omega;
+        }
+        self.refit()?;
+        let p = &mut self.state.particles;
+        let fluid: Vec<FluidParticle> = (0..p.len())
+            .into_par_iter()
+            .map(|i| {
+                let c = params.eos.sound_speed(p.pos[i]);
+                FluidParticle::new(
+                    p.pos[i], p.vel[i], p.mass[i], p.h[i], p.rho[i], p.omega[i], c,
+                )
+            })
+            .collect();
+        let hydro = forces::hydro_forces(&self.tree, &fluid, &params.viscosity, active);
+        let mut vsig = Vec::with_capacity(active.len());
+        for (&i, f) in active.iter().zip(&hydro) {
+            let mut a = f.acc;
+            if let Some(star) = &params.star {
+                let g = star.acceleration(p.pos[i]);
+                for k in 0..3 {
+                    a[k] += g[k];
+                }
+            }
+            if !a.iter().all(|c| c.is_finite()) {
+                return Err(non_finite(p.id[i], self.step, "acceleration"));
+            }
+            if !f.vsig.is_finite() {
+                return Err(non_finite(p.id[i], self.step, "signal speed"));
+            }
+            p.acc[i] = a;
+            vsig.push(f.vsig);
+        }
+        Ok(vsig)
+    }
+
+    /// The bin asked for by the Courant and force criteria and `dt_max`.
+    fn desired_bin(&self, i: usize, vsig: f64, dt_top: f64) -> Result<u32, SimError> {
+        let p = &self.state.particles;
+        let ts = &self.state.params.timestep;
+        let a = p.acc[i];
+        let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        let dt_courant = ts.courant * p.h[i] / vsig;
+        let dt_force = ts.force * (p.h[i] / amag).sqrt();
+        let dt = dt_courant.min(dt_force).min(ts.dt_max);
+        if dt.is_nan() {
+            return Err(non_finite(p.id[i], self.step, "time step"));
+        }
+        let mut bin = 0;
+        while bin <= MAX_BIN && dt_top / (1u64 << bin) as f64 > dt {
+            bin += 1;
+        }
+        if bin > MAX_BIN {
+            return Err(SimError::TimestepTooSmall {
+                id: p.id[i],
+                step: self.step,
+                dt,
+                dt_min: dt_top / TI_END as f64,
+            });
+        }
+        Ok(bin)
+    }
+
+    /// Applies the neighbour limiter (a step at most twice the smallest
+    /// neighbour step) to the `active` particles, then the global mode, and
+    /// records the step range.
+    fn finish_bins(&mut self, active: &[usize], dt_top: f64) {
+        let bins = &self.bin;
+        let p = &self.state.particles;
+        let limited: Vec<u32> = active
+            .par_iter()
+            .map(|&i| {
+                let mut b = bins[i];
+                self.tree.symmetric(p.pos[i], p.h[i], |j, _, _| {
+                    b = b.max(bins[j].saturating_sub(1))
+                });
+                b
+            })
+            .collect();
+        for (&i, b) in active.iter().zip(limited) {
+            self.bin[i] = b;
+        }
+        if self.state.params.timestep.mode == StepMode::Global {
+            let b = self.bin.iter().copied().max().unwrap_or(0);
+            self.bin.iter_mut().for_each(|x| *x = b);
+        }
+        for &i in active {
+            let dt = dt_top / (1u64 << self.bin[i]) as f64;
+            self.dt_range.0 = self.dt_range.0.min(dt);
+            self.dt_range.1 = self.dt_range.1.max(dt);
+        }
+    }
+
+    /// `v_half = v + a dt/2` for the `active` particles (leapfrog opening kick).
+    fn opening_kick(&mut self, active: &[usize], unit: f64) {
+        let p = &self.state.particles;
+        for &i in active {
+            let half = 0.5 * ticks(self.bin[i]) as f64 * unit;
+            self.vhalf[i] = std::array::from_fn(|k| p.vel[i][k] + half * p.acc[i][k]);
+        }
+    }
+
+    /// `v = v_half + a dt/2` for the `active` particles (leapfrog closing kick).
+    fn closing_kick(&mut self, active: &[usize], unit: f64) {
+        let p = &mut self.state.particles;
+        for &i in active {
+            let half = 0.5 * ticks(self.bin[i]) as f64 * unit;
+            p.vel[i] = std::array::from_fn(|k| self.vhalf[i][k] + half * p.acc[i][k]);
+        }
+    }
+
+    /// `x += v_half dt` for every particle, wrapped into the periodic box.
+    fn drift(&mut self, dt: f64) {
+        let boundary = self.state.params.boundary;
+        let vhalf = &self.vhalf;
+        self.state
+            .particles
+            .pos
+            .par_iter_mut()
+            .zip(vhalf.par_iter())
+            .for_each(|(x, v)| *x = boundary.wrap(std::array::from_fn(|k| x[k] + v[k] * dt)));
+    }
+
+    /// Velocities at the current time, `v = v_half + a (t - t_mid)`, where
+    /// `t_mid` is the middle of each particle's step.
+    fn predict_velocities(&mut self, t0: f64, unit: f64) {
+        let time = self.state.time;
+        let p = &mut self.state.particles;
+        for i in 0..p.len() {
+            let t_mid = t0 + (self.ti_begin[i] as f64 + 0.5 * ticks(self.bin[i]) as f64) * unit;
+            let dt = time - t_mid;
+            p.vel[i] = std::array::from_fn(|k| self.vhalf[i][k] + dt * p.acc[i][k]);
+        }
+    }
+
+    /// Removes the particles inside the accretion radius, adding them to the
+    /// accreted totals; returns whether any was removed.
+    fn accrete(&mut self) -> bool {
+        let Some(r_acc) = self.state.params.accretion_radius else {
+            return false;
+        };
+        let p = &self.state.particles;
+        let keep: Vec<bool> = p
+            .pos
+            .iter()
+            .map(|x| {
+                let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+                // A NaN position is kept (and then reported), not accreted.
+                r2 >= r_acc * r_acc || r2.is_nan()
+            })
+            .collect();
+        if keep.iter().all(|&k| k) {
+            return false;
+        }
+        for (i, _) in keep.iter().enumerate().filter(|(_, k)| !**k) {
+            self.state.accreted.absorb(p.mass[i], p.pos[i], p.vel[i]);
+        }
+        self.state.particles.retain(&keep);
+        state::retain(&mut self.vhalf, &keep);
+        state::retain(&mut self.bin, &keep);
+        state::retain(&mut self.ti_begin, &keep);
+        true
+    }
+}
+
+/// A step may grow by one bin at most, and only onto the block grid.
+fn grown_bin(desired: u32, old: u32, ti: u64) -> u32 {
+    let b = desired.max(old.saturating_sub(1));
+    if b < old && !ti.is_multiple_of(ticks(b)) {
+        old
+    } else {
+        b
+    }
+}
+
+fn build_tree(state: &State, step: u64) -> Result<KdTree, SimError> {
+    let p = &state.particles;
+    KdTree::build(&p.pos, &p.h, state.params.boundary).map_err(|e| tree_error(e, state, step))
+}
+
+fn tree_error(e: NeighbourError, state: &State, step: u64) -> SimError {
+    match e {
+        NeighbourError::NonFinite { index } => {
+            non_finite(state.particles.id[index], step, "position or h")
+        }
+        e => SimError::Tree(e),
+    }
+}
+
+fn density_error(source: DensityError, ids: &[u64], step: u64) -> SimError {
+    match source {
+        DensityError::NoConvergence { index, .. } | DensityError::BadInput { index, .. } => {
+            SimError::Density {
+                id: ids[index],
+                step,
+                source,
+            }
+        }
+        DensityError::BadParams(reason) => SimError::State(StateError::Parameter {
+            name: "density",
+            value: f64::NAN,
+            reason,
+        }),
+    }
+}
+
+fn non_finite(id: u64, step: u64, quantity: &'static str) -> SimError {
+    SimError::NonFinite { id, step, quantity }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::disc::DiscParams;
+
+    #[test]
+    fn bins_grow_one_at_a_time_onto_the_grid() {
+        // Bin 5 at a time on the bin-4 grid may move to bin 4, not further.
+        assert_eq!(grown_bin(0, 5, ticks(4) * 3), 4);
+        // Off the bin-4 grid it must stay in bin 5.
+        assert_eq!(grown_bin(0, 5, ticks(5) * 3), 5);
+        // Shrinking is always allowed.
+        assert_eq!(grown_bin(9, 5, ticks(5) * 3), 9);
+        assert_eq!(ticks(MAX_BIN), 1);
+        assert_eq!(ticks(0), TI_END);
+    }
+
+    #[test]
+    fn a_nan_position_stops_the_run_naming_particle_and_step() {
+        let state = DiscParams {
+            n: 200,
+            ..DiscParams::default()
+        }
+        .build()
+        .unwrap();
+        let mut sim = Simulation::new(state).unwrap();
+        sim.advance_to(0.01, |_| {}).unwrap();
+        let k = 17;
+        let id = sim.state.particles.id[k];
+        sim.state.particles.pos[k][1] = f64::NAN;
+        let err = sim.advance_to(0.02, |_| {}).unwrap_err();
+        assert_eq!(
+            err,
+            SimError::NonFinite {
+                id,
+                step: sim.steps(),
+                quantity: "position or h"
+            }
+        );
+        assert!(err.to_string().contains(&format!("particle {id}")));
+    }
+}
