@@ -15,7 +15,7 @@ use crate::state::StateError;
 use crate::viscosity::ViscosityError;
 
 pub mod disc;
-
+pub mod ring;
 pub mod sod;
 
 /// Errors building a scene or evaluating its reference solution.

@@ -1,0 +1,373 @@
+//! A narrow viscous ring at `R0 = 1` spreading under the Mu96 artificial
+//! viscosity (Eq. 6), compared with the Green's-function solution of the
+//! viscous disc equation for constant `nu` (Lynden-Bell & Pringle 1974;
+//! Pringle 1981, eq. 2.13):
+//!
+//! ```text
+//! Sigma(x, tau) = M / (pi R0^2) tau^-1 x^(-1/4) exp(-(1 + x^2)/tau) I_{1/4}(2x/tau),
+//! x = R / R0,  tau = 12 nu t / R0^2.
+//! ```
+//!
+//! The measured viscosity comes from maximum-likelihood fits of `tau` to the
+//! particle radii at two times, `nu = R0^2 (tau_2 - tau_1) / (12 (t_2 - t_1))`,
+//! to be compared with the continuum-limit prediction of the Mu96 viscosity
+//! `nu_pred = alpha <h> c_s / 10` (Eq. 7 with `alpha_SS = nu / (c_s H)`).
+
+use std::f64::consts::{PI, TAU};
+
+use super::{SceneError, require};
+use crate::density::DensityParams;
+use crate::eos::LocallyIsothermal;
+use crate::forces::Star;
+use crate::neighbours::PeriodicBox;
+use crate::rng::Rng;
+use crate::state::{Params, Particles, State, TimestepParams};
+use crate::viscosity::{ArtificialViscosity, AvKind};
+
+/// `Gamma(nu + 1)` by the Lanczos approximation (g = 7, 9 terms; relative
+/// error below 1e-13 for positive arguments).
+fn gamma_plus_one(nu: f64) -> f64 {
+    const G: f64 = 7.0;
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    // Gamma(nu + 1) with z = nu: sqrt(2 pi) t^(z + 1/2) e^-t A(z), t = z + g + 1/2.
+    let z = nu;
+    let a = C[1..]
+        .iter()
+        .enumerate()
+        .fold(C[0], |s, (k, &c)| s + c / (z + k as f64 + 1.0));
+    let t = z + G + 0.5;
+    (2.0 * PI).sqrt() * t.powf(z + 0.5) * (-t).exp() * a
+}
+
+/// The exponentially scaled modified Bessel function `e^-z I_nu(z)` for
+/// `nu >= 0`, `z > 0`: power series below `z = 30`, the asymptotic
+/// expansion above.
+pub fn bessel_i_scaled(nu: f64, z: f64) -> f64 {
+    if z < 30.0 {
+        let y = 0.25 * z * z;
+        let mut term = (0.5 * z).powf(nu) / gamma_plus_one(nu);
+        let mut sum = term;
+        let mut k = 0.0;
+        while term > 1e-17 * sum {
+            k += 1.0;
+            term *= y / (k * (k + nu));
+            sum += term;
+        }
+        sum * (-z).exp()
+    } else {
+        let mu = 4.0 * nu * nu;
+        let mut term = 1.0;
+        let mut sum = 1.0;
+        for k in 1..20 {
+            let kf = k as f64;
+            let odd = 2.0 * kf - 1.0;
+            term *= -(mu - odd * odd) / (kf * 8.0 * z);
+            sum += term;
+            if term.abs() < 1e-16 * sum.abs() {
+                break;
+            }
+        }
+        sum / (2.0 * PI * z).sqrt()
+    }
+}
+
+/// The Green's function `Sigma(R, tau)` of a ring of mass `mass` at `r0`
+/// (module docs), evaluated without overflow as
+/// `M/(pi R0^2) tau^-1 x^(-1/4) exp(-(1-x)^2/tau) [e^-z I_{1/4}(z)]`, `z = 2x/tau`.
+pub fn green_surface_density(r: f64, tau: f64, mass: f64, r0: f64) -> f64 {
+    let x = r / r0;
+    if x <= 0.0 {
+        return 0.0;
+    }
+    let z = 2.0 * x / tau;
+    mass / (PI * r0 * r0) / tau
+        * x.powf(-0.25)
+        * (-(1.0 - x) * (1.0 - x) / tau).exp()
+        * bessel_i_scaled(0.25, z)
+}
+
+/// Maximum-likelihood `tau` of the Green's function for the particle radii
+/// `radii` (equal masses): maximises `sum ln(2 pi R Sigma(R, tau))`, by
+/// golden-section search on `ln tau` in `[1e-6, 10]`.
+pub fn fit_tau(radii: &[f64], r0: f64) -> Result<f64, SceneError> {
+    require(
+        "particles",
+        radii.len() as f64,
+        radii.len() >= 2,
+        "need at least two",
+    )?;
+    require("r0", r0, r0 > 0.0, "must be positive")?;
+    let log_likelihood = |ln_tau: f64| -> f64 {
+        let tau = ln_tau.exp();
+        radii
+            .iter()
+            .map(|&r| {
+                (TAU * r * green_surface_density(r, tau, 1.0, r0))
+                    .max(1e-300)
+                    .ln()
+            })
+            .sum()
+    };
+    let (mut a, mut b) = (1e-6f64.ln(), 10f64.ln());
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (log_likelihood(c), log_likelihood(d));
+    while b - a > 1e-7 {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = log_likelihood(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = log_likelihood(d);
+        }
+    }
+    Ok((0.5 * (a + b)).exp())
+}
+
+/// `nu = R0^2 (tau_2 - tau_1) / (12 (t_2 - t_1))` from two fitted `tau`.
+pub fn viscosity_from_taus(tau1: f64, t1: f64, tau2: f64, t2: f64, r0: f64) -> f64 {
+    r0 * r0 * (tau2 - tau1) / (12.0 * (t2 - t1))
+}
+
+/// The continuum prediction for Mu96 (Eq. 7): `nu = alpha <h> c_s / 10`.
+pub fn predicted_viscosity(alpha: f64, mean_h: f64, cs: f64) -> f64 {
+    0.1 * alpha * mean_h * cs
+}
+
+/// Parameters of the ring; `Default` gives a ring of width 0.05 at `R0 = 1`
+/// with `c_s = 0.05` (so `H / R = 0.05`) and Mu96 `alpha = 1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RingParams {
+    /// Number of particles (even: mirrored pairs).
+    pub n: usize,
+    /// Seed of the sampling.
+    pub seed: u64,
+    /// Ring radius `R0`.
+    pub r0: f64,
+    /// Gaussian radial width of the initial ring.
+    pub width: f64,
+    /// Ring mass.
+    pub mass: f64,
+    /// Uniform isothermal sound speed.
+    pub cs: f64,
+    /// Star mass.
+    pub star_mass: f64,
+    /// Plummer softening of the star.
+    pub softening: f64,
+    /// Accretion radius.
+    pub accretion_radius: f64,
+    /// Mu96 `alpha`.
+    pub alpha: f64,
+    /// Density iteration parameters.
+    pub density: DensityParams,
+    /// Time-step parameters.
+    pub timestep: TimestepParams,
+}
+
+impl Default for RingParams {
+    fn default() -> Self {
+        RingParams {
+            n: 20_000,
+            seed: 1,
+            r0: 1.0,
+            width: 0.05,
+            mass: 1e-3,
+            cs: 0.05,
+            star_mass: 1.0,
+            softening: 0.1,
+            accretion_radius: 0.1,
+            alpha: 1.0,
+            density: DensityParams::default(),
+            timestep: TimestepParams::default(),
+        }
+    }
+}
+
+impl RingParams {
+    /// The Green's function `tau` whose small-`tau` Gaussian limit,
+    /// `exp(-(R - R0)^2 / (tau R0^2))`, has the ring's width: `2 (w / R0)^2`.
+    pub fn initial_tau(&self) -> f64 {
+        2.0 * (self.width / self.r0).powi(2)
+    }
+
+    /// Samples the ring: Gaussian in `R` (width `width`) and in `z` (scale
+    /// height `c_s / Omega`), in mirrored pairs, with `v_phi^2 = v_c^2 +
+    /// R (1/rho) dP/dR = v_c^2 - c_s^2 R (R - R0) / w^2` for radial balance.
+    pub fn build(&self) -> Result<State, SceneError> {
+        require(
+            "n",
+            self.n as f64,
+            self.n >= 2 && self.n.is_multiple_of(2),
+            "must be even and at least 2",
+        )?;
+        require("r0", self.r0, self.r0 > 0.0, "must be positive")?;
+        require(
+            "width",
+            self.width,
+            self.width > 0.0 && self.width < 0.5 * self.r0,
+            "must be in (0, r0/2)",
+        )?;
+        require("mass", self.mass, self.mass > 0.0, "must be positive")?;
+        let star = Star::new(self.star_mass, self.softening)?;
+        let eos = LocallyIsothermal::isothermal(self.cs)?;
+        let mut rng = Rng::new(self.seed);
+        let m = self.mass / self.n as f64;
+        let (mut pos, mut vel, mut h) = (Vec::new(), Vec::new(), Vec::new());
+        let w = self.width;
+        while pos.len() < self.n {
+            let r = self.r0 + w * rng.normal();
+            if r <= self.accretion_radius {
+                continue;
+            }
+            let omega = (star.circular_speed2(r)).sqrt() / r;
+            let z = self.cs / omega * rng.normal();
+            let v2 = star.circular_speed2(r) - self.cs * self.cs * r * (r - self.r0) / (w * w);
+            require("v_phi^2", v2, v2 >= 0.0, "pressure exceeds gravity")?;
+            let (s, c) = (TAU * rng.uniform()).sin_cos();
+            let x = [r * c, r * s, z];
+            let v = [-v2.sqrt() * s, v2.sqrt() * c, 0.0];
+            let rho = self.mass / (TAU * self.r0 * w * TAU * self.cs / omega);
+            let hg = self.density.eta * (m / rho).cbrt();
+            pos.extend([x, x.map(|a| -a)]);
+            vel.extend([v, v.map(|a| -a)]);
+            h.extend([hg, hg]);
+        }
+        let n = pos.len();
+        let particles = Particles::new((0..n as u64).collect(), pos, vel, vec![m; n], h)?;
+        let params = Params {
+            eos,
+            viscosity: ArtificialViscosity::new(AvKind::Mu96, self.alpha, 0.0)?,
+            star: Some(star),
+            accretion_radius: Some(self.accretion_radius),
+            density: self.density,
+            timestep: self.timestep,
+            boundary: PeriodicBox::open(),
+        };
+        Ok(State::new(particles, 0.0, params)?)
+    }
+}
+
+/// Cylindrical radii of the particles of a state.
+pub fn radii(state: &State) -> Vec<f64> {
+    state
+        .particles
+        .pos
+        .iter()
+        .map(|x| x[0].hypot(x[1]))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bessel_matches_the_closed_form_for_order_one_half() {
+        // I_{1/2}(z) = sqrt(2 / (pi z)) sinh z.
+        for z in [0.01, 0.5, 3.0, 17.0, 29.9, 30.1, 80.0, 400.0] {
+            let exact = (2.0 / (PI * z)).sqrt() * 0.5 * (1.0 - (-2.0 * z).exp());
+            let got = bessel_i_scaled(0.5, z);
+            assert!(
+                (got / exact - 1.0).abs() < 1e-12,
+                "z = {z}: {got} vs {exact}"
+            );
+        }
+        // Series and asymptotic branches agree for order 1/4 where they meet.
+        let mu = 0.25f64;
+        let series_at_40 = {
+            let y = 400.0;
+            let mut t = 20f64.powf(mu) / gamma_plus_one(mu);
+            let mut s = t;
+            for k in 1..200 {
+                t *= y / (k as f64 * (k as f64 + mu));
+                s += t;
+            }
+            s * (-40f64).exp()
+        };
+        assert!((bessel_i_scaled(mu, 40.0) / series_at_40 - 1.0).abs() < 1e-12);
+        assert!((gamma_plus_one(0.25) - 0.906_402_477_055_477).abs() < 1e-13);
+    }
+
+    #[test]
+    fn green_function_holds_the_ring_mass_and_spreads() {
+        for tau in [0.005, 0.02, 0.1] {
+            // Mass within R < 4 by the trapezoid rule: 1 up to what has
+            // drained into the centre (2e-6 at tau = 0.1).
+            let n = 40_000;
+            let dr = 4.0 / n as f64;
+            let mass: f64 = (1..n)
+                .map(|k| {
+                    let r = k as f64 * dr;
+                    TAU * r * green_surface_density(r, tau, 1.0, 1.0)
+                })
+                .sum::<f64>()
+                * dr;
+            assert!((mass - 1.0).abs() < 1e-5, "tau = {tau}: mass {mass}");
+        }
+        // Small tau: a Gaussian in R of variance tau/2 around R0.
+        let tau = 1e-4;
+        let peak = green_surface_density(1.0, tau, 1.0, 1.0);
+        let off = green_surface_density(1.0 + (0.5 * tau).sqrt(), tau, 1.0, 1.0);
+        assert!((off / peak - (-0.5f64).exp()).abs() < 0.01);
+    }
+
+    #[test]
+    fn fit_recovers_tau_from_samples_of_the_green_function() {
+        let tau = 0.02;
+        // Inverse-CDF sampling on a fine grid.
+        let n = 20_000;
+        let dr = 3.0 / n as f64;
+        let mut cdf = vec![0.0];
+        for k in 1..=n {
+            let r = k as f64 * dr;
+            let last = *cdf.last().unwrap_or(&0.0);
+            cdf.push(last + TAU * r * green_surface_density(r, tau, 1.0, 1.0) * dr);
+        }
+        let total = cdf[n];
+        let mut rng = Rng::new(4);
+        let radii: Vec<f64> = (0..4000)
+            .map(|_| {
+                let u = rng.uniform() * total;
+                cdf.partition_point(|&c| c < u) as f64 * dr
+            })
+            .collect();
+        let fitted = fit_tau(&radii, 1.0).unwrap();
+        // Standard error of the ML estimate ~ tau sqrt(2/N) ~ 2 %.
+        assert!((fitted / tau - 1.0).abs() < 0.06, "fitted {fitted}");
+        assert!(fit_tau(&[1.0], 1.0).is_err());
+    }
+
+    #[test]
+    fn ring_scene_is_narrow_and_balanced() {
+        let p = RingParams {
+            n: 2000,
+            ..RingParams::default()
+        };
+        let s = p.build().unwrap();
+        assert_eq!(s.totals().momentum, [0.0; 3]);
+        let fitted = fit_tau(&radii(&s), p.r0).unwrap();
+        assert!(
+            (fitted / p.initial_tau() - 1.0).abs() < 0.15,
+            "tau0 {fitted}"
+        );
+        assert_eq!(s.params.viscosity.kind(), AvKind::Mu96);
+        assert!((predicted_viscosity(1.0, 0.05, 0.05) - 2.5e-4).abs() < 1e-18);
+        assert!((viscosity_from_taus(0.01, 1.0, 0.022, 2.0, 1.0) - 1e-3).abs() < 1e-15);
+    }
+}
