@@ -26,7 +26,7 @@ use crate::neighbours::KdTree;
 
 /// The gather radius is this factor above `2h`, so that a few Newton steps
 /// that increase `h` reuse the cached neighbour list.
-const CACHE_FACTOR: f64 = 1.2;
+const CACHE_FACTOR: f64 = 1.08;
 
 /// Parameters of the density / smoothing-length iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -201,9 +201,7 @@ impl Simulation {
         let unit = dt_top / TI_END as f64;
         self.dt_range = (f64::INFINITY, 0.0);
         self.accrete();
-        self.reorder()?;
-        let all: Vec<usize> = (0..self.len()).collect();
-        let vsig = self.update(&all)?;
+        let (all, vsig) = self.refresh_all()?;
         for (&i, &v) in all.iter().zip(&vsig) {
             self.bin[i] = self.desired_bin(i, v, dt_top)?;
         }
@@ -261,6 +259,22 @@ impl Simulation {
         }
         self.state.time = t_end;
         Ok(())
+    }
+
+    /// Recomputes density, smoothing length, `Omega` and acceleration of
+    /// every particle at the current positions and velocities (the work of
+    /// one step with all particles active), after sorting the particles into
+    /// tree order. Useful before writing the initial state.
+    pub fn refresh(&mut self) -> Result<(), SimError> {
+        self.refresh_all().map(|_| ())
+    }
+
+    /// [`Simulation::refresh`], returning all indices and their signal speeds.
+    fn refresh_all(&mut self) -> Result<(Vec<usize>, Vec<f64>), SimError> {
+        self.reorder()?;
+        let all: Vec<usize> = (0..self.len()).collect();
+        let vsig = self.update(&all)?;
+        Ok((all, vsig))
     }
 
     fn len(&self) -> usize {
