@@ -115,6 +115,9 @@ pub struct FluidParticle {
     pub c: f64,
     /// `P / (Omega rho^2)`, the particle's factor in the pressure term of Eq. 1.
     pub p_term: f64,
+    /// Time-step bin (larger = shorter step); the force loop reports the
+    /// largest bin among the neighbours, for the time-step limiter.
+    pub bin: u32,
     /// `sigma / h^5`, so that `grad W(r, h) = grad_norm (f'(q)/q) r_vec`.
     grad_norm: f64,
     /// `1 / h`.
@@ -135,9 +138,15 @@ impl FluidParticle {
             rho,
             c,
             p_term: c * c / (omega * rho),
+            bin: 0,
             grad_norm: kernel.norm(h) / (h * h),
             inv_h: 1.0 / h,
         }
+    }
+
+    /// The same particle in time-step bin `bin`.
+    pub fn with_bin(self, bin: u32) -> Self {
+        FluidParticle { bin, ..self }
     }
 
     /// `(dW/dr)(r, h) / r` for this particle's `h`.
@@ -171,6 +180,8 @@ pub struct HydroForce {
     pub vsig: f64,
     /// Number of interacting neighbours (including the particle itself).
     pub neighbours: usize,
+    /// Largest time-step bin among the neighbours (and the particle itself).
+    pub max_neighbour_bin: u32,
 }
 
 /// Hydrodynamic accelerations (Eq. 1) of the particles `targets`, in
@@ -200,6 +211,7 @@ fn hydro_force(
     let mut acc = [0.0; 3];
     let mut vsig = pi.c;
     let mut neighbours = 0;
+    let mut max_neighbour_bin = pi.bin;
     tree.symmetric(pi.x, pi.h, |j, dx, r2| {
         let pj = &fluid[j];
         let r = r2.sqrt();
@@ -217,11 +229,13 @@ fn hydro_force(
         }
         vsig = vsig.max(av.signal_speed(vr, mu, cbar));
         neighbours += 1;
+        max_neighbour_bin = max_neighbour_bin.max(pj.bin);
     });
     HydroForce {
         acc,
         vsig,
         neighbours,
+        max_neighbour_bin,
     }
 }
 

@@ -102,6 +102,15 @@ pub enum SimError {
     },
 }
 
+/// What the time-step choice needs from a particle's force evaluation.
+#[derive(Debug, Clone, Copy)]
+struct StepNeeds {
+    /// Largest pair signal speed.
+    vsig: f64,
+    /// Largest time-step bin among the neighbours.
+    max_neighbour_bin: u32,
+}
+
 /// Progress of the run, passed to the callback after every step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepInfo {
@@ -203,9 +212,11 @@ impl Simulation {
         self.accrete();
         let (all, vsig) = self.refresh_all()?;
         for (&i, &v) in all.iter().zip(&vsig) {
-            self.bin[i] = self.desired_bin(i, v, dt_top)?;
+            self.bin[i] = self.desired_bin(i, v.vsig, dt_top)?;
         }
-        self.finish_bins(&all, dt_top);
+        // The bins are all new: find each particle's largest neighbour bin.
+        let neighbour_bins = self.neighbour_bins(&all);
+        self.finish_bins(&all, &neighbour_bins, dt_top);
         self.ti_begin.iter_mut().for_each(|t| *t = 0);
         self.opening_kick(&all, unit);
 
@@ -232,17 +243,18 @@ impl Simulation {
             } else {
                 self.refit()?;
             }
-            let old_bins: Vec<u32> = active.iter().map(|&i| self.bin[i]).collect();
-            let vsig = self.update(&active)?;
+            let forces = self.update(&active)?;
             self.closing_kick(&active, unit);
             self.step += 1;
             self.updates += active.len() as u64;
             if ti < TI_END {
-                for (k, &i) in active.iter().enumerate() {
-                    let desired = self.desired_bin(i, vsig[k], dt_top)?;
-                    self.bin[i] = grown_bin(desired, old_bins[k], ti);
+                for (&i, f) in active.iter().zip(&forces) {
+                    let desired = self.desired_bin(i, f.vsig, dt_top)?;
+                    self.bin[i] = grown_bin(desired, self.bin[i], ti);
                 }
-                self.finish_bins(&active, dt_top);
+                // Neighbour bins as they were during the force loop.
+                let neighbour_bins: Vec<u32> = forces.iter().map(|f| f.max_neighbour_bin).collect();
+                self.finish_bins(&active, &neighbour_bins, dt_top);
                 for &i in &active {
                     self.ti_begin[i] = ti;
                 }
@@ -269,11 +281,13 @@ impl Simulation {
         self.refresh_all().map(|_| ())
     }
 
-    /// [`Simulation::refresh`], returning all indices and their signal speeds.
-    fn refresh_all(&mut self) -> Result<(Vec<usize>, Vec<f64>), SimError> {
+    /// [`Simulation::refresh`], returning all indices with their signal
+    /// speeds and largest neighbour bins.
+    fn refresh_all(&mut self) -> Result<(Vec<usize>, Vec<StepNeeds>), SimError> {
         self.reorder()?;
         let all: Vec<usize> = (0..self.len()).collect();
         let vsig = self.update(&all)?;
+        self.updates += all.len() as u64;
         Ok((all, vsig))
     }
 
@@ -302,8 +316,8 @@ impl Simulation {
     }
 
     /// Density and acceleration of the `active` particles; returns their
-    /// signal speeds.
-    fn update(&mut self, active: &[usize]) -> Result<Vec<f64>, SimError> {
+    /// signal speeds and largest neighbour bins.
+    fn update(&mut self, active: &[usize]) -> Result<Vec<StepNeeds>, SimError> {
         let params = self.state.params;
         let p = &mut self.state.particles;
         let sol =
@@ -319,6 +333,7 @@ impl Simulation {
         }
         self.refit()?;
         let p = &mut self.state.particles;
+        let bins = &self.bin;
         let fluid: Vec<FluidParticle> = (0..p.len())
             .into_par_iter()
             .map(|i| {
@@ -326,10 +341,11 @@ impl Simulation {
                 FluidParticle::new(
                     p.pos[i], p.vel[i], p.mass[i], p.h[i], p.rho[i], p.omega[i], c,
                 )
+                .with_bin(bins[i])
             })
             .collect();
         let hydro = forces::hydro_forces(&self.tree, &fluid, &params.viscosity, active);
-        let mut vsig = Vec::with_capacity(active.len());
+        let mut out = Vec::with_capacity(active.len());
         for (&i, f) in active.iter().zip(&hydro) {
             let mut a = f.acc;
             if let Some(star) = &params.star {
@@ -345,9 +361,12 @@ impl Simulation {
                 return Err(non_finite(p.id[i], self.step, "signal speed"));
             }
             p.acc[i] = a;
-            vsig.push(f.vsig);
+            out.push(StepNeeds {
+                vsig: f.vsig,
+                max_neighbour_bin: f.max_neighbour_bin,
+            });
         }
-        Ok(vsig)
+        Ok(out)
     }
 
     /// The bin asked for by the Courant and force criteria and `dt_max`.
@@ -377,24 +396,28 @@ impl Simulation {
         Ok(bin)
     }
 
-    /// Applies the neighbour limiter (a step at most twice the smallest
-    /// neighbour step) to the `active` particles, then the global mode, and
-    /// records the step range.
-    fn finish_bins(&mut self, active: &[usize], dt_top: f64) {
-        let bins = &self.bin;
+    /// The largest bin among the symmetric neighbours of each of `targets`.
+    fn neighbour_bins(&self, targets: &[usize]) -> Vec<u32> {
         let p = &self.state.particles;
-        let limited: Vec<u32> = active
+        let bins = &self.bin;
+        targets
             .par_iter()
             .map(|&i| {
                 let mut b = bins[i];
-                self.tree.symmetric(p.pos[i], p.h[i], |j, _, _| {
-                    b = b.max(bins[j].saturating_sub(1))
-                });
+                self.tree
+                    .symmetric(p.pos[i], p.h[i], |j, _, _| b = b.max(bins[j]));
                 b
             })
-            .collect();
-        for (&i, b) in active.iter().zip(limited) {
-            self.bin[i] = b;
+            .collect()
+    }
+
+    /// Applies the neighbour limiter to the `active` particles (a step at
+    /// most twice the smallest neighbour step: bin at least the largest
+    /// neighbour bin minus one), then the global mode, and records the step
+    /// range.
+    fn finish_bins(&mut self, active: &[usize], neighbour_bins: &[u32], dt_top: f64) {
+        for (&i, &nb) in active.iter().zip(neighbour_bins) {
+            self.bin[i] = self.bin[i].max(nb.saturating_sub(1));
         }
         if self.state.params.timestep.mode == StepMode::Global {
             let b = self.bin.iter().copied().max().unwrap_or(0);
