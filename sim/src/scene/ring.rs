@@ -11,7 +11,8 @@
 //! The measured viscosity comes from maximum-likelihood fits of `tau` to the
 //! particle radii at two times, `nu = R0^2 (tau_2 - tau_1) / (12 (t_2 - t_1))`,
 //! to be compared with the continuum-limit prediction of the Mu96 viscosity
-//! `nu_pred = alpha <h> c_s / 10` (Eq. 7 with `alpha_SS = nu / (c_s H)`).
+//! `nu_pred = alpha <h> c_s / 10` (Eq. 7 with `alpha_SS = nu / (c_s H)`);
+//! see [`measure_viscosity`].
 
 use std::f64::consts::{PI, TAU};
 
@@ -145,9 +146,56 @@ pub fn viscosity_from_taus(tau1: f64, t1: f64, tau2: f64, t2: f64, r0: f64) -> f
     r0 * r0 * (tau2 - tau1) / (12.0 * (t2 - t1))
 }
 
-/// The continuum prediction for Mu96 (Eq. 7): `nu = alpha <h> c_s / 10`.
-pub fn predicted_viscosity(alpha: f64, mean_h: f64, cs: f64) -> f64 {
-    0.1 * alpha * mean_h * cs
+/// The continuum-limit viscosity of the artificial viscosity, `nu =
+/// alpha_cont c_s H`: `alpha <h> c_s / 10` for Mu96 (Eq. 7) and
+/// `alpha <h> c_s / 20` for MG83 (Eq. 8, the `alpha` term only).
+pub fn predicted_viscosity(av: &ArtificialViscosity, mean_h: f64, cs: f64) -> f64 {
+    let factor = match av.kind() {
+        AvKind::Mu96 => 0.1,
+        AvKind::Mg83 => 0.05,
+    };
+    factor * av.alpha() * mean_h * cs
+}
+
+/// The spreading of a ring between two states against the prediction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViscosityMeasurement {
+    /// Fitted `tau` at the first state.
+    pub tau1: f64,
+    /// Fitted `tau` at the second state.
+    pub tau2: f64,
+    /// `nu` from the two fits ([`viscosity_from_taus`]).
+    pub nu_measured: f64,
+    /// `nu` predicted by [`predicted_viscosity`] with the mean `h` of both states.
+    pub nu_predicted: f64,
+    /// Mean smoothing length over both states.
+    pub mean_h: f64,
+}
+
+/// Measures `nu` between two states of an isothermal ring run (the second
+/// later), fitting the Green's function at each (ring radius `r0`).
+pub fn measure_viscosity(
+    a: &State,
+    b: &State,
+    r0: f64,
+) -> Result<ViscosityMeasurement, SceneError> {
+    require(
+        "time",
+        b.time,
+        b.time > a.time,
+        "second state must be later",
+    )?;
+    let tau1 = fit_tau(&radii(a), r0)?;
+    let tau2 = fit_tau(&radii(b), r0)?;
+    let mean = |s: &State| s.particles.h.iter().sum::<f64>() / s.particles.len() as f64;
+    let mean_h = 0.5 * (mean(a) + mean(b));
+    Ok(ViscosityMeasurement {
+        tau1,
+        tau2,
+        nu_measured: viscosity_from_taus(tau1, a.time, tau2, b.time, r0),
+        nu_predicted: predicted_viscosity(&b.params.viscosity, mean_h, b.params.eos.cs0()),
+        mean_h,
+    })
 }
 
 /// Parameters of the ring; `Default` gives a ring of width 0.05 at `R0 = 1`
@@ -367,7 +415,18 @@ mod tests {
             "tau0 {fitted}"
         );
         assert_eq!(s.params.viscosity.kind(), AvKind::Mu96);
-        assert!((predicted_viscosity(1.0, 0.05, 0.05) - 2.5e-4).abs() < 1e-18);
+        let av = s.params.viscosity;
+        assert!((predicted_viscosity(&av, 0.05, 0.05) - 2.5e-4).abs() < 1e-18);
+        let mg = ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap();
+        assert!((predicted_viscosity(&mg, 0.05, 0.05) - 1.25e-4).abs() < 1e-18);
+        // Two copies of the ring at different times: no spreading measured.
+        let later = State {
+            time: 1.0,
+            ..s.clone()
+        };
+        let m = measure_viscosity(&s, &later, p.r0).unwrap();
+        assert_eq!(m.nu_measured, 0.0);
+        assert!(measure_viscosity(&later, &s, p.r0).is_err());
         assert!((viscosity_from_taus(0.01, 1.0, 0.022, 2.0, 1.0) - 1e-3).abs() < 1e-15);
     }
 }
