@@ -23,6 +23,13 @@
 //! its neighbours. In [`StepMode::Global`] every particle takes the smallest
 //! of these steps.
 //!
+//! With [`StepMode::Global`] the hydrodynamic pair forces, the central star
+//! and the leapfrog conserve angular momentum to round-off. With block steps
+//! the two halves of a pair force are applied at different times, so angular
+//! momentum is conserved to the truncation error only (about 1e-5 per unit
+//! time for the reference disc at N = 2000 with MG83 (1, 2), mostly from the
+//! `beta` term).
+//!
 //! At the start of each interval the particles are sorted into tree order
 //! and the steps are chosen afresh from the criteria; this makes a run
 //! restarted from the state written at an output time identical, bit for
@@ -165,7 +172,9 @@ impl Simulation {
         })
     }
 
-    /// The current state (synchronised after [`Simulation::advance_to`]).
+    /// The current state, synchronised after [`Simulation::advance_to`];
+    /// `rho`, `omega` and `acc` are those of the last density and force
+    /// evaluation ([`Simulation::refresh`] computes them at the start).
     pub fn state(&self) -> &State {
         &self.state
     }
@@ -210,9 +219,9 @@ impl Simulation {
         let unit = dt_top / TI_END as f64;
         self.dt_range = (f64::INFINITY, 0.0);
         self.accrete();
-        let (all, vsig) = self.refresh_all()?;
-        for (&i, &v) in all.iter().zip(&vsig) {
-            self.bin[i] = self.desired_bin(i, v.vsig, dt_top)?;
+        let (all, needs) = self.refresh_all()?;
+        for (&i, need) in all.iter().zip(&needs) {
+            self.bin[i] = self.desired_bin(i, need.vsig, dt_top)?;
         }
         // The bins are all new: find each particle's largest neighbour bin.
         let neighbour_bins = self.neighbour_bins(&all);
@@ -286,9 +295,9 @@ impl Simulation {
     fn refresh_all(&mut self) -> Result<(Vec<usize>, Vec<StepNeeds>), SimError> {
         self.reorder()?;
         let all: Vec<usize> = (0..self.len()).collect();
-        let vsig = self.update(&all)?;
+        let needs = self.update(&all)?;
         self.updates += all.len() as u64;
-        Ok((all, vsig))
+        Ok((all, needs))
     }
 
     fn len(&self) -> usize {

@@ -99,8 +99,11 @@ fn global_steps_conserve_angular_momentum_with_accretion_to_round_off() {
 
 #[test]
 fn block_steps_conserve_angular_momentum_to_1e5() {
-    // With individual steps the pair forces act at different times, so L is
-    // conserved to the truncation error, not to round-off.
+    // With individual steps the two halves of a pair force act at different
+    // times, so L is conserved to the truncation error (~dt^2), not to
+    // round-off. The beta term dominates that error: over t = 0.5 at
+    // N = 2000, |dL|/L = 5.8e-5 for (alpha, beta) = (1, 2), 9e-6 for (1, 0),
+    // 1.6e-6 for (0.1, 0); this test uses the paper's S1 values (0.1, 0).
     let av = ArtificialViscosity::new(AvKind::Mg83, 0.1, 0.0).unwrap();
     let state = disc_with_extremes(600, av, StepMode::Block);
     let l0 = state.totals().angular_momentum;
