@@ -80,6 +80,36 @@ pub enum DensityError {
     /// Parameters out of range.
     #[error("invalid density parameters: {0}")]
     BadParams(&'static str),
+    /// A per-particle array whose length differs from the tree's.
+    #[error("{what} has {len} entries, the tree holds {expected} particles")]
+    LengthMismatch {
+        /// Which array.
+        what: &'static str,
+        /// Its length.
+        len: usize,
+        /// The number of particles in the tree.
+        expected: usize,
+    },
+    /// A target index beyond the particle arrays.
+    #[error("target index {index} out of range for {len} particles")]
+    BadTarget {
+        /// The index given.
+        index: usize,
+        /// Number of particles.
+        len: usize,
+    },
+}
+
+/// Checks that each `(name, length)` matches the number of particles in `tree`.
+fn check_lengths(tree: &KdTree, arrays: &[(&'static str, usize)]) -> Result<(), DensityError> {
+    match arrays.iter().find(|(_, len)| *len != tree.len()) {
+        Some(&(what, len)) => Err(DensityError::LengthMismatch {
+            what,
+            len,
+            expected: tree.len(),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// The converged smoothing length, density and grad-h term at one point.
@@ -114,7 +144,13 @@ pub fn density_pair(kernel: &CubicSpline, m_b: f64, r: f64, h: f64) -> (f64, f64
 
 /// The kernel sums of Eq. A8 at `x` with a given `h`, over the particles of
 /// `tree` whose masses are `masses` (indexed as at tree build).
-pub fn sum_at(tree: &KdTree, masses: &[f64], x: [f64; 3], h: f64) -> DensitySum {
+pub fn sum_at(
+    tree: &KdTree,
+    masses: &[f64],
+    x: [f64; 3],
+    h: f64,
+) -> Result<DensitySum, DensityError> {
+    check_lengths(tree, &[("masses", masses.len())])?;
     let kernel = CubicSpline::three_d();
     let mut s = DensitySum {
         rho: 0.0,
@@ -127,7 +163,7 @@ pub fn sum_at(tree: &KdTree, masses: &[f64], x: [f64; 3], h: f64) -> DensitySum 
         s.drho_dh += dw;
         s.neighbours += 1;
     });
-    s
+    Ok(s)
 }
 
 /// Sums over a cached list of `(r, m_b)`.
@@ -247,6 +283,20 @@ pub fn solve_particles(
     params: &DensityParams,
 ) -> Result<Vec<DensitySolution>, DensityError> {
     check_params(params)?;
+    check_lengths(
+        tree,
+        &[
+            ("positions", positions.len()),
+            ("masses", masses.len()),
+            ("h_guess", h_guess.len()),
+        ],
+    )?;
+    if let Some(&index) = targets.iter().find(|&&i| i >= positions.len()) {
+        return Err(DensityError::BadTarget {
+            index,
+            len: positions.len(),
+        });
+    }
     targets
         .par_iter()
         .map_init(Vec::new, |cache, &i| {
@@ -273,6 +323,7 @@ pub fn solve_points(
     params: &DensityParams,
 ) -> Result<Vec<DensitySolution>, DensityError> {
     check_params(params)?;
+    check_lengths(tree, &[("masses", masses.len())])?;
     points
         .par_iter()
         .enumerate()
@@ -291,13 +342,14 @@ pub fn interpolate(
     x: [f64; 3],
     h: f64,
     value: impl Fn(usize) -> f64,
-) -> f64 {
+) -> Result<f64, DensityError> {
+    check_lengths(tree, &[("masses", masses.len()), ("rho", rho.len())])?;
     let kernel = CubicSpline::three_d();
     let mut sum = 0.0;
     tree.gather(x, SUPPORT * h, |j, _, r2| {
         sum += masses[j] / rho[j] * value(j) * kernel.w(r2.sqrt(), h);
     });
-    sum
+    Ok(sum)
 }
 
 #[cfg(test)]
@@ -383,9 +435,10 @@ mod tests {
             .collect();
         let tree = KdTree::build(&pos, &vec![0.0; pos.len()], b).unwrap();
         let (x, h, eps) = (pos[5], 0.2, 1e-6);
-        let s = sum_at(&tree, &m, x, h);
-        let fd =
-            (sum_at(&tree, &m, x, h + eps).rho - sum_at(&tree, &m, x, h - eps).rho) / (2.0 * eps);
+        let s = sum_at(&tree, &m, x, h).unwrap();
+        let fd = (sum_at(&tree, &m, x, h + eps).unwrap().rho
+            - sum_at(&tree, &m, x, h - eps).unwrap().rho)
+            / (2.0 * eps);
         assert!((s.drho_dh - fd).abs() < 1e-6 * s.rho / h);
     }
 
@@ -395,7 +448,7 @@ mod tests {
         let tree = KdTree::build(&pos, &vec![0.0; pos.len()], b).unwrap();
         let rho = vec![1.0; pos.len()];
         // A constant field is reproduced to the density error (< 1 %).
-        let one = interpolate(&tree, &m, &rho, [0.31, 0.47, 0.52], 0.15, |_| 1.0);
+        let one = interpolate(&tree, &m, &rho, [0.31, 0.47, 0.52], 0.15, |_| 1.0).unwrap();
         assert!((one - 1.0).abs() < 0.01);
     }
 
@@ -420,6 +473,14 @@ mod tests {
             }
             e => panic!("unexpected {e}"),
         }
+        assert!(matches!(
+            solve_particles(&tree, &pos, &m, &h, &[pos.len()], &params),
+            Err(DensityError::BadTarget { .. })
+        ));
+        assert!(matches!(
+            sum_at(&tree, &m[1..], [0.0; 3], 0.1),
+            Err(DensityError::LengthMismatch { what: "masses", .. })
+        ));
         let zero_h = vec![0.0; pos.len()];
         let bad = solve_particles(&tree, &pos, &m, &zero_h, &[0], &params);
         assert!(matches!(bad, Err(DensityError::BadInput { index: 0, .. })));

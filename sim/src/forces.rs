@@ -36,6 +36,27 @@ pub enum StarError {
     },
 }
 
+/// Errors of the force loop on inconsistent inputs.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ForceError {
+    /// `fluid` and the tree hold different numbers of particles.
+    #[error("{fluid} fluid particles but the tree holds {tree}")]
+    LengthMismatch {
+        /// Length of `fluid`.
+        fluid: usize,
+        /// Number of particles in the tree.
+        tree: usize,
+    },
+    /// A target index beyond the particles.
+    #[error("target index {index} out of range for {len} particles")]
+    BadTarget {
+        /// The index given.
+        index: usize,
+        /// Number of particles.
+        len: usize,
+    },
+}
+
 /// The central star: a point mass at the origin with a Plummer-softened
 /// potential.
 ///
@@ -192,11 +213,23 @@ pub fn hydro_forces(
     fluid: &[FluidParticle],
     av: &ArtificialViscosity,
     targets: &[usize],
-) -> Vec<HydroForce> {
-    targets
+) -> Result<Vec<HydroForce>, ForceError> {
+    if fluid.len() != tree.len() {
+        return Err(ForceError::LengthMismatch {
+            fluid: fluid.len(),
+            tree: tree.len(),
+        });
+    }
+    if let Some(&index) = targets.iter().find(|&&i| i >= fluid.len()) {
+        return Err(ForceError::BadTarget {
+            index,
+            len: fluid.len(),
+        });
+    }
+    Ok(targets
         .par_iter()
         .map(|&i| hydro_force(tree, fluid, av, i))
-        .collect()
+        .collect())
 }
 
 /// Eq. 1 for one particle: the sum of [`pressure_pair`] and [`viscous_pair`]
@@ -281,7 +314,7 @@ mod tests {
             ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap(),
             ArtificialViscosity::new(AvKind::Mu96, 0.5, 0.0).unwrap(),
         ] {
-            let f = hydro_forces(&tree, &fluid, &av, &all);
+            let f = hydro_forces(&tree, &fluid, &av, &all).unwrap();
             let (mut p, mut l, mut scale_p, mut scale_l) = ([0.0f64; 3], [0.0f64; 3], 0.0, 0.0);
             for (pi, fi) in fluid.iter().zip(&f) {
                 let ma = fi.acc.map(|a| a * pi.m);
@@ -321,7 +354,7 @@ mod tests {
         let mut tree = tree;
         tree.refit(&pos, &h).unwrap();
         let av = ArtificialViscosity::new(AvKind::Mg83, 5.0, 10.0).unwrap();
-        for f in hydro_forces(&tree, &fluid, &av, &[0, 1]) {
+        for f in hydro_forces(&tree, &fluid, &av, &[0, 1]).unwrap() {
             assert!(f.acc.iter().all(|a| a.is_finite()) && f.vsig.is_finite());
         }
     }
@@ -354,9 +387,26 @@ mod tests {
             })
             .collect();
         let av = ArtificialViscosity::new(AvKind::Mu96, 1.0, 0.0).unwrap();
-        for f in hydro_forces(&tree, &fluid, &av, &all) {
+        for f in hydro_forces(&tree, &fluid, &av, &all).unwrap() {
             assert!(f.acc.iter().all(|a| a.abs() < 1e-10), "{:?}", f.acc);
         }
+    }
+
+    #[test]
+    fn inconsistent_inputs_are_errors() {
+        let (tree, fluid) = clump(50, 2);
+        let av = ArtificialViscosity::new(AvKind::Mu96, 1.0, 0.0).unwrap();
+        assert_eq!(
+            hydro_forces(&tree, &fluid[1..], &av, &[0]),
+            Err(ForceError::LengthMismatch {
+                fluid: 49,
+                tree: 50
+            })
+        );
+        assert_eq!(
+            hydro_forces(&tree, &fluid, &av, &[50]),
+            Err(ForceError::BadTarget { index: 50, len: 50 })
+        );
     }
 
     #[test]

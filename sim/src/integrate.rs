@@ -99,6 +99,9 @@ pub enum SimError {
     /// The neighbour tree could not be built.
     #[error(transparent)]
     Tree(#[from] NeighbourError),
+    /// Inconsistent internal arrays (a bug, reported rather than panicking).
+    #[error("internal inconsistency: {0}")]
+    Internal(String),
     /// The target time is not after the current time.
     #[error("cannot advance from t = {from} to t = {to}")]
     BadTarget {
@@ -353,7 +356,8 @@ impl Simulation {
                 .with_bin(bins[i])
             })
             .collect();
-        let hydro = forces::hydro_forces(&self.tree, &fluid, &params.viscosity, active);
+        let hydro = forces::hydro_forces(&self.tree, &fluid, &params.viscosity, active)
+            .map_err(|e| SimError::Internal(e.to_string()))?;
         let mut out = Vec::with_capacity(active.len());
         for (&i, f) in active.iter().zip(&hydro) {
             let mut a = f.acc;
@@ -549,6 +553,9 @@ fn density_error(source: DensityError, ids: &[u64], step: u64) -> SimError {
             value: f64::NAN,
             reason,
         }),
+        e @ (DensityError::LengthMismatch { .. } | DensityError::BadTarget { .. }) => {
+            SimError::Internal(e.to_string())
+        }
     }
 }
 
