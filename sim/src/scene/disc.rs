@@ -25,7 +25,7 @@ use crate::forces::Star;
 use crate::neighbours::PeriodicBox;
 use crate::rng::Rng;
 use crate::state::{Params, Particles, State, TimestepParams};
-use crate::viscosity::{ArtificialViscosity, AvKind};
+use crate::viscosity::ArtificialViscosity;
 
 /// Parameters of the disc scene; `Default` gives the paper's reference disc.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -244,14 +244,6 @@ impl DiscParams {
             boundary: PeriodicBox::open(),
         };
         Ok(State::new(particles, 0.0, params)?)
-    }
-
-    /// The same disc with the artificial viscosity `kind` (`alpha`, `beta`).
-    pub fn with_viscosity(self, kind: AvKind, alpha: f64, beta: f64) -> Result<Self, SceneError> {
-        Ok(DiscParams {
-            viscosity: ArtificialViscosity::new(kind, alpha, beta)?,
-            ..self
-        })
     }
 }
 
