@@ -26,9 +26,9 @@
 //! With [`StepMode::Global`] the hydrodynamic pair forces, the central star
 //! and the leapfrog conserve angular momentum to round-off. With block steps
 //! the two halves of a pair force are applied at different times, so angular
-//! momentum is conserved to the truncation error only (about 1e-5 per unit
-//! time for the reference disc at N = 2000 with MG83 (1, 2), mostly from the
-//! `beta` term).
+//! momentum is conserved to the truncation error only (|dL|/L about 1e-4
+//! per unit time for the noisy initial reference disc at N = 2000 with MG83
+//! (1, 2), mostly from the `beta` term; 3e-6 with (0.1, 0)).
 //!
 //! At the start of each interval the particles are sorted into tree order
 //! and the steps are chosen afresh from the criteria; this makes a run

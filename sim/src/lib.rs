@@ -62,6 +62,8 @@
 //! masses, `h`, time, accreted totals and parameters) with
 //! [`Simulation::new`] continues exactly as the uninterrupted run.
 
+#![warn(missing_docs)]
+
 pub mod density;
 pub mod eos;
 pub mod forces;
