@@ -478,11 +478,16 @@ impl Simulation {
     fn predict_velocities(&mut self, t0: f64, unit: f64) {
         let time = self.state.time;
         let p = &mut self.state.particles;
-        for i in 0..p.len() {
-            let t_mid = t0 + (self.ti_begin[i] as f64 + 0.5 * ticks(self.bin[i]) as f64) * unit;
-            let dt = time - t_mid;
-            p.vel[i] = std::array::from_fn(|k| self.vhalf[i][k] + dt * p.acc[i][k]);
-        }
+        let (vhalf, bin, ti_begin) = (&self.vhalf, &self.bin, &self.ti_begin);
+        p.vel
+            .par_iter_mut()
+            .zip(p.acc.par_iter())
+            .enumerate()
+            .for_each(|(i, (v, a))| {
+                let t_mid = t0 + (ti_begin[i] as f64 + 0.5 * ticks(bin[i]) as f64) * unit;
+                let dt = time - t_mid;
+                *v = std::array::from_fn(|k| vhalf[i][k] + dt * a[k]);
+            });
     }
 
     /// Removes the particles inside the accretion radius, adding them to the

@@ -248,10 +248,11 @@ impl KdTree {
             })
             .collect();
         let mut index: Vec<usize> = (0..points.len()).collect();
-        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF_SIZE + 1);
-        if !points.is_empty() {
-            split(&mut nodes, &points, &mut index, 0, points.len());
-        }
+        let nodes = if points.is_empty() {
+            Vec::new()
+        } else {
+            build_nodes(&points, &mut index, 0)
+        };
         let points = index.iter().map(|&i| points[i]).collect();
         let mut tree = KdTree {
             nodes,
@@ -404,24 +405,74 @@ fn bounds(points: &[Point]) -> ([f64; 3], [f64; 3], f64) {
     (lo, hi, hmax)
 }
 
-/// Appends the node for `index[start..end]` (and, recursively, its children)
-/// in pre-order, splitting at the median of the widest axis.
-fn split(nodes: &mut Vec<Node>, points: &[Point], index: &mut [usize], start: usize, end: usize) {
+/// Subtrees larger than this are built in parallel.
+const PARALLEL_BUILD: usize = 8192;
+
+/// Sorts `index` (the points of one subtree, the first at global slot
+/// `offset`) into k-d order and returns the subtree's nodes in pre-order,
+/// splitting at the median of the widest axis; large subtrees build their
+/// two halves in parallel.
+fn build_nodes(points: &[Point], index: &mut [usize], offset: usize) -> Vec<Node> {
+    if index.len() <= PARALLEL_BUILD {
+        let mut nodes = Vec::with_capacity(2 * index.len() / LEAF_SIZE + 1);
+        split(&mut nodes, points, index, offset);
+        return nodes;
+    }
+    let mid = median_split(points, index);
+    let (left, right) = index.split_at_mut(mid);
+    let (l, r) = rayon::join(
+        || build_nodes(points, left, offset),
+        || build_nodes(points, right, offset + mid),
+    );
+    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
+    nodes.push(Node {
+        lo: [0.0; 3],
+        hi: [0.0; 3],
+        hmax: 0.0,
+        start: offset,
+        end: offset + index.len(),
+        right: 1 + l.len(),
+    });
+    let shift = |mut n: Node, by: usize| {
+        if n.right != 0 {
+            n.right += by;
+        }
+        n
+    };
+    let l_len = l.len();
+    nodes.extend(l.into_iter().map(|n| shift(n, 1)));
+    nodes.extend(r.into_iter().map(|n| shift(n, 1 + l_len)));
+    nodes
+}
+
+/// Appends the node for `index` (whose first point is at global slot
+/// `offset`) and, recursively, its children, in pre-order.
+fn split(nodes: &mut Vec<Node>, points: &[Point], index: &mut [usize], offset: usize) {
     let k = nodes.len();
     nodes.push(Node {
         lo: [0.0; 3],
         hi: [0.0; 3],
         hmax: 0.0,
-        start,
-        end,
+        start: offset,
+        end: offset + index.len(),
         right: 0,
     });
-    if end - start <= LEAF_SIZE {
+    if index.len() <= LEAF_SIZE {
         return;
     }
+    let mid = median_split(points, index);
+    let (left, right) = index.split_at_mut(mid);
+    split(nodes, points, left, offset);
+    nodes[k].right = nodes.len();
+    split(nodes, points, right, offset + mid);
+}
+
+/// Partitions `index` about the median of the widest axis of its points;
+/// returns the position of the median.
+fn median_split(points: &[Point], index: &mut [usize]) -> usize {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
-    for &i in &index[start..end] {
+    for &i in index.iter() {
         for a in 0..3 {
             lo[a] = lo[a].min(points[i].x[a]);
             hi[a] = hi[a].max(points[i].x[a]);
@@ -430,13 +481,11 @@ fn split(nodes: &mut Vec<Node>, points: &[Point], index: &mut [usize], start: us
     let axis = (0..3)
         .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
         .unwrap_or(0);
-    let mid = (start + end) / 2;
-    index[start..end].select_nth_unstable_by(mid - start, |&i, &j| {
+    let mid = index.len() / 2;
+    index.select_nth_unstable_by(mid, |&i, &j| {
         points[i].x[axis].total_cmp(&points[j].x[axis])
     });
-    split(nodes, points, index, start, mid);
-    nodes[k].right = nodes.len();
-    split(nodes, points, index, mid, end);
+    mid
 }
 
 #[cfg(test)]
@@ -530,6 +579,24 @@ mod tests {
     fn matches_brute_force_periodic_in_y_and_z() {
         let b = PeriodicBox::new([None, Some((0.0, 1.0)), Some((0.0, 1.0))]).unwrap();
         check_against_brute_force(b, 11);
+    }
+
+    #[test]
+    fn parallel_build_matches_brute_force() {
+        let (pos, h) = random_set(3 * PARALLEL_BUILD, 21);
+        let tree = KdTree::build(&pos, &h, PeriodicBox::open()).unwrap();
+        let mut seen = vec![false; pos.len()];
+        for &i in tree.order() {
+            seen[i] = true;
+        }
+        assert!(seen.iter().all(|&s| s), "order is a permutation");
+        for i in (0..pos.len()).step_by(997) {
+            let s = found(|f| tree.symmetric(pos[i], h[i], f));
+            let sb = brute_force(&pos, &PeriodicBox::open(), pos[i], |j, r2| {
+                r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
+            });
+            assert_eq!(s, sb);
+        }
     }
 
     #[test]
