@@ -13,6 +13,7 @@ use arrow_array::{
     Array, ArrayRef, Float64Array, Int8Array, RecordBatch, RecordBatchOptions, UInt64Array,
 };
 use arrow_schema::{DataType, Field, Schema};
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::meta::Meta;
@@ -111,6 +112,51 @@ pub struct Snapshot {
     pub meta: Meta,
 }
 
+/// Whether every value is finite, in a form the compiler vectorises (a
+/// branch-free fold per block, so the scan runs at memory bandwidth).
+fn all_finite(v: &[f64]) -> bool {
+    v.chunks(512)
+        .all(|c| c.iter().fold(true, |ok, x| ok & x.is_finite()))
+}
+
+/// Checks one column against the canonical schema: known name, canonical
+/// type, no nulls, finite floats, positive `h`.
+fn check_column(name: &str, dtype: &DataType, col: &ArrayRef) -> Result<()> {
+    let want = canonical_type(name)
+        .ok_or_else(|| Error::Invalid(format!("column `{name}` is not in the schema")))?;
+    if dtype != &want {
+        return Err(Error::Invalid(format!(
+            "column `{name}` has type {dtype}, expected {want}"
+        )));
+    }
+    if col.null_count() > 0 {
+        return Err(Error::Invalid(format!("column `{name}` has null values")));
+    }
+    let Some(f) = col.as_any().downcast_ref::<Float64Array>() else {
+        return Ok(());
+    };
+    let values = f.values();
+    if !all_finite(values) {
+        let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        return Err(Error::Invalid(format!(
+            "column `{name}`: particle {i} has the non-finite value {}",
+            values[i]
+        )));
+    }
+    if name == "h"
+        && !values
+            .chunks(512)
+            .all(|c| c.iter().fold(true, |ok, &x| ok & (x > 0.0)))
+    {
+        let i = values.iter().position(|&v| v <= 0.0).unwrap_or(0);
+        return Err(Error::Invalid(format!(
+            "column `h`: particle {i} has the non-positive smoothing length {}",
+            values[i]
+        )));
+    }
+    Ok(())
+}
+
 fn f64_array(v: Vec<f64>) -> ArrayRef {
     Arc::new(Float64Array::from(v))
 }
@@ -185,37 +231,11 @@ impl Snapshot {
                 return Err(Error::MissingColumn(req.to_string()));
             }
         }
-        for (field, col) in schema.fields().iter().zip(batch.columns()) {
-            let name = field.name();
-            let want = canonical_type(name)
-                .ok_or_else(|| Error::Invalid(format!("column `{name}` is not in the schema")))?;
-            if field.data_type() != &want {
-                return Err(Error::Invalid(format!(
-                    "column `{name}` has type {}, expected {want}",
-                    field.data_type()
-                )));
-            }
-            if col.null_count() > 0 {
-                return Err(Error::Invalid(format!("column `{name}` has null values")));
-            }
-            if let Some(f) = col.as_any().downcast_ref::<Float64Array>() {
-                if let Some(i) = f.values().iter().position(|v| !v.is_finite()) {
-                    return Err(Error::Invalid(format!(
-                        "column `{name}`: particle {i} has the non-finite value {}",
-                        f.value(i)
-                    )));
-                }
-                if let Some(i) = (name == "h")
-                    .then(|| f.values().iter().position(|&v| v <= 0.0))
-                    .flatten()
-                {
-                    return Err(Error::Invalid(format!(
-                        "column `h`: particle {i} has the non-positive smoothing length {}",
-                        f.value(i)
-                    )));
-                }
-            }
-        }
+        schema
+            .fields()
+            .par_iter()
+            .zip(batch.columns())
+            .try_for_each(|(field, col)| check_column(field.name(), field.data_type(), col))?;
         Ok(Snapshot { batch, meta })
     }
 

@@ -53,7 +53,7 @@ impl H5 {
 
     /// Reads a 1-D dataset of length `n` as `T` (converting from the stored
     /// numeric type), checking its shape.
-    pub fn read_1d<T: H5Type>(&self, ds: &Dataset, n: usize) -> Result<Vec<T>> {
+    pub fn read_1d<T: H5Type + Copy + Default>(&self, ds: &Dataset, n: usize) -> Result<Vec<T>> {
         let shape = ds.shape();
         if shape != [n] {
             return Err(self.invalid(format!(
@@ -61,7 +61,10 @@ impl H5 {
                 ds.name()
             )));
         }
-        ds.read_raw::<T>().map_err(|e| self.err(&ds.name(), e))
+        let mut v = crate::buffer::zeroed::<T>(n);
+        ds.read_into_raw(&mut v)
+            .map_err(|e| self.err(&ds.name(), e))?;
+        Ok(v)
     }
 
     /// Reads the three columns of an N x 3 dataset (positions, velocities),

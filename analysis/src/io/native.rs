@@ -7,7 +7,7 @@
 //!                     accreted_count, accreted_mass, accreted_momentum[3],
 //!                     accreted_angular_momentum[3], source_format, provenance
 //! /particles   one 1-D dataset per canonical column (f64; id u64; itype i8),
-//!              chunked (65536 values), optionally shuffled + deflated
+//!              chunked (524288 values), optionally shuffled + deflated
 //! /sinks       x y z vx vy vz m h_acc h_soft, 1-D of length n_sink
 //! ```
 //!
@@ -29,8 +29,10 @@ use crate::snapshot::{CANONICAL, Snapshot};
 pub const FORMAT_ATTR: &str = "discdiag_format";
 /// Current layout version (root attribute `format_version`).
 pub const FORMAT_VERSION: u64 = 1;
-/// Values per chunk of a particle dataset.
-const CHUNK: usize = 1 << 16;
+/// Values per chunk of a particle dataset: 4 MiB of f64, larger than
+/// HDF5's default 1 MiB chunk cache, so uncompressed chunks are read straight
+/// into the column instead of through the cache (one copy less).
+const CHUNK: usize = 1 << 19;
 /// Sink datasets, in order.
 const SINK_FIELDS: [&str; 9] = ["x", "y", "z", "vx", "vy", "vz", "m", "h_acc", "h_soft"];
 

@@ -17,6 +17,27 @@
 //!   and seeks past the arrays the caller did not select;
 //! * accepts records that gfortran split into subrecords (records over 2 GiB);
 //! * concatenates the array blocks of the MPI domains.
+//!
+//! Every array block of the file is returned as a [`Block`] with its element count and
+//! the list of its arrays; `select(block index, tag)` decides which arrays are loaded.
+//! Blocks 2 and 3 of MHD dumps (empty, and the magnetic field) are loaded only if
+//! `select` asks for them.
+//!
+//! ```no_run
+//! use discdiag_analysis::io::phantom_dump::read_dump;
+//! use std::path::Path;
+//!
+//! let wanted = ["x", "y", "z", "h"];
+//! let mut dump = read_dump(Path::new("disc_00010"), &|block, tag| {
+//!     block == 0 && wanted.contains(&tag)
+//! })?;
+//! let time = dump.header.real("time");
+//! let mass = dump.header.reals("massoftype").and_then(|m| m.first().copied());
+//! let gas = &mut dump.blocks[0];
+//! let x: Vec<f64> = gas.take("x").map(|a| a.into_f64()).unwrap_or_default();
+//! # let _ = (time, mass, x);
+//! # Ok::<(), discdiag_analysis::io::phantom_dump::PhantomError>(())
+//! ```
 
 use std::collections::HashMap;
 use std::fs::File;
@@ -36,7 +57,10 @@ const TAG_LEN: usize = 16;
 /// Longest file identifier accepted (Phantom writes 100 characters).
 const MAX_FILE_ID: u64 = 1024;
 /// Capacity of the read buffer for small records; bigger payloads bypass it.
-const BUF_CAPACITY: usize = 256 * 1024;
+const BUF_CAPACITY: usize = 64 * 1024;
+/// Bytes read at a time into an array before swapping them, for files not in the
+/// machine's byte order.
+const SWAP_CHUNK: usize = 256 * 1024;
 /// Sections searched by [`Header::ints`], in order.
 const INT_SECTIONS: [DataType; 5] = [
     DataType::DefaultInt,
@@ -486,10 +510,7 @@ pub struct Dump {
 
 /// Reads the dump at `path`, loading the arrays for which `select(block index, tag)` is
 /// true and seeking past the others. The error does not name the file.
-pub fn read_dump(
-    path: &Path,
-    select: &dyn Fn(usize, &str) -> bool,
-) -> Result<Dump, PhantomError> {
+pub fn read_dump(path: &Path, select: &dyn Fn(usize, &str) -> bool) -> Result<Dump, PhantomError> {
     let io_err = |source| PhantomError::Io { offset: 0, source };
     let file = File::open(path).map_err(io_err)?;
     let len = file.metadata().map_err(io_err)?.len();
@@ -555,6 +576,15 @@ struct Record {
     pieces: Vec<u64>,
     /// Offset just past the record's last trailing marker.
     end: u64,
+}
+
+/// How much of a split record's payload has been read.
+#[derive(Default)]
+struct Part {
+    /// Index of the current subrecord.
+    piece: usize,
+    /// Bytes read from it.
+    used: u64,
 }
 
 /// The file being read, with its position and the number of records read.
@@ -766,7 +796,8 @@ impl<R: Read + Seek> Source<R> {
             self.skip(len)?;
             let trail = self.marker(number)?;
             // A negative trailing marker means that a subrecord precedes this one.
-            if u64::from(trail.unsigned_abs()) != len || (trail < 0) != !pieces.is_empty() {
+            let preceded = !pieces.is_empty();
+            if u64::from(trail.unsigned_abs()) != len || (trail < 0) != preceded {
                 return Err(PhantomError::MarkerMismatch {
                     record: number,
                     offset,
@@ -810,34 +841,51 @@ impl<R: Read + Seek> Source<R> {
                 format!("payload of {} bytes read into {} bytes", rec.len, buf.len()),
             ));
         }
+        self.read_part(rec, &mut Part::default(), buf)?;
+        self.finish(rec)
+    }
+
+    /// Reads the next `buf.len()` bytes of the payload of `rec` (at most what is left of
+    /// it), continuing from `part` across subrecord boundaries.
+    fn read_part(
+        &mut self,
+        rec: &Record,
+        part: &mut Part,
+        mut buf: &mut [u8],
+    ) -> Result<(), PhantomError> {
         if rec.pieces.is_empty() {
-            self.read_raw(buf)?;
-            return self.finish(rec);
+            return self.read_raw(buf);
         }
-        let mut rest = buf;
-        for (i, &piece) in rec.pieces.iter().enumerate() {
-            if i > 0 {
-                // Trailing marker of the previous subrecord and leading one of this one.
+        while !buf.is_empty() {
+            let Some(&piece) = rec.pieces.get(part.piece) else {
+                return Err(Self::invalid(
+                    rec,
+                    "read past the last subrecord".to_owned(),
+                ));
+            };
+            let left = piece.saturating_sub(part.used);
+            if left == 0 {
+                // Trailing marker of this subrecord and leading marker of the next.
                 self.skip(8)?;
+                part.piece += 1;
+                part.used = 0;
+                continue;
             }
-            let split = usize::try_from(piece)
-                .ok()
-                .and_then(|at| rest.split_at_mut_checked(at));
-            let Some((head, tail)) = split else {
+            let take = usize::try_from(left).map_or(buf.len(), |left| left.min(buf.len()));
+            let Some((head, tail)) = buf.split_at_mut_checked(take) else {
                 return Err(Self::invalid(rec, "inconsistent subrecords".to_owned()));
             };
             self.read_raw(head)?;
-            rest = tail;
+            part.used = part.used.saturating_add(take as u64);
+            buf = tail;
         }
-        self.finish(rec)
+        Ok(())
     }
 
     /// Skips the payload of `rec` and checks and passes its trailing marker.
     fn skip_payload(&mut self, rec: &Record) -> Result<(), PhantomError> {
         if rec.pieces.is_empty() {
             self.skip(rec.len)?;
-        } else {
-            self.skip(rec.end.saturating_sub(self.pos).saturating_sub(4))?;
         }
         self.finish(rec)
     }
@@ -845,8 +893,8 @@ impl<R: Read + Seek> Source<R> {
     /// Checks and passes the trailing marker of `rec`, whose payload has been passed.
     fn finish(&mut self, rec: &Record) -> Result<(), PhantomError> {
         if !rec.pieces.is_empty() {
-            // The chain of markers was checked in `begin_with`.
-            return self.skip(4);
+            // The chain of markers was checked in `begin_with`: go to its end.
+            return self.skip(rec.end.saturating_sub(self.pos));
         }
         let trail = self.marker(rec.number)?;
         if u64::from(trail.unsigned_abs()) != rec.len || trail < 0 {
@@ -906,11 +954,7 @@ impl<R: Read + Seek> Source<R> {
         n: usize,
         what: &str,
     ) -> Result<(), PhantomError> {
-        let expected = (n as u64).checked_mul(std::mem::size_of::<T>() as u64);
-        match expected {
-            Some(expected) => expect_len(rec, expected, what)?,
-            None => return Err(Self::invalid(rec, format!("{what}: count {n} too large"))),
-        }
+        expect_values(rec, n, std::mem::size_of::<T>() as u64, what)?;
         // The record fits in the file (checked in `begin`), so `n` values do too.
         let old = out.len();
         if old == 0 {
@@ -925,13 +969,19 @@ impl<R: Read + Seek> Source<R> {
         let Some(dest) = out.get_mut(old..) else {
             return Err(Self::invalid(rec, format!("{what}: internal length error")));
         };
-        self.read_payload(rec, as_bytes_mut(dest))?;
-        if !self.order.is_native() {
-            for x in dest.iter_mut() {
+        if self.order.is_native() {
+            return self.read_payload(rec, as_bytes_mut(dest));
+        }
+        // Swap each chunk while it is still in cache.
+        let mut part = Part::default();
+        let chunk_len = (SWAP_CHUNK / std::mem::size_of::<T>()).max(1);
+        for chunk in dest.chunks_mut(chunk_len) {
+            self.read_part(rec, &mut part, as_bytes_mut(chunk))?;
+            for x in chunk.iter_mut() {
                 *x = x.byte_swapped();
             }
         }
-        Ok(())
+        self.finish(rec)
     }
 }
 
@@ -947,6 +997,18 @@ fn expect_len(rec: &Record, expected: u64, what: &str) -> Result<(), PhantomErro
         });
     }
     Ok(())
+}
+
+/// Checks that `rec` holds exactly `n` values of `size` bytes.
+fn expect_values(rec: &Record, n: usize, size: u64, what: &str) -> Result<(), PhantomError> {
+    match (n as u64).checked_mul(size) {
+        Some(expected) => expect_len(rec, expected, what),
+        None => Err(PhantomError::Invalid {
+            record: rec.number,
+            offset: rec.offset,
+            reason: format!("{what}: {n} values of {size} bytes cannot fit in a file"),
+        }),
+    }
 }
 
 /// Reads record 1: byte order, widths of the default types and format version.
@@ -1038,7 +1100,10 @@ fn read_file_id<R: Read + Seek>(src: &mut Source<R>) -> Result<(String, bool), P
 }
 
 /// Reads the global header: for each type, a count and, if it is not 0, tags and values.
-fn read_header<R: Read + Seek>(src: &mut Source<R>, layout: Layout) -> Result<Header, PhantomError> {
+fn read_header<R: Read + Seek>(
+    src: &mut Source<R>,
+    layout: Layout,
+) -> Result<Header, PhantomError> {
     let mut header = Header::default();
     for data_type in DataType::ALL {
         let name = data_type.name();
@@ -1130,7 +1195,9 @@ fn read_blocks<R: Read + Seek>(
             ),
         ));
     };
-    let mut builders: Vec<BlockBuilder> = (0..narraylengths).map(|_| BlockBuilder::default()).collect();
+    let mut builders: Vec<BlockBuilder> = (0..narraylengths)
+        .map(|_| BlockBuilder::default())
+        .collect();
     let head_len = 8 + 8 * u64::from(layout.int_bytes);
     for domain in 0..domains {
         let mut heads = Vec::with_capacity(narraylengths);
@@ -1143,9 +1210,10 @@ fn read_blocks<R: Read + Seek>(
             );
             expect_len(&rec, head_len, &what)?;
             let bytes = src.payload_bytes(&rec)?;
-            let n = int_at(&bytes, 0, 8, layout.order).and_then(|n| usize::try_from(n).ok());
-            let Some(n) = n else {
-                return Err(Source::<R>::invalid(&rec, format!("{what}: invalid length")));
+            let raw = int_at(&bytes, 0, 8, layout.order).unwrap_or(-1);
+            let Ok(n) = usize::try_from(raw) else {
+                let reason = format!("{what}: invalid element count {raw}");
+                return Err(Source::<R>::invalid(&rec, reason));
             };
             let mut nums = [0u64; 8];
             for (k, (num, data_type)) in nums.iter_mut().zip(DataType::ALL).enumerate() {
@@ -1210,7 +1278,11 @@ fn read_block<R: Read + Seek>(
     builder: &mut BlockBuilder,
 ) -> Result<(), PhantomError> {
     let before = builder.block.n;
-    let place = format!("array block {} in MPI block {}", pos.block + 1, pos.domain + 1);
+    let place = format!(
+        "array block {} in MPI block {}",
+        pos.block + 1,
+        pos.domain + 1
+    );
     builder.block.n = before.checked_add(pos.n).ok_or_else(|| {
         src.invalid_here(format!("{place}: too many elements over all MPI blocks"))
     })?;
@@ -1267,16 +1339,913 @@ fn read_block<R: Read + Seek>(
             match array.and_then(|i| builder.block.arrays.get_mut(i)) {
                 Some((_, data)) => src.read_array(&rec, data, pos.n, &what)?,
                 None => {
-                    let expected = (pos.n as u64).checked_mul(data_type.bytes(layout));
-                    let Some(expected) = expected else {
-                        let reason = format!("{what}: too many elements");
-                        return Err(Source::<R>::invalid(&rec, reason));
-                    };
-                    expect_len(&rec, expected, &what)?;
+                    expect_values(&rec, pos.n, data_type.bytes(layout), &what)?;
                     src.skip_payload(&rec)?;
                 }
             }
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Cursor;
+
+    /// Path of the shared fixture, looked up beside the workspace (as CI lays it out)
+    /// and then at its absolute path on the development machines.
+    fn fixture_path() -> &'static Path {
+        let candidates = [
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../shared/fixtures/phantom/disc20k_00000"
+            ),
+            "/work/shared/fixtures/phantom/disc20k_00000",
+        ];
+        let found = candidates.into_iter().map(Path::new).find(|p| p.is_file());
+        found.unwrap_or_else(|| panic!("fixture disc20k_00000 not found in {candidates:?}"))
+    }
+
+    fn fixture() -> Vec<u8> {
+        std::fs::read(fixture_path()).unwrap()
+    }
+
+    fn read_all(bytes: &[u8]) -> Result<Dump, PhantomError> {
+        read_dump_from(Cursor::new(bytes), bytes.len() as u64, &|_, _| true)
+    }
+
+    // ---------------------------------------------------------------- test writer
+
+    /// One array for the test writer: tag, type, values (in the file's width).
+    type Array = (String, DataType, ArrayData);
+
+    /// A dump described for the test writer.
+    #[derive(Clone)]
+    struct Spec {
+        order: ByteOrder,
+        real_bytes: u8,
+        int_bytes: u8,
+        /// Value written as iversion.
+        version: i64,
+        file_id: String,
+        /// Header entries, in type order; repeated tags are written once per value.
+        header: Vec<HeaderEntry>,
+        /// Per MPI domain, per array block: element count and arrays (in any order; the
+        /// writer groups them by type as Phantom does).
+        domains: Vec<Vec<(usize, Vec<Array>)>>,
+        /// Records after the second are split into gfortran subrecords of at most this
+        /// many bytes.
+        max_subrecord: usize,
+    }
+
+    fn int_to(v: i64, width: u8, order: ByteOrder) -> Vec<u8> {
+        let le = order == ByteOrder::Little;
+        match (width, le) {
+            (1, _) => (v as i8).to_le_bytes().to_vec(),
+            (2, true) => (v as i16).to_le_bytes().to_vec(),
+            (2, false) => (v as i16).to_be_bytes().to_vec(),
+            (4, true) => (v as i32).to_le_bytes().to_vec(),
+            (4, false) => (v as i32).to_be_bytes().to_vec(),
+            (8, true) => v.to_le_bytes().to_vec(),
+            (8, false) => v.to_be_bytes().to_vec(),
+            _ => panic!("bad int width {width}"),
+        }
+    }
+
+    fn real_to(v: f64, width: u8, order: ByteOrder) -> Vec<u8> {
+        let le = order == ByteOrder::Little;
+        match (width, le) {
+            (4, true) => (v as f32).to_le_bytes().to_vec(),
+            (4, false) => (v as f32).to_be_bytes().to_vec(),
+            (8, true) => v.to_le_bytes().to_vec(),
+            (8, false) => v.to_be_bytes().to_vec(),
+            _ => panic!("bad real width {width}"),
+        }
+    }
+
+    fn array_to(data: &ArrayData, order: ByteOrder) -> Vec<u8> {
+        let mut out = Vec::with_capacity(data.len() * data.element_bytes());
+        match data {
+            ArrayData::I1(v) => v
+                .iter()
+                .for_each(|&x| out.extend(int_to(x.into(), 1, order))),
+            ArrayData::I2(v) => v
+                .iter()
+                .for_each(|&x| out.extend(int_to(x.into(), 2, order))),
+            ArrayData::I4(v) => v
+                .iter()
+                .for_each(|&x| out.extend(int_to(x.into(), 4, order))),
+            ArrayData::I8(v) => v.iter().for_each(|&x| out.extend(int_to(x, 8, order))),
+            ArrayData::F4(v) => v
+                .iter()
+                .for_each(|&x| out.extend(real_to(x.into(), 4, order))),
+            ArrayData::F8(v) => v.iter().for_each(|&x| out.extend(real_to(x, 8, order))),
+        }
+        out
+    }
+
+    fn tag16(tag: &str) -> Vec<u8> {
+        let mut t = tag.as_bytes().to_vec();
+        t.resize(TAG_LEN, b' ');
+        t
+    }
+
+    struct Writer {
+        order: ByteOrder,
+        out: Vec<u8>,
+        max_subrecord: usize,
+        records: usize,
+    }
+
+    impl Writer {
+        fn marker(&mut self, v: i64) {
+            let b = int_to(v, 4, self.order);
+            self.out.extend(b);
+        }
+
+        fn record(&mut self, payload: &[u8]) {
+            self.records += 1;
+            if self.records <= 2 || payload.len() <= self.max_subrecord {
+                self.marker(payload.len() as i64);
+                self.out.extend_from_slice(payload);
+                self.marker(payload.len() as i64);
+                return;
+            }
+            let chunks: Vec<&[u8]> = payload.chunks(self.max_subrecord).collect();
+            let last = chunks.len() - 1;
+            for (i, c) in chunks.iter().enumerate() {
+                let l = c.len() as i64;
+                self.marker(if i < last { -l } else { l });
+                self.out.extend_from_slice(c);
+                self.marker(if i > 0 { -l } else { l });
+            }
+        }
+    }
+
+    fn write(spec: &Spec) -> Vec<u8> {
+        let o = spec.order;
+        let (r, i) = (spec.real_bytes, spec.int_bytes);
+        let layout = Layout {
+            order: o,
+            real_bytes: r,
+            int_bytes: i,
+        };
+        let mut w = Writer {
+            order: o,
+            out: Vec::new(),
+            max_subrecord: spec.max_subrecord,
+            records: 0,
+        };
+        let mut p = int_to(INT1, 4, o);
+        p.extend(real_to(INT2 as f64, r, o));
+        p.extend(int_to(INT2, 4, o));
+        p.extend(int_to(spec.version, i, o));
+        p.extend(int_to(INT1_OLD, 4, o));
+        w.record(&p);
+        let mut id = spec.file_id.as_bytes().to_vec();
+        id.resize(100, b' ');
+        w.record(&id);
+        for dt in DataType::ALL {
+            let entries: Vec<&HeaderEntry> =
+                spec.header.iter().filter(|e| e.data_type == dt).collect();
+            let count: usize = entries.iter().map(|e| e.values.len()).sum();
+            w.record(&int_to(count as i64, i, o));
+            if count == 0 {
+                continue;
+            }
+            let mut tags = Vec::new();
+            let mut values = Vec::new();
+            let width = dt.bytes(layout) as u8;
+            for e in entries {
+                for _ in 0..e.values.len() {
+                    tags.extend(tag16(&e.tag));
+                }
+                match &e.values {
+                    HeaderValues::Int(v) => {
+                        v.iter().for_each(|&x| values.extend(int_to(x, width, o)))
+                    }
+                    HeaderValues::Real(v) => {
+                        v.iter().for_each(|&x| values.extend(real_to(x, width, o)))
+                    }
+                }
+            }
+            w.record(&tags);
+            w.record(&values);
+        }
+        let narr = spec.domains[0].len();
+        w.record(&int_to((narr * spec.domains.len()) as i64, i, o));
+        for domain in &spec.domains {
+            for (n, arrays) in domain {
+                let mut p = int_to(*n as i64, 8, o);
+                for dt in DataType::ALL {
+                    let c = arrays.iter().filter(|a| a.1 == dt).count();
+                    p.extend(int_to(c as i64, i, o));
+                }
+                w.record(&p);
+            }
+            for (_, arrays) in domain {
+                for dt in DataType::ALL {
+                    for (tag, _, data) in arrays.iter().filter(|a| a.1 == dt) {
+                        w.record(&tag16(tag));
+                        w.record(&array_to(data, o));
+                    }
+                }
+            }
+        }
+        w.out
+    }
+
+    fn concat(a: &mut ArrayData, b: &ArrayData) {
+        match (a, b) {
+            (ArrayData::I1(a), ArrayData::I1(b)) => a.extend(b),
+            (ArrayData::I2(a), ArrayData::I2(b)) => a.extend(b),
+            (ArrayData::I4(a), ArrayData::I4(b)) => a.extend(b),
+            (ArrayData::I8(a), ArrayData::I8(b)) => a.extend(b),
+            (ArrayData::F4(a), ArrayData::F4(b)) => a.extend(b),
+            (ArrayData::F8(a), ArrayData::F8(b)) => a.extend(b),
+            _ => panic!("type mismatch"),
+        }
+    }
+
+    /// The dump that reading `spec`'s file must give.
+    fn expected(spec: &Spec) -> Dump {
+        let layout = Layout {
+            order: spec.order,
+            real_bytes: spec.real_bytes,
+            int_bytes: spec.int_bytes,
+        };
+        let mut header = Header::default();
+        for e in &spec.header {
+            let mut e = e.clone();
+            if let HeaderValues::Real(v) = &mut e.values
+                && e.data_type.bytes(layout) == 4
+            {
+                v.iter_mut().for_each(|x| *x = f64::from(*x as f32));
+            }
+            header.entries.push(e);
+        }
+        let narr = spec.domains[0].len();
+        let mut blocks = vec![Block::default(); narr];
+        for domain in &spec.domains {
+            for (block, (n, arrays)) in blocks.iter_mut().zip(domain) {
+                block.n += n;
+                for dt in DataType::ALL {
+                    for (tag, _, data) in arrays.iter().filter(|a| a.1 == dt) {
+                        match block.arrays.iter_mut().find(|(t, _)| t == tag) {
+                            Some((_, a)) => concat(a, data),
+                            None => {
+                                block.arrays.push((tag.clone(), data.clone()));
+                                block.available.push((tag.clone(), dt));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Dump {
+            byte_order: spec.order,
+            real_bytes: spec.real_bytes,
+            int_bytes: spec.int_bytes,
+            version: if spec.version == 1 { 1 } else { 0 },
+            file_id: spec.file_id.clone(),
+            full: spec.file_id.starts_with('F'),
+            mpi_blocks: spec.domains.len() as u64,
+            header,
+            blocks,
+        }
+    }
+
+    fn entry(data_type: DataType, tag: &str, values: HeaderValues) -> HeaderEntry {
+        HeaderEntry {
+            data_type,
+            tag: tag.to_owned(),
+            values,
+        }
+    }
+
+    fn reals(v: impl Iterator<Item = f64>, width: u8) -> ArrayData {
+        if width == 4 {
+            ArrayData::F4(v.map(|x| x as f32).collect())
+        } else {
+            ArrayData::F8(v.collect())
+        }
+    }
+
+    fn ints(v: impl Iterator<Item = i64>, width: u8) -> ArrayData {
+        if width == 4 {
+            ArrayData::I4(v.map(|x| x as i32).collect())
+        } else {
+            ArrayData::I8(v.collect())
+        }
+    }
+
+    fn arr(tag: &str, dt: DataType, data: ArrayData) -> Array {
+        (tag.to_owned(), dt, data)
+    }
+
+    /// A synthetic dump with every header section, all array types in block 1 (given out
+    /// of type order), an optional sink and optional MHD blocks, over `ndomains` MPI
+    /// domains with different particle counts.
+    fn synthetic(
+        order: ByteOrder,
+        real_bytes: u8,
+        int_bytes: u8,
+        ndomains: usize,
+        mhd: bool,
+        nsink: usize,
+    ) -> Spec {
+        use DataType::*;
+        let counts: Vec<usize> = (0..ndomains).map(|d| 5 + 3 * d).collect();
+        let ntot: usize = counts.iter().sum();
+        let mut npartoftype = vec![0i64; 8];
+        npartoftype[0] = ntot as i64;
+        let header = vec![
+            entry(DefaultInt, "nparttot", HeaderValues::Int(vec![ntot as i64])),
+            entry(
+                DefaultInt,
+                "npartoftype",
+                HeaderValues::Int(npartoftype.clone()),
+            ),
+            entry(
+                DefaultInt,
+                "nblocks",
+                HeaderValues::Int(vec![ndomains as i64]),
+            ),
+            entry(DefaultInt, "nptmass", HeaderValues::Int(vec![nsink as i64])),
+            entry(Int1, "flag1", HeaderValues::Int(vec![-3, 7])),
+            entry(Int2, "flag2", HeaderValues::Int(vec![-300])),
+            entry(Int4, "ieos", HeaderValues::Int(vec![3])),
+            entry(Int8, "nparttot", HeaderValues::Int(vec![ntot as i64])),
+            entry(Int8, "big", HeaderValues::Int(vec![1 << 40])),
+            entry(DefaultReal, "time", HeaderValues::Real(vec![0.5])),
+            entry(DefaultReal, "hfact", HeaderValues::Real(vec![1.14])),
+            entry(
+                DefaultReal,
+                "massoftype",
+                HeaderValues::Real((0..8).map(|k| 1e-7 * f64::from(k + 1)).collect()),
+            ),
+            entry(Real4, "r4", HeaderValues::Real(vec![0.25])),
+            entry(Real8, "udist", HeaderValues::Real(vec![1.496e15])),
+            entry(Real8, "umass", HeaderValues::Real(vec![1.9891e33])),
+        ];
+        let domains = counts
+            .iter()
+            .enumerate()
+            .map(|(d, &n)| {
+                let base = 1000.0 * d as f64;
+                let xs = |off: f64| (0..n).map(move |j| base + j as f64 + off);
+                let id0 = counts[..d].iter().sum::<usize>() as i64;
+                let gas = vec![
+                    arr("x", DefaultReal, reals(xs(0.125), real_bytes)),
+                    arr("h", Real4, reals(xs(0.5), 4)),
+                    arr("iorig", Int8, ints((0..n as i64).map(|j| id0 + j + 1), 8)),
+                    arr("y", DefaultReal, reals(xs(-0.1), real_bytes)),
+                    arr(
+                        "itype",
+                        Int1,
+                        ArrayData::I1((0..n).map(|j| (j % 3) as i8 + 1).collect()),
+                    ),
+                    arr(
+                        "i2",
+                        Int2,
+                        ArrayData::I2((0..n).map(|j| -(j as i16) * 100).collect()),
+                    ),
+                    arr("i4", Int4, ints((0..n as i64).map(|j| j * 70_000), 4)),
+                    arr(
+                        "idef",
+                        DefaultInt,
+                        ints((0..n as i64).map(|j| -j), int_bytes),
+                    ),
+                    arr("dt8", Real8, reals(xs(1e-9), 8)),
+                    arr("z", DefaultReal, reals(xs(0.3), real_bytes)),
+                ];
+                let sinks = if d == 0 && nsink > 0 {
+                    let v = |x: f64| reals((0..nsink).map(move |k| x + k as f64), real_bytes);
+                    vec![
+                        arr("x", DefaultReal, v(0.0)),
+                        arr("m", DefaultReal, v(1.0)),
+                        arr("h", DefaultReal, v(0.1)),
+                    ]
+                } else {
+                    Vec::new()
+                };
+                let nsink_here = if d == 0 { nsink } else { 0 };
+                let mut blocks = vec![(n, gas), (nsink_here, sinks)];
+                if mhd {
+                    blocks.push((0, Vec::new()));
+                    blocks.push((
+                        n,
+                        vec![
+                            arr("Bx", Real4, reals(xs(0.01), 4)),
+                            arr("By", Real4, reals(xs(0.02), 4)),
+                            arr("Bz", Real4, reals(xs(0.03), 4)),
+                            arr("psi", Real4, reals(xs(0.04), 4)),
+                        ],
+                    ));
+                }
+                blocks
+            })
+            .collect();
+        Spec {
+            order,
+            real_bytes,
+            int_bytes,
+            version: 1,
+            file_id: format!(
+                "{}T:Phantom:2026.0.1: (hydro): synthetic",
+                if real_bytes == 4 { 'S' } else { 'F' }
+            ),
+            header,
+            domains,
+            max_subrecord: usize::MAX,
+        }
+    }
+
+    type Select = dyn Fn(usize, &str) -> bool;
+    const SELECT_ALL_OR_NONE: [&Select; 2] = [&|_, _| true, &|_, _| false];
+    const ORDERS: [ByteOrder; 2] = [ByteOrder::Little, ByteOrder::Big];
+    const LAYOUTS: [(u8, u8); 4] = [(8, 4), (4, 4), (8, 8), (4, 8)];
+
+    // ---------------------------------------------------------------- real fixture
+
+    #[test]
+    fn fixture_header_and_values_match_phantom2hdf5() {
+        let dump = read_all(&fixture()).unwrap();
+        assert_eq!(dump.byte_order, ByteOrder::Little);
+        assert_eq!((dump.real_bytes, dump.int_bytes, dump.version), (8, 4, 1));
+        assert!(dump.full);
+        assert_eq!(dump.mpi_blocks, 1);
+        assert!(dump.file_id.starts_with("FT:Phantom:2026.0.1: (hydro): "));
+        assert!(!dump.file_id.ends_with(' '));
+
+        // Header values below were read from disc20k_00000.h5 with h5py.
+        let h = &dump.header;
+        assert_eq!(h.int("nparttot"), Some(20000));
+        assert_eq!(
+            h.get(DataType::Int8, "nparttot"),
+            Some(&HeaderValues::Int(vec![20000]))
+        );
+        assert_eq!(h.int("ntypes"), Some(8));
+        assert_eq!(
+            h.ints("npartoftype"),
+            Some(&[20000, 0, 0, 0, 0, 0, 0, 0][..])
+        );
+        for (tag, v) in [
+            ("nblocks", 1),
+            ("nptmass", 0),
+            ("idust", 7),
+            ("idtmax_n", 1),
+            ("idumpfile", 0),
+            ("majorv", 2026),
+            ("minorv", 0),
+            ("microv", 1),
+            ("isink", 0),
+            ("iexternalforce", 1),
+            ("ieos", 3),
+        ] {
+            assert_eq!(h.int(tag), Some(v), "{tag}");
+        }
+        assert_eq!(
+            h.get(DataType::Int4, "ieos"),
+            Some(&HeaderValues::Int(vec![3]))
+        );
+        // Not exactly 5e-7: Phantom computes it as mtot / N.
+        let massoftype = [4.999999999999989e-7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert_eq!(h.reals("massoftype"), Some(&massoftype[..]));
+        for (tag, v) in [
+            ("time", 0.0),
+            ("hfact", 1.14),
+            ("gamma", 1.0),
+            ("RK2", 0.0037500000000000007),
+            ("qfacdisc", 0.375),
+            ("get_conserv", -1.0),
+            ("mtot_in", 0.009999999999999105),
+            ("etot_in", -0.0019496296218606147),
+            ("angtot_in", 0.01208614829284297),
+            ("totmom_in", 5.988155105365573e-20),
+            ("udist", 1.496e15),
+            ("umass", 1.9891e33),
+            ("utime", 5022728790.082334),
+            ("umagfd", 0.8138187949213826),
+        ] {
+            assert_eq!(h.real(tag), Some(v), "{tag}");
+        }
+        let count = |t| h.entries().iter().filter(|e| e.data_type == t).count();
+        let counts: Vec<usize> = DataType::ALL.into_iter().map(count).collect();
+        assert_eq!(counts, [15, 0, 0, 2, 3, 26, 0, 4]);
+
+        assert_eq!(dump.blocks.len(), 2);
+        let gas = &dump.blocks[0];
+        assert_eq!(gas.n, 20000);
+        let tags: Vec<&str> = gas.available.iter().map(|(t, _)| t.as_str()).collect();
+        assert_eq!(
+            tags,
+            [
+                "iorig", "x", "y", "z", "vx", "vy", "vz", "h", "alpha", "divv", "dt"
+            ]
+        );
+        assert_eq!(gas.available[0].1, DataType::Int8);
+        assert_eq!(gas.available[1].1, DataType::DefaultReal);
+        assert_eq!(gas.available[7].1, DataType::Real4);
+        assert_eq!(dump.blocks[1], Block::default());
+
+        // First and last values, as bit patterns, from h5py on the .h5 conversion.
+        let f8 = |tag| match gas.get(tag) {
+            Some(ArrayData::F8(v)) => (v[0].to_bits(), v[v.len() - 1].to_bits()),
+            other => panic!("{tag}: {other:?}"),
+        };
+        let f4 = |tag| match gas.get(tag) {
+            Some(ArrayData::F4(v)) => (v[0].to_bits(), v[v.len() - 1].to_bits()),
+            other => panic!("{tag}: {other:?}"),
+        };
+        assert_eq!(f8("x"), (0x3fe31eb8dc402aba, 0xbff9d0b29d2778fd));
+        assert_eq!(f8("y"), (0x3ff21d6b402a8e8f, 0x3fe95a6934429bbd));
+        assert_eq!(f8("z"), (0xbfafe1629b0ce8f0, 0x3facdd85a314fd00));
+        assert_eq!(f8("vx"), (0xbfe8e67dd22126b0, 0xbfd4f01ab1c50d12));
+        assert_eq!(f8("vy"), (0x3fda482cb35b5fa3, 0xbfe551ca96d15dcc));
+        assert_eq!(f8("vz"), (0, 0));
+        assert_eq!(f4("h"), (0x3da87f6f, 0x3db8c7ec));
+        assert_eq!(f4("alpha"), (0x3f800000, 0x3f800000));
+        assert_eq!(f4("divv"), (0xbe22269d, 0xbd40a86d));
+        assert_eq!(f4("dt"), (0x3e000000, 0x3e000000));
+        let Some(ArrayData::I8(iorig)) = gas.get("iorig") else {
+            panic!("iorig")
+        };
+        assert!(iorig.iter().copied().eq(1..=20000));
+        // Sums from h5py (math.fsum of the float64-widened values).
+        let Some(ArrayData::F4(hs)) = gas.get("h") else {
+            panic!("h")
+        };
+        assert!(hs.iter().all(|&h| h > 0.0));
+        let sum_h: f64 = hs.iter().map(|&h| f64::from(h)).sum();
+        assert!((sum_h - 1930.112226355821).abs() < 1e-9);
+        let Some(ArrayData::F4(divv)) = gas.get("divv") else {
+            panic!("divv")
+        };
+        let sum_divv: f64 = divv.iter().map(|&d| f64::from(d)).sum();
+        assert!((sum_divv - -45.23771047837778).abs() < 1e-9);
+        let Some(ArrayData::F8(x)) = gas.get("x") else {
+            panic!("x")
+        };
+        let sum_abs_x: f64 = x.iter().map(|v| v.abs()).sum();
+        assert!((sum_abs_x - 21335.514185382042).abs() < 1e-8);
+    }
+
+    #[test]
+    fn fixture_select_reads_only_chosen_arrays_and_take_moves_them() {
+        let select = |b: usize, t: &str| b == 0 && (t == "x" || t == "h");
+        let mut dump = read_dump(fixture_path(), &select).unwrap();
+        let gas = &mut dump.blocks[0];
+        assert_eq!(gas.available.len(), 11);
+        let tags: Vec<&str> = gas.arrays.iter().map(|(t, _)| t.as_str()).collect();
+        assert_eq!(tags, ["x", "h"]);
+        let x = gas.take("x").unwrap().into_f64();
+        assert_eq!(x.len(), 20000);
+        assert_eq!(x[0].to_bits(), 0x3fe31eb8dc402aba);
+        assert!(gas.take("x").is_none());
+        assert_eq!(gas.get("h").map(ArrayData::len), Some(20000));
+        assert!(gas.get("y").is_none());
+    }
+
+    /// Offsets of the leading markers of all records of a file with simple records.
+    fn record_offsets(bytes: &[u8]) -> Vec<usize> {
+        let mut offsets = Vec::new();
+        let mut pos = 0;
+        while pos + 4 <= bytes.len() {
+            offsets.push(pos);
+            let l = i32::from_le_bytes(bytes[pos..pos + 4].try_into().unwrap());
+            pos += l as usize + 8;
+        }
+        assert_eq!(pos, bytes.len());
+        offsets
+    }
+
+    #[test]
+    fn fixture_truncated_anywhere_is_an_error() {
+        let bytes = fixture();
+        let mut cuts: Vec<usize> = (0..bytes.len()).step_by(997).collect();
+        for off in record_offsets(&bytes) {
+            cuts.extend(off.saturating_sub(5)..off + 9);
+        }
+        cuts.extend(bytes.len() - 5..bytes.len());
+        for cut in cuts {
+            let part = &bytes[..cut];
+            let result = read_all(part);
+            assert!(result.is_err(), "cut at {cut} was accepted");
+            let skipped = read_dump_from(Cursor::new(part), cut as u64, &|_, _| false);
+            assert!(skipped.is_err(), "cut at {cut} was accepted when skipping");
+        }
+    }
+
+    #[test]
+    fn fixture_truncation_reports_record_and_offset() {
+        let bytes = fixture();
+        // Record 27 (the `x` values) starts at 162088 with 160000 bytes.
+        let err = read_all(&bytes[..200_000]).unwrap_err();
+        match err {
+            PhantomError::Truncated {
+                record: 27,
+                offset: 162088,
+                claimed: 160000,
+                remaining,
+            } => assert_eq!(remaining, 200_000 - 162092),
+            other => panic!("{other}"),
+        }
+        let msg = read_all(&bytes[..200_000]).unwrap_err().to_string();
+        assert!(
+            msg.contains("record 27 at byte 162088 claims 160000 bytes"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn fixture_mismatched_marker_is_reported() {
+        let mut bytes = fixture();
+        // Trailing marker of record 27 (`x` values, leading marker at 162088).
+        bytes[322092..322096].copy_from_slice(&160008i32.to_le_bytes());
+        for select in SELECT_ALL_OR_NONE {
+            let err = read_dump_from(Cursor::new(&bytes), bytes.len() as u64, select).unwrap_err();
+            match err {
+                PhantomError::MarkerMismatch {
+                    record: 27,
+                    offset: 162088,
+                    leading: 160000,
+                    trailing: 160008,
+                } => {}
+                other => panic!("{other}"),
+            }
+        }
+    }
+
+    #[test]
+    fn fixture_with_trailing_garbage_is_an_error() {
+        let mut bytes = fixture();
+        let len = bytes.len() as u64;
+        bytes.extend([0, 0, 0]);
+        match read_all(&bytes).unwrap_err() {
+            PhantomError::TrailingData { offset, extra: 3 } => assert_eq!(offset, len),
+            other => panic!("{other}"),
+        }
+    }
+
+    // ---------------------------------------------------------------- synthetic dumps
+
+    #[test]
+    fn synthetic_dumps_round_trip() {
+        for order in ORDERS {
+            for (r, i) in LAYOUTS {
+                for (ndomains, mhd, nsink) in
+                    [(1, false, 0), (1, false, 1), (2, true, 1), (3, false, 2)]
+                {
+                    for max_subrecord in [usize::MAX, 7] {
+                        let mut spec = synthetic(order, r, i, ndomains, mhd, nsink);
+                        spec.max_subrecord = max_subrecord;
+                        let bytes = write(&spec);
+                        let got = read_all(&bytes).unwrap_or_else(|e| {
+                            panic!("{order:?} R={r} I={i} {ndomains} {mhd} {max_subrecord}: {e}")
+                        });
+                        assert_eq!(got, expected(&spec), "{order:?} R={r} I={i} {ndomains}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn small_dump_has_float32_default_reals() {
+        let spec = synthetic(ByteOrder::Big, 4, 4, 1, false, 1);
+        let dump = read_all(&write(&spec)).unwrap();
+        assert!(!dump.full);
+        assert_eq!(dump.real_bytes, 4);
+        assert_eq!(dump.header.real("hfact"), Some(f64::from(1.14f32)));
+        assert_eq!(dump.header.real("udist"), Some(1.496e15));
+        assert!(matches!(dump.blocks[0].get("x"), Some(ArrayData::F4(_))));
+        assert!(matches!(dump.blocks[1].get("m"), Some(ArrayData::F4(_))));
+    }
+
+    #[test]
+    fn mpi_blocks_are_concatenated_and_mhd_blocks_listed() {
+        let spec = synthetic(ByteOrder::Little, 8, 8, 2, true, 1);
+        let dump = read_all(&write(&spec)).unwrap();
+        assert_eq!(dump.mpi_blocks, 2);
+        assert_eq!(dump.int_bytes, 8);
+        assert_eq!(dump.blocks.len(), 4);
+        assert_eq!(dump.blocks[0].n, 5 + 8);
+        let Some(ArrayData::I8(iorig)) = dump.blocks[0].get("iorig") else {
+            panic!()
+        };
+        assert!(iorig.iter().copied().eq(1..=13));
+        assert!(matches!(dump.blocks[0].get("idef"), Some(ArrayData::I8(_))));
+        assert_eq!(dump.blocks[1].n, 1);
+        assert_eq!(dump.blocks[2], Block::default());
+        assert_eq!(dump.blocks[3].n, 13);
+        // Not selecting the MHD blocks leaves them listed but unloaded.
+        let bytes = write(&spec);
+        let no_mhd =
+            read_dump_from(Cursor::new(&bytes), bytes.len() as u64, &|b, _| b < 2).unwrap();
+        assert!(no_mhd.blocks[3].arrays.is_empty());
+        assert_eq!(no_mhd.blocks[3].available.len(), 4);
+        assert_eq!(no_mhd.blocks[0], dump.blocks[0]);
+    }
+
+    #[test]
+    fn version_zero_is_accepted_and_newer_versions_rejected() {
+        let mut spec = synthetic(ByteOrder::Little, 8, 4, 1, false, 0);
+        spec.version = INT1_OLD;
+        assert_eq!(read_all(&write(&spec)).unwrap().version, 0);
+        spec.version = 2;
+        let err = read_all(&write(&spec)).unwrap_err();
+        assert!(matches!(err, PhantomError::Unsupported(_)), "{err}");
+    }
+
+    #[test]
+    fn untagged_dump_is_unsupported() {
+        let mut spec = synthetic(ByteOrder::Little, 8, 4, 1, false, 0);
+        spec.file_id = "F :Phantom".to_owned();
+        let err = read_all(&write(&spec)).unwrap_err();
+        assert!(err.to_string().contains("untagged"), "{err}");
+    }
+
+    #[test]
+    fn other_files_are_not_phantom_dumps() {
+        for bytes in [
+            &b""[..],
+            b"abc",
+            b"hello, this is not a dump at all",
+            &[24, 0, 0, 0, 1, 2, 3, 4],
+            &[0, 0, 0, 24, 1, 2, 3, 4],
+        ] {
+            let err = read_all(bytes).unwrap_err();
+            assert!(
+                matches!(
+                    err,
+                    PhantomError::NotPhantom(_) | PhantomError::Truncated { .. }
+                ),
+                "{err}"
+            );
+        }
+        // Right length and markers, wrong magic numbers.
+        let mut bytes = write(&synthetic(ByteOrder::Little, 8, 4, 1, false, 0));
+        bytes[4] ^= 1;
+        assert!(matches!(read_all(&bytes), Err(PhantomError::NotPhantom(_))));
+    }
+
+    #[test]
+    fn array_of_wrong_length_names_its_tag() {
+        let mut spec = synthetic(ByteOrder::Little, 8, 4, 1, false, 0);
+        spec.domains[0][0].1.push(arr(
+            "vx",
+            DataType::DefaultReal,
+            ArrayData::F8(vec![1.0; 4]),
+        ));
+        let bytes = write(&spec);
+        for select in SELECT_ALL_OR_NONE {
+            let err = read_dump_from(Cursor::new(&bytes), bytes.len() as u64, select).unwrap_err();
+            match &err {
+                PhantomError::RecordLength {
+                    what,
+                    len: 32,
+                    expected: 40,
+                    ..
+                } => assert!(what.contains("'vx'"), "{what}"),
+                other => panic!("{other}"),
+            }
+        }
+    }
+
+    #[test]
+    fn negative_header_count_is_invalid() {
+        let mut bytes = write(&synthetic(ByteOrder::Little, 8, 4, 1, false, 0));
+        // Payload of the default-int count record (record 3, at byte 140).
+        bytes[144..148].copy_from_slice(&(-1i32).to_le_bytes());
+        match read_all(&bytes).unwrap_err() {
+            PhantomError::Invalid {
+                record: 3,
+                offset: 140,
+                reason,
+            } => assert!(reason.contains("-1"), "{reason}"),
+            other => panic!("{other}"),
+        }
+    }
+
+    #[test]
+    fn inconsistent_block_counts_are_invalid() {
+        let mut spec = synthetic(ByteOrder::Little, 8, 4, 1, false, 0);
+        spec.header[2] = entry(DataType::DefaultInt, "nblocks", HeaderValues::Int(vec![3]));
+        let err = read_all(&write(&spec)).unwrap_err();
+        assert!(matches!(err, PhantomError::Invalid { .. }), "{err}");
+    }
+
+    #[test]
+    fn inconsistent_mpi_blocks_are_invalid() {
+        let base = synthetic(ByteOrder::Little, 8, 4, 2, false, 0);
+        // Domain 2 lacks an array.
+        let mut spec = base.clone();
+        spec.domains[1][0].1.retain(|a| a.0 != "h");
+        let err = read_all(&write(&spec)).unwrap_err().to_string();
+        assert!(
+            err.contains("'h'") && err.contains("missing from some MPI block"),
+            "{err}"
+        );
+        // Domain 2 has an extra array.
+        let mut spec = base.clone();
+        spec.domains[1][0]
+            .1
+            .push(arr("u", DataType::Real4, ArrayData::F4(vec![0.0; 8])));
+        let err = read_all(&write(&spec)).unwrap_err().to_string();
+        assert!(
+            err.contains("'u'") && err.contains("missing from earlier"),
+            "{err}"
+        );
+        // A tag twice in one block.
+        let mut spec = base.clone();
+        spec.domains[0][0]
+            .1
+            .push(arr("h", DataType::Real4, ArrayData::F4(vec![0.0; 5])));
+        let err = read_all(&write(&spec)).unwrap_err().to_string();
+        assert!(err.contains("twice"), "{err}");
+        // A tag with another type in domain 2.
+        let mut spec = base;
+        spec.domains[1][0].1.retain(|a| a.0 != "h");
+        spec.domains[1][0]
+            .1
+            .push(arr("h", DataType::Real8, ArrayData::F8(vec![0.0; 8])));
+        let err = read_all(&write(&spec)).unwrap_err().to_string();
+        assert!(err.contains("type differs"), "{err}");
+    }
+
+    #[test]
+    fn synthetic_truncated_or_corrupted_anywhere_never_panics() {
+        let mut spec = synthetic(ByteOrder::Big, 8, 4, 2, true, 1);
+        spec.max_subrecord = 13;
+        let bytes = write(&spec);
+        for cut in 0..bytes.len() {
+            assert!(
+                read_all(&bytes[..cut]).is_err(),
+                "cut at {cut} was accepted"
+            );
+        }
+        // Flip a bit of every byte: any result may come out, but no panic.
+        let mut copy = bytes.clone();
+        for pos in 0..bytes.len() {
+            let bit = if pos % 2 == 0 { 0x01 } else { 0x80 };
+            copy[pos] ^= bit;
+            let _ = read_all(&copy);
+            copy[pos] ^= bit;
+        }
+    }
+
+    // ---------------------------------------------------------------- speed
+
+    /// Writes a 10⁶-particle dump laid out like the fixture (72 MB) to the temporary
+    /// directory and times reading it. Run with
+    /// `cargo test --release -- --ignored --nocapture read_speed`.
+    #[test]
+    #[ignore]
+    fn read_speed() {
+        use DataType::*;
+        let n = 1_000_000;
+        for order in ORDERS {
+            let mut spec = synthetic(order, 8, 4, 1, false, 0);
+            let f = |k: f64| ArrayData::F8((0..n).map(|j| j as f64 * k).collect());
+            let g = |k: f32| ArrayData::F4((0..n).map(|j| j as f32 * k).collect());
+            spec.domains[0][0] = (
+                n,
+                vec![
+                    arr("iorig", Int8, ArrayData::I8((1..=n as i64).collect())),
+                    arr("x", DefaultReal, f(1.0)),
+                    arr("y", DefaultReal, f(2.0)),
+                    arr("z", DefaultReal, f(3.0)),
+                    arr("vx", DefaultReal, f(4.0)),
+                    arr("vy", DefaultReal, f(5.0)),
+                    arr("vz", DefaultReal, f(6.0)),
+                    arr("h", Real4, g(1.0)),
+                    arr("alpha", Real4, g(2.0)),
+                    arr("divv", Real4, g(3.0)),
+                    arr("dt", Real4, g(4.0)),
+                ],
+            );
+            let path = std::env::temp_dir().join(format!("phantom_speed_{order:?}"));
+            std::fs::write(&path, write(&spec)).unwrap();
+            let size = std::fs::metadata(&path).unwrap().len();
+            let mut best = f64::INFINITY;
+            for _ in 0..15 {
+                let t = std::time::Instant::now();
+                let dump = read_dump(&path, &|_, _| true).unwrap();
+                best = best.min(t.elapsed().as_secs_f64());
+                assert_eq!(dump.blocks[0].n, n);
+            }
+            let t = std::time::Instant::now();
+            read_dump(&path, &|_, t| t == "x").unwrap();
+            let one = t.elapsed().as_secs_f64();
+            println!(
+                "{order:?}: {} ({size} bytes): all arrays {:.1} ms = {:.2} GB/s; only x {:.1} ms",
+                path.display(),
+                best * 1e3,
+                size as f64 / best / 1e9,
+                one * 1e3
+            );
+        }
+    }
 }
