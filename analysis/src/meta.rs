@@ -1,5 +1,7 @@
 //! Everything about a snapshot that is not a per-particle column.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 /// Physical units of the code units, in cgs.
@@ -197,6 +199,10 @@ pub struct Meta {
     /// Where the data came from: the writing code's identifier and any
     /// conversion applied while reading (e.g. of the smoothing length).
     pub provenance: String,
+    /// Other parameters of the writing code, by name, as text (numbers in
+    /// Rust's shortest round-trip form): the simulator's run parameters,
+    /// needed to restart from the snapshot.
+    pub parameters: BTreeMap<String, String>,
 }
 
 impl Default for Meta {
@@ -213,6 +219,7 @@ impl Default for Meta {
             sinks: Vec::new(),
             source_format: SourceFormat::Memory,
             provenance: String::new(),
+            parameters: BTreeMap::new(),
         }
     }
 }

@@ -79,50 +79,54 @@ fn meta() -> impl Strategy<Value = Meta> {
         prop::collection::vec(prop::collection::vec(finite(), 9), 0..3),
         "[a-zA-Z0-9 :()+/_.-]{0,80}",
         proptest::option::of(positive()),
+        prop::collection::btree_map("[a-z_]{1,12}", "[ -~]{0,20}", 0..5),
     )
         .prop_map(
-            |(time, units, eos, av, (count, mass, mom), sinks, provenance, m_star)| Meta {
-                time,
-                units: units.map(|(udist, umass, utime)| Units {
-                    udist,
-                    umass,
-                    utime,
-                }),
-                g: 1.0,
-                m_star,
-                eos: eos.map(|(cs0, q, cyl)| Eos {
-                    cs0,
-                    q,
-                    radius: if cyl {
-                        EosRadius::Cylindrical
-                    } else {
-                        EosRadius::Spherical
+            |(time, units, eos, av, (count, mass, mom), sinks, provenance, m_star, parameters)| {
+                Meta {
+                    time,
+                    units: units.map(|(udist, umass, utime)| Units {
+                        udist,
+                        umass,
+                        utime,
+                    }),
+                    g: 1.0,
+                    m_star,
+                    eos: eos.map(|(cs0, q, cyl)| Eos {
+                        cs0,
+                        q,
+                        radius: if cyl {
+                            EosRadius::Cylindrical
+                        } else {
+                            EosRadius::Spherical
+                        },
+                    }),
+                    av: av.map(|(mg, alpha, beta)| Viscosity {
+                        kind: if mg { "mg83" } else { "mu96" }.into(),
+                        alpha,
+                        beta,
+                    }),
+                    hfact: Some(1.14),
+                    accreted: Accreted {
+                        count,
+                        mass,
+                        momentum: mom,
+                        angular_momentum: [mom[2], mom[0], mom[1]],
                     },
-                }),
-                av: av.map(|(mg, alpha, beta)| Viscosity {
-                    kind: if mg { "mg83" } else { "mu96" }.into(),
-                    alpha,
-                    beta,
-                }),
-                hfact: Some(1.14),
-                accreted: Accreted {
-                    count,
-                    mass,
-                    momentum: mom,
-                    angular_momentum: [mom[2], mom[0], mom[1]],
-                },
-                sinks: sinks
-                    .into_iter()
-                    .map(|s| Sink {
-                        pos: [s[0], s[1], s[2]],
-                        vel: [s[3], s[4], s[5]],
-                        m: s[6],
-                        h_acc: s[7],
-                        h_soft: s[8],
-                    })
-                    .collect(),
-                source_format: SourceFormat::Memory,
-                provenance,
+                    sinks: sinks
+                        .into_iter()
+                        .map(|s| Sink {
+                            pos: [s[0], s[1], s[2]],
+                            vel: [s[3], s[4], s[5]],
+                            m: s[6],
+                            h_acc: s[7],
+                            h_soft: s[8],
+                        })
+                        .collect(),
+                    source_format: SourceFormat::Memory,
+                    provenance,
+                    parameters,
+                }
             },
         )
 }

@@ -6,6 +6,7 @@
 //!                     eos_cs0? eos_q? eos_radius?, av_kind? av_alpha? av_beta?,
 //!                     accreted_count, accreted_mass, accreted_momentum[3],
 //!                     accreted_angular_momentum[3], source_format, provenance
+//! /header/parameters  attrs  one string per run parameter (name = value)
 //! /particles   one 1-D dataset per canonical column (f64; id u64; itype i8),
 //!              chunked (524288 values), optionally shuffled + deflated
 //! /sinks       x y z vx vy vz m h_acc h_soft, 1-D of length n_sink
@@ -48,6 +49,10 @@ pub fn write(path: &Path, snap: &Snapshot, opts: &super::WriteOptions) -> Result
     put_u64(&file, "format_version", FORMAT_VERSION).map_err(e("format_version"))?;
     let header = file.create_group("header").map_err(e("/header"))?;
     write_meta(&header, &snap.meta).map_err(e("/header"))?;
+    let params = header.create_group("parameters").map_err(e("/header/parameters"))?;
+    for (k, v) in &snap.meta.parameters {
+        put_str(&params, k, v).map_err(e(&format!("/header/parameters/{k}")))?;
+    }
 
     let particles = file.create_group("particles").map_err(e("/particles"))?;
     let batch = snap.batch();
@@ -241,7 +246,24 @@ fn read_meta(f: &H5, h: &Group) -> Result<Meta> {
         source_format: SourceFormat::parse(&source)
             .ok_or_else(|| f.invalid(format!("`/header/source_format` = {source:?} is unknown")))?,
         provenance: attr_string(h, "provenance").unwrap_or_default(),
+        parameters: read_parameters(f, h)?,
     })
+}
+
+fn read_parameters(f: &H5, h: &Group) -> Result<std::collections::BTreeMap<String, String>> {
+    let Ok(g) = h.group("parameters") else {
+        return Ok(Default::default());
+    };
+    let names = g.attr_names().map_err(|e| f.err("/header/parameters", e))?;
+    names
+        .into_iter()
+        .map(|k| {
+            let v = attr_string(&g, &k).ok_or_else(|| {
+                f.invalid(format!("attribute `/header/parameters/{k}` is not a string"))
+            })?;
+            Ok((k, v))
+        })
+        .collect()
 }
 
 fn read_sinks(f: &H5) -> Result<Vec<Sink>> {

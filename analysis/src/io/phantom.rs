@@ -33,6 +33,19 @@ pub trait HeaderLookup {
     fn value(&self, tag: &str) -> Option<f64>;
     /// All values of a numeric tag (arrays such as `massoftype`).
     fn values(&self, tag: &str) -> Option<Vec<f64>>;
+    /// Every tag with its values, for [`Meta::parameters`].
+    fn all(&self) -> Vec<(String, Vec<f64>)>;
+}
+
+/// The header as run parameters: each tag's values, comma-separated.
+fn parameters(h: &dyn HeaderLookup) -> std::collections::BTreeMap<String, String> {
+    h.all()
+        .into_iter()
+        .map(|(tag, v)| {
+            let text: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+            (tag, text.join(","))
+        })
+        .collect()
 }
 
 /// Gas-block arrays as read, before Phantom's conventions are applied.
@@ -184,6 +197,7 @@ fn meta_from_header(
         sinks,
         source_format: format,
         provenance,
+        parameters: parameters(h),
     }
 }
 
@@ -197,6 +211,19 @@ impl HeaderLookup for phantom_dump::Header {
             self.ints(tag)
                 .map(|v| v.iter().map(|&i| i as f64).collect())
         })
+    }
+
+    fn all(&self) -> Vec<(String, Vec<f64>)> {
+        self.entries()
+            .iter()
+            .map(|e| {
+                let v = match &e.values {
+                    phantom_dump::HeaderValues::Int(v) => v.iter().map(|&i| i as f64).collect(),
+                    phantom_dump::HeaderValues::Real(v) => v.clone(),
+                };
+                (e.tag.clone(), v)
+            })
+            .collect()
     }
 }
 

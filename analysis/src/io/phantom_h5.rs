@@ -27,6 +27,10 @@ impl HeaderLookup for Header {
     fn values(&self, tag: &str) -> Option<Vec<f64>> {
         self.0.get(tag).cloned()
     }
+
+    fn all(&self) -> Vec<(String, Vec<f64>)> {
+        self.0.iter().map(|(k, v)| (k.clone(), v.clone())).collect()
+    }
 }
 
 fn read_header(f: &H5) -> Result<Header> {
