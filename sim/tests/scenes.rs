@@ -148,32 +148,37 @@ fn stiff_viscosity_stays_finite_and_conservative() {
 
 #[test]
 fn disc_starts_in_radial_and_vertical_equilibrium() {
-    // After one orbit at R = 1 the gas near R = 1 has not moved off its
-    // circular orbits: measured <|v_R|> = 0.40 c_s and <|v_z|> = 0.24 c_s
-    // at N = 1000 (sampling noise, shrinking with N). A disc started without
-    // vertical support (all z = 0) or with Keplerian v_phi at twice the
-    // sound speed would exceed these bounds.
+    // The criterion: mean |v_R| and |v_z| near R = 1 stay a fraction
+    // of c_s over one orbit there. Checked at every quarter orbit, because
+    // epicyclic and vertical oscillations (kappa = Omega_z = Omega) are back
+    // in phase after a full orbit. Measured maxima at N = 1000: 0.62 c_s and
+    // 0.31 c_s (at t = pi/2). At this N, h is about 3H at R = 1, so the bound
+    // is dominated by sampling noise and the unresolved vertical structure;
+    // the resolved disc (N = 1e5, h = 0.8 H) stays below 0.18 c_s and
+    // 0.16 c_s, with a mean signed v_R below 0.06 c_s and rms z/H in 1.0-1.13.
     let params = DiscParams {
         n: 1000,
         ..DiscParams::default()
     };
-    let mut sim = Simulation::new(params.build().unwrap()).unwrap();
-    sim.advance_to(TAU, |_| {}).unwrap();
-    let p = &sim.state().particles;
-    let (mut vr, mut vz, mut count) = (0.0, 0.0, 0);
-    for (x, v) in p.pos.iter().zip(&p.vel) {
-        let r = x[0].hypot(x[1]);
-        if (0.8..1.2).contains(&r) {
-            vr += ((x[0] * v[0] + x[1] * v[1]) / r).abs();
-            vz += v[2].abs();
-            count += 1;
-        }
-    }
     let cs = params.cs0();
-    let (vr, vz) = (vr / count as f64 / cs, vz / count as f64 / cs);
-    assert!(count > 100);
-    assert!(vr < 0.5, "<|v_R|> = {vr} c_s");
-    assert!(vz < 0.35, "<|v_z|> = {vz} c_s");
+    let mut sim = Simulation::new(params.build().unwrap()).unwrap();
+    for quarter in 1..=4 {
+        sim.advance_to(quarter as f64 * TAU / 4.0, |_| {}).unwrap();
+        let p = &sim.state().particles;
+        let (mut vr, mut vz, mut count) = (0.0, 0.0, 0);
+        for (x, v) in p.pos.iter().zip(&p.vel) {
+            let r = x[0].hypot(x[1]);
+            if (0.8..1.2).contains(&r) {
+                vr += ((x[0] * v[0] + x[1] * v[1]) / r).abs();
+                vz += v[2].abs();
+                count += 1;
+            }
+        }
+        let (vr, vz) = (vr / count as f64 / cs, vz / count as f64 / cs);
+        assert!(count > 100);
+        assert!(vr < 0.8, "t = {quarter}/4 orbit: <|v_R|> = {vr} c_s");
+        assert!(vz < 0.4, "t = {quarter}/4 orbit: <|v_z|> = {vz} c_s");
+    }
 }
 
 #[test]
