@@ -165,8 +165,8 @@ pub struct Particles {
 }
 
 impl Particles {
-    /// Particles from initial columns; `rho`, `omega` and `acc` are computed by
-    /// the integrator and start at zero, one.
+    /// Particles from initial columns; `rho` and `acc` start at zero and
+    /// `omega` at one until the integrator computes them.
     pub fn new(
         id: Vec<u64>,
         pos: Vec<[f64; 3]>,
