@@ -70,6 +70,10 @@ pub enum Error {
     /// A diagnostic or conversion needs a column the snapshot does not hold.
     #[error("the snapshot has no column `{0}`")]
     MissingColumn(String),
+    /// A diagnostic cannot be computed from the data or parameters given
+    /// (an empty bin, a radius outside the disc, a fit that cannot run).
+    #[error("{0}")]
+    Diagnostic(String),
     /// An error from polars.
     #[error("polars: {0}")]
     Polars(#[from] polars::error::PolarsError),

@@ -12,6 +12,8 @@
 pub mod buffer;
 pub mod error;
 pub mod frame;
+pub mod global;
+pub mod grid;
 pub mod io;
 pub mod meta;
 pub mod snapshot;

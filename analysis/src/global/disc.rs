@@ -1,0 +1,86 @@
+//! The physical model of the disc that the diagnostics compare against:
+//! Keplerian rotation about the star and the locally isothermal equation of
+//! state of Sect. 2.2 (Eqs. 10, 12, 13), in code units.
+
+use crate::error::{Error, Result};
+use crate::meta::{Eos, Meta};
+
+/// Star, gravity and equation of state of a snapshot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Disc {
+    /// Gravitational constant, code units.
+    pub g: f64,
+    /// Mass of the central star, code units.
+    pub m_star: f64,
+    /// Locally isothermal equation of state, when known.
+    pub eos: Option<Eos>,
+}
+
+impl Disc {
+    /// The disc of a snapshot: `G` from the header; the star's mass from the
+    /// header, else the first sink's, else 1 (the paper's units); the EOS
+    /// from `eos` when given, else from the header.
+    pub fn from_meta(meta: &Meta, eos: Option<Eos>) -> Self {
+        Disc {
+            g: meta.g,
+            m_star: meta
+                .m_star
+                .or_else(|| meta.sinks.first().map(|s| s.m))
+                .unwrap_or(1.0),
+            eos: eos.or(meta.eos),
+        }
+    }
+
+    /// Keplerian angular velocity Omega(R) = sqrt(G M / R^3).
+    pub fn omega(&self, r: f64) -> f64 {
+        (self.g * self.m_star / (r * r * r)).sqrt()
+    }
+
+    /// Keplerian speed v_K(R) = sqrt(G M / R).
+    pub fn v_kepler(&self, r: f64) -> f64 {
+        (self.g * self.m_star / r).sqrt()
+    }
+
+    /// The equation of state, or an error saying it is needed for `what`.
+    pub fn require_eos(&self, what: &str) -> Result<Eos> {
+        self.eos.ok_or_else(|| {
+            Error::Diagnostic(format!(
+                "{what} needs the sound speed, but the snapshot records no equation of state: give --cs0 and --q"
+            ))
+        })
+    }
+
+    /// Sound speed c_s(R) = c_s0 (R/R0)^(-q/2), R0 = 1 (Eq. 12).
+    pub fn cs(&self, r: f64) -> Option<f64> {
+        self.eos.map(|e| e.cs(r))
+    }
+
+    /// Analytic scale height H(R) = c_s(R) / Omega(R) (Eq. 10), which for
+    /// the EOS of Eq. 12 is H_0 (R/R0)^((3-q)/2) (Eq. 13).
+    pub fn h_analytic(&self, r: f64) -> Option<f64> {
+        self.cs(r).map(|c| c / self.omega(r))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::meta::EosRadius;
+
+    #[test]
+    fn scale_height_follows_eq_13() {
+        let d = Disc {
+            g: 1.0,
+            m_star: 1.0,
+            eos: Some(Eos {
+                cs0: 0.05,
+                q: 0.75,
+                radius: EosRadius::Cylindrical,
+            }),
+        };
+        for r in [0.5f64, 1.0, 2.0, 3.0] {
+            let eq13 = 0.05 * r.powf((3.0 - 0.75) / 2.0);
+            assert!((d.h_analytic(r).unwrap() - eq13).abs() < 1e-14 * eq13);
+        }
+    }
+}

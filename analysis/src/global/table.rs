@@ -1,0 +1,238 @@
+//! Result tables: named columns that become a polars `DataFrame`, CSV,
+//! Parquet or (through each diagnostic's own `Serialize`) JSON.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::sync::Arc;
+
+use arrow_array::{ArrayRef, Float64Array, RecordBatch, UInt64Array};
+use arrow_schema::{DataType, Field, Schema};
+use polars::prelude::{Column, DataFrame};
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::io::write_atomic;
+
+/// The values of one column.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Values {
+    /// Floating-point values.
+    F64(Vec<f64>),
+    /// Counts.
+    U64(Vec<u64>),
+}
+
+impl Values {
+    fn len(&self) -> usize {
+        match self {
+            Values::F64(v) => v.len(),
+            Values::U64(v) => v.len(),
+        }
+    }
+}
+
+/// A table of equal-length named columns.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Table {
+    /// Columns in output order.
+    pub columns: Vec<(String, Values)>,
+}
+
+impl Table {
+    /// Appends a float column.
+    pub fn f64(mut self, name: &str, v: Vec<f64>) -> Self {
+        self.columns.push((name.to_string(), Values::F64(v)));
+        self
+    }
+
+    /// Appends a count column.
+    pub fn u64(mut self, name: &str, v: Vec<u64>) -> Self {
+        self.columns.push((name.to_string(), Values::U64(v)));
+        self
+    }
+
+    /// Number of rows.
+    pub fn height(&self) -> usize {
+        self.columns.first().map_or(0, |(_, v)| v.len())
+    }
+
+    /// The float column `name`, if there is one.
+    pub fn get(&self, name: &str) -> Option<&[f64]> {
+        self.columns.iter().find_map(|(n, v)| match v {
+            Values::F64(v) if n == name => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
+    /// Checks that the columns have equal lengths and every float is finite,
+    /// so no NaN row is ever written.
+    pub fn check(&self) -> Result<()> {
+        let h = self.height();
+        for (name, v) in &self.columns {
+            if v.len() != h {
+                return Err(Error::Diagnostic(format!(
+                    "column `{name}` has {} rows, expected {h}",
+                    v.len()
+                )));
+            }
+            if let Values::F64(v) = v
+                && let Some(i) = v.iter().position(|x| !x.is_finite())
+            {
+                return Err(Error::Diagnostic(format!(
+                    "row {i} of column `{name}` is {}: refusing to write a non-finite value",
+                    v[i]
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The table as a polars `DataFrame`.
+    pub fn to_frame(&self) -> Result<DataFrame> {
+        let cols = self
+            .columns
+            .iter()
+            .map(|(n, v)| match v {
+                Values::F64(v) => Column::new(n.as_str().into(), v),
+                Values::U64(v) => Column::new(n.as_str().into(), v),
+            })
+            .collect();
+        Ok(DataFrame::new(self.height(), cols)?)
+    }
+
+    /// The table as CSV text with a header line (floats in shortest
+    /// round-trip form).
+    pub fn to_csv(&self) -> String {
+        let mut out = self
+            .columns
+            .iter()
+            .map(|(n, _)| n.as_str())
+            .collect::<Vec<_>>()
+            .join(",");
+        out.push('\n');
+        for r in 0..self.height() {
+            let row: Vec<String> = self
+                .columns
+                .iter()
+                .map(|(_, v)| match v {
+                    Values::F64(v) => v[r].to_string(),
+                    Values::U64(v) => v[r].to_string(),
+                })
+                .collect();
+            out.push_str(&row.join(","));
+            out.push('\n');
+        }
+        out
+    }
+
+    fn to_batch(&self) -> Result<RecordBatch> {
+        let fields: Vec<Field> = self
+            .columns
+            .iter()
+            .map(|(n, v)| {
+                let t = match v {
+                    Values::F64(_) => DataType::Float64,
+                    Values::U64(_) => DataType::UInt64,
+                };
+                Field::new(n, t, false)
+            })
+            .collect();
+        let arrays: Vec<ArrayRef> = self
+            .columns
+            .iter()
+            .map(|(_, v)| -> ArrayRef {
+                match v {
+                    Values::F64(v) => Arc::new(Float64Array::from(v.clone())),
+                    Values::U64(v) => Arc::new(UInt64Array::from(v.clone())),
+                }
+            })
+            .collect();
+        RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
+            .map_err(|e| Error::Diagnostic(e.to_string()))
+    }
+}
+
+/// A diagnostic result: a table for CSV and Parquet, and its own JSON layout.
+pub trait Diagnostic: Serialize {
+    /// The result as a flat table (one row per bin or radius).
+    fn table(&self) -> Table;
+
+    /// The flat table as a polars `DataFrame`.
+    fn to_frame(&self) -> Result<DataFrame> {
+        self.table().to_frame()
+    }
+}
+
+/// Writes a diagnostic to `path` atomically, in the format its extension
+/// names: `.csv`, `.parquet` (the flat table) or `.json` (the result's JSON
+/// layout). Non-finite values are refused before anything is written.
+pub fn write(path: &Path, d: &impl Diagnostic) -> Result<()> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let table = d.table();
+    table.check().map_err(|e| e.in_file(path))?;
+    let io = |p: &Path| {
+        let p = p.to_path_buf();
+        move |source| Error::Io { path: p, source }
+    };
+    match ext.as_deref() {
+        Some("csv") => write_atomic(path, |tmp| {
+            std::fs::write(tmp, table.to_csv()).map_err(io(tmp))
+        }),
+        Some("json") => {
+            let text = serde_json::to_string_pretty(d)
+                .map_err(|e| Error::format(path, format!("JSON: {e}")))?;
+            write_atomic(path, |tmp| {
+                let mut f = BufWriter::new(File::create(tmp).map_err(io(tmp))?);
+                f.write_all(text.as_bytes()).map_err(io(tmp))?;
+                f.write_all(b"\n").map_err(io(tmp))?;
+                f.flush().map_err(io(tmp))
+            })
+        }
+        Some("parquet") => {
+            let batch = table.to_batch()?;
+            write_atomic(path, |tmp| {
+                let file = BufWriter::new(File::create(tmp).map_err(io(tmp))?);
+                let perr = |e: parquet::errors::ParquetError| Error::Parquet {
+                    path: tmp.to_path_buf(),
+                    source: e,
+                };
+                let mut w = parquet::arrow::ArrowWriter::try_new(file, batch.schema(), None)
+                    .map_err(perr)?;
+                w.write(&batch).map_err(perr)?;
+                w.close().map_err(perr)?;
+                Ok(())
+            })
+        }
+        _ => Err(Error::format(
+            path,
+            "cannot tell the table format from the extension (use .csv, .json or .parquet)",
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_and_frame_hold_the_same_values() {
+        let t = Table::default()
+            .f64("R", vec![0.5, 1.5])
+            .u64("n", vec![3, 4]);
+        assert_eq!(t.to_csv(), "R,n\n0.5,3\n1.5,4\n");
+        let df = t.to_frame().unwrap();
+        assert_eq!(df.shape(), (2, 2));
+        assert!(t.check().is_ok());
+        let bad = Table::default().f64("v", vec![1.0, f64::NAN]);
+        assert!(
+            bad.check()
+                .unwrap_err()
+                .to_string()
+                .contains("row 1 of column `v`")
+        );
+    }
+}

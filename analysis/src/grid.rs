@@ -1,0 +1,624 @@
+//! Shared binning machinery of the global diagnostics: radial and R-z bins,
+//! azimuthal (and vertical) averages with counts and standard errors, all as
+//! lazy polars queries that select only the columns a diagnostic needs and
+//! push the R and z cuts down before anything is collected.
+//!
+//! Cylindrical coordinates are taken about a [`Centre`]: a given point, the
+//! centre of mass, or the sink (star). The default is the first sink's
+//! position when the snapshot has one, else the origin. Velocities are taken
+//! relative to the centre's velocity (the sink's, or the centre of mass's).
+//!
+//! Every diagnostic in [`crate::global`] is a thin use of [`frame`],
+//! [`Axis`] and [`bin`]: they never loop over particles themselves.
+
+use std::str::FromStr;
+
+use polars::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::frame::{to_lazy, with_cylindrical};
+use crate::snapshot::Snapshot;
+
+/// Where cylindrical coordinates are centred.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Centre {
+    /// The first sink when the snapshot has one, else the origin.
+    #[default]
+    Auto,
+    /// A fixed point (velocities are not shifted).
+    Point([f64; 3]),
+    /// The gas centre of mass (velocities relative to the centre-of-mass
+    /// velocity).
+    Com,
+    /// The first sink particle (an error when there is none).
+    Sink,
+}
+
+impl FromStr for Centre {
+    type Err = Error;
+
+    /// Parses `X,Y,Z`, `com`, `sink` or `auto`.
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "auto" => Ok(Centre::Auto),
+            "com" => Ok(Centre::Com),
+            "sink" => Ok(Centre::Sink),
+            _ => {
+                let v: Vec<f64> = s
+                    .split(',')
+                    .map(|p| p.trim().parse::<f64>())
+                    .collect::<std::result::Result<_, _>>()
+                    .map_err(|_| bad_centre(s))?;
+                match v[..] {
+                    [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(Centre::Point([x, y, z])),
+                    _ => Err(bad_centre(s)),
+                }
+            }
+        }
+    }
+}
+
+fn bad_centre(s: &str) -> Error {
+    Error::Diagnostic(format!(
+        "bad centre `{s}`: expected X,Y,Z (three numbers), `com` or `sink`"
+    ))
+}
+
+/// A resolved centre: position and the velocity that is subtracted.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Origin {
+    /// Position of the centre.
+    pub pos: [f64; 3],
+    /// Velocity of the centre.
+    pub vel: [f64; 3],
+}
+
+impl Centre {
+    /// The position and velocity of the centre for `snap`.
+    pub fn resolve(&self, snap: &Snapshot) -> Result<Origin> {
+        match self {
+            Centre::Point(p) => Ok(Origin {
+                pos: *p,
+                vel: [0.0; 3],
+            }),
+            Centre::Auto => Ok(snap
+                .meta
+                .sinks
+                .first()
+                .map_or(Origin::default(), |s| Origin {
+                    pos: s.pos,
+                    vel: s.vel,
+                })),
+            Centre::Sink => snap
+                .meta
+                .sinks
+                .first()
+                .map(|s| Origin {
+                    pos: s.pos,
+                    vel: s.vel,
+                })
+                .ok_or_else(|| {
+                    Error::Diagnostic("`--centre sink`: the snapshot has no sink particle".into())
+                }),
+            Centre::Com => centre_of_mass(snap),
+        }
+    }
+}
+
+/// Mass-weighted mean position (and velocity, when present) of the gas.
+fn centre_of_mass(snap: &Snapshot) -> Result<Origin> {
+    if snap.is_empty() {
+        return Err(Error::Diagnostic(
+            "`--centre com`: the snapshot holds no particles".into(),
+        ));
+    }
+    let has_v = snap.has("vx");
+    let names: &[&str] = if has_v {
+        &["x", "y", "z", "vx", "vy", "vz"]
+    } else {
+        &["x", "y", "z"]
+    };
+    let exprs: Vec<Expr> = names
+        .iter()
+        .map(|c| ((col(*c) * col("m")).sum() / col("m").sum()).alias(*c))
+        .collect();
+    let df = to_lazy(&snap.project(if has_v { &["vx", "vy", "vz"] } else { &[] })?)?
+        .select(exprs)
+        .collect()?;
+    let get = |c: &str| -> Result<f64> { Ok(df.column(c)?.f64()?.get(0).unwrap_or(0.0)) };
+    let mut o = Origin::default();
+    for k in 0..3 {
+        o.pos[k] = get(names[k])?;
+        if has_v {
+            o.vel[k] = get(names[k + 3])?;
+        }
+    }
+    Ok(o)
+}
+
+/// Raw snapshot columns needed to compute a derived column.
+fn raw_columns(derived: &str) -> &'static [&'static str] {
+    match derived {
+        "R" | "theta" | "zc" => &["x", "y", "z"],
+        "vR" | "vtheta" => &["x", "y", "vx", "vy"],
+        "x" => &["x"],
+        "y" => &["y"],
+        "z" => &["z"],
+        "m" => &["m"],
+        "h" => &["h"],
+        "vx" => &["vx"],
+        "vy" => &["vy"],
+        "vz" => &["vz"],
+        "rho" => &["rho"],
+        "ax" => &["ax"],
+        "ay" => &["ay"],
+        "az" => &["az"],
+        _ => &[],
+    }
+}
+
+/// Names of the columns [`frame`] can provide: the canonical float columns
+/// and the cylindrical ones (`R`, `theta`, `zc`, `vR`, `vtheta`).
+pub const FRAME_COLUMNS: [&str; 17] = [
+    "x", "y", "z", "vx", "vy", "vz", "m", "h", "rho", "ax", "ay", "az", "R", "theta", "zc", "vR",
+    "vtheta",
+];
+
+/// The particle table as a lazy frame about `origin`, holding `m`, `R`,
+/// `zc` and the columns in `needs` (canonical or cylindrical names), and
+/// nothing else. A needed column the snapshot lacks is
+/// [`Error::MissingColumn`], naming it (e.g. `vx` for `vR`).
+pub fn frame(snap: &Snapshot, origin: Origin, needs: &[&str]) -> Result<LazyFrame> {
+    let mut keep: Vec<&str> = vec!["m", "R", "zc"];
+    for n in needs {
+        if !keep.contains(n) {
+            keep.push(n);
+        }
+    }
+    let mut raw: Vec<&str> = Vec::new();
+    for n in &keep {
+        let r = raw_columns(n);
+        if r.is_empty() {
+            return Err(Error::Diagnostic(format!(
+                "`{n}` is not a particle column (known: {})",
+                FRAME_COLUMNS.join(", ")
+            )));
+        }
+        for c in r {
+            if !snap.has(c) {
+                return Err(Error::MissingColumn((*c).to_string()));
+            }
+            if !raw.contains(c) {
+                raw.push(c);
+            }
+        }
+    }
+    let optional: Vec<&str> = raw
+        .iter()
+        .copied()
+        .filter(|c| !crate::snapshot::REQUIRED.contains(c))
+        .collect();
+    let has_v = optional.contains(&"vx") && optional.contains(&"vy");
+    let shifts: Vec<Expr> = ["vx", "vy", "vz"]
+        .iter()
+        .zip(origin.vel)
+        .filter(|(c, _)| optional.contains(c))
+        .map(|(c, v)| (col(*c) - lit(v)).alias(*c))
+        .collect();
+    let mut lf = to_lazy(&snap.project(&optional)?)?;
+    if !shifts.is_empty() {
+        lf = lf.with_columns(shifts);
+    }
+    let lf = with_cylindrical(lf, origin.pos, has_v);
+    Ok(lf.select(keep.iter().map(|c| col(*c)).collect::<Vec<_>>()))
+}
+
+/// One binned axis: `n` bins between `lo` and `hi`, linear or logarithmic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Axis {
+    /// Lower edge of the first bin.
+    pub lo: f64,
+    /// Upper edge of the last bin.
+    pub hi: f64,
+    /// Number of bins.
+    pub n: usize,
+    /// Logarithmic (equal in ln) bins instead of linear ones.
+    pub log: bool,
+}
+
+impl Axis {
+    /// A checked axis: finite `lo < hi`, `n >= 1`, and `lo > 0` for log bins.
+    pub fn new(lo: f64, hi: f64, n: usize, log: bool) -> Result<Self> {
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(Error::Diagnostic(format!(
+                "bin range [{lo}, {hi}) is empty or not finite"
+            )));
+        }
+        if n == 0 {
+            return Err(Error::Diagnostic(
+                "the number of bins must be at least 1".into(),
+            ));
+        }
+        if log && lo <= 0.0 {
+            return Err(Error::Diagnostic(format!(
+                "logarithmic bins need a positive lower edge, got {lo}"
+            )));
+        }
+        Ok(Axis { lo, hi, n, log })
+    }
+
+    /// A single bin `centre ± width/2`.
+    pub fn around(centre: f64, width: f64) -> Result<Self> {
+        Self::new(centre - 0.5 * width, centre + 0.5 * width, 1, false)
+    }
+
+    /// Edge `i` (0 ..= n).
+    pub fn edge(&self, i: usize) -> f64 {
+        let f = i as f64 / self.n as f64;
+        if i == self.n {
+            self.hi
+        } else if self.log {
+            self.lo * (self.hi / self.lo).powf(f)
+        } else {
+            self.lo + (self.hi - self.lo) * f
+        }
+    }
+
+    /// Centre of bin `i`: arithmetic for linear bins, geometric for log bins.
+    pub fn centre(&self, i: usize) -> f64 {
+        let (a, b) = (self.edge(i), self.edge(i + 1));
+        if self.log {
+            (a * b).sqrt()
+        } else {
+            0.5 * (a + b)
+        }
+    }
+
+    /// The bin index of `e` as an expression (valid for `lo <= e < hi`).
+    fn index(&self, e: Expr) -> Expr {
+        let n = self.n as f64;
+        let f = if self.log {
+            (e.log(lit(std::f64::consts::E)) - lit(self.lo.ln()))
+                * lit(n / (self.hi / self.lo).ln())
+        } else {
+            (e - lit(self.lo)) * lit(n / (self.hi - self.lo))
+        };
+        // Rounding at the upper edge can give n; clip to the last bin.
+        f.floor().clip(lit(0.0), lit(n - 1.0)).cast(DataType::Int64)
+    }
+
+    /// Whether `e` lies in `[lo, hi)`, as an expression.
+    fn contains(&self, e: Expr) -> Expr {
+        e.clone().gt_eq(lit(self.lo)).and(e.lt(lit(self.hi)))
+    }
+}
+
+/// How particles are weighted in averages.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Weight {
+    /// Mass-weighted (the default; a density-weighted average).
+    #[default]
+    Mass,
+    /// Every particle counts once.
+    None,
+}
+
+/// Statistics of one bin or cell.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cell {
+    /// Number of particles.
+    pub n: u64,
+    /// Sum of the particle masses.
+    pub mass: f64,
+    /// Sum of the squared particle masses (for Poisson errors of sums of mass).
+    pub mass2: f64,
+    /// Weighted mean of each quantity, in the order asked.
+    pub mean: Vec<f64>,
+    /// Standard error of each mean (NaN when `n < 2`).
+    pub err: Vec<f64>,
+}
+
+/// The result of [`bin`]: one [`Cell`] per bin (R-major for maps), `None`
+/// for bins that hold no particle.
+#[derive(Clone, Debug)]
+pub struct Binned {
+    /// The radial axis.
+    pub r: Axis,
+    /// The vertical axis (of `zc`), when binned in z too.
+    pub z: Option<Axis>,
+    /// Cells, index `ir * nz + iz`.
+    pub cells: Vec<Option<Cell>>,
+}
+
+impl Binned {
+    /// Number of z bins (1 when not binned in z).
+    pub fn nz(&self) -> usize {
+        self.z.map_or(1, |z| z.n)
+    }
+
+    /// The cell of radial bin `ir` and vertical bin `iz`.
+    pub fn cell(&self, ir: usize, iz: usize) -> Option<&Cell> {
+        self.cells[ir * self.nz() + iz].as_ref()
+    }
+
+    /// Every cell with at least `min_n` particles, or an error naming the
+    /// first one that has fewer (so no row is ever written with an undefined
+    /// mean or error).
+    pub fn require(&self, min_n: u64) -> Result<Vec<&Cell>> {
+        self.cells
+            .iter()
+            .enumerate()
+            .map(|(k, c)| match c {
+                Some(c) if c.n >= min_n => Ok(c),
+                _ => Err(self.sparse_error(k, c.as_ref().map_or(0, |c| c.n), min_n)),
+            })
+            .collect()
+    }
+
+    fn sparse_error(&self, k: usize, n: u64, min_n: u64) -> Error {
+        let (ir, iz) = (k / self.nz(), k % self.nz());
+        let mut place = format!(
+            "R bin {ir} [{:.4}, {:.4})",
+            self.r.edge(ir),
+            self.r.edge(ir + 1)
+        );
+        if let Some(z) = self.z {
+            place.push_str(&format!(
+                ", z bin {iz} [{:.4}, {:.4})",
+                z.edge(iz),
+                z.edge(iz + 1)
+            ));
+        }
+        Error::Diagnostic(format!(
+            "{place} holds {n} particle(s), at least {min_n} needed: use fewer or wider bins or a narrower range"
+        ))
+    }
+}
+
+/// Bins the particles of `lf` (a [`frame`]) in R (and in `zc` when `z` is
+/// given) and computes, per bin, the count, the mass, and the weighted mean
+/// and standard error of each of `quantities` (name, expression). Particles
+/// outside the axes' ranges are filtered out before grouping.
+///
+/// The standard error of a weighted mean is the sandwich estimate
+/// sqrt(n/(n-1) Σ w²(x - x̄)²) / Σ w, which is s/√n for equal weights.
+///
+/// A range that holds no particle at all is an error naming the radial extent
+/// of the disc, so that a radius outside the disc is reported as such.
+pub fn bin(
+    lf: LazyFrame,
+    r: Axis,
+    z: Option<Axis>,
+    quantities: &[(&str, Expr)],
+    weight: Weight,
+) -> Result<Binned> {
+    let mut cut = r.contains(col("R"));
+    if let Some(z) = z {
+        cut = cut.and(z.contains(col("zc")));
+    }
+    let w = match weight {
+        Weight::Mass => col("m"),
+        Weight::None => lit(1.0),
+    };
+    let mut cols = vec![
+        r.index(col("R")).alias("_ir"),
+        z.map_or(lit(0i64).cast(DataType::Int64), |z| z.index(col("zc")))
+            .alias("_iz"),
+        col("m"),
+        w.alias("_w"),
+    ];
+    for (k, (_, e)) in quantities.iter().enumerate() {
+        cols.push(e.clone().cast(DataType::Float64).alias(format!("_q{k}")));
+    }
+    let mut aggs = vec![
+        len().cast(DataType::UInt64).alias("_n"),
+        col("m").sum().alias("_mass"),
+        (col("m") * col("m")).sum().alias("_mass2"),
+    ];
+    let sw = col("_w").sum();
+    for k in 0..quantities.len() {
+        let q = col(format!("_q{k}"));
+        let mean = (col("_w") * q.clone()).sum() / sw.clone();
+        let dev = q - mean.clone();
+        let ss = (col("_w") * col("_w") * dev.clone() * dev).sum();
+        aggs.push(mean.alias(format!("_m{k}")));
+        aggs.push(ss.alias(format!("_s{k}")));
+    }
+    aggs.push(sw.alias("_sw"));
+    let df = lf
+        .clone()
+        .filter(cut)
+        .select(cols)
+        .group_by([col("_ir"), col("_iz")])
+        .agg(aggs)
+        .collect()?;
+    let nz = z.map_or(1, |z| z.n);
+    let mut cells: Vec<Option<Cell>> = vec![None; r.n * nz];
+    let i64s =
+        |c: &str| -> Result<Vec<i64>> { Ok(df.column(c)?.i64()?.into_no_null_iter().collect()) };
+    let f64s = |c: &str| -> Result<Vec<f64>> {
+        Ok(df
+            .column(c)?
+            .f64()?
+            .iter()
+            .map(|v| v.unwrap_or(f64::NAN))
+            .collect())
+    };
+    let (ir, iz) = (i64s("_ir")?, i64s("_iz")?);
+    let n: Vec<u64> = df.column("_n")?.u64()?.into_no_null_iter().collect();
+    let (mass, mass2, sw) = (f64s("_mass")?, f64s("_mass2")?, f64s("_sw")?);
+    let means: Vec<Vec<f64>> = (0..quantities.len())
+        .map(|k| f64s(&format!("_m{k}")))
+        .collect::<Result<_>>()?;
+    let sss: Vec<Vec<f64>> = (0..quantities.len())
+        .map(|k| f64s(&format!("_s{k}")))
+        .collect::<Result<_>>()?;
+    for row in 0..df.height() {
+        let nr = n[row];
+        let corr = if nr > 1 {
+            nr as f64 / (nr - 1) as f64
+        } else {
+            f64::NAN
+        };
+        cells[ir[row] as usize * nz + iz[row] as usize] = Some(Cell {
+            n: nr,
+            mass: mass[row],
+            mass2: mass2[row],
+            mean: means.iter().map(|m| m[row]).collect(),
+            err: sss
+                .iter()
+                .map(|s| (corr * s[row]).sqrt() / sw[row])
+                .collect(),
+        });
+    }
+    if cells.iter().all(Option::is_none) {
+        let zs = z.map_or(String::new(), |z| {
+            format!(", z in [{:.4}, {:.4})", z.lo, z.hi)
+        });
+        let extent = match radial_extent(lf)? {
+            Some((lo, hi)) => format!("the disc spans R = {lo:.4} .. {hi:.4}"),
+            None => "the snapshot holds no particles".to_string(),
+        };
+        return Err(Error::Diagnostic(format!(
+            "no particles at R in [{:.4}, {:.4}){zs}: {extent}",
+            r.lo, r.hi
+        )));
+    }
+    Ok(Binned { r, z, cells })
+}
+
+/// Smallest and largest cylindrical radius of the particles of `lf` (a
+/// [`frame`]), `None` when it holds no particle.
+pub fn radial_extent(lf: LazyFrame) -> Result<Option<(f64, f64)>> {
+    let df = lf
+        .select([col("R").min().alias("lo"), col("R").max().alias("hi")])
+        .collect()?;
+    let lo = df.column("lo")?.f64()?.get(0);
+    let hi = df.column("hi")?.f64()?.get(0);
+    Ok(lo.zip(hi))
+}
+
+/// A radial binning request whose range defaults to the disc's extent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RSpec {
+    /// Inner edge (default: the smallest particle radius).
+    pub rmin: Option<f64>,
+    /// Outer edge (default: just beyond the largest particle radius).
+    pub rmax: Option<f64>,
+    /// Number of bins.
+    pub bins: usize,
+    /// Logarithmic bins.
+    pub log: bool,
+}
+
+impl RSpec {
+    /// The axis for the particles of `lf` (a [`frame`]), filling a missing
+    /// edge from the particles' radial extent.
+    pub fn axis(&self, lf: &LazyFrame) -> Result<Axis> {
+        let (lo, hi) = match (self.rmin, self.rmax) {
+            (Some(lo), Some(hi)) => (lo, hi),
+            (lo, hi) => {
+                let (elo, ehi) = radial_extent(lf.clone())?
+                    .ok_or_else(|| Error::Diagnostic("the snapshot holds no particles".into()))?;
+                (lo.unwrap_or(elo), hi.unwrap_or(ehi * (1.0 + 1e-9)))
+            }
+        };
+        Axis::new(lo, hi, self.bins, self.log)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Columns, Meta};
+
+    fn ring(n: usize) -> Snapshot {
+        // Particles at R = 1 + (i + 1/2)/n (i < n), z alternating ±0.1, v_R = R.
+        let r: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 + 0.5) / n as f64).collect();
+        let th: Vec<f64> = (0..n).map(|i| i as f64 * 2.399963).collect();
+        let x: Vec<f64> = r.iter().zip(&th).map(|(r, t)| r * t.cos()).collect();
+        let y: Vec<f64> = r.iter().zip(&th).map(|(r, t)| r * t.sin()).collect();
+        let vx: Vec<f64> = r.iter().zip(&th).map(|(r, t)| r * t.cos()).collect();
+        let vy: Vec<f64> = r.iter().zip(&th).map(|(r, t)| r * t.sin()).collect();
+        let z: Vec<f64> = (0..n)
+            .map(|i| if i % 2 == 0 { 0.1 } else { -0.1 })
+            .collect();
+        Snapshot::from_columns(
+            Columns {
+                x,
+                y,
+                z,
+                v: Some([vx, vy, vec![0.0; n]]),
+                m: vec![1.0; n],
+                h: vec![0.1; n],
+                ..Columns::default()
+            },
+            Meta::default(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn axis_edges_centres_and_index() {
+        let a = Axis::new(1.0, 100.0, 2, true).unwrap();
+        assert!((a.edge(1) - 10.0).abs() < 1e-12 && a.edge(2) == 100.0);
+        assert!((a.centre(0) - 10f64.sqrt()).abs() < 1e-12);
+        let l = Axis::new(0.0, 2.0, 4, false).unwrap();
+        assert_eq!(l.centre(3), 1.75);
+        assert!(Axis::new(0.0, 1.0, 3, true).is_err());
+        assert!(Axis::new(1.0, 1.0, 3, false).is_err());
+    }
+
+    #[test]
+    fn bins_count_mean_and_standard_error() {
+        let s = ring(1000);
+        let lf = frame(&s, Origin::default(), &["vR"]).unwrap();
+        let a = Axis::new(1.0, 2.0, 4, false).unwrap();
+        let b = bin(lf, a, None, &[("vR", col("vR"))], Weight::Mass).unwrap();
+        let cells = b.require(2).unwrap();
+        for (i, c) in cells.iter().enumerate() {
+            assert_eq!(c.n, 250);
+            // v_R = R uniform on the bin: mean at the centre, s = w/sqrt(12).
+            assert!((c.mean[0] - a.centre(i)).abs() < 1e-3, "{}", c.mean[0]);
+            let s = 0.25 / 12f64.sqrt();
+            assert!((c.err[0] - s / 250f64.sqrt()).abs() < 1e-3 * s);
+        }
+    }
+
+    #[test]
+    fn empty_bins_and_ranges_are_clear_errors() {
+        let s = ring(100);
+        let lf = frame(&s, Origin::default(), &[]).unwrap();
+        let wide = Axis::new(0.0, 2.0, 4, false).unwrap();
+        let b = bin(lf.clone(), wide, None, &[], Weight::Mass).unwrap();
+        let e = b.require(1).unwrap_err().to_string();
+        assert!(
+            e.starts_with("R bin 0 [0.0000, 0.5000) holds 0 particle(s)"),
+            "{e}"
+        );
+        let out = Axis::new(5.0, 6.0, 2, false).unwrap();
+        let e = bin(lf, out, None, &[], Weight::Mass)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("the disc spans R = 1.0050 .. 1.9950"), "{e}");
+        let e = frame(&s.project(&[]).unwrap(), Origin::default(), &["vR"]).err();
+        assert_eq!(
+            e.map(|e| e.to_string()).as_deref(),
+            Some("the snapshot has no column `vx`")
+        );
+    }
+
+    #[test]
+    fn centres_parse_and_resolve() {
+        assert_eq!(
+            "1,2,3".parse::<Centre>().unwrap(),
+            Centre::Point([1.0, 2.0, 3.0])
+        );
+        assert!("1,2".parse::<Centre>().is_err());
+        let s = ring(4);
+        assert!(Centre::Sink.resolve(&s).is_err());
+        assert_eq!(Centre::Auto.resolve(&s).unwrap(), Origin::default());
+        let c = Centre::Com.resolve(&s).unwrap();
+        assert!(c.pos[2].abs() < 1e-15);
+    }
+}
