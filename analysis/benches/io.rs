@@ -3,12 +3,23 @@
 //!
 //! `cargo bench -p discdiag-analysis --bench io` runs N = 1e6; set
 //! `DISCDIAG_BENCH_BIG=1` to add N = 1e7 (about 1 GB of columns).
+//!
+//! Groups `io_n{N}`: write and read of the native HDF5, Parquet and Arrow
+//! files. Groups `phantom_n{N}`: reading a Phantom native dump laid out like
+//! Phantom's full dumps, through `io::read` (parse and build the snapshot)
+//! and through the parser alone.
 
 use std::hint::black_box;
 use std::io::Read;
 use std::path::Path;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use discdiag_analysis::io::phantom_dump::{
+    self, ArrayData, ByteOrder, DataType, HeaderEntry, HeaderValues,
+};
+use discdiag_analysis::io::phantom_write::{
+    ArraySpec, BlockSpec, DumpSpec, GFORTRAN_MAX_SUBRECORD, write_dump,
+};
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
 use discdiag_analysis::{Columns, Meta, Snapshot};
 
@@ -91,5 +102,102 @@ fn bench_formats(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench_formats);
+/// The particles of `snap` as a Phantom full dump of a double-precision build:
+/// the header tags the readers use (with Phantom's values for the reference
+/// disc) and the gas block of Phantom's dumps, `iorig` (int8), `x y z vx vy
+/// vz` (default real, 8 bytes) and `h alpha divv dt` (real4), with an empty
+/// sink block.
+fn phantom_spec(snap: &Snapshot) -> DumpSpec {
+    use DataType::*;
+    let n = snap.len();
+    let int = |data_type, tag: &str, v: Vec<i64>| HeaderEntry {
+        data_type,
+        tag: tag.to_owned(),
+        values: HeaderValues::Int(v),
+    };
+    let real = |data_type, tag: &str, v: Vec<f64>| HeaderEntry {
+        data_type,
+        tag: tag.to_owned(),
+        values: HeaderValues::Real(v),
+    };
+    let ntot = n as i64;
+    let mut npartoftype = vec![0; 8];
+    npartoftype[0] = ntot;
+    let mut massoftype = vec![0.0; 8];
+    massoftype[0] = 0.01 / n as f64;
+    let header = vec![
+        int(DefaultInt, "nparttot", vec![ntot]),
+        int(DefaultInt, "ntypes", vec![8]),
+        int(DefaultInt, "npartoftype", npartoftype.clone()),
+        int(DefaultInt, "nblocks", vec![1]),
+        int(DefaultInt, "nptmass", vec![0]),
+        int(Int4, "iexternalforce", vec![1]),
+        int(Int4, "ieos", vec![3]),
+        int(Int8, "nparttot", vec![ntot]),
+        int(Int8, "ntypes", vec![8]),
+        int(Int8, "npartoftype", npartoftype),
+        real(DefaultReal, "gamma", vec![1.0]),
+        real(DefaultReal, "RK2", vec![0.00375]),
+        real(DefaultReal, "qfacdisc", vec![0.375]),
+        real(DefaultReal, "time", vec![0.0]),
+        real(DefaultReal, "hfact", vec![1.14]),
+        real(DefaultReal, "alpha", vec![1.0]),
+        real(DefaultReal, "massoftype", massoftype),
+        real(Real8, "udist", vec![1.496e15]),
+        real(Real8, "umass", vec![1.9891e33]),
+        real(Real8, "utime", vec![5.022728790082334e9]),
+    ];
+    let f8 = |c: &str| ArrayData::F8(snap.f64s(c).unwrap().to_vec());
+    let h: Vec<f32> = snap.f64s("h").unwrap().iter().map(|&h| h as f32).collect();
+    let divv = snap.f64s("rho").unwrap().iter().map(|&r| (r - 0.5) as f32);
+    let gas = vec![
+        ArraySpec::new("iorig", Int8, ArrayData::I8((1..=ntot).collect())),
+        ArraySpec::new("x", DefaultReal, f8("x")),
+        ArraySpec::new("y", DefaultReal, f8("y")),
+        ArraySpec::new("z", DefaultReal, f8("z")),
+        ArraySpec::new("vx", DefaultReal, f8("vx")),
+        ArraySpec::new("vy", DefaultReal, f8("vy")),
+        ArraySpec::new("vz", DefaultReal, f8("vz")),
+        ArraySpec::new("h", Real4, ArrayData::F4(h)),
+        ArraySpec::new("alpha", Real4, ArrayData::F4(vec![1.0; n])),
+        ArraySpec::new("divv", Real4, ArrayData::F4(divv.collect())),
+        ArraySpec::new("dt", Real4, ArrayData::F4(vec![0.125; n])),
+    ];
+    DumpSpec {
+        byte_order: ByteOrder::Little,
+        real_bytes: 8,
+        int_bytes: 4,
+        version: 1,
+        file_id: "FT:Phantom:2026.0.1: (hydro): discdiag bench".to_owned(),
+        header,
+        domains: vec![vec![BlockSpec { n, arrays: gas }, BlockSpec::default()]],
+        max_subrecord: GFORTRAN_MAX_SUBRECORD,
+    }
+}
+
+/// Reads a Phantom dump of N particles; the throughput is the file size.
+fn bench_phantom(c: &mut Criterion) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("disc_00000");
+    let mut buf = vec![0u8; 1 << 20];
+    for n in sizes() {
+        let mut file = std::fs::File::create(&path).unwrap();
+        write_dump(&phantom_spec(&synthetic(n)), &mut file).unwrap();
+        drop(file);
+        let size = std::fs::metadata(&path).unwrap().len();
+        let mut g = c.benchmark_group(format!("phantom_n{n}"));
+        g.sample_size(10);
+        g.throughput(Throughput::Bytes(size));
+        g.bench_function("io_read", |b| {
+            b.iter(|| black_box(io::read(&path, &ReadOptions::default()).unwrap()))
+        });
+        g.bench_function("read_dump", |b| {
+            b.iter(|| black_box(phantom_dump::read_dump(&path, &|_, _| true).unwrap()))
+        });
+        g.bench_function("cat", |b| b.iter(|| black_box(cat(&path, &mut buf))));
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench_formats, bench_phantom);
 criterion_main!(benches);

@@ -15,6 +15,7 @@ mod h5;
 pub mod native;
 pub mod phantom;
 pub mod phantom_dump;
+pub mod phantom_write;
 pub mod phantom_h5;
 
 use std::path::{Path, PathBuf};

@@ -45,15 +45,15 @@ use std::io::{self, BufReader, Read, Seek};
 use std::path::Path;
 
 /// First magic number (`int1` in Phantom).
-const INT1: i64 = 60769;
+pub(crate) const INT1: i64 = 60769;
 /// Second magic number (`int2`), also written as the real `r1`.
-const INT2: i64 = 60878;
+pub(crate) const INT2: i64 = 60878;
 /// Old first magic number (`int1o`); also the third magic number and version-0 marker.
-const INT1_OLD: i64 = 690706;
+pub(crate) const INT1_OLD: i64 = 690706;
 /// Old second magic number (`int2o`).
 const INT2_OLD: i64 = 780806;
 /// Length of every tag, in bytes.
-const TAG_LEN: usize = 16;
+pub(crate) const TAG_LEN: usize = 16;
 /// Longest file identifier accepted (Phantom writes 100 characters).
 const MAX_FILE_ID: u64 = 1024;
 /// Capacity of the read buffer for small records; bigger payloads bypass it.
@@ -236,7 +236,7 @@ impl DataType {
     }
 
     /// Size in bytes of one value of this type in a file with the given layout.
-    fn bytes(self, layout: Layout) -> u64 {
+    pub(crate) fn bytes(self, layout: Layout) -> u64 {
         match self {
             DataType::Int1 => 1,
             DataType::Int2 => 2,
@@ -267,7 +267,7 @@ pub enum ArrayData {
 
 impl ArrayData {
     /// An empty array of the storage used for `data_type` in a file with `layout`.
-    fn empty(data_type: DataType, layout: Layout) -> ArrayData {
+    pub(crate) fn empty(data_type: DataType, layout: Layout) -> ArrayData {
         match (data_type, layout.int_bytes, layout.real_bytes) {
             (DataType::Int1, _, _) => ArrayData::I1(Vec::new()),
             (DataType::Int2, _, _) => ArrayData::I2(Vec::new()),
@@ -558,10 +558,13 @@ pub fn read_dump_from<R: Read + Seek>(
 
 /// Byte order and widths of the default types of a file.
 #[derive(Debug, Clone, Copy)]
-struct Layout {
-    order: ByteOrder,
-    real_bytes: u8,
-    int_bytes: u8,
+pub(crate) struct Layout {
+    /// Byte order of markers and values.
+    pub(crate) order: ByteOrder,
+    /// Width of the default real, 4 or 8 bytes.
+    pub(crate) real_bytes: u8,
+    /// Width of the default integer, 4 or 8 bytes.
+    pub(crate) int_bytes: u8,
 }
 
 /// Position of one record in the file.
@@ -958,8 +961,9 @@ impl<R: Read + Seek> Source<R> {
         // The record fits in the file (checked in `begin`), so `n` values do too.
         let old = out.len();
         if old == 0 {
-            // Zeroed allocation: fresh pages from the system, not written twice.
-            *out = vec![T::default(); n];
+            // Zeroed allocation (fresh pages from the system, huge pages for large
+            // arrays), not written twice.
+            *out = crate::buffer::zeroed::<T>(n);
         } else {
             let new_len = old
                 .checked_add(n)
@@ -1351,20 +1355,17 @@ fn read_block<R: Read + Seek>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::phantom_write::{
+        ArraySpec, BlockSpec, DumpSpec, GFORTRAN_MAX_SUBRECORD, write_dump,
+    };
     use std::io::Cursor;
 
-    /// Path of the shared fixture, looked up beside the workspace (as CI lays it out)
-    /// and then at its absolute path on the development machines.
+    /// Path of the fixture in the repository.
     fn fixture_path() -> &'static Path {
-        let candidates = [
-            concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../../shared/fixtures/phantom/disc20k_00000"
-            ),
-            "/work/shared/fixtures/phantom/disc20k_00000",
-        ];
-        let found = candidates.into_iter().map(Path::new).find(|p| p.is_file());
-        found.unwrap_or_else(|| panic!("fixture disc20k_00000 not found in {candidates:?}"))
+        Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../fixtures/phantom/disc20k_00000"
+        ))
     }
 
     fn fixture() -> Vec<u8> {
@@ -1375,185 +1376,12 @@ mod tests {
         read_dump_from(Cursor::new(bytes), bytes.len() as u64, &|_, _| true)
     }
 
-    // ---------------------------------------------------------------- test writer
+    // ---------------------------------------------------------------- synthetic specs
 
-    /// One array for the test writer: tag, type, values (in the file's width).
-    type Array = (String, DataType, ArrayData);
-
-    /// A dump described for the test writer.
-    #[derive(Clone)]
-    struct Spec {
-        order: ByteOrder,
-        real_bytes: u8,
-        int_bytes: u8,
-        /// Value written as iversion.
-        version: i64,
-        file_id: String,
-        /// Header entries, in type order; repeated tags are written once per value.
-        header: Vec<HeaderEntry>,
-        /// Per MPI domain, per array block: element count and arrays (in any order; the
-        /// writer groups them by type as Phantom does).
-        domains: Vec<Vec<(usize, Vec<Array>)>>,
-        /// Records after the second are split into gfortran subrecords of at most this
-        /// many bytes.
-        max_subrecord: usize,
-    }
-
-    fn int_to(v: i64, width: u8, order: ByteOrder) -> Vec<u8> {
-        let le = order == ByteOrder::Little;
-        match (width, le) {
-            (1, _) => (v as i8).to_le_bytes().to_vec(),
-            (2, true) => (v as i16).to_le_bytes().to_vec(),
-            (2, false) => (v as i16).to_be_bytes().to_vec(),
-            (4, true) => (v as i32).to_le_bytes().to_vec(),
-            (4, false) => (v as i32).to_be_bytes().to_vec(),
-            (8, true) => v.to_le_bytes().to_vec(),
-            (8, false) => v.to_be_bytes().to_vec(),
-            _ => panic!("bad int width {width}"),
-        }
-    }
-
-    fn real_to(v: f64, width: u8, order: ByteOrder) -> Vec<u8> {
-        let le = order == ByteOrder::Little;
-        match (width, le) {
-            (4, true) => (v as f32).to_le_bytes().to_vec(),
-            (4, false) => (v as f32).to_be_bytes().to_vec(),
-            (8, true) => v.to_le_bytes().to_vec(),
-            (8, false) => v.to_be_bytes().to_vec(),
-            _ => panic!("bad real width {width}"),
-        }
-    }
-
-    fn array_to(data: &ArrayData, order: ByteOrder) -> Vec<u8> {
-        let mut out = Vec::with_capacity(data.len() * data.element_bytes());
-        match data {
-            ArrayData::I1(v) => v
-                .iter()
-                .for_each(|&x| out.extend(int_to(x.into(), 1, order))),
-            ArrayData::I2(v) => v
-                .iter()
-                .for_each(|&x| out.extend(int_to(x.into(), 2, order))),
-            ArrayData::I4(v) => v
-                .iter()
-                .for_each(|&x| out.extend(int_to(x.into(), 4, order))),
-            ArrayData::I8(v) => v.iter().for_each(|&x| out.extend(int_to(x, 8, order))),
-            ArrayData::F4(v) => v
-                .iter()
-                .for_each(|&x| out.extend(real_to(x.into(), 4, order))),
-            ArrayData::F8(v) => v.iter().for_each(|&x| out.extend(real_to(x, 8, order))),
-        }
+    fn write(spec: &DumpSpec) -> Vec<u8> {
+        let mut out = Vec::new();
+        write_dump(spec, &mut out).unwrap();
         out
-    }
-
-    fn tag16(tag: &str) -> Vec<u8> {
-        let mut t = tag.as_bytes().to_vec();
-        t.resize(TAG_LEN, b' ');
-        t
-    }
-
-    struct Writer {
-        order: ByteOrder,
-        out: Vec<u8>,
-        max_subrecord: usize,
-        records: usize,
-    }
-
-    impl Writer {
-        fn marker(&mut self, v: i64) {
-            let b = int_to(v, 4, self.order);
-            self.out.extend(b);
-        }
-
-        fn record(&mut self, payload: &[u8]) {
-            self.records += 1;
-            if self.records <= 2 || payload.len() <= self.max_subrecord {
-                self.marker(payload.len() as i64);
-                self.out.extend_from_slice(payload);
-                self.marker(payload.len() as i64);
-                return;
-            }
-            let chunks: Vec<&[u8]> = payload.chunks(self.max_subrecord).collect();
-            let last = chunks.len() - 1;
-            for (i, c) in chunks.iter().enumerate() {
-                let l = c.len() as i64;
-                self.marker(if i < last { -l } else { l });
-                self.out.extend_from_slice(c);
-                self.marker(if i > 0 { -l } else { l });
-            }
-        }
-    }
-
-    fn write(spec: &Spec) -> Vec<u8> {
-        let o = spec.order;
-        let (r, i) = (spec.real_bytes, spec.int_bytes);
-        let layout = Layout {
-            order: o,
-            real_bytes: r,
-            int_bytes: i,
-        };
-        let mut w = Writer {
-            order: o,
-            out: Vec::new(),
-            max_subrecord: spec.max_subrecord,
-            records: 0,
-        };
-        let mut p = int_to(INT1, 4, o);
-        p.extend(real_to(INT2 as f64, r, o));
-        p.extend(int_to(INT2, 4, o));
-        p.extend(int_to(spec.version, i, o));
-        p.extend(int_to(INT1_OLD, 4, o));
-        w.record(&p);
-        let mut id = spec.file_id.as_bytes().to_vec();
-        id.resize(100, b' ');
-        w.record(&id);
-        for dt in DataType::ALL {
-            let entries: Vec<&HeaderEntry> =
-                spec.header.iter().filter(|e| e.data_type == dt).collect();
-            let count: usize = entries.iter().map(|e| e.values.len()).sum();
-            w.record(&int_to(count as i64, i, o));
-            if count == 0 {
-                continue;
-            }
-            let mut tags = Vec::new();
-            let mut values = Vec::new();
-            let width = dt.bytes(layout) as u8;
-            for e in entries {
-                for _ in 0..e.values.len() {
-                    tags.extend(tag16(&e.tag));
-                }
-                match &e.values {
-                    HeaderValues::Int(v) => {
-                        v.iter().for_each(|&x| values.extend(int_to(x, width, o)))
-                    }
-                    HeaderValues::Real(v) => {
-                        v.iter().for_each(|&x| values.extend(real_to(x, width, o)))
-                    }
-                }
-            }
-            w.record(&tags);
-            w.record(&values);
-        }
-        let narr = spec.domains[0].len();
-        w.record(&int_to((narr * spec.domains.len()) as i64, i, o));
-        for domain in &spec.domains {
-            for (n, arrays) in domain {
-                let mut p = int_to(*n as i64, 8, o);
-                for dt in DataType::ALL {
-                    let c = arrays.iter().filter(|a| a.1 == dt).count();
-                    p.extend(int_to(c as i64, i, o));
-                }
-                w.record(&p);
-            }
-            for (_, arrays) in domain {
-                for dt in DataType::ALL {
-                    for (tag, _, data) in arrays.iter().filter(|a| a.1 == dt) {
-                        w.record(&tag16(tag));
-                        w.record(&array_to(data, o));
-                    }
-                }
-            }
-        }
-        w.out
     }
 
     fn concat(a: &mut ArrayData, b: &ArrayData) {
@@ -1569,9 +1397,9 @@ mod tests {
     }
 
     /// The dump that reading `spec`'s file must give.
-    fn expected(spec: &Spec) -> Dump {
+    fn expected(spec: &DumpSpec) -> Dump {
         let layout = Layout {
-            order: spec.order,
+            order: spec.byte_order,
             real_bytes: spec.real_bytes,
             int_bytes: spec.int_bytes,
         };
@@ -1588,10 +1416,12 @@ mod tests {
         let narr = spec.domains[0].len();
         let mut blocks = vec![Block::default(); narr];
         for domain in &spec.domains {
-            for (block, (n, arrays)) in blocks.iter_mut().zip(domain) {
-                block.n += n;
+            for (block, written) in blocks.iter_mut().zip(domain) {
+                block.n += written.n;
                 for dt in DataType::ALL {
-                    for (tag, _, data) in arrays.iter().filter(|a| a.1 == dt) {
+                    for ArraySpec { tag, data, .. } in
+                        written.arrays.iter().filter(|a| a.data_type == dt)
+                    {
                         match block.arrays.iter_mut().find(|(t, _)| t == tag) {
                             Some((_, a)) => concat(a, data),
                             None => {
@@ -1604,7 +1434,7 @@ mod tests {
             }
         }
         Dump {
-            byte_order: spec.order,
+            byte_order: spec.byte_order,
             real_bytes: spec.real_bytes,
             int_bytes: spec.int_bytes,
             version: if spec.version == 1 { 1 } else { 0 },
@@ -1640,10 +1470,6 @@ mod tests {
         }
     }
 
-    fn arr(tag: &str, dt: DataType, data: ArrayData) -> Array {
-        (tag.to_owned(), dt, data)
-    }
-
     /// A synthetic dump with every header section, all array types in block 1 (given out
     /// of type order), an optional sink and optional MHD blocks, over `ndomains` MPI
     /// domains with different particle counts.
@@ -1654,7 +1480,7 @@ mod tests {
         ndomains: usize,
         mhd: bool,
         nsink: usize,
-    ) -> Spec {
+    ) -> DumpSpec {
         use DataType::*;
         let counts: Vec<usize> = (0..ndomains).map(|d| 5 + 3 * d).collect();
         let ntot: usize = counts.iter().sum();
@@ -1697,58 +1523,64 @@ mod tests {
                 let xs = |off: f64| (0..n).map(move |j| base + j as f64 + off);
                 let id0 = counts[..d].iter().sum::<usize>() as i64;
                 let gas = vec![
-                    arr("x", DefaultReal, reals(xs(0.125), real_bytes)),
-                    arr("h", Real4, reals(xs(0.5), 4)),
-                    arr("iorig", Int8, ints((0..n as i64).map(|j| id0 + j + 1), 8)),
-                    arr("y", DefaultReal, reals(xs(-0.1), real_bytes)),
-                    arr(
+                    ArraySpec::new("x", DefaultReal, reals(xs(0.125), real_bytes)),
+                    ArraySpec::new("h", Real4, reals(xs(0.5), 4)),
+                    ArraySpec::new("iorig", Int8, ints((0..n as i64).map(|j| id0 + j + 1), 8)),
+                    ArraySpec::new("y", DefaultReal, reals(xs(-0.1), real_bytes)),
+                    ArraySpec::new(
                         "itype",
                         Int1,
                         ArrayData::I1((0..n).map(|j| (j % 3) as i8 + 1).collect()),
                     ),
-                    arr(
+                    ArraySpec::new(
                         "i2",
                         Int2,
                         ArrayData::I2((0..n).map(|j| -(j as i16) * 100).collect()),
                     ),
-                    arr("i4", Int4, ints((0..n as i64).map(|j| j * 70_000), 4)),
-                    arr(
+                    ArraySpec::new("i4", Int4, ints((0..n as i64).map(|j| j * 70_000), 4)),
+                    ArraySpec::new(
                         "idef",
                         DefaultInt,
                         ints((0..n as i64).map(|j| -j), int_bytes),
                     ),
-                    arr("dt8", Real8, reals(xs(1e-9), 8)),
-                    arr("z", DefaultReal, reals(xs(0.3), real_bytes)),
+                    ArraySpec::new("dt8", Real8, reals(xs(1e-9), 8)),
+                    ArraySpec::new("z", DefaultReal, reals(xs(0.3), real_bytes)),
                 ];
                 let sinks = if d == 0 && nsink > 0 {
                     let v = |x: f64| reals((0..nsink).map(move |k| x + k as f64), real_bytes);
                     vec![
-                        arr("x", DefaultReal, v(0.0)),
-                        arr("m", DefaultReal, v(1.0)),
-                        arr("h", DefaultReal, v(0.1)),
+                        ArraySpec::new("x", DefaultReal, v(0.0)),
+                        ArraySpec::new("m", DefaultReal, v(1.0)),
+                        ArraySpec::new("h", DefaultReal, v(0.1)),
                     ]
                 } else {
                     Vec::new()
                 };
                 let nsink_here = if d == 0 { nsink } else { 0 };
-                let mut blocks = vec![(n, gas), (nsink_here, sinks)];
+                let mut blocks = vec![
+                    BlockSpec { n, arrays: gas },
+                    BlockSpec {
+                        n: nsink_here,
+                        arrays: sinks,
+                    },
+                ];
                 if mhd {
-                    blocks.push((0, Vec::new()));
-                    blocks.push((
+                    blocks.push(BlockSpec::default());
+                    blocks.push(BlockSpec {
                         n,
-                        vec![
-                            arr("Bx", Real4, reals(xs(0.01), 4)),
-                            arr("By", Real4, reals(xs(0.02), 4)),
-                            arr("Bz", Real4, reals(xs(0.03), 4)),
-                            arr("psi", Real4, reals(xs(0.04), 4)),
+                        arrays: vec![
+                            ArraySpec::new("Bx", Real4, reals(xs(0.01), 4)),
+                            ArraySpec::new("By", Real4, reals(xs(0.02), 4)),
+                            ArraySpec::new("Bz", Real4, reals(xs(0.03), 4)),
+                            ArraySpec::new("psi", Real4, reals(xs(0.04), 4)),
                         ],
-                    ));
+                    });
                 }
                 blocks
             })
             .collect();
-        Spec {
-            order,
+        DumpSpec {
+            byte_order: order,
             real_bytes,
             int_bytes,
             version: 1,
@@ -1758,7 +1590,7 @@ mod tests {
             ),
             header,
             domains,
-            max_subrecord: usize::MAX,
+            max_subrecord: GFORTRAN_MAX_SUBRECORD,
         }
     }
 
@@ -1908,6 +1740,36 @@ mod tests {
         assert!(gas.get("y").is_none());
     }
 
+    #[test]
+    fn fixture_rewritten_by_phantom_write_is_byte_identical() {
+        let bytes = fixture();
+        let dump = read_all(&bytes).unwrap();
+        let block_spec = |b: Block| BlockSpec {
+            n: b.n,
+            arrays: b
+                .arrays
+                .into_iter()
+                .zip(b.available)
+                .map(|((tag, data), (_, data_type))| ArraySpec {
+                    tag,
+                    data_type,
+                    data,
+                })
+                .collect(),
+        };
+        let spec = DumpSpec {
+            byte_order: dump.byte_order,
+            real_bytes: dump.real_bytes,
+            int_bytes: dump.int_bytes,
+            version: i64::from(dump.version),
+            file_id: dump.file_id,
+            header: dump.header.entries,
+            domains: vec![dump.blocks.into_iter().map(block_spec).collect()],
+            max_subrecord: GFORTRAN_MAX_SUBRECORD,
+        };
+        assert!(write(&spec) == bytes);
+    }
+
     /// Offsets of the leading markers of all records of a file with simple records.
     fn record_offsets(bytes: &[u8]) -> Vec<usize> {
         let mut offsets = Vec::new();
@@ -1998,7 +1860,7 @@ mod tests {
                 for (ndomains, mhd, nsink) in
                     [(1, false, 0), (1, false, 1), (2, true, 1), (3, false, 2)]
                 {
-                    for max_subrecord in [usize::MAX, 7] {
+                    for max_subrecord in [GFORTRAN_MAX_SUBRECORD, 7] {
                         let mut spec = synthetic(order, r, i, ndomains, mhd, nsink);
                         spec.max_subrecord = max_subrecord;
                         let bytes = write(&spec);
@@ -2094,7 +1956,7 @@ mod tests {
     #[test]
     fn array_of_wrong_length_names_its_tag() {
         let mut spec = synthetic(ByteOrder::Little, 8, 4, 1, false, 0);
-        spec.domains[0][0].1.push(arr(
+        spec.domains[0][0].arrays.push(ArraySpec::new(
             "vx",
             DataType::DefaultReal,
             ArrayData::F8(vec![1.0; 4]),
@@ -2142,7 +2004,7 @@ mod tests {
         let base = synthetic(ByteOrder::Little, 8, 4, 2, false, 0);
         // Domain 2 lacks an array.
         let mut spec = base.clone();
-        spec.domains[1][0].1.retain(|a| a.0 != "h");
+        spec.domains[1][0].arrays.retain(|a| a.tag != "h");
         let err = read_all(&write(&spec)).unwrap_err().to_string();
         assert!(
             err.contains("'h'") && err.contains("missing from some MPI block"),
@@ -2150,9 +2012,11 @@ mod tests {
         );
         // Domain 2 has an extra array.
         let mut spec = base.clone();
-        spec.domains[1][0]
-            .1
-            .push(arr("u", DataType::Real4, ArrayData::F4(vec![0.0; 8])));
+        spec.domains[1][0].arrays.push(ArraySpec::new(
+            "u",
+            DataType::Real4,
+            ArrayData::F4(vec![0.0; 8]),
+        ));
         let err = read_all(&write(&spec)).unwrap_err().to_string();
         assert!(
             err.contains("'u'") && err.contains("missing from earlier"),
@@ -2160,17 +2024,21 @@ mod tests {
         );
         // A tag twice in one block.
         let mut spec = base.clone();
-        spec.domains[0][0]
-            .1
-            .push(arr("h", DataType::Real4, ArrayData::F4(vec![0.0; 5])));
+        spec.domains[0][0].arrays.push(ArraySpec::new(
+            "h",
+            DataType::Real4,
+            ArrayData::F4(vec![0.0; 5]),
+        ));
         let err = read_all(&write(&spec)).unwrap_err().to_string();
         assert!(err.contains("twice"), "{err}");
         // A tag with another type in domain 2.
         let mut spec = base;
-        spec.domains[1][0].1.retain(|a| a.0 != "h");
-        spec.domains[1][0]
-            .1
-            .push(arr("h", DataType::Real8, ArrayData::F8(vec![0.0; 8])));
+        spec.domains[1][0].arrays.retain(|a| a.tag != "h");
+        spec.domains[1][0].arrays.push(ArraySpec::new(
+            "h",
+            DataType::Real8,
+            ArrayData::F8(vec![0.0; 8]),
+        ));
         let err = read_all(&write(&spec)).unwrap_err().to_string();
         assert!(err.contains("type differs"), "{err}");
     }
@@ -2193,59 +2061,6 @@ mod tests {
             copy[pos] ^= bit;
             let _ = read_all(&copy);
             copy[pos] ^= bit;
-        }
-    }
-
-    // ---------------------------------------------------------------- speed
-
-    /// Writes a 10⁶-particle dump laid out like the fixture (72 MB) to the temporary
-    /// directory and times reading it. Run with
-    /// `cargo test --release -- --ignored --nocapture read_speed`.
-    #[test]
-    #[ignore]
-    fn read_speed() {
-        use DataType::*;
-        let n = 1_000_000;
-        for order in ORDERS {
-            let mut spec = synthetic(order, 8, 4, 1, false, 0);
-            let f = |k: f64| ArrayData::F8((0..n).map(|j| j as f64 * k).collect());
-            let g = |k: f32| ArrayData::F4((0..n).map(|j| j as f32 * k).collect());
-            spec.domains[0][0] = (
-                n,
-                vec![
-                    arr("iorig", Int8, ArrayData::I8((1..=n as i64).collect())),
-                    arr("x", DefaultReal, f(1.0)),
-                    arr("y", DefaultReal, f(2.0)),
-                    arr("z", DefaultReal, f(3.0)),
-                    arr("vx", DefaultReal, f(4.0)),
-                    arr("vy", DefaultReal, f(5.0)),
-                    arr("vz", DefaultReal, f(6.0)),
-                    arr("h", Real4, g(1.0)),
-                    arr("alpha", Real4, g(2.0)),
-                    arr("divv", Real4, g(3.0)),
-                    arr("dt", Real4, g(4.0)),
-                ],
-            );
-            let path = std::env::temp_dir().join(format!("phantom_speed_{order:?}"));
-            std::fs::write(&path, write(&spec)).unwrap();
-            let size = std::fs::metadata(&path).unwrap().len();
-            let mut best = f64::INFINITY;
-            for _ in 0..15 {
-                let t = std::time::Instant::now();
-                let dump = read_dump(&path, &|_, _| true).unwrap();
-                best = best.min(t.elapsed().as_secs_f64());
-                assert_eq!(dump.blocks[0].n, n);
-            }
-            let t = std::time::Instant::now();
-            read_dump(&path, &|_, t| t == "x").unwrap();
-            let one = t.elapsed().as_secs_f64();
-            println!(
-                "{order:?}: {} ({size} bytes): all arrays {:.1} ms = {:.2} GB/s; only x {:.1} ms",
-                path.display(),
-                best * 1e3,
-                size as f64 / best / 1e9,
-                one * 1e3
-            );
         }
     }
 }
