@@ -6,9 +6,13 @@
 //! All binning goes through [`crate::grid`]; each physical term is its own
 //! function citing the paper's equation.
 
+pub mod alpha;
 pub mod disc;
 pub mod fit;
+pub mod mdot;
 pub mod sigma;
 pub mod table;
+pub mod vertical;
+pub mod vrmap;
 
 pub use table::{Diagnostic, Table, write};

@@ -1,0 +1,404 @@
+//! Global diagnostics against independent truths: snapshots sampled in the
+//! test from a known disc (power-law Sigma, Gaussian columns, the TL02 v_R
+//! field plus Gaussian noise, uniform inflow), each check with its stated
+//! tolerance.
+
+use discdiag_analysis::global::{alpha, mdot, sigma, vertical, vrmap};
+use discdiag_analysis::grid::{Centre, RSpec};
+use discdiag_analysis::meta::{Eos, EosRadius, Meta};
+use discdiag_analysis::{Columns, Snapshot};
+
+/// SplitMix64 with Box-Muller normals: deterministic, dependency-free.
+struct Rng(u64);
+
+impl Rng {
+    fn u(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (a, b) = (self.u().max(1e-300), self.u());
+        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
+    }
+}
+
+const P: f64 = 1.5;
+const Q: f64 = 0.75;
+const CS0: f64 = 0.05;
+const RIN: f64 = 0.2;
+const ROUT: f64 = 4.0;
+const MDISC: f64 = 0.01;
+
+fn eos() -> Eos {
+    Eos {
+        cs0: CS0,
+        q: Q,
+        radius: EosRadius::Cylindrical,
+    }
+}
+
+/// Analytic H(R) of the sampled disc (Eq. 13 with G = M = 1).
+fn h_of(r: f64) -> f64 {
+    CS0 * r.powf((3.0 - Q) / 2.0)
+}
+
+/// Disc mass inside R for Sigma ∝ R^-P between RIN and ROUT.
+fn mass_within(r: f64) -> f64 {
+    let a = 2.0 - P;
+    MDISC * (r.powf(a) - RIN.powf(a)) / (ROUT.powf(a) - RIN.powf(a))
+}
+
+/// A disc of `n` equal-mass particles with Sigma ∝ R^-P, Gaussian columns
+/// of the analytic H(R), Keplerian rotation, v_R = `vr(R, z)` plus Gaussian
+/// noise of `noise`, and v_z = noise.
+fn disc(n: usize, seed: u64, vr: impl Fn(f64, f64) -> f64, noise: f64) -> Snapshot {
+    let mut rng = Rng(seed);
+    let a = 2.0 - P;
+    let mut c = Columns {
+        m: vec![MDISC / n as f64; n],
+        h: vec![0.05; n],
+        ..Columns::default()
+    };
+    let (mut vx, mut vy, mut vz) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..n {
+        let u = rng.u();
+        let r = (RIN.powf(a) + u * (ROUT.powf(a) - RIN.powf(a))).powf(1.0 / a);
+        let th = 2.0 * std::f64::consts::PI * rng.u();
+        let z = h_of(r) * rng.normal();
+        let v_r = vr(r, z) + noise * rng.normal();
+        let v_t = r.powf(-0.5);
+        let (ct, st) = (th.cos(), th.sin());
+        c.x.push(r * ct);
+        c.y.push(r * st);
+        c.z.push(z);
+        vx.push(v_r * ct - v_t * st);
+        vy.push(v_r * st + v_t * ct);
+        vz.push(noise * rng.normal());
+    }
+    c.v = Some([vx, vy, vz]);
+    let meta = Meta {
+        eos: Some(eos()),
+        m_star: Some(1.0),
+        ..Meta::default()
+    };
+    Snapshot::from_columns(c, meta).unwrap()
+}
+
+/// The TL02 meridional flow (derived form, TL02 Eq. 11) for alpha.
+fn tl02(alpha: f64) -> impl Fn(f64, f64) -> f64 {
+    move |r, z| {
+        let h = h_of(r);
+        let cs = CS0 * r.powf(-Q / 2.0);
+        let u = z / h;
+        0.5 * alpha * cs * h / r * ((6.0 * P + Q - 3.0) - (9.0 - 5.0 * Q) * u * u)
+    }
+}
+
+#[test]
+fn sigma_of_a_power_law_disc_matches_within_poisson_errors_and_p() {
+    let s = disc(200_000, 2, |_, _| 0.0, 0.0);
+    let prof = sigma::sigma(
+        &s,
+        &sigma::Params {
+            centre: Centre::Auto,
+            r: RSpec {
+                rmin: Some(0.3),
+                rmax: Some(3.5),
+                bins: 30,
+                log: true,
+            },
+            fit_p: Some(2.0),
+        },
+    )
+    .unwrap();
+    let mut chi2 = 0.0;
+    for b in &prof.bins {
+        let truth = (mass_within(b.R_hi) - mass_within(b.R_lo))
+            / (std::f64::consts::PI * (b.R_hi * b.R_hi - b.R_lo * b.R_lo));
+        let pull = (b.sigma - truth) / b.sigma_err;
+        assert!(pull.abs() < 4.0, "R = {}: pull {pull}", b.R);
+        chi2 += pull * pull;
+        // Local slope (fitted over R/2 .. 2R) within 0.05 of the sampled P.
+        assert!(
+            (b.p.unwrap() - P).abs() < 0.05,
+            "R = {}: p = {:?}",
+            b.R,
+            b.p
+        );
+    }
+    // 30 bins: chi^2 far above 30 + 4 sqrt(60) would mean wrong errors.
+    assert!(chi2 < 30.0 + 4.0 * 60f64.sqrt(), "chi2 = {chi2}");
+    // Geometric bin centres for log bins.
+    let b = &prof.bins[3];
+    assert!((b.R - (b.R_lo * b.R_hi).sqrt()).abs() < 1e-12);
+}
+
+#[test]
+fn h_of_a_gaussian_column_within_two_percent() {
+    // A column at 0.9 <= R < 1.1 with one Gaussian H, no EOS in the header.
+    let h_true = 0.07;
+    let n = 20_000;
+    let mut rng = Rng(7);
+    let mut c = Columns {
+        m: vec![1e-6; n],
+        h: vec![0.02; n],
+        ..Columns::default()
+    };
+    for _ in 0..n {
+        let r = (0.81 + 0.4 * rng.u()).sqrt();
+        let th = 6.283185307179586 * rng.u();
+        c.x.push(r * th.cos());
+        c.y.push(r * th.sin());
+        c.z.push(h_true * rng.normal());
+    }
+    let s = Snapshot::from_columns(c, Meta::default()).unwrap();
+    let v = vertical::vertical(&s, &vertical::Params::default()).unwrap();
+    assert!((v.H / h_true - 1.0).abs() < 0.02, "H = {}", v.H);
+    assert!(
+        v.H_err > 0.0 && (v.H - h_true).abs() < 4.0 * v.H_err,
+        "{v:?}"
+    );
+    assert!(v.H_analytic.is_none());
+    // rho_0 = M / (area sqrt(2 pi) H).
+    let rho0 = 1e-6 * n as f64
+        / (std::f64::consts::PI * 0.4 * (2.0 * std::f64::consts::PI).sqrt() * h_true);
+    assert!((v.rho0 / rho0 - 1.0).abs() < 0.03, "{} vs {rho0}", v.rho0);
+    // The analytic H of the EOS (Eq. 13) when the header has one.
+    let disc = disc(20_000, 3, |_, _| 0.0, 0.0);
+    let v = vertical::vertical(&disc, &vertical::Params::default()).unwrap();
+    assert!((v.H_analytic.unwrap() - CS0).abs() < 1e-15);
+}
+
+fn alpha_params(form: alpha::Form) -> alpha::Params {
+    alpha::Params {
+        radii: vec![1.0, 2.0],
+        form,
+        ..alpha::Params::default()
+    }
+}
+
+#[test]
+fn alpha_2d_recovered_within_three_sigma_for_001_and_01() {
+    for (alpha_true, seed) in [(0.01, 11), (0.1, 12)] {
+        // Noise comparable to the flow at alpha = 0.01 (signal ~1e-4).
+        let s = disc(300_000, seed, tl02(alpha_true), 2e-4);
+        let fit = alpha::fit_alpha(&s, &alpha_params(alpha::Form::Derived)).unwrap();
+        for f in &fit.radii {
+            let pull = (f.alpha_2d - alpha_true) / f.alpha_2d_err;
+            assert!(f.meaningful, "alpha {alpha_true} R {}: {:?}", f.R, f.note);
+            assert!(
+                pull.abs() < 3.0,
+                "alpha {alpha_true} R {}: {} ± {} (pull {pull})",
+                f.R,
+                f.alpha_2d,
+                f.alpha_2d_err
+            );
+            // A sensible error bar: neither absurdly small nor large.
+            let rel = f.alpha_2d_err / alpha_true;
+            assert!(rel > 1e-4 && rel < 0.2, "relative error {rel}");
+            assert!((f.p - P).abs() < 0.1, "p = {}", f.p);
+            assert!((f.H / h_of(f.R) - 1.0).abs() < 0.03, "H = {}", f.H);
+        }
+        let mean = fit.alpha_2d_mean.unwrap();
+        assert!((mean - alpha_true).abs() < 3.0 * fit.alpha_2d_mean_err.unwrap());
+    }
+}
+
+#[test]
+fn printed_form_is_off_by_sqrt_r_at_r_2() {
+    let s = disc(300_000, 13, tl02(0.05), 2e-4);
+    let derived = alpha::fit_alpha(&s, &alpha_params(alpha::Form::Derived)).unwrap();
+    let paper = alpha::fit_alpha(&s, &alpha_params(alpha::Form::Paper)).unwrap();
+    // At R = R0 = 1 the forms agree up to c_s0 = H(R0) (fitted) vs the EOS's.
+    let cs0 = paper.radii[0].cs0.unwrap();
+    let at1 = paper.radii[0].alpha_2d / derived.radii[0].alpha_2d;
+    assert!((at1 * cs0 / CS0 - 1.0).abs() < 1e-9, "{at1}");
+    // At R = 2 the printed radial factor is larger by sqrt(2).
+    let at2 = paper.radii[1].alpha_2d / derived.radii[1].alpha_2d;
+    assert!((at2 * 2f64.sqrt() * cs0 / CS0 - 1.0).abs() < 1e-9, "{at2}");
+    assert!((derived.radii[1].alpha_2d / 0.05 - 1.0).abs() < 0.1);
+    assert!((paper.radii[1].alpha_2d * 2f64.sqrt() / 0.05 - 1.0).abs() < 0.1);
+}
+
+#[test]
+fn joint_fit_agrees_with_the_linear_one() {
+    let s = disc(200_000, 14, tl02(0.05), 1e-4);
+    let mut p = alpha_params(alpha::Form::Derived);
+    let lin = alpha::fit_alpha(&s, &p).unwrap();
+    p.joint = true;
+    let joint = alpha::fit_alpha(&s, &p).unwrap();
+    for (a, b) in lin.radii.iter().zip(&joint.radii) {
+        assert!(
+            (a.alpha_2d - b.alpha_2d).abs() < 3.0 * a.alpha_2d_err,
+            "{} vs {}",
+            a.alpha_2d,
+            b.alpha_2d
+        );
+        assert!(
+            b.H > 0.0 && (b.H / h_of(b.R) - 1.0).abs() < 0.1,
+            "H = {}",
+            b.H
+        );
+    }
+}
+
+#[test]
+fn pure_noise_is_flagged_meaningless() {
+    let s = disc(100_000, 15, tl02(0.001), 3e-3);
+    let fit = alpha::fit_alpha(&s, &alpha_params(alpha::Form::Derived)).unwrap();
+    for f in &fit.radii {
+        assert!(
+            !f.meaningful,
+            "R {}: {} ± {}",
+            f.R, f.alpha_2d, f.alpha_2d_err
+        );
+        assert!(f.note.is_some());
+    }
+    assert!(fit.alpha_2d_mean.is_none());
+}
+
+#[test]
+fn mdot_of_a_uniform_inflow() {
+    let v0 = 1e-3;
+    let s = disc(200_000, 21, |_, _| -v0, 1e-4);
+    let prof = mdot::mdot(
+        &s,
+        &mdot::Params {
+            centre: Centre::Auto,
+            r: RSpec {
+                rmin: Some(0.3),
+                rmax: Some(3.5),
+                bins: 20,
+                log: false,
+            },
+        },
+    )
+    .unwrap();
+    for b in &prof.bins {
+        let expect = 2.0 * std::f64::consts::PI * b.R * b.sigma * v0;
+        assert!(
+            (b.mdot - expect).abs() < 4.0 * b.mdot_err,
+            "R {}: {} vs {expect}",
+            b.R,
+            b.mdot
+        );
+        assert!(b.mdot > 0.0);
+    }
+    assert_eq!(prof.r_t, None);
+    // An inner inflow and outer outflow turn over where v_R changes sign.
+    let s = disc(100_000, 22, |r, _| if r < 1.5 { -v0 } else { v0 }, 0.0);
+    let prof = mdot::mdot(&s, &mdot::Params::default()).unwrap();
+    let rt = prof.r_t.unwrap();
+    assert!((rt - 1.5).abs() < 0.1, "R_t = {rt}");
+}
+
+#[test]
+fn central_rate_from_accreted_totals() {
+    let metas: Vec<Meta> = [(2.0, 3e-4), (0.0, 1e-4), (1.0, 1.5e-4)]
+        .iter()
+        .map(|&(t, m)| {
+            let mut meta = Meta {
+                time: t,
+                ..Meta::default()
+            };
+            meta.accreted.mass = m;
+            meta
+        })
+        .collect();
+    let c = mdot::central(&metas).unwrap();
+    assert_eq!(c.rates.len(), 2);
+    assert!((c.rates[0].t - 0.5).abs() < 1e-15 && (c.rates[0].mdot0 - 5e-5).abs() < 1e-15);
+    assert!((c.rates[1].mdot0 - 1.5e-4).abs() < 1e-15);
+    assert!(mdot::central(&metas[..1]).is_err());
+}
+
+#[test]
+fn vr_map_recovers_the_tl02_pattern() {
+    let s = disc(200_000, 31, tl02(0.1), 0.0);
+    let map = vrmap::vr_map(
+        &s,
+        &vrmap::Params {
+            r: RSpec {
+                rmin: Some(0.5),
+                rmax: Some(3.0),
+                bins: 10,
+                log: false,
+            },
+            nz: 40,
+            ..vrmap::Params::default()
+        },
+    )
+    .unwrap();
+    // Outflow at the midplane, inflow in the surface layers (|z| > 1.13 H).
+    let f = tl02(0.1);
+    let dz = map.z.hi - map.z.lo;
+    let dz = dz / map.z.n as f64;
+    // Cells narrower than H/2, where the cell mean is close to the point value.
+    for c in map
+        .cells
+        .iter()
+        .filter(|c| h_of(c.R) > 2.0 * dz && c.z.abs() < 2.0 * h_of(c.R))
+    {
+        let expect = f(c.R, c.z);
+        let scale = f(c.R, 0.0);
+        assert!(
+            (c.vR - expect).abs() < 0.25 * scale,
+            "R {} z {}: {} vs {expect}",
+            c.R,
+            c.z,
+            c.vR
+        );
+    }
+    assert!(
+        map.cells
+            .iter()
+            .all(|c| c.vR.is_finite() && c.vR_err.is_finite())
+    );
+}
+
+#[test]
+fn bad_input_gives_clear_errors() {
+    let s = disc(20_000, 41, |_, _| 0.0, 0.0);
+    let nov = s.project(&[]).unwrap();
+    let e = vrmap::vr_map(&nov, &vrmap::Params::default()).unwrap_err();
+    assert_eq!(e.to_string(), "the snapshot has no column `vx`");
+    let e = mdot::mdot(&nov, &mdot::Params::default()).unwrap_err();
+    assert_eq!(e.to_string(), "the snapshot has no column `vx`");
+    // A radius outside the disc.
+    let p = vertical::Params {
+        r: 6.0,
+        ..vertical::Params::default()
+    };
+    let e = vertical::vertical(&s, &p).unwrap_err().to_string();
+    assert!(
+        e.contains("no particles") && e.contains("the disc spans"),
+        "{e}"
+    );
+    let mut p = alpha_params(alpha::Form::Derived);
+    p.radii = vec![5.0];
+    assert!(alpha::fit_alpha(&s, &p).is_err());
+    // Empty annuli: R bins finer than the particle spacing near the edge.
+    let p = sigma::Params {
+        r: RSpec {
+            rmin: Some(0.01),
+            rmax: Some(4.0),
+            bins: 50,
+            log: true,
+        },
+        ..sigma::Params::default()
+    };
+    let e = sigma::sigma(&s, &p).unwrap_err().to_string();
+    assert!(
+        e.starts_with("R bin 0 ") && e.contains("holds 0 particle(s)"),
+        "{e}"
+    );
+    // No EOS: alpha_2D says what it needs.
+    let mut noeos = s.clone();
+    noeos.meta.eos = None;
+    let e = alpha::fit_alpha(&noeos, &alpha_params(alpha::Form::Derived)).unwrap_err();
+    assert!(e.to_string().contains("--cs0 and --q"), "{e}");
+}
