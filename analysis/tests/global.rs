@@ -3,9 +3,11 @@
 //! field plus Gaussian noise, uniform inflow), each check with its stated
 //! tolerance.
 
-use discdiag_analysis::global::{alpha, mdot, sigma, vertical, vrmap};
+use discdiag_analysis::global::{
+    alpha, alpha_cont, mach, mdot, profile, reynolds, sigma, vertical, vrmap,
+};
 use discdiag_analysis::grid::{Centre, RSpec};
-use discdiag_analysis::meta::{Eos, EosRadius, Meta};
+use discdiag_analysis::meta::{Eos, EosRadius, Meta, Viscosity};
 use discdiag_analysis::{Columns, Snapshot};
 
 /// SplitMix64 with Box-Muller normals: deterministic, dependency-free.
@@ -150,7 +152,7 @@ fn h_of_a_gaussian_column_within_two_percent() {
     };
     for _ in 0..n {
         let r = (0.81 + 0.4 * rng.u()).sqrt();
-        let th = 6.283185307179586 * rng.u();
+        let th = std::f64::consts::TAU * rng.u();
         c.x.push(r * th.cos());
         c.y.push(r * th.sin());
         c.z.push(h_true * rng.normal());
@@ -401,4 +403,147 @@ fn bad_input_gives_clear_errors() {
     noeos.meta.eos = None;
     let e = alpha::fit_alpha(&noeos, &alpha_params(alpha::Form::Derived)).unwrap_err();
     assert!(e.to_string().contains("--cs0 and --q"), "{e}");
+}
+
+#[test]
+fn mach_of_a_keplerian_disc_is_vk_over_cs() {
+    let s = disc(100_000, 51, |_, _| 0.0, 0.0);
+    let m = mach::mach(&s, &mach::Params::default()).unwrap();
+    for b in &m.bins {
+        // Section 4.2.2: Ma ≈ R^((q-1)/2) / c_s0 for Keplerian rotation.
+        let kepler = b.R.powf((Q - 1.0) / 2.0) / CS0;
+        assert!((b.mach_kepler / kepler - 1.0).abs() < 1e-12);
+        assert!(
+            (b.mach / kepler - 1.0).abs() < 2e-3,
+            "R {}: {} vs {kepler}",
+            b.R,
+            b.mach
+        );
+    }
+    let mut noeos = s.clone();
+    noeos.meta.eos = None;
+    let e = mach::mach(&noeos, &mach::Params::default()).unwrap_err();
+    assert!(e.to_string().contains("--cs0 and --q"), "{e}");
+}
+
+#[test]
+fn alpha_cont_follows_eqs_7_and_8() {
+    let mut s = disc(100_000, 52, |_, _| 0.0, 0.0);
+    s.meta.av = Some(Viscosity {
+        kind: "mu96".into(),
+        alpha: 1.0,
+        beta: None,
+    });
+    let p = alpha_cont::Params {
+        r: RSpec {
+            rmin: Some(0.5),
+            rmax: Some(3.0),
+            bins: 5,
+            log: false,
+        },
+        ..alpha_cont::Params::default()
+    };
+    let mu = alpha_cont::alpha_cont(&s, &p).unwrap();
+    for b in &mu.bins {
+        // h = 0.05 for every particle; H from the sampled columns.
+        assert!((b.h_mean - 0.05).abs() < 1e-12);
+        let expect = 0.1 * 0.05 / h_of(b.R);
+        assert!(
+            (b.alpha_cont / expect - 1.0).abs() < 0.03,
+            "R {}: {} vs {expect}",
+            b.R,
+            b.alpha_cont
+        );
+    }
+    let mg = alpha_cont::alpha_cont(
+        &s,
+        &alpha_cont::Params {
+            av: Some(alpha_cont::AvKind::Mg83),
+            ..p.clone()
+        },
+    )
+    .unwrap();
+    assert!((mg.bins[0].alpha_cont * 2.0 / mu.bins[0].alpha_cont - 1.0).abs() < 1e-12);
+    s.meta.av = Some(Viscosity {
+        kind: "phantom".into(),
+        alpha: 1.0,
+        beta: None,
+    });
+    let e = alpha_cont::alpha_cont(&s, &p).unwrap_err().to_string();
+    assert!(e.contains("`phantom`") && e.contains("--av"), "{e}");
+}
+
+#[test]
+fn reynolds_is_mach_over_alpha() {
+    let s = disc(300_000, 53, tl02(0.05), 2e-4);
+    let re = reynolds::reynolds(&s, &reynolds::Params::default()).unwrap();
+    for r in &re.radii {
+        assert!(r.meaningful);
+        let expect = r.R.powf((Q - 1.0) / 2.0) / CS0 / 0.05;
+        assert!(
+            (r.re - expect).abs() < 3.0 * r.re_err,
+            "R {}: {} ± {} vs {expect}",
+            r.R,
+            r.re,
+            r.re_err
+        );
+        assert!((r.re - r.mach / r.alpha_2d).abs() < 1e-12 * r.re);
+    }
+}
+
+#[test]
+fn profiles_of_expressions() {
+    let noise = 1e-3;
+    let s = disc(100_000, 54, |_, _| 0.0, noise);
+    let run = |q: &str, map: bool| {
+        profile::profile(
+            &s,
+            &profile::Params {
+                quantity: q.into(),
+                map,
+                r: RSpec {
+                    rmin: Some(0.5),
+                    rmax: Some(3.0),
+                    bins: 10,
+                    log: false,
+                },
+                nz: 8,
+                ..profile::Params::default()
+            },
+        )
+        .unwrap()
+    };
+    for b in &run("h", false).bins {
+        assert!((b.mean - 0.05).abs() < 1e-12);
+    }
+    // Keplerian rotation: vtheta - vK vanishes up to the radial noise.
+    for b in &run("vtheta - vK", false).bins {
+        assert!(
+            b.mean.abs() < 4.0 * b.err.max(1e-12) + 1e-6,
+            "R {}: {}",
+            b.R,
+            b.mean
+        );
+    }
+    // <vz^2> is the noise variance.
+    for b in &run("vz^2", false).bins {
+        assert!(
+            (b.mean / (noise * noise) - 1.0).abs() < 0.1,
+            "R {}: {}",
+            b.R,
+            b.mean
+        );
+    }
+    // zc/H is 0 on average and its map has a z column.
+    let m = run("zc/H", true);
+    assert!(m.bins.iter().all(|b| b.z.is_some()));
+    let e = profile::profile(
+        &s,
+        &profile::Params {
+            quantity: "vR +".into(),
+            ..profile::Params::default()
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().starts_with("quantity `vR +`"), "{e}");
 }

@@ -2,8 +2,10 @@
 //! Keplerian rotation about the star and the locally isothermal equation of
 //! state of Sect. 2.2 (Eqs. 10, 12, 13), in code units.
 
+use polars::prelude::{Expr, col, lit};
+
 use crate::error::{Error, Result};
-use crate::meta::{Eos, Meta};
+use crate::meta::{Eos, EosRadius, Meta};
 
 /// Star, gravity and equation of state of a snapshot.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,6 +61,35 @@ impl Disc {
     /// the EOS of Eq. 12 is H_0 (R/R0)^((3-q)/2) (Eq. 13).
     pub fn h_analytic(&self, r: f64) -> Option<f64> {
         self.cs(r).map(|c| c / self.omega(r))
+    }
+}
+
+/// Per-particle sound speed c_s = c_s0 r^(-q/2) of the EOS (Eq. 12), with r
+/// the cylindrical R or, for Phantom's spherical EOS, sqrt(R^2 + z^2); an
+/// expression over a [`crate::grid::frame`].
+pub fn cs_expr(eos: Eos) -> Expr {
+    let r = match eos.radius {
+        EosRadius::Cylindrical => col("R"),
+        EosRadius::Spherical => (col("R") * col("R") + col("zc") * col("zc")).sqrt(),
+    };
+    lit(eos.cs0) * r.pow(-0.5 * eos.q)
+}
+
+impl Disc {
+    /// Per-particle analytic H(R) = c_s(R)/Omega(R) (Eqs. 10, 13) as an
+    /// expression over a [`crate::grid::frame`].
+    pub fn h_expr(&self, eos: Eos) -> Expr {
+        lit(eos.cs0 / (self.g * self.m_star).sqrt()) * col("R").pow(0.5 * (3.0 - eos.q))
+    }
+
+    /// Per-particle Keplerian speed v_K = sqrt(G M / R).
+    pub fn v_kepler_expr(&self) -> Expr {
+        lit((self.g * self.m_star).sqrt()) * col("R").pow(-0.5)
+    }
+
+    /// Per-particle Keplerian angular velocity Omega = sqrt(G M / R^3).
+    pub fn omega_expr(&self) -> Expr {
+        lit((self.g * self.m_star).sqrt()) * col("R").pow(-1.5)
     }
 }
 

@@ -7,9 +7,13 @@
 //! function citing the paper's equation.
 
 pub mod alpha;
+pub mod alpha_cont;
 pub mod disc;
 pub mod fit;
+pub mod mach;
 pub mod mdot;
+pub mod profile;
+pub mod reynolds;
 pub mod sigma;
 pub mod table;
 pub mod vertical;

@@ -92,7 +92,7 @@ pub fn gaussian(p: &[f64], z: f64) -> (f64, Vec<f64>) {
 /// scale height `h0`; returns (rho_0, H, H_err, chi2_red).
 pub fn fit_gaussian(z: &[f64], rho: &[f64], err: &[f64], h0: f64) -> Result<(f64, f64, f64, f64)> {
     let peak = rho.iter().cloned().fold(0.0, f64::max);
-    if !(peak > 0.0) {
+    if peak <= 0.0 {
         return Err(Error::Diagnostic("the vertical profile is empty".into()));
     }
     let f = fit::gauss_newton(&gaussian, z, rho, err, &[peak.ln(), h0.ln()])?;

@@ -1,7 +1,7 @@
 //! The azimuthally averaged radial velocity <v_R>_theta(R, z) in the
 //! meridian plane (Sect. 3.1 (ii a), Fig. 3).
 
-use polars::prelude::col;
+use polars::prelude::{LazyFrame, col};
 use serde::Serialize;
 
 use crate::error::Result;
@@ -82,16 +82,19 @@ pub struct VrMap {
     pub skipped: usize,
 }
 
-/// <v_R>_theta(R, z): mass-weighted azimuthal means of v_R (DESIGN
-/// convention v_R = (x v_x + y v_y)/R) in R-z cells, with standard errors.
-pub fn vr_map(snap: &Snapshot, params: &Params) -> Result<VrMap> {
-    let origin = params.centre.resolve(snap)?;
-    let disc = Disc::from_meta(&snap.meta, params.eos);
-    let lf = grid::frame(snap, origin, &["vR"])?;
-    let r = params.r.axis(&lf)?;
-    let zmax = match (params.zmax, disc.h_analytic(r.hi)) {
-        (Some(z), _) => z,
-        (None, Some(h)) => params.zmax_in_h * h,
+/// Half-height of an R-z map over the radial axis `r`: `zmax` when given,
+/// else `zmax_in_h` times the analytic H at the outer edge (Eq. 13) or,
+/// without an EOS, times the rms height of the particles of `lf` in `r`.
+pub(crate) fn map_height(
+    lf: &LazyFrame,
+    r: Axis,
+    disc: &Disc,
+    zmax: Option<f64>,
+    zmax_in_h: f64,
+) -> Result<f64> {
+    match (zmax, disc.h_analytic(r.hi)) {
+        (Some(z), _) => Ok(z),
+        (None, Some(h)) => Ok(zmax_in_h * h),
         (None, None) => {
             let b = grid::bin(
                 lf.clone(),
@@ -100,9 +103,19 @@ pub fn vr_map(snap: &Snapshot, params: &Params) -> Result<VrMap> {
                 &[("z2", col("zc") * col("zc"))],
                 Weight::Mass,
             )?;
-            params.zmax_in_h * b.require(1)?[0].mean[0].sqrt()
+            Ok(zmax_in_h * b.require(1)?[0].mean[0].sqrt())
         }
-    };
+    }
+}
+
+/// <v_R>_theta(R, z): mass-weighted azimuthal means of v_R (DESIGN
+/// convention v_R = (x v_x + y v_y)/R) in R-z cells, with standard errors.
+pub fn vr_map(snap: &Snapshot, params: &Params) -> Result<VrMap> {
+    let origin = params.centre.resolve(snap)?;
+    let disc = Disc::from_meta(&snap.meta, params.eos);
+    let lf = grid::frame(snap, origin, &["vR"])?;
+    let r = params.r.axis(&lf)?;
+    let zmax = map_height(&lf, r, &disc, params.zmax, params.zmax_in_h)?;
     let z = Axis::new(-zmax, zmax, params.nz, false)?;
     let b = grid::bin(lf, r, Some(z), &[("vR", col("vR"))], Weight::Mass)?;
     let mut cells = Vec::new();

@@ -1,0 +1,193 @@
+//! The continuum-limit viscosity of SPH artificial viscosity,
+//! alpha_cont(R) = k alpha <h>_theta z(R) / H(R), with k = 1/10 for Mu96
+//! (Eq. 7) and 1/20 for MG83 (Eq. 8).
+
+use polars::prelude::col;
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::global::disc::Disc;
+use crate::global::table::{Diagnostic, Table};
+use crate::global::vertical::profile_at;
+use crate::grid::{self, Centre, RSpec, Weight};
+use crate::meta::{Eos, Meta};
+use crate::snapshot::Snapshot;
+
+/// The artificial-viscosity implementation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AvKind {
+    /// Monaghan & Gingold 1983 (Eq. 4), applied to approaching pairs only.
+    Mg83,
+    /// Murray 1996 (Eq. 6), applied to all pairs.
+    Mu96,
+}
+
+impl AvKind {
+    /// Parses `mg83` or `mu96`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "mg83" => Some(AvKind::Mg83),
+            "mu96" => Some(AvKind::Mu96),
+            _ => None,
+        }
+    }
+
+    /// The coefficient k of alpha_cont = k alpha <h>/H: 1/10 for Mu96
+    /// (Eq. 7), 1/20 for MG83 (Eq. 8), cubic-spline kernel.
+    pub fn coefficient(self) -> f64 {
+        match self {
+            AvKind::Mu96 => 0.1,
+            AvKind::Mg83 => 0.05,
+        }
+    }
+}
+
+/// Parameters of [`alpha_cont`].
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// Centre of the cylindrical coordinates.
+    pub centre: Centre,
+    /// Annuli.
+    pub r: RSpec,
+    /// AV implementation (default: the snapshot header's, when it is one of
+    /// the two).
+    pub av: Option<AvKind>,
+    /// AV alpha (default: the snapshot header's).
+    pub alpha: Option<f64>,
+    /// z bins of the density profile fitted for H.
+    pub nz: usize,
+    /// Equation of state replacing the snapshot's.
+    pub eos: Option<Eos>,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            centre: Centre::Auto,
+            r: RSpec {
+                rmin: None,
+                rmax: None,
+                bins: 15,
+                log: false,
+            },
+            av: None,
+            alpha: None,
+            nz: 30,
+            eos: None,
+        }
+    }
+}
+
+/// One annulus.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[allow(non_snake_case)]
+pub struct ContBin {
+    /// Radius.
+    pub R: f64,
+    /// Mass-weighted <h>_theta z.
+    pub h_mean: f64,
+    /// Its standard error.
+    pub h_mean_err: f64,
+    /// Fitted Gaussian scale height.
+    pub H: f64,
+    /// Its error.
+    pub H_err: f64,
+    /// alpha_cont (Eq. 7 or 8).
+    pub alpha_cont: f64,
+    /// Its error.
+    pub alpha_cont_err: f64,
+    /// Particles in the annulus.
+    pub n: u64,
+}
+
+/// alpha_cont(R).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AlphaCont {
+    /// AV implementation used.
+    pub av: AvKind,
+    /// AV alpha used.
+    pub alpha: f64,
+    /// Annuli, inside out.
+    pub bins: Vec<ContBin>,
+}
+
+/// alpha_cont = k alpha <h> / H (Eqs. 7, 8).
+pub fn continuum_alpha(av: AvKind, alpha: f64, h_mean: f64, h: f64) -> f64 {
+    av.coefficient() * alpha * h_mean / h
+}
+
+/// The AV kind and alpha: the parameters, else the header.
+fn av_of(meta: &Meta, params: &Params) -> Result<(AvKind, f64)> {
+    let header = meta.av.as_ref();
+    let kind = params
+        .av
+        .or_else(|| header.and_then(|a| AvKind::parse(&a.kind)))
+        .ok_or_else(|| {
+            Error::Diagnostic(format!(
+                "alpha_cont needs the AV implementation (the header says {}): give --av mg83|mu96",
+                header.map_or("nothing".to_string(), |a| format!("`{}`", a.kind))
+            ))
+        })?;
+    let alpha = params
+        .alpha
+        .or_else(|| header.map(|a| a.alpha))
+        .ok_or_else(|| Error::Diagnostic("alpha_cont needs the AV alpha: give --alpha".into()))?;
+    Ok((kind, alpha))
+}
+
+/// alpha_cont(R) in each annulus, with <h> averaged over azimuth and height
+/// and H from a Gaussian fit of rho(z) in the same annulus.
+pub fn alpha_cont(snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
+    let (av, alpha) = av_of(&snap.meta, params)?;
+    let origin = params.centre.resolve(snap)?;
+    let disc = Disc::from_meta(&snap.meta, params.eos);
+    let lf = grid::frame(snap, origin, &["h"])?;
+    let axis = params.r.axis(&lf)?;
+    let b = grid::bin(lf, axis, None, &[("h", col("h"))], Weight::Mass)?;
+    let bins = b
+        .require(2)?
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
+            let v = profile_at(
+                snap,
+                origin,
+                &disc,
+                0.5 * (lo + hi),
+                hi - lo,
+                params.nz,
+                3.0,
+            )?;
+            let (hm, hm_err) = (c.mean[0], c.err[0]);
+            let a = continuum_alpha(av, alpha, hm, v.H);
+            Ok(ContBin {
+                R: axis.centre(i),
+                h_mean: hm,
+                h_mean_err: hm_err,
+                H: v.H,
+                H_err: v.H_err,
+                alpha_cont: a,
+                alpha_cont_err: a * ((hm_err / hm).powi(2) + (v.H_err / v.H).powi(2)).sqrt(),
+                n: c.n,
+            })
+        })
+        .collect::<Result<_>>()?;
+    Ok(AlphaCont { av, alpha, bins })
+}
+
+impl Diagnostic for AlphaCont {
+    fn table(&self) -> Table {
+        let col = |f: fn(&ContBin) -> f64| self.bins.iter().map(f).collect::<Vec<_>>();
+        Table::default()
+            .f64("R", col(|b| b.R))
+            .f64("h_mean", col(|b| b.h_mean))
+            .f64("h_mean_err", col(|b| b.h_mean_err))
+            .f64("H", col(|b| b.H))
+            .f64("H_err", col(|b| b.H_err))
+            .f64("alpha_cont", col(|b| b.alpha_cont))
+            .f64("alpha_cont_err", col(|b| b.alpha_cont_err))
+            .u64("n", self.bins.iter().map(|b| b.n).collect())
+    }
+}

@@ -1,0 +1,121 @@
+//! Midplane Mach number Ma(R) = |v| / c_s (Sect. 3.1 (ii b), Sect. 4.2.2).
+
+use polars::prelude::{Expr, col, lit};
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::global::disc::{Disc, cs_expr};
+use crate::global::table::{Diagnostic, Table};
+use crate::grid::{self, Axis, Centre, Origin, RSpec, Weight};
+use crate::meta::Eos;
+use crate::snapshot::Snapshot;
+
+/// Parameters of [`mach`].
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// Centre of the cylindrical coordinates.
+    pub centre: Centre,
+    /// Radial bins.
+    pub r: RSpec,
+    /// The midplane slab is |z| < `zmid_in_h` H(R) (analytic H, Eq. 13).
+    pub zmid_in_h: f64,
+    /// Equation of state replacing the snapshot's.
+    pub eos: Option<Eos>,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            centre: Centre::Auto,
+            r: RSpec {
+                rmin: None,
+                rmax: None,
+                bins: 30,
+                log: true,
+            },
+            zmid_in_h: 0.5,
+            eos: None,
+        }
+    }
+}
+
+/// One annulus of the Mach-number profile.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[allow(non_snake_case)]
+pub struct MachBin {
+    /// Radius.
+    pub R: f64,
+    /// Mass-weighted midplane <|v| / c_s>.
+    pub mach: f64,
+    /// Its standard error.
+    pub mach_err: f64,
+    /// The Keplerian estimate v_K / c_s = R^((q-1)/2) / c_s0 (Sect. 4.2.2).
+    pub mach_kepler: f64,
+    /// Number of midplane particles.
+    pub n: u64,
+}
+
+/// Ma(R) in the midplane.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MachProfile {
+    /// Annuli, inside out.
+    pub bins: Vec<MachBin>,
+}
+
+/// The local Mach number |v| / c_s of each particle (Sect. 3.1 (ii b)).
+pub fn mach_expr(eos: Eos) -> Expr {
+    (col("vx") * col("vx") + col("vy") * col("vy") + col("vz") * col("vz")).sqrt() / cs_expr(eos)
+}
+
+/// Midplane statistics of |v|/c_s in the annuli of `axis`.
+pub(crate) fn midplane_mach(
+    snap: &Snapshot,
+    origin: Origin,
+    disc: &Disc,
+    axis: Axis,
+    zmid_in_h: f64,
+) -> Result<grid::Binned> {
+    let eos = disc.require_eos("the Mach number")?;
+    let lf = grid::frame(snap, origin, &["vx", "vy", "vz"])?;
+    let slab = disc.h_expr(eos) * lit(zmid_in_h);
+    let lf = lf.filter((col("zc") * col("zc")).lt(slab.clone() * slab));
+    grid::bin(lf, axis, None, &[("mach", mach_expr(eos))], Weight::Mass)
+}
+
+/// Ma(R) = <|v| / c_s> over the midplane slab of each annulus; every annulus
+/// needs at least 2 midplane particles.
+pub fn mach(snap: &Snapshot, params: &Params) -> Result<MachProfile> {
+    let origin = params.centre.resolve(snap)?;
+    let disc = Disc::from_meta(&snap.meta, params.eos);
+    let eos = disc.require_eos("the Mach number")?;
+    let axis = params.r.axis(&grid::frame(snap, origin, &[])?)?;
+    let b = midplane_mach(snap, origin, &disc, axis, params.zmid_in_h)?;
+    let bins = b
+        .require(2)?
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let r = axis.centre(i);
+            MachBin {
+                R: r,
+                mach: c.mean[0],
+                mach_err: c.err[0],
+                mach_kepler: disc.v_kepler(r) / eos.cs(r),
+                n: c.n,
+            }
+        })
+        .collect();
+    Ok(MachProfile { bins })
+}
+
+impl Diagnostic for MachProfile {
+    fn table(&self) -> Table {
+        let col = |f: fn(&MachBin) -> f64| self.bins.iter().map(f).collect::<Vec<_>>();
+        Table::default()
+            .f64("R", col(|b| b.R))
+            .f64("mach", col(|b| b.mach))
+            .f64("mach_err", col(|b| b.mach_err))
+            .f64("mach_kepler", col(|b| b.mach_kepler))
+            .u64("n", self.bins.iter().map(|b| b.n).collect())
+    }
+}

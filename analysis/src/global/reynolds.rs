@@ -1,0 +1,118 @@
+//! The effective Reynolds number Re_eff = Ma / alpha_eff (Eq. 16, Sect.
+//! 4.4.1), with alpha_eff = alpha_2D from [`crate::global::alpha`] and Ma the
+//! midplane Mach number of [`crate::global::mach`], at the fitted radii.
+
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::global::alpha::{self, fit_alpha};
+use crate::global::disc::Disc;
+use crate::global::mach::midplane_mach;
+use crate::global::table::{Diagnostic, Table};
+use crate::grid::Axis;
+use crate::snapshot::Snapshot;
+
+/// Parameters of [`reynolds`].
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// The alpha_2D fit (radii, annulus width, bins, form).
+    pub alpha: alpha::Params,
+    /// The midplane slab of the Mach number is |z| < `zmid_in_h` H(R).
+    pub zmid_in_h: f64,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            alpha: alpha::Params::default(),
+            zmid_in_h: 0.5,
+        }
+    }
+}
+
+/// Re_eff at one radius.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[allow(non_snake_case)]
+pub struct ReRadius {
+    /// Radius.
+    pub R: f64,
+    /// Midplane Mach number.
+    pub mach: f64,
+    /// Its standard error.
+    pub mach_err: f64,
+    /// alpha_2D.
+    pub alpha_2d: f64,
+    /// Its error.
+    pub alpha_2d_err: f64,
+    /// Re_eff = Ma / alpha_2D (Eq. 16).
+    pub re: f64,
+    /// Its error.
+    pub re_err: f64,
+    /// Whether the alpha_2D fit is meaningful.
+    pub meaningful: bool,
+}
+
+/// Re_eff at the fitted radii.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Reynolds {
+    /// Per radius.
+    pub radii: Vec<ReRadius>,
+}
+
+/// Re_eff = Ma / alpha_eff (Eq. 16).
+pub fn reynolds_number(mach: f64, alpha_eff: f64) -> f64 {
+    mach / alpha_eff
+}
+
+/// Re_eff at each radius of the alpha_2D fit.
+pub fn reynolds(snap: &Snapshot, params: &Params) -> Result<Reynolds> {
+    let fit = fit_alpha(snap, &params.alpha)?;
+    let origin = params.alpha.centre.resolve(snap)?;
+    let disc = Disc::from_meta(&snap.meta, params.alpha.eos);
+    let radii = fit
+        .radii
+        .iter()
+        .map(|f| {
+            let b = midplane_mach(
+                snap,
+                origin,
+                &disc,
+                Axis::around(f.R, params.alpha.dr)?,
+                params.zmid_in_h,
+            )?;
+            let c = b.require(2)?[0];
+            let (ma, ma_err) = (c.mean[0], c.err[0]);
+            let re = reynolds_number(ma, f.alpha_2d);
+            Ok(ReRadius {
+                R: f.R,
+                mach: ma,
+                mach_err: ma_err,
+                alpha_2d: f.alpha_2d,
+                alpha_2d_err: f.alpha_2d_err,
+                re,
+                re_err: re.abs()
+                    * ((ma_err / ma).powi(2) + (f.alpha_2d_err / f.alpha_2d).powi(2)).sqrt(),
+                meaningful: f.meaningful,
+            })
+        })
+        .collect::<Result<_>>()?;
+    Ok(Reynolds { radii })
+}
+
+impl Diagnostic for Reynolds {
+    fn table(&self) -> Table {
+        let col = |f: fn(&ReRadius) -> f64| self.radii.iter().map(f).collect::<Vec<_>>();
+        Table::default()
+            .f64("R", col(|r| r.R))
+            .f64("mach", col(|r| r.mach))
+            .f64("mach_err", col(|r| r.mach_err))
+            .f64("alpha_2d", col(|r| r.alpha_2d))
+            .f64("alpha_2d_err", col(|r| r.alpha_2d_err))
+            .f64("re", col(|r| r.re))
+            .f64("re_err", col(|r| r.re_err))
+            .u64(
+                "meaningful",
+                self.radii.iter().map(|r| u64::from(r.meaningful)).collect(),
+            )
+    }
+}
