@@ -4,7 +4,7 @@
 //! sequence of Fortran records (4-byte length, payload, the same 4-byte length), holding
 //! the magic numbers, a 100-character file identifier, a global header of tagged values
 //! in eight type sections, and the array blocks (gas particles, sinks and, with MHD, two
-//! more), repeated once per MPI domain.
+//! more), repeated once per MPI domain. [`super::phantom_write`] writes the format.
 //!
 //! The reader:
 //!
