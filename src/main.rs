@@ -1,9 +1,19 @@
 //! The `discdiag` command line: one file per subcommand, thin wiring only.
 
+mod alpha_cont;
 mod convert;
+mod fit_alpha;
+mod global_args;
 mod info;
 mod input;
+mod mach;
+mod mdot;
+mod profile;
 mod progress;
+mod reynolds;
+mod sigma;
+mod vertical;
+mod vr_map;
 
 use std::process::ExitCode;
 
@@ -24,6 +34,24 @@ enum Command {
     Info(info::Args),
     /// Convert a snapshot to native HDF5 (.h5), Parquet (.parquet) or Arrow IPC (.arrow).
     Convert(convert::Args),
+    /// Surface density Sigma(R) (Eq. 14) and its local slope p(R).
+    Sigma(sigma::Args),
+    /// Vertical density profile rho(R, z) and the Gaussian scale height H (Eq. 9).
+    Vertical(vertical::Args),
+    /// Azimuthally averaged radial velocity map <v_R>(R, z) (Fig. 3).
+    VrMap(vr_map::Args),
+    /// Midplane Mach number Ma(R) = |v|/c_s.
+    Mach(mach::Args),
+    /// Mass accretion rate Mdot(R) and R_t, or the central rate Mdot_0(t).
+    Mdot(mdot::Args),
+    /// Effective viscosity alpha_2D from the v_R(z) profile (App. B).
+    FitAlpha(fit_alpha::Args),
+    /// Continuum viscosity of the artificial viscosity alpha_cont(R) (Eqs. 7, 8).
+    AlphaCont(alpha_cont::Args),
+    /// Effective Reynolds number Re = Ma / alpha_2D (Eq. 16).
+    Reynolds(reynolds::Args),
+    /// Radial profile or R-z map of any column or expression.
+    Profile(profile::Args),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +59,15 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info(a) => info::run(a),
         Command::Convert(a) => convert::run(a),
+        Command::Sigma(a) => sigma::run(a),
+        Command::Vertical(a) => vertical::run(a),
+        Command::VrMap(a) => vr_map::run(a),
+        Command::Mach(a) => mach::run(a),
+        Command::Mdot(a) => mdot::run(a),
+        Command::FitAlpha(a) => fit_alpha::run(a),
+        Command::AlphaCont(a) => alpha_cont::run(a),
+        Command::Reynolds(a) => reynolds::run(a),
+        Command::Profile(a) => profile::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -16,6 +16,7 @@ pub mod global;
 pub mod grid;
 pub mod io;
 pub mod meta;
+pub mod plot;
 pub mod snapshot;
 
 pub use error::{Error, Result};

@@ -1,0 +1,116 @@
+//! Flags shared by the global-flow commands: centre, radial bins, EOS
+//! override, table and figure outputs.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow};
+use discdiag_analysis::Snapshot;
+use discdiag_analysis::global::{Diagnostic, write};
+use discdiag_analysis::grid::{Centre, RSpec};
+use discdiag_analysis::meta::{Eos, EosRadius};
+use discdiag_analysis::plot::{self, Figure};
+
+use crate::input::InputArgs;
+
+/// Input, centre, EOS override and outputs.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Common {
+    /// Snapshot file.
+    pub snapshot: PathBuf,
+    /// Centre of the cylindrical coordinates: X,Y,Z, `com` or `sink`
+    /// (default: the sink when the file has one, else the origin).
+    #[arg(long, value_parser = parse_centre, default_value = "auto")]
+    pub centre: Centre,
+    /// Write the table: .csv, .json or .parquet.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Write the figure: .png or .svg.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Sound speed at R0 = 1, replacing the header's EOS (with --q).
+    #[arg(long, requires = "q")]
+    pub cs0: Option<f64>,
+    /// Temperature slope q of T ∝ R^-q, replacing the header's (with --cs0).
+    #[arg(long, requires = "cs0")]
+    pub q: Option<f64>,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+fn parse_centre(s: &str) -> Result<Centre, String> {
+    s.parse()
+        .map_err(|e: discdiag_analysis::Error| e.to_string())
+}
+
+impl Common {
+    /// Reads the snapshot with only `columns` besides x, y, z, m, h.
+    pub fn read(&self, columns: &[&str]) -> Result<Snapshot> {
+        self.input.read(
+            &self.snapshot,
+            Some(columns.iter().map(|c| c.to_string()).collect()),
+        )
+    }
+
+    /// The EOS given on the command line, if any.
+    pub fn eos(&self) -> Option<Eos> {
+        self.cs0.zip(self.q).map(|(cs0, q)| Eos {
+            cs0,
+            q,
+            radius: EosRadius::Cylindrical,
+        })
+    }
+
+    /// Labels a diagnostic error with the snapshot's name.
+    pub fn fail(&self, e: discdiag_analysis::Error) -> anyhow::Error {
+        anyhow!("{}: {e}", self.snapshot.display())
+    }
+
+    /// Writes the table (when `-o` was given) and the figure (when `--plot`
+    /// was given).
+    pub fn emit(&self, d: &impl Diagnostic, fig: impl FnOnce() -> Figure) -> Result<()> {
+        if let Some(out) = &self.output {
+            write(out, d).map_err(|e| anyhow!(e))?;
+            eprintln!("wrote {}", out.display());
+        }
+        if let Some(p) = &self.plot {
+            save(p, &fig())?;
+        }
+        Ok(())
+    }
+}
+
+/// Saves a figure, reporting where.
+pub fn save(path: &Path, fig: &Figure) -> Result<()> {
+    plot::save(path, fig).map_err(|e| anyhow!(e))?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
+/// Radial bins.
+#[derive(clap::Args, Clone, Debug)]
+pub struct RArgs {
+    /// Inner edge of the radial range (default: the innermost particle).
+    #[arg(long)]
+    pub rmin: Option<f64>,
+    /// Outer edge of the radial range (default: the outermost particle).
+    #[arg(long)]
+    pub rmax: Option<f64>,
+    /// Number of radial bins.
+    #[arg(long, default_value_t = 40)]
+    pub bins: usize,
+    /// Logarithmic radial bins (geometric bin centres).
+    #[arg(long)]
+    pub log: bool,
+}
+
+impl RArgs {
+    /// The binning request.
+    pub fn spec(&self) -> RSpec {
+        RSpec {
+            rmin: self.rmin,
+            rmax: self.rmax,
+            bins: self.bins,
+            log: self.log,
+        }
+    }
+}

@@ -1,0 +1,45 @@
+//! `discdiag mach`: the midplane Mach number Ma(R) = |v|/c_s (Sect. 4.2.2).
+
+use anyhow::Result;
+use discdiag_analysis::global::mach;
+use discdiag_analysis::plot::figures;
+
+use crate::global_args::{Common, RArgs};
+
+/// Arguments of `discdiag mach`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    common: Common,
+    #[command(flatten)]
+    r: RArgs,
+    /// The midplane slab is |z| < this many analytic H(R).
+    #[arg(long = "zmid-in-H", default_value_t = 0.5)]
+    zmid_in_h: f64,
+}
+
+/// Runs `discdiag mach`.
+pub fn run(a: Args) -> Result<()> {
+    let c = &a.common;
+    let snap = c.read(&["vx"])?;
+    let p = mach::Params {
+        centre: c.centre,
+        r: a.r.spec(),
+        zmid_in_h: a.zmid_in_h,
+        eos: c.eos(),
+    };
+    let m = mach::mach(&snap, &p).map_err(|e| c.fail(e))?;
+    let (lo, hi) = m
+        .bins
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x.mach), b.max(x.mach))
+        });
+    println!(
+        "Ma(R): {} annuli, Ma = {lo:.2} .. {hi:.2} (Keplerian estimate at R = {:.3}: {:.2})",
+        m.bins.len(),
+        m.bins[0].R,
+        m.bins[0].mach_kepler
+    );
+    c.emit(&m, || figures::mach(&m))
+}

@@ -1,0 +1,79 @@
+//! `discdiag mdot`: the accretion-rate profile Mdot(R) and R_t (Sect. 4.3.2,
+//! Fig. 6), or with `--central` the central rate Mdot_0(t) (Sect. 4.3.1).
+
+use std::path::PathBuf;
+
+use anyhow::{Result, anyhow, bail};
+use discdiag_analysis::global::mdot;
+use discdiag_analysis::plot::figures;
+
+use crate::global_args::{Common, RArgs};
+
+/// Arguments of `discdiag mdot`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    common: Common,
+    /// More snapshots (with `--central`).
+    more: Vec<PathBuf>,
+    #[command(flatten)]
+    r: RArgs,
+    /// The central accretion rate Mdot_0(t) from the accreted mass of
+    /// successive snapshots instead of the profile.
+    #[arg(long)]
+    central: bool,
+}
+
+/// Runs `discdiag mdot`.
+pub fn run(a: Args) -> Result<()> {
+    let c = &a.common;
+    if a.central {
+        let files: Vec<&PathBuf> = std::iter::once(&c.snapshot).chain(&a.more).collect();
+        let bar = crate::progress::bar(files.len() as u64, "reading");
+        let mut metas = Vec::with_capacity(files.len());
+        for f in &files {
+            metas.push(c.input.read(f, Some(Vec::new()))?.meta);
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        let cp = mdot::central(&metas).map_err(|e| anyhow!(e))?;
+        for r in &cp.rates {
+            match cp.msun_per_yr {
+                Some(k) => println!(
+                    "t = {:.4}: Mdot_0 = {:.4e} ({:.4e} Msun/yr)",
+                    r.t,
+                    r.mdot0,
+                    r.mdot0 * k
+                ),
+                None => println!("t = {:.4}: Mdot_0 = {:.4e} (code units)", r.t, r.mdot0),
+            }
+        }
+        return c.emit(&cp, || figures::central(&cp));
+    }
+    if !a.more.is_empty() {
+        bail!("several snapshots are only read with --central");
+    }
+    let snap = c.read(&["vx"])?;
+    let p = mdot::Params {
+        centre: c.centre,
+        r: a.r.spec(),
+    };
+    let m = mdot::mdot(&snap, &p).map_err(|e| c.fail(e))?;
+    let inner = &m.bins[0];
+    let unit = |v: f64| {
+        m.msun_per_yr
+            .map_or(String::new(), |k| format!(" ({:.3e} Msun/yr)", v * k))
+    };
+    println!(
+        "Mdot(R): {} annuli; at R = {:.4}: {:.4e}{} (> 0: accretion); R_t = {}",
+        m.bins.len(),
+        inner.R,
+        inner.mdot,
+        unit(inner.mdot),
+        m.r_t.map_or(
+            "none (no change from accretion to decretion)".into(),
+            |r| format!("{r:.4}")
+        )
+    );
+    c.emit(&m, || figures::sigma_mdot(&m))
+}

@@ -1,0 +1,82 @@
+//! `discdiag vertical`: rho(R_s, z) and the Gaussian scale height H(R_s)
+//! (Eq. 9) against the analytic H (Eq. 13).
+
+use anyhow::Result;
+use discdiag_analysis::global::vertical;
+use discdiag_analysis::plot::figures;
+
+use crate::global_args::{Common, RArgs};
+
+/// Arguments of `discdiag vertical`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    common: Common,
+    /// Radius R_s of the annulus.
+    #[arg(long = "R", default_value_t = 1.0)]
+    r: f64,
+    /// Radial width of the annulus.
+    #[arg(long = "dR", default_value_t = 0.2)]
+    dr: f64,
+    /// Number of z bins.
+    #[arg(long, default_value_t = 30)]
+    nz: usize,
+    /// Half-height of the z range in units of the first-guess H.
+    #[arg(long = "zmax-in-H", default_value_t = 3.0)]
+    zmax_in_h: f64,
+    /// H(R) in every annulus of the radial bins instead of one profile.
+    #[arg(long = "all-R")]
+    all_r: bool,
+    #[command(flatten)]
+    rbins: RArgs,
+}
+
+/// Runs `discdiag vertical`.
+pub fn run(a: Args) -> Result<()> {
+    let c = &a.common;
+    let snap = c.read(&[])?;
+    if a.all_r {
+        let p = vertical::AllParams {
+            centre: c.centre,
+            r: a.rbins.spec(),
+            nz: a.nz,
+            zmax_in_h: a.zmax_in_h,
+            eos: c.eos(),
+        };
+        let all = vertical::scale_heights(&snap, &p).map_err(|e| c.fail(e))?;
+        for v in &all.radii {
+            println!(
+                "R = {:.4}: H = {:.5} ± {:.5}{}",
+                v.R,
+                v.H,
+                v.H_err,
+                analytic(v)
+            );
+        }
+        return c.emit(&all, || figures::scale_heights(&all));
+    }
+    let p = vertical::Params {
+        centre: c.centre,
+        r: a.r,
+        dr: a.dr,
+        nz: a.nz,
+        zmax_in_h: a.zmax_in_h,
+        eos: c.eos(),
+    };
+    let v = vertical::vertical(&snap, &p).map_err(|e| c.fail(e))?;
+    println!(
+        "H(R = {}) = {:.5} ± {:.5} (chi2_red {:.2}, {} particles){}",
+        v.R,
+        v.H,
+        v.H_err,
+        v.chi2_red,
+        v.n,
+        analytic(&v)
+    );
+    c.emit(&v, || figures::vertical(&v))
+}
+
+fn analytic(v: &vertical::VerticalProfile) -> String {
+    v.H_analytic
+        .map_or(String::new(), |h| format!(", analytic H (Eq. 13) = {h:.5}"))
+}

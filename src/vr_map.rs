@@ -1,0 +1,70 @@
+//! `discdiag vr-map`: the <v_R>_theta(R, z) map of the meridional flow
+//! (Fig. 3).
+
+use anyhow::Result;
+use discdiag_analysis::global::vrmap;
+use discdiag_analysis::grid::RSpec;
+use discdiag_analysis::plot::figures;
+
+use crate::global_args::Common;
+
+/// Arguments of `discdiag vr-map`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    common: Common,
+    /// Inner edge of the map (default: the innermost particle).
+    #[arg(long)]
+    rmin: Option<f64>,
+    /// Outer edge of the map (default: the outermost particle).
+    #[arg(long)]
+    rmax: Option<f64>,
+    /// Number of radial bins.
+    #[arg(long, default_value_t = 40)]
+    nr: usize,
+    /// Number of vertical bins.
+    #[arg(long, default_value_t = 30)]
+    nz: usize,
+    /// Half-height of the map, code units.
+    #[arg(long)]
+    zmax: Option<f64>,
+    /// Half-height of the map in units of H at the outer edge.
+    #[arg(long = "zmax-in-H", default_value_t = 3.0)]
+    zmax_in_h: f64,
+    /// Cells with fewer particles are left out.
+    #[arg(long, default_value_t = 2)]
+    min_n: u64,
+}
+
+/// Runs `discdiag vr-map`.
+pub fn run(a: Args) -> Result<()> {
+    let c = &a.common;
+    let snap = c.read(&["vx"])?;
+    let p = vrmap::Params {
+        centre: c.centre,
+        r: RSpec {
+            rmin: a.rmin,
+            rmax: a.rmax,
+            bins: a.nr,
+            log: false,
+        },
+        nz: a.nz,
+        zmax: a.zmax,
+        zmax_in_h: a.zmax_in_h,
+        min_n: a.min_n,
+        eos: c.eos(),
+    };
+    let m = vrmap::vr_map(&snap, &p).map_err(|e| c.fail(e))?;
+    let inflow = m.cells.iter().filter(|c| c.vR < 0.0).count();
+    println!(
+        "<v_R>(R, z): {} cells ({} left out with fewer than {} particles), R = {:.4} .. {:.4}, |z| < {:.4}; inflow in {} cells",
+        m.cells.len(),
+        m.skipped,
+        a.min_n.max(2),
+        m.r.lo,
+        m.r.hi,
+        m.z.hi,
+        inflow
+    );
+    c.emit(&m, || figures::vr_map(&m))
+}
