@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use discdiag_analysis::Snapshot;
+use discdiag_analysis::meta::SourceFormat;
 use serde_json::{Value, json};
 
 use crate::input::InputArgs;
@@ -22,14 +23,15 @@ pub struct Args {
 }
 
 /// The facts `info` reports, as JSON (the keys scripts may rely on).
-pub fn summary(file: &std::path::Path, s: &Snapshot) -> Value {
+pub fn summary(file: &std::path::Path, format: SourceFormat, s: &Snapshot) -> Value {
     let m = &s.meta;
     let (h_min, h_max) = s
         .h_range()
         .map_or((None, None), |(a, b)| (Some(a), Some(b)));
     json!({
         "file": file.display().to_string(),
-        "format": m.source_format.name(),
+        "format": format.name(),
+        "source_format": m.source_format.name(),
         "n_gas": s.len(),
         "n_sink": m.sinks.len(),
         "n_accreted": m.accreted.count,
@@ -59,7 +61,12 @@ fn human(v: &Value) -> String {
         Value::String(s) => s.clone(),
         x => x.to_string(),
     };
-    let mut out = format!("{}: {}\n", f("file"), f("format"));
+    let mut out = format!(
+        "{}: {} (data from {})\n",
+        f("file"),
+        f("format"),
+        f("source_format")
+    );
     let mut line = |k: &str, val: String| out.push_str(&format!("  {k:<10} {val}\n"));
     line("file id", f("file_id"));
     line(
@@ -133,8 +140,9 @@ pub fn run(a: Args) -> Result<()> {
     let bar = crate::progress::bar(a.files.len() as u64, "reading");
     let mut all = Vec::with_capacity(a.files.len());
     for file in &a.files {
+        let format = a.input.format_of(file)?;
         let snap = a.input.read(file, None)?;
-        all.push(summary(file, &snap));
+        all.push(summary(file, format, &snap));
         bar.inc(1);
     }
     bar.finish_and_clear();

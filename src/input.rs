@@ -28,6 +28,14 @@ fn parse_format(s: &str) -> Result<SourceFormat, String> {
 }
 
 impl InputArgs {
+    /// The format of `path`: `--format` if given, else detected.
+    pub fn format_of(&self, path: &Path) -> Result<SourceFormat> {
+        match self.format {
+            Some(f) => Ok(f),
+            None => io::detect::detect(path).map_err(|e| anyhow!(e)),
+        }
+    }
+
     /// Reads one snapshot, loading only `columns` besides the required ones
     /// (`None`: all the file holds).
     pub fn read(&self, path: &Path, columns: Option<Vec<String>>) -> Result<Snapshot> {
