@@ -12,6 +12,8 @@ mod profile;
 mod progress;
 mod reynolds;
 mod sigma;
+mod sim_snapshot;
+mod simulate;
 mod vertical;
 mod vr_map;
 
@@ -34,6 +36,8 @@ enum Command {
     Info(info::Args),
     /// Convert a snapshot to native HDF5 (.h5), Parquet (.parquet) or Arrow IPC (.arrow).
     Convert(convert::Args),
+    /// Run the SPH simulator on a scene (disc, sod, ring) and write snapshots.
+    Simulate(simulate::Args),
     /// Surface density Sigma(R) (Eq. 14) and its local slope p(R).
     Sigma(sigma::Args),
     /// Vertical density profile rho(R, z) and the Gaussian scale height H (Eq. 9).
@@ -59,6 +63,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info(a) => info::run(a),
         Command::Convert(a) => convert::run(a),
+        Command::Simulate(a) => simulate::run(a),
         Command::Sigma(a) => sigma::run(a),
         Command::Vertical(a) => vertical::run(a),
         Command::VrMap(a) => vr_map::run(a),
