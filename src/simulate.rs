@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail};
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
+use discdiag_analysis::plot::{self, Figure, Panel, Series, XyPanel};
 use discdiag_sim::scene::SceneKind;
 use discdiag_sim::scene::disc::DiscParams;
 use discdiag_sim::scene::ring::{RingParams, measure_viscosity};
@@ -421,7 +422,8 @@ fn simulate(run: &Run, a: &Args, threads: usize) -> Result<()> {
 /// Error against run time over several resolutions.
 fn convergence(run: &Run, dir: &Path) -> Result<()> {
     let mut lines = Vec::new();
-    let header = match run.scene {
+    let mut points = Vec::new();
+    let (header, y_desc) = match run.scene {
         SceneKind::Sod => {
             for n in run
                 .n
@@ -439,8 +441,9 @@ fn convergence(run: &Run, dir: &Path) -> Result<()> {
                     sim.state().particles.len()
                 );
                 lines.push(format!("{},{wall:.3},{l1}", sim.state().particles.len()));
+                points.push((wall, l1, 0.0));
             }
-            "n,wall_s,l1"
+            ("n,wall_s,l1", "L1 density error")
         }
         SceneKind::Ring => {
             for n in run
@@ -464,8 +467,9 @@ fn convergence(run: &Run, dir: &Path) -> Result<()> {
                     "{n},{wall:.3},{},{},{err}",
                     m.nu_measured, m.nu_predicted
                 ));
+                points.push((wall, err, 0.0));
             }
-            "n,wall_s,nu,nu_pred,nu_err"
+            ("n,wall_s,nu,nu_pred,nu_err", "|nu / nu_pred - 1|")
         }
         SceneKind::Disc => {
             bail!("--convergence is for the sod and ring scenes, which have a known answer")
@@ -473,6 +477,29 @@ fn convergence(run: &Run, dir: &Path) -> Result<()> {
     };
     let path = dir.join("convergence.csv");
     write_text(&path, &format!("{header}\n{}\n", lines.join("\n")))?;
-    eprintln!("wrote {}", path.display());
+    let figure = Figure {
+        panels: vec![Panel::Xy(XyPanel {
+            title: format!("{}: error against run time", run.scene),
+            x_desc: "wall time [s]".into(),
+            y_desc: y_desc.into(),
+            log_x: true,
+            log_y: true,
+            zero_line: false,
+            x_marks: Vec::new(),
+            series: vec![Series {
+                label: "increasing N".into(),
+                points,
+                line: true,
+                colour: 0,
+            }],
+        })],
+        rows: 1,
+        cols: 1,
+        size: (800, 600),
+    };
+    for ext in ["png", "svg"] {
+        plot::save(&dir.join(format!("convergence.{ext}")), &figure)?;
+    }
+    eprintln!("wrote {} and convergence.png/.svg", path.display());
     Ok(())
 }

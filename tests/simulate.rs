@@ -167,6 +167,12 @@ fn sod_convergence_error_falls_with_resolution() {
         assert!(w[1][2] < 0.8 * w[0][2], "L1 falls: {rows:?}");
     }
     assert!(rows[2][2] < 0.03, "{rows:?}");
+    for ext in ["png", "svg"] {
+        let len = std::fs::metadata(dir.path().join(format!("convergence.{ext}")))
+            .unwrap()
+            .len();
+        assert!(len > 1000, "convergence.{ext} is {len} bytes");
+    }
 }
 
 #[test]
