@@ -21,6 +21,8 @@
 
 use std::path::Path;
 
+use rayon::prelude::*;
+
 use super::ReadOptions;
 use super::phantom_dump::{self, ArrayData, Block, Dump};
 use crate::error::{Error, Result};
@@ -89,7 +91,12 @@ pub fn assemble(
                     .ok_or_else(|| Error::Invalid(format!("particle {i} has itype {ty}")))
             })
             .collect::<Result<_>>()?,
-        None => vec![*massoftype.first().unwrap_or(&0.0); n],
+        None => {
+            let mut m = crate::buffer::zeroed(n);
+            m.par_iter_mut()
+                .for_each(|v| *v = *massoftype.first().unwrap_or(&0.0));
+            m
+        }
     };
     if let Some(i) = m.iter().position(|&v| v <= 0.0) {
         return Err(Error::Invalid(format!(
@@ -120,12 +127,13 @@ pub fn assemble(
     let hfact = header.value("hfact");
     let rho = match (raw.rho, opts.wants("rho"), hfact) {
         (Some(rho), true, _) => Some(rho),
-        (None, true, Some(hf)) => Some(
-            m.iter()
-                .zip(&raw.h)
-                .map(|(&mi, &h)| mi * (hf / h.abs()).powi(3))
-                .collect(),
-        ),
+        (None, true, Some(hf)) => {
+            let mut rho = crate::buffer::zeroed(n);
+            rho.par_iter_mut()
+                .zip(m.par_iter().zip(&raw.h))
+                .for_each(|(r, (&mi, &h))| *r = mi * (hf / h.abs()).powi(3));
+            Some(rho)
+        }
         _ => None,
     };
     let [x, y, z] = raw.xyz;
@@ -244,11 +252,26 @@ fn integers(a: ArrayData, tag: &str) -> Result<Vec<i64>> {
         .ok_or_else(|| Error::Invalid(format!("array `{tag}` holds reals, not integers")))
 }
 
+/// An array as f64: moved when it is f64 already; float32 (Phantom's `h`)
+/// widened in parallel into a huge-page buffer.
+fn widen(a: ArrayData) -> Vec<f64> {
+    match a {
+        ArrayData::F4(v) => {
+            let mut out = crate::buffer::zeroed(v.len());
+            out.par_iter_mut()
+                .zip(v.par_iter())
+                .for_each(|(o, &x)| *o = f64::from(x));
+            out
+        }
+        other => other.into_f64(),
+    }
+}
+
 /// Takes a required array of the gas block.
 fn need(block: &mut Block, tag: &str) -> Result<Vec<f64>> {
     block
         .take(tag)
-        .map(ArrayData::into_f64)
+        .map(widen)
         .ok_or_else(|| Error::Invalid(format!("particle block has no array `{tag}`")))
 }
 
@@ -285,7 +308,7 @@ pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
     let xyz = [need(gas, "x")?, need(gas, "y")?, need(gas, "z")?];
     let h = need(gas, "h")?;
     let v = match (gas.take("vx"), gas.take("vy"), gas.take("vz")) {
-        (Some(a), Some(b), Some(c)) => Some([a.into_f64(), b.into_f64(), c.into_f64()]),
+        (Some(a), Some(b), Some(c)) => Some([widen(a), widen(b), widen(c)]),
         _ => None,
     };
     let id = match gas.take("iorig") {
@@ -301,7 +324,7 @@ pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
         Some(a) => Some(integers(a, "itype")?.into_iter().map(|i| i as i8).collect()),
         None => None,
     };
-    let rho = gas.take("rho").map(ArrayData::into_f64);
+    let rho = gas.take("rho").map(widen);
     let sinks = match dump.blocks.get_mut(1) {
         Some(b) if b.n > 0 => {
             let n = b.n;
