@@ -309,8 +309,8 @@ fn fit_radius(
     r: f64,
     params: &Params,
 ) -> Result<RadiusFit> {
-    let slope = sig.slope_at(r, params.p_window)?;
     let vert = profile_at(snap, origin, disc, r, params.dr, params.nz, 3.0)?;
+    let slope = sig.slope_at(r, params.p_window)?;
     let q = eos.q;
     let cs = eos.cs(r);
     let bins = vr_profile(

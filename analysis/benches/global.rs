@@ -1,0 +1,98 @@
+//! Global diagnostics on a 1e6-particle disc held in memory (the snapshot is
+//! built before timing, as if just read): Sigma(R), the <v_R>(R, z) map and
+//! the alpha_2D fit at R = 1 and 2, separately and together.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use discdiag_analysis::global::{alpha, sigma, vrmap};
+use discdiag_analysis::meta::{Eos, EosRadius, Meta};
+use discdiag_analysis::{Columns, Snapshot};
+
+/// SplitMix64 uniforms and Box-Muller normals.
+struct Rng(u64);
+
+impl Rng {
+    fn u(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (a, b) = (self.u().max(1e-300), self.u());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+}
+
+/// The paper's reference disc (p = 3/2, q = 3/4, H0 = 0.05) with the TL02
+/// flow of alpha = 0.05 and noise.
+fn disc(n: usize) -> Snapshot {
+    let (p, q, cs0, alpha) = (1.5, 0.75, 0.05, 0.05);
+    let mut rng = Rng(1);
+    let mut c = Columns {
+        m: vec![0.01 / n as f64; n],
+        h: vec![0.05; n],
+        ..Columns::default()
+    };
+    let (mut vx, mut vy, mut vz) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..n {
+        let r = (0.2f64.sqrt() + rng.u() * (2.0 - 0.2f64.sqrt())).powi(2);
+        let th = std::f64::consts::TAU * rng.u();
+        let h = cs0 * r.powf((3.0 - q) / 2.0);
+        let z = h * rng.normal();
+        let u = z / h;
+        let v_r = 0.5 * alpha * cs0 * r.powf(-q / 2.0) * h / r
+            * ((6.0 * p + q - 3.0) - (9.0 - 5.0 * q) * u * u)
+            + 1e-3 * rng.normal();
+        let v_t = r.powf(-0.5);
+        c.x.push(r * th.cos());
+        c.y.push(r * th.sin());
+        c.z.push(z);
+        vx.push(v_r * th.cos() - v_t * th.sin());
+        vy.push(v_r * th.sin() + v_t * th.cos());
+        vz.push(1e-3 * rng.normal());
+    }
+    c.v = Some([vx, vy, vz]);
+    let meta = Meta {
+        m_star: Some(1.0),
+        eos: Some(Eos {
+            cs0,
+            q,
+            radius: EosRadius::Cylindrical,
+        }),
+        ..Meta::default()
+    };
+    Snapshot::from_columns(c, meta).expect("a valid snapshot")
+}
+
+fn bench(c: &mut Criterion) {
+    let s = disc(1_000_000);
+    let sp = sigma::Params::default();
+    let vp = vrmap::Params::default();
+    let ap = alpha::Params::default();
+    let mut g = c.benchmark_group("global_1e6");
+    g.sample_size(10);
+    g.bench_function("sigma", |b| {
+        b.iter(|| sigma::sigma(&s, &sp).expect("sigma"))
+    });
+    g.bench_function("vr_map", |b| {
+        b.iter(|| vrmap::vr_map(&s, &vp).expect("vr-map"))
+    });
+    g.bench_function("fit_alpha", |b| {
+        b.iter(|| alpha::fit_alpha(&s, &ap).expect("fit-alpha"))
+    });
+    g.bench_function("sigma+vr_map+fit_alpha", |b| {
+        b.iter(|| {
+            (
+                sigma::sigma(&s, &sp).expect("sigma"),
+                vrmap::vr_map(&s, &vp).expect("vr-map"),
+                alpha::fit_alpha(&s, &ap).expect("fit-alpha"),
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
