@@ -1,0 +1,394 @@
+//! End-to-end tests of the global-flow commands: tables (CSV, JSON,
+//! Parquet), figures (PNG, SVG), summaries and one-line errors, on the
+//! Phantom fixture and on snapshots sampled in the test from a known disc.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use discdiag_analysis::io::{self, WriteOptions};
+use discdiag_analysis::meta::{Eos, EosRadius, Meta, Units};
+use discdiag_analysis::{Columns, Snapshot};
+use serde_json::Value;
+
+fn fixture(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(rel)
+}
+
+fn discdiag(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_discdiag"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Asserts a failed run: exit code 2 and one stderr line containing `needle`.
+fn assert_clear_error(out: &Output, needle: &str) {
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "not one line: {err}");
+    assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
+}
+
+/// SplitMix64 uniforms and Box-Muller normals.
+struct Rng(u64);
+
+impl Rng {
+    fn u(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (a, b) = (self.u().max(1e-300), self.u());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+}
+
+/// A disc with Sigma ∝ R^-1.5 on [0.2, 4], Gaussian columns of
+/// H = 0.05 R^1.125 (c_s0 = 0.05, q = 0.75), Keplerian rotation and the TL02
+/// v_R field of `alpha` plus noise, written as Parquet (meta in the schema;
+/// Parquet rather than HDF5 because libhdf5 locks files per process).
+fn tl02_disc(path: &Path, n: usize, alpha: f64, noise: f64, accreted: f64, time: f64) {
+    let (p, q, cs0) = (1.5, 0.75, 0.05);
+    let mut rng = Rng(n as u64 ^ alpha.to_bits());
+    let mut c = Columns {
+        m: vec![0.01 / n as f64; n],
+        h: vec![0.05; n],
+        ..Columns::default()
+    };
+    let (mut vx, mut vy, mut vz) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..n {
+        let r = (0.2f64.sqrt() + rng.u() * (2.0 - 0.2f64.sqrt())).powi(2);
+        let th = std::f64::consts::TAU * rng.u();
+        let h = cs0 * r.powf((3.0 - q) / 2.0);
+        let z = h * rng.normal();
+        let cs = cs0 * r.powf(-q / 2.0);
+        let u = z / h;
+        let v_r = 0.5 * alpha * cs * h / r * ((6.0 * p + q - 3.0) - (9.0 - 5.0 * q) * u * u)
+            + noise * rng.normal();
+        let v_t = r.powf(-0.5);
+        c.x.push(r * th.cos());
+        c.y.push(r * th.sin());
+        c.z.push(z);
+        vx.push(v_r * th.cos() - v_t * th.sin());
+        vy.push(v_r * th.sin() + v_t * th.cos());
+        vz.push(noise * rng.normal());
+    }
+    c.v = Some([vx, vy, vz]);
+    let mut meta = Meta {
+        time,
+        m_star: Some(1.0),
+        eos: Some(Eos {
+            cs0,
+            q,
+            radius: EosRadius::Cylindrical,
+        }),
+        units: Some(Units {
+            udist: 1.496e15,
+            umass: 1.9891e33,
+            utime: 5.022728790082334e9,
+        }),
+        ..Meta::default()
+    };
+    meta.accreted.mass = accreted;
+    let s = Snapshot::from_columns(c, meta).unwrap();
+    io::write(path, &s, &WriteOptions::default()).unwrap();
+}
+
+#[test]
+fn sigma_of_the_phantom_fixture_matches_its_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("s.csv");
+    let snap = fixture("phantom/disc20k_00000");
+    let truth: Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("phantom/truth.json")).unwrap())
+            .unwrap();
+    // One annulus per truth annulus [0.5, 1) and [1, 2): Eq. 14 exactly.
+    for (k, (lo, hi)) in [(1, ("0.5", "1.0")), (2, ("1.0", "2.0"))] {
+        let out = discdiag(&[
+            "sigma",
+            snap.to_str().unwrap(),
+            "--rmin",
+            lo,
+            "--rmax",
+            hi,
+            "--bins",
+            "1",
+            "-o",
+            csv.to_str().unwrap(),
+        ]);
+        assert!(ok(&out).starts_with("Sigma(R): 1 annuli"));
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("R_lo,R_hi,R,sigma,sigma_err,n"));
+        let row: Vec<f64> = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
+        let want = truth["annulus_sigma"][k].as_f64().unwrap();
+        assert!((row[3] / want - 1.0).abs() < 1e-12, "{} vs {want}", row[3]);
+        let n = truth["annulus_mass"][k].as_f64().unwrap() / truth["massoftype"].as_f64().unwrap();
+        assert!((row[5] - n).abs() < 0.5, "n = {}", row[5]);
+        // Poisson error of equal masses: sigma / sqrt(n).
+        assert!((row[4] / (row[3] / n.sqrt()) - 1.0).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn fit_alpha_json_figure_and_paper_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = dir.path().join("tl02.parquet");
+    tl02_disc(&snap, 200_000, 0.02, 1e-4, 0.0, 0.0);
+    let s = snap.to_str().unwrap();
+    let json = dir.path().join("fit.json");
+    let png = dir.path().join("fit.png");
+    let out = ok(&discdiag(&[
+        "fit-alpha",
+        s,
+        "--R",
+        "1",
+        "--R",
+        "2",
+        "-o",
+        json.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]));
+    assert!(out.contains("mean alpha_2D"), "{out}");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["form"], "derived");
+    for r in v["radii"].as_array().unwrap() {
+        for key in ["R", "alpha_2d", "alpha_2d_err", "chi2_red", "p", "H", "n"] {
+            assert!(r.get(key).is_some(), "missing {key}");
+        }
+        let (a, e) = (
+            r["alpha_2d"].as_f64().unwrap(),
+            r["alpha_2d_err"].as_f64().unwrap(),
+        );
+        assert!((a - 0.02).abs() < 3.0 * e, "{a} ± {e}");
+    }
+    let mean = v["alpha_2d_mean"].as_f64().unwrap();
+    assert!((mean - 0.02).abs() < 3.0 * v["alpha_2d_mean_err"].as_f64().unwrap());
+    assert_eq!(&std::fs::read(&png).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    // The printed Eq. 15 gives alpha / sqrt(2) at R = 2.
+    let csv = dir.path().join("paper.csv");
+    ok(&discdiag(&[
+        "fit-alpha",
+        s,
+        "--R",
+        "2",
+        "--form",
+        "paper",
+        "-o",
+        csv.to_str().unwrap(),
+    ]));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("R,alpha_2d,alpha_2d_err,chi2_red,p,H,n,meaningful\n"));
+    let a: f64 = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((a * 2f64.sqrt() / 0.02 - 1.0).abs() < 0.1, "{a}");
+}
+
+#[test]
+fn every_command_writes_table_and_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = dir.path().join("disc.parquet");
+    tl02_disc(&snap, 50_000, 0.05, 1e-4, 0.0, 0.0);
+    let s = snap.to_str().unwrap();
+    let runs: [(&str, &[&str]); 9] = [
+        ("sigma", &["--log", "--fit-p", "2"]),
+        ("vertical", &[]),
+        ("vr-map", &["--nr", "12", "--nz", "10"]),
+        ("mach", &[]),
+        ("mdot", &["--bins", "15"]),
+        ("fit-alpha", &[]),
+        (
+            "alpha-cont",
+            &["--av", "mu96", "--alpha", "1", "--bins", "5"],
+        ),
+        ("reynolds", &[]),
+        ("profile", &["--quantity", "vtheta - vK", "--bins", "10"]),
+    ];
+    for (cmd, extra) in runs {
+        for (table, fig) in [("csv", "png"), ("json", "svg"), ("parquet", "png")] {
+            let t = dir.path().join(format!("{cmd}.{table}"));
+            let f = dir.path().join(format!("{cmd}.{fig}"));
+            let mut args = vec![
+                cmd,
+                s,
+                "-o",
+                t.to_str().unwrap(),
+                "--plot",
+                f.to_str().unwrap(),
+            ];
+            args.extend_from_slice(extra);
+            let out = discdiag(&args);
+            assert!(!ok(&out).is_empty(), "{cmd}: no summary");
+            let bytes = std::fs::read(&t).unwrap();
+            match table {
+                "csv" => assert!(!String::from_utf8_lossy(&bytes).contains("NaN")),
+                "json" => {
+                    serde_json::from_slice::<Value>(&bytes).unwrap();
+                }
+                _ => assert_eq!(&bytes[..4], b"PAR1"),
+            }
+            let fig_bytes = std::fs::read(&f).unwrap();
+            if fig == "svg" {
+                assert!(String::from_utf8_lossy(&fig_bytes).contains("<svg"));
+            } else {
+                assert_eq!(&fig_bytes[..4], b"\x89PNG");
+            }
+        }
+    }
+    // No temporary files are left beside the outputs.
+    for e in std::fs::read_dir(dir.path()).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.starts_with('.'), "left behind: {name}");
+    }
+}
+
+#[test]
+fn vertical_json_layout_and_analytic_h() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = dir.path().join("disc.parquet");
+    tl02_disc(&snap, 50_000, 0.0, 0.0, 0.0, 0.0);
+    let json = dir.path().join("v.json");
+    let out = ok(&discdiag(&[
+        "vertical",
+        snap.to_str().unwrap(),
+        "--R",
+        "1",
+        "-o",
+        json.to_str().unwrap(),
+    ]));
+    assert!(out.contains("analytic H (Eq. 13) = 0.05000"), "{out}");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["R"], 1.0);
+    assert_eq!(v["H_analytic"], 0.05);
+    let h = v["H"].as_f64().unwrap();
+    assert!((h / 0.05 - 1.0).abs() < 0.03, "H = {h}");
+    assert!(v["H_err"].as_f64().unwrap() > 0.0);
+    let bins = v["bins"].as_array().unwrap();
+    assert_eq!(bins.len(), 30);
+    for key in ["z", "rho", "n"] {
+        assert!(bins[0].get(key).is_some());
+    }
+}
+
+#[test]
+fn central_accretion_rate_over_snapshots() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.parquet");
+    let b = dir.path().join("b.parquet");
+    tl02_disc(&a, 2_000, 0.0, 0.0, 1e-5, 10.0);
+    tl02_disc(&b, 2_000, 0.0, 0.0, 3e-5, 20.0);
+    let csv = dir.path().join("c.csv");
+    let out = ok(&discdiag(&[
+        "mdot",
+        "--central",
+        b.to_str().unwrap(),
+        a.to_str().unwrap(),
+        "-o",
+        csv.to_str().unwrap(),
+    ]));
+    assert!(out.contains("t = 15.0000"), "{out}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t,mdot0,mdot0_msun_yr"));
+    let row: Vec<f64> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(row[0], 15.0);
+    assert!((row[1] - 2e-6).abs() < 1e-18);
+    // The paper's time unit is 1e3 / (2 pi) yr.
+    let k = 1.9891e33 / 1.9891e33 / (5.022728790082334e9 / 3.15576e7);
+    assert!((row[2] / (2e-6 * k) - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn bad_input_is_one_line_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    let novel = dir.path().join("nov.parquet");
+    ok(&discdiag(&[
+        "convert",
+        s,
+        "-o",
+        novel.to_str().unwrap(),
+        "--columns",
+        "id",
+    ]));
+    let out_csv = dir.path().join("out.csv");
+    let o = out_csv.to_str().unwrap();
+    for cmd in ["vr-map", "mdot", "fit-alpha", "mach"] {
+        assert_clear_error(
+            &discdiag(&[cmd, novel.to_str().unwrap(), "-o", o]),
+            "no column `vx`",
+        );
+    }
+    // Empty annuli.
+    assert_clear_error(
+        &discdiag(&[
+            "sigma", s, "--log", "--rmin", "0.01", "--bins", "60", "-o", o,
+        ]),
+        "holds 0 particle(s)",
+    );
+    // A radius outside the disc.
+    assert_clear_error(
+        &discdiag(&["vertical", s, "--R", "8", "-o", o]),
+        "the disc spans R = ",
+    );
+    assert_clear_error(
+        &discdiag(&["fit-alpha", s, "--R", "8", "-o", o]),
+        "the disc spans R = ",
+    );
+    // Bad flags and expressions.
+    // (A flag clap rejects: exit 2 with clap's usage hint after the line.)
+    let bad = discdiag(&["sigma", s, "--centre", "1,2"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("bad centre `1,2`: expected X,Y,Z"));
+    assert_clear_error(
+        &discdiag(&["sigma", s, "--centre", "sink"]),
+        "no sink particle",
+    );
+    assert_clear_error(
+        &discdiag(&["profile", s, "--quantity", "vR +", "-o", o]),
+        "quantity `vR +`",
+    );
+    assert_clear_error(
+        &discdiag(&["sigma", s, "-o", dir.path().join("x.txt").to_str().unwrap()]),
+        "use .csv, .json or .parquet",
+    );
+    assert_clear_error(
+        &discdiag(&["alpha-cont", s, "-o", o]),
+        "give --av mg83|mu96",
+    );
+    assert!(!out_csv.exists());
+}
