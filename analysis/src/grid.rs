@@ -202,7 +202,8 @@ pub fn frame(snap: &Snapshot, origin: Origin, needs: &[&str]) -> Result<LazyFram
     let shifts: Vec<Expr> = ["vx", "vy", "vz"]
         .iter()
         .zip(origin.vel)
-        .filter(|(c, _)| optional.contains(c))
+        // A zero shift would only copy the column.
+        .filter(|(c, v)| optional.contains(c) && *v != 0.0)
         .map(|(c, v)| (col(*c) - lit(v)).alias(*c))
         .collect();
     let mut lf = to_lazy(&snap.project(&optional)?)?;

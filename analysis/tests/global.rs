@@ -547,3 +547,30 @@ fn profiles_of_expressions() {
     .unwrap_err();
     assert!(e.to_string().starts_with("quantity `vR +`"), "{e}");
 }
+
+#[test]
+fn scale_heights_of_every_annulus_follow_eq_13() {
+    let s = disc(100_000, 61, |_, _| 0.0, 0.0);
+    let all = vertical::scale_heights(
+        &s,
+        &vertical::AllParams {
+            centre: Centre::Auto,
+            r: RSpec {
+                rmin: Some(0.5),
+                rmax: Some(3.5),
+                bins: 6,
+                log: false,
+            },
+            nz: 30,
+            zmax_in_h: 3.0,
+            eos: None,
+        },
+    )
+    .unwrap();
+    assert_eq!(all.radii.len(), 6);
+    for v in &all.radii {
+        // Each annulus is 0.5 wide, so H varies across it; 3% allows that.
+        assert!((v.H / h_of(v.R) - 1.0).abs() < 0.03, "R {}: H {}", v.R, v.H);
+        assert!((v.H_analytic.unwrap() / h_of(v.R) - 1.0).abs() < 1e-12);
+    }
+}

@@ -57,14 +57,6 @@ impl Table {
         self.columns.first().map_or(0, |(_, v)| v.len())
     }
 
-    /// The float column `name`, if there is one.
-    pub fn get(&self, name: &str) -> Option<&[f64]> {
-        self.columns.iter().find_map(|(n, v)| match v {
-            Values::F64(v) if n == name => Some(v.as_slice()),
-            _ => None,
-        })
-    }
-
     /// Checks that the columns have equal lengths and every float is finite,
     /// so no NaN row is ever written.
     pub fn check(&self) -> Result<()> {
