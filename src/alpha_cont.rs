@@ -62,5 +62,7 @@ pub fn run(a: Args) -> Result<()> {
             b.R, b.h_mean, b.H, b.alpha_cont, b.alpha_cont_err
         );
     }
-    c.emit(&ac, || figures::alpha_cont(&ac))
+    c.emit(snap.meta.units.as_ref(), &ac, |u| {
+        figures::alpha_cont(&ac, u)
+    })
 }

@@ -108,5 +108,5 @@ pub fn run(a: Args) -> Result<()> {
         (Some(m), Some(e)) => println!("mean alpha_2D = {m:.4e} ± {e:.4e} ({:?} form)", f.form),
         _ => println!("no meaningful fit: alpha_2D is not determined"),
     }
-    c.emit(&f, || figures::alpha_fit(&f))
+    c.emit(snap.meta.units.as_ref(), &f, |u| figures::alpha_fit(&f, u))
 }

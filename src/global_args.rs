@@ -7,7 +7,8 @@ use anyhow::{Result, anyhow};
 use discdiag_analysis::Snapshot;
 use discdiag_analysis::global::{Diagnostic, write};
 use discdiag_analysis::grid::{Centre, RSpec};
-use discdiag_analysis::meta::{Eos, EosRadius};
+use discdiag_analysis::meta::{Eos, EosRadius, Units};
+use discdiag_analysis::plot::figures::Scales;
 use discdiag_analysis::plot::{self, Figure};
 
 use crate::input::InputArgs;
@@ -33,6 +34,10 @@ pub struct Common {
     /// Temperature slope q of T ∝ R^-q, replacing the header's (with --cs0).
     #[arg(long, requires = "cs0")]
     pub q: Option<f64>,
+    /// Figure axes in physical units (au, yr, km/s, g/cm², g/cm³) from the
+    /// snapshot header instead of code units; tables stay in code units.
+    #[arg(long)]
+    pub physical: bool,
     #[command(flatten)]
     pub input: InputArgs,
 }
@@ -65,15 +70,33 @@ impl Common {
         anyhow!("{}: {e}", self.snapshot.display())
     }
 
+    /// The units of figure axes for a snapshot with `units` (`--physical`
+    /// needs them).
+    pub fn scales(&self, units: Option<&Units>) -> Result<Scales> {
+        match (self.physical, units) {
+            (true, Some(u)) => Ok(Scales::physical(u)),
+            (true, None) => Err(anyhow!(
+                "{}: --physical: the snapshot records no units",
+                self.snapshot.display()
+            )),
+            (false, u) => Ok(Scales::code(u)),
+        }
+    }
+
     /// Writes the table (when `-o` was given) and the figure (when `--plot`
-    /// was given).
-    pub fn emit(&self, d: &impl Diagnostic, fig: impl FnOnce() -> Figure) -> Result<()> {
+    /// was given) with axes in the units of [`Common::scales`].
+    pub fn emit(
+        &self,
+        units: Option<&Units>,
+        d: &impl Diagnostic,
+        fig: impl FnOnce(&Scales) -> Figure,
+    ) -> Result<()> {
         if let Some(out) = &self.output {
             write(out, d).map_err(|e| anyhow!(e))?;
             eprintln!("wrote {}", out.display());
         }
         if let Some(p) = &self.plot {
-            save(p, &fig())?;
+            save(p, &fig(&self.scales(units)?))?;
         }
         Ok(())
     }

@@ -41,5 +41,5 @@ pub fn run(a: Args) -> Result<()> {
         m.bins[0].R,
         m.bins[0].mach_kepler
     );
-    c.emit(&m, || figures::mach(&m))
+    c.emit(snap.meta.units.as_ref(), &m, |u| figures::mach(&m, u))
 }

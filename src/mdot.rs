@@ -48,7 +48,7 @@ pub fn run(a: Args) -> Result<()> {
                 None => println!("t = {:.4}: Mdot_0 = {:.4e} (code units)", r.t, r.mdot0),
             }
         }
-        return c.emit(&cp, || figures::central(&cp));
+        return c.emit(metas[0].units.as_ref(), &cp, |u| figures::central(&cp, u));
     }
     if !a.more.is_empty() {
         bail!("several snapshots are only read with --central");
@@ -75,5 +75,5 @@ pub fn run(a: Args) -> Result<()> {
             |r| format!("{r:.4}")
         )
     );
-    c.emit(&m, || figures::sigma_mdot(&m))
+    c.emit(snap.meta.units.as_ref(), &m, |u| figures::sigma_mdot(&m, u))
 }

@@ -86,5 +86,5 @@ pub fn run(a: Args) -> Result<()> {
             String::new()
         }
     );
-    c.emit(&pr, || figures::profile(&pr))
+    c.emit(snap.meta.units.as_ref(), &pr, |u| figures::profile(&pr, u))
 }

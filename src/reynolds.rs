@@ -39,5 +39,5 @@ pub fn run(a: Args) -> Result<()> {
             r.R, r.mach, r.alpha_2d, r.re, r.re_err
         );
     }
-    c.emit(&re, || figures::reynolds(&re))
+    c.emit(snap.meta.units.as_ref(), &re, |u| figures::reynolds(&re, u))
 }

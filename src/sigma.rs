@@ -62,5 +62,7 @@ pub fn run(a: Args) -> Result<()> {
     } else {
         None
     };
-    c.emit(&s, || figures::sigma(&s, panel.as_ref()))
+    c.emit(snap.meta.units.as_ref(), &s, |u| {
+        figures::sigma(&s, panel.as_ref(), u)
+    })
 }

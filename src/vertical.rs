@@ -53,7 +53,9 @@ pub fn run(a: Args) -> Result<()> {
                 analytic(v)
             );
         }
-        return c.emit(&all, || figures::scale_heights(&all));
+        return c.emit(snap.meta.units.as_ref(), &all, |u| {
+            figures::scale_heights(&all, u)
+        });
     }
     let p = vertical::Params {
         centre: c.centre,
@@ -73,7 +75,7 @@ pub fn run(a: Args) -> Result<()> {
         v.n,
         analytic(&v)
     );
-    c.emit(&v, || figures::vertical(&v))
+    c.emit(snap.meta.units.as_ref(), &v, |u| figures::vertical(&v, u))
 }
 
 fn analytic(v: &vertical::VerticalProfile) -> String {

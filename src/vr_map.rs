@@ -66,5 +66,5 @@ pub fn run(a: Args) -> Result<()> {
         m.z.hi,
         inflow
     );
-    c.emit(&m, || figures::vr_map(&m))
+    c.emit(snap.meta.units.as_ref(), &m, |u| figures::vr_map(&m, u))
 }

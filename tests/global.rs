@@ -392,3 +392,33 @@ fn bad_input_is_one_line_and_writes_nothing() {
     );
     assert!(!out_csv.exists());
 }
+
+#[test]
+fn physical_axes_need_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("s.svg");
+    let snap = fixture("phantom/disc20k_00000");
+    ok(&discdiag(&[
+        "sigma",
+        snap.to_str().unwrap(),
+        "--physical",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.contains("R [au]") && text.contains("g/cm²"),
+        "axes not in au, g/cm²"
+    );
+    let ascii = fixture("ascii/disc2k.txt");
+    assert_clear_error(
+        &discdiag(&[
+            "sigma",
+            ascii.to_str().unwrap(),
+            "--physical",
+            "--plot",
+            svg.to_str().unwrap(),
+        ]),
+        "--physical: the snapshot records no units",
+    );
+}

@@ -1,19 +1,96 @@
 //! The paper's figures built from diagnostic results: Sigma with the
 //! vertical profile (Fig. 2), the <v_R> map (Fig. 3), Sigma and Mdot stacked
 //! (Fig. 6) and the alpha_2D fit (Fig. 8), plus plain profiles for the other
-//! diagnostics. Quantities are in code units (G = M_star = R0 = 1), except
-//! accretion rates, which are in Msun/yr when the snapshot has units.
+//! diagnostics. Axes are in code units (G = M_star = R0 = 1, as the paper's
+//! figures) or, with [`Scales::physical`], in au, yr, km/s and cgs;
+//! accretion rates are in Msun/yr whenever the snapshot has units.
 
 use super::{Figure, MapPanel, Panel, Series, XyPanel};
 use crate::global::alpha::AlphaFit;
 use crate::global::alpha_cont::AlphaCont;
 use crate::global::mach::MachProfile;
-use crate::global::mdot::{CentralProfile, MdotProfile};
+use crate::global::mdot::{CentralProfile, MdotProfile, msun_per_year};
 use crate::global::profile::Profile;
 use crate::global::reynolds::Reynolds;
 use crate::global::sigma::SigmaProfile;
 use crate::global::vertical::{ScaleHeights, VerticalProfile, gaussian};
 use crate::global::vrmap::VrMap;
+use crate::meta::Units;
+
+/// Centimetres in an astronomical unit (IAU 2012).
+pub const AU_CM: f64 = 1.495_978_707e13;
+
+/// A conversion from code units for one kind of quantity.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scale {
+    /// Factor from code units to the displayed unit.
+    pub factor: f64,
+    /// The displayed unit.
+    pub unit: String,
+}
+
+impl Scale {
+    fn code() -> Self {
+        Scale {
+            factor: 1.0,
+            unit: "code units".into(),
+        }
+    }
+
+    fn new(factor: f64, unit: &str) -> Self {
+        Scale {
+            factor,
+            unit: unit.into(),
+        }
+    }
+
+    fn label(&self, symbol: &str) -> String {
+        format!("{symbol} [{}]", self.unit)
+    }
+}
+
+/// The units figure axes are drawn in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scales {
+    /// Lengths (R, z, H).
+    pub length: Scale,
+    /// Times.
+    pub time: Scale,
+    /// Velocities.
+    pub velocity: Scale,
+    /// Surface densities.
+    pub sigma: Scale,
+    /// Volume densities.
+    pub rho: Scale,
+    /// Mass accretion rates.
+    pub mdot: Scale,
+}
+
+impl Scales {
+    /// Code units, with accretion rates in Msun/yr when `units` are known.
+    pub fn code(units: Option<&Units>) -> Self {
+        Scales {
+            length: Scale::code(),
+            time: Scale::code(),
+            velocity: Scale::code(),
+            sigma: Scale::code(),
+            rho: Scale::code(),
+            mdot: units.map_or(Scale::code(), |u| Scale::new(msun_per_year(u), "M☉/yr")),
+        }
+    }
+
+    /// au, yr, km/s, g/cm^2, g/cm^3 and Msun/yr from the snapshot's units.
+    pub fn physical(u: &Units) -> Self {
+        Scales {
+            length: Scale::new(u.udist / AU_CM, "au"),
+            time: Scale::new(u.utime_years(), "yr"),
+            velocity: Scale::new(u.udist / u.utime / 1e5, "km/s"),
+            sigma: Scale::new(u.umass / (u.udist * u.udist), "g/cm²"),
+            rho: Scale::new(u.umass / (u.udist * u.udist * u.udist), "g/cm³"),
+            mdot: Scale::new(msun_per_year(u), "M☉/yr"),
+        }
+    }
+}
 
 fn points(s: impl Iterator<Item = (f64, f64, f64)>, label: &str, colour: usize) -> Series {
     Series {
@@ -55,13 +132,20 @@ fn single(p: Panel) -> Figure {
     }
 }
 
-fn sigma_panel(s: &SigmaProfile) -> XyPanel {
+fn sigma_panel(s: &SigmaProfile, u: &Scales) -> XyPanel {
+    let (l, k) = (u.length.factor, u.sigma.factor);
     let mut p = xy(
-        &format!("Surface density, t = {}", s.time),
-        "R [code units]",
-        "Σ [code units]",
+        &format!(
+            "Surface density, t = {:.4} {}",
+            s.time * u.time.factor,
+            u.time.unit
+        ),
+        &u.length.label("R"),
+        &u.sigma.label("Σ"),
         vec![points(
-            s.bins.iter().map(|b| (b.R, b.sigma, b.sigma_err)),
+            s.bins
+                .iter()
+                .map(|b| (b.R * l, b.sigma * k, b.sigma_err * k)),
             "Σ(R)",
             0,
         )],
@@ -72,7 +156,8 @@ fn sigma_panel(s: &SigmaProfile) -> XyPanel {
 }
 
 /// The vertical profile rho(z) with its Gaussian fit (the inset of Fig. 2).
-pub fn vertical_panel(v: &VerticalProfile) -> XyPanel {
+pub fn vertical_panel(v: &VerticalProfile, u: &Scales) -> XyPanel {
+    let (l, k) = (u.length.factor, u.rho.factor);
     let zs: Vec<f64> = v.bins.iter().map(|b| b.z).collect();
     let (z0, z1) = (
         zs.first().copied().unwrap_or(-1.0),
@@ -80,14 +165,24 @@ pub fn vertical_panel(v: &VerticalProfile) -> XyPanel {
     );
     let fit = (0..=100).map(|i| {
         let z = z0 + (z1 - z0) * i as f64 / 100.0;
-        (z, gaussian(&[v.rho0.ln(), v.H.ln()], z).0)
+        (z * l, gaussian(&[v.rho0.ln(), v.H.ln()], z).0 * k)
     });
     xy(
-        &format!("ρ(R = {}, z): H = {:.4} ± {:.4}", v.R, v.H, v.H_err),
-        "z [code units]",
-        "ρ [code units]",
+        &format!(
+            "ρ(R = {:.4}, z): H = {:.4} ± {:.4} {}",
+            v.R * l,
+            v.H * l,
+            v.H_err * l,
+            u.length.unit
+        ),
+        &u.length.label("z"),
+        &u.rho.label("ρ"),
         vec![
-            points(v.bins.iter().map(|b| (b.z, b.rho, b.rho_err)), "ρ(z)", 0),
+            points(
+                v.bins.iter().map(|b| (b.z * l, b.rho * k, b.rho_err * k)),
+                "ρ(z)",
+                0,
+            ),
             curve(fit, "Gaussian fit (Eq. 9)", 1),
         ],
     )
@@ -95,11 +190,14 @@ pub fn vertical_panel(v: &VerticalProfile) -> XyPanel {
 
 /// Fig. 2: Sigma(R) on log axes, with the vertical profile at R_s beside it
 /// when given.
-pub fn sigma(s: &SigmaProfile, v: Option<&VerticalProfile>) -> Figure {
+pub fn sigma(s: &SigmaProfile, v: Option<&VerticalProfile>, u: &Scales) -> Figure {
     match v {
-        None => single(Panel::Xy(sigma_panel(s))),
+        None => single(Panel::Xy(sigma_panel(s, u))),
         Some(v) => Figure {
-            panels: vec![Panel::Xy(sigma_panel(s)), Panel::Xy(vertical_panel(v))],
+            panels: vec![
+                Panel::Xy(sigma_panel(s, u)),
+                Panel::Xy(vertical_panel(v, u)),
+            ],
             rows: 1,
             cols: 2,
             size: (1400, 600),
@@ -108,58 +206,68 @@ pub fn sigma(s: &SigmaProfile, v: Option<&VerticalProfile>) -> Figure {
 }
 
 /// The vertical profile alone.
-pub fn vertical(v: &VerticalProfile) -> Figure {
-    single(Panel::Xy(vertical_panel(v)))
+pub fn vertical(v: &VerticalProfile, u: &Scales) -> Figure {
+    single(Panel::Xy(vertical_panel(v, u)))
 }
 
 /// Fig. 3: <v_R>_theta(R, z), diverging colours centred on 0 (inflow blue).
-pub fn vr_map(m: &VrMap) -> Figure {
+pub fn vr_map(m: &VrMap, u: &Scales) -> Figure {
+    let (l, k) = (u.length.factor, u.velocity.factor);
     let (hr, hz) = (
         0.5 * (m.r.hi - m.r.lo) / m.r.n as f64,
         0.5 * (m.z.hi - m.z.lo) / m.z.n as f64,
     );
     single(Panel::Map(MapPanel {
         title: "Azimuthally averaged radial velocity ⟨v_R⟩_θ".into(),
-        x_desc: "R [code units]".into(),
-        y_desc: "z [code units]".into(),
-        bar_desc: "⟨v_R⟩ [code units] (< 0: inflow)".into(),
+        x_desc: u.length.label("R"),
+        y_desc: u.length.label("z"),
+        bar_desc: format!("⟨v_R⟩ [{}] (< 0: inflow)", u.velocity.unit),
         cells: m
             .cells
             .iter()
-            .map(|c| [c.R - hr, c.R + hr, c.z - hz, c.z + hz, c.vR])
+            .map(|c| {
+                [
+                    (c.R - hr) * l,
+                    (c.R + hr) * l,
+                    (c.z - hz) * l,
+                    (c.z + hz) * l,
+                    c.vR * k,
+                ]
+            })
             .collect(),
         diverging: true,
     }))
 }
 
 /// Fig. 6: Sigma(R) above Mdot(R), with R_t marked.
-pub fn sigma_mdot(m: &MdotProfile) -> Figure {
+pub fn sigma_mdot(m: &MdotProfile, u: &Scales) -> Figure {
+    let (l, ks, km) = (u.length.factor, u.sigma.factor, u.mdot.factor);
     let mut top = xy(
         "Surface density",
-        "R [code units]",
-        "Σ [code units]",
-        vec![curve(m.bins.iter().map(|b| (b.R, b.sigma)), "", 0)],
+        &u.length.label("R"),
+        &u.sigma.label("Σ"),
+        vec![curve(m.bins.iter().map(|b| (b.R * l, b.sigma * ks)), "", 0)],
     );
     top.log_y = true;
-    let (k, unit) = match m.msun_per_yr {
-        Some(k) => (k, "M☉/yr"),
-        None => (1.0, "code units"),
-    };
     let mut bottom = xy(
         "Mass accretion rate Ṁ(R) = −2πRΣ⟨v_R⟩ (> 0: accretion)",
-        "R [code units]",
-        &format!("Ṁ [{unit}]"),
+        &u.length.label("R"),
+        &u.mdot.label("Ṁ"),
         vec![points(
-            m.bins.iter().map(|b| (b.R, b.mdot * k, b.mdot_err * k)),
+            m.bins
+                .iter()
+                .map(|b| (b.R * l, b.mdot * km, b.mdot_err * km)),
             "",
             1,
         )],
     );
     bottom.zero_line = true;
     if let Some(rt) = m.r_t {
-        top.x_marks.push(rt);
-        bottom.x_marks.push(rt);
-        bottom.title.push_str(&format!(", R_t = {rt:.3}"));
+        top.x_marks.push(rt * l);
+        bottom.x_marks.push(rt * l);
+        bottom
+            .title
+            .push_str(&format!(", R_t = {:.3} {}", rt * l, u.length.unit));
     }
     Figure {
         panels: vec![Panel::Xy(top), Panel::Xy(bottom)],
@@ -171,7 +279,8 @@ pub fn sigma_mdot(m: &MdotProfile) -> Figure {
 
 /// Fig. 8: the v_R(z) profile at each radius with error bars and the fitted
 /// TL02 curve.
-pub fn alpha_fit(a: &AlphaFit) -> Figure {
+pub fn alpha_fit(a: &AlphaFit, u: &Scales) -> Figure {
+    let (l, k) = (u.length.factor, u.velocity.factor);
     let panels: Vec<Panel> = a
         .radii
         .iter()
@@ -182,7 +291,7 @@ pub fn alpha_fit(a: &AlphaFit) -> Figure {
             );
             let model = (0..=100).map(|i| {
                 let z = z0 + (z1 - z0) * i as f64 / 100.0;
-                (z, f.model(a.form, z))
+                (z * l, f.model(a.form, z) * k)
             });
             let verdict = if f.meaningful {
                 format!("α_2D = {:.4} ± {:.4}", f.alpha_2d, f.alpha_2d_err)
@@ -190,12 +299,17 @@ pub fn alpha_fit(a: &AlphaFit) -> Figure {
                 "fit meaningless".to_string()
             };
             let mut p = xy(
-                &format!("R = {}: {verdict}, χ²_red = {:.2}", f.R, f.chi2_red),
-                "z [code units]",
-                "⟨v_R⟩_θ [code units]",
+                &format!(
+                    "R = {:.4} {}: {verdict}, χ²_red = {:.2}",
+                    f.R * l,
+                    u.length.unit,
+                    f.chi2_red
+                ),
+                &u.length.label("z"),
+                &u.velocity.label("⟨v_R⟩_θ"),
                 vec![
                     points(
-                        f.bins.iter().map(|b| (b.z, b.vR, b.vR_err)),
+                        f.bins.iter().map(|b| (b.z * l, b.vR * k, b.vR_err * k)),
                         "simulation",
                         0,
                     ),
@@ -216,14 +330,23 @@ pub fn alpha_fit(a: &AlphaFit) -> Figure {
 }
 
 /// Ma(R) with the Keplerian estimate of Sect. 4.2.2.
-pub fn mach(m: &MachProfile) -> Figure {
+pub fn mach(m: &MachProfile, u: &Scales) -> Figure {
+    let l = u.length.factor;
     let mut p = xy(
         "Midplane Mach number",
-        "R [code units]",
+        &u.length.label("R"),
         "Ma = |v| / c_s",
         vec![
-            points(m.bins.iter().map(|b| (b.R, b.mach, b.mach_err)), "Ma(R)", 0),
-            curve(m.bins.iter().map(|b| (b.R, b.mach_kepler)), "v_K / c_s", 1),
+            points(
+                m.bins.iter().map(|b| (b.R * l, b.mach, b.mach_err)),
+                "Ma(R)",
+                0,
+            ),
+            curve(
+                m.bins.iter().map(|b| (b.R * l, b.mach_kepler)),
+                "v_K / c_s",
+                1,
+            ),
         ],
     );
     p.log_x = true;
@@ -231,21 +354,26 @@ pub fn mach(m: &MachProfile) -> Figure {
 }
 
 /// alpha_cont(R) (Eqs. 7, 8).
-pub fn alpha_cont(a: &AlphaCont) -> Figure {
+pub fn alpha_cont(a: &AlphaCont, u: &Scales) -> Figure {
+    let l = u.length.factor;
     single(Panel::Xy(xy(
         &format!("α_cont, {:?}, α = {}", a.av, a.alpha),
-        "R [code units]",
+        &u.length.label("R"),
         "α_cont",
         vec![points(
-            a.bins.iter().map(|b| (b.R, b.alpha_cont, b.alpha_cont_err)),
+            a.bins
+                .iter()
+                .map(|b| (b.R * l, b.alpha_cont, b.alpha_cont_err)),
             "",
             0,
         )],
     )))
 }
 
-/// A radial profile or an R-z map of an expression.
-pub fn profile(p: &Profile) -> Figure {
+/// A radial profile or an R-z map of an expression (the quantity itself is
+/// drawn in code units).
+pub fn profile(p: &Profile, u: &Scales) -> Figure {
+    let l = u.length.factor;
     if p.bins.iter().any(|b| b.z.is_some()) {
         let mut rs: Vec<f64> = p.bins.iter().map(|b| b.R).collect();
         rs.dedup();
@@ -262,15 +390,21 @@ pub fn profile(p: &Profile) -> Figure {
         let (hr, hz) = (half(&rs), half(&zs));
         single(Panel::Map(MapPanel {
             title: format!("⟨{}⟩_θ", p.quantity),
-            x_desc: "R [code units]".into(),
-            y_desc: "z [code units]".into(),
-            bar_desc: p.quantity.clone(),
+            x_desc: u.length.label("R"),
+            y_desc: u.length.label("z"),
+            bar_desc: format!("{} [code units]", p.quantity),
             cells: p
                 .bins
                 .iter()
                 .map(|b| {
                     let z = b.z.unwrap_or(0.0);
-                    [b.R - hr, b.R + hr, z - hz, z + hz, b.mean]
+                    [
+                        (b.R - hr) * l,
+                        (b.R + hr) * l,
+                        (z - hz) * l,
+                        (z + hz) * l,
+                        b.mean,
+                    ]
                 })
                 .collect(),
             diverging: false,
@@ -278,17 +412,22 @@ pub fn profile(p: &Profile) -> Figure {
     } else {
         single(Panel::Xy(xy(
             &format!("⟨{}⟩_θz", p.quantity),
-            "R [code units]",
-            &p.quantity,
-            vec![points(p.bins.iter().map(|b| (b.R, b.mean, b.err)), "", 0)],
+            &u.length.label("R"),
+            &format!("{} [code units]", p.quantity),
+            vec![points(
+                p.bins.iter().map(|b| (b.R * l, b.mean, b.err)),
+                "",
+                0,
+            )],
         )))
     }
 }
 
 /// H(R) of every annulus with the analytic H of Eq. 13 when known.
-pub fn scale_heights(s: &ScaleHeights) -> Figure {
+pub fn scale_heights(s: &ScaleHeights, u: &Scales) -> Figure {
+    let l = u.length.factor;
     let mut series = vec![points(
-        s.radii.iter().map(|v| (v.R, v.H, v.H_err)),
+        s.radii.iter().map(|v| (v.R * l, v.H * l, v.H_err * l)),
         "Gaussian fit",
         0,
     )];
@@ -296,40 +435,47 @@ pub fn scale_heights(s: &ScaleHeights) -> Figure {
         series.push(curve(
             s.radii
                 .iter()
-                .map(|v| (v.R, v.H_analytic.unwrap_or(f64::NAN))),
+                .map(|v| (v.R * l, v.H_analytic.unwrap_or(f64::NAN) * l)),
             "H = c_s/Ω (Eq. 13)",
             1,
         ));
     }
-    let mut p = xy("Scale height", "R [code units]", "H [code units]", series);
+    let mut p = xy(
+        "Scale height",
+        &u.length.label("R"),
+        &u.length.label("H"),
+        series,
+    );
     p.log_x = true;
     p.log_y = true;
     single(Panel::Xy(p))
 }
 
 /// The central accretion rate Mdot_0(t) (Sect. 4.3.1).
-pub fn central(c: &CentralProfile) -> Figure {
-    let (k, unit) = match c.msun_per_yr {
-        Some(k) => (k, "M☉/yr"),
-        None => (1.0, "code units"),
-    };
+pub fn central(c: &CentralProfile, u: &Scales) -> Figure {
+    let (kt, km) = (u.time.factor, u.mdot.factor);
     single(Panel::Xy(xy(
         "Central accretion rate",
-        "t [code units]",
-        &format!("Ṁ₀ [{unit}]"),
+        &u.time.label("t"),
+        &u.mdot.label("Ṁ₀"),
         vec![
-            curve(c.rates.iter().map(|r| (r.t, r.mdot0 * k)), "", 0),
-            points(c.rates.iter().map(|r| (r.t, r.mdot0 * k, 0.0)), "", 0),
+            curve(c.rates.iter().map(|r| (r.t * kt, r.mdot0 * km)), "", 0),
+            points(c.rates.iter().map(|r| (r.t * kt, r.mdot0 * km, 0.0)), "", 0),
         ],
     )))
 }
 
 /// Re_eff at the fitted radii (Eq. 16).
-pub fn reynolds(r: &Reynolds) -> Figure {
+pub fn reynolds(r: &Reynolds, u: &Scales) -> Figure {
+    let l = u.length.factor;
     single(Panel::Xy(xy(
         "Effective Reynolds number Re = Ma / α_2D",
-        "R [code units]",
+        &u.length.label("R"),
         "Re_eff",
-        vec![points(r.radii.iter().map(|x| (x.R, x.re, x.re_err)), "", 0)],
+        vec![points(
+            r.radii.iter().map(|x| (x.R * l, x.re, x.re_err)),
+            "",
+            0,
+        )],
     )))
 }
