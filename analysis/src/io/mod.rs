@@ -15,8 +15,8 @@ mod h5;
 pub mod native;
 pub mod phantom;
 pub mod phantom_dump;
-pub mod phantom_write;
 pub mod phantom_h5;
+pub mod phantom_write;
 
 use std::path::{Path, PathBuf};
 

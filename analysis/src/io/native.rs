@@ -49,7 +49,9 @@ pub fn write(path: &Path, snap: &Snapshot, opts: &super::WriteOptions) -> Result
     put_u64(&file, "format_version", FORMAT_VERSION).map_err(e("format_version"))?;
     let header = file.create_group("header").map_err(e("/header"))?;
     write_meta(&header, &snap.meta).map_err(e("/header"))?;
-    let params = header.create_group("parameters").map_err(e("/header/parameters"))?;
+    let params = header
+        .create_group("parameters")
+        .map_err(e("/header/parameters"))?;
     for (k, v) in &snap.meta.parameters {
         put_str(&params, k, v).map_err(e(&format!("/header/parameters/{k}")))?;
     }
@@ -259,7 +261,9 @@ fn read_parameters(f: &H5, h: &Group) -> Result<std::collections::BTreeMap<Strin
         .into_iter()
         .map(|k| {
             let v = attr_string(&g, &k).ok_or_else(|| {
-                f.invalid(format!("attribute `/header/parameters/{k}` is not a string"))
+                f.invalid(format!(
+                    "attribute `/header/parameters/{k}` is not a string"
+                ))
             })?;
             Ok((k, v))
         })
