@@ -1,6 +1,8 @@
-//! Global diagnostics on a 1e6-particle disc held in memory (the snapshot is
-//! built before timing, as if just read): Sigma(R), the <v_R>(R, z) map and
-//! the alpha_2D fit at R = 1 and 2, separately and together.
+//! Global diagnostics on a disc held in memory (the snapshot is built before
+//! timing, as if just read): Sigma(R), the <v_R>(R, z) map and the alpha_2D
+//! fit at R = 1 and 2, separately and together on 1e6 particles, and
+//! together on 1e7 (run `--bench global_1e7` under `/usr/bin/time -v` to see
+//! the peak memory against the 640 MB of particle columns).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use discdiag_analysis::global::{alpha, sigma, vrmap};
@@ -31,11 +33,18 @@ fn disc(n: usize) -> Snapshot {
     let (p, q, cs0, alpha) = (1.5, 0.75, 0.05, 0.05);
     let mut rng = Rng(1);
     let mut c = Columns {
+        x: Vec::with_capacity(n),
+        y: Vec::with_capacity(n),
+        z: Vec::with_capacity(n),
         m: vec![0.01 / n as f64; n],
         h: vec![0.05; n],
         ..Columns::default()
     };
-    let (mut vx, mut vy, mut vz) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut vx, mut vy, mut vz) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
     for _ in 0..n {
         let r = (0.2f64.sqrt() + rng.u() * (2.0 - 0.2f64.sqrt())).powi(2);
         let th = std::f64::consts::TAU * rng.u();
@@ -94,5 +103,26 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+fn bench_1e7(c: &mut Criterion) {
+    let s = disc(10_000_000);
+    let (sp, vp, ap) = (
+        sigma::Params::default(),
+        vrmap::Params::default(),
+        alpha::Params::default(),
+    );
+    let mut g = c.benchmark_group("global_1e7");
+    g.sample_size(10);
+    g.bench_function("sigma+vr_map+fit_alpha", |b| {
+        b.iter(|| {
+            (
+                sigma::sigma(&s, &sp).expect("sigma"),
+                vrmap::vr_map(&s, &vp).expect("vr-map"),
+                alpha::fit_alpha(&s, &ap).expect("fit-alpha"),
+            )
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_1e7);
 criterion_main!(benches);

@@ -376,10 +376,66 @@ impl Binned {
     }
 }
 
+/// Rows per pass of [`bin`]: the particle table is binned in slices of this
+/// many rows so that the temporary columns of a query (R, z, v_R, bin
+/// indices, ...) never hold more than a slice, whatever the snapshot size.
+pub const CHUNK_ROWS: usize = 1 << 18;
+
+/// Running statistics of one quantity in one cell, merged across slices.
+#[derive(Clone, Copy, Debug, Default)]
+struct Moments {
+    /// Sum of weights.
+    w: f64,
+    /// Sum of squared weights.
+    w2: f64,
+    /// Weighted mean.
+    mean: f64,
+    /// Sum of w^2 (x - mean)^2.
+    s: f64,
+    /// Sum of w^2 (x - mean).
+    t: f64,
+}
+
+impl Moments {
+    /// Merges the statistics of two disjoint sets of particles; the sums of
+    /// w^2 (x - m) and w^2 (x - m)^2 are moved to the combined mean m exactly,
+    /// so nothing cancels catastrophically.
+    fn merge(self, o: Moments) -> Moments {
+        if self.w == 0.0 {
+            return o;
+        }
+        let w = self.w + o.w;
+        let mean = self.mean + (o.mean - self.mean) * (o.w / w);
+        let shift = |m: &Moments| {
+            let d = m.mean - mean;
+            (m.s + 2.0 * d * m.t + d * d * m.w2, m.t + d * m.w2)
+        };
+        let (s1, t1) = shift(&self);
+        let (s2, t2) = shift(&o);
+        Moments {
+            w,
+            w2: self.w2 + o.w2,
+            mean,
+            s: s1 + s2,
+            t: t1 + t2,
+        }
+    }
+}
+
+/// Counts, masses and per-quantity moments of one cell, merged across slices.
+#[derive(Clone, Debug, Default)]
+struct Acc {
+    n: u64,
+    mass: f64,
+    mass2: f64,
+    q: Vec<Moments>,
+}
+
 /// Bins the particles of `lf` (a [`frame`]) in R (and in `zc` when `z` is
 /// given) and computes, per bin, the count, the mass, and the weighted mean
 /// and standard error of each of `quantities` (name, expression). Particles
-/// outside the axes' ranges are filtered out before grouping.
+/// outside the axes' ranges are filtered out before grouping; the table is
+/// processed in slices of [`CHUNK_ROWS`] rows whose statistics are merged.
 ///
 /// The standard error of a weighted mean is the sandwich estimate
 /// sqrt(n/(n-1) Σ w²(x - x̄)²) / Σ w, which is s/√n for equal weights.
@@ -411,67 +467,67 @@ pub fn bin(
     for (k, (_, e)) in quantities.iter().enumerate() {
         cols.push(e.clone().cast(DataType::Float64).alias(format!("_q{k}")));
     }
+    let sw = col("_w").sum();
     let mut aggs = vec![
         len().cast(DataType::UInt64).alias("_n"),
         col("m").sum().alias("_mass"),
         (col("m") * col("m")).sum().alias("_mass2"),
+        sw.clone().alias("_sw"),
+        (col("_w") * col("_w")).sum().alias("_sw2"),
     ];
-    let sw = col("_w").sum();
     for k in 0..quantities.len() {
         let q = col(format!("_q{k}"));
         let mean = (col("_w") * q.clone()).sum() / sw.clone();
         let dev = q - mean.clone();
-        let ss = (col("_w") * col("_w") * dev.clone() * dev).sum();
+        let w2 = col("_w") * col("_w");
         aggs.push(mean.alias(format!("_m{k}")));
-        aggs.push(ss.alias(format!("_s{k}")));
+        aggs.push(
+            (w2.clone() * dev.clone() * dev.clone())
+                .sum()
+                .alias(format!("_s{k}")),
+        );
+        aggs.push((w2 * dev).sum().alias(format!("_t{k}")));
     }
-    aggs.push(sw.alias("_sw"));
-    let df = lf
+    let height = lf
         .clone()
-        .filter(cut)
-        .select(cols)
-        .group_by([col("_ir"), col("_iz")])
-        .agg(aggs)
-        .collect()?;
+        .select([len().cast(DataType::UInt64).alias("n")])
+        .collect()?
+        .column("n")?
+        .u64()?
+        .get(0)
+        .unwrap_or(0) as usize;
     let nz = z.map_or(1, |z| z.n);
-    let mut cells: Vec<Option<Cell>> = vec![None; r.n * nz];
-    let i64s =
-        |c: &str| -> Result<Vec<i64>> { Ok(df.column(c)?.i64()?.into_no_null_iter().collect()) };
-    let f64s = |c: &str| -> Result<Vec<f64>> {
-        Ok(df
-            .column(c)?
-            .f64()?
-            .iter()
-            .map(|v| v.unwrap_or(f64::NAN))
-            .collect())
-    };
-    let (ir, iz) = (i64s("_ir")?, i64s("_iz")?);
-    let n: Vec<u64> = df.column("_n")?.u64()?.into_no_null_iter().collect();
-    let (mass, mass2, sw) = (f64s("_mass")?, f64s("_mass2")?, f64s("_sw")?);
-    let means: Vec<Vec<f64>> = (0..quantities.len())
-        .map(|k| f64s(&format!("_m{k}")))
-        .collect::<Result<_>>()?;
-    let sss: Vec<Vec<f64>> = (0..quantities.len())
-        .map(|k| f64s(&format!("_s{k}")))
-        .collect::<Result<_>>()?;
-    for row in 0..df.height() {
-        let nr = n[row];
-        let corr = if nr > 1 {
-            nr as f64 / (nr - 1) as f64
-        } else {
-            f64::NAN
-        };
-        cells[ir[row] as usize * nz + iz[row] as usize] = Some(Cell {
-            n: nr,
-            mass: mass[row],
-            mass2: mass2[row],
-            mean: means.iter().map(|m| m[row]).collect(),
-            err: sss
-                .iter()
-                .map(|s| (corr * s[row]).sqrt() / sw[row])
-                .collect(),
-        });
+    let mut accs: Vec<Acc> = vec![Acc::default(); r.n * nz];
+    for off in (0..height.max(1)).step_by(CHUNK_ROWS) {
+        let df = lf
+            .clone()
+            .slice(off as i64, CHUNK_ROWS as IdxSize)
+            .filter(cut.clone())
+            .select(cols.clone())
+            .group_by([col("_ir"), col("_iz")])
+            .agg(aggs.clone())
+            .collect()?;
+        merge_slice(&df, nz, quantities.len(), &mut accs)?;
     }
+    let cells: Vec<Option<Cell>> = accs
+        .into_iter()
+        .map(|a| {
+            (a.n > 0).then(|| {
+                let corr = if a.n > 1 {
+                    a.n as f64 / (a.n - 1) as f64
+                } else {
+                    f64::NAN
+                };
+                Cell {
+                    n: a.n,
+                    mass: a.mass,
+                    mass2: a.mass2,
+                    mean: a.q.iter().map(|m| m.mean).collect(),
+                    err: a.q.iter().map(|m| (corr * m.s).sqrt() / m.w).collect(),
+                }
+            })
+        })
+        .collect();
     if cells.iter().all(Option::is_none) {
         let zs = z.map_or(String::new(), |z| {
             format!(", z in [{:.4}, {:.4})", z.lo, z.hi)
@@ -486,6 +542,44 @@ pub fn bin(
         )));
     }
     Ok(Binned { r, z, cells })
+}
+
+/// Adds the per-cell aggregates of one slice to `accs`.
+fn merge_slice(df: &DataFrame, nz: usize, nq: usize, accs: &mut [Acc]) -> Result<()> {
+    let i64s =
+        |c: &str| -> Result<Vec<i64>> { Ok(df.column(c)?.i64()?.into_no_null_iter().collect()) };
+    let f64s = |c: &str| -> Result<Vec<f64>> {
+        Ok(df
+            .column(c)?
+            .f64()?
+            .iter()
+            .map(|v| v.unwrap_or(f64::NAN))
+            .collect())
+    };
+    let (ir, iz) = (i64s("_ir")?, i64s("_iz")?);
+    let n: Vec<u64> = df.column("_n")?.u64()?.into_no_null_iter().collect();
+    let (mass, mass2) = (f64s("_mass")?, f64s("_mass2")?);
+    let (sw, sw2) = (f64s("_sw")?, f64s("_sw2")?);
+    let per_q =
+        |p: &str| -> Result<Vec<Vec<f64>>> { (0..nq).map(|k| f64s(&format!("{p}{k}"))).collect() };
+    let (means, ss, ts) = (per_q("_m")?, per_q("_s")?, per_q("_t")?);
+    for row in 0..df.height() {
+        let a = &mut accs[ir[row] as usize * nz + iz[row] as usize];
+        a.n += n[row];
+        a.mass += mass[row];
+        a.mass2 += mass2[row];
+        a.q.resize(nq, Moments::default());
+        for k in 0..nq {
+            a.q[k] = a.q[k].merge(Moments {
+                w: sw[row],
+                w2: sw2[row],
+                mean: means[k][row],
+                s: ss[k][row],
+                t: ts[k][row],
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Smallest and largest cylindrical radius of the particles of `lf` (a
@@ -607,6 +701,41 @@ mod tests {
             e.map(|e| e.to_string()).as_deref(),
             Some("the snapshot has no column `vx`")
         );
+    }
+
+    fn moments(x: &[f64], w: &[f64]) -> Moments {
+        let sw: f64 = w.iter().sum();
+        let mean = x.iter().zip(w).map(|(x, w)| w * x).sum::<f64>() / sw;
+        Moments {
+            w: sw,
+            w2: w.iter().map(|w| w * w).sum(),
+            mean,
+            s: x.iter()
+                .zip(w)
+                .map(|(x, w)| w * w * (x - mean).powi(2))
+                .sum(),
+            t: x.iter().zip(w).map(|(x, w)| w * w * (x - mean)).sum(),
+        }
+    }
+
+    #[test]
+    fn merged_slices_equal_one_pass() {
+        // Values with a large mean and a small scatter (like v_theta).
+        let x: Vec<f64> = (0..1000)
+            .map(|i| 1.0 + 1e-6 * ((i * 37 % 101) as f64))
+            .collect();
+        let w: Vec<f64> = (0..1000).map(|i| 1.0 + (i % 7) as f64).collect();
+        let whole = moments(&x, &w);
+        let merged = moments(&x[..300], &w[..300]).merge(moments(&x[300..], &w[300..]));
+        assert!((merged.mean - whole.mean).abs() < 1e-15);
+        assert!(
+            (merged.s / whole.s - 1.0).abs() < 1e-9,
+            "{} vs {}",
+            merged.s,
+            whole.s
+        );
+        assert!((merged.w2 - whole.w2).abs() < 1e-9);
+        assert!(Moments::default().merge(whole).mean == whole.mean);
     }
 
     #[test]

@@ -574,3 +574,47 @@ fn scale_heights_of_every_annulus_follow_eq_13() {
         assert!((v.H_analytic.unwrap() / h_of(v.R) - 1.0).abs() < 1e-12);
     }
 }
+
+#[test]
+fn binning_over_several_slices_counts_every_particle() {
+    // More rows than one slice of the binning, so slices are merged.
+    let n = discdiag_analysis::grid::CHUNK_ROWS + 50_000;
+    let s = disc(n, 71, |r, _| -1e-3 * r, 0.0);
+    let r = RSpec {
+        rmin: Some(0.5),
+        rmax: Some(3.5),
+        bins: 6,
+        log: false,
+    };
+    let prof = mdot::mdot(
+        &s,
+        &mdot::Params {
+            centre: Centre::Auto,
+            r,
+        },
+    )
+    .unwrap();
+    let (x, y) = (s.f64s("x").unwrap(), s.f64s("y").unwrap());
+    let mut counts = [0u64; 6];
+    let mut sum_vr = [0f64; 6];
+    for (x, y) in x.iter().zip(y) {
+        let rr = x.hypot(*y);
+        if (0.5..3.5).contains(&rr) {
+            let k = (((rr - 0.5) / 0.5) as usize).min(5);
+            counts[k] += 1;
+            sum_vr[k] += -1e-3 * rr;
+        }
+    }
+    for (k, b) in prof.bins.iter().enumerate() {
+        assert_eq!(b.n, counts[k], "bin {k}");
+        let mean = sum_vr[k] / counts[k] as f64;
+        assert!(
+            (b.vR - mean).abs() < 1e-12 * mean.abs(),
+            "{} vs {mean}",
+            b.vR
+        );
+        // v_R = -1e-3 R is uniform-ish over a bin of width 0.5: s ≈ 1e-3 * 0.5/sqrt(12).
+        let se = 1e-3 * 0.5 / 12f64.sqrt() / (counts[k] as f64).sqrt();
+        assert!((b.vR_err / se - 1.0).abs() < 0.1, "{} vs {se}", b.vR_err);
+    }
+}
