@@ -264,3 +264,57 @@ fn truncated_files_give_a_clear_error_never_a_panic() {
         }
     }
 }
+
+#[test]
+fn damaged_native_files_name_the_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.h5");
+    io::write(&good, &read("ascii/disc2k.txt"), &WriteOptions::default()).unwrap();
+    let damage = |name: &str, edit: &dyn Fn(&hdf5::Group)| {
+        let path = dir.path().join(name);
+        std::fs::copy(&good, &path).unwrap();
+        let f = hdf5::File::open_rw(&path).unwrap();
+        edit(&f.group("particles").unwrap());
+        drop(f);
+        io::read(&path, &ReadOptions::default())
+            .unwrap_err()
+            .to_string()
+    };
+    let short = damage("short.h5", &|g| {
+        g.unlink("h").unwrap();
+        g.new_dataset_builder()
+            .with_data(&[0.1f64; 1999][..])
+            .create("h")
+            .unwrap();
+    });
+    assert!(
+        short.contains("/particles/h") && short.contains("[1999]"),
+        "{short}"
+    );
+    let missing = damage("missing.h5", &|g| g.unlink("m").unwrap());
+    assert!(
+        missing.contains("missing dataset `/particles/m`"),
+        "{missing}"
+    );
+    let nan = damage("nan.h5", &|g| {
+        let ds = g.dataset("z").unwrap();
+        let mut z: Vec<f64> = ds.read_raw().unwrap();
+        z[17] = f64::NAN;
+        ds.write_raw(&z).unwrap();
+    });
+    assert!(nan.contains("column `z`: particle 17"), "{nan}");
+    assert!(
+        nan.starts_with(&dir.path().join("nan.h5").display().to_string()),
+        "{nan}"
+    );
+    let zero_h = damage("zero_h.h5", &|g| {
+        let ds = g.dataset("h").unwrap();
+        let mut h: Vec<f64> = ds.read_raw().unwrap();
+        h[3] = 0.0;
+        ds.write_raw(&h).unwrap();
+    });
+    assert!(
+        zero_h.contains("particle 3 has the non-positive smoothing length"),
+        "{zero_h}"
+    );
+}
