@@ -457,13 +457,13 @@ pub fn bin(
         Weight::Mass => col("m"),
         Weight::None => lit(1.0),
     };
-    let mut cols = vec![
-        r.index(col("R")).alias("_ir"),
-        z.map_or(lit(0i64).cast(DataType::Int64), |z| z.index(col("zc")))
-            .alias("_iz"),
-        col("m"),
-        w.alias("_w"),
-    ];
+    let nz = z.map_or(1, |z| z.n);
+    // One integer key per cell, ir * nz + iz: a single-key group-by.
+    let key = match z {
+        Some(z) => r.index(col("R")) * lit(nz as i64) + z.index(col("zc")),
+        None => r.index(col("R")),
+    };
+    let mut cols = vec![key.alias("_k"), col("m"), w.alias("_w")];
     for (k, (_, e)) in quantities.iter().enumerate() {
         cols.push(e.clone().cast(DataType::Float64).alias(format!("_q{k}")));
     }
@@ -496,7 +496,6 @@ pub fn bin(
         .u64()?
         .get(0)
         .unwrap_or(0) as usize;
-    let nz = z.map_or(1, |z| z.n);
     let mut accs: Vec<Acc> = vec![Acc::default(); r.n * nz];
     for off in (0..height.max(1)).step_by(CHUNK_ROWS) {
         let df = lf
@@ -504,10 +503,10 @@ pub fn bin(
             .slice(off as i64, CHUNK_ROWS as IdxSize)
             .filter(cut.clone())
             .select(cols.clone())
-            .group_by([col("_ir"), col("_iz")])
+            .group_by([col("_k")])
             .agg(aggs.clone())
             .collect()?;
-        merge_slice(&df, nz, quantities.len(), &mut accs)?;
+        merge_slice(&df, quantities.len(), &mut accs)?;
     }
     let cells: Vec<Option<Cell>> = accs
         .into_iter()
@@ -545,7 +544,7 @@ pub fn bin(
 }
 
 /// Adds the per-cell aggregates of one slice to `accs`.
-fn merge_slice(df: &DataFrame, nz: usize, nq: usize, accs: &mut [Acc]) -> Result<()> {
+fn merge_slice(df: &DataFrame, nq: usize, accs: &mut [Acc]) -> Result<()> {
     let i64s =
         |c: &str| -> Result<Vec<i64>> { Ok(df.column(c)?.i64()?.into_no_null_iter().collect()) };
     let f64s = |c: &str| -> Result<Vec<f64>> {
@@ -556,7 +555,7 @@ fn merge_slice(df: &DataFrame, nz: usize, nq: usize, accs: &mut [Acc]) -> Result
             .map(|v| v.unwrap_or(f64::NAN))
             .collect())
     };
-    let (ir, iz) = (i64s("_ir")?, i64s("_iz")?);
+    let key = i64s("_k")?;
     let n: Vec<u64> = df.column("_n")?.u64()?.into_no_null_iter().collect();
     let (mass, mass2) = (f64s("_mass")?, f64s("_mass2")?);
     let (sw, sw2) = (f64s("_sw")?, f64s("_sw2")?);
@@ -564,7 +563,7 @@ fn merge_slice(df: &DataFrame, nz: usize, nq: usize, accs: &mut [Acc]) -> Result
         |p: &str| -> Result<Vec<Vec<f64>>> { (0..nq).map(|k| f64s(&format!("{p}{k}"))).collect() };
     let (means, ss, ts) = (per_q("_m")?, per_q("_s")?, per_q("_t")?);
     for row in 0..df.height() {
-        let a = &mut accs[ir[row] as usize * nz + iz[row] as usize];
+        let a = &mut accs[key[row] as usize];
         a.n += n[row];
         a.mass += mass[row];
         a.mass2 += mass2[row];
