@@ -9,6 +9,7 @@
 //! results; [`save`] renders a figure to `.png` or `.svg`, atomically.
 
 pub mod figures;
+pub mod fluct;
 
 use std::path::Path;
 use std::sync::Once;
@@ -267,6 +268,8 @@ where
         .x_label_area_size(45)
         .y_label_area_size(75)
         .build_cartesian_2d(x, y)?;
+    let xr = chart.x_range();
+    let yr = chart.y_range();
     chart
         .configure_mesh()
         .x_desc(p.x_desc.as_str())
@@ -274,11 +277,9 @@ where
         .label_style((FAMILY, 13))
         .axis_desc_style((FAMILY, 15))
         .light_line_style(WHITE.mix(0.0))
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
+        .x_label_formatter(&|v| tick(*v, xr.end - xr.start, p.log_x))
+        .y_label_formatter(&|v| tick(*v, yr.end - yr.start, p.log_y))
         .draw()?;
-    let xr = chart.x_range();
-    let yr = chart.y_range();
     if p.zero_line {
         chart.draw_series(LineSeries::new(
             [(xr.start, 0.0), (xr.end, 0.0)],
@@ -334,10 +335,11 @@ where
     Ok(())
 }
 
-/// A tick label: plain decimals for moderate magnitudes, else scientific.
-fn tick(v: f64) -> String {
+/// A tick label: plain decimals for moderate magnitudes, else scientific;
+/// on a linear axis spanning `span`, rounding residue near 0 prints as 0.
+fn tick(v: f64, span: f64, log: bool) -> String {
     let a = v.abs();
-    if a == 0.0 {
+    if a == 0.0 || (!log && a < 1e-9 * span.abs()) {
         "0".into()
     } else if (1e-3..1e4).contains(&a) {
         let s = format!("{v:.4}");
@@ -380,7 +382,16 @@ fn draw_map<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &MapPanel) -> 
     let (main, bar) = area.split_horizontally(w.saturating_sub(130));
     let vals = p.cells.iter().map(|c| c[4]);
     let (vmin, vmax) = if p.diverging {
-        let m = vals.fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+        // Symmetric about 0 at the 98th percentile of |value|, so a few
+        // noisy cells do not wash out the flow pattern (beyond it colours
+        // saturate).
+        let mut mags: Vec<f64> = vals.map(f64::abs).filter(|v| v.is_finite()).collect();
+        mags.sort_by(f64::total_cmp);
+        let m = mags
+            .get(((mags.len() as f64 * 0.98) as usize).min(mags.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0.0)
+            .max(1e-300);
         (-m, m)
     } else {
         let (a, b) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
