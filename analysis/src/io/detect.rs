@@ -101,7 +101,7 @@ fn sniff_bytes(head: &[u8]) -> Option<Sniffed> {
 }
 
 fn detect_hdf5(path: &Path) -> Result<SourceFormat> {
-    let file = hdf5::File::open(path).map_err(|source| Error::Hdf5 {
+    let file = super::h5::open_file(path).map_err(|source| Error::Hdf5 {
         path: path.to_path_buf(),
         object: "/".into(),
         source,

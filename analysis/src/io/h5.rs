@@ -20,7 +20,7 @@ pub struct H5 {
 impl H5 {
     /// Opens `path` read-only.
     pub fn open(path: &Path) -> Result<Self> {
-        let file = hdf5::File::open(path).map_err(|e| err(path, "/", e))?;
+        let file = open_file(path).map_err(|e| err(path, "/", e))?;
         Ok(H5 {
             file,
             path: path.to_path_buf(),
@@ -85,6 +85,27 @@ impl H5 {
         };
         Ok([col(0)?, col(1)?, col(2)?])
     }
+}
+
+/// Opens an HDF5 file read-only without HDF5's file lock.
+///
+/// libhdf5 locks files with `flock` on descriptors that are not
+/// close-on-exec, so a process started while a file is open inherits the
+/// lock and can keep it after the file is closed, and a later open of the
+/// same file then fails with "unable to lock file". discdiag never writes a
+/// file another process is reading (outputs go to a temporary name and are
+/// renamed), so it needs no lock.
+pub fn open_file(path: &Path) -> hdf5::Result<hdf5::File> {
+    hdf5::File::with_options()
+        .with_fapl(|p| p.file_locking(false))
+        .open(path)
+}
+
+/// Creates (truncates) an HDF5 file without HDF5's file lock; see [`open_file`].
+pub fn create_file(path: &Path) -> hdf5::Result<hdf5::File> {
+    hdf5::File::with_options()
+        .with_fapl(|p| p.file_locking(false))
+        .create(path)
 }
 
 /// The HDF5 error for `object` of the file at `path`.

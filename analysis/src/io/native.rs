@@ -44,7 +44,7 @@ pub fn write(path: &Path, snap: &Snapshot, opts: &super::WriteOptions) -> Result
         let object = object.to_string();
         move |source| h5::err(path, &object, source)
     };
-    let file = hdf5::File::create(path).map_err(e("/"))?;
+    let file = h5::create_file(path).map_err(e("/"))?;
     put_str(&file, FORMAT_ATTR, "snapshot").map_err(e(FORMAT_ATTR))?;
     put_u64(&file, "format_version", FORMAT_VERSION).map_err(e("format_version"))?;
     let header = file.create_group("header").map_err(e("/header"))?;
