@@ -201,7 +201,8 @@ pub struct Meta {
     pub provenance: String,
     /// Other parameters of the writing code, by name, as text (numbers in
     /// Rust's shortest round-trip form): the simulator's run parameters,
-    /// needed to restart from the snapshot.
+    /// needed to restart from the snapshot. Absent in older files.
+    #[serde(default)]
     pub parameters: BTreeMap<String, String>,
 }
 
