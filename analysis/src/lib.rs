@@ -11,6 +11,7 @@
 
 pub mod buffer;
 pub mod error;
+pub mod fluct;
 pub mod frame;
 pub mod global;
 pub mod grid;

@@ -1,0 +1,80 @@
+//! The ring power spectrum (App. A3) on a disc held in memory (built before
+//! timing, as if just read): 1e6 particles, 1024 ring points at R = 2,
+//! z = 0, every step from the particle selection and the Eq. A8 iteration
+//! to the FFT of the three velocity components.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use discdiag_analysis::fluct::ring::RingParams;
+use discdiag_analysis::fluct::spectrum;
+use discdiag_analysis::meta::Meta;
+use discdiag_analysis::{Columns, Snapshot};
+
+/// SplitMix64 uniforms and Box-Muller normals.
+struct Rng(u64);
+
+impl Rng {
+    fn u(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (a, b) = (self.u().max(1e-300), self.u());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+}
+
+/// A disc with Sigma ∝ 1/R on [0.5, 4] (uniform in R), H = 0.05 R^1.125,
+/// Keplerian rotation with noise, and h = 1.14 (m/rho)^(1/3) of the
+/// analytic density.
+fn disc(n: usize) -> Snapshot {
+    let (mass, r_in, r_out) = (0.01, 0.5, 4.0);
+    let m = mass / n as f64;
+    let mut rng = Rng(5);
+    let mut c = Columns {
+        m: vec![m; n],
+        ..Columns::default()
+    };
+    let (mut vx, mut vy, mut vz) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..n {
+        let r = r_in + (r_out - r_in) * rng.u();
+        let th = std::f64::consts::TAU * rng.u();
+        let hz = 0.05 * r.powf(1.125);
+        let z = hz * rng.normal();
+        let sigma = mass / (std::f64::consts::TAU * r * (r_out - r_in));
+        let rho = sigma / ((std::f64::consts::TAU).sqrt() * hz) * (-0.5 * (z / hz).powi(2)).exp();
+        let vt = r.powf(-0.5) + 0.01 * rng.normal();
+        c.x.push(r * th.cos());
+        c.y.push(r * th.sin());
+        c.z.push(z);
+        c.h.push(1.14 * (m / rho).cbrt());
+        vx.push(-vt * th.sin() + 0.01 * rng.normal());
+        vy.push(vt * th.cos() + 0.01 * rng.normal());
+        vz.push(0.01 * rng.normal());
+    }
+    c.v = Some([vx, vy, vz]);
+    Snapshot::from_columns(c, Meta::default()).expect("a valid disc")
+}
+
+fn bench(c: &mut Criterion) {
+    let snap = disc(1_000_000);
+    let ring = RingParams {
+        r: 2.0,
+        z: 0.0,
+        points: 1024,
+        ..RingParams::default()
+    };
+    c.bench_function("spectrum_1e6_1024_points", |b| {
+        b.iter(|| spectrum::snapshot_spectrum(&snap, &ring).expect("spectrum"))
+    });
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(10);
+    targets = bench
+}
+criterion_main!(benches);

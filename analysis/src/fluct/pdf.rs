@@ -1,0 +1,430 @@
+//! PDFs on the ring of App. A3 of `ln(rho/<rho>)` and `a_theta/<|a_theta|>`,
+//! their skewness `S` and kurtosis `K` (Sect. 3.2 S3, Figs. 23-25), and the
+//! log-normal model of Eqs. 25-27.
+//!
+//! `rho` at each ring point is the Eq. A8 solution; `a_theta` is the SPH
+//! interpolation of the snapshot's `ax ay` columns, projected on the
+//! azimuth. `<.>` is the mean over the ring. `S = m_3 / m_2^(3/2)` and
+//! `K = m_4 / m_2^2` are the sample moments about the mean (`K = 3` for a
+//! Gaussian: the kurtosis, not the excess).
+//!
+//! The log-normal comparison: a density whose logarithm is Gaussian with the
+//! variance (Eq. 26)
+//!
+//! ```text
+//! sigma_p^2 = ln(1 + b^2 Ma^2),   b = 0.5,
+//! ```
+//!
+//! `Ma` the fluctuation Mach number `sqrt(<|u|^2>) / c_s(R_s)` (Eq. 22, `u`
+//! the velocity about its ring mean), has the PDF of Eq. 25 in
+//! `x = ln(rho/<rho>)` and the skewness and kurtosis of `rho` of Eq. 27:
+//!
+//! ```text
+//! S = (e^s + 2) sqrt(e^s - 1),   K = e^(4s) + 2 e^(3s) + 3 e^(2s) - 3,   s = sigma_p^2.
+//! ```
+//!
+//! Several snapshots give the mean PDF and moments with their standard
+//! deviation over time.
+
+use average::Kurtosis;
+use polars::prelude::*;
+use serde::Serialize;
+
+use super::ring::{Ring, RingParams};
+use super::{TimeStat, column_stats};
+use crate::error::{Error, Result};
+use crate::global::table::{Diagnostic, Table};
+use crate::grid::{self, Axis, Weight};
+use crate::meta::Eos;
+use crate::snapshot::Snapshot;
+
+/// The paper's `b` of Eq. 26.
+pub const B: f64 = 0.5;
+
+/// The quantity whose PDF is taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Quantity {
+    /// `ln(rho / <rho>)`.
+    LnRho,
+    /// `a_theta / <|a_theta|>`.
+    ATheta,
+}
+
+impl Quantity {
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::LnRho => "lnrho",
+            Quantity::ATheta => "a_theta",
+        }
+    }
+}
+
+/// Sample skewness and kurtosis.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Moments {
+    /// Skewness `S = m_3 / m_2^(3/2)`.
+    pub s: f64,
+    /// Kurtosis `K = m_4 / m_2^2` (3 for a Gaussian).
+    pub k: f64,
+}
+
+/// The skewness and kurtosis of `x` (average's estimators; the kurtosis is
+/// its excess plus 3). Fewer than 3 values, or values that do not vary,
+/// are an error.
+pub fn moments(x: &[f64]) -> Result<Moments> {
+    let acc: Kurtosis = x.iter().copied().collect();
+    let (s, k) = (acc.skewness(), acc.kurtosis() + 3.0);
+    if x.len() < 3 || acc.population_variance() <= 0.0 || !(s.is_finite() && k.is_finite()) {
+        return Err(Error::Diagnostic(format!(
+            "skewness and kurtosis need at least 3 values that vary ({} given)",
+            x.len()
+        )));
+    }
+    Ok(Moments { s, k })
+}
+
+/// `sigma_p^2 = ln(1 + b^2 Ma^2)` (Eq. 26).
+pub fn lognormal_sigma2(mach: f64, b: f64) -> f64 {
+    (b * b * mach * mach).ln_1p()
+}
+
+/// Skewness and kurtosis of a log-normal variable whose logarithm has the
+/// variance `sigma2` (Eq. 27).
+pub fn lognormal_moments(sigma2: f64) -> Moments {
+    let e = sigma2.exp();
+    Moments {
+        s: (e + 2.0) * (e - 1.0).sqrt(),
+        k: (4.0 * sigma2).exp() + 2.0 * (3.0 * sigma2).exp() + 3.0 * (2.0 * sigma2).exp() - 3.0,
+    }
+}
+
+/// The Gaussian PDF of Eq. 25 at `x`, mean `mean`, variance `sigma2`.
+pub fn lognormal_pdf(x: f64, mean: f64, sigma2: f64) -> f64 {
+    (-(x - mean).powi(2) / (2.0 * sigma2)).exp() / (std::f64::consts::TAU * sigma2).sqrt()
+}
+
+/// Parameters of the PDF diagnostic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params {
+    /// The ring.
+    pub ring: RingParams,
+    /// The quantity.
+    pub quantity: Quantity,
+    /// Number of bins of the PDF.
+    pub bins: usize,
+    /// `b` of Eq. 26.
+    pub b: f64,
+    /// Equation of state for the Mach number (default: the header's).
+    pub eos: Option<Eos>,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            ring: RingParams::default(),
+            quantity: Quantity::LnRho,
+            bins: 40,
+            b: B,
+            eos: None,
+        }
+    }
+}
+
+/// The ring samples of one snapshot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// Snapshot time.
+    pub time: f64,
+    /// The quantity at each ring point.
+    pub x: Vec<f64>,
+    /// For `lnrho`: `rho / <rho>` at each point (for Eq. 27).
+    pub rho_ratio: Option<Vec<f64>>,
+    /// For `lnrho`: the fluctuation Mach number on the ring, or why not.
+    pub mach: std::result::Result<f64, String>,
+}
+
+/// Samples the quantity on the ring of `snap`.
+pub fn sample(snap: &Snapshot, params: &Params) -> Result<Sample> {
+    if params.quantity == Quantity::ATheta {
+        for c in ["ax", "ay"] {
+            if !snap.has(c) {
+                return Err(Error::Diagnostic(format!(
+                    "the PDF of a_theta needs the snapshot's accelerations: it has no column `{c}`"
+                )));
+            }
+        }
+    }
+    let ring = Ring::build(snap, &params.ring)?;
+    match params.quantity {
+        Quantity::LnRho => {
+            let mean = ring.rho_mean();
+            let ratio: Vec<f64> = ring.rho.iter().map(|r| r / mean).collect();
+            Ok(Sample {
+                time: snap.meta.time,
+                x: ratio.iter().map(|r| r.ln()).collect(),
+                rho_ratio: Some(ratio),
+                mach: ring_mach(snap, &ring, params.eos.or(snap.meta.eos)),
+            })
+        }
+        Quantity::ATheta => {
+            let a = ring.a_theta(snap)?;
+            let mean_abs = a.iter().map(|v| v.abs()).sum::<f64>() / a.len() as f64;
+            if mean_abs.is_nan() || mean_abs <= 0.0 {
+                return Err(Error::Diagnostic(
+                    "a_theta vanishes on the whole ring: its PDF is undefined".into(),
+                ));
+            }
+            Ok(Sample {
+                time: snap.meta.time,
+                x: a.iter().map(|v| v / mean_abs).collect(),
+                rho_ratio: None,
+                mach: Err("not used for a_theta".into()),
+            })
+        }
+    }
+}
+
+/// `Ma = sqrt(<|u|^2>) / c_s(R_s)` on the ring (Eq. 22), or why it cannot
+/// be computed.
+fn ring_mach(snap: &Snapshot, ring: &Ring, eos: Option<Eos>) -> std::result::Result<f64, String> {
+    let eos = eos.ok_or("the snapshot records no equation of state (give --cs0 and --q)")?;
+    let v = ring.velocities(snap).map_err(|e| e.to_string())?;
+    let n = ring.len() as f64;
+    let u2: f64 = v
+        .iter()
+        .map(|c| {
+            let m = c.iter().sum::<f64>() / n;
+            c.iter().map(|w| (w - m).powi(2)).sum::<f64>() / n
+        })
+        .sum();
+    Ok(u2.sqrt() / eos.cs(ring.r))
+}
+
+/// The log-normal model of Eqs. 25-27 against the measured density moments.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LogNormal {
+    /// `b` of Eq. 26.
+    pub b: f64,
+    /// The measured fluctuation Mach number on the ring, over time.
+    pub mach: TimeStat,
+    /// `sigma_p^2` of Eq. 26 from the mean Mach number.
+    pub sigma_p2: f64,
+    /// The measured variance of `ln(rho/<rho>)`, over time.
+    pub sigma2_measured: TimeStat,
+    /// `S` and `K` of `rho` predicted by Eq. 27.
+    pub predicted: Moments,
+    /// Measured skewness of `rho/<rho>`, over time.
+    pub s_rho: TimeStat,
+    /// Measured kurtosis of `rho/<rho>`, over time.
+    pub k_rho: TimeStat,
+    /// Eq. 25 at each bin centre (mean of the measured `x`, `sigma_p^2`).
+    pub pdf: Vec<f64>,
+}
+
+/// The time-averaged PDF on the ring.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[allow(non_snake_case)]
+pub struct Pdf {
+    /// The quantity.
+    pub quantity: Quantity,
+    /// Ring radius `R_s`.
+    pub R: f64,
+    /// Ring height `z_s`.
+    pub z: f64,
+    /// Number of ring points.
+    pub points: usize,
+    /// Snapshot times.
+    pub times: Vec<f64>,
+    /// Bin centres.
+    pub x: Vec<f64>,
+    /// Bin width.
+    pub dx: f64,
+    /// PDF (mean and standard deviation over time) in each bin.
+    pub pdf: Vec<TimeStat>,
+    /// Mean of the quantity on the ring, over time.
+    pub mean: TimeStat,
+    /// Skewness of the quantity, over time.
+    pub S: TimeStat,
+    /// Kurtosis of the quantity, over time.
+    pub K: TimeStat,
+    /// For `lnrho`: the log-normal comparison, when the Mach number is known.
+    pub lognormal: Option<LogNormal>,
+    /// Why there is no log-normal comparison, when there is none.
+    pub lognormal_note: Option<String>,
+}
+
+/// Counts per bin of `values` on `axis`, through [`grid::bin`] (the values
+/// take the place of `R` in a one-column frame).
+fn histogram(values: &[f64], axis: Axis) -> Result<Vec<u64>> {
+    let n = values.len();
+    let lf = df!("R" => values, "m" => vec![1.0; n], "zc" => vec![0.0; n])?.lazy();
+    let b = grid::bin(lf, axis, None, &[], Weight::None)?;
+    Ok(b.cells
+        .iter()
+        .map(|c| c.as_ref().map_or(0, |c| c.n))
+        .collect())
+}
+
+/// The PDF, moments and log-normal comparison of per-snapshot samples, on
+/// `params.bins` equal bins spanning every sampled value.
+pub fn pdf(samples: &[Sample], params: &Params) -> Result<Pdf> {
+    if samples.is_empty() {
+        return Err(Error::Diagnostic(
+            "a PDF needs at least one snapshot".into(),
+        ));
+    }
+    let (lo, hi) = samples
+        .iter()
+        .flat_map(|s| &s.x)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    // The upper edge just above the largest value, so that it is binned.
+    let axis = Axis::new(
+        lo,
+        hi + 1e-9 * (hi - lo).max(f64::MIN_POSITIVE),
+        params.bins,
+        false,
+    )
+    .map_err(|e| Error::Diagnostic(format!("PDF of {}: {e}", params.quantity.name())))?;
+    let dx = (axis.hi - axis.lo) / axis.n as f64;
+    let mut rows = Vec::with_capacity(samples.len());
+    let (mut s, mut k, mut mean) = (Vec::new(), Vec::new(), Vec::new());
+    for smp in samples {
+        let counts = histogram(&smp.x, axis)?;
+        let norm = 1.0 / (smp.x.len() as f64 * dx);
+        rows.push(counts.iter().map(|&c| c as f64 * norm).collect::<Vec<_>>());
+        let m = moments(&smp.x)?;
+        s.push(m.s);
+        k.push(m.k);
+        mean.push(smp.x.iter().sum::<f64>() / smp.x.len() as f64);
+    }
+    let x: Vec<f64> = (0..axis.n).map(|i| axis.centre(i)).collect();
+    let mean = TimeStat::of(&mean);
+    let (lognormal, lognormal_note) = if params.quantity == Quantity::LnRho {
+        match lognormal(samples, params.b, mean.mean, &x)? {
+            Ok(l) => (Some(l), None),
+            Err(why) => (None, Some(why)),
+        }
+    } else {
+        (None, None)
+    };
+    Ok(Pdf {
+        quantity: params.quantity,
+        R: params.ring.r,
+        z: params.ring.z,
+        points: params.ring.points,
+        times: samples.iter().map(|s| s.time).collect(),
+        x,
+        dx,
+        pdf: column_stats(&rows),
+        mean,
+        S: TimeStat::of(&s),
+        K: TimeStat::of(&k),
+        lognormal,
+        lognormal_note,
+    })
+}
+
+/// The log-normal comparison of density samples, or why there is none.
+fn lognormal(
+    samples: &[Sample],
+    b: f64,
+    mean_x: f64,
+    x: &[f64],
+) -> Result<std::result::Result<LogNormal, String>> {
+    let mut machs = Vec::new();
+    for s in samples {
+        match &s.mach {
+            Ok(m) => machs.push(*m),
+            Err(why) => return Ok(Err(format!("no log-normal comparison: {why}"))),
+        }
+    }
+    let (mut s_rho, mut k_rho, mut var) = (Vec::new(), Vec::new(), Vec::new());
+    for s in samples {
+        let ratio = s
+            .rho_ratio
+            .as_ref()
+            .ok_or_else(|| Error::Diagnostic("density samples without rho/<rho>".into()))?;
+        let m = moments(ratio)?;
+        s_rho.push(m.s);
+        k_rho.push(m.k);
+        let n = s.x.len() as f64;
+        let mx = s.x.iter().sum::<f64>() / n;
+        var.push(s.x.iter().map(|v| (v - mx).powi(2)).sum::<f64>() / n);
+    }
+    let mach = TimeStat::of(&machs);
+    let sigma_p2 = lognormal_sigma2(mach.mean, b);
+    if sigma_p2.is_nan() || sigma_p2 <= 0.0 {
+        return Ok(Err(
+            "no log-normal comparison: the fluctuation Mach number is zero".into(),
+        ));
+    }
+    Ok(Ok(LogNormal {
+        b,
+        mach,
+        sigma_p2,
+        sigma2_measured: TimeStat::of(&var),
+        predicted: lognormal_moments(sigma_p2),
+        s_rho: TimeStat::of(&s_rho),
+        k_rho: TimeStat::of(&k_rho),
+        pdf: x
+            .iter()
+            .map(|&v| lognormal_pdf(v, mean_x, sigma_p2))
+            .collect(),
+    }))
+}
+
+impl Diagnostic for Pdf {
+    /// Columns `x, pdf, pdf_std`, and `pdf_lognormal` (Eq. 25) when known.
+    fn table(&self) -> Table {
+        let mut t = Table::default()
+            .f64("x", self.x.clone())
+            .f64("pdf", self.pdf.iter().map(|s| s.mean).collect())
+            .f64("pdf_std", self.pdf.iter().map(|s| s.std).collect());
+        if let Some(l) = &self.lognormal {
+            t = t.f64("pdf_lognormal", l.pdf.clone());
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq_27_tends_to_the_gaussian_values() {
+        let m = lognormal_moments(1e-12);
+        assert!(m.s.abs() < 1e-5 && (m.k - 3.0).abs() < 1e-10);
+        // sigma_p^2 = ln 2: S = 4, K = 16 + 16 + 12 - 3 = 41.
+        let m = lognormal_moments(2f64.ln());
+        assert!((m.s - 4.0).abs() < 1e-12 && (m.k - 41.0).abs() < 1e-12);
+        assert!((lognormal_sigma2(2.0, 0.5) - 2f64.ln()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn histogram_counts_every_value_and_integrates_to_one() {
+        let x: Vec<f64> = (0..100).map(|i| (i as f64 * 0.37).sin()).collect();
+        let s = Sample {
+            time: 0.0,
+            x,
+            rho_ratio: None,
+            mach: Err(String::new()),
+        };
+        let p = pdf(
+            &[s],
+            &Params {
+                quantity: Quantity::ATheta,
+                bins: 10,
+                ..Params::default()
+            },
+        )
+        .unwrap();
+        let total: f64 = p.pdf.iter().map(|b| b.mean * p.dx).sum();
+        assert!((total - 1.0).abs() < 1e-12);
+        assert!(moments(&[1.0, 1.0, 1.0]).is_err());
+    }
+}

@@ -1,0 +1,350 @@
+//! The ring of grid points of App. A3: `N_g` points at radius `R_s` and
+//! height `z_s` about the centre, where the flow is sampled by SPH.
+//!
+//! At each point `a` the smoothing length and density solve the coupled
+//! equations of Eq. A8,
+//!
+//! ```text
+//! rho_a = sum_b m_b W(r_ab, h_a),     h_a = eta (m / rho_a)^(1/3)
+//! ```
+//!
+//! with the simulator's cubic-spline kernel, k-d tree and Newton-bisection
+//! solver ([`discdiag_sim::density::solve_points`]); `eta` is the
+//! snapshot's `hfact` (1.14, the paper's value, when the header has none)
+//! and `m` the particle mass. A particle quantity `A` is then interpolated by
+//! SPH smoothing with the point's `h_a`,
+//!
+//! ```text
+//! A(x_a) = sum_b (m_b / rho_b) A_b W(|x_a - x_b|, h_a)  /  sum_b (m_b / rho_b) W(|x_a - x_b|, h_a)
+//! ```
+//!
+//! ([`discdiag_sim::density::interpolate`] for both sums). The denominator
+//! (the interpolated unity) makes a constant field exact, so that the
+//! orbital velocity, some hundred times the turbulent one, does not leak
+//! into the fluctuations through the few-percent noise of the kernel sum.
+//!
+//! Only particles near the ring take part: those whose distance to the ring
+//! circle in the R-z plane is below a radius `L`, with `L` enlarged until it
+//! covers the kernel support `2 h_a` of every point, so the sums are exactly
+//! those over the whole snapshot.
+
+use discdiag_sim::density::{self, DensityError, DensityParams};
+use discdiag_sim::kernel::SUPPORT;
+use discdiag_sim::neighbours::{KdTree, PeriodicBox};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::grid::{Centre, Origin};
+use crate::snapshot::Snapshot;
+
+/// The paper's `eta` of Eq. A8, used when the snapshot has no `hfact`.
+pub const ETA: f64 = 1.14;
+
+/// Where the ring is and how finely it samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RingParams {
+    /// Centre of the ring (and of the cylindrical velocity components).
+    pub centre: Centre,
+    /// Radius `R_s`.
+    pub r: f64,
+    /// Height `z_s` above the centre.
+    pub z: f64,
+    /// Number of points `N_g`.
+    pub points: usize,
+    /// `eta` of Eq. A8 (default: the snapshot's `hfact`, else 1.14).
+    pub eta: Option<f64>,
+}
+
+impl Default for RingParams {
+    fn default() -> Self {
+        RingParams {
+            centre: Centre::Auto,
+            r: 2.0,
+            z: 0.0,
+            points: 1024,
+            eta: None,
+        }
+    }
+}
+
+/// The ring: points, their Eq. A8 solution, and the particles near it.
+#[derive(Debug)]
+pub struct Ring {
+    /// Radius `R_s`.
+    pub r: f64,
+    /// Height `z_s`.
+    pub z: f64,
+    /// The centre the ring is laid about.
+    pub origin: Origin,
+    /// Azimuth of each point, `theta_j = 2 pi j / N_g`.
+    pub theta: Vec<f64>,
+    /// Position of each point.
+    pub points: Vec<[f64; 3]>,
+    /// Smoothing length of each point (Eq. A8).
+    pub h: Vec<f64>,
+    /// Density of each point (Eq. A8).
+    pub rho: Vec<f64>,
+    /// Number of particles within `2 h` of each point.
+    pub neighbours: Vec<usize>,
+    /// Snapshot rows of the particles near the ring, in tree order of `tree`.
+    rows: Vec<usize>,
+    masses: Vec<f64>,
+    particle_rho: Vec<f64>,
+    tree: KdTree,
+    /// The interpolated unity at each point (the normalisation).
+    norm: Vec<f64>,
+}
+
+/// Attempts at enlarging the particle selection before giving up.
+const MAX_WIDENING: usize = 8;
+
+fn sim_error(e: DensityError) -> Error {
+    Error::Diagnostic(format!("ring density iteration (Eq. A8): {e}"))
+}
+
+impl Ring {
+    /// Lays the ring on `snap` and solves Eq. A8 at its points.
+    ///
+    /// Errors: a radius or point count out of range, a ring that no
+    /// particle reaches within `2h`, or a height above the disc surface (the
+    /// highest or lowest particle of the annulus around `R_s`).
+    pub fn build(snap: &Snapshot, p: &RingParams) -> Result<Ring> {
+        if !(p.r.is_finite() && p.r > 0.0 && p.z.is_finite()) {
+            return Err(Error::Diagnostic(format!(
+                "the ring needs a positive radius and a finite height, got R = {}, z = {}",
+                p.r, p.z
+            )));
+        }
+        if p.points < 8 {
+            return Err(Error::Diagnostic(format!(
+                "the ring needs at least 8 points, got {}",
+                p.points
+            )));
+        }
+        let eta = p.eta.or(snap.meta.hfact).unwrap_or(ETA);
+        if !(eta.is_finite() && eta > 0.0) {
+            return Err(Error::Diagnostic(format!(
+                "eta must be positive, got {eta}"
+            )));
+        }
+        let origin = p.centre.resolve(snap)?;
+        let (x, y, z) = (snap.f64s("x")?, snap.f64s("y")?, snap.f64s("z")?);
+        let (m, h) = (snap.f64s("m")?, snap.f64s("h")?);
+        // Distance of each particle to the ring circle, in the R-z plane.
+        let dist: Vec<f64> = (0..snap.len())
+            .into_par_iter()
+            .map(|i| {
+                let (dx, dy) = (x[i] - origin.pos[0], y[i] - origin.pos[1]);
+                let dr = (dx * dx + dy * dy).sqrt() - p.r;
+                let dz = z[i] - origin.pos[2] - p.z;
+                (dr * dr + dz * dz).sqrt()
+            })
+            .collect();
+        check_surface(snap, p, &origin)?;
+        let (touch_n, touch_h, touch_m) = dist
+            .par_iter()
+            .zip(h)
+            .zip(m)
+            .filter(|((d, h), _)| **d < SUPPORT * **h)
+            .map(|((_, &h), &m)| (1usize, h, m))
+            .reduce(
+                || (0, 0.0f64, 0.0),
+                |a, b| (a.0 + b.0, a.1.max(b.1), a.2 + b.2),
+            );
+        if touch_n == 0 {
+            return Err(Error::Diagnostic(format!(
+                "no particle is within 2h of the ring at R = {}, z = {}: the ring lies outside the disc",
+                p.r, p.z
+            )));
+        }
+        let mass = snap.common_mass().unwrap_or(touch_m / touch_n as f64);
+        let rho_col = snap.f64s("rho").ok();
+        let theta: Vec<f64> = (0..p.points)
+            .map(|j| std::f64::consts::TAU * j as f64 / p.points as f64)
+            .collect();
+        let points: Vec<[f64; 3]> = theta
+            .iter()
+            .map(|t| {
+                [
+                    origin.pos[0] + p.r * t.cos(),
+                    origin.pos[1] + p.r * t.sin(),
+                    origin.pos[2] + p.z,
+                ]
+            })
+            .collect();
+        let params = DensityParams {
+            eta,
+            ..DensityParams::default()
+        };
+        let mut reach = 2.0 * SUPPORT * touch_h;
+        for _ in 0..MAX_WIDENING {
+            let rows: Vec<usize> = (0..snap.len()).filter(|&i| dist[i] < reach).collect();
+            let pos: Vec<[f64; 3]> = rows.iter().map(|&i| [x[i], y[i], z[i]]).collect();
+            let hs: Vec<f64> = rows.iter().map(|&i| h[i]).collect();
+            let masses: Vec<f64> = rows.iter().map(|&i| m[i]).collect();
+            // Particle densities: the file's, else those of Eq. 3 from h.
+            let particle_rho: Vec<f64> = rows
+                .iter()
+                .map(|&i| rho_col.map_or(m[i] * (eta / h[i]).powi(3), |r| r[i]))
+                .collect();
+            let tree = KdTree::build(&pos, &hs, PeriodicBox::open())
+                .map_err(|e| Error::Diagnostic(format!("ring neighbour tree: {e}")))?;
+            let sol = density::solve_points(&tree, &masses, &points, mass, touch_h, &params)
+                .map_err(sim_error)?;
+            let h_max = sol.iter().map(|s| s.h).fold(0.0, f64::max);
+            if SUPPORT * h_max < reach {
+                let norm = points
+                    .par_iter()
+                    .zip(&sol)
+                    .map(|(&x, s)| {
+                        density::interpolate(&tree, &masses, &particle_rho, x, s.h, |_| 1.0)
+                    })
+                    .collect::<std::result::Result<Vec<f64>, _>>()
+                    .map_err(sim_error)?;
+                return Ok(Ring {
+                    r: p.r,
+                    z: p.z,
+                    origin,
+                    theta,
+                    points,
+                    h: sol.iter().map(|s| s.h).collect(),
+                    rho: sol.iter().map(|s| s.rho).collect(),
+                    neighbours: sol.iter().map(|s| s.neighbours).collect(),
+                    rows,
+                    masses,
+                    particle_rho,
+                    tree,
+                    norm,
+                });
+            }
+            reach = 2.0 * SUPPORT * h_max;
+        }
+        Err(Error::Diagnostic(format!(
+            "the ring at R = {}, z = {}: the smoothing lengths of its points keep growing \
+             (the disc is too sparse there)",
+            p.r, p.z
+        )))
+    }
+
+    /// Number of points `N_g`.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether the ring has no point (never, once built).
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The smoothing length at `(R_s, z_s)`: the mean over the points (the
+    /// disc is axisymmetric, so `h` does not depend on `theta`).
+    pub fn h_mean(&self) -> f64 {
+        self.h.iter().sum::<f64>() / self.len() as f64
+    }
+
+    /// The ring mean of the point densities.
+    pub fn rho_mean(&self) -> f64 {
+        self.rho.iter().sum::<f64>() / self.len() as f64
+    }
+
+    /// Normalised SPH interpolation (module docs) at every point of the
+    /// particle column `values` (indexed by snapshot row).
+    pub fn interpolate(&self, values: &[f64]) -> Result<Vec<f64>> {
+        if let Some(&last) = self.rows.iter().max()
+            && last >= values.len()
+        {
+            return Err(Error::Diagnostic(format!(
+                "interpolated column has {} values, the snapshot's row {last} is needed",
+                values.len()
+            )));
+        }
+        self.points
+            .par_iter()
+            .zip(self.h.par_iter().zip(&self.norm))
+            .map(|(&x, (&h, &norm))| {
+                density::interpolate(&self.tree, &self.masses, &self.particle_rho, x, h, |j| {
+                    values[self.rows[j]]
+                })
+                .map(|v| v / norm)
+            })
+            .collect::<std::result::Result<Vec<f64>, _>>()
+            .map_err(sim_error)
+    }
+
+    /// The cylindrical components `(A_R, A_theta)` at each point of the
+    /// vector field whose x and y columns are `ax`, `ay`, after subtracting
+    /// `shift` (the centre's velocity, for velocities).
+    fn cylindrical(&self, ax: &[f64], ay: &[f64], shift: [f64; 2]) -> Result<[Vec<f64>; 2]> {
+        let (fx, fy) = (self.interpolate(ax)?, self.interpolate(ay)?);
+        let mut rad = Vec::with_capacity(self.len());
+        let mut azi = Vec::with_capacity(self.len());
+        for (j, t) in self.theta.iter().enumerate() {
+            let (vx, vy) = (fx[j] - shift[0], fy[j] - shift[1]);
+            let (s, c) = t.sin_cos();
+            rad.push(c * vx + s * vy);
+            azi.push(c * vy - s * vx);
+        }
+        Ok([rad, azi])
+    }
+
+    /// `v_R`, `v_theta`, `v_z` at each point, relative to the centre's
+    /// velocity (needs `vx vy vz`).
+    pub fn velocities(&self, snap: &Snapshot) -> Result<[Vec<f64>; 3]> {
+        let v = self.origin.vel;
+        let [vr, vt] = self.cylindrical(snap.f64s("vx")?, snap.f64s("vy")?, [v[0], v[1]])?;
+        let vz = self
+            .interpolate(snap.f64s("vz")?)?
+            .into_iter()
+            .map(|w| w - v[2])
+            .collect();
+        Ok([vr, vt, vz])
+    }
+
+    /// The azimuthal acceleration `a_theta` at each point from the
+    /// snapshot's `ax ay` columns.
+    pub fn a_theta(&self, snap: &Snapshot) -> Result<Vec<f64>> {
+        let [_, at] = self.cylindrical(snap.f64s("ax")?, snap.f64s("ay")?, [0.0, 0.0])?;
+        Ok(at)
+    }
+}
+
+/// Refuses a ring height beyond the disc surface at `R_s`: above the highest
+/// (below the lowest) particle of the annulus `|R - R_s| < 2h`.
+fn check_surface(snap: &Snapshot, p: &RingParams, origin: &Origin) -> Result<()> {
+    let (x, y, z, h) = (
+        snap.f64s("x")?,
+        snap.f64s("y")?,
+        snap.f64s("z")?,
+        snap.f64s("h")?,
+    );
+    let (lo, hi) = (0..snap.len())
+        .into_par_iter()
+        .filter_map(|i| {
+            let (dx, dy) = (x[i] - origin.pos[0], y[i] - origin.pos[1]);
+            ((dx * dx + dy * dy).sqrt() - p.r)
+                .abs()
+                .lt(&(SUPPORT * h[i]))
+                .then_some(z[i] - origin.pos[2])
+        })
+        .fold(
+            || (f64::INFINITY, f64::NEG_INFINITY),
+            |(lo, hi), zc| (lo.min(zc), hi.max(zc)),
+        )
+        .reduce(
+            || (f64::INFINITY, f64::NEG_INFINITY),
+            |a, b| (a.0.min(b.0), a.1.max(b.1)),
+        );
+    if lo > hi {
+        return Err(Error::Diagnostic(format!(
+            "no particle is within 2h of R = {}: the ring lies outside the disc",
+            p.r
+        )));
+    }
+    if p.z > hi || p.z < lo {
+        return Err(Error::Diagnostic(format!(
+            "z = {} is beyond the disc surface at R = {} (its particles span z = {lo:.4} .. {hi:.4})",
+            p.z, p.r
+        )));
+    }
+    Ok(())
+}

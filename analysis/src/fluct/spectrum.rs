@@ -1,0 +1,301 @@
+//! Power spectra of the velocity fluctuations along a ring (Eq. 24,
+//! App. A3, Figs. 20-22).
+//!
+//! On the [`Ring`] of `N_g` points at `(R_s, z_s)` each velocity component
+//! `v_i` (i = R, theta, z) is interpolated by SPH, and its fluctuation about
+//! the ring mean, `u_j = v_i(theta_j) - <v_i>`, is Fourier transformed
+//! (rustfft) with the normalisation
+//!
+//! ```text
+//! u_hat_m = (1/N_g) sum_j u_j exp(-2 pi i j m / N_g),    k_m = m / (2 pi R_s),
+//! P(k_m)  = 2 |u_hat_m|^2    for 0 < m < N_g / 2,
+//! ```
+//!
+//! (the wavenumber is `k = 1/lambda`, as in the paper), so that by Parseval
+//! `sum_m P(k_m)` is the variance of `u` on the ring, less the Nyquist term
+//! `|u_hat_{N_g/2}|^2` for even `N_g`. The resolution wavenumber is
+//! `k_2 = 1 / h(R_s, z_s)`. Several snapshots give the time-averaged
+//! spectrum and its standard deviation over time; the slope `a_2` of
+//! `P = P_0 k^a` between a given `k_1` and `k_2` is fitted in log-log.
+
+use std::f64::consts::PI;
+
+use rustfft::FftPlanner;
+use rustfft::num_complex::Complex;
+use serde::Serialize;
+
+use super::ring::{Ring, RingParams};
+use super::{TimeStat, column_stats};
+use crate::error::{Error, Result};
+use crate::global::fit;
+use crate::global::table::{Diagnostic, Table};
+use crate::snapshot::Snapshot;
+
+/// Names of the velocity components, in order.
+pub const COMPONENTS: [&str; 3] = ["R", "theta", "z"];
+
+/// A one-sided power spectrum of samples on a ring.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RingSpectrum {
+    /// Wavenumbers `k_m = m / (2 pi R_s)`, `m = 1 .. N_g/2 - 1` (or `(N_g-1)/2`).
+    pub k: Vec<f64>,
+    /// `P(k_m) = 2 |u_hat_m|^2`.
+    pub p: Vec<f64>,
+    /// Variance of the samples about their mean.
+    pub variance: f64,
+}
+
+/// The one-sided spectrum of the fluctuations of `values` (equally spaced
+/// in azimuth on a ring of radius `r`) about their mean (module docs).
+pub fn ring_spectrum(values: &[f64], r: f64) -> Result<RingSpectrum> {
+    let n = values.len();
+    if n < 4 {
+        return Err(Error::Diagnostic(format!(
+            "a ring spectrum needs at least 4 samples, got {n}"
+        )));
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let mut buf: Vec<Complex<f64>> = values.iter().map(|v| Complex::new(v - mean, 0.0)).collect();
+    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    let scale = 1.0 / n as f64;
+    let m_max = n.div_ceil(2);
+    let k = (1..m_max).map(|m| m as f64 / (2.0 * PI * r)).collect();
+    let p = buf[1..m_max]
+        .iter()
+        .map(|c| 2.0 * (c * scale).norm_sqr())
+        .collect();
+    let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+    Ok(RingSpectrum { k, p, variance })
+}
+
+/// Parameters of the spectrum diagnostic.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Params {
+    /// The ring.
+    pub ring: RingParams,
+    /// Fit the slope `a_2` of each component between this `k_1` and `k_2`.
+    pub fit_k1: Option<f64>,
+}
+
+/// The spectra of one snapshot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SnapshotSpectrum {
+    /// Snapshot time.
+    pub time: f64,
+    /// `h(R_s, z_s)`, the mean smoothing length of the ring points.
+    pub h: f64,
+    /// Spectra of `u_R`, `u_theta`, `u_z`.
+    pub components: [RingSpectrum; 3],
+}
+
+/// Lays the ring on `snap`, interpolates the velocities and returns the
+/// spectrum of each component (needs `vx vy vz`).
+pub fn snapshot_spectrum(snap: &Snapshot, ring: &RingParams) -> Result<SnapshotSpectrum> {
+    for c in ["vx", "vy", "vz"] {
+        if !snap.has(c) {
+            return Err(Error::MissingColumn(c.into()));
+        }
+    }
+    let ring = Ring::build(snap, ring)?;
+    let v = ring.velocities(snap)?;
+    let [a, b, c] = &v;
+    Ok(SnapshotSpectrum {
+        time: snap.meta.time,
+        h: ring.h_mean(),
+        components: [
+            ring_spectrum(a, ring.r)?,
+            ring_spectrum(b, ring.r)?,
+            ring_spectrum(c, ring.r)?,
+        ],
+    })
+}
+
+/// The fitted slope `a_2` of `P = P_0 k^a` of one component over `k_1 <= k <= k_2`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Slope {
+    /// Component (`R`, `theta`, `z`).
+    pub component: &'static str,
+    /// Slope `a_2`.
+    pub slope: f64,
+    /// Its error.
+    pub slope_err: f64,
+    /// chi^2 per degree of freedom of the fit.
+    pub chi2_red: f64,
+    /// Number of wavenumbers fitted.
+    pub n: usize,
+}
+
+/// The time-averaged power spectra along a ring.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[allow(non_snake_case)]
+pub struct Spectrum {
+    /// Ring radius `R_s`.
+    pub R: f64,
+    /// Ring height `z_s`.
+    pub z: f64,
+    /// Number of ring points `N_g`.
+    pub points: usize,
+    /// Snapshot times.
+    pub times: Vec<f64>,
+    /// `h(R_s, z_s)` over time.
+    pub h: TimeStat,
+    /// The resolution wavenumber `k_2 = 1/h` over time.
+    pub k2: TimeStat,
+    /// Variance of `u_R`, `u_theta`, `u_z` on the ring, over time.
+    pub variance: [TimeStat; 3],
+    /// Wavenumbers `k_m`.
+    pub k: Vec<f64>,
+    /// `P_R`, `P_theta`, `P_z` (mean and standard deviation over time) at each `k`.
+    pub P: [Vec<TimeStat>; 3],
+    /// `k_1` of the slope fit, when asked.
+    pub fit_k1: Option<f64>,
+    /// The slopes `a_2` between `k_1` and `k_2`, when asked.
+    pub slopes: Option<Vec<Slope>>,
+}
+
+/// Time average of per-snapshot spectra (all of one ring), with the slope
+/// fit when `params.fit_k1` is set.
+pub fn average(snaps: &[SnapshotSpectrum], params: &Params) -> Result<Spectrum> {
+    let first = snaps
+        .first()
+        .ok_or_else(|| Error::Diagnostic("a spectrum needs at least one snapshot".into()))?;
+    let k = first.components[0].k.clone();
+    if let Some(s) = snaps.iter().find(|s| s.components[0].k != k) {
+        return Err(Error::Diagnostic(format!(
+            "the snapshot at t = {} was sampled on a different ring",
+            s.time
+        )));
+    }
+    let hs: Vec<f64> = snaps.iter().map(|s| s.h).collect();
+    let k2s: Vec<f64> = hs.iter().map(|h| 1.0 / h).collect();
+    let per =
+        |c: usize| -> Vec<Vec<f64>> { snaps.iter().map(|s| s.components[c].p.clone()).collect() };
+    let var = |c: usize| -> TimeStat {
+        TimeStat::of(
+            &snaps
+                .iter()
+                .map(|s| s.components[c].variance)
+                .collect::<Vec<_>>(),
+        )
+    };
+    let p = [
+        column_stats(&per(0)),
+        column_stats(&per(1)),
+        column_stats(&per(2)),
+    ];
+    let k2 = TimeStat::of(&k2s);
+    let slopes = params
+        .fit_k1
+        .map(|k1| {
+            (0..3)
+                .map(|c| fit_slope(&k, &p[c], k1, k2.mean, snaps.len(), COMPONENTS[c]))
+                .collect::<Result<Vec<_>>>()
+        })
+        .transpose()?;
+    Ok(Spectrum {
+        R: params.ring.r,
+        z: params.ring.z,
+        points: params.ring.points,
+        times: snaps.iter().map(|s| s.time).collect(),
+        h: TimeStat::of(&hs),
+        k2,
+        variance: [var(0), var(1), var(2)],
+        k,
+        P: p,
+        fit_k1: params.fit_k1,
+        slopes,
+    })
+}
+
+/// Least-squares slope of `ln P` against `ln k` over `k1 <= k <= k2`. Each
+/// periodogram value of one snapshot is exponentially distributed, so
+/// `ln P` has the standard deviation `pi / sqrt(6)`, divided by `sqrt(n)`
+/// for the mean of `n` snapshots: the weight of every point.
+fn fit_slope(
+    k: &[f64],
+    p: &[TimeStat],
+    k1: f64,
+    k2: f64,
+    n_snap: usize,
+    component: &'static str,
+) -> Result<Slope> {
+    if !(k1.is_finite() && k1 > 0.0 && k1 < k2) {
+        return Err(Error::Diagnostic(format!(
+            "--fit-slope: k_1 = {k1} must be positive and below k_2 = {k2:.4}"
+        )));
+    }
+    let (lx, ly): (Vec<f64>, Vec<f64>) = k
+        .iter()
+        .zip(p)
+        .filter(|(k, p)| **k >= k1 && **k <= k2 && p.mean > 0.0)
+        .map(|(k, p)| (k.ln(), p.mean.ln()))
+        .unzip();
+    let sigma = vec![PI / 6f64.sqrt() / (n_snap as f64).sqrt(); lx.len()];
+    let f = fit::line(&lx, &ly, &sigma).map_err(|e| {
+        Error::Diagnostic(format!(
+            "slope of P_{component} between k_1 = {k1} and k_2 = {k2:.4}: {e}"
+        ))
+    })?;
+    Ok(Slope {
+        component,
+        slope: f.slope,
+        slope_err: f.slope_err,
+        chi2_red: f.chi2_red,
+        n: f.n,
+    })
+}
+
+impl Diagnostic for Spectrum {
+    /// Columns `k, P_R, P_theta, P_z` and their standard deviations over
+    /// time `P_R_std, P_theta_std, P_z_std`.
+    fn table(&self) -> Table {
+        let mut t = Table::default().f64("k", self.k.clone());
+        for (c, name) in COMPONENTS.iter().enumerate() {
+            t = t.f64(
+                &format!("P_{name}"),
+                self.P[c].iter().map(|s| s.mean).collect(),
+            );
+        }
+        for (c, name) in COMPONENTS.iter().enumerate() {
+            t = t.f64(
+                &format!("P_{name}_std"),
+                self.P[c].iter().map(|s| s.std).collect(),
+            );
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pure_mode_has_power_a_squared_over_two_at_its_wavenumber() {
+        let (n, r, m0, a) = (256, 2.0, 7, 0.3);
+        let v: Vec<f64> = (0..n)
+            .map(|j| 1.5 + a * (m0 as f64 * std::f64::consts::TAU * j as f64 / n as f64).cos())
+            .collect();
+        let s = ring_spectrum(&v, r).unwrap();
+        assert_eq!(s.k.len(), n / 2 - 1);
+        let peak = (0..s.p.len())
+            .max_by(|&i, &j| s.p[i].total_cmp(&s.p[j]))
+            .unwrap();
+        assert!((s.k[peak] - m0 as f64 / (2.0 * PI * r)).abs() < 1e-12);
+        assert!((s.p[peak] - a * a / 2.0).abs() < 1e-12);
+        assert!((s.p.iter().sum::<f64>() - s.variance).abs() < 1e-12);
+    }
+
+    #[test]
+    fn too_few_samples_and_bad_k1_are_errors() {
+        assert!(ring_spectrum(&[1.0, 2.0], 1.0).is_err());
+        let p = vec![
+            TimeStat {
+                mean: 1.0,
+                std: 0.0
+            };
+            3
+        ];
+        assert!(fit_slope(&[1.0, 2.0, 3.0], &p, 5.0, 2.0, 1, "R").is_err());
+    }
+}

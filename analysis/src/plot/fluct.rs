@@ -1,0 +1,173 @@
+//! Figures of the ring and particle-tracking fluctuation diagnostics, in
+//! code units: the compensated velocity spectra `k^(5/3) P(k)` with the
+//! resolution wavenumber `k_2` marked (Figs. 20-22), the PDF on the ring with
+//! the dashed log-normal of Eq. 25 (Figs. 23-24) and `D_T(t)` (Fig. 15).
+
+use super::{Figure, Panel, Series, XyPanel};
+use crate::fluct::diffusion::Diffusion;
+use crate::fluct::pdf::{Pdf, Quantity};
+use crate::fluct::spectrum::{COMPONENTS, Spectrum};
+
+fn panel(title: String, x_desc: &str, y_desc: &str, series: Vec<Series>) -> XyPanel {
+    XyPanel {
+        title,
+        x_desc: x_desc.to_string(),
+        y_desc: y_desc.to_string(),
+        log_x: false,
+        log_y: false,
+        zero_line: false,
+        x_marks: Vec::new(),
+        series,
+    }
+}
+
+fn series(points: Vec<(f64, f64, f64)>, label: &str, line: bool, colour: usize) -> Series {
+    Series {
+        label: label.to_string(),
+        points,
+        line,
+        colour,
+    }
+}
+
+/// A dashed curve: the points joined in separate two-point strokes with a
+/// gap after each (one legend entry, on the first stroke).
+fn dashed(points: &[(f64, f64)], label: &str, colour: usize) -> Vec<Series> {
+    points
+        .windows(2)
+        .step_by(2)
+        .enumerate()
+        .map(|(i, w)| {
+            series(
+                w.iter().map(|&(x, y)| (x, y, 0.0)).collect(),
+                if i == 0 { label } else { "" },
+                true,
+                colour,
+            )
+        })
+        .collect()
+}
+
+/// Figs. 20-22: `k^(5/3) P(k)` of `u_R`, `u_theta`, `u_z`, log-log, one panel
+/// per component, error bars the standard deviation over time, a marker at
+/// `k_2 = 1/h`, and the fitted slope in the title when there is one.
+pub fn spectrum(s: &Spectrum) -> Figure {
+    let panels = (0..3)
+        .map(|c| {
+            let pts =
+                s.k.iter()
+                    .zip(&s.P[c])
+                    .map(|(&k, p)| {
+                        let f = k.powf(5.0 / 3.0);
+                        (k, f * p.mean, f * p.std)
+                    })
+                    .collect();
+            let slope = s
+                .slopes
+                .as_ref()
+                .map(|v| format!(", a_2 = {:.2} ± {:.2}", v[c].slope, v[c].slope_err))
+                .unwrap_or_default();
+            let mut p = panel(
+                format!(
+                    "u_{}, R = {}, z = {}, k_2 = {:.3}{slope}",
+                    COMPONENTS[c], s.R, s.z, s.k2.mean
+                ),
+                "k = m / (2π R) [1/code length]",
+                &format!("k^(5/3) P_{}(k)", COMPONENTS[c]),
+                vec![series(pts, "simulation", true, c)],
+            );
+            p.log_x = true;
+            p.log_y = true;
+            p.x_marks = vec![s.k2.mean];
+            Panel::Xy(p)
+        })
+        .collect();
+    Figure {
+        panels,
+        rows: 1,
+        cols: 3,
+        size: (1500, 500),
+    }
+}
+
+/// Figs. 23-24: the PDF on the ring (error bars: standard deviation over
+/// time) with S and K, and for `ln(rho/<rho>)` the dashed log-normal of
+/// Eq. 25 with `sigma_p^2` of Eq. 26.
+pub fn pdf(p: &Pdf) -> Figure {
+    let (x_desc, title) = match p.quantity {
+        Quantity::LnRho => ("ln(ρ/⟨ρ⟩)", "Density PDF"),
+        Quantity::ATheta => ("a_θ / ⟨|a_θ|⟩", "Azimuthal acceleration PDF"),
+    };
+    let mut lines = vec![series(
+        p.x.iter()
+            .zip(&p.pdf)
+            .map(|(&x, s)| (x, s.mean, s.std))
+            .collect(),
+        "ring",
+        false,
+        0,
+    )];
+    if let Some(l) = &p.lognormal {
+        let pts: Vec<(f64, f64)> = p.x.iter().copied().zip(l.pdf.iter().copied()).collect();
+        lines.extend(dashed(
+            &pts,
+            &format!(
+                "log-normal, σ_p² = {:.3e} (Ma = {:.3})",
+                l.sigma_p2, l.mach.mean
+            ),
+            1,
+        ));
+    }
+    Figure {
+        panels: vec![Panel::Xy(panel(
+            format!(
+                "{title} at R = {}, z = {}: S = {:.3} ± {:.3}, K = {:.3} ± {:.3}",
+                p.R, p.z, p.S.mean, p.S.std, p.K.mean, p.K.std
+            ),
+            x_desc,
+            "PDF",
+            lines,
+        ))],
+        rows: 1,
+        cols: 1,
+        size: (900, 600),
+    }
+}
+
+/// Fig. 15: `D_T(t) / (c_s H)` with its asymptotic value.
+pub fn diffusion(d: &Diffusion) -> Figure {
+    let pts: Vec<(f64, f64, f64)> = d
+        .points
+        .iter()
+        .map(|p| (p.t, p.d_t_over_csh, 0.0))
+        .collect();
+    let (t0, t1) = (
+        d.points.first().map_or(0.0, |p| p.t),
+        d.points.last().map_or(1.0, |p| p.t),
+    );
+    let asym = d.d_t_asymptotic_over_csh;
+    let mut p = panel(
+        format!(
+            "Turbulent diffusion at R = {}: D_T/(c_s H) → {:.3e} ({} particles, {} dropped)",
+            d.R, asym, d.selected, d.dropped
+        ),
+        "t [code units]",
+        "D_T / (c_s H)",
+        vec![
+            series(pts, "D_T(t)", true, 0),
+            series(
+                vec![(t0, asym, 0.0), (t1, asym, 0.0)],
+                "asymptotic value",
+                true,
+                1,
+            ),
+        ],
+    );
+    p.zero_line = true;
+    Figure {
+        panels: vec![Panel::Xy(p)],
+        rows: 1,
+        cols: 1,
+        size: (900, 600),
+    }
+}

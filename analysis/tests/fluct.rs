@@ -1,0 +1,493 @@
+//! The ring diagnostics (App. A3) on a real particle disc sampled by the
+//! simulator's disc scene (Sect. 2.2) with the particles' own Eq. 3 `h` and
+//! `rho`, the moments against Gaussian and log-normal samples (Eq. 27),
+//! and D_T (Eqs. 20-21) against an Ornstein-Uhlenbeck random walk in z
+//! whose diffusion coefficient is known.
+
+use std::f64::consts::{PI, TAU};
+use std::sync::OnceLock;
+
+use discdiag_analysis::fluct::diffusion::{self, Tracker};
+use discdiag_analysis::fluct::pdf::{self, Quantity, lognormal_moments, moments};
+use discdiag_analysis::fluct::ring::{Ring, RingParams};
+use discdiag_analysis::fluct::spectrum::{self, ring_spectrum};
+use discdiag_analysis::meta::{Eos, EosRadius, Meta};
+use discdiag_analysis::{Columns, Snapshot};
+use discdiag_sim::density::{DensityParams, solve_particles};
+use discdiag_sim::neighbours::{KdTree, PeriodicBox};
+use discdiag_sim::rng::Rng;
+use discdiag_sim::scene::disc::DiscParams;
+
+const N: usize = 20_000;
+
+fn scene() -> DiscParams {
+    DiscParams {
+        n: N,
+        seed: 11,
+        ..DiscParams::default()
+    }
+}
+
+/// Positions, masses and Eq. 3 `h`, `rho` of the disc: the particles within
+/// 0.6 of R = 2 solved by the simulator, the others at the scene's analytic
+/// guess (they are beyond any ring point's reach).
+struct Disc {
+    pos: Vec<[f64; 3]>,
+    m: Vec<f64>,
+    h: Vec<f64>,
+    rho: Vec<f64>,
+}
+
+fn disc() -> &'static Disc {
+    static DISC: OnceLock<Disc> = OnceLock::new();
+    DISC.get_or_init(|| {
+        let state = scene().build().unwrap();
+        let p = state.particles;
+        let tree = KdTree::build(&p.pos, &p.h, PeriodicBox::open()).unwrap();
+        let targets: Vec<usize> = (0..p.len())
+            .filter(|&i| (p.pos[i][0].hypot(p.pos[i][1]) - 2.0).abs() < 0.6)
+            .collect();
+        let params = DensityParams::default();
+        let sol = solve_particles(&tree, &p.pos, &p.mass, &p.h, &targets, &params).unwrap();
+        let mut h = p.h.clone();
+        let mut rho: Vec<f64> = (0..p.len())
+            .map(|i| p.mass[i] * (params.eta / h[i]).powi(3))
+            .collect();
+        for (&i, s) in targets.iter().zip(&sol) {
+            h[i] = s.h;
+            rho[i] = s.rho;
+        }
+        Disc {
+            pos: p.pos,
+            m: p.mass,
+            h,
+            rho,
+        }
+    })
+}
+
+fn eos() -> Eos {
+    Eos {
+        cs0: scene().cs0(),
+        q: scene().q,
+        radius: EosRadius::Cylindrical,
+    }
+}
+
+/// The disc with the velocity field `v(x)` (and acceleration `a(x)`) at
+/// time `t`.
+fn snapshot(
+    t: f64,
+    v: impl Fn(usize, [f64; 3]) -> [f64; 3],
+    a: Option<&dyn Fn(usize, [f64; 3]) -> [f64; 3]>,
+) -> Snapshot {
+    let d = disc();
+    let col = |f: &dyn Fn(usize, [f64; 3]) -> [f64; 3], k: usize| -> Vec<f64> {
+        d.pos.iter().enumerate().map(|(i, &x)| f(i, x)[k]).collect()
+    };
+    let c = Columns {
+        id: Some((0..d.pos.len() as u64).collect()),
+        x: d.pos.iter().map(|x| x[0]).collect(),
+        y: d.pos.iter().map(|x| x[1]).collect(),
+        z: d.pos.iter().map(|x| x[2]).collect(),
+        v: Some([col(&v, 0), col(&v, 1), col(&v, 2)]),
+        m: d.m.clone(),
+        h: d.h.clone(),
+        rho: Some(d.rho.clone()),
+        a: a.map(|a| [col(a, 0), col(a, 1), col(a, 2)]),
+        itype: None,
+    };
+    let meta = Meta {
+        time: t,
+        eos: Some(eos()),
+        hfact: Some(1.14),
+        ..Meta::default()
+    };
+    Snapshot::from_columns(c, meta).unwrap()
+}
+
+/// Keplerian rotation plus a radial velocity `vr(theta)`.
+fn kepler_plus(vr: impl Fn(f64) -> f64) -> impl Fn(usize, [f64; 3]) -> [f64; 3] {
+    move |_, x| {
+        let r = x[0].hypot(x[1]);
+        let th = x[1].atan2(x[0]);
+        let (s, c) = th.sin_cos();
+        let (ur, vt) = (vr(th), r.powf(-0.5));
+        [ur * c - vt * s, ur * s + vt * c, 0.0]
+    }
+}
+
+fn ring(points: usize, z: f64) -> RingParams {
+    RingParams {
+        r: 2.0,
+        z,
+        points,
+        ..RingParams::default()
+    }
+}
+
+#[test]
+fn a_cos_mode_on_the_particles_peaks_at_its_wavenumber_with_a_squared_over_two() {
+    let (a, m0) = (0.02, 4.0);
+    let snap = snapshot(0.0, kepler_plus(|th| a * (m0 * th).cos()), None);
+    let s = spectrum::snapshot_spectrum(&snap, &ring(256, 0.0)).unwrap();
+    let [pr, pt, _] = &s.components;
+    let peak = (0..pr.p.len())
+        .max_by(|&i, &j| pr.p[i].total_cmp(&pr.p[j]))
+        .unwrap();
+    assert!((pr.k[peak] - m0 / (2.0 * PI * 2.0)).abs() < 1e-12);
+    // The kernel smooths a mode of k h ~ 0.2 by under 1 % in amplitude and
+    // the particle noise adds a little power: 5 % on the power.
+    let want = a * a / 2.0;
+    assert!(
+        (pr.p[peak] / want - 1.0).abs() < 0.05,
+        "P = {} vs {want}",
+        pr.p[peak]
+    );
+    // Nearly all the variance is in the mode; Parseval holds to the
+    // (negligible) Nyquist term of an even ring.
+    let sum: f64 = pr.p.iter().sum();
+    assert!((sum - pr.variance).abs() < 1e-3 * pr.variance);
+    // The Keplerian shear sampled by irregular particles adds a noise floor
+    // (6 % of the variance here).
+    assert!(pr.p[peak] > 0.9 * sum);
+    // The rotation does not leak into u_theta at the mode's wavenumber.
+    assert!(pt.p[peak] < 1e-3 * want, "P_theta = {}", pt.p[peak]);
+    // k_2 = 1/h of the ring.
+    assert!(s.h > 0.05 && s.h < 0.15, "h = {}", s.h);
+}
+
+#[test]
+fn white_noise_is_flat_and_sums_to_its_variance() {
+    let mut rng = Rng::new(3);
+    let n = 4096;
+    let v: Vec<f64> = (0..n).map(|_| rng.normal()).collect();
+    let s = ring_spectrum(&v, 1.5).unwrap();
+    let half = s.p.len() / 2;
+    let low: f64 = s.p[..half].iter().sum::<f64>() / half as f64;
+    let high: f64 = s.p[half..].iter().sum::<f64>() / (s.p.len() - half) as f64;
+    // Each mean of ~1000 exponential values: 3 % standard error.
+    assert!((low / high - 1.0).abs() < 0.12, "low {low} high {high}");
+    // Flat at the level 2 var / N_g.
+    assert!((low * n as f64 / (2.0 * s.variance) - 1.0).abs() < 0.1);
+    // The missing Nyquist term is var/N chi^2_1: below 5 var/N.
+    let sum: f64 = s.p.iter().sum();
+    assert!((s.variance - sum) >= -1e-12 && s.variance - sum < 5.0 * s.variance / n as f64);
+}
+
+#[test]
+fn sph_interpolation_reproduces_a_linear_field_within_one_percent() {
+    let field = |x: [f64; 3]| 2.0 + 0.3 * x[0] - 0.2 * x[1] + 0.5 * x[2];
+    let snap = snapshot(0.0, |_, x| [field(x), 0.0, 0.0], None);
+    for z in [0.0, 0.05] {
+        let r = Ring::build(&snap, &ring(128, z)).unwrap();
+        let got = r.interpolate(snap.f64s("vx").unwrap()).unwrap();
+        let rel: Vec<f64> = got
+            .iter()
+            .zip(&r.points)
+            .map(|(g, x)| g / field(*x) - 1.0)
+            .collect();
+        // Within 1 % in the rms over the ring. On an unrelaxed (Poisson)
+        // disc of 2e4 particles each point carries the noise of its ~40
+        // neighbours, about |grad f| h / sqrt(40): under 2 % at every point.
+        let rms = (rel.iter().map(|e| e * e).sum::<f64>() / rel.len() as f64).sqrt();
+        assert!(rms < 0.01, "rms relative error {rms} at z = {z}");
+        let max = rel.iter().map(|e| e.abs()).fold(0.0, f64::max);
+        assert!(max < 0.02, "largest relative error {max} at z = {z}");
+    }
+}
+
+#[test]
+fn iterated_h_at_a_point_agrees_with_the_particles_h_nearby() {
+    let snap = snapshot(0.0, kepler_plus(|_| 0.0), None);
+    let r = Ring::build(&snap, &ring(64, 0.0)).unwrap();
+    let d = disc();
+    let mut ratios = Vec::new();
+    for (x, &h) in r.points.iter().zip(&r.h) {
+        let near: Vec<f64> = (0..d.pos.len())
+            .filter(|&i| {
+                let dx: f64 = (0..3).map(|k| (d.pos[i][k] - x[k]).powi(2)).sum();
+                dx.sqrt() < h
+            })
+            .map(|i| d.h[i])
+            .collect();
+        assert!(near.len() >= 3, "{} particles within h", near.len());
+        let mean = near.iter().sum::<f64>() / near.len() as f64;
+        // Each point within 20 % of its neighbours' mean (particle noise).
+        assert!((h / mean - 1.0).abs() < 0.2, "h = {h}, particles {mean}");
+        ratios.push(h / mean);
+    }
+    let mean_ratio = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    assert!((mean_ratio - 1.0).abs() < 0.05, "mean ratio {mean_ratio}");
+    // Eq. A8 holds at every point.
+    for (&h, &rho) in r.h.iter().zip(&r.rho) {
+        let m = d.m[0];
+        assert!((h - 1.14 * (m / rho).cbrt()).abs() < 1e-3 * h);
+    }
+}
+
+#[test]
+fn rings_outside_the_disc_and_bad_parameters_are_clear_errors() {
+    let snap = snapshot(0.0, kepler_plus(|_| 0.0), None);
+    let err = |p: RingParams| Ring::build(&snap, &p).unwrap_err().to_string();
+    assert!(
+        err(RingParams {
+            r: 20.0,
+            ..ring(64, 0.0)
+        })
+        .contains("outside the disc")
+    );
+    assert!(err(ring(64, 1.5)).contains("beyond the disc surface"));
+    assert!(err(ring(4, 0.0)).contains("at least 8 points"));
+    assert!(
+        err(RingParams {
+            r: -1.0,
+            ..ring(64, 0.0)
+        })
+        .contains("positive radius")
+    );
+    let no_v = snap.project(&["rho"]).unwrap();
+    assert_eq!(
+        spectrum::snapshot_spectrum(&no_v, &ring(64, 0.0))
+            .unwrap_err()
+            .to_string(),
+        "the snapshot has no column `vx`"
+    );
+    let p = pdf::Params {
+        ring: ring(64, 0.0),
+        quantity: Quantity::ATheta,
+        ..pdf::Params::default()
+    };
+    assert!(
+        pdf::sample(&snap, &p)
+            .unwrap_err()
+            .to_string()
+            .contains("no column `ax`")
+    );
+}
+
+#[test]
+fn time_average_of_spectra_and_slope_fit() {
+    let snaps: Vec<_> = [0.02, 0.03]
+        .iter()
+        .enumerate()
+        .map(|(i, &a)| {
+            let kepler = kepler_plus(move |th| a * (3.0 * th).cos());
+            let v = |i: usize, x: [f64; 3]| {
+                let k = kepler(i, x);
+                [k[0], k[1], a * (2.0 * x[1].atan2(x[0])).sin()]
+            };
+            let s = snapshot(i as f64, v, None);
+            spectrum::snapshot_spectrum(&s, &ring(128, 0.0)).unwrap()
+        })
+        .collect();
+    let params = spectrum::Params {
+        ring: ring(128, 0.0),
+        fit_k1: Some(0.5),
+    };
+    let s = spectrum::average(&snaps, &params).unwrap();
+    let peak = &s.P[0][2];
+    let (p0, p1) = (snaps[0].components[0].p[2], snaps[1].components[0].p[2]);
+    assert!((peak.mean - 0.5 * (p0 + p1)).abs() < 1e-15);
+    assert!((peak.std - (p1 - p0).abs() / 2f64.sqrt()).abs() < 1e-12);
+    assert_eq!(s.times, [0.0, 1.0]);
+    let slopes = s.slopes.as_ref().unwrap();
+    assert_eq!(slopes.len(), 3);
+    assert!(slopes.iter().all(|f| f.slope.is_finite() && f.n >= 2));
+    assert!((s.k2.mean - 1.0 / s.h.mean).abs() < 0.05 * s.k2.mean);
+}
+
+#[test]
+fn gaussian_samples_have_s_0_and_k_3() {
+    let mut rng = Rng::new(7);
+    let x: Vec<f64> = (0..20_000).map(|_| rng.normal()).collect();
+    let m = moments(&x).unwrap();
+    // Standard errors sqrt(6/n) = 0.017 and sqrt(24/n) = 0.035.
+    assert!(m.s.abs() < 0.05, "S = {}", m.s);
+    assert!((m.k - 3.0).abs() < 0.1, "K = {}", m.k);
+}
+
+#[test]
+fn log_normal_samples_have_the_moments_of_eq_27() {
+    let mut rng = Rng::new(9);
+    let sigma2: f64 = 0.01;
+    let x: Vec<f64> = (0..200_000)
+        .map(|_| (sigma2.sqrt() * rng.normal()).exp())
+        .collect();
+    let m = moments(&x).unwrap();
+    let want = lognormal_moments(sigma2);
+    // Eq. 27: S = 0.302, K = 3.162; sampling errors about 0.006 and 0.015.
+    assert!((m.s - want.s).abs() < 0.03, "S = {} vs {}", m.s, want.s);
+    assert!((m.k - want.k).abs() < 0.08, "K = {} vs {}", m.k, want.k);
+}
+
+#[test]
+fn density_and_acceleration_pdfs_on_the_ring() {
+    let p = pdf::Params {
+        ring: ring(256, 0.0),
+        bins: 16,
+        ..pdf::Params::default()
+    };
+    let mut rng = Rng::new(5);
+    let noise: Vec<[f64; 3]> = (0..N)
+        .map(|_| [rng.normal(), rng.normal(), rng.normal()])
+        .collect();
+    let kepler = kepler_plus(|_| 0.0);
+    let snap = snapshot(
+        0.0,
+        |i, x| {
+            let (k, n) = (kepler(i, x), noise[i].map(|v| 0.01 * v));
+            [k[0] + n[0], k[1] + n[1], n[2]]
+        },
+        Some(&|_, x: [f64; 3]| [-x[1] * 1e-3 + 1e-4 * x[0], x[0] * 1e-3, 0.0]),
+    );
+    let s = pdf::sample(&snap, &p).unwrap();
+    let r = pdf::pdf(&[s.clone(), s], &p).unwrap();
+    let total: f64 = r.pdf.iter().map(|b| b.mean * r.dx).sum();
+    assert!((total - 1.0).abs() < 1e-9);
+    assert!(r.pdf.iter().all(|b| b.std == 0.0));
+    let l = r
+        .lognormal
+        .as_ref()
+        .expect("EOS known: log-normal comparison");
+    assert!(l.mach.mean > 0.0 && l.sigma_p2 > 0.0);
+    assert!((l.predicted.s - lognormal_moments(l.sigma_p2).s).abs() < 1e-15);
+    // a_theta of a_x = -y a, a_y = x a is R a on the whole ring: the PDF
+    // is a spike at 1, to the interpolation noise of a linear field.
+    let q = pdf::Params {
+        quantity: Quantity::ATheta,
+        ..p
+    };
+    let a = pdf::sample(&snap, &q).unwrap();
+    // Noise ~ |grad a| h / sqrt(40) / (R a) ~ 4 % (see the linear test).
+    let rms = (a.x.iter().map(|v| (v - 1.0).powi(2)).sum::<f64>() / a.x.len() as f64).sqrt();
+    assert!(rms < 0.06, "rms deviation from 1: {rms}");
+    let at = Ring::build(&snap, &p.ring).unwrap().a_theta(&snap).unwrap();
+    let mean = at.iter().sum::<f64>() / at.len() as f64;
+    assert!((mean / 2e-3 - 1.0).abs() < 0.01, "<a_theta> = {mean}");
+}
+
+/// Particles in the annulus R in [1.9, 2.1] with Ornstein-Uhlenbeck
+/// vertical velocities of variance s2 and correlation time tau, so that
+/// S_zz = s2 exp(-t/tau) and D_T -> s2 tau; sampled every tau/5 to 8 tau.
+fn ou_sequence(n: usize, drop_after: Option<usize>) -> Vec<Snapshot> {
+    let (s2, tau, dt, steps): (f64, f64, f64, usize) = (1e-4, 2.0, 0.4, 40);
+    let mut rng = Rng::new(21);
+    let mut pos: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            let (r, th) = (1.9 + 0.2 * rng.uniform(), TAU * rng.uniform());
+            [r * th.cos(), r * th.sin(), 0.0]
+        })
+        .collect();
+    let mut vz: Vec<f64> = (0..n).map(|_| s2.sqrt() * rng.normal()).collect();
+    let decay = (-dt / tau).exp();
+    let mut out = Vec::new();
+    for k in 0..=steps {
+        let keep = match drop_after {
+            Some(s) if k > s => n - n / 10,
+            _ => n,
+        };
+        let c = Columns {
+            id: Some((0..keep as u64).collect()),
+            x: pos[..keep].iter().map(|p| p[0]).collect(),
+            y: pos[..keep].iter().map(|p| p[1]).collect(),
+            z: pos[..keep].iter().map(|p| p[2]).collect(),
+            v: Some([vec![0.0; keep], vec![0.0; keep], vz[..keep].to_vec()]),
+            m: vec![1e-7; keep],
+            h: vec![0.05; keep],
+            ..Columns::default()
+        };
+        let meta = Meta {
+            time: k as f64 * dt,
+            eos: Some(eos()),
+            ..Meta::default()
+        };
+        out.push(Snapshot::from_columns(c, meta).unwrap());
+        for (p, v) in pos.iter_mut().zip(vz.iter_mut()) {
+            p[2] += *v * dt;
+            *v = *v * decay + (s2 * (1.0 - decay * decay)).sqrt() * rng.normal();
+        }
+    }
+    out
+}
+
+#[test]
+fn random_walk_in_z_gives_its_diffusion_coefficient_within_ten_percent() {
+    let params = diffusion::Params::default();
+    let d = diffusion::diffusion(ou_sequence(20_000, None).into_iter().map(Ok), &params).unwrap();
+    // D = s2 tau (1 - exp(-t/tau)) -> 2e-4; over the last third (t > 5.3 tau)
+    // the mean is within 0.5 % of it; the statistical error is about 3 %.
+    let want = 1e-4 * 2.0;
+    assert!(
+        (d.d_t_asymptotic / want - 1.0).abs() < 0.1,
+        "D_T = {}",
+        d.d_t_asymptotic
+    );
+    assert_eq!(d.selected, 20_000);
+    assert_eq!(d.dropped, 0);
+    assert!((d.points[0].szz / 1e-4 - 1.0).abs() < 0.05);
+    let cs = eos().cs(2.0);
+    let cs_h = cs * cs / 2f64.powf(-1.5);
+    assert!((d.d_t_asymptotic_over_csh - d.d_t_asymptotic / cs_h).abs() < 1e-15);
+}
+
+#[test]
+fn accreted_particles_are_dropped_and_counted() {
+    let seq = ou_sequence(2000, Some(20));
+    let d = diffusion::diffusion(seq.into_iter().map(Ok), &diffusion::Params::default()).unwrap();
+    assert_eq!(d.dropped, 200);
+    assert_eq!(d.points[20].n, 2000);
+    assert_eq!(d.points[21].n, 1800);
+}
+
+#[test]
+fn sequences_without_unique_ids_or_increasing_times_are_clear_errors() {
+    let seq = ou_sequence(50, None);
+    let p = diffusion::Params::default();
+    let no_id = seq[1].project(&["vz"]).unwrap();
+    let mut t = Tracker::new(&seq[0], &p).unwrap();
+    assert!(
+        t.push(&no_id)
+            .unwrap_err()
+            .to_string()
+            .contains("no particle ids")
+    );
+    assert!(
+        t.push(&seq[0])
+            .unwrap_err()
+            .to_string()
+            .contains("times must increase")
+    );
+    let mut c = Columns {
+        id: Some(vec![7, 7]),
+        x: vec![2.0, 2.0],
+        y: vec![0.0, 0.01],
+        z: vec![0.0; 2],
+        v: Some([vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]]),
+        m: vec![1.0; 2],
+        h: vec![0.1; 2],
+        ..Columns::default()
+    };
+    let meta = Meta {
+        eos: Some(eos()),
+        ..Meta::default()
+    };
+    let dup = Snapshot::from_columns(c.clone(), meta.clone()).unwrap();
+    assert!(
+        Tracker::new(&dup, &p)
+            .unwrap_err()
+            .to_string()
+            .contains("id 7 twice")
+    );
+    c.id = Some(vec![1, 2]);
+    let one = Snapshot::from_columns(c, meta).unwrap();
+    let err = Tracker::new(&one, &p).unwrap().finish().unwrap_err();
+    assert!(err.to_string().contains("at least two snapshots"));
+    let far = diffusion::Params { r: 9.0, ..p };
+    assert!(
+        Tracker::new(&one, &far)
+            .unwrap_err()
+            .to_string()
+            .contains("no particle in the annulus")
+    );
+}
