@@ -240,12 +240,33 @@ fn draw_xy<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &XyPanel) -> Dr
     };
     let (x0, x1) = range(xs, p.log_x);
     let (y0, y1) = range(ys.into_iter(), p.log_y);
+    let log_x = || (x0..x1).log_scale().with_key_points(log_ticks(x0, x1));
+    let log_y = || (y0..y1).log_scale().with_key_points(log_ticks(y0, y1));
     match (p.log_x, p.log_y) {
         (false, false) => xy_in(area, p, x0..x1, y0..y1, y0),
-        (true, false) => xy_in(area, p, (x0..x1).log_scale(), y0..y1, y0),
-        (false, true) => xy_in(area, p, x0..x1, (y0..y1).log_scale(), y0),
-        (true, true) => xy_in(area, p, (x0..x1).log_scale(), (y0..y1).log_scale(), y0),
+        (true, false) => xy_in(area, p, log_x(), y0..y1, y0),
+        (false, true) => xy_in(area, p, x0..x1, log_y(), y0),
+        (true, true) => xy_in(area, p, log_x(), log_y(), y0),
     }
+}
+
+/// Tick positions of a logarithmic axis over `[lo, hi]`: 1, 2, ..., 9 times
+/// each power of ten when the range spans less than a decade, 1, 2, 5 up to
+/// three decades, powers of ten beyond, so that every log axis is labelled.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let decades = (hi / lo).log10();
+    let mantissas: &[f64] = if decades < 1.0 {
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]
+    } else if decades < 3.0 {
+        &[1.0, 2.0, 5.0]
+    } else {
+        &[1.0]
+    };
+    let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    (k0..=k1)
+        .flat_map(|k| mantissas.iter().map(move |m| m * 10f64.powi(k)))
+        .filter(|v| (lo..=hi).contains(v))
+        .collect()
 }
 
 fn xy_in<DB, X, Y>(
