@@ -2,18 +2,21 @@
 
 mod alpha_cont;
 mod convert;
+mod diffusion;
 mod fit_alpha;
 mod global_args;
 mod info;
 mod input;
 mod mach;
 mod mdot;
+mod pdf;
 mod profile;
 mod progress;
 mod reynolds;
 mod sigma;
 mod sim_snapshot;
 mod simulate;
+mod spectrum;
 mod vertical;
 mod vr_map;
 
@@ -56,6 +59,12 @@ enum Command {
     Reynolds(reynolds::Args),
     /// Radial profile or R-z map of any column or expression.
     Profile(profile::Args),
+    /// Power spectra of the velocity fluctuations on a ring (Eq. 24, App. A3).
+    Spectrum(spectrum::Args),
+    /// PDF of ln(rho/<rho>) or a_theta on a ring, S, K and the log-normal model (Eqs. 25-27).
+    Pdf(pdf::Args),
+    /// Turbulent diffusion coefficient D_T(t) by particle id (Eqs. 20-21).
+    Diffusion(diffusion::Args),
 }
 
 fn main() -> ExitCode {
@@ -73,6 +82,9 @@ fn main() -> ExitCode {
         Command::AlphaCont(a) => alpha_cont::run(a),
         Command::Reynolds(a) => reynolds::run(a),
         Command::Profile(a) => profile::run(a),
+        Command::Spectrum(a) => spectrum::run(a),
+        Command::Pdf(a) => pdf::run(a),
+        Command::Diffusion(a) => diffusion::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

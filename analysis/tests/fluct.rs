@@ -293,7 +293,11 @@ fn time_average_of_spectra_and_slope_fit() {
     assert_eq!(s.times, [0.0, 1.0]);
     let slopes = s.slopes.as_ref().unwrap();
     assert_eq!(slopes.len(), 3);
-    assert!(slopes.iter().all(|f| f.slope.is_finite() && f.n >= 2));
+    assert!(
+        slopes
+            .iter()
+            .all(|f| f.as_ref().is_some_and(|f| f.slope.is_finite() && f.n >= 2))
+    );
     assert!((s.k2.mean - 1.0 / s.h.mean).abs() < 0.05 * s.k2.mean);
 }
 

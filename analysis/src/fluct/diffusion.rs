@@ -184,6 +184,7 @@ impl Tracker {
 
     /// Adds the next snapshot (later than the previous one).
     pub fn push(&mut self, snap: &Snapshot) -> Result<()> {
+        let ids = unique_ids(snap)?;
         let t = snap.meta.time;
         if t.is_nan() || t <= self.last.0 {
             return Err(Error::Diagnostic(format!(
@@ -191,7 +192,6 @@ impl Tracker {
                 self.last.0
             )));
         }
-        let ids = unique_ids(snap)?;
         let vz = snap.f64s("vz")?;
         let vc = self.centre.resolve(snap)?.vel[2];
         let mut present = vec![false; self.vz0.len()];

@@ -35,7 +35,7 @@ use super::{TimeStat, column_stats};
 use crate::error::{Error, Result};
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Weight};
-use crate::meta::Eos;
+use crate::meta::{Eos, EosRadius};
 use crate::snapshot::Snapshot;
 
 /// The paper's `b` of Eq. 26.
@@ -186,8 +186,8 @@ pub fn sample(snap: &Snapshot, params: &Params) -> Result<Sample> {
     }
 }
 
-/// `Ma = sqrt(<|u|^2>) / c_s(R_s)` on the ring (Eq. 22), or why it cannot
-/// be computed.
+/// `Ma = sqrt(<|u|^2>) / c_s` on the ring (Eq. 22; `c_s` at `R_s`, or at
+/// `sqrt(R_s^2 + z_s^2)` for a spherical EOS), or why it cannot be computed.
 fn ring_mach(snap: &Snapshot, ring: &Ring, eos: Option<Eos>) -> std::result::Result<f64, String> {
     let eos = eos.ok_or("the snapshot records no equation of state (give --cs0 and --q)")?;
     let v = ring.velocities(snap).map_err(|e| e.to_string())?;
@@ -199,7 +199,11 @@ fn ring_mach(snap: &Snapshot, ring: &Ring, eos: Option<Eos>) -> std::result::Res
             c.iter().map(|w| (w - m).powi(2)).sum::<f64>() / n
         })
         .sum();
-    Ok(u2.sqrt() / eos.cs(ring.r))
+    let r = match eos.radius {
+        EosRadius::Cylindrical => ring.r,
+        EosRadius::Spherical => ring.r.hypot(ring.z),
+    };
+    Ok(u2.sqrt() / eos.cs(r))
 }
 
 /// The log-normal model of Eqs. 25-27 against the measured density moments.

@@ -149,8 +149,10 @@ pub struct Spectrum {
     pub P: [Vec<TimeStat>; 3],
     /// `k_1` of the slope fit, when asked.
     pub fit_k1: Option<f64>,
-    /// The slopes `a_2` between `k_1` and `k_2`, when asked.
-    pub slopes: Option<Vec<Slope>>,
+    /// The slopes `a_2` of `R`, `theta`, `z` between `k_1` and `k_2`, when
+    /// asked; `None` for a component with power at fewer than two of those
+    /// wavenumbers (e.g. `u_z` of a flow without vertical motion).
+    pub slopes: Option<Vec<Option<Slope>>>,
 }
 
 /// Time average of per-snapshot spectra (all of one ring), with the slope
@@ -189,7 +191,7 @@ pub fn average(snaps: &[SnapshotSpectrum], params: &Params) -> Result<Spectrum> 
         .map(|k1| {
             (0..3)
                 .map(|c| fit_slope(&k, &p[c], k1, k2.mean, snaps.len(), COMPONENTS[c]))
-                .collect::<Result<Vec<_>>>()
+                .collect::<Result<Vec<Option<Slope>>>>()
         })
         .transpose()?;
     Ok(Spectrum {
@@ -207,7 +209,8 @@ pub fn average(snaps: &[SnapshotSpectrum], params: &Params) -> Result<Spectrum> 
     })
 }
 
-/// Least-squares slope of `ln P` against `ln k` over `k1 <= k <= k2`. Each
+/// Least-squares slope of `ln P` against `ln k` over `k1 <= k <= k2`
+/// (`None` with power at fewer than two of those wavenumbers). Each
 /// periodogram value of one snapshot is exponentially distributed, so
 /// `ln P` has the standard deviation `pi / sqrt(6)`, divided by `sqrt(n)`
 /// for the mean of `n` snapshots: the weight of every point.
@@ -218,7 +221,7 @@ fn fit_slope(
     k2: f64,
     n_snap: usize,
     component: &'static str,
-) -> Result<Slope> {
+) -> Result<Option<Slope>> {
     if !(k1.is_finite() && k1 > 0.0 && k1 < k2) {
         return Err(Error::Diagnostic(format!(
             "--fit-slope: k_1 = {k1} must be positive and below k_2 = {k2:.4}"
@@ -230,19 +233,22 @@ fn fit_slope(
         .filter(|(k, p)| **k >= k1 && **k <= k2 && p.mean > 0.0)
         .map(|(k, p)| (k.ln(), p.mean.ln()))
         .unzip();
+    if lx.len() < 2 {
+        return Ok(None);
+    }
     let sigma = vec![PI / 6f64.sqrt() / (n_snap as f64).sqrt(); lx.len()];
     let f = fit::line(&lx, &ly, &sigma).map_err(|e| {
         Error::Diagnostic(format!(
             "slope of P_{component} between k_1 = {k1} and k_2 = {k2:.4}: {e}"
         ))
     })?;
-    Ok(Slope {
+    Ok(Some(Slope {
         component,
         slope: f.slope,
         slope_err: f.slope_err,
         chi2_red: f.chi2_red,
         n: f.n,
-    })
+    }))
 }
 
 impl Diagnostic for Spectrum {
@@ -297,5 +303,27 @@ mod tests {
             3
         ];
         assert!(fit_slope(&[1.0, 2.0, 3.0], &p, 5.0, 2.0, 1, "R").is_err());
+        let zero = vec![
+            TimeStat {
+                mean: 0.0,
+                std: 0.0
+            };
+            3
+        ];
+        assert_eq!(
+            fit_slope(&[1.0, 2.0, 3.0], &zero, 0.5, 4.0, 1, "z").unwrap(),
+            None
+        );
+        // P = k^-2 exactly: slope -2.
+        let k = [1.0, 2.0, 3.0, 4.0];
+        let pl: Vec<TimeStat> = k
+            .iter()
+            .map(|k: &f64| TimeStat {
+                mean: k.powi(-2),
+                std: 0.0,
+            })
+            .collect();
+        let f = fit_slope(&k, &pl, 1.0, 4.0, 1, "R").unwrap().unwrap();
+        assert!((f.slope + 2.0).abs() < 1e-12 && f.n == 4);
     }
 }

@@ -65,7 +65,8 @@ pub fn spectrum(s: &Spectrum) -> Figure {
             let slope = s
                 .slopes
                 .as_ref()
-                .map(|v| format!(", a_2 = {:.2} ± {:.2}", v[c].slope, v[c].slope_err))
+                .and_then(|v| v[c].as_ref())
+                .map(|f| format!(", a_2 = {:.2} ± {:.2}", f.slope, f.slope_err))
                 .unwrap_or_default();
             let mut p = panel(
                 format!(
