@@ -7,7 +7,7 @@ use discdiag_analysis::global::{
     alpha, alpha_cont, mach, mdot, profile, reynolds, sigma, vertical, vrmap,
 };
 use discdiag_analysis::grid::{Centre, RSpec};
-use discdiag_analysis::meta::{Eos, EosRadius, Meta, Viscosity};
+use discdiag_analysis::meta::{Eos, EosRadius, Meta, Sink, Viscosity};
 use discdiag_analysis::{Columns, Snapshot};
 
 /// SplitMix64 with Box-Muller normals: deterministic, dependency-free.
@@ -316,6 +316,36 @@ fn central_rate_from_accreted_totals() {
     assert!((c.rates[0].t - 0.5).abs() < 1e-15 && (c.rates[0].mdot0 - 5e-5).abs() < 1e-15);
     assert!((c.rates[1].mdot0 - 1.5e-4).abs() < 1e-15);
     assert!(mdot::central(&metas[..1]).is_err());
+}
+
+#[test]
+fn central_rate_from_sink_mass_growth() {
+    // A Phantom sink gains the accreted mass and the accreted particles stay
+    // in the file with h < 0: the sink's growth alone is the rate.
+    let metas: Vec<Meta> = [(0.0, 1.0), (4.0, 1.002)]
+        .iter()
+        .map(|&(t, m)| {
+            let mut meta = Meta {
+                time: t,
+                ..Meta::default()
+            };
+            meta.accreted.mass = m - 1.0;
+            meta.sinks.push(Sink {
+                pos: [0.0; 3],
+                vel: [0.0; 3],
+                m,
+                h_acc: 0.1,
+                h_soft: 0.0,
+            });
+            meta
+        })
+        .collect();
+    let c = mdot::central(&metas).unwrap();
+    assert!(
+        (c.rates[0].mdot0 - 5e-4).abs() < 1e-15,
+        "{}",
+        c.rates[0].mdot0
+    );
 }
 
 #[test]

@@ -164,12 +164,21 @@ pub struct CentralProfile {
     pub msun_per_yr: Option<f64>,
 }
 
-/// The central accretion rate Mdot_0(t) (Sect. 4.3.1) from the accreted
-/// mass totals of snapshots (the readers count Phantom's h < 0 particles
-/// and native files record the total): finite differences between
-/// successive snapshots, sorted by time.
+/// The mass the star has taken in by the time of `m`: the growth of the
+/// first sink's mass when the snapshot has sinks (Phantom adds the mass of
+/// the particles a sink accretes to the sink, and also keeps those particles
+/// with h < 0, so counting both would count it twice), else the accreted
+/// total (Phantom's h < 0 particles with a fixed external star; the native
+/// accreted totals of the simulator).
+fn central_mass(m: &Meta) -> f64 {
+    m.sinks.first().map_or(m.accreted.mass, |s| s.m)
+}
+
+/// The central accretion rate Mdot_0(t) (Sect. 4.3.1) from the mass the star
+/// has taken in ([`central_mass`]): finite differences between successive
+/// snapshots, sorted by time.
 pub fn central(metas: &[Meta]) -> Result<CentralProfile> {
-    let mut pts: Vec<(f64, f64)> = metas.iter().map(|m| (m.time, m.accreted.mass)).collect();
+    let mut pts: Vec<(f64, f64)> = metas.iter().map(|m| (m.time, central_mass(m))).collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     if pts.len() < 2 {
         return Err(Error::Diagnostic(format!(
