@@ -10,16 +10,23 @@
 //! - [`pdf`]: PDFs of `ln(rho/<rho>)` and `a_theta/<|a_theta|>` on the ring,
 //!   skewness and kurtosis, and the log-normal model of Eqs. 25-27
 //!   (Figs. 23-25);
+//! - [`accel`]: accelerations of Eq. 1 near the ring from the simulator's
+//!   force routine, for snapshots without `ax ay az`;
+//! - [`turbulence`]: fluctuations about the azimuthal mean on an R-(z/H)
+//!   grid: alpha_RS and Re_T (Eqs. 18-19), Ma_f (Eq. 22), the anisotropy
+//!   vector (Eq. 23);
 //! - [`diffusion`]: the turbulent diffusion coefficient `D_T(t)` of
 //!   Eqs. 20-21 by particle id over a snapshot sequence, streaming (Fig. 15).
 //!
 //! Several snapshots make a time average; each mean is reported with the
 //! standard deviation over time ([`TimeStat`]).
 
+pub mod accel;
 pub mod diffusion;
 pub mod pdf;
 pub mod ring;
 pub mod spectrum;
+pub mod turbulence;
 
 use serde::Serialize;
 

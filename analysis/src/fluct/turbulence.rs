@@ -1,0 +1,494 @@
+//! Velocity fluctuations about the mean flow (Sect. 3.2, 5): the mean field
+//! is the azimuthal average in cells of R and z/H, the fluctuation of a
+//! particle is u_i = v_i - <v_i> (i = R, theta, z), and the cell moments give
+//! the Reynolds-stress viscosity alpha_RS (Eq. 18) with Re_T (Eq. 19), the
+//! fluctuation Mach number Ma_f (Eq. 22) and the anisotropy vector delta
+//! (Eq. 23).
+//!
+//! The cells follow the flaring disc: z is binned in units of the analytic
+//! scale height H(R) (Eq. 13), over |z/H| < `zmax_in_h`. Within a cell the
+//! mass-weighted moments are <u_i u_j> = <v_i v_j> - <v_i><v_j>. Several
+//! snapshots make a time average on the grid of the first; every value is
+//! reported with its standard deviation over time.
+
+use polars::prelude::{Expr, col};
+use serde::Serialize;
+
+use super::TimeStat;
+use crate::error::{Error, Result};
+use crate::global::disc::{Disc, cs_expr};
+use crate::global::table::{Diagnostic, Table};
+use crate::grid::{self, Axis, Centre, RSpec, Weight};
+use crate::meta::Eos;
+use crate::snapshot::Snapshot;
+
+/// The R-(z/H) grid of the mean field.
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// Centre of the cylindrical coordinates.
+    pub centre: Centre,
+    /// Radial bins (the range of the first snapshot is kept for the others).
+    pub r: RSpec,
+    /// Number of z/H bins.
+    pub nz: usize,
+    /// Half-height of the grid in units of H(R).
+    pub zmax_in_h: f64,
+    /// Cells with fewer particles are left out (at least 2).
+    pub min_n: u64,
+    /// Equation of state replacing the snapshot's.
+    pub eos: Option<Eos>,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            centre: Centre::Auto,
+            r: RSpec {
+                rmin: None,
+                rmax: None,
+                bins: 30,
+                log: false,
+            },
+            nz: 12,
+            zmax_in_h: 3.0,
+            min_n: 10,
+            eos: None,
+        }
+    }
+}
+
+/// Mass-weighted velocity moments of one cell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Moments {
+    n: u64,
+    mass: f64,
+    /// <u_R^2>, <u_theta^2>, <u_z^2>.
+    var: [f64; 3],
+    /// <u_R u_theta>.
+    cov_r_theta: f64,
+    /// <c_s^2>.
+    cs2: f64,
+    /// <|v|> / <c_s>: the Mach number of the flow (Eq. 16, 19).
+    mach: f64,
+}
+
+/// The cells of one snapshot, index ir * nz + iz (`None`: too few particles).
+struct Grid {
+    r: Axis,
+    z: Axis,
+    cells: Vec<Option<Moments>>,
+}
+
+/// The z/H coordinate of a particle, replacing `zc` so the grid's z axis
+/// follows the disc.
+fn z_over_h(disc: &Disc, eos: Eos) -> Expr {
+    (col("zc") / disc.h_expr(eos)).alias("zc")
+}
+
+fn grid(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<Grid> {
+    let origin = p.centre.resolve(snap)?;
+    let disc = Disc::from_meta(&snap.meta, p.eos);
+    let eos = disc.require_eos("the fluctuation diagnostics")?;
+    let lf = grid::frame(snap, origin, &["vR", "vtheta", "vz"])?;
+    let lf = lf.with_column(z_over_h(&disc, eos));
+    let r = match r_fixed {
+        Some(r) => r,
+        None => p.r.axis(&lf)?,
+    };
+    let z = Axis::new(-p.zmax_in_h, p.zmax_in_h, p.nz, false)?;
+    let v = |c: &str| col(c);
+    let speed = (v("vR") * v("vR") + v("vtheta") * v("vtheta") + v("vz") * v("vz")).sqrt();
+    let cs = cs_expr(eos);
+    let q: [(&str, Expr); 10] = [
+        ("vR", v("vR")),
+        ("vtheta", v("vtheta")),
+        ("vz", v("vz")),
+        ("vR2", v("vR") * v("vR")),
+        ("vtheta2", v("vtheta") * v("vtheta")),
+        ("vz2", v("vz") * v("vz")),
+        ("vRvtheta", v("vR") * v("vtheta")),
+        ("cs2", cs.clone() * cs.clone()),
+        ("speed", speed),
+        ("cs", cs),
+    ];
+    let b = grid::bin(lf, r, Some(z), &q, Weight::Mass)?;
+    let min_n = p.min_n.max(2);
+    let cells = b
+        .cells
+        .iter()
+        .map(|c| {
+            c.as_ref().filter(|c| c.n >= min_n).map(|c| {
+                let m = &c.mean;
+                let var = |k: usize| (m[3 + k] - m[k] * m[k]).max(0.0);
+                Moments {
+                    n: c.n,
+                    mass: c.mass,
+                    var: [var(0), var(1), var(2)],
+                    cov_r_theta: m[6] - m[0] * m[1],
+                    cs2: m[7],
+                    mach: m[8] / m[9],
+                }
+            })
+        })
+        .collect();
+    Ok(Grid { r, z, cells })
+}
+
+/// The grids of a snapshot series on the radial axis of the first.
+fn grids(snaps: &[Snapshot], p: &Params) -> Result<Vec<Grid>> {
+    let first = snaps
+        .first()
+        .ok_or_else(|| Error::Diagnostic("no snapshot given".into()))?;
+    let g0 = grid(first, p, None)?;
+    let r = g0.r;
+    let mut out = vec![g0];
+    for s in &snaps[1..] {
+        out.push(grid(s, p, Some(r))?);
+    }
+    Ok(out)
+}
+
+/// The Reynolds-stress viscosity of a cell, alpha_RS = (2/3) <u_R u_theta> /
+/// c_s^2 (Eq. 18).
+pub fn alpha_rs_of(cov_r_theta: f64, cs2: f64) -> f64 {
+    2.0 / 3.0 * cov_r_theta / cs2
+}
+
+/// The fluctuation Mach number Ma_f = |u| / c_s (Eq. 22), with |u|^2 the sum
+/// of the three dispersions.
+pub fn mach_f_of(var: [f64; 3], cs2: f64) -> f64 {
+    ((var[0] + var[1] + var[2]) / cs2).sqrt()
+}
+
+/// The anisotropy vector delta_i = 2 - (sigma_j^2 + sigma_k^2) / sigma_i^2
+/// (Eq. 23) of the dispersions (sigma_R^2, sigma_theta^2, sigma_z^2).
+pub fn anisotropy_of(var: [f64; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|i| 2.0 - (var[(i + 1) % 3] + var[(i + 2) % 3]) / var[i])
+}
+
+/// One value of a map or profile: the time mean, its standard deviation
+/// over the snapshots and the particles of the first.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[allow(non_snake_case)]
+pub struct MapValue {
+    /// Radial cell centre.
+    pub R: f64,
+    /// Height of the cell centre, code units (z/H times H(R)).
+    pub z: f64,
+    /// Cell centre in units of H(R).
+    pub z_over_H: f64,
+    /// Time mean.
+    pub value: f64,
+    /// Standard deviation over time.
+    pub std: f64,
+    /// Particles in the cell (first snapshot).
+    pub n: u64,
+}
+
+/// A profile point (`x` is R or z/H).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ProfilePoint {
+    /// R or z/H.
+    pub x: f64,
+    /// Time mean of the mass-weighted average.
+    pub value: f64,
+    /// Standard deviation over time.
+    pub std: f64,
+}
+
+/// A quantity on the grid: R-z map, vertically averaged radial profile and
+/// radially averaged vertical profile in z/H.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FieldMaps {
+    /// Name of the quantity.
+    pub quantity: String,
+    /// Cells present in every snapshot.
+    pub cells: Vec<MapValue>,
+    /// Mass-weighted vertical average at each R.
+    pub radial: Vec<ProfilePoint>,
+    /// Mass-weighted radial average at each z/H.
+    pub vertical: Vec<ProfilePoint>,
+    /// Mass-weighted average over the whole grid.
+    pub mean: TimeStat,
+}
+
+/// Time statistics of `f` over the cells of `grids`, and its profiles.
+fn field(
+    grids: &[Grid],
+    disc: &Disc,
+    name: &str,
+    f: &dyn Fn(&Moments) -> f64,
+) -> Result<FieldMaps> {
+    let g0 = &grids[0];
+    let (nr, nz) = (g0.r.n, g0.z.n);
+    let present = |k: usize| grids.iter().all(|g| g.cells[k].is_some());
+    let cell = |g: &Grid, k: usize| g.cells[k].expect("present in every snapshot");
+    let mut cells = Vec::new();
+    for ir in 0..nr {
+        for iz in 0..nz {
+            let k = ir * nz + iz;
+            if !present(k) {
+                continue;
+            }
+            let vals: Vec<f64> = grids.iter().map(|g| f(&cell(g, k))).collect();
+            let t = TimeStat::of(&vals);
+            let (r, zh) = (g0.r.centre(ir), g0.z.centre(iz));
+            cells.push(MapValue {
+                R: r,
+                z: zh * disc.h_analytic(r).unwrap_or(f64::NAN),
+                z_over_H: zh,
+                value: t.mean,
+                std: t.std,
+                n: cell(g0, k).n,
+            });
+        }
+    }
+    if cells.is_empty() {
+        return Err(Error::Diagnostic(format!(
+            "no R-z cell holds enough particles in every snapshot for {name}: use fewer bins or a lower --min-n"
+        )));
+    }
+    // Mass-weighted averages of f over a set of cells, per snapshot.
+    let average = |keys: &[usize]| -> Option<TimeStat> {
+        let keys: Vec<usize> = keys.iter().copied().filter(|&k| present(k)).collect();
+        if keys.is_empty() {
+            return None;
+        }
+        let per: Vec<f64> = grids
+            .iter()
+            .map(|g| {
+                let (s, w) = keys.iter().fold((0.0, 0.0), |(s, w), &k| {
+                    let c = cell(g, k);
+                    (s + c.mass * f(&c), w + c.mass)
+                });
+                s / w
+            })
+            .collect();
+        Some(TimeStat::of(&per))
+    };
+    let radial = (0..nr)
+        .filter_map(|ir| {
+            let keys: Vec<usize> = (0..nz).map(|iz| ir * nz + iz).collect();
+            average(&keys).map(|t| ProfilePoint {
+                x: g0.r.centre(ir),
+                value: t.mean,
+                std: t.std,
+            })
+        })
+        .collect();
+    let vertical = (0..nz)
+        .filter_map(|iz| {
+            let keys: Vec<usize> = (0..nr).map(|ir| ir * nz + iz).collect();
+            average(&keys).map(|t| ProfilePoint {
+                x: g0.z.centre(iz),
+                value: t.mean,
+                std: t.std,
+            })
+        })
+        .collect();
+    let all: Vec<usize> = (0..nr * nz).collect();
+    Ok(FieldMaps {
+        quantity: name.to_string(),
+        cells,
+        radial,
+        vertical,
+        mean: average(&all).expect("at least one cell is present"),
+    })
+}
+
+/// The Reynolds-stress viscosity alpha_RS(R, z) (Eq. 18) and the turbulent
+/// Reynolds number Re_T = Ma / alpha_RS (Eq. 19) of the radial profile.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AlphaRs {
+    /// alpha_RS map and profiles.
+    pub alpha_rs: FieldMaps,
+    /// Re_T(R) from the vertically averaged Ma and alpha_RS.
+    pub re_t: Vec<ProfilePoint>,
+}
+
+/// alpha_RS (Eq. 18) and Re_T (Eq. 19) over a snapshot series.
+pub fn alpha_rs(snaps: &[Snapshot], p: &Params) -> Result<AlphaRs> {
+    let grids = grids(snaps, p)?;
+    let disc = Disc::from_meta(&snaps[0].meta, p.eos);
+    let alpha = field(&grids, &disc, "alpha_RS", &|m| {
+        alpha_rs_of(m.cov_r_theta, m.cs2)
+    })?;
+    let mach = field(&grids, &disc, "Ma", &|m| m.mach)?;
+    let re_t = alpha
+        .radial
+        .iter()
+        .zip(&mach.radial)
+        .map(|(a, ma)| ProfilePoint {
+            x: a.x,
+            value: ma.value / a.value,
+            std: (ma.value / a.value).abs()
+                * ((ma.std / ma.value).powi(2) + (a.std / a.value).powi(2)).sqrt(),
+        })
+        .collect();
+    Ok(AlphaRs {
+        alpha_rs: alpha,
+        re_t,
+    })
+}
+
+/// Ma_f (Eq. 22) and the per-component Mach numbers sigma_i / c_s.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MachFluct {
+    /// Ma_f = |u| / c_s.
+    pub ma_f: FieldMaps,
+    /// sigma_R / c_s.
+    pub ma_r: FieldMaps,
+    /// sigma_theta / c_s.
+    pub ma_theta: FieldMaps,
+    /// sigma_z / c_s.
+    pub ma_z: FieldMaps,
+    /// Mean Ma_f over the radial profile points in [`MEAN_RANGE`] (Fig. 18).
+    pub ma_f_mean: TimeStat,
+}
+
+/// The radial range over which the paper averages (Figs. 18, 19).
+pub const MEAN_RANGE: (f64, f64) = (1.0, 2.5);
+
+/// Fluctuation Mach numbers (Eq. 22) over a snapshot series.
+pub fn mach_fluct(snaps: &[Snapshot], p: &Params) -> Result<MachFluct> {
+    let grids = grids(snaps, p)?;
+    let disc = Disc::from_meta(&snaps[0].meta, p.eos);
+    let comp = |i: usize, name: &str| field(&grids, &disc, name, &|m| (m.var[i] / m.cs2).sqrt());
+    let ma_f = field(&grids, &disc, "Ma_f", &|m| mach_f_of(m.var, m.cs2))?;
+    let inside: Vec<f64> = ma_f
+        .radial
+        .iter()
+        .filter(|q| (MEAN_RANGE.0..=MEAN_RANGE.1).contains(&q.x))
+        .map(|q| q.value)
+        .collect();
+    if inside.is_empty() {
+        return Err(Error::Diagnostic(format!(
+            "no radial bin in R = [{}, {}] for the mean Ma_f",
+            MEAN_RANGE.0, MEAN_RANGE.1
+        )));
+    }
+    Ok(MachFluct {
+        ma_r: comp(0, "Ma_R")?,
+        ma_theta: comp(1, "Ma_theta")?,
+        ma_z: comp(2, "Ma_z")?,
+        ma_f_mean: TimeStat::of(&inside),
+        ma_f,
+    })
+}
+
+/// The anisotropy vector (Eq. 23) from dispersions averaged vertically,
+/// azimuthally and over a radial range.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[allow(non_snake_case)]
+pub struct Anisotropy {
+    /// delta_R.
+    pub delta_R: TimeStat,
+    /// delta_theta.
+    pub delta_theta: TimeStat,
+    /// delta_z.
+    pub delta_z: TimeStat,
+    /// sigma_R (square root of the averaged sigma_R^2).
+    pub sigma_R: TimeStat,
+    /// sigma_theta.
+    pub sigma_theta: TimeStat,
+    /// sigma_z.
+    pub sigma_z: TimeStat,
+}
+
+/// delta (Eq. 23) over R in [rmin, rmax] (the grid's radial range is set to
+/// it), a time average over the snapshots.
+pub fn anisotropy(snaps: &[Snapshot], p: &Params) -> Result<Anisotropy> {
+    let grids = grids(snaps, p)?;
+    let per: Vec<[f64; 3]> = grids
+        .iter()
+        .map(|g| {
+            let (mut s, mut w) = ([0.0; 3], 0.0);
+            for c in g.cells.iter().flatten() {
+                for (si, vi) in s.iter_mut().zip(c.var) {
+                    *si += c.mass * vi;
+                }
+                w += c.mass;
+            }
+            s.map(|v| v / w)
+        })
+        .collect();
+    if per
+        .iter()
+        .any(|v| v.iter().any(|x| !(x.is_finite() && *x > 0.0)))
+    {
+        return Err(Error::Diagnostic(
+            "the velocity dispersions are not all positive in the radial range: no anisotropy"
+                .into(),
+        ));
+    }
+    let stat = |f: &dyn Fn(&[f64; 3]) -> f64| TimeStat::of(&per.iter().map(f).collect::<Vec<_>>());
+    Ok(Anisotropy {
+        delta_R: stat(&|v| anisotropy_of(*v)[0]),
+        delta_theta: stat(&|v| anisotropy_of(*v)[1]),
+        delta_z: stat(&|v| anisotropy_of(*v)[2]),
+        sigma_R: stat(&|v| v[0].sqrt()),
+        sigma_theta: stat(&|v| v[1].sqrt()),
+        sigma_z: stat(&|v| v[2].sqrt()),
+    })
+}
+
+impl FieldMaps {
+    fn table(&self, value: &str) -> Table {
+        let c = &self.cells;
+        Table::default()
+            .f64("R", c.iter().map(|v| v.R).collect())
+            .f64("z", c.iter().map(|v| v.z).collect())
+            .f64("z_over_H", c.iter().map(|v| v.z_over_H).collect())
+            .f64(value, c.iter().map(|v| v.value).collect())
+            .f64(&format!("{value}_std"), c.iter().map(|v| v.std).collect())
+            .u64("n", c.iter().map(|v| v.n).collect())
+    }
+}
+
+impl Diagnostic for AlphaRs {
+    fn table(&self) -> Table {
+        self.alpha_rs.table("alpha_rs")
+    }
+}
+
+impl Diagnostic for MachFluct {
+    fn table(&self) -> Table {
+        let f = |m: &FieldMaps| m.cells.iter().map(|v| v.value).collect::<Vec<_>>();
+        self.ma_f
+            .table("ma_f")
+            .f64("ma_R", f(&self.ma_r))
+            .f64("ma_theta", f(&self.ma_theta))
+            .f64("ma_z", f(&self.ma_z))
+    }
+}
+
+impl Diagnostic for Anisotropy {
+    fn table(&self) -> Table {
+        let row = |t: TimeStat| vec![t.mean, t.std];
+        Table::default()
+            .f64("stat_mean_std", vec![0.0, 1.0])
+            .f64("delta_R", row(self.delta_R))
+            .f64("delta_theta", row(self.delta_theta))
+            .f64("delta_z", row(self.delta_z))
+            .f64("sigma_R", row(self.sigma_R))
+            .f64("sigma_theta", row(self.sigma_theta))
+            .f64("sigma_z", row(self.sigma_z))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq_23_limits() {
+        // sigma_R >> sigma_theta = sigma_z: delta -> (2, -inf-like, ...).
+        let d = anisotropy_of([100.0, 1.0, 1.0]);
+        assert!((d[0] - 1.98).abs() < 1e-12);
+        assert!((d[1] - (2.0 - 101.0)).abs() < 1e-12);
+        // Isotropic: delta = 0.
+        assert_eq!(anisotropy_of([2.0, 2.0, 2.0]), [0.0; 3]);
+        assert!((alpha_rs_of(3e-6, 1e-3) - 2e-3).abs() < 1e-18);
+        assert!((mach_f_of([1.0, 2.0, 6.0], 4.0) - 1.5).abs() < 1e-15);
+    }
+}
