@@ -5,6 +5,7 @@
 use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::pdf::{self, Quantity};
 use discdiag_analysis::plot;
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 
 use crate::spectrum::RingArgs;
 
@@ -13,7 +14,8 @@ use crate::spectrum::RingArgs;
 pub enum QuantityArg {
     /// ln(rho / <rho>), rho from Eq. A8 at the ring points.
     Lnrho,
-    /// a_theta / <|a_theta|>, from the snapshot's ax ay az columns.
+    /// a_theta / <|a_theta|>, from the snapshot's ax ay az columns (or
+    /// computed by the simulator's force routine when it has none).
     #[value(name = "a_theta")]
     ATheta,
 }
@@ -32,11 +34,28 @@ pub struct Args {
     /// b of Eq. 26, sigma_p^2 = ln(1 + b^2 Ma^2).
     #[arg(long, default_value_t = pdf::B)]
     b: f64,
+    /// For a_theta from a snapshot without ax ay az: the artificial
+    /// viscosity of the force routine, mg83 or mu96 (default: the header's).
+    #[arg(long, requires = "alpha")]
+    av: Option<String>,
+    /// Linear AV coefficient alpha (with --av).
+    #[arg(long, requires = "av")]
+    alpha: Option<f64>,
+    /// Quadratic AV coefficient beta (with --av; 0 for mu96).
+    #[arg(long, requires = "av", default_value_t = 0.0)]
+    beta: f64,
 }
 
 /// Runs `discdiag pdf`.
 pub fn run(a: Args) -> Result<()> {
     let c = &a.ring.common;
+    let av = match (&a.av, a.alpha) {
+        (Some(kind), Some(alpha)) => {
+            let kind: AvKind = kind.parse().map_err(|e| anyhow!("--av: {e}"))?;
+            Some(ArtificialViscosity::new(kind, alpha, a.beta).map_err(|e| anyhow!("--av: {e}"))?)
+        }
+        _ => None,
+    };
     let params = pdf::Params {
         ring: a.ring.ring(),
         quantity: match a.quantity {
@@ -46,10 +65,11 @@ pub fn run(a: Args) -> Result<()> {
         bins: a.bins,
         b: a.b,
         eos: c.eos(),
+        av,
     };
     let columns: &[&str] = match params.quantity {
         Quantity::LnRho => &["vx"],
-        Quantity::ATheta => &["ax"],
+        Quantity::ATheta => &["ax", "vx"],
     };
     let samples = a.ring.each(columns, |s| pdf::sample(s, &params))?;
     let p = pdf::pdf(&samples, &params).map_err(|e| anyhow!(e))?;
@@ -81,6 +101,9 @@ pub fn run(a: Args) -> Result<()> {
             l.predicted.s,
             l.predicted.k
         );
+    }
+    if let Some(how) = &p.accelerations {
+        println!("  {how}");
     }
     if let Some(note) = &p.lognormal_note {
         println!("  {note}");

@@ -233,9 +233,35 @@ fn pdf_of_the_density_with_the_log_normal_model() {
     assert!((ma / (0.01 / cs) - 1.0).abs() < 0.15, "Ma = {ma}");
     let s2 = l["sigma_p2"].as_f64().unwrap();
     assert!((s2 - (0.25 * ma * ma).ln_1p()).abs() < 1e-15);
+    // No ax ay az: the header's `phantom` AV is not the simulator's.
     assert_clear_error(
         &discdiag(&["pdf", fs, "--R", "1.5", "--quantity", "a_theta"]),
-        "it has no column `ax`",
+        "no column `ax`; computing a_theta with the force routine: the header's artificial viscosity `phantom`",
+    );
+    let text = ok(&discdiag(&[
+        "pdf",
+        fs,
+        "--R",
+        "1.5",
+        "--points",
+        "128",
+        "--quantity",
+        "a_theta",
+        "--av",
+        "mg83",
+        "--alpha",
+        "1",
+        "--beta",
+        "2",
+        "-o",
+        js.to_str().unwrap(),
+    ]));
+    assert!(text.contains("accelerations computed with the simulator's force routine (Eq. 1, mg83 alpha = 1, beta = 2)"), "{text}");
+    assert!(
+        json(&js)["accelerations"]
+            .as_str()
+            .unwrap()
+            .contains("force routine")
     );
 }
 

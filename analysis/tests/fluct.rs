@@ -495,3 +495,78 @@ fn sequences_without_unique_ids_or_increasing_times_are_clear_errors() {
             .contains("no particle in the annulus")
     );
 }
+
+#[test]
+fn accelerations_near_the_ring_match_the_force_routine_on_the_whole_disc() {
+    use discdiag_analysis::fluct::accel;
+    use discdiag_sim::forces::{FluidParticle, hydro_forces};
+    use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
+    let mut rng = Rng::new(13);
+    let d = disc();
+    let noise: Vec<[f64; 3]> = (0..N)
+        .map(|_| [rng.normal(), rng.normal(), rng.normal()].map(|v| 0.01 * v))
+        .collect();
+    let kepler = kepler_plus(|_| 0.0);
+    let v = |i: usize, x: [f64; 3]| {
+        let k = kepler(i, x);
+        [k[0] + noise[i][0], k[1] + noise[i][1], noise[i][2]]
+    };
+    let snap = snapshot(0.0, v, None);
+    let ring = Ring::build(&snap, &ring(64, 0.0)).unwrap();
+    let av = ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap();
+    let (ax, ay) = accel::near_ring(&snap, &ring, &av, &eos(), 1.14).unwrap();
+    // The truth: Eq. 3 for every particle of the disc, then Eq. 1.
+    let tree = KdTree::build(&d.pos, &d.h, PeriodicBox::open()).unwrap();
+    let all: Vec<usize> = (0..N).collect();
+    let sol = solve_particles(&tree, &d.pos, &d.m, &d.h, &all, &DensityParams::default()).unwrap();
+    let h: Vec<f64> = sol.iter().map(|s| s.h).collect();
+    let tree = KdTree::build(&d.pos, &h, PeriodicBox::open()).unwrap();
+    let e = eos();
+    let fluid: Vec<FluidParticle> = (0..N)
+        .map(|i| {
+            let x = d.pos[i];
+            FluidParticle::new(
+                x,
+                v(i, x),
+                d.m[i],
+                sol[i].h,
+                sol[i].rho,
+                sol[i].omega,
+                e.cs(x[0].hypot(x[1])),
+            )
+        })
+        .collect();
+    let truth = hydro_forces(&tree, &fluid, &av, ring.rows()).unwrap();
+    let scale = truth
+        .iter()
+        .map(|f| f.acc[0].hypot(f.acc[1]))
+        .fold(0.0, f64::max);
+    for (k, f) in truth.iter().enumerate() {
+        // Both solve Eq. 3 to the relative tolerance 1e-4 from different
+        // starting h.
+        assert!(
+            (ax[k] - f.acc[0]).abs() < 1e-3 * scale,
+            "{k}: {} vs {}",
+            ax[k],
+            f.acc[0]
+        );
+        assert!(
+            (ay[k] - f.acc[1]).abs() < 1e-3 * scale,
+            "{k}: {} vs {}",
+            ay[k],
+            f.acc[1]
+        );
+    }
+    // Through the PDF: computed, and said so.
+    let p = pdf::Params {
+        ring: RingParams {
+            points: 64,
+            ..RingParams::default()
+        },
+        quantity: Quantity::ATheta,
+        av: Some(av),
+        ..pdf::Params::default()
+    };
+    let s = pdf::sample(&snap, &p).unwrap();
+    assert!(s.accelerations.unwrap().contains("force routine"));
+}

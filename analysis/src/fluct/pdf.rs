@@ -4,7 +4,10 @@
 //!
 //! `rho` at each ring point is the Eq. A8 solution; `a_theta` is the SPH
 //! interpolation of the snapshot's `ax ay` columns, projected on the
-//! azimuth. `<.>` is the mean over the ring. `S = m_3 / m_2^(3/2)` and
+//! azimuth. A snapshot without accelerations has them computed for the
+//! particles near the ring by the simulator's force routine ([`super::accel`])
+//! with the artificial viscosity given or recorded in the header, and the
+//! result says so. `<.>` is the mean over the ring. `S = m_3 / m_2^(3/2)` and
 //! `K = m_4 / m_2^2` are the sample moments about the mean (`K = 3` for a
 //! Gaussian: the kurtosis, not the excess).
 //!
@@ -30,7 +33,10 @@ use average::Kurtosis;
 use polars::prelude::*;
 use serde::Serialize;
 
-use super::ring::{Ring, RingParams};
+use discdiag_sim::viscosity::ArtificialViscosity;
+
+use super::accel;
+use super::ring::{ETA, Ring, RingParams};
 use super::{TimeStat, column_stats};
 use crate::error::{Error, Result};
 use crate::global::table::{Diagnostic, Table};
@@ -116,8 +122,12 @@ pub struct Params {
     pub bins: usize,
     /// `b` of Eq. 26.
     pub b: f64,
-    /// Equation of state for the Mach number (default: the header's).
+    /// Equation of state for the Mach number and computed accelerations
+    /// (default: the header's).
     pub eos: Option<Eos>,
+    /// Artificial viscosity for accelerations computed when the snapshot
+    /// has none (default: the header's).
+    pub av: Option<ArtificialViscosity>,
 }
 
 impl Default for Params {
@@ -128,6 +138,7 @@ impl Default for Params {
             bins: 40,
             b: B,
             eos: None,
+            av: None,
         }
     }
 }
@@ -143,19 +154,12 @@ pub struct Sample {
     pub rho_ratio: Option<Vec<f64>>,
     /// For `lnrho`: the fluctuation Mach number on the ring, or why not.
     pub mach: std::result::Result<f64, String>,
+    /// For `a_theta` computed by the force routine: how.
+    pub accelerations: Option<String>,
 }
 
 /// Samples the quantity on the ring of `snap`.
 pub fn sample(snap: &Snapshot, params: &Params) -> Result<Sample> {
-    if params.quantity == Quantity::ATheta {
-        for c in ["ax", "ay"] {
-            if !snap.has(c) {
-                return Err(Error::Diagnostic(format!(
-                    "the PDF of a_theta needs the snapshot's accelerations: it has no column `{c}`"
-                )));
-            }
-        }
-    }
     let ring = Ring::build(snap, &params.ring)?;
     match params.quantity {
         Quantity::LnRho => {
@@ -166,10 +170,19 @@ pub fn sample(snap: &Snapshot, params: &Params) -> Result<Sample> {
                 x: ratio.iter().map(|r| r.ln()).collect(),
                 rho_ratio: Some(ratio),
                 mach: ring_mach(snap, &ring, params.eos.or(snap.meta.eos)),
+                accelerations: None,
             })
         }
         Quantity::ATheta => {
-            let a = ring.a_theta(snap)?;
+            let (a, accelerations) = if snap.has("ax") && snap.has("ay") {
+                (ring.a_theta(snap)?, None)
+            } else {
+                computed_a_theta(snap, &ring, params).map_err(|e| {
+                    Error::Diagnostic(format!(
+                        "the snapshot has no column `ax`; computing a_theta with the force routine: {e}"
+                    ))
+                })?
+            };
             let mean_abs = a.iter().map(|v| v.abs()).sum::<f64>() / a.len() as f64;
             if mean_abs.is_nan() || mean_abs <= 0.0 {
                 return Err(Error::Diagnostic(
@@ -181,9 +194,41 @@ pub fn sample(snap: &Snapshot, params: &Params) -> Result<Sample> {
                 x: a.iter().map(|v| v / mean_abs).collect(),
                 rho_ratio: None,
                 mach: Err("not used for a_theta".into()),
+                accelerations,
             })
         }
     }
+}
+
+/// `a_theta` at the ring points from accelerations computed by the
+/// simulator's force routine, and a note saying so.
+fn computed_a_theta(
+    snap: &Snapshot,
+    ring: &Ring,
+    params: &Params,
+) -> Result<(Vec<f64>, Option<String>)> {
+    let av = match (params.av, &snap.meta.av) {
+        (Some(av), _) => av,
+        (None, Some(v)) => accel::viscosity_of(v)?,
+        (None, None) => {
+            return Err(Error::Diagnostic(
+                "the header records no artificial viscosity (give --av mg83|mu96 --alpha A --beta B)"
+                    .into(),
+            ));
+        }
+    };
+    let eos = params.eos.or(snap.meta.eos).ok_or_else(|| {
+        Error::Diagnostic("the header records no equation of state (give --cs0 and --q)".into())
+    })?;
+    let eta = params.ring.eta.or(snap.meta.hfact).unwrap_or(ETA);
+    let (ax, ay) = accel::near_ring(snap, ring, &av, &eos, eta)?;
+    let how = format!(
+        "accelerations computed with the simulator's force routine (Eq. 1, {} alpha = {}, beta = {}): the snapshot has no ax ay az",
+        av.kind(),
+        av.alpha(),
+        av.beta()
+    );
+    Ok((ring.a_theta_near(&ax, &ay)?, Some(how)))
 }
 
 /// `Ma = sqrt(<|u|^2>) / c_s` on the ring (Eq. 22; `c_s` at `R_s`, or at
@@ -257,6 +302,8 @@ pub struct Pdf {
     pub lognormal: Option<LogNormal>,
     /// Why there is no log-normal comparison, when there is none.
     pub lognormal_note: Option<String>,
+    /// How the accelerations were computed, when the snapshots held none.
+    pub accelerations: Option<String>,
 }
 
 /// Counts per bin of `values` on `axis`, through [`grid::bin`] (the values
@@ -329,6 +376,7 @@ pub fn pdf(samples: &[Sample], params: &Params) -> Result<Pdf> {
         K: TimeStat::of(&k),
         lognormal,
         lognormal_note,
+        accelerations: samples.iter().find_map(|s| s.accelerations.clone()),
     })
 }
 
@@ -417,6 +465,7 @@ mod tests {
             x,
             rho_ratio: None,
             mach: Err(String::new()),
+            accelerations: None,
         };
         let p = pdf(
             &[s],

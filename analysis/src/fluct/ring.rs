@@ -24,9 +24,10 @@
 //! into the fluctuations through the few-percent noise of the kernel sum.
 //!
 //! Only particles near the ring take part: those whose distance to the ring
-//! circle in the R-z plane is below a radius `L`, with `L` enlarged until it
-//! covers the kernel support `2 h_a` of every point, so the sums are exactly
-//! those over the whole snapshot.
+//! circle in the R-z plane is below a radius `L` (first twice the kernel
+//! support of the median `h` of the particles that reach the ring), with `L`
+//! enlarged until it covers the kernel support `2 h_a` of every point, so
+//! the sums are exactly those over the whole snapshot.
 
 use discdiag_sim::density::{self, DensityError, DensityParams};
 use discdiag_sim::kernel::SUPPORT;
@@ -88,6 +89,8 @@ pub struct Ring {
     pub neighbours: Vec<usize>,
     /// Snapshot rows of the particles near the ring, in tree order of `tree`.
     rows: Vec<usize>,
+    /// Every particle closer than this to the ring circle is in `rows`.
+    reach: f64,
     masses: Vec<f64>,
     particle_rho: Vec<f64>,
     tree: KdTree,
@@ -130,34 +133,31 @@ impl Ring {
         let origin = p.centre.resolve(snap)?;
         let (x, y, z) = (snap.f64s("x")?, snap.f64s("y")?, snap.f64s("z")?);
         let (m, h) = (snap.f64s("m")?, snap.f64s("h")?);
-        // Distance of each particle to the ring circle, in the R-z plane.
-        let dist: Vec<f64> = (0..snap.len())
-            .into_par_iter()
-            .map(|i| {
-                let (dx, dy) = (x[i] - origin.pos[0], y[i] - origin.pos[1]);
-                let dr = (dx * dx + dy * dy).sqrt() - p.r;
-                let dz = z[i] - origin.pos[2] - p.z;
-                (dr * dr + dz * dz).sqrt()
-            })
-            .collect();
+        let dist = distances(snap, &origin, p.r, p.z)?;
         check_surface(snap, p, &origin)?;
-        let (touch_n, touch_h, touch_m) = dist
+        // The particles whose kernels reach the ring.
+        let (mut touch_h, touch_m): (Vec<f64>, Vec<f64>) = dist
             .par_iter()
             .zip(h)
             .zip(m)
             .filter(|((d, h), _)| **d < SUPPORT * **h)
-            .map(|((_, &h), &m)| (1usize, h, m))
-            .reduce(
-                || (0, 0.0f64, 0.0),
-                |a, b| (a.0 + b.0, a.1.max(b.1), a.2 + b.2),
-            );
+            .map(|((_, &h), &m)| (h, m))
+            .unzip();
+        let touch_n = touch_h.len();
         if touch_n == 0 {
             return Err(Error::Diagnostic(format!(
                 "no particle is within 2h of the ring at R = {}, z = {}: the ring lies outside the disc",
                 p.r, p.z
             )));
         }
-        let mass = snap.common_mass().unwrap_or(touch_m / touch_n as f64);
+        let mass = snap
+            .common_mass()
+            .unwrap_or(touch_m.iter().sum::<f64>() / touch_n as f64);
+        // Their median h: the first guess of the points' h and of the
+        // selection radius (the few large h of the disc's surface layers
+        // would select most of the disc).
+        touch_h.sort_unstable_by(f64::total_cmp);
+        let h_guess = touch_h[touch_n / 2];
         let rho_col = snap.f64s("rho").ok();
         let theta: Vec<f64> = (0..p.points)
             .map(|j| std::f64::consts::TAU * j as f64 / p.points as f64)
@@ -176,7 +176,7 @@ impl Ring {
             eta,
             ..DensityParams::default()
         };
-        let mut reach = 2.0 * SUPPORT * touch_h;
+        let mut reach = 2.0 * SUPPORT * h_guess;
         for _ in 0..MAX_WIDENING {
             let rows: Vec<usize> = (0..snap.len()).filter(|&i| dist[i] < reach).collect();
             let pos: Vec<[f64; 3]> = rows.iter().map(|&i| [x[i], y[i], z[i]]).collect();
@@ -189,7 +189,7 @@ impl Ring {
                 .collect();
             let tree = KdTree::build(&pos, &hs, PeriodicBox::open())
                 .map_err(|e| Error::Diagnostic(format!("ring neighbour tree: {e}")))?;
-            let sol = density::solve_points(&tree, &masses, &points, mass, touch_h, &params)
+            let sol = density::solve_points(&tree, &masses, &points, mass, h_guess, &params)
                 .map_err(sim_error)?;
             let h_max = sol.iter().map(|s| s.h).fold(0.0, f64::max);
             if SUPPORT * h_max < reach {
@@ -211,6 +211,7 @@ impl Ring {
                     rho: sol.iter().map(|s| s.rho).collect(),
                     neighbours: sol.iter().map(|s| s.neighbours).collect(),
                     rows,
+                    reach,
                     masses,
                     particle_rho,
                     tree,
@@ -247,6 +248,18 @@ impl Ring {
         self.rho.iter().sum::<f64>() / self.len() as f64
     }
 
+    /// The snapshot rows of the particles near the ring (those that enter
+    /// the sums), in the order of [`Ring::interpolate_near`]'s values.
+    pub fn rows(&self) -> &[usize] {
+        &self.rows
+    }
+
+    /// Every particle closer than this to the ring circle (in the R-z
+    /// plane) is one of [`Ring::rows`].
+    pub fn reach(&self) -> f64 {
+        self.reach
+    }
+
     /// Normalised SPH interpolation (module docs) at every point of the
     /// particle column `values` (indexed by snapshot row).
     pub fn interpolate(&self, values: &[f64]) -> Result<Vec<f64>> {
@@ -258,24 +271,38 @@ impl Ring {
                 values.len()
             )));
         }
+        self.interpolate_by(|j| values[self.rows[j]])
+    }
+
+    /// Normalised SPH interpolation of values given only for the particles
+    /// near the ring, in the order of [`Ring::rows`].
+    pub fn interpolate_near(&self, values: &[f64]) -> Result<Vec<f64>> {
+        if values.len() != self.rows.len() {
+            return Err(Error::Diagnostic(format!(
+                "{} values given for the {} particles near the ring",
+                values.len(),
+                self.rows.len()
+            )));
+        }
+        self.interpolate_by(|j| values[j])
+    }
+
+    fn interpolate_by(&self, value: impl Fn(usize) -> f64 + Sync) -> Result<Vec<f64>> {
         self.points
             .par_iter()
             .zip(self.h.par_iter().zip(&self.norm))
             .map(|(&x, (&h, &norm))| {
-                density::interpolate(&self.tree, &self.masses, &self.particle_rho, x, h, |j| {
-                    values[self.rows[j]]
-                })
-                .map(|v| v / norm)
+                density::interpolate(&self.tree, &self.masses, &self.particle_rho, x, h, &value)
+                    .map(|v| v / norm)
             })
             .collect::<std::result::Result<Vec<f64>, _>>()
             .map_err(sim_error)
     }
 
     /// The cylindrical components `(A_R, A_theta)` at each point of the
-    /// vector field whose x and y columns are `ax`, `ay`, after subtracting
-    /// `shift` (the centre's velocity, for velocities).
-    fn cylindrical(&self, ax: &[f64], ay: &[f64], shift: [f64; 2]) -> Result<[Vec<f64>; 2]> {
-        let (fx, fy) = (self.interpolate(ax)?, self.interpolate(ay)?);
+    /// vector field interpolated as `fx`, `fy`, after subtracting `shift`
+    /// (the centre's velocity, for velocities).
+    fn cylindrical(&self, fx: &[f64], fy: &[f64], shift: [f64; 2]) -> [Vec<f64>; 2] {
         let mut rad = Vec::with_capacity(self.len());
         let mut azi = Vec::with_capacity(self.len());
         for (j, t) in self.theta.iter().enumerate() {
@@ -284,14 +311,18 @@ impl Ring {
             rad.push(c * vx + s * vy);
             azi.push(c * vy - s * vx);
         }
-        Ok([rad, azi])
+        [rad, azi]
     }
 
     /// `v_R`, `v_theta`, `v_z` at each point, relative to the centre's
     /// velocity (needs `vx vy vz`).
     pub fn velocities(&self, snap: &Snapshot) -> Result<[Vec<f64>; 3]> {
         let v = self.origin.vel;
-        let [vr, vt] = self.cylindrical(snap.f64s("vx")?, snap.f64s("vy")?, [v[0], v[1]])?;
+        let (fx, fy) = (
+            self.interpolate(snap.f64s("vx")?)?,
+            self.interpolate(snap.f64s("vy")?)?,
+        );
+        let [vr, vt] = self.cylindrical(&fx, &fy, [v[0], v[1]]);
         let vz = self
             .interpolate(snap.f64s("vz")?)?
             .into_iter()
@@ -303,9 +334,36 @@ impl Ring {
     /// The azimuthal acceleration `a_theta` at each point from the
     /// snapshot's `ax ay` columns.
     pub fn a_theta(&self, snap: &Snapshot) -> Result<Vec<f64>> {
-        let [_, at] = self.cylindrical(snap.f64s("ax")?, snap.f64s("ay")?, [0.0, 0.0])?;
+        let (fx, fy) = (
+            self.interpolate(snap.f64s("ax")?)?,
+            self.interpolate(snap.f64s("ay")?)?,
+        );
+        let [_, at] = self.cylindrical(&fx, &fy, [0.0, 0.0]);
         Ok(at)
     }
+
+    /// `a_theta` at each point from accelerations given for the particles
+    /// near the ring, in the order of [`Ring::rows`].
+    pub fn a_theta_near(&self, ax: &[f64], ay: &[f64]) -> Result<Vec<f64>> {
+        let (fx, fy) = (self.interpolate_near(ax)?, self.interpolate_near(ay)?);
+        let [_, at] = self.cylindrical(&fx, &fy, [0.0, 0.0]);
+        Ok(at)
+    }
+}
+
+/// The distance of each particle of `snap` to the ring circle of radius `r`
+/// at height `z` about `origin`, in the R-z plane.
+pub fn distances(snap: &Snapshot, origin: &Origin, r: f64, z: f64) -> Result<Vec<f64>> {
+    let (xs, ys, zs) = (snap.f64s("x")?, snap.f64s("y")?, snap.f64s("z")?);
+    Ok((0..snap.len())
+        .into_par_iter()
+        .map(|i| {
+            let (dx, dy) = (xs[i] - origin.pos[0], ys[i] - origin.pos[1]);
+            let dr = (dx * dx + dy * dy).sqrt() - r;
+            let dz = zs[i] - origin.pos[2] - z;
+            (dr * dr + dz * dz).sqrt()
+        })
+        .collect())
 }
 
 /// Refuses a ring height beyond the disc surface at `R_s`: above the highest

@@ -1,0 +1,139 @@
+//! Hydrodynamic accelerations (Eq. 1: pressure with grad-h, plus the
+//! artificial viscosity of Eqs. 4-6) of the particles near a [`Ring`], for
+//! snapshots that hold no `ax ay az`, computed with the simulator's density
+//! iteration ([`discdiag_sim::density::solve_particles`], Eq. 3) and force
+//! loop ([`discdiag_sim::forces::hydro_forces`]).
+//!
+//! Only the particles that matter are used: the ring's particles (the
+//! targets), the particles they interact with, and the neighbours of those
+//! for their densities, each set selected by its distance to the ring
+//! circle with a margin of twice the kernel support of the largest `h`
+//! involved. The star's pull is radial about the centre and adds nothing
+//! to `a_theta`; it is left out.
+
+use discdiag_sim::density::{self, DensityParams};
+use discdiag_sim::forces::{FluidParticle, hydro_forces};
+use discdiag_sim::kernel::SUPPORT;
+use discdiag_sim::neighbours::{KdTree, PeriodicBox};
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
+
+use super::ring::{Ring, distances};
+use crate::error::{Error, Result};
+use crate::meta::{Eos, EosRadius, Viscosity};
+use crate::snapshot::Snapshot;
+
+/// The simulator's viscosity of a header's AV record (`mg83` with `alpha`
+/// and `beta`, or `mu96` with `alpha`), or why it cannot be used.
+pub fn viscosity_of(av: &Viscosity) -> Result<ArtificialViscosity> {
+    let kind: AvKind = av.kind.parse().map_err(|_| {
+        Error::Diagnostic(format!(
+            "the header's artificial viscosity `{}` is not one the simulator implements \
+             (give --av mg83|mu96 --alpha A --beta B)",
+            av.kind
+        ))
+    })?;
+    let beta = match (kind, av.beta) {
+        (_, Some(b)) => b,
+        (AvKind::Mu96, None) => 0.0,
+        (AvKind::Mg83, None) => {
+            return Err(Error::Diagnostic(
+                "the header's MG83 viscosity has no beta (give --beta)".into(),
+            ));
+        }
+    };
+    ArtificialViscosity::new(kind, av.alpha, beta)
+        .map_err(|e| Error::Diagnostic(format!("artificial viscosity: {e}")))
+}
+
+fn sim_error(what: &str, e: impl std::fmt::Display) -> Error {
+    Error::Diagnostic(format!("accelerations from the force routine: {what}: {e}"))
+}
+
+/// Rows of the particles closer than `reach` to the ring, ascending.
+fn within(dist: &[f64], reach: f64) -> Vec<usize> {
+    (0..dist.len()).filter(|&i| dist[i] < reach).collect()
+}
+
+fn max_h(h: &[f64], rows: &[usize]) -> f64 {
+    rows.iter().map(|&i| h[i]).fold(0.0, f64::max)
+}
+
+/// `(a_x, a_y)` of the hydrodynamic force of Eq. 1 on each particle near
+/// the ring, in the order of [`Ring::rows`] (needs `vx vy vz`).
+pub fn near_ring(
+    snap: &Snapshot,
+    ring: &Ring,
+    av: &ArtificialViscosity,
+    eos: &Eos,
+    eta: f64,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (x, y, z, m, h) = (
+        snap.f64s("x")?,
+        snap.f64s("y")?,
+        snap.f64s("z")?,
+        snap.f64s("m")?,
+        snap.f64s("h")?,
+    );
+    let (vx, vy, vz) = (snap.f64s("vx")?, snap.f64s("vy")?, snap.f64s("vz")?);
+    let dist = distances(snap, &ring.origin, ring.r, ring.z)?;
+    let targets = ring.rows();
+    // Interaction partners within 2 max(h_i, h_j), then their neighbours.
+    let h_t = max_h(h, targets);
+    let wide = within(&dist, ring.reach() + 2.0 * SUPPORT * h_t);
+    let force_reach = ring.reach() + SUPPORT * h_t.max(max_h(h, &wide));
+    let force_rows = within(&dist, force_reach);
+    let density_rows = within(&dist, force_reach + 2.0 * SUPPORT * max_h(h, &force_rows));
+    let pos =
+        |rows: &[usize]| -> Vec<[f64; 3]> { rows.iter().map(|&i| [x[i], y[i], z[i]]).collect() };
+    let col = |c: &[f64], rows: &[usize]| -> Vec<f64> { rows.iter().map(|&i| c[i]).collect() };
+    // Positions of `sub` (ascending) within `all` (ascending).
+    let index_in = |all: &[usize], sub: &[usize]| -> Vec<usize> {
+        sub.iter()
+            .map(|r| all.binary_search(r).unwrap_or_default())
+            .collect()
+    };
+    let d_pos = pos(&density_rows);
+    let d_h = col(h, &density_rows);
+    let d_m = col(m, &density_rows);
+    let d_tree =
+        KdTree::build(&d_pos, &d_h, PeriodicBox::open()).map_err(|e| sim_error("tree", e))?;
+    let params = DensityParams {
+        eta,
+        ..DensityParams::default()
+    };
+    let sol = density::solve_particles(
+        &d_tree,
+        &d_pos,
+        &d_m,
+        &d_h,
+        &index_in(&density_rows, &force_rows),
+        &params,
+    )
+    .map_err(|e| sim_error("density (Eq. 3)", e))?;
+    let f_pos = pos(&force_rows);
+    let f_h: Vec<f64> = sol.iter().map(|s| s.h).collect();
+    let f_tree =
+        KdTree::build(&f_pos, &f_h, PeriodicBox::open()).map_err(|e| sim_error("tree", e))?;
+    let fluid: Vec<FluidParticle> = force_rows
+        .iter()
+        .zip(&sol)
+        .map(|(&i, s)| {
+            let rr = match eos.radius {
+                EosRadius::Cylindrical => x[i].hypot(y[i]),
+                EosRadius::Spherical => x[i].hypot(y[i]).hypot(z[i]),
+            };
+            FluidParticle::new(
+                [x[i], y[i], z[i]],
+                [vx[i], vy[i], vz[i]],
+                m[i],
+                s.h,
+                s.rho,
+                s.omega,
+                eos.cs(rr),
+            )
+        })
+        .collect();
+    let forces = hydro_forces(&f_tree, &fluid, av, &index_in(&force_rows, targets))
+        .map_err(|e| sim_error("forces (Eq. 1)", e))?;
+    Ok(forces.iter().map(|f| (f.acc[0], f.acc[1])).unzip())
+}
