@@ -2,7 +2,7 @@
 //! discs whose velocity fluctuations are drawn with known dispersions and
 //! correlation, against the values those imply.
 
-use discdiag_analysis::fluct::turbulence::{self, Params};
+use discdiag_analysis::fluct::turbulence::{self, MeanField, Params};
 use discdiag_analysis::meta::{Eos, EosRadius, Meta};
 use discdiag_analysis::{Columns, Snapshot};
 
@@ -63,6 +63,19 @@ fn disc(n: usize, f: [f64; 3], rho: f64, seed: u64) -> Snapshot {
     Snapshot::from_columns(c, meta).unwrap()
 }
 
+/// The mean fields of a series on the first one's radial axis.
+fn fields(snaps: &[Snapshot], p: &Params) -> Vec<MeanField> {
+    let f0 = turbulence::mean_field(&snaps[0], p, None).unwrap();
+    let r = f0.radial_axis();
+    std::iter::once(f0)
+        .chain(
+            snaps[1..]
+                .iter()
+                .map(|s| turbulence::mean_field(s, p, Some(r)).unwrap()),
+        )
+        .collect()
+}
+
 fn params() -> Params {
     Params {
         nz: 6,
@@ -74,7 +87,7 @@ fn params() -> Params {
 fn alpha_rs_recovers_an_imposed_reynolds_stress() {
     let (f, rho) = ([0.3, 0.2, 0.1], 0.5);
     let s = disc(200_000, f, rho, 7);
-    let a = turbulence::alpha_rs(std::slice::from_ref(&s), &params()).unwrap();
+    let a = turbulence::alpha_rs(&fields(std::slice::from_ref(&s), &params())).unwrap();
     // Eq. 18: (2/3) rho f_R f_theta, independent of R and z.
     let want = 2.0 / 3.0 * rho * f[0] * f[1];
     let got = a.alpha_rs.mean.mean;
@@ -100,7 +113,7 @@ fn alpha_rs_recovers_an_imposed_reynolds_stress() {
 fn mach_and_anisotropy_follow_the_dispersions() {
     let f = [0.3, 0.2, 0.1];
     let snaps = [disc(150_000, f, 0.0, 11), disc(150_000, f, 0.0, 12)];
-    let m = turbulence::mach_fluct(&snaps, &params()).unwrap();
+    let m = turbulence::mach_fluct(&fields(&snaps, &params())).unwrap();
     let want = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
     assert!(
         (m.ma_f_mean.mean / want - 1.0).abs() < 0.03,
@@ -123,7 +136,7 @@ fn mach_and_anisotropy_follow_the_dispersions() {
         },
         ..params()
     };
-    let d = turbulence::anisotropy(&snaps, &p).unwrap();
+    let d = turbulence::anisotropy(&fields(&snaps, &p)).unwrap();
     // Eq. 23 with sigma^2 in the ratio 0.09 : 0.04 : 0.01.
     let [dr, dt, dz] = turbulence::anisotropy_of([0.09, 0.04, 0.01]);
     assert!((d.delta_R.mean - dr).abs() < 0.03, "{d:?}");
@@ -135,12 +148,12 @@ fn mach_and_anisotropy_follow_the_dispersions() {
 fn missing_eos_or_velocities_are_clear_errors() {
     let mut s = disc(2_000, [0.1; 3], 0.0, 3);
     s.meta.eos = None;
-    let e = turbulence::alpha_rs(&[s], &params())
+    let e = turbulence::mean_field(&s, &params(), None)
         .unwrap_err()
         .to_string();
     assert!(e.contains("equation of state"), "{e}");
     let s = disc(2_000, [0.1; 3], 0.0, 3).project(&[]).unwrap();
-    let e = turbulence::mach_fluct(&[s], &params())
+    let e = turbulence::mean_field(&s, &params(), None)
         .unwrap_err()
         .to_string();
     assert!(e.contains("vx"), "{e}");

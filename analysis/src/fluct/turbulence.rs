@@ -72,11 +72,25 @@ struct Moments {
     mach: f64,
 }
 
-/// The cells of one snapshot, index ir * nz + iz (`None`: too few particles).
-struct Grid {
+/// The mean field of one snapshot: velocity moments in R-(z/H) cells, index
+/// ir * nz + iz (`None`: too few particles). Made by [`mean_field`]; a series
+/// is reduced by [`alpha_rs`], [`mach_fluct`] and [`anisotropy`], so that
+/// only one snapshot need be in memory at a time.
+#[derive(Debug)]
+pub struct MeanField {
     r: Axis,
     z: Axis,
+    /// Analytic H at each radial bin centre (Eq. 13).
+    h: Vec<f64>,
     cells: Vec<Option<Moments>>,
+}
+
+impl MeanField {
+    /// The radial axis, to make the other snapshots of a series on the same
+    /// grid.
+    pub fn radial_axis(&self) -> Axis {
+        self.r
+    }
 }
 
 /// The z/H coordinate of a particle, replacing `zc` so the grid's z axis
@@ -85,7 +99,9 @@ fn z_over_h(disc: &Disc, eos: Eos) -> Expr {
     (col("zc") / disc.h_expr(eos)).alias("zc")
 }
 
-fn grid(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<Grid> {
+/// The mean field of `snap` on the grid of `p`, with the radial axis
+/// `r_fixed` when given (the first snapshot's, for a time series).
+pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<MeanField> {
     let origin = p.centre.resolve(snap)?;
     let disc = Disc::from_meta(&snap.meta, p.eos);
     let eos = disc.require_eos("the fluctuation diagnostics")?;
@@ -131,21 +147,17 @@ fn grid(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<Grid> {
             })
         })
         .collect();
-    Ok(Grid { r, z, cells })
+    let h = (0..r.n)
+        .map(|ir| disc.h_analytic(r.centre(ir)).unwrap_or(f64::NAN))
+        .collect();
+    Ok(MeanField { r, z, h, cells })
 }
 
-/// The grids of a snapshot series on the radial axis of the first.
-fn grids(snaps: &[Snapshot], p: &Params) -> Result<Vec<Grid>> {
-    let first = snaps
+/// The first mean field of a series, or an error for an empty one.
+fn first(fields: &[MeanField]) -> Result<&MeanField> {
+    fields
         .first()
-        .ok_or_else(|| Error::Diagnostic("no snapshot given".into()))?;
-    let g0 = grid(first, p, None)?;
-    let r = g0.r;
-    let mut out = vec![g0];
-    for s in &snaps[1..] {
-        out.push(grid(s, p, Some(r))?);
-    }
-    Ok(out)
+        .ok_or_else(|| Error::Diagnostic("no snapshot given".into()))
 }
 
 /// The Reynolds-stress viscosity of a cell, alpha_RS = (2/3) <u_R u_theta> /
@@ -213,16 +225,11 @@ pub struct FieldMaps {
 }
 
 /// Time statistics of `f` over the cells of `grids`, and its profiles.
-fn field(
-    grids: &[Grid],
-    disc: &Disc,
-    name: &str,
-    f: &dyn Fn(&Moments) -> f64,
-) -> Result<FieldMaps> {
-    let g0 = &grids[0];
+fn field(grids: &[MeanField], name: &str, f: &dyn Fn(&Moments) -> f64) -> Result<FieldMaps> {
+    let g0 = first(grids)?;
     let (nr, nz) = (g0.r.n, g0.z.n);
     let present = |k: usize| grids.iter().all(|g| g.cells[k].is_some());
-    let cell = |g: &Grid, k: usize| g.cells[k].expect("present in every snapshot");
+    let cell = |g: &MeanField, k: usize| g.cells[k].expect("present in every snapshot");
     let mut cells = Vec::new();
     for ir in 0..nr {
         for iz in 0..nz {
@@ -235,7 +242,7 @@ fn field(
             let (r, zh) = (g0.r.centre(ir), g0.z.centre(iz));
             cells.push(MapValue {
                 R: r,
-                z: zh * disc.h_analytic(r).unwrap_or(f64::NAN),
+                z: zh * g0.h[ir],
                 z_over_H: zh,
                 value: t.mean,
                 std: t.std,
@@ -306,14 +313,10 @@ pub struct AlphaRs {
     pub re_t: Vec<ProfilePoint>,
 }
 
-/// alpha_RS (Eq. 18) and Re_T (Eq. 19) over a snapshot series.
-pub fn alpha_rs(snaps: &[Snapshot], p: &Params) -> Result<AlphaRs> {
-    let grids = grids(snaps, p)?;
-    let disc = Disc::from_meta(&snaps[0].meta, p.eos);
-    let alpha = field(&grids, &disc, "alpha_RS", &|m| {
-        alpha_rs_of(m.cov_r_theta, m.cs2)
-    })?;
-    let mach = field(&grids, &disc, "Ma", &|m| m.mach)?;
+/// alpha_RS (Eq. 18) and Re_T (Eq. 19) over the mean fields of a series.
+pub fn alpha_rs(grids: &[MeanField]) -> Result<AlphaRs> {
+    let alpha = field(grids, "alpha_RS", &|m| alpha_rs_of(m.cov_r_theta, m.cs2))?;
+    let mach = field(grids, "Ma", &|m| m.mach)?;
     let re_t = alpha
         .radial
         .iter()
@@ -349,12 +352,10 @@ pub struct MachFluct {
 /// The radial range over which the paper averages (Figs. 18, 19).
 pub const MEAN_RANGE: (f64, f64) = (1.0, 2.5);
 
-/// Fluctuation Mach numbers (Eq. 22) over a snapshot series.
-pub fn mach_fluct(snaps: &[Snapshot], p: &Params) -> Result<MachFluct> {
-    let grids = grids(snaps, p)?;
-    let disc = Disc::from_meta(&snaps[0].meta, p.eos);
-    let comp = |i: usize, name: &str| field(&grids, &disc, name, &|m| (m.var[i] / m.cs2).sqrt());
-    let ma_f = field(&grids, &disc, "Ma_f", &|m| mach_f_of(m.var, m.cs2))?;
+/// Fluctuation Mach numbers (Eq. 22) over the mean fields of a series.
+pub fn mach_fluct(grids: &[MeanField]) -> Result<MachFluct> {
+    let comp = |i: usize, name: &str| field(grids, name, &|m| (m.var[i] / m.cs2).sqrt());
+    let ma_f = field(grids, "Ma_f", &|m| mach_f_of(m.var, m.cs2))?;
     let inside: Vec<f64> = ma_f
         .radial
         .iter()
@@ -395,10 +396,10 @@ pub struct Anisotropy {
     pub sigma_z: TimeStat,
 }
 
-/// delta (Eq. 23) over R in [rmin, rmax] (the grid's radial range is set to
-/// it), a time average over the snapshots.
-pub fn anisotropy(snaps: &[Snapshot], p: &Params) -> Result<Anisotropy> {
-    let grids = grids(snaps, p)?;
+/// delta (Eq. 23) over the whole grid of the mean fields (set its radial
+/// range to the one wanted, the paper's [1, 2.5]), a time average.
+pub fn anisotropy(grids: &[MeanField]) -> Result<Anisotropy> {
+    first(grids)?;
     let per: Vec<[f64; 3]> = grids
         .iter()
         .map(|g| {
