@@ -1,12 +1,16 @@
 //! The ring power spectrum (App. A3) on a disc held in memory (built before
 //! timing, as if just read): 1e6 particles, 1024 ring points at R = 2,
 //! z = 0, every step from the particle selection and the Eq. A8 iteration
-//! to the FFT of the three velocity components.
+//! to the FFT of the three velocity components. And D_T (Eqs. 20-21) over
+//! 100 snapshots of 1e5 particles, streamed through the tracker one at a
+//! time (the snapshots share their columns, so reading is not timed).
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use discdiag_analysis::fluct::diffusion::{self, Tracker};
 use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::fluct::spectrum;
 use discdiag_analysis::meta::Meta;
+use discdiag_analysis::meta::{Eos, EosRadius};
 use discdiag_analysis::{Columns, Snapshot};
 
 /// SplitMix64 uniforms and Box-Muller normals.
@@ -55,8 +59,17 @@ fn disc(n: usize) -> Snapshot {
         vy.push(vt * th.cos() + 0.01 * rng.normal());
         vz.push(0.01 * rng.normal());
     }
+    c.id = Some((0..n as u64).collect());
     c.v = Some([vx, vy, vz]);
-    Snapshot::from_columns(c, Meta::default()).expect("a valid disc")
+    let meta = Meta {
+        eos: Some(Eos {
+            cs0: 0.05,
+            q: 0.75,
+            radius: EosRadius::Cylindrical,
+        }),
+        ..Meta::default()
+    };
+    Snapshot::from_columns(c, meta).expect("a valid disc")
 }
 
 fn bench(c: &mut Criterion) {
@@ -69,6 +82,19 @@ fn bench(c: &mut Criterion) {
     };
     c.bench_function("spectrum_1e6_1024_points", |b| {
         b.iter(|| spectrum::snapshot_spectrum(&snap, &ring).expect("spectrum"))
+    });
+    let small = disc(100_000);
+    let params = diffusion::Params::default();
+    c.bench_function("diffusion_100_snapshots_1e5", |b| {
+        b.iter(|| {
+            let mut t = Tracker::new(&small, &params).expect("selection");
+            for k in 1..100 {
+                let mut s = small.clone();
+                s.meta.time = k as f64;
+                t.push(&s).expect("push");
+            }
+            t.finish().expect("D_T")
+        })
     });
 }
 

@@ -5,7 +5,7 @@
 
 use super::{Figure, Panel, Series, XyPanel};
 use crate::fluct::diffusion::Diffusion;
-use crate::fluct::pdf::{Pdf, Quantity};
+use crate::fluct::pdf::{Pdf, Quantity, lognormal_pdf};
 use crate::fluct::spectrum::{COMPONENTS, Spectrum};
 
 fn panel(title: String, x_desc: &str, y_desc: &str, series: Vec<Series>) -> XyPanel {
@@ -108,8 +108,15 @@ pub fn pdf(p: &Pdf) -> Figure {
         false,
         0,
     )];
-    if let Some(l) = &p.lognormal {
-        let pts: Vec<(f64, f64)> = p.x.iter().copied().zip(l.pdf.iter().copied()).collect();
+    if let (Some(l), Some(&first), Some(&last)) = (&p.lognormal, p.x.first(), p.x.last()) {
+        // Eq. 25 on a grid finer than the bins, so a narrow model is drawn.
+        let (x0, x1) = (first - 0.5 * p.dx, last + 0.5 * p.dx);
+        let pts: Vec<(f64, f64)> = (0..=240)
+            .map(|i| {
+                let x = x0 + (x1 - x0) * i as f64 / 240.0;
+                (x, lognormal_pdf(x, p.mean.mean, l.sigma_p2))
+            })
+            .collect();
         lines.extend(dashed(
             &pts,
             &format!(
