@@ -1,6 +1,8 @@
 //! The `discdiag` command line: one file per subcommand, thin wiring only.
 
 mod alpha_cont;
+mod alpha_rs;
+mod anisotropy;
 mod convert;
 mod diffusion;
 mod fit_alpha;
@@ -8,6 +10,7 @@ mod global_args;
 mod info;
 mod input;
 mod mach;
+mod mach_fluct;
 mod mdot;
 mod pdf;
 mod profile;
@@ -16,6 +19,7 @@ mod reynolds;
 mod sigma;
 mod sim_snapshot;
 mod simulate;
+mod turbulence_args;
 mod spectrum;
 mod vertical;
 mod vr_map;
@@ -57,6 +61,12 @@ enum Command {
     AlphaCont(alpha_cont::Args),
     /// Effective Reynolds number Re = Ma / alpha_2D (Eq. 16).
     Reynolds(reynolds::Args),
+    /// Reynolds-stress viscosity alpha_RS(R, z) (Eq. 18) and Re_T (Eq. 19).
+    AlphaRs(alpha_rs::Args),
+    /// Mach number of the velocity fluctuations Ma_f (Eq. 22).
+    MachFluct(mach_fluct::Args),
+    /// Anisotropy vector of the velocity fluctuations (Eq. 23).
+    Anisotropy(anisotropy::Args),
     /// Radial profile or R-z map of any column or expression.
     Profile(profile::Args),
     /// Power spectra of the velocity fluctuations on a ring (Eq. 24, App. A3).
@@ -81,6 +91,9 @@ fn main() -> ExitCode {
         Command::FitAlpha(a) => fit_alpha::run(a),
         Command::AlphaCont(a) => alpha_cont::run(a),
         Command::Reynolds(a) => reynolds::run(a),
+        Command::AlphaRs(a) => alpha_rs::run(a),
+        Command::MachFluct(a) => mach_fluct::run(a),
+        Command::Anisotropy(a) => anisotropy::run(a),
         Command::Profile(a) => profile::run(a),
         Command::Spectrum(a) => spectrum::run(a),
         Command::Pdf(a) => pdf::run(a),

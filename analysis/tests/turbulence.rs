@@ -28,8 +28,8 @@ const EOS: Eos = Eos {
     radius: EosRadius::Cylindrical,
 };
 
-/// A disc on R in [1, 3] with Gaussian z of scale H(R) (Eq. 13), a
-/// uniform mean rotation (no shear inside a cell) and fluctuations
+/// A disc on R in [1, 3] with Gaussian z of scale H(R) (Eq. 13), Keplerian
+/// mean rotation (sheared across every grid cell) and fluctuations
 /// u_i = f_i c_s(R) with corr(u_R, u_theta) = rho.
 fn disc(n: usize, f: [f64; 3], rho: f64, seed: u64) -> Snapshot {
     let mut g = Normal(seed);
@@ -44,7 +44,7 @@ fn disc(n: usize, f: [f64; 3], rho: f64, seed: u64) -> Snapshot {
         let u_r = f[0] * cs * a;
         let u_t = f[1] * cs * (rho * a + (1.0 - rho * rho).sqrt() * b);
         let u_z = f[2] * cs * g.next();
-        let v_t = 0.7 + u_t;
+        let v_t = r.powf(-0.5) + u_t;
         c.x.push(r * phi.cos());
         c.y.push(r * phi.sin());
         c.z.push(h * g.next());

@@ -115,7 +115,7 @@ pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<
     let v = |c: &str| col(c);
     let speed = (v("vR") * v("vR") + v("vtheta") * v("vtheta") + v("vz") * v("vz")).sqrt();
     let cs = cs_expr(eos);
-    let q: [(&str, Expr); 10] = [
+    let q: [(&str, Expr); 15] = [
         ("vR", v("vR")),
         ("vtheta", v("vtheta")),
         ("vz", v("vz")),
@@ -126,6 +126,11 @@ pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<
         ("cs2", cs.clone() * cs.clone()),
         ("speed", speed),
         ("cs", cs),
+        ("R", v("R")),
+        ("R2", v("R") * v("R")),
+        ("vR_R", v("vR") * v("R")),
+        ("vtheta_R", v("vtheta") * v("R")),
+        ("vz_R", v("vz") * v("R")),
     ];
     let b = grid::bin(lf, r, Some(z), &q, Weight::Mass)?;
     let min_n = p.min_n.max(2);
@@ -133,24 +138,44 @@ pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<
         .cells
         .iter()
         .map(|c| {
-            c.as_ref().filter(|c| c.n >= min_n).map(|c| {
-                let m = &c.mean;
-                let var = |k: usize| (m[3 + k] - m[k] * m[k]).max(0.0);
-                Moments {
-                    n: c.n,
-                    mass: c.mass,
-                    var: [var(0), var(1), var(2)],
-                    cov_r_theta: m[6] - m[0] * m[1],
-                    cs2: m[7],
-                    mach: m[8] / m[9],
-                }
-            })
+            c.as_ref()
+                .filter(|c| c.n >= min_n)
+                .map(|c| cell_moments(c.n, c.mass, &c.mean))
         })
         .collect();
     let h = (0..r.n)
         .map(|ir| disc.h_analytic(r.centre(ir)).unwrap_or(f64::NAN))
         .collect();
     Ok(MeanField { r, z, h, cells })
+}
+
+/// The moments of a cell from the mass-weighted means of the quantities of
+/// [`mean_field`], in their order.
+///
+/// The mean field is taken to vary linearly with R across the cell, so that
+/// the shear of the rotation inside a cell (v_K changes by about
+/// 0.5 v_K dR/R across it, easily more than the fluctuations) is not counted
+/// as turbulence: the moments are partial (co)variances given R,
+/// <u_i u_j> = cov(v_i, v_j) - cov(v_i, R) cov(v_j, R) / var(R).
+fn cell_moments(n: u64, mass: f64, m: &[f64]) -> Moments {
+    let var_r = m[11] - m[10] * m[10];
+    let cov_vr = |k: usize| m[12 + k] - m[k] * m[10];
+    let trend = |i: usize, j: usize| {
+        if var_r > 0.0 {
+            cov_vr(i) * cov_vr(j) / var_r
+        } else {
+            0.0
+        }
+    };
+    let var = |k: usize| (m[3 + k] - m[k] * m[k] - trend(k, k)).max(0.0);
+    Moments {
+        n,
+        mass,
+        var: [var(0), var(1), var(2)],
+        cov_r_theta: m[6] - m[0] * m[1] - trend(0, 1),
+        cs2: m[7],
+        mach: m[8] / m[9],
+    }
 }
 
 /// The first mean field of a series, or an error for an empty one.
@@ -224,6 +249,30 @@ pub struct FieldMaps {
     pub mean: TimeStat,
 }
 
+/// The time statistics of the mass-weighted average of `f` over the cells
+/// `keys` that every snapshot has (`None`: no such cell).
+fn average(grids: &[MeanField], keys: &[usize], f: &dyn Fn(&Moments) -> f64) -> Option<TimeStat> {
+    let keys: Vec<usize> = keys
+        .iter()
+        .copied()
+        .filter(|&k| grids.iter().all(|g| g.cells[k].is_some()))
+        .collect();
+    if keys.is_empty() {
+        return None;
+    }
+    let per: Vec<f64> = grids
+        .iter()
+        .map(|g| {
+            let (s, w) = keys
+                .iter()
+                .filter_map(|&k| g.cells[k])
+                .fold((0.0, 0.0), |(s, w), c| (s + c.mass * f(&c), w + c.mass));
+            s / w
+        })
+        .collect();
+    Some(TimeStat::of(&per))
+}
+
 /// Time statistics of `f` over the cells of `grids`, and its profiles.
 fn field(grids: &[MeanField], name: &str, f: &dyn Fn(&Moments) -> f64) -> Result<FieldMaps> {
     let g0 = first(grids)?;
@@ -255,24 +304,7 @@ fn field(grids: &[MeanField], name: &str, f: &dyn Fn(&Moments) -> f64) -> Result
             "no R-z cell holds enough particles in every snapshot for {name}: use fewer bins or a lower --min-n"
         )));
     }
-    // Mass-weighted averages of f over a set of cells, per snapshot.
-    let average = |keys: &[usize]| -> Option<TimeStat> {
-        let keys: Vec<usize> = keys.iter().copied().filter(|&k| present(k)).collect();
-        if keys.is_empty() {
-            return None;
-        }
-        let per: Vec<f64> = grids
-            .iter()
-            .map(|g| {
-                let (s, w) = keys.iter().fold((0.0, 0.0), |(s, w), &k| {
-                    let c = cell(g, k);
-                    (s + c.mass * f(&c), w + c.mass)
-                });
-                s / w
-            })
-            .collect();
-        Some(TimeStat::of(&per))
-    };
+    let average = |keys: &[usize]| average(grids, keys, f);
     let radial = (0..nr)
         .filter_map(|ir| {
             let keys: Vec<usize> = (0..nz).map(|iz| ir * nz + iz).collect();
@@ -345,7 +377,8 @@ pub struct MachFluct {
     pub ma_theta: FieldMaps,
     /// sigma_z / c_s.
     pub ma_z: FieldMaps,
-    /// Mean Ma_f over the radial profile points in [`MEAN_RANGE`] (Fig. 18).
+    /// Mass-weighted mean Ma_f over R in [`MEAN_RANGE`] (Fig. 18), with its
+    /// standard deviation over time.
     pub ma_f_mean: TimeStat,
 }
 
@@ -356,23 +389,23 @@ pub const MEAN_RANGE: (f64, f64) = (1.0, 2.5);
 pub fn mach_fluct(grids: &[MeanField]) -> Result<MachFluct> {
     let comp = |i: usize, name: &str| field(grids, name, &|m| (m.var[i] / m.cs2).sqrt());
     let ma_f = field(grids, "Ma_f", &|m| mach_f_of(m.var, m.cs2))?;
-    let inside: Vec<f64> = ma_f
-        .radial
-        .iter()
-        .filter(|q| (MEAN_RANGE.0..=MEAN_RANGE.1).contains(&q.x))
-        .map(|q| q.value)
+    let g0 = first(grids)?;
+    let nz = g0.z.n;
+    let keys: Vec<usize> = (0..g0.r.n)
+        .filter(|&ir| (MEAN_RANGE.0..=MEAN_RANGE.1).contains(&g0.r.centre(ir)))
+        .flat_map(|ir| (0..nz).map(move |iz| ir * nz + iz))
         .collect();
-    if inside.is_empty() {
-        return Err(Error::Diagnostic(format!(
-            "no radial bin in R = [{}, {}] for the mean Ma_f",
+    let ma_f_mean = average(grids, &keys, &|m| mach_f_of(m.var, m.cs2)).ok_or_else(|| {
+        Error::Diagnostic(format!(
+            "no R-z cell in R = [{}, {}] for the mean Ma_f",
             MEAN_RANGE.0, MEAN_RANGE.1
-        )));
-    }
+        ))
+    })?;
     Ok(MachFluct {
         ma_r: comp(0, "Ma_R")?,
         ma_theta: comp(1, "Ma_theta")?,
         ma_z: comp(2, "Ma_z")?,
-        ma_f_mean: TimeStat::of(&inside),
+        ma_f_mean,
         ma_f,
     })
 }

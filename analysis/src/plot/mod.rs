@@ -10,6 +10,7 @@
 
 pub mod figures;
 pub mod fluct;
+pub mod turbulence;
 
 use std::path::Path;
 use std::sync::Once;

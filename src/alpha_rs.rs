@@ -1,0 +1,44 @@
+//! `discdiag alpha-rs`: the Reynolds-stress viscosity alpha_RS(R, z)
+//! (Eq. 18) and Re_T = Ma / alpha_RS (Eq. 19), Figs. 12-14.
+
+use anyhow::{Result, anyhow};
+use discdiag_analysis::fluct::turbulence;
+use discdiag_analysis::plot;
+
+use crate::turbulence_args::TurbulenceArgs;
+
+/// Arguments of `discdiag alpha-rs`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    grid: TurbulenceArgs,
+}
+
+/// Runs `discdiag alpha-rs`.
+pub fn run(a: Args) -> Result<()> {
+    let p = a.grid.params((None, None));
+    let fields = a.grid.fields(&p)?;
+    let r = turbulence::alpha_rs(&fields).map_err(|e| anyhow!(e))?;
+    let m = r.alpha_rs.mean;
+    println!(
+        "alpha_RS over {} cells, {} snapshot(s): mean {:.4e} ± {:.1e} (time std)",
+        r.alpha_rs.cells.len(),
+        fields.len(),
+        m.mean,
+        m.std
+    );
+    for q in r
+        .alpha_rs
+        .radial
+        .iter()
+        .step_by((r.alpha_rs.radial.len() / 6).max(1))
+    {
+        println!(
+            "  R = {:.3}: alpha_RS = {:.4e} ± {:.1e}",
+            q.x, q.value, q.std
+        );
+    }
+    a.grid
+        .common
+        .emit(None, &r, |_| plot::turbulence::alpha_rs(&r))
+}

@@ -1,0 +1,80 @@
+//! Flags shared by `alpha-rs`, `mach-fluct` and `anisotropy`: the snapshot
+//! series and the R-(z/H) grid of the mean field.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, anyhow, bail};
+use discdiag_analysis::fluct::turbulence::{self, MeanField, Params};
+use discdiag_analysis::grid::RSpec;
+
+use crate::global_args::Common;
+
+/// The snapshots and the mean-field grid.
+#[derive(clap::Args, Clone, Debug)]
+pub struct TurbulenceArgs {
+    #[command(flatten)]
+    pub common: Common,
+    /// More snapshots: the result is the time average over all of them,
+    /// with the standard deviation over time.
+    pub more: Vec<PathBuf>,
+    /// Inner edge of the grid (default: the innermost particle).
+    #[arg(long)]
+    pub rmin: Option<f64>,
+    /// Outer edge of the grid (default: the outermost particle).
+    #[arg(long)]
+    pub rmax: Option<f64>,
+    /// Number of radial bins.
+    #[arg(long, default_value_t = 30)]
+    pub nr: usize,
+    /// Number of z/H bins.
+    #[arg(long, default_value_t = 12)]
+    pub nz: usize,
+    /// Half-height of the grid in units of H(R).
+    #[arg(long = "zmax-in-H", default_value_t = 3.0)]
+    pub zmax_in_h: f64,
+    /// Cells with fewer particles are left out.
+    #[arg(long, default_value_t = 10)]
+    pub min_n: u64,
+}
+
+impl TurbulenceArgs {
+    /// The grid parameters, with `r` as the default radial range.
+    pub fn params(&self, r: (Option<f64>, Option<f64>)) -> Params {
+        Params {
+            centre: self.common.centre,
+            r: RSpec {
+                rmin: self.rmin.or(r.0),
+                rmax: self.rmax.or(r.1),
+                bins: self.nr,
+                log: false,
+            },
+            nz: self.nz,
+            zmax_in_h: self.zmax_in_h,
+            min_n: self.min_n,
+            eos: self.common.eos(),
+        }
+    }
+
+    /// The mean field of every snapshot on the radial axis of the first,
+    /// reading one snapshot at a time.
+    pub fn fields(&self, p: &Params) -> Result<Vec<MeanField>> {
+        if self.common.physical {
+            bail!("--physical: the figures of the fluctuation diagnostics are in code units");
+        }
+        let files: Vec<&PathBuf> = std::iter::once(&self.common.snapshot)
+            .chain(&self.more)
+            .collect();
+        let bar = crate::progress::bar(files.len() as u64, "snapshots");
+        let mut out: Vec<MeanField> = Vec::with_capacity(files.len());
+        for path in files {
+            let snap = self.common.input.read(path, Some(vec!["vx".into()]))?;
+            let r = out.first().map(MeanField::radial_axis);
+            let f = turbulence::mean_field(&snap, p, r)
+                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            out.push(f);
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        Ok(out)
+    }
+}

@@ -1,0 +1,130 @@
+//! End-to-end tests of `alpha-rs`, `mach-fluct` and `anisotropy` on a
+//! simulated disc: outputs, JSON layout, time averages, one-line errors.
+
+use std::process::{Command, Output};
+
+fn discdiag(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_discdiag"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(out: Output) -> Output {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+#[test]
+fn fluctuation_commands_on_a_simulated_disc() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = d.join("run");
+    ok(discdiag(&[
+        "simulate",
+        "--scene",
+        "disc",
+        "--n",
+        "4000",
+        "--tmax",
+        "0.1",
+        "--dt-out",
+        "0.05",
+        "-o",
+        run.to_str().unwrap(),
+    ]));
+    let snaps: Vec<String> = (1..=2)
+        .map(|k| {
+            run.join(format!("snap_{k:05}.h5"))
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    let out = |name: &str| d.join(name).to_string_lossy().into_owned();
+    let args = |cmd: &str, o: &str, p: &str| {
+        let mut a = vec![cmd.to_string()];
+        a.extend(snaps.iter().cloned());
+        a.extend(["--nr", "8", "--nz", "4", "-o", &out(o), "--plot", &out(p)].map(String::from));
+        a
+    };
+    for (cmd, o, p) in [
+        ("alpha-rs", "ars.csv", "ars.png"),
+        ("mach-fluct", "mf.json", "mf.svg"),
+        ("anisotropy", "an.json", "an.png"),
+    ] {
+        let a = args(cmd, o, p);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        ok(discdiag(&a));
+        for f in [o, p] {
+            assert!(
+                std::fs::metadata(d.join(f)).unwrap().len() > 100,
+                "{cmd}: {f}"
+            );
+        }
+    }
+    let csv = std::fs::read_to_string(d.join("ars.csv")).unwrap();
+    assert_eq!(
+        csv.lines().next().unwrap(),
+        "R,z,z_over_H,alpha_rs,alpha_rs_std,n"
+    );
+    let mf: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("mf.json")).unwrap()).unwrap();
+    let mean = mf["ma_f_mean"]["mean"].as_f64().unwrap();
+    assert!(mean > 0.0 && mean.is_finite(), "{mean}");
+    let an: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("an.json")).unwrap()).unwrap();
+    for k in [
+        "delta_R",
+        "delta_theta",
+        "delta_z",
+        "sigma_R",
+        "sigma_theta",
+        "sigma_z",
+    ] {
+        let v = an[k]["mean"].as_f64().unwrap();
+        assert!(v.is_finite(), "{k}");
+        assert!(an[k]["std"].as_f64().unwrap() >= 0.0, "{k}");
+    }
+    // Eq. 23: the components are not independent: sum_i delta_i sigma_i^2 = 0
+    // for one snapshot (time means of delta and sigma need not keep it).
+    ok(discdiag(&[
+        "anisotropy",
+        &snaps[0],
+        "--nr",
+        "8",
+        "--nz",
+        "4",
+        "-o",
+        &out("an1.json"),
+    ]));
+    let an: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("an1.json")).unwrap()).unwrap();
+    let s = |k: &str| an[k]["mean"].as_f64().unwrap();
+    let sum = s("delta_R") * s("sigma_R").powi(2)
+        + s("delta_theta") * s("sigma_theta").powi(2)
+        + s("delta_z") * s("sigma_z").powi(2);
+    assert!(sum.abs() < 1e-9 * s("sigma_R").powi(2), "{sum}");
+}
+
+#[test]
+fn a_snapshot_without_an_eos_is_a_clear_error() {
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fixtures/gadget/disc2k_gadget.hdf5"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("a.csv");
+    let r = discdiag(&["alpha-rs", fixture, "-o", o.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("equation of state") && err.contains("disc2k_gadget"),
+        "{err}"
+    );
+    assert!(!o.exists());
+}
