@@ -4,11 +4,11 @@
 //! iteration ([`discdiag_sim::density::solve_particles`], Eq. 3) and force
 //! loop ([`discdiag_sim::forces::hydro_forces`]).
 //!
-//! Only the particles that matter are used: the ring's particles (the
-//! targets), the particles they interact with, and the neighbours of those
-//! for their densities, each set selected by its distance to the ring
-//! circle with a margin of twice the kernel support of the largest `h`
-//! involved. The star's pull is radial about the centre and adds nothing
+//! Only the particles that matter are used, each set selected by its
+//! distance to the ring circle: the ring's particles (the targets), the
+//! particles they interact with (`j` with `d_j < L + 2 max(h_t, h_j)`, `L`
+//! the ring's reach and `h_t` the largest target `h`), and the neighbours of
+//! those within `2h` of their solved `h`, for their densities (Eq. 3). The star's pull is radial about the centre and adds nothing
 //! to `a_theta`; it is left out.
 
 use discdiag_sim::density::{self, DensityParams};
@@ -45,6 +45,10 @@ pub fn viscosity_of(av: &Viscosity) -> Result<ArtificialViscosity> {
         .map_err(|e| Error::Diagnostic(format!("artificial viscosity: {e}")))
 }
 
+/// Margin on the snapshot's `h` in the selections, for `h` that the Eq. 3
+/// solution changes a little.
+const SAFETY: f64 = 1.25;
+
 fn sim_error(what: &str, e: impl std::fmt::Display) -> Error {
     Error::Diagnostic(format!("accelerations from the force routine: {what}: {e}"))
 }
@@ -77,12 +81,13 @@ pub fn near_ring(
     let (vx, vy, vz) = (snap.f64s("vx")?, snap.f64s("vy")?, snap.f64s("vz")?);
     let dist = distances(snap, &ring.origin, ring.r, ring.z)?;
     let targets = ring.rows();
-    // Interaction partners within 2 max(h_i, h_j), then their neighbours.
+    // Interaction partners: j meets a target i only if
+    // |x_i - x_j| < 2 max(h_i, h_j), and |x_i - x_j| > d_j - reach.
     let h_t = max_h(h, targets);
-    let wide = within(&dist, ring.reach() + 2.0 * SUPPORT * h_t);
-    let force_reach = ring.reach() + SUPPORT * h_t.max(max_h(h, &wide));
-    let force_rows = within(&dist, force_reach);
-    let density_rows = within(&dist, force_reach + 2.0 * SUPPORT * max_h(h, &force_rows));
+    let force_rows: Vec<usize> = (0..dist.len())
+        .filter(|&j| dist[j] < ring.reach() + SAFETY * SUPPORT * h_t.max(h[j]))
+        .collect();
+    let d_max = force_rows.iter().map(|&j| dist[j]).fold(0.0, f64::max);
     let pos =
         |rows: &[usize]| -> Vec<[f64; 3]> { rows.iter().map(|&i| [x[i], y[i], z[i]]).collect() };
     let col = |c: &[f64], rows: &[usize]| -> Vec<f64> { rows.iter().map(|&i| c[i]).collect() };
@@ -92,24 +97,35 @@ pub fn near_ring(
             .map(|r| all.binary_search(r).unwrap_or_default())
             .collect()
     };
-    let d_pos = pos(&density_rows);
-    let d_h = col(h, &density_rows);
-    let d_m = col(m, &density_rows);
-    let d_tree =
-        KdTree::build(&d_pos, &d_h, PeriodicBox::open()).map_err(|e| sim_error("tree", e))?;
+    // Their densities: the neighbours within 2h of each, enlarged until the
+    // solved h are covered.
     let params = DensityParams {
         eta,
         ..DensityParams::default()
     };
-    let sol = density::solve_particles(
-        &d_tree,
-        &d_pos,
-        &d_m,
-        &d_h,
-        &index_in(&density_rows, &force_rows),
-        &params,
-    )
-    .map_err(|e| sim_error("density (Eq. 3)", e))?;
+    let mut margin = SAFETY * SUPPORT * max_h(h, &force_rows);
+    let sol = loop {
+        let density_rows = within(&dist, d_max + margin);
+        let d_pos = pos(&density_rows);
+        let d_h = col(h, &density_rows);
+        let d_m = col(m, &density_rows);
+        let d_tree =
+            KdTree::build(&d_pos, &d_h, PeriodicBox::open()).map_err(|e| sim_error("tree", e))?;
+        let sol = density::solve_particles(
+            &d_tree,
+            &d_pos,
+            &d_m,
+            &d_h,
+            &index_in(&density_rows, &force_rows),
+            &params,
+        )
+        .map_err(|e| sim_error("density (Eq. 3)", e))?;
+        let h_max = sol.iter().map(|s| s.h).fold(0.0, f64::max);
+        if SUPPORT * h_max < margin {
+            break sol;
+        }
+        margin = SAFETY * SUPPORT * h_max;
+    };
     let f_pos = pos(&force_rows);
     let f_h: Vec<f64> = sol.iter().map(|s| s.h).collect();
     let f_tree =
