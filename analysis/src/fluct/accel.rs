@@ -153,3 +153,36 @@ pub fn near_ring(
         .map_err(|e| sim_error("forces (Eq. 1)", e))?;
     Ok(forces.iter().map(|f| (f.acc[0], f.acc[1])).unzip())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_viscosities_map_to_the_simulator_or_say_why_not() {
+        let av = |kind: &str, beta| Viscosity {
+            kind: kind.into(),
+            alpha: 1.0,
+            beta,
+        };
+        assert_eq!(
+            viscosity_of(&av("mg83", Some(2.0))).unwrap(),
+            ArtificialViscosity::Mg83 {
+                alpha: 1.0,
+                beta: 2.0
+            }
+        );
+        assert_eq!(
+            viscosity_of(&av("mu96", None)).unwrap(),
+            ArtificialViscosity::Mu96 { alpha: 1.0 }
+        );
+        let e = viscosity_of(&av("phantom", None)).unwrap_err().to_string();
+        assert!(e.contains("`phantom` is not one the simulator implements"));
+        assert!(
+            viscosity_of(&av("mg83", None))
+                .unwrap_err()
+                .to_string()
+                .contains("no beta")
+        );
+    }
+}

@@ -293,6 +293,14 @@ mod tests {
     }
 
     #[test]
+    fn an_odd_ring_sums_exactly_to_the_variance() {
+        let v: Vec<f64> = (0..101).map(|j| ((j * j) % 17) as f64).collect();
+        let s = ring_spectrum(&v, 1.0).unwrap();
+        assert_eq!(s.p.len(), 50);
+        assert!((s.p.iter().sum::<f64>() - s.variance).abs() < 1e-12 * s.variance);
+    }
+
+    #[test]
     fn too_few_samples_and_bad_k1_are_errors() {
         assert!(ring_spectrum(&[1.0, 2.0], 1.0).is_err());
         let p = vec![
