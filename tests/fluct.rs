@@ -381,11 +381,16 @@ fn bad_input_is_one_line_and_writes_nothing() {
     )
     .unwrap();
     let n = noid.to_str().unwrap();
+    let files = ou_files(dir.path(), 20, 100);
     assert_clear_error(
-        &discdiag(&["diffusion", s, n, "--R", "1.5", "-o", o]),
+        &discdiag(&["diffusion", &files[0], n, "-o", o]),
         "has no particle ids",
     );
-    let files = ou_files(dir.path(), 20, 100);
+    // The fixture's initial conditions have v_z = 0.
+    assert_clear_error(
+        &discdiag(&["diffusion", s, s, "--R", "1.5", "-o", o]),
+        "so S_zz vanishes",
+    );
     let dup = dir.path().join("dup.parquet");
     let mut c = Columns {
         id: Some(vec![5, 5]),

@@ -467,7 +467,7 @@ fn sequences_without_unique_ids_or_increasing_times_are_clear_errors() {
         x: vec![2.0, 2.0],
         y: vec![0.0, 0.01],
         z: vec![0.0; 2],
-        v: Some([vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]]),
+        v: Some([vec![0.0; 2], vec![0.0; 2], vec![1e-3, -1e-3]]),
         m: vec![1.0; 2],
         h: vec![0.1; 2],
         ..Columns::default()
@@ -484,9 +484,23 @@ fn sequences_without_unique_ids_or_increasing_times_are_clear_errors() {
             .contains("id 7 twice")
     );
     c.id = Some(vec![1, 2]);
-    let one = Snapshot::from_columns(c, meta).unwrap();
+    let one = Snapshot::from_columns(c.clone(), meta.clone()).unwrap();
     let err = Tracker::new(&one, &p).unwrap().finish().unwrap_err();
     assert!(err.to_string().contains("at least two snapshots"));
+    let still = Snapshot::from_columns(
+        Columns {
+            v: Some([vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]]),
+            ..c.clone()
+        },
+        meta.clone(),
+    )
+    .unwrap();
+    assert!(
+        Tracker::new(&still, &p)
+            .unwrap_err()
+            .to_string()
+            .contains("so S_zz vanishes")
+    );
     let far = diffusion::Params { r: 9.0, ..p };
     assert!(
         Tracker::new(&one, &far)

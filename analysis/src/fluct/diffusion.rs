@@ -162,6 +162,14 @@ impl Tracker {
             )));
         }
         let szz = vz0.iter().map(|v| v * v).sum::<f64>() / vz0.len() as f64;
+        if szz == 0.0 {
+            return Err(Error::Diagnostic(format!(
+                "the {} particles of the annulus have v_z = 0 in the first snapshot (t = {}), \
+                 so S_zz vanishes: start the sequence after the initial conditions",
+                vz0.len(),
+                first.meta.time
+            )));
+        }
         let t = first.meta.time;
         Ok(Tracker {
             params: *params,
