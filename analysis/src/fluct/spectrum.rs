@@ -209,8 +209,14 @@ pub fn average(snaps: &[SnapshotSpectrum], params: &Params) -> Result<Spectrum> 
     })
 }
 
-/// Least-squares slope of `ln P` against `ln k` over `k1 <= k <= k2`
-/// (`None` with power at fewer than two of those wavenumbers). Each
+/// Power below this fraction of the largest is FFT rounding (the relative
+/// precision squared), not signal: e.g. the modes that a point-symmetric
+/// particle set (such as the simulator's mirrored disc) cancels exactly.
+pub const ROUNDING: f64 = 1e-24;
+
+/// Least-squares slope of `ln P` against `ln k` over `k1 <= k <= k2`, over
+/// the wavenumbers with power above rounding (`None` with fewer than two
+/// of them). Each
 /// periodogram value of one snapshot is exponentially distributed, so
 /// `ln P` has the standard deviation `pi / sqrt(6)`, divided by `sqrt(n)`
 /// for the mean of `n` snapshots: the weight of every point.
@@ -227,10 +233,11 @@ fn fit_slope(
             "--fit-slope: k_1 = {k1} must be positive and below k_2 = {k2:.4}"
         )));
     }
+    let p_max = p.iter().map(|p| p.mean).fold(0.0, f64::max);
     let (lx, ly): (Vec<f64>, Vec<f64>) = k
         .iter()
         .zip(p)
-        .filter(|(k, p)| **k >= k1 && **k <= k2 && p.mean > 0.0)
+        .filter(|(k, p)| **k >= k1 && **k <= k2 && p.mean > ROUNDING * p_max)
         .map(|(k, p)| (k.ln(), p.mean.ln()))
         .unzip();
     if lx.len() < 2 {
@@ -333,5 +340,21 @@ mod tests {
             .collect();
         let f = fit_slope(&k, &pl, 1.0, 4.0, 1, "R").unwrap().unwrap();
         assert!((f.slope + 2.0).abs() < 1e-12 && f.n == 4);
+        // Every other mode cancelled to rounding (a mirrored particle set):
+        // those are left out, the slope is that of the others.
+        let k: Vec<f64> = (1..=8).map(f64::from).collect();
+        let alt: Vec<TimeStat> = k
+            .iter()
+            .map(|k| TimeStat {
+                mean: if (*k as usize).is_multiple_of(2) {
+                    k.powi(-3)
+                } else {
+                    1e-40
+                },
+                std: 0.0,
+            })
+            .collect();
+        let f = fit_slope(&k, &alt, 1.0, 8.0, 1, "R").unwrap().unwrap();
+        assert!((f.slope + 3.0).abs() < 1e-12 && f.n == 4);
     }
 }

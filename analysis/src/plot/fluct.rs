@@ -6,7 +6,7 @@
 use super::{Figure, Panel, Series, XyPanel};
 use crate::fluct::diffusion::Diffusion;
 use crate::fluct::pdf::{Pdf, Quantity, lognormal_pdf};
-use crate::fluct::spectrum::{COMPONENTS, Spectrum};
+use crate::fluct::spectrum::{COMPONENTS, ROUNDING, Spectrum};
 
 fn panel(title: String, x_desc: &str, y_desc: &str, series: Vec<Series>) -> XyPanel {
     XyPanel {
@@ -54,9 +54,13 @@ fn dashed(points: &[(f64, f64)], label: &str, colour: usize) -> Vec<Series> {
 pub fn spectrum(s: &Spectrum) -> Figure {
     let panels = (0..3)
         .map(|c| {
+            // Power at rounding level (modes a symmetric particle set
+            // cancels) is left out, as in the slope fit.
+            let p_max = s.P[c].iter().map(|p| p.mean).fold(0.0, f64::max);
             let pts =
                 s.k.iter()
                     .zip(&s.P[c])
+                    .filter(|(_, p)| p.mean > ROUNDING * p_max)
                     .map(|(&k, p)| {
                         let f = k.powf(5.0 / 3.0);
                         (k, f * p.mean, f * p.std)
