@@ -1,23 +1,13 @@
 //! End-to-end tests of the `discdiag` binary: `info`, `convert`, and the
 //! one-line errors with exit code 2 on bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use common::{assert_clear_error, discdiag, fixture};
+
+use std::process::Output;
 
 use serde_json::Value;
-
-fn fixture(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(rel)
-}
-
-fn discdiag(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_discdiag"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
 
 fn json_of(out: &Output) -> Value {
     assert!(
@@ -26,15 +16,6 @@ fn json_of(out: &Output) -> Value {
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).unwrap()
-}
-
-/// Asserts a failed run: exit code 2 and one stderr line naming `needle`.
-fn assert_clear_error(out: &Output, needle: &str) -> String {
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(err.lines().count(), 1, "not one line: {err}");
-    assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
-    err
 }
 
 #[test]

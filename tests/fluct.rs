@@ -3,59 +3,19 @@
 //! one-line errors, on the Phantom fixture's particles (with velocity fields
 //! laid on them) and on particle sequences made in the test.
 
+mod common;
+
+use common::{Rng, assert_clear_error, csv, discdiag, json, ok};
+
 use std::f64::consts::{PI, TAU};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
 use discdiag_analysis::meta::{Eos, EosRadius, Meta};
 use discdiag_analysis::{Columns, Snapshot};
-use serde_json::Value;
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/phantom/disc20k_00000")
-}
-
-fn discdiag(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_discdiag"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-/// Asserts a failed run: exit code 2 and one stderr line containing `needle`.
-fn assert_clear_error(out: &Output, needle: &str) {
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(err.lines().count(), 1, "not one line: {err}");
-    assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
-}
-
-/// SplitMix64 uniforms and Box-Muller normals.
-struct Rng(u64);
-
-impl Rng {
-    fn u(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn normal(&mut self) -> f64 {
-        let (a, b) = (self.u().max(1e-300), self.u());
-        (-2.0 * a.ln()).sqrt() * (TAU * b).cos()
-    }
 }
 
 /// The fixture's particles at time `t` with Keplerian rotation plus
@@ -90,20 +50,6 @@ fn mode_on_fixture(path: &Path, t: f64, a: f64, m0: f64) {
     };
     let snap = Snapshot::from_columns(c, meta).unwrap();
     io::write(path, &snap, &WriteOptions::default()).unwrap();
-}
-
-fn csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let head = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    (head, rows)
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 #[test]

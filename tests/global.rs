@@ -2,61 +2,16 @@
 //! Parquet), figures (PNG, SVG), summaries and one-line errors, on the
 //! Phantom fixture and on snapshots sampled in the test from a known disc.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use common::{Rng, assert_clear_error, discdiag, fixture, ok};
+
+use std::path::Path;
 
 use discdiag_analysis::io::{self, WriteOptions};
 use discdiag_analysis::meta::{Eos, EosRadius, Meta, Units};
 use discdiag_analysis::{Columns, Snapshot};
 use serde_json::Value;
-
-fn fixture(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("fixtures")
-        .join(rel)
-}
-
-fn discdiag(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_discdiag"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-/// Asserts a failed run: exit code 2 and one stderr line containing `needle`.
-fn assert_clear_error(out: &Output, needle: &str) {
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(err.lines().count(), 1, "not one line: {err}");
-    assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
-}
-
-/// SplitMix64 uniforms and Box-Muller normals.
-struct Rng(u64);
-
-impl Rng {
-    fn u(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn normal(&mut self) -> f64 {
-        let (a, b) = (self.u().max(1e-300), self.u());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-    }
-}
 
 /// A disc with Sigma ∝ R^-1.5 on [0.2, 4], Gaussian columns of
 /// H = 0.05 R^1.125 (c_s0 = 0.05, q = 0.75), Keplerian rotation and the TL02

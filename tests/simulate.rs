@@ -1,42 +1,19 @@
 //! End-to-end tests of `discdiag simulate`: outputs, restart, convergence,
 //! config file and bad input.
 
+mod common;
+
+use common::{csv, discdiag, ok};
+
 use std::path::Path;
-use std::process::{Command, Output};
 
 use discdiag_analysis::io::{self, ReadOptions};
-
-fn discdiag(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_discdiag"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(out: Output) -> Output {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
-}
 
 #[test]
 fn sod_run_writes_snapshots_timeseries_and_summary() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().to_str().unwrap();
-    ok(discdiag(&[
+    ok(&discdiag(&[
         "simulate", "--scene", "sod", "--n", "400", "--tmax", "0.1", "--dt-out", "0.05", "-o", d,
     ]));
     let (header, rows) = csv(&dir.path().join("timeseries.csv"));
@@ -109,12 +86,12 @@ fn restart_continues_the_run_exactly() {
         let mut args = common.to_vec();
         args.extend(["-o", dir.to_str().unwrap()]);
         args.extend(extra);
-        ok(discdiag(&args));
+        ok(&discdiag(&args));
     };
     run(full.path(), &["--tmax", "0.1"]);
     run(part.path(), &["--tmax", "0.05"]);
     let restart = part.path().join("snap_00001.h5");
-    ok(discdiag(&[
+    ok(&discdiag(&[
         "simulate",
         "--restart",
         restart.to_str().unwrap(),
@@ -147,7 +124,7 @@ fn restart_continues_the_run_exactly() {
 fn sod_convergence_error_falls_with_resolution() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path().to_str().unwrap();
-    ok(discdiag(&[
+    ok(&discdiag(&[
         "simulate",
         "--scene",
         "sod",
@@ -185,7 +162,7 @@ fn config_file_and_bad_input() {
     )
     .unwrap();
     let out = dir.path().join("out");
-    ok(discdiag(&[
+    ok(&discdiag(&[
         "simulate",
         "--config",
         cfg.to_str().unwrap(),

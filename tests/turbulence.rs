@@ -1,30 +1,16 @@
 //! End-to-end tests of `alpha-rs`, `mach-fluct` and `anisotropy` on a
 //! simulated disc: outputs, JSON layout, time averages, one-line errors.
 
-use std::process::{Command, Output};
+mod common;
 
-fn discdiag(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_discdiag"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn ok(out: Output) -> Output {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
+use common::{discdiag, ok};
 
 #[test]
 fn fluctuation_commands_on_a_simulated_disc() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let run = d.join("run");
-    ok(discdiag(&[
+    ok(&discdiag(&[
         "simulate",
         "--scene",
         "disc",
@@ -58,7 +44,7 @@ fn fluctuation_commands_on_a_simulated_disc() {
     ] {
         let a = args(cmd, o, p);
         let a: Vec<&str> = a.iter().map(String::as_str).collect();
-        ok(discdiag(&a));
+        ok(&discdiag(&a));
         for f in [o, p] {
             assert!(
                 std::fs::metadata(d.join(f)).unwrap().len() > 100,
@@ -91,7 +77,7 @@ fn fluctuation_commands_on_a_simulated_disc() {
     }
     // Eq. 23: the components are not independent: sum_i delta_i sigma_i^2 = 0
     // for one snapshot (time means of delta and sigma need not keep it).
-    ok(discdiag(&[
+    ok(&discdiag(&[
         "anisotropy",
         &snaps[0],
         "--nr",
