@@ -19,8 +19,8 @@ mod reynolds;
 mod sigma;
 mod sim_snapshot;
 mod simulate;
-mod turbulence_args;
 mod spectrum;
+mod turbulence_args;
 mod vertical;
 mod vr_map;
 

@@ -3,12 +3,14 @@
 //! z = 0, every step from the particle selection and the Eq. A8 iteration
 //! to the FFT of the three velocity components. And D_T (Eqs. 20-21) over
 //! 100 snapshots of 1e5 particles, streamed through the tracker one at a
-//! time (the snapshots share their columns, so reading is not timed).
+//! time (the snapshots share their columns, so reading is not timed). And
+//! alpha_RS + Ma_f + the anisotropy vector on the 1e6-particle disc (one
+//! mean-field pass, three reductions).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use discdiag_analysis::fluct::diffusion::{self, Tracker};
 use discdiag_analysis::fluct::ring::RingParams;
-use discdiag_analysis::fluct::spectrum;
+use discdiag_analysis::fluct::{spectrum, turbulence};
 use discdiag_analysis::meta::Meta;
 use discdiag_analysis::meta::{Eos, EosRadius};
 use discdiag_analysis::{Columns, Snapshot};
@@ -82,6 +84,17 @@ fn bench(c: &mut Criterion) {
     };
     c.bench_function("spectrum_1e6_1024_points", |b| {
         b.iter(|| spectrum::snapshot_spectrum(&snap, &ring).expect("spectrum"))
+    });
+    let grid = turbulence::Params::default();
+    c.bench_function("alpha_rs_mach_fluct_anisotropy_1e6", |b| {
+        b.iter(|| {
+            let fields = [turbulence::mean_field(&snap, &grid, None).expect("mean field")];
+            (
+                turbulence::alpha_rs(&fields).expect("alpha_RS"),
+                turbulence::mach_fluct(&fields).expect("Ma_f"),
+                turbulence::anisotropy(&fields).expect("delta"),
+            )
+        })
     });
     let small = disc(100_000);
     let params = diffusion::Params::default();
