@@ -5,7 +5,9 @@
 
 mod common;
 
-use common::{Rng, assert_clear_error, csv, discdiag, json, ok};
+use discdiag_sim::rng::Rng;
+
+use common::{assert_clear_error, csv, discdiag, json, ok};
 
 use std::f64::consts::{PI, TAU};
 use std::path::{Path, PathBuf};
@@ -217,10 +219,10 @@ fn pdf_of_the_density_with_the_log_normal_model() {
 /// tenth of them is gone. Returns the paths.
 fn ou_files(dir: &Path, n: usize, drop_after: usize) -> Vec<String> {
     let (s2, tau, dt): (f64, f64, f64) = (1e-4, 2.0, 0.4);
-    let mut rng = Rng(17);
+    let mut rng = Rng::new(17);
     let mut pos: Vec<[f64; 3]> = (0..n)
         .map(|_| {
-            let (r, th) = (1.9 + 0.2 * rng.u(), TAU * rng.u());
+            let (r, th) = (1.9 + 0.2 * rng.uniform(), TAU * rng.uniform());
             [r * th.cos(), r * th.sin(), 0.0]
         })
         .collect();

@@ -4,7 +4,9 @@
 
 mod common;
 
-use common::{Rng, assert_clear_error, discdiag, fixture, ok};
+use discdiag_sim::rng::Rng;
+
+use common::{assert_clear_error, discdiag, fixture, ok};
 
 use std::path::Path;
 
@@ -19,7 +21,7 @@ use serde_json::Value;
 /// Parquet rather than HDF5 because libhdf5 locks files per process).
 fn tl02_disc(path: &Path, n: usize, alpha: f64, noise: f64, accreted: f64, time: f64) {
     let (p, q, cs0) = (1.5, 0.75, 0.05);
-    let mut rng = Rng(n as u64 ^ alpha.to_bits());
+    let mut rng = Rng::new(n as u64 ^ alpha.to_bits());
     let mut c = Columns {
         m: vec![0.01 / n as f64; n],
         h: vec![0.05; n],
@@ -27,8 +29,8 @@ fn tl02_disc(path: &Path, n: usize, alpha: f64, noise: f64, accreted: f64, time:
     };
     let (mut vx, mut vy, mut vz) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..n {
-        let r = (0.2f64.sqrt() + rng.u() * (2.0 - 0.2f64.sqrt())).powi(2);
-        let th = std::f64::consts::TAU * rng.u();
+        let r = (0.2f64.sqrt() + rng.uniform() * (2.0 - 0.2f64.sqrt())).powi(2);
+        let th = std::f64::consts::TAU * rng.uniform();
         let h = cs0 * r.powf((3.0 - q) / 2.0);
         let z = h * rng.normal();
         let cs = cs0 * r.powf(-q / 2.0);

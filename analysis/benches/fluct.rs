@@ -14,24 +14,7 @@ use discdiag_analysis::fluct::{spectrum, turbulence};
 use discdiag_analysis::meta::Meta;
 use discdiag_analysis::meta::{Eos, EosRadius};
 use discdiag_analysis::{Columns, Snapshot};
-
-/// SplitMix64 uniforms and Box-Muller normals.
-struct Rng(u64);
-
-impl Rng {
-    fn u(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn normal(&mut self) -> f64 {
-        let (a, b) = (self.u().max(1e-300), self.u());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-    }
-}
+use discdiag_sim::rng::Rng;
 
 /// A disc with Sigma ∝ 1/R on [0.5, 4] (uniform in R), H = 0.05 R^1.125,
 /// Keplerian rotation with noise, and h = 1.14 (m/rho)^(1/3) of the
@@ -39,15 +22,15 @@ impl Rng {
 fn disc(n: usize) -> Snapshot {
     let (mass, r_in, r_out) = (0.01, 0.5, 4.0);
     let m = mass / n as f64;
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     let mut c = Columns {
         m: vec![m; n],
         ..Columns::default()
     };
     let (mut vx, mut vy, mut vz) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..n {
-        let r = r_in + (r_out - r_in) * rng.u();
-        let th = std::f64::consts::TAU * rng.u();
+        let r = r_in + (r_out - r_in) * rng.uniform();
+        let th = std::f64::consts::TAU * rng.uniform();
         let hz = 0.05 * r.powf(1.125);
         let z = hz * rng.normal();
         let sigma = mass / (std::f64::consts::TAU * r * (r_out - r_in));

@@ -8,30 +8,13 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use discdiag_analysis::global::{alpha, sigma, vrmap};
 use discdiag_analysis::meta::{Eos, EosRadius, Meta};
 use discdiag_analysis::{Columns, Snapshot};
-
-/// SplitMix64 uniforms and Box-Muller normals.
-struct Rng(u64);
-
-impl Rng {
-    fn u(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn normal(&mut self) -> f64 {
-        let (a, b) = (self.u().max(1e-300), self.u());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-    }
-}
+use discdiag_sim::rng::Rng;
 
 /// The paper's reference disc (p = 3/2, q = 3/4, H0 = 0.05) with the TL02
 /// flow of alpha = 0.05 and noise.
 fn disc(n: usize) -> Snapshot {
     let (p, q, cs0, alpha) = (1.5, 0.75, 0.05, 0.05);
-    let mut rng = Rng(1);
+    let mut rng = Rng::new(1);
     let mut c = Columns {
         x: Vec::with_capacity(n),
         y: Vec::with_capacity(n),
@@ -46,8 +29,8 @@ fn disc(n: usize) -> Snapshot {
         Vec::with_capacity(n),
     );
     for _ in 0..n {
-        let r = (0.2f64.sqrt() + rng.u() * (2.0 - 0.2f64.sqrt())).powi(2);
-        let th = std::f64::consts::TAU * rng.u();
+        let r = (0.2f64.sqrt() + rng.uniform() * (2.0 - 0.2f64.sqrt())).powi(2);
+        let th = std::f64::consts::TAU * rng.uniform();
         let h = cs0 * r.powf((3.0 - q) / 2.0);
         let z = h * rng.normal();
         let u = z / h;

@@ -5,22 +5,7 @@
 use discdiag_analysis::fluct::turbulence::{self, MeanField, Params};
 use discdiag_analysis::meta::{Eos, EosRadius, Meta};
 use discdiag_analysis::{Columns, Snapshot};
-
-/// A seeded normal generator (xorshift64* and Box-Muller).
-struct Normal(u64);
-
-impl Normal {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn next(&mut self) -> f64 {
-        let (u, v) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
+use discdiag_sim::rng::Rng;
 
 const EOS: Eos = Eos {
     cs0: 0.05,
@@ -32,7 +17,7 @@ const EOS: Eos = Eos {
 /// mean rotation (sheared across every grid cell) and fluctuations
 /// u_i = f_i c_s(R) with corr(u_R, u_theta) = rho.
 fn disc(n: usize, f: [f64; 3], rho: f64, seed: u64) -> Snapshot {
-    let mut g = Normal(seed);
+    let mut g = Rng::new(seed);
     let mut c = Columns::default();
     let (mut vx, mut vy, mut vz) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..n {
@@ -40,14 +25,14 @@ fn disc(n: usize, f: [f64; 3], rho: f64, seed: u64) -> Snapshot {
         let phi = std::f64::consts::TAU * g.uniform();
         let cs = EOS.cs(r);
         let h = cs / r.powf(-1.5);
-        let (a, b) = (g.next(), g.next());
+        let (a, b) = (g.normal(), g.normal());
         let u_r = f[0] * cs * a;
         let u_t = f[1] * cs * (rho * a + (1.0 - rho * rho).sqrt() * b);
-        let u_z = f[2] * cs * g.next();
+        let u_z = f[2] * cs * g.normal();
         let v_t = r.powf(-0.5) + u_t;
         c.x.push(r * phi.cos());
         c.y.push(r * phi.sin());
-        c.z.push(h * g.next());
+        c.z.push(h * g.normal());
         vx.push(u_r * phi.cos() - v_t * phi.sin());
         vy.push(u_r * phi.sin() + v_t * phi.cos());
         vz.push(u_z);
