@@ -606,6 +606,16 @@ pub struct RSpec {
 }
 
 impl RSpec {
+    /// `bins` radial bins over the whole radial extent of the disc.
+    pub fn over_disc(bins: usize, log: bool) -> Self {
+        RSpec {
+            rmin: None,
+            rmax: None,
+            bins,
+            log,
+        }
+    }
+
     /// The axis for the particles of `lf` (a [`frame`]), filling a missing
     /// edge from the particles' radial extent.
     pub fn axis(&self, lf: &LazyFrame) -> Result<Axis> {

@@ -43,12 +43,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             centre: Centre::Auto,
-            r: RSpec {
-                rmin: None,
-                rmax: None,
-                bins: 30,
-                log: false,
-            },
+            r: RSpec::over_disc(30, false),
             nz: 12,
             zmax_in_h: 3.0,
             min_n: 10,

@@ -93,12 +93,7 @@ impl Default for Params {
             zmax_in_h: 2.0,
             form: Form::Derived,
             joint: false,
-            sigma_bins: RSpec {
-                rmin: None,
-                rmax: None,
-                bins: 40,
-                log: true,
-            },
+            sigma_bins: RSpec::over_disc(40, true),
             p_window: 1.5,
             min_n: 10,
             max_rel_err: 1.0 / 3.0,

@@ -65,12 +65,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             centre: Centre::Auto,
-            r: RSpec {
-                rmin: None,
-                rmax: None,
-                bins: 15,
-                log: false,
-            },
+            r: RSpec::over_disc(15, false),
             av: None,
             alpha: None,
             nz: 30,

@@ -27,12 +27,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             centre: Centre::Auto,
-            r: RSpec {
-                rmin: None,
-                rmax: None,
-                bins: 30,
-                log: true,
-            },
+            r: RSpec::over_disc(30, true),
             zmid_in_h: 0.5,
             eos: None,
         }

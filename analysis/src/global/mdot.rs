@@ -33,12 +33,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             centre: Centre::Auto,
-            r: RSpec {
-                rmin: None,
-                rmax: None,
-                bins: 40,
-                log: false,
-            },
+            r: RSpec::over_disc(40, false),
         }
     }
 }

@@ -274,12 +274,7 @@ impl Default for Params {
             quantity: "rho".into(),
             map: false,
             weight: Weight::Mass,
-            r: RSpec {
-                rmin: None,
-                rmax: None,
-                bins: 30,
-                log: false,
-            },
+            r: RSpec::over_disc(30, false),
             nz: 30,
             zmax: None,
             zmax_in_h: 3.0,

@@ -25,12 +25,7 @@ impl Default for Params {
     fn default() -> Self {
         Params {
             centre: Centre::Auto,
-            r: RSpec {
-                rmin: None,
-                rmax: None,
-                bins: 40,
-                log: true,
-            },
+            r: RSpec::over_disc(40, true),
             fit_p: None,
         }
     }
