@@ -93,13 +93,13 @@ fn parameters(p: &Params, scene: &str) -> BTreeMap<String, String> {
 /// The snapshot of a simulator state.
 pub fn to_snapshot(s: &State, scene: &str, provenance: &str) -> Result<Snapshot> {
     let p = &s.particles;
-    let col = |f: &dyn Fn(usize) -> f64| (0..p.len()).map(f).collect::<Vec<f64>>();
     let triple = |v: &[[f64; 3]]| [0, 1, 2].map(|k| v.iter().map(|a| a[k]).collect::<Vec<f64>>());
+    let [x, y, z] = triple(&p.pos);
     let columns = Columns {
         id: Some(p.id.clone()),
-        x: col(&|i| p.pos[i][0]),
-        y: col(&|i| p.pos[i][1]),
-        z: col(&|i| p.pos[i][2]),
+        x,
+        y,
+        z,
         v: Some(triple(&p.vel)),
         m: p.mass.clone(),
         h: p.h.clone(),

@@ -350,11 +350,18 @@ fn simulate(run: &Run, a: &Args, threads: usize) -> Result<()> {
         io::write(&path, &snap, &WriteOptions::default())?;
         Ok(())
     };
+    let write_series = |rows: &[String]| {
+        write_text(
+            &series,
+            &format!("{TIMESERIES_HEADER}\n{}\n", rows.join("\n")),
+        )
+    };
     let mut k = (sim.state().time / run.dt_out).round() as u64;
     if fresh {
         sim.refresh()?;
         write_snapshot(&sim, k)?;
         rows.push(timeseries_row(&sim.record(), 0.0));
+        write_series(&rows)?;
     }
     let bar = progress(run.tmax);
     let (steps0, updates0) = (sim.steps(), sim.updates());
@@ -377,18 +384,9 @@ fn simulate(run: &Run, a: &Args, threads: usize) -> Result<()> {
             &sim.record(),
             wall0 + start.elapsed().as_secs_f64(),
         ));
-        write_text(
-            &series,
-            &format!("{TIMESERIES_HEADER}\n{}\n", rows.join("\n")),
-        )?;
+        write_series(&rows)?;
     }
     bar.finish_and_clear();
-    if rows.len() == 1 {
-        write_text(
-            &series,
-            &format!("{TIMESERIES_HEADER}\n{}\n", rows.join("\n")),
-        )?;
-    }
     let wall = start.elapsed().as_secs_f64();
     let updates = sim.updates() - updates0;
     let summary = serde_json::json!({
