@@ -6,7 +6,7 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 use std::sync::Arc;
 
-use arrow_array::{ArrayRef, Float64Array, RecordBatch, UInt64Array};
+use arrow_array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt64Array};
 use arrow_schema::{DataType, Field, Schema};
 use polars::prelude::{Column, DataFrame};
 use serde::Serialize;
@@ -21,6 +21,8 @@ pub enum Values {
     F64(Vec<f64>),
     /// Counts.
     U64(Vec<u64>),
+    /// Labels (run names, settings).
+    Str(Vec<String>),
 }
 
 impl Values {
@@ -28,6 +30,7 @@ impl Values {
         match self {
             Values::F64(v) => v.len(),
             Values::U64(v) => v.len(),
+            Values::Str(v) => v.len(),
         }
     }
 }
@@ -49,6 +52,12 @@ impl Table {
     /// Appends a count column.
     pub fn u64(mut self, name: &str, v: Vec<u64>) -> Self {
         self.columns.push((name.to_string(), Values::U64(v)));
+        self
+    }
+
+    /// Appends a label column.
+    pub fn str(mut self, name: &str, v: Vec<String>) -> Self {
+        self.columns.push((name.to_string(), Values::Str(v)));
         self
     }
 
@@ -88,6 +97,7 @@ impl Table {
             .map(|(n, v)| match v {
                 Values::F64(v) => Column::new(n.as_str().into(), v),
                 Values::U64(v) => Column::new(n.as_str().into(), v),
+                Values::Str(v) => Column::new(n.as_str().into(), v),
             })
             .collect();
         Ok(DataFrame::new(self.height(), cols)?)
@@ -110,6 +120,7 @@ impl Table {
                 .map(|(_, v)| match v {
                     Values::F64(v) => v[r].to_string(),
                     Values::U64(v) => v[r].to_string(),
+                    Values::Str(v) => csv_field(&v[r]),
                 })
                 .collect();
             out.push_str(&row.join(","));
@@ -126,6 +137,7 @@ impl Table {
                 let t = match v {
                     Values::F64(_) => DataType::Float64,
                     Values::U64(_) => DataType::UInt64,
+                    Values::Str(_) => DataType::Utf8,
                 };
                 Field::new(n, t, false)
             })
@@ -137,11 +149,22 @@ impl Table {
                 match v {
                     Values::F64(v) => Arc::new(Float64Array::from(v.clone())),
                     Values::U64(v) => Arc::new(UInt64Array::from(v.clone())),
+                    Values::Str(v) => Arc::new(StringArray::from(v.clone())),
                 }
             })
             .collect();
         RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays)
             .map_err(|e| Error::Diagnostic(e.to_string()))
+    }
+}
+
+/// A CSV field: quoted (with doubled quotes) when it holds a comma, a
+/// quote or a line break (RFC 4180).
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
     }
 }
 
@@ -226,5 +249,15 @@ mod tests {
                 .to_string()
                 .contains("row 1 of column `v`")
         );
+    }
+
+    #[test]
+    fn label_columns_are_quoted_only_when_needed() {
+        let t = Table::default()
+            .str("run", vec!["S1".into(), "a,b \"c\"".into()])
+            .f64("x", vec![1.0, 2.0]);
+        assert_eq!(t.to_csv(), "run,x\nS1,1\n\"a,b \"\"c\"\"\",2\n");
+        assert_eq!(t.to_frame().unwrap().shape(), (2, 2));
+        assert_eq!(t.to_batch().unwrap().num_columns(), 2);
     }
 }
