@@ -1,0 +1,41 @@
+//! Errors of the report crate: one line naming the file and what is wrong.
+
+use std::path::PathBuf;
+
+/// A report, comparison or accuracy error.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A snapshot or diagnostic error from the analysis crate.
+    #[error(transparent)]
+    Analysis(#[from] discdiag_analysis::Error),
+    /// A diagnostic of one snapshot failed.
+    #[error("{path}: {source}")]
+    Snapshot {
+        /// The snapshot.
+        path: PathBuf,
+        /// What failed.
+        source: discdiag_analysis::Error,
+    },
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating-system error.
+        source: std::io::Error,
+    },
+    /// An input file is not what it should be.
+    #[error("{path}: {what}")]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        what: String,
+    },
+    /// The request cannot be carried out (no snapshots, bad parameters).
+    #[error("{0}")]
+    Request(String),
+}
+
+/// Result with [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,189 @@
+//! `summary.json`: the headline numbers of a report, the run parameters
+//! they belong to, and the list of files the report wrote. `discdiag
+//! compare` reads it back, so every field is both written and parsed here.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// The version of the summary layout; bumped when a field changes meaning.
+pub const VERSION: u32 = 1;
+
+/// The file name of the summary inside a report directory.
+pub const FILE: &str = "summary.json";
+
+/// A value with its uncertainty: an error of a fit, or the standard
+/// deviation over the snapshots of a time average.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Value {
+    /// The value.
+    pub value: f64,
+    /// Its error or time standard deviation (0 for a single snapshot).
+    pub err: f64,
+}
+
+/// A value at one radius.
+#[allow(non_snake_case)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AtRadius {
+    /// Radius, code units.
+    pub R: f64,
+    /// The value, when it is determined there.
+    pub value: Option<f64>,
+    /// Its error.
+    pub err: Option<f64>,
+    /// Why the value is missing or not to be trusted, when it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+}
+
+/// The run the snapshots come from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Run {
+    /// Run name (the simulation name, e.g. `S17`, or the directory name).
+    pub name: String,
+    /// Gas particles in the last snapshot.
+    pub n: u64,
+    /// Artificial-viscosity kind (`mg83`, `mu96`), when the files record it.
+    pub av: Option<String>,
+    /// AV alpha.
+    pub alpha: Option<f64>,
+    /// AV beta.
+    pub beta: Option<f64>,
+    /// Snapshots in the series.
+    pub snapshots: usize,
+    /// Time of the first snapshot, code units.
+    pub t_first: f64,
+    /// Time of the last snapshot, code units.
+    pub t_last: f64,
+    /// Format of the files.
+    pub format: String,
+    /// Snapshots that were skipped as unreadable (`--skip-bad`), with why.
+    #[serde(default)]
+    pub skipped: Vec<String>,
+}
+
+/// One file the report wrote, relative to the report directory.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Output {
+    /// Path relative to the report directory.
+    pub path: String,
+    /// `table` or `figure`.
+    pub kind: String,
+    /// What it shows (the caption of a figure).
+    pub caption: String,
+}
+
+/// Skewness and kurtosis of a PDF over the series (Figs. 23-25).
+#[allow(non_snake_case)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Shape {
+    /// Skewness S, with its time standard deviation.
+    pub S: Value,
+    /// Kurtosis K, with its time standard deviation.
+    pub K: Value,
+}
+
+/// The anisotropy vector delta of Eq. 23 (Fig. 19).
+#[allow(non_snake_case)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Delta {
+    /// delta_R.
+    pub R: Value,
+    /// delta_theta.
+    pub theta: Value,
+    /// delta_z.
+    pub z: Value,
+}
+
+/// The slope a_2 of one velocity component's ring spectrum (Figs. 20-22).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SpectralSlope {
+    /// `R`, `theta` or `z`.
+    pub component: String,
+    /// The slope, when the component has power between k_1 and k_2.
+    pub slope: Option<Value>,
+}
+
+/// The headline numbers of a report. A number that the series cannot give
+/// (a time derivative of a single snapshot, say) is `None`, written as
+/// `null`, with the reason in `notes`.
+#[allow(non_snake_case)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// [`VERSION`].
+    pub version: u32,
+    /// The run.
+    pub run: Run,
+    /// alpha_2D at each fit radius (App. B, Fig. 9), on the last snapshot.
+    pub alpha_2d: Vec<AtRadius>,
+    /// Inverse-variance mean of the meaningful alpha_2D fits.
+    pub alpha_2d_mean: Option<Value>,
+    /// alpha_cont (Eqs. 7-8) at each fit radius (Fig. 11, Table 3).
+    pub alpha_cont: Vec<AtRadius>,
+    /// Re_eff = Ma / alpha_2D (Eq. 16) at each fit radius (Fig. 10).
+    pub re_eff: Vec<AtRadius>,
+    /// Mean alpha_RS (Eq. 18) over the R-z grid, with its time std.
+    pub alpha_rs_mean: Option<Value>,
+    /// Re_T = Ma / alpha_RS (Eq. 19), mean over R in [1, 2.5].
+    pub re_t: Option<Value>,
+    /// Central accretion rate Mdot_0 (Sect. 4.3.1, Fig. 5), code units,
+    /// mean and std over the intervals of the series.
+    pub mdot0: Option<Value>,
+    /// The same in Msun/yr, when the files have units.
+    pub mdot0_msun_yr: Option<Value>,
+    /// Asymptotic D_T / (c_s H) (Eqs. 20-21, Fig. 16).
+    pub d_t_over_csh: Option<Value>,
+    /// Mean Ma_f (Eq. 22) over R in [1, 2.5] (Fig. 18).
+    pub ma_f_mean: Option<Value>,
+    /// Anisotropy vector (Eq. 23, Fig. 19).
+    pub delta: Option<Delta>,
+    /// Spectral slopes a_2 on the ring.
+    pub spectral_slope: Vec<SpectralSlope>,
+    /// k_1 of the slope fit (k_2 = 1/h is the ring's own).
+    pub spectral_k1: Option<f64>,
+    /// S and K of the PDF of ln(rho/<rho>) on the ring (Figs. 23, 25).
+    pub pdf_lnrho: Option<Shape>,
+    /// S and K of the PDF of a_theta / <|a_theta|> on the ring (Figs. 24, 25).
+    pub pdf_a_theta: Option<Shape>,
+    /// Why a headline number is missing, one line each.
+    pub notes: Vec<String>,
+    /// The files written, with captions.
+    pub outputs: Vec<Output>,
+}
+
+impl Summary {
+    /// Reads `DIR/summary.json` (or the file itself when given a file).
+    pub fn read(path: &Path) -> Result<Summary> {
+        let file = if path.is_dir() {
+            path.join(FILE)
+        } else {
+            path.to_path_buf()
+        };
+        let text = std::fs::read_to_string(&file).map_err(|source| Error::Io {
+            path: file.clone(),
+            source,
+        })?;
+        let s: Summary = serde_json::from_str(&text).map_err(|e| Error::Input {
+            path: file.clone(),
+            what: format!("not a discdiag summary: {e}"),
+        })?;
+        if s.version != VERSION {
+            return Err(Error::Input {
+                path: file,
+                what: format!(
+                    "summary version {} (this discdiag reads {VERSION})",
+                    s.version
+                ),
+            });
+        }
+        Ok(s)
+    }
+
+    /// The summary as pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a summary of plain values always serialises")
+    }
+}
