@@ -15,6 +15,7 @@ mod mdot;
 mod pdf;
 mod profile;
 mod progress;
+mod report;
 mod reynolds;
 mod sigma;
 mod sim_snapshot;
@@ -75,6 +76,8 @@ enum Command {
     Pdf(pdf::Args),
     /// Turbulent diffusion coefficient D_T(t) by particle id (Eqs. 20-21).
     Diffusion(diffusion::Args),
+    /// Every diagnostic on a snapshot series: tables, figures, summary.json, index.html.
+    Report(report::Args),
 }
 
 fn main() -> ExitCode {
@@ -98,6 +101,7 @@ fn main() -> ExitCode {
         Command::Spectrum(a) => spectrum::run(a),
         Command::Pdf(a) => pdf::run(a),
         Command::Diffusion(a) => diffusion::run(a),
+        Command::Report(a) => report::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

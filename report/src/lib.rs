@@ -1,7 +1,11 @@
 //! discdiag-report: a snapshot series in, a report directory out.
 //!
-//! - [`summary`]: `summary.json`, the headline numbers of a report and the
-//!   run they belong to;
+//! - [`params`]: the choices of a report, from which every diagnostic's
+//!   parameters are made;
+//! - [`series`]: one streaming, parallel pass over the snapshots;
+//! - [`report`]: time averages, tables, figures, `summary.json` and
+//!   `index.html` ([`html`]), written atomically;
+//! - [`summary`]: the schema of `summary.json`;
 //! - [`compare`]: the paper's comparison figures and Table 3 from several
 //!   reports.
 //!
@@ -10,6 +14,15 @@
 
 pub mod compare;
 pub mod error;
+pub mod html;
+pub mod params;
+pub mod progress;
+pub mod report;
+pub mod series;
 pub mod summary;
 
 pub use error::{Error, Result};
+pub use params::Params;
+pub use progress::{Progress, Quiet};
+pub use report::report;
+pub use summary::Summary;

@@ -160,7 +160,12 @@ pub struct Sample {
 
 /// Samples the quantity on the ring of `snap`.
 pub fn sample(snap: &Snapshot, params: &Params) -> Result<Sample> {
-    let ring = Ring::build(snap, &params.ring)?;
+    sample_on(snap, &Ring::build(snap, &params.ring)?, params)
+}
+
+/// Samples the quantity on a ring already laid on `snap` with
+/// `params.ring`.
+pub fn sample_on(snap: &Snapshot, ring: &Ring, params: &Params) -> Result<Sample> {
     match params.quantity {
         Quantity::LnRho => {
             let mean = ring.rho_mean();
@@ -169,7 +174,7 @@ pub fn sample(snap: &Snapshot, params: &Params) -> Result<Sample> {
                 time: snap.meta.time,
                 x: ratio.iter().map(|r| r.ln()).collect(),
                 rho_ratio: Some(ratio),
-                mach: ring_mach(snap, &ring, params.eos.or(snap.meta.eos)),
+                mach: ring_mach(snap, ring, params.eos.or(snap.meta.eos)),
                 accelerations: None,
             })
         }
@@ -177,7 +182,7 @@ pub fn sample(snap: &Snapshot, params: &Params) -> Result<Sample> {
             let (a, accelerations) = if snap.has("ax") && snap.has("ay") {
                 (ring.a_theta(snap)?, None)
             } else {
-                computed_a_theta(snap, &ring, params).map_err(|e| {
+                computed_a_theta(snap, ring, params).map_err(|e| {
                     Error::Diagnostic(format!(
                         "the snapshot has no column `ax`; computing a_theta with the force routine: {e}"
                     ))

@@ -96,7 +96,12 @@ pub fn snapshot_spectrum(snap: &Snapshot, ring: &RingParams) -> Result<SnapshotS
             return Err(Error::MissingColumn(c.into()));
         }
     }
-    let ring = Ring::build(snap, ring)?;
+    on_ring(snap, &Ring::build(snap, ring)?)
+}
+
+/// The spectra of the velocity components on a ring already laid on `snap`
+/// (so that one ring serves the spectra and the PDFs of a snapshot).
+pub fn on_ring(snap: &Snapshot, ring: &Ring) -> Result<SnapshotSpectrum> {
     let v = ring.velocities(snap)?;
     let [a, b, c] = &v;
     Ok(SnapshotSpectrum {

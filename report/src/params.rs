@@ -1,0 +1,285 @@
+//! What a report measures and how finely: one set of choices (centre, EOS,
+//! fit radii, ring, grids) from which the parameters of every diagnostic of
+//! the analysis crate are made, so that a choice made once holds for all.
+
+use discdiag_analysis::fluct::diffusion;
+use discdiag_analysis::fluct::pdf::{self, Quantity};
+use discdiag_analysis::fluct::ring::RingParams;
+use discdiag_analysis::fluct::spectrum;
+use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE};
+use discdiag_analysis::global::{alpha, alpha_cont, mach, mdot, reynolds, sigma, vertical, vrmap};
+use discdiag_analysis::grid::{Centre, RSpec};
+use discdiag_analysis::io::ReadOptions;
+use discdiag_analysis::meta::Eos;
+
+/// The parameters of a report.
+#[derive(Clone, Debug)]
+pub struct Params {
+    /// How to read the snapshots (format override; the columns are the
+    /// report's own).
+    pub read: ReadOptions,
+    /// Centre of the cylindrical coordinates.
+    pub centre: Centre,
+    /// Equation of state replacing the headers'.
+    pub eos: Option<Eos>,
+    /// Run name for the summary (default: the snapshots' directory).
+    pub name: Option<String>,
+    /// Radii of the alpha_2D fits (App. B), of alpha_cont and Re_eff.
+    pub fit_radii: Vec<f64>,
+    /// Radial width of each fit annulus.
+    pub fit_dr: f64,
+    /// z bins of the v_R(z) profile of the fit.
+    pub fit_nz: usize,
+    /// Radial bins of Sigma, Mdot, Mach and the v_R map.
+    pub r_bins: usize,
+    /// The ring of the spectra and PDFs (App. A3).
+    pub ring: RingParams,
+    /// Bins of the PDFs.
+    pub pdf_bins: usize,
+    /// k_1 of the spectral slope fit (default: k_2 / 4, two octaves below
+    /// the resolution wavenumber).
+    pub k1: Option<f64>,
+    /// Radial bins of the R-(z/H) grid of the fluctuation mean field.
+    pub grid_nr: usize,
+    /// z/H bins of that grid.
+    pub grid_nz: usize,
+    /// Radius of the D_T annulus (Eqs. 20-21).
+    pub d_t_r: f64,
+    /// Its radial width.
+    pub d_t_dr: f64,
+    /// Time averages (fluctuations, D_T) start at this time (default: after
+    /// the initial conditions, i.e. every snapshot but those at t = 0 when
+    /// the series starts there).
+    pub tmin: Option<f64>,
+    /// Run the single-snapshot diagnostics on every snapshot, not only the
+    /// last.
+    pub each: bool,
+    /// Skip unreadable snapshots (saying so) instead of stopping.
+    pub skip_bad: bool,
+    /// Figure axes in physical units.
+    pub physical: bool,
+}
+
+impl Default for Params {
+    /// The paper's choices: fits at R = 1 and 2 with dR = 0.2 and 20 z bins,
+    /// the ring at R = 2, z = 0 with 1024 points, a 30 x 12 R-(z/H) grid,
+    /// D_T at R = 2.
+    fn default() -> Self {
+        let a = alpha::Params::default();
+        let ring = RingParams::default();
+        let t = turbulence::Params::default();
+        let d = diffusion::Params::default();
+        Params {
+            read: ReadOptions::default(),
+            centre: Centre::Auto,
+            eos: None,
+            name: None,
+            fit_radii: a.radii,
+            fit_dr: a.dr,
+            fit_nz: a.nz,
+            r_bins: 40,
+            ring,
+            pdf_bins: pdf::Params::default().bins,
+            k1: None,
+            grid_nr: t.r.bins,
+            grid_nz: t.nz,
+            d_t_r: d.r,
+            d_t_dr: d.dr,
+            tmin: None,
+            each: false,
+            skip_bad: false,
+            physical: false,
+        }
+    }
+}
+
+impl Params {
+    /// The columns a report reads besides `x y z m h` (all of them: the
+    /// report runs every diagnostic).
+    pub fn columns() -> Vec<String> {
+        ["id", "vx", "rho", "ax"].map(String::from).to_vec()
+    }
+
+    /// Whether a snapshot at time `t` enters the time averages of a series
+    /// that starts at `t_first`.
+    pub fn averaged(&self, t: f64, t_first: f64) -> bool {
+        match self.tmin {
+            Some(tmin) => t >= tmin,
+            None => t_first != 0.0 || t > 0.0,
+        }
+    }
+
+    /// Every radius the report is asked about, with the flag that sets it.
+    pub fn radii(&self) -> Vec<(String, f64)> {
+        let mut r: Vec<(String, f64)> = self
+            .fit_radii
+            .iter()
+            .map(|&r| ("--R".to_string(), r))
+            .collect();
+        r.push(("--ring-R".into(), self.ring.r));
+        r.push(("--dt-R".into(), self.d_t_r));
+        r
+    }
+
+    /// Sigma(R) (Eq. 14).
+    pub fn sigma(&self) -> sigma::Params {
+        sigma::Params {
+            centre: self.centre,
+            r: RSpec::over_disc(self.r_bins, true),
+            fit_p: None,
+        }
+    }
+
+    /// rho(z) at the first fit radius (Fig. 2).
+    pub fn vertical(&self) -> vertical::Params {
+        vertical::Params {
+            centre: self.centre,
+            r: self.fit_radii.first().copied().unwrap_or(1.0),
+            eos: self.eos,
+            ..vertical::Params::default()
+        }
+    }
+
+    /// H(R) in every annulus.
+    pub fn scale_heights(&self) -> vertical::AllParams {
+        let v = vertical::Params::default();
+        vertical::AllParams {
+            centre: self.centre,
+            r: RSpec::over_disc(self.r_bins / 2, false),
+            nz: v.nz,
+            zmax_in_h: v.zmax_in_h,
+            eos: self.eos,
+        }
+    }
+
+    /// The <v_R>(R, z) map (Fig. 3).
+    pub fn vr_map(&self) -> vrmap::Params {
+        vrmap::Params {
+            centre: self.centre,
+            r: RSpec::over_disc(self.r_bins, false),
+            eos: self.eos,
+            ..vrmap::Params::default()
+        }
+    }
+
+    /// The midplane Mach number.
+    pub fn mach(&self) -> mach::Params {
+        mach::Params {
+            centre: self.centre,
+            eos: self.eos,
+            ..mach::Params::default()
+        }
+    }
+
+    /// Mdot(R) (Fig. 6).
+    pub fn mdot(&self) -> mdot::Params {
+        mdot::Params {
+            centre: self.centre,
+            r: RSpec::over_disc(self.r_bins, false),
+        }
+    }
+
+    /// The alpha_2D fits (App. B).
+    pub fn alpha(&self) -> alpha::Params {
+        alpha::Params {
+            centre: self.centre,
+            radii: self.fit_radii.clone(),
+            dr: self.fit_dr,
+            nz: self.fit_nz,
+            eos: self.eos,
+            ..alpha::Params::default()
+        }
+    }
+
+    /// alpha_cont(R) over the disc (Eqs. 7-8).
+    pub fn alpha_cont(&self) -> alpha_cont::Params {
+        alpha_cont::Params {
+            centre: self.centre,
+            eos: self.eos,
+            ..alpha_cont::Params::default()
+        }
+    }
+
+    /// alpha_cont in the fit annulus about `r` (Table 3).
+    pub fn alpha_cont_at(&self, r: f64) -> alpha_cont::Params {
+        alpha_cont::Params {
+            r: RSpec {
+                rmin: Some(r - 0.5 * self.fit_dr),
+                rmax: Some(r + 0.5 * self.fit_dr),
+                bins: 1,
+                log: false,
+            },
+            ..self.alpha_cont()
+        }
+    }
+
+    /// Re_eff at the fit radii (Eq. 16).
+    pub fn reynolds(&self) -> reynolds::Params {
+        reynolds::Params {
+            alpha: self.alpha(),
+            ..reynolds::Params::default()
+        }
+    }
+
+    /// The fluctuation mean field over the whole disc (alpha_RS, Ma_f).
+    pub fn turbulence(&self) -> turbulence::Params {
+        turbulence::Params {
+            centre: self.centre,
+            r: RSpec::over_disc(self.grid_nr, false),
+            nz: self.grid_nz,
+            eos: self.eos,
+            ..turbulence::Params::default()
+        }
+    }
+
+    /// The mean field over the paper's range R in [1, 2.5] (delta, Fig. 19),
+    /// as `discdiag anisotropy` takes it.
+    pub fn anisotropy(&self) -> turbulence::Params {
+        let p = self.turbulence();
+        turbulence::Params {
+            r: RSpec {
+                rmin: Some(MEAN_RANGE.0),
+                rmax: Some(MEAN_RANGE.1),
+                ..p.r
+            },
+            ..p
+        }
+    }
+
+    /// The ring with the report's centre.
+    pub fn ring(&self) -> RingParams {
+        RingParams {
+            centre: self.centre,
+            ..self.ring
+        }
+    }
+
+    /// The spectrum average with the slope fit from `k1`.
+    pub fn spectrum(&self, k1: Option<f64>) -> spectrum::Params {
+        spectrum::Params {
+            ring: self.ring(),
+            fit_k1: k1,
+        }
+    }
+
+    /// A PDF of `quantity` on the ring.
+    pub fn pdf(&self, quantity: Quantity) -> pdf::Params {
+        pdf::Params {
+            ring: self.ring(),
+            quantity,
+            bins: self.pdf_bins,
+            eos: self.eos,
+            ..pdf::Params::default()
+        }
+    }
+
+    /// D_T (Eqs. 20-21).
+    pub fn diffusion(&self) -> diffusion::Params {
+        diffusion::Params {
+            centre: self.centre,
+            r: self.d_t_r,
+            dr: self.d_t_dr,
+            eos: self.eos,
+        }
+    }
+}

@@ -1,0 +1,23 @@
+//! Progress of a long report: stages with a known number of steps, and
+//! notes (a skipped snapshot). The command line shows them as progress
+//! bars on a terminal; libraries and tests pass [`Quiet`].
+
+/// Receives the progress of a report.
+pub trait Progress: Sync {
+    /// A new stage of `len` steps begins.
+    fn stage(&self, name: &str, len: u64);
+    /// One step of the current stage is done.
+    fn step(&self);
+    /// Something the user should know (printed above the bar).
+    fn note(&self, msg: &str);
+}
+
+/// Progress that shows nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Quiet;
+
+impl Progress for Quiet {
+    fn stage(&self, _: &str, _: u64) {}
+    fn step(&self) {}
+    fn note(&self, _: &str) {}
+}

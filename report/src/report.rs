@@ -1,0 +1,807 @@
+//! `discdiag report`: every diagnostic of the paper on a snapshot series,
+//! into one directory: `tables/` (CSV + Parquet), `figures/` (PNG + SVG),
+//! `each/` (with `each`), `summary.json` and `index.html`.
+//!
+//! The directory is built under a temporary name beside `out` and renamed
+//! into place at the end, so an error leaves no partial report.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use discdiag_analysis::fluct::pdf::{self, Pdf, Quantity};
+use discdiag_analysis::fluct::spectrum::{self, COMPONENTS, Spectrum};
+use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE};
+use discdiag_analysis::fluct::{TimeStat, diffusion::Diffusion};
+use discdiag_analysis::global::{Diagnostic, mdot, write};
+use discdiag_analysis::meta::Units;
+use discdiag_analysis::plot::figures::{self, Scales};
+use discdiag_analysis::plot::{self, Figure};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::html;
+use crate::params::Params;
+use crate::progress::Progress;
+use crate::series::{self, Global, Outcome, Series};
+use crate::summary::{self, AtRadius, Delta, Output, Run, Shape, SpectralSlope, Summary, Value};
+
+/// The report directory while it is being written: removed on drop unless
+/// committed.
+struct Staging {
+    dir: PathBuf,
+    out: PathBuf,
+    done: bool,
+}
+
+impl Staging {
+    fn new(out: &Path) -> Result<Staging> {
+        let name = out
+            .file_name()
+            .ok_or_else(|| Error::Request(format!("{}: not a directory name", out.display())))?
+            .to_string_lossy()
+            .into_owned();
+        let parent = out
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        std::fs::create_dir_all(parent).map_err(|source| Error::Io {
+            path: parent.to_path_buf(),
+            source,
+        })?;
+        let dir = parent.join(format!(".{name}.partial-{}", std::process::id()));
+        if dir.exists() {
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+        for sub in ["tables", "figures"] {
+            mkdir(&dir.join(sub))?;
+        }
+        Ok(Staging {
+            dir,
+            out: out.to_path_buf(),
+            done: false,
+        })
+    }
+
+    /// Moves the finished report into place, replacing an older one.
+    fn commit(mut self) -> Result<()> {
+        let io = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| Error::Io { path, source }
+        };
+        let name = self.out.file_name().unwrap_or_default().to_string_lossy();
+        let old = self
+            .dir
+            .with_file_name(format!(".{name}.old-{}", std::process::id()));
+        let had = self.out.exists();
+        if had {
+            std::fs::rename(&self.out, &old).map_err(io(&self.out))?;
+        }
+        std::fs::rename(&self.dir, &self.out).map_err(io(&self.out))?;
+        if had {
+            std::fs::remove_dir_all(&old).map_err(io(&old))?;
+        }
+        self.done = true;
+        Ok(())
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+fn mkdir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+/// Collects the files of a report as they are written, and the figures to
+/// render at the end.
+pub struct Writer {
+    root: PathBuf,
+    outputs: Mutex<Vec<Output>>,
+    figures: Mutex<Vec<(String, String, Figure)>>,
+}
+
+impl Writer {
+    /// A writer into `root`.
+    pub fn new(root: &Path) -> Writer {
+        Writer {
+            root: root.to_path_buf(),
+            outputs: Mutex::new(Vec::new()),
+            figures: Mutex::new(Vec::new()),
+        }
+    }
+
+    fn record(&self, path: String, kind: &str, caption: &str) {
+        self.outputs
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(Output {
+                path,
+                kind: kind.into(),
+                caption: caption.into(),
+            });
+    }
+
+    /// Writes `d` as `rel.csv` and `rel.parquet`.
+    pub fn table(&self, rel: &str, caption: &str, d: &impl Diagnostic) -> Result<()> {
+        for ext in ["csv", "parquet"] {
+            let rel = format!("{rel}.{ext}");
+            let path = self.root.join(&rel);
+            if let Some(dir) = path.parent() {
+                mkdir(dir)?;
+            }
+            write(&path, d)?;
+            self.record(rel, "table", caption);
+        }
+        Ok(())
+    }
+
+    /// Queues a figure, rendered as `rel.png` and `rel.svg` by [`Writer::render`].
+    pub fn figure(&self, rel: &str, caption: &str, fig: Figure) {
+        self.figures
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push((rel.to_string(), caption.to_string(), fig));
+    }
+
+    /// Renders the queued figures in parallel.
+    pub fn render(&self, progress: &dyn Progress) -> Result<()> {
+        let figs = std::mem::take(&mut *self.figures.lock().unwrap_or_else(|e| e.into_inner()));
+        progress.stage("figures", figs.len() as u64);
+        figs.par_iter().try_for_each(|(rel, caption, fig)| {
+            for ext in ["png", "svg"] {
+                let rel = format!("{rel}.{ext}");
+                let path = self.root.join(&rel);
+                if let Some(dir) = path.parent() {
+                    mkdir(dir)?;
+                }
+                plot::save(&path, fig)?;
+                self.record(rel, "figure", caption);
+            }
+            progress.step();
+            Ok::<(), Error>(())
+        })
+    }
+
+    /// The files written, sorted by path.
+    pub fn outputs(&self) -> Vec<Output> {
+        let mut v = self
+            .outputs
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone();
+        v.sort_by(|a, b| a.path.cmp(&b.path));
+        v
+    }
+}
+
+/// A value and its error, when both are finite.
+fn value(v: f64, err: f64) -> Option<Value> {
+    (v.is_finite() && err.is_finite()).then_some(Value { value: v, err })
+}
+
+fn stat(s: TimeStat) -> Option<Value> {
+    value(s.mean, s.std)
+}
+
+/// Writes the tables and queues the figures of one snapshot's global
+/// diagnostics under `prefix` (`""` or `each/<stem>/`); failures become
+/// notes.
+fn global_outputs(
+    g: &Global,
+    prefix: &str,
+    u: &Scales,
+    w: &Writer,
+    notes: &mut Vec<String>,
+) -> Result<()> {
+    let file = g.path.display().to_string();
+    let mut fail = |what: &str, e: &String| notes.push(format!("{what}: {file}: {e}"));
+    let t = |name: &str| format!("{prefix}tables/{name}");
+    let f = |name: &str| format!("{prefix}figures/{name}");
+    let at = format!("(t = {:.4})", g.time);
+    match &g.sigma {
+        Ok(s) => {
+            w.table(
+                &t("sigma"),
+                &format!("Surface density Sigma(R), Eq. 14 {at}"),
+                s,
+            )?;
+            w.figure(
+                &f("sigma"),
+                &format!(
+                    "Sigma(R) and the vertical profile rho(z) with its Gaussian fit (Fig. 2) {at}"
+                ),
+                figures::sigma(s, g.vertical.as_ref().ok(), u),
+            );
+        }
+        Err(e) => fail("Sigma", e),
+    }
+    match &g.vertical {
+        Ok(v) => w.table(
+            &t("vertical"),
+            &format!("rho(z) at R = {} and its Gaussian H, Eq. 9 {at}", v.R),
+            v,
+        )?,
+        Err(e) => fail("vertical profile", e),
+    }
+    match &g.heights {
+        Ok(h) => {
+            w.table(
+                &t("scale_heights"),
+                &format!("Fitted scale height H(R) {at}"),
+                h,
+            )?;
+            w.figure(
+                &f("scale_heights"),
+                &format!("Scale height H(R) against the analytic c_s/Omega {at}"),
+                figures::scale_heights(h, u),
+            );
+        }
+        Err(e) => fail("H(R)", e),
+    }
+    match &g.vr_map {
+        Ok(m) => {
+            w.table(
+                &t("vr_map"),
+                &format!("Azimuthally averaged <v_R>(R, z) {at}"),
+                m,
+            )?;
+            w.figure(
+                &f("vr_map"),
+                &format!("Meridional flow <v_R>(R, z) (Fig. 3) {at}"),
+                figures::vr_map(m, u),
+            );
+        }
+        Err(e) => fail("v_R map", e),
+    }
+    match &g.mach {
+        Ok(m) => {
+            w.table(&t("mach"), &format!("Midplane Mach number Ma(R) {at}"), m)?;
+            w.figure(
+                &f("mach"),
+                &format!("Midplane Mach number Ma(R) = |v|/c_s {at}"),
+                figures::mach(m, u),
+            );
+        }
+        Err(e) => fail("Mach", e),
+    }
+    match &g.mdot {
+        Ok(m) => {
+            w.table(
+                &t("mdot"),
+                &format!("Accretion rate Mdot(R) and R_t (Sect. 4.3.2) {at}"),
+                m,
+            )?;
+            w.figure(
+                &f("mdot"),
+                &format!("Sigma(R) and Mdot(R) (Fig. 6) {at}"),
+                figures::sigma_mdot(m, u),
+            );
+        }
+        Err(e) => fail("Mdot(R)", e),
+    }
+    match &g.alpha {
+        Ok(a) => {
+            w.table(
+                &t("fit_alpha"),
+                &format!("alpha_2D fits of v_R(z) (App. B) {at}"),
+                a,
+            )?;
+            w.figure(
+                &f("fit_alpha"),
+                &format!("v_R(z) and the fitted alpha_2D model (Fig. 8) {at}"),
+                figures::alpha_fit(a, u),
+            );
+        }
+        Err(e) => fail("alpha_2D", e),
+    }
+    match &g.alpha_cont {
+        Ok(a) => {
+            w.table(
+                &t("alpha_cont"),
+                &format!("Continuum viscosity alpha_cont(R), Eqs. 7-8 {at}"),
+                a,
+            )?;
+            w.figure(
+                &f("alpha_cont"),
+                &format!("alpha_cont(R) = k alpha <h>/H (Eqs. 7-8) {at}"),
+                figures::alpha_cont(a, u),
+            );
+        }
+        Err(e) => fail("alpha_cont", e),
+    }
+    match &g.reynolds {
+        Ok(r) => {
+            w.table(
+                &t("reynolds"),
+                &format!("Effective Reynolds number Re = Ma/alpha_2D, Eq. 16 {at}"),
+                r,
+            )?;
+            w.figure(
+                &f("reynolds"),
+                &format!("Re_eff at the fit radii (Fig. 10) {at}"),
+                figures::reynolds(r, u),
+            );
+        }
+        Err(e) => fail("Re_eff", e),
+    }
+    Ok(())
+}
+
+/// The time-averaged fluctuation diagnostics and the series quantities.
+struct Fluct {
+    alpha_rs: Option<turbulence::AlphaRs>,
+    mach_f: Option<turbulence::MachFluct>,
+    delta: Option<turbulence::Anisotropy>,
+    spectrum: Option<Spectrum>,
+    lnrho: Option<Pdf>,
+    a_theta: Option<Pdf>,
+    central: Option<mdot::CentralProfile>,
+    diffusion: Option<Diffusion>,
+}
+
+fn reduce<T, U>(
+    what: &str,
+    r: discdiag_analysis::Result<T>,
+    notes: &mut Vec<String>,
+    f: impl FnOnce(T) -> U,
+) -> Option<U> {
+    match r {
+        Ok(v) => Some(f(v)),
+        Err(e) => {
+            notes.push(format!("{what}: {e}"));
+            None
+        }
+    }
+}
+
+/// Reduces the per-snapshot products of the series to time averages.
+fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Fluct, Global) {
+    let Series {
+        steps,
+        last,
+        tracker,
+        t_first,
+        ..
+    } = series;
+    let metas: Vec<_> = steps.iter().map(|s| s.meta.clone()).collect();
+    let n_all = steps.len();
+    let steps: Vec<_> = steps
+        .into_iter()
+        .filter(|s| p.averaged(s.meta.time, t_first))
+        .collect();
+    if steps.len() < n_all {
+        let from = p
+            .tmin
+            .map_or("after the initial conditions (t > 0)".into(), |t| {
+                format!("at t >= {t}")
+            });
+        notes.push(format!(
+            "time averages and D_T over the {} of {n_all} snapshots {from} (see --tmin)",
+            steps.len()
+        ));
+    }
+    let paths: Vec<PathBuf> = steps.iter().map(|s| s.path.clone()).collect();
+    let mut fields = Vec::new();
+    let mut ranges = Vec::new();
+    let mut spectra = Vec::new();
+    let mut lnrho = Vec::new();
+    let mut a_theta = Vec::new();
+    for s in steps {
+        fields.push(s.field);
+        ranges.push(s.field_range);
+        spectra.push(s.spectrum);
+        lnrho.push(s.lnrho);
+        a_theta.push(s.a_theta);
+    }
+    fn zip<T>(paths: &[PathBuf], v: Vec<Outcome<T>>) -> Vec<(PathBuf, Outcome<T>)> {
+        paths.iter().cloned().zip(v).collect()
+    }
+    let fields = series::all("mean field", zip(&paths, fields), notes);
+    let ranges = series::all("mean field over R in [1, 2.5]", zip(&paths, ranges), notes);
+    let spectra = series::all("ring spectrum", zip(&paths, spectra), notes);
+    let lnrho = series::all("PDF of ln rho", zip(&paths, lnrho), notes);
+    let a_theta = series::all("PDF of a_theta", zip(&paths, a_theta), notes);
+    let alpha_rs = fields
+        .as_ref()
+        .and_then(|f| reduce("alpha_RS", turbulence::alpha_rs(f), notes, |v| v));
+    let mach_f = fields
+        .as_ref()
+        .and_then(|f| reduce("Ma_f", turbulence::mach_fluct(f), notes, |v| v));
+    let delta = ranges
+        .as_ref()
+        .and_then(|f| reduce("anisotropy", turbulence::anisotropy(f), notes, |v| v));
+    let spectrum = spectra.as_ref().and_then(|s| {
+        let k1 = match p.k1 {
+            Some(k) => Some(k),
+            None => spectrum::average(s, &p.spectrum(None))
+                .ok()
+                .map(|a| 0.25 * a.k2.mean),
+        };
+        reduce(
+            "ring spectrum",
+            spectrum::average(s, &p.spectrum(k1)),
+            notes,
+            |v| v,
+        )
+    });
+    let pdf_of = |q: Quantity, s: Option<Vec<pdf::Sample>>, notes: &mut Vec<String>| {
+        s.and_then(|s| reduce(q.name(), pdf::pdf(&s, &p.pdf(q)), notes, |v| v))
+    };
+    let lnrho = pdf_of(Quantity::LnRho, lnrho, notes);
+    let a_theta = pdf_of(Quantity::ATheta, a_theta, notes);
+    let central = if metas.len() > 1 {
+        reduce("Mdot_0", mdot::central(&metas), notes, |v| v)
+    } else {
+        notes.push("Mdot_0: needs at least two snapshots".into());
+        None
+    };
+    let diffusion = match tracker {
+        Ok(t) if paths.len() > 1 => reduce("D_T", t.finish(), notes, |v| v),
+        Ok(_) => {
+            notes.push("D_T: needs at least two snapshots".into());
+            None
+        }
+        Err(e) => {
+            notes.push(format!("D_T: {e}"));
+            None
+        }
+    };
+    (
+        Fluct {
+            alpha_rs,
+            mach_f,
+            delta,
+            spectrum,
+            lnrho,
+            a_theta,
+            central,
+            diffusion,
+        },
+        last,
+    )
+}
+
+fn fluct_outputs(f: &Fluct, u: &Scales, w: &Writer) -> Result<()> {
+    if let Some(a) = &f.alpha_rs {
+        w.table(
+            "tables/alpha_rs",
+            "Reynolds-stress alpha_RS(R, z), Eq. 18, and Re_T, Eq. 19 (time average)",
+            a,
+        )?;
+        w.figure(
+            "figures/alpha_rs",
+            "alpha_RS: map, radial and vertical profiles (Figs. 12-14)",
+            plot::turbulence::alpha_rs(a),
+        );
+    }
+    if let Some(m) = &f.mach_f {
+        w.table(
+            "tables/mach_fluct",
+            "Fluctuation Mach number Ma_f(R, z), Eq. 22 (time average)",
+            m,
+        )?;
+        w.figure(
+            "figures/mach_fluct",
+            "Fluctuation Mach numbers Ma_f, sigma_i/c_s (Figs. 17-18)",
+            plot::turbulence::mach_fluct(m),
+        );
+    }
+    if let Some(d) = &f.delta {
+        w.table(
+            "tables/anisotropy",
+            "Anisotropy vector delta over R in [1, 2.5], Eq. 23",
+            d,
+        )?;
+        w.figure(
+            "figures/anisotropy",
+            "Anisotropy of the velocity fluctuations (Fig. 19)",
+            plot::turbulence::anisotropy(d),
+        );
+    }
+    if let Some(s) = &f.spectrum {
+        w.table(
+            "tables/spectrum",
+            &format!("Ring power spectra at R = {}, z = {}, Eq. 24", s.R, s.z),
+            s,
+        )?;
+        w.figure(
+            "figures/spectrum",
+            "Compensated power spectra k^(5/3) P(k) of u_R, u_theta, u_z (Figs. 20-22)",
+            plot::fluct::spectrum(s),
+        );
+    }
+    for (name, p, fig) in [
+        ("pdf_lnrho", &f.lnrho, "Figs. 23, 25"),
+        ("pdf_a_theta", &f.a_theta, "Figs. 24, 25"),
+    ] {
+        if let Some(p) = p {
+            w.table(
+                &format!("tables/{name}"),
+                &format!("PDF of {} on the ring, S and K", p.quantity.name()),
+                p,
+            )?;
+            w.figure(
+                &format!("figures/{name}"),
+                &format!("PDF of {} on the ring ({fig})", p.quantity.name()),
+                plot::fluct::pdf(p),
+            );
+        }
+    }
+    if let Some(c) = &f.central {
+        w.table(
+            "tables/mdot_central",
+            "Central accretion rate Mdot_0(t), Sect. 4.3.1",
+            c,
+        )?;
+        w.figure(
+            "figures/mdot_central",
+            "Central accretion rate Mdot_0(t) (Fig. 4)",
+            figures::central(c, u),
+        );
+    }
+    if let Some(d) = &f.diffusion {
+        w.table(
+            "tables/diffusion",
+            &format!("Turbulent diffusion D_T(t) at R = {}, Eqs. 20-21", d.R),
+            d,
+        )?;
+        w.figure(
+            "figures/diffusion",
+            "S_zz(t) and D_T(t) (Fig. 15)",
+            plot::fluct::diffusion(d),
+        );
+    }
+    Ok(())
+}
+
+/// The per-radius values of the last snapshot's fits.
+fn at_radii(
+    g: &Global,
+    p: &Params,
+) -> (Vec<AtRadius>, Option<Value>, Vec<AtRadius>, Vec<AtRadius>) {
+    let missing = |r: f64, e: &str| AtRadius {
+        R: r,
+        value: None,
+        err: None,
+        note: Some(e.to_string()),
+    };
+    let (alpha, mean) = match &g.alpha {
+        Ok(a) => (
+            a.radii
+                .iter()
+                .map(|f| AtRadius {
+                    R: f.R,
+                    value: f.alpha_2d.is_finite().then_some(f.alpha_2d),
+                    err: f.alpha_2d_err.is_finite().then_some(f.alpha_2d_err),
+                    note: f.note.clone(),
+                })
+                .collect(),
+            a.alpha_2d_mean
+                .zip(a.alpha_2d_mean_err)
+                .and_then(|(m, e)| value(m, e)),
+        ),
+        Err(e) => (p.fit_radii.iter().map(|&r| missing(r, e)).collect(), None),
+    };
+    let cont = p
+        .fit_radii
+        .iter()
+        .zip(&g.alpha_cont_at)
+        .map(|(&r, a)| match a.as_ref().map(|a| a.bins.first()) {
+            Ok(Some(b)) => AtRadius {
+                R: r,
+                value: b.alpha_cont.is_finite().then_some(b.alpha_cont),
+                err: b.alpha_cont_err.is_finite().then_some(b.alpha_cont_err),
+                note: None,
+            },
+            Ok(None) => missing(r, "no particles in the annulus"),
+            Err(e) => missing(r, e),
+        })
+        .collect();
+    let re = match &g.reynolds {
+        Ok(re) => re
+            .radii
+            .iter()
+            .map(|x| AtRadius {
+                R: x.R,
+                value: x.re.is_finite().then_some(x.re),
+                err: x.re_err.is_finite().then_some(x.re_err),
+                note: (!x.meaningful).then(|| "the alpha_2D fit is meaningless".to_string()),
+            })
+            .collect(),
+        Err(e) => p.fit_radii.iter().map(|&r| missing(r, e)).collect(),
+    };
+    (alpha, mean, cont, re)
+}
+
+/// Re_T (Eq. 19): the mean of Re_T(R) over R in [1, 2.5], with the mean of
+/// its time standard deviations.
+fn re_t(a: &turbulence::AlphaRs) -> Option<Value> {
+    let pts: Vec<_> = a
+        .re_t
+        .iter()
+        .filter(|q| (MEAN_RANGE.0..=MEAN_RANGE.1).contains(&q.x) && q.value.is_finite())
+        .collect();
+    let n = pts.len() as f64;
+    (n > 0.0)
+        .then(|| Value {
+            value: pts.iter().map(|q| q.value).sum::<f64>() / n,
+            err: pts.iter().map(|q| q.std).sum::<f64>() / n,
+        })
+        .and_then(|v| value(v.value, v.err))
+}
+
+fn shape(p: &Option<Pdf>) -> Option<Shape> {
+    let p = p.as_ref()?;
+    Some(Shape {
+        S: stat(p.S)?,
+        K: stat(p.K)?,
+    })
+}
+
+/// The headline numbers.
+fn summary(
+    run: Run,
+    f: &Fluct,
+    g: &Global,
+    p: &Params,
+    units: Option<&Units>,
+    notes: Vec<String>,
+) -> Summary {
+    let (alpha_2d, alpha_2d_mean, alpha_cont, re_eff) = at_radii(g, p);
+    let mdot0 = f.central.as_ref().and_then(|c| {
+        stat(TimeStat::of(
+            &c.rates.iter().map(|r| r.mdot0).collect::<Vec<_>>(),
+        ))
+    });
+    let k = units.map(mdot::msun_per_year);
+    Summary {
+        version: summary::VERSION,
+        run,
+        alpha_2d,
+        alpha_2d_mean,
+        alpha_cont,
+        re_eff,
+        alpha_rs_mean: f.alpha_rs.as_ref().and_then(|a| stat(a.alpha_rs.mean)),
+        re_t: f.alpha_rs.as_ref().and_then(re_t),
+        mdot0,
+        mdot0_msun_yr: mdot0
+            .zip(k)
+            .and_then(|(m, k)| value(m.value * k, m.err * k)),
+        d_t_over_csh: f
+            .diffusion
+            .as_ref()
+            .and_then(|d| value(d.d_t_asymptotic_over_csh, d.d_t_asymptotic_std / d.cs_H)),
+        ma_f_mean: f.mach_f.as_ref().and_then(|m| stat(m.ma_f_mean)),
+        delta: f.delta.as_ref().and_then(|d| {
+            Some(Delta {
+                R: stat(d.delta_R)?,
+                theta: stat(d.delta_theta)?,
+                z: stat(d.delta_z)?,
+            })
+        }),
+        spectral_slope: f
+            .spectrum
+            .as_ref()
+            .and_then(|s| s.slopes.as_ref())
+            .map(|sl| {
+                COMPONENTS
+                    .iter()
+                    .zip(sl)
+                    .map(|(c, s)| SpectralSlope {
+                        component: c.to_string(),
+                        slope: s.and_then(|s| value(s.slope, s.slope_err)),
+                    })
+                    .collect()
+            })
+            .unwrap_or_default(),
+        spectral_k1: f.spectrum.as_ref().and_then(|s| s.fit_k1),
+        pdf_lnrho: shape(&f.lnrho),
+        pdf_a_theta: shape(&f.a_theta),
+        notes,
+        outputs: Vec::new(),
+    }
+}
+
+/// The run description from the series.
+fn run_info(files: &[PathBuf], series: &Series, p: &Params) -> Run {
+    let first = series.steps.first();
+    let last = series.steps.last();
+    let meta = last.map(|s| &s.meta);
+    let av = meta.and_then(|m| m.av.as_ref());
+    Run {
+        name: p.name.clone().unwrap_or_else(|| {
+            files[0]
+                .canonicalize()
+                .ok()
+                .and_then(|f| {
+                    f.parent()
+                        .and_then(|d| d.file_name())
+                        .map(|n| n.to_string_lossy().into_owned())
+                })
+                .unwrap_or_else(|| "run".into())
+        }),
+        n: last.map_or(0, |s| s.n),
+        av: av.map(|a| a.kind.clone()),
+        alpha: av.map(|a| a.alpha),
+        beta: av.and_then(|a| a.beta),
+        snapshots: series.steps.len(),
+        t_first: first.map_or(0.0, |s| s.meta.time),
+        t_last: last.map_or(0.0, |s| s.meta.time),
+        format: meta.map_or(String::new(), |m| m.source_format.name().to_string()),
+        skipped: series.skipped.clone(),
+    }
+}
+
+fn scales(p: &Params, units: Option<&Units>) -> Result<Scales> {
+    match (p.physical, units) {
+        (true, Some(u)) => Ok(Scales::physical(u)),
+        (true, None) => Err(Error::Request(
+            "--physical: the snapshots record no units".into(),
+        )),
+        (false, u) => Ok(Scales::code(u)),
+    }
+}
+
+/// Runs the report on `files` (in time order) into `out`, replacing an
+/// older report there; returns its summary.
+pub fn report(
+    files: &[PathBuf],
+    out: &Path,
+    p: &Params,
+    progress: &dyn Progress,
+) -> Result<Summary> {
+    let staging = Staging::new(out)?;
+    let w = Writer::new(&staging.dir);
+    let each_notes = Mutex::new(Vec::new());
+    let each = |g: &Global| -> Result<()> {
+        let stem = g
+            .path
+            .file_stem()
+            .map_or("snapshot".into(), |s| s.to_string_lossy().into_owned());
+        let mut notes = Vec::new();
+        let u = scales(p, g.units.as_ref())?;
+        global_outputs(g, &format!("each/{stem}/"), &u, &w, &mut notes)?;
+        each_notes
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .extend(notes);
+        Ok(())
+    };
+    let series = series::run(files, p, progress, &each)?;
+    let run = run_info(files, &series, p);
+    let units = series.steps.last().and_then(|s| s.meta.units.clone());
+    let u = scales(p, units.as_ref())?;
+    let mut notes: Vec<String> = series
+        .skipped
+        .iter()
+        .map(|s| format!("skipped {s}"))
+        .collect();
+    let (f, last) = fluct(series, p, &mut notes);
+    global_outputs(&last, "", &u, &w, &mut notes)?;
+    fluct_outputs(&f, &u, &w)?;
+    w.render(progress)?;
+    notes.extend(each_notes.into_inner().unwrap_or_else(|e| e.into_inner()));
+    let mut s = summary(run, &f, &last, p, units.as_ref(), notes);
+    s.outputs = w.outputs();
+    let write_text = |name: &str, text: String| -> Result<()> {
+        let path = staging.dir.join(name);
+        std::fs::write(&path, text).map_err(|source| Error::Io { path, source })
+    };
+    s.outputs.push(Output {
+        path: "index.html".into(),
+        kind: "page".into(),
+        caption: "The report: figures with captions and the summary table".into(),
+    });
+    write_text(summary::FILE, s.to_json() + "\n")?;
+    write_text("index.html", html::page(&s))?;
+    staging.commit()?;
+    Ok(s)
+}

@@ -1,0 +1,426 @@
+//! The pass over a snapshot series: each snapshot is read once, every
+//! per-snapshot product is taken from it (the fluctuation mean fields, the
+//! ring spectra and PDF samples, the header for Mdot_0, the D_T tracker's
+//! positions, and the single-snapshot diagnostics on the last snapshot or
+//! on each), and it is dropped. Snapshots are processed in parallel in
+//! windows of one per rayon thread, in order, so that memory holds a window
+//! of snapshots and the small products, never the series.
+
+use std::path::{Path, PathBuf};
+
+use discdiag_analysis::fluct::diffusion::Tracker;
+use discdiag_analysis::fluct::pdf::{self, Quantity, Sample};
+use discdiag_analysis::fluct::ring::Ring;
+use discdiag_analysis::fluct::spectrum::{self, SnapshotSpectrum};
+use discdiag_analysis::fluct::turbulence::{self, MeanField};
+use discdiag_analysis::global::alpha;
+use discdiag_analysis::global::alpha::AlphaFit;
+use discdiag_analysis::global::alpha_cont::{self, AlphaCont};
+use discdiag_analysis::global::mach::{self, MachProfile};
+use discdiag_analysis::global::mdot::{self, MdotProfile};
+use discdiag_analysis::global::reynolds::{self, Reynolds};
+use discdiag_analysis::global::sigma::{self, SigmaProfile};
+use discdiag_analysis::global::vertical::{self, ScaleHeights, VerticalProfile};
+use discdiag_analysis::global::vrmap::{self, VrMap};
+use discdiag_analysis::grid::{self, Axis};
+use discdiag_analysis::io::{self, ReadOptions};
+use discdiag_analysis::meta::Units;
+use discdiag_analysis::{Meta, Snapshot};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::params::Params;
+use crate::progress::Progress;
+
+/// A diagnostic's result, or why it could not be made on this snapshot.
+pub type Outcome<T> = std::result::Result<T, String>;
+
+fn outcome<T>(r: discdiag_analysis::Result<T>) -> Outcome<T> {
+    r.map_err(|e| e.to_string())
+}
+
+/// The single-snapshot diagnostics of the global flow (Sect. 4).
+#[derive(Debug)]
+pub struct Global {
+    /// The snapshot.
+    pub path: PathBuf,
+    /// Its time.
+    pub time: f64,
+    /// Its units.
+    pub units: Option<Units>,
+    /// Sigma(R) (Eq. 14).
+    pub sigma: Outcome<SigmaProfile>,
+    /// rho(z) at the first fit radius (Fig. 2).
+    pub vertical: Outcome<VerticalProfile>,
+    /// H(R).
+    pub heights: Outcome<ScaleHeights>,
+    /// <v_R>(R, z) (Fig. 3).
+    pub vr_map: Outcome<VrMap>,
+    /// Midplane Mach number.
+    pub mach: Outcome<MachProfile>,
+    /// Mdot(R) (Fig. 6).
+    pub mdot: Outcome<MdotProfile>,
+    /// alpha_2D (App. B).
+    pub alpha: Outcome<AlphaFit>,
+    /// alpha_cont(R) (Eqs. 7-8).
+    pub alpha_cont: Outcome<AlphaCont>,
+    /// alpha_cont in each fit annulus.
+    pub alpha_cont_at: Vec<Outcome<AlphaCont>>,
+    /// Re_eff (Eq. 16).
+    pub reynolds: Outcome<Reynolds>,
+}
+
+/// The global diagnostics of one snapshot, each computed independently
+/// (in parallel) so that one failing leaves the others.
+pub fn global(snap: &Snapshot, path: &Path, p: &Params) -> Global {
+    let ((sigma, (vertical, heights)), ((vr_map, mach), (mdot, (alpha, (ac, (at, re)))))) =
+        rayon::join(
+            || {
+                rayon::join(
+                    || outcome(sigma::sigma(snap, &p.sigma())),
+                    || {
+                        (
+                            outcome(vertical::vertical(snap, &p.vertical())),
+                            outcome(vertical::scale_heights(snap, &p.scale_heights())),
+                        )
+                    },
+                )
+            },
+            || {
+                rayon::join(
+                    || {
+                        (
+                            outcome(vrmap::vr_map(snap, &p.vr_map())),
+                            outcome(mach::mach(snap, &p.mach())),
+                        )
+                    },
+                    || {
+                        (
+                            outcome(mdot::mdot(snap, &p.mdot())),
+                            (
+                                outcome(alpha::fit_alpha(snap, &p.alpha())),
+                                (
+                                    outcome(alpha_cont::alpha_cont(snap, &p.alpha_cont())),
+                                    (
+                                        p.fit_radii
+                                            .iter()
+                                            .map(|&r| {
+                                                outcome(alpha_cont::alpha_cont(
+                                                    snap,
+                                                    &p.alpha_cont_at(r),
+                                                ))
+                                            })
+                                            .collect(),
+                                        outcome(reynolds::reynolds(snap, &p.reynolds())),
+                                    ),
+                                ),
+                            ),
+                        )
+                    },
+                )
+            },
+        );
+    Global {
+        path: path.to_path_buf(),
+        time: snap.meta.time,
+        units: snap.meta.units.clone(),
+        sigma,
+        vertical,
+        heights,
+        vr_map,
+        mach,
+        mdot,
+        alpha,
+        alpha_cont: ac,
+        alpha_cont_at: at,
+        reynolds: re,
+    }
+}
+
+/// What one snapshot contributes to the time averages.
+#[derive(Debug)]
+pub struct Step {
+    /// The snapshot.
+    pub path: PathBuf,
+    /// Its header (time, accreted mass, sinks, AV).
+    pub meta: Meta,
+    /// Gas particles.
+    pub n: u64,
+    /// Mean field over the disc (alpha_RS, Ma_f).
+    pub field: Outcome<MeanField>,
+    /// Mean field over R in [1, 2.5] (delta).
+    pub field_range: Outcome<MeanField>,
+    /// Ring spectra.
+    pub spectrum: Outcome<SnapshotSpectrum>,
+    /// ln(rho/<rho>) on the ring.
+    pub lnrho: Outcome<Sample>,
+    /// a_theta on the ring.
+    pub a_theta: Outcome<Sample>,
+}
+
+/// The products of one snapshot, on the radial axes of the first.
+fn step(snap: &Snapshot, path: &Path, p: &Params, axes: &Axes) -> Step {
+    let ((field, field_range), ring) = rayon::join(
+        || {
+            rayon::join(
+                || {
+                    outcome(turbulence::mean_field(
+                        snap,
+                        &p.turbulence(),
+                        axes.field.clone(),
+                    ))
+                },
+                || {
+                    outcome(turbulence::mean_field(
+                        snap,
+                        &p.anisotropy(),
+                        axes.range.clone(),
+                    ))
+                },
+            )
+        },
+        || outcome(Ring::build(snap, &p.ring())),
+    );
+    let (spectrum, lnrho, a_theta) = match &ring {
+        Ok(ring) => (
+            outcome(spectrum::on_ring(snap, ring)),
+            outcome(pdf::sample_on(snap, ring, &p.pdf(Quantity::LnRho))),
+            outcome(pdf::sample_on(snap, ring, &p.pdf(Quantity::ATheta))),
+        ),
+        Err(e) => (Err(e.clone()), Err(e.clone()), Err(e.clone())),
+    };
+    Step {
+        path: path.to_path_buf(),
+        meta: snap.meta.clone(),
+        n: snap.len() as u64,
+        field,
+        field_range,
+        spectrum,
+        lnrho,
+        a_theta,
+    }
+}
+
+/// The radial axes of the mean fields, fixed by the first snapshot so that
+/// the cells of every snapshot line up.
+#[derive(Clone, Debug, Default)]
+struct Axes {
+    field: Option<Axis>,
+    range: Option<Axis>,
+}
+
+impl Axes {
+    fn of(s: &Step) -> Axes {
+        Axes {
+            field: s.field.as_ref().ok().map(MeanField::radial_axis),
+            range: s.field_range.as_ref().ok().map(MeanField::radial_axis),
+        }
+    }
+}
+
+/// Everything the pass over the series collected.
+#[derive(Debug)]
+pub struct Series {
+    /// One step per snapshot read, in order.
+    pub steps: Vec<Step>,
+    /// The global diagnostics of the last snapshot.
+    pub last: Global,
+    /// The D_T tracker, or why D_T cannot be followed.
+    pub tracker: Outcome<Tracker>,
+    /// Snapshots skipped with `skip_bad`, with the reason.
+    pub skipped: Vec<String>,
+    /// Time of the first snapshot read.
+    pub t_first: f64,
+}
+
+/// Reads one snapshot with the report's columns.
+fn read(path: &Path, p: &Params) -> Result<Snapshot> {
+    let opts = ReadOptions {
+        columns: Some(Params::columns()),
+        ..p.read.clone()
+    };
+    Ok(io::read(path, &opts)?)
+}
+
+/// Checks that every radius asked about lies inside the disc of `snap`.
+fn check_radii(snap: &Snapshot, path: &Path, p: &Params) -> Result<()> {
+    let origin = p.centre.resolve(snap)?;
+    let (lo, hi) =
+        grid::radial_extent(grid::frame(snap, origin, &[])?)?.ok_or_else(|| Error::Input {
+            path: path.to_path_buf(),
+            what: "no gas particles".into(),
+        })?;
+    for (flag, r) in p.radii() {
+        if !(r > lo && r < hi) {
+            return Err(Error::Input {
+                path: path.to_path_buf(),
+                what: format!(
+                    "{flag} {r} is outside the disc (the particles span R = {lo:.4} .. {hi:.4})"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The D_T tracker through the series: it starts at the first averaged
+/// snapshot that can start it (the initial conditions of a simulation have
+/// no vertical motion to follow).
+enum Track {
+    /// Not started, with why the last attempt failed.
+    Waiting(Option<String>),
+    /// Following the particles.
+    Running(Tracker),
+    /// Stopped by an error.
+    Failed(String),
+}
+
+/// What the pass made of one file.
+enum Done {
+    /// The snapshot (kept until the D_T tracker has seen it), its step and,
+    /// with `each`, its global diagnostics.
+    Read(Box<Snapshot>, Box<Step>, Option<Box<Global>>),
+    /// Skipped with `skip_bad`, with the reason.
+    Skipped(String),
+}
+
+/// Reads and measures one file.
+fn process(path: &Path, p: &Params, axes: &Axes, progress: &dyn Progress) -> Result<Done> {
+    let snap = match read(path, p) {
+        Ok(s) => s,
+        Err(e) if p.skip_bad => {
+            let why = e.to_string();
+            progress.note(&format!("skipping {why}"));
+            return Ok(Done::Skipped(why));
+        }
+        Err(e) => return Err(e),
+    };
+    let (s, g) = rayon::join(
+        || step(&snap, path, p, axes),
+        || p.each.then(|| Box::new(global(&snap, path, p))),
+    );
+    Ok(Done::Read(Box::new(snap), Box::new(s), g))
+}
+
+/// One pass over `files` in order. With `p.each`, `each` receives the
+/// global diagnostics of every snapshot as soon as they are made, so that
+/// they can be written and dropped.
+pub fn run(
+    files: &[PathBuf],
+    p: &Params,
+    progress: &dyn Progress,
+    each: &dyn Fn(&Global) -> Result<()>,
+) -> Result<Series> {
+    if files.is_empty() {
+        return Err(Error::Request("no snapshots given".into()));
+    }
+    progress.stage("snapshots", files.len() as u64);
+    let window = rayon::current_num_threads().max(1);
+    let mut steps: Vec<Step> = Vec::with_capacity(files.len());
+    let mut skipped = Vec::new();
+    let mut tracker = Track::Waiting(None);
+    let mut first = true;
+    let mut t_first = 0.0;
+    let mut last_snap: Option<(Box<Snapshot>, PathBuf)> = None;
+    let mut last_global: Option<Box<Global>> = None;
+    let mut axes = Axes::default();
+    let mut start = 0;
+    while start < files.len() {
+        // Until a snapshot has been read, one at a time: the first fixes
+        // the axes and starts the tracker.
+        let end = if first {
+            start + 1
+        } else {
+            (start + window).min(files.len())
+        };
+        let chunk = &files[start..end];
+        let done: Vec<Result<Done>> = chunk
+            .par_iter()
+            .map(|path| process(path, p, &axes, progress))
+            .collect();
+        for (path, d) in chunk.iter().zip(done) {
+            progress.step();
+            let (snap, step, g) = match d? {
+                Done::Read(snap, step, g) => (snap, step, g),
+                Done::Skipped(why) => {
+                    skipped.push(why);
+                    continue;
+                }
+            };
+            if first {
+                check_radii(&snap, path, p)?;
+                axes = Axes::of(&step);
+                first = false;
+                t_first = snap.meta.time;
+            }
+            if p.averaged(snap.meta.time, t_first) {
+                tracker = match tracker {
+                    Track::Waiting(_) => match Tracker::new(&snap, &p.diffusion()) {
+                        Ok(t) => Track::Running(t),
+                        Err(e) => Track::Waiting(Some(format!("{}: {e}", path.display()))),
+                    },
+                    Track::Running(mut t) => match t.push(&snap) {
+                        Ok(()) => Track::Running(t),
+                        Err(e) => Track::Failed(format!("{}: {e}", path.display())),
+                    },
+                    failed => failed,
+                };
+            }
+            steps.push(*step);
+            if let Some(g) = g {
+                each(&g)?;
+                last_global = Some(g);
+            } else {
+                last_snap = Some((snap, path.clone()));
+            }
+        }
+        start = end;
+    }
+    let last = match (last_global, last_snap) {
+        (Some(g), _) => *g,
+        (None, Some((snap, path))) => {
+            progress.stage("global diagnostics", 1);
+            let g = global(&snap, &path, p);
+            progress.step();
+            g
+        }
+        (None, None) => {
+            return Err(Error::Request(format!(
+                "every one of the {} snapshots was skipped as unreadable",
+                files.len()
+            )));
+        }
+    };
+    Ok(Series {
+        steps,
+        last,
+        tracker: match tracker {
+            Track::Running(t) => Ok(t),
+            Track::Waiting(why) => Err(why
+                .unwrap_or_else(|| "no snapshot after the initial conditions (see --tmin)".into())),
+            Track::Failed(why) => Err(why),
+        },
+        t_first,
+        skipped,
+    })
+}
+
+/// The values of one product over the series, or `None` with a note naming
+/// the first snapshot that lacks it (a time average needs every snapshot).
+pub fn all<T>(
+    what: &str,
+    items: impl IntoIterator<Item = (PathBuf, Outcome<T>)>,
+    notes: &mut Vec<String>,
+) -> Option<Vec<T>> {
+    let mut out = Vec::new();
+    for (path, v) in items {
+        match v {
+            Ok(v) => out.push(v),
+            Err(e) => {
+                notes.push(format!("{what}: {}: {e}", path.display()));
+                return None;
+            }
+        }
+    }
+    Some(out)
+}

@@ -1,0 +1,270 @@
+//! `discdiag report`: every diagnostic of the paper on a snapshot series,
+//! written to one directory (tables, figures, summary.json, index.html).
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use anyhow::{Context, Result, anyhow, bail};
+use discdiag_analysis::fluct::ring::RingParams;
+use discdiag_analysis::grid::Centre;
+use discdiag_analysis::meta::{Eos, EosRadius};
+use discdiag_report::{Params, Progress, Summary};
+use indicatif::ProgressBar;
+
+use crate::input::InputArgs;
+
+/// Arguments of `discdiag report`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Args {
+    /// Snapshot files in time order, or directories of them (read in name
+    /// order).
+    #[arg(required = true)]
+    pub snapshots: Vec<PathBuf>,
+    /// Report directory (replaced when it exists).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Radius of an alpha_2D fit, of alpha_cont and Re_eff (repeat; default 1 and 2).
+    #[arg(long = "R")]
+    pub radii: Vec<f64>,
+    /// Radial width of each fit annulus.
+    #[arg(long = "dR", default_value_t = 0.2)]
+    pub dr: f64,
+    /// z bins of the v_R(z) profile of the alpha_2D fit.
+    #[arg(long = "fit-nz", default_value_t = 20)]
+    pub fit_nz: usize,
+    /// Radius R_s of the ring of the spectra and PDFs.
+    #[arg(long = "ring-R", default_value_t = 2.0)]
+    pub ring_r: f64,
+    /// Height z_s of the ring.
+    #[arg(long = "ring-z", default_value_t = 0.0, allow_negative_numbers = true)]
+    pub ring_z: f64,
+    /// Points N_g on the ring.
+    #[arg(long = "ring-points", default_value_t = 1024)]
+    pub ring_points: usize,
+    /// k_1 of the spectral slope fit (default: k_2 / 4).
+    #[arg(long)]
+    pub k1: Option<f64>,
+    /// Radial bins of the R-(z/H) grid of the fluctuation diagnostics.
+    #[arg(long = "grid-nr", default_value_t = 30)]
+    pub grid_nr: usize,
+    /// z/H bins of that grid.
+    #[arg(long = "grid-nz", default_value_t = 12)]
+    pub grid_nz: usize,
+    /// Radius of the D_T annulus.
+    #[arg(long = "dt-R", default_value_t = 2.0)]
+    pub dt_r: f64,
+    /// Radial bins of Sigma, Mdot and the v_R map.
+    #[arg(long, default_value_t = 40)]
+    pub bins: usize,
+    /// Time averages and D_T start at this time (default: after the
+    /// initial conditions, leaving out snapshots at t = 0).
+    #[arg(long)]
+    pub tmin: Option<f64>,
+    /// Run the single-snapshot diagnostics on every snapshot (in each/), not
+    /// only on the last.
+    #[arg(long)]
+    pub each: bool,
+    /// Skip unreadable snapshots, saying so, instead of stopping.
+    #[arg(long)]
+    pub skip_bad: bool,
+    /// Run name in the summary (default: the snapshots' directory).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Also measure how the headline numbers move with the analysis
+    /// resolution (accuracy.csv).
+    #[arg(long)]
+    pub accuracy: bool,
+    /// Centre: X,Y,Z, `com` or `sink` (default: the sink, else the origin).
+    #[arg(long, value_parser = parse_centre, default_value = "auto")]
+    pub centre: Centre,
+    /// Sound speed at R0 = 1, replacing the headers' EOS (with --q).
+    #[arg(long, requires = "q")]
+    pub cs0: Option<f64>,
+    /// Temperature slope q, replacing the headers' (with --cs0).
+    #[arg(long, requires = "cs0")]
+    pub q: Option<f64>,
+    /// Figure axes of the global diagnostics in physical units.
+    #[arg(long)]
+    pub physical: bool,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+fn parse_centre(s: &str) -> Result<Centre, String> {
+    s.parse()
+        .map_err(|e: discdiag_analysis::Error| e.to_string())
+}
+
+impl Args {
+    /// The report parameters.
+    pub fn params(&self) -> Params {
+        let d = Params::default();
+        Params {
+            read: discdiag_analysis::io::ReadOptions {
+                format: self.input.format,
+                columns: None,
+                ascii_columns: self.input.ascii_columns.clone(),
+            },
+            centre: self.centre,
+            eos: self.cs0.zip(self.q).map(|(cs0, q)| Eos {
+                cs0,
+                q,
+                radius: EosRadius::Cylindrical,
+            }),
+            name: self.name.clone(),
+            fit_radii: if self.radii.is_empty() {
+                d.fit_radii
+            } else {
+                self.radii.clone()
+            },
+            fit_dr: self.dr,
+            fit_nz: self.fit_nz,
+            r_bins: self.bins,
+            ring: RingParams {
+                r: self.ring_r,
+                z: self.ring_z,
+                points: self.ring_points,
+                ..d.ring
+            },
+            k1: self.k1,
+            grid_nr: self.grid_nr,
+            grid_nz: self.grid_nz,
+            d_t_r: self.dt_r,
+            tmin: self.tmin,
+            each: self.each,
+            skip_bad: self.skip_bad,
+            physical: self.physical,
+            ..d
+        }
+    }
+}
+
+/// Files that sit beside snapshots in a run directory and are not ones.
+const NOT_SNAPSHOTS: [&str; 12] = [
+    "csv", "json", "toml", "txt", "log", "md", "png", "svg", "html", "in", "setup", "pdf",
+];
+
+/// The snapshot files of `paths`: files as given, directories expanded to
+/// their files in name order (hidden files and the text, table and figure
+/// files of a run directory left out).
+pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("{}", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && is_snapshot_name(f))
+                .collect();
+            if files.is_empty() {
+                bail!("{}: no snapshot files in the directory", p.display());
+            }
+            files.sort();
+            out.extend(files);
+        } else if p.exists() {
+            out.push(p.clone());
+        } else {
+            bail!("{}: no such file", p.display());
+        }
+    }
+    Ok(out)
+}
+
+fn is_snapshot_name(f: &Path) -> bool {
+    let hidden = f
+        .file_name()
+        .is_some_and(|n| n.to_string_lossy().starts_with('.'));
+    let ext = f
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    !hidden && !ext.is_some_and(|e| NOT_SNAPSHOTS.contains(&e.as_str()))
+}
+
+/// Progress bars on stderr, one per stage; hidden when not a terminal.
+#[derive(Default)]
+pub struct Bars(Mutex<Option<ProgressBar>>);
+
+impl Progress for Bars {
+    fn stage(&self, name: &str, len: u64) {
+        let mut b = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(old) = b.take() {
+            old.finish_and_clear();
+        }
+        *b = Some(crate::progress::bar(len, name));
+    }
+
+    fn step(&self) {
+        if let Some(b) = &*self.0.lock().unwrap_or_else(|e| e.into_inner()) {
+            b.inc(1);
+        }
+    }
+
+    fn note(&self, msg: &str) {
+        match &*self.0.lock().unwrap_or_else(|e| e.into_inner()) {
+            Some(b) => b.suspend(|| eprintln!("{msg}")),
+            None => eprintln!("{msg}"),
+        }
+    }
+}
+
+impl Drop for Bars {
+    fn drop(&mut self) {
+        if let Some(b) = self.0.get_mut().unwrap_or_else(|e| e.into_inner()).take() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// Prints the headline numbers of a summary.
+pub fn print(s: &Summary, out: &Path) {
+    let v = |x: &Option<discdiag_report::summary::Value>| {
+        x.map_or("—".into(), |v| format!("{:.4e} ± {:.1e}", v.value, v.err))
+    };
+    println!(
+        "{}: {} snapshot(s), N = {}, t = {:.4} .. {:.4}",
+        s.run.name, s.run.snapshots, s.run.n, s.run.t_first, s.run.t_last
+    );
+    for a in &s.alpha_2d {
+        let x = a
+            .value
+            .zip(a.err)
+            .map_or("—".into(), |(x, e)| format!("{x:.4e} ± {e:.1e}"));
+        let flag = a
+            .note
+            .as_deref()
+            .map_or(String::new(), |n| format!(" ({n})"));
+        println!("  alpha_2D(R = {}) = {x}{flag}", a.R);
+    }
+    println!("  mean alpha_2D = {}", v(&s.alpha_2d_mean));
+    println!(
+        "  alpha_RS = {}, Re_T = {}",
+        v(&s.alpha_rs_mean),
+        v(&s.re_t)
+    );
+    println!(
+        "  Mdot_0 = {} Msun/yr, D_T/(c_s H) = {}, Ma_f = {}",
+        v(&s.mdot0_msun_yr),
+        v(&s.d_t_over_csh),
+        v(&s.ma_f_mean)
+    );
+    for n in &s.notes {
+        println!("  note: {n}");
+    }
+    println!(
+        "wrote {} files to {} (open {})",
+        s.outputs.len() + 1,
+        out.display(),
+        out.join("index.html").display()
+    );
+}
+
+/// Runs `discdiag report`.
+pub fn run(a: Args) -> Result<()> {
+    let files = expand(&a.snapshots)?;
+    let p = a.params();
+    let bars = Bars::default();
+    let s = discdiag_report::report(&files, &a.output, &p, &bars).map_err(|e| anyhow!(e))?;
+    drop(bars);
+    print(&s, &a.output);
+    Ok(())
+}
