@@ -3,6 +3,7 @@
 mod alpha_cont;
 mod alpha_rs;
 mod anisotropy;
+mod compare;
 mod convert;
 mod diffusion;
 mod fit_alpha;
@@ -78,6 +79,8 @@ enum Command {
     Diffusion(diffusion::Args),
     /// Every diagnostic on a snapshot series: tables, figures, summary.json, index.html.
     Report(report::Args),
+    /// Compare reports: the paper's Figs. 5, 9, 10, 11, 16, 18, 19, 25 and Table 3 from their summary.json.
+    Compare(compare::Args),
 }
 
 fn main() -> ExitCode {
@@ -102,6 +105,7 @@ fn main() -> ExitCode {
         Command::Pdf(a) => pdf::run(a),
         Command::Diffusion(a) => diffusion::run(a),
         Command::Report(a) => report::run(a),
+        Command::Compare(a) => compare::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

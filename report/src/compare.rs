@@ -1,0 +1,293 @@
+//! `discdiag compare`: the paper's comparison figures (Figs. 5, 9, 10, 11,
+//! 16, 18, 19, 25) and Table 3 from the `summary.json` of several reports.
+//!
+//! [`plan`] is pure: summaries in, figures, tables and notes out. A run
+//! that lacks a number is left out of the figure or table that needs it,
+//! with a note; a figure no run has numbers for is skipped with a note.
+//! [`compare`] renders the plan into a directory (every figure as PNG and
+//! SVG, every table as CSV, Parquet and JSON, and `comparison.json` listing
+//! the runs, the files with their captions and the notes), each file
+//! written atomically, and removes what it wrote when a later write fails.
+
+pub mod figures;
+pub mod panels;
+pub mod runs;
+pub mod tables;
+
+use std::path::{Path, PathBuf};
+
+use discdiag_analysis::global::write;
+use discdiag_analysis::io::write_atomic;
+use discdiag_analysis::plot::{Figure, save};
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::summary::{Output, Summary};
+use tables::RunTable;
+
+/// The version of the `comparison.json` layout.
+pub const VERSION: u32 = 1;
+
+/// The file name of the listing inside the output directory.
+pub const FILE: &str = "comparison.json";
+
+/// A report to compare: its directory and its summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Report {
+    /// The report directory (or summary file) it was read from.
+    pub dir: PathBuf,
+    /// Its `summary.json`.
+    pub summary: Summary,
+}
+
+impl Report {
+    /// Reads the summary of the report directory `dir` (or the summary
+    /// file `dir`).
+    pub fn read(dir: &Path) -> Result<Report> {
+        Ok(Report {
+            dir: dir.to_path_buf(),
+            summary: Summary::read(dir)?,
+        })
+    }
+}
+
+/// Choices of a comparison.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Options {
+    /// Radius of Table 3 and Fig. 11; `None`: R = 1 when every run has
+    /// alpha_2D and alpha_cont there, else the first radius they all have.
+    pub radius: Option<f64>,
+}
+
+/// A comparison figure, ready to render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plot {
+    /// File name without extension (`fig05_mdot0`).
+    pub stem: String,
+    /// Caption, citing the paper's figure.
+    pub caption: String,
+    /// The figure.
+    pub figure: Figure,
+}
+
+/// Everything a comparison shows, before anything is written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// The figures that have data, in the paper's order.
+    pub figures: Vec<Plot>,
+    /// Table 3 and its radius, when the runs share a fit radius.
+    pub table3: Option<(f64, RunTable)>,
+    /// Every headline number per run.
+    pub headlines: RunTable,
+    /// What was left out and why, one line each.
+    pub notes: Vec<String>,
+}
+
+/// One compared run, as listed in `comparison.json`; its position is the
+/// `run` column of the CSV and Parquet tables.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunEntry {
+    /// Run name.
+    pub name: String,
+    /// The report directory it was read from.
+    pub dir: String,
+    /// AV kind.
+    pub av: Option<String>,
+    /// AV alpha.
+    pub alpha: Option<f64>,
+    /// AV beta.
+    pub beta: Option<f64>,
+    /// Gas particles.
+    #[serde(rename = "N")]
+    pub n: u64,
+}
+
+/// What [`compare`] wrote: the content of `comparison.json`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Comparison {
+    /// [`VERSION`].
+    pub version: u32,
+    /// The runs, in the order given.
+    pub runs: Vec<RunEntry>,
+    /// The files written (relative to the output directory), with captions;
+    /// `comparison.json` itself is written last and not listed.
+    pub outputs: Vec<Output>,
+    /// What was left out and why.
+    pub notes: Vec<String>,
+}
+
+/// The figures and tables of `runs` (pure: nothing is read or written).
+pub fn plan(runs: &[Summary], opts: &Options) -> Result<Plan> {
+    if runs.is_empty() {
+        return Err(Error::Request("no reports to compare".into()));
+    }
+    let mut notes: Vec<String> = runs
+        .iter()
+        .filter(|s| s.run.alpha.is_none())
+        .map(|s| {
+            format!(
+                "run {} records no AV alpha: left out of every panel against α",
+                s.run.name
+            )
+        })
+        .collect();
+    let radius = runs::common_radius(runs, opts.radius);
+    let figures = [
+        figures::fig5(runs, &mut notes),
+        figures::fig9(runs, &mut notes),
+        figures::fig10(runs, &mut notes),
+        figures::fig11(runs, radius, &mut notes),
+        figures::fig16(runs, &mut notes),
+        figures::fig18(runs, &mut notes),
+        figures::fig19(runs, &mut notes),
+        figures::fig25(runs, &mut notes),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let table3 = match radius {
+        Some(r) => Some((r, tables::table3(runs, r, &mut notes))),
+        None => {
+            notes.push("Table 3 skipped: the runs share no fit radius of α_2D and α_cont".into());
+            None
+        }
+    };
+    let headlines = tables::headlines(runs);
+    for (stem, t) in table3
+        .iter()
+        .map(|(_, t)| ("table3", t))
+        .chain([("headlines", &headlines)])
+    {
+        for (column, lacking) in t.incomplete() {
+            notes.push(format!(
+                "{stem}.csv, {stem}.parquet: column {column} left out (no value for {}); {stem}.json has it as null",
+                lacking.join(", ")
+            ));
+        }
+    }
+    Ok(Plan {
+        figures,
+        table3,
+        headlines,
+        notes,
+    })
+}
+
+/// Writes one file to the path it is given.
+type Writer<'a> = Box<dyn Fn(&Path) -> discdiag_analysis::Result<()> + 'a>;
+
+/// A file to write: its listing entry and how to write it to a path.
+struct Job<'a> {
+    output: Output,
+    write: Writer<'a>,
+}
+
+fn figure_jobs(p: &Plot) -> impl Iterator<Item = Job<'_>> {
+    ["png", "svg"].into_iter().map(move |ext| Job {
+        output: Output {
+            path: format!("{}.{ext}", p.stem),
+            kind: "figure".into(),
+            caption: p.caption.clone(),
+        },
+        write: Box::new(move |path| save(path, &p.figure)),
+    })
+}
+
+fn table_jobs<'a>(
+    stem: &'a str,
+    caption: String,
+    t: &'a RunTable,
+) -> impl Iterator<Item = Job<'a>> {
+    ["csv", "parquet", "json"].into_iter().map(move |ext| Job {
+        output: Output {
+            path: format!("{stem}.{ext}"),
+            kind: "table".into(),
+            caption: caption.clone(),
+        },
+        write: Box::new(move |path| write(path, t)),
+    })
+}
+
+/// Compares `reports` into the directory `out` (created when missing):
+/// the [`plan`] of their summaries rendered to files, then
+/// `comparison.json`. On an error every file written so far is removed
+/// (and `out` too, when this call created it and it is left empty).
+pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Comparison> {
+    let summaries: Vec<Summary> = reports.iter().map(|r| r.summary.clone()).collect();
+    let plan = plan(&summaries, opts)?;
+    let mut jobs: Vec<Job> = plan.figures.iter().flat_map(figure_jobs).collect();
+    if let Some((r, t)) = &plan.table3 {
+        let caption = format!(
+            "Table 3: α_cont and α_2D ± fit error at R = {} (run = index into comparison.json runs)",
+            runs::number(*r)
+        );
+        jobs.extend(table_jobs("table3", caption, t));
+    }
+    jobs.extend(table_jobs(
+        "headlines",
+        "Every headline number of every run (run = index into comparison.json runs)".into(),
+        &plan.headlines,
+    ));
+    let comparison = Comparison {
+        version: VERSION,
+        runs: reports
+            .iter()
+            .map(|r| RunEntry {
+                name: r.summary.run.name.clone(),
+                dir: r.dir.display().to_string(),
+                av: r.summary.run.av.clone(),
+                alpha: r.summary.run.alpha,
+                beta: r.summary.run.beta,
+                n: r.summary.run.n,
+            })
+            .collect(),
+        outputs: jobs.iter().map(|j| j.output.clone()).collect(),
+        notes: plan.notes.clone(),
+    };
+    let text = serde_json::to_string_pretty(&comparison)
+        .map_err(|e| Error::Request(format!("comparison.json: {e}")))?;
+    jobs.push(Job {
+        output: Output {
+            path: FILE.into(),
+            kind: "listing".into(),
+            caption: "The runs compared, the files written and the notes".into(),
+        },
+        write: Box::new(move |path| {
+            write_atomic(path, |tmp| {
+                std::fs::write(tmp, format!("{text}\n")).map_err(|source| {
+                    discdiag_analysis::Error::Io {
+                        path: tmp.to_path_buf(),
+                        source,
+                    }
+                })
+            })
+        }),
+    });
+    run_jobs(out, &jobs)?;
+    Ok(comparison)
+}
+
+/// Writes every job into `out`, or, on the first error, removes what was
+/// written (and `out` when it was created here and is left empty).
+fn run_jobs(out: &Path, jobs: &[Job]) -> Result<()> {
+    let created = !out.exists();
+    std::fs::create_dir_all(out).map_err(|source| Error::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let mut written = Vec::new();
+    for job in jobs {
+        let path = out.join(&job.output.path);
+        if let Err(e) = (job.write)(&path) {
+            for p in &written {
+                let _ = std::fs::remove_file(p);
+            }
+            if created {
+                let _ = std::fs::remove_dir(out);
+            }
+            return Err(e.into());
+        }
+        written.push(path);
+    }
+    Ok(())
+}
