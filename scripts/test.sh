@@ -2,5 +2,5 @@
 # The test command: installs what the build needs, then runs every test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/deps.sh
+bash scripts/deps.sh --test
 cargo test --workspace

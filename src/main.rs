@@ -5,6 +5,7 @@ mod alpha_rs;
 mod anisotropy;
 mod compare;
 mod convert;
+mod demo;
 mod diffusion;
 mod fit_alpha;
 mod global_args;
@@ -77,6 +78,8 @@ enum Command {
     Pdf(pdf::Args),
     /// Turbulent diffusion coefficient D_T(t) by particle id (Eqs. 20-21).
     Diffusion(diffusion::Args),
+    /// The embedded default: simulate the paper's disc at small N, then report on it.
+    Demo(demo::Args),
     /// Every diagnostic on a snapshot series: tables, figures, summary.json, index.html.
     Report(report::Args),
     /// Compare reports: the paper's Figs. 5, 9, 10, 11, 16, 18, 19, 25 and Table 3 from their summary.json.
@@ -105,6 +108,7 @@ fn main() -> ExitCode {
         Command::Pdf(a) => pdf::run(a),
         Command::Diffusion(a) => diffusion::run(a),
         Command::Report(a) => report::run(a),
+        Command::Demo(a) => demo::run(a),
         Command::Compare(a) => compare::run(a),
     };
     match result {

@@ -70,6 +70,37 @@ pub struct Args {
     output: PathBuf,
 }
 
+impl Args {
+    /// A run of the paper's reference disc (Sect. 2.2) with `n` particles to
+    /// `tmax`, a snapshot every `dt_out`, the artificial viscosity `av`
+    /// (kind, alpha, beta; default: the scene's), into `output`.
+    pub fn disc(
+        n: usize,
+        tmax: f64,
+        dt_out: f64,
+        av: Option<(AvKind, f64, f64)>,
+        threads: Option<usize>,
+        output: PathBuf,
+    ) -> Args {
+        Args {
+            scene: Some("disc".into()),
+            n: Some(n),
+            tmax: Some(tmax),
+            dt_out: Some(dt_out),
+            av: av.map(|a| a.0.to_string()),
+            alpha: av.map(|a| a.1),
+            beta: av.map(|a| a.2),
+            seed: None,
+            threads,
+            global_dt: false,
+            config: None,
+            restart: None,
+            convergence: false,
+            output,
+        }
+    }
+}
+
 /// The `--config` file.
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]

@@ -117,10 +117,10 @@ fn figures(out: &mut String, outputs: &[Output], prefix: &str) {
         .filter(|o| o.kind == "figure" && o.path.starts_with(prefix) && o.path.ends_with(".png"))
     {
         let svg = o.path.trim_end_matches(".png").to_string() + ".svg";
-        let _ = write!(
+        let _ = writeln!(
             out,
             "<figure><a href=\"{svg}\"><img src=\"{png}\" alt=\"{cap}\"></a>\
-             <figcaption>{cap} (<a href=\"{svg}\">SVG</a>)</figcaption></figure>\n",
+             <figcaption>{cap} (<a href=\"{svg}\">SVG</a>)</figcaption></figure>",
             svg = esc(&svg),
             png = esc(&o.path),
             cap = esc(&o.caption)

@@ -58,6 +58,47 @@ pub struct Params {
     pub skip_bad: bool,
     /// Figure axes in physical units.
     pub physical: bool,
+    /// The disc's radial range and particle count, filled from the first
+    /// snapshot by [`Params::fit_to`]: radial bins span it, and are fewer
+    /// when the disc has too few particles for the bins asked.
+    pub disc: Option<DiscExtent>,
+}
+
+/// Where the bulk of a disc lies, from one snapshot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DiscExtent {
+    /// Radius inside which [`DiscExtent::TAIL`] of the particles lie.
+    pub r_lo: f64,
+    /// Radius outside which [`DiscExtent::TAIL`] of the particles lie.
+    pub r_hi: f64,
+    /// Gas particles.
+    pub n: usize,
+}
+
+impl DiscExtent {
+    /// The fraction of particles left out on each side (stragglers inside
+    /// the inner edge or beyond the outer edge, whose bins would be empty).
+    pub const TAIL: f64 = 0.002;
+
+    /// Fewest particles per radial bin on average.
+    pub const PER_BIN: usize = 40;
+
+    /// The extent of the cylindrical radii `r`.
+    pub fn of(mut r: Vec<f64>) -> Option<DiscExtent> {
+        let n = r.len();
+        if n < 2 {
+            return None;
+        }
+        let k = ((n as f64 * Self::TAIL) as usize).min(n / 2 - 1);
+        let cmp = |a: &f64, b: &f64| a.total_cmp(b);
+        let lo = *r.select_nth_unstable_by(k, cmp).1;
+        let hi = *r.select_nth_unstable_by(n - 1 - k, cmp).1;
+        (hi > lo).then_some(DiscExtent {
+            r_lo: lo,
+            r_hi: hi,
+            n,
+        })
+    }
 }
 
 impl Default for Params {
@@ -89,6 +130,7 @@ impl Default for Params {
             each: false,
             skip_bad: false,
             physical: false,
+            disc: None,
         }
     }
 }
@@ -98,6 +140,29 @@ impl Params {
     /// report runs every diagnostic).
     pub fn columns() -> Vec<String> {
         ["id", "vx", "rho", "ax"].map(String::from).to_vec()
+    }
+
+    /// These parameters with radial bins fitted to `disc`.
+    pub fn fit_to(&self, disc: Option<DiscExtent>) -> Params {
+        Params {
+            disc,
+            ..self.clone()
+        }
+    }
+
+    /// `bins` radial bins over the disc: its bulk when known (at most one
+    /// bin per [`DiscExtent::PER_BIN`] particles, at least four), else the
+    /// whole particle range.
+    pub fn r(&self, bins: usize, log: bool) -> RSpec {
+        match self.disc {
+            Some(d) => RSpec {
+                rmin: Some(d.r_lo),
+                rmax: Some(d.r_hi),
+                bins: bins.min(d.n / DiscExtent::PER_BIN).max(4),
+                log,
+            },
+            None => RSpec::over_disc(bins, log),
+        }
     }
 
     /// Whether a snapshot at time `t` enters the time averages of a series
@@ -125,7 +190,7 @@ impl Params {
     pub fn sigma(&self) -> sigma::Params {
         sigma::Params {
             centre: self.centre,
-            r: RSpec::over_disc(self.r_bins, true),
+            r: self.r(self.r_bins, true),
             fit_p: None,
         }
     }
@@ -145,7 +210,7 @@ impl Params {
         let v = vertical::Params::default();
         vertical::AllParams {
             centre: self.centre,
-            r: RSpec::over_disc(self.r_bins / 2, false),
+            r: self.r(self.r_bins / 2, false),
             nz: v.nz,
             zmax_in_h: v.zmax_in_h,
             eos: self.eos,
@@ -156,7 +221,7 @@ impl Params {
     pub fn vr_map(&self) -> vrmap::Params {
         vrmap::Params {
             centre: self.centre,
-            r: RSpec::over_disc(self.r_bins, false),
+            r: self.r(self.r_bins, false),
             eos: self.eos,
             ..vrmap::Params::default()
         }
@@ -166,6 +231,7 @@ impl Params {
     pub fn mach(&self) -> mach::Params {
         mach::Params {
             centre: self.centre,
+            r: self.r(mach::Params::default().r.bins, true),
             eos: self.eos,
             ..mach::Params::default()
         }
@@ -175,7 +241,7 @@ impl Params {
     pub fn mdot(&self) -> mdot::Params {
         mdot::Params {
             centre: self.centre,
-            r: RSpec::over_disc(self.r_bins, false),
+            r: self.r(self.r_bins, false),
         }
     }
 
@@ -187,6 +253,7 @@ impl Params {
             dr: self.fit_dr,
             nz: self.fit_nz,
             eos: self.eos,
+            sigma_bins: self.r(self.r_bins, true),
             ..alpha::Params::default()
         }
     }
@@ -195,6 +262,7 @@ impl Params {
     pub fn alpha_cont(&self) -> alpha_cont::Params {
         alpha_cont::Params {
             centre: self.centre,
+            r: self.r(alpha_cont::Params::default().r.bins, false),
             eos: self.eos,
             ..alpha_cont::Params::default()
         }
@@ -225,7 +293,7 @@ impl Params {
     pub fn turbulence(&self) -> turbulence::Params {
         turbulence::Params {
             centre: self.centre,
-            r: RSpec::over_disc(self.grid_nr, false),
+            r: self.r(self.grid_nr, false),
             nz: self.grid_nz,
             eos: self.eos,
             ..turbulence::Params::default()

@@ -13,6 +13,7 @@ use discdiag_analysis::fluct::spectrum::{self, COMPONENTS, Spectrum};
 use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE};
 use discdiag_analysis::fluct::{TimeStat, diffusion::Diffusion};
 use discdiag_analysis::global::{Diagnostic, mdot, write};
+use discdiag_analysis::io;
 use discdiag_analysis::meta::Units;
 use discdiag_analysis::plot::figures::{self, Scales};
 use discdiag_analysis::plot::{self, Figure};
@@ -155,30 +156,41 @@ impl Writer {
     pub fn render(&self, progress: &dyn Progress) -> Result<()> {
         let figs = std::mem::take(&mut *self.figures.lock().unwrap_or_else(|e| e.into_inner()));
         progress.stage("figures", figs.len() as u64);
-        figs.par_iter().try_for_each(|(rel, caption, fig)| {
-            for ext in ["png", "svg"] {
-                let rel = format!("{rel}.{ext}");
-                let path = self.root.join(&rel);
-                if let Some(dir) = path.parent() {
-                    mkdir(dir)?;
+        let written: Vec<Vec<Output>> = figs
+            .par_iter()
+            .map(|(rel, caption, fig)| {
+                let mut out = Vec::with_capacity(2);
+                for ext in ["png", "svg"] {
+                    let rel = format!("{rel}.{ext}");
+                    let path = self.root.join(&rel);
+                    if let Some(dir) = path.parent() {
+                        mkdir(dir)?;
+                    }
+                    plot::save(&path, fig)?;
+                    out.push(Output {
+                        path: rel,
+                        kind: "figure".into(),
+                        caption: caption.clone(),
+                    });
                 }
-                plot::save(&path, fig)?;
-                self.record(rel, "figure", caption);
-            }
-            progress.step();
-            Ok::<(), Error>(())
-        })
-    }
-
-    /// The files written, sorted by path.
-    pub fn outputs(&self) -> Vec<Output> {
-        let mut v = self
-            .outputs
+                progress.step();
+                Ok(out)
+            })
+            .collect::<Result<_>>()?;
+        self.outputs
             .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .clone();
-        v.sort_by(|a, b| a.path.cmp(&b.path));
-        v
+            .extend(written.into_iter().flatten());
+        Ok(())
+    }
+
+    /// The files written, tables in the order written, then the figures in
+    /// the order queued.
+    pub fn outputs(&self) -> Vec<Output> {
+        self.outputs
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
     }
 }
 
@@ -735,7 +747,12 @@ fn run_info(files: &[PathBuf], series: &Series, p: &Params) -> Run {
         snapshots: series.steps.len(),
         t_first: first.map_or(0.0, |s| s.meta.time),
         t_last: last.map_or(0.0, |s| s.meta.time),
-        format: meta.map_or(String::new(), |m| m.source_format.name().to_string()),
+        format: p
+            .read
+            .format
+            .or_else(|| io::detect::detect(&files[0]).ok())
+            .or(meta.map(|m| m.source_format))
+            .map_or(String::new(), |f| f.name().to_string()),
         skipped: series.skipped.clone(),
     }
 }
@@ -777,7 +794,7 @@ pub fn report(
     };
     let series = series::run(files, p, progress, &each)?;
     let run = run_info(files, &series, p);
-    let units = series.steps.last().and_then(|s| s.meta.units.clone());
+    let units = series.steps.last().and_then(|s| s.meta.units);
     let u = scales(p, units.as_ref())?;
     let mut notes: Vec<String> = series
         .skipped

@@ -29,7 +29,7 @@ use discdiag_analysis::{Meta, Snapshot};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::params::Params;
+use crate::params::{DiscExtent, Params};
 use crate::progress::Progress;
 
 /// A diagnostic's result, or why it could not be made on this snapshot.
@@ -123,7 +123,7 @@ pub fn global(snap: &Snapshot, path: &Path, p: &Params) -> Global {
     Global {
         path: path.to_path_buf(),
         time: snap.meta.time,
-        units: snap.meta.units.clone(),
+        units: snap.meta.units,
         sigma,
         vertical,
         heights,
@@ -163,20 +163,8 @@ fn step(snap: &Snapshot, path: &Path, p: &Params, axes: &Axes) -> Step {
     let ((field, field_range), ring) = rayon::join(
         || {
             rayon::join(
-                || {
-                    outcome(turbulence::mean_field(
-                        snap,
-                        &p.turbulence(),
-                        axes.field.clone(),
-                    ))
-                },
-                || {
-                    outcome(turbulence::mean_field(
-                        snap,
-                        &p.anisotropy(),
-                        axes.range.clone(),
-                    ))
-                },
+                || outcome(turbulence::mean_field(snap, &p.turbulence(), axes.field)),
+                || outcome(turbulence::mean_field(snap, &p.anisotropy(), axes.range)),
             )
         },
         || outcome(Ring::build(snap, &p.ring())),
@@ -270,9 +258,31 @@ enum Track {
     /// Not started, with why the last attempt failed.
     Waiting(Option<String>),
     /// Following the particles.
-    Running(Tracker),
+    Running(Box<Tracker>),
     /// Stopped by an error.
     Failed(String),
+}
+
+/// The disc extent of the first readable snapshot (read once more by the
+/// pass, which needs the extent before it starts).
+fn first_extent(files: &[PathBuf], p: &Params) -> Result<Option<DiscExtent>> {
+    for path in files {
+        match read(path, p) {
+            Ok(snap) => {
+                let origin = p.centre.resolve(&snap)?;
+                let (x, y) = (snap.f64s("x")?, snap.f64s("y")?);
+                let r = x
+                    .iter()
+                    .zip(y)
+                    .map(|(x, y)| (x - origin.pos[0]).hypot(y - origin.pos[1]))
+                    .collect();
+                return Ok(DiscExtent::of(r));
+            }
+            Err(_) if p.skip_bad => continue,
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(None)
 }
 
 /// What the pass made of one file.
@@ -314,6 +324,7 @@ pub fn run(
     if files.is_empty() {
         return Err(Error::Request("no snapshots given".into()));
     }
+    let p = &p.fit_to(first_extent(files, p)?);
     progress.stage("snapshots", files.len() as u64);
     let window = rayon::current_num_threads().max(1);
     let mut steps: Vec<Step> = Vec::with_capacity(files.len());
@@ -356,7 +367,7 @@ pub fn run(
             if p.averaged(snap.meta.time, t_first) {
                 tracker = match tracker {
                     Track::Waiting(_) => match Tracker::new(&snap, &p.diffusion()) {
-                        Ok(t) => Track::Running(t),
+                        Ok(t) => Track::Running(Box::new(t)),
                         Err(e) => Track::Waiting(Some(format!("{}: {e}", path.display()))),
                     },
                     Track::Running(mut t) => match t.push(&snap) {
@@ -395,7 +406,7 @@ pub fn run(
         steps,
         last,
         tracker: match tracker {
-            Track::Running(t) => Ok(t),
+            Track::Running(t) => Ok(*t),
             Track::Waiting(why) => Err(why
                 .unwrap_or_else(|| "no snapshot after the initial conditions (see --tmin)".into())),
             Track::Failed(why) => Err(why),

@@ -1,0 +1,226 @@
+//! End-to-end tests of `discdiag demo` and `discdiag report`: every file the
+//! summary lists exists, every PNG decodes and is not blank, every number
+//! of summary.json is finite, index.html loads in headless Chromium with
+//! every figure decoded; a corrupt snapshot stops the report (or is skipped
+//! with --skip-bad) and leaves no partial output.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use common::{assert_clear_error, discdiag, json, ok};
+use serde_json::Value;
+
+/// A CI-sized demo (N = 2000, half an orbit, 5 snapshots), run once for the
+/// whole file; its directory lives as long as the test process.
+fn demo() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap().keep();
+        let out = dir.join("demo");
+        let o = out.to_str().unwrap();
+        let stdout = ok(&discdiag(&[
+            "demo",
+            "-o",
+            o,
+            "--n",
+            "2000",
+            "--orbits",
+            "0.5",
+            "--per-orbit",
+            "8",
+        ]));
+        assert!(stdout.contains("index.html"), "{stdout}");
+        out
+    })
+}
+
+/// Every number in a JSON value.
+fn numbers(v: &Value, out: &mut Vec<f64>) {
+    match v {
+        Value::Number(n) => out.push(n.as_f64().unwrap()),
+        Value::Array(a) => a.iter().for_each(|x| numbers(x, out)),
+        Value::Object(o) => o.values().for_each(|x| numbers(x, out)),
+        _ => {}
+    }
+}
+
+/// The number of distinct pixel colours of a PNG (it must decode).
+fn distinct_colours(path: &Path) -> usize {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let px = info.color_type.samples();
+    let mut seen: Vec<&[u8]> = buf[..info.buffer_size()].chunks(px).collect();
+    seen.sort_unstable();
+    seen.dedup();
+    seen.len()
+}
+
+#[test]
+fn demo_writes_every_listed_file_with_decodable_figures_and_finite_numbers() {
+    let report = demo().join("report");
+    let s = json(&report.join("summary.json"));
+    let outputs = s["outputs"].as_array().unwrap();
+    assert!(outputs.len() >= 40, "{} outputs", outputs.len());
+    let mut pngs = 0;
+    for o in outputs {
+        let path = report.join(o["path"].as_str().unwrap());
+        let len = std::fs::metadata(&path)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+            .len();
+        assert!(len > 0, "{} is empty", path.display());
+        if path.extension().is_some_and(|e| e == "png") {
+            pngs += 1;
+            let c = distinct_colours(&path);
+            assert!(c > 2, "{} is blank ({c} colours)", path.display());
+        }
+    }
+    assert!(pngs >= 12, "{pngs} figures");
+    let mut all = Vec::new();
+    numbers(&s, &mut all);
+    assert!(all.len() > 20);
+    assert!(all.iter().all(|x| x.is_finite()));
+    assert_eq!(s["run"]["snapshots"], 5);
+    assert_eq!(s["run"]["av"], "mg83");
+    assert_eq!(s["run"]["alpha"], 1.0);
+    // The demo disc has N = 2000 particles at t = 0, none accreted yet at
+    // half an orbit at R = 1 (the accretion radius is far inside).
+    let n = s["run"]["n"].as_u64().unwrap();
+    assert!(n <= 2000 && n > 1900, "N = {n}");
+    // The table of Mdot_0 has one rate per pair of successive snapshots.
+    let (_, rows) = common::csv(&report.join("tables/mdot_central.csv"));
+    assert_eq!(rows.len(), 4);
+}
+
+/// A headless Chromium that can load local files.
+fn chromium(args: &[&str], profile: &Path) -> std::process::Output {
+    Command::new("chromium")
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--virtual-time-budget=10000",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .args(args)
+        .output()
+        .expect("chromium runs (scripts/deps.sh --test installs Debian's chromium)")
+}
+
+#[test]
+fn index_html_loads_in_headless_chromium_with_every_figure_decoded() {
+    let report = demo().join("report");
+    let index = report.join("index.html");
+    let html = std::fs::read_to_string(&index).unwrap();
+    let srcs: Vec<&str> = html
+        .split("<img src=\"")
+        .skip(1)
+        .map(|s| &s[..s.find('"').unwrap()])
+        .collect();
+    assert!(srcs.len() >= 12, "{} images", srcs.len());
+    for s in &srcs {
+        assert!(report.join(s).is_file(), "{s} is referenced but missing");
+    }
+    let profile = tempfile::tempdir().unwrap();
+    let out = chromium(
+        &["--dump-dom", &format!("file://{}", index.display())],
+        profile.path(),
+    );
+    let dom = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let want = format!(
+        "data-images-loaded=\"{}\" data-images-broken=\"0\"",
+        srcs.len()
+    );
+    assert!(
+        dom.contains(&want),
+        "{want} not in the page: {}",
+        &dom[..dom.len().min(600)]
+    );
+    assert!(dom.contains("Summary") && dom.contains("alpha_2D"));
+}
+
+/// The demo's snapshots copied to a fresh directory, one of them cut short.
+fn series_with_corrupt(dir: &Path) -> (Vec<PathBuf>, PathBuf) {
+    let src = demo().join("run");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&src)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "h5"))
+        .collect();
+    files.sort();
+    let copies: Vec<PathBuf> = files
+        .iter()
+        .map(|f| {
+            let to = dir.join(f.file_name().unwrap());
+            std::fs::copy(f, &to).unwrap();
+            to
+        })
+        .collect();
+    let bad = copies[2].clone();
+    let bytes = std::fs::read(&bad).unwrap();
+    std::fs::write(&bad, &bytes[..bytes.len() / 3]).unwrap();
+    (copies, bad)
+}
+
+#[test]
+fn a_corrupt_snapshot_stops_the_report_and_leaves_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (files, bad) = series_with_corrupt(tmp.path());
+    let out = tmp.path().join("rep");
+    let mut args = vec!["report".to_string(), "-o".into(), out.display().to_string()];
+    args.extend(files.iter().map(|f| f.display().to_string()));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let r = discdiag(&args);
+    assert_clear_error(&r, bad.to_str().unwrap());
+    assert!(!out.exists(), "a partial report was left behind");
+    let left: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "staging left behind: {left:?}");
+
+    let mut skip = args.clone();
+    skip.push("--skip-bad");
+    let r = discdiag(&skip);
+    ok(&r);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("skipping") && err.contains(bad.to_str().unwrap()),
+        "{err}"
+    );
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["run"]["snapshots"], files.len() as u64 - 1);
+    assert_eq!(s["run"]["skipped"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn a_radius_outside_the_disc_is_a_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("rep");
+    let run = demo().join("run");
+    let r = discdiag(&[
+        "report",
+        run.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--ring-R",
+        "50",
+    ]);
+    assert_clear_error(&r, "--ring-R 50 is outside the disc");
+    assert!(!out.exists());
+}
