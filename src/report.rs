@@ -134,6 +134,7 @@ impl Args {
             each: self.each,
             skip_bad: self.skip_bad,
             physical: self.physical,
+            accuracy: self.accuracy,
             ..d
         }
     }

@@ -224,3 +224,55 @@ fn a_radius_outside_the_disc_is_a_clear_error() {
     assert_clear_error(&r, "--ring-R 50 is outside the disc");
     assert!(!out.exists());
 }
+
+#[test]
+fn accuracy_table_reference_rows_reproduce_the_summary() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("rep");
+    // The last snapshot alone: its time averages are its own values, which
+    // the reference rows of the accuracy table must reproduce.
+    let last = demo().join("run/snap_00004.h5");
+    ok(&discdiag(&[
+        "report",
+        last.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--accuracy",
+    ]));
+    let s = json(&out.join("summary.json"));
+    let text = std::fs::read_to_string(out.join("tables/accuracy.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "group,setting,reference,wall_s,quantity,value,reference_value,change"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    for points in ["256", "512", "1024", "2048"] {
+        assert!(rows.iter().any(|r| r[0] == "ring points" && r[1] == points));
+    }
+    let mut checked = 0;
+    for r in &rows {
+        let (value, reference, change): (f64, f64, f64) = (
+            r[5].parse().unwrap(),
+            r[6].parse().unwrap(),
+            r[7].parse().unwrap(),
+        );
+        assert!(r[3].parse::<f64>().unwrap() > 0.0);
+        assert!((change - (value - reference) / reference.abs()).abs() < 1e-12);
+        if r[2] == "1" {
+            assert_eq!(value, reference);
+            // The reference setting is the report's own: its numbers are
+            // the summary's, computed once more by the accuracy pass.
+            let summary = match r[4] {
+                "ma_f_mean" => &s["ma_f_mean"]["value"],
+                "alpha_rs_mean" => &s["alpha_rs_mean"]["value"],
+                "S_lnrho" => &s["pdf_lnrho"]["S"]["value"],
+                "K_a_theta" => &s["pdf_a_theta"]["K"]["value"],
+                _ => continue,
+            };
+            assert_eq!(value, summary.as_f64().unwrap(), "{}", r[4]);
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 4);
+}

@@ -5,13 +5,18 @@
 //! - [`series`]: one streaming, parallel pass over the snapshots;
 //! - [`report`]: time averages, tables, figures, `summary.json` and
 //!   `index.html` ([`html`]), written atomically;
+//! - [`accuracy`]: how the headline numbers move with the analysis
+//!   resolution (`report --accuracy`);
 //! - [`summary`]: the schema of `summary.json`;
 //! - [`compare`]: the paper's comparison figures and Table 3 from several
-//!   reports.
+//!   reports;
+//! - [`table1`]: the paper's simulations (Tables 1 and 2) and the scales
+//!   at which `discdiag reproduce` runs them.
 //!
 //! Every number comes from the diagnostics of `discdiag-analysis`; this
 //! crate only runs them over a series, collects and lays out the results.
 
+pub mod accuracy;
 pub mod compare;
 pub mod error;
 pub mod html;
@@ -20,6 +25,7 @@ pub mod progress;
 pub mod report;
 pub mod series;
 pub mod summary;
+pub mod table1;
 
 pub use error::{Error, Result};
 pub use params::Params;

@@ -58,6 +58,9 @@ pub struct Params {
     pub skip_bad: bool,
     /// Figure axes in physical units.
     pub physical: bool,
+    /// Also measure the headline numbers at other analysis resolutions
+    /// ([`crate::accuracy`]).
+    pub accuracy: bool,
     /// The disc's radial range and particle count, filled from the first
     /// snapshot by [`Params::fit_to`]: radial bins span it, and are fewer
     /// when the disc has too few particles for the bins asked.
@@ -130,6 +133,7 @@ impl Default for Params {
             each: false,
             skip_bad: false,
             physical: false,
+            accuracy: false,
             disc: None,
         }
     }

@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use discdiag_analysis::fluct::pdf::{self, Pdf, Quantity};
-use discdiag_analysis::fluct::spectrum::{self, COMPONENTS, Spectrum};
-use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE};
+use discdiag_analysis::fluct::spectrum::{self, COMPONENTS, SnapshotSpectrum, Spectrum};
+use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MeanField};
 use discdiag_analysis::fluct::{TimeStat, diffusion::Diffusion};
 use discdiag_analysis::global::{Diagnostic, mdot, write};
 use discdiag_analysis::io;
@@ -20,11 +20,11 @@ use discdiag_analysis::plot::{self, Figure};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::html;
 use crate::params::Params;
 use crate::progress::Progress;
 use crate::series::{self, Global, Outcome, Series};
 use crate::summary::{self, AtRadius, Delta, Output, Run, Shape, SpectralSlope, Summary, Value};
+use crate::{accuracy, html};
 
 /// The report directory while it is being written: removed on drop unless
 /// committed.
@@ -347,30 +347,76 @@ fn global_outputs(
     Ok(())
 }
 
+/// The time averages of the fluctuation diagnostics (Sects. 5-6).
+#[derive(Default)]
+pub(crate) struct Averages {
+    pub(crate) alpha_rs: Option<turbulence::AlphaRs>,
+    pub(crate) mach_f: Option<turbulence::MachFluct>,
+    pub(crate) delta: Option<turbulence::Anisotropy>,
+    pub(crate) spectrum: Option<Spectrum>,
+    pub(crate) lnrho: Option<Pdf>,
+    pub(crate) a_theta: Option<Pdf>,
+}
+
+/// The per-snapshot products to average (`None`: not measured, or missing
+/// on some snapshot, noted).
+#[derive(Default)]
+pub(crate) struct Products {
+    pub(crate) fields: Option<Vec<MeanField>>,
+    pub(crate) ranges: Option<Vec<MeanField>>,
+    pub(crate) spectra: Option<Vec<SnapshotSpectrum>>,
+    pub(crate) lnrho: Option<Vec<pdf::Sample>>,
+    pub(crate) a_theta: Option<Vec<pdf::Sample>>,
+}
+
 /// The time-averaged fluctuation diagnostics and the series quantities.
 struct Fluct {
-    alpha_rs: Option<turbulence::AlphaRs>,
-    mach_f: Option<turbulence::MachFluct>,
-    delta: Option<turbulence::Anisotropy>,
-    spectrum: Option<Spectrum>,
-    lnrho: Option<Pdf>,
-    a_theta: Option<Pdf>,
+    avg: Averages,
     central: Option<mdot::CentralProfile>,
     diffusion: Option<Diffusion>,
 }
 
-fn reduce<T, U>(
-    what: &str,
-    r: discdiag_analysis::Result<T>,
-    notes: &mut Vec<String>,
-    f: impl FnOnce(T) -> U,
-) -> Option<U> {
-    match r {
-        Ok(v) => Some(f(v)),
-        Err(e) => {
-            notes.push(format!("{what}: {e}"));
-            None
-        }
+/// The value of `r`, or `None` with a note saying what failed.
+fn ok<T>(what: &str, r: discdiag_analysis::Result<T>, notes: &mut Vec<String>) -> Option<T> {
+    r.map_err(|e| notes.push(format!("{what}: {e}"))).ok()
+}
+
+/// Time averages of the products (the spectral slope between k_1 and k_2,
+/// k_1 = k_2 / 4 unless given).
+pub(crate) fn averages(x: Products, p: &Params, notes: &mut Vec<String>) -> Averages {
+    let spectrum = x.spectra.as_ref().and_then(|s| {
+        let k1 = p.k1.or_else(|| {
+            spectrum::average(s, &p.spectrum(None))
+                .ok()
+                .map(|a| 0.25 * a.k2.mean)
+        });
+        ok(
+            "ring spectrum",
+            spectrum::average(s, &p.spectrum(k1)),
+            notes,
+        )
+    });
+    let mut pdf_of = |q: Quantity, s: Option<Vec<pdf::Sample>>| {
+        s.and_then(|s| ok(q.name(), pdf::pdf(&s, &p.pdf(q)), notes))
+    };
+    let lnrho = pdf_of(Quantity::LnRho, x.lnrho);
+    let a_theta = pdf_of(Quantity::ATheta, x.a_theta);
+    Averages {
+        alpha_rs: x
+            .fields
+            .as_ref()
+            .and_then(|f| ok("alpha_RS", turbulence::alpha_rs(f), notes)),
+        mach_f: x
+            .fields
+            .as_ref()
+            .and_then(|f| ok("Ma_f", turbulence::mach_fluct(f), notes)),
+        delta: x
+            .ranges
+            .as_ref()
+            .and_then(|f| ok("anisotropy", turbulence::anisotropy(f), notes)),
+        spectrum,
+        lnrho,
+        a_theta,
     }
 }
 
@@ -416,47 +462,22 @@ fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Fluct, Global)
     fn zip<T>(paths: &[PathBuf], v: Vec<Outcome<T>>) -> Vec<(PathBuf, Outcome<T>)> {
         paths.iter().cloned().zip(v).collect()
     }
-    let fields = series::all("mean field", zip(&paths, fields), notes);
-    let ranges = series::all("mean field over R in [1, 2.5]", zip(&paths, ranges), notes);
-    let spectra = series::all("ring spectrum", zip(&paths, spectra), notes);
-    let lnrho = series::all("PDF of ln rho", zip(&paths, lnrho), notes);
-    let a_theta = series::all("PDF of a_theta", zip(&paths, a_theta), notes);
-    let alpha_rs = fields
-        .as_ref()
-        .and_then(|f| reduce("alpha_RS", turbulence::alpha_rs(f), notes, |v| v));
-    let mach_f = fields
-        .as_ref()
-        .and_then(|f| reduce("Ma_f", turbulence::mach_fluct(f), notes, |v| v));
-    let delta = ranges
-        .as_ref()
-        .and_then(|f| reduce("anisotropy", turbulence::anisotropy(f), notes, |v| v));
-    let spectrum = spectra.as_ref().and_then(|s| {
-        let k1 = match p.k1 {
-            Some(k) => Some(k),
-            None => spectrum::average(s, &p.spectrum(None))
-                .ok()
-                .map(|a| 0.25 * a.k2.mean),
-        };
-        reduce(
-            "ring spectrum",
-            spectrum::average(s, &p.spectrum(k1)),
-            notes,
-            |v| v,
-        )
-    });
-    let pdf_of = |q: Quantity, s: Option<Vec<pdf::Sample>>, notes: &mut Vec<String>| {
-        s.and_then(|s| reduce(q.name(), pdf::pdf(&s, &p.pdf(q)), notes, |v| v))
+    let products = Products {
+        fields: series::all("mean field", zip(&paths, fields), notes),
+        ranges: series::all("mean field over R in [1, 2.5]", zip(&paths, ranges), notes),
+        spectra: series::all("ring spectrum", zip(&paths, spectra), notes),
+        lnrho: series::all("PDF of ln rho", zip(&paths, lnrho), notes),
+        a_theta: series::all("PDF of a_theta", zip(&paths, a_theta), notes),
     };
-    let lnrho = pdf_of(Quantity::LnRho, lnrho, notes);
-    let a_theta = pdf_of(Quantity::ATheta, a_theta, notes);
+    let avg = averages(products, p, notes);
     let central = if metas.len() > 1 {
-        reduce("Mdot_0", mdot::central(&metas), notes, |v| v)
+        ok("Mdot_0", mdot::central(&metas), notes)
     } else {
         notes.push("Mdot_0: needs at least two snapshots".into());
         None
     };
     let diffusion = match tracker {
-        Ok(t) if paths.len() > 1 => reduce("D_T", t.finish(), notes, |v| v),
+        Ok(t) if paths.len() > 1 => ok("D_T", t.finish(), notes),
         Ok(_) => {
             notes.push("D_T: needs at least two snapshots".into());
             None
@@ -468,12 +489,7 @@ fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Fluct, Global)
     };
     (
         Fluct {
-            alpha_rs,
-            mach_f,
-            delta,
-            spectrum,
-            lnrho,
-            a_theta,
+            avg,
             central,
             diffusion,
         },
@@ -482,7 +498,7 @@ fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Fluct, Global)
 }
 
 fn fluct_outputs(f: &Fluct, u: &Scales, w: &Writer) -> Result<()> {
-    if let Some(a) = &f.alpha_rs {
+    if let Some(a) = &f.avg.alpha_rs {
         w.table(
             "tables/alpha_rs",
             "Reynolds-stress alpha_RS(R, z), Eq. 18, and Re_T, Eq. 19 (time average)",
@@ -494,7 +510,7 @@ fn fluct_outputs(f: &Fluct, u: &Scales, w: &Writer) -> Result<()> {
             plot::turbulence::alpha_rs(a),
         );
     }
-    if let Some(m) = &f.mach_f {
+    if let Some(m) = &f.avg.mach_f {
         w.table(
             "tables/mach_fluct",
             "Fluctuation Mach number Ma_f(R, z), Eq. 22 (time average)",
@@ -506,7 +522,7 @@ fn fluct_outputs(f: &Fluct, u: &Scales, w: &Writer) -> Result<()> {
             plot::turbulence::mach_fluct(m),
         );
     }
-    if let Some(d) = &f.delta {
+    if let Some(d) = &f.avg.delta {
         w.table(
             "tables/anisotropy",
             "Anisotropy vector delta over R in [1, 2.5], Eq. 23",
@@ -518,7 +534,7 @@ fn fluct_outputs(f: &Fluct, u: &Scales, w: &Writer) -> Result<()> {
             plot::turbulence::anisotropy(d),
         );
     }
-    if let Some(s) = &f.spectrum {
+    if let Some(s) = &f.avg.spectrum {
         w.table(
             "tables/spectrum",
             &format!("Ring power spectra at R = {}, z = {}, Eq. 24", s.R, s.z),
@@ -531,8 +547,8 @@ fn fluct_outputs(f: &Fluct, u: &Scales, w: &Writer) -> Result<()> {
         );
     }
     for (name, p, fig) in [
-        ("pdf_lnrho", &f.lnrho, "Figs. 23, 25"),
-        ("pdf_a_theta", &f.a_theta, "Figs. 24, 25"),
+        ("pdf_lnrho", &f.avg.lnrho, "Figs. 23, 25"),
+        ("pdf_a_theta", &f.avg.a_theta, "Figs. 24, 25"),
     ] {
         if let Some(p) = p {
             w.table(
@@ -659,16 +675,19 @@ fn shape(p: &Option<Pdf>) -> Option<Shape> {
 }
 
 /// The headline numbers.
-fn summary(
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn summary(
     run: Run,
-    f: &Fluct,
+    f: &Averages,
+    central: Option<&mdot::CentralProfile>,
+    diffusion: Option<&Diffusion>,
     g: &Global,
     p: &Params,
     units: Option<&Units>,
     notes: Vec<String>,
 ) -> Summary {
     let (alpha_2d, alpha_2d_mean, alpha_cont, re_eff) = at_radii(g, p);
-    let mdot0 = f.central.as_ref().and_then(|c| {
+    let mdot0 = central.and_then(|c| {
         stat(TimeStat::of(
             &c.rates.iter().map(|r| r.mdot0).collect::<Vec<_>>(),
         ))
@@ -687,9 +706,7 @@ fn summary(
         mdot0_msun_yr: mdot0
             .zip(k)
             .and_then(|(m, k)| value(m.value * k, m.err * k)),
-        d_t_over_csh: f
-            .diffusion
-            .as_ref()
+        d_t_over_csh: diffusion
             .and_then(|d| value(d.d_t_asymptotic_over_csh, d.d_t_asymptotic_std / d.cs_H)),
         ma_f_mean: f.mach_f.as_ref().and_then(|m| stat(m.ma_f_mean)),
         delta: f.delta.as_ref().and_then(|d| {
@@ -793,6 +810,21 @@ pub fn report(
         Ok(())
     };
     let series = series::run(files, p, progress, &each)?;
+    if p.accuracy {
+        let path = &series.last.path;
+        let snap = series::read(path, &series.params)?;
+        let acc = accuracy::accuracy(&snap, path, &series.params, progress);
+        w.table(
+            "tables/accuracy",
+            "Analysis accuracy: the headline numbers of the last snapshot at other ring, grid and fit resolutions, with wall seconds",
+            &acc,
+        )?;
+        w.figure(
+            "figures/accuracy",
+            "Error against run time of the analysis: the largest relative change of a headline number against the wall time of each setting",
+            accuracy::figure(&acc),
+        );
+    }
     let run = run_info(files, &series, p);
     let units = series.steps.last().and_then(|s| s.meta.units);
     let u = scales(p, units.as_ref())?;
@@ -806,7 +838,16 @@ pub fn report(
     fluct_outputs(&f, &u, &w)?;
     w.render(progress)?;
     notes.extend(each_notes.into_inner().unwrap_or_else(|e| e.into_inner()));
-    let mut s = summary(run, &f, &last, p, units.as_ref(), notes);
+    let mut s = summary(
+        run,
+        &f.avg,
+        f.central.as_ref(),
+        f.diffusion.as_ref(),
+        &last,
+        p,
+        units.as_ref(),
+        notes,
+    );
     s.outputs = w.outputs();
     let write_text = |name: &str, text: String| -> Result<()> {
         let path = staging.dir.join(name);

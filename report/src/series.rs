@@ -70,6 +70,31 @@ pub struct Global {
     pub reynolds: Outcome<Reynolds>,
 }
 
+impl Global {
+    /// The record of a snapshot on which nothing was measured yet (the
+    /// analysis-accuracy runs fill in what they measure).
+    pub fn unmeasured(snap: &Snapshot, path: &Path) -> Global {
+        fn not<T>() -> Outcome<T> {
+            Err("not measured".into())
+        }
+        Global {
+            path: path.to_path_buf(),
+            time: snap.meta.time,
+            units: snap.meta.units,
+            sigma: not(),
+            vertical: not(),
+            heights: not(),
+            vr_map: not(),
+            mach: not(),
+            mdot: not(),
+            alpha: not(),
+            alpha_cont: not(),
+            alpha_cont_at: Vec::new(),
+            reynolds: not(),
+        }
+    }
+}
+
 /// The global diagnostics of one snapshot, each computed independently
 /// (in parallel) so that one failing leaves the others.
 pub fn global(snap: &Snapshot, path: &Path, p: &Params) -> Global {
@@ -158,25 +183,44 @@ pub struct Step {
     pub a_theta: Outcome<Sample>,
 }
 
+/// The mean fields of `snap` over the disc and over R in [1, 2.5], on the
+/// given radial axes (`None`: the snapshot's own).
+pub fn mean_fields(
+    snap: &Snapshot,
+    p: &Params,
+    field: Option<Axis>,
+    range: Option<Axis>,
+) -> (Outcome<MeanField>, Outcome<MeanField>) {
+    rayon::join(
+        || outcome(turbulence::mean_field(snap, &p.turbulence(), field)),
+        || outcome(turbulence::mean_field(snap, &p.anisotropy(), range)),
+    )
+}
+
+/// The ring spectra and both PDF samples of `snap`, from one ring.
+pub fn ring_products(
+    snap: &Snapshot,
+    p: &Params,
+) -> (Outcome<SnapshotSpectrum>, Outcome<Sample>, Outcome<Sample>) {
+    match Ring::build(snap, &p.ring()) {
+        Ok(ring) => (
+            outcome(spectrum::on_ring(snap, &ring)),
+            outcome(pdf::sample_on(snap, &ring, &p.pdf(Quantity::LnRho))),
+            outcome(pdf::sample_on(snap, &ring, &p.pdf(Quantity::ATheta))),
+        ),
+        Err(e) => {
+            let e = e.to_string();
+            (Err(e.clone()), Err(e.clone()), Err(e))
+        }
+    }
+}
+
 /// The products of one snapshot, on the radial axes of the first.
 fn step(snap: &Snapshot, path: &Path, p: &Params, axes: &Axes) -> Step {
-    let ((field, field_range), ring) = rayon::join(
-        || {
-            rayon::join(
-                || outcome(turbulence::mean_field(snap, &p.turbulence(), axes.field)),
-                || outcome(turbulence::mean_field(snap, &p.anisotropy(), axes.range)),
-            )
-        },
-        || outcome(Ring::build(snap, &p.ring())),
+    let ((field, field_range), (spectrum, lnrho, a_theta)) = rayon::join(
+        || mean_fields(snap, p, axes.field, axes.range),
+        || ring_products(snap, p),
     );
-    let (spectrum, lnrho, a_theta) = match &ring {
-        Ok(ring) => (
-            outcome(spectrum::on_ring(snap, ring)),
-            outcome(pdf::sample_on(snap, ring, &p.pdf(Quantity::LnRho))),
-            outcome(pdf::sample_on(snap, ring, &p.pdf(Quantity::ATheta))),
-        ),
-        Err(e) => (Err(e.clone()), Err(e.clone()), Err(e.clone())),
-    };
     Step {
         path: path.to_path_buf(),
         meta: snap.meta.clone(),
@@ -219,10 +263,12 @@ pub struct Series {
     pub skipped: Vec<String>,
     /// Time of the first snapshot read.
     pub t_first: f64,
+    /// The parameters with the radial bins fitted to the first snapshot.
+    pub params: Params,
 }
 
 /// Reads one snapshot with the report's columns.
-fn read(path: &Path, p: &Params) -> Result<Snapshot> {
+pub fn read(path: &Path, p: &Params) -> Result<Snapshot> {
     let opts = ReadOptions {
         columns: Some(Params::columns()),
         ..p.read.clone()
@@ -413,6 +459,7 @@ pub fn run(
         },
         t_first,
         skipped,
+        params: p.clone(),
     })
 }
 

@@ -182,6 +182,48 @@ impl Summary {
         Ok(s)
     }
 
+    /// Every headline number that is determined, by name (`alpha_2d(R=1)`,
+    /// `delta_theta`, `S_lnrho`, ...), in a fixed order.
+    pub fn headlines(&self) -> Vec<(String, f64)> {
+        let mut out = Vec::new();
+        let mut put = |name: String, v: Option<f64>| {
+            if let Some(v) = v.filter(|v| v.is_finite()) {
+                out.push((name, v));
+            }
+        };
+        for (what, list) in [
+            ("alpha_2d", &self.alpha_2d),
+            ("alpha_cont", &self.alpha_cont),
+            ("re_eff", &self.re_eff),
+        ] {
+            for a in list {
+                put(format!("{what}(R={})", a.R), a.value);
+            }
+        }
+        let v = |x: &Option<Value>| x.map(|x| x.value);
+        put("alpha_2d_mean".into(), v(&self.alpha_2d_mean));
+        put("alpha_rs_mean".into(), v(&self.alpha_rs_mean));
+        put("re_t".into(), v(&self.re_t));
+        put("mdot0".into(), v(&self.mdot0));
+        put("d_t_over_csh".into(), v(&self.d_t_over_csh));
+        put("ma_f_mean".into(), v(&self.ma_f_mean));
+        if let Some(d) = self.delta {
+            put("delta_R".into(), Some(d.R.value));
+            put("delta_theta".into(), Some(d.theta.value));
+            put("delta_z".into(), Some(d.z.value));
+        }
+        for c in &self.spectral_slope {
+            put(format!("slope_{}", c.component), c.slope.map(|s| s.value));
+        }
+        for (what, p) in [("lnrho", self.pdf_lnrho), ("a_theta", self.pdf_a_theta)] {
+            if let Some(p) = p {
+                put(format!("S_{what}"), Some(p.S.value));
+                put(format!("K_{what}"), Some(p.K.value));
+            }
+        }
+        out
+    }
+
     /// The summary as pretty JSON.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("a summary of plain values always serialises")
