@@ -18,6 +18,7 @@ mod pdf;
 mod profile;
 mod progress;
 mod report;
+mod reproduce;
 mod reynolds;
 mod sigma;
 mod sim_snapshot;
@@ -84,6 +85,8 @@ enum Command {
     Report(report::Args),
     /// Compare reports: the paper's Figs. 5, 9, 10, 11, 16, 18, 19, 25 and Table 3 from their summary.json.
     Compare(compare::Args),
+    /// Run a simulation set of the paper (Tables 1-2), report on each run, then compare them (figures, Table 3).
+    Reproduce(reproduce::Args),
 }
 
 fn main() -> ExitCode {
@@ -110,6 +113,7 @@ fn main() -> ExitCode {
         Command::Report(a) => report::run(a),
         Command::Demo(a) => demo::run(a),
         Command::Compare(a) => compare::run(a),
+        Command::Reproduce(a) => reproduce::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
