@@ -1,4 +1,5 @@
-//! The ring power spectrum (App. A3) on a disc held in memory (built before
+//! The ring power spectrum (App. A3) on a synthetic disc
+//! ([`discdiag_analysis::synthetic`]) held in memory (built before
 //! timing, as if just read): 1e6 particles, 1024 ring points at R = 2,
 //! z = 0, every step from the particle selection and the Eq. A8 iteration
 //! to the FFT of the three velocity components. And D_T (Eqs. 20-21) over
@@ -11,50 +12,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use discdiag_analysis::fluct::diffusion::{self, Tracker};
 use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::fluct::{spectrum, turbulence};
-use discdiag_analysis::meta::Meta;
-use discdiag_analysis::meta::{Eos, EosRadius};
-use discdiag_analysis::{Columns, Snapshot};
-use discdiag_sim::rng::Rng;
+use discdiag_analysis::{Snapshot, synthetic};
 
-/// A disc with Sigma ∝ 1/R on [0.5, 4] (uniform in R), H = 0.05 R^1.125,
-/// Keplerian rotation with noise, and h = 1.14 (m/rho)^(1/3) of the
-/// analytic density.
 fn disc(n: usize) -> Snapshot {
-    let (mass, r_in, r_out) = (0.01, 0.5, 4.0);
-    let m = mass / n as f64;
-    let mut rng = Rng::new(5);
-    let mut c = Columns {
-        m: vec![m; n],
-        ..Columns::default()
-    };
-    let (mut vx, mut vy, mut vz) = (Vec::new(), Vec::new(), Vec::new());
-    for _ in 0..n {
-        let r = r_in + (r_out - r_in) * rng.uniform();
-        let th = std::f64::consts::TAU * rng.uniform();
-        let hz = 0.05 * r.powf(1.125);
-        let z = hz * rng.normal();
-        let sigma = mass / (std::f64::consts::TAU * r * (r_out - r_in));
-        let rho = sigma / ((std::f64::consts::TAU).sqrt() * hz) * (-0.5 * (z / hz).powi(2)).exp();
-        let vt = r.powf(-0.5) + 0.01 * rng.normal();
-        c.x.push(r * th.cos());
-        c.y.push(r * th.sin());
-        c.z.push(z);
-        c.h.push(1.14 * (m / rho).cbrt());
-        vx.push(-vt * th.sin() + 0.01 * rng.normal());
-        vy.push(vt * th.cos() + 0.01 * rng.normal());
-        vz.push(0.01 * rng.normal());
-    }
-    c.id = Some((0..n as u64).collect());
-    c.v = Some([vx, vy, vz]);
-    let meta = Meta {
-        eos: Some(Eos {
-            cs0: 0.05,
-            q: 0.75,
-            radius: EosRadius::Cylindrical,
-        }),
-        ..Meta::default()
-    };
-    Snapshot::from_columns(c, meta).expect("a valid disc")
+    synthetic::disc(n, 5, 0.0).expect("a valid disc")
 }
 
 fn bench(c: &mut Criterion) {

@@ -19,6 +19,7 @@ pub mod io;
 pub mod meta;
 pub mod plot;
 pub mod snapshot;
+pub mod synthetic;
 
 pub use error::{Error, Result};
 pub use meta::Meta;
