@@ -4,7 +4,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{assert_clear_error, csv, discdiag, json, ok};
+use common::{Csv, assert_clear_error, discdiag, json, labelled_csv, ok};
 use serde_json::json;
 
 /// A report directory `dir/name` holding a summary.json with the given
@@ -95,7 +95,7 @@ fn compare_two_reports() {
         notes.iter().any(|n| n.contains("mdot0_msun_yr")),
         "{notes:?}"
     );
-    let (head, rows) = csv(&out.join("table3.csv"));
+    let Csv { head, rows, labels } = labelled_csv(&out.join("table3.csv"));
     assert_eq!(
         head,
         [
@@ -116,6 +116,7 @@ fn compare_two_reports() {
             [1.0, 1e6, 1.0, 0.0, 1.0, 0.0601, 0.0759, 0.0043],
         ]
     );
+    assert_eq!(labels["name"], ["S6", "S17"]);
 }
 
 #[test]

@@ -8,7 +8,7 @@ mod common;
 use std::path::Path;
 use std::time::SystemTime;
 
-use common::{assert_clear_error, csv, discdiag, json, ok};
+use common::{Csv, assert_clear_error, discdiag, json, labelled_csv, ok};
 
 /// Set E (S10, S25, S26, S27) with N / 200 (1000 and 5000 particles) for a
 /// quarter orbit at R = 1 (snapshots at t = 0 and pi/2).
@@ -83,17 +83,19 @@ fn set_e_reports_every_run_with_table_1_parameters_compares_them_and_resumes() {
         .map(|r| r["name"].as_str().unwrap())
         .collect();
     assert_eq!(names, SET_E.map(|r| r.0));
-    let (head, rows) = csv(&cmp.join("headlines.csv"));
+    let Csv { head, rows, labels } = labelled_csv(&cmp.join("headlines.csv"));
     assert_eq!(&head[..2], ["run", "N"]);
     assert_eq!(rows.len(), 4);
+    assert_eq!(labels["name"], SET_E.map(|r| r.0));
     // Table 3 has a row for each run with both viscosities at R = 1; the
     // 5000-particle runs have them.
-    let (head, rows) = csv(&cmp.join("table3.csv"));
+    let Csv { head, rows, labels } = labelled_csv(&cmp.join("table3.csv"));
     assert_eq!(&head[..5], ["run", "N", "alpha", "beta", "R"]);
     assert!(!with_table3.is_empty());
     assert_eq!(rows.len(), with_table3.len());
-    for (row, (name, alpha, beta)) in rows.iter().zip(&with_table3) {
+    for (i, (row, (name, alpha, beta))) in rows.iter().zip(&with_table3).enumerate() {
         assert_eq!(names[row[0] as usize], *name);
+        assert_eq!(labels["name"][i], *name);
         assert_eq!((row[2], row[3], row[4]), (*alpha, *beta, 1.0));
     }
     assert!(

@@ -2,6 +2,7 @@
 //! exist, its PNGs decode and are not blank, Table 3 holds the input
 //! numbers, and runs with missing numbers are left out with a note.
 
+use std::collections::BTreeMap;
 use std::collections::HashSet;
 use std::path::Path;
 
@@ -116,14 +117,55 @@ fn distinct_colours(path: &Path) -> usize {
         .len()
 }
 
-fn csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+/// A CSV file split into its numeric columns (header and rows) and its
+/// label columns (the run names and AV kinds of the compare tables), by
+/// name.
+/// A CSV file split by [`labelled_csv`].
+struct Csv {
+    /// Names of the numeric columns.
+    head: Vec<String>,
+    /// Rows of the numeric columns.
+    rows: Vec<Vec<f64>>,
+    /// The label columns by name.
+    labels: BTreeMap<String, Vec<String>>,
+}
+
+fn labelled_csv(path: &Path) -> Csv {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
-    let head = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let cells: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let numeric: Vec<bool> = (0..head.len())
+        .map(|j| cells.iter().all(|r| r[j].parse::<f64>().is_ok()))
         .collect();
-    (head, rows)
+    let labels = (0..head.len())
+        .filter(|&j| !numeric[j])
+        .map(|j| {
+            (
+                head[j].to_string(),
+                cells.iter().map(|r| r[j].to_string()).collect(),
+            )
+        })
+        .collect();
+    let keep = |j: &usize| numeric[*j];
+    let names = (0..head.len())
+        .filter(keep)
+        .map(|j| head[j].to_string())
+        .collect();
+    let rows = cells
+        .iter()
+        .map(|r| {
+            (0..head.len())
+                .filter(keep)
+                .map(|j| r[j].parse().unwrap())
+                .collect()
+        })
+        .collect();
+    Csv {
+        head: names,
+        rows,
+        labels,
+    }
 }
 
 #[test]
@@ -199,7 +241,7 @@ fn table3_holds_the_input_numbers() {
     let dir = tempfile::tempdir().unwrap();
     let input = runs();
     compare::compare(&reports(input.clone()), dir.path(), &Options::default()).unwrap();
-    let (head, rows) = csv(&dir.path().join("table3.csv"));
+    let Csv { head, rows, labels } = labelled_csv(&dir.path().join("table3.csv"));
     assert_eq!(
         head,
         [
@@ -214,6 +256,10 @@ fn table3_holds_the_input_numbers() {
         ]
     );
     assert_eq!(rows.len(), input.len());
+    let names: Vec<String> = input.iter().map(|s| s.run.name.clone()).collect();
+    assert_eq!(labels["name"], names);
+    let kinds: Vec<String> = input.iter().map(|s| s.run.av.clone().unwrap()).collect();
+    assert_eq!(labels["av"], kinds);
     for (i, (row, s)) in rows.iter().zip(&input).enumerate() {
         let (a2, e2) = (s.alpha_2d[0].value.unwrap(), s.alpha_2d[0].err.unwrap());
         let expect = [
@@ -287,13 +333,14 @@ fn a_run_with_nulls_is_left_out_with_a_note() {
         c.notes
     );
     // Table 3 has every run but S10 (index 1).
-    let (_, rows) = csv(&dir.path().join("table3.csv"));
+    let Csv { rows, .. } = labelled_csv(&dir.path().join("table3.csv"));
     let idx: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     assert_eq!(idx, [0.0, 2.0, 3.0, 4.0]);
     // The wide table keeps every run but not the incomplete column in CSV;
     // its JSON keeps the null.
-    let (head, rows) = csv(&dir.path().join("headlines.csv"));
+    let Csv { head, rows, labels } = labelled_csv(&dir.path().join("headlines.csv"));
     assert_eq!(rows.len(), 5);
+    assert_eq!(labels["name"][1], "S10");
     assert!(!head.iter().any(|h| h == "d_t_over_csh"));
     assert!(head.iter().any(|h| h == "ma_f_mean"));
     let json: serde_json::Value =

@@ -2,6 +2,7 @@
 // Each test file uses its own subset of these helpers.
 #![allow(dead_code)]
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -56,4 +57,55 @@ pub fn csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 /// A JSON file.
 pub fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// A CSV file split into its numeric columns (header and rows) and its
+/// label columns (the run names and AV kinds of the compare tables), by
+/// name.
+/// A CSV file split by [`labelled_csv`].
+pub struct Csv {
+    /// Names of the numeric columns.
+    pub head: Vec<String>,
+    /// Rows of the numeric columns.
+    pub rows: Vec<Vec<f64>>,
+    /// The label columns by name.
+    pub labels: BTreeMap<String, Vec<String>>,
+}
+
+pub fn labelled_csv(path: &Path) -> Csv {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let cells: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let numeric: Vec<bool> = (0..head.len())
+        .map(|j| cells.iter().all(|r| r[j].parse::<f64>().is_ok()))
+        .collect();
+    let labels = (0..head.len())
+        .filter(|&j| !numeric[j])
+        .map(|j| {
+            (
+                head[j].to_string(),
+                cells.iter().map(|r| r[j].to_string()).collect(),
+            )
+        })
+        .collect();
+    let keep = |j: &usize| numeric[*j];
+    let names = (0..head.len())
+        .filter(keep)
+        .map(|j| head[j].to_string())
+        .collect();
+    let rows = cells
+        .iter()
+        .map(|r| {
+            (0..head.len())
+                .filter(keep)
+                .map(|j| r[j].parse().unwrap())
+                .collect()
+        })
+        .collect();
+    Csv {
+        head: names,
+        rows,
+        labels,
+    }
 }

@@ -30,24 +30,6 @@ fn series(points: Vec<(f64, f64, f64)>, label: &str, line: bool, colour: usize) 
     }
 }
 
-/// A dashed curve: the points joined in separate two-point strokes with a
-/// gap after each (one legend entry, on the first stroke).
-fn dashed(points: &[(f64, f64)], label: &str, colour: usize) -> Vec<Series> {
-    points
-        .windows(2)
-        .step_by(2)
-        .enumerate()
-        .map(|(i, w)| {
-            series(
-                w.iter().map(|&(x, y)| (x, y, 0.0)).collect(),
-                if i == 0 { label } else { "" },
-                true,
-                colour,
-            )
-        })
-        .collect()
-}
-
 /// Figs. 20-22: `k^(5/3) P(k)` of `u_R`, `u_theta`, `u_z`, log-log, one panel
 /// per component, error bars the standard deviation over time, a marker at
 /// `k_2 = 1/h`, and the fitted slope in the title when there is one.
@@ -121,7 +103,7 @@ pub fn pdf(p: &Pdf) -> Figure {
                 (x, lognormal_pdf(x, p.mean.mean, l.sigma_p2))
             })
             .collect();
-        lines.extend(dashed(
+        lines.extend(super::dashed(
             &pts,
             &format!(
                 "log-normal, σ_p² = {:.3e} (Ma = {:.3})",

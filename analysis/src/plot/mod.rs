@@ -50,6 +50,27 @@ pub struct Series {
     pub colour: usize,
 }
 
+/// A dashed curve: the points joined in separate two-point strokes with a
+/// gap after each (one legend entry, on the first stroke); give many points
+/// for short dashes.
+pub fn dashed(points: &[(f64, f64)], label: &str, colour: usize) -> Vec<Series> {
+    points
+        .windows(2)
+        .step_by(2)
+        .enumerate()
+        .map(|(i, w)| Series {
+            label: if i == 0 {
+                label.to_string()
+            } else {
+                String::new()
+            },
+            points: w.iter().map(|&(x, y)| (x, y, 0.0)).collect(),
+            line: true,
+            colour,
+        })
+        .collect()
+}
+
 /// A panel of points and lines.
 #[derive(Clone, Debug, PartialEq)]
 pub struct XyPanel {

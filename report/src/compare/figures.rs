@@ -3,7 +3,7 @@
 //! that lack its numbers, and returns `None`, with a note, when no run has
 //! any.
 
-use discdiag_analysis::plot::{Figure, Panel, Series};
+use discdiag_analysis::plot::{Figure, Panel, dashed};
 
 use super::Plot;
 use super::panels::{Key, Quantity, figure, grouped, panel};
@@ -86,7 +86,7 @@ pub fn fig10(runs: &[Summary], notes: &mut Vec<String>) -> Option<Plot> {
 
 /// Fig. 11: alpha_2D against alpha_cont (Eqs. 7-8) at radius `r` (see
 /// [`super::runs::common_radius`]), one colour per AV kind, alpha_2D fit
-/// errors as error bars, and the identity line alpha_2D = alpha_cont.
+/// errors as error bars, and the dotted identity line alpha_2D = alpha_cont.
 pub fn fig11(runs: &[Summary], r: Option<f64>, notes: &mut Vec<String>) -> Option<Plot> {
     let Some(r) = r else {
         notes.push("Fig. 11 skipped: the runs share no fit radius of α_2D and α_cont".into());
@@ -131,12 +131,13 @@ pub fn fig11(runs: &[Summary], r: Option<f64>, notes: &mut Vec<String>) -> Optio
         });
     let mut series = grouped(points, false);
     let colour = series.len();
-    series.push(Series {
-        label: "identity α_2D = α_cont".into(),
-        points: vec![(lo, lo, 0.0), (hi, hi, 0.0)],
-        line: true,
-        colour,
-    });
+    let diagonal: Vec<(f64, f64)> = (0..=40)
+        .map(|i| {
+            let x = lo + (hi - lo) * f64::from(i) / 40.0;
+            (x, x)
+        })
+        .collect();
+    series.extend(dashed(&diagonal, "identity α_2D = α_cont", colour));
     let p = panel(
         &format!("α_2D against α_cont at R = {rs}"),
         &format!("α_cont at R = {rs} (Eqs. 7-8)"),
@@ -146,7 +147,7 @@ pub fn fig11(runs: &[Summary], r: Option<f64>, notes: &mut Vec<String>) -> Optio
     plot(
         "fig11_alpha_2d_alpha_cont",
         &format!(
-            "Fig. 11: effective viscosity α_2D against the continuum viscosity α_cont at R = {rs}, with the identity line"
+            "Fig. 11: effective viscosity α_2D against the continuum viscosity α_cont at R = {rs}, with the dotted identity line"
         ),
         Some(Figure {
             panels: vec![Panel::Xy(p)],

@@ -116,6 +116,14 @@ impl Diagnostic for RunTable {
     fn table(&self) -> Table {
         let t = Table::default()
             .u64("run", self.index.clone())
+            .str("name", self.runs.clone())
+            .str(
+                "av",
+                self.av
+                    .iter()
+                    .map(|a| a.clone().unwrap_or_default())
+                    .collect(),
+            )
             .u64("N", self.n.clone());
         self.columns.iter().fold(t, |t, c| {
             match c.values.iter().copied().collect::<Option<Vec<f64>>>() {
