@@ -91,6 +91,14 @@ fn demo_writes_every_listed_file_with_decodable_figures_and_finite_numbers() {
     // half an orbit at R = 1 (the accretion radius is far inside).
     let n = s["run"]["n"].as_u64().unwrap();
     assert!(n <= 2000 && n > 1900, "N = {n}");
+    // At N = 2000 the R = 2 annulus has too few particles in its z bins for
+    // the fit; R = 1 is fitted all the same, and R = 2 says why not.
+    assert!(s["alpha_2d"][0]["value"].is_number(), "{}", s["alpha_2d"]);
+    let why = s["alpha_2d"][1]["note"].as_str().unwrap();
+    assert!(
+        s["alpha_2d"][1]["value"].is_null() && why.contains("z bins"),
+        "{why}"
+    );
     // The table of Mdot_0 has one rate per pair of successive snapshots.
     let (_, rows) = common::csv(&report.join("tables/mdot_central.csv"));
     assert_eq!(rows.len(), 4);
@@ -275,4 +283,32 @@ fn accuracy_table_reference_rows_reproduce_the_summary() {
         }
     }
     assert_eq!(checked, 4);
+}
+
+#[test]
+fn each_writes_every_snapshots_global_tables_and_the_last_matches_the_top_level() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("rep");
+    let run = demo().join("run");
+    ok(&discdiag(&[
+        "report",
+        run.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--each",
+    ]));
+    for k in 0..5 {
+        let dir = out.join(format!("each/snap_{k:05}"));
+        for f in [
+            "tables/sigma.csv",
+            "tables/vr_map.parquet",
+            "figures/sigma.png",
+        ] {
+            assert!(dir.join(f).is_file(), "{}/{f}", dir.display());
+        }
+    }
+    let last = std::fs::read(out.join("each/snap_00004/tables/sigma.csv")).unwrap();
+    assert_eq!(last, std::fs::read(out.join("tables/sigma.csv")).unwrap());
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains("each/snap_00002/figures/vr_map.png"));
 }

@@ -10,7 +10,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use discdiag_analysis::Snapshot;
-use discdiag_analysis::global::{Diagnostic, Table, alpha, reynolds};
+use discdiag_analysis::global::{Diagnostic, Table};
 use discdiag_analysis::plot::{Figure, Panel, Series, XyPanel};
 use serde::Serialize;
 
@@ -136,12 +136,7 @@ fn measure(snap: &Snapshot, path: &Path, g: Group, q: &Params) -> (Vec<(String, 
             products.ranges = r.ok().map(|f| vec![f]);
         }
         Group::Fit => {
-            let (a, r) = rayon::join(
-                || alpha::fit_alpha(snap, &q.alpha()),
-                || reynolds::reynolds(snap, &q.reynolds()),
-            );
-            global.alpha = a.map_err(|e| e.to_string());
-            global.reynolds = r.map_err(|e| e.to_string());
+            (global.alpha, global.reynolds, global.fit_failures) = series::fits(snap, q);
         }
     }
     let avg: Averages = averages(products, q, &mut notes);

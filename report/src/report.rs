@@ -601,23 +601,32 @@ fn at_radii(
         err: None,
         note: Some(e.to_string()),
     };
-    let (alpha, mean) = match &g.alpha {
-        Ok(a) => (
-            a.radii
-                .iter()
-                .map(|f| AtRadius {
-                    R: f.R,
+    // A fit radius missing from a result failed: say why.
+    let failed = |r: f64, whole: Option<&String>| {
+        let why = g.fit_failures.iter().find(|f| f.0 == r).map(|f| &f.1);
+        missing(r, why.or(whole).map_or("not fitted", |s| s.as_str()))
+    };
+    let alpha = p
+        .fit_radii
+        .iter()
+        .map(
+            |&r| match g.alpha.as_ref().map(|a| a.radii.iter().find(|f| f.R == r)) {
+                Ok(Some(f)) => AtRadius {
+                    R: r,
                     value: f.alpha_2d.is_finite().then_some(f.alpha_2d),
                     err: f.alpha_2d_err.is_finite().then_some(f.alpha_2d_err),
                     note: f.note.clone(),
-                })
-                .collect(),
-            a.alpha_2d_mean
-                .zip(a.alpha_2d_mean_err)
-                .and_then(|(m, e)| value(m, e)),
-        ),
-        Err(e) => (p.fit_radii.iter().map(|&r| missing(r, e)).collect(), None),
-    };
+                },
+                Ok(None) => failed(r, None),
+                Err(e) => failed(r, Some(e)),
+            },
+        )
+        .collect();
+    let mean = g.alpha.as_ref().ok().and_then(|a| {
+        a.alpha_2d_mean
+            .zip(a.alpha_2d_mean_err)
+            .and_then(|(m, e)| value(m, e))
+    });
     let cont = p
         .fit_radii
         .iter()
@@ -633,19 +642,26 @@ fn at_radii(
             Err(e) => missing(r, e),
         })
         .collect();
-    let re = match &g.reynolds {
-        Ok(re) => re
-            .radii
-            .iter()
-            .map(|x| AtRadius {
-                R: x.R,
-                value: x.re.is_finite().then_some(x.re),
-                err: x.re_err.is_finite().then_some(x.re_err),
-                note: (!x.meaningful).then(|| "the alpha_2D fit is meaningless".to_string()),
-            })
-            .collect(),
-        Err(e) => p.fit_radii.iter().map(|&r| missing(r, e)).collect(),
-    };
+    let re = p
+        .fit_radii
+        .iter()
+        .map(|&r| {
+            match g
+                .reynolds
+                .as_ref()
+                .map(|re| re.radii.iter().find(|x| x.R == r))
+            {
+                Ok(Some(x)) => AtRadius {
+                    R: r,
+                    value: x.re.is_finite().then_some(x.re),
+                    err: x.re_err.is_finite().then_some(x.re_err),
+                    note: (!x.meaningful).then(|| "the alpha_2D fit is meaningless".to_string()),
+                },
+                Ok(None) => failed(r, None),
+                Err(e) => failed(r, Some(e)),
+            }
+        })
+        .collect();
     (alpha, mean, cont, re)
 }
 

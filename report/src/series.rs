@@ -68,6 +68,8 @@ pub struct Global {
     pub alpha_cont_at: Vec<Outcome<AlphaCont>>,
     /// Re_eff (Eq. 16).
     pub reynolds: Outcome<Reynolds>,
+    /// Fit radii at which alpha_2D could not be fitted, with why.
+    pub fit_failures: Vec<(f64, String)>,
 }
 
 impl Global {
@@ -91,75 +93,92 @@ impl Global {
             alpha_cont: not(),
             alpha_cont_at: Vec::new(),
             reynolds: not(),
+            fit_failures: Vec::new(),
         }
     }
+}
+
+/// alpha_2D at every fit radius (App. B) and Re_eff from it (Eq. 16): one
+/// fit over all radii or, when that fails, one per radius, so that a radius
+/// the fit cannot do (too few particles in its z bins, say) leaves the
+/// others; the radii that failed, with why.
+pub fn fits(
+    snap: &Snapshot,
+    p: &Params,
+) -> (Outcome<AlphaFit>, Outcome<Reynolds>, Vec<(f64, String)>) {
+    let a = p.alpha();
+    let (fit, failed) = match alpha::fit_alpha(snap, &a) {
+        Ok(f) => (Ok(f), Vec::new()),
+        Err(e) if a.radii.len() < 2 => (Err(e.to_string()), Vec::new()),
+        Err(_) => {
+            let (mut done, mut failed) = (Vec::new(), Vec::new());
+            for &r in &a.radii {
+                let one = alpha::Params {
+                    radii: vec![r],
+                    ..a.clone()
+                };
+                match alpha::fit_alpha(snap, &one) {
+                    Ok(f) => done.extend(f.radii),
+                    Err(e) => failed.push((r, e.to_string())),
+                }
+            }
+            let fit = if done.is_empty() {
+                Err(failed
+                    .iter()
+                    .map(|(r, e)| format!("R = {r}: {e}"))
+                    .collect::<Vec<_>>()
+                    .join("; "))
+            } else {
+                Ok(AlphaFit::from_radii(done, a.form, a.joint))
+            };
+            (fit, failed)
+        }
+    };
+    let re = match &fit {
+        Ok(f) => outcome(reynolds::of_fit(snap, f, &p.reynolds())),
+        Err(e) => Err(e.clone()),
+    };
+    (fit, re, failed)
 }
 
 /// The global diagnostics of one snapshot, each computed independently
 /// (in parallel) so that one failing leaves the others.
 pub fn global(snap: &Snapshot, path: &Path, p: &Params) -> Global {
-    let ((sigma, (vertical, heights)), ((vr_map, mach), (mdot, (alpha, (ac, (at, re)))))) =
-        rayon::join(
-            || {
-                rayon::join(
-                    || outcome(sigma::sigma(snap, &p.sigma())),
-                    || {
-                        (
-                            outcome(vertical::vertical(snap, &p.vertical())),
-                            outcome(vertical::scale_heights(snap, &p.scale_heights())),
-                        )
-                    },
-                )
-            },
-            || {
-                rayon::join(
-                    || {
-                        (
-                            outcome(vrmap::vr_map(snap, &p.vr_map())),
-                            outcome(mach::mach(snap, &p.mach())),
-                        )
-                    },
-                    || {
-                        (
-                            outcome(mdot::mdot(snap, &p.mdot())),
-                            (
-                                outcome(alpha::fit_alpha(snap, &p.alpha())),
-                                (
-                                    outcome(alpha_cont::alpha_cont(snap, &p.alpha_cont())),
-                                    (
-                                        p.fit_radii
-                                            .iter()
-                                            .map(|&r| {
-                                                outcome(alpha_cont::alpha_cont(
-                                                    snap,
-                                                    &p.alpha_cont_at(r),
-                                                ))
-                                            })
-                                            .collect(),
-                                        outcome(reynolds::reynolds(snap, &p.reynolds())),
-                                    ),
-                                ),
-                            ),
-                        )
-                    },
-                )
-            },
-        );
-    Global {
-        path: path.to_path_buf(),
-        time: snap.meta.time,
-        units: snap.meta.units,
-        sigma,
-        vertical,
-        heights,
-        vr_map,
-        mach,
-        mdot,
-        alpha,
-        alpha_cont: ac,
-        alpha_cont_at: at,
-        reynolds: re,
+    let mut g = Global::unmeasured(snap, path);
+    {
+        let Global {
+            sigma,
+            vertical,
+            heights,
+            vr_map,
+            mach,
+            mdot,
+            alpha,
+            alpha_cont,
+            alpha_cont_at,
+            reynolds,
+            fit_failures,
+            ..
+        } = &mut g;
+        rayon::scope(|s| {
+            s.spawn(|_| *sigma = outcome(sigma::sigma(snap, &p.sigma())));
+            s.spawn(|_| *vertical = outcome(vertical::vertical(snap, &p.vertical())));
+            s.spawn(|_| *heights = outcome(vertical::scale_heights(snap, &p.scale_heights())));
+            s.spawn(|_| *vr_map = outcome(vrmap::vr_map(snap, &p.vr_map())));
+            s.spawn(|_| *mach = outcome(mach::mach(snap, &p.mach())));
+            s.spawn(|_| *mdot = outcome(mdot::mdot(snap, &p.mdot())));
+            s.spawn(|_| (*alpha, *reynolds, *fit_failures) = fits(snap, p));
+            s.spawn(|_| {
+                *alpha_cont = outcome(alpha_cont::alpha_cont(snap, &p.alpha_cont()));
+                *alpha_cont_at = p
+                    .fit_radii
+                    .iter()
+                    .map(|&r| outcome(alpha_cont::alpha_cont(snap, &p.alpha_cont_at(r))))
+                    .collect();
+            });
+        });
     }
+    g
 }
 
 /// What one snapshot contributes to the time averages.

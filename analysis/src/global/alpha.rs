@@ -273,24 +273,32 @@ pub fn fit_alpha(snap: &Snapshot, params: &Params) -> Result<AlphaFit> {
         .iter()
         .map(|&r| fit_radius(snap, origin, &disc, eos, &sig, cs0, r, params))
         .collect::<Result<Vec<_>>>()?;
-    let (mut sw, mut swa) = (0.0, 0.0);
-    for f in radii.iter().filter(|f| f.meaningful) {
-        let w = 1.0 / (f.alpha_2d_err * f.alpha_2d_err);
-        sw += w;
-        swa += w * f.alpha_2d;
+    Ok(AlphaFit::from_radii(radii, params.form, params.joint))
+}
+
+impl AlphaFit {
+    /// The fits of several radii and their inverse-variance weighted mean
+    /// over the meaningful ones.
+    pub fn from_radii(radii: Vec<RadiusFit>, form: Form, joint: bool) -> AlphaFit {
+        let (mut sw, mut swa) = (0.0, 0.0);
+        for f in radii.iter().filter(|f| f.meaningful) {
+            let w = 1.0 / (f.alpha_2d_err * f.alpha_2d_err);
+            sw += w;
+            swa += w * f.alpha_2d;
+        }
+        let (mean, mean_err) = if sw > 0.0 {
+            (Some(swa / sw), Some(1.0 / sw.sqrt()))
+        } else {
+            (None, None)
+        };
+        AlphaFit {
+            radii,
+            alpha_2d_mean: mean,
+            alpha_2d_mean_err: mean_err,
+            form,
+            joint,
+        }
     }
-    let (mean, mean_err) = if sw > 0.0 {
-        (Some(swa / sw), Some(1.0 / sw.sqrt()))
-    } else {
-        (None, None)
-    };
-    Ok(AlphaFit {
-        radii,
-        alpha_2d_mean: mean,
-        alpha_2d_mean_err: mean_err,
-        form: params.form,
-        joint: params.joint,
-    })
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use crate::error::Result;
-use crate::global::alpha::{self, fit_alpha};
+use crate::global::alpha::{self, AlphaFit, fit_alpha};
 use crate::global::disc::Disc;
 use crate::global::mach::midplane_mach;
 use crate::global::table::{Diagnostic, Table};
@@ -66,7 +66,12 @@ pub fn reynolds_number(mach: f64, alpha_eff: f64) -> f64 {
 
 /// Re_eff at each radius of the alpha_2D fit.
 pub fn reynolds(snap: &Snapshot, params: &Params) -> Result<Reynolds> {
-    let fit = fit_alpha(snap, &params.alpha)?;
+    of_fit(snap, &fit_alpha(snap, &params.alpha)?, params)
+}
+
+/// Re_eff at each radius of an alpha_2D fit already made on `snap` with
+/// `params.alpha`.
+pub fn of_fit(snap: &Snapshot, fit: &AlphaFit, params: &Params) -> Result<Reynolds> {
     let origin = params.alpha.centre.resolve(snap)?;
     let disc = Disc::from_meta(&snap.meta, params.alpha.eos);
     let radii = fit
