@@ -6,6 +6,8 @@ use std::collections::BTreeMap;
 use std::collections::HashSet;
 use std::path::Path;
 
+use discdiag_analysis::global::Diagnostic;
+use discdiag_analysis::global::table::Values;
 use discdiag_analysis::plot::Panel;
 use discdiag_report::compare::{self, Options, Report};
 use discdiag_report::summary::{
@@ -120,52 +122,37 @@ fn distinct_colours(path: &Path) -> usize {
 /// A CSV file split into its numeric columns (header and rows) and its
 /// label columns (the run names and AV kinds of the compare tables), by
 /// name.
-/// A CSV file split by [`labelled_csv`].
+/// A table split as its CSV is read: numeric columns (names and rows) and
+/// label columns by name.
 struct Csv {
-    /// Names of the numeric columns.
     head: Vec<String>,
-    /// Rows of the numeric columns.
     rows: Vec<Vec<f64>>,
-    /// The label columns by name.
     labels: BTreeMap<String, Vec<String>>,
 }
 
-fn labelled_csv(path: &Path) -> Csv {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let cells: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    let numeric: Vec<bool> = (0..head.len())
-        .map(|j| cells.iter().all(|r| r[j].parse::<f64>().is_ok()))
-        .collect();
-    let labels = (0..head.len())
-        .filter(|&j| !numeric[j])
-        .map(|j| {
-            (
-                head[j].to_string(),
-                cells.iter().map(|r| r[j].to_string()).collect(),
-            )
-        })
-        .collect();
-    let keep = |j: &usize| numeric[*j];
-    let names = (0..head.len())
-        .filter(keep)
-        .map(|j| head[j].to_string())
-        .collect();
-    let rows = cells
-        .iter()
-        .map(|r| {
-            (0..head.len())
-                .filter(keep)
-                .map(|j| r[j].parse().unwrap())
-                .collect()
-        })
-        .collect();
-    Csv {
-        head: names,
-        rows,
-        labels,
+/// The flat table of a compare table (what its CSV and Parquet hold).
+fn split(d: &impl Diagnostic) -> Csv {
+    let t = d.table();
+    let mut out = Csv {
+        head: Vec::new(),
+        rows: vec![Vec::new(); t.height()],
+        labels: BTreeMap::new(),
+    };
+    for (name, v) in &t.columns {
+        let nums: Vec<f64> = match v {
+            Values::F64(v) => v.clone(),
+            Values::U64(v) => v.iter().map(|&x| x as f64).collect(),
+            Values::Str(v) => {
+                out.labels.insert(name.clone(), v.clone());
+                continue;
+            }
+        };
+        out.head.push(name.clone());
+        for (row, x) in out.rows.iter_mut().zip(nums) {
+            row.push(x);
+        }
     }
+    out
 }
 
 #[test]
@@ -241,7 +228,9 @@ fn table3_holds_the_input_numbers() {
     let dir = tempfile::tempdir().unwrap();
     let input = runs();
     compare::compare(&reports(input.clone()), dir.path(), &Options::default()).unwrap();
-    let Csv { head, rows, labels } = labelled_csv(&dir.path().join("table3.csv"));
+    assert!(dir.path().join("table3.csv").is_file());
+    let plan = compare::plan(&input, &Options::default()).unwrap();
+    let Csv { head, rows, labels } = split(&plan.table3.unwrap().1);
     assert_eq!(
         head,
         [
@@ -333,12 +322,13 @@ fn a_run_with_nulls_is_left_out_with_a_note() {
         c.notes
     );
     // Table 3 has every run but S10 (index 1).
-    let Csv { rows, .. } = labelled_csv(&dir.path().join("table3.csv"));
+    let plan = compare::plan(&input, &Options::default()).unwrap();
+    let Csv { rows, .. } = split(&plan.table3.as_ref().unwrap().1);
     let idx: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     assert_eq!(idx, [0.0, 2.0, 3.0, 4.0]);
     // The wide table keeps every run but not the incomplete column in CSV;
     // its JSON keeps the null.
-    let Csv { head, rows, labels } = labelled_csv(&dir.path().join("headlines.csv"));
+    let Csv { head, rows, labels } = split(&plan.headlines);
     assert_eq!(rows.len(), 5);
     assert_eq!(labels["name"][1], "S10");
     assert!(!head.iter().any(|h| h == "d_t_over_csh"));
@@ -355,7 +345,6 @@ fn a_run_with_nulls_is_left_out_with_a_note() {
     assert!(dt["values"][1].is_null());
     assert_eq!(dt["values"][0], input[0].d_t_over_csh.unwrap().value);
     // Fig. 16 still has the other four runs.
-    let plan = compare::plan(&input, &Options::default()).unwrap();
     let fig16 = plan.figures.iter().find(|p| p.stem == "fig16_d_t").unwrap();
     let Panel::Xy(against_n) = &fig16.figure.panels[1] else {
         panic!("not an xy panel")
