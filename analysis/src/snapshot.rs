@@ -112,16 +112,42 @@ pub struct Snapshot {
     pub meta: Meta,
 }
 
-/// Whether every value is finite, in a form the compiler vectorises (a
+/// Whether `ok` holds for every value, in a form the compiler vectorises (a
 /// branch-free fold per block, so the scan runs at memory bandwidth).
-fn all_finite(v: &[f64]) -> bool {
+fn all(v: &[f64], ok: impl Fn(f64) -> bool) -> bool {
     v.chunks(512)
-        .all(|c| c.iter().fold(true, |ok, x| ok & x.is_finite()))
+        .all(|c| c.iter().fold(true, |all, &x| all & ok(x)))
+}
+
+/// Checks the values of float column `name` whose first value is particle
+/// `first`: every value finite and, for `h`, positive. This is the one value
+/// check of every snapshot: [`Snapshot::new`] runs it over whole columns, and
+/// readers that fill a column piece by piece run it on each piece while the
+/// piece is still in cache (see [`Snapshot::from_checked_arrays`]).
+pub(crate) fn check_values(name: &str, first: usize, values: &[f64]) -> Result<()> {
+    if !all(values, f64::is_finite) {
+        let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        return Err(Error::Invalid(format!(
+            "column `{name}`: particle {} has the non-finite value {}",
+            first + i,
+            values[i]
+        )));
+    }
+    if name == "h" && !all(values, |x| x > 0.0) {
+        let i = values.iter().position(|&v| v <= 0.0).unwrap_or(0);
+        return Err(Error::Invalid(format!(
+            "column `h`: particle {} has the non-positive smoothing length {}",
+            first + i,
+            values[i]
+        )));
+    }
+    Ok(())
 }
 
 /// Checks one column against the canonical schema: known name, canonical
-/// type, no nulls, finite floats, positive `h`.
-fn check_column(name: &str, dtype: &DataType, col: &ArrayRef) -> Result<()> {
+/// type, no nulls and, unless the reader has already run [`check_values`] on
+/// them (`values_checked`), finite floats and positive `h`.
+fn check_column(name: &str, dtype: &DataType, col: &ArrayRef, values_checked: bool) -> Result<()> {
     let want = canonical_type(name)
         .ok_or_else(|| Error::Invalid(format!("column `{name}` is not in the schema")))?;
     if dtype != &want {
@@ -132,29 +158,10 @@ fn check_column(name: &str, dtype: &DataType, col: &ArrayRef) -> Result<()> {
     if col.null_count() > 0 {
         return Err(Error::Invalid(format!("column `{name}` has null values")));
     }
-    let Some(f) = col.as_any().downcast_ref::<Float64Array>() else {
-        return Ok(());
-    };
-    let values = f.values();
-    if !all_finite(values) {
-        let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
-        return Err(Error::Invalid(format!(
-            "column `{name}`: particle {i} has the non-finite value {}",
-            values[i]
-        )));
+    match col.as_any().downcast_ref::<Float64Array>() {
+        Some(f) if !values_checked => check_values(name, 0, f.values()),
+        _ => Ok(()),
     }
-    if name == "h"
-        && !values
-            .chunks(512)
-            .all(|c| c.iter().fold(true, |ok, &x| ok & (x > 0.0)))
-    {
-        let i = values.iter().position(|&v| v <= 0.0).unwrap_or(0);
-        return Err(Error::Invalid(format!(
-            "column `h`: particle {i} has the non-positive smoothing length {}",
-            values[i]
-        )));
-    }
-    Ok(())
 }
 
 fn f64_array(v: Vec<f64>) -> ArrayRef {
@@ -195,7 +202,19 @@ impl Snapshot {
 
     /// Builds a snapshot from named Arrow arrays in any order; they are put in
     /// canonical order and validated.
-    pub fn from_arrays(mut cols: Vec<(&str, ArrayRef)>, meta: Meta) -> Result<Self> {
+    pub fn from_arrays(cols: Vec<(&str, ArrayRef)>, meta: Meta) -> Result<Self> {
+        Self::from_checked_arrays(cols, meta, |_| false)
+    }
+
+    /// [`Snapshot::from_arrays`] for a reader that has run [`check_values`]
+    /// on the float columns for which `checked(name)` is true, piece by piece
+    /// as it read them: everything else is validated as usual, those values
+    /// are not scanned a second time.
+    pub(crate) fn from_checked_arrays(
+        mut cols: Vec<(&str, ArrayRef)>,
+        meta: Meta,
+        checked: impl Fn(&str) -> bool + Sync,
+    ) -> Result<Self> {
         cols.sort_by_key(|(n, _)| CANONICAL.iter().position(|c| c == n));
         let n = cols.first().map_or(0, |(_, a)| a.len());
         let fields: Vec<Field> = cols
@@ -218,13 +237,23 @@ impl Snapshot {
             &RecordBatchOptions::new().with_row_count(Some(n)),
         )
         .map_err(|e| Error::Invalid(e.to_string()))?;
-        Self::new(batch, meta)
+        Self::validated(batch, meta, checked)
     }
 
     /// Wraps a record batch, checking that it follows the canonical schema:
     /// the required columns are there, every column has its canonical type,
     /// no column has nulls, every float is finite and every `h` is positive.
     pub fn new(batch: RecordBatch, meta: Meta) -> Result<Self> {
+        Self::validated(batch, meta, |_| false)
+    }
+
+    /// [`Snapshot::new`], leaving out the value scan of the columns for which
+    /// `checked(name)` is true.
+    fn validated(
+        batch: RecordBatch,
+        meta: Meta,
+        checked: impl Fn(&str) -> bool + Sync,
+    ) -> Result<Self> {
         let schema = batch.schema();
         for req in REQUIRED {
             if schema.column_with_name(req).is_none() {
@@ -235,7 +264,10 @@ impl Snapshot {
             .fields()
             .par_iter()
             .zip(batch.columns())
-            .try_for_each(|(field, col)| check_column(field.name(), field.data_type(), col))?;
+            .try_for_each(|(field, col)| {
+                let name = field.name();
+                check_column(name, field.data_type(), col, checked(name))
+            })?;
         Ok(Snapshot { batch, meta })
     }
 

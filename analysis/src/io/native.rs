@@ -24,7 +24,7 @@ use super::ReadOptions;
 use super::h5::{self, H5, attr_f64, attr_f64s, attr_string, put_f64, put_f64s, put_str, put_u64};
 use crate::error::{Error, Result};
 use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
-use crate::snapshot::{CANONICAL, Snapshot};
+use crate::snapshot::{CANONICAL, Snapshot, check_values};
 
 /// Root attribute that marks a native file.
 pub const FORMAT_ATTR: &str = "discdiag_format";
@@ -180,11 +180,16 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         let array: ArrayRef = match name {
             "id" => std::sync::Arc::new(UInt64Array::from(f.read_1d::<u64>(&ds, n)?)),
             "itype" => std::sync::Arc::new(Int8Array::from(f.read_1d::<i8>(&ds, n)?)),
-            _ => std::sync::Arc::new(Float64Array::from(f.read_1d::<f64>(&ds, n)?)),
+            _ => std::sync::Arc::new(Float64Array::from(f.read_1d_checked::<f64>(
+                &ds,
+                n,
+                |first, v| check_values(name, first, v),
+            )?)),
         };
         cols.push((name, array));
     }
-    Snapshot::from_arrays(cols, meta)
+    // Every float column went through `check_values` as it was read.
+    Snapshot::from_checked_arrays(cols, meta, |_| true)
 }
 
 fn read_meta(f: &H5, h: &Group) -> Result<Meta> {
