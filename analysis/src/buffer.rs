@@ -7,7 +7,8 @@
 //! faults 512-fold (measured in `benches/io.rs`: reads of 1e6 particles about
 //! 30 % faster):
 //! - [`zeroed`] allocates it zeroed (calloc: untouched pages, nothing written
-//!   yet), for columns that are computed;
+//!   yet), for columns filled in place;
+//! - [`collect`] writes computed values straight into uninitialised memory;
 //! - [`read_column`] reads it from a file straight into uninitialised memory
 //!   (no zeroing at all, not even of memory the allocator recycles), in
 //!   pieces read in parallel, each checked by the caller as soon as it has
@@ -31,6 +32,17 @@ pub(crate) const PIECE_BYTES: usize = 1 << 17;
 pub fn zeroed<T: Copy + Default>(n: usize) -> Vec<T> {
     let v = vec![T::default(); n];
     advise_huge(v.as_ptr().cast(), std::mem::size_of_val(v.as_slice()));
+    v
+}
+
+/// The items of `iter` collected into a new vector: written in parallel
+/// straight into its uninitialised memory (no zeroing), backed by huge pages
+/// where the system allows. For columns computed from others.
+pub(crate) fn collect<T: Send>(iter: impl IndexedParallelIterator<Item = T>) -> Vec<T> {
+    let n = iter.len();
+    let mut v = Vec::<T>::with_capacity(n);
+    advise_huge(v.as_ptr().cast(), n * std::mem::size_of::<T>());
+    iter.collect_into_vec(&mut v);
     v
 }
 

@@ -172,6 +172,17 @@ impl Snapshot {
     /// Builds a snapshot from column vectors (moved, not copied) and validates
     /// it as [`Snapshot::new`] does.
     pub fn from_columns(c: Columns, meta: Meta) -> Result<Self> {
+        Self::from_checked_columns(c, meta, |_| false)
+    }
+
+    /// [`Snapshot::from_columns`] for a reader that has run [`check_values`]
+    /// on the float columns for which `checked(name)` is true; see
+    /// [`Snapshot::from_checked_arrays`].
+    pub(crate) fn from_checked_columns(
+        c: Columns,
+        meta: Meta,
+        checked: impl Fn(&str) -> bool + Sync,
+    ) -> Result<Self> {
         let mut cols: Vec<(&str, ArrayRef)> = Vec::with_capacity(CANONICAL.len());
         if let Some(id) = c.id {
             cols.push(("id", Arc::new(UInt64Array::from(id))));
@@ -197,7 +208,7 @@ impl Snapshot {
         if let Some(t) = c.itype {
             cols.push(("itype", Arc::new(Int8Array::from(t))));
         }
-        Self::from_arrays(cols, meta)
+        Self::from_checked_arrays(cols, meta, checked)
     }
 
     /// Builds a snapshot from named Arrow arrays in any order; they are put in

@@ -19,7 +19,9 @@
 //!   q = 2 qfacdisc in the notation of Eq. 12;
 //! - units `udist umass utime` (cgs) from the real8 header; G = 1.
 
+use std::collections::HashMap;
 use std::path::Path;
+use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
@@ -27,7 +29,7 @@ use super::ReadOptions;
 use super::phantom_dump::{self, ArrayData, Block, Dump};
 use crate::error::{Error, Result};
 use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
-use crate::snapshot::{Columns, Snapshot};
+use crate::snapshot::{Columns, Snapshot, check_values};
 
 /// Header values by tag, whatever the file stored them as.
 pub trait HeaderLookup {
@@ -75,6 +77,22 @@ pub fn assemble(
     provenance: String,
     opts: &ReadOptions,
 ) -> Result<Snapshot> {
+    let checked = |_: &str| false;
+    assemble_checked(header, raw, sinks, format, provenance, opts, &checked)
+}
+
+/// [`assemble`] of particles whose columns `checked(name)` passed
+/// [`check_values`] as they were read (before the accreted ones are left out,
+/// which keeps them valid), so that they are not scanned again.
+fn assemble_checked(
+    header: &dyn HeaderLookup,
+    raw: RawParticles,
+    sinks: Vec<Sink>,
+    format: SourceFormat,
+    provenance: String,
+    opts: &ReadOptions,
+    checked: &(dyn Fn(&str) -> bool + Sync),
+) -> Result<Snapshot> {
     let n = raw.h.len();
     let massoftype = header
         .values("massoftype")
@@ -92,10 +110,8 @@ pub fn assemble(
             })
             .collect::<Result<_>>()?,
         None => {
-            let mut m = crate::buffer::zeroed(n);
-            m.par_iter_mut()
-                .for_each(|v| *v = *massoftype.first().unwrap_or(&0.0));
-            m
+            let m0 = *massoftype.first().unwrap_or(&0.0);
+            crate::buffer::collect((0..n).into_par_iter().map(|_| m0))
         }
     };
     if let Some(i) = m.iter().position(|&v| v <= 0.0) {
@@ -127,13 +143,11 @@ pub fn assemble(
     let hfact = header.value("hfact");
     let rho = match (raw.rho, opts.wants("rho"), hfact) {
         (Some(rho), true, _) => Some(rho),
-        (None, true, Some(hf)) => {
-            let mut rho = crate::buffer::zeroed(n);
-            rho.par_iter_mut()
-                .zip(m.par_iter().zip(&raw.h))
-                .for_each(|(r, (&mi, &h))| *r = mi * (hf / h.abs()).powi(3));
-            Some(rho)
-        }
+        (None, true, Some(hf)) => Some(crate::buffer::collect(
+            m.par_iter()
+                .zip(&raw.h)
+                .map(|(&mi, &h)| mi * (hf / h.abs()).powi(3)),
+        )),
         _ => None,
     };
     let [x, y, z] = raw.xyz;
@@ -153,7 +167,7 @@ pub fn assemble(
         cols.retain(&alive);
     }
     let meta = meta_from_header(header, accreted, sinks, format, provenance);
-    Snapshot::from_columns(cols, meta)
+    Snapshot::from_checked_columns(cols, meta, checked)
 }
 
 fn meta_from_header(
@@ -253,16 +267,10 @@ fn integers(a: ArrayData, tag: &str) -> Result<Vec<i64>> {
 }
 
 /// An array as f64: moved when it is f64 already; float32 (Phantom's `h`)
-/// widened in parallel into a huge-page buffer.
+/// widened in parallel into a new huge-page buffer.
 fn widen(a: ArrayData) -> Vec<f64> {
     match a {
-        ArrayData::F4(v) => {
-            let mut out = crate::buffer::zeroed(v.len());
-            out.par_iter_mut()
-                .zip(v.par_iter())
-                .for_each(|(o, &x)| *o = f64::from(x));
-            out
-        }
+        ArrayData::F4(v) => crate::buffer::collect(v.par_iter().map(|&x| f64::from(x))),
         other => other.into_f64(),
     }
 }
@@ -275,22 +283,65 @@ fn need(block: &mut Block, tag: &str) -> Result<Vec<f64>> {
         .ok_or_else(|| Error::Invalid(format!("particle block has no array `{tag}`")))
 }
 
-/// Reads a Phantom native dump.
+/// Gas arrays whose pieces were run through [`check_values`] as the parser
+/// read them: per tag, the number of values that passed, or `None` once a
+/// piece failed.
+#[derive(Default)]
+struct Passed(Mutex<HashMap<String, Option<usize>>>);
+
+impl Passed {
+    /// Records the check of one piece of gas array `tag`.
+    fn piece(&self, tag: &str, values: &[f64]) {
+        let ok = check_values(tag, 0, values).is_ok();
+        let mut passed = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let count = passed.entry(tag.to_owned()).or_insert(Some(0));
+        *count = count.filter(|_| ok).map(|c| c + values.len());
+    }
+
+    /// Whether all `n` values of `tag` passed.
+    fn all(&self, tag: &str, n: usize) -> bool {
+        let passed = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        passed.get(tag) == Some(&Some(n))
+    }
+}
+
+/// Reads a Phantom native dump. The 8-byte real gas arrays (positions,
+/// velocities) are checked piece by piece as they are read, while in cache.
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
-    let dump = phantom_dump::read_dump(path, &|block, tag| match block {
+    let passed = Arc::new(Passed::default());
+    let seen = Arc::clone(&passed);
+    let inspect: phantom_dump::Inspect = Arc::new(move |block, tag, _, values| {
+        if block == 0 {
+            seen.piece(tag, values);
+        }
+    });
+    let select = |block, tag: &str| match block {
         0 => gas_tag_wanted(tag, opts),
         1 => true,
         _ => false,
-    })
-    .map_err(|source| Error::Phantom {
-        path: path.to_path_buf(),
-        source,
+    };
+    let dump = phantom_dump::read_dump_inspected(path, &select, inspect).map_err(|source| {
+        Error::Phantom {
+            path: path.to_path_buf(),
+            source,
+        }
     })?;
-    from_dump(dump, opts).map_err(|e| e.in_file(path))
+    let n = dump.blocks.first().map_or(0, |b| b.n);
+    from_dump_checked(dump, opts, &|name| passed.all(name, n)).map_err(|e| e.in_file(path))
 }
 
 /// Converts a parsed dump into a snapshot.
-pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
+pub fn from_dump(dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
+    from_dump_checked(dump, opts, &|_| false)
+}
+
+/// [`from_dump`] of a dump whose gas arrays `checked(tag)` passed
+/// [`check_values`] as they were read.
+fn from_dump_checked(
+    mut dump: Dump,
+    opts: &ReadOptions,
+    checked: &(dyn Fn(&str) -> bool + Sync),
+) -> Result<Snapshot> {
     let npart: i64 = dump
         .header
         .ints("npartoftype")
@@ -348,7 +399,7 @@ pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
         _ => Vec::new(),
     };
     let provenance = dump.file_id.trim().to_string();
-    assemble(
+    assemble_checked(
         &dump.header,
         RawParticles {
             id,
@@ -362,5 +413,75 @@ pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
         SourceFormat::Phantom,
         provenance,
         opts,
+        checked,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::phantom_dump::{ByteOrder, DataType, HeaderEntry, HeaderValues};
+    use crate::io::phantom_write::{
+        ArraySpec, BlockSpec, DumpSpec, GFORTRAN_MAX_SUBRECORD, write_dump,
+    };
+
+    /// Reads a little-endian dump of three particles with positions `x` and
+    /// smoothing lengths `h` (read with the parser's direct, checked path).
+    fn read_three(x: [f64; 3], h: [f32; 3]) -> Result<Snapshot> {
+        let entry = |data_type, tag: &str, values| HeaderEntry {
+            data_type,
+            tag: tag.to_owned(),
+            values,
+        };
+        let header = vec![
+            entry(
+                DataType::DefaultInt,
+                "npartoftype",
+                HeaderValues::Int(vec![3]),
+            ),
+            entry(DataType::DefaultInt, "nblocks", HeaderValues::Int(vec![1])),
+            entry(
+                DataType::DefaultReal,
+                "massoftype",
+                HeaderValues::Real(vec![1e-3]),
+            ),
+        ];
+        let f8 =
+            |tag, v: [f64; 3]| ArraySpec::new(tag, DataType::DefaultReal, ArrayData::F8(v.into()));
+        let gas = vec![
+            f8("x", x),
+            f8("y", [0.0, 1.0, 2.0]),
+            f8("z", [0.0; 3]),
+            ArraySpec::new("h", DataType::Real4, ArrayData::F4(h.into())),
+        ];
+        let spec = DumpSpec {
+            byte_order: ByteOrder::Little,
+            real_bytes: 8,
+            int_bytes: 4,
+            version: 1,
+            file_id: "FT:Phantom:test: (hydro)".to_owned(),
+            header,
+            domains: vec![vec![BlockSpec { n: 3, arrays: gas }, BlockSpec::default()]],
+            max_subrecord: GFORTRAN_MAX_SUBRECORD,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("dump_00000");
+        write_dump(&spec, &mut std::fs::File::create(&path).unwrap()).unwrap();
+        read(&path, &ReadOptions::default())
+    }
+
+    #[test]
+    fn positions_checked_while_read_reject_nan_but_not_of_accreted_particles() {
+        let s = read_three([0.5, 1.5, 2.5], [0.1; 3]).unwrap();
+        assert_eq!(s.f64s("x").unwrap(), [0.5, 1.5, 2.5]);
+        let e = read_three([0.5, f64::NAN, 2.5], [0.1; 3]).unwrap_err();
+        assert!(
+            e.to_string()
+                .ends_with("column `x`: particle 1 has the non-finite value NaN"),
+            "{e}"
+        );
+        let s = read_three([0.5, f64::NAN, 2.5], [0.1, -0.1, 0.1]).unwrap();
+        assert_eq!(s.f64s("x").unwrap(), [0.5, 2.5]);
+        assert_eq!(s.meta.accreted.count, 1);
+    }
 }

@@ -14,7 +14,9 @@
 //!   file size before it allocates anything, so no input can make it panic or allocate
 //!   more than the file holds;
 //! * reads each selected array straight into its `Vec` (one copy, no intermediate buffer)
-//!   and seeks past the arrays the caller did not select;
+//!   and seeks past the arrays the caller did not select; [`read_dump`] reads the arrays
+//!   of a file in the machine's byte order into uninitialised memory, in pieces read in
+//!   parallel ([`crate::buffer::read_column`]);
 //! * accepts records that gfortran split into subrecords (records over 2 GiB);
 //! * concatenates the array blocks of the MPI domains.
 //!
@@ -43,6 +45,9 @@ use std::collections::HashMap;
 use std::fs::File;
 use std::io::{self, BufReader, Read, Seek};
 use std::path::Path;
+use std::sync::Arc;
+
+use crate::buffer::{self, Piece, Plain};
 
 /// First magic number (`int1` in Phantom).
 pub(crate) const INT1: i64 = 60769;
@@ -511,10 +516,28 @@ pub struct Dump {
 /// Reads the dump at `path`, loading the arrays for which `select(block index, tag)` is
 /// true and seeking past the others. The error does not name the file.
 pub fn read_dump(path: &Path, select: &dyn Fn(usize, &str) -> bool) -> Result<Dump, PhantomError> {
+    read_dump_inspected(path, select, Arc::new(|_, _, _, _| {}))
+}
+
+/// Called with `(block index, tag, index of the first value, values)` on every piece of
+/// every 8-byte real array of a block that [`read_dump_inspected`] reads, just after the
+/// piece is read (in parallel: the pieces of one array in any order).
+pub(crate) type Inspect = Arc<dyn Fn(usize, &str, usize, &[f64]) + Send + Sync>;
+
+/// [`read_dump`] that shows the pieces of the 8-byte real arrays of the blocks to
+/// `inspect` while they are in cache. The pieces it sees of one array never overlap, but
+/// they cover the array only if all of it was read that way: not in another byte order,
+/// nor in records split into subrecords, nor beyond the first MPI domain. Count them.
+pub(crate) fn read_dump_inspected(
+    path: &Path,
+    select: &dyn Fn(usize, &str) -> bool,
+    inspect: Inspect,
+) -> Result<Dump, PhantomError> {
     let io_err = |source| PhantomError::Io { offset: 0, source };
     let file = File::open(path).map_err(io_err)?;
     let len = file.metadata().map_err(io_err)?.len();
-    read_dump_from(file, len, select)
+    let direct = file.try_clone().map_err(io_err)?;
+    read_dump_with(file, len, select, Some((direct, inspect)))
 }
 
 /// Reads a dump of `len_bytes` bytes from `reader`, starting at its current position;
@@ -525,6 +548,17 @@ pub fn read_dump_from<R: Read + Seek>(
     len_bytes: u64,
     select: &dyn Fn(usize, &str) -> bool,
 ) -> Result<Dump, PhantomError> {
+    read_dump_with(reader, len_bytes, select, None)
+}
+
+/// [`read_dump_from`], reading arrays through `direct` when given: the file `reader`
+/// reads, positioned at its start, and what to show the 8-byte real arrays to.
+fn read_dump_with<R: Read + Seek>(
+    reader: R,
+    len_bytes: u64,
+    select: &dyn Fn(usize, &str) -> bool,
+    direct: Option<(File, Inspect)>,
+) -> Result<Dump, PhantomError> {
     let mut src = Source {
         inner: BufReader::with_capacity(BUF_CAPACITY, reader),
         pos: 0,
@@ -532,6 +566,7 @@ pub fn read_dump_from<R: Read + Seek>(
         records: 0,
         last_offset: 0,
         order: ByteOrder::Little,
+        direct,
     };
     let (layout, version) = read_magic(&mut src)?;
     let (file_id, full) = read_file_id(&mut src)?;
@@ -598,12 +633,20 @@ struct Source<R> {
     records: u64,
     last_offset: u64,
     order: ByteOrder,
+    /// The file `inner` reads, from its start, for reads of arrays at absolute
+    /// offsets (`pos` is then the file offset), and what sees their pieces.
+    direct: Option<(File, Inspect)>,
 }
 
 /// Numeric types that arrays are read into: no padding and every bit pattern valid.
-trait Element: Copy + Default {
+trait Element: Plain + Default {
     /// The value with its bytes reversed.
     fn byte_swapped(self) -> Self;
+
+    /// The values as `f64`, if that is what they are.
+    fn as_f64s(_values: &[Self]) -> Option<&[f64]> {
+        None
+    }
 }
 
 macro_rules! int_element {
@@ -626,6 +669,10 @@ impl Element for f32 {
 impl Element for f64 {
     fn byte_swapped(self) -> Self {
         f64::from_bits(self.to_bits().swap_bytes())
+    }
+
+    fn as_f64s(values: &[Self]) -> Option<&[f64]> {
+        Some(values)
     }
 }
 
@@ -937,14 +984,15 @@ impl<R: Read + Seek> Source<R> {
         data: &mut ArrayData,
         n: usize,
         what: &str,
+        array: Option<(usize, &str)>,
     ) -> Result<(), PhantomError> {
         match data {
-            ArrayData::I1(v) => self.fill(rec, v, n, what),
-            ArrayData::I2(v) => self.fill(rec, v, n, what),
-            ArrayData::I4(v) => self.fill(rec, v, n, what),
-            ArrayData::I8(v) => self.fill(rec, v, n, what),
-            ArrayData::F4(v) => self.fill(rec, v, n, what),
-            ArrayData::F8(v) => self.fill(rec, v, n, what),
+            ArrayData::I1(v) => self.fill(rec, v, n, what, array),
+            ArrayData::I2(v) => self.fill(rec, v, n, what, array),
+            ArrayData::I4(v) => self.fill(rec, v, n, what, array),
+            ArrayData::I8(v) => self.fill(rec, v, n, what, array),
+            ArrayData::F4(v) => self.fill(rec, v, n, what, array),
+            ArrayData::F8(v) => self.fill(rec, v, n, what, array),
         }
     }
 
@@ -956,14 +1004,39 @@ impl<R: Read + Seek> Source<R> {
         out: &mut Vec<T>,
         n: usize,
         what: &str,
+        array: Option<(usize, &str)>,
     ) -> Result<(), PhantomError> {
         expect_values(rec, n, std::mem::size_of::<T>() as u64, what)?;
         // The record fits in the file (checked in `begin`), so `n` values do too.
         let old = out.len();
+        if let (0, true, true, Some((file, inspect))) = (
+            old,
+            self.order.is_native(),
+            rec.pieces.is_empty(),
+            &self.direct,
+        ) {
+            let mut pieces = Vec::new();
+            let run = Piece {
+                first: 0,
+                len: n,
+                offset: self.pos,
+            };
+            buffer::split(run, std::mem::size_of::<T>(), &mut pieces);
+            let io_err = |offset, source| PhantomError::Io { offset, source };
+            let check = |first, values: &[T]| {
+                if let (Some((block, tag)), Some(values)) = (array, T::as_f64s(values)) {
+                    inspect(block, tag, first, values);
+                }
+                Ok(())
+            };
+            *out = buffer::read_column(file, n, &pieces, io_err, check)?;
+            self.skip(rec.len)?;
+            return self.finish(rec);
+        }
         if old == 0 {
             // Zeroed allocation (fresh pages from the system, huge pages for large
             // arrays), not written twice.
-            *out = crate::buffer::zeroed::<T>(n);
+            *out = buffer::zeroed::<T>(n);
         } else {
             let new_len = old
                 .checked_add(n)
@@ -1139,6 +1212,7 @@ fn read_header<R: Read + Seek>(
             &mut data,
             n,
             &format!("the {n} {name} header values"),
+            None,
         )?;
         let values = header_values(data);
         header.add_section(data_type, tags, &values);
@@ -1336,12 +1410,14 @@ fn read_block<R: Read + Seek>(
                         last_domain: pos.domain,
                         values: pos.n,
                     };
-                    builder.slots.insert(tag, slot);
+                    builder.slots.insert(tag.clone(), slot);
                     array
                 }
             };
             match array.and_then(|i| builder.block.arrays.get_mut(i)) {
-                Some((_, data)) => src.read_array(&rec, data, pos.n, &what)?,
+                Some((_, data)) => {
+                    src.read_array(&rec, data, pos.n, &what, Some((pos.block, &tag)))?
+                }
                 None => {
                     expect_values(&rec, pos.n, data_type.bytes(layout), &what)?;
                     src.skip_payload(&rec)?;
