@@ -42,7 +42,7 @@ pub struct Args {
     #[arg(long = "ring-points", default_value_t = 1024)]
     pub ring_points: usize,
     /// k_1 of the spectral slope fit (default: k_2 / 4).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub k1: Option<f64>,
     /// Radial bins of the R-(z/H) grid of the fluctuation diagnostics.
     #[arg(long = "grid-nr", default_value_t = 30)]
@@ -96,10 +96,40 @@ fn parse_centre(s: &str) -> Result<Centre, String> {
 }
 
 impl Args {
-    /// The report parameters.
-    pub fn params(&self) -> Params {
+    /// The report parameters, or one error naming the flag that is out of
+    /// range.
+    pub fn params(&self) -> Result<Params> {
+        let positive = [
+            ("--dR", self.dr),
+            ("--cs0", self.cs0.unwrap_or(1.0)),
+            ("--k1", self.k1.unwrap_or(1.0)),
+        ];
+        if let Some((flag, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+            bail!("{flag} {v}: must be a positive number");
+        }
+        if let Some(q) = self.q.filter(|q| !q.is_finite()) {
+            bail!("--q {q}: must be a finite number");
+        }
+        if let Some(r) = self
+            .radii
+            .iter()
+            .chain([&self.ring_r, &self.dt_r])
+            .find(|r| !(r.is_finite() && **r > 0.0))
+        {
+            bail!("radius {r}: --R, --ring-R and --dt-R must be positive");
+        }
+        let counts = [
+            ("--fit-nz", self.fit_nz, 3),
+            ("--ring-points", self.ring_points, 8),
+            ("--grid-nr", self.grid_nr, 1),
+            ("--grid-nz", self.grid_nz, 1),
+            ("--bins", self.bins, 2),
+        ];
+        if let Some((flag, v, min)) = counts.iter().find(|(_, v, min)| v < min) {
+            bail!("{flag} {v}: must be at least {min}");
+        }
         let d = Params::default();
-        Params {
+        Ok(Params {
             read: discdiag_analysis::io::ReadOptions {
                 format: self.input.format,
                 columns: None,
@@ -136,7 +166,7 @@ impl Args {
             physical: self.physical,
             accuracy: self.accuracy,
             ..d
-        }
+        })
     }
 }
 
@@ -262,7 +292,7 @@ pub fn print(s: &Summary, out: &Path) {
 /// Runs `discdiag report`.
 pub fn run(a: Args) -> Result<()> {
     let files = expand(&a.snapshots)?;
-    let p = a.params();
+    let p = a.params()?;
     let bars = Bars::default();
     let s = discdiag_report::report(&files, &a.output, &p, &bars).map_err(|e| anyhow!(e))?;
     drop(bars);

@@ -87,10 +87,8 @@ fn demo_writes_every_listed_file_with_decodable_figures_and_finite_numbers() {
     assert_eq!(s["run"]["snapshots"], 5);
     assert_eq!(s["run"]["av"], "mg83");
     assert_eq!(s["run"]["alpha"], 1.0);
-    // The demo disc has N = 2000 particles at t = 0, none accreted yet at
-    // half an orbit at R = 1 (the accretion radius is far inside).
-    let n = s["run"]["n"].as_u64().unwrap();
-    assert!(n <= 2000 && n > 1900, "N = {n}");
+    // The run's N is the initial conditions' (accretion removes some later).
+    assert_eq!(s["run"]["n"], 2000);
     // At N = 2000 the R = 2 annulus has too few particles in its z bins for
     // the fit; R = 1 is fitted all the same, and R = 2 says why not.
     assert!(s["alpha_2d"][0]["value"].is_number(), "{}", s["alpha_2d"]);
@@ -311,4 +309,91 @@ fn each_writes_every_snapshots_global_tables_and_the_last_matches_the_top_level(
     assert_eq!(last, std::fs::read(out.join("tables/sigma.csv")).unwrap());
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     assert!(html.contains("each/snap_00002/figures/vr_map.png"));
+}
+
+#[test]
+fn the_output_never_replaces_inputs_or_foreign_directories() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    std::fs::create_dir(&run).unwrap();
+    for f in ["snap_00003.h5", "snap_00004.h5"] {
+        std::fs::copy(demo().join("run").join(f), run.join(f)).unwrap();
+    }
+    let r = run.to_str().unwrap();
+    // -o the input directory itself: refused, the snapshots stay.
+    assert_clear_error(&discdiag(&["report", r, "-o", r]), "holds the input");
+    assert!(run.join("snap_00003.h5").is_file());
+    // -o a directory of other files: refused, untouched.
+    let other = tmp.path().join("notes");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::write(other.join("keep.txt"), "mine").unwrap();
+    let o = other.to_str().unwrap();
+    assert_clear_error(&discdiag(&["report", r, "-o", o]), "not an earlier output");
+    assert_eq!(
+        std::fs::read_to_string(other.join("keep.txt")).unwrap(),
+        "mine"
+    );
+    // An earlier report is replaced.
+    let out = tmp.path().join("rep");
+    let o = out.to_str().unwrap();
+    ok(&discdiag(&["report", r, "-o", o]));
+    std::fs::write(out.join("stale.txt"), "old").unwrap();
+    ok(&discdiag(&["report", r, "-o", o]));
+    assert!(out.join("summary.json").is_file() && !out.join("stale.txt").exists());
+}
+
+#[test]
+fn snapshots_out_of_time_order_or_repeated_are_a_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("rep");
+    let (a, b) = (
+        demo().join("run/snap_00003.h5"),
+        demo().join("run/snap_00002.h5"),
+    );
+    let r = discdiag(&[
+        "report",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_clear_error(&r, "does not come after");
+    let r = discdiag(&[
+        "report",
+        a.to_str().unwrap(),
+        a.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_clear_error(&r, "does not come after");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_bad_first_snapshot_is_skipped_with_skip_bad() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bad = tmp.path().join("snap_00000.h5");
+    std::fs::write(&bad, b"\x89HDF\r\n\x1a\nnot really").unwrap();
+    let good = demo().join("run/snap_00004.h5");
+    let out = tmp.path().join("rep");
+    let args = [
+        "report",
+        bad.to_str().unwrap(),
+        good.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    assert_clear_error(&discdiag(&args), bad.to_str().unwrap());
+    let mut skip = args.to_vec();
+    skip.push("--skip-bad");
+    ok(&discdiag(&skip));
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["run"]["snapshots"], 1);
+    assert_eq!(s["run"]["format"], "native");
+    assert!(
+        s["run"]["skipped"][0]
+            .as_str()
+            .unwrap()
+            .contains("snap_00000.h5")
+    );
 }

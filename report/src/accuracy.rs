@@ -92,7 +92,15 @@ impl Group {
 /// The settings of each group: a label and the parameters.
 fn settings(p: &Params) -> Vec<(Group, String, bool, Params)> {
     let mut out = Vec::new();
-    for n in [256, 512, 1024, 2048] {
+    // The report's own setting is always one of them: the reference.
+    let with_own = |mut v: Vec<usize>, own: usize| {
+        if !v.contains(&own) {
+            v.push(own);
+            v.sort_unstable();
+        }
+        v
+    };
+    for n in with_own(vec![256, 512, 1024, 2048], p.ring.points) {
         let mut q = p.clone();
         q.ring.points = n;
         out.push((Group::Ring, n.to_string(), n == p.ring.points, q));
@@ -108,7 +116,7 @@ fn settings(p: &Params) -> Vec<(Group, String, bool, Params)> {
         let reference = nr == p.grid_nr && nz == p.grid_nz;
         out.push((Group::Grid, format!("{nr}x{nz}"), reference, q));
     }
-    for nz in [10, 20, 40] {
+    for nz in with_own(vec![10, 20, 40], p.fit_nz) {
         let mut q = p.clone();
         q.fit_nz = nz;
         out.push((Group::Fit, nz.to_string(), nz == p.fit_nz, q));
@@ -131,7 +139,7 @@ fn measure(snap: &Snapshot, path: &Path, g: Group, q: &Params) -> (Vec<(String, 
             products.a_theta = a.ok().map(|s| vec![s]);
         }
         Group::Grid => {
-            let (f, r) = series::mean_fields(snap, q, None, None);
+            let (f, r) = series::mean_fields(snap, q);
             products.fields = f.ok().map(|f| vec![f]);
             products.ranges = r.ok().map(|f| vec![f]);
         }

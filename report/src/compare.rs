@@ -22,6 +22,7 @@ use discdiag_analysis::plot::{Figure, save};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::staging::Staging;
 use crate::summary::{Output, Summary};
 use tables::RunTable;
 
@@ -210,8 +211,8 @@ fn table_jobs<'a>(
 
 /// Compares `reports` into the directory `out` (created when missing):
 /// the [`plan`] of their summaries rendered to files, then
-/// `comparison.json`. On an error every file written so far is removed
-/// (and `out` too, when this call created it and it is left empty).
+/// `comparison.json`, written under a temporary name and renamed into
+/// place ([`Staging`]): an error leaves `out` as it was.
 pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Comparison> {
     let summaries: Vec<Summary> = reports.iter().map(|r| r.summary.clone()).collect();
     let plan = plan(&summaries, opts)?;
@@ -263,31 +264,17 @@ pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Compari
             })
         }),
     });
-    run_jobs(out, &jobs)?;
+    let inputs: Vec<PathBuf> = reports.iter().map(|r| r.dir.clone()).collect();
+    run_jobs(out, &inputs, &jobs)?;
     Ok(comparison)
 }
 
-/// Writes every job into `out`, or, on the first error, removes what was
-/// written (and `out` when it was created here and is left empty).
-fn run_jobs(out: &Path, jobs: &[Job]) -> Result<()> {
-    let created = !out.exists();
-    std::fs::create_dir_all(out).map_err(|source| Error::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    let mut written = Vec::new();
+/// Writes every job into a staging directory renamed to `out` at the end
+/// ([`Staging`]), so that an error leaves `out` as it was.
+fn run_jobs(out: &Path, inputs: &[PathBuf], jobs: &[Job]) -> Result<()> {
+    let staging = Staging::new(out, FILE, inputs)?;
     for job in jobs {
-        let path = out.join(&job.output.path);
-        if let Err(e) = (job.write)(&path) {
-            for p in &written {
-                let _ = std::fs::remove_file(p);
-            }
-            if created {
-                let _ = std::fs::remove_dir(out);
-            }
-            return Err(e.into());
-        }
-        written.push(path);
+        (job.write)(&staging.dir.join(&job.output.path))?;
     }
-    Ok(())
+    staging.commit()
 }

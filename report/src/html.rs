@@ -24,6 +24,21 @@ fn esc(s: &str) -> String {
     out
 }
 
+/// Percent-encodes a relative path for an `href` or `src` (every byte but
+/// the unreserved characters and `/`), so that any file name links.
+fn url(path: &str) -> String {
+    let mut out = String::with_capacity(path.len());
+    for b in path.bytes() {
+        match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' | b'~' | b'/' => {
+                out.push(b as char)
+            }
+            b => out.push_str(&format!("%{b:02X}")),
+        }
+    }
+    out
+}
+
 fn num(v: f64) -> String {
     if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e4) {
         format!("{v:.4e}")
@@ -121,8 +136,8 @@ fn figures(out: &mut String, outputs: &[Output], prefix: &str) {
             out,
             "<figure><a href=\"{svg}\"><img src=\"{png}\" alt=\"{cap}\"></a>\
              <figcaption>{cap} (<a href=\"{svg}\">SVG</a>)</figcaption></figure>",
-            svg = esc(&svg),
-            png = esc(&o.path),
+            svg = url(&svg),
+            png = url(&o.path),
             cap = esc(&o.caption)
         );
     }
@@ -196,10 +211,12 @@ pub fn page(s: &Summary) -> String {
         let pq = o.path.trim_end_matches(".csv").to_string() + ".parquet";
         let _ = writeln!(
             out,
-            "<tr><td>{}</td><td><a href=\"{csv}\">{csv}</a></td><td><a href=\"{pq}\">{pq}</a></td></tr>",
+            "<tr><td>{}</td><td><a href=\"{}\">{}</a></td><td><a href=\"{}\">{}</a></td></tr>",
             esc(&o.caption),
-            csv = esc(&o.path),
-            pq = esc(&pq)
+            url(&o.path),
+            esc(&o.path),
+            url(&pq),
+            esc(&pq)
         );
     }
     let _ = write!(
@@ -217,5 +234,11 @@ mod tests {
     #[test]
     fn escapes_markup() {
         assert_eq!(esc("a<b & \"c\""), "a&lt;b &amp; &quot;c&quot;");
+    }
+
+    #[test]
+    fn encodes_paths_for_links() {
+        assert_eq!(url("each/snap #1/a%b.png"), "each/snap%20%231/a%25b.png");
+        assert_eq!(url("figures/vr_map.png"), "figures/vr_map.png");
     }
 }

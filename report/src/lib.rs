@@ -7,6 +7,8 @@
 //!   `index.html` ([`html`]), written atomically;
 //! - [`accuracy`]: how the headline numbers move with the analysis
 //!   resolution (`report --accuracy`);
+//! - [`staging`]: output directories written under a temporary name and
+//!   renamed into place;
 //! - [`summary`]: the schema of `summary.json`;
 //! - [`compare`]: the paper's comparison figures and Table 3 from several
 //!   reports;
@@ -24,6 +26,7 @@ pub mod params;
 pub mod progress;
 pub mod report;
 pub mod series;
+pub mod staging;
 pub mod summary;
 pub mod table1;
 

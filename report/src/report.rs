@@ -21,78 +21,11 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::params::Params;
-use crate::progress::Progress;
+use crate::progress::{Progress, Quiet};
 use crate::series::{self, Global, Outcome, Series};
+use crate::staging::Staging;
 use crate::summary::{self, AtRadius, Delta, Output, Run, Shape, SpectralSlope, Summary, Value};
 use crate::{accuracy, html};
-
-/// The report directory while it is being written: removed on drop unless
-/// committed.
-struct Staging {
-    dir: PathBuf,
-    out: PathBuf,
-    done: bool,
-}
-
-impl Staging {
-    fn new(out: &Path) -> Result<Staging> {
-        let name = out
-            .file_name()
-            .ok_or_else(|| Error::Request(format!("{}: not a directory name", out.display())))?
-            .to_string_lossy()
-            .into_owned();
-        let parent = out
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent).map_err(|source| Error::Io {
-            path: parent.to_path_buf(),
-            source,
-        })?;
-        let dir = parent.join(format!(".{name}.partial-{}", std::process::id()));
-        if dir.exists() {
-            let _ = std::fs::remove_dir_all(&dir);
-        }
-        for sub in ["tables", "figures"] {
-            mkdir(&dir.join(sub))?;
-        }
-        Ok(Staging {
-            dir,
-            out: out.to_path_buf(),
-            done: false,
-        })
-    }
-
-    /// Moves the finished report into place, replacing an older one.
-    fn commit(mut self) -> Result<()> {
-        let io = |path: &Path| {
-            let path = path.to_path_buf();
-            move |source| Error::Io { path, source }
-        };
-        let name = self.out.file_name().unwrap_or_default().to_string_lossy();
-        let old = self
-            .dir
-            .with_file_name(format!(".{name}.old-{}", std::process::id()));
-        let had = self.out.exists();
-        if had {
-            std::fs::rename(&self.out, &old).map_err(io(&self.out))?;
-        }
-        std::fs::rename(&self.dir, &self.out).map_err(io(&self.out))?;
-        if had {
-            std::fs::remove_dir_all(&old).map_err(io(&old))?;
-        }
-        self.done = true;
-        Ok(())
-    }
-}
-
-impl Drop for Staging {
-    fn drop(&mut self) {
-        if !self.done {
-            let _ = std::fs::remove_dir_all(&self.dir);
-        }
-    }
-}
 
 fn mkdir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| Error::Io {
@@ -372,7 +305,10 @@ pub(crate) struct Products {
 /// The time-averaged fluctuation diagnostics and the series quantities.
 struct Fluct {
     avg: Averages,
+    /// Mdot_0(t) over the whole series (the table and figure).
     central: Option<mdot::CentralProfile>,
+    /// Mdot_0(t) over the averaged snapshots (the headline).
+    central_avg: Option<mdot::CentralProfile>,
     diffusion: Option<Diffusion>,
 }
 
@@ -385,11 +321,9 @@ fn ok<T>(what: &str, r: discdiag_analysis::Result<T>, notes: &mut Vec<String>) -
 /// k_1 = k_2 / 4 unless given).
 pub(crate) fn averages(x: Products, p: &Params, notes: &mut Vec<String>) -> Averages {
     let spectrum = x.spectra.as_ref().and_then(|s| {
-        let k1 = p.k1.or_else(|| {
-            spectrum::average(s, &p.spectrum(None))
-                .ok()
-                .map(|a| 0.25 * a.k2.mean)
-        });
+        // k_2 = 1/h averaged over time, as the average below takes it.
+        let k1 =
+            p.k1.or_else(|| Some(0.25 * s.iter().map(|x| 1.0 / x.h).sum::<f64>() / s.len() as f64));
         ok(
             "ring spectrum",
             spectrum::average(s, &p.spectrum(k1)),
@@ -476,6 +410,18 @@ fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Fluct, Global)
         notes.push("Mdot_0: needs at least two snapshots".into());
         None
     };
+    // The headline Mdot_0 is a time average like the others: over the
+    // intervals between the averaged snapshots (the table keeps them all).
+    let averaged: Vec<_> = metas
+        .iter()
+        .filter(|m| p.averaged(m.time, t_first))
+        .cloned()
+        .collect();
+    let central_avg = if averaged.len() > 1 && averaged.len() < metas.len() {
+        mdot::central(&averaged).ok()
+    } else {
+        central.clone()
+    };
     let diffusion = match tracker {
         Ok(t) if paths.len() > 1 => ok("D_T", t.finish(), notes),
         Ok(_) => {
@@ -491,6 +437,7 @@ fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Fluct, Global)
         Fluct {
             avg,
             central,
+            central_avg,
             diffusion,
         },
         last,
@@ -773,7 +720,7 @@ fn run_info(files: &[PathBuf], series: &Series, p: &Params) -> Run {
                 })
                 .unwrap_or_else(|| "run".into())
         }),
-        n: last.map_or(0, |s| s.n),
+        n: first.map_or(0, |s| s.n),
         av: av.map(|a| a.kind.clone()),
         alpha: av.map(|a| a.alpha),
         beta: av.and_then(|a| a.beta),
@@ -783,7 +730,7 @@ fn run_info(files: &[PathBuf], series: &Series, p: &Params) -> Run {
         format: p
             .read
             .format
-            .or_else(|| io::detect::detect(&files[0]).ok())
+            .or_else(|| first.and_then(|s| io::detect::detect(&s.path).ok()))
             .or(meta.map(|m| m.source_format))
             .map_or(String::new(), |f| f.name().to_string()),
         skipped: series.skipped.clone(),
@@ -808,7 +755,25 @@ pub fn report(
     p: &Params,
     progress: &dyn Progress,
 ) -> Result<Summary> {
-    let staging = Staging::new(out)?;
+    if p.each {
+        let mut seen: std::collections::HashMap<String, &PathBuf> = Default::default();
+        for f in files {
+            let stem = f
+                .file_stem()
+                .map_or(String::new(), |s| s.to_string_lossy().into_owned());
+            if let Some(other) = seen.insert(stem.clone(), f) {
+                return Err(Error::Request(format!(
+                    "--each: {} and {} would both write each/{stem}/; give snapshots with distinct names",
+                    other.display(),
+                    f.display()
+                )));
+            }
+        }
+    }
+    let staging = Staging::new(out, summary::FILE, files)?;
+    for sub in ["tables", "figures"] {
+        mkdir(&staging.dir.join(sub))?;
+    }
     let w = Writer::new(&staging.dir);
     let each_notes = Mutex::new(Vec::new());
     let each = |g: &Global| -> Result<()> {
@@ -819,6 +784,8 @@ pub fn report(
         let mut notes = Vec::new();
         let u = scales(p, g.units.as_ref())?;
         global_outputs(g, &format!("each/{stem}/"), &u, &w, &mut notes)?;
+        // Rendered now, so that the figures of a long series are not held.
+        w.render(&Quiet)?;
         each_notes
             .lock()
             .unwrap_or_else(|e| e.into_inner())
@@ -857,7 +824,7 @@ pub fn report(
     let mut s = summary(
         run,
         &f.avg,
-        f.central.as_ref(),
+        f.central_avg.as_ref(),
         f.diffusion.as_ref(),
         &last,
         p,

@@ -22,7 +22,7 @@ use discdiag_analysis::global::reynolds::{self, Reynolds};
 use discdiag_analysis::global::sigma::{self, SigmaProfile};
 use discdiag_analysis::global::vertical::{self, ScaleHeights, VerticalProfile};
 use discdiag_analysis::global::vrmap::{self, VrMap};
-use discdiag_analysis::grid::{self, Axis};
+use discdiag_analysis::grid;
 use discdiag_analysis::io::{self, ReadOptions};
 use discdiag_analysis::meta::Units;
 use discdiag_analysis::{Meta, Snapshot};
@@ -202,17 +202,13 @@ pub struct Step {
     pub a_theta: Outcome<Sample>,
 }
 
-/// The mean fields of `snap` over the disc and over R in [1, 2.5], on the
-/// given radial axes (`None`: the snapshot's own).
-pub fn mean_fields(
-    snap: &Snapshot,
-    p: &Params,
-    field: Option<Axis>,
-    range: Option<Axis>,
-) -> (Outcome<MeanField>, Outcome<MeanField>) {
+/// The mean fields of `snap` over the disc and over R in [1, 2.5]. Their
+/// radial bins span the disc extent of `p` (fixed by the first snapshot),
+/// so that the cells of every snapshot line up.
+pub fn mean_fields(snap: &Snapshot, p: &Params) -> (Outcome<MeanField>, Outcome<MeanField>) {
     rayon::join(
-        || outcome(turbulence::mean_field(snap, &p.turbulence(), field)),
-        || outcome(turbulence::mean_field(snap, &p.anisotropy(), range)),
+        || outcome(turbulence::mean_field(snap, &p.turbulence(), None)),
+        || outcome(turbulence::mean_field(snap, &p.anisotropy(), None)),
     )
 }
 
@@ -234,12 +230,10 @@ pub fn ring_products(
     }
 }
 
-/// The products of one snapshot, on the radial axes of the first.
-fn step(snap: &Snapshot, path: &Path, p: &Params, axes: &Axes) -> Step {
-    let ((field, field_range), (spectrum, lnrho, a_theta)) = rayon::join(
-        || mean_fields(snap, p, axes.field, axes.range),
-        || ring_products(snap, p),
-    );
+/// The products of one snapshot.
+fn step(snap: &Snapshot, path: &Path, p: &Params) -> Step {
+    let ((field, field_range), (spectrum, lnrho, a_theta)) =
+        rayon::join(|| mean_fields(snap, p), || ring_products(snap, p));
     Step {
         path: path.to_path_buf(),
         meta: snap.meta.clone(),
@@ -249,23 +243,6 @@ fn step(snap: &Snapshot, path: &Path, p: &Params, axes: &Axes) -> Step {
         spectrum,
         lnrho,
         a_theta,
-    }
-}
-
-/// The radial axes of the mean fields, fixed by the first snapshot so that
-/// the cells of every snapshot line up.
-#[derive(Clone, Debug, Default)]
-struct Axes {
-    field: Option<Axis>,
-    range: Option<Axis>,
-}
-
-impl Axes {
-    fn of(s: &Step) -> Axes {
-        Axes {
-            field: s.field.as_ref().ok().map(MeanField::radial_axis),
-            range: s.field_range.as_ref().ok().map(MeanField::radial_axis),
-        }
     }
 }
 
@@ -328,26 +305,16 @@ enum Track {
     Failed(String),
 }
 
-/// The disc extent of the first readable snapshot (read once more by the
-/// pass, which needs the extent before it starts).
-fn first_extent(files: &[PathBuf], p: &Params) -> Result<Option<DiscExtent>> {
-    for path in files {
-        match read(path, p) {
-            Ok(snap) => {
-                let origin = p.centre.resolve(&snap)?;
-                let (x, y) = (snap.f64s("x")?, snap.f64s("y")?);
-                let r = x
-                    .iter()
-                    .zip(y)
-                    .map(|(x, y)| (x - origin.pos[0]).hypot(y - origin.pos[1]))
-                    .collect();
-                return Ok(DiscExtent::of(r));
-            }
-            Err(_) if p.skip_bad => continue,
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(None)
+/// The disc extent of `snap` about the report's centre.
+fn extent(snap: &Snapshot, p: &Params) -> Result<Option<DiscExtent>> {
+    let origin = p.centre.resolve(snap)?;
+    let (x, y) = (snap.f64s("x")?, snap.f64s("y")?);
+    let r = x
+        .iter()
+        .zip(y)
+        .map(|(x, y)| (x - origin.pos[0]).hypot(y - origin.pos[1]))
+        .collect();
+    Ok(DiscExtent::of(r))
 }
 
 /// What the pass made of one file.
@@ -359,22 +326,100 @@ enum Done {
     Skipped(String),
 }
 
-/// Reads and measures one file.
-fn process(path: &Path, p: &Params, axes: &Axes, progress: &dyn Progress) -> Result<Done> {
-    let snap = match read(path, p) {
-        Ok(s) => s,
+/// Reads `path`, or says why it is skipped (`skip_bad`).
+fn read_or_skip(
+    path: &Path,
+    p: &Params,
+    progress: &dyn Progress,
+) -> Result<std::result::Result<Snapshot, String>> {
+    match read(path, p) {
+        Ok(s) => Ok(Ok(s)),
         Err(e) if p.skip_bad => {
             let why = e.to_string();
             progress.note(&format!("skipping {why}"));
-            return Ok(Done::Skipped(why));
+            Ok(Err(why))
         }
-        Err(e) => return Err(e),
-    };
+        Err(e) => Err(e),
+    }
+}
+
+/// Measures one snapshot.
+fn measure(snap: Snapshot, path: &Path, p: &Params) -> Done {
     let (s, g) = rayon::join(
-        || step(&snap, path, p, axes),
+        || step(&snap, path, p),
         || p.each.then(|| Box::new(global(&snap, path, p))),
     );
-    Ok(Done::Read(Box::new(snap), Box::new(s), g))
+    Done::Read(Box::new(snap), Box::new(s), g)
+}
+
+/// Snapshots in flight at once: one per thread, at most this many, so that
+/// memory stays a few snapshots on any machine (each snapshot's own work
+/// is parallel too).
+const MAX_WINDOW: usize = 4;
+
+/// The sequential side of the pass: what is kept of each snapshot, in
+/// order.
+struct Pass<'a> {
+    p: &'a Params,
+    each: &'a dyn Fn(&Global) -> Result<()>,
+    steps: Vec<Step>,
+    skipped: Vec<String>,
+    tracker: Track,
+    t_first: Option<f64>,
+    previous: Option<(f64, PathBuf)>,
+    last_snap: Option<(Box<Snapshot>, PathBuf)>,
+    last_global: Option<Box<Global>>,
+}
+
+impl Pass<'_> {
+    /// Takes in one file's result: times must increase; the tracker follows
+    /// the averaged snapshots; the last snapshot (or its global
+    /// diagnostics) is kept.
+    fn absorb(&mut self, path: &Path, done: Done) -> Result<()> {
+        let (snap, step, g) = match done {
+            Done::Read(snap, step, g) => (snap, step, g),
+            Done::Skipped(why) => {
+                self.skipped.push(why);
+                return Ok(());
+            }
+        };
+        let t = snap.meta.time;
+        if let Some((t0, prev)) = &self.previous
+            && t <= *t0
+        {
+            return Err(Error::Input {
+                path: path.to_path_buf(),
+                what: format!(
+                    "time {t} does not come after {t0} of {}: give the snapshots once each, in time order",
+                    prev.display()
+                ),
+            });
+        }
+        self.previous = Some((t, path.to_path_buf()));
+        let t_first = *self.t_first.get_or_insert(t);
+        if self.p.averaged(t, t_first) {
+            self.tracker = match std::mem::replace(&mut self.tracker, Track::Waiting(None)) {
+                Track::Waiting(_) => match Tracker::new(&snap, &self.p.diffusion()) {
+                    Ok(t) => Track::Running(Box::new(t)),
+                    Err(e) => Track::Waiting(Some(format!("{}: {e}", path.display()))),
+                },
+                Track::Running(mut tr) => match tr.push(&snap) {
+                    Ok(()) => Track::Running(tr),
+                    Err(e) => Track::Failed(format!("{}: {e}", path.display())),
+                },
+                failed => failed,
+            };
+        }
+        self.steps.push(*step);
+        match g {
+            Some(g) => {
+                (self.each)(&g)?;
+                self.last_global = Some(g);
+            }
+            None => self.last_snap = Some((snap, path.to_path_buf())),
+        }
+        Ok(())
+    }
 }
 
 /// One pass over `files` in order. With `p.each`, `each` receives the
@@ -389,70 +434,58 @@ pub fn run(
     if files.is_empty() {
         return Err(Error::Request("no snapshots given".into()));
     }
-    let p = &p.fit_to(first_extent(files, p)?);
     progress.stage("snapshots", files.len() as u64);
-    let window = rayon::current_num_threads().max(1);
-    let mut steps: Vec<Step> = Vec::with_capacity(files.len());
     let mut skipped = Vec::new();
-    let mut tracker = Track::Waiting(None);
-    let mut first = true;
-    let mut t_first = 0.0;
-    let mut last_snap: Option<(Box<Snapshot>, PathBuf)> = None;
-    let mut last_global: Option<Box<Global>> = None;
-    let mut axes = Axes::default();
-    let mut start = 0;
-    while start < files.len() {
-        // Until a snapshot has been read, one at a time: the first fixes
-        // the axes and starts the tracker.
-        let end = if first {
-            start + 1
-        } else {
-            (start + window).min(files.len())
-        };
-        let chunk = &files[start..end];
+    // The first readable snapshot fixes the radial bins of the whole pass.
+    let mut first = None;
+    for (i, path) in files.iter().enumerate() {
+        let got = read_or_skip(path, p, progress);
+        progress.step();
+        match got? {
+            Ok(s) => {
+                first = Some((i, s));
+                break;
+            }
+            Err(why) => skipped.push(why),
+        }
+    }
+    let Some((i0, snap0)) = first else {
+        return Err(Error::Request(format!(
+            "every one of the {} snapshots was skipped as unreadable",
+            files.len()
+        )));
+    };
+    let p = &p.fit_to(extent(&snap0, p)?);
+    check_radii(&snap0, &files[i0], p)?;
+    let mut pass = Pass {
+        p,
+        each,
+        steps: Vec::with_capacity(files.len()),
+        skipped,
+        tracker: Track::Waiting(None),
+        t_first: None,
+        previous: None,
+        last_snap: None,
+        last_global: None,
+    };
+    pass.absorb(&files[i0], measure(snap0, &files[i0], p))?;
+    let window = rayon::current_num_threads().clamp(1, MAX_WINDOW);
+    for chunk in files[i0 + 1..].chunks(window) {
         let done: Vec<Result<Done>> = chunk
             .par_iter()
-            .map(|path| process(path, p, &axes, progress))
+            .map(|path| {
+                Ok(match read_or_skip(path, p, progress)? {
+                    Ok(snap) => measure(snap, path, p),
+                    Err(why) => Done::Skipped(why),
+                })
+            })
             .collect();
         for (path, d) in chunk.iter().zip(done) {
             progress.step();
-            let (snap, step, g) = match d? {
-                Done::Read(snap, step, g) => (snap, step, g),
-                Done::Skipped(why) => {
-                    skipped.push(why);
-                    continue;
-                }
-            };
-            if first {
-                check_radii(&snap, path, p)?;
-                axes = Axes::of(&step);
-                first = false;
-                t_first = snap.meta.time;
-            }
-            if p.averaged(snap.meta.time, t_first) {
-                tracker = match tracker {
-                    Track::Waiting(_) => match Tracker::new(&snap, &p.diffusion()) {
-                        Ok(t) => Track::Running(Box::new(t)),
-                        Err(e) => Track::Waiting(Some(format!("{}: {e}", path.display()))),
-                    },
-                    Track::Running(mut t) => match t.push(&snap) {
-                        Ok(()) => Track::Running(t),
-                        Err(e) => Track::Failed(format!("{}: {e}", path.display())),
-                    },
-                    failed => failed,
-                };
-            }
-            steps.push(*step);
-            if let Some(g) = g {
-                each(&g)?;
-                last_global = Some(g);
-            } else {
-                last_snap = Some((snap, path.clone()));
-            }
+            pass.absorb(path, d?)?;
         }
-        start = end;
     }
-    let last = match (last_global, last_snap) {
+    let last = match (pass.last_global, pass.last_snap) {
         (Some(g), _) => *g,
         (None, Some((snap, path))) => {
             progress.stage("global diagnostics", 1);
@@ -460,24 +493,19 @@ pub fn run(
             progress.step();
             g
         }
-        (None, None) => {
-            return Err(Error::Request(format!(
-                "every one of the {} snapshots was skipped as unreadable",
-                files.len()
-            )));
-        }
+        (None, None) => return Err(Error::Request("no snapshot was read".into())),
     };
     Ok(Series {
-        steps,
+        steps: pass.steps,
         last,
-        tracker: match tracker {
+        tracker: match pass.tracker {
             Track::Running(t) => Ok(*t),
             Track::Waiting(why) => Err(why
                 .unwrap_or_else(|| "no snapshot after the initial conditions (see --tmin)".into())),
             Track::Failed(why) => Err(why),
         },
-        t_first,
-        skipped,
+        t_first: pass.t_first.unwrap_or_default(),
+        skipped: pass.skipped,
         params: p.clone(),
     })
 }

@@ -44,7 +44,8 @@ pub struct AtRadius {
 pub struct Run {
     /// Run name (the simulation name, e.g. `S17`, or the directory name).
     pub name: String,
-    /// Gas particles in the last snapshot.
+    /// Gas particles in the first snapshot: the run's resolution (the
+    /// paper's N; accretion removes some later).
     pub n: u64,
     /// Artificial-viscosity kind (`mg83`, `mu96`), when the files record it.
     pub av: Option<String>,
