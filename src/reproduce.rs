@@ -250,7 +250,10 @@ pub fn run(a: Args) -> Result<()> {
             t.simulate,
             t.report
         ));
-        reports.push(Report::read(&report_dir)?);
+        reports.push(Report {
+            dir: report_dir,
+            summary: s,
+        });
     }
     let cmp = out.join("compare");
     let c = compare::compare(&reports, &cmp, &Options::default())?;
