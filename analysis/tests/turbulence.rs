@@ -92,6 +92,24 @@ fn alpha_rs_recovers_an_imposed_reynolds_stress() {
     // Re_T = Ma / alpha_RS (Eq. 19) with Ma = |v| / c_s.
     let re = &a.re_t[a.re_t.len() / 2];
     assert!(re.value > 0.0 && re.value.is_finite());
+    // Over R in [1, 2.5] (mass uniform in R): <Ma> is the mean of
+    // v_K / c_s = R^(-1/2) / c_s(R) (the fluctuations add (f^2/2)(c_s/v_K)^2,
+    // 1e-4 of it), so Re_T = <Ma> / alpha_RS.
+    let (lo, hi) = turbulence::MEAN_RANGE;
+    let k = 10_000;
+    let ma: f64 = (0..k)
+        .map(|i| {
+            let r = lo + (hi - lo) * (i as f64 + 0.5) / k as f64;
+            r.powf(-0.5) / EOS.cs(r)
+        })
+        .sum::<f64>()
+        / k as f64;
+    let got = a.re_t_mean.unwrap().mean;
+    assert!(
+        (got / (ma / want) - 1.0).abs() < 0.06,
+        "Re_T = {got}, want {}",
+        ma / want
+    );
 }
 
 #[test]

@@ -10,7 +10,7 @@ use std::sync::Mutex;
 
 use discdiag_analysis::fluct::pdf::{self, Pdf, Quantity};
 use discdiag_analysis::fluct::spectrum::{self, COMPONENTS, SnapshotSpectrum, Spectrum};
-use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MeanField};
+use discdiag_analysis::fluct::turbulence::{self, MeanField};
 use discdiag_analysis::fluct::{TimeStat, diffusion::Diffusion};
 use discdiag_analysis::global::{Diagnostic, mdot, write};
 use discdiag_analysis::io;
@@ -612,23 +612,6 @@ fn at_radii(
     (alpha, mean, cont, re)
 }
 
-/// Re_T (Eq. 19): the mean of Re_T(R) over R in [1, 2.5], with the mean of
-/// its time standard deviations.
-fn re_t(a: &turbulence::AlphaRs) -> Option<Value> {
-    let pts: Vec<_> = a
-        .re_t
-        .iter()
-        .filter(|q| (MEAN_RANGE.0..=MEAN_RANGE.1).contains(&q.x) && q.value.is_finite())
-        .collect();
-    let n = pts.len() as f64;
-    (n > 0.0)
-        .then(|| Value {
-            value: pts.iter().map(|q| q.value).sum::<f64>() / n,
-            err: pts.iter().map(|q| q.std).sum::<f64>() / n,
-        })
-        .and_then(|v| value(v.value, v.err))
-}
-
 fn shape(p: &Option<Pdf>) -> Option<Shape> {
     let p = p.as_ref()?;
     Some(Shape {
@@ -664,7 +647,7 @@ pub(crate) fn summary(
         alpha_cont,
         re_eff,
         alpha_rs_mean: f.alpha_rs.as_ref().and_then(|a| stat(a.alpha_rs.mean)),
-        re_t: f.alpha_rs.as_ref().and_then(re_t),
+        re_t: f.alpha_rs.as_ref().and_then(|a| a.re_t_mean.and_then(stat)),
         mdot0,
         mdot0_msun_yr: mdot0
             .zip(k)

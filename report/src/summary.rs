@@ -128,7 +128,8 @@ pub struct Summary {
     pub re_eff: Vec<AtRadius>,
     /// Mean alpha_RS (Eq. 18) over the R-z grid, with its time std.
     pub alpha_rs_mean: Option<Value>,
-    /// Re_T = Ma / alpha_RS (Eq. 19), mean over R in [1, 2.5].
+    /// Re_T = <Ma> / <alpha_RS> (Eq. 19) over R in [1, 2.5], with its time
+    /// std.
     pub re_t: Option<Value>,
     /// Central accretion rate Mdot_0 (Sect. 4.3.1, Fig. 5), code units,
     /// mean and std over the intervals of the series.

@@ -247,6 +247,16 @@ pub struct FieldMaps {
 /// The time statistics of the mass-weighted average of `f` over the cells
 /// `keys` that every snapshot has (`None`: no such cell).
 fn average(grids: &[MeanField], keys: &[usize], f: &dyn Fn(&Moments) -> f64) -> Option<TimeStat> {
+    per_snapshot(grids, keys, f).map(|v| TimeStat::of(&v))
+}
+
+/// The mass-weighted mean of `f` over the cells `keys` (those present in
+/// every snapshot) of each snapshot, or `None` when no cell is.
+fn per_snapshot(
+    grids: &[MeanField],
+    keys: &[usize],
+    f: &dyn Fn(&Moments) -> f64,
+) -> Option<Vec<f64>> {
     let keys: Vec<usize> = keys
         .iter()
         .copied()
@@ -255,17 +265,27 @@ fn average(grids: &[MeanField], keys: &[usize], f: &dyn Fn(&Moments) -> f64) -> 
     if keys.is_empty() {
         return None;
     }
-    let per: Vec<f64> = grids
-        .iter()
-        .map(|g| {
-            let (s, w) = keys
-                .iter()
-                .filter_map(|&k| g.cells[k])
-                .fold((0.0, 0.0), |(s, w), c| (s + c.mass * f(&c), w + c.mass));
-            s / w
-        })
-        .collect();
-    Some(TimeStat::of(&per))
+    Some(
+        grids
+            .iter()
+            .map(|g| {
+                let (s, w) = keys
+                    .iter()
+                    .filter_map(|&k| g.cells[k])
+                    .fold((0.0, 0.0), |(s, w), c| (s + c.mass * f(&c), w + c.mass));
+                s / w
+            })
+            .collect(),
+    )
+}
+
+/// The cells of the first grid whose radius lies in [`MEAN_RANGE`].
+fn range_keys(g0: &MeanField) -> Vec<usize> {
+    let nz = g0.z.n;
+    (0..g0.r.n)
+        .filter(|&ir| (MEAN_RANGE.0..=MEAN_RANGE.1).contains(&g0.r.centre(ir)))
+        .flat_map(|ir| (0..nz).map(move |iz| ir * nz + iz))
+        .collect()
 }
 
 /// Time statistics of `f` over the cells of `grids`, and its profiles.
@@ -338,6 +358,10 @@ pub struct AlphaRs {
     pub alpha_rs: FieldMaps,
     /// Re_T(R) from the vertically averaged Ma and alpha_RS.
     pub re_t: Vec<ProfilePoint>,
+    /// Re_T = <Ma> / <alpha_RS> over R in [`MEAN_RANGE`] (mass-weighted
+    /// means of each snapshot, then over time), or `None` when no cell is
+    /// in the range.
+    pub re_t_mean: Option<TimeStat>,
 }
 
 /// alpha_RS (Eq. 18) and Re_T (Eq. 19) over the mean fields of a series.
@@ -355,9 +379,16 @@ pub fn alpha_rs(grids: &[MeanField]) -> Result<AlphaRs> {
                 * ((ma.std / ma.value).powi(2) + (a.std / a.value).powi(2)).sqrt(),
         })
         .collect();
+    let keys = range_keys(first(grids)?);
+    let re_t_mean = per_snapshot(grids, &keys, &|m| m.mach)
+        .zip(per_snapshot(grids, &keys, &|m| {
+            alpha_rs_of(m.cov_r_theta, m.cs2)
+        }))
+        .map(|(ma, a)| TimeStat::of(&ma.iter().zip(&a).map(|(m, a)| m / a).collect::<Vec<_>>()));
     Ok(AlphaRs {
         alpha_rs: alpha,
         re_t,
+        re_t_mean,
     })
 }
 
@@ -384,12 +415,7 @@ pub const MEAN_RANGE: (f64, f64) = (1.0, 2.5);
 pub fn mach_fluct(grids: &[MeanField]) -> Result<MachFluct> {
     let comp = |i: usize, name: &str| field(grids, name, &|m| (m.var[i] / m.cs2).sqrt());
     let ma_f = field(grids, "Ma_f", &|m| mach_f_of(m.var, m.cs2))?;
-    let g0 = first(grids)?;
-    let nz = g0.z.n;
-    let keys: Vec<usize> = (0..g0.r.n)
-        .filter(|&ir| (MEAN_RANGE.0..=MEAN_RANGE.1).contains(&g0.r.centre(ir)))
-        .flat_map(|ir| (0..nz).map(move |iz| ir * nz + iz))
-        .collect();
+    let keys = range_keys(first(grids)?);
     let ma_f_mean = average(grids, &keys, &|m| mach_f_of(m.var, m.cs2)).ok_or_else(|| {
         Error::Diagnostic(format!(
             "no R-z cell in R = [{}, {}] for the mean Ma_f",
