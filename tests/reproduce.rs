@@ -58,9 +58,8 @@ fn set_e_reports_every_run_with_table_1_parameters_compares_them_and_resumes() {
         assert_eq!(run["av"], av, "{name}");
         assert_eq!(run["alpha"], alpha, "{name}");
         assert_eq!(run["beta"], beta, "{name}");
-        // A few particles may be accreted in a quarter orbit.
-        let got = run["n"].as_u64().unwrap();
-        assert!(got <= n && got > n * 95 / 100, "{name}: N = {got}");
+        // The run's N is its initial conditions' (Table 1's N / 200).
+        assert_eq!(run["n"], n, "{name}");
         assert!(out.join("runs").join(name).join("run.json").is_file());
         assert!(stdout.contains(&format!("{name}: N = {n}, ")), "{stdout}");
         let at_1 = |key: &str| {
