@@ -9,6 +9,7 @@ use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::grid::Centre;
 use discdiag_analysis::meta::{Eos, EosRadius};
 use discdiag_report::{Params, Progress, Summary};
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 use indicatif::ProgressBar;
 
 use crate::input::InputArgs;
@@ -67,6 +68,16 @@ pub struct Args {
     /// Skip unreadable snapshots, saying so, instead of stopping.
     #[arg(long)]
     pub skip_bad: bool,
+    /// Artificial viscosity of the run, replacing the headers': mg83 or mu96
+    /// (with --alpha; for alpha_cont and computed accelerations).
+    #[arg(long, requires = "alpha")]
+    pub av: Option<String>,
+    /// AV alpha (with --av).
+    #[arg(long, requires = "av")]
+    pub alpha: Option<f64>,
+    /// AV beta (with --av; default 0).
+    #[arg(long, requires = "av", default_value_t = 0.0)]
+    pub beta: f64,
     /// Run name in the summary (default: the snapshots' directory).
     #[arg(long)]
     pub name: Option<String>,
@@ -128,8 +139,19 @@ impl Args {
         if let Some((flag, v, min)) = counts.iter().find(|(_, v, min)| v < min) {
             bail!("{flag} {v}: must be at least {min}");
         }
+        let av = match (&self.av, self.alpha) {
+            (Some(kind), Some(alpha)) => {
+                let kind: AvKind = kind.parse().map_err(|e| anyhow!("--av: {e}"))?;
+                Some(
+                    ArtificialViscosity::new(kind, alpha, self.beta)
+                        .map_err(|e| anyhow!("--av: {e}"))?,
+                )
+            }
+            _ => None,
+        };
         let d = Params::default();
         Ok(Params {
+            av,
             read: discdiag_analysis::io::ReadOptions {
                 format: self.input.format,
                 columns: None,

@@ -11,6 +11,7 @@ use discdiag_analysis::global::{alpha, alpha_cont, mach, mdot, reynolds, sigma, 
 use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::io::ReadOptions;
 use discdiag_analysis::meta::Eos;
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind as SimAv};
 
 /// The parameters of a report.
 #[derive(Clone, Debug)]
@@ -22,6 +23,10 @@ pub struct Params {
     pub centre: Centre,
     /// Equation of state replacing the headers'.
     pub eos: Option<Eos>,
+    /// The artificial viscosity of the run, replacing the headers' (for
+    /// alpha_cont, Eqs. 7-8, and for accelerations computed for the PDF of
+    /// a_theta when the files have none).
+    pub av: Option<ArtificialViscosity>,
     /// Run name for the summary (default: the snapshots' directory).
     pub name: Option<String>,
     /// Radii of the alpha_2D fits (App. B), of alpha_cont and Re_eff.
@@ -117,6 +122,7 @@ impl Default for Params {
             read: ReadOptions::default(),
             centre: Centre::Auto,
             eos: None,
+            av: None,
             name: None,
             fit_radii: a.radii,
             fit_dr: a.dr,
@@ -267,6 +273,11 @@ impl Params {
         alpha_cont::Params {
             centre: self.centre,
             r: self.r(alpha_cont::Params::default().r.bins, false),
+            av: self.av.map(|v| match v.kind() {
+                SimAv::Mg83 => alpha_cont::AvKind::Mg83,
+                SimAv::Mu96 => alpha_cont::AvKind::Mu96,
+            }),
+            alpha: self.av.map(|v| v.alpha()),
             eos: self.eos,
             ..alpha_cont::Params::default()
         }
@@ -341,6 +352,7 @@ impl Params {
             quantity,
             bins: self.pdf_bins,
             eos: self.eos,
+            av: self.av,
             ..pdf::Params::default()
         }
     }

@@ -365,9 +365,11 @@ fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Fluct, Global)
     } = series;
     let metas: Vec<_> = steps.iter().map(|s| s.meta.clone()).collect();
     let n_all = steps.len();
+    // Only initial conditions: average over them rather than over nothing.
+    let any = steps.iter().any(|s| p.averaged(s.meta.time, t_first));
     let steps: Vec<_> = steps
         .into_iter()
-        .filter(|s| p.averaged(s.meta.time, t_first))
+        .filter(|s| !any || p.averaged(s.meta.time, t_first))
         .collect();
     if steps.len() < n_all {
         let from = p
@@ -690,7 +692,11 @@ fn run_info(files: &[PathBuf], series: &Series, p: &Params) -> Run {
     let first = series.steps.first();
     let last = series.steps.last();
     let meta = last.map(|s| &s.meta);
-    let av = meta.and_then(|m| m.av.as_ref());
+    let header = meta.and_then(|m| m.av.as_ref());
+    let av = match p.av {
+        Some(v) => Some((v.kind().to_string(), v.alpha(), Some(v.beta()))),
+        None => header.map(|a| (a.kind.clone(), a.alpha, a.beta)),
+    };
     Run {
         name: p.name.clone().unwrap_or_else(|| {
             files[0]
@@ -704,9 +710,9 @@ fn run_info(files: &[PathBuf], series: &Series, p: &Params) -> Run {
                 .unwrap_or_else(|| "run".into())
         }),
         n: first.map_or(0, |s| s.n),
-        av: av.map(|a| a.kind.clone()),
-        alpha: av.map(|a| a.alpha),
-        beta: av.and_then(|a| a.beta),
+        av: av.as_ref().map(|a| a.0.clone()),
+        alpha: av.as_ref().map(|a| a.1),
+        beta: av.as_ref().and_then(|a| a.2),
         snapshots: series.steps.len(),
         t_first: first.map_or(0.0, |s| s.meta.time),
         t_last: last.map_or(0.0, |s| s.meta.time),
