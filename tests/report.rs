@@ -397,3 +397,49 @@ fn a_bad_first_snapshot_is_skipped_with_skip_bad() {
             .contains("snap_00000.h5")
     );
 }
+
+#[test]
+fn a_real_phantom_dump_and_its_hdf5_conversion_report_the_same_numbers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let truth = json(&common::fixture("phantom/truth.json"));
+    let mut summaries = Vec::new();
+    for (name, file) in [
+        ("dump", "phantom/disc20k_00000"),
+        ("h5", "phantom/disc20k_00000.h5"),
+    ] {
+        let out = tmp.path().join(name);
+        ok(&discdiag(&[
+            "report",
+            common::fixture(file).to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--av",
+            "mg83",
+            "--alpha",
+            "1",
+            "--beta",
+            "2",
+        ]));
+        summaries.push(json(&out.join("summary.json")));
+    }
+    let (a, b) = (&summaries[0], &summaries[1]);
+    assert_eq!(a["run"]["n"], truth["n"]);
+    assert_eq!(a["run"]["format"], "phantom");
+    assert_eq!(b["run"]["format"], "phantom-hdf5");
+    assert_eq!(a["run"]["av"], "mg83");
+    assert!(
+        a["alpha_cont"][0]["value"].is_number(),
+        "{}",
+        a["alpha_cont"]
+    );
+    for key in [
+        "alpha_2d",
+        "alpha_cont",
+        "re_eff",
+        "alpha_rs_mean",
+        "ma_f_mean",
+        "pdf_lnrho",
+    ] {
+        assert_eq!(a[key], b[key], "{key}");
+    }
+}
