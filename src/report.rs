@@ -21,7 +21,8 @@ pub struct Args {
     /// order).
     #[arg(required = true)]
     pub snapshots: Vec<PathBuf>,
-    /// Report directory (replaced when it exists).
+    /// Report directory (an earlier report there is replaced; any other
+    /// existing directory is refused).
     #[arg(short, long)]
     pub output: PathBuf,
     /// Radius of an alpha_2D fit, of alpha_cont and Re_eff (repeat; default 1 and 2).
@@ -82,7 +83,7 @@ pub struct Args {
     #[arg(long)]
     pub name: Option<String>,
     /// Also measure how the headline numbers move with the analysis
-    /// resolution (accuracy.csv).
+    /// resolution (tables/accuracy.csv and figures/accuracy).
     #[arg(long)]
     pub accuracy: bool,
     /// Centre: X,Y,Z, `com` or `sink` (default: the sink, else the origin).
