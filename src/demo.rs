@@ -16,7 +16,7 @@ pub struct Args {
     #[arg(short, long, default_value = "out/demo")]
     output: PathBuf,
     /// Number of SPH particles of the disc.
-    #[arg(long, default_value_t = 40_000)]
+    #[arg(long, default_value_t = 60_000)]
     n: usize,
     /// Length of the run in orbits at R = 1 (2 pi code units each).
     #[arg(long, default_value_t = 3.0)]
