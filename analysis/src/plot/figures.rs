@@ -110,19 +110,6 @@ fn curve(s: impl Iterator<Item = (f64, f64)>, label: &str, colour: usize) -> Ser
     }
 }
 
-fn xy(title: &str, x_desc: &str, y_desc: &str, series: Vec<Series>) -> XyPanel {
-    XyPanel {
-        title: title.to_string(),
-        x_desc: x_desc.to_string(),
-        y_desc: y_desc.to_string(),
-        log_x: false,
-        log_y: false,
-        zero_line: false,
-        x_marks: Vec::new(),
-        series,
-    }
-}
-
 fn single(p: Panel) -> Figure {
     Figure {
         panels: vec![p],
@@ -134,7 +121,7 @@ fn single(p: Panel) -> Figure {
 
 fn sigma_panel(s: &SigmaProfile, u: &Scales) -> XyPanel {
     let (l, k) = (u.length.factor, u.sigma.factor);
-    let mut p = xy(
+    let mut p = XyPanel::linear(
         &format!(
             "Surface density, t = {:.4} {}",
             s.time * u.time.factor,
@@ -167,7 +154,7 @@ pub fn vertical_panel(v: &VerticalProfile, u: &Scales) -> XyPanel {
         let z = z0 + (z1 - z0) * i as f64 / 100.0;
         (z * l, gaussian(&[v.rho0.ln(), v.H.ln()], z).0 * k)
     });
-    xy(
+    XyPanel::linear(
         &format!(
             "ρ(R = {:.4}, z): H = {:.4} ± {:.4} {}",
             v.R * l,
@@ -242,14 +229,14 @@ pub fn vr_map(m: &VrMap, u: &Scales) -> Figure {
 /// Fig. 6: Sigma(R) above Mdot(R), with R_t marked.
 pub fn sigma_mdot(m: &MdotProfile, u: &Scales) -> Figure {
     let (l, ks, km) = (u.length.factor, u.sigma.factor, u.mdot.factor);
-    let mut top = xy(
+    let mut top = XyPanel::linear(
         "Surface density",
         &u.length.label("R"),
         &u.sigma.label("Σ"),
         vec![curve(m.bins.iter().map(|b| (b.R * l, b.sigma * ks)), "", 0)],
     );
     top.log_y = true;
-    let mut bottom = xy(
+    let mut bottom = XyPanel::linear(
         "Mass accretion rate Ṁ(R) = −2πRΣ⟨v_R⟩ (> 0: accretion)",
         &u.length.label("R"),
         &u.mdot.label("Ṁ"),
@@ -298,7 +285,7 @@ pub fn alpha_fit(a: &AlphaFit, u: &Scales) -> Figure {
             } else {
                 "fit meaningless".to_string()
             };
-            let mut p = xy(
+            let mut p = XyPanel::linear(
                 &format!(
                     "R = {:.4} {}: {verdict}, χ²_red = {:.2}",
                     f.R * l,
@@ -332,7 +319,7 @@ pub fn alpha_fit(a: &AlphaFit, u: &Scales) -> Figure {
 /// Ma(R) with the Keplerian estimate of Sect. 4.2.2.
 pub fn mach(m: &MachProfile, u: &Scales) -> Figure {
     let l = u.length.factor;
-    let mut p = xy(
+    let mut p = XyPanel::linear(
         "Midplane Mach number",
         &u.length.label("R"),
         "Ma = |v| / c_s",
@@ -356,7 +343,7 @@ pub fn mach(m: &MachProfile, u: &Scales) -> Figure {
 /// alpha_cont(R) (Eqs. 7, 8).
 pub fn alpha_cont(a: &AlphaCont, u: &Scales) -> Figure {
     let l = u.length.factor;
-    single(Panel::Xy(xy(
+    single(Panel::Xy(XyPanel::linear(
         &format!("α_cont, {:?}, α = {}", a.av, a.alpha),
         &u.length.label("R"),
         "α_cont",
@@ -410,7 +397,7 @@ pub fn profile(p: &Profile, u: &Scales) -> Figure {
             diverging: false,
         }))
     } else {
-        single(Panel::Xy(xy(
+        single(Panel::Xy(XyPanel::linear(
             &format!("⟨{}⟩_θz", p.quantity),
             &u.length.label("R"),
             &format!("{} [code units]", p.quantity),
@@ -440,7 +427,7 @@ pub fn scale_heights(s: &ScaleHeights, u: &Scales) -> Figure {
             1,
         ));
     }
-    let mut p = xy(
+    let mut p = XyPanel::linear(
         "Scale height",
         &u.length.label("R"),
         &u.length.label("H"),
@@ -454,7 +441,7 @@ pub fn scale_heights(s: &ScaleHeights, u: &Scales) -> Figure {
 /// The central accretion rate Mdot_0(t) (Sect. 4.3.1).
 pub fn central(c: &CentralProfile, u: &Scales) -> Figure {
     let (kt, km) = (u.time.factor, u.mdot.factor);
-    single(Panel::Xy(xy(
+    single(Panel::Xy(XyPanel::linear(
         "Central accretion rate",
         &u.time.label("t"),
         &u.mdot.label("Ṁ₀"),
@@ -468,7 +455,7 @@ pub fn central(c: &CentralProfile, u: &Scales) -> Figure {
 /// Re_eff at the fitted radii (Eq. 16).
 pub fn reynolds(r: &Reynolds, u: &Scales) -> Figure {
     let l = u.length.factor;
-    single(Panel::Xy(xy(
+    single(Panel::Xy(XyPanel::linear(
         "Effective Reynolds number Re = Ma / α_2D",
         &u.length.label("R"),
         "Re_eff",

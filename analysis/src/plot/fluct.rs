@@ -8,19 +8,6 @@ use crate::fluct::diffusion::Diffusion;
 use crate::fluct::pdf::{Pdf, Quantity, lognormal_pdf};
 use crate::fluct::spectrum::{COMPONENTS, ROUNDING, Spectrum};
 
-fn panel(title: String, x_desc: &str, y_desc: &str, series: Vec<Series>) -> XyPanel {
-    XyPanel {
-        title,
-        x_desc: x_desc.to_string(),
-        y_desc: y_desc.to_string(),
-        log_x: false,
-        log_y: false,
-        zero_line: false,
-        x_marks: Vec::new(),
-        series,
-    }
-}
-
 fn series(points: Vec<(f64, f64, f64)>, label: &str, line: bool, colour: usize) -> Series {
     Series {
         label: label.to_string(),
@@ -54,8 +41,8 @@ pub fn spectrum(s: &Spectrum) -> Figure {
                 .and_then(|v| v[c].as_ref())
                 .map(|f| format!(", a_2 = {:.2} ± {:.2}", f.slope, f.slope_err))
                 .unwrap_or_default();
-            let mut p = panel(
-                format!(
+            let mut p = XyPanel::linear(
+                &format!(
                     "u_{}, R = {}, z = {}, k_2 = {:.3}{slope}",
                     COMPONENTS[c], s.R, s.z, s.k2.mean
                 ),
@@ -113,8 +100,8 @@ pub fn pdf(p: &Pdf) -> Figure {
         ));
     }
     Figure {
-        panels: vec![Panel::Xy(panel(
-            format!(
+        panels: vec![Panel::Xy(XyPanel::linear(
+            &format!(
                 "{title} at R = {}, z = {}: S = {:.3} ± {:.3}, K = {:.3} ± {:.3}",
                 p.R, p.z, p.S.mean, p.S.std, p.K.mean, p.K.std
             ),
@@ -140,8 +127,8 @@ pub fn diffusion(d: &Diffusion) -> Figure {
         d.points.last().map_or(1.0, |p| p.t),
     );
     let asym = d.d_t_asymptotic_over_csh;
-    let mut p = panel(
-        format!(
+    let mut p = XyPanel::linear(
+        &format!(
             "Turbulent diffusion at R = {}: D_T/(c_s H) → {:.3e} ({} particles, {} dropped)",
             d.R, asym, d.selected, d.dropped
         ),

@@ -92,6 +92,22 @@ pub struct XyPanel {
     pub series: Vec<Series>,
 }
 
+impl XyPanel {
+    /// A panel with linear axes, no zero line and no marks.
+    pub fn linear(title: &str, x_desc: &str, y_desc: &str, series: Vec<Series>) -> XyPanel {
+        XyPanel {
+            title: title.to_string(),
+            x_desc: x_desc.to_string(),
+            y_desc: y_desc.to_string(),
+            log_x: false,
+            log_y: false,
+            zero_line: false,
+            x_marks: Vec::new(),
+            series,
+        }
+    }
+}
+
 /// A panel of rectangular cells coloured by value, with a colorbar.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MapPanel {

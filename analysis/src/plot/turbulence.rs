@@ -16,14 +16,8 @@ fn profile(points: &[ProfilePoint], label: &str, colour: usize) -> Series {
 
 fn panel(title: &str, x_desc: &str, y_desc: &str, series: Vec<Series>) -> Panel {
     Panel::Xy(XyPanel {
-        title: title.to_string(),
-        x_desc: x_desc.to_string(),
-        y_desc: y_desc.to_string(),
-        log_x: false,
-        log_y: false,
         zero_line: true,
-        x_marks: Vec::new(),
-        series,
+        ..XyPanel::linear(title, x_desc, y_desc, series)
     })
 }
 

@@ -3,10 +3,10 @@
 //! that lack its numbers, and returns `None`, with a note, when no run has
 //! any.
 
-use discdiag_analysis::plot::{Figure, Panel, dashed};
+use discdiag_analysis::plot::{Figure, Panel, XyPanel, dashed};
 
 use super::Plot;
-use super::panels::{Key, Quantity, figure, grouped, panel};
+use super::panels::{Key, Quantity, figure, grouped};
 use super::runs::{at, number, radii, value};
 use crate::summary::{Delta, Shape, Summary, Value};
 
@@ -138,7 +138,7 @@ pub fn fig11(runs: &[Summary], r: Option<f64>, notes: &mut Vec<String>) -> Optio
         })
         .collect();
     series.extend(dashed(&diagonal, "identity α_2D = α_cont", colour));
-    let p = panel(
+    let p = XyPanel::linear(
         &format!("α_2D against α_cont at R = {rs}"),
         &format!("α_cont at R = {rs} (Eqs. 7-8)"),
         &format!("α_2D at R = {rs} (App. B)"),

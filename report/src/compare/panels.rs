@@ -116,20 +116,6 @@ pub fn grouped(points: Vec<(Key, Point)>, join: bool) -> Vec<Series> {
         .collect()
 }
 
-/// A panel of points and lines with linear axes.
-pub fn panel(title: &str, x_desc: &str, y_desc: &str, series: Vec<Series>) -> XyPanel {
-    XyPanel {
-        title: title.to_string(),
-        x_desc: x_desc.to_string(),
-        y_desc: y_desc.to_string(),
-        log_x: false,
-        log_y: false,
-        zero_line: false,
-        x_marks: Vec::new(),
-        series,
-    }
-}
-
 /// The two panels of `q`: against the AV alpha (runs that record it, at
 /// the N most of them have; ties go to the smaller N) and against N. Runs without the value are left out with a note naming
 /// `fig`; `None` when no run has it.
@@ -187,8 +173,8 @@ fn row(fig: &str, runs: &[Summary], q: &Quantity, notes: &mut Vec<String>) -> Op
         Some(n) => format!("Effect of the AV parameters, N = {n}"),
         None => "Effect of the AV parameters (no run records α)".into(),
     };
-    let mut a = panel(&title, "AV α", &q.label, grouped(against_alpha, true));
-    let mut n = panel(
+    let mut a = XyPanel::linear(&title, "AV α", &q.label, grouped(against_alpha, true));
+    let mut n = XyPanel::linear(
         "Effect of resolution",
         "N (particles)",
         &q.label,
