@@ -39,7 +39,7 @@ pub fn run(a: Args) -> Result<()> {
     let c = &a.common;
     let snap = c.read(&[])?;
     let p = alpha_cont::Params {
-        centre: c.centre,
+        centre: c.frame.centre,
         r: a.r.spec(),
         av: a.av.map(|k| match k {
             AvArg::Mg83 => AvKind::Mg83,

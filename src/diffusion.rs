@@ -32,7 +32,7 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--physical: the D_T figure is in code units");
     }
     let params = diffusion::Params {
-        centre: c.centre,
+        centre: c.frame.centre,
         r: a.r,
         dr: a.dr,
         eos: c.eos(),

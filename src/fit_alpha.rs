@@ -53,7 +53,7 @@ impl FitArgs {
     pub fn params(&self, common: &Common) -> alpha::Params {
         let d = alpha::Params::default();
         alpha::Params {
-            centre: common.centre,
+            centre: common.frame.centre,
             radii: if self.radii.is_empty() {
                 d.radii.clone()
             } else {

@@ -18,22 +18,14 @@ use crate::input::InputArgs;
 pub struct Common {
     /// Snapshot file.
     pub snapshot: PathBuf,
-    /// Centre of the cylindrical coordinates: X,Y,Z, `com` or `sink`
-    /// (default: the sink when the file has one, else the origin).
-    #[arg(long, value_parser = parse_centre, default_value = "auto")]
-    pub centre: Centre,
+    #[command(flatten)]
+    pub frame: Frame,
     /// Write the table: .csv, .json or .parquet.
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Write the figure: .png or .svg.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Sound speed at R0 = 1, replacing the header's EOS (with --q).
-    #[arg(long, requires = "q")]
-    pub cs0: Option<f64>,
-    /// Temperature slope q of T ∝ R^-q, replacing the header's (with --cs0).
-    #[arg(long, requires = "cs0")]
-    pub q: Option<f64>,
     /// Figure axes in physical units (au, yr, km/s, g/cm², g/cm³) from the
     /// snapshot header instead of code units; tables stay in code units.
     #[arg(long)]
@@ -42,9 +34,36 @@ pub struct Common {
     pub input: InputArgs,
 }
 
+/// The centre of the cylindrical coordinates and the EOS override, shared
+/// by every command that measures a disc.
+#[derive(clap::Args, Clone, Debug)]
+pub struct Frame {
+    /// Centre of the cylindrical coordinates: X,Y,Z, `com` or `sink`
+    /// (default: the sink when the file has one, else the origin).
+    #[arg(long, value_parser = parse_centre, default_value = "auto")]
+    pub centre: Centre,
+    /// Sound speed at R0 = 1, replacing the header's EOS (with --q).
+    #[arg(long, requires = "q")]
+    pub cs0: Option<f64>,
+    /// Temperature slope q of T ∝ R^-q, replacing the header's (with --cs0).
+    #[arg(long, requires = "cs0")]
+    pub q: Option<f64>,
+}
+
 fn parse_centre(s: &str) -> Result<Centre, String> {
     s.parse()
         .map_err(|e: discdiag_analysis::Error| e.to_string())
+}
+
+impl Frame {
+    /// The EOS given on the command line, if any.
+    pub fn eos(&self) -> Option<Eos> {
+        self.cs0.zip(self.q).map(|(cs0, q)| Eos {
+            cs0,
+            q,
+            radius: EosRadius::Cylindrical,
+        })
+    }
 }
 
 impl Common {
@@ -58,11 +77,7 @@ impl Common {
 
     /// The EOS given on the command line, if any.
     pub fn eos(&self) -> Option<Eos> {
-        self.cs0.zip(self.q).map(|(cs0, q)| Eos {
-            cs0,
-            q,
-            radius: EosRadius::Cylindrical,
-        })
+        self.frame.eos()
     }
 
     /// Labels a diagnostic error with the snapshot's name.

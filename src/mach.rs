@@ -23,7 +23,7 @@ pub fn run(a: Args) -> Result<()> {
     let c = &a.common;
     let snap = c.read(&["vx"])?;
     let p = mach::Params {
-        centre: c.centre,
+        centre: c.frame.centre,
         r: a.r.spec(),
         zmid_in_h: a.zmid_in_h,
         eos: c.eos(),

@@ -55,7 +55,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let snap = c.read(&["vx"])?;
     let p = mdot::Params {
-        centre: c.centre,
+        centre: c.frame.centre,
         r: a.r.spec(),
     };
     let m = mdot::mdot(&snap, &p).map_err(|e| c.fail(e))?;

@@ -52,7 +52,7 @@ pub fn run(a: Args) -> Result<()> {
     // The expression may read any column: load all the file holds.
     let snap = c.input.read(&c.snapshot, None)?;
     let p = profile::Params {
-        centre: c.centre,
+        centre: c.frame.centre,
         quantity: a.quantity.clone(),
         map: a.map,
         weight: match a.weight {

@@ -6,12 +6,11 @@ use std::sync::Mutex;
 
 use anyhow::{Context, Result, anyhow, bail};
 use discdiag_analysis::fluct::ring::RingParams;
-use discdiag_analysis::grid::Centre;
-use discdiag_analysis::meta::{Eos, EosRadius};
 use discdiag_report::{Params, Progress, Summary};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 use indicatif::ProgressBar;
 
+use crate::global_args::Frame;
 use crate::input::InputArgs;
 
 /// Arguments of `discdiag report`.
@@ -86,25 +85,13 @@ pub struct Args {
     /// resolution (tables/accuracy.csv and figures/accuracy).
     #[arg(long)]
     pub accuracy: bool,
-    /// Centre: X,Y,Z, `com` or `sink` (default: the sink, else the origin).
-    #[arg(long, value_parser = parse_centre, default_value = "auto")]
-    pub centre: Centre,
-    /// Sound speed at R0 = 1, replacing the headers' EOS (with --q).
-    #[arg(long, requires = "q")]
-    pub cs0: Option<f64>,
-    /// Temperature slope q, replacing the headers' (with --cs0).
-    #[arg(long, requires = "cs0")]
-    pub q: Option<f64>,
+    #[command(flatten)]
+    pub frame: Frame,
     /// Figure axes of the global diagnostics in physical units.
     #[arg(long)]
     pub physical: bool,
     #[command(flatten)]
     pub input: InputArgs,
-}
-
-fn parse_centre(s: &str) -> Result<Centre, String> {
-    s.parse()
-        .map_err(|e: discdiag_analysis::Error| e.to_string())
 }
 
 impl Args {
@@ -113,13 +100,13 @@ impl Args {
     pub fn params(&self) -> Result<Params> {
         let positive = [
             ("--dR", self.dr),
-            ("--cs0", self.cs0.unwrap_or(1.0)),
+            ("--cs0", self.frame.cs0.unwrap_or(1.0)),
             ("--k1", self.k1.unwrap_or(1.0)),
         ];
         if let Some((flag, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
             bail!("{flag} {v}: must be a positive number");
         }
-        if let Some(q) = self.q.filter(|q| !q.is_finite()) {
+        if let Some(q) = self.frame.q.filter(|q| !q.is_finite()) {
             bail!("--q {q}: must be a finite number");
         }
         if let Some(r) = self
@@ -158,12 +145,8 @@ impl Args {
                 columns: None,
                 ascii_columns: self.input.ascii_columns.clone(),
             },
-            centre: self.centre,
-            eos: self.cs0.zip(self.q).map(|(cs0, q)| Eos {
-                cs0,
-                q,
-                radius: EosRadius::Cylindrical,
-            }),
+            centre: self.frame.centre,
+            eos: self.frame.eos(),
             name: self.name.clone(),
             fit_radii: if self.radii.is_empty() {
                 d.fit_radii

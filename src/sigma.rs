@@ -26,7 +26,7 @@ pub fn run(a: Args) -> Result<()> {
     let c = &a.common;
     let snap = c.read(&[])?;
     let params = sigma::Params {
-        centre: c.centre,
+        centre: c.frame.centre,
         r: a.r.spec(),
         fit_p: a.fit_p,
     };
@@ -47,7 +47,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let panel = if c.plot.is_some() {
         let vp = vertical::Params {
-            centre: c.centre,
+            centre: c.frame.centre,
             r: a.panel_r,
             eos: c.eos(),
             ..vertical::Params::default()

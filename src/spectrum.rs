@@ -38,7 +38,7 @@ impl RingArgs {
     /// The ring parameters.
     pub fn ring(&self) -> RingParams {
         RingParams {
-            centre: self.common.centre,
+            centre: self.common.frame.centre,
             r: self.r,
             z: self.z,
             points: self.points,

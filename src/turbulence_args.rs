@@ -41,7 +41,7 @@ impl TurbulenceArgs {
     /// The grid parameters, with `r` as the default radial range.
     pub fn params(&self, r: (Option<f64>, Option<f64>)) -> Params {
         Params {
-            centre: self.common.centre,
+            centre: self.common.frame.centre,
             r: RSpec {
                 rmin: self.rmin.or(r.0),
                 rmax: self.rmax.or(r.1),

@@ -37,7 +37,7 @@ pub fn run(a: Args) -> Result<()> {
     let snap = c.read(&[])?;
     if a.all_r {
         let p = vertical::AllParams {
-            centre: c.centre,
+            centre: c.frame.centre,
             r: a.rbins.spec(),
             nz: a.nz,
             zmax_in_h: a.zmax_in_h,
@@ -58,7 +58,7 @@ pub fn run(a: Args) -> Result<()> {
         });
     }
     let p = vertical::Params {
-        centre: c.centre,
+        centre: c.frame.centre,
         r: a.r,
         dr: a.dr,
         nz: a.nz,

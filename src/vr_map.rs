@@ -41,7 +41,7 @@ pub fn run(a: Args) -> Result<()> {
     let c = &a.common;
     let snap = c.read(&["vx"])?;
     let p = vrmap::Params {
-        centre: c.centre,
+        centre: c.frame.centre,
         r: RSpec {
             rmin: a.rmin,
             rmax: a.rmax,
