@@ -405,6 +405,12 @@ fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Fluct, Global)
         lnrho: series::all("PDF of ln rho", zip(&paths, lnrho), notes),
         a_theta: series::all("PDF of a_theta", zip(&paths, a_theta), notes),
     };
+    if paths.len() == 1 {
+        notes.push(
+            "the time averages hold one snapshot: their ± (the standard deviation over time) is 0, no estimate of the spread"
+                .into(),
+        );
+    }
     let avg = averages(products, p, notes);
     let central = if metas.len() > 1 {
         ok("Mdot_0", mdot::central(&metas), notes)
