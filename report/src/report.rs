@@ -77,6 +77,23 @@ impl Writer {
         Ok(())
     }
 
+    /// Writes `d` as the table `{prefix}tables/{name}` and, when given,
+    /// queues its figure as `{prefix}figures/{name}`.
+    pub fn pair(
+        &self,
+        prefix: &str,
+        name: &str,
+        caption: &str,
+        d: &impl Diagnostic,
+        figure: Option<(&str, Figure)>,
+    ) -> Result<()> {
+        self.table(&format!("{prefix}tables/{name}"), caption, d)?;
+        if let Some((caption, fig)) = figure {
+            self.figure(&format!("{prefix}figures/{name}"), caption, fig);
+        }
+        Ok(())
+    }
+
     /// Queues a figure, rendered as `rel.png` and `rel.svg` by [`Writer::render`].
     pub fn figure(&self, rel: &str, caption: &str, fig: Figure) {
         self.figures
@@ -136,6 +153,19 @@ fn stat(s: TimeStat) -> Option<Value> {
     value(s.mean, s.std)
 }
 
+/// The value of a diagnostic of `file`, or `None` with a note saying what
+/// failed.
+fn got<'a, T>(
+    what: &str,
+    r: &'a Outcome<T>,
+    file: &Path,
+    notes: &mut Vec<String>,
+) -> Option<&'a T> {
+    r.as_ref()
+        .map_err(|e| notes.push(format!("{what}: {}: {e}", file.display())))
+        .ok()
+}
+
 /// Writes the tables and queues the figures of one snapshot's global
 /// diagnostics under `prefix` (`""` or `each/<stem>/`); failures become
 /// notes.
@@ -146,136 +176,100 @@ fn global_outputs(
     w: &Writer,
     notes: &mut Vec<String>,
 ) -> Result<()> {
-    let file = g.path.display().to_string();
-    let mut fail = |what: &str, e: &String| notes.push(format!("{what}: {file}: {e}"));
-    let t = |name: &str| format!("{prefix}tables/{name}");
-    let f = |name: &str| format!("{prefix}figures/{name}");
     let at = format!("(t = {:.4})", g.time);
-    match &g.sigma {
-        Ok(s) => {
-            w.table(
-                &t("sigma"),
-                &format!("Surface density Sigma(R), Eq. 14 {at}"),
-                s,
-            )?;
-            w.figure(
-                &f("sigma"),
-                &format!(
-                    "Sigma(R) and the vertical profile rho(z) with its Gaussian fit (Fig. 2) {at}"
-                ),
-                figures::sigma(s, g.vertical.as_ref().ok(), u),
-            );
-        }
-        Err(e) => fail("Sigma", e),
+    let file = g.path.as_path();
+    if let Some(s) = got("Sigma", &g.sigma, file, notes) {
+        let fig =
+            format!("Sigma(R) and the vertical profile rho(z) with its Gaussian fit (Fig. 2) {at}");
+        let panel = figures::sigma(s, g.vertical.as_ref().ok(), u);
+        w.pair(
+            prefix,
+            "sigma",
+            &format!("Surface density Sigma(R), Eq. 14 {at}"),
+            s,
+            Some((&fig, panel)),
+        )?;
     }
-    match &g.vertical {
-        Ok(v) => w.table(
-            &t("vertical"),
-            &format!("rho(z) at R = {} and its Gaussian H, Eq. 9 {at}", v.R),
-            v,
-        )?,
-        Err(e) => fail("vertical profile", e),
+    if let Some(v) = got("vertical profile", &g.vertical, file, notes) {
+        let caption = format!("rho(z) at R = {} and its Gaussian H, Eq. 9 {at}", v.R);
+        w.pair(prefix, "vertical", &caption, v, None)?;
     }
-    match &g.heights {
-        Ok(h) => {
-            w.table(
-                &t("scale_heights"),
-                &format!("Fitted scale height H(R) {at}"),
-                h,
-            )?;
-            w.figure(
-                &f("scale_heights"),
-                &format!("Scale height H(R) against the analytic c_s/Omega {at}"),
-                figures::scale_heights(h, u),
-            );
-        }
-        Err(e) => fail("H(R)", e),
+    if let Some(h) = got("H(R)", &g.heights, file, notes) {
+        let fig = format!("Scale height H(R) against the analytic c_s/Omega {at}");
+        let caption = format!("Fitted scale height H(R) {at}");
+        w.pair(
+            prefix,
+            "scale_heights",
+            &caption,
+            h,
+            Some((&fig, figures::scale_heights(h, u))),
+        )?;
     }
-    match &g.vr_map {
-        Ok(m) => {
-            w.table(
-                &t("vr_map"),
-                &format!("Azimuthally averaged <v_R>(R, z) {at}"),
-                m,
-            )?;
-            w.figure(
-                &f("vr_map"),
-                &format!("Meridional flow <v_R>(R, z) (Fig. 3) {at}"),
-                figures::vr_map(m, u),
-            );
-        }
-        Err(e) => fail("v_R map", e),
+    if let Some(m) = got("v_R map", &g.vr_map, file, notes) {
+        let fig = format!("Meridional flow <v_R>(R, z) (Fig. 3) {at}");
+        let caption = format!("Azimuthally averaged <v_R>(R, z) {at}");
+        w.pair(
+            prefix,
+            "vr_map",
+            &caption,
+            m,
+            Some((&fig, figures::vr_map(m, u))),
+        )?;
     }
-    match &g.mach {
-        Ok(m) => {
-            w.table(&t("mach"), &format!("Midplane Mach number Ma(R) {at}"), m)?;
-            w.figure(
-                &f("mach"),
-                &format!("Midplane Mach number Ma(R) = |v|/c_s {at}"),
-                figures::mach(m, u),
-            );
-        }
-        Err(e) => fail("Mach", e),
+    if let Some(m) = got("Mach", &g.mach, file, notes) {
+        let fig = format!("Midplane Mach number Ma(R) = |v|/c_s {at}");
+        let caption = format!("Midplane Mach number Ma(R) {at}");
+        w.pair(
+            prefix,
+            "mach",
+            &caption,
+            m,
+            Some((&fig, figures::mach(m, u))),
+        )?;
     }
-    match &g.mdot {
-        Ok(m) => {
-            w.table(
-                &t("mdot"),
-                &format!("Accretion rate Mdot(R) and R_t (Sect. 4.3.2) {at}"),
-                m,
-            )?;
-            w.figure(
-                &f("mdot"),
-                &format!("Sigma(R) and Mdot(R) (Fig. 6) {at}"),
-                figures::sigma_mdot(m, u),
-            );
-        }
-        Err(e) => fail("Mdot(R)", e),
+    if let Some(m) = got("Mdot(R)", &g.mdot, file, notes) {
+        let fig = format!("Sigma(R) and Mdot(R) (Fig. 6) {at}");
+        let caption = format!("Accretion rate Mdot(R) and R_t (Sect. 4.3.2) {at}");
+        w.pair(
+            prefix,
+            "mdot",
+            &caption,
+            m,
+            Some((&fig, figures::sigma_mdot(m, u))),
+        )?;
     }
-    match &g.alpha {
-        Ok(a) => {
-            w.table(
-                &t("fit_alpha"),
-                &format!("alpha_2D fits of v_R(z) (App. B) {at}"),
-                a,
-            )?;
-            w.figure(
-                &f("fit_alpha"),
-                &format!("v_R(z) and the fitted alpha_2D model (Fig. 8) {at}"),
-                figures::alpha_fit(a, u),
-            );
-        }
-        Err(e) => fail("alpha_2D", e),
+    if let Some(a) = got("alpha_2D", &g.alpha, file, notes) {
+        let fig = format!("v_R(z) and the fitted alpha_2D model (Fig. 8) {at}");
+        let caption = format!("alpha_2D fits of v_R(z) (App. B) {at}");
+        w.pair(
+            prefix,
+            "fit_alpha",
+            &caption,
+            a,
+            Some((&fig, figures::alpha_fit(a, u))),
+        )?;
     }
-    match &g.alpha_cont {
-        Ok(a) => {
-            w.table(
-                &t("alpha_cont"),
-                &format!("Continuum viscosity alpha_cont(R), Eqs. 7-8 {at}"),
-                a,
-            )?;
-            w.figure(
-                &f("alpha_cont"),
-                &format!("alpha_cont(R) = k alpha <h>/H (Eqs. 7-8) {at}"),
-                figures::alpha_cont(a, u),
-            );
-        }
-        Err(e) => fail("alpha_cont", e),
+    if let Some(a) = got("alpha_cont", &g.alpha_cont, file, notes) {
+        let fig = format!("alpha_cont(R) = k alpha <h>/H (Eqs. 7-8) {at}");
+        let caption = format!("Continuum viscosity alpha_cont(R), Eqs. 7-8 {at}");
+        w.pair(
+            prefix,
+            "alpha_cont",
+            &caption,
+            a,
+            Some((&fig, figures::alpha_cont(a, u))),
+        )?;
     }
-    match &g.reynolds {
-        Ok(r) => {
-            w.table(
-                &t("reynolds"),
-                &format!("Effective Reynolds number Re = Ma/alpha_2D, Eq. 16 {at}"),
-                r,
-            )?;
-            w.figure(
-                &f("reynolds"),
-                &format!("Re_eff at the fit radii (Fig. 10) {at}"),
-                figures::reynolds(r, u),
-            );
-        }
-        Err(e) => fail("Re_eff", e),
+    if let Some(r) = got("Re_eff", &g.reynolds, file, notes) {
+        let fig = format!("Re_eff at the fit radii (Fig. 10) {at}");
+        let caption = format!("Effective Reynolds number Re = Ma/alpha_2D, Eq. 16 {at}");
+        w.pair(
+            prefix,
+            "reynolds",
+            &caption,
+            r,
+            Some((&fig, figures::reynolds(r, u))),
+        )?;
     }
     Ok(())
 }
@@ -453,94 +447,83 @@ fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Fluct, Global)
 }
 
 fn fluct_outputs(f: &Fluct, u: &Scales, w: &Writer) -> Result<()> {
-    if let Some(a) = &f.avg.alpha_rs {
-        w.table(
-            "tables/alpha_rs",
-            "Reynolds-stress alpha_RS(R, z), Eq. 18, and Re_T, Eq. 19 (time average)",
+    let avg = &f.avg;
+    if let Some(a) = &avg.alpha_rs {
+        let caption = "Reynolds-stress alpha_RS(R, z), Eq. 18, and Re_T, Eq. 19 (time average)";
+        let fig = "alpha_RS: map, radial and vertical profiles (Figs. 12-14)";
+        w.pair(
+            "",
+            "alpha_rs",
+            caption,
             a,
+            Some((fig, plot::turbulence::alpha_rs(a))),
         )?;
-        w.figure(
-            "figures/alpha_rs",
-            "alpha_RS: map, radial and vertical profiles (Figs. 12-14)",
-            plot::turbulence::alpha_rs(a),
-        );
     }
-    if let Some(m) = &f.avg.mach_f {
-        w.table(
-            "tables/mach_fluct",
-            "Fluctuation Mach number Ma_f(R, z), Eq. 22 (time average)",
+    if let Some(m) = &avg.mach_f {
+        let caption = "Fluctuation Mach number Ma_f(R, z), Eq. 22 (time average)";
+        let fig = "Fluctuation Mach numbers Ma_f, sigma_i/c_s (Figs. 17-18)";
+        w.pair(
+            "",
+            "mach_fluct",
+            caption,
             m,
+            Some((fig, plot::turbulence::mach_fluct(m))),
         )?;
-        w.figure(
-            "figures/mach_fluct",
-            "Fluctuation Mach numbers Ma_f, sigma_i/c_s (Figs. 17-18)",
-            plot::turbulence::mach_fluct(m),
-        );
     }
-    if let Some(d) = &f.avg.delta {
-        w.table(
-            "tables/anisotropy",
-            "Anisotropy vector delta over R in [1, 2.5], Eq. 23",
+    if let Some(d) = &avg.delta {
+        let caption = "Anisotropy vector delta over R in [1, 2.5], Eq. 23";
+        let fig = "Anisotropy of the velocity fluctuations (Fig. 19)";
+        w.pair(
+            "",
+            "anisotropy",
+            caption,
             d,
+            Some((fig, plot::turbulence::anisotropy(d))),
         )?;
-        w.figure(
-            "figures/anisotropy",
-            "Anisotropy of the velocity fluctuations (Fig. 19)",
-            plot::turbulence::anisotropy(d),
-        );
     }
-    if let Some(s) = &f.avg.spectrum {
-        w.table(
-            "tables/spectrum",
-            &format!("Ring power spectra at R = {}, z = {}, Eq. 24", s.R, s.z),
+    if let Some(s) = &avg.spectrum {
+        let caption = format!("Ring power spectra at R = {}, z = {}, Eq. 24", s.R, s.z);
+        let fig = "Compensated power spectra k^(5/3) P(k) of u_R, u_theta, u_z (Figs. 20-22)";
+        w.pair(
+            "",
+            "spectrum",
+            &caption,
             s,
+            Some((fig, plot::fluct::spectrum(s))),
         )?;
-        w.figure(
-            "figures/spectrum",
-            "Compensated power spectra k^(5/3) P(k) of u_R, u_theta, u_z (Figs. 20-22)",
-            plot::fluct::spectrum(s),
-        );
     }
-    for (name, p, fig) in [
-        ("pdf_lnrho", &f.avg.lnrho, "Figs. 23, 25"),
-        ("pdf_a_theta", &f.avg.a_theta, "Figs. 24, 25"),
+    for (name, p, figs) in [
+        ("pdf_lnrho", &avg.lnrho, "Figs. 23, 25"),
+        ("pdf_a_theta", &avg.a_theta, "Figs. 24, 25"),
     ] {
         if let Some(p) = p {
-            w.table(
-                &format!("tables/{name}"),
-                &format!("PDF of {} on the ring, S and K", p.quantity.name()),
-                p,
-            )?;
-            w.figure(
-                &format!("figures/{name}"),
-                &format!("PDF of {} on the ring ({fig})", p.quantity.name()),
-                plot::fluct::pdf(p),
-            );
+            let q = p.quantity.name();
+            let caption = format!("PDF of {q} on the ring, S and K");
+            let fig = format!("PDF of {q} on the ring ({figs})");
+            w.pair("", name, &caption, p, Some((&fig, plot::fluct::pdf(p))))?;
         }
     }
     if let Some(c) = &f.central {
-        w.table(
-            "tables/mdot_central",
-            "Central accretion rate Mdot_0(t), Sect. 4.3.1",
+        let caption = "Central accretion rate Mdot_0(t), Sect. 4.3.1";
+        let fig = "Central accretion rate Mdot_0(t) (Fig. 4)";
+        w.pair(
+            "",
+            "mdot_central",
+            caption,
             c,
+            Some((fig, figures::central(c, u))),
         )?;
-        w.figure(
-            "figures/mdot_central",
-            "Central accretion rate Mdot_0(t) (Fig. 4)",
-            figures::central(c, u),
-        );
     }
     if let Some(d) = &f.diffusion {
-        w.table(
-            "tables/diffusion",
-            &format!("Turbulent diffusion D_T(t) at R = {}, Eqs. 20-21", d.R),
+        let caption = format!("Turbulent diffusion D_T(t) at R = {}, Eqs. 20-21", d.R);
+        let fig = "S_zz(t) and D_T(t) (Fig. 15)";
+        w.pair(
+            "",
+            "diffusion",
+            &caption,
             d,
+            Some((fig, plot::fluct::diffusion(d))),
         )?;
-        w.figure(
-            "figures/diffusion",
-            "S_zz(t) and D_T(t) (Fig. 15)",
-            plot::fluct::diffusion(d),
-        );
     }
     Ok(())
 }
@@ -742,6 +725,12 @@ fn scales(p: &Params, units: Option<&Units>) -> Result<Scales> {
     }
 }
 
+/// The folder of a snapshot's outputs under `each/`: its file stem.
+fn each_dir(path: &Path) -> String {
+    path.file_stem()
+        .map_or("snapshot".into(), |s| s.to_string_lossy().into_owned())
+}
+
 /// Runs the report on `files` (in time order) into `out`, replacing an
 /// older report there; returns its summary.
 pub fn report(
@@ -753,9 +742,7 @@ pub fn report(
     if p.each {
         let mut seen: std::collections::HashMap<String, &PathBuf> = Default::default();
         for f in files {
-            let stem = f
-                .file_stem()
-                .map_or(String::new(), |s| s.to_string_lossy().into_owned());
+            let stem = each_dir(f);
             if let Some(other) = seen.insert(stem.clone(), f) {
                 return Err(Error::Request(format!(
                     "--each: {} and {} would both write each/{stem}/; give snapshots with distinct names",
@@ -772,10 +759,7 @@ pub fn report(
     let w = Writer::new(&staging.dir);
     let each_notes = Mutex::new(Vec::new());
     let each = |g: &Global| -> Result<()> {
-        let stem = g
-            .path
-            .file_stem()
-            .map_or("snapshot".into(), |s| s.to_string_lossy().into_owned());
+        let stem = each_dir(&g.path);
         let mut notes = Vec::new();
         let u = scales(p, g.units.as_ref())?;
         global_outputs(g, &format!("each/{stem}/"), &u, &w, &mut notes)?;
@@ -792,16 +776,15 @@ pub fn report(
         let path = &series.last.path;
         let snap = series::read(path, &series.params)?;
         let acc = accuracy::accuracy(&snap, path, &series.params, progress);
-        w.table(
-            "tables/accuracy",
-            "Analysis accuracy: the headline numbers of the last snapshot at other ring, grid and fit resolutions, with wall seconds",
+        let caption = "Analysis accuracy: the headline numbers of the last snapshot at other ring, grid and fit resolutions, with wall seconds";
+        let fig = "Error against run time of the analysis: the largest relative change of a headline number against the wall time of each setting";
+        w.pair(
+            "",
+            "accuracy",
+            caption,
             &acc,
+            Some((fig, accuracy::figure(&acc))),
         )?;
-        w.figure(
-            "figures/accuracy",
-            "Error against run time of the analysis: the largest relative change of a headline number against the wall time of each setting",
-            accuracy::figure(&acc),
-        );
     }
     let run = run_info(files, &series, p);
     let units = series.steps.last().and_then(|s| s.meta.units);

@@ -3,8 +3,9 @@
 //! ring spectra and PDF samples, the header for Mdot_0, the D_T tracker's
 //! positions, and the single-snapshot diagnostics on the last snapshot or
 //! on each), and it is dropped. Snapshots are processed in parallel in
-//! windows of one per rayon thread, in order, so that memory holds a window
-//! of snapshots and the small products, never the series.
+//! windows of one per rayon thread (at most four), in order, so
+//! that memory holds a window of snapshots and the small products, never
+//! the series.
 
 use std::path::{Path, PathBuf};
 
@@ -22,7 +23,6 @@ use discdiag_analysis::global::reynolds::{self, Reynolds};
 use discdiag_analysis::global::sigma::{self, SigmaProfile};
 use discdiag_analysis::global::vertical::{self, ScaleHeights, VerticalProfile};
 use discdiag_analysis::global::vrmap::{self, VrMap};
-use discdiag_analysis::grid;
 use discdiag_analysis::io::{self, ReadOptions};
 use discdiag_analysis::meta::Units;
 use discdiag_analysis::{Meta, Snapshot};
@@ -272,14 +272,9 @@ pub fn read(path: &Path, p: &Params) -> Result<Snapshot> {
     Ok(io::read(path, &opts)?)
 }
 
-/// Checks that every radius asked about lies inside the disc of `snap`.
-fn check_radii(snap: &Snapshot, path: &Path, p: &Params) -> Result<()> {
-    let origin = p.centre.resolve(snap)?;
-    let (lo, hi) =
-        grid::radial_extent(grid::frame(snap, origin, &[])?)?.ok_or_else(|| Error::Input {
-            path: path.to_path_buf(),
-            what: "no gas particles".into(),
-        })?;
+/// Checks that every radius asked about lies inside `(lo, hi)`, the
+/// radial span of the particles of the first snapshot (`path`).
+fn check_radii(lo: f64, hi: f64, path: &Path, p: &Params) -> Result<()> {
     for (flag, r) in p.radii() {
         if !(r > lo && r < hi) {
             return Err(Error::Input {
@@ -305,16 +300,15 @@ enum Track {
     Failed(String),
 }
 
-/// The disc extent of `snap` about the report's centre.
-fn extent(snap: &Snapshot, p: &Params) -> Result<Option<DiscExtent>> {
+/// The cylindrical radii of the particles of `snap` about the report's
+/// centre.
+fn radii(snap: &Snapshot, p: &Params) -> Result<Vec<f64>> {
     let origin = p.centre.resolve(snap)?;
     let (x, y) = (snap.f64s("x")?, snap.f64s("y")?);
-    let r = x
-        .iter()
+    Ok(x.iter()
         .zip(y)
         .map(|(x, y)| (x - origin.pos[0]).hypot(y - origin.pos[1]))
-        .collect();
-    Ok(DiscExtent::of(r))
+        .collect())
 }
 
 /// What the pass made of one file.
@@ -455,8 +449,20 @@ pub fn run(
             files.len()
         )));
     };
-    let p = &p.fit_to(extent(&snap0, p)?);
-    check_radii(&snap0, &files[i0], p)?;
+    let r = radii(&snap0, p)?;
+    let (lo, hi) = r
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &r| {
+            (lo.min(r), hi.max(r))
+        });
+    if r.is_empty() {
+        return Err(Error::Input {
+            path: files[i0].clone(),
+            what: "no gas particles".into(),
+        });
+    }
+    check_radii(lo, hi, &files[i0], p)?;
+    let p = &p.fit_to(DiscExtent::of(r));
     let mut pass = Pass {
         p,
         each,
