@@ -6,8 +6,8 @@
 //! with a note; a figure no run has numbers for is skipped with a note.
 //! [`compare`] renders the plan into a directory (every figure as PNG and
 //! SVG, every table as CSV, Parquet and JSON, and `comparison.json` listing
-//! the runs, the files with their captions and the notes), each file
-//! written atomically, and removes what it wrote when a later write fails.
+//! the runs, the files with their captions and the notes), built under a
+//! temporary name and renamed into place, so a failed write leaves nothing.
 
 pub mod figures;
 pub mod panels;
@@ -16,14 +16,14 @@ pub mod tables;
 
 use std::path::{Path, PathBuf};
 
-use discdiag_analysis::global::write;
-use discdiag_analysis::io::write_atomic;
-use discdiag_analysis::plot::{Figure, save};
+use discdiag_analysis::plot::Figure;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::progress::Quiet;
 use crate::staging::Staging;
 use crate::summary::{Output, Summary};
+use crate::writer::Writer;
 use tables::RunTable;
 
 /// The version of the `comparison.json` layout.
@@ -174,61 +174,39 @@ pub fn plan(runs: &[Summary], opts: &Options) -> Result<Plan> {
     })
 }
 
-/// Writes one file to the path it is given.
-type Writer<'a> = Box<dyn Fn(&Path) -> discdiag_analysis::Result<()> + 'a>;
-
-/// A file to write: its listing entry and how to write it to a path.
-struct Job<'a> {
-    output: Output,
-    write: Writer<'a>,
-}
-
-fn figure_jobs(p: &Plot) -> impl Iterator<Item = Job<'_>> {
-    ["png", "svg"].into_iter().map(move |ext| Job {
-        output: Output {
-            path: format!("{}.{ext}", p.stem),
-            kind: "figure".into(),
-            caption: p.caption.clone(),
-        },
-        write: Box::new(move |path| save(path, &p.figure)),
-    })
-}
-
-fn table_jobs<'a>(
-    stem: &'a str,
-    caption: String,
-    t: &'a RunTable,
-) -> impl Iterator<Item = Job<'a>> {
-    ["csv", "parquet", "json"].into_iter().map(move |ext| Job {
-        output: Output {
-            path: format!("{stem}.{ext}"),
-            kind: "table".into(),
-            caption: caption.clone(),
-        },
-        write: Box::new(move |path| write(path, t)),
-    })
-}
-
 /// Compares `reports` into the directory `out` (created when missing):
 /// the [`plan`] of their summaries rendered to files, then
 /// `comparison.json`, written under a temporary name and renamed into
 /// place ([`Staging`]): an error leaves `out` as it was.
 pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Comparison> {
     let summaries: Vec<Summary> = reports.iter().map(|r| r.summary.clone()).collect();
-    let plan = plan(&summaries, opts)?;
-    let mut jobs: Vec<Job> = plan.figures.iter().flat_map(figure_jobs).collect();
-    if let Some((r, t)) = &plan.table3 {
+    let Plan {
+        figures,
+        table3,
+        headlines,
+        notes,
+    } = plan(&summaries, opts)?;
+    let inputs: Vec<PathBuf> = reports.iter().map(|r| r.dir.clone()).collect();
+    let staging = Staging::new(out, FILE, &inputs)?;
+    let w = Writer::new(&staging.dir);
+    const TABLES: [&str; 3] = ["csv", "parquet", "json"];
+    if let Some((r, t)) = &table3 {
         let caption = format!(
             "Table 3: α_cont and α_2D ± fit error at R = {} (run = index into comparison.json runs)",
             runs::number(*r)
         );
-        jobs.extend(table_jobs("table3", caption, t));
+        w.table_as("table3", &caption, t, &TABLES)?;
     }
-    jobs.extend(table_jobs(
+    w.table_as(
         "headlines",
-        "Every headline number of every run (run = index into comparison.json runs)".into(),
-        &plan.headlines,
-    ));
+        "Every headline number of every run (run = index into comparison.json runs)",
+        &headlines,
+        &TABLES,
+    )?;
+    for p in figures {
+        w.figure(&p.stem, &p.caption, p.figure);
+    }
+    w.render(&Quiet)?;
     let comparison = Comparison {
         version: VERSION,
         runs: reports
@@ -242,39 +220,16 @@ pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Compari
                 n: r.summary.run.n,
             })
             .collect(),
-        outputs: jobs.iter().map(|j| j.output.clone()).collect(),
-        notes: plan.notes.clone(),
+        outputs: w.outputs(),
+        notes,
     };
     let text = serde_json::to_string_pretty(&comparison)
         .map_err(|e| Error::Request(format!("comparison.json: {e}")))?;
-    jobs.push(Job {
-        output: Output {
-            path: FILE.into(),
-            kind: "listing".into(),
-            caption: "The runs compared, the files written and the notes".into(),
-        },
-        write: Box::new(move |path| {
-            write_atomic(path, |tmp| {
-                std::fs::write(tmp, format!("{text}\n")).map_err(|source| {
-                    discdiag_analysis::Error::Io {
-                        path: tmp.to_path_buf(),
-                        source,
-                    }
-                })
-            })
-        }),
-    });
-    let inputs: Vec<PathBuf> = reports.iter().map(|r| r.dir.clone()).collect();
-    run_jobs(out, &inputs, &jobs)?;
+    let listing = staging.dir.join(FILE);
+    std::fs::write(&listing, format!("{text}\n")).map_err(|source| Error::Io {
+        path: listing,
+        source,
+    })?;
+    staging.commit()?;
     Ok(comparison)
-}
-
-/// Writes every job into a staging directory renamed to `out` at the end
-/// ([`Staging`]), so that an error leaves `out` as it was.
-fn run_jobs(out: &Path, inputs: &[PathBuf], jobs: &[Job]) -> Result<()> {
-    let staging = Staging::new(out, FILE, inputs)?;
-    for job in jobs {
-        (job.write)(&staging.dir.join(&job.output.path))?;
-    }
-    staging.commit()
 }

@@ -8,7 +8,8 @@
 //! - [`accuracy`]: how the headline numbers move with the analysis
 //!   resolution (`report --accuracy`);
 //! - [`staging`]: output directories written under a temporary name and
-//!   renamed into place;
+//!   renamed into place; [`writer`]: the tables and figures written into
+//!   them, listed with captions;
 //! - [`summary`]: the schema of `summary.json`;
 //! - [`compare`]: the paper's comparison figures and Table 3 from several
 //!   reports;
@@ -29,6 +30,7 @@ pub mod series;
 pub mod staging;
 pub mod summary;
 pub mod table1;
+pub mod writer;
 
 pub use error::{Error, Result};
 pub use params::Params;
