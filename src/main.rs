@@ -32,6 +32,12 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// Large blocks (snapshot columns) are kept and reused, so the snapshots of a
+/// series after the first are read into memory that needs no fault and no
+/// zeroing (see `discdiag_analysis::alloc`).
+#[global_allocator]
+static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
+
 /// Diagnostics for 3D SPH simulations of protoplanetary discs
 /// (Arena & Gonzalez 2013, MNRAS 433, 98).
 #[derive(Parser)]

@@ -14,6 +14,10 @@ use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::fluct::{spectrum, turbulence};
 use discdiag_analysis::{Snapshot, synthetic};
 
+/// The binary's allocator, as in `discdiag`.
+#[global_allocator]
+static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
+
 fn disc(n: usize) -> Snapshot {
     synthetic::disc(n, 5, 0.0).expect("a valid disc")
 }

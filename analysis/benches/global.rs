@@ -10,6 +10,10 @@ use discdiag_analysis::meta::{Eos, EosRadius, Meta};
 use discdiag_analysis::{Columns, Snapshot};
 use discdiag_sim::rng::Rng;
 
+/// The binary's allocator, as in `discdiag`.
+#[global_allocator]
+static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
+
 /// The paper's reference disc (p = 3/2, q = 3/4, H0 = 0.05) with the TL02
 /// flow of alpha = 0.05 and noise.
 fn disc(n: usize) -> Snapshot {

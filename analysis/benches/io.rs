@@ -23,6 +23,11 @@ use discdiag_analysis::io::phantom_write::{
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
 use discdiag_analysis::{Columns, Meta, Snapshot};
 
+/// The binary's allocator, so that reads after the first reuse the memory
+/// of the snapshot before, as they do in `discdiag`.
+#[global_allocator]
+static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
+
 /// A deterministic disc-like snapshot of `n` particles with velocities and
 /// densities (10 f64 columns and the ids).
 fn synthetic(n: usize) -> Snapshot {

@@ -9,6 +9,7 @@
 //! Equation numbers cited in this crate refer to Arena & Gonzalez 2013,
 //! MNRAS 433, 98.
 
+pub mod alloc;
 pub mod buffer;
 pub mod error;
 pub mod fluct;

@@ -11,6 +11,10 @@ use discdiag_analysis::io::{self, WriteOptions};
 use discdiag_analysis::synthetic;
 use discdiag_report::{Params, Quiet, report};
 
+/// The binary's allocator, as in `discdiag`.
+#[global_allocator]
+static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
+
 const N: usize = 1_000_000;
 const SNAPSHOTS: usize = 20;
 

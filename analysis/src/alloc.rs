@@ -1,0 +1,498 @@
+//! A global allocator that keeps large blocks for reuse.
+//!
+//! Reading a snapshot fills hundreds of megabytes of new memory. From the
+//! system allocator every large block is a fresh mapping, whose pages the
+//! kernel faults in and zeroes on first touch (a fifth of a native HDF5 read
+//! of 1e6 particles, by `perf`), and glibc unmaps it again on free, so every
+//! snapshot of a series pays that again. [`PoolAlloc`] serves allocations of
+//! at least [`LARGE`] bytes from its own mappings, with the data on a 2 MiB
+//! boundary and advised for transparent huge pages, and keeps the freed ones
+//! for the next allocation of about the same size. A kept block is marked
+//! `MADV_FREE`, so under memory pressure the kernel may still take its pages
+//! back; until it does, reusing the block costs no fault and no zeroing.
+//! A series of snapshots of one size therefore reads into the same memory
+//! again and again. At most a quarter of physical memory is kept.
+//!
+//! Smaller allocations, over-aligned ones, and all of them on systems other
+//! than Linux, go to the system allocator. A binary installs it with
+//!
+//! ```text
+//! #[global_allocator]
+//! static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
+//! ```
+
+use std::alloc::{GlobalAlloc, Layout, System};
+
+/// Allocations of at least this many bytes come from the pool.
+pub const LARGE: usize = 4 << 20;
+
+/// The allocator: large blocks from reusable mappings, the rest from
+/// [`System`]. See the module documentation.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PoolAlloc;
+
+#[cfg(target_os = "linux")]
+mod pool {
+    use std::sync::Mutex;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// The system page size assumed for the header page (the largest
+    /// alignment the pool serves).
+    pub const PAGE: usize = 4096;
+    /// Transparent huge page size: block data starts on this boundary.
+    const HUGE: usize = 2 << 20;
+    /// Most blocks kept at once.
+    const SLOTS: usize = 32;
+
+    /// One mapping `[base, base + len)`. Its first page is the header, which
+    /// holds `len`; the data starts at `base + PAGE`.
+    #[derive(Clone, Copy)]
+    pub struct Block {
+        base: usize,
+        len: usize,
+    }
+
+    impl Block {
+        /// The block whose data starts at `data`.
+        ///
+        /// # Safety
+        ///
+        /// `data` must have come from [`Block::data`] of a live block.
+        pub unsafe fn of(data: *mut u8) -> Block {
+            let base = data as usize - PAGE;
+            // SAFETY: the header page of a live block holds its length.
+            let len = unsafe { *(base as *const usize) };
+            Block { base, len }
+        }
+
+        /// Where the data starts.
+        pub fn data(self) -> *mut u8 {
+            (self.base + PAGE) as *mut u8
+        }
+
+        /// Bytes of data the block can hold.
+        pub fn capacity(self) -> usize {
+            self.len - PAGE
+        }
+
+        /// Maps a new block for `size` bytes of data, or `None` when the
+        /// system has no memory for it.
+        pub fn map(size: usize) -> Option<Block> {
+            let len = mapping_len(size)?;
+            let total = len.checked_add(HUGE)?;
+            // SAFETY: a fresh private anonymous mapping aliases nothing.
+            let start = unsafe {
+                libc::mmap(
+                    std::ptr::null_mut(),
+                    total,
+                    libc::PROT_READ | libc::PROT_WRITE,
+                    libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+                    -1,
+                    0,
+                )
+            };
+            if start == libc::MAP_FAILED {
+                return None;
+            }
+            let start = start as usize;
+            // Both are page multiples, so `data` <= start + HUGE and the
+            // block ends inside the mapping.
+            let data = (start + PAGE).div_ceil(HUGE) * HUGE;
+            let block = Block {
+                base: data - PAGE,
+                len,
+            };
+            // SAFETY: the ranges unmapped lie in the new mapping and outside
+            // the block; the header page is the block's own.
+            unsafe {
+                if block.base > start {
+                    libc::munmap(start as *mut libc::c_void, block.base - start);
+                }
+                let end = block.base + len;
+                if start + total > end {
+                    libc::munmap(end as *mut libc::c_void, start + total - end);
+                }
+                // The whole block, header included, so that it stays one
+                // mapping (VMA) that `mremap` can move.
+                libc::madvise(block.base as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
+                block.write_header();
+            }
+            Some(block)
+        }
+
+        /// Whether the block can serve `size` bytes as it is: it holds them
+        /// and would not be more than half empty.
+        pub fn fits(self, size: usize) -> bool {
+            mapping_len(size).is_some_and(|len| len <= self.len && 2 * len >= self.len)
+        }
+
+        /// Grows or shrinks the block, in place or by moving its mapping,
+        /// keeping its contents, so that it holds `size` bytes; `None` if it
+        /// cannot.
+        ///
+        /// # Safety
+        ///
+        /// The caller must own the block and use only the returned one after.
+        pub unsafe fn resize(self, size: usize) -> Option<Block> {
+            let len = mapping_len(size)?;
+            // SAFETY: the block is a mapping of its own; the kernel moves it
+            // whole, contents included.
+            let base = unsafe {
+                libc::mremap(
+                    self.base as *mut libc::c_void,
+                    self.len,
+                    len,
+                    libc::MREMAP_MAYMOVE,
+                )
+            };
+            if base == libc::MAP_FAILED {
+                return None;
+            }
+            let block = Block {
+                base: base as usize,
+                len,
+            };
+            // SAFETY: the new mapping (advised for huge pages like the old
+            // one) is the block's own.
+            unsafe { block.write_header() };
+            Some(block)
+        }
+
+        /// # Safety
+        ///
+        /// The caller must own the block.
+        unsafe fn write_header(self) {
+            // SAFETY: the header page belongs to the block.
+            unsafe { *(self.base as *mut usize) = self.len };
+        }
+
+        /// Gives the block back to the system.
+        ///
+        /// # Safety
+        ///
+        /// The caller must own the block and not use it after.
+        pub unsafe fn unmap(self) {
+            // SAFETY: the block is a mapping of its own.
+            unsafe { libc::munmap(self.base as *mut libc::c_void, self.len) };
+        }
+    }
+
+    /// Bytes of mapping (header page included) for `size` bytes of data.
+    fn mapping_len(size: usize) -> Option<usize> {
+        size.checked_add(2 * PAGE - 1).map(|v| v / PAGE * PAGE)
+    }
+
+    /// The kept blocks and their total length.
+    struct Kept {
+        blocks: [Option<Block>; SLOTS],
+        bytes: usize,
+    }
+
+    static KEPT: Mutex<Kept> = Mutex::new(Kept {
+        blocks: [None; SLOTS],
+        bytes: 0,
+    });
+
+    /// The most bytes kept: a quarter of physical memory (read once).
+    fn limit() -> usize {
+        static LIMIT: AtomicUsize = AtomicUsize::new(0);
+        match LIMIT.load(Ordering::Relaxed) {
+            0 => {
+                // SAFETY: sysconf only reads system values.
+                let pages = unsafe { libc::sysconf(libc::_SC_PHYS_PAGES) };
+                let bytes = usize::try_from(pages).unwrap_or(0).saturating_mul(PAGE) / 4;
+                let bytes = bytes.max(1);
+                LIMIT.store(bytes, Ordering::Relaxed);
+                bytes
+            }
+            v => v,
+        }
+    }
+
+    fn kept() -> std::sync::MutexGuard<'static, Kept> {
+        KEPT.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// A kept block for `size` bytes of data, the smallest that holds them
+    /// without wasting more than a quarter (plus one huge page).
+    pub fn take(size: usize) -> Option<Block> {
+        let most = size.saturating_add(size / 4).saturating_add(HUGE);
+        let mut kept = kept();
+        let (slot, _) = kept
+            .blocks
+            .iter()
+            .enumerate()
+            .filter_map(|(i, b)| b.map(|b| (i, b.capacity())))
+            .filter(|&(_, cap)| cap >= size && cap <= most)
+            .min_by_key(|&(_, cap)| cap)?;
+        let block = kept.blocks[slot].take()?;
+        kept.bytes -= block.len;
+        Some(block)
+    }
+
+    /// Keeps a freed block for reuse, or unmaps it when the pool is full.
+    ///
+    /// # Safety
+    ///
+    /// The caller must own the block and not use it after.
+    pub unsafe fn give(block: Block) {
+        // Marked before it is shared: once kept, another thread may take it
+        // and write to it, and a later MADV_FREE could drop those writes.
+        // SAFETY: the block's data pages are the caller's to discard.
+        unsafe {
+            libc::madvise(block.data().cast(), block.capacity(), libc::MADV_FREE);
+        }
+        let mut kept = kept();
+        let room = kept.bytes.saturating_add(block.len) <= limit();
+        if let Some(slot) = kept
+            .blocks
+            .iter_mut()
+            .find(|b| b.is_none())
+            .filter(|_| room)
+        {
+            *slot = Some(block);
+            kept.bytes += block.len;
+            return;
+        }
+        drop(kept);
+        // SAFETY: the block was never shared.
+        unsafe { block.unmap() };
+    }
+}
+
+#[cfg(target_os = "linux")]
+impl PoolAlloc {
+    /// Whether `layout` is served by the pool.
+    fn pooled(size: usize, layout: Layout) -> bool {
+        size >= LARGE && layout.align() <= pool::PAGE
+    }
+}
+
+#[cfg(target_os = "linux")]
+// SAFETY: every pooled pointer is the data of a block of its own mapping,
+// at least as large as asked and aligned to the page (the most a pooled
+// layout asks for); a block is owned by exactly one allocation or by the
+// pool's list at any time; everything else is the system allocator's.
+unsafe impl GlobalAlloc for PoolAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if !Self::pooled(layout.size(), layout) {
+            // SAFETY: the caller's layout contract passes through.
+            return unsafe { System.alloc(layout) };
+        }
+        pool::take(layout.size())
+            .or_else(|| pool::Block::map(layout.size()))
+            .map_or(std::ptr::null_mut(), pool::Block::data)
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        if !Self::pooled(layout.size(), layout) {
+            // SAFETY: as for alloc.
+            return unsafe { System.alloc_zeroed(layout) };
+        }
+        // A fresh mapping is zero and costs nothing until touched; a kept
+        // block would have to be zeroed by hand.
+        pool::Block::map(layout.size()).map_or(std::ptr::null_mut(), pool::Block::data)
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        if Self::pooled(layout.size(), layout) {
+            // SAFETY: a pooled layout's pointer is a block's data, which the
+            // caller gives up.
+            unsafe { pool::give(pool::Block::of(ptr)) };
+        } else {
+            // SAFETY: allocated by System with this layout.
+            unsafe { System.dealloc(ptr, layout) };
+        }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let (old, new) = (
+            Self::pooled(layout.size(), layout),
+            Self::pooled(new_size, layout),
+        );
+        match (old, new) {
+            // SAFETY: allocated by System with this layout.
+            (false, false) => unsafe { System.realloc(ptr, layout, new_size) },
+            (true, true) => {
+                // SAFETY: a pooled layout's pointer is a block's data.
+                let block = unsafe { pool::Block::of(ptr) };
+                if block.fits(new_size) {
+                    return ptr;
+                }
+                // SAFETY: the caller gives up `ptr`; only the result is used.
+                unsafe { block.resize(new_size) }.map_or(std::ptr::null_mut(), pool::Block::data)
+            }
+            _ => {
+                // SAFETY: the new layout has the old alignment and a
+                // non-zero size (realloc's contract); the copy covers bytes
+                // both blocks hold; the old one is freed with its layout.
+                unsafe {
+                    let new_layout = Layout::from_size_align_unchecked(new_size, layout.align());
+                    let moved = self.alloc(new_layout);
+                    if !moved.is_null() {
+                        std::ptr::copy_nonoverlapping(ptr, moved, layout.size().min(new_size));
+                        self.dealloc(ptr, layout);
+                    }
+                    moved
+                }
+            }
+        }
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+// SAFETY: every call goes to the system allocator unchanged.
+unsafe impl GlobalAlloc for PoolAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's contract passes through.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's contract passes through.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: the caller's contract passes through.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: the caller's contract passes through.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[cfg(all(test, target_os = "linux"))]
+mod tests {
+    use super::*;
+
+    // The pool is shared by every test thread, so each test uses sizes the
+    // others' cannot be served from (more than a quarter plus 2 MiB apart).
+
+    fn layout(size: usize) -> Layout {
+        Layout::from_size_align(size, 8).unwrap()
+    }
+
+    /// Writes a pattern seeded by `seed` into the first byte of every page
+    /// of the `n` bytes at `p`.
+    unsafe fn fill(p: *mut u8, n: usize, seed: u8) {
+        for i in (0..n).step_by(4096) {
+            unsafe { *p.add(i) = seed.wrapping_add((i / 4096) as u8) };
+        }
+    }
+
+    /// Whether the `n` bytes at `p` hold the pattern of [`fill`].
+    unsafe fn holds(p: *const u8, n: usize, seed: u8) -> bool {
+        (0..n)
+            .step_by(4096)
+            .all(|i| unsafe { *p.add(i) } == seed.wrapping_add((i / 4096) as u8))
+    }
+
+    #[test]
+    fn a_freed_block_is_reused_for_the_next_allocation_of_its_size() {
+        let size = 9 << 20;
+        unsafe {
+            let a = PoolAlloc.alloc(layout(size));
+            assert!(!a.is_null());
+            assert_eq!(a as usize % (2 << 20), 0, "data on a huge-page boundary");
+            fill(a, size, 3);
+            assert!(holds(a, size, 3));
+            PoolAlloc.dealloc(a, layout(size));
+            // A little smaller still fits the same block.
+            let b = PoolAlloc.alloc(layout(size - 1000));
+            assert_eq!(b, a);
+            fill(b, size - 1000, 5);
+            assert!(holds(b, size - 1000, 5));
+            PoolAlloc.dealloc(b, layout(size - 1000));
+        }
+    }
+
+    #[test]
+    fn much_larger_or_smaller_requests_get_their_own_block() {
+        let size = 20 << 20;
+        unsafe {
+            let a = PoolAlloc.alloc(layout(size));
+            PoolAlloc.dealloc(a, layout(size));
+            // Twice the size: the kept block is too small.
+            let big = PoolAlloc.alloc(layout(2 * size));
+            assert_ne!(big, a);
+            fill(big, 2 * size, 1);
+            assert!(holds(big, 2 * size, 1));
+            // Half the size: the kept block would waste half of itself.
+            let small = PoolAlloc.alloc(layout(size / 2));
+            assert_ne!(small, a);
+            PoolAlloc.dealloc(big, layout(2 * size));
+            PoolAlloc.dealloc(small, layout(size / 2));
+        }
+    }
+
+    #[test]
+    fn zeroed_allocations_are_zero_even_after_a_block_was_kept() {
+        let size = 50 << 20;
+        unsafe {
+            let a = PoolAlloc.alloc(layout(size));
+            fill(a, size, 7);
+            PoolAlloc.dealloc(a, layout(size));
+            let z = PoolAlloc.alloc_zeroed(layout(size));
+            let bytes = std::slice::from_raw_parts(z, size);
+            assert!(bytes.iter().all(|&b| b == 0));
+            PoolAlloc.dealloc(z, layout(size));
+        }
+    }
+
+    #[test]
+    fn realloc_keeps_the_contents_across_the_pool_threshold_and_growth() {
+        unsafe {
+            let small = 1 << 20;
+            let p = PoolAlloc.alloc(layout(small));
+            fill(p, small, 11);
+            // Small to large: moved into a block.
+            let large = 110 << 20;
+            let q = PoolAlloc.realloc(p, layout(small), large);
+            assert!(holds(q, small, 11));
+            fill(q, large, 13);
+            // Growing a block (mremap), shrinking within it, and shrinking
+            // it to less than half (mremap again).
+            let larger = 3 * large;
+            let r = PoolAlloc.realloc(q, layout(large), larger);
+            assert!(holds(r, large, 13));
+            let s = PoolAlloc.realloc(r, layout(larger), 2 * large);
+            assert_eq!(s, r);
+            let u = PoolAlloc.realloc(s, layout(2 * large), large / 2);
+            assert!(holds(u, large / 2, 13));
+            assert!(pool::Block::of(u).capacity() < large);
+            // Large to small: back to the system allocator.
+            let t = PoolAlloc.realloc(u, layout(large / 2), small);
+            assert!(holds(t, small, 13));
+            PoolAlloc.dealloc(t, layout(small));
+        }
+    }
+
+    #[test]
+    fn vectors_through_the_allocator_behave() {
+        // The allocator as a Vec would use it, through the Allocator-free
+        // raw interface: a vector of 1e6 f64 grown by doubling.
+        let mut cap = 1024usize;
+        let mut len = 0usize;
+        unsafe {
+            let mut p = PoolAlloc
+                .alloc(Layout::array::<f64>(cap).unwrap())
+                .cast::<f64>();
+            while len < 1_500_000 {
+                if len == cap {
+                    let old = Layout::array::<f64>(cap).unwrap();
+                    p = PoolAlloc.realloc(p.cast(), old, 2 * cap * 8).cast();
+                    assert!(!p.is_null());
+                    cap *= 2;
+                }
+                *p.add(len) = len as f64 * 0.5;
+                len += 1;
+            }
+            let v = std::slice::from_raw_parts(p, len);
+            assert!(v.iter().enumerate().all(|(i, &x)| x == i as f64 * 0.5));
+            PoolAlloc.dealloc(p.cast(), Layout::array::<f64>(cap).unwrap());
+        }
+    }
+}
