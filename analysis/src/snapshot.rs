@@ -125,23 +125,23 @@ fn all(v: &[f64], ok: impl Fn(f64) -> bool) -> bool {
 /// readers that fill a column piece by piece run it on each piece while the
 /// piece is still in cache (see [`Snapshot::from_checked_arrays`]).
 pub(crate) fn check_values(name: &str, first: usize, values: &[f64]) -> Result<()> {
-    if !all(values, f64::is_finite) {
-        let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
-        return Err(Error::Invalid(format!(
-            "column `{name}`: particle {} has the non-finite value {}",
-            first + i,
-            values[i]
-        )));
+    // One vectorised pass; NaN fails both comparisons.
+    let ok = if name == "h" {
+        all(values, |x| (x > 0.0) & (x <= f64::MAX))
+    } else {
+        all(values, |x| x.abs() <= f64::MAX)
+    };
+    if ok {
+        return Ok(());
     }
-    if name == "h" && !all(values, |x| x > 0.0) {
-        let i = values.iter().position(|&v| v <= 0.0).unwrap_or(0);
-        return Err(Error::Invalid(format!(
-            "column `h`: particle {} has the non-positive smoothing length {}",
-            first + i,
-            values[i]
-        )));
-    }
-    Ok(())
+    let bad = |x: f64| !x.is_finite() || (name == "h" && x <= 0.0);
+    let i = values.iter().position(|&x| bad(x)).unwrap_or(0);
+    let (particle, v) = (first + i, values[i]);
+    Err(Error::Invalid(if v.is_finite() {
+        format!("column `h`: particle {particle} has the non-positive smoothing length {v}")
+    } else {
+        format!("column `{name}`: particle {particle} has the non-finite value {v}")
+    }))
 }
 
 /// Checks one column against the canonical schema: known name, canonical

@@ -111,19 +111,28 @@ fn assemble_checked(
             .collect::<Result<_>>()?,
         None => {
             let m0 = *massoftype.first().unwrap_or(&0.0);
+            if m0 <= 0.0 {
+                return Err(not_positive(0, m0));
+            }
             crate::buffer::collect((0..n).into_par_iter().map(|_| m0))
         }
     };
-    if let Some(i) = m.iter().position(|&v| v <= 0.0) {
-        return Err(Error::Invalid(format!(
-            "particle {i} has massoftype {} (not positive)",
-            m[i]
-        )));
+    // One mass for all: checked once above when it is finite.
+    let m_checked = raw.itype.is_none() && m.first().is_some_and(|m0| m0.is_finite());
+    if !m_checked && let Some(i) = m.iter().position(|&v| v <= 0.0) {
+        return Err(not_positive(i, m[i]));
     }
 
-    let alive: Vec<bool> = raw.h.iter().map(|&h| h > 0.0 || h.is_nan()).collect();
+    // Accreted particles (h < 0, and h = 0) are rare: looked for in
+    // parallel, listed only if there are any.
+    let gone = |h: f64| h <= 0.0;
+    let alive: Vec<bool> = if raw.h.par_iter().any(|&h| gone(h)) {
+        raw.h.iter().map(|&h| !gone(h)).collect()
+    } else {
+        Vec::new()
+    };
     let mut accreted = Accreted::default();
-    for i in (0..n).filter(|&i| !alive[i]) {
+    for i in (0..alive.len()).filter(|&i| !alive[i]) {
         let r = [raw.xyz[0][i], raw.xyz[1][i], raw.xyz[2][i]];
         let v = raw
             .v
@@ -167,7 +176,14 @@ fn assemble_checked(
         cols.retain(&alive);
     }
     let meta = meta_from_header(header, accreted, sinks, format, provenance);
-    Snapshot::from_checked_columns(cols, meta, checked)
+    Snapshot::from_checked_columns(cols, meta, |name| {
+        (name == "m" && m_checked) || checked(name)
+    })
+}
+
+/// The error for particle `i` of mass `m` <= 0.
+fn not_positive(i: usize, m: f64) -> Error {
+    Error::Invalid(format!("particle {i} has massoftype {m} (not positive)"))
 }
 
 fn meta_from_header(
@@ -363,12 +379,9 @@ fn from_dump_checked(
         _ => None,
     };
     let id = match gas.take("iorig") {
-        Some(a) => Some(
-            integers(a, "iorig")?
-                .into_iter()
-                .map(|i| i as u64)
-                .collect(),
-        ),
+        Some(a) => Some(crate::buffer::collect(
+            integers(a, "iorig")?.par_iter().map(|&i| i as u64),
+        )),
         None => None,
     };
     let itype = match gas.take("itype") {
