@@ -5,6 +5,9 @@ Writes a synthetic Phantom full dump of N particles (the layout of Phantom
 with numpy, then times, on the page-cached file:
   - `cat FILE > /dev/null`,
   - `discdiag info --json FILE` (whole process: read, validate, summarise),
+  - `discdiag info --json FILE x 6` against one FILE: the cost of each read
+    after the first in one process, as in a series (the memory of the
+    snapshot before is reused),
   - sarracen.read_phantom(FILE) (in this Python process, import excluded),
 and reports the peak resident memory of the discdiag process.
 
@@ -95,6 +98,9 @@ def main():
         cat = best_of(5, lambda: subprocess.run(["cat", path], stdout=subprocess.DEVNULL, check=True))
         info = best_of(5, lambda: subprocess.run([binary, "info", "--json", path],
                                                  stdout=subprocess.DEVNULL, check=True))
+        many = best_of(5, lambda: subprocess.run([binary, "info", "--json"] + [path] * 6,
+                                                 stdout=subprocess.DEVNULL, check=True))
+        each = (many - info) / 5
         sarr = best_of(3, lambda: sarracen.read_phantom(path))
         out = subprocess.run(["/usr/bin/time", "-f", "%M", binary, "info", "--json", path],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, check=True, text=True)
@@ -103,7 +109,9 @@ def main():
         print(f"N = {n:.0e}, file {size / 2**20:.0f} MiB")
         print(f"cat > /dev/null        {cat * 1e3:8.1f} ms")
         print(f"discdiag info --json   {info * 1e3:8.1f} ms  ({info / cat:.1f}x cat)")
-        print(f"sarracen.read_phantom  {sarr * 1e3:8.1f} ms  ({sarr / info:.1f}x discdiag)")
+        print(f"  each further file    {each * 1e3:8.1f} ms  ({each / cat:.1f}x cat)")
+        print(f"sarracen.read_phantom  {sarr * 1e3:8.1f} ms  ({sarr / info:.1f}x discdiag's process,"
+              f" {sarr / each:.1f}x a further file)")
         print(f"discdiag peak RSS      {rss_mb:8.0f} MiB for {cols_mb:.0f} MiB of columns ({rss_mb / cols_mb:.2f}x)")
 
 

@@ -23,8 +23,9 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
-/// Allocations of at least this many bytes come from the pool.
-pub const LARGE: usize = 4 << 20;
+/// Allocations of at least this many bytes come from the pool: a column of
+/// 1e6 f32 (Phantom's `h`, 3.8 MiB) is one.
+pub const LARGE: usize = 1 << 20;
 
 /// The allocator: large blocks from reusable mappings, the rest from
 /// [`System`]. See the module documentation.
@@ -42,7 +43,7 @@ mod pool {
     /// Transparent huge page size: block data starts on this boundary.
     const HUGE: usize = 2 << 20;
     /// Most blocks kept at once.
-    const SLOTS: usize = 32;
+    const SLOTS: usize = 64;
 
     /// One mapping `[base, base + len)`. Its first page is the header, which
     /// holds `len`; the data starts at `base + PAGE`.
@@ -214,9 +215,9 @@ mod pool {
     }
 
     /// A kept block for `size` bytes of data, the smallest that holds them
-    /// without wasting more than a quarter (plus one huge page).
+    /// without wasting more than a quarter.
     pub fn take(size: usize) -> Option<Block> {
-        let most = size.saturating_add(size / 4).saturating_add(HUGE);
+        let most = size.saturating_add(size / 4);
         let mut kept = kept();
         let (slot, _) = kept
             .blocks
@@ -369,7 +370,7 @@ mod tests {
     use super::*;
 
     // The pool is shared by every test thread, so each test uses sizes the
-    // others' cannot be served from (more than a quarter plus 2 MiB apart).
+    // others' cannot be served from (more than a quarter apart).
 
     fn layout(size: usize) -> Layout {
         Layout::from_size_align(size, 8).unwrap()
@@ -445,7 +446,7 @@ mod tests {
     #[test]
     fn realloc_keeps_the_contents_across_the_pool_threshold_and_growth() {
         unsafe {
-            let small = 1 << 20;
+            let small = LARGE / 2;
             let p = PoolAlloc.alloc(layout(small));
             fill(p, small, 11);
             // Small to large: moved into a block.

@@ -114,6 +114,9 @@ pub struct Snapshot {
 
 /// Whether `ok` holds for every value, in a form the compiler vectorises (a
 /// branch-free fold per block, so the scan runs at memory bandwidth).
+/// Values per task of the parallel scans over a column.
+const SCAN_CHUNK: usize = 1 << 16;
+
 fn all(v: &[f64], ok: impl Fn(f64) -> bool) -> bool {
     v.chunks(512)
         .all(|c| c.iter().fold(true, |all, &x| all & ok(x)))
@@ -365,15 +368,20 @@ impl Snapshot {
     pub fn common_mass(&self) -> Option<f64> {
         let m = self.f64s("m").ok()?;
         let first = *m.first()?;
-        m.iter().all(|&v| v == first).then_some(first)
+        m.par_chunks(SCAN_CHUNK)
+            .all(|c| c.iter().fold(true, |same, &v| same & (v == first)))
+            .then_some(first)
     }
 
     /// Smallest and largest smoothing length, `None` when empty.
     pub fn h_range(&self) -> Option<(f64, f64)> {
         let h = self.f64s("h").ok()?;
-        h.iter().fold(None, |acc, &v| match acc {
-            None => Some((v, v)),
-            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        let range = |(lo, hi): (f64, f64), (a, b): (f64, f64)| (lo.min(a), hi.max(b));
+        let none = (f64::INFINITY, f64::NEG_INFINITY);
+        (!h.is_empty()).then(|| {
+            h.par_chunks(SCAN_CHUNK)
+                .map(|c| c.iter().fold(none, |r, &v| range(r, (v, v))))
+                .reduce(|| none, range)
         })
     }
 
