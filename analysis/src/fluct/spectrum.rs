@@ -215,8 +215,9 @@ pub fn average(snaps: &[SnapshotSpectrum], params: &Params) -> Result<Spectrum> 
 }
 
 /// Power below this fraction of the largest is FFT rounding (the relative
-/// precision squared), not signal: e.g. the modes that a point-symmetric
-/// particle set (such as the simulator's mirrored disc) cancels exactly.
+/// precision squared), not signal: e.g. the odd modes that a
+/// point-symmetric particle set (a disc set up in mirrored pairs) cancels
+/// exactly.
 pub const ROUNDING: f64 = 1e-24;
 
 /// Least-squares slope of `ln P` against `ln k` over `k1 <= k <= k2`, over

@@ -3,9 +3,15 @@
 //! `c_s ∝ R^(-q/2)` with `q = 3/4` (Eq. 12), `H_0 / R_0 = 0.05` (Eq. 13) and a
 //! Gaussian vertical profile (Eq. 9).
 //!
-//! Particles come in mirrored pairs `(x, v)`, `(-x, -v)`, so the centre of
-//! mass and the total momentum are exactly zero; positions are reproducible
-//! from the seed.
+//! Every particle is drawn independently and reproducibly from the seed,
+//! on its own circular orbit about the star, which is fixed at the origin,
+//! so neither the centre of mass nor the momentum of the disc needs
+//! correcting (shifting the disc by its sampled centre of mass, about
+//! `R / sqrt(N)`, would put every particle off its orbit). Mirrored pairs
+//! `(x, v)`, `(-x, -v)` are avoided on purpose: the inversion symmetry would
+//! survive the evolution, so every snapshot would hold each state twice,
+//! error bars from counts would come out about sqrt(2) too small, and the
+//! odd azimuthal Fourier modes of every ring would vanish.
 //!
 //! The azimuthal velocity includes the pressure correction of a locally
 //! isothermal power-law disc,
@@ -30,7 +36,7 @@ use crate::viscosity::ArtificialViscosity;
 /// Parameters of the disc scene; `Default` gives the paper's reference disc.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DiscParams {
-    /// Number of particles (even: mirrored pairs).
+    /// Number of particles.
     pub n: usize,
     /// Seed of the position sampling.
     pub seed: u64,
@@ -172,8 +178,8 @@ impl DiscParams {
         require(
             "n",
             self.n as f64,
-            self.n >= 2 && self.n.is_multiple_of(2),
-            "must be even and at least 2",
+            self.n >= 2,
+            "must be at least 2",
         )?;
         require(
             "disc_mass",
@@ -216,18 +222,15 @@ impl DiscParams {
             Vec::with_capacity(n),
             Vec::with_capacity(n),
         );
-        for _ in 0..n / 2 {
+        for _ in 0..n {
             let r = self.radius_at_mass_fraction(rng.uniform());
             let phi = TAU * rng.uniform();
             let z = self.scale_height(r) * rng.normal();
             let vphi = self.azimuthal_velocity(r)?;
             let (s, c) = phi.sin_cos();
-            let x = [r * c, r * s, z];
-            let v = [-vphi * s, vphi * c, 0.0];
-            let hg = (self.density.eta * (m / self.density(r, z)).cbrt()).min(self.r_out);
-            pos.extend([x, x.map(|a| -a)]);
-            vel.extend([v, v.map(|a| -a)]);
-            h.extend([hg, hg]);
+            pos.push([r * c, r * s, z]);
+            vel.push([-vphi * s, vphi * c, 0.0]);
+            h.push((self.density.eta * (m / self.density(r, z)).cbrt()).min(self.r_out));
         }
         let particles = Particles::new((0..n as u64).collect(), pos, vel, vec![m; n], h)?;
         let params = Params {
@@ -252,22 +255,28 @@ mod tests {
     use super::*;
 
     #[test]
-    fn sampling_follows_eq14_and_is_mirrored() {
+    fn sampling_follows_eq14_is_centred_and_not_mirrored() {
         let params = DiscParams {
-            n: 4000,
+            n: 4001,
             ..DiscParams::default()
         };
         let s = params.build().unwrap();
         let p = &s.particles;
-        // Mirrored pairs: centre of mass and momentum exactly zero.
+        // Independent draws: the centre of mass is a mean of 4001 random
+        // positions, within 4 standard errors of the origin (the rms radius
+        // of Eq. 14's disc is below 2.3).
         let t = s.totals();
-        assert_eq!(t.momentum, [0.0; 3]);
-        let com: [f64; 3] = std::array::from_fn(|a| p.pos.iter().map(|x| x[a]).sum::<f64>());
-        assert_eq!(com, [0.0; 3]);
+        let com: [f64; 3] =
+            std::array::from_fn(|a| p.pos.iter().map(|x| x[a]).sum::<f64>() / p.len() as f64);
+        assert!(com.iter().all(|c| c.abs() < 4.0 * 2.3 / (p.len() as f64).sqrt()), "{com:?}");
         assert!((t.mass - 0.01).abs() < 1e-15);
+        // No particle has its mirror image in the disc.
+        let key = |x: [f64; 3]| x.map(|a| (a * 1e9).round() as i64);
+        let seen: std::collections::HashSet<_> = p.pos.iter().map(|&x| key(x)).collect();
+        assert!(p.pos.iter().all(|&x| !seen.contains(&key(x.map(|a| -a)))));
         // Cumulative mass within R against the analytic Eq. 14 fraction:
-        // Kolmogorov-Smirnov distance below 1.63/sqrt(n/2) (99% level).
-        let mut radii: Vec<f64> = p.pos.iter().step_by(2).map(|x| x[0].hypot(x[1])).collect();
+        // Kolmogorov-Smirnov distance below 1.63/sqrt(n) (99% level).
+        let mut radii: Vec<f64> = p.pos.iter().map(|x| x[0].hypot(x[1])).collect();
         radii.sort_by(f64::total_cmp);
         let k = 2.0 - params.p;
         let cdf = |r: f64| (r.powf(k) - 0.2f64.powf(k)) / (4f64.powf(k) - 0.2f64.powf(k));
@@ -310,7 +319,7 @@ mod tests {
         let v = d.azimuthal_velocity(2.0).unwrap();
         let cs2 = 0.0025 * 2f64.powf(-0.75);
         assert!((v * v - (4.0 / 4.01f64.powf(1.5) - 3.375 * cs2)).abs() < 1e-14);
-        assert!(DiscParams { n: 3, ..d }.build().is_err());
+        assert!(DiscParams { n: 1, ..d }.build().is_err());
         assert!(DiscParams { r_out: 0.1, ..d }.build().is_err());
     }
 }
