@@ -12,6 +12,7 @@ pub mod figures;
 pub mod fluct;
 pub mod turbulence;
 
+use std::ops::Range;
 use std::path::Path;
 use std::sync::Once;
 
@@ -388,10 +389,45 @@ where
             .label_font((FAMILY, 13))
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK.mix(0.4))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_corner(p, &xr, &yr))
             .draw()?;
     }
     Ok(())
+}
+
+/// Where the legend of `p` goes: the corner whose box (the outer 40 % of
+/// the width, 35 % of the height) holds the fewest of its points, upper
+/// right first on a tie.
+fn legend_corner(p: &XyPanel, xr: &Range<f64>, yr: &Range<f64>) -> SeriesLabelPosition {
+    use SeriesLabelPosition::{LowerLeft, LowerRight, UpperLeft, UpperRight};
+    let frac = |v: f64, r: &Range<f64>, log: bool| {
+        let f = |v: f64| if log { v.ln() } else { v };
+        (f(v) - f(r.start)) / (f(r.end) - f(r.start))
+    };
+    let points: Vec<(f64, f64)> = p
+        .series
+        .iter()
+        .flat_map(|s| &s.points)
+        .map(|q| (frac(q.0, xr, p.log_x), frac(q.1, yr, p.log_y)))
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    let count = |right: bool, upper: bool| {
+        points
+            .iter()
+            .filter(|&&(x, y)| {
+                (if right { x > 0.6 } else { x < 0.4 }) && (if upper { y > 0.65 } else { y < 0.35 })
+            })
+            .count()
+    };
+    [
+        (UpperRight, count(true, true)),
+        (UpperLeft, count(false, true)),
+        (LowerRight, count(true, false)),
+        (LowerLeft, count(false, false)),
+    ]
+    .into_iter()
+    .min_by_key(|&(_, n)| n)
+    .map_or(UpperRight, |(corner, _)| corner)
 }
 
 /// A tick label: plain decimals for moderate magnitudes, else scientific;
@@ -532,4 +568,63 @@ fn draw_map<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &MapPanel) -> 
         .color(&BLACK);
     bar.draw(&Text::new(desc, (x1 + 75, top), rotated))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn panel(points: &[(f64, f64)], log: bool) -> XyPanel {
+        XyPanel {
+            log_x: log,
+            log_y: log,
+            ..XyPanel::linear(
+                "t",
+                "x",
+                "y",
+                vec![Series {
+                    label: "a".into(),
+                    points: points.iter().map(|&(x, y)| (x, y, 0.0)).collect(),
+                    line: false,
+                    colour: 0,
+                }],
+            )
+        }
+    }
+
+    #[test]
+    fn the_legend_goes_to_the_emptiest_corner() {
+        let corner = |pts: &[(f64, f64)], log| {
+            let (xr, yr) = if log {
+                (1.0..1e4, 1e-3..1.0)
+            } else {
+                (0.0..10.0, 0.0..1.0)
+            };
+            legend_corner(&panel(pts, log), &xr, &yr)
+        };
+        // Nothing anywhere: upper right.
+        assert!(matches!(
+            corner(&[], false),
+            SeriesLabelPosition::UpperRight
+        ));
+        // A rising line fills the upper right and lower left.
+        let rising: Vec<(f64, f64)> = (0..=10).map(|i| (i as f64, i as f64 / 10.0)).collect();
+        assert!(matches!(
+            corner(&rising, false),
+            SeriesLabelPosition::UpperLeft
+        ));
+        // Points in every corner but the lower right.
+        let three = [(9.0, 0.9), (1.0, 0.9), (1.0, 0.1)];
+        assert!(matches!(
+            corner(&three, false),
+            SeriesLabelPosition::LowerRight
+        ));
+        // On log axes: (2e3, 0.5) is in the upper right (0.83, 0.90), as a
+        // linear reading (0.2, 0.5) would not say.
+        let log = [(2e3, 0.5), (1.5, 0.5), (1.5, 1.5e-3)];
+        assert!(matches!(
+            corner(&log, true),
+            SeriesLabelPosition::LowerRight
+        ));
+    }
 }
