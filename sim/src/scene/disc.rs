@@ -175,12 +175,7 @@ impl DiscParams {
     }
 
     fn check(&self) -> Result<(), SceneError> {
-        require(
-            "n",
-            self.n as f64,
-            self.n >= 2,
-            "must be at least 2",
-        )?;
+        require("n", self.n as f64, self.n >= 2, "must be at least 2")?;
         require(
             "disc_mass",
             self.disc_mass,
@@ -268,7 +263,11 @@ mod tests {
         let t = s.totals();
         let com: [f64; 3] =
             std::array::from_fn(|a| p.pos.iter().map(|x| x[a]).sum::<f64>() / p.len() as f64);
-        assert!(com.iter().all(|c| c.abs() < 4.0 * 2.3 / (p.len() as f64).sqrt()), "{com:?}");
+        assert!(
+            com.iter()
+                .all(|c| c.abs() < 4.0 * 2.3 / (p.len() as f64).sqrt()),
+            "{com:?}"
+        );
         assert!((t.mass - 0.01).abs() < 1e-15);
         // No particle has its mirror image in the disc.
         let key = |x: [f64; 3]| x.map(|a| (a * 1e9).round() as i64);
