@@ -7,7 +7,8 @@
 //! snapshot of a series pays that again. [`PoolAlloc`] serves allocations of
 //! at least [`LARGE`] bytes from its own mappings, with the data on a 2 MiB
 //! boundary and advised for transparent huge pages, and keeps the freed ones
-//! for the next allocation of about the same size. A kept block is marked
+//! for the next allocation of about the same size (zeroed by hand when the
+//! allocation asks for zeroed memory). A kept block is marked
 //! `MADV_FREE`, so under memory pressure the kernel may still take its pages
 //! back; until it does, reusing the block costs no fault and no zeroing.
 //! A series of snapshots of one size therefore reads into the same memory
@@ -54,6 +55,12 @@ mod pool {
     }
 
     impl Block {
+        /// A block that is not mapped, for the pool's bookkeeping tests.
+        #[cfg(test)]
+        pub fn unmapped(base: usize, len: usize) -> Block {
+            Block { base, len }
+        }
+
         /// The block whose data starts at `data`.
         ///
         /// # Safety
@@ -183,16 +190,73 @@ mod pool {
         size.checked_add(2 * PAGE - 1).map(|v| v / PAGE * PAGE)
     }
 
-    /// The kept blocks and their total length.
-    struct Kept {
-        blocks: [Option<Block>; SLOTS],
+    /// The kept blocks, each with the count of frees when it was kept (the
+    /// oldest go first when the pool is full), and their total length.
+    pub struct Kept {
+        blocks: [Option<(u64, Block)>; SLOTS],
         bytes: usize,
+        frees: u64,
     }
 
-    static KEPT: Mutex<Kept> = Mutex::new(Kept {
-        blocks: [None; SLOTS],
-        bytes: 0,
-    });
+    impl Kept {
+        /// An empty pool.
+        pub const fn new() -> Kept {
+            Kept {
+                blocks: [None; SLOTS],
+                bytes: 0,
+                frees: 0,
+            }
+        }
+
+        /// Takes the kept block for `size` bytes of data, the smallest that
+        /// holds them without wasting more than a quarter.
+        pub fn take(&mut self, size: usize) -> Option<Block> {
+            let most = size.saturating_add(size / 4);
+            let (slot, _) = self
+                .blocks
+                .iter()
+                .enumerate()
+                .filter_map(|(i, b)| b.map(|(_, b)| (i, b.capacity())))
+                .filter(|&(_, cap)| cap >= size && cap <= most)
+                .min_by_key(|&(_, cap)| cap)?;
+            let (_, block) = self.blocks[slot].take()?;
+            self.bytes -= block.len;
+            Some(block)
+        }
+
+        /// Keeps `block`, taking out the oldest kept blocks while the pool
+        /// is full or would hold more than `limit` bytes (the newest are the
+        /// likeliest to be asked for again: the next snapshot of a series
+        /// asks for the columns of the last). Gives back what has to be
+        /// unmapped: those, or `block` itself when it alone is over `limit`.
+        pub fn keep(&mut self, block: Block, limit: usize) -> [Option<Block>; SLOTS + 1] {
+            let mut out = [None; SLOTS + 1];
+            if block.len > limit {
+                out[0] = Some(block);
+                return out;
+            }
+            for slot in &mut out {
+                let full = self.blocks.iter().all(Option::is_some);
+                if !full && self.bytes + block.len <= limit {
+                    break;
+                }
+                let oldest = (0..SLOTS)
+                    .filter_map(|i| self.blocks[i].map(|(t, _)| (t, i)))
+                    .min()
+                    .map(|(_, i)| i);
+                *slot = oldest.and_then(|i| self.blocks[i].take()).map(|(_, b)| b);
+                self.bytes -= slot.map_or(0, |b| b.len);
+            }
+            self.frees += 1;
+            if let Some(free) = self.blocks.iter_mut().find(|b| b.is_none()) {
+                *free = Some((self.frees, block));
+                self.bytes += block.len;
+            }
+            out
+        }
+    }
+
+    static KEPT: Mutex<Kept> = Mutex::new(Kept::new());
 
     /// The most bytes kept: a quarter of physical memory (read once).
     fn limit() -> usize {
@@ -214,24 +278,12 @@ mod pool {
         KEPT.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// A kept block for `size` bytes of data, the smallest that holds them
-    /// without wasting more than a quarter.
+    /// A kept block for `size` bytes of data (see [`Kept::take`]).
     pub fn take(size: usize) -> Option<Block> {
-        let most = size.saturating_add(size / 4);
-        let mut kept = kept();
-        let (slot, _) = kept
-            .blocks
-            .iter()
-            .enumerate()
-            .filter_map(|(i, b)| b.map(|b| (i, b.capacity())))
-            .filter(|&(_, cap)| cap >= size && cap <= most)
-            .min_by_key(|&(_, cap)| cap)?;
-        let block = kept.blocks[slot].take()?;
-        kept.bytes -= block.len;
-        Some(block)
+        kept().take(size)
     }
 
-    /// Keeps a freed block for reuse, or unmaps it when the pool is full.
+    /// Keeps a freed block for reuse (see [`Kept::keep`]).
     ///
     /// # Safety
     ///
@@ -243,21 +295,11 @@ mod pool {
         unsafe {
             libc::madvise(block.data().cast(), block.capacity(), libc::MADV_FREE);
         }
-        let mut kept = kept();
-        let room = kept.bytes.saturating_add(block.len) <= limit();
-        if let Some(slot) = kept
-            .blocks
-            .iter_mut()
-            .find(|b| b.is_none())
-            .filter(|_| room)
-        {
-            *slot = Some(block);
-            kept.bytes += block.len;
-            return;
+        let unmap = kept().keep(block, limit());
+        for b in unmap.into_iter().flatten() {
+            // SAFETY: out of the pool, so no one else has it.
+            unsafe { b.unmap() };
         }
-        drop(kept);
-        // SAFETY: the block was never shared.
-        unsafe { block.unmap() };
     }
 }
 
@@ -290,8 +332,14 @@ unsafe impl GlobalAlloc for PoolAlloc {
             // SAFETY: as for alloc.
             return unsafe { System.alloc_zeroed(layout) };
         }
-        // A fresh mapping is zero and costs nothing until touched; a kept
-        // block would have to be zeroed by hand.
+        // A kept block is zeroed by hand: writing memory the process already
+        // has costs less than the kernel's faults and zeroing of a fresh
+        // mapping (Arrow's readers, for one, read into zeroed buffers).
+        if let Some(block) = pool::take(layout.size()) {
+            // SAFETY: the block holds at least `size` bytes and is ours.
+            unsafe { std::ptr::write_bytes(block.data(), 0, layout.size()) };
+            return block.data();
+        }
         pool::Block::map(layout.size()).map_or(std::ptr::null_mut(), pool::Block::data)
     }
 
@@ -430,13 +478,14 @@ mod tests {
     }
 
     #[test]
-    fn zeroed_allocations_are_zero_even_after_a_block_was_kept() {
+    fn zeroed_allocations_reuse_kept_blocks_and_are_zero() {
         let size = 50 << 20;
         unsafe {
             let a = PoolAlloc.alloc(layout(size));
             fill(a, size, 7);
             PoolAlloc.dealloc(a, layout(size));
             let z = PoolAlloc.alloc_zeroed(layout(size));
+            assert_eq!(z, a, "the kept block, zeroed by hand");
             let bytes = std::slice::from_raw_parts(z, size);
             assert!(bytes.iter().all(|&b| b == 0));
             PoolAlloc.dealloc(z, layout(size));
@@ -469,6 +518,49 @@ mod tests {
             assert!(holds(t, small, 13));
             PoolAlloc.dealloc(t, layout(small));
         }
+    }
+
+    #[test]
+    fn a_full_pool_gives_up_its_oldest_blocks() {
+        let mb = 1 << 20;
+        let block = |k: usize, len: usize| pool::Block::unmapped(k << 32, len);
+        let mut kept = pool::Kept::new();
+        let none = |out: [Option<pool::Block>; 65]| out.iter().all(Option::is_none);
+        // 64 slots: the 65th block pushes out the first.
+        for k in 0..64 {
+            assert!(none(kept.keep(block(k, 2 * mb), 1 << 40)));
+        }
+        let out = kept.keep(block(64, 2 * mb), 1 << 40);
+        let gone: Vec<usize> = out
+            .iter()
+            .flatten()
+            .map(|b| b.data() as usize >> 32)
+            .collect();
+        assert_eq!(gone, [0]);
+        // A limit of 8 MiB, full with eight 1 MiB blocks: keeping a 4 MiB
+        // one pushes out the four oldest (0..=3).
+        let mut kept = pool::Kept::new();
+        for k in 0..8 {
+            assert!(none(kept.keep(block(k, mb), 8 * mb)));
+        }
+        let out = kept.keep(block(8, 4 * mb), 8 * mb);
+        let gone: Vec<usize> = out
+            .iter()
+            .flatten()
+            .map(|b| b.data() as usize >> 32)
+            .collect();
+        assert_eq!(gone, [0, 1, 2, 3]);
+        // What is kept is what is taken: the 4 MiB block for 3.5 MiB, the
+        // smallest fitting one (a 1 MiB block) for 1 MiB less a page.
+        assert_eq!(
+            kept.take(7 * mb / 2).map(|b| b.data() as usize >> 32),
+            Some(8)
+        );
+        let small = kept.take(mb - 8192).map(|b| b.data() as usize >> 32);
+        assert!(matches!(small, Some(4..=7)));
+        // Over the limit alone: given straight back.
+        let out = kept.keep(block(9, 9 * mb), 8 * mb);
+        assert_eq!(out.iter().flatten().count(), 1);
     }
 
     #[test]
