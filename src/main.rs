@@ -32,9 +32,10 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-/// Large blocks (snapshot columns) are kept and reused, so the snapshots of a
-/// series after the first are read into memory that needs no fault and no
-/// zeroing (see `discdiag_analysis::alloc`).
+/// Blocks of 32 MiB and more (snapshot columns of 4e6 particles and more)
+/// are kept and reused, and `main` tunes glibc to do the same below, so the
+/// snapshots of a series after the first are read into memory that needs no
+/// fault and no zeroing (see `discdiag_analysis::alloc`).
 #[global_allocator]
 static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
 
@@ -96,6 +97,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Before anything is allocated.
+    discdiag_analysis::alloc::tune();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info(a) => info::run(a),

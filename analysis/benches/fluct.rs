@@ -14,7 +14,7 @@ use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::fluct::{spectrum, turbulence};
 use discdiag_analysis::{Snapshot, synthetic};
 
-/// The binary's allocator, as in `discdiag`.
+/// The binary's allocator (with `alloc::tune`), as in `discdiag`.
 #[global_allocator]
 static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
 
@@ -23,6 +23,7 @@ fn disc(n: usize) -> Snapshot {
 }
 
 fn bench(c: &mut Criterion) {
+    discdiag_analysis::alloc::tune();
     let snap = disc(1_000_000);
     let ring = RingParams {
         r: 2.0,

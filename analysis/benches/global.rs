@@ -10,7 +10,7 @@ use discdiag_analysis::meta::{Eos, EosRadius, Meta};
 use discdiag_analysis::{Columns, Snapshot};
 use discdiag_sim::rng::Rng;
 
-/// The binary's allocator, as in `discdiag`.
+/// The binary's allocator (with `alloc::tune`), as in `discdiag`.
 #[global_allocator]
 static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
 
@@ -63,6 +63,7 @@ fn disc(n: usize) -> Snapshot {
 }
 
 fn bench(c: &mut Criterion) {
+    discdiag_analysis::alloc::tune();
     let s = disc(1_000_000);
     let sp = sigma::Params::default();
     let vp = vrmap::Params::default();
@@ -91,6 +92,7 @@ fn bench(c: &mut Criterion) {
 }
 
 fn bench_1e7(c: &mut Criterion) {
+    discdiag_analysis::alloc::tune();
     let s = disc(10_000_000);
     let (sp, vp, ap) = (
         sigma::Params::default(),

@@ -23,8 +23,8 @@ use discdiag_analysis::io::phantom_write::{
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
 use discdiag_analysis::{Columns, Meta, Snapshot};
 
-/// The binary's allocator, so that reads after the first reuse the memory
-/// of the snapshot before, as they do in `discdiag`.
+/// The binary's allocator (with `alloc::tune`), so that reads after the
+/// first reuse the memory of the snapshot before, as they do in `discdiag`.
 #[global_allocator]
 static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
 
@@ -83,6 +83,7 @@ fn sizes() -> Vec<usize> {
 }
 
 fn bench_formats(c: &mut Criterion) {
+    discdiag_analysis::alloc::tune();
     let dir = tempfile::tempdir().unwrap();
     let mut buf = vec![0u8; 1 << 20];
     for n in sizes() {
@@ -182,6 +183,7 @@ fn phantom_spec(snap: &Snapshot) -> DumpSpec {
 
 /// Reads a Phantom dump of N particles; the throughput is the file size.
 fn bench_phantom(c: &mut Criterion) {
+    discdiag_analysis::alloc::tune();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("disc_00000");
     let mut buf = vec![0u8; 1 << 20];

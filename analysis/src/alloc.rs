@@ -1,21 +1,29 @@
-//! A global allocator that keeps large blocks for reuse.
+//! Memory that a series of snapshots reuses.
 //!
-//! Reading a snapshot fills hundreds of megabytes of new memory. From the
-//! system allocator every large block is a fresh mapping, whose pages the
-//! kernel faults in and zeroes on first touch (a fifth of a native HDF5 read
-//! of 1e6 particles, by `perf`), and glibc unmaps it again on free, so every
-//! snapshot of a series pays that again. [`PoolAlloc`] serves allocations of
-//! at least [`LARGE`] bytes from its own mappings, with the data on a 2 MiB
-//! boundary and advised for transparent huge pages, and keeps the freed ones
-//! for the next allocation of about the same size (zeroed by hand when the
-//! allocation asks for zeroed memory). A kept block is marked
-//! `MADV_FREE`, so under memory pressure the kernel may still take its pages
-//! back; until it does, reusing the block costs no fault and no zeroing.
-//! A series of snapshots of one size therefore reads into the same memory
-//! again and again. At most a quarter of physical memory is kept.
+//! Reading a snapshot fills hundreds of megabytes of memory. Fresh memory is
+//! dear: the kernel faults in and zeroes every page on first touch (a fifth
+//! of a native HDF5 read of 1e6 particles, by `perf`; on this project's VM
+//! first touches cost up to 2 ms per MB), and glibc gives large blocks back
+//! to the system on free, so every snapshot of a series used to pay again.
+//! Two measures keep the memory of one snapshot for the next:
+//! - [`tune`] (called first thing by the binary) makes glibc serve every
+//!   block below [`LARGE`] from its heap and keep freed memory there instead
+//!   of trimming it: a column of 1e6 particles (8 MB) is reused.
+//! - [`PoolAlloc`], the binary's global allocator, serves blocks of
+//!   [`LARGE`] and more, which glibc always maps fresh and unmaps on free,
+//!   from its own mappings (data on a 2 MiB boundary, advised for
+//!   transparent huge pages) and keeps the freed ones for the next
+//!   allocation of about the same size (zeroed by hand when zeroed memory
+//!   is asked for): a column of 1e7 particles (80 MB) is reused. A kept
+//!   block is marked `MADV_FREE`, so under memory pressure the kernel may
+//!   still take its pages back; at most a quarter of physical memory and 64
+//!   blocks are kept, the oldest going first.
 //!
-//! Smaller allocations, over-aligned ones, and all of them on systems other
-//! than Linux, go to the system allocator. A binary installs it with
+//! Pooling the smaller blocks too was tried and rejected: polars allocates
+//! blocks of many sizes, which missed the pool and were mapped fresh where
+//! glibc would have reused its heap (a whole report 25 % slower).
+//! Over-aligned blocks, and everything on systems other than Linux, go to
+//! the system allocator. A binary installs it with
 //!
 //! ```text
 //! #[global_allocator]
@@ -24,9 +32,22 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
-/// Allocations of at least this many bytes come from the pool: a column of
-/// 1e6 f32 (Phantom's `h`, 3.8 MiB) is one.
-pub const LARGE: usize = 1 << 20;
+/// Allocations of at least this many bytes come from the pool: glibc's
+/// largest mmap threshold, above which it always maps fresh memory.
+pub const LARGE: usize = 32 << 20;
+
+/// Tunes glibc's allocator for the blocks below [`LARGE`]: served from its
+/// heap (never a fresh mapping of their own), and up to 1 GiB of freed
+/// memory at the top of the heap kept for reuse rather than given back to
+/// the system at once. A no-op elsewhere.
+pub fn tune() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes glibc's thresholds.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, LARGE as libc::c_int);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
 
 /// The allocator: large blocks from reusable mappings, the rest from
 /// [`System`]. See the module documentation.
@@ -417,8 +438,7 @@ unsafe impl GlobalAlloc for PoolAlloc {
 mod tests {
     use super::*;
 
-    // The pool is shared by every test thread, so each test uses sizes the
-    // others' cannot be served from (more than a quarter apart).
+    const MB: usize = 1 << 20;
 
     fn layout(size: usize) -> Layout {
         Layout::from_size_align(size, 8).unwrap()
@@ -439,84 +459,82 @@ mod tests {
             .all(|i| unsafe { *p.add(i) } == seed.wrapping_add((i / 4096) as u8))
     }
 
+    /// One test for everything that goes through the process's one pool,
+    /// so that no other test takes or evicts its blocks in between.
     #[test]
-    fn a_freed_block_is_reused_for_the_next_allocation_of_its_size() {
-        let size = 9 << 20;
+    fn the_pool_reuses_zeroes_and_resizes_blocks() {
         unsafe {
-            let a = PoolAlloc.alloc(layout(size));
+            // A freed block serves the next allocation of about its size.
+            let a = PoolAlloc.alloc(layout(40 * MB));
             assert!(!a.is_null());
-            assert_eq!(a as usize % (2 << 20), 0, "data on a huge-page boundary");
-            fill(a, size, 3);
-            assert!(holds(a, size, 3));
-            PoolAlloc.dealloc(a, layout(size));
-            // A little smaller still fits the same block.
-            let b = PoolAlloc.alloc(layout(size - 1000));
+            assert_eq!(a as usize % (2 * MB), 0, "data on a huge-page boundary");
+            fill(a, 40 * MB, 3);
+            assert!(holds(a, 40 * MB, 3));
+            PoolAlloc.dealloc(a, layout(40 * MB));
+            let b = PoolAlloc.alloc(layout(40 * MB - 1000));
             assert_eq!(b, a);
-            fill(b, size - 1000, 5);
-            assert!(holds(b, size - 1000, 5));
-            PoolAlloc.dealloc(b, layout(size - 1000));
-        }
-    }
+            fill(b, 40 * MB - 1000, 5);
+            assert!(holds(b, 40 * MB - 1000, 5));
 
-    #[test]
-    fn much_larger_or_smaller_requests_get_their_own_block() {
-        let size = 20 << 20;
-        unsafe {
-            let a = PoolAlloc.alloc(layout(size));
-            PoolAlloc.dealloc(a, layout(size));
-            // Twice the size: the kept block is too small.
-            let big = PoolAlloc.alloc(layout(2 * size));
+            // Twice the size does not fit the kept block; 60 % of a kept
+            // 100 MiB block would waste too much of it.
+            PoolAlloc.dealloc(b, layout(40 * MB - 1000));
+            let big = PoolAlloc.alloc(layout(100 * MB));
             assert_ne!(big, a);
-            fill(big, 2 * size, 1);
-            assert!(holds(big, 2 * size, 1));
-            // Half the size: the kept block would waste half of itself.
-            let small = PoolAlloc.alloc(layout(size / 2));
-            assert_ne!(small, a);
-            PoolAlloc.dealloc(big, layout(2 * size));
-            PoolAlloc.dealloc(small, layout(size / 2));
-        }
-    }
+            PoolAlloc.dealloc(big, layout(100 * MB));
+            let part = PoolAlloc.alloc(layout(60 * MB));
+            assert!(part != a && part != big);
+            fill(part, 60 * MB, 7);
 
-    #[test]
-    fn zeroed_allocations_reuse_kept_blocks_and_are_zero() {
-        let size = 50 << 20;
-        unsafe {
-            let a = PoolAlloc.alloc(layout(size));
-            fill(a, size, 7);
-            PoolAlloc.dealloc(a, layout(size));
-            let z = PoolAlloc.alloc_zeroed(layout(size));
-            assert_eq!(z, a, "the kept block, zeroed by hand");
-            let bytes = std::slice::from_raw_parts(z, size);
-            assert!(bytes.iter().all(|&b| b == 0));
-            PoolAlloc.dealloc(z, layout(size));
-        }
-    }
+            // A zeroed allocation takes the kept block and zeroes it.
+            PoolAlloc.dealloc(part, layout(60 * MB));
+            let z = PoolAlloc.alloc_zeroed(layout(60 * MB));
+            assert_eq!(z, part, "the kept block, zeroed by hand");
+            assert!(
+                std::slice::from_raw_parts(z, 60 * MB)
+                    .iter()
+                    .all(|&v| v == 0)
+            );
+            PoolAlloc.dealloc(z, layout(60 * MB));
 
-    #[test]
-    fn realloc_keeps_the_contents_across_the_pool_threshold_and_growth() {
-        unsafe {
+            // realloc: from the system allocator into a block, growing it
+            // (mremap), shrinking within it, shrinking it to less than half
+            // (mremap again), and back out to the system allocator.
             let small = LARGE / 2;
             let p = PoolAlloc.alloc(layout(small));
             fill(p, small, 11);
-            // Small to large: moved into a block.
-            let large = 110 << 20;
-            let q = PoolAlloc.realloc(p, layout(small), large);
+            let q = PoolAlloc.realloc(p, layout(small), 110 * MB);
             assert!(holds(q, small, 11));
-            fill(q, large, 13);
-            // Growing a block (mremap), shrinking within it, and shrinking
-            // it to less than half (mremap again).
-            let larger = 3 * large;
-            let r = PoolAlloc.realloc(q, layout(large), larger);
-            assert!(holds(r, large, 13));
-            let s = PoolAlloc.realloc(r, layout(larger), 2 * large);
+            fill(q, 110 * MB, 13);
+            let r = PoolAlloc.realloc(q, layout(110 * MB), 330 * MB);
+            assert!(holds(r, 110 * MB, 13));
+            let s = PoolAlloc.realloc(r, layout(330 * MB), 220 * MB);
             assert_eq!(s, r);
-            let u = PoolAlloc.realloc(s, layout(2 * large), large / 2);
-            assert!(holds(u, large / 2, 13));
-            assert!(pool::Block::of(u).capacity() < large);
-            // Large to small: back to the system allocator.
-            let t = PoolAlloc.realloc(u, layout(large / 2), small);
+            let u = PoolAlloc.realloc(s, layout(220 * MB), 55 * MB);
+            assert!(holds(u, 55 * MB, 13));
+            assert!(pool::Block::of(u).capacity() < 110 * MB);
+            let t = PoolAlloc.realloc(u, layout(55 * MB), small);
             assert!(holds(t, small, 13));
             PoolAlloc.dealloc(t, layout(small));
+
+            // A vector of 6e6 f64 grown by doubling, across the threshold.
+            let (mut cap, mut len) = (1024usize, 0usize);
+            let mut v = PoolAlloc
+                .alloc(Layout::array::<f64>(cap).unwrap())
+                .cast::<f64>();
+            while len < 6_000_000 {
+                if len == cap {
+                    let old = Layout::array::<f64>(cap).unwrap();
+                    v = PoolAlloc.realloc(v.cast(), old, 2 * cap * 8).cast();
+                    assert!(!v.is_null());
+                    cap *= 2;
+                }
+                *v.add(len) = len as f64 * 0.5;
+                len += 1;
+            }
+            let values = std::slice::from_raw_parts(v, len);
+            assert!(values.iter().enumerate().all(|(i, &x)| x == i as f64 * 0.5));
+            PoolAlloc.dealloc(v.cast(), Layout::array::<f64>(cap).unwrap());
         }
     }
 
@@ -561,31 +579,5 @@ mod tests {
         // Over the limit alone: given straight back.
         let out = kept.keep(block(9, 9 * mb), 8 * mb);
         assert_eq!(out.iter().flatten().count(), 1);
-    }
-
-    #[test]
-    fn vectors_through_the_allocator_behave() {
-        // The allocator as a Vec would use it, through the Allocator-free
-        // raw interface: a vector of 1e6 f64 grown by doubling.
-        let mut cap = 1024usize;
-        let mut len = 0usize;
-        unsafe {
-            let mut p = PoolAlloc
-                .alloc(Layout::array::<f64>(cap).unwrap())
-                .cast::<f64>();
-            while len < 1_500_000 {
-                if len == cap {
-                    let old = Layout::array::<f64>(cap).unwrap();
-                    p = PoolAlloc.realloc(p.cast(), old, 2 * cap * 8).cast();
-                    assert!(!p.is_null());
-                    cap *= 2;
-                }
-                *p.add(len) = len as f64 * 0.5;
-                len += 1;
-            }
-            let v = std::slice::from_raw_parts(p, len);
-            assert!(v.iter().enumerate().all(|(i, &x)| x == i as f64 * 0.5));
-            PoolAlloc.dealloc(p.cast(), Layout::array::<f64>(cap).unwrap());
-        }
     }
 }

@@ -11,7 +11,7 @@ use discdiag_analysis::io::{self, WriteOptions};
 use discdiag_analysis::synthetic;
 use discdiag_report::{Params, Quiet, report};
 
-/// The binary's allocator, as in `discdiag`.
+/// The binary's allocator (with `alloc::tune`), as in `discdiag`.
 #[global_allocator]
 static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
 
@@ -35,6 +35,7 @@ fn series() -> Vec<PathBuf> {
 }
 
 fn bench(c: &mut Criterion) {
+    discdiag_analysis::alloc::tune();
     let files = series();
     let out = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/bench-report/report");
     let p = Params::default();
