@@ -11,8 +11,8 @@
 //!   of trimming it: a column of 1e6 particles (8 MB) is reused.
 //! - [`PoolAlloc`], the binary's global allocator, serves blocks of
 //!   [`LARGE`] and more, which glibc always maps fresh and unmaps on free,
-//!   from its own mappings (data on a 2 MiB boundary, advised for
-//!   transparent huge pages) and keeps the freed ones for the next
+//!   from its own mappings (advised for transparent huge pages, the data of
+//!   a new one on a 2 MiB boundary) and keeps the freed ones for the next
 //!   allocation of about the same size (zeroed by hand when zeroed memory
 //!   is asked for): a column of 1e7 particles (80 MB) is reused. A kept
 //!   block is marked `MADV_FREE`, so under memory pressure the kernel may
@@ -22,8 +22,8 @@
 //! Pooling the smaller blocks too was tried and rejected: polars allocates
 //! blocks of many sizes, which missed the pool and were mapped fresh where
 //! glibc would have reused its heap (a whole report 25 % slower).
-//! Over-aligned blocks, and everything on systems other than Linux, go to
-//! the system allocator. A binary installs it with
+//! Over-aligned blocks, and everything on systems other than Linux with
+//! 4 KiB pages, go to the system allocator. A binary installs it with
 //!
 //! ```text
 //! #[global_allocator]
@@ -141,8 +141,9 @@ mod pool {
                 if start + total > end {
                     libc::munmap(end as *mut libc::c_void, start + total - end);
                 }
-                // The whole block, header included, so that it stays one
-                // mapping (VMA) that `mremap` can move.
+                // The whole block, header included, so that nothing splits
+                // its range into two mappings (VMAs): `mremap` needs the
+                // range to lie in one.
                 libc::madvise(block.base as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
                 block.write_header();
             }
@@ -203,6 +204,23 @@ mod pool {
         pub unsafe fn unmap(self) {
             // SAFETY: the block is a mapping of its own.
             unsafe { libc::munmap(self.base as *mut libc::c_void, self.len) };
+        }
+    }
+
+    /// Whether the system's page size is [`PAGE`] (read once: it cannot
+    /// change, so every allocation and free of the process agrees).
+    pub fn pages_fit() -> bool {
+        // 0: not read yet, 1: PAGE, 2: another size.
+        static FIT: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+        match FIT.load(Ordering::Relaxed) {
+            0 => {
+                // SAFETY: sysconf only reads a system value.
+                let page = unsafe { libc::sysconf(libc::_SC_PAGESIZE) };
+                let fit = usize::try_from(page) == Ok(PAGE);
+                FIT.store(if fit { 1 } else { 2 }, Ordering::Relaxed);
+                fit
+            }
+            v => v == 1,
         }
     }
 
@@ -326,9 +344,11 @@ mod pool {
 
 #[cfg(target_os = "linux")]
 impl PoolAlloc {
-    /// Whether `layout` is served by the pool.
+    /// Whether `layout` is served by the pool: large, at most page-aligned,
+    /// on a system of 4 KiB pages (the header page and the trimming of
+    /// mappings assume them; kernels of 16 or 64 KiB pages get `System`).
     fn pooled(size: usize, layout: Layout) -> bool {
-        size >= LARGE && layout.align() <= pool::PAGE
+        size >= LARGE && layout.align() <= pool::PAGE && pool::pages_fit()
     }
 }
 
@@ -476,8 +496,8 @@ mod tests {
             fill(b, 40 * MB - 1000, 5);
             assert!(holds(b, 40 * MB - 1000, 5));
 
-            // Twice the size does not fit the kept block; 60 % of a kept
-            // 100 MiB block would waste too much of it.
+            // 2.5 times the size does not fit the kept block; 60 % of a
+            // kept 100 MiB block would waste too much of it.
             PoolAlloc.dealloc(b, layout(40 * MB - 1000));
             let big = PoolAlloc.alloc(layout(100 * MB));
             assert_ne!(big, a);
@@ -502,11 +522,14 @@ mod tests {
             // (mremap again), and back out to the system allocator.
             let small = LARGE / 2;
             let p = PoolAlloc.alloc(layout(small));
+            assert!(!p.is_null());
             fill(p, small, 11);
             let q = PoolAlloc.realloc(p, layout(small), 110 * MB);
+            assert!(!q.is_null());
             assert!(holds(q, small, 11));
             fill(q, 110 * MB, 13);
             let r = PoolAlloc.realloc(q, layout(110 * MB), 330 * MB);
+            assert!(!r.is_null());
             assert!(holds(r, 110 * MB, 13));
             let s = PoolAlloc.realloc(r, layout(330 * MB), 220 * MB);
             assert_eq!(s, r);
@@ -578,6 +601,15 @@ mod tests {
         assert!(matches!(small, Some(4..=7)));
         // Over the limit alone: given straight back.
         let out = kept.keep(block(9, 9 * mb), 8 * mb);
-        assert_eq!(out.iter().flatten().count(), 1);
+        let back: Vec<usize> = out
+            .iter()
+            .flatten()
+            .map(|b| b.data() as usize >> 32)
+            .collect();
+        assert_eq!(back, [9]);
+        // Taking counts the bytes out: with 4 and 8 taken, the three 1 MiB
+        // blocks left (3 MiB) make room for 5 MiB more without eviction.
+        let out = kept.keep(block(10, 5 * mb), 8 * mb);
+        assert!(none(out));
     }
 }
