@@ -112,11 +112,11 @@ pub struct Snapshot {
     pub meta: Meta,
 }
 
-/// Whether `ok` holds for every value, in a form the compiler vectorises (a
-/// branch-free fold per block, so the scan runs at memory bandwidth).
 /// Values per task of the parallel scans over a column.
 const SCAN_CHUNK: usize = 1 << 16;
 
+/// Whether `ok` holds for every value, in a form the compiler vectorises (a
+/// branch-free fold per block, so the scan runs at memory bandwidth).
 fn all(v: &[f64], ok: impl Fn(f64) -> bool) -> bool {
     v.chunks(512)
         .all(|c| c.iter().fold(true, |all, &x| all & ok(x)))
