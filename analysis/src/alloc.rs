@@ -207,21 +207,26 @@ mod pool {
         }
     }
 
-    /// Whether the system's page size is [`PAGE`] (read once: it cannot
-    /// change, so every allocation and free of the process agrees).
-    pub fn pages_fit() -> bool {
-        // 0: not read yet, 1: PAGE, 2: another size.
-        static FIT: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
-        match FIT.load(Ordering::Relaxed) {
+    /// `sysconf(name)` as a count, read once into `cell` (0 until read; a
+    /// failed read counts as 0 and is read again next time). The values
+    /// read here cannot change while the process runs, so every allocation
+    /// and free agrees.
+    fn sysconf_once(cell: &AtomicUsize, name: libc::c_int) -> usize {
+        match cell.load(Ordering::Relaxed) {
             0 => {
                 // SAFETY: sysconf only reads a system value.
-                let page = unsafe { libc::sysconf(libc::_SC_PAGESIZE) };
-                let fit = usize::try_from(page) == Ok(PAGE);
-                FIT.store(if fit { 1 } else { 2 }, Ordering::Relaxed);
-                fit
+                let v = usize::try_from(unsafe { libc::sysconf(name) }).unwrap_or(0);
+                cell.store(v, Ordering::Relaxed);
+                v
             }
-            v => v == 1,
+            v => v,
         }
+    }
+
+    /// Whether the system's page size is [`PAGE`].
+    pub fn pages_fit() -> bool {
+        static PAGE_SIZE: AtomicUsize = AtomicUsize::new(0);
+        sysconf_once(&PAGE_SIZE, libc::_SC_PAGESIZE) == PAGE
     }
 
     /// Bytes of mapping (header page included) for `size` bytes of data.
@@ -297,20 +302,10 @@ mod pool {
 
     static KEPT: Mutex<Kept> = Mutex::new(Kept::new());
 
-    /// The most bytes kept: a quarter of physical memory (read once).
+    /// The most bytes kept: a quarter of physical memory (at least 1).
     fn limit() -> usize {
-        static LIMIT: AtomicUsize = AtomicUsize::new(0);
-        match LIMIT.load(Ordering::Relaxed) {
-            0 => {
-                // SAFETY: sysconf only reads system values.
-                let pages = unsafe { libc::sysconf(libc::_SC_PHYS_PAGES) };
-                let bytes = usize::try_from(pages).unwrap_or(0).saturating_mul(PAGE) / 4;
-                let bytes = bytes.max(1);
-                LIMIT.store(bytes, Ordering::Relaxed);
-                bytes
-            }
-            v => v,
-        }
+        static PHYS_PAGES: AtomicUsize = AtomicUsize::new(0);
+        (sysconf_once(&PHYS_PAGES, libc::_SC_PHYS_PAGES).saturating_mul(PAGE) / 4).max(1)
     }
 
     fn kept() -> std::sync::MutexGuard<'static, Kept> {
@@ -567,17 +562,17 @@ mod tests {
         let block = |k: usize, len: usize| pool::Block::unmapped(k << 32, len);
         let mut kept = pool::Kept::new();
         let none = |out: [Option<pool::Block>; 65]| out.iter().all(Option::is_none);
+        // The `k` of a block, and of each block given back.
+        let k = |b: pool::Block| b.data() as usize >> 32;
+        let ks = |out: [Option<pool::Block>; 65]| -> Vec<usize> {
+            out.into_iter().flatten().map(k).collect()
+        };
         // 64 slots: the 65th block pushes out the first.
         for k in 0..64 {
             assert!(none(kept.keep(block(k, 2 * mb), 1 << 40)));
         }
         let out = kept.keep(block(64, 2 * mb), 1 << 40);
-        let gone: Vec<usize> = out
-            .iter()
-            .flatten()
-            .map(|b| b.data() as usize >> 32)
-            .collect();
-        assert_eq!(gone, [0]);
+        assert_eq!(ks(out), [0]);
         // A limit of 8 MiB, full with eight 1 MiB blocks: keeping a 4 MiB
         // one pushes out the four oldest (0..=3).
         let mut kept = pool::Kept::new();
@@ -585,28 +580,15 @@ mod tests {
             assert!(none(kept.keep(block(k, mb), 8 * mb)));
         }
         let out = kept.keep(block(8, 4 * mb), 8 * mb);
-        let gone: Vec<usize> = out
-            .iter()
-            .flatten()
-            .map(|b| b.data() as usize >> 32)
-            .collect();
-        assert_eq!(gone, [0, 1, 2, 3]);
+        assert_eq!(ks(out), [0, 1, 2, 3]);
         // What is kept is what is taken: the 4 MiB block for 3.5 MiB, the
         // smallest fitting one (a 1 MiB block) for 1 MiB less a page.
-        assert_eq!(
-            kept.take(7 * mb / 2).map(|b| b.data() as usize >> 32),
-            Some(8)
-        );
-        let small = kept.take(mb - 8192).map(|b| b.data() as usize >> 32);
+        assert_eq!(kept.take(7 * mb / 2).map(k), Some(8));
+        let small = kept.take(mb - 8192).map(k);
         assert!(matches!(small, Some(4..=7)));
         // Over the limit alone: given straight back.
         let out = kept.keep(block(9, 9 * mb), 8 * mb);
-        let back: Vec<usize> = out
-            .iter()
-            .flatten()
-            .map(|b| b.data() as usize >> 32)
-            .collect();
-        assert_eq!(back, [9]);
+        assert_eq!(ks(out), [9]);
         // Taking counts the bytes out: with 4 and 8 taken, the three 1 MiB
         // blocks left (3 MiB) make room for 5 MiB more without eviction.
         let out = kept.keep(block(10, 5 * mb), 8 * mb);
