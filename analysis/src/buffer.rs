@@ -8,7 +8,8 @@
 //! 30 % faster):
 //! - [`zeroed`] allocates it zeroed (calloc: untouched pages, nothing written
 //!   yet), for columns filled in place;
-//! - [`collect`] writes computed values straight into uninitialised memory;
+//! - [`collect`] (and [`unzip_summarised`], for two at once, summarised on
+//!   the way) writes computed values straight into uninitialised memory;
 //! - [`read_column`] reads it from a file straight into uninitialised memory
 //!   (no zeroing at all, not even of memory the allocator recycles), in
 //!   pieces read in parallel, each checked by the caller as soon as it has
@@ -44,6 +45,59 @@ pub(crate) fn collect<T: Send>(iter: impl IndexedParallelIterator<Item = T>) -> 
     advise_huge(v.as_ptr().cast(), n * std::mem::size_of::<T>());
     iter.collect_into_vec(&mut v);
     v
+}
+
+/// Values per chunk of [`unzip_summarised`]: 32 KiB of f64 per column, in
+/// the core's L1/L2 cache while it is summarised.
+const SUMMARY_CHUNK: usize = 1 << 12;
+
+/// Two new columns of `n` values computed in one parallel pass, with a
+/// summary of them found on the way: `value(i)` gives the pair of row `i`;
+/// `summary(first, a, b)` summarises each chunk of rows just written (the
+/// first being row `first`), while it is in cache; `join` combines the summaries (`None` when `n` is 0). Both
+/// columns are written straight into uninitialised memory, backed by huge
+/// pages where the system allows. `B = ()` computes one column.
+pub(crate) fn unzip_summarised<A: Send, B: Send, S: Send>(
+    n: usize,
+    value: impl Fn(usize) -> (A, B) + Sync,
+    summary: impl Fn(usize, &[A], &[B]) -> S + Sync,
+    join: impl Fn(S, S) -> S + Sync + Send,
+) -> (Vec<A>, Vec<B>, Option<S>) {
+    let mut a = Vec::<A>::with_capacity(n);
+    let mut b = Vec::<B>::with_capacity(n);
+    advise_huge(a.as_ptr().cast(), n * std::mem::size_of::<A>());
+    advise_huge(b.as_ptr().cast(), n * std::mem::size_of::<B>());
+    let s = a.spare_capacity_mut()[..n]
+        .par_chunks_mut(SUMMARY_CHUNK)
+        .zip(b.spare_capacity_mut()[..n].par_chunks_mut(SUMMARY_CHUNK))
+        .enumerate()
+        .map(|(k, (ca, cb))| {
+            let first = k * SUMMARY_CHUNK;
+            for (j, (x, y)) in ca.iter_mut().zip(cb.iter_mut()).enumerate() {
+                let (va, vb) = value(first + j);
+                x.write(va);
+                y.write(vb);
+            }
+            // SAFETY: the chunks have the same length (both columns are cut
+            // into chunks of SUMMARY_CHUNK from n values), and the loop has
+            // just written every element of both; MaybeUninit<T> has the
+            // layout of T.
+            let (ia, ib) = unsafe {
+                (
+                    std::slice::from_raw_parts(ca.as_ptr().cast::<A>(), ca.len()),
+                    std::slice::from_raw_parts(cb.as_ptr().cast::<B>(), cb.len()),
+                )
+            };
+            summary(first, ia, ib)
+        })
+        .reduce_with(join);
+    // SAFETY: the chunks tile 0..n of both columns and every element of
+    // every chunk was written above; `n` is the capacity asked for.
+    unsafe {
+        a.set_len(n);
+        b.set_len(n);
+    }
+    (a, b, s)
 }
 
 /// Numbers that can be filled from raw file bytes.
@@ -232,6 +286,38 @@ mod tests {
             assert_eq!(v.len(), n);
             assert!(v.iter().all(|&x| x == 0.0));
         }
+    }
+
+    #[test]
+    fn unzip_summarised_writes_every_row_and_summarises_each_chunk_once() {
+        let n = 3 * SUMMARY_CHUNK + 5;
+        let (a, b, s) = unzip_summarised(
+            n,
+            |i| (i as f64, 2 * i as u64),
+            |first, a: &[f64], b: &[u64]| {
+                assert_eq!(a.len(), b.len());
+                vec![(first, a.len(), a.iter().sum::<f64>(), b.iter().sum::<u64>())]
+            },
+            |mut x, y| {
+                x.extend(y);
+                x
+            },
+        );
+        assert!(a.iter().enumerate().all(|(i, &x)| x == i as f64));
+        assert!(b.iter().enumerate().all(|(i, &x)| x == 2 * i as u64));
+        let mut s = s.unwrap();
+        s.sort_by_key(|c| c.0);
+        let tiles: Vec<(usize, usize)> = s.iter().map(|c| (c.0, c.1)).collect();
+        let want: Vec<(usize, usize)> = (0..4)
+            .map(|k| (k * SUMMARY_CHUNK, if k < 3 { SUMMARY_CHUNK } else { 5 }))
+            .collect();
+        assert_eq!(tiles, want);
+        // Exact sums of 0..n and of 2 * (0..n).
+        let total = (n * (n - 1) / 2) as u64;
+        assert_eq!(s.iter().map(|c| c.2).sum::<f64>(), total as f64);
+        assert_eq!(s.iter().map(|c| c.3).sum::<u64>(), 2 * total);
+        let (a, b, s) = unzip_summarised(0, |i| (i, ()), |_, a: &[usize], _| a.len(), |x, y| x + y);
+        assert!(a.is_empty() && b.is_empty() && s.is_none());
     }
 
     /// A file of `header` junk bytes followed by `values`.

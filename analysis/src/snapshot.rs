@@ -7,7 +7,7 @@
 //! the other columns only when the source holds them: readers never invent a
 //! column.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use arrow_array::{
     Array, ArrayRef, Float64Array, Int8Array, RecordBatch, RecordBatchOptions, UInt64Array,
@@ -110,6 +110,16 @@ pub struct Snapshot {
     batch: RecordBatch,
     /// Time, units, EOS, viscosity, accreted totals, sinks, provenance.
     pub meta: Meta,
+    /// Summaries of the required columns, found once: by the reader on its
+    /// pass over the values, else by the first call that asks.
+    known: Known,
+}
+
+/// See [`Snapshot::h_range`] and [`Snapshot::common_mass`].
+#[derive(Clone, Debug, Default)]
+struct Known {
+    h_range: OnceLock<Option<(f64, f64)>>,
+    common_mass: OnceLock<Option<f64>>,
 }
 
 /// Values per task of the parallel scans over a column.
@@ -122,6 +132,26 @@ fn all(v: &[f64], ok: impl Fn(f64) -> bool) -> bool {
         .all(|c| c.iter().fold(true, |all, &x| all & ok(x)))
 }
 
+/// The range of no values: the identity of [`join_ranges`].
+pub(crate) const EMPTY_RANGE: (f64, f64) = (f64::INFINITY, f64::NEG_INFINITY);
+
+/// The smallest range holding both.
+pub(crate) fn join_ranges((lo, hi): (f64, f64), (a, b): (f64, f64)) -> (f64, f64) {
+    (lo.min(a), hi.max(b))
+}
+
+/// Smallest and largest of `v` ([`EMPTY_RANGE`] when empty), in a form the
+/// compiler vectorises.
+pub(crate) fn range_of(v: &[f64]) -> (f64, f64) {
+    v.iter().fold(EMPTY_RANGE, |r, &x| join_ranges(r, (x, x)))
+}
+
+/// Whether `h` is a valid smoothing length: positive and finite (NaN fails
+/// both comparisons, and they vectorise).
+pub(crate) fn valid_h(h: f64) -> bool {
+    (h > 0.0) & (h <= f64::MAX)
+}
+
 /// Checks the values of float column `name` whose first value is particle
 /// `first`: every value finite and, for `h`, positive. This is the one value
 /// check of every snapshot: [`Snapshot::new`] runs it over whole columns, and
@@ -130,7 +160,7 @@ fn all(v: &[f64], ok: impl Fn(f64) -> bool) -> bool {
 pub(crate) fn check_values(name: &str, first: usize, values: &[f64]) -> Result<()> {
     // One vectorised pass; NaN fails both comparisons.
     let ok = if name == "h" {
-        all(values, |x| (x > 0.0) & (x <= f64::MAX))
+        all(values, valid_h)
     } else {
         all(values, |x| x.abs() <= f64::MAX)
     };
@@ -282,7 +312,11 @@ impl Snapshot {
                 let name = field.name();
                 check_column(name, field.data_type(), col, checked(name))
             })?;
-        Ok(Snapshot { batch, meta })
+        Ok(Snapshot {
+            batch,
+            meta,
+            known: Known::default(),
+        })
     }
 
     /// The particle table.
@@ -361,28 +395,46 @@ impl Snapshot {
         Ok(Snapshot {
             batch,
             meta: self.meta.clone(),
+            // `h` and `m` are required, so kept by every projection.
+            known: self.known.clone(),
         })
     }
 
     /// Particle mass if all particles share one, else `None`.
     pub fn common_mass(&self) -> Option<f64> {
-        let m = self.f64s("m").ok()?;
-        let first = *m.first()?;
-        m.par_chunks(SCAN_CHUNK)
-            .all(|c| c.iter().fold(true, |same, &v| same & (v == first)))
-            .then_some(first)
+        *self.known.common_mass.get_or_init(|| {
+            let m = self.f64s("m").ok()?;
+            let first = *m.first()?;
+            m.par_chunks(SCAN_CHUNK)
+                .all(|c| c.iter().fold(true, |same, &v| same & (v == first)))
+                .then_some(first)
+        })
     }
 
     /// Smallest and largest smoothing length, `None` when empty.
     pub fn h_range(&self) -> Option<(f64, f64)> {
-        let h = self.f64s("h").ok()?;
-        let range = |(lo, hi): (f64, f64), (a, b): (f64, f64)| (lo.min(a), hi.max(b));
-        let none = (f64::INFINITY, f64::NEG_INFINITY);
-        (!h.is_empty()).then(|| {
-            h.par_chunks(SCAN_CHUNK)
-                .map(|c| c.iter().fold(none, |r, &v| range(r, (v, v))))
-                .reduce(|| none, range)
+        *self.known.h_range.get_or_init(|| {
+            let h = self.f64s("h").ok()?;
+            (!h.is_empty()).then(|| {
+                h.par_chunks(SCAN_CHUNK)
+                    .map(range_of)
+                    .reduce(|| EMPTY_RANGE, join_ranges)
+            })
         })
+    }
+
+    /// The snapshot with the summaries a reader found on its own pass over
+    /// the values: the range of `h` and the one particle mass, where known,
+    /// so that [`Snapshot::h_range`] and [`Snapshot::common_mass`] need no
+    /// scan of their own. The caller vouches for them.
+    pub(crate) fn with_known(self, h_range: Option<(f64, f64)>, common_mass: Option<f64>) -> Self {
+        if let Some(r) = h_range {
+            let _ = self.known.h_range.set(Some(r));
+        }
+        if let Some(m) = common_mass {
+            let _ = self.known.common_mass.set(Some(m));
+        }
+        self
     }
 
     /// Size in bytes of the particle columns.

@@ -29,7 +29,7 @@ use super::ReadOptions;
 use super::phantom_dump::{self, ArrayData, Block, Dump};
 use crate::error::{Error, Result};
 use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
-use crate::snapshot::{Columns, Snapshot, check_values};
+use crate::snapshot::{Columns, EMPTY_RANGE, Snapshot, check_values, join_ranges, range_of};
 
 /// Header values by tag, whatever the file stored them as.
 pub trait HeaderLookup {
@@ -60,8 +60,9 @@ pub struct RawParticles {
     pub xyz: [Vec<f64>; 3],
     /// Velocities, when present (not in small dumps).
     pub v: Option<[Vec<f64>; 3]>,
-    /// Smoothing lengths, negative for accreted particles.
-    pub h: Vec<f64>,
+    /// Smoothing lengths as stored (Phantom writes real4), negative for
+    /// accreted particles.
+    pub h: ArrayData,
     /// `itype`, when present.
     pub itype: Option<Vec<i8>>,
     /// A stored density, when present.
@@ -93,7 +94,6 @@ fn assemble_checked(
     opts: &ReadOptions,
     checked: &(dyn Fn(&str) -> bool + Sync),
 ) -> Result<Snapshot> {
-    let n = raw.h.len();
     let massoftype = header
         .values("massoftype")
         .ok_or_else(|| Error::Invalid("header has no `massoftype`".into()))?;
@@ -114,7 +114,7 @@ fn assemble_checked(
             if m0 <= 0.0 {
                 return Err(not_positive(0, m0));
             }
-            crate::buffer::collect((0..n).into_par_iter().map(|_| m0))
+            crate::buffer::collect((0..raw.h.len()).into_par_iter().map(|_| m0))
         }
     };
     // One mass for all: checked once above when it is finite.
@@ -123,11 +123,19 @@ fn assemble_checked(
         return Err(not_positive(i, m[i]));
     }
 
-    // Accreted particles (h < 0, and h = 0) are rare: looked for in
-    // parallel, listed only if there are any.
+    let hfact = header.value("hfact");
+    let derive_rho = raw.rho.is_none() && opts.wants("rho");
+    let common = m_checked.then(|| m[0]);
+    let masses = common.map_or(Masses::Each(&m), Masses::One);
+    let (h, derived_rho, pass) = smoothing(raw.h, masses, hfact.filter(|_| derive_rho))?;
+    let h_valid = pass.valid;
+
+    // Accreted particles (h < 0, and h = 0) are rare: looked for only when
+    // the pass above found an h that is not positive and finite, listed only
+    // if there are any.
     let gone = |h: f64| h <= 0.0;
-    let alive: Vec<bool> = if raw.h.par_iter().any(|&h| gone(h)) {
-        raw.h.iter().map(|&h| !gone(h)).collect()
+    let alive: Vec<bool> = if !h_valid && h.par_iter().any(|&h| gone(h)) {
+        h.iter().map(|&h| !gone(h)).collect()
     } else {
         Vec::new()
     };
@@ -149,16 +157,8 @@ fn assemble_checked(
         accreted.angular_momentum[2] += r[0] * p[1] - r[1] * p[0];
     }
 
-    let hfact = header.value("hfact");
-    let rho = match (raw.rho, opts.wants("rho"), hfact) {
-        (Some(rho), true, _) => Some(rho),
-        (None, true, Some(hf)) => Some(crate::buffer::collect(
-            m.par_iter()
-                .zip(&raw.h)
-                .map(|(&mi, &h)| mi * (hf / h.abs()).powi(3)),
-        )),
-        _ => None,
-    };
+    let rho_derived = derived_rho.is_some();
+    let rho = raw.rho.filter(|_| opts.wants("rho")).or(derived_rho);
     let [x, y, z] = raw.xyz;
     let mut cols = Columns {
         id: raw.id.filter(|_| opts.wants("id")),
@@ -167,7 +167,7 @@ fn assemble_checked(
         z,
         v: raw.v.filter(|_| opts.wants("vx")),
         m,
-        h: raw.h,
+        h,
         rho,
         a: None,
         itype: raw.itype.filter(|_| opts.wants("itype")),
@@ -176,9 +176,116 @@ fn assemble_checked(
         cols.retain(&alive);
     }
     let meta = meta_from_header(header, accreted, sinks, format, provenance);
-    Snapshot::from_checked_columns(cols, meta, |name| {
-        (name == "m" && m_checked) || checked(name)
-    })
+    // A valid pass has checked h and the rho it derived.
+    let snap = Snapshot::from_checked_columns(cols, meta, |name| {
+        (name == "m" && m_checked)
+            || (h_valid && (name == "h" || (name == "rho" && rho_derived)))
+            || checked(name)
+    })?;
+    // Without accreted particles the pass saw exactly the snapshot's h.
+    let common = common.filter(|_| !snap.is_empty());
+    Ok(snap.with_known(h_valid.then_some(pass.range), common))
+}
+
+/// One mass for every particle, or one each.
+#[derive(Clone, Copy)]
+enum Masses<'a> {
+    One(f64),
+    Each(&'a [f64]),
+}
+
+impl Masses<'_> {
+    fn of(self, i: usize) -> f64 {
+        match self {
+            Masses::One(m) => m,
+            Masses::Each(m) => m[i],
+        }
+    }
+}
+
+/// What one pass over the smoothing lengths found.
+#[derive(Clone, Copy)]
+struct HPass {
+    /// Every h positive and finite, and every derived rho finite.
+    valid: bool,
+    /// Smallest and largest h.
+    range: (f64, f64),
+}
+
+impl HPass {
+    /// The pass over chunk `h` (and the `rho` derived from it, if any).
+    fn of(h: &[f64], rho: &[f64]) -> HPass {
+        HPass {
+            valid: check_values("h", 0, h).is_ok() && check_values("rho", 0, rho).is_ok(),
+            range: range_of(h),
+        }
+    }
+
+    fn join(self, other: HPass) -> HPass {
+        HPass {
+            valid: self.valid & other.valid,
+            range: join_ranges(self.range, other.range),
+        }
+    }
+}
+
+/// The stored smoothing lengths as f64 and, when `hfact` is given, the
+/// density from them, rho = m (hfact / |h|)^3 (Eq. 3 solved for rho, with
+/// eta = hfact), in one parallel pass that reads each h once and checks and
+/// summarises both while they are in cache ([`HPass`]; `valid` means that no
+/// particle is accreted and that [`check_values`] passes both columns). An h
+/// already f64 is moved, not copied.
+fn smoothing(
+    h: ArrayData,
+    m: Masses<'_>,
+    hfact: Option<f64>,
+) -> Result<(Vec<f64>, Option<Vec<f64>>, HPass)> {
+    let rho = |i: usize, h: f64, hf: f64| m.of(i) * (hf / h.abs()).powi(3);
+    let none = HPass {
+        valid: true,
+        range: EMPTY_RANGE,
+    };
+    let (h, rho, pass) = match (h, hfact) {
+        (ArrayData::F4(v), Some(hf)) => {
+            let (h, r, pass) = crate::buffer::unzip_summarised(
+                v.len(),
+                |i| {
+                    let h = f64::from(v[i]);
+                    (h, rho(i, h, hf))
+                },
+                |_, h, r| HPass::of(h, r),
+                HPass::join,
+            );
+            (h, Some(r), pass)
+        }
+        (ArrayData::F4(v), None) => {
+            let (h, _, pass) = crate::buffer::unzip_summarised(
+                v.len(),
+                |i| (f64::from(v[i]), ()),
+                |_, h, _| HPass::of(h, &[]),
+                HPass::join,
+            );
+            (h, None, pass)
+        }
+        (ArrayData::F8(v), Some(hf)) => {
+            let (r, _, pass) = crate::buffer::unzip_summarised(
+                v.len(),
+                |i| (rho(i, v[i], hf), ()),
+                |first, r, _| HPass::of(&v[first..first + r.len()], r),
+                HPass::join,
+            );
+            (v, Some(r), pass)
+        }
+        (ArrayData::F8(v), None) => {
+            let pass = v
+                .par_chunks(1 << 12)
+                .map(|h| HPass::of(h, &[]))
+                .reduce_with(HPass::join);
+            (v, None, pass)
+        }
+        _ => return Err(Error::Invalid("array `h` holds integers, not reals".into())),
+    };
+    Ok((h, rho, pass.unwrap_or(none)))
 }
 
 /// The error for particle `i` of mass `m` <= 0.
@@ -291,12 +398,27 @@ fn widen(a: ArrayData) -> Vec<f64> {
     }
 }
 
-/// Takes a required array of the gas block.
-fn need(block: &mut Block, tag: &str) -> Result<Vec<f64>> {
+/// Takes a required array of the gas block, as stored.
+fn take_required(block: &mut Block, tag: &str) -> Result<ArrayData> {
     block
         .take(tag)
-        .map(widen)
         .ok_or_else(|| Error::Invalid(format!("particle block has no array `{tag}`")))
+}
+
+/// Takes a required array of the gas block, as f64.
+fn need(block: &mut Block, tag: &str) -> Result<Vec<f64>> {
+    take_required(block, tag).map(widen)
+}
+
+/// `iorig` as the schema's unsigned ids (`i as u64`), in place: the same
+/// bits, so no pass over them.
+pub(crate) fn ids(v: Vec<i64>) -> Vec<u64> {
+    let mut v = std::mem::ManuallyDrop::new(v);
+    // SAFETY: the allocation is handed over whole (pointer, length and
+    // capacity of a vector that is never dropped); i64 and u64 have the same
+    // size and alignment, so it is freed with the layout it was allocated
+    // with, and every bit pattern of an i64 is a valid u64.
+    unsafe { Vec::from_raw_parts(v.as_mut_ptr().cast::<u64>(), v.len(), v.capacity()) }
 }
 
 /// Gas arrays whose pieces were run through [`check_values`] as the parser
@@ -373,15 +495,13 @@ fn from_dump_checked(
         )));
     }
     let xyz = [need(gas, "x")?, need(gas, "y")?, need(gas, "z")?];
-    let h = need(gas, "h")?;
+    let h = take_required(gas, "h")?;
     let v = match (gas.take("vx"), gas.take("vy"), gas.take("vz")) {
         (Some(a), Some(b), Some(c)) => Some([widen(a), widen(b), widen(c)]),
         _ => None,
     };
     let id = match gas.take("iorig") {
-        Some(a) => Some(crate::buffer::collect(
-            integers(a, "iorig")?.par_iter().map(|&i| i as u64),
-        )),
+        Some(a) => Some(ids(integers(a, "iorig")?)),
         None => None,
     };
     let itype = match gas.take("itype") {
@@ -481,6 +601,42 @@ mod tests {
         let path = dir.path().join("dump_00000");
         write_dump(&spec, &mut std::fs::File::create(&path).unwrap()).unwrap();
         read(&path, &ReadOptions::default())
+    }
+
+    /// The h range and the one mass, scanned from the columns of a snapshot
+    /// built afresh from `s`'s table (no summary carried over).
+    fn scanned(s: &Snapshot) -> (Option<(f64, f64)>, Option<f64>) {
+        let fresh = Snapshot::new(s.batch().clone(), s.meta.clone()).unwrap();
+        (fresh.h_range(), fresh.common_mass())
+    }
+
+    #[test]
+    fn summaries_found_while_reading_match_a_scan_of_the_columns() {
+        let s = read_three([0.5, 1.5, 2.5], [0.3, 0.1, 0.2]).unwrap();
+        assert_eq!(s.h_range(), Some((f64::from(0.1f32), f64::from(0.3f32))));
+        assert_eq!(s.common_mass(), Some(1e-3));
+        assert_eq!((s.h_range(), s.common_mass()), scanned(&s));
+        // The header has no hfact, so no rho is derived.
+        assert!(s.f64s("rho").is_err());
+        // An accreted particle (h < 0) is left out of the range.
+        let s = read_three([0.5, 1.5, 2.5], [0.3, -0.9, 0.2]).unwrap();
+        assert_eq!(s.h_range(), Some((f64::from(0.2f32), f64::from(0.3f32))));
+        assert_eq!((s.h_range(), s.common_mass()), scanned(&s));
+        let fixture = read(
+            Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../fixtures/phantom/disc20k_00000"
+            )),
+            &ReadOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(
+            (fixture.h_range(), fixture.common_mass()),
+            scanned(&fixture)
+        );
+        // massoftype 5e-7 (stored as 4.999999999999989e-7).
+        let m = fixture.common_mass().unwrap();
+        assert!((m - 5e-7).abs() < 1e-12 * 5e-7, "{m}");
     }
 
     #[test]

@@ -12,6 +12,7 @@ use std::path::Path;
 use super::ReadOptions;
 use super::h5::H5;
 use super::phantom::{self, HeaderLookup, RawParticles};
+use super::phantom_dump::ArrayData;
 use crate::error::Result;
 use crate::meta::{Sink, SourceFormat};
 use crate::snapshot::Snapshot;
@@ -62,12 +63,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         _ => None,
     };
     let id = match p.dataset("iorig") {
-        Ok(ds) if opts.wants("id") => Some(
-            f.read_1d::<i64>(&ds, n)?
-                .into_iter()
-                .map(|i| i as u64)
-                .collect(),
-        ),
+        Ok(ds) if opts.wants("id") => Some(phantom::ids(f.read_1d::<i64>(&ds, n)?)),
         _ => None,
     };
     let itype = match p.dataset("itype") {
@@ -85,7 +81,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
             id,
             xyz,
             v,
-            h,
+            h: ArrayData::F8(h),
             itype,
             rho: None,
         },
