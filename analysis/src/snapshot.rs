@@ -7,7 +7,7 @@
 //! the other columns only when the source holds them: readers never invent a
 //! column.
 
-use std::sync::{Arc, OnceLock};
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 use arrow_array::{
     Array, ArrayRef, Float64Array, Int8Array, RecordBatch, RecordBatchOptions, UInt64Array,
@@ -130,6 +130,55 @@ const SCAN_CHUNK: usize = 1 << 16;
 fn all(v: &[f64], ok: impl Fn(f64) -> bool) -> bool {
     v.chunks(512)
         .all(|c| c.iter().fold(true, |all, &x| all & ok(x)))
+}
+
+/// The h range and the one particle mass, gathered piece by piece by a
+/// reader that checks its columns as it reads them (in any order, from any
+/// thread), for [`Snapshot::with_known`].
+#[derive(Default)]
+pub(crate) struct PieceSummaries {
+    h: Mutex<Option<(f64, f64)>>,
+    /// The first mass seen, and whether every mass seen equals it.
+    m: Mutex<Option<(f64, bool)>>,
+}
+
+impl PieceSummaries {
+    /// Takes in one piece of column `name` (only `h` and `m` count).
+    pub(crate) fn piece(&self, name: &str, values: &[f64]) {
+        let Some(&first) = values.first() else {
+            return;
+        };
+        match name {
+            "h" => {
+                let r = range_of(values);
+                let mut h = locked(&self.h);
+                *h = Some(h.map_or(r, |old| join_ranges(old, r)));
+            }
+            "m" => {
+                let same = values.iter().fold(true, |all, &v| all & (v == first));
+                let mut m = locked(&self.m);
+                *m = Some(match *m {
+                    Some((m0, all)) => (m0, all & same & (first == m0)),
+                    None => (first, same),
+                });
+            }
+            _ => {}
+        }
+    }
+
+    /// `snap` with the summaries of every piece taken in, which must be
+    /// all of its `h` and `m` columns.
+    pub(crate) fn apply(&self, snap: Snapshot) -> Snapshot {
+        let common = locked(&self.m).and_then(|(m0, all)| all.then_some(m0));
+        let h = *locked(&self.h);
+        snap.with_known(h, common)
+    }
+}
+
+/// The value behind `m`, also if a thread panicked while holding it (the
+/// values guarded here are whole after every update).
+pub(crate) fn locked<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// The range of no values: the identity of [`join_ranges`].
@@ -463,6 +512,27 @@ mod tests {
             h: f(0.5),
             ..Columns::default()
         }
+    }
+
+    #[test]
+    fn piece_summaries_join_pieces_in_any_order() {
+        let snap = || Snapshot::from_columns(cols(3), Meta::default()).unwrap();
+        let seen = PieceSummaries::default();
+        seen.piece("h", &[0.7, 0.25]);
+        seen.piece("x", &[-9.0, 99.0]);
+        seen.piece("m", &[2.0, 2.0]);
+        seen.piece("h", &[]);
+        seen.piece("h", &[0.5]);
+        seen.piece("m", &[2.0]);
+        let s = seen.apply(snap());
+        assert_eq!(s.h_range(), Some((0.25, 0.7)));
+        assert_eq!(s.common_mass(), Some(2.0));
+        // Masses that differ between pieces give no summary: the column
+        // (1e-3 for all three) is scanned instead.
+        seen.piece("m", &[3.0]);
+        assert_eq!(seen.apply(snap()).common_mass(), Some(1e-3));
+        // Without summaries, the scans: h of cols(3) is 0.5, 1.5, 2.5.
+        assert_eq!(snap().h_range(), Some((0.5, 2.5)));
     }
 
     #[test]

@@ -47,7 +47,11 @@ fn columns() -> impl Strategy<Value = Columns> {
             ),
             triple(n),
             (
-                prop::collection::vec(positive(), n),
+                // Masses of their own, or one for all.
+                prop_oneof![
+                    prop::collection::vec(positive(), n),
+                    positive().prop_map(move |m| vec![m; n]),
+                ],
                 prop::collection::vec(positive(), n),
             ),
             proptest::option::of(prop::collection::vec(positive(), n)),
@@ -154,5 +158,8 @@ proptest! {
             }
         }
         prop_assert_eq!(format!("{:?}", back.meta), format!("{:?}", snap.meta));
+        // Found by the reader piece by piece, against scans of the columns.
+        prop_assert_eq!(back.h_range(), snap.h_range());
+        prop_assert_eq!(back.common_mass(), snap.common_mass());
     }
 }

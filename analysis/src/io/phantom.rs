@@ -29,7 +29,9 @@ use super::ReadOptions;
 use super::phantom_dump::{self, ArrayData, Block, Dump};
 use crate::error::{Error, Result};
 use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
-use crate::snapshot::{Columns, EMPTY_RANGE, Snapshot, check_values, join_ranges, range_of};
+use crate::snapshot::{
+    Columns, EMPTY_RANGE, Snapshot, check_values, join_ranges, locked, range_of,
+};
 
 /// Header values by tag, whatever the file stored them as.
 pub trait HeaderLookup {
@@ -431,14 +433,14 @@ impl Passed {
     /// Records the check of one piece of gas array `tag`.
     fn piece(&self, tag: &str, values: &[f64]) {
         let ok = check_values(tag, 0, values).is_ok();
-        let mut passed = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let mut passed = locked(&self.0);
         let count = passed.entry(tag.to_owned()).or_insert(Some(0));
         *count = count.filter(|_| ok).map(|c| c + values.len());
     }
 
     /// Whether all `n` values of `tag` passed.
     fn all(&self, tag: &str, n: usize) -> bool {
-        let passed = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let passed = locked(&self.0);
         passed.get(tag) == Some(&Some(n))
     }
 }
