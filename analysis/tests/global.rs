@@ -165,6 +165,22 @@ fn h_of_a_gaussian_column_within_two_percent() {
         "{v:?}"
     );
     assert!(v.H_analytic.is_none());
+    // Six bins over +-3H (dz = H): fitted as bin means, H stays within the
+    // sampling error; a Gaussian through the bin centres would be about
+    // dz^2 / (24 H) = 4 % wide.
+    let coarse = vertical::vertical(
+        &s,
+        &vertical::Params {
+            nz: 6,
+            ..vertical::Params::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        (coarse.H / h_true - 1.0).abs() < 0.02,
+        "coarse H = {} vs {h_true}",
+        coarse.H
+    );
     // rho_0 = M / (area sqrt(2 pi) H).
     let rho0 = 1e-6 * n as f64
         / (std::f64::consts::PI * 0.4 * (2.0 * std::f64::consts::PI).sqrt() * h_true);
@@ -207,6 +223,43 @@ fn alpha_2d_recovered_within_three_sigma_for_001_and_01() {
         }
         let mean = fit.alpha_2d_mean.unwrap();
         assert!((mean - alpha_true).abs() < 3.0 * fit.alpha_2d_mean_err.unwrap());
+    }
+}
+
+#[test]
+fn coarse_z_bins_are_fitted_with_the_bin_averaged_model() {
+    // The exact TL02 flow, no noise. With six z bins over +-2H (dz = 2H/3)
+    // the model at the bin centres would be off by about
+    // (9 - 5q) dz^2/(12 H^2) = 0.19 in the bracket (6p + q - 3 = 6.75 at
+    // z = 0): alpha_2D 2.4 % below the fine bins' at R = 1 (measured). At
+    // the bins' mean z^2 the model is the bins' average and the bin count
+    // drops out. What is left is the H of the two fits (rho(z) binned as
+    // v_R is), which differ by their sampling noise: 0.6 % at R = 2, within
+    // its 0.75 % error, moving alpha_2D by up to 0.8 %.
+    let s = disc(300_000, 16, tl02(0.05), 0.0);
+    let fit = |nz| {
+        let p = alpha::Params {
+            nz,
+            ..alpha_params(alpha::Form::Derived)
+        };
+        alpha::fit_alpha(&s, &p).unwrap()
+    };
+    let (coarse, fine) = (fit(6), fit(30));
+    for (c, f) in coarse.radii.iter().zip(&fine.radii) {
+        let rel = c.alpha_2d / f.alpha_2d - 1.0;
+        assert!(
+            rel.abs() < 0.0125,
+            "R {}: {} vs {} ({rel:+.4})",
+            c.R,
+            c.alpha_2d,
+            f.alpha_2d
+        );
+        for b in &c.bins {
+            // Mean z^2 inside its bin of width 2H/3 about the centre z.
+            let half = c.H / 3.0;
+            let (lo, hi) = ((b.z.abs() - half).max(0.0), b.z.abs() + half);
+            assert!(b.z2 >= lo * lo && b.z2 <= hi * hi, "{b:?}");
+        }
     }
 }
 
@@ -599,8 +652,11 @@ fn scale_heights_of_every_annulus_follow_eq_13() {
     .unwrap();
     assert_eq!(all.radii.len(), 6);
     for v in &all.radii {
-        // Each annulus is 0.5 wide, so H varies across it; 3% allows that.
-        assert!((v.H / h_of(v.R) - 1.0).abs() < 0.03, "R {}: H {}", v.R, v.H);
+        // Each annulus is 0.5 wide, so H varies across it: a Gaussian fitted
+        // to the exact binned mixture of the annulus 0.5-1 gives an H 2.5 %
+        // below H(0.75) (0.8 % at 1.25, 0.1 % at 3.25), and the sampling
+        // error adds about 1 %.
+        assert!((v.H / h_of(v.R) - 1.0).abs() < 0.04, "R {}: H {}", v.R, v.H);
         assert!((v.H_analytic.unwrap() / h_of(v.R) - 1.0).abs() < 1e-12);
     }
 }

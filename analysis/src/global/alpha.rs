@@ -109,6 +109,11 @@ impl Default for Params {
 pub struct VzBin {
     /// Bin centre.
     pub z: f64,
+    /// Mass-weighted mean z^2 of the bin's particles: the model is
+    /// evaluated there, which is its average over the bin with the weights
+    /// of `vR` (the bracket of Eq. 15 is linear in z^2). At the bin centre
+    /// instead it would be off by about (9 - 5q) dz^2 / (12 H^2).
+    pub z2: f64,
     /// Mass-weighted <v_R>_theta.
     pub vR: f64,
     /// Its standard error (the sigma_i of Eq. B1).
@@ -158,9 +163,19 @@ pub struct RadiusFit {
 }
 
 impl RadiusFit {
-    /// The fitted model v_R(z) at this radius.
+    /// The fitted model v_R(z) at this radius, at height z.
     pub fn model(&self, form: Form, z: f64) -> f64 {
-        self.alpha_2d * shape(form, self.R, z, self.p, self.q, self.H, self.cs, self.cs0)
+        self.alpha_2d
+            * shape(
+                form,
+                self.R,
+                z * z,
+                self.p,
+                self.q,
+                self.H,
+                self.cs,
+                self.cs0,
+            )
     }
 }
 
@@ -180,10 +195,11 @@ pub struct AlphaFit {
 }
 
 /// The vertical bracket of TL02 Eq. 11 / Eq. 15:
-/// (6p + q - 3) - (9 - 5q) (z/H)^2.
-pub fn vertical_bracket(z: f64, p: f64, q: f64, h: f64) -> f64 {
-    let u = z / h;
-    (6.0 * p + q - 3.0) - (9.0 - 5.0 * q) * u * u
+/// (6p + q - 3) - (9 - 5q) (z/H)^2, as a function of z^2 (`z2`): it is
+/// linear in z^2, so its average over particles is its value at their mean
+/// z^2.
+pub fn vertical_bracket(z2: f64, p: f64, q: f64, h: f64) -> f64 {
+    (6.0 * p + q - 3.0) - (9.0 - 5.0 * q) * z2 / (h * h)
 }
 
 /// The radial amplitude of v_R per unit alpha: (1/2) c_s(R) H(R) / R for
@@ -196,10 +212,11 @@ pub fn radial_amplitude(form: Form, r: f64, q: f64, h: f64, cs: f64, cs0: Option
     }
 }
 
-/// v_R per unit alpha_2D at (R, z).
+/// v_R per unit alpha_2D at R, averaged over particles whose mean z^2 is
+/// `z2`.
 #[allow(clippy::too_many_arguments)]
-fn shape(form: Form, r: f64, z: f64, p: f64, q: f64, h: f64, cs: f64, cs0: Option<f64>) -> f64 {
-    radial_amplitude(form, r, q, h, cs, cs0) * vertical_bracket(z, p, q, h)
+fn shape(form: Form, r: f64, z2: f64, p: f64, q: f64, h: f64, cs: f64, cs0: Option<f64>) -> f64 {
+    radial_amplitude(form, r, q, h, cs, cs0) * vertical_bracket(z2, p, q, h)
 }
 
 /// The v_R(z) profile at R in `zmax` bins, leaving out bins with fewer than
@@ -219,7 +236,7 @@ fn vr_profile(
         lf,
         Axis::around(r, dr)?,
         Some(za),
-        &[("vR", col("vR"))],
+        &[("vR", col("vR")), ("z2", col("zc") * col("zc"))],
         Weight::Mass,
     )?;
     let bins: Vec<VzBin> = (0..nz)
@@ -228,6 +245,7 @@ fn vr_profile(
                 .filter(|c| c.n >= min_n.max(2))
                 .map(|c| VzBin {
                     z: za.centre(iz),
+                    z2: c.mean[1],
                     vR: c.mean[0],
                     vR_err: c.err[0],
                     n: c.n,
@@ -325,30 +343,29 @@ fn fit_radius(
         params.nz,
         params.min_n,
     )?;
-    let z: Vec<f64> = bins.iter().map(|b| b.z).collect();
+    let z2: Vec<f64> = bins.iter().map(|b| b.z2).collect();
     let y: Vec<f64> = bins.iter().map(|b| b.vR).collect();
     let s: Vec<f64> = bins.iter().map(|b| b.vR_err).collect();
     let solve = |p: f64, h: f64| -> Result<fit::ScaleFit> {
-        let g: Vec<f64> = z
+        let g: Vec<f64> = z2
             .iter()
-            .map(|&zi| shape(params.form, r, zi, p, q, h, cs, cs0))
+            .map(|&z2i| shape(params.form, r, z2i, p, q, h, cs, cs0))
             .collect();
         fit::scale(&g, &y, &s)
     };
     let (alpha, fit_err, chi2_red, h, h_err) = if params.joint {
-        let model = |pv: &[f64], zi: f64| {
+        let model = |pv: &[f64], z2i: f64| {
             let h = pv[1].exp();
             let amp = radial_amplitude(params.form, r, q, h, cs, cs0);
-            let u = zi / h;
-            let br = vertical_bracket(zi, slope.p, q, h);
+            let br = vertical_bracket(z2i, slope.p, q, h);
             let f = pv[0] * amp * br;
             // d amp / d ln H = amp (both forms are linear in H);
-            // d bracket / d ln H = 2 (9 - 5q) u^2.
-            let d_ln_h = pv[0] * amp * (br + 2.0 * (9.0 - 5.0 * q) * u * u);
+            // d bracket / d ln H = 2 (9 - 5q) z^2 / H^2.
+            let d_ln_h = pv[0] * amp * (br + 2.0 * (9.0 - 5.0 * q) * z2i / (h * h));
             (f, vec![amp * br, d_ln_h])
         };
         let start = solve(slope.p, vert.H)?;
-        let f = fit::gauss_newton(&model, &z, &y, &s, &[start.a, vert.H.ln()])?;
+        let f = fit::gauss_newton(&model, &z2, &y, &s, &[start.a, vert.H.ln()])?;
         let h = f.params[1].exp();
         (f.params[0], f.err(0), f.chi2_red, h, h * f.err(1))
     } else {

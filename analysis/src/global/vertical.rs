@@ -88,14 +88,49 @@ pub fn gaussian(p: &[f64], z: f64) -> (f64, Vec<f64>) {
     (f, vec![f, f * u * u])
 }
 
-/// Fits [`gaussian`] to `(z, rho ± err)` by Gauss-Newton from the starting
-/// scale height `h0`; returns (rho_0, H, H_err, chi2_red).
-pub fn fit_gaussian(z: &[f64], rho: &[f64], err: &[f64], h0: f64) -> Result<(f64, f64, f64, f64)> {
+/// The Gaussian of Eq. 9 averaged over the bin `z ± dz/2`, as a binned
+/// density (the bin's mass over its volume) is:
+/// rho_0 (1/dz) ∫ exp(-z'^2 / (2 H^2)) dz' = rho_0 (H/dz) sqrt(pi/2)
+/// [erf(u_b/√2) - erf(u_a/√2)], u = z'/H at the bin's edges; parameterised
+/// as [`gaussian`], whose value it tends to as dz -> 0. Returns the value
+/// and its gradient. Fitting the value at the bin centre instead would
+/// widen H by about dz^2 / (24 H) (4 % for dz = H).
+pub fn gaussian_bin(p: &[f64], z: f64, dz: f64) -> (f64, Vec<f64>) {
+    let (rho0, h) = (p[0].exp(), p[1].exp());
+    let (ua, ub) = ((z - 0.5 * dz) / h, (z + 0.5 * dz) / h);
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    // ∫_ua^ub exp(-u^2/2) du, from erfc in the tails (no cancellation).
+    let integral = (std::f64::consts::PI / 2.0).sqrt()
+        * if ua >= 0.0 {
+            libm::erfc(ua * s) - libm::erfc(ub * s)
+        } else if ub <= 0.0 {
+            libm::erfc(-ub * s) - libm::erfc(-ua * s)
+        } else {
+            libm::erf(ub * s) - libm::erf(ua * s)
+        };
+    let k = rho0 * h / dz;
+    let f = k * integral;
+    // d/d ln H of H ∫ exp(-u^2/2) du over fixed z edges, by parts.
+    let edge = |u: f64| u * (-0.5 * u * u).exp();
+    (f, vec![f, f + k * (edge(ua) - edge(ub))])
+}
+
+/// Fits [`gaussian_bin`] to the binned density `(z, rho ± err)` of bins of
+/// width `dz` by Gauss-Newton from the starting scale height `h0`; returns
+/// (rho_0, H, H_err, chi2_red).
+pub fn fit_gaussian(
+    z: &[f64],
+    rho: &[f64],
+    err: &[f64],
+    dz: f64,
+    h0: f64,
+) -> Result<(f64, f64, f64, f64)> {
     let peak = rho.iter().cloned().fold(0.0, f64::max);
     if peak <= 0.0 {
         return Err(Error::Diagnostic("the vertical profile is empty".into()));
     }
-    let f = fit::gauss_newton(&gaussian, z, rho, err, &[peak.ln(), h0.ln()])?;
+    let model = |p: &[f64], z: f64| gaussian_bin(p, z, dz);
+    let f = fit::gauss_newton(&model, z, rho, err, &[peak.ln(), h0.ln()])?;
     let h = f.params[1].exp();
     Ok((f.params[0].exp(), h, h * f.err(1), f.chi2_red))
 }
@@ -156,7 +191,8 @@ pub(crate) fn profile_at(
     let lf = grid::frame(snap, origin, &[])?;
     let b = grid::bin(lf, ra, Some(za), &[], Weight::Mass)?;
     let area = std::f64::consts::PI * (ra.hi * ra.hi - ra.lo * ra.lo);
-    let vol = area * (za.hi - za.lo) / nz as f64;
+    let dz = (za.hi - za.lo) / nz as f64;
+    let vol = area * dz;
     let m_mean = snap_mean_mass(&b);
     let bins: Vec<ZBin> = (0..nz)
         .map(|iz| {
@@ -174,7 +210,7 @@ pub(crate) fn profile_at(
     let z: Vec<f64> = bins.iter().map(|b| b.z).collect();
     let rho: Vec<f64> = bins.iter().map(|b| b.rho).collect();
     let err: Vec<f64> = bins.iter().map(|b| b.rho_err).collect();
-    let (rho0, h, h_err, chi2_red) = fit_gaussian(&z, &rho, &err, h_guess)
+    let (rho0, h, h_err, chi2_red) = fit_gaussian(&z, &rho, &err, dz, h_guess)
         .map_err(|e| Error::Diagnostic(format!("vertical profile at R = {r}: {e}")))?;
     Ok(VerticalProfile {
         R: r,
@@ -266,5 +302,64 @@ impl Diagnostic for ScaleHeights {
             t
         };
         t.u64("n", self.radii.iter().map(|v| v.n).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The mean of `f` over `[a, b]` by composite Simpson with 2000 panels.
+    fn mean_of(f: impl Fn(f64) -> f64, a: f64, b: f64) -> f64 {
+        let n = 2000;
+        let h = (b - a) / n as f64;
+        let sum: f64 = (0..=n)
+            .map(|i| {
+                let w = if i == 0 || i == n {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * f(a + i as f64 * h)
+            })
+            .sum();
+        sum * h / 3.0 / (b - a)
+    }
+
+    #[test]
+    fn binned_gaussian_is_the_bin_mean_with_its_gradient() {
+        let p = [2.0f64.ln(), 0.3f64.ln()];
+        let at = |p: &[f64], z: f64| gaussian(p, z).0;
+        for (z, dz) in [
+            (0.0, 0.3),
+            (0.1, 0.3),
+            (-0.45, 0.3),
+            (0.9, 0.3),
+            (1.5, 0.1),
+            (-2.4, 0.6),
+        ] {
+            let (f, g) = gaussian_bin(&p, z, dz);
+            let want = mean_of(|x| at(&p, x), z - dz / 2.0, z + dz / 2.0);
+            assert!((f / want - 1.0).abs() < 1e-10, "z {z}: {f} vs {want}");
+            // Central differences of the value in ln rho0 and ln H.
+            for k in 0..2 {
+                let e = 1e-6;
+                let (mut hi, mut lo) = (p, p);
+                hi[k] += e;
+                lo[k] -= e;
+                let fd = (gaussian_bin(&hi, z, dz).0 - gaussian_bin(&lo, z, dz).0) / (2.0 * e);
+                assert!(
+                    (g[k] - fd).abs() < 1e-6 * f.abs().max(1e-300),
+                    "z {z} k {k}: {} vs {fd}",
+                    g[k]
+                );
+            }
+        }
+        // A narrow bin is the Gaussian at its centre.
+        let (f, g) = gaussian_bin(&p, 0.4, 1e-5);
+        let (f0, g0) = gaussian(&p, 0.4);
+        assert!((f / f0 - 1.0).abs() < 1e-9 && (g[1] / g0[1] - 1.0).abs() < 1e-6);
     }
 }
