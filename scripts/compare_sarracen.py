@@ -9,6 +9,8 @@ with numpy, then times, on the page-cached file:
     after the first in one process, as in a series (the memory of the
     snapshot before is reused),
   - sarracen.read_phantom(FILE) (in this Python process, import excluded),
+  - `python3 -c "import sarracen; sarracen.read_phantom(FILE)"`: the whole
+    process a Python user waits for, like for like with discdiag's,
 and reports the peak resident memory of the discdiag process.
 
 Usage: python3 scripts/compare_sarracen.py N [BIN]   (needs numpy, sarracen)
@@ -102,6 +104,8 @@ def main():
                                                  stdout=subprocess.DEVNULL, check=True))
         each = (many - info) / 5
         sarr = best_of(3, lambda: sarracen.read_phantom(path))
+        script = f"import sarracen; sarracen.read_phantom({path!r})"
+        sarr_proc = best_of(3, lambda: subprocess.run([sys.executable, "-c", script], check=True))
         out = subprocess.run(["/usr/bin/time", "-f", "%M", binary, "info", "--json", path],
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, check=True, text=True)
         rss_mb = int(out.stderr.strip().splitlines()[-1]) / 1024
@@ -112,6 +116,7 @@ def main():
         print(f"  each further file    {each * 1e3:8.1f} ms  ({each / cat:.1f}x cat)")
         print(f"sarracen.read_phantom  {sarr * 1e3:8.1f} ms  ({sarr / info:.1f}x discdiag's process,"
               f" {sarr / each:.1f}x a further file)")
+        print(f"  whole Python process {sarr_proc * 1e3:8.1f} ms  ({sarr_proc / info:.1f}x discdiag's process)")
         print(f"discdiag peak RSS      {rss_mb:8.0f} MiB for {cols_mb:.0f} MiB of columns ({rss_mb / cols_mb:.2f}x)")
 
 

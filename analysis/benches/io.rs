@@ -7,7 +7,8 @@
 //! Groups `io_n{N}`: write and read of the native HDF5, Parquet and Arrow
 //! files. Groups `phantom_n{N}`: reading a Phantom native dump laid out like
 //! Phantom's full dumps, through `io::read` (parse and build the snapshot)
-//! and through the parser alone.
+//! and through the parser alone, against `cat` and against `copy_limit`,
+//! the fastest any reader that copies the file could be.
 
 use std::hint::black_box;
 use std::io::Read;
@@ -181,6 +182,22 @@ fn phantom_spec(snap: &Snapshot) -> DumpSpec {
     }
 }
 
+/// Copies the whole file out of the page cache as fast as this machine
+/// can: parallel 128 KiB `pread`s on every core into `buf`, memory of the
+/// file's size that is already mapped (touched by the warm-up).
+fn copy_limit(file: &std::fs::File, buf: &mut [u8]) -> usize {
+    use rayon::prelude::*;
+    use std::os::unix::fs::FileExt;
+    const PIECE: usize = 1 << 17;
+    buf.par_chunks_mut(PIECE)
+        .enumerate()
+        .map(|(k, piece)| {
+            file.read_exact_at(piece, (k * PIECE) as u64).unwrap();
+            piece.len()
+        })
+        .sum()
+}
+
 /// Reads a Phantom dump of N particles; the throughput is the file size.
 fn bench_phantom(c: &mut Criterion) {
     discdiag_analysis::alloc::tune();
@@ -202,6 +219,11 @@ fn bench_phantom(c: &mut Criterion) {
             b.iter(|| black_box(phantom_dump::read_dump(&path, &|_, _| true).unwrap()))
         });
         g.bench_function("cat", |b| b.iter(|| black_box(cat(&path, &mut buf))));
+        let file = std::fs::File::open(&path).unwrap();
+        let mut whole = vec![0u8; size as usize];
+        g.bench_function("copy_limit", |b| {
+            b.iter(|| black_box(copy_limit(&file, &mut whole)))
+        });
         g.finish();
     }
 }
