@@ -56,7 +56,8 @@ const SUMMARY_CHUNK: usize = 1 << 12;
 /// `summary(first, a, b)` summarises each chunk of rows just written (the
 /// first being row `first`), while it is in cache; `join` combines the summaries (`None` when `n` is 0). Both
 /// columns are written straight into uninitialised memory, backed by huge
-/// pages where the system allows. `B = ()` computes one column.
+/// pages where the system allows. `B = ()` computes one column. If `value`
+/// or `summary` panics, the values written so far are leaked, not dropped.
 pub(crate) fn unzip_summarised<A: Send, B: Send, S: Send>(
     n: usize,
     value: impl Fn(usize) -> (A, B) + Sync,

@@ -631,6 +631,30 @@ fn profiles_of_expressions() {
     assert!(e.to_string().starts_with("quantity `vR +`"), "{e}");
 }
 
+/// The H that the Gaussian fit of [`vertical`] finds in the exact
+/// expectation of the binned density of the annulus `[a, b]` of [`disc`]:
+/// Gaussian columns of H(R) mixed over R with the weights Sigma R ∝
+/// R^(1-P) (a midpoint rule of 2000 steps), in `nz` bins over ±3 H at the
+/// annulus centre, with errors ∝ sqrt(bin mass) as the diagnostic's.
+fn mixture_h(a: f64, b: f64, nz: usize) -> f64 {
+    let hc = h_of(0.5 * (a + b));
+    let (zmax, steps) = (3.0 * hc, 2000);
+    let dz = 2.0 * zmax / nz as f64;
+    let edge = |i: usize| -zmax + i as f64 * dz;
+    let mut mass = vec![0.0; nz];
+    for k in 0..steps {
+        let r = a + (k as f64 + 0.5) * (b - a) / steps as f64;
+        let (w, s) = (r.powf(1.0 - P), std::f64::consts::SQRT_2 * h_of(r));
+        for (i, m) in mass.iter_mut().enumerate() {
+            *m += w * 0.5 * (libm::erf(edge(i + 1) / s) - libm::erf(edge(i) / s));
+        }
+    }
+    let z: Vec<f64> = (0..nz).map(|i| edge(i) + 0.5 * dz).collect();
+    let rho: Vec<f64> = mass.iter().map(|m| m / dz).collect();
+    let err: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+    vertical::fit_gaussian(&z, &rho, &err, dz, hc).unwrap().1
+}
+
 #[test]
 fn scale_heights_of_every_annulus_follow_eq_13() {
     let s = disc(100_000, 61, |_, _| 0.0, 0.0);
@@ -652,11 +676,18 @@ fn scale_heights_of_every_annulus_follow_eq_13() {
     .unwrap();
     assert_eq!(all.radii.len(), 6);
     for v in &all.radii {
-        // Each annulus is 0.5 wide, so H varies across it: a Gaussian fitted
-        // to the exact binned mixture of the annulus 0.5-1 gives an H 2.5 %
-        // below H(0.75) (0.8 % at 1.25, 0.1 % at 3.25), and the sampling
-        // error adds about 1 %.
-        assert!((v.H / h_of(v.R) - 1.0).abs() < 0.04, "R {}: H {}", v.R, v.H);
+        // Each annulus is 0.5 wide, so H varies across it: the expectation
+        // is the fit to the exact binned mixture (2.5 % below H(0.75) for
+        // the annulus 0.5-1), and what is left is sampling noise.
+        let want = mixture_h(v.R - 0.25, v.R + 0.25, 30);
+        assert!(
+            (v.H - want).abs() < 3.0 * v.H_err,
+            "R {}: H {} ± {} vs {want}",
+            v.R,
+            v.H,
+            v.H_err
+        );
+        assert!((want / h_of(v.R) - 1.0).abs() < 0.03, "R {}: {want}", v.R);
         assert!((v.H_analytic.unwrap() / h_of(v.R) - 1.0).abs() < 1e-12);
     }
 }

@@ -184,9 +184,11 @@ fn assemble_checked(
             || (h_valid && (name == "h" || (name == "rho" && rho_derived)))
             || checked(name)
     })?;
-    // Without accreted particles the pass saw exactly the snapshot's h.
-    let common = common.filter(|_| !snap.is_empty());
-    Ok(snap.with_known(h_valid.then_some(pass.range), common))
+    // Without accreted particles the pass saw exactly the snapshot's h; an
+    // empty snapshot has neither summary.
+    let some = !snap.is_empty();
+    let range = pass.range;
+    Ok(snap.with_known((h_valid && some).then_some(range), common.filter(|_| some)))
 }
 
 /// One mass for every particle, or one each.
@@ -612,6 +614,50 @@ mod tests {
         (fresh.h_range(), fresh.common_mass())
     }
 
+    /// A header of `massoftype` and `hfact` only.
+    struct TwoTags;
+
+    impl HeaderLookup for TwoTags {
+        fn value(&self, tag: &str) -> Option<f64> {
+            self.values(tag).map(|v| v[0])
+        }
+        fn values(&self, tag: &str) -> Option<Vec<f64>> {
+            match tag {
+                "massoftype" => Some(vec![1e-3]),
+                "hfact" => Some(vec![1.2]),
+                _ => None,
+            }
+        }
+        fn all(&self) -> Vec<(String, Vec<f64>)> {
+            Vec::new()
+        }
+    }
+
+    #[test]
+    fn an_empty_snapshot_has_no_summaries() {
+        for h in [ArrayData::F4(Vec::new()), ArrayData::F8(Vec::new())] {
+            let raw = RawParticles {
+                id: None,
+                xyz: [Vec::new(), Vec::new(), Vec::new()],
+                v: None,
+                h,
+                itype: None,
+                rho: None,
+            };
+            let s = assemble(
+                &TwoTags,
+                raw,
+                Vec::new(),
+                SourceFormat::Memory,
+                String::new(),
+                &ReadOptions::default(),
+            )
+            .unwrap();
+            assert!(s.is_empty());
+            assert_eq!((s.h_range(), s.common_mass()), (None, None));
+        }
+    }
+
     #[test]
     fn summaries_found_while_reading_match_a_scan_of_the_columns() {
         let s = read_three([0.5, 1.5, 2.5], [0.3, 0.1, 0.2]).unwrap();
@@ -620,6 +666,9 @@ mod tests {
         assert_eq!((s.h_range(), s.common_mass()), scanned(&s));
         // The header has no hfact, so no rho is derived.
         assert!(s.f64s("rho").is_err());
+        // Every particle accreted: nothing left to summarise.
+        let s = read_three([0.5, 1.5, 2.5], [-0.3, -0.9, -0.2]).unwrap();
+        assert_eq!((s.len(), s.h_range(), s.common_mass()), (0, None, None));
         // An accreted particle (h < 0) is left out of the range.
         let s = read_three([0.5, 1.5, 2.5], [0.3, -0.9, 0.2]).unwrap();
         assert_eq!(s.h_range(), Some((f64::from(0.2f32), f64::from(0.3f32))));

@@ -296,7 +296,11 @@ pub fn alpha_fit(a: &AlphaFit, u: &Scales) -> Figure {
                 &u.velocity.label("⟨v_R⟩_θ"),
                 vec![
                     points(
-                        f.bins.iter().map(|b| (b.z * l, b.vR * k, b.vR_err * k)),
+                        // At the bin's rms height, where the model is the
+                        // bin's average (the fit's rule, see VzBin::z2).
+                        f.bins
+                            .iter()
+                            .map(|b| (b.z.signum() * b.z2.sqrt() * l, b.vR * k, b.vR_err * k)),
                         "simulation",
                         0,
                     ),
