@@ -123,7 +123,7 @@ struct Known {
 }
 
 /// Values per task of the parallel scans over a column.
-const SCAN_CHUNK: usize = 1 << 16;
+pub(crate) const SCAN_CHUNK: usize = 1 << 16;
 
 /// Whether `ok` holds for every value, in a form the compiler vectorises (a
 /// branch-free fold per block, so the scan runs at memory bandwidth).
@@ -155,7 +155,7 @@ impl PieceSummaries {
                 *h = Some(h.map_or(r, |old| join_ranges(old, r)));
             }
             "m" => {
-                let same = values.iter().fold(true, |all, &v| all & (v == first));
+                let same = all(values, |v| v == first);
                 let mut m = locked(&self.m);
                 *m = Some(match *m {
                     Some((m0, all)) => (m0, all & same & (first == m0)),
@@ -182,22 +182,22 @@ pub(crate) fn locked<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 }
 
 /// The range of no values: the identity of [`join_ranges`].
-pub(crate) const EMPTY_RANGE: (f64, f64) = (f64::INFINITY, f64::NEG_INFINITY);
+pub const EMPTY_RANGE: (f64, f64) = (f64::INFINITY, f64::NEG_INFINITY);
 
 /// The smallest range holding both.
-pub(crate) fn join_ranges((lo, hi): (f64, f64), (a, b): (f64, f64)) -> (f64, f64) {
+pub fn join_ranges((lo, hi): (f64, f64), (a, b): (f64, f64)) -> (f64, f64) {
     (lo.min(a), hi.max(b))
 }
 
 /// Smallest and largest of `v` ([`EMPTY_RANGE`] when empty), in a form the
 /// compiler vectorises.
-pub(crate) fn range_of(v: &[f64]) -> (f64, f64) {
+pub fn range_of(v: &[f64]) -> (f64, f64) {
     v.iter().fold(EMPTY_RANGE, |r, &x| join_ranges(r, (x, x)))
 }
 
 /// Whether `h` is a valid smoothing length: positive and finite (NaN fails
 /// both comparisons, and they vectorise).
-pub(crate) fn valid_h(h: f64) -> bool {
+fn valid_h(h: f64) -> bool {
     (h > 0.0) & (h <= f64::MAX)
 }
 
@@ -455,7 +455,7 @@ impl Snapshot {
             let m = self.f64s("m").ok()?;
             let first = *m.first()?;
             m.par_chunks(SCAN_CHUNK)
-                .all(|c| c.iter().fold(true, |same, &v| same & (v == first)))
+                .all(|c| all(c, |v| v == first))
                 .then_some(first)
         })
     }
@@ -475,8 +475,13 @@ impl Snapshot {
     /// The snapshot with the summaries a reader found on its own pass over
     /// the values: the range of `h` and the one particle mass, where known,
     /// so that [`Snapshot::h_range`] and [`Snapshot::common_mass`] need no
-    /// scan of their own. The caller vouches for them.
+    /// scan of their own. The caller vouches for them. An empty snapshot
+    /// keeps none: it has neither a range nor a mass (a pass over no values
+    /// finds the empty range).
     pub(crate) fn with_known(self, h_range: Option<(f64, f64)>, common_mass: Option<f64>) -> Self {
+        if self.is_empty() {
+            return self;
+        }
         if let Some(r) = h_range {
             let _ = self.known.h_range.set(Some(r));
         }

@@ -25,6 +25,7 @@ use discdiag_analysis::global::vertical::{self, ScaleHeights, VerticalProfile};
 use discdiag_analysis::global::vrmap::{self, VrMap};
 use discdiag_analysis::io::{self, ReadOptions};
 use discdiag_analysis::meta::Units;
+use discdiag_analysis::snapshot::range_of;
 use discdiag_analysis::{Meta, Snapshot};
 use rayon::prelude::*;
 
@@ -450,11 +451,7 @@ pub fn run(
         )));
     };
     let r = radii(&snap0, p)?;
-    let (lo, hi) = r
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &r| {
-            (lo.min(r), hi.max(r))
-        });
+    let (lo, hi) = range_of(&r);
     if r.is_empty() {
         return Err(Error::Input {
             path: files[i0].clone(),

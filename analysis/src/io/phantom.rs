@@ -30,7 +30,7 @@ use super::phantom_dump::{self, ArrayData, Block, Dump};
 use crate::error::{Error, Result};
 use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
 use crate::snapshot::{
-    Columns, EMPTY_RANGE, Snapshot, check_values, join_ranges, locked, range_of,
+    Columns, EMPTY_RANGE, SCAN_CHUNK, Snapshot, check_values, join_ranges, locked, range_of,
 };
 
 /// Header values by tag, whatever the file stored them as.
@@ -184,11 +184,8 @@ fn assemble_checked(
             || (h_valid && (name == "h" || (name == "rho" && rho_derived)))
             || checked(name)
     })?;
-    // Without accreted particles the pass saw exactly the snapshot's h; an
-    // empty snapshot has neither summary.
-    let some = !snap.is_empty();
-    let range = pass.range;
-    Ok(snap.with_known((h_valid && some).then_some(range), common.filter(|_| some)))
+    // Without accreted particles the pass saw exactly the snapshot's h.
+    Ok(snap.with_known(h_valid.then_some(pass.range), common))
 }
 
 /// One mass for every particle, or one each.
@@ -282,7 +279,7 @@ fn smoothing(
         }
         (ArrayData::F8(v), None) => {
             let pass = v
-                .par_chunks(1 << 12)
+                .par_chunks(SCAN_CHUNK)
                 .map(|h| HPass::of(h, &[]))
                 .reduce_with(HPass::join);
             (v, None, pass)
