@@ -1,5 +1,6 @@
 //! Flags shared by the global-flow commands: centre, radial bins, EOS
-//! override, table and figure outputs.
+//! override, table and figure outputs; and the artificial-viscosity override
+//! of `pdf` and `report`.
 
 use std::path::{Path, PathBuf};
 
@@ -10,6 +11,7 @@ use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::meta::{Eos, EosRadius, Units};
 use discdiag_analysis::plot::figures::Scales;
 use discdiag_analysis::plot::{self, Figure};
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 
 use crate::input::InputArgs;
 
@@ -48,6 +50,39 @@ pub struct Frame {
     /// Temperature slope q of T ∝ R^-q, replacing the header's (with --cs0).
     #[arg(long, requires = "cs0")]
     pub q: Option<f64>,
+}
+
+/// The artificial viscosity of a run, replacing the headers' (for
+/// alpha_cont, Eqs. 7-8, and for accelerations computed with the
+/// simulator's force routine when a file holds none), shared by `pdf` and
+/// `report`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct AvArgs {
+    /// Artificial viscosity of the run, replacing the headers': mg83 or mu96
+    /// (with --alpha; for alpha_cont and for accelerations computed when the
+    /// files have none).
+    #[arg(long, requires = "alpha")]
+    pub av: Option<String>,
+    /// Linear AV coefficient alpha (with --av).
+    #[arg(long, requires = "av")]
+    pub alpha: Option<f64>,
+    /// Quadratic AV coefficient beta (with --av; default 0, as for mu96).
+    #[arg(long, requires = "av", default_value_t = 0.0)]
+    pub beta: f64,
+}
+
+impl AvArgs {
+    /// The viscosity given on the command line, if any, or one error
+    /// naming `--av`.
+    pub fn viscosity(&self) -> Result<Option<ArtificialViscosity>> {
+        let (Some(kind), Some(alpha)) = (&self.av, self.alpha) else {
+            return Ok(None);
+        };
+        let kind: AvKind = kind.parse().map_err(|e| anyhow!("--av: {e}"))?;
+        ArtificialViscosity::new(kind, alpha, self.beta)
+            .map(Some)
+            .map_err(|e| anyhow!("--av: {e}"))
+    }
 }
 
 fn parse_centre(s: &str) -> Result<Centre, String> {

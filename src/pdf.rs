@@ -2,12 +2,11 @@
 //! a_theta/<|a_theta|>, skewness and kurtosis, and the log-normal model of
 //! Eqs. 25-27 (Figs. 23-25), time-averaged over the snapshots.
 
+use crate::global_args::AvArgs;
+use crate::spectrum::RingArgs;
 use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::pdf::{self, Quantity};
 use discdiag_analysis::plot;
-use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
-
-use crate::spectrum::RingArgs;
 
 /// The sampled quantity.
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -34,28 +33,14 @@ pub struct Args {
     /// b of Eq. 26, sigma_p^2 = ln(1 + b^2 Ma^2).
     #[arg(long, default_value_t = pdf::B)]
     b: f64,
-    /// For a_theta from a snapshot without ax ay az: the artificial
-    /// viscosity of the force routine, mg83 or mu96 (default: the header's).
-    #[arg(long, requires = "alpha")]
-    av: Option<String>,
-    /// Linear AV coefficient alpha (with --av).
-    #[arg(long, requires = "av")]
-    alpha: Option<f64>,
-    /// Quadratic AV coefficient beta (with --av; 0 for mu96).
-    #[arg(long, requires = "av", default_value_t = 0.0)]
-    beta: f64,
+    #[command(flatten)]
+    av: AvArgs,
 }
 
 /// Runs `discdiag pdf`.
 pub fn run(a: Args) -> Result<()> {
     let c = &a.ring.common;
-    let av = match (&a.av, a.alpha) {
-        (Some(kind), Some(alpha)) => {
-            let kind: AvKind = kind.parse().map_err(|e| anyhow!("--av: {e}"))?;
-            Some(ArtificialViscosity::new(kind, alpha, a.beta).map_err(|e| anyhow!("--av: {e}"))?)
-        }
-        _ => None,
-    };
+    let av = a.av.viscosity()?;
     let params = pdf::Params {
         ring: a.ring.ring(),
         quantity: match a.quantity {

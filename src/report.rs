@@ -7,10 +7,9 @@ use std::sync::Mutex;
 use anyhow::{Context, Result, anyhow, bail};
 use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_report::{Params, Progress, Summary};
-use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 use indicatif::ProgressBar;
 
-use crate::global_args::Frame;
+use crate::global_args::{AvArgs, Frame};
 use crate::input::InputArgs;
 
 /// Arguments of `discdiag report`.
@@ -68,16 +67,8 @@ pub struct Args {
     /// Skip unreadable snapshots, saying so, instead of stopping.
     #[arg(long)]
     pub skip_bad: bool,
-    /// Artificial viscosity of the run, replacing the headers': mg83 or mu96
-    /// (with --alpha; for alpha_cont and computed accelerations).
-    #[arg(long, requires = "alpha")]
-    pub av: Option<String>,
-    /// AV alpha (with --av).
-    #[arg(long, requires = "av")]
-    pub alpha: Option<f64>,
-    /// AV beta (with --av; default 0).
-    #[arg(long, requires = "av", default_value_t = 0.0)]
-    pub beta: f64,
+    #[command(flatten)]
+    pub av: AvArgs,
     /// Run name in the summary (default: the snapshots' directory).
     #[arg(long)]
     pub name: Option<String>,
@@ -127,16 +118,7 @@ impl Args {
         if let Some((flag, v, min)) = counts.iter().find(|(_, v, min)| v < min) {
             bail!("{flag} {v}: must be at least {min}");
         }
-        let av = match (&self.av, self.alpha) {
-            (Some(kind), Some(alpha)) => {
-                let kind: AvKind = kind.parse().map_err(|e| anyhow!("--av: {e}"))?;
-                Some(
-                    ArtificialViscosity::new(kind, alpha, self.beta)
-                        .map_err(|e| anyhow!("--av: {e}"))?,
-                )
-            }
-            _ => None,
-        };
+        let av = self.av.viscosity()?;
         let d = Params::default();
         Ok(Params {
             av,
