@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Result, anyhow};
 use discdiag_analysis::plot::figures::{self, Scales};
 use discdiag_analysis::render::{self, Mode, View};
 
@@ -68,21 +68,7 @@ fn parse_view(s: &str) -> Result<View, String> {
 }
 
 fn parse_slice(s: &str) -> Result<f64, String> {
-    let v = s.strip_prefix("z=").unwrap_or(s);
-    v.trim()
-        .parse::<f64>()
-        .ok()
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| format!("bad slice `{s}`: expected z=Z or Z (a number)"))
-}
-
-fn extent(v: &[f64]) -> Result<[f64; 4]> {
-    match *v {
-        [w] => Ok([-w, w, -w, w]),
-        [a, b] => Ok([-a, a, -b, b]),
-        [x0, x1, y0, y1] => Ok([x0, x1, y0, y1]),
-        _ => bail!("--extent: expected 1, 2 or 4 numbers, got {}", v.len()),
-    }
+    render::parse_slice(s).map_err(|e| e.to_string())
 }
 
 /// Runs `discdiag render`.
@@ -94,30 +80,21 @@ pub fn run(a: Args) -> Result<()> {
         },
         None => Mode::Column,
     };
-    let rho = a.quantity.trim() == "rho";
-    // rho needs no more than positions, masses and h, except as the m/rho
-    // of a normalised slice; an expression may read any column.
-    let columns = match (rho, mode) {
-        (true, Mode::Column)
-        | (
-            true,
-            Mode::Slice {
-                normalised: false, ..
-            },
-        ) => Some(vec![]),
-        (true, Mode::Slice { .. }) => Some(vec!["rho".to_string()]),
-        (false, _) => None,
-    };
-    let snap = a.input.read(&a.snapshot, columns)?;
     let p = render::Params {
         centre: a.frame.centre,
         quantity: a.quantity.clone(),
         view: a.view,
         mode,
         pixels: a.pixels,
-        extent: a.extent.as_deref().map(extent).transpose()?,
+        extent: a
+            .extent
+            .as_deref()
+            .map(render::extent)
+            .transpose()
+            .map_err(|e| anyhow!("--{e}"))?,
         eos: a.frame.eos(),
     };
+    let snap = a.input.read(&a.snapshot, p.columns())?;
     let fail = |e: discdiag_analysis::Error| anyhow!("{}: {e}", a.snapshot.display());
     let img = render::render(&snap, &p).map_err(fail)?;
     let [x0, x1, y0, y1] = img.extent();
@@ -142,14 +119,7 @@ pub fn run(a: Args) -> Result<()> {
         img.ny,
         img.dx
     );
-    let scales = match (a.physical, snap.meta.units.as_ref()) {
-        (true, Some(u)) => Scales::physical(u),
-        (true, None) => bail!(
-            "{}: --physical: the snapshot records no units",
-            a.snapshot.display()
-        ),
-        (false, u) => Scales::code(u),
-    };
+    let scales = Scales::select(snap.meta.units.as_ref(), a.physical).map_err(fail)?;
     for out in &a.output {
         render::write(out, &img, || figures::image(&img, &scales, a.log))
             .map_err(|e| anyhow!(e))?;

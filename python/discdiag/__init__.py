@@ -9,6 +9,7 @@ in the docstrings are the paper's. Code units: G = M_star = R0 = 1.
     pa_table = snap.to_arrow()                  # or pyarrow.table(snap), no copy
     sigma = discdiag.sigma(snap, bins=40, log=True)   # a pyarrow.Table
     fit = discdiag.fit_alpha(snap, R=[1, 2])    # a dict, as fit.json
+    image = discdiag.render(snap, pixels=512)   # column density, numpy (ny, nx)
 
 Every computation releases the GIL and can be interrupted with Ctrl-C.
 Errors are OSError (unreadable files) or ValueError (bad arguments or
@@ -30,6 +31,7 @@ from ._native import (
     pdf,
     profile,
     read,
+    render,
     report,
     reynolds,
     sigma,
@@ -53,6 +55,7 @@ __all__ = [
     "pdf",
     "profile",
     "read",
+    "render",
     "report",
     "reynolds",
     "sigma",

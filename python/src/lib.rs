@@ -15,6 +15,7 @@ mod error;
 mod fluct;
 mod global;
 mod output;
+mod render;
 mod report;
 mod run;
 mod snapshot;
@@ -42,6 +43,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fluct::spectrum, m)?)?;
     m.add_function(wrap_pyfunction!(fluct::pdf, m)?)?;
     m.add_function(wrap_pyfunction!(fluct::diffusion, m)?)?;
+    m.add_function(wrap_pyfunction!(render::render, m)?)?;
     m.add_function(wrap_pyfunction!(report::report, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -81,6 +81,18 @@ impl Scales {
         }
     }
 
+    /// Physical units when `physical` (an error when the snapshot records
+    /// no `units`), else code units.
+    pub fn select(units: Option<&Units>, physical: bool) -> crate::Result<Self> {
+        match (physical, units) {
+            (true, Some(u)) => Ok(Scales::physical(u)),
+            (true, None) => Err(crate::Error::Diagnostic(
+                "physical units: the snapshot records no units".into(),
+            )),
+            (false, u) => Ok(Scales::code(u)),
+        }
+    }
+
     /// au, yr, km/s, g/cm^2, g/cm^3 and Msun/yr from the snapshot's units.
     pub fn physical(u: &Units) -> Self {
         Scales {

@@ -178,6 +178,50 @@ pub struct Params {
     pub eos: Option<Eos>,
 }
 
+impl Params {
+    /// The columns a render reads besides `x y z m h`: none for the column
+    /// or plain slice of `rho`, `rho` for the `m/rho` weights of a
+    /// normalised one, and `None` (all the file holds) for an expression,
+    /// which may read any column.
+    pub fn columns(&self) -> Option<Vec<String>> {
+        match (is_rho(&self.quantity), self.mode) {
+            (
+                true,
+                Mode::Column
+                | Mode::Slice {
+                    normalised: false, ..
+                },
+            ) => Some(vec![]),
+            (true, Mode::Slice { .. }) => Some(vec!["rho".to_string()]),
+            (false, _) => None,
+        }
+    }
+}
+
+/// The depth of a slice, `z=Z` or `Z`.
+pub fn parse_slice(s: &str) -> Result<f64> {
+    let v = s.strip_prefix("z=").unwrap_or(s);
+    v.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| Error::Diagnostic(format!("bad slice `{s}`: expected z=Z or Z (a number)")))
+}
+
+/// The extent `[x0, x1, y0, y1]` of one, two or four numbers: `W` for
+/// `[-W, W]²`, `A, B` for `[-A, A] x [-B, B]`, or the four edges.
+pub fn extent(v: &[f64]) -> Result<[f64; 4]> {
+    match *v {
+        [w] => Ok([-w, w, -w, w]),
+        [a, b] => Ok([-a, a, -b, b]),
+        [x0, x1, y0, y1] => Ok([x0, x1, y0, y1]),
+        _ => Err(Error::Diagnostic(format!(
+            "extent: expected 1, 2 or 4 numbers, got {}",
+            v.len()
+        ))),
+    }
+}
+
 impl Default for Params {
     fn default() -> Self {
         Params {
