@@ -4,8 +4,8 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, anyhow, bail};
-use discdiag_analysis::global::alpha::{self, AlphaFit, Form, RadiusSample};
+use anyhow::{Result, anyhow};
+use discdiag_analysis::global::alpha::{self, Form, SeriesFit};
 use discdiag_analysis::plot::figures;
 
 use crate::global_args::Common;
@@ -103,39 +103,21 @@ pub fn run(a: Args) -> Result<()> {
     c.check_outputs(&a.more)?;
     let params = a.fit.params(c);
     let files: Vec<&PathBuf> = std::iter::once(&c.snapshot).chain(&a.more).collect();
-    // The jackknife takes the snapshots as independent samples: one file
-    // given twice would count its noise as two samples'.
-    let mut seen = std::collections::HashMap::new();
-    for path in &files {
-        let key = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
-        if let Some(first) = seen.insert(key, path) {
-            bail!(
-                "{} and {} are the same snapshot: give each snapshot once",
-                first.display(),
-                path.display()
-            );
-        }
-    }
+    // The jackknife takes the snapshots as independent samples.
+    discdiag_analysis::io::distinct(files.iter().map(|p| p.as_path())).map_err(|e| anyhow!(e))?;
     let bar = crate::progress::bar(files.len() as u64, "snapshots");
-    let mut per_radius: Vec<Vec<RadiusSample>> = vec![Vec::new(); params.radii.len()];
+    let mut series = SeriesFit::new(&params);
     let mut units = None;
     for path in &files {
         let snap = c.input.read(path, Some(vec!["vx".into()]))?;
         units = units.or(snap.meta.units);
-        let fail = |e| anyhow!("{}: {e}", path.display());
-        let samples = alpha::sample(&snap, &params).map_err(fail)?;
-        for (all, s) in per_radius.iter_mut().zip(samples) {
-            all.push(s.map_err(fail)?);
-        }
+        series
+            .push(&snap)
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let radii = per_radius
-        .iter()
-        .map(|s| alpha::fit_samples(s, &params))
-        .collect::<discdiag_analysis::Result<Vec<_>>>()
-        .map_err(|e| anyhow!(e))?;
-    let f = AlphaFit::from_radii(radii, params.form, params.joint);
+    let f = series.finish().map_err(|e| anyhow!(e))?;
     for r in &f.radii {
         if r.meaningful {
             println!(

@@ -12,7 +12,7 @@ use discdiag_analysis::grid::{RSpec, Weight};
 use pyo3::prelude::*;
 
 use crate::output::{Frame, emit};
-use crate::snapshot::{input, inputs};
+use crate::snapshot::{distinct, input, inputs};
 use crate::{args, error, run};
 
 /// Surface density Sigma(R) = M_annulus / (pi (R_hi^2 - R_lo^2)) (Eq. 14)
@@ -46,11 +46,9 @@ pub fn sigma<'py>(
         r: args::rspec(rmin, rmax, bins, log),
         fit_p,
     };
-    let s = run::compute(py, move || {
-        let snap = input.load(Some(&[]))?;
-        sigma_::sigma(&snap, &p).map_err(|e| input.fail(e))
-    })?;
-    emit(py, &s, frame)
+    run::diagnose(py, input, Some(&[]), frame, move |snap| {
+        sigma_::sigma(snap, &p)
+    })
 }
 
 /// The vertical density profile rho(R_s, z) in the annulus R = `R` ± `dR`/2
@@ -94,11 +92,9 @@ pub fn vertical<'py>(
             zmax_in_h: zmax_in_H,
             eos,
         };
-        let v = run::compute(py, move || {
-            let snap = input.load(Some(&[]))?;
-            vertical_::scale_heights(&snap, &p).map_err(|e| input.fail(e))
-        })?;
-        return emit(py, &v, frame);
+        return run::diagnose(py, input, Some(&[]), frame, move |snap| {
+            vertical_::scale_heights(snap, &p)
+        });
     }
     let p = vertical_::Params {
         centre,
@@ -108,11 +104,9 @@ pub fn vertical<'py>(
         zmax_in_h: zmax_in_H,
         eos,
     };
-    let v = run::compute(py, move || {
-        let snap = input.load(Some(&[]))?;
-        vertical_::vertical(&snap, &p).map_err(|e| input.fail(e))
-    })?;
-    emit(py, &v, frame)
+    run::diagnose(py, input, Some(&[]), frame, move |snap| {
+        vertical_::vertical(snap, &p)
+    })
 }
 
 /// The azimuthally averaged radial velocity <v_R>_theta(R, z) of the
@@ -150,11 +144,9 @@ pub fn vr_map<'py>(
         min_n,
         eos: args::eos(cs0, q)?,
     };
-    let m = run::compute(py, move || {
-        let snap = input.load(Some(&["vx"]))?;
-        vrmap::vr_map(&snap, &p).map_err(|e| input.fail(e))
-    })?;
-    emit(py, &m, frame)
+    run::diagnose(py, input, Some(&["vx"]), frame, move |snap| {
+        vrmap::vr_map(snap, &p)
+    })
 }
 
 /// The midplane Mach number Ma(R) = <|v|> / c_s (Sect. 4.2.2) of the
@@ -186,11 +178,9 @@ pub fn mach<'py>(
         zmid_in_h: zmid_in_H,
         eos: args::eos(cs0, q)?,
     };
-    let m = run::compute(py, move || {
-        let snap = input.load(Some(&["vx"]))?;
-        mach_::mach(&snap, &p).map_err(|e| input.fail(e))
-    })?;
-    emit(py, &m, frame)
+    run::diagnose(py, input, Some(&["vx"]), frame, move |snap| {
+        mach_::mach(snap, &p)
+    })
 }
 
 /// The accretion rate Mdot(R) = -2 pi R Sigma <v_R> (Sect. 4.3.2, Fig. 6;
@@ -233,11 +223,9 @@ pub fn mdot<'py>(
         centre: args::centre(centre)?,
         r: args::rspec(rmin, rmax, bins, log),
     };
-    let m = run::compute(py, move || {
-        let snap = input.load(Some(&["vx"]))?;
-        mdot_::mdot(&snap, &p).map_err(|e| input.fail(e))
-    })?;
-    emit(py, &m, frame)
+    run::diagnose(py, input, Some(&["vx"]), frame, move |snap| {
+        mdot_::mdot(snap, &p)
+    })
 }
 
 /// The alpha_2D fit parameters, shared by `fit_alpha` and `reynolds`.
@@ -252,6 +240,7 @@ fn fit_params(
     min_n: u64,
     max_rel_err: f64,
     min_chi2_p: f64,
+    sectors: usize,
     centre: Option<&Bound<'_, PyAny>>,
     cs0: Option<f64>,
     q: Option<f64>,
@@ -284,6 +273,7 @@ fn fit_params(
         min_n,
         max_rel_err,
         min_chi2_p,
+        sectors,
         eos: args::eos(cs0, q)?,
         ..d
     })
@@ -308,13 +298,16 @@ fn one(snaps: &Bound<'_, PyAny>, what: &str) -> PyResult<crate::snapshot::Input>
 /// flagged meaningless, with the reason in its `note`.
 ///
 /// `R` is one radius or a list (default [1, 2], the paper's). `snaps` is
-/// one snapshot (or a one-element list). Needs `vx vy vz` and an EOS.
+/// one snapshot or path, or a sequence of them (each once): the fit is of
+/// the v_R(z) profile averaged over all of them, its error from the
+/// jackknife over `sectors` azimuthal sectors and the snapshots, as
+/// `discdiag fit-alpha SNAP...`. Needs `vx vy vz` and an EOS.
 /// Returns by default the dict of `discdiag fit-alpha -o fit.json`
 /// (radii with alpha_2d, alpha_2d_err, chi2_red, p, q, H, cs, n,
 /// meaningful, note and the v_R bins; alpha_2d_mean and its error);
 /// `frame="pyarrow"` or `"polars"` gives its flat table.
 #[pyfunction]
-#[pyo3(signature = (snaps, *, R=None, dR=0.2, nz=20, zmax_in_H=2.0, form="derived", joint=false, min_n=10, max_rel_err=1.0/3.0, min_chi2_p=1e-3, centre=None, cs0=None, q=None, frame=None))]
+#[pyo3(signature = (snaps, *, R=None, dR=0.2, nz=20, zmax_in_H=2.0, form="derived", joint=false, min_n=10, max_rel_err=1.0/3.0, min_chi2_p=1e-3, sectors=12, centre=None, cs0=None, q=None, frame=None))]
 #[allow(non_snake_case, clippy::too_many_arguments)]
 pub fn fit_alpha<'py>(
     py: Python<'py>,
@@ -328,13 +321,15 @@ pub fn fit_alpha<'py>(
     min_n: u64,
     max_rel_err: f64,
     min_chi2_p: f64,
+    sectors: usize,
     centre: Option<&Bound<'py, PyAny>>,
     cs0: Option<f64>,
     q: Option<f64>,
     frame: Option<&str>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let frame = Frame::parse(frame, Frame::Dict)?;
-    let input = one(snaps, "fit_alpha")?;
+    let list = inputs(snaps)?;
+    distinct(&list)?;
     let p = fit_params(
         R,
         dR,
@@ -345,13 +340,19 @@ pub fn fit_alpha<'py>(
         min_n,
         max_rel_err,
         min_chi2_p,
+        sectors,
         centre,
         cs0,
         q,
     )?;
     let f = run::compute(py, move || {
-        let snap = input.load(Some(&["vx"]))?;
-        alpha::fit_alpha(&snap, &p).map_err(|e| input.fail(e))
+        let mut series = alpha::SeriesFit::new(&p);
+        for i in &list {
+            series
+                .push(&*i.load(Some(&["vx"]))?)
+                .map_err(|e| i.fail(e))?;
+        }
+        series.finish().map_err(|e| error::analysis(e, None))
     })?;
     emit(py, &f, frame)
 }
@@ -362,7 +363,7 @@ pub fn fit_alpha<'py>(
 /// `discdiag reynolds -o re.csv`: columns
 /// `R, mach, mach_err, alpha_2d, alpha_2d_err, re, re_err, meaningful`.
 #[pyfunction]
-#[pyo3(signature = (snaps, *, R=None, dR=0.2, nz=20, zmax_in_H=2.0, form="derived", joint=false, min_n=10, max_rel_err=1.0/3.0, min_chi2_p=1e-3, zmid_in_H=0.5, centre=None, cs0=None, q=None, frame=None))]
+#[pyo3(signature = (snaps, *, R=None, dR=0.2, nz=20, zmax_in_H=2.0, form="derived", joint=false, min_n=10, max_rel_err=1.0/3.0, min_chi2_p=1e-3, sectors=12, zmid_in_H=0.5, centre=None, cs0=None, q=None, frame=None))]
 #[allow(non_snake_case, clippy::too_many_arguments)]
 pub fn reynolds<'py>(
     py: Python<'py>,
@@ -376,6 +377,7 @@ pub fn reynolds<'py>(
     min_n: u64,
     max_rel_err: f64,
     min_chi2_p: f64,
+    sectors: usize,
     zmid_in_H: f64,
     centre: Option<&Bound<'py, PyAny>>,
     cs0: Option<f64>,
@@ -395,17 +397,16 @@ pub fn reynolds<'py>(
             min_n,
             max_rel_err,
             min_chi2_p,
+            sectors,
             centre,
             cs0,
             q,
         )?,
         zmid_in_h: zmid_in_H,
     };
-    let re = run::compute(py, move || {
-        let snap = input.load(Some(&["vx"]))?;
-        reynolds_::reynolds(&snap, &p).map_err(|e| input.fail(e))
-    })?;
-    emit(py, &re, frame)
+    run::diagnose(py, input, Some(&["vx"]), frame, move |snap| {
+        reynolds_::reynolds(snap, &p)
+    })
 }
 
 /// The continuum viscosity of the artificial viscosity,
@@ -449,11 +450,9 @@ pub fn alpha_cont<'py>(
         nz,
         eos: args::eos(cs0, q)?,
     };
-    let ac = run::compute(py, move || {
-        let snap = input.load(Some(&[]))?;
-        alpha_cont_::alpha_cont(&snap, &p).map_err(|e| input.fail(e))
-    })?;
-    emit(py, &ac, frame)
+    run::diagnose(py, input, Some(&[]), frame, move |snap| {
+        alpha_cont_::alpha_cont(snap, &p)
+    })
 }
 
 /// The radial profile (or with `map` the R-z map on `bins` x `nz` cells,
@@ -513,10 +512,8 @@ pub fn profile<'py>(
         zmax_in_h: zmax_in_H,
         eos: args::eos(cs0, q)?,
     };
-    let pr = run::compute(py, move || {
-        // The expression may read any column: load all the file holds.
-        let snap = input.load(None)?;
-        profile_::profile(&snap, &p).map_err(|e| input.fail(e))
-    })?;
-    emit(py, &pr, frame)
+    // The expression may read any column: load all the file holds.
+    run::diagnose(py, input, None, frame, move |snap| {
+        profile_::profile(snap, &p)
+    })
 }

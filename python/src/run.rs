@@ -8,8 +8,13 @@
 use std::sync::mpsc;
 use std::time::Duration;
 
+use discdiag_analysis::Snapshot;
+use discdiag_analysis::global::Diagnostic;
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
+
+use crate::output::{Frame, emit};
+use crate::snapshot::Input;
 
 /// How often the waiting thread looks for signals.
 const POLL: Duration = Duration::from_millis(50);
@@ -45,4 +50,26 @@ where
             }
         }
     }
+}
+
+/// Runs the diagnostic `f` of one snapshot `input` (a file read with
+/// `columns` besides `x y z m h`, `None` for all it holds) as [`compute`]
+/// does, and returns its result in the form `frame` asks for; an error
+/// names the file, as on the command line.
+pub fn diagnose<'py, D, F>(
+    py: Python<'py>,
+    input: Input,
+    columns: Option<&'static [&'static str]>,
+    frame: Frame,
+    f: F,
+) -> PyResult<Bound<'py, PyAny>>
+where
+    D: Diagnostic + Send + 'static,
+    F: FnOnce(&Snapshot) -> discdiag_analysis::Result<D> + Send + 'static,
+{
+    let d = compute(py, move || {
+        let snap = input.load(columns)?;
+        f(&snap).map_err(|e| input.fail(e))
+    })?;
+    emit(py, &d, frame)
 }

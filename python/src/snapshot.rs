@@ -234,6 +234,24 @@ pub fn inputs(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Input>> {
     Ok(list)
 }
 
+/// An error when one snapshot stands twice in `list` (the same file, or
+/// the same `Snapshot` object), for diagnostics that take the snapshots of
+/// a series as independent samples.
+pub fn distinct(list: &[Input]) -> PyResult<()> {
+    for (k, a) in list.iter().enumerate() {
+        for (b, j) in list[..k].iter().zip(0..) {
+            if let (Input::Snap(x, _), Input::Snap(y, _)) = (a, b)
+                && Arc::ptr_eq(x, y)
+            {
+                return Err(error::arg(format!(
+                    "snapshots {j} and {k} are the same object: give each snapshot once"
+                )));
+            }
+        }
+    }
+    io::distinct(list.iter().filter_map(Input::path)).map_err(|e| error::analysis(e, None))
+}
+
 /// Reads a snapshot file of any supported format (detected from its first
 /// bytes unless `format` names it: native, phantom, phantom-hdf5, gadget,
 /// swift, ascii, parquet, arrow), loading only `columns` besides

@@ -88,6 +88,9 @@ def test_series_diagnostics_equal_the_cli(cli, tmp_path, series):
     same_table(discdiag.alpha_rs(snaps, nr=8, nz=6), cli.table(tmp_path, "alpha-rs", *series, *grid))
     assert discdiag.mach_fluct(series, nr=8, nz=6) == cli.json(tmp_path, "mach-fluct", *series, *grid)
     assert discdiag.anisotropy(snaps, nr=8, nz=6) == cli.json(tmp_path, "anisotropy", *series, *grid)
+    fit = discdiag.fit_alpha(snaps, R=[1.5], dR=0.3, sectors=8)
+    assert fit == cli.json(tmp_path, "fit-alpha", *series, "--R", 1.5, "--dR", 0.3, "--sectors", 8)
+    assert fit["radii"][0]["snapshots"] == len(series)
     ring = ["--R", 1.5, "--points", 256]
     spec = discdiag.spectrum(snaps, R=1.5, points=256, fit_slope=True, frame="dict")
     assert spec == cli.json(tmp_path, "spectrum", *series, *ring, "--fit-slope")
@@ -116,7 +119,8 @@ def test_frames_and_dicts_hold_the_same_table(phantom):
 
 def test_report_equals_the_cli(cli, tmp_path, series):
     flags = {"R": [1.5], "grid_nr": 8, "grid_nz": 6, "ring_points": 256}
-    out = discdiag.report([str(p) for p in series], tmp_path / "py", **flags)
+    # The run directory stands for its snapshot files, as on the command line.
+    out = discdiag.report(series[0].parent, tmp_path / "py", **flags)
     assert out == tmp_path / "py"
     code, _, err = cli.run(
         "report", *series, "-o", tmp_path / "cli", "--R", 1.5, "--grid-nr", 8, "--grid-nz", 6, "--ring-points", 256

@@ -29,11 +29,25 @@ def test_unreadable_files_raise_oserror_with_the_cli_message(cli, tmp_path):
     assert "truncated" in str(e.value) or "end of file" in str(e.value)
 
 
+def test_report_inputs_raise_oserror_with_the_cli_message(cli, tmp_path):
+    empty = tmp_path / "run"
+    empty.mkdir()
+    (empty / "notes.txt").write_text("not a snapshot")
+    for bad in (empty, tmp_path / "missing_00000"):
+        with pytest.raises(OSError) as e:
+            discdiag.report([bad], tmp_path / "out")
+        assert str(e.value) == cli.error("report", bad, "-o", tmp_path / "out")
+    with pytest.raises(ValueError) as e:
+        discdiag.report(PHANTOM, tmp_path / "out", ring_points=4)
+    assert str(e.value) == cli.error("report", PHANTOM, "-o", tmp_path / "out", "--ring-points", 4)
+
+
 def test_diagnostic_errors_raise_valueerror_with_the_cli_message(cli, phantom):
     f = PHANTOM
     cases = [
         (lambda: discdiag.alpha_cont(phantom), ["alpha-cont", f]),
         (lambda: discdiag.diffusion([f, f]), ["diffusion", f, f]),
+        (lambda: discdiag.fit_alpha([f, f]), ["fit-alpha", f, f]),
         (lambda: discdiag.anisotropy(phantom), ["anisotropy", f]),
         (lambda: discdiag.spectrum(phantom, points=4), ["spectrum", f, "--points", 4]),
         (lambda: discdiag.vertical(phantom, R=50.0), ["vertical", f, "--R", 50]),
@@ -52,7 +66,8 @@ def test_diagnostic_errors_raise_valueerror_with_the_cli_message(cli, phantom):
         (lambda s: discdiag.sigma(s, centre="middle"), "bad centre `middle`"),
         (lambda s: discdiag.sigma(s, centre=(0.0, 1.0)), "centre: expected"),
         (lambda s: discdiag.fit_alpha(s, form="printed"), "form `printed`"),
-        (lambda s: discdiag.fit_alpha([s, s]), "fit_alpha takes one snapshot (2 given)"),
+        (lambda s: discdiag.fit_alpha([s, s]), "snapshots 0 and 1 are the same object"),
+        (lambda s: discdiag.reynolds([s, s]), "reynolds takes one snapshot (2 given)"),
         (lambda s: discdiag.mach(s, cs0=0.05), "give both"),
         (lambda s: discdiag.pdf(s, quantity="rho"), "quantity `rho`"),
         (lambda s: discdiag.pdf(s, av="sph", alpha=1.0), "av: "),

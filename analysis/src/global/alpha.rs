@@ -541,11 +541,54 @@ impl At<'_> {
 /// alpha_2D at each radius of `params.radii` of one snapshot (App. B), with
 /// errors from the jackknife over its sectors, and their mean.
 pub fn fit_alpha(snap: &Snapshot, params: &Params) -> Result<AlphaFit> {
-    let radii = sample(snap, params)?
-        .into_iter()
-        .map(|s| fit_samples(&[s?], params))
-        .collect::<Result<Vec<_>>>()?;
-    Ok(AlphaFit::from_radii(radii, params.form, params.joint))
+    let mut series = SeriesFit::new(params);
+    series.push(snap)?;
+    series.finish()
+}
+
+/// alpha_2D of a series (App. B): the snapshots' samples at each radius of
+/// `params.radii`, pushed one snapshot at a time, fitted together (the
+/// v_R(z) profile averaged over the snapshots, errors from the jackknife
+/// over sectors and snapshots). The snapshots are taken as independent
+/// samples: push each once.
+#[derive(Clone, Debug)]
+pub struct SeriesFit {
+    params: Params,
+    per_radius: Vec<Vec<RadiusSample>>,
+}
+
+impl SeriesFit {
+    /// An empty series fitted with `params`.
+    pub fn new(params: &Params) -> SeriesFit {
+        SeriesFit {
+            params: params.clone(),
+            per_radius: vec![Vec::new(); params.radii.len()],
+        }
+    }
+
+    /// Adds the samples of `snap`; an error when a radius cannot be
+    /// sampled (no EOS, an empty annulus).
+    pub fn push(&mut self, snap: &Snapshot) -> Result<()> {
+        let samples = sample(snap, &self.params)?;
+        for (all, s) in self.per_radius.iter_mut().zip(samples) {
+            all.push(s?);
+        }
+        Ok(())
+    }
+
+    /// The fit at every radius and their mean.
+    pub fn finish(self) -> Result<AlphaFit> {
+        let radii = self
+            .per_radius
+            .iter()
+            .map(|s| fit_samples(s, &self.params))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(AlphaFit::from_radii(
+            radii,
+            self.params.form,
+            self.params.joint,
+        ))
+    }
 }
 
 impl AlphaFit {

@@ -157,6 +157,24 @@ fn holds_particles(snap: &Snapshot, why: &str) -> Result<()> {
     Ok(())
 }
 
+/// An error when one file stands twice in `paths` (also under two names),
+/// for diagnostics that take the snapshots of a series as independent
+/// samples.
+pub fn distinct<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<()> {
+    let mut seen = std::collections::HashMap::new();
+    for path in paths {
+        let key = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+        if let Some(first) = seen.insert(key, path) {
+            return Err(Error::Diagnostic(format!(
+                "{} and {} are the same snapshot: give each snapshot once",
+                first.display(),
+                path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// The extension of `path` in lower case, which names an output's format.
 pub fn extension(path: &Path) -> Option<String> {
     path.extension()
