@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_report::{Params, Progress, Summary};
 use indicatif::ProgressBar;
@@ -100,38 +100,9 @@ impl Args {
     /// The report parameters, or one error naming the flag that is out of
     /// range.
     pub fn params(&self) -> Result<Params> {
-        let positive = [
-            ("--dR", self.dr),
-            ("--cs0", self.frame.cs0.unwrap_or(1.0)),
-            ("--k1", self.k1.unwrap_or(1.0)),
-        ];
-        if let Some((flag, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
-            bail!("{flag} {v}: must be a positive number");
-        }
-        if let Some(q) = self.frame.q.filter(|q| !q.is_finite()) {
-            bail!("--q {q}: must be a finite number");
-        }
-        if let Some(r) = self
-            .radii
-            .iter()
-            .chain([&self.ring_r, &self.dt_r])
-            .find(|r| !(r.is_finite() && **r > 0.0))
-        {
-            bail!("radius {r}: --R, --ring-R and --dt-R must be positive");
-        }
-        let counts = [
-            ("--fit-nz", self.fit_nz, 3),
-            ("--ring-points", self.ring_points, 8),
-            ("--grid-nr", self.grid_nr, 1),
-            ("--grid-nz", self.grid_nz, 1),
-            ("--bins", self.bins, 2),
-        ];
-        if let Some((flag, v, min)) = counts.iter().find(|(_, v, min)| v < min) {
-            bail!("{flag} {v}: must be at least {min}");
-        }
         let av = self.av.viscosity()?;
         let d = Params::default();
-        Ok(Params {
+        let p = Params {
             av,
             read: discdiag_analysis::io::ReadOptions {
                 format: self.input.format,
@@ -167,49 +138,15 @@ impl Args {
             physical: self.physical,
             accuracy: self.accuracy,
             ..d
-        })
+        };
+        p.check()?;
+        Ok(p)
     }
 }
 
-/// Files that sit beside snapshots in a run directory and are not ones.
-const NOT_SNAPSHOTS: [&str; 12] = [
-    "csv", "json", "toml", "txt", "log", "md", "png", "svg", "html", "in", "setup", "pdf",
-];
-
-/// The snapshot files of `paths`: files as given, directories expanded to
-/// their files in name order (hidden files and the text, table and figure
-/// files of a run directory left out).
+/// The snapshot files of `paths` ([`discdiag_report::inputs::expand`]).
 pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("{}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.is_file() && is_snapshot_name(f))
-                .collect();
-            if files.is_empty() {
-                bail!("{}: no snapshot files in the directory", p.display());
-            }
-            files.sort();
-            out.extend(files);
-        } else if p.exists() {
-            out.push(p.clone());
-        } else {
-            bail!("{}: no such file", p.display());
-        }
-    }
-    Ok(out)
-}
-
-fn is_snapshot_name(f: &Path) -> bool {
-    let hidden = f
-        .file_name()
-        .is_some_and(|n| n.to_string_lossy().starts_with('.'));
-    let ext = f
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    !hidden && !ext.is_some_and(|e| NOT_SNAPSHOTS.contains(&e.as_str()))
+    Ok(discdiag_report::inputs::expand(paths)?)
 }
 
 /// Progress bars on stderr, one per stage; hidden when not a terminal.

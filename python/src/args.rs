@@ -1,6 +1,9 @@
 //! Arguments shared by the diagnostics, as the command line takes them:
 //! the centre, the EOS override, radial bins, the artificial viscosity.
 
+use std::path::PathBuf;
+
+use discdiag_analysis::fluct::turbulence::MeanFieldKind;
 use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::meta::{Eos, EosRadius};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
@@ -42,6 +45,21 @@ pub fn eos(cs0: Option<f64>, q: Option<f64>) -> PyResult<Option<Eos>> {
         _ => Err(error::arg(
             "cs0 and q replace the header's EOS together: give both",
         )),
+    }
+}
+
+/// The mean velocity of a grid cell: "linear" in R across the cell or
+/// "cell", the paper's plain cell mean.
+pub fn mean_field(s: &str) -> PyResult<MeanFieldKind> {
+    s.parse()
+        .map_err(|e: discdiag_analysis::Error| error::arg(e.to_string()))
+}
+
+/// One path or a sequence of them.
+pub fn paths(obj: &Bound<'_, PyAny>) -> PyResult<Vec<PathBuf>> {
+    match obj.extract::<PathBuf>() {
+        Ok(one) => Ok(vec![one]),
+        Err(_) => obj.extract(),
     }
 }
 

@@ -1,8 +1,6 @@
 //! `discdiag.render`: an image of a snapshot as a NumPy array, with the
 //! keyword arguments of `discdiag render`.
 
-use std::path::PathBuf;
-
 use discdiag_analysis::plot::figures::{self, Scales};
 use discdiag_analysis::render::{self as render_, Mode, View};
 use numpy::{PyArray1, PyArrayMethods};
@@ -121,13 +119,7 @@ pub fn render<'py>(
         },
         (None, _, false) => Mode::Column,
     };
-    let outputs: Vec<PathBuf> = match output {
-        None => Vec::new(),
-        Some(o) => match o.extract::<PathBuf>() {
-            Ok(one) => vec![one],
-            Err(_) => o.extract()?,
-        },
-    };
+    let outputs = output.map(args::paths).transpose()?.unwrap_or_default();
     let p = render_::Params {
         centre: args::centre(centre)?,
         quantity,

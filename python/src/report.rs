@@ -11,9 +11,9 @@ use pyo3::prelude::*;
 use crate::snapshot::parse_format;
 use crate::{args, error, run};
 
-/// Runs every diagnostic of the paper on the snapshot files `paths` (in
-/// time order; for a run directory, e.g.
-/// `sorted(Path("run").glob("snap_*.h5"))`) and writes the report
+/// Runs every diagnostic of the paper on the snapshot files `paths` (one
+/// path or a sequence, in time order; a directory stands for its snapshot files in name order,
+/// its text, table and figure files left out) and writes the report
 /// directory `out`, as
 /// `discdiag report PATHS -o OUT` does: `tables/` (CSV and Parquet),
 /// `figures/` (PNG and SVG), `summary.json` (the headline numbers:
@@ -24,18 +24,20 @@ use crate::{args, error, run};
 ///
 /// Keywords as the command line's flags: `R` the fit radii (default
 /// [1, 2]), `dR`, `fit_nz`; the ring `ring_R`, `ring_z`, `ring_points`
-/// and `k1` of the slope fit; the R-(z/H) grid `grid_nr`, `grid_nz`;
+/// and `k1` of the slope fit; the R-(z/H) grid `grid_nr`, `grid_nz` and
+/// its `mean_field` ("linear" in R across a cell, or "cell", the paper's
+/// plain cell mean);
 /// `dt_R` the D_T annulus; `bins` the radial bins of Sigma, Mdot, the v_R
 /// map; `tmin` where time averages start (default: after t = 0); `each`,
-/// `skip_bad`, `accuracy`, `name`, `physical`; the viscosity `av`, `alpha`,
+/// `skip_bad`, `mixed_runs`, `accuracy`, `name`, `physical`; the viscosity `av`, `alpha`,
 /// `beta`; the EOS `cs0`, `q`; `centre`; `format` and `ascii_columns` for
 /// reading.
 #[pyfunction]
-#[pyo3(signature = (paths, out, *, R=None, dR=0.2, fit_nz=20, ring_R=2.0, ring_z=0.0, ring_points=1024, k1=None, grid_nr=30, grid_nz=12, dt_R=2.0, bins=40, tmin=None, each=false, skip_bad=false, av=None, alpha=None, beta=0.0, name=None, accuracy=false, centre=None, cs0=None, q=None, physical=false, format=None, ascii_columns=None))]
+#[pyo3(signature = (paths, out, *, R=None, dR=0.2, fit_nz=20, ring_R=2.0, ring_z=0.0, ring_points=1024, k1=None, grid_nr=30, grid_nz=12, mean_field="linear", dt_R=2.0, bins=40, tmin=None, each=false, skip_bad=false, mixed_runs=false, av=None, alpha=None, beta=0.0, name=None, accuracy=false, centre=None, cs0=None, q=None, physical=false, format=None, ascii_columns=None))]
 #[allow(non_snake_case, clippy::too_many_arguments)]
 pub fn report<'py>(
     py: Python<'py>,
-    paths: Vec<PathBuf>,
+    paths: &Bound<'py, PyAny>,
     out: PathBuf,
     R: Option<Vec<f64>>,
     dR: f64,
@@ -46,11 +48,13 @@ pub fn report<'py>(
     k1: Option<f64>,
     grid_nr: usize,
     grid_nz: usize,
+    mean_field: &str,
     dt_R: f64,
     bins: usize,
     tmin: Option<f64>,
     each: bool,
     skip_bad: bool,
+    mixed_runs: bool,
     av: Option<&str>,
     alpha: Option<f64>,
     beta: f64,
@@ -63,6 +67,7 @@ pub fn report<'py>(
     format: Option<&str>,
     ascii_columns: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let paths = args::paths(paths)?;
     let d = Params::default();
     let p = Params {
         av: args::viscosity(av, alpha, beta)?,
@@ -87,17 +92,21 @@ pub fn report<'py>(
         k1,
         grid_nr,
         grid_nz,
+        mean_field: args::mean_field(mean_field)?,
         d_t_r: dt_R,
         tmin,
         each,
         skip_bad,
+        mixed_runs,
         physical,
         accuracy,
         ..d
     };
+    p.check().map_err(error::report)?;
     let dir = out.clone();
     run::compute(py, move || {
-        discdiag_report::report(&paths, &dir, &p, &Quiet)
+        let files = discdiag_report::inputs::expand(&paths).map_err(error::report)?;
+        discdiag_report::report(&files, &dir, &p, &Quiet)
             .map(drop)
             .map_err(error::report)
     })?;

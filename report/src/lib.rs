@@ -23,6 +23,7 @@ pub mod accuracy;
 pub mod compare;
 pub mod error;
 pub mod html;
+pub mod inputs;
 pub mod params;
 pub mod progress;
 pub mod report;

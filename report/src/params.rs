@@ -14,6 +14,8 @@ use discdiag_analysis::meta::Eos;
 use discdiag_analysis::render;
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind as SimAv};
 
+use crate::error::{Error, Result};
+
 /// The parameters of a report.
 #[derive(Clone, Debug)]
 pub struct Params {
@@ -118,6 +120,45 @@ impl Default for Params {
 }
 
 impl Params {
+    /// An error naming the first parameter out of range (by the command
+    /// line's flag): lengths and `cs0`, `k1` positive, `q` finite, and at
+    /// least the bins each diagnostic needs.
+    pub fn check(&self) -> Result<()> {
+        let bad = |msg: String| Err(Error::Request(msg));
+        let positive = [
+            ("--dR", self.fit_dr),
+            ("--cs0", self.eos.map_or(1.0, |e| e.cs0)),
+            ("--k1", self.k1.unwrap_or(1.0)),
+        ];
+        if let Some((flag, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+            return bad(format!("{flag} {v}: must be a positive number"));
+        }
+        if let Some(q) = self.eos.map(|e| e.q).filter(|q| !q.is_finite()) {
+            return bad(format!("--q {q}: must be a finite number"));
+        }
+        if let Some(r) = self
+            .fit_radii
+            .iter()
+            .chain([&self.ring.r, &self.d_t_r])
+            .find(|r| !(r.is_finite() && **r > 0.0))
+        {
+            return bad(format!(
+                "radius {r}: --R, --ring-R and --dt-R must be positive"
+            ));
+        }
+        let counts = [
+            ("--fit-nz", self.fit_nz, 3),
+            ("--ring-points", self.ring.points, 8),
+            ("--grid-nr", self.grid_nr, 1),
+            ("--grid-nz", self.grid_nz, 1),
+            ("--bins", self.r_bins, 2),
+        ];
+        if let Some((flag, v, min)) = counts.iter().find(|(_, v, min)| v < min) {
+            return bad(format!("{flag} {v}: must be at least {min}"));
+        }
+        Ok(())
+    }
+
     /// The columns a report reads besides `x y z m h` (all of them: the
     /// report runs every diagnostic).
     pub fn columns() -> Vec<String> {
