@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyString;
 
 use crate::error;
+use crate::output::Frame;
 
 /// `centre`: `None` or "auto" (the sink when the file has one, else the
 /// origin), "com", "sink", a string "X,Y,Z" or three numbers.
@@ -91,3 +92,65 @@ pub fn viscosity(
         _ => Err(error::arg("av and alpha go together: give both")),
     }
 }
+
+/// The keyword arguments every diagnostic shares, parsed: the centre
+/// (`centre`), the EOS override (`cs0`, `q`) and the form of the result
+/// (`frame`).
+pub struct Common {
+    /// Centre of the cylindrical coordinates.
+    pub centre: Centre,
+    /// EOS replacing the header's.
+    pub eos: Option<Eos>,
+    /// What the function returns.
+    pub frame: Frame,
+}
+
+impl Common {
+    /// Parses the shared keywords, `default` the frame when not given.
+    pub fn new(
+        centre: Option<&Bound<'_, PyAny>>,
+        cs0: Option<f64>,
+        q: Option<f64>,
+        frame: Option<&str>,
+        default: Frame,
+    ) -> PyResult<Common> {
+        Ok(Common {
+            centre: self::centre(centre)?,
+            eos: eos(cs0, q)?,
+            frame: Frame::parse(frame, default)?,
+        })
+    }
+}
+
+/// Defines a diagnostic: a `#[pyfunction]` taking `py`, the snapshot
+/// argument, the further positional arguments listed (`[name: type]`) and
+/// the keyword arguments listed (`name: type = default`),
+/// followed by the shared `centre`, `cs0`, `q` and `frame` (the frame
+/// defaulting to `$default`), which the body sees parsed as `$common`
+/// ([`Common`]).
+macro_rules! diagnostic {
+    (
+        $(#[$doc:meta])*
+        fn $name:ident($py:ident, $snap:ident $(, [$pos:ident : $pty:ty])* $(, $arg:ident : $ty:ty = $value:expr)* $(,)?)
+            -> $default:expr, $common:ident $body:block
+    ) => {
+        $(#[$doc])*
+        #[pyfunction]
+        #[pyo3(signature = ($snap, $($pos,)* *, $($arg = $value,)* centre=None, cs0=None, q=None, frame=None))]
+        #[allow(non_snake_case, clippy::too_many_arguments)]
+        pub fn $name<'py>(
+            $py: Python<'py>,
+            $snap: &Bound<'py, PyAny>,
+            $($pos: $pty,)*
+            $($arg: $ty,)*
+            centre: Option<&Bound<'py, PyAny>>,
+            cs0: Option<f64>,
+            q: Option<f64>,
+            frame: Option<&str>,
+        ) -> PyResult<Bound<'py, PyAny>> {
+            let $common = $crate::args::Common::new(centre, cs0, q, frame, $default)?;
+            $body
+        }
+    };
+}
+pub(crate) use diagnostic;

@@ -8,9 +8,11 @@ use discdiag_analysis::fluct::pdf::{self as pdf_, Quantity};
 use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::fluct::spectrum as spectrum_;
 use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MeanField};
+use discdiag_analysis::grid::Centre;
 use pyo3::prelude::*;
 use pyo3::types::PyBool;
 
+use crate::args::diagnostic;
 use crate::output::{Frame, emit};
 use crate::snapshot::{Input, inputs};
 use crate::{args, error, run};
@@ -38,30 +40,6 @@ fn fields(list: &[Input], p: &turbulence::Params) -> PyResult<Vec<MeanField>> {
     Ok(out)
 }
 
-/// The R-(z/H) grid of the mean field.
-#[allow(non_snake_case, clippy::too_many_arguments)]
-fn grid(
-    rmin: Option<f64>,
-    rmax: Option<f64>,
-    nr: usize,
-    nz: usize,
-    zmax_in_H: f64,
-    min_n: u64,
-    centre: Option<&Bound<'_, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-) -> PyResult<turbulence::Params> {
-    Ok(turbulence::Params {
-        centre: args::centre(centre)?,
-        r: args::rspec(rmin, rmax, nr, false),
-        nz,
-        zmax_in_h: zmax_in_H,
-        min_n,
-        eos: args::eos(cs0, q)?,
-        ..turbulence::Params::default()
-    })
-}
-
 /// Ma_f of the paper, the mean modulus <|u|> / c_s (Eq. 22).
 fn mach_fluct_modulus(grids: &[MeanField]) -> discdiag_analysis::Result<turbulence::MachFluct> {
     turbulence::mach_fluct(grids, turbulence::MachKind::Modulus)
@@ -71,42 +49,26 @@ fn mach_fluct_modulus(grids: &[MeanField]) -> discdiag_analysis::Result<turbulen
 /// `mach_fluct`, `anisotropy`), which share their arguments.
 macro_rules! turbulence_fn {
     ($(#[$doc:meta])* $name:ident, $reduce:path, $frame:expr, $range:expr) => {
-        $(#[$doc])*
-        #[pyfunction]
-        #[pyo3(signature = (snaps, *, rmin=None, rmax=None, nr=30, nz=12, zmax_in_H=3.0, min_n=10, centre=None, cs0=None, q=None, frame=None))]
-        #[allow(non_snake_case, clippy::too_many_arguments)]
-        pub fn $name<'py>(
-            py: Python<'py>,
-            snaps: &Bound<'py, PyAny>,
-            rmin: Option<f64>,
-            rmax: Option<f64>,
-            nr: usize,
-            nz: usize,
-            zmax_in_H: f64,
-            min_n: u64,
-            centre: Option<&Bound<'py, PyAny>>,
-            cs0: Option<f64>,
-            q: Option<f64>,
-            frame: Option<&str>,
-        ) -> PyResult<Bound<'py, PyAny>> {
-            let frame = Frame::parse(frame, $frame)?;
-            let list = inputs(snaps)?;
-            let range: (Option<f64>, Option<f64>) = $range;
-            let p = grid(
-                rmin.or(range.0),
-                rmax.or(range.1),
-                nr,
-                nz,
-                zmax_in_H,
-                min_n,
-                centre,
-                cs0,
-                q,
-            )?;
-            let r = run::compute(py, move || {
-                $reduce(&fields(&list, &p)?).map_err(|e| error::analysis(e, None))
-            })?;
-            emit(py, &r, frame)
+        diagnostic! {
+            $(#[$doc])*
+            fn $name(py, snaps, rmin: Option<f64> = None, rmax: Option<f64> = None, nr: usize = 30, nz: usize = 12, zmax_in_H: f64 = 3.0, min_n: u64 = 10, mean_field: &str = "linear") -> $frame, c {
+                let list = inputs(snaps)?;
+                let range: (Option<f64>, Option<f64>) = $range;
+                let p = turbulence::Params {
+                    centre: c.centre,
+                    r: args::rspec(rmin.or(range.0), rmax.or(range.1), nr, false),
+                    nz,
+                    zmax_in_h: zmax_in_H,
+                    min_n,
+                    mean_field: args::mean_field(mean_field)?,
+                    eos: c.eos,
+                    ..turbulence::Params::default()
+                };
+                let r = run::compute(py, move || {
+                    $reduce(&fields(&list, &p)?).map_err(|e| error::analysis(e, None))
+                })?;
+                emit(py, &r, c.frame)
+            }
         }
     };
 }
@@ -116,7 +78,9 @@ turbulence_fn!(
     /// (Eq. 18) and the turbulent Reynolds number Re_T = Ma / alpha_RS
     /// (Eq. 19; Figs. 12-14), the fluctuations u about the azimuthal mean
     /// in `nr` x `nz` cells of R (from `rmin` to `rmax`) and z/H (|z/H| <
-    /// `zmax_in_H`), cells with fewer than `min_n` particles left out.
+    /// `zmax_in_H`), cells with fewer than `min_n` particles left out, the
+    /// mean velocity of a cell `mean_field="linear"` in R across it or
+    /// `"cell"`, the paper's plain cell mean.
     /// Needs `vx vy vz` and an EOS. Returns the table of
     /// `discdiag alpha-rs -o alpha_rs.csv` (one row per cell: R, z, z/H,
     /// the time mean, its std, n); `frame="dict"` gives the JSON layout
@@ -155,179 +119,152 @@ turbulence_fn!(
 
 /// The ring of App. A3.
 #[allow(non_snake_case)]
-fn ring(
-    R: f64,
-    z: f64,
-    points: usize,
-    eta: Option<f64>,
-    centre: Option<&Bound<'_, PyAny>>,
-) -> PyResult<RingParams> {
-    Ok(RingParams {
-        centre: args::centre(centre)?,
+fn ring(R: f64, z: f64, points: usize, eta: Option<f64>, centre: Centre) -> RingParams {
+    RingParams {
+        centre,
         r: R,
         z,
         points,
         eta,
-    })
+    }
 }
 
-/// Power spectra P(k) of the velocity fluctuations u_R, u_theta, u_z along
-/// a ring of `points` points at radius `R` and height `z` (Eq. 24, App. A3,
-/// Figs. 20-22): each fluctuation about the mean flow is interpolated by
-/// SPH (h and rho from Eq. A8 with `eta`, default the file's hfact, else
-/// 1.14), Fourier transformed, P(k_m) = 2 |u_m|^2 with k = m / (2 pi R)
-/// (k = 1/lambda). The resolution wavenumber is k_2 = 1/h. `fit_slope`
-/// fits the slope a_2 of P ∝ k^a between k_1 and k_W = 0.094/h (where the
-/// kernel transfer falls to 0.9): `True` with k_1 = k_W/4, or a number for
-/// k_1. Needs `vx vy vz`. Returns the table of
-/// `discdiag spectrum -o p.csv`: columns `k, P_R, P_theta, P_z`, their
-/// stds over time and the kernel's `transfer`; `frame="dict"` gives the
-/// JSON layout with h, k_2, the variances and the slopes.
-#[pyfunction]
-#[pyo3(signature = (snaps, *, R=2.0, z=0.0, points=1024, eta=None, fit_slope=None, centre=None, frame=None))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn spectrum<'py>(
-    py: Python<'py>,
-    snaps: &Bound<'py, PyAny>,
-    R: f64,
-    z: f64,
-    points: usize,
-    eta: Option<f64>,
-    fit_slope: Option<&Bound<'py, PyAny>>,
-    centre: Option<&Bound<'py, PyAny>>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let list = inputs(snaps)?;
-    let ring = ring(R, z, points, eta, centre)?;
-    // None or False: no fit; True: the default k_1; a number: that k_1.
-    let fit: Option<Option<f64>> = match fit_slope {
-        None => None,
-        Some(f) => match f.cast::<PyBool>() {
-            Ok(b) => b.is_true().then_some(None),
-            Err(_) => Some(Some(f.extract::<f64>().map_err(|_| {
-                error::arg("fit_slope: expected True or k_1 (a number)")
-            })?)),
-        },
-    };
-    let s = run::compute(py, move || {
-        let per = each(&list, &["vx", "rho"], |s| {
-            spectrum_::snapshot_spectrum(s, &ring)
-        })?;
-        let fit_k1 = match fit {
-            Some(None) => Some(spectrum_::default_k1(&per).map_err(|e| error::analysis(e, None))?),
-            Some(k1) => k1,
+diagnostic! {
+    /// Power spectra P(k) of the velocity fluctuations u_R, u_theta, u_z along
+    /// a ring of `points` points at radius `R` and height `z` (Eq. 24, App. A3,
+    /// Figs. 20-22): each fluctuation about the mean flow is interpolated by
+    /// SPH (h and rho from Eq. A8 with `eta`, default the file's hfact, else
+    /// 1.14), Fourier transformed, P(k_m) = 2 |u_m|^2 with k = m / (2 pi R)
+    /// (k = 1/lambda). The resolution wavenumber is k_2 = 1/h. `fit_slope`
+    /// fits the slope a_2 of P ∝ k^a between k_1 and k_W = 0.094/h (where the
+    /// kernel transfer falls to 0.9): `True` with k_1 = k_W/4, or a number for
+    /// k_1. Needs `vx vy vz`. Returns the table of
+    /// `discdiag spectrum -o p.csv`: columns `k, P_R, P_theta, P_z`, their
+    /// stds over time and the kernel's `transfer`; `frame="dict"` gives the
+    /// JSON layout with h, k_2, the variances and the slopes.
+    fn spectrum(
+        py,
+        snaps,
+        R: f64 = 2.0,
+        z: f64 = 0.0,
+        points: usize = 1024,
+        eta: Option<f64> = None,
+        fit_slope: Option<&Bound<'py, PyAny>> = None,
+    ) -> Frame::Pyarrow, c {
+        let list = inputs(snaps)?;
+        let ring = ring(R, z, points, eta, c.centre);
+        // None or False: no fit; True: the default k_1; a number: that k_1.
+        let fit: Option<Option<f64>> = match fit_slope {
             None => None,
+            Some(f) => match f.cast::<PyBool>() {
+                Ok(b) => b.is_true().then_some(None),
+                Err(_) => Some(Some(f.extract::<f64>().map_err(|_| {
+                    error::arg("fit_slope: expected True or k_1 (a number)")
+                })?)),
+            },
         };
-        let params = spectrum_::Params { ring, fit_k1 };
-        spectrum_::average(&per, &params).map_err(|e| error::analysis(e, None))
-    })?;
-    emit(py, &s, frame)
+        let s = run::compute(py, move || {
+            let per = each(&list, &["vx", "rho"], |s| {
+                spectrum_::snapshot_spectrum(s, &ring)
+            })?;
+            let fit_k1 = match fit {
+                Some(None) => Some(spectrum_::default_k1(&per).map_err(|e| error::analysis(e, None))?),
+                Some(k1) => k1,
+                None => None,
+            };
+            let params = spectrum_::Params { ring, fit_k1 };
+            spectrum_::average(&per, &params).map_err(|e| error::analysis(e, None))
+        })?;
+        emit(py, &s, c.frame)
+    }
 }
 
-/// The PDF on the ring of `spectrum` of ln(rho/<rho>) (`quantity="lnrho"`,
-/// rho from Eq. A8 at the ring points) or a_theta/<|a_theta|>
-/// (`quantity="a_theta"`, from `ax ay az`, or computed by the simulator's
-/// force routine, Eq. 1, with the artificial viscosity `av` ("mg83" or
-/// "mu96"), `alpha`, `beta`, default the header's), in `bins` bins, with
-/// its skewness S and kurtosis K (Sect. 3.2; Figs. 23-25) and for lnrho
-/// the log-normal model of Eqs. 25-27 with sigma_p^2 = ln(1 + b^2 Ma^2).
-/// Returns the table of `discdiag pdf -o pdf.csv`: columns
-/// `x, pdf, pdf_std` (and `pdf_lognormal`, Eq. 25); `frame="dict"` gives
-/// the JSON layout with S, K and the model.
-#[pyfunction]
-#[pyo3(signature = (snaps, *, R=2.0, z=0.0, points=1024, eta=None, quantity="lnrho", bins=40, b=0.5, av=None, alpha=None, beta=0.0, centre=None, cs0=None, q=None, frame=None))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn pdf<'py>(
-    py: Python<'py>,
-    snaps: &Bound<'py, PyAny>,
-    R: f64,
-    z: f64,
-    points: usize,
-    eta: Option<f64>,
-    quantity: &str,
-    bins: usize,
-    b: f64,
-    av: Option<&str>,
-    alpha: Option<f64>,
-    beta: f64,
-    centre: Option<&Bound<'py, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let list = inputs(snaps)?;
-    let quantity = match quantity {
-        "lnrho" => Quantity::LnRho,
-        "a_theta" => Quantity::ATheta,
-        other => {
-            return Err(error::arg(format!(
-                "quantity `{other}`: expected \"lnrho\" or \"a_theta\""
-            )));
-        }
-    };
-    let params = pdf_::Params {
-        ring: ring(R, z, points, eta, centre)?,
-        quantity,
-        bins,
-        b,
-        eos: args::eos(cs0, q)?,
-        av: args::viscosity(av, alpha, beta)?,
-    };
-    let columns: &'static [&'static str] = match quantity {
-        Quantity::LnRho => &["vx", "rho"],
-        Quantity::ATheta => &["ax", "vx", "rho"],
-    };
-    let p = run::compute(py, move || {
-        let samples = each(&list, columns, |s| pdf_::sample(s, &params))?;
-        pdf_::pdf(&samples, &params).map_err(|e| error::analysis(e, None))
-    })?;
-    emit(py, &p, frame)
+diagnostic! {
+    /// The PDF on the ring of `spectrum` of ln(rho/<rho>) (`quantity="lnrho"`,
+    /// rho from Eq. A8 at the ring points) or a_theta/<|a_theta|>
+    /// (`quantity="a_theta"`, from `ax ay az`, or computed by the simulator's
+    /// force routine, Eq. 1, with the artificial viscosity `av` ("mg83" or
+    /// "mu96"), `alpha`, `beta`, default the header's), in `bins` bins, with
+    /// its skewness S and kurtosis K (Sect. 3.2; Figs. 23-25) and for lnrho
+    /// the log-normal model of Eqs. 25-27 with sigma_p^2 = ln(1 + b^2 Ma^2).
+    /// Returns the table of `discdiag pdf -o pdf.csv`: columns
+    /// `x, pdf, pdf_std` (and `pdf_lognormal`, Eq. 25); `frame="dict"` gives
+    /// the JSON layout with S, K and the model.
+    fn pdf(
+        py,
+        snaps,
+        R: f64 = 2.0,
+        z: f64 = 0.0,
+        points: usize = 1024,
+        eta: Option<f64> = None,
+        quantity: &str = "lnrho",
+        bins: usize = 40,
+        b: f64 = 0.5,
+        av: Option<&str> = None,
+        alpha: Option<f64> = None,
+        beta: f64 = 0.0,
+    ) -> Frame::Pyarrow, c {
+        let list = inputs(snaps)?;
+        let quantity = match quantity {
+            "lnrho" => Quantity::LnRho,
+            "a_theta" => Quantity::ATheta,
+            other => {
+                return Err(error::arg(format!(
+                    "quantity `{other}`: expected \"lnrho\" or \"a_theta\""
+                )));
+            }
+        };
+        let params = pdf_::Params {
+            ring: ring(R, z, points, eta, c.centre),
+            quantity,
+            bins,
+            b,
+            eos: c.eos,
+            av: args::viscosity(av, alpha, beta)?,
+        };
+        let columns: &'static [&'static str] = match quantity {
+            Quantity::LnRho => &["vx", "rho"],
+            Quantity::ATheta => &["ax", "vx", "rho"],
+        };
+        let p = run::compute(py, move || {
+            let samples = each(&list, columns, |s| pdf_::sample(s, &params))?;
+            pdf_::pdf(&samples, &params).map_err(|e| error::analysis(e, None))
+        })?;
+        emit(py, &p, c.frame)
+    }
 }
 
-/// The turbulent diffusion coefficient D_T(t) = ∫_0^t S_zz dt' with
-/// S_zz(t) = <v_z(t) v_z(0)> (Eqs. 20-21, Fig. 15), following by id the
-/// particles of the annulus `R` ± `dR`/2 of the first snapshot through the
-/// sequence `snaps` (time order), also in units of c_s H at `R`; the
-/// asymptotic D_T is the mean over the last third of the times. Needs `id`
-/// and `vx vy vz`. Returns the table of `discdiag diffusion -o dt.csv`:
-/// columns `t, szz, D_T, D_T_over_csH, n`; `frame="dict"` gives the JSON
-/// layout with the asymptotic value.
-#[pyfunction]
-#[pyo3(signature = (snaps, *, R=2.0, dR=0.2, centre=None, cs0=None, q=None, frame=None))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn diffusion<'py>(
-    py: Python<'py>,
-    snaps: &Bound<'py, PyAny>,
-    R: f64,
-    dR: f64,
-    centre: Option<&Bound<'py, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let list = inputs(snaps)?;
-    let params = diffusion_::Params {
-        centre: args::centre(centre)?,
-        r: R,
-        dr: dR,
-        eos: args::eos(cs0, q)?,
-    };
-    let d = run::compute(py, move || {
-        let columns: &[&str] = &["id", "vz"];
-        let Some((first, rest)) = list.split_first() else {
-            return Err(error::arg("no snapshots given"));
+diagnostic! {
+    /// The turbulent diffusion coefficient D_T(t) = ∫_0^t S_zz dt' with
+    /// S_zz(t) = <v_z(t) v_z(0)> (Eqs. 20-21, Fig. 15), following by id the
+    /// particles of the annulus `R` ± `dR`/2 of the first snapshot through the
+    /// sequence `snaps` (time order), also in units of c_s H at `R`; the
+    /// asymptotic D_T is the mean over the last third of the times. Needs `id`
+    /// and `vx vy vz`. Returns the table of `discdiag diffusion -o dt.csv`:
+    /// columns `t, szz, D_T, D_T_over_csH, n`; `frame="dict"` gives the JSON
+    /// layout with the asymptotic value.
+    fn diffusion(py, snaps, R: f64 = 2.0, dR: f64 = 0.2) -> Frame::Pyarrow, c {
+        let list = inputs(snaps)?;
+        let params = diffusion_::Params {
+            centre: c.centre,
+            r: R,
+            dr: dR,
+            eos: c.eos,
         };
-        let mut tracker =
-            Tracker::new(&*first.load(Some(columns))?, &params).map_err(|e| first.fail(e))?;
-        for i in rest {
-            tracker
-                .push(&*i.load(Some(columns))?)
-                .map_err(|e| i.fail(e))?;
-        }
-        tracker.finish().map_err(|e| error::analysis(e, None))
-    })?;
-    emit(py, &d, frame)
+        let d = run::compute(py, move || {
+            let columns: &[&str] = &["id", "vz"];
+            let Some((first, rest)) = list.split_first() else {
+                return Err(error::arg("no snapshots given"));
+            };
+            let mut tracker =
+                Tracker::new(&*first.load(Some(columns))?, &params).map_err(|e| first.fail(e))?;
+            for i in rest {
+                tracker
+                    .push(&*i.load(Some(columns))?)
+                    .map_err(|e| i.fail(e))?;
+            }
+            tracker.finish().map_err(|e| error::analysis(e, None))
+        })?;
+        emit(py, &d, c.frame)
+    }
 }

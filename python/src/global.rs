@@ -11,221 +11,193 @@ use discdiag_analysis::global::{reynolds as reynolds_, sigma as sigma_, vertical
 use discdiag_analysis::grid::{RSpec, Weight};
 use pyo3::prelude::*;
 
+use crate::args::diagnostic;
 use crate::output::{Frame, emit};
 use crate::snapshot::{distinct, input, inputs};
 use crate::{args, error, run};
 
-/// Surface density Sigma(R) = M_annulus / (pi (R_hi^2 - R_lo^2)) (Eq. 14)
-/// in radial annuli, with its Poisson error, and with `fit_p` the local
-/// slope p(R) of Sigma ∝ R^-p fitted over the annuli within that factor of
-/// each R.
-///
-/// Bins: `bins` annuli from `rmin` to `rmax` (default: the bulk of the
-/// disc, the 0.2 % of particles at either end left out), logarithmic with
-/// `log`. Returns the table of `discdiag sigma -o sigma.csv`: columns
-/// `R_lo, R_hi, R, sigma, sigma_err, n` (and `p, p_err`), Sigma in code
-/// units of mass per area.
-#[pyfunction]
-#[pyo3(signature = (snap, *, rmin=None, rmax=None, bins=40, log=false, fit_p=None, centre=None, frame=None))]
-#[allow(clippy::too_many_arguments)]
-pub fn sigma<'py>(
-    py: Python<'py>,
-    snap: &Bound<'py, PyAny>,
-    rmin: Option<f64>,
-    rmax: Option<f64>,
-    bins: usize,
-    log: bool,
-    fit_p: Option<f64>,
-    centre: Option<&Bound<'py, PyAny>>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let input = input(snap)?;
-    let p = sigma_::Params {
-        centre: args::centre(centre)?,
-        r: args::rspec(rmin, rmax, bins, log),
-        fit_p,
-    };
-    run::diagnose(py, input, Some(&[]), frame, move |snap| {
-        sigma_::sigma(snap, &p)
-    })
+diagnostic! {
+    /// Surface density Sigma(R) = M_annulus / (pi (R_hi^2 - R_lo^2)) (Eq. 14)
+    /// in radial annuli, with its Poisson error, and with `fit_p` the local
+    /// slope p(R) of Sigma ∝ R^-p fitted over the annuli within that factor of
+    /// each R.
+    ///
+    /// Bins: `bins` annuli from `rmin` to `rmax` (default: the bulk of the
+    /// disc, the 0.2 % of particles at either end left out), logarithmic with
+    /// `log`. Returns the table of `discdiag sigma -o sigma.csv`: columns
+    /// `R_lo, R_hi, R, sigma, sigma_err, n` (and `p, p_err`), Sigma in code
+    /// units of mass per area.
+    fn sigma(
+        py,
+        snap,
+        rmin: Option<f64> = None,
+        rmax: Option<f64> = None,
+        bins: usize = 40,
+        log: bool = false,
+        fit_p: Option<f64> = None,
+    ) -> Frame::Pyarrow, c {
+        let p = sigma_::Params {
+            centre: c.centre,
+            r: args::rspec(rmin, rmax, bins, log),
+            fit_p,
+        };
+        run::diagnose(py, input(snap)?, Some(&[]), c.frame, move |snap| sigma_::sigma(snap, &p))
+    }
 }
 
-/// The vertical density profile rho(R_s, z) in the annulus R = `R` ± `dR`/2
-/// and its Gaussian scale height H (Eq. 9; Poisson maximum-likelihood fit
-/// over |z| < `zmax_in_H` first-guess H in `nz` bins, Fisher error),
-/// against the analytic H = c_s / Omega (Eq. 13) when the EOS is known.
-///
-/// With `all_R`, H(R) in every annulus of the radial bins (`rmin`, `rmax`,
-/// `bins`, `log`) instead. Returns by default the dict of
-/// `discdiag vertical -o v.json` (R, H, H_err, chi2_red, H_analytic, n and
-/// the z bins with rho, rho_err, n); `frame="pyarrow"` or `"polars"` gives
-/// its flat table. Lengths in code units (R0 = 1).
-#[pyfunction]
-#[pyo3(signature = (snap, *, R=1.0, dR=0.2, nz=30, zmax_in_H=3.0, all_R=false, rmin=None, rmax=None, bins=40, log=false, centre=None, cs0=None, q=None, frame=None))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn vertical<'py>(
-    py: Python<'py>,
-    snap: &Bound<'py, PyAny>,
-    R: f64,
-    dR: f64,
-    nz: usize,
-    zmax_in_H: f64,
-    all_R: bool,
-    rmin: Option<f64>,
-    rmax: Option<f64>,
-    bins: usize,
-    log: bool,
-    centre: Option<&Bound<'py, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Dict)?;
-    let input = input(snap)?;
-    let (centre, eos) = (args::centre(centre)?, args::eos(cs0, q)?);
-    if all_R {
-        let p = vertical_::AllParams {
+diagnostic! {
+    /// The vertical density profile rho(R_s, z) in the annulus R = `R` ± `dR`/2
+    /// and its Gaussian scale height H (Eq. 9; Poisson maximum-likelihood fit
+    /// over |z| < `zmax_in_H` first-guess H in `nz` bins, Fisher error),
+    /// against the analytic H = c_s / Omega (Eq. 13) when the EOS is known.
+    ///
+    /// With `all_R`, H(R) in every annulus of the radial bins (`rmin`, `rmax`,
+    /// `bins`, `log`) instead. Returns by default the dict of
+    /// `discdiag vertical -o v.json` (R, H, H_err, chi2_red, H_analytic, n and
+    /// the z bins with rho, rho_err, n); `frame="pyarrow"` or `"polars"` gives
+    /// its flat table. Lengths in code units (R0 = 1).
+    fn vertical(
+        py,
+        snap,
+        R: f64 = 1.0,
+        dR: f64 = 0.2,
+        nz: usize = 30,
+        zmax_in_H: f64 = 3.0,
+        all_R: bool = false,
+        rmin: Option<f64> = None,
+        rmax: Option<f64> = None,
+        bins: usize = 40,
+        log: bool = false,
+    ) -> Frame::Dict, c {
+        let input = input(snap)?;
+        let (centre, eos) = (c.centre, c.eos);
+        if all_R {
+            let p = vertical_::AllParams {
+                centre,
+                r: args::rspec(rmin, rmax, bins, log),
+                nz,
+                zmax_in_h: zmax_in_H,
+                eos,
+            };
+            return run::diagnose(py, input, Some(&[]), c.frame, move |snap| {
+                vertical_::scale_heights(snap, &p)
+            });
+        }
+        let p = vertical_::Params {
             centre,
-            r: args::rspec(rmin, rmax, bins, log),
+            r: R,
+            dr: dR,
             nz,
             zmax_in_h: zmax_in_H,
             eos,
         };
-        return run::diagnose(py, input, Some(&[]), frame, move |snap| {
-            vertical_::scale_heights(snap, &p)
-        });
+        run::diagnose(py, input, Some(&[]), c.frame, move |snap| {
+            vertical_::vertical(snap, &p)
+        })
     }
-    let p = vertical_::Params {
-        centre,
-        r: R,
-        dr: dR,
-        nz,
-        zmax_in_h: zmax_in_H,
-        eos,
-    };
-    run::diagnose(py, input, Some(&[]), frame, move |snap| {
-        vertical_::vertical(snap, &p)
-    })
 }
 
-/// The azimuthally averaged radial velocity <v_R>_theta(R, z) of the
-/// meridional flow (Sect. 3.1 (ii a), Fig. 3) on `nr` x `nz` cells from
-/// `rmin` to `rmax` and |z| < `zmax` (default: `zmax_in_H` times H at the
-/// outer edge); cells with fewer than `min_n` particles are left out.
-/// Needs `vx vy vz`. Returns the table of `discdiag vr-map -o vr.csv`:
-/// columns `R, z, vR, vR_err, n`, velocities in code units (v_K(R0) = 1).
-#[pyfunction]
-#[pyo3(signature = (snap, *, rmin=None, rmax=None, nr=40, nz=30, zmax=None, zmax_in_H=3.0, min_n=2, centre=None, cs0=None, q=None, frame=None))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn vr_map<'py>(
-    py: Python<'py>,
-    snap: &Bound<'py, PyAny>,
-    rmin: Option<f64>,
-    rmax: Option<f64>,
-    nr: usize,
-    nz: usize,
-    zmax: Option<f64>,
-    zmax_in_H: f64,
-    min_n: u64,
-    centre: Option<&Bound<'py, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let input = input(snap)?;
-    let p = vrmap::Params {
-        centre: args::centre(centre)?,
-        r: args::rspec(rmin, rmax, nr, false),
-        nz,
-        zmax,
-        zmax_in_h: zmax_in_H,
-        min_n,
-        eos: args::eos(cs0, q)?,
-    };
-    run::diagnose(py, input, Some(&["vx"]), frame, move |snap| {
-        vrmap::vr_map(snap, &p)
-    })
-}
-
-/// The midplane Mach number Ma(R) = <|v|> / c_s (Sect. 4.2.2) of the
-/// particles with |z| < `zmid_in_H` analytic H(R), in radial bins, with
-/// the Keplerian estimate v_K / c_s. Needs `vx vy vz` and an EOS (the
-/// header's, or `cs0` and `q`). Returns the table of
-/// `discdiag mach -o mach.csv`: columns `R, mach, mach_err, mach_kepler, n`.
-#[pyfunction]
-#[pyo3(signature = (snap, *, rmin=None, rmax=None, bins=40, log=false, zmid_in_H=0.5, centre=None, cs0=None, q=None, frame=None))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn mach<'py>(
-    py: Python<'py>,
-    snap: &Bound<'py, PyAny>,
-    rmin: Option<f64>,
-    rmax: Option<f64>,
-    bins: usize,
-    log: bool,
-    zmid_in_H: f64,
-    centre: Option<&Bound<'py, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let input = input(snap)?;
-    let p = mach_::Params {
-        centre: args::centre(centre)?,
-        r: args::rspec(rmin, rmax, bins, log),
-        zmid_in_h: zmid_in_H,
-        eos: args::eos(cs0, q)?,
-    };
-    run::diagnose(py, input, Some(&["vx"]), frame, move |snap| {
-        mach_::mach(snap, &p)
-    })
-}
-
-/// The accretion rate Mdot(R) = -2 pi R Sigma <v_R> (Sect. 4.3.2, Fig. 6;
-/// > 0 is accretion) in radial bins, and the radius R_t where it changes
-/// sign; with `central`, the central rate Mdot_0(t) (Sect. 4.3.1) from the
-/// accreted mass of successive snapshots (`snaps` a sequence in time
-/// order). Returns the table of `discdiag mdot -o mdot.csv`: columns
-/// `R, mdot, mdot_err, sigma, vR, vR_err, n` (with `central`: `t, mdot0`),
-/// code units of mass per time (`frame="dict"` adds the Msun/yr factor and
-/// R_t).
-#[pyfunction]
-#[pyo3(signature = (snaps, *, rmin=None, rmax=None, bins=40, log=false, central=false, centre=None, frame=None))]
-#[allow(clippy::too_many_arguments)]
-pub fn mdot<'py>(
-    py: Python<'py>,
-    snaps: &Bound<'py, PyAny>,
-    rmin: Option<f64>,
-    rmax: Option<f64>,
-    bins: usize,
-    log: bool,
-    central: bool,
-    centre: Option<&Bound<'py, PyAny>>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let list = inputs(snaps)?;
-    if central {
-        let c = run::compute(py, move || {
-            let metas = list
-                .iter()
-                .map(|i| i.load(Some(&[])).map(|s| s.meta.clone()))
-                .collect::<PyResult<Vec<_>>>()?;
-            mdot_::central(&metas).map_err(|e| error::analysis(e, None))
-        })?;
-        return emit(py, &c, frame);
+diagnostic! {
+    /// The azimuthally averaged radial velocity <v_R>_theta(R, z) of the
+    /// meridional flow (Sect. 3.1 (ii a), Fig. 3) on `nr` x `nz` cells from
+    /// `rmin` to `rmax` and |z| < `zmax` (default: `zmax_in_H` times H at the
+    /// outer edge); cells with fewer than `min_n` particles are left out.
+    /// Needs `vx vy vz`. Returns the table of `discdiag vr-map -o vr.csv`:
+    /// columns `R, z, vR, vR_err, n`, velocities in code units (v_K(R0) = 1).
+    fn vr_map(
+        py,
+        snap,
+        rmin: Option<f64> = None,
+        rmax: Option<f64> = None,
+        nr: usize = 40,
+        nz: usize = 30,
+        zmax: Option<f64> = None,
+        zmax_in_H: f64 = 3.0,
+        min_n: u64 = 2,
+    ) -> Frame::Pyarrow, c {
+        let input = input(snap)?;
+        let p = vrmap::Params {
+            centre: c.centre,
+            r: args::rspec(rmin, rmax, nr, false),
+            nz,
+            zmax,
+            zmax_in_h: zmax_in_H,
+            min_n,
+            eos: c.eos,
+        };
+        run::diagnose(py, input, Some(&["vx"]), c.frame, move |snap| {
+            vrmap::vr_map(snap, &p)
+        })
     }
-    let [input] = <[_; 1]>::try_from(list)
-        .map_err(|_| error::arg("several snapshots are only read with central=True"))?;
-    let p = mdot_::Params {
-        centre: args::centre(centre)?,
-        r: args::rspec(rmin, rmax, bins, log),
-    };
-    run::diagnose(py, input, Some(&["vx"]), frame, move |snap| {
-        mdot_::mdot(snap, &p)
-    })
+}
+
+diagnostic! {
+    /// The midplane Mach number Ma(R) = <|v|> / c_s (Sect. 4.2.2) of the
+    /// particles with |z| < `zmid_in_H` analytic H(R), in radial bins, with
+    /// the Keplerian estimate v_K / c_s. Needs `vx vy vz` and an EOS (the
+    /// header's, or `cs0` and `q`). Returns the table of
+    /// `discdiag mach -o mach.csv`: columns `R, mach, mach_err, mach_kepler, n`.
+    fn mach(
+        py,
+        snap,
+        rmin: Option<f64> = None,
+        rmax: Option<f64> = None,
+        bins: usize = 40,
+        log: bool = false,
+        zmid_in_H: f64 = 0.5,
+    ) -> Frame::Pyarrow, c {
+        let input = input(snap)?;
+        let p = mach_::Params {
+            centre: c.centre,
+            r: args::rspec(rmin, rmax, bins, log),
+            zmid_in_h: zmid_in_H,
+            eos: c.eos,
+        };
+        run::diagnose(py, input, Some(&["vx"]), c.frame, move |snap| {
+            mach_::mach(snap, &p)
+        })
+    }
+}
+
+diagnostic! {
+    /// The accretion rate Mdot(R) = -2 pi R Sigma <v_R> (Sect. 4.3.2, Fig. 6;
+    /// > 0 is accretion) in radial bins, and the radius R_t where it changes
+    /// sign; with `central`, the central rate Mdot_0(t) (Sect. 4.3.1) from the
+    /// accreted mass of successive snapshots (`snaps` a sequence in time
+    /// order). Returns the table of `discdiag mdot -o mdot.csv`: columns
+    /// `R, mdot, mdot_err, sigma, vR, vR_err, n` (with `central`: `t, mdot0`),
+    /// code units of mass per time (`frame="dict"` adds the Msun/yr factor and
+    /// R_t).
+    fn mdot(
+        py,
+        snaps,
+        rmin: Option<f64> = None,
+        rmax: Option<f64> = None,
+        bins: usize = 40,
+        log: bool = false,
+        central: bool = false,
+    ) -> Frame::Pyarrow, c {
+        let list = inputs(snaps)?;
+        if central {
+            let profile = run::compute(py, move || {
+                let metas = list
+                    .iter()
+                    .map(|i| i.load(Some(&[])).map(|s| s.meta.clone()))
+                    .collect::<PyResult<Vec<_>>>()?;
+                mdot_::central(&metas).map_err(|e| error::analysis(e, None))
+            })?;
+            return emit(py, &profile, c.frame);
+        }
+        let [input] = <[_; 1]>::try_from(list)
+            .map_err(|_| error::arg("several snapshots are only read with central=True"))?;
+        let p = mdot_::Params {
+            centre: c.centre,
+            r: args::rspec(rmin, rmax, bins, log),
+        };
+        run::diagnose(py, input, Some(&["vx"]), c.frame, move |snap| {
+            mdot_::mdot(snap, &p)
+        })
+    }
 }
 
 /// The alpha_2D fit parameters, shared by `fit_alpha` and `reynolds`.
@@ -241,9 +213,7 @@ fn fit_params(
     max_rel_err: f64,
     min_chi2_p: f64,
     sectors: usize,
-    centre: Option<&Bound<'_, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
+    c: &args::Common,
 ) -> PyResult<alpha::Params> {
     let d = alpha::Params::default();
     let radii = match R {
@@ -263,7 +233,7 @@ fn fit_params(
         }
     };
     Ok(alpha::Params {
-        centre: args::centre(centre)?,
+        centre: c.centre,
         radii,
         dr: dR,
         nz,
@@ -274,7 +244,7 @@ fn fit_params(
         max_rel_err,
         min_chi2_p,
         sectors,
-        eos: args::eos(cs0, q)?,
+        eos: c.eos,
         ..d
     })
 }
@@ -288,106 +258,42 @@ fn one(snaps: &Bound<'_, PyAny>, what: &str) -> PyResult<crate::snapshot::Input>
         .map_err(|_| error::arg(format!("{what} takes one snapshot ({n} given)")))
 }
 
-/// The effective viscosity alpha_2D (App. B, Fig. 8): the TL02 meridional
-/// flow v_R(z) = (alpha/2) c_s H/R [(6p + q - 3) - (9 - 5q) z^2/H^2]
-/// (Eq. 15 with the derived radial factor; `form="paper"` takes Eq. 15 as
-/// printed) fitted to the v_R(z) profile of the annulus `R` ± `dR`/2 in
-/// `nz` bins over |z| < `zmax_in_H` H, with p from Sigma(R) (Eq. 14) and H
-/// from Eq. 9; `joint` fits alpha and ln H together. A fit whose relative
-/// error exceeds `max_rel_err` or whose chi-squared p-value (against the jackknife covariance) is below `min_chi2_p` is
-/// flagged meaningless, with the reason in its `note`.
-///
-/// `R` is one radius or a list (default [1, 2], the paper's). `snaps` is
-/// one snapshot or path, or a sequence of them (each once): the fit is of
-/// the v_R(z) profile averaged over all of them, its error from the
-/// jackknife over `sectors` azimuthal sectors and the snapshots, as
-/// `discdiag fit-alpha SNAP...`. Needs `vx vy vz` and an EOS.
-/// Returns by default the dict of `discdiag fit-alpha -o fit.json`
-/// (radii with alpha_2d, alpha_2d_err, chi2_red, p, q, H, cs, n,
-/// meaningful, note and the v_R bins; alpha_2d_mean and its error);
-/// `frame="pyarrow"` or `"polars"` gives its flat table.
-#[pyfunction]
-#[pyo3(signature = (snaps, *, R=None, dR=0.2, nz=20, zmax_in_H=2.0, form="derived", joint=false, min_n=10, max_rel_err=1.0/3.0, min_chi2_p=1e-3, sectors=12, centre=None, cs0=None, q=None, frame=None))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn fit_alpha<'py>(
-    py: Python<'py>,
-    snaps: &Bound<'py, PyAny>,
-    R: Option<&Bound<'py, PyAny>>,
-    dR: f64,
-    nz: usize,
-    zmax_in_H: f64,
-    form: &str,
-    joint: bool,
-    min_n: u64,
-    max_rel_err: f64,
-    min_chi2_p: f64,
-    sectors: usize,
-    centre: Option<&Bound<'py, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Dict)?;
-    let list = inputs(snaps)?;
-    distinct(&list)?;
-    let p = fit_params(
-        R,
-        dR,
-        nz,
-        zmax_in_H,
-        form,
-        joint,
-        min_n,
-        max_rel_err,
-        min_chi2_p,
-        sectors,
-        centre,
-        cs0,
-        q,
-    )?;
-    let f = run::compute(py, move || {
-        let mut series = alpha::SeriesFit::new(&p);
-        for i in &list {
-            series
-                .push(&*i.load(Some(&["vx"]))?)
-                .map_err(|e| i.fail(e))?;
-        }
-        series.finish().map_err(|e| error::analysis(e, None))
-    })?;
-    emit(py, &f, frame)
-}
-
-/// The effective Reynolds number Re_eff = Ma / alpha_2D (Eq. 16) at the
-/// radii of the alpha_2D fit (same arguments as `fit_alpha`), Ma the
-/// midplane Mach number over |z| < `zmid_in_H` H. Returns the table of
-/// `discdiag reynolds -o re.csv`: columns
-/// `R, mach, mach_err, alpha_2d, alpha_2d_err, re, re_err, meaningful`.
-#[pyfunction]
-#[pyo3(signature = (snaps, *, R=None, dR=0.2, nz=20, zmax_in_H=2.0, form="derived", joint=false, min_n=10, max_rel_err=1.0/3.0, min_chi2_p=1e-3, sectors=12, zmid_in_H=0.5, centre=None, cs0=None, q=None, frame=None))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn reynolds<'py>(
-    py: Python<'py>,
-    snaps: &Bound<'py, PyAny>,
-    R: Option<&Bound<'py, PyAny>>,
-    dR: f64,
-    nz: usize,
-    zmax_in_H: f64,
-    form: &str,
-    joint: bool,
-    min_n: u64,
-    max_rel_err: f64,
-    min_chi2_p: f64,
-    sectors: usize,
-    zmid_in_H: f64,
-    centre: Option<&Bound<'py, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let input = one(snaps, "reynolds")?;
-    let p = reynolds_::Params {
-        alpha: fit_params(
+diagnostic! {
+    /// The effective viscosity alpha_2D (App. B, Fig. 8): the TL02 meridional
+    /// flow v_R(z) = (alpha/2) c_s H/R [(6p + q - 3) - (9 - 5q) z^2/H^2]
+    /// (Eq. 15 with the derived radial factor; `form="paper"` takes Eq. 15 as
+    /// printed) fitted to the v_R(z) profile of the annulus `R` ± `dR`/2 in
+    /// `nz` bins over |z| < `zmax_in_H` H, with p from Sigma(R) (Eq. 14) and H
+    /// from Eq. 9; `joint` fits alpha and ln H together. A fit whose relative
+    /// error exceeds `max_rel_err` or whose chi-squared p-value (against the jackknife covariance) is below `min_chi2_p` is
+    /// flagged meaningless, with the reason in its `note`.
+    ///
+    /// `R` is one radius or a list (default [1, 2], the paper's). `snaps` is
+    /// one snapshot or path, or a sequence of them (each once): the fit is of
+    /// the v_R(z) profile averaged over all of them, its error from the
+    /// jackknife over `sectors` azimuthal sectors and the snapshots, as
+    /// `discdiag fit-alpha SNAP...`. Needs `vx vy vz` and an EOS.
+    /// Returns by default the dict of `discdiag fit-alpha -o fit.json`
+    /// (radii with alpha_2d, alpha_2d_err, chi2_red, p, q, H, cs, n,
+    /// meaningful, note and the v_R bins; alpha_2d_mean and its error);
+    /// `frame="pyarrow"` or `"polars"` gives its flat table.
+    fn fit_alpha(
+        py,
+        snaps,
+        R: Option<&Bound<'py, PyAny>> = None,
+        dR: f64 = 0.2,
+        nz: usize = 20,
+        zmax_in_H: f64 = 2.0,
+        form: &str = "derived",
+        joint: bool = false,
+        min_n: u64 = 10,
+        max_rel_err: f64 = 1.0/3.0,
+        min_chi2_p: f64 = 1e-3,
+        sectors: usize = 12,
+    ) -> Frame::Dict, c {
+        let list = inputs(snaps)?;
+        distinct(&list)?;
+        let p = fit_params(
             R,
             dR,
             nz,
@@ -398,122 +304,158 @@ pub fn reynolds<'py>(
             max_rel_err,
             min_chi2_p,
             sectors,
-            centre,
-            cs0,
-            q,
-        )?,
-        zmid_in_h: zmid_in_H,
-    };
-    run::diagnose(py, input, Some(&["vx"]), frame, move |snap| {
-        reynolds_::reynolds(snap, &p)
-    })
+            &c,
+        )?;
+        let f = run::compute(py, move || {
+            let mut series = alpha::SeriesFit::new(&p);
+            for i in &list {
+                series
+                    .push(&*i.load(Some(&["vx"]))?)
+                    .map_err(|e| i.fail(e))?;
+            }
+            series.finish().map_err(|e| error::analysis(e, None))
+        })?;
+        emit(py, &f, c.frame)
+    }
 }
 
-/// The continuum viscosity of the artificial viscosity,
-/// alpha_cont(R) = k alpha <h> / H with k = 1/10 for Mu96 (Eq. 7) and 1/20
-/// for MG83 (Eq. 8), <h> the mean smoothing length and H the fitted scale
-/// height (Eq. 9, `nz` z bins) of each annulus. `av` ("mg83" or "mu96") and
-/// `alpha` default to the header's. Returns the table of
-/// `discdiag alpha-cont -o ac.csv`: columns
-/// `R, h_mean, h_mean_err, H, H_err, alpha_cont, alpha_cont_err, n`.
-#[pyfunction]
-#[pyo3(signature = (snap, *, rmin=None, rmax=None, bins=40, log=false, av=None, alpha=None, nz=30, centre=None, cs0=None, q=None, frame=None))]
-#[allow(clippy::too_many_arguments)]
-pub fn alpha_cont<'py>(
-    py: Python<'py>,
-    snap: &Bound<'py, PyAny>,
-    rmin: Option<f64>,
-    rmax: Option<f64>,
-    bins: usize,
-    log: bool,
-    av: Option<&str>,
-    alpha: Option<f64>,
-    nz: usize,
-    centre: Option<&Bound<'py, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let input = input(snap)?;
-    let av = av
-        .map(|s| {
-            AvKind::parse(s)
-                .ok_or_else(|| error::arg(format!("av `{s}`: expected \"mg83\" or \"mu96\"")))
+diagnostic! {
+    /// The effective Reynolds number Re_eff = Ma / alpha_2D (Eq. 16) at the
+    /// radii of the alpha_2D fit (same arguments as `fit_alpha`), Ma the
+    /// midplane Mach number over |z| < `zmid_in_H` H. Returns the table of
+    /// `discdiag reynolds -o re.csv`: columns
+    /// `R, mach, mach_err, alpha_2d, alpha_2d_err, re, re_err, meaningful`.
+    fn reynolds(
+        py,
+        snaps,
+        R: Option<&Bound<'py, PyAny>> = None,
+        dR: f64 = 0.2,
+        nz: usize = 20,
+        zmax_in_H: f64 = 2.0,
+        form: &str = "derived",
+        joint: bool = false,
+        min_n: u64 = 10,
+        max_rel_err: f64 = 1.0/3.0,
+        min_chi2_p: f64 = 1e-3,
+        sectors: usize = 12,
+        zmid_in_H: f64 = 0.5,
+    ) -> Frame::Pyarrow, c {
+        let input = one(snaps, "reynolds")?;
+        let p = reynolds_::Params {
+            alpha: fit_params(
+                R,
+                dR,
+                nz,
+                zmax_in_H,
+                form,
+                joint,
+                min_n,
+                max_rel_err,
+                min_chi2_p,
+                sectors,
+                &c,
+            )?,
+            zmid_in_h: zmid_in_H,
+        };
+        run::diagnose(py, input, Some(&["vx"]), c.frame, move |snap| {
+            reynolds_::reynolds(snap, &p)
         })
-        .transpose()?;
-    let p = alpha_cont_::Params {
-        centre: args::centre(centre)?,
-        r: args::rspec(rmin, rmax, bins, log),
-        av,
-        alpha,
-        nz,
-        eos: args::eos(cs0, q)?,
-    };
-    run::diagnose(py, input, Some(&[]), frame, move |snap| {
-        alpha_cont_::alpha_cont(snap, &p)
-    })
+    }
 }
 
-/// The radial profile (or with `map` the R-z map on `bins` x `nz` cells,
-/// |z| < `zmax` or `zmax_in_H` H at the outer edge) of any column or
-/// expression, azimuthally averaged (mass-weighted, or `weight="none"`)
-/// with its standard error. `quantity` is a column or an expression over
-/// columns, e.g. "rho", "h/H", "vz^2", "vtheta - vK" (columns:
-/// x y z vx vy vz m h rho ax ay az R theta zc vR vtheta r v cs H vK Omega;
-/// functions: sqrt abs ln log10 exp). Returns the table of
-/// `discdiag profile -o p.csv`: columns `R, mean, err, n` (`R, z, mean,
-/// err, n` for a map).
-#[pyfunction]
-#[pyo3(signature = (snap, quantity, *, map=false, weight="mass", rmin=None, rmax=None, bins=40, log=false, nz=30, zmax=None, zmax_in_H=3.0, centre=None, cs0=None, q=None, frame=None))]
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn profile<'py>(
-    py: Python<'py>,
-    snap: &Bound<'py, PyAny>,
-    quantity: String,
-    map: bool,
-    weight: &str,
-    rmin: Option<f64>,
-    rmax: Option<f64>,
-    bins: usize,
-    log: bool,
-    nz: usize,
-    zmax: Option<f64>,
-    zmax_in_H: f64,
-    centre: Option<&Bound<'py, PyAny>>,
-    cs0: Option<f64>,
-    q: Option<f64>,
-    frame: Option<&str>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let frame = Frame::parse(frame, Frame::Pyarrow)?;
-    let input = input(snap)?;
-    let weight = match weight {
-        "mass" => Weight::Mass,
-        "none" => Weight::None,
-        other => {
-            return Err(error::arg(format!(
-                "weight `{other}`: expected \"mass\" or \"none\""
-            )));
-        }
-    };
-    let p = profile_::Params {
-        centre: args::centre(centre)?,
-        quantity,
-        map,
-        weight,
-        r: RSpec {
-            rmin,
-            rmax,
-            bins,
-            log,
-        },
-        nz,
-        zmax,
-        zmax_in_h: zmax_in_H,
-        eos: args::eos(cs0, q)?,
-    };
-    // The expression may read any column: load all the file holds.
-    run::diagnose(py, input, None, frame, move |snap| {
-        profile_::profile(snap, &p)
-    })
+diagnostic! {
+    /// The continuum viscosity of the artificial viscosity,
+    /// alpha_cont(R) = k alpha <h> / H with k = 1/10 for Mu96 (Eq. 7) and 1/20
+    /// for MG83 (Eq. 8), <h> the mean smoothing length and H the fitted scale
+    /// height (Eq. 9, `nz` z bins) of each annulus. `av` ("mg83" or "mu96") and
+    /// `alpha` default to the header's. Returns the table of
+    /// `discdiag alpha-cont -o ac.csv`: columns
+    /// `R, h_mean, h_mean_err, H, H_err, alpha_cont, alpha_cont_err, n`.
+    fn alpha_cont(
+        py,
+        snap,
+        rmin: Option<f64> = None,
+        rmax: Option<f64> = None,
+        bins: usize = 40,
+        log: bool = false,
+        av: Option<&str> = None,
+        alpha: Option<f64> = None,
+        nz: usize = 30,
+    ) -> Frame::Pyarrow, c {
+        let input = input(snap)?;
+        let av = av
+            .map(|s| {
+                AvKind::parse(s)
+                    .ok_or_else(|| error::arg(format!("av `{s}`: expected \"mg83\" or \"mu96\"")))
+            })
+            .transpose()?;
+        let p = alpha_cont_::Params {
+            centre: c.centre,
+            r: args::rspec(rmin, rmax, bins, log),
+            av,
+            alpha,
+            nz,
+            eos: c.eos,
+        };
+        run::diagnose(py, input, Some(&[]), c.frame, move |snap| {
+            alpha_cont_::alpha_cont(snap, &p)
+        })
+    }
+}
+
+diagnostic! {
+    /// The radial profile (or with `map` the R-z map on `bins` x `nz` cells,
+    /// |z| < `zmax` or `zmax_in_H` H at the outer edge) of any column or
+    /// expression, azimuthally averaged (mass-weighted, or `weight="none"`)
+    /// with its standard error. `quantity` is a column or an expression over
+    /// columns, e.g. "rho", "h/H", "vz^2", "vtheta - vK" (columns:
+    /// x y z vx vy vz m h rho ax ay az R theta zc vR vtheta r v cs H vK Omega;
+    /// functions: sqrt abs ln log10 exp). Returns the table of
+    /// `discdiag profile -o p.csv`: columns `R, mean, err, n` (`R, z, mean,
+    /// err, n` for a map).
+    fn profile(
+        py,
+        snap,
+        [quantity: String],
+        map: bool = false,
+        weight: &str = "mass",
+        rmin: Option<f64> = None,
+        rmax: Option<f64> = None,
+        bins: usize = 40,
+        log: bool = false,
+        nz: usize = 30,
+        zmax: Option<f64> = None,
+        zmax_in_H: f64 = 3.0,
+    ) -> Frame::Pyarrow, c {
+        let input = input(snap)?;
+        let weight = match weight {
+            "mass" => Weight::Mass,
+            "none" => Weight::None,
+            other => {
+                return Err(error::arg(format!(
+                    "weight `{other}`: expected \"mass\" or \"none\""
+                )));
+            }
+        };
+        let p = profile_::Params {
+            centre: c.centre,
+            quantity,
+            map,
+            weight,
+            r: RSpec {
+                rmin,
+                rmax,
+                bins,
+                log,
+            },
+            nz,
+            zmax,
+            zmax_in_h: zmax_in_H,
+            eos: c.eos,
+        };
+        // The expression may read any column: load all the file holds.
+        run::diagnose(py, input, None, c.frame, move |snap| {
+            profile_::profile(snap, &p)
+        })
+    }
 }
