@@ -5,19 +5,14 @@ use std::str::FromStr;
 
 use thiserror::Error;
 
+use crate::invalid::InvalidParameter;
+
 /// Errors building an equation of state.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum EosError {
     /// A parameter out of range.
-    #[error("equation of state: {name} = {value} is invalid ({reason})")]
-    Invalid {
-        /// Parameter name.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-        /// What is required.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    Invalid(#[from] InvalidParameter),
     /// An unknown radius geometry name.
     #[error("unknown radius geometry {0:?} (expected \"cylindrical\" or \"spherical\")")]
     UnknownGeometry(String),
@@ -25,12 +20,33 @@ pub enum EosError {
 
 /// Which radius the sound-speed profile depends on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum RadiusGeometry {
     /// Cylindrical `R = sqrt(x^2 + y^2)`, as in the paper.
     #[default]
     Cylindrical,
     /// Spherical `r = sqrt(x^2 + y^2 + z^2)`, Phantom's choice.
     Spherical,
+}
+
+impl RadiusGeometry {
+    /// The lower-case name used in files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RadiusGeometry::Cylindrical => "cylindrical",
+            RadiusGeometry::Spherical => "spherical",
+        }
+    }
+}
+
+impl std::fmt::Display for RadiusGeometry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 impl FromStr for RadiusGeometry {
@@ -44,18 +60,58 @@ impl FromStr for RadiusGeometry {
     }
 }
 
-/// The locally isothermal sound speed `c_s = c_s0 (R/R0)^(-q/2)` (Eq. 12).
+/// The locally isothermal sound speed `c_s = c_s0 (R/R0)^(-q/2)` (Eq. 12):
+/// the one type of the equation of state, for the simulator, the snapshot
+/// headers and the diagnostics.
 ///
 /// The radius is floored at `r_min` so that `c_s` stays finite near the axis
 /// (cylindrical) or the star (spherical) when `q > 0`; `q = 0` is a plain
 /// isothermal gas.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "Fields", into = "Fields")
+)]
 pub struct LocallyIsothermal {
     cs0: f64,
     q: f64,
     r0: f64,
     geometry: RadiusGeometry,
     r_min: f64,
+}
+
+/// The serialised form of [`LocallyIsothermal`], checked by its
+/// constructor when read back.
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Fields {
+    cs0: f64,
+    q: f64,
+    r0: f64,
+    radius: RadiusGeometry,
+    r_min: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<Fields> for LocallyIsothermal {
+    type Error = EosError;
+    fn try_from(f: Fields) -> Result<Self, EosError> {
+        LocallyIsothermal::new(f.cs0, f.q, f.r0, f.radius, f.r_min)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<LocallyIsothermal> for Fields {
+    fn from(e: LocallyIsothermal) -> Fields {
+        Fields {
+            cs0: e.cs0,
+            q: e.q,
+            r0: e.r0,
+            radius: e.geometry,
+            r_min: e.r_min,
+        }
+    }
 }
 
 impl LocallyIsothermal {
@@ -68,16 +124,8 @@ impl LocallyIsothermal {
         geometry: RadiusGeometry,
         r_min: f64,
     ) -> Result<Self, EosError> {
-        let check = |name, value: f64, ok: bool, reason| {
-            if ok && value.is_finite() {
-                Ok(())
-            } else {
-                Err(EosError::Invalid {
-                    name,
-                    value,
-                    reason,
-                })
-            }
+        let check = |name, value, ok, reason| {
+            InvalidParameter::require("equation of state", name, value, ok, reason)
         };
         check("cs0", cs0, cs0 > 0.0, "must be positive")?;
         check("q", q, q >= 0.0, "must be non-negative")?;
@@ -90,6 +138,14 @@ impl LocallyIsothermal {
             geometry,
             r_min,
         })
+    }
+
+    /// The profile of a snapshot header, which records `cs0` at `R0 = 1`,
+    /// `q` and the geometry but no floor: the radius is floored only at the
+    /// smallest positive number, so `c_s` is the plain power law at every
+    /// radius a particle can have and finite on the axis.
+    pub fn unfloored(cs0: f64, q: f64, geometry: RadiusGeometry) -> Result<Self, EosError> {
+        LocallyIsothermal::new(cs0, q, 1.0, geometry, f64::MIN_POSITIVE)
     }
 
     /// A globally isothermal gas of sound speed `cs` (`q = 0`).

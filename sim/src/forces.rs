@@ -19,6 +19,7 @@
 use rayon::prelude::*;
 use thiserror::Error;
 
+use crate::invalid::InvalidParameter;
 use crate::kernel::{self, CubicSpline};
 use crate::neighbours::KdTree;
 use crate::viscosity::{ArtificialViscosity, mu_ij};
@@ -27,13 +28,8 @@ use crate::viscosity::{ArtificialViscosity, mu_ij};
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum StarError {
     /// A parameter out of range.
-    #[error("star: {name} = {value} must be finite and positive")]
-    Invalid {
-        /// Parameter name.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-    },
+    #[error(transparent)]
+    Invalid(#[from] InvalidParameter),
 }
 
 /// Errors of the force loop on inconsistent inputs.
@@ -90,9 +86,13 @@ impl Star {
     /// particle's smoothing length ([`STAR_EPSILON`] in Eq. 1).
     pub fn new(mass: f64, epsilon: f64) -> Result<Self, StarError> {
         for (name, value) in [("mass", mass), ("epsilon", epsilon)] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(StarError::Invalid { name, value });
-            }
+            InvalidParameter::require(
+                "star",
+                name,
+                value,
+                value > 0.0,
+                "must be finite and positive",
+            )?;
         }
         Ok(Star { mass, epsilon })
     }

@@ -57,6 +57,7 @@ use thiserror::Error;
 
 use crate::density::{self, DensityError};
 use crate::forces::{self, FluidParticle, PairForces};
+use crate::invalid::InvalidParameter;
 use crate::neighbours::{KdTree, NeighbourError};
 use crate::state::{self, Params, Record, State, StateError, StepMode};
 
@@ -635,11 +636,14 @@ fn density_error(source: DensityError, ids: &[u64], step: u64) -> SimError {
                 source,
             }
         }
-        DensityError::BadParams(reason) => SimError::State(StateError::Parameter {
-            name: "density",
-            value: f64::NAN,
-            reason,
-        }),
+        DensityError::BadParams(reason) => {
+            SimError::State(StateError::Parameter(InvalidParameter {
+                owner: "density iteration",
+                name: "density",
+                value: f64::NAN,
+                reason,
+            }))
+        }
         e @ (DensityError::LengthMismatch { .. } | DensityError::BadTarget { .. }) => {
             SimError::Internal(e.to_string())
         }

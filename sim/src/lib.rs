@@ -68,6 +68,7 @@ pub mod density;
 pub mod eos;
 pub mod forces;
 pub mod integrate;
+pub mod invalid;
 pub mod kernel;
 pub mod neighbours;
 pub mod rng;
@@ -76,4 +77,5 @@ pub mod state;
 pub mod viscosity;
 
 pub use integrate::{SimError, Simulation, StepInfo};
+pub use invalid::InvalidParameter;
 pub use state::{Params, Particles, Record, State};

@@ -7,6 +7,7 @@ use thiserror::Error;
 use crate::density::DensityParams;
 use crate::eos::LocallyIsothermal;
 use crate::forces::Star;
+use crate::invalid::InvalidParameter;
 use crate::neighbours::PeriodicBox;
 use crate::viscosity::ArtificialViscosity;
 
@@ -40,19 +41,20 @@ pub enum StateError {
         column: &'static str,
     },
     /// A numerical parameter out of range.
-    #[error("parameter {name} = {value} is invalid ({reason})")]
-    Parameter {
-        /// Parameter name.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-        /// What is required.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    Parameter(#[from] InvalidParameter),
 }
+
+/// What the parameters checked here belong to, in their errors.
+const OWNER: &str = "simulation parameter";
 
 /// Time-stepping scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum StepMode {
     /// Individual power-of-two block time steps (Phantom-like).
     #[default]
@@ -108,15 +110,13 @@ impl Params {
     /// Checks the parameters not already checked by their constructors.
     pub fn validate(&self) -> Result<(), StateError> {
         let positive = |name, value: f64| {
-            if value.is_finite() && value > 0.0 {
-                Ok(())
-            } else {
-                Err(StateError::Parameter {
-                    name,
-                    value,
-                    reason: "must be finite and positive",
-                })
-            }
+            InvalidParameter::require(
+                OWNER,
+                name,
+                value,
+                value > 0.0,
+                "must be finite and positive",
+            )
         };
         if let Some(r) = self.accretion_radius {
             positive("accretion_radius", r)?;
@@ -124,18 +124,22 @@ impl Params {
         positive("courant", self.timestep.courant)?;
         positive("force", self.timestep.force)?;
         if self.timestep.dt_max.is_nan() || self.timestep.dt_max <= 0.0 {
-            return Err(StateError::Parameter {
+            return Err(InvalidParameter {
+                owner: OWNER,
                 name: "dt_max",
                 value: self.timestep.dt_max,
                 reason: "must be positive",
-            });
+            }
+            .into());
         }
         if self.density.max_iterations == 0 {
-            return Err(StateError::Parameter {
+            return Err(InvalidParameter {
+                owner: OWNER,
                 name: "max_iterations",
                 value: 0.0,
                 reason: "must be at least 1",
-            });
+            }
+            .into());
         }
         positive("eta", self.density.eta)?;
         positive("density tolerance", self.density.tolerance)?;
@@ -281,6 +285,7 @@ pub(crate) fn retain<T>(v: &mut Vec<T>, keep: &[bool]) {
 /// Mass, linear and angular momentum of the accreted particles, kept so that
 /// totals including the star stay conserved and `Mdot_0(t)` can be measured.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Accreted {
     /// Number of particles accreted.
     pub count: u64,
@@ -342,13 +347,7 @@ impl State {
 
     /// Checks particles and parameters.
     pub fn validate(&self) -> Result<(), StateError> {
-        if !self.time.is_finite() {
-            return Err(StateError::Parameter {
-                name: "time",
-                value: self.time,
-                reason: "must be finite",
-            });
-        }
+        InvalidParameter::require(OWNER, "time", self.time, true, "must be finite")?;
         self.params.validate()?;
         self.particles.validate()
     }

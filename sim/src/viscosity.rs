@@ -6,6 +6,8 @@ use std::str::FromStr;
 
 use thiserror::Error;
 
+use crate::invalid::InvalidParameter;
+
 /// `epsilon^2` of Eq. 5, keeping `mu_ij` finite for close pairs.
 pub const EPSILON2: f64 = 0.01;
 
@@ -20,24 +22,53 @@ pub enum ViscosityError {
     #[error("unknown artificial viscosity {0:?} (expected \"mg83\" or \"mu96\")")]
     UnknownKind(String),
     /// A parameter out of range.
-    #[error("artificial viscosity: {name} = {value} is invalid ({reason})")]
-    Invalid {
-        /// Parameter name.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-        /// What is required.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    Invalid(#[from] InvalidParameter),
 }
 
-/// Which artificial viscosity scheme, selected by name (`mg83`, `mu96`).
+/// Which artificial viscosity scheme, selected by name (`mg83`, `mu96`):
+/// the one identity of a scheme across the simulator, the snapshot headers
+/// and the diagnostics, owning its default parameters and the coefficient
+/// of its continuum limit (Eqs. 7, 8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "lowercase")
+)]
 pub enum AvKind {
     /// Monaghan & Gingold 1983, Eq. 4-5: approaching pairs only, `alpha`, `beta`.
     Mg83,
     /// Murray 1996, Eq. 6: all pairs, `beta = 0`.
     Mu96,
+}
+
+impl AvKind {
+    /// The paper's default `alpha` of the scheme: 1 for both (Sect. 2.1.1,
+    /// the "standard" MG83 value; the Mu96 runs of Table 1 use 1 too).
+    pub fn default_alpha(self) -> f64 {
+        1.0
+    }
+
+    /// The paper's default `beta` of the scheme: 2 for MG83 (the
+    /// "standard" (alpha, beta) = (1, 2) of Sect. 2.1.1), 0 for Mu96, which
+    /// has no beta term (Eq. 6).
+    pub fn default_beta(self) -> f64 {
+        match self {
+            AvKind::Mg83 => 2.0,
+            AvKind::Mu96 => 0.0,
+        }
+    }
+
+    /// The coefficient k of the continuum limit `alpha_cont = k alpha <h>/H`
+    /// (cubic-spline kernel): 1/10 for Mu96 (Eq. 7), 1/20 for MG83 (Eq. 8),
+    /// whose switch acts on half the pairs.
+    pub fn continuum_coefficient(self) -> f64 {
+        match self {
+            AvKind::Mu96 => 0.1,
+            AvKind::Mg83 => 0.05,
+        }
+    }
 }
 
 impl FromStr for AvKind {
@@ -87,24 +118,51 @@ impl ArtificialViscosity {
     /// The scheme `kind` with `alpha` and `beta`; Mu96 requires `beta = 0`
     /// (Eq. 6), and both parameters must be finite and non-negative.
     pub fn new(kind: AvKind, alpha: f64, beta: f64) -> Result<Self, ViscosityError> {
+        const OWNER: &str = "artificial viscosity";
         for (name, value) in [("alpha", alpha), ("beta", beta)] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(ViscosityError::Invalid {
-                    name,
-                    value,
-                    reason: "must be finite and non-negative",
-                });
-            }
+            InvalidParameter::require(
+                OWNER,
+                name,
+                value,
+                value >= 0.0,
+                "must be finite and non-negative",
+            )?;
         }
         match kind {
             AvKind::Mg83 => Ok(ArtificialViscosity::Mg83 { alpha, beta }),
-            AvKind::Mu96 if beta == 0.0 => Ok(ArtificialViscosity::Mu96 { alpha }),
-            AvKind::Mu96 => Err(ViscosityError::Invalid {
-                name: "beta",
-                value: beta,
-                reason: "Mu96 (Eq. 6) has beta = 0",
-            }),
+            AvKind::Mu96 => {
+                InvalidParameter::require(
+                    OWNER,
+                    "beta",
+                    beta,
+                    beta == 0.0,
+                    "Mu96 (Eq. 6) has beta = 0",
+                )?;
+                Ok(ArtificialViscosity::Mu96 { alpha })
+            }
         }
+    }
+
+    /// The scheme `kind` with `alpha` and `beta` where given. What is not
+    /// given comes from `base` (the run's viscosity: a scene's, or a
+    /// snapshot header's) — its `alpha` always, its `beta` when it is of
+    /// the same scheme — and otherwise from the scheme's paper defaults
+    /// ([`AvKind::default_alpha`], [`AvKind::default_beta`]).
+    pub fn with_defaults(
+        kind: AvKind,
+        alpha: Option<f64>,
+        beta: Option<f64>,
+        base: Option<&ArtificialViscosity>,
+    ) -> Result<Self, ViscosityError> {
+        let alpha = alpha
+            .or(base.map(ArtificialViscosity::alpha))
+            .unwrap_or(kind.default_alpha());
+        let beta = beta
+            .or(base
+                .filter(|b| b.kind() == kind)
+                .map(ArtificialViscosity::beta))
+            .unwrap_or(kind.default_beta());
+        ArtificialViscosity::new(kind, alpha, beta)
     }
 
     /// The scheme's kind.
@@ -187,6 +245,45 @@ mod tests {
             (mg.signal_speed(-0.02, mu, 0.5) - (0.5 + 1.2 * (0.5 + 2.0 * mu.abs()))).abs() < 1e-15
         );
         assert_eq!(mg.signal_speed(0.02, -mu, 0.5), 0.5);
+    }
+
+    #[test]
+    fn defaults_are_the_papers_or_the_runs() {
+        // Sect. 2.1.1: the standard MG83 (alpha, beta) = (1, 2); Mu96 has
+        // no beta (Eq. 6).
+        let mg = ArtificialViscosity::with_defaults(AvKind::Mg83, None, None, None).unwrap();
+        assert_eq!(
+            mg,
+            ArtificialViscosity::Mg83 {
+                alpha: 1.0,
+                beta: 2.0
+            }
+        );
+        let mu = ArtificialViscosity::with_defaults(AvKind::Mu96, None, None, None).unwrap();
+        assert_eq!(mu, ArtificialViscosity::Mu96 { alpha: 1.0 });
+        // A run's alpha carries over to another scheme, its beta only to its own.
+        let run = ArtificialViscosity::Mg83 {
+            alpha: 0.5,
+            beta: 5.0,
+        };
+        let to_mu = ArtificialViscosity::with_defaults(AvKind::Mu96, None, None, Some(&run));
+        assert_eq!(to_mu.unwrap(), ArtificialViscosity::Mu96 { alpha: 0.5 });
+        let same = ArtificialViscosity::with_defaults(AvKind::Mg83, Some(2.0), None, Some(&run));
+        assert_eq!(
+            same.unwrap(),
+            ArtificialViscosity::Mg83 {
+                alpha: 2.0,
+                beta: 5.0
+            }
+        );
+        assert!(ArtificialViscosity::with_defaults(AvKind::Mu96, None, Some(2.0), None).is_err());
+        assert_eq!(
+            (
+                AvKind::Mu96.continuum_coefficient(),
+                AvKind::Mg83.continuum_coefficient()
+            ),
+            (0.1, 0.05)
+        );
     }
 
     #[test]

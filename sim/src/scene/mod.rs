@@ -10,6 +10,7 @@ use thiserror::Error;
 
 use crate::eos::EosError;
 use crate::forces::StarError;
+use crate::invalid::InvalidParameter;
 use crate::neighbours::NeighbourError;
 use crate::state::StateError;
 use crate::viscosity::ViscosityError;
@@ -22,15 +23,8 @@ pub mod sod;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SceneError {
     /// A scene parameter out of range.
-    #[error("scene parameter {name} = {value} is invalid ({reason})")]
-    Invalid {
-        /// Parameter name.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-        /// What is required.
-        reason: &'static str,
-    },
+    #[error(transparent)]
+    Invalid(#[from] InvalidParameter),
     /// An unknown scene name.
     #[error("unknown scene {0:?} (expected \"disc\", \"sod\" or \"ring\")")]
     UnknownScene(String),
@@ -58,15 +52,13 @@ pub(crate) fn require(
     ok: bool,
     reason: &'static str,
 ) -> Result<(), SceneError> {
-    if ok && value.is_finite() {
-        Ok(())
-    } else {
-        Err(SceneError::Invalid {
-            name,
-            value,
-            reason,
-        })
-    }
+    Ok(InvalidParameter::require(
+        "scene parameter",
+        name,
+        value,
+        ok,
+        reason,
+    )?)
 }
 
 /// The scenes, selected by name (`disc`, `sod`, `ring`).

@@ -150,11 +150,7 @@ pub fn viscosity_from_taus(tau1: f64, t1: f64, tau2: f64, t2: f64, r0: f64) -> f
 /// alpha_cont c_s H`: `alpha <h> c_s / 10` for Mu96 (Eq. 7) and
 /// `alpha <h> c_s / 20` for MG83 (Eq. 8, the `alpha` term only).
 pub fn predicted_viscosity(av: &ArtificialViscosity, mean_h: f64, cs: f64) -> f64 {
-    let factor = match av.kind() {
-        AvKind::Mu96 => 0.1,
-        AvKind::Mg83 => 0.05,
-    };
-    factor * av.alpha() * mean_h * cs
+    av.kind().continuum_coefficient() * av.alpha() * mean_h * cs
 }
 
 /// The spreading of a ring between two states against the prediction.
