@@ -134,6 +134,21 @@ pub struct SodParams {
     pub timestep: TimestepParams,
 }
 
+/// One side of the tube: a cubic lattice of `layers` planes along `x`, each
+/// of `ncross` x `ncross` particles.
+struct Lattice {
+    /// -1 on the left of the interface, +1 on the right.
+    side: f64,
+    /// Spacing along `x`.
+    dx: f64,
+    /// Particles across the tube in `y` and in `z`.
+    ncross: usize,
+    /// Planes along `x`.
+    layers: usize,
+    /// Density.
+    rho: f64,
+}
+
 impl Default for SodParams {
     fn default() -> Self {
         SodParams {
@@ -175,6 +190,42 @@ impl SodParams {
         self.rho_left / self.rho_right * self.dx_left * (dy_l / dy_r).powi(2)
     }
 
+    /// The left and right lattices.
+    fn lattices(&self) -> [Lattice; 2] {
+        let lattice = |side, dx: f64, ncross, length: f64, rho| Lattice {
+            side,
+            dx,
+            ncross,
+            layers: (length / dx + 1e-9).floor() as usize,
+            rho,
+        };
+        [
+            lattice(
+                -1.0,
+                self.dx_left,
+                self.cross_left,
+                -self.x_min,
+                self.rho_left,
+            ),
+            lattice(
+                1.0,
+                self.dx_right(),
+                self.cross_right,
+                self.x_max,
+                self.rho_right,
+            ),
+        ]
+    }
+
+    /// The number of particles [`SodParams::build`] makes, without making
+    /// them (to scale `dx_left` to a requested N).
+    pub fn particle_count(&self) -> usize {
+        self.lattices()
+            .iter()
+            .map(|l| l.layers * l.ncross * l.ncross)
+            .sum()
+    }
+
     /// Builds the two lattices, with particles at half-spacing offsets from
     /// the interface `x = 0` and from the box walls.
     pub fn build(&self) -> Result<State, SceneError> {
@@ -204,24 +255,15 @@ impl SodParams {
         let mut pos = Vec::new();
         let mut h = Vec::new();
         let eta = self.density.eta;
-        for (side, dx, ncross, length, rho) in [
-            (
-                -1.0,
-                self.dx_left,
-                self.cross_left,
-                -self.x_min,
-                self.rho_left,
-            ),
-            (
-                1.0,
-                self.dx_right(),
-                self.cross_right,
-                self.x_max,
-                self.rho_right,
-            ),
-        ] {
+        for Lattice {
+            side,
+            dx,
+            ncross,
+            layers,
+            rho,
+        } in self.lattices()
+        {
             let dy = width / ncross as f64;
-            let layers = (length / dx + 1e-9).floor() as usize;
             for i in 0..layers {
                 for j in 0..ncross {
                     for k in 0..ncross {
@@ -320,5 +362,16 @@ mod tests {
         let left = parts.pos.iter().filter(|x| x[0] < 0.0).count();
         let right_layers = (0.6 / p.dx_right() + 1e-9).floor() as usize;
         assert_eq!((left, parts.len() - left), (60 * 25, right_layers * 9));
+    }
+
+    #[test]
+    fn particle_count_is_what_build_makes() {
+        for dx_left in [0.01, 0.0137, 0.02, 0.05] {
+            let p = SodParams {
+                dx_left,
+                ..SodParams::default()
+            };
+            assert_eq!(p.particle_count(), p.build().unwrap().particles.len());
+        }
     }
 }
