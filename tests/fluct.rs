@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use discdiag_analysis::fluct::spectrum;
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
-use discdiag_analysis::meta::{Eos, EosRadius, Meta};
+use discdiag_analysis::meta::{LocallyIsothermal, Meta, RadiusGeometry};
 use discdiag_analysis::{Columns, Snapshot};
 
 fn fixture() -> PathBuf {
@@ -263,11 +263,7 @@ fn ou_files(dir: &Path, n: usize, drop_after: usize) -> Vec<String> {
         .collect();
     let mut vz: Vec<f64> = (0..n).map(|_| s2.sqrt() * rng.normal()).collect();
     let decay = (-dt / tau).exp();
-    let eos = Eos {
-        cs0: 0.05,
-        q: 0.75,
-        radius: EosRadius::Cylindrical,
-    };
+    let eos = LocallyIsothermal::unfloored(0.05, 0.75, RadiusGeometry::Cylindrical).unwrap();
     (0..=40)
         .map(|k| {
             let keep = if k > drop_after { n - n / 10 } else { n };

@@ -11,7 +11,7 @@ use common::{assert_clear_error, discdiag, fixture, ok};
 use std::path::Path;
 
 use discdiag_analysis::io::{self, WriteOptions};
-use discdiag_analysis::meta::{Eos, EosRadius, Meta, Units};
+use discdiag_analysis::meta::{LocallyIsothermal, Meta, RadiusGeometry, Units};
 use discdiag_analysis::{Columns, Snapshot};
 use serde_json::Value;
 
@@ -49,11 +49,7 @@ fn tl02_disc(path: &Path, n: usize, alpha: f64, noise: f64, accreted: f64, time:
     let mut meta = Meta {
         time,
         m_star: Some(1.0),
-        eos: Some(Eos {
-            cs0,
-            q,
-            radius: EosRadius::Cylindrical,
-        }),
+        eos: Some(LocallyIsothermal::unfloored(cs0, q, RadiusGeometry::Cylindrical).unwrap()),
         units: Some(Units {
             udist: 1.496e15,
             umass: 1.9891e33,

@@ -6,7 +6,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use discdiag_analysis::global::{alpha, sigma, vrmap};
-use discdiag_analysis::meta::{Eos, EosRadius, Meta};
+use discdiag_analysis::meta::{LocallyIsothermal, Meta, RadiusGeometry};
 use discdiag_analysis::{Columns, Snapshot};
 use discdiag_sim::rng::Rng;
 
@@ -52,11 +52,7 @@ fn disc(n: usize) -> Snapshot {
     c.v = Some([vx, vy, vz]);
     let meta = Meta {
         m_star: Some(1.0),
-        eos: Some(Eos {
-            cs0,
-            q,
-            radius: EosRadius::Cylindrical,
-        }),
+        eos: Some(LocallyIsothermal::unfloored(cs0, q, RadiusGeometry::Cylindrical).unwrap()),
         ..Meta::default()
     };
     Snapshot::from_columns(c, meta).expect("a valid snapshot")

@@ -2,6 +2,7 @@
 
 use std::collections::BTreeMap;
 
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -27,53 +28,18 @@ impl Units {
     }
 }
 
-/// Which radius the locally isothermal sound speed is a function of.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum EosRadius {
-    /// Cylindrical R = sqrt(x^2 + y^2), as in the paper (Eq. 12).
-    Cylindrical,
-    /// Spherical r = sqrt(x^2 + y^2 + z^2), Phantom's `ieos = 3`.
-    Spherical,
+/// The equation of state of a snapshot is the simulator's (Eq. 12), so that
+/// c_s(R) has one definition; readers of files that record no floor build
+/// it with [`LocallyIsothermal::unfloored`].
+pub use discdiag_sim::eos::{LocallyIsothermal, RadiusGeometry};
+/// The equation of state a file header records (c_s0 at R0 = 1, q and the
+/// radius, no floor), or a one-line error naming the wrong value.
+pub fn header_eos(cs0: f64, q: f64, radius: RadiusGeometry) -> Result<LocallyIsothermal> {
+    LocallyIsothermal::unfloored(cs0, q, radius).map_err(|e| Error::Invalid(format!("header: {e}")))
 }
 
-impl EosRadius {
-    /// The lower-case name used in files.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            EosRadius::Cylindrical => "cylindrical",
-            EosRadius::Spherical => "spherical",
-        }
-    }
-
-    /// Parses the lower-case name used in files.
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "cylindrical" => Some(EosRadius::Cylindrical),
-            "spherical" => Some(EosRadius::Spherical),
-            _ => None,
-        }
-    }
-}
-
-/// Locally isothermal equation of state c_s = c_s0 (R/R0)^(-q/2) (Eq. 12),
-/// with R0 = 1 in code units.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Eos {
-    /// Sound speed at R0 = 1, code units.
-    pub cs0: f64,
-    /// Power-law index q of the temperature profile T ∝ R^(-q).
-    pub q: f64,
-    /// The radius c_s depends on.
-    pub radius: EosRadius,
-}
-
-impl Eos {
-    /// Sound speed at radius `r` (Eq. 12).
-    pub fn cs(&self, r: f64) -> f64 {
-        self.cs0 * r.powf(-0.5 * self.q)
-    }
-}
+/// The totals removed at the inner boundary are the simulator's record.
+pub use discdiag_sim::state::Accreted;
 
 /// Artificial viscosity of the run that wrote the snapshot.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -86,17 +52,47 @@ pub struct Viscosity {
     pub beta: Option<f64>,
 }
 
-/// Mass, momentum and angular momentum removed at the inner boundary.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Accreted {
-    /// Number of particles accreted so far.
-    pub count: u64,
-    /// Total accreted mass, code units.
-    pub mass: f64,
-    /// Total accreted linear momentum, code units.
-    pub momentum: [f64; 3],
-    /// Total accreted angular momentum about the origin, code units.
-    pub angular_momentum: [f64; 3],
+impl Viscosity {
+    /// The scheme, when it is one the simulator implements.
+    pub fn scheme(&self) -> Option<AvKind> {
+        self.kind.parse().ok()
+    }
+}
+
+impl From<ArtificialViscosity> for Viscosity {
+    fn from(av: ArtificialViscosity) -> Self {
+        Viscosity {
+            kind: av.kind().to_string(),
+            alpha: av.alpha(),
+            beta: Some(av.beta()),
+        }
+    }
+}
+
+/// The simulator's viscosity of a header's AV record (`mg83` with `alpha`
+/// and `beta`, or `mu96` with `alpha`), or why it cannot be used.
+impl TryFrom<&Viscosity> for ArtificialViscosity {
+    type Error = Error;
+    fn try_from(av: &Viscosity) -> Result<Self> {
+        let kind = av.scheme().ok_or_else(|| {
+            Error::Diagnostic(format!(
+                "the header's artificial viscosity `{}` is not one the simulator implements \
+                 (give --av mg83|mu96 --alpha A --beta B)",
+                av.kind
+            ))
+        })?;
+        let beta = match (kind, av.beta) {
+            (_, Some(b)) => b,
+            (AvKind::Mu96, None) => 0.0,
+            (AvKind::Mg83, None) => {
+                return Err(Error::Diagnostic(
+                    "the header's MG83 viscosity has no beta (give --beta)".into(),
+                ));
+            }
+        };
+        ArtificialViscosity::new(kind, av.alpha, beta)
+            .map_err(|e| Error::Diagnostic(format!("artificial viscosity: {e}")))
+    }
 }
 
 /// A sink (point-mass) particle, e.g. the star of a Phantom disc.
@@ -187,7 +183,7 @@ pub struct Meta {
     /// Mass of the central star, code units, when known.
     pub m_star: Option<f64>,
     /// Locally isothermal equation of state, when known.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
     /// Artificial viscosity, when known.
     pub av: Option<Viscosity>,
     /// h = hfact (m/rho)^(1/3) factor (the paper's eta = 1.14), when known.
@@ -221,8 +217,9 @@ impl Meta {
     /// Checks the header's numbers, once for every reader: finite time and
     /// sink vectors, a non-negative accreted mass (the accreted momenta may
     /// be unknown: Phantom keeps no valid position of some accreted
-    /// particles); positive G, star and sink masses, units,
-    /// sound speed and `hfact`; non-negative viscosity coefficients and
+    /// particles); positive G, star and sink masses, units and `hfact`
+    /// (the equation of state checks itself when built); non-negative
+    /// viscosity coefficients and
     /// radii. A wrong value is named, never carried into a diagnostic.
     pub fn check(&self) -> Result<()> {
         let bad = |what: &str, v: f64| Error::Invalid(format!("header: {what} is {v}"));
@@ -256,10 +253,6 @@ impl Meta {
             positive("udist", u.udist)?;
             positive("umass", u.umass)?;
             positive("utime", u.utime)?;
-        }
-        if let Some(e) = self.eos {
-            positive("the sound speed c_s0", e.cs0)?;
-            finite("the EOS index q", e.q)?;
         }
         if let Some(av) = &self.av {
             non_negative("the viscosity alpha", av.alpha)?;
@@ -319,6 +312,36 @@ mod tests {
             },
             meta,
         )
+    }
+
+    #[test]
+    fn header_viscosities_map_to_the_simulator_or_say_why_not() {
+        let av = |kind: &str, beta| Viscosity {
+            kind: kind.into(),
+            alpha: 1.0,
+            beta,
+        };
+        assert_eq!(
+            ArtificialViscosity::try_from(&av("mg83", Some(2.0))).unwrap(),
+            ArtificialViscosity::Mg83 {
+                alpha: 1.0,
+                beta: 2.0
+            }
+        );
+        assert_eq!(
+            ArtificialViscosity::try_from(&av("mu96", None)).unwrap(),
+            ArtificialViscosity::Mu96 { alpha: 1.0 }
+        );
+        let e = ArtificialViscosity::try_from(&av("phantom", None))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`phantom` is not one the simulator implements"));
+        assert!(
+            ArtificialViscosity::try_from(&av("mg83", None))
+                .unwrap_err()
+                .to_string()
+                .contains("no beta")
+        );
     }
 
     #[test]

@@ -8,7 +8,7 @@
 //! the noise that neighbouring particles share, for the tests of error
 //! estimates.
 
-use crate::meta::{Eos, EosRadius, Meta, Viscosity};
+use crate::meta::{Meta, RadiusGeometry, Viscosity, header_eos};
 use crate::{Columns, Result, Snapshot};
 use discdiag_sim::rng::Rng;
 
@@ -43,11 +43,7 @@ pub fn disc(n: usize, seed: u64, t: f64) -> Result<Snapshot> {
     let meta = Meta {
         time: t,
         m_star: Some(1.0),
-        eos: Some(Eos {
-            cs0: 0.05,
-            q: 0.75,
-            radius: EosRadius::Cylindrical,
-        }),
+        eos: Some(header_eos(0.05, 0.75, RadiusGeometry::Cylindrical)?),
         av: Some(Viscosity {
             kind: "mg83".into(),
             alpha: 1.0,

@@ -11,7 +11,7 @@ use discdiag_analysis::fluct::diffusion::{self, Tracker};
 use discdiag_analysis::fluct::pdf::{self, Quantity, lognormal_moments, moments};
 use discdiag_analysis::fluct::ring::{Ring, RingParams};
 use discdiag_analysis::fluct::spectrum::{self, ring_spectrum};
-use discdiag_analysis::meta::{Eos, EosRadius, Meta};
+use discdiag_analysis::meta::{LocallyIsothermal, Meta, RadiusGeometry};
 use discdiag_analysis::{Columns, Snapshot};
 use discdiag_sim::density::{DensityParams, solve_particles};
 use discdiag_sim::neighbours::{KdTree, PeriodicBox};
@@ -67,12 +67,8 @@ fn disc() -> &'static Disc {
     })
 }
 
-fn eos() -> Eos {
-    Eos {
-        cs0: scene().cs0(),
-        q: scene().q,
-        radius: EosRadius::Cylindrical,
-    }
+fn eos() -> LocallyIsothermal {
+    LocallyIsothermal::unfloored(scene().cs0(), scene().q, RadiusGeometry::Cylindrical).unwrap()
 }
 
 /// The disc with the velocity field `v(x)` (and acceleration `a(x)`) at
@@ -314,7 +310,7 @@ fn time_average_of_spectra_and_slope_fit() {
 
 /// `sigma_i / c_s(R_s)` of the three fluctuation components on a ring.
 fn ring_mach(s: &spectrum::SnapshotSpectrum) -> [f64; 3] {
-    let cs = eos().cs(2.0);
+    let cs = eos().sound_speed_at_radius(2.0);
     [0, 1, 2].map(|c| s.components[c].variance.sqrt() / cs)
 }
 
@@ -353,7 +349,7 @@ fn keplerian_rotation_leaves_no_fluctuation_on_the_ring() {
 fn imposed_modes_of_known_rms_are_given_back_on_the_ring() {
     // Each component carries four modes m = 1..4 with random phases and
     // amplitudes A_m = A / sqrt(m): rms sqrt(sum A_m^2 / 2) = 0.1 c_s.
-    let cs = eos().cs(2.0);
+    let cs = eos().sound_speed_at_radius(2.0);
     let mut rng = Rng::new(17);
     let weight: f64 = (1..=4).map(|m| 1.0 / m as f64).sum();
     let amp = 0.1 * cs * (2.0 / weight).sqrt();
@@ -401,7 +397,7 @@ fn white_noise(seed: u64, sigma: f64) -> Snapshot {
 
 #[test]
 fn white_particle_noise_is_the_kernel_weighted_variance_with_a_flat_slope() {
-    let sigma = 0.1 * eos().cs(2.0);
+    let sigma = 0.1 * eos().sound_speed_at_radius(2.0);
     let points = 512;
     let first = white_noise(1, sigma);
     let r = Ring::build(&first, &ring(points, 0.0)).unwrap();
@@ -479,7 +475,7 @@ fn a_power_law_field_gives_its_slope_back() {
     // u_theta = sum_m A m^(a/2) cos(m theta + phi_m), m = 1 .. 128 (well
     // past the window): P(k_m) = A^2 m^a / 2 times the kernel transfer.
     let a = -5.0 / 3.0;
-    let amp = 0.1 * eos().cs(2.0);
+    let amp = 0.1 * eos().sound_speed_at_radius(2.0);
     let mut rng = Rng::new(23);
     let phase: Vec<f64> = (0..128).map(|_| TAU * rng.uniform()).collect();
     let du = |_: usize, x: [f64; 3]| {
@@ -674,7 +670,7 @@ fn random_walk_in_z_gives_its_diffusion_coefficient_within_ten_percent() {
     assert_eq!(d.selected, 20_000);
     assert_eq!(d.dropped, 0);
     assert!((d.points[0].szz / 1e-4 - 1.0).abs() < 0.05);
-    let cs = eos().cs(2.0);
+    let cs = eos().sound_speed_at_radius(2.0);
     let cs_h = cs * cs / 2f64.powf(-1.5);
     assert!((d.d_t_asymptotic_over_csh - d.d_t_asymptotic / cs_h).abs() < 1e-15);
     // Omega(2) dt = 0.14: a fine cadence.
@@ -867,7 +863,7 @@ fn accelerations_near_the_ring_match_the_force_routine_on_the_whole_disc() {
                 sol[i].h,
                 sol[i].rho,
                 sol[i].omega,
-                e.cs(x[0].hypot(x[1])),
+                e.sound_speed_at_radius(x[0].hypot(x[1])),
             )
         })
         .collect();

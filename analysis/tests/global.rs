@@ -7,7 +7,7 @@ use discdiag_analysis::global::{
     alpha, alpha_cont, mach, mdot, profile, reynolds, sigma, vertical, vrmap,
 };
 use discdiag_analysis::grid::{Centre, RSpec};
-use discdiag_analysis::meta::{Eos, EosRadius, Meta, Sink, Viscosity};
+use discdiag_analysis::meta::{LocallyIsothermal, Meta, RadiusGeometry, Sink, Viscosity};
 use discdiag_analysis::{Columns, Snapshot};
 
 /// SplitMix64 with Box-Muller normals: deterministic, dependency-free.
@@ -35,12 +35,8 @@ const RIN: f64 = 0.2;
 const ROUT: f64 = 4.0;
 const MDISC: f64 = 0.01;
 
-fn eos() -> Eos {
-    Eos {
-        cs0: CS0,
-        q: Q,
-        radius: EosRadius::Cylindrical,
-    }
+fn eos() -> LocallyIsothermal {
+    LocallyIsothermal::unfloored(CS0, Q, RadiusGeometry::Cylindrical).unwrap()
 }
 
 /// Analytic H(R) of the sampled disc (Eq. 13 with G = M = 1).
@@ -640,7 +636,7 @@ fn alpha_cont_follows_eqs_7_and_8() {
     let mg = alpha_cont::alpha_cont(
         &s,
         &alpha_cont::Params {
-            av: Some(alpha_cont::AvKind::Mg83),
+            av: Some(discdiag_sim::viscosity::AvKind::Mg83),
             ..p.clone()
         },
     )

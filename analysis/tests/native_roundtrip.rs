@@ -3,7 +3,7 @@
 
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
 use discdiag_analysis::meta::{
-    Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity,
+    Accreted, LocallyIsothermal, Meta, RadiusGeometry, Sink, SourceFormat, Units, Viscosity,
 };
 use discdiag_analysis::{Columns, Snapshot};
 use proptest::prelude::*;
@@ -112,14 +112,13 @@ fn meta() -> impl Strategy<Value = Meta> {
                     }),
                     g: 1.0,
                     m_star,
-                    eos: eos.map(|(cs0, q, cyl)| Eos {
-                        cs0,
-                        q,
-                        radius: if cyl {
-                            EosRadius::Cylindrical
+                    eos: eos.map(|(cs0, q, cyl)| {
+                        let radius = if cyl {
+                            RadiusGeometry::Cylindrical
                         } else {
-                            EosRadius::Spherical
-                        },
+                            RadiusGeometry::Spherical
+                        };
+                        LocallyIsothermal::unfloored(cs0, q.abs(), radius).unwrap()
                     }),
                     av: av.map(|(mg, alpha, beta)| Viscosity {
                         kind: if mg { "mg83" } else { "mu96" }.into(),

@@ -9,7 +9,7 @@ use discdiag_analysis::io::phantom_write::{
     ArraySpec, BlockSpec, DumpSpec, GFORTRAN_MAX_SUBRECORD, write_dump,
 };
 use discdiag_analysis::io::{self, ReadOptions};
-use discdiag_analysis::meta::EosRadius;
+use discdiag_analysis::meta::RadiusGeometry;
 
 fn int(tag: &str, v: &[i64], dt: DataType) -> Vec<HeaderEntry> {
     v.iter()
@@ -165,8 +165,8 @@ fn accreted_particles_sinks_types_and_eos() {
     );
     // ieos 3: c_s^2 = (2/3) RK2 r^(-2 qfacdisc) in the spherical r.
     let eos = m.eos.unwrap();
-    assert!((eos.cs0 - 0.05).abs() < 1e-15);
-    assert_eq!((eos.q, eos.radius), (0.5, EosRadius::Spherical));
+    assert!((eos.cs0() - 0.05).abs() < 1e-15);
+    assert_eq!((eos.q(), eos.geometry()), (0.5, RadiusGeometry::Spherical));
     assert_eq!(m.av.as_ref().unwrap().alpha, 0.5);
     assert_eq!(m.parameters["nptmass"], "1");
 }

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
-use discdiag_analysis::meta::{EosRadius, SourceFormat};
+use discdiag_analysis::meta::{RadiusGeometry, SourceFormat};
 use discdiag_analysis::{Columns, Error, Meta, Snapshot};
 use serde_json::Value;
 
@@ -50,9 +50,9 @@ fn phantom_dump_header_and_particles() {
         (1.496e15, 1.9891e33, 5.022728790082334e9)
     );
     let eos = m.eos.unwrap();
-    assert!(rel(eos.cs0, 0.05) < 1e-12, "cs0 {}", eos.cs0);
-    assert_eq!(eos.q, 0.75);
-    assert_eq!(eos.radius, EosRadius::Spherical);
+    assert!(rel(eos.cs0(), 0.05) < 1e-12, "cs0 {}", eos.cs0());
+    assert_eq!(eos.q(), 0.75);
+    assert_eq!(eos.geometry(), RadiusGeometry::Spherical);
     assert_eq!(m.m_star, Some(1.0));
     assert_eq!(m.accreted.count, 0);
     assert!(

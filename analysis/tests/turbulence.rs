@@ -10,15 +10,13 @@ use discdiag_analysis::fluct::turbulence::{
     self, MachKind, MeanField, MeanFieldKind, Params, ZERO_SIGMAS,
 };
 use discdiag_analysis::grid::RSpec;
-use discdiag_analysis::meta::{Eos, EosRadius, Meta};
+use discdiag_analysis::meta::{LocallyIsothermal, Meta, RadiusGeometry};
 use discdiag_analysis::{Columns, Snapshot};
 use discdiag_sim::rng::Rng;
 
-const EOS: Eos = Eos {
-    cs0: 0.05,
-    q: 0.75,
-    radius: EosRadius::Cylindrical,
-};
+fn eos() -> LocallyIsothermal {
+    LocallyIsothermal::unfloored(0.05, 0.75, RadiusGeometry::Cylindrical).unwrap()
+}
 
 /// A disc on R in [1, 3] with Gaussian z of scale H(R) (Eq. 13), Keplerian
 /// mean rotation (sheared across every grid cell) and fluctuations
@@ -30,7 +28,7 @@ fn disc(n: usize, f: [f64; 3], rho: f64, seed: u64) -> Snapshot {
     for _ in 0..n {
         let r = 1.0 + 2.0 * g.uniform();
         let phi = std::f64::consts::TAU * g.uniform();
-        let cs = EOS.cs(r);
+        let cs = eos().sound_speed_at_radius(r);
         let h = cs / r.powf(-1.5);
         let (a, b) = (g.normal(), g.normal());
         let u_r = f[0] * cs * a;
@@ -48,7 +46,7 @@ fn disc(n: usize, f: [f64; 3], rho: f64, seed: u64) -> Snapshot {
     }
     c.v = Some([vx, vy, vz]);
     let meta = Meta {
-        eos: Some(EOS),
+        eos: Some(eos()),
         m_star: Some(1.0),
         ..Meta::default()
     };
@@ -107,7 +105,7 @@ fn alpha_rs_recovers_an_imposed_reynolds_stress() {
     let ma: f64 = (0..k)
         .map(|i| {
             let r = lo + (hi - lo) * (i as f64 + 0.5) / k as f64;
-            r.powf(-0.5) / EOS.cs(r)
+            r.powf(-0.5) / eos().sound_speed_at_radius(r)
         })
         .sum::<f64>()
         / k as f64;
@@ -247,10 +245,7 @@ fn ma_f_is_the_mean_modulus_of_the_fluctuations() {
     // on this thin disc (H/R = 0.05) it changes Ma_f by about
     // (q/4) <z^2/R^2> = 5e-4.
     let sph = Params {
-        eos: Some(Eos {
-            radius: EosRadius::Spherical,
-            ..EOS
-        }),
+        eos: Some(LocallyIsothermal::unfloored(0.05, 0.75, RadiusGeometry::Spherical).unwrap()),
         ..params()
     };
     let s = disc(80_000, [sigma; 3], 0.0, 31);
@@ -288,7 +283,7 @@ fn the_cell_mean_counts_the_keplerian_shear_and_the_linear_mean_does_not() {
         };
         turbulence::mean_field(&s, &p, None).unwrap()
     };
-    let q = EOS.q;
+    let q = eos().q();
     let w = (hi - lo) / nr as f64;
     let (mut modulus, mut rms, mut k) = (0.0, 0.0, 0);
     for i in 0..nr {
@@ -300,7 +295,8 @@ fn the_cell_mean_counts_the_keplerian_shear_and_the_linear_mean_does_not() {
         let prim = |r: f64| m * r - 2.0 * r.sqrt();
         let abs_u = (prim(b) - 2.0 * prim(m.powi(-2)) + prim(a)) / (b - a);
         let var_u = (b / a).ln() / (b - a) - m * m;
-        let cs2 = EOS.cs0 * EOS.cs0 * (b.powf(1.0 - q) - a.powf(1.0 - q)) / ((1.0 - q) * (b - a));
+        let cs2 =
+            eos().cs0() * eos().cs0() * (b.powf(1.0 - q) - a.powf(1.0 - q)) / ((1.0 - q) * (b - a));
         modulus += abs_u / cs2.sqrt();
         rms += (var_u / cs2).sqrt();
         k += 1;
@@ -324,7 +320,7 @@ fn the_cell_mean_counts_the_keplerian_shear_and_the_linear_mean_does_not() {
     // modulus 0.0642 (3/8) w^2 R^(-5/2) is at most 2.1e-3 in Mach number
     // (at R = 1; it falls as R^(-2.1)).
     let got = ma_f(&field(MeanFieldKind::Linear), MachKind::Modulus);
-    let bound = 0.0642 * 0.375 * w * w / EOS.cs0;
+    let bound = 0.0642 * 0.375 * w * w / eos().cs0();
     assert!(
         got < bound && got > 0.2 * bound,
         "linear: {got}, bound {bound}"

@@ -2,7 +2,7 @@
 //! the centre, the EOS override, radial bins, the artificial viscosity.
 
 use discdiag_analysis::grid::{Centre, RSpec};
-use discdiag_analysis::meta::{Eos, EosRadius};
+use discdiag_analysis::meta::{LocallyIsothermal, RadiusGeometry};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
@@ -31,13 +31,11 @@ pub fn centre(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Centre> {
 
 /// The EOS override `cs0`, `q` (c_s = cs0 R^(-q/2), Eq. 12), given
 /// together or not at all.
-pub fn eos(cs0: Option<f64>, q: Option<f64>) -> PyResult<Option<Eos>> {
+pub fn eos(cs0: Option<f64>, q: Option<f64>) -> PyResult<Option<LocallyIsothermal>> {
     match (cs0, q) {
-        (Some(cs0), Some(q)) => Ok(Some(Eos {
-            cs0,
-            q,
-            radius: EosRadius::Cylindrical,
-        })),
+        (Some(cs0), Some(q)) => LocallyIsothermal::unfloored(cs0, q, RadiusGeometry::Cylindrical)
+            .map(Some)
+            .map_err(|e| error::arg(format!("cs0, q: {e}"))),
         (None, None) => Ok(None),
         _ => Err(error::arg(
             "cs0 and q replace the header's EOS together: give both",

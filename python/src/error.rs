@@ -49,7 +49,8 @@ pub fn report(e: discdiag_report::Error) -> PyErr {
         R::Snapshot { path, source } => analysis(source, Some(&path)),
         R::Io { ref source, .. } => os_error(source, e.to_string()),
         R::Input { .. } => PyOSError::new_err(e.to_string()),
-        R::Request(_) => PyValueError::new_err(e.to_string()),
+        R::Request(_) | R::Scene(_) => PyValueError::new_err(e.to_string()),
+        R::Simulation(_) => PyRuntimeError::new_err(e.to_string()),
     }
 }
 

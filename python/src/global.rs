@@ -4,11 +4,12 @@
 //! (G = M_star = R0 = 1).
 
 use discdiag_analysis::global::alpha::{self, Form};
-use discdiag_analysis::global::alpha_cont::{self as alpha_cont_, AvKind};
+use discdiag_analysis::global::alpha_cont as alpha_cont_;
 use discdiag_analysis::global::vrmap;
 use discdiag_analysis::global::{mach as mach_, mdot as mdot_, profile as profile_};
 use discdiag_analysis::global::{reynolds as reynolds_, sigma as sigma_, vertical as vertical_};
 use discdiag_analysis::grid::{RSpec, Weight};
+use discdiag_sim::viscosity::AvKind;
 use pyo3::prelude::*;
 
 use crate::output::{Frame, emit};
@@ -437,8 +438,8 @@ pub fn alpha_cont<'py>(
     let input = input(snap)?;
     let av = av
         .map(|s| {
-            AvKind::parse(s)
-                .ok_or_else(|| error::arg(format!("av `{s}`: expected \"mg83\" or \"mu96\"")))
+            s.parse::<AvKind>()
+                .map_err(|e| error::arg(format!("av: {e}")))
         })
         .transpose()?;
     let p = alpha_cont_::Params {

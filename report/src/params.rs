@@ -10,9 +10,9 @@ use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MeanFieldKind};
 use discdiag_analysis::global::{alpha, alpha_cont, mach, mdot, reynolds, sigma, vertical, vrmap};
 use discdiag_analysis::grid::{Centre, DiscExtent, RSpec};
 use discdiag_analysis::io::ReadOptions;
-use discdiag_analysis::meta::Eos;
+use discdiag_analysis::meta::LocallyIsothermal;
 use discdiag_analysis::render;
-use discdiag_sim::viscosity::{ArtificialViscosity, AvKind as SimAv};
+use discdiag_sim::viscosity::ArtificialViscosity;
 
 /// The parameters of a report.
 #[derive(Clone, Debug)]
@@ -23,7 +23,7 @@ pub struct Params {
     /// Centre of the cylindrical coordinates.
     pub centre: Centre,
     /// Equation of state replacing the headers'.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
     /// The artificial viscosity of the run, replacing the headers' (for
     /// alpha_cont, Eqs. 7-8, and for accelerations computed for the PDF of
     /// a_theta when the files have none).
@@ -250,10 +250,7 @@ impl Params {
         alpha_cont::Params {
             centre: self.centre,
             r: self.r(alpha_cont::Params::default().r.bins, false),
-            av: self.av.map(|v| match v.kind() {
-                SimAv::Mg83 => alpha_cont::AvKind::Mg83,
-                SimAv::Mu96 => alpha_cont::AvKind::Mu96,
-            }),
+            av: self.av.map(|v| v.kind()),
             alpha: self.av.map(|v| v.alpha()),
             eos: self.eos,
             ..alpha_cont::Params::default()

@@ -15,35 +15,12 @@ use discdiag_sim::density::{self, DensityParams};
 use discdiag_sim::forces::{FluidParticle, hydro_forces};
 use discdiag_sim::kernel::SUPPORT;
 use discdiag_sim::neighbours::{KdTree, PeriodicBox};
-use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
+use discdiag_sim::viscosity::ArtificialViscosity;
 
 use super::ring::{Ring, distances};
 use crate::error::{Error, Result};
-use crate::meta::{Eos, EosRadius, Viscosity};
+use crate::meta::{LocallyIsothermal, RadiusGeometry};
 use crate::snapshot::Snapshot;
-
-/// The simulator's viscosity of a header's AV record (`mg83` with `alpha`
-/// and `beta`, or `mu96` with `alpha`), or why it cannot be used.
-pub fn viscosity_of(av: &Viscosity) -> Result<ArtificialViscosity> {
-    let kind: AvKind = av.kind.parse().map_err(|_| {
-        Error::Diagnostic(format!(
-            "the header's artificial viscosity `{}` is not one the simulator implements \
-             (give --av mg83|mu96 --alpha A --beta B)",
-            av.kind
-        ))
-    })?;
-    let beta = match (kind, av.beta) {
-        (_, Some(b)) => b,
-        (AvKind::Mu96, None) => 0.0,
-        (AvKind::Mg83, None) => {
-            return Err(Error::Diagnostic(
-                "the header's MG83 viscosity has no beta (give --beta)".into(),
-            ));
-        }
-    };
-    ArtificialViscosity::new(kind, av.alpha, beta)
-        .map_err(|e| Error::Diagnostic(format!("artificial viscosity: {e}")))
-}
 
 /// Margin on the snapshot's `h` in the selections, for `h` that the Eq. 3
 /// solution changes a little.
@@ -68,7 +45,7 @@ pub fn near_ring(
     snap: &Snapshot,
     ring: &Ring,
     av: &ArtificialViscosity,
-    eos: &Eos,
+    eos: &LocallyIsothermal,
     eta: f64,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
     let (x, y, z, m, h) = (
@@ -134,9 +111,9 @@ pub fn near_ring(
         .iter()
         .zip(&sol)
         .map(|(&i, s)| {
-            let rr = match eos.radius {
-                EosRadius::Cylindrical => x[i].hypot(y[i]),
-                EosRadius::Spherical => x[i].hypot(y[i]).hypot(z[i]),
+            let rr = match eos.geometry() {
+                RadiusGeometry::Cylindrical => x[i].hypot(y[i]),
+                RadiusGeometry::Spherical => x[i].hypot(y[i]).hypot(z[i]),
             };
             FluidParticle::new(
                 [x[i], y[i], z[i]],
@@ -145,44 +122,11 @@ pub fn near_ring(
                 s.h,
                 s.rho,
                 s.omega,
-                eos.cs(rr),
+                eos.sound_speed_at_radius(rr),
             )
         })
         .collect();
     let forces = hydro_forces(&f_tree, &fluid, av, &index_in(&force_rows, targets))
         .map_err(|e| sim_error("forces (Eq. 1)", e))?;
     Ok(forces.iter().map(|f| (f.acc[0], f.acc[1])).unzip())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn header_viscosities_map_to_the_simulator_or_say_why_not() {
-        let av = |kind: &str, beta| Viscosity {
-            kind: kind.into(),
-            alpha: 1.0,
-            beta,
-        };
-        assert_eq!(
-            viscosity_of(&av("mg83", Some(2.0))).unwrap(),
-            ArtificialViscosity::Mg83 {
-                alpha: 1.0,
-                beta: 2.0
-            }
-        );
-        assert_eq!(
-            viscosity_of(&av("mu96", None)).unwrap(),
-            ArtificialViscosity::Mu96 { alpha: 1.0 }
-        );
-        let e = viscosity_of(&av("phantom", None)).unwrap_err().to_string();
-        assert!(e.contains("`phantom` is not one the simulator implements"));
-        assert!(
-            viscosity_of(&av("mg83", None))
-                .unwrap_err()
-                .to_string()
-                .contains("no beta")
-        );
-    }
 }

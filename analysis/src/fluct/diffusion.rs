@@ -44,7 +44,7 @@ use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::Centre;
-use crate::meta::Eos;
+use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
 /// Parameters of the diffusion diagnostic.
@@ -57,7 +57,7 @@ pub struct Params {
     /// Radial width of the annulus.
     pub dr: f64,
     /// Equation of state for `c_s H` (default: the first snapshot's).
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
 }
 
 impl Default for Params {
@@ -213,7 +213,7 @@ impl Tracker {
         }
         let disc = Disc::from_meta(&first.meta, params.eos);
         let eos = disc.require_eos("D_T / (c_s H)")?;
-        let cs = eos.cs(params.r);
+        let cs = eos.sound_speed_at_radius(params.r);
         let omega = disc.omega(params.r);
         let cs_h = cs * cs / omega;
         let ids = unique_ids(first)?;

@@ -44,7 +44,7 @@ use super::{TimeStat, column_stats};
 use crate::error::{Error, Result};
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Weight};
-use crate::meta::{Eos, EosRadius};
+use crate::meta::{LocallyIsothermal, RadiusGeometry};
 use crate::snapshot::Snapshot;
 
 /// The paper's `b` of Eq. 26.
@@ -127,7 +127,7 @@ pub struct Params {
     pub b: f64,
     /// Equation of state for the Mach number and computed accelerations
     /// (default: the header's).
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
     /// Artificial viscosity for accelerations computed when the snapshot
     /// has none (default: the header's).
     pub av: Option<ArtificialViscosity>,
@@ -224,7 +224,7 @@ fn computed_a_theta(
 ) -> Result<(Vec<f64>, Option<String>)> {
     let av = match (params.av, &snap.meta.av) {
         (Some(av), _) => av,
-        (None, Some(v)) => accel::viscosity_of(v)?,
+        (None, Some(v)) => ArtificialViscosity::try_from(v)?,
         (None, None) => {
             return Err(Error::Diagnostic(
                 "the header records no artificial viscosity (give --av mg83|mu96 --alpha A --beta B)"
@@ -248,7 +248,11 @@ fn computed_a_theta(
 
 /// `Ma = sqrt(<|u|^2>) / c_s` on the ring (Eq. 22; `c_s` at `R_s`, or at
 /// `sqrt(R_s^2 + z_s^2)` for a spherical EOS), or why it cannot be computed.
-fn ring_mach(snap: &Snapshot, ring: &Ring, eos: Option<Eos>) -> std::result::Result<f64, String> {
+fn ring_mach(
+    snap: &Snapshot,
+    ring: &Ring,
+    eos: Option<LocallyIsothermal>,
+) -> std::result::Result<f64, String> {
     let eos = eos.ok_or("the snapshot records no equation of state (give --cs0 and --q)")?;
     let v = ring.fluctuations(snap).map_err(|e| e.to_string())?;
     let n = ring.len() as f64;
@@ -259,11 +263,11 @@ fn ring_mach(snap: &Snapshot, ring: &Ring, eos: Option<Eos>) -> std::result::Res
             c.iter().map(|w| (w - m).powi(2)).sum::<f64>() / n
         })
         .sum();
-    let r = match eos.radius {
-        EosRadius::Cylindrical => ring.r,
-        EosRadius::Spherical => ring.r.hypot(ring.z),
+    let r = match eos.geometry() {
+        RadiusGeometry::Cylindrical => ring.r,
+        RadiusGeometry::Spherical => ring.r.hypot(ring.z),
     };
-    Ok(u2.sqrt() / eos.cs(r))
+    Ok(u2.sqrt() / eos.sound_speed_at_radius(r))
 }
 
 /// The log-normal model of Eqs. 25-27 against the measured density moments.

@@ -36,7 +36,7 @@ use crate::error::{Error, Result};
 use crate::global::disc::{Disc, cs_expr};
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, RSpec, Weight};
-use crate::meta::Eos;
+use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
 /// How the mean velocity of a cell, about which the fluctuations are taken,
@@ -168,7 +168,7 @@ pub struct Params {
     /// Cells with fewer particles are left out (at least 2).
     pub min_n: u64,
     /// Equation of state replacing the snapshot's.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
     /// How the mean velocity of a cell is made.
     pub mean_field: MeanFieldKind,
 }
@@ -239,7 +239,7 @@ impl MeanField {
 
 /// The z/H coordinate of a particle, replacing `zc` so the grid's z axis
 /// follows the disc.
-fn z_over_h(disc: &Disc, eos: Eos) -> Expr {
+fn z_over_h(disc: &Disc, eos: LocallyIsothermal) -> Expr {
     (col("zc") / disc.h_expr(eos)).alias("zc")
 }
 

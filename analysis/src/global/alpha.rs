@@ -91,7 +91,7 @@ use crate::global::sigma::{self, SigmaProfile};
 use crate::global::table::{Diagnostic, Table};
 use crate::global::vertical::profile_at;
 use crate::grid::{self, Axis, Cell, Centre, Origin, RSpec, Weight};
-use crate::meta::Eos;
+use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
 /// Which radial factor the TL02 profile carries (see the module docs).
@@ -139,7 +139,7 @@ pub struct Params {
     /// snapshots); each should be several kernel widths 2h wide.
     pub sectors: usize,
     /// Equation of state replacing the snapshot's.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
 }
 
 impl Default for Params {
@@ -485,7 +485,7 @@ struct At<'a> {
     snap: &'a Snapshot,
     origin: Origin,
     disc: &'a Disc,
-    eos: Eos,
+    eos: LocallyIsothermal,
     sig: &'a SigmaProfile,
     cs0: Option<f64>,
     params: &'a Params,
@@ -505,7 +505,7 @@ impl At<'_> {
             3.0,
         )?;
         let slope = self.sig.slope_at(r, params.p_window)?;
-        let zmax = params.zmax_in_h * self.eos.cs(r) / self.disc.omega(r);
+        let zmax = params.zmax_in_h * self.eos.sound_speed_at_radius(r) / self.disc.omega(r);
         let z = Axis::new(-zmax, zmax, params.nz, false)?;
         let per = grid::bin_sectors(
             grid::frame(self.snap, self.origin, &["vR", "theta"])?,
@@ -531,8 +531,8 @@ impl At<'_> {
             p_err: slope.p_err,
             h: vert.H,
             h_err: vert.H_err,
-            q: self.eos.q,
-            cs: self.eos.cs(r),
+            q: self.eos.q(),
+            cs: self.eos.sound_speed_at_radius(r),
             cs0: self.cs0,
         })
     }

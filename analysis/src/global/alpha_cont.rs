@@ -10,38 +10,9 @@ use crate::global::disc::Disc;
 use crate::global::table::{Diagnostic, Table};
 use crate::global::vertical::profile_at;
 use crate::grid::{self, Centre, RSpec, Weight};
-use crate::meta::{Eos, Meta};
+use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
-
-/// The artificial-viscosity implementation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum AvKind {
-    /// Monaghan & Gingold 1983 (Eq. 4), applied to approaching pairs only.
-    Mg83,
-    /// Murray 1996 (Eq. 6), applied to all pairs.
-    Mu96,
-}
-
-impl AvKind {
-    /// Parses `mg83` or `mu96`.
-    pub fn parse(s: &str) -> Option<Self> {
-        match s.to_ascii_lowercase().as_str() {
-            "mg83" => Some(AvKind::Mg83),
-            "mu96" => Some(AvKind::Mu96),
-            _ => None,
-        }
-    }
-
-    /// The coefficient k of alpha_cont = k alpha <h>/H: 1/10 for Mu96
-    /// (Eq. 7), 1/20 for MG83 (Eq. 8), cubic-spline kernel.
-    pub fn coefficient(self) -> f64 {
-        match self {
-            AvKind::Mu96 => 0.1,
-            AvKind::Mg83 => 0.05,
-        }
-    }
-}
+use discdiag_sim::viscosity::AvKind;
 
 /// Parameters of [`alpha_cont`].
 #[derive(Clone, Debug)]
@@ -58,7 +29,7 @@ pub struct Params {
     /// z bins of the density profile fitted for H.
     pub nz: usize,
     /// Equation of state replacing the snapshot's.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
 }
 
 impl Default for Params {
@@ -107,9 +78,10 @@ pub struct AlphaCont {
     pub bins: Vec<ContBin>,
 }
 
-/// alpha_cont = k alpha <h> / H (Eqs. 7, 8).
+/// alpha_cont = k alpha <h> / H (Eqs. 7, 8), k the scheme's
+/// [`AvKind::continuum_coefficient`].
 pub fn continuum_alpha(av: AvKind, alpha: f64, h_mean: f64, h: f64) -> f64 {
-    av.coefficient() * alpha * h_mean / h
+    av.continuum_coefficient() * alpha * h_mean / h
 }
 
 /// The AV kind and alpha: the parameters, else the header.
@@ -117,7 +89,7 @@ fn av_of(meta: &Meta, params: &Params) -> Result<(AvKind, f64)> {
     let header = meta.av.as_ref();
     let kind = params
         .av
-        .or_else(|| header.and_then(|a| AvKind::parse(&a.kind)))
+        .or_else(|| header.and_then(|a| a.scheme()))
         .ok_or_else(|| {
             Error::Diagnostic(format!(
                 "alpha_cont needs the AV implementation (the header says {}): give --av mg83|mu96",

@@ -7,7 +7,7 @@ use crate::error::Result;
 use crate::global::disc::{Disc, cs_expr};
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, Origin, RSpec, Weight};
-use crate::meta::Eos;
+use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`mach`].
@@ -20,7 +20,7 @@ pub struct Params {
     /// The midplane slab is |z| < `zmid_in_h` H(R) (analytic H, Eq. 13).
     pub zmid_in_h: f64,
     /// Equation of state replacing the snapshot's.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
 }
 
 impl Default for Params {
@@ -58,7 +58,7 @@ pub struct MachProfile {
 }
 
 /// The local Mach number |v| / c_s of each particle (Sect. 3.1 (ii b)).
-pub fn mach_expr(eos: Eos) -> Expr {
+pub fn mach_expr(eos: LocallyIsothermal) -> Expr {
     (col("vx") * col("vx") + col("vy") * col("vy") + col("vz") * col("vz")).sqrt() / cs_expr(eos)
 }
 
@@ -95,7 +95,7 @@ pub fn mach(snap: &Snapshot, params: &Params) -> Result<MachProfile> {
                 R: r,
                 mach: c.mean[0],
                 mach_err: c.err[0],
-                mach_kepler: disc.v_kepler(r) / eos.cs(r),
+                mach_kepler: disc.v_kepler(r) / eos.sound_speed_at_radius(r),
                 n: c.n,
             }
         })

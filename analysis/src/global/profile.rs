@@ -18,7 +18,7 @@ use crate::global::disc::{Disc, cs_expr};
 use crate::global::table::{Diagnostic, Table};
 use crate::global::vrmap::map_height;
 use crate::grid::{self, Axis, Centre, RSpec, Weight};
-use crate::meta::Eos;
+use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
 /// A parsed quantity: the polars expression and the frame columns it needs.
@@ -189,7 +189,7 @@ impl Parser<'_> {
         }
     }
 
-    fn eos(&self, name: &str) -> Result<Eos> {
+    fn eos(&self, name: &str) -> Result<LocallyIsothermal> {
         self.disc
             .eos
             .ok_or_else(|| self.err(&format!("`{name}` needs the EOS: give --cs0 and --q")))
@@ -310,7 +310,7 @@ pub struct Params {
     /// Half-height of a map in units of H(R_max).
     pub zmax_in_h: f64,
     /// Equation of state replacing the snapshot's.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
 }
 
 impl Default for Params {
@@ -438,18 +438,16 @@ impl Diagnostic for Profile {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::meta::EosRadius;
+    use crate::meta::RadiusGeometry;
 
     #[test]
     fn expressions_parse_and_name_what_they_need() {
         let disc = Disc {
             g: 1.0,
             m_star: 1.0,
-            eos: Some(Eos {
-                cs0: 0.05,
-                q: 0.75,
-                radius: EosRadius::Cylindrical,
-            }),
+            eos: Some(
+                LocallyIsothermal::unfloored(0.05, 0.75, RadiusGeometry::Cylindrical).unwrap(),
+            ),
         };
         let q = parse("vtheta - vK", &disc).unwrap();
         assert_eq!(q.needs, ["vtheta"]);

@@ -12,7 +12,7 @@ use crate::global::disc::Disc;
 use crate::global::fit;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, Origin, RSpec, Weight};
-use crate::meta::Eos;
+use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`vertical`].
@@ -30,7 +30,7 @@ pub struct Params {
     /// analytic one when the EOS is known, else the rms height).
     pub zmax_in_h: f64,
     /// Equation of state replacing the snapshot's.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
 }
 
 impl Default for Params {
@@ -389,7 +389,7 @@ pub struct AllParams {
     /// Half-height of the z range in units of the first-guess H.
     pub zmax_in_h: f64,
     /// Equation of state replacing the snapshot's.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
 }
 
 /// The Gaussian scale height of every annulus of `params.r`.

@@ -8,7 +8,7 @@ use crate::error::Result;
 use crate::global::disc::Disc;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, RSpec, Weight};
-use crate::meta::Eos;
+use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`vr_map`].
@@ -29,7 +29,7 @@ pub struct Params {
     /// Cells with fewer particles are left out of the table (and counted).
     pub min_n: u64,
     /// Equation of state replacing the snapshot's.
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
 }
 
 impl Default for Params {

@@ -23,7 +23,10 @@ use hdf5::{Group, H5Type, Location};
 use super::ReadOptions;
 use super::h5::{self, H5, put_f64, put_f64s, put_str, put_u64};
 use crate::error::{Error, Result};
-use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
+use crate::meta::{
+    Accreted, LocallyIsothermal, Meta, RadiusGeometry, Sink, SourceFormat, Units, Viscosity,
+    header_eos,
+};
 use crate::snapshot::{CANONICAL, PieceSummaries, Snapshot, check_values};
 
 /// Root attribute that marks a native file.
@@ -127,9 +130,11 @@ fn write_meta(h: &Location, m: &Meta) -> hdf5::Result<()> {
         put_f64(h, "utime", u.utime)?;
     }
     if let Some(eos) = m.eos {
-        put_f64(h, "eos_cs0", eos.cs0)?;
-        put_f64(h, "eos_q", eos.q)?;
-        put_str(h, "eos_radius", eos.radius.as_str())?;
+        put_f64(h, "eos_cs0", eos.cs0())?;
+        put_f64(h, "eos_q", eos.q())?;
+        put_f64(h, "eos_r0", eos.r0())?;
+        put_f64(h, "eos_r_min", eos.r_min())?;
+        put_str(h, "eos_radius", eos.geometry().as_str())?;
     }
     if let Some(av) = &m.av {
         put_str(h, "av_kind", &av.kind)?;
@@ -219,9 +224,15 @@ fn read_meta(f: &H5, h: &Group) -> Result<Meta> {
     let eos = match (f.attr_f64(h, "eos_cs0")?, f.attr_f64(h, "eos_q")?) {
         (Some(cs0), Some(q)) => {
             let r = f.attr_string(h, "eos_radius")?.unwrap_or_default();
-            let radius = EosRadius::parse(&r)
-                .ok_or_else(|| f.invalid(format!("`/header/eos_radius` = {r:?} is unknown")))?;
-            Some(Eos { cs0, q, radius })
+            let radius: RadiusGeometry = r
+                .parse()
+                .map_err(|_| f.invalid(format!("`/header/eos_radius` = {r:?} is unknown")))?;
+            let eos = match (f.attr_f64(h, "eos_r0")?, f.attr_f64(h, "eos_r_min")?) {
+                (Some(r0), Some(r_min)) => LocallyIsothermal::new(cs0, q, r0, radius, r_min)
+                    .map_err(|e| f.invalid(format!("header: {e}"))),
+                _ => header_eos(cs0, q, radius).map_err(|e| f.invalid(e.to_string())),
+            };
+            Some(eos?)
         }
         _ => None,
     };

@@ -28,7 +28,9 @@ use rayon::prelude::*;
 use super::ReadOptions;
 use super::phantom_dump::{self, ArrayData, Block, Dump};
 use crate::error::{Error, Result};
-use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
+use crate::meta::{
+    Accreted, Meta, RadiusGeometry, Sink, SourceFormat, Units, Viscosity, header_eos,
+};
 use crate::snapshot::{
     Columns, EMPTY_RANGE, SCAN_CHUNK, Snapshot, check_values, join_ranges, locked, range_of,
 };
@@ -186,7 +188,7 @@ fn assemble_checked(
     if accreted.count > 0 {
         cols.retain(&alive);
     }
-    let meta = meta_from_header(header, accreted, sinks, format, provenance);
+    let meta = meta_from_header(header, accreted, sinks, format, provenance)?;
     // A valid pass has checked h and the rho it derived.
     let snap = Snapshot::from_checked_columns(cols, meta, |name| {
         (name == "m" && m_checked)
@@ -309,7 +311,7 @@ fn meta_from_header(
     sinks: Vec<Sink>,
     format: SourceFormat,
     provenance: String,
-) -> Meta {
+) -> Result<Meta> {
     let units = match (h.value("udist"), h.value("umass"), h.value("utime")) {
         (Some(udist), Some(umass), Some(utime)) => Some(Units {
             udist,
@@ -320,23 +322,19 @@ fn meta_from_header(
     };
     let polyk = h.value("RK2").map(|rk2| 2.0 / 3.0 * rk2);
     let eos = match (h.value("ieos").map(|v| v as i64), polyk) {
-        (Some(1), Some(k)) => Some(Eos {
-            cs0: k.sqrt(),
-            q: 0.0,
-            radius: EosRadius::Spherical,
-        }),
-        (Some(3 | 6), Some(k)) => Some(Eos {
-            cs0: k.sqrt(),
-            q: 2.0 * h.value("qfacdisc").unwrap_or(0.0),
-            radius: EosRadius::Spherical,
-        }),
+        (Some(1), Some(k)) => Some(header_eos(k.sqrt(), 0.0, RadiusGeometry::Spherical)?),
+        (Some(3 | 6), Some(k)) => Some(header_eos(
+            k.sqrt(),
+            2.0 * h.value("qfacdisc").unwrap_or(0.0),
+            RadiusGeometry::Spherical,
+        )?),
         _ => None,
     };
     let m_star = sinks
         .first()
         .map(|s| s.m)
         .or_else(|| (h.value("iexternalforce").map(|v| v as i64) == Some(1)).then_some(1.0));
-    Meta {
+    Ok(Meta {
         time: h.value("time").unwrap_or(0.0),
         units,
         g: 1.0,
@@ -353,7 +351,7 @@ fn meta_from_header(
         source_format: format,
         provenance,
         parameters: parameters(h),
-    }
+    })
 }
 
 impl HeaderLookup for phantom_dump::Header {

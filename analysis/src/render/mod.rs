@@ -39,7 +39,7 @@ use crate::global::profile;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Centre};
 use crate::io::write_atomic;
-use crate::meta::Eos;
+use crate::meta::LocallyIsothermal;
 use crate::plot::{self, Figure};
 use crate::snapshot::Snapshot;
 use deposit::{Grid, Kernel, Particles};
@@ -175,7 +175,7 @@ pub struct Params {
     /// The shorter side is widened about its middle to whole square pixels.
     pub extent: Option<[f64; 4]>,
     /// Equation of state replacing the snapshot's (for `cs`, `H`).
-    pub eos: Option<Eos>,
+    pub eos: Option<LocallyIsothermal>,
 }
 
 impl Default for Params {
