@@ -1,20 +1,11 @@
 //! `discdiag alpha-cont`: the continuum viscosity of the artificial viscosity,
 //! alpha_cont(R) (Eqs. 7, 8).
 
-use anyhow::Result;
-use discdiag_analysis::global::alpha_cont::{self, AvKind};
+use anyhow::{Result, bail};
+use discdiag_analysis::global::alpha_cont;
 use discdiag_analysis::plot::figures;
 
-use crate::global_args::{Common, RArgs};
-
-/// Artificial-viscosity implementation.
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-pub enum AvArg {
-    /// Monaghan & Gingold 1983: alpha_cont = alpha <h>/(20 H) (Eq. 8).
-    Mg83,
-    /// Murray 1996: alpha_cont = alpha <h>/(10 H) (Eq. 7).
-    Mu96,
-}
+use crate::global_args::{AvArgs, Common, RArgs};
 
 /// Arguments of `discdiag alpha-cont`.
 #[derive(clap::Args)]
@@ -23,12 +14,10 @@ pub struct Args {
     common: Common,
     #[command(flatten)]
     r: RArgs,
-    /// AV implementation (default: the header's, when it is mg83 or mu96).
-    #[arg(long, value_enum)]
-    av: Option<AvArg>,
-    /// AV alpha (default: the header's).
-    #[arg(long)]
-    alpha: Option<f64>,
+    // The viscosity of Eqs. 7-8: mg83, alpha_cont = alpha <h>/(20 H);
+    // mu96, alpha_cont = alpha <h>/(10 H).
+    #[command(flatten)]
+    av: AvArgs,
     /// z bins of the density profile fitted for H.
     #[arg(long, default_value_t = 30)]
     nz: usize,
@@ -37,18 +26,19 @@ pub struct Args {
 /// Runs `discdiag alpha-cont`.
 pub fn run(a: Args) -> Result<()> {
     let c = &a.common;
+    if a.av.beta.is_some() {
+        bail!("--beta: alpha_cont (Eqs. 7-8) does not depend on beta");
+    }
+    let av = a.av.kind()?;
     c.check_outputs(&[])?;
     let snap = c.read(&[])?;
     let p = alpha_cont::Params {
         centre: c.frame.centre,
         r: a.r.spec(),
-        av: a.av.map(|k| match k {
-            AvArg::Mg83 => AvKind::Mg83,
-            AvArg::Mu96 => AvKind::Mu96,
-        }),
-        alpha: a.alpha,
+        av,
+        alpha: a.av.alpha,
         nz: a.nz,
-        eos: c.eos(),
+        eos: c.eos()?,
     };
     let ac = alpha_cont::alpha_cont(&snap, &p).map_err(|e| c.fail(e))?;
     println!(

@@ -17,7 +17,7 @@ pub struct Args {
 
 /// Runs `discdiag alpha-rs`.
 pub fn run(a: Args) -> Result<()> {
-    let p = a.grid.params((None, None));
+    let p = a.grid.params((None, None))?;
     let fields = a.grid.fields(&p)?;
     let r = turbulence::alpha_rs(&fields).map_err(|e| anyhow!(e))?;
     let m = r.alpha_rs.mean;

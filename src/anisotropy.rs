@@ -17,7 +17,7 @@ pub struct Args {
 
 /// Runs `discdiag anisotropy`.
 pub fn run(a: Args) -> Result<()> {
-    let p = a.grid.params((Some(MEAN_RANGE.0), Some(MEAN_RANGE.1)));
+    let p = a.grid.params((Some(MEAN_RANGE.0), Some(MEAN_RANGE.1)))?;
     let fields = a.grid.fields(&p)?;
     let d = turbulence::anisotropy(&fields).map_err(|e| anyhow!(e))?;
     println!(

@@ -3,11 +3,12 @@
 //! its snapshots and says where the figures and index.html are.
 
 use anyhow::Result;
+use discdiag_report::run::reproduce::{DiscRun, simulate_then_report};
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
-use crate::report::print;
-use crate::reproduce::{DiscRun, simulate_then_report};
+use crate::progress::Bars;
+use crate::summary::print;
 
 /// Arguments of `discdiag demo`.
 #[derive(clap::Args)]
@@ -46,6 +47,7 @@ pub fn run(a: Args) -> Result<()> {
         run_dir.display(),
         report_dir.display()
     );
+    let bars = Bars::default();
     let (s, t) = simulate_then_report(
         &DiscRun {
             name: format!("demo disc, N = {}", a.n),
@@ -57,7 +59,9 @@ pub fn run(a: Args) -> Result<()> {
         },
         &run_dir,
         &report_dir,
+        &bars,
     )?;
+    drop(bars);
     print(&s, &report_dir);
     let fig = |name: &str| report_dir.join("figures").join(format!("{name}.png"));
     eprintln!(

@@ -36,7 +36,7 @@ pub fn run(a: Args) -> Result<()> {
         centre: c.frame.centre,
         r: a.r,
         dr: a.dr,
-        eos: c.eos(),
+        eos: c.eos()?,
     };
     let columns = Some(vec!["id".to_string(), "vz".to_string()]);
     let first = c.input.read(&c.snapshot, columns.clone())?;

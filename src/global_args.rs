@@ -1,15 +1,15 @@
 //! Flags shared by the global-flow commands: centre, radial bins, EOS
-//! override, table and figure outputs; and the artificial-viscosity override
-//! of `pdf` and `report`.
+//! override, table and figure outputs; and the artificial-viscosity flags
+//! of `simulate`, `report`, `pdf` and `alpha-cont`.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, anyhow};
+use anyhow::{Result, anyhow, bail};
 use discdiag_analysis::Snapshot;
 use discdiag_analysis::global::table::TableFormat;
 use discdiag_analysis::global::{Diagnostic, write};
 use discdiag_analysis::grid::{Centre, RSpec};
-use discdiag_analysis::meta::{Eos, EosRadius, Units};
+use discdiag_analysis::meta::{LocallyIsothermal, RadiusGeometry, Units};
 use discdiag_analysis::plot::figures::Scales;
 use discdiag_analysis::plot::{self, Figure};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
@@ -53,34 +53,52 @@ pub struct Frame {
     pub q: Option<f64>,
 }
 
-/// The artificial viscosity of a run, replacing the headers' (for
-/// alpha_cont, Eqs. 7-8, and for accelerations computed with the
-/// simulator's force routine when a file holds none), shared by `pdf` and
-/// `report`.
-#[derive(clap::Args, Clone, Debug)]
+/// The artificial-viscosity flags, one set for every command that takes
+/// them (`simulate`, `report`, `pdf`, `alpha-cont`). What is not given comes
+/// from the run (the scene's viscosity for `simulate`, the header's for
+/// `alpha-cont`): its alpha always, its beta when the scheme is the run's;
+/// else the scheme's defaults, the paper's (Sect. 2.1.1): mg83 alpha = 1,
+/// beta = 2 (its "standard" values); mu96 alpha = 1, beta = 0 (Eq. 6 has no
+/// beta term). `report` and `pdf` replace the headers' viscosity with the
+/// one given, defaults being the scheme's.
+#[derive(clap::Args, Clone, Debug, Default)]
 pub struct AvArgs {
-    /// Artificial viscosity of the run, replacing the headers': mg83 or mu96
-    /// (with --alpha; for alpha_cont and for accelerations computed when the
-    /// files have none).
-    #[arg(long, requires = "alpha")]
+    /// Artificial viscosity: mg83 (Eqs. 4-5) or mu96 (Eq. 6) [default: the
+    /// run's; report and pdf: the headers'].
+    #[arg(long)]
     pub av: Option<String>,
-    /// Linear AV coefficient alpha (with --av).
-    #[arg(long, requires = "av")]
+    /// Linear AV coefficient alpha [default: the run's, else 1].
+    #[arg(long)]
     pub alpha: Option<f64>,
-    /// Quadratic AV coefficient beta (with --av; default 0, as for mu96).
-    #[arg(long, requires = "av", default_value_t = 0.0)]
-    pub beta: f64,
+    /// Quadratic AV coefficient beta [default: the run's for its own scheme,
+    /// else 2 for mg83 and 0 for mu96].
+    #[arg(long)]
+    pub beta: Option<f64>,
 }
 
 impl AvArgs {
-    /// The viscosity given on the command line, if any, or one error
-    /// naming `--av`.
-    pub fn viscosity(&self) -> Result<Option<ArtificialViscosity>> {
-        let (Some(kind), Some(alpha)) = (&self.av, self.alpha) else {
+    /// The scheme given with `--av`, or one error naming `--av`.
+    pub fn kind(&self) -> Result<Option<AvKind>> {
+        self.av
+            .as_deref()
+            .map(str::parse::<AvKind>)
+            .transpose()
+            .map_err(|e| anyhow!("--av: {e}"))
+    }
+
+    /// The viscosity that replaces the headers' (`report`, `pdf`): none
+    /// without `--av`; else the scheme, with the values not given at its
+    /// defaults.
+    pub fn replacing_headers(&self) -> Result<Option<ArtificialViscosity>> {
+        let Some(kind) = self.kind()? else {
+            if self.alpha.is_some() || self.beta.is_some() {
+                bail!(
+                    "--alpha and --beta replace the headers' viscosity with --av: give --av mg83|mu96"
+                );
+            }
             return Ok(None);
         };
-        let kind: AvKind = kind.parse().map_err(|e| anyhow!("--av: {e}"))?;
-        ArtificialViscosity::new(kind, alpha, self.beta)
+        ArtificialViscosity::with_defaults(kind, self.alpha, self.beta, None)
             .map(Some)
             .map_err(|e| anyhow!("--av: {e}"))
     }
@@ -92,13 +110,14 @@ fn parse_centre(s: &str) -> Result<Centre, String> {
 }
 
 impl Frame {
-    /// The EOS given on the command line, if any.
-    pub fn eos(&self) -> Option<Eos> {
-        self.cs0.zip(self.q).map(|(cs0, q)| Eos {
-            cs0,
-            q,
-            radius: EosRadius::Cylindrical,
-        })
+    /// The EOS given on the command line, if any, or one error naming
+    /// `--cs0` and `--q`.
+    pub fn eos(&self) -> Result<Option<LocallyIsothermal>> {
+        self.cs0
+            .zip(self.q)
+            .map(|(cs0, q)| LocallyIsothermal::unfloored(cs0, q, RadiusGeometry::Cylindrical))
+            .transpose()
+            .map_err(|e| anyhow!("--cs0, --q: {e}"))
     }
 }
 
@@ -129,7 +148,7 @@ impl Common {
     }
 
     /// The EOS given on the command line, if any.
-    pub fn eos(&self) -> Option<Eos> {
+    pub fn eos(&self) -> Result<Option<LocallyIsothermal>> {
         self.frame.eos()
     }
 

@@ -27,7 +27,7 @@ pub fn run(a: Args) -> Result<()> {
         centre: c.frame.centre,
         r: a.r.spec(),
         zmid_in_h: a.zmid_in_h,
-        eos: c.eos(),
+        eos: c.eos()?,
     };
     let m = mach::mach(&snap, &p).map_err(|e| c.fail(e))?;
     let (lo, hi) = m

@@ -27,7 +27,7 @@ fn parse_kind(s: &str) -> Result<MachKind, String> {
 
 /// Runs `discdiag mach-fluct`.
 pub fn run(a: Args) -> Result<()> {
-    let p = a.grid.params((None, None));
+    let p = a.grid.params((None, None))?;
     let fields = a.grid.fields(&p)?;
     let m = turbulence::mach_fluct(&fields, a.ma_f).map_err(|e| anyhow!(e))?;
     println!(

@@ -1,4 +1,7 @@
-//! The `discdiag` command line: one file per subcommand, thin wiring only.
+//! The `discdiag` command line: one file per subcommand, thin wiring only
+//! (flags parsed, a library called, results printed); the shared flag
+//! groups, progress bars and printing have modules of their own, and no
+//! subcommand module imports another's.
 
 mod alpha_cont;
 mod alpha_rs;
@@ -8,6 +11,7 @@ mod convert;
 mod demo;
 mod diffusion;
 mod fit_alpha;
+mod fit_args;
 mod global_args;
 mod info;
 mod input;
@@ -22,10 +26,11 @@ mod render;
 mod report;
 mod reproduce;
 mod reynolds;
+mod ring_args;
 mod sigma;
-mod sim_snapshot;
 mod simulate;
 mod spectrum;
+mod summary;
 mod turbulence_args;
 mod vertical;
 mod vr_map;

@@ -3,7 +3,7 @@
 //! Eqs. 25-27 (Figs. 23-25), time-averaged over the snapshots.
 
 use crate::global_args::AvArgs;
-use crate::spectrum::RingArgs;
+use crate::ring_args::RingArgs;
 use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::pdf::{self, Quantity};
 use discdiag_analysis::plot;
@@ -40,7 +40,7 @@ pub struct Args {
 /// Runs `discdiag pdf`.
 pub fn run(a: Args) -> Result<()> {
     let c = &a.ring.common;
-    let av = a.av.viscosity()?;
+    let av = a.av.replacing_headers()?;
     let params = pdf::Params {
         ring: a.ring.ring(),
         quantity: match a.quantity {
@@ -49,7 +49,7 @@ pub fn run(a: Args) -> Result<()> {
         },
         bins: a.bins,
         b: a.b,
-        eos: c.eos(),
+        eos: c.eos()?,
         av,
     };
     let columns: &[&str] = match params.quantity {

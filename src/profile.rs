@@ -64,7 +64,7 @@ pub fn run(a: Args) -> Result<()> {
         nz: a.nz,
         zmax: a.zmax,
         zmax_in_h: a.zmax_in_h,
-        eos: c.eos(),
+        eos: c.eos()?,
     };
     let pr = profile::profile(&snap, &p).map_err(|e| c.fail(e))?;
     let (lo, hi) = pr

@@ -116,7 +116,7 @@ pub fn run(a: Args) -> Result<()> {
         mode,
         pixels: a.pixels,
         extent: a.extent.as_deref().map(extent).transpose()?,
-        eos: a.frame.eos(),
+        eos: a.frame.eos()?,
     };
     let fail = |e: discdiag_analysis::Error| anyhow!("{}: {e}", a.snapshot.display());
     let img = render::render(&snap, &p).map_err(fail)?;

@@ -1,16 +1,16 @@
 //! `discdiag report`: every diagnostic of the paper on a snapshot series,
 //! written to one directory (tables, figures, summary.json, index.html).
 
-use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::path::PathBuf;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow, bail};
 use discdiag_analysis::fluct::ring::RingParams;
-use discdiag_report::{Params, Progress, Summary};
-use indicatif::ProgressBar;
+use discdiag_report::Params;
 
 use crate::global_args::{AvArgs, Frame};
 use crate::input::InputArgs;
+use crate::progress::Bars;
+use crate::summary::print;
 
 /// Arguments of `discdiag report`.
 #[derive(clap::Args, Clone, Debug)]
@@ -129,7 +129,7 @@ impl Args {
         if let Some((flag, v, min)) = counts.iter().find(|(_, v, min)| v < min) {
             bail!("{flag} {v}: must be at least {min}");
         }
-        let av = self.av.viscosity()?;
+        let av = self.av.replacing_headers()?;
         let d = Params::default();
         Ok(Params {
             av,
@@ -139,7 +139,7 @@ impl Args {
                 ascii_columns: self.input.ascii_columns.clone(),
             },
             centre: self.frame.centre,
-            eos: self.frame.eos(),
+            eos: self.frame.eos()?,
             name: self.name.clone(),
             fit_radii: if self.radii.is_empty() {
                 d.fit_radii
@@ -171,128 +171,9 @@ impl Args {
     }
 }
 
-/// Files that sit beside snapshots in a run directory and are not ones.
-const NOT_SNAPSHOTS: [&str; 12] = [
-    "csv", "json", "toml", "txt", "log", "md", "png", "svg", "html", "in", "setup", "pdf",
-];
-
-/// The snapshot files of `paths`: files as given, directories expanded to
-/// their files in name order (hidden files and the text, table and figure
-/// files of a run directory left out).
-pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("{}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.is_file() && is_snapshot_name(f))
-                .collect();
-            if files.is_empty() {
-                bail!("{}: no snapshot files in the directory", p.display());
-            }
-            files.sort();
-            out.extend(files);
-        } else if p.exists() {
-            out.push(p.clone());
-        } else {
-            bail!("{}: no such file", p.display());
-        }
-    }
-    Ok(out)
-}
-
-fn is_snapshot_name(f: &Path) -> bool {
-    let hidden = f
-        .file_name()
-        .is_some_and(|n| n.to_string_lossy().starts_with('.'));
-    let ext = f
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    !hidden && !ext.is_some_and(|e| NOT_SNAPSHOTS.contains(&e.as_str()))
-}
-
-/// Progress bars on stderr, one per stage; hidden when not a terminal.
-#[derive(Default)]
-pub struct Bars(Mutex<Option<ProgressBar>>);
-
-impl Progress for Bars {
-    fn stage(&self, name: &str, len: u64) {
-        let mut b = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(old) = b.take() {
-            old.finish_and_clear();
-        }
-        *b = Some(crate::progress::bar(len, name));
-    }
-
-    fn step(&self) {
-        if let Some(b) = &*self.0.lock().unwrap_or_else(|e| e.into_inner()) {
-            b.inc(1);
-        }
-    }
-
-    fn note(&self, msg: &str) {
-        match &*self.0.lock().unwrap_or_else(|e| e.into_inner()) {
-            Some(b) => b.suspend(|| eprintln!("{msg}")),
-            None => eprintln!("{msg}"),
-        }
-    }
-}
-
-impl Drop for Bars {
-    fn drop(&mut self) {
-        if let Some(b) = self.0.get_mut().unwrap_or_else(|e| e.into_inner()).take() {
-            b.finish_and_clear();
-        }
-    }
-}
-
-/// Prints the headline numbers of a summary.
-pub fn print(s: &Summary, out: &Path) {
-    let v = |x: &Option<discdiag_report::summary::Value>| {
-        x.map_or("—".into(), |v| format!("{:.4e} ± {:.1e}", v.value, v.err))
-    };
-    println!(
-        "{}: {} snapshot(s), N = {}, t = {:.4} .. {:.4}",
-        s.run.name, s.run.snapshots, s.run.n, s.run.t_first, s.run.t_last
-    );
-    for a in &s.alpha_2d {
-        let x = a
-            .value
-            .zip(a.err)
-            .map_or("—".into(), |(x, e)| format!("{x:.4e} ± {e:.1e}"));
-        let flag = a
-            .note
-            .as_deref()
-            .map_or(String::new(), |n| format!(" ({n})"));
-        println!("  alpha_2D(R = {}) = {x}{flag}", a.R);
-    }
-    println!("  mean alpha_2D = {}", v(&s.alpha_2d_mean));
-    println!(
-        "  alpha_RS = {}, Re_T = {}",
-        v(&s.alpha_rs_mean),
-        v(&s.re_t)
-    );
-    println!(
-        "  Mdot_0 = {} Msun/yr, D_T/(c_s H) = {}, Ma_f = {}",
-        v(&s.mdot0_msun_yr),
-        v(&s.d_t_over_csh),
-        v(&s.ma_f_mean)
-    );
-    for n in &s.notes {
-        println!("  note: {n}");
-    }
-    println!(
-        "wrote {} files to {} (open {})",
-        s.outputs.len() + 1,
-        out.display(),
-        out.join("index.html").display()
-    );
-}
-
 /// Runs `discdiag report`.
 pub fn run(a: Args) -> Result<()> {
-    let files = expand(&a.snapshots)?;
+    let files = discdiag_report::inputs::expand(&a.snapshots)?;
     let p = a.params()?;
     let bars = Bars::default();
     let s = discdiag_report::report(&files, &a.output, &p, &bars).map_err(|e| anyhow!(e))?;

@@ -4,7 +4,7 @@ use anyhow::Result;
 use discdiag_analysis::global::reynolds;
 use discdiag_analysis::plot::figures;
 
-use crate::fit_alpha::FitArgs;
+use crate::fit_args::FitArgs;
 use crate::global_args::Common;
 
 /// Arguments of `discdiag reynolds`.
@@ -25,7 +25,7 @@ pub fn run(a: Args) -> Result<()> {
     c.check_outputs(&[])?;
     let snap = c.read(&["vx"])?;
     let p = reynolds::Params {
-        alpha: a.fit.params(c),
+        alpha: a.fit.params(c)?,
         zmid_in_h: a.zmid_in_h,
     };
     let re = reynolds::reynolds(&snap, &p).map_err(|e| c.fail(e))?;

@@ -50,7 +50,7 @@ pub fn run(a: Args) -> Result<()> {
         let vp = vertical::Params {
             centre: c.frame.centre,
             r: a.panel_r,
-            eos: c.eos(),
+            eos: c.eos()?,
             ..vertical::Params::default()
         };
         match vertical::vertical(&snap, &vp) {

@@ -1,79 +1,11 @@
 //! `discdiag spectrum`: power spectra of the velocity fluctuations along a
-//! ring (Eq. 24, App. A3, Figs. 20-22), time-averaged over the snapshots;
-//! also the ring flags shared with `discdiag pdf`.
+//! ring (Eq. 24, App. A3, Figs. 20-22), time-averaged over the snapshots.
 
-use std::path::PathBuf;
-
-use anyhow::{Result, anyhow, bail};
-use discdiag_analysis::Snapshot;
-use discdiag_analysis::fluct::ring::RingParams;
+use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::spectrum::{self, COMPONENTS};
 use discdiag_analysis::plot;
 
-use crate::global_args::Common;
-
-/// The snapshots and the ring of App. A3.
-#[derive(clap::Args, Clone, Debug)]
-pub struct RingArgs {
-    #[command(flatten)]
-    pub common: Common,
-    /// More snapshots: the result is the time average over all of them,
-    /// with the standard deviation over time.
-    pub more: Vec<PathBuf>,
-    /// Ring radius R_s.
-    #[arg(long = "R", default_value_t = 2.0)]
-    pub r: f64,
-    /// Ring height z_s.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub z: f64,
-    /// Number of ring points N_g.
-    #[arg(long, default_value_t = 1024)]
-    pub points: usize,
-    /// eta of h = eta (m/rho)^(1/3) (Eq. A8; default: the file's hfact, else 1.14).
-    #[arg(long)]
-    pub eta: Option<f64>,
-}
-
-impl RingArgs {
-    /// The ring parameters.
-    pub fn ring(&self) -> RingParams {
-        RingParams {
-            centre: self.common.frame.centre,
-            r: self.r,
-            z: self.z,
-            points: self.points,
-            eta: self.eta,
-        }
-    }
-
-    /// Reads each snapshot in turn (with `columns` besides x y z m h and
-    /// `rho` when the file has it) and applies `f`, one snapshot in memory
-    /// at a time; errors name the file.
-    pub fn each<T>(
-        &self,
-        columns: &[&str],
-        mut f: impl FnMut(&Snapshot) -> discdiag_analysis::Result<T>,
-    ) -> Result<Vec<T>> {
-        self.common.check_outputs(&self.more)?;
-        if self.common.physical {
-            bail!("--physical: the figures of the ring diagnostics are in code units");
-        }
-        let files: Vec<&PathBuf> = std::iter::once(&self.common.snapshot)
-            .chain(&self.more)
-            .collect();
-        let mut want: Vec<String> = columns.iter().map(|c| c.to_string()).collect();
-        want.push("rho".into());
-        let bar = crate::progress::bar(files.len() as u64, "snapshots");
-        let mut out = Vec::with_capacity(files.len());
-        for path in files {
-            let snap = self.common.input.read(path, Some(want.clone()))?;
-            out.push(f(&snap).map_err(|e| anyhow!("{}: {e}", path.display()))?);
-            bar.inc(1);
-        }
-        bar.finish_and_clear();
-        Ok(out)
-    }
-}
+use crate::ring_args::RingArgs;
 
 /// Arguments of `discdiag spectrum`.
 #[derive(clap::Args)]

@@ -51,8 +51,8 @@ pub fn parse_mean_field(s: &str) -> Result<MeanFieldKind, String> {
 
 impl TurbulenceArgs {
     /// The grid parameters, with `r` as the default radial range.
-    pub fn params(&self, r: (Option<f64>, Option<f64>)) -> Params {
-        Params {
+    pub fn params(&self, r: (Option<f64>, Option<f64>)) -> Result<Params> {
+        Ok(Params {
             centre: self.common.frame.centre,
             r: RSpec {
                 rmin: self.rmin.or(r.0),
@@ -63,9 +63,9 @@ impl TurbulenceArgs {
             nz: self.nz,
             zmax_in_h: self.zmax_in_h,
             min_n: self.min_n,
-            eos: self.common.eos(),
+            eos: self.common.eos()?,
             mean_field: self.mean_field,
-        }
+        })
     }
 
     /// The mean field of every snapshot on the radial axis of the first,

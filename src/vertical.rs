@@ -42,7 +42,7 @@ pub fn run(a: Args) -> Result<()> {
             r: a.rbins.spec(),
             nz: a.nz,
             zmax_in_h: a.zmax_in_h,
-            eos: c.eos(),
+            eos: c.eos()?,
         };
         let all = vertical::scale_heights(&snap, &p).map_err(|e| c.fail(e))?;
         for v in &all.radii {
@@ -64,7 +64,7 @@ pub fn run(a: Args) -> Result<()> {
         dr: a.dr,
         nz: a.nz,
         zmax_in_h: a.zmax_in_h,
-        eos: c.eos(),
+        eos: c.eos()?,
     };
     let v = vertical::vertical(&snap, &p).map_err(|e| c.fail(e))?;
     println!(

@@ -53,7 +53,7 @@ pub fn run(a: Args) -> Result<()> {
         zmax: a.zmax,
         zmax_in_h: a.zmax_in_h,
         min_n: a.min_n,
-        eos: c.eos(),
+        eos: c.eos()?,
     };
     let m = vrmap::vr_map(&snap, &p).map_err(|e| c.fail(e))?;
     let inflow = m.cells.iter().filter(|c| c.vR < 0.0).count();

@@ -32,6 +32,12 @@ pub enum Error {
         /// What is wrong.
         what: String,
     },
+    /// A scene (or a simulator parameter) that cannot be built.
+    #[error(transparent)]
+    Scene(#[from] discdiag_sim::scene::SceneError),
+    /// The simulation stopped.
+    #[error(transparent)]
+    Simulation(#[from] discdiag_sim::SimError),
     /// The request cannot be carried out (no snapshots, bad parameters).
     #[error("{0}")]
     Request(String),

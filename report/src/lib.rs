@@ -1,5 +1,7 @@
 //! discdiag-report: a snapshot series in, a report directory out.
 //!
+//! - [`inputs`]: the snapshot files of a series (files or run
+//!   directories);
 //! - [`params`]: the choices of a report, from which every diagnostic's
 //!   parameters are made;
 //! - [`series`]: one streaming, parallel pass over the snapshots;
@@ -14,18 +16,23 @@
 //! - [`compare`]: the paper's comparison figures and Table 3 from several
 //!   reports;
 //! - [`table1`]: the paper's simulations (Tables 1 and 2) and the scales
-//!   at which `discdiag reproduce` runs them.
+//!   at which `discdiag reproduce` runs them;
+//! - [`run`]: the run layer, the simulator driven to make the series
+//!   (`simulate`, restarts, convergence studies, `demo` and `reproduce`).
 //!
 //! Every number comes from the diagnostics of `discdiag-analysis`; this
-//! crate only runs them over a series, collects and lays out the results.
+//! crate only runs them over a series (and the simulator to make one),
+//! collects and lays out the results.
 
 pub mod accuracy;
 pub mod compare;
 pub mod error;
 pub mod html;
+pub mod inputs;
 pub mod params;
 pub mod progress;
 pub mod report;
+pub mod run;
 pub mod series;
 pub mod staging;
 pub mod summary;

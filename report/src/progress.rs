@@ -10,6 +10,12 @@ pub trait Progress: Sync {
     fn step(&self);
     /// Something the user should know (printed above the bar).
     fn note(&self, msg: &str);
+    /// The current stage is at `pos` of its steps, with a status line (a
+    /// simulation's time and speed). Shown by progress that displays one;
+    /// ignored by default.
+    fn status(&self, pos: u64, msg: &str) {
+        let _ = (pos, msg);
+    }
 }
 
 /// Progress that shows nothing.

@@ -1,0 +1,16 @@
+//! The run layer: the simulator driven to make snapshot series, for
+//! `discdiag simulate`, `demo` and `reproduce`.
+//!
+//! - [`simulate`]: a run [`Request`](simulate::Request) in, snapshots,
+//!   `timeseries.csv` and `run.json` out, new or continued from a snapshot;
+//! - [`convergence`]: the error against run time of the scenes with a
+//!   known answer;
+//! - [`snapshot`]: simulator states as snapshots and back, with the run's
+//!   parameters in the header;
+//! - [`reproduce`]: a run simulated then reported on, and a whole set of
+//!   the paper's runs compared.
+
+pub mod convergence;
+pub mod reproduce;
+pub mod simulate;
+pub mod snapshot;

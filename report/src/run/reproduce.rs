@@ -1,0 +1,284 @@
+//! One simulation set of the paper (Table 2) end to end: every run of the
+//! set (Table 1) is simulated, reported on, and the reports are compared,
+//! so that the paper's comparison figures and Table 3 can be made again
+//! from nothing.
+//!
+//! Layout of the output directory: `runs/<name>` (snapshots,
+//! timeseries.csv, run.json), `reports/<name>` (the report of the run) and
+//! `compare` (the figures, Table 3 and comparison.json). A run whose
+//! `runs/<name>` records (in `reproduce.json`, written after its report)
+//! the same parameters is not run again, so an interrupted set resumes
+//! where it stopped.
+
+use std::f64::consts::TAU;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use discdiag_sim::viscosity::ArtificialViscosity;
+use serde::{Deserialize, Serialize};
+
+use super::simulate::{self, RUN_JSON, Request};
+use crate::compare::{self, Comparison, Options, Report};
+use crate::error::{Error, Result};
+use crate::inputs::expand;
+use crate::progress::Progress;
+use crate::table1::{self, PaperRun, Scale};
+use crate::{Params, Summary};
+
+/// A disc run (the reference disc of Sect. 2.2) to simulate, then report on.
+pub struct DiscRun {
+    /// Run name in the summary.
+    pub name: String,
+    /// SPH particles.
+    pub n: usize,
+    /// End time, code units.
+    pub tmax: f64,
+    /// Time between snapshots.
+    pub dt_out: f64,
+    /// Artificial viscosity (default: the disc scene's).
+    pub av: Option<ArtificialViscosity>,
+    /// Worker threads of the simulation (default: all cores).
+    pub threads: Option<usize>,
+}
+
+/// Wall times of the two stages of a run, seconds.
+pub struct Timing {
+    /// The simulation.
+    pub simulate: f64,
+    /// The report.
+    pub report: f64,
+}
+
+/// Simulates `run` into `run_dir` (replacing an earlier run there whole,
+/// so that no snapshot of it is left; any other directory is refused), then
+/// reports on its snapshots into `report_dir`.
+pub fn simulate_then_report(
+    run: &DiscRun,
+    run_dir: &Path,
+    report_dir: &Path,
+    progress: &dyn Progress,
+) -> Result<(Summary, Timing)> {
+    let t0 = Instant::now();
+    let request = Request::disc(
+        run.n,
+        run.tmax,
+        run.dt_out,
+        run.av,
+        run.threads,
+        run_dir.to_path_buf(),
+    );
+    simulate::run(&request, progress)?;
+    let simulate = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let files = expand(&[run_dir.to_path_buf()])?;
+    let p = Params {
+        name: Some(run.name.clone()),
+        ..Params::default()
+    };
+    let s = crate::report(&files, report_dir, &p, progress)?;
+    let report = t1.elapsed().as_secs_f64();
+    Ok((s, Timing { simulate, report }))
+}
+
+/// The file in a run directory recording what the run was made with.
+const MADE: &str = "reproduce.json";
+
+/// What a run of a set was made with, written to [`MADE`] after its report:
+/// the next call skips the run when it would make the same.
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct Made {
+    discdiag: String,
+    name: String,
+    av: String,
+    alpha: f64,
+    beta: f64,
+    n: usize,
+    tmax: f64,
+    dt_out: f64,
+}
+
+impl Made {
+    fn new(r: &PaperRun, n: usize, tmax: f64, dt_out: f64) -> Made {
+        Made {
+            discdiag: env!("CARGO_PKG_VERSION").into(),
+            name: r.name.into(),
+            av: r.av.to_string(),
+            alpha: r.alpha,
+            beta: r.beta,
+            n,
+            tmax,
+            dt_out,
+        }
+    }
+
+    /// The report of an earlier call that made the same run, if any.
+    fn earlier(&self, run_dir: &Path, report_dir: &Path) -> Option<Report> {
+        let text = std::fs::read_to_string(run_dir.join(MADE)).ok()?;
+        let made: Made = serde_json::from_str(&text).ok()?;
+        if made != *self {
+            return None;
+        }
+        Report::read(report_dir).ok()
+    }
+
+    fn write(&self, run_dir: &Path) -> Result<()> {
+        let path = run_dir.join(MADE);
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Request(e.to_string()))?;
+        std::fs::write(&path, text + "\n").map_err(|source| Error::Io { path, source })
+    }
+}
+
+/// Particle-updates of a finished simulation, from its run.json.
+fn particle_updates(run_dir: &Path) -> Option<u64> {
+    let text = std::fs::read_to_string(run_dir.join(RUN_JSON)).ok()?;
+    serde_json::from_str::<serde_json::Value>(&text).ok()?["particle_updates"].as_u64()
+}
+
+/// A set of the paper to reproduce.
+#[derive(Clone, Debug)]
+pub struct SetRequest {
+    /// Simulation set of Table 2: A, B, C, D or E.
+    pub set: char,
+    /// The scale of the runs (N and length).
+    pub scale: Scale,
+    /// Output directory (default: `out/reproduce/set_<SET>`).
+    pub output: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    pub threads: Option<usize>,
+    /// Divide every run's N by this instead of by the scale's divisor.
+    pub n_divisor: Option<usize>,
+    /// Length of every run in orbits at R = 1, instead of the scale's.
+    pub orbits: Option<f64>,
+}
+
+/// A reproduced set.
+pub struct SetOutcome {
+    /// The set, upper case.
+    pub set: char,
+    /// The runs compared.
+    pub runs: usize,
+    /// The comparison directory.
+    pub compare_dir: PathBuf,
+    /// What the comparison wrote.
+    pub comparison: Comparison,
+    /// One line per run: N, particle-updates and the wall time of each stage.
+    pub walls: Vec<String>,
+    /// Wall time of the whole set, seconds.
+    pub total_s: f64,
+}
+
+/// Reproduces a set: each run's progress on `progress`, and each run's
+/// report summary and directory to `on_report` when it is done.
+pub fn reproduce(
+    a: &SetRequest,
+    progress: &dyn Progress,
+    on_report: &mut dyn FnMut(&Summary, &Path),
+) -> Result<SetOutcome> {
+    let runs = table1::set(a.set)?;
+    let set = a.set.to_ascii_uppercase();
+    if a.n_divisor == Some(0) {
+        return Err(Error::Request("--n-divisor must be at least 1".into()));
+    }
+    if a.threads == Some(0) {
+        return Err(Error::Request("--threads must be at least 1".into()));
+    }
+    if let Some(o) = a.orbits
+        && !(o > 0.0 && o.is_finite())
+    {
+        return Err(Error::Request(format!(
+            "--orbits must be positive (got {o})"
+        )));
+    }
+    let divisor = a.n_divisor.unwrap_or(a.scale.divisor());
+    let tmax = a.orbits.map_or(a.scale.tmax(), |o| TAU * o);
+    let dt_out = table1::dt_out();
+    let out = a
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("out/reproduce/set_{set}")));
+    progress.note(&format!(
+        "reproduce set {set} of Arena & Gonzalez 2013 (Table 2: {}): {} runs of Table 1 at the {} scale, \
+         N / {divisor}, to t = {tmax:.4} ({:.3} orbits at R = 1), a snapshot every {dt_out:.4}, into {}",
+        table1::describe(set).unwrap_or_default(),
+        runs.len(),
+        a.scale,
+        tmax / TAU,
+        out.display()
+    ));
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = a.threads {
+        pool = pool.num_threads(t);
+    }
+    let pool = pool
+        .build()
+        .map_err(|e| Error::Request(format!("thread pool: {e}")))?;
+    let start = Instant::now();
+    let mut reports = Vec::new();
+    let mut walls = Vec::new();
+    for (i, r) in runs.iter().enumerate() {
+        let n = r.n_over(divisor);
+        let run_dir = out.join("runs").join(r.name);
+        let report_dir = out.join("reports").join(r.name);
+        let made = Made::new(r, n, tmax, dt_out);
+        let label = format!(
+            "[{}/{}] {} ({}, alpha = {}, beta = {}, N = {n})",
+            i + 1,
+            runs.len(),
+            r.name,
+            r.av_name(),
+            r.alpha,
+            r.beta
+        );
+        if let Some(report) = made.earlier(&run_dir, &report_dir) {
+            progress.note(&format!(
+                "{label}: skipped, {} has its report from an earlier call (remove {} to run it again)",
+                report_dir.display(),
+                run_dir.display()
+            ));
+            walls.push(format!("{}: skipped (earlier report)", r.name));
+            reports.push(report);
+            continue;
+        }
+        progress.note(&format!(
+            "{label}: simulating {:.3} orbits at R = 1 into {}, then reporting into {}",
+            tmax / TAU,
+            run_dir.display(),
+            report_dir.display()
+        ));
+        let av = ArtificialViscosity::new(r.av, r.alpha, r.beta)
+            .map_err(|e| Error::Request(format!("{}: {e}", r.name)))?;
+        let disc = DiscRun {
+            name: r.name.into(),
+            n,
+            tmax,
+            dt_out,
+            av: Some(av),
+            threads: a.threads,
+        };
+        let (s, t) =
+            pool.install(|| simulate_then_report(&disc, &run_dir, &report_dir, progress))?;
+        on_report(&s, &report_dir);
+        made.write(&run_dir)?;
+        walls.push(format!(
+            "{}: N = {n}, {} particle-updates, simulation {:.1} s, report {:.1} s",
+            r.name,
+            particle_updates(&run_dir).map_or("?".into(), |u| format!("{:.3e}", u as f64)),
+            t.simulate,
+            t.report
+        ));
+        reports.push(Report {
+            dir: report_dir,
+            summary: s,
+        });
+    }
+    let compare_dir = out.join("compare");
+    let comparison = compare::compare(&reports, &compare_dir, &Options::default())?;
+    Ok(SetOutcome {
+        set,
+        runs: reports.len(),
+        compare_dir,
+        comparison,
+        walls,
+        total_s: start.elapsed().as_secs_f64(),
+    })
+}

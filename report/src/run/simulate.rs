@@ -1,0 +1,705 @@
+//! A run of the SPH simulator: a scene to a given time, its snapshots
+//! (native HDF5), `timeseries.csv` and `run.json`, continued exactly from
+//! any of its snapshots; every request checked before the output directory
+//! is touched.
+
+use std::hash::{BuildHasher, Hasher};
+use std::path::{Path, PathBuf};
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
+use discdiag_sim::scene::SceneError;
+use discdiag_sim::scene::SceneKind;
+use discdiag_sim::scene::disc::DiscParams;
+use discdiag_sim::scene::ring::RingParams;
+use discdiag_sim::scene::sod::SodParams;
+use discdiag_sim::state::StepMode;
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
+use discdiag_sim::{Record, Simulation, State};
+
+use super::convergence::{self, Known};
+use super::snapshot::{RunHeader, from_snapshot, to_snapshot};
+use crate::error::{Error, Result};
+use crate::progress::Progress;
+use crate::staging::{Staging, same_file};
+
+/// What a run is asked to do.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Job {
+    /// A new run of the scene.
+    New,
+    /// The run of this snapshot (written by a run), continued.
+    Restart(PathBuf),
+    /// The error against run time of a scene with a known answer, over
+    /// several resolutions (`convergence.csv` and its figure).
+    Convergence,
+}
+
+/// A run request: every choice that was not given is the scene's.
+#[derive(Clone, Debug)]
+pub struct Request {
+    /// What to do.
+    pub job: Job,
+    /// The scene (default: disc; a restart's is its snapshot's).
+    pub scene: Option<SceneKind>,
+    /// Number of particles.
+    pub n: Option<usize>,
+    /// End time, code units.
+    pub tmax: Option<f64>,
+    /// Time between snapshots.
+    pub dt_out: Option<f64>,
+    /// Artificial viscosity scheme.
+    pub av: Option<AvKind>,
+    /// AV alpha.
+    pub alpha: Option<f64>,
+    /// AV beta.
+    pub beta: Option<f64>,
+    /// Seed of the initial sampling.
+    pub seed: Option<u64>,
+    /// Worker threads (default: all cores).
+    pub threads: Option<usize>,
+    /// Block or global time steps.
+    pub mode: StepMode,
+    /// Files the request was read from (a config file), which the output
+    /// directory may hold and must not replace.
+    pub inputs: Vec<PathBuf>,
+    /// Output directory: new or empty, unless `replace`.
+    pub output: PathBuf,
+    /// Replace an earlier run (or convergence test) in `output`: the new
+    /// one is built beside it and renamed over it when complete.
+    pub replace: bool,
+}
+
+impl Request {
+    /// A new run of the scene into `output`, everything else the scene's.
+    pub fn new(output: PathBuf) -> Request {
+        Request {
+            job: Job::New,
+            scene: None,
+            n: None,
+            tmax: None,
+            dt_out: None,
+            av: None,
+            alpha: None,
+            beta: None,
+            seed: None,
+            threads: None,
+            mode: StepMode::Block,
+            inputs: Vec::new(),
+            output,
+            replace: false,
+        }
+    }
+
+    /// A run of the paper's reference disc (Sect. 2.2) with `n` particles
+    /// to `tmax`, a snapshot every `dt_out`, the artificial viscosity `av`
+    /// (default: the scene's), into `output` (replacing an earlier run
+    /// there).
+    pub fn disc(
+        n: usize,
+        tmax: f64,
+        dt_out: f64,
+        av: Option<ArtificialViscosity>,
+        threads: Option<usize>,
+        output: PathBuf,
+    ) -> Request {
+        Request {
+            scene: Some(SceneKind::Disc),
+            n: Some(n),
+            tmax: Some(tmax),
+            dt_out: Some(dt_out),
+            av: av.map(|a| a.kind()),
+            alpha: av.map(|a| a.alpha()),
+            beta: av.map(|a| a.beta()),
+            threads,
+            replace: true,
+            ..Request::new(output)
+        }
+    }
+
+    /// The scene asked for, else the disc.
+    pub(super) fn scene(&self) -> SceneKind {
+        self.scene.unwrap_or(SceneKind::Disc)
+    }
+
+    /// Refuses, before any work, a request out of range.
+    fn check(&self) -> Result<()> {
+        let bad = |msg: String| Err(Error::Request(msg));
+        if let Some(t) = self.tmax.filter(|t| !(*t > 0.0 && t.is_finite())) {
+            return bad(format!("--tmax {t}: must be a positive time"));
+        }
+        if let Some(d) = self.dt_out.filter(|d| d.is_nan() || *d <= 0.0) {
+            return bad(format!("--dt-out {d}: must be positive"));
+        }
+        if self.threads == Some(0) {
+            return bad("--threads must be at least 1".into());
+        }
+        if let Some(a) = self.alpha.filter(|a| !(0.0..=MAX_ALPHA).contains(a)) {
+            return bad(format!(
+                "--alpha {a}: must be within 0 .. {MAX_ALPHA} (the paper's runs use up to 1; beyond, the viscous time step collapses)"
+            ));
+        }
+        if let Some(b) = self.beta.filter(|b| !(0.0..=MAX_BETA).contains(b)) {
+            return bad(format!(
+                "--beta {b}: must be within 0 .. {MAX_BETA} (the paper's runs use up to 2; beyond, the viscous time step collapses)"
+            ));
+        }
+        if let Some(n) = self.n {
+            check_memory(n)?;
+        }
+        Ok(())
+    }
+
+    /// The end time asked for, else the scene's.
+    pub(super) fn tmax(&self) -> f64 {
+        self.tmax.unwrap_or(cadence(self.scene()).0)
+    }
+
+    /// The time between outputs asked for, else the scene's.
+    pub(super) fn dt_out(&self) -> f64 {
+        self.dt_out.unwrap_or(cadence(self.scene()).1)
+    }
+
+    /// The viscosity asked for, with the scene's `default` supplying what
+    /// was not given ([`ArtificialViscosity::with_defaults`]).
+    fn viscosity(&self, default: ArtificialViscosity) -> Result<ArtificialViscosity> {
+        let kind = self.av.unwrap_or(default.kind());
+        ArtificialViscosity::with_defaults(kind, self.alpha, self.beta, Some(&default))
+            .map_err(|e| SceneError::from(e).into())
+    }
+
+    /// The initial state of the scene, and the seed it was drawn with (for
+    /// the scenes that draw one).
+    fn build(&self) -> Result<(State, Option<u64>)> {
+        Ok(match self.scene() {
+            SceneKind::Disc => {
+                let d = DiscParams::default();
+                let mut p = DiscParams {
+                    n: self.n.unwrap_or(d.n),
+                    seed: self.seed.unwrap_or(d.seed),
+                    viscosity: self.viscosity(d.viscosity)?,
+                    ..d
+                };
+                p.timestep.mode = self.mode;
+                (p.build()?, Some(p.seed))
+            }
+            SceneKind::Sod => (self.sod(self.n)?.build()?, None),
+            SceneKind::Ring => {
+                let p = self.ring(self.n)?;
+                (p.build()?, Some(p.seed))
+            }
+        })
+    }
+
+    /// The sod tube with about `n` particles (its lattice spacing scaled).
+    pub(super) fn sod(&self, n: Option<usize>) -> Result<SodParams> {
+        let d = SodParams::default();
+        let mut p = SodParams {
+            viscosity: self.viscosity(d.viscosity)?,
+            ..d
+        };
+        p.timestep.mode = self.mode;
+        if let Some(n) = n {
+            p.dx_left *= p.particle_count() as f64 / n.max(1) as f64;
+        }
+        Ok(p)
+    }
+
+    /// The ring; its viscosity is Mu96 by definition.
+    pub(super) fn ring(&self, n: Option<usize>) -> Result<RingParams> {
+        if self.av.is_some_and(|k| k != AvKind::Mu96) || self.beta.is_some_and(|b| b != 0.0) {
+            return Err(Error::Request(
+                "the ring scene uses the Mu96 viscosity (beta = 0); only --alpha can be set".into(),
+            ));
+        }
+        let d = RingParams::default();
+        let mut p = RingParams {
+            n: n.unwrap_or(d.n),
+            seed: self.seed.unwrap_or(d.seed),
+            alpha: self.alpha.unwrap_or(d.alpha),
+            ..d
+        };
+        p.timestep.mode = self.mode;
+        Ok(p)
+    }
+}
+
+/// The end time and the time between outputs of `scene` when not given.
+fn cadence(scene: SceneKind) -> (f64, f64) {
+    match scene {
+        SceneKind::Disc => (std::f64::consts::TAU, std::f64::consts::FRAC_PI_2),
+        SceneKind::Sod => (0.15, 0.05),
+        SceneKind::Ring => (20.0, 5.0),
+    }
+}
+
+/// What a run did, for its summary line.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    /// The scene.
+    pub scene: String,
+    /// Particles at the end.
+    pub n: usize,
+    /// Time reached.
+    pub t: f64,
+    /// Steps taken (by this call, not by the run it continued).
+    pub steps: u64,
+    /// Wall time, seconds.
+    pub wall_s: f64,
+    /// Particle-updates per second.
+    pub updates_per_s: f64,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+/// What [`run`] did.
+#[derive(Clone, Debug)]
+pub enum Outcome {
+    /// A run, new or continued.
+    Run(RunSummary),
+    /// A convergence study: the path of its table.
+    Convergence(PathBuf),
+}
+
+/// Runs `request`, showing its progress on `progress`.
+pub fn run(request: &Request, progress: &dyn Progress) -> Result<Outcome> {
+    request.check()?;
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = request.threads {
+        pool = pool.num_threads(t);
+    }
+    let pool = pool
+        .build()
+        .map_err(|e| Error::Request(format!("thread pool: {e}")))?;
+    pool.install(|| {
+        // Everything is checked before the output directory is touched.
+        let plan = match &request.job {
+            Job::Convergence => Plan::Convergence(Known::of(request.scene())?),
+            Job::New | Job::Restart(_) => Plan::Run(Box::new(start(request)?)),
+        };
+        let marker = match plan {
+            Plan::Convergence(_) => convergence::FILE,
+            Plan::Run(_) => TIMESERIES,
+        };
+        let (dir, staging) = out_dir(request, marker)?;
+        let outcome = match plan {
+            Plan::Run(start) => Outcome::Run(simulate(
+                *start,
+                request,
+                &dir,
+                pool.current_num_threads(),
+                progress,
+            )?),
+            Plan::Convergence(known) => {
+                convergence::study(request, known, &dir, progress)?;
+                Outcome::Convergence(request.output.join(convergence::FILE))
+            }
+        };
+        if let Some(s) = staging {
+            s.commit()?;
+        }
+        Ok(outcome)
+    })
+}
+
+/// What a request comes to once checked.
+enum Plan {
+    /// A run, new or continued.
+    Run(Box<Start>),
+    /// The error against run time of a scene with a known answer.
+    Convergence(Known),
+}
+
+/// The file every run writes first into its directory, and by which
+/// `replace` knows an earlier run.
+pub const TIMESERIES: &str = "timeseries.csv";
+
+/// The summary of a finished run.
+pub const RUN_JSON: &str = "run.json";
+
+/// Whether `dir` holds any entry besides `inputs`.
+fn holds_other_files(dir: &Path, inputs: &[&Path]) -> Result<bool> {
+    let entries = std::fs::read_dir(dir).map_err(|source| Error::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    Ok(entries
+        .flatten()
+        .any(|e| !inputs.iter().any(|i| same_file(i, &e.path()))))
+}
+
+/// The directory the run writes into: `output` itself when it is new or
+/// holds nothing but the run's inputs, or when a restart continues the run
+/// in the directory of its snapshot; with `replace`, a directory built
+/// beside the earlier output of the same kind (holding `marker`) and
+/// renamed over it by [`Staging::commit`]. Any other existing directory is
+/// refused, so that two runs never mix in one directory.
+fn out_dir(r: &Request, marker: &str) -> Result<(PathBuf, Option<Staging>)> {
+    let out = &r.output;
+    let restart = match &r.job {
+        Job::Restart(p) => Some(p.as_path()),
+        _ => None,
+    };
+    let inputs: Vec<&Path> = r
+        .inputs
+        .iter()
+        .map(PathBuf::as_path)
+        .chain(restart)
+        .collect();
+    let continued = restart.is_some_and(|snap| {
+        let run_dir = snap.parent().filter(|d| !d.as_os_str().is_empty());
+        same_file(run_dir.unwrap_or(Path::new(".")), out)
+    });
+    if continued {
+        if r.replace {
+            return Err(Error::Request(format!(
+                "--replace: a restart continues the run in {}; nothing there is replaced",
+                out.display()
+            )));
+        }
+        return Ok((out.clone(), None));
+    }
+    if !out.exists() || (out.is_dir() && !holds_other_files(out, &inputs)?) {
+        std::fs::create_dir_all(out).map_err(|source| Error::Io {
+            path: out.clone(),
+            source,
+        })?;
+        return Ok((out.clone(), None));
+    }
+    if !r.replace {
+        return Err(Error::Request(format!(
+            "{}: exists and is not empty; give --replace to replace an earlier run there, or another -o",
+            out.display()
+        )));
+    }
+    let inputs: Vec<PathBuf> = inputs.iter().map(|p| p.to_path_buf()).collect();
+    let staging = Staging::new(out, marker, &inputs)?;
+    Ok((staging.dir.clone(), Some(staging)))
+}
+
+/// A new run id: 16 hex digits hashed from the clock and the process with
+/// the standard library's randomly keyed hasher, so that runs never share
+/// one.
+fn new_run_id() -> String {
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u128(
+        SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos()),
+    );
+    h.write_u32(std::process::id());
+    format!("{:016x}", h.finish())
+}
+
+/// Where a run starts: its header, its state, the index of the output that
+/// state is, and whether it is a new run.
+struct Start {
+    header: RunHeader,
+    state: State,
+    output: u64,
+    fresh: bool,
+}
+
+/// The largest AV alpha a run accepts: 10 times the paper's largest.
+const MAX_ALPHA: f64 = 10.0;
+/// The largest AV beta a run accepts: 10 times the paper's largest.
+const MAX_BETA: f64 = 20.0;
+/// The most snapshots one run may write (10^4 snapshots of a 1e5-particle
+/// disc are 140 GB).
+const MAX_SNAPSHOTS: f64 = 10_000.0;
+/// Memory a particle of a run takes, with its neighbour tree and the
+/// buffers of a step: measured 1.1 kB at N = 5e4, rounded up.
+const BYTES_PER_PARTICLE: f64 = 1200.0;
+
+/// Refuses a run of `n` particles that would need more memory than the
+/// machine has available (`MemAvailable` of /proc/meminfo), before any is
+/// allocated.
+fn check_memory(n: usize) -> Result<()> {
+    let need = n as f64 * BYTES_PER_PARTICLE;
+    let available = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|m| {
+            m.lines()
+                .find_map(|l| l.strip_prefix("MemAvailable:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        })
+        .map(|kb| kb * 1024.0);
+    match available {
+        Some(avail) if need > avail => Err(Error::Request(format!(
+            "--n {n}: the run would need about {:.1} GB ({BYTES_PER_PARTICLE} bytes a particle), {:.1} GB are available",
+            need / 1e9,
+            avail / 1e9
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Refuses a run from `t` to `tmax` that would write more than
+/// [`MAX_SNAPSHOTS`] snapshots at `dt_out`.
+fn check_outputs(t: f64, tmax: f64, dt_out: f64) -> Result<()> {
+    let count = ((tmax - t) / dt_out).ceil();
+    if count > MAX_SNAPSHOTS {
+        return Err(Error::Request(format!(
+            "--dt-out {dt_out} from t = {t} to --tmax {tmax} would write {count:.0} snapshots, at most {MAX_SNAPSHOTS} allowed: give a larger --dt-out"
+        )));
+    }
+    Ok(())
+}
+
+/// The start of a new run, or of a run continued from a restart.
+fn start(r: &Request) -> Result<Start> {
+    let Job::Restart(path) = &r.job else {
+        check_outputs(0.0, r.tmax(), r.dt_out())?;
+        let (state, seed) = r.build()?;
+        if state.particles.is_empty() {
+            return Err(Error::Request(format!(
+                "the {} scene has no particles{}: give a larger --n",
+                r.scene(),
+                r.n.map_or(String::new(), |n| format!(" at --n {n}"))
+            )));
+        }
+        return Ok(Start {
+            header: RunHeader {
+                scene: r.scene().to_string(),
+                run_id: new_run_id(),
+                seed,
+                dt_out: r.dt_out(),
+                tmax: r.tmax(),
+            },
+            state,
+            output: 0,
+            fresh: true,
+        });
+    };
+    if r.n.is_some() || r.av.is_some() || r.alpha.is_some() || r.beta.is_some() || r.seed.is_some()
+    {
+        return Err(Error::Request(
+            "--restart continues the run of the snapshot: --n, --av, --alpha, --beta and --seed cannot change".into(),
+        ));
+    }
+    let refuse = |what: String| {
+        Err(Error::Input {
+            path: path.clone(),
+            what,
+        })
+    };
+    let snap = io::read(path, &ReadOptions::default())?;
+    let rs = from_snapshot(path, &snap)?;
+    let dt_out = match (rs.dt_out, r.dt_out) {
+        (Some(h), Some(given)) if given != h => return refuse(format!(
+            "--dt-out {given} contradicts the run's dt_out {h} (from the snapshot's header): a restart keeps the run's cadence; leave --dt-out out"
+        )),
+        (Some(h), _) => h,
+        (None, Some(given)) => given,
+        (None, None) => return refuse(
+            "the header records no dt_out (a snapshot of an older discdiag): give the run's --dt-out".into(),
+        ),
+    };
+    let scene: SceneKind = rs.scene.parse()?;
+    if let Some(asked) = r.scene.filter(|s| *s != scene) {
+        return refuse(format!(
+            "--scene {asked}: the snapshot is of a {} run, which a restart continues; leave --scene out",
+            rs.scene
+        ));
+    }
+    let tmax = r.tmax.or(rs.tmax).unwrap_or(cadence(scene).0);
+    if tmax <= rs.state.time {
+        return refuse(format!(
+            "--tmax {tmax} is not after the snapshot's time {}: nothing to continue",
+            rs.state.time
+        ));
+    }
+    check_outputs(rs.state.time, tmax, dt_out)?;
+    Ok(Start {
+        output: rs
+            .output
+            .unwrap_or_else(|| (rs.state.time / dt_out).round() as u64),
+        header: RunHeader {
+            run_id: rs.run_id.unwrap_or_else(new_run_id),
+            seed: rs.seed,
+            dt_out,
+            tmax,
+            scene: rs.scene,
+        },
+        state: rs.state,
+        fresh: false,
+    })
+}
+
+/// `timeseries.csv` header.
+const TIMESERIES_HEADER: &str = "t,ekin,epot,lx,ly,lz,m_accreted,n,dt_min,dt_max,wall_s";
+
+/// A number in its shortest round-trip form, with an exponent when that is
+/// shorter to read (very small or very large magnitudes).
+fn num(v: f64) -> String {
+    if v != 0.0 && !(1e-4..1e15).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+fn timeseries_row(r: &Record, wall_s: f64) -> String {
+    let f = [r.t, r.ekin, r.epot, r.lx, r.ly, r.lz, r.m_accreted].map(num);
+    format!(
+        "{},{},{},{},{wall_s:.3}",
+        f.join(","),
+        r.n,
+        num(r.dt_min),
+        num(r.dt_max)
+    )
+}
+
+/// Writes `text` to `path` atomically.
+pub(super) fn write_text(path: &Path, text: &str) -> Result<()> {
+    io::write_atomic(path, |tmp| {
+        std::fs::write(tmp, text).map_err(|source| discdiag_analysis::Error::Io {
+            path: tmp.to_path_buf(),
+            source,
+        })
+    })?;
+    Ok(())
+}
+
+/// Rows of an earlier `timeseries.csv` up to time `t` (for a restart), and
+/// the wall time they had reached.
+fn earlier_rows(path: &Path, t: f64) -> (Vec<String>, f64) {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return (Vec::new(), 0.0);
+    };
+    let rows: Vec<String> = text
+        .lines()
+        .skip(1)
+        .filter(|l| {
+            l.split(',')
+                .next()
+                .and_then(|v| v.parse::<f64>().ok())
+                .is_some_and(|rt| rt <= t)
+        })
+        .map(str::to_string)
+        .collect();
+    let wall = rows
+        .last()
+        .and_then(|l| l.rsplit(',').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.0);
+    (rows, wall)
+}
+
+/// The index of the first output time k dt_out after `t` (output times are
+/// computed as k dt_out, so the run continued from an output at k dt_out
+/// meets the same times as the uninterrupted one).
+fn next_output_time(t: f64, dt_out: f64) -> u64 {
+    let k = (t / dt_out).round() as u64;
+    if k as f64 * dt_out > t { k } else { k + 1 }
+}
+
+/// Steps of the progress of a run: its time in thousandths of `tmax`.
+const PROGRESS_STEPS: u64 = 1000;
+
+fn simulate(
+    start: Start,
+    r: &Request,
+    dir: &Path,
+    threads: usize,
+    progress: &dyn Progress,
+) -> Result<RunSummary> {
+    let Start {
+        header,
+        state,
+        output,
+        fresh,
+    } = start;
+    let scene = &header.scene;
+    let provenance = format!(
+        "discdiag {} simulate: scene {scene}, N = {}{}",
+        env!("CARGO_PKG_VERSION"),
+        state.particles.len(),
+        header.seed.map_or(String::new(), |s| format!(", seed {s}"))
+    );
+    let series = dir.join(TIMESERIES);
+    // A restart keeps the rows of the run up to its snapshot.
+    let (mut rows, wall0) = match &r.job {
+        Job::Restart(path) => earlier_rows(&path.with_file_name(TIMESERIES), state.time),
+        _ => (Vec::new(), 0.0),
+    };
+    let start = Instant::now();
+    let mut sim = Simulation::new(state)?;
+    let write_snapshot = |sim: &Simulation, k: u64| -> Result<()> {
+        let snap = to_snapshot(sim.state(), &header, k, &provenance)?;
+        let path = dir.join(format!("snap_{k:05}.h5"));
+        io::write(&path, &snap, &WriteOptions::default())?;
+        Ok(())
+    };
+    let write_series = |rows: &[String]| {
+        write_text(
+            &series,
+            &format!("{TIMESERIES_HEADER}\n{}\n", rows.join("\n")),
+        )
+    };
+    let (tmax, dt_out) = (header.tmax, header.dt_out);
+    // k numbers the outputs, which are at the times j dt_out (or tmax):
+    // j = k in a run and in its restarts from outputs on the cadence; a
+    // restart from a last output at tmax, off the cadence, goes on to the
+    // next j dt_out as output k + 1.
+    let mut k = output;
+    let mut j = next_output_time(sim.state().time, dt_out);
+    if fresh {
+        sim.refresh()?;
+        write_snapshot(&sim, k)?;
+        rows.push(timeseries_row(&sim.record(), 0.0));
+        write_series(&rows)?;
+    }
+    progress.stage("", PROGRESS_STEPS);
+    progress.status(0, &format!("t = 0 / {tmax}"));
+    let (steps0, updates0) = (sim.steps(), sim.updates());
+    while sim.state().time < tmax * (1.0 - 1e-12) {
+        k += 1;
+        let target = (j as f64 * dt_out).min(tmax);
+        j += 1;
+        sim.advance_to(target, |s| {
+            let wall = start.elapsed().as_secs_f64().max(1e-9);
+            progress.status(
+                (PROGRESS_STEPS as f64 * s.time / tmax) as u64,
+                &format!(
+                    "t = {:.4} / {tmax}, step {}, {:.3e} particle-updates/s",
+                    s.time,
+                    s.step,
+                    (s.updates - updates0) as f64 / wall
+                ),
+            );
+        })?;
+        write_snapshot(&sim, k)?;
+        rows.push(timeseries_row(
+            &sim.record(),
+            wall0 + start.elapsed().as_secs_f64(),
+        ));
+        write_series(&rows)?;
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let updates = sim.updates() - updates0;
+    let summary = RunSummary {
+        scene: scene.clone(),
+        n: sim.state().particles.len(),
+        t: sim.state().time,
+        steps: sim.steps() - steps0,
+        wall_s: wall,
+        threads,
+        updates_per_s: updates as f64 / wall,
+    };
+    let json = serde_json::json!({
+        "scene": scene,
+        "n": summary.n,
+        "t": summary.t,
+        "steps": summary.steps,
+        "particle_updates": updates,
+        "wall_s": wall,
+        "threads": threads,
+        "updates_per_s": summary.updates_per_s,
+        "updates_per_s_per_core": summary.updates_per_s / threads as f64,
+        "accreted": sim.state().accreted.count,
+    });
+    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::Request(e.to_string()))?;
+    write_text(&dir.join(RUN_JSON), &text)?;
+    Ok(summary)
+}
