@@ -313,3 +313,34 @@ fn files_with_no_particles_are_refused_and_never_written() {
         assert!(!run.exists(), "--n {n}: wrote {}", run.display());
     }
 }
+
+#[test]
+fn av_flags_are_one_set_refused_alike_before_any_work() {
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let o = out.path().join("out");
+    // --alpha and --beta replace the headers' viscosity only with a scheme.
+    assert_clear_error(
+        &discdiag(&["report", s, "-o", o.to_str().unwrap(), "--alpha", "1"]),
+        "give --av mg83|mu96",
+    );
+    assert_clear_error(&discdiag(&["pdf", s, "--beta", "2"]), "give --av mg83|mu96");
+    // One parser of the scheme's name for every command.
+    for cmd in ["report", "pdf", "alpha-cont"] {
+        let mut args = vec![cmd, s, "--av", "sph"];
+        if cmd == "report" {
+            args.extend(["-o", o.to_str().unwrap()]);
+        }
+        assert_clear_error(
+            &discdiag(&args),
+            "--av: unknown artificial viscosity \"sph\"",
+        );
+    }
+    // Eqs. 7-8 have no beta.
+    assert_clear_error(
+        &discdiag(&["alpha-cont", s, "--av", "mg83", "--beta", "2"]),
+        "--beta: alpha_cont (Eqs. 7-8) does not depend on beta",
+    );
+    assert!(!o.exists());
+}
