@@ -4,7 +4,8 @@
 
 /// Receives the progress of a report.
 pub trait Progress: Sync {
-    /// A new stage of `len` steps begins.
+    /// A new stage of `len` steps begins; a stage without a name (a
+    /// simulation) is described by its [`Progress::status`] line.
     fn stage(&self, name: &str, len: u64);
     /// One step of the current stage is done.
     fn step(&self);

@@ -33,7 +33,14 @@
 //! - [`scene`]: initial conditions, `disc` (Sect. 2.2), `sod` (isothermal
 //!   shock tube with its exact solution) and `ring` (viscous ring against the
 //!   Pringle Green's function);
-//! - [`rng`]: the seeded generator behind reproducible scenes.
+//! - [`rng`]: the seeded generator behind reproducible scenes;
+//! - [`invalid`]: the one error of a parameter out of range.
+//!
+//! Each physical scheme has one type here that owns its parameters and
+//! formulas (the viscosity kind with its defaults and continuum
+//! coefficient, the equation of state, the accreted totals); with the
+//! `serde` feature they serialise, so that snapshot headers and the
+//! diagnostics use them rather than copies.
 //!
 //! # Running a scene
 //!
