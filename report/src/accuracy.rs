@@ -14,9 +14,10 @@ use discdiag_analysis::global::{Diagnostic, Table, reynolds};
 use discdiag_analysis::plot::{Figure, Panel, Series, XyPanel};
 use serde::Serialize;
 
+use crate::averages::{Averages, Products, averages};
+use crate::headlines::summary;
 use crate::params::Params;
 use crate::progress::Progress;
-use crate::report::{Averages, Products, averages, summary};
 use crate::series::{self, Global};
 use crate::summary::Run;
 

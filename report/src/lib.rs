@@ -3,8 +3,10 @@
 //! - [`params`]: the choices of a report, from which every diagnostic's
 //!   parameters are made;
 //! - [`series`]: one streaming, parallel pass over the snapshots;
-//! - [`report`]: time averages, tables, figures, `summary.json` and
-//!   `index.html` ([`html`]), written atomically;
+//! - [`report`]: the report directory, written atomically: the time
+//!   averages of the series (`averages`), the tables and figures listed as
+//!   data (`outputs`), the headline numbers (`headlines`), `summary.json`
+//!   and `index.html` ([`html`]);
 //! - [`accuracy`]: how the headline numbers move with the analysis
 //!   resolution (`report --accuracy`);
 //! - [`staging`]: output directories written under a temporary name and
@@ -20,9 +22,12 @@
 //! crate only runs them over a series, collects and lays out the results.
 
 pub mod accuracy;
+mod averages;
 pub mod compare;
 pub mod error;
+mod headlines;
 pub mod html;
+mod outputs;
 pub mod params;
 pub mod progress;
 pub mod report;

@@ -76,23 +76,6 @@ impl Writer {
         Ok(())
     }
 
-    /// Writes `d` as the table `{prefix}tables/{name}` and, when given,
-    /// queues its figure as `{prefix}figures/{name}`.
-    pub fn pair(
-        &self,
-        prefix: &str,
-        name: &str,
-        caption: &str,
-        d: &impl Diagnostic,
-        figure: Option<(&str, Figure)>,
-    ) -> Result<()> {
-        self.table(&format!("{prefix}tables/{name}"), caption, d)?;
-        if let Some((caption, fig)) = figure {
-            self.figure(&format!("{prefix}figures/{name}"), caption, fig);
-        }
-        Ok(())
-    }
-
     /// Queues a figure, rendered as `rel.png` and `rel.svg` by [`Writer::render`].
     pub fn figure(&self, rel: &str, caption: &str, fig: Figure) {
         self.figures

@@ -9,11 +9,8 @@ use std::cmp::Ordering;
 
 use discdiag_analysis::plot::{Figure, Panel, Series, XyPanel};
 
-use super::runs::{av_label, number};
+use super::runs::{Got, av_label, number};
 use crate::summary::Summary;
-
-/// A value of one run and its error bar, or why the run has none.
-pub type Got = std::result::Result<(f64, f64), String>;
 
 /// A headline number to plot: its axis label and how to read it from a
 /// summary.

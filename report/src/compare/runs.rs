@@ -1,8 +1,10 @@
 //! Reading numbers out of summaries: values with their error bars or the
 //! reason they are missing, the fit radii the runs share, and labels.
 
-use super::panels::Got;
 use crate::summary::{AtRadius, Summary, Value};
+
+/// A value of one run and its error bar, or why the run has none.
+pub type Got = std::result::Result<(f64, f64), String>;
 
 /// A number for labels and column names in shortest round-trip form
 /// (`1`, `0.1`, `2.5`).
