@@ -92,7 +92,7 @@ pub fn run(a: Args) -> Result<()> {
             .map(render::extent)
             .transpose()
             .map_err(|e| anyhow!("--{e}"))?,
-        eos: a.frame.eos(),
+        eos: a.frame.eos()?,
     };
     let snap = a.input.read(&a.snapshot, p.columns())?;
     let fail = |e: discdiag_analysis::Error| anyhow!("{}: {e}", a.snapshot.display());

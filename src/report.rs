@@ -1,16 +1,16 @@
 //! `discdiag report`: every diagnostic of the paper on a snapshot series,
 //! written to one directory (tables, figures, summary.json, index.html).
 
-use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::path::PathBuf;
 
 use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::ring::RingParams;
-use discdiag_report::{Params, Progress, Summary};
-use indicatif::ProgressBar;
+use discdiag_report::Params;
 
 use crate::global_args::{AvArgs, Frame};
 use crate::input::InputArgs;
+use crate::progress::Bars;
+use crate::summary::print;
 
 /// Arguments of `discdiag report`.
 #[derive(clap::Args, Clone, Debug)]
@@ -100,7 +100,7 @@ impl Args {
     /// The report parameters, or one error naming the flag that is out of
     /// range.
     pub fn params(&self) -> Result<Params> {
-        let av = self.av.viscosity()?;
+        let av = self.av.replacing_headers()?;
         let d = Params::default();
         let p = Params {
             av,
@@ -110,7 +110,7 @@ impl Args {
                 ascii_columns: self.input.ascii_columns.clone(),
             },
             centre: self.frame.centre,
-            eos: self.frame.eos(),
+            eos: self.frame.eos()?,
             name: self.name.clone(),
             fit_radii: if self.radii.is_empty() {
                 d.fit_radii
@@ -144,92 +144,9 @@ impl Args {
     }
 }
 
-/// The snapshot files of `paths` ([`discdiag_report::inputs::expand`]).
-pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
-    Ok(discdiag_report::inputs::expand(paths)?)
-}
-
-/// Progress bars on stderr, one per stage; hidden when not a terminal.
-#[derive(Default)]
-pub struct Bars(Mutex<Option<ProgressBar>>);
-
-impl Progress for Bars {
-    fn stage(&self, name: &str, len: u64) {
-        let mut b = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(old) = b.take() {
-            old.finish_and_clear();
-        }
-        *b = Some(crate::progress::bar(len, name));
-    }
-
-    fn step(&self) {
-        if let Some(b) = &*self.0.lock().unwrap_or_else(|e| e.into_inner()) {
-            b.inc(1);
-        }
-    }
-
-    fn note(&self, msg: &str) {
-        match &*self.0.lock().unwrap_or_else(|e| e.into_inner()) {
-            Some(b) => b.suspend(|| eprintln!("{msg}")),
-            None => eprintln!("{msg}"),
-        }
-    }
-}
-
-impl Drop for Bars {
-    fn drop(&mut self) {
-        if let Some(b) = self.0.get_mut().unwrap_or_else(|e| e.into_inner()).take() {
-            b.finish_and_clear();
-        }
-    }
-}
-
-/// Prints the headline numbers of a summary.
-pub fn print(s: &Summary, out: &Path) {
-    let v = |x: &Option<discdiag_report::summary::Value>| {
-        x.map_or("—".into(), |v| format!("{:.4e} ± {:.1e}", v.value, v.err))
-    };
-    println!(
-        "{}: {} snapshot(s), N = {}, t = {:.4} .. {:.4}",
-        s.run.name, s.run.snapshots, s.run.n, s.run.t_first, s.run.t_last
-    );
-    for a in &s.alpha_2d {
-        let x = a
-            .value
-            .zip(a.err)
-            .map_or("—".into(), |(x, e)| format!("{x:.4e} ± {e:.1e}"));
-        let flag = a
-            .note
-            .as_deref()
-            .map_or(String::new(), |n| format!(" ({n})"));
-        println!("  alpha_2D(R = {}) = {x}{flag}", a.R);
-    }
-    println!("  mean alpha_2D = {}", v(&s.alpha_2d_mean));
-    println!(
-        "  alpha_RS = {}, Re_T = {}",
-        v(&s.alpha_rs_mean),
-        v(&s.re_t)
-    );
-    println!(
-        "  Mdot_0 = {} Msun/yr, D_T/(c_s H) = {}, Ma_f = {}",
-        v(&s.mdot0_msun_yr),
-        v(&s.d_t_over_csh),
-        v(&s.ma_f_mean)
-    );
-    for n in &s.notes {
-        println!("  note: {n}");
-    }
-    println!(
-        "wrote {} files to {} (open {})",
-        s.outputs.len() + 1,
-        out.display(),
-        out.join("index.html").display()
-    );
-}
-
 /// Runs `discdiag report`.
 pub fn run(a: Args) -> Result<()> {
-    let files = expand(&a.snapshots)?;
+    let files = discdiag_report::inputs::expand(&a.snapshots)?;
     let p = a.params()?;
     let bars = Bars::default();
     let s = discdiag_report::report(&files, &a.output, &p, &bars).map_err(|e| anyhow!(e))?;

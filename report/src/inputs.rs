@@ -1,5 +1,5 @@
-//! The snapshot files of a report: files as given, run directories
-//! expanded to their snapshot files in name order.
+//! The snapshot files of a series as the user names them: files, or
+//! directories of a run.
 
 use std::path::{Path, PathBuf};
 
@@ -12,23 +12,19 @@ const NOT_SNAPSHOTS: [&str; 12] = [
 
 /// The snapshot files of `paths`: files as given, directories expanded to
 /// their files in name order (hidden files and the text, table and figure
-/// files of a run directory left out); a missing path or a directory
-/// without snapshot files is an error naming it.
+/// files of a run directory left out).
 pub fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in paths {
         if p.is_dir() {
-            let io = |source| Error::Io {
-                path: p.clone(),
-                source,
-            };
-            let mut files = Vec::new();
-            for entry in std::fs::read_dir(p).map_err(io)? {
-                let f = entry.map_err(io)?.path();
-                if f.is_file() && is_snapshot_name(&f) {
-                    files.push(f);
-                }
-            }
+            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|source| Error::Io {
+                    path: p.clone(),
+                    source,
+                })?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.is_file() && is_snapshot_name(f))
+                .collect();
             if files.is_empty() {
                 return Err(Error::Input {
                     path: p.clone(),

@@ -1,10 +1,14 @@
 //! discdiag-report: a snapshot series in, a report directory out.
 //!
+//! - [`inputs`]: the snapshot files of a series (files or run
+//!   directories);
 //! - [`params`]: the choices of a report, from which every diagnostic's
 //!   parameters are made;
 //! - [`series`]: one streaming, parallel pass over the snapshots;
-//! - [`report`]: time averages, tables, figures, `summary.json` and
-//!   `index.html` ([`html`]), written atomically;
+//! - [`report`]: the report directory, written atomically: the time
+//!   averages of the series (`averages`), the tables and figures listed as
+//!   data (`outputs`), the headline numbers (`headlines`), `summary.json`
+//!   and `index.html` ([`html`]);
 //! - [`accuracy`]: how the headline numbers move with the analysis
 //!   resolution (`report --accuracy`);
 //! - [`staging`]: output directories written under a temporary name and
@@ -14,19 +18,26 @@
 //! - [`compare`]: the paper's comparison figures and Table 3 from several
 //!   reports;
 //! - [`table1`]: the paper's simulations (Tables 1 and 2) and the scales
-//!   at which `discdiag reproduce` runs them.
+//!   at which `discdiag reproduce` runs them;
+//! - [`run`]: the run layer, the simulator driven to make the series
+//!   (`simulate`, restarts, convergence studies, `demo` and `reproduce`).
 //!
 //! Every number comes from the diagnostics of `discdiag-analysis`; this
-//! crate only runs them over a series, collects and lays out the results.
+//! crate only runs them over a series (and the simulator to make one),
+//! collects and lays out the results.
 
 pub mod accuracy;
+mod averages;
 pub mod compare;
 pub mod error;
+mod headlines;
 pub mod html;
 pub mod inputs;
+mod outputs;
 pub mod params;
 pub mod progress;
 pub mod report;
+pub mod run;
 pub mod series;
 pub mod staging;
 pub mod summary;
