@@ -62,7 +62,6 @@ macro_rules! turbulence_fn {
                     min_n,
                     mean_field: args::mean_field(mean_field)?,
                     eos: c.eos,
-                    ..turbulence::Params::default()
                 };
                 let r = run::compute(py, move || {
                     $reduce(&fields(&list, &p)?).map_err(|e| error::analysis(e, None))
