@@ -34,13 +34,6 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-/// Blocks of 32 MiB and more (snapshot columns of 4e6 particles and more)
-/// are kept and reused, and `main` tunes glibc to do the same below, so the
-/// snapshots of a series after the first are read into memory that needs no
-/// fault and no zeroing (see `discdiag_analysis::alloc`).
-#[global_allocator]
-static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
-
 /// Diagnostics for 3D SPH simulations of protoplanetary discs
 /// (Arena & Gonzalez 2013, MNRAS 433, 98).
 #[derive(Parser)]
@@ -101,8 +94,6 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    // Before anything is allocated.
-    discdiag_analysis::alloc::tune();
     let cli = Cli::parse();
     remove_partials_on_interrupt();
     let result = match cli.command {

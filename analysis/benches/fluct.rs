@@ -14,16 +14,11 @@ use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::fluct::{spectrum, turbulence};
 use discdiag_analysis::{Snapshot, synthetic};
 
-/// The binary's allocator (with `alloc::tune`), as in `discdiag`.
-#[global_allocator]
-static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
-
 fn disc(n: usize) -> Snapshot {
     synthetic::disc(n, 5, 0.0).expect("a valid disc")
 }
 
 fn bench(c: &mut Criterion) {
-    discdiag_analysis::alloc::tune();
     let snap = disc(1_000_000);
     let ring = RingParams {
         r: 2.0,

@@ -10,10 +10,6 @@ use discdiag_analysis::meta::{Eos, EosRadius, Meta};
 use discdiag_analysis::{Columns, Snapshot};
 use discdiag_sim::rng::Rng;
 
-/// The binary's allocator (with `alloc::tune`), as in `discdiag`.
-#[global_allocator]
-static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
-
 /// The paper's reference disc (p = 3/2, q = 3/4, H0 = 0.05) with the TL02
 /// flow of alpha = 0.05 and noise.
 fn disc(n: usize) -> Snapshot {
@@ -63,7 +59,6 @@ fn disc(n: usize) -> Snapshot {
 }
 
 fn bench(c: &mut Criterion) {
-    discdiag_analysis::alloc::tune();
     let s = disc(1_000_000);
     let sp = sigma::Params::default();
     let vp = vrmap::Params::default();
@@ -92,7 +87,6 @@ fn bench(c: &mut Criterion) {
 }
 
 fn bench_1e7(c: &mut Criterion) {
-    discdiag_analysis::alloc::tune();
     let s = disc(10_000_000);
     let (sp, vp, ap) = (
         sigma::Params::default(),

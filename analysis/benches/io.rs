@@ -5,10 +5,12 @@
 //! `DISCDIAG_BENCH_BIG=1` to add N = 1e7 (about 1 GB of columns).
 //!
 //! Groups `io_n{N}`: write and read of the native HDF5, Parquet and Arrow
-//! files. Groups `phantom_n{N}`: reading a Phantom native dump laid out like
-//! Phantom's full dumps, through `io::read` (parse and build the snapshot)
-//! and through the parser alone, against `cat` and against `copy_limit`,
-//! the fastest any reader that copies the file could be.
+//! files, and `cat` of each. Groups `phantom_n{N}`: reading a Phantom native
+//! dump laid out like Phantom's full dumps, through `io::read` (parse and
+//! build the snapshot) and through the parser alone, against `cat`. Each
+//! read allocates its columns afresh, as the reads of a series do.
+//! `cargo bench -p discdiag-analysis --bench io -- 'read|cat'` leaves out the
+//! writes.
 
 use std::hint::black_box;
 use std::io::Read;
@@ -23,11 +25,6 @@ use discdiag_analysis::io::phantom_write::{
 };
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
 use discdiag_analysis::{Columns, Meta, Snapshot};
-
-/// The binary's allocator (with `alloc::tune`), so that reads after the
-/// first reuse the memory of the snapshot before, as they do in `discdiag`.
-#[global_allocator]
-static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
 
 /// A deterministic disc-like snapshot of `n` particles with velocities and
 /// densities (10 f64 columns and the ids).
@@ -84,7 +81,6 @@ fn sizes() -> Vec<usize> {
 }
 
 fn bench_formats(c: &mut Criterion) {
-    discdiag_analysis::alloc::tune();
     let dir = tempfile::tempdir().unwrap();
     let mut buf = vec![0u8; 1 << 20];
     for n in sizes() {
@@ -182,25 +178,8 @@ fn phantom_spec(snap: &Snapshot) -> DumpSpec {
     }
 }
 
-/// Copies the whole file out of the page cache as fast as this machine
-/// can: parallel 128 KiB `pread`s on every core into `buf`, memory of the
-/// file's size that is already mapped (touched by the warm-up).
-fn copy_limit(file: &std::fs::File, buf: &mut [u8]) -> usize {
-    use rayon::prelude::*;
-    use std::os::unix::fs::FileExt;
-    const PIECE: usize = 1 << 17;
-    buf.par_chunks_mut(PIECE)
-        .enumerate()
-        .map(|(k, piece)| {
-            file.read_exact_at(piece, (k * PIECE) as u64).unwrap();
-            piece.len()
-        })
-        .sum()
-}
-
 /// Reads a Phantom dump of N particles; the throughput is the file size.
 fn bench_phantom(c: &mut Criterion) {
-    discdiag_analysis::alloc::tune();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("disc_00000");
     let mut buf = vec![0u8; 1 << 20];
@@ -219,11 +198,6 @@ fn bench_phantom(c: &mut Criterion) {
             b.iter(|| black_box(phantom_dump::read_dump(&path, &|_, _| true).unwrap()))
         });
         g.bench_function("cat", |b| b.iter(|| black_box(cat(&path, &mut buf))));
-        let file = std::fs::File::open(&path).unwrap();
-        let mut whole = vec![0u8; size as usize];
-        g.bench_function("copy_limit", |b| {
-            b.iter(|| black_box(copy_limit(&file, &mut whole)))
-        });
         g.finish();
     }
 }

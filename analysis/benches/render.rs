@@ -9,12 +9,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use discdiag_analysis::render::{self, Params};
 use discdiag_analysis::synthetic;
 
-/// The binary's allocator (with `alloc::tune`), as in `discdiag`.
-#[global_allocator]
-static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
-
 fn bench(c: &mut Criterion) {
-    discdiag_analysis::alloc::tune();
     let s = synthetic::disc(1_000_000, 1, 0.0).expect("a synthetic disc");
     if let Ok(dir) = std::env::var("DISCDIAG_BENCH_WRITE") {
         let path = std::path::Path::new(&dir).join("disc1e6.h5");

@@ -9,8 +9,6 @@
 //! Equation numbers cited in this crate refer to Arena & Gonzalez 2013,
 //! MNRAS 433, 98.
 
-pub mod alloc;
-pub mod buffer;
 pub mod cleanup;
 pub mod error;
 pub mod fluct;

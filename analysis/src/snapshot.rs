@@ -7,7 +7,7 @@
 //! the other columns only when the source holds them: readers never invent a
 //! column.
 
-use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
+use std::sync::Arc;
 
 use arrow_array::{
     Array, ArrayRef, Float64Array, Int8Array, RecordBatch, RecordBatchOptions, UInt64Array,
@@ -110,75 +110,16 @@ pub struct Snapshot {
     batch: RecordBatch,
     /// Time, units, EOS, viscosity, accreted totals, sinks, provenance.
     pub meta: Meta,
-    /// Summaries of the required columns, found once: by the reader on its
-    /// pass over the values, else by the first call that asks.
-    known: Known,
-}
-
-/// See [`Snapshot::h_range`] and [`Snapshot::common_mass`].
-#[derive(Clone, Debug, Default)]
-struct Known {
-    h_range: OnceLock<Option<(f64, f64)>>,
-    common_mass: OnceLock<Option<f64>>,
 }
 
 /// Values per task of the parallel scans over a column.
-pub(crate) const SCAN_CHUNK: usize = 1 << 16;
+const SCAN_CHUNK: usize = 1 << 16;
 
 /// Whether `ok` holds for every value, in a form the compiler vectorises (a
 /// branch-free fold per block, so the scan runs at memory bandwidth).
 fn all(v: &[f64], ok: impl Fn(f64) -> bool) -> bool {
     v.chunks(512)
         .all(|c| c.iter().fold(true, |all, &x| all & ok(x)))
-}
-
-/// The h range and the one particle mass, gathered piece by piece by a
-/// reader that checks its columns as it reads them (in any order, from any
-/// thread), for [`Snapshot::with_known`].
-#[derive(Default)]
-pub(crate) struct PieceSummaries {
-    h: Mutex<Option<(f64, f64)>>,
-    /// The first mass seen, and whether every mass seen equals it.
-    m: Mutex<Option<(f64, bool)>>,
-}
-
-impl PieceSummaries {
-    /// Takes in one piece of column `name` (only `h` and `m` count).
-    pub(crate) fn piece(&self, name: &str, values: &[f64]) {
-        let Some(&first) = values.first() else {
-            return;
-        };
-        match name {
-            "h" => {
-                let r = range_of(values);
-                let mut h = locked(&self.h);
-                *h = Some(h.map_or(r, |old| join_ranges(old, r)));
-            }
-            "m" => {
-                let same = all(values, |v| v == first);
-                let mut m = locked(&self.m);
-                *m = Some(match *m {
-                    Some((m0, all)) => (m0, all & same & (first == m0)),
-                    None => (first, same),
-                });
-            }
-            _ => {}
-        }
-    }
-
-    /// `snap` with the summaries of every piece taken in, which must be
-    /// all of its `h` and `m` columns.
-    pub(crate) fn apply(&self, snap: Snapshot) -> Snapshot {
-        let common = locked(&self.m).and_then(|(m0, all)| all.then_some(m0));
-        let h = *locked(&self.h);
-        snap.with_known(h, common)
-    }
-}
-
-/// The value behind `m`, also if a thread panicked while holding it (the
-/// values guarded here are whole after every update).
-pub(crate) fn locked<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// The range of no values: the identity of [`join_ranges`].
@@ -201,12 +142,11 @@ fn valid_h(h: f64) -> bool {
     (h > 0.0) & (h <= f64::MAX)
 }
 
-/// Checks the values of float column `name` whose first value is particle
-/// `first`: every value finite and, for `h` and `m`, positive. This is the one value
-/// check of every snapshot: [`Snapshot::new`] runs it over whole columns, and
-/// readers that fill a column piece by piece run it on each piece while the
-/// piece is still in cache (see [`Snapshot::from_checked_arrays`]).
-pub(crate) fn check_values(name: &str, first: usize, values: &[f64]) -> Result<()> {
+/// Checks the values of float column `name`: every value finite and, for `h`
+/// and `m`, positive. This is the one value check of every snapshot, run by
+/// [`Snapshot::new`] once over each column (the columns in parallel); the
+/// error names the first particle that fails.
+fn check_values(name: &str, values: &[f64]) -> Result<()> {
     // One vectorised pass; NaN fails both comparisons.
     let positive = name == "h" || name == "m";
     let ok = if positive {
@@ -218,8 +158,8 @@ pub(crate) fn check_values(name: &str, first: usize, values: &[f64]) -> Result<(
         return Ok(());
     }
     let bad = |x: f64| !x.is_finite() || (positive && x <= 0.0);
-    let i = values.iter().position(|&x| bad(x)).unwrap_or(0);
-    let (particle, v) = (first + i, values[i]);
+    let particle = values.iter().position(|&x| bad(x)).unwrap_or(0);
+    let v = values[particle];
     Err(Error::Invalid(if v.is_finite() {
         let what = if name == "h" {
             "smoothing length"
@@ -233,9 +173,8 @@ pub(crate) fn check_values(name: &str, first: usize, values: &[f64]) -> Result<(
 }
 
 /// Checks one column against the canonical schema: known name, canonical
-/// type, no nulls and, unless the reader has already run [`check_values`] on
-/// them (`values_checked`), finite floats and positive `h`.
-fn check_column(name: &str, dtype: &DataType, col: &ArrayRef, values_checked: bool) -> Result<()> {
+/// type, no nulls, finite floats and positive `h` and `m`.
+fn check_column(name: &str, dtype: &DataType, col: &ArrayRef) -> Result<()> {
     let want = canonical_type(name)
         .ok_or_else(|| Error::Invalid(format!("column `{name}` is not in the schema")))?;
     if dtype != &want {
@@ -247,8 +186,8 @@ fn check_column(name: &str, dtype: &DataType, col: &ArrayRef, values_checked: bo
         return Err(Error::Invalid(format!("column `{name}` has null values")));
     }
     match col.as_any().downcast_ref::<Float64Array>() {
-        Some(f) if !values_checked => check_values(name, 0, f.values()),
-        _ => Ok(()),
+        Some(f) => check_values(name, f.values()),
+        None => Ok(()),
     }
 }
 
@@ -260,17 +199,6 @@ impl Snapshot {
     /// Builds a snapshot from column vectors (moved, not copied) and validates
     /// it as [`Snapshot::new`] does.
     pub fn from_columns(c: Columns, meta: Meta) -> Result<Self> {
-        Self::from_checked_columns(c, meta, |_| false)
-    }
-
-    /// [`Snapshot::from_columns`] for a reader that has run [`check_values`]
-    /// on the float columns for which `checked(name)` is true; see
-    /// [`Snapshot::from_checked_arrays`].
-    pub(crate) fn from_checked_columns(
-        c: Columns,
-        meta: Meta,
-        checked: impl Fn(&str) -> bool + Sync,
-    ) -> Result<Self> {
         let mut cols: Vec<(&str, ArrayRef)> = Vec::with_capacity(CANONICAL.len());
         if let Some(id) = c.id {
             cols.push(("id", Arc::new(UInt64Array::from(id))));
@@ -296,24 +224,12 @@ impl Snapshot {
         if let Some(t) = c.itype {
             cols.push(("itype", Arc::new(Int8Array::from(t))));
         }
-        Self::from_checked_arrays(cols, meta, checked)
+        Self::from_arrays(cols, meta)
     }
 
     /// Builds a snapshot from named Arrow arrays in any order; they are put in
     /// canonical order and validated.
-    pub fn from_arrays(cols: Vec<(&str, ArrayRef)>, meta: Meta) -> Result<Self> {
-        Self::from_checked_arrays(cols, meta, |_| false)
-    }
-
-    /// [`Snapshot::from_arrays`] for a reader that has run [`check_values`]
-    /// on the float columns for which `checked(name)` is true, piece by piece
-    /// as it read them: everything else is validated as usual, those values
-    /// are not scanned a second time.
-    pub(crate) fn from_checked_arrays(
-        mut cols: Vec<(&str, ArrayRef)>,
-        meta: Meta,
-        checked: impl Fn(&str) -> bool + Sync,
-    ) -> Result<Self> {
+    pub fn from_arrays(mut cols: Vec<(&str, ArrayRef)>, meta: Meta) -> Result<Self> {
         cols.sort_by_key(|(n, _)| CANONICAL.iter().position(|c| c == n));
         let n = cols.first().map_or(0, |(_, a)| a.len());
         let fields: Vec<Field> = cols
@@ -336,23 +252,13 @@ impl Snapshot {
             &RecordBatchOptions::new().with_row_count(Some(n)),
         )
         .map_err(|e| Error::Invalid(e.to_string()))?;
-        Self::validated(batch, meta, checked)
+        Self::new(batch, meta)
     }
 
     /// Wraps a record batch, checking that it follows the canonical schema:
     /// the required columns are there, every column has its canonical type,
     /// no column has nulls, every float is finite and every `h` is positive.
     pub fn new(batch: RecordBatch, meta: Meta) -> Result<Self> {
-        Self::validated(batch, meta, |_| false)
-    }
-
-    /// [`Snapshot::new`], leaving out the value scan of the columns for which
-    /// `checked(name)` is true.
-    fn validated(
-        batch: RecordBatch,
-        meta: Meta,
-        checked: impl Fn(&str) -> bool + Sync,
-    ) -> Result<Self> {
         meta.check()?;
         let schema = batch.schema();
         for req in REQUIRED {
@@ -364,15 +270,8 @@ impl Snapshot {
             .fields()
             .par_iter()
             .zip(batch.columns())
-            .try_for_each(|(field, col)| {
-                let name = field.name();
-                check_column(name, field.data_type(), col, checked(name))
-            })?;
-        Ok(Snapshot {
-            batch,
-            meta,
-            known: Known::default(),
-        })
+            .try_for_each(|(field, col)| check_column(field.name(), field.data_type(), col))?;
+        Ok(Snapshot { batch, meta })
     }
 
     /// The particle table.
@@ -451,51 +350,26 @@ impl Snapshot {
         Ok(Snapshot {
             batch,
             meta: self.meta.clone(),
-            // `h` and `m` are required, so kept by every projection.
-            known: self.known.clone(),
         })
     }
 
     /// Particle mass if all particles share one, else `None`.
     pub fn common_mass(&self) -> Option<f64> {
-        *self.known.common_mass.get_or_init(|| {
-            let m = self.f64s("m").ok()?;
-            let first = *m.first()?;
-            m.par_chunks(SCAN_CHUNK)
-                .all(|c| all(c, |v| v == first))
-                .then_some(first)
-        })
+        let m = self.f64s("m").ok()?;
+        let first = *m.first()?;
+        m.par_chunks(SCAN_CHUNK)
+            .all(|c| all(c, |v| v == first))
+            .then_some(first)
     }
 
     /// Smallest and largest smoothing length, `None` when empty.
     pub fn h_range(&self) -> Option<(f64, f64)> {
-        *self.known.h_range.get_or_init(|| {
-            let h = self.f64s("h").ok()?;
-            (!h.is_empty()).then(|| {
-                h.par_chunks(SCAN_CHUNK)
-                    .map(range_of)
-                    .reduce(|| EMPTY_RANGE, join_ranges)
-            })
+        let h = self.f64s("h").ok()?;
+        (!h.is_empty()).then(|| {
+            h.par_chunks(SCAN_CHUNK)
+                .map(range_of)
+                .reduce(|| EMPTY_RANGE, join_ranges)
         })
-    }
-
-    /// The snapshot with the summaries a reader found on its own pass over
-    /// the values: the range of `h` and the one particle mass, where known,
-    /// so that [`Snapshot::h_range`] and [`Snapshot::common_mass`] need no
-    /// scan of their own. The caller vouches for them. An empty snapshot
-    /// keeps none: it has neither a range nor a mass (a pass over no values
-    /// finds the empty range).
-    pub(crate) fn with_known(self, h_range: Option<(f64, f64)>, common_mass: Option<f64>) -> Self {
-        if self.is_empty() {
-            return self;
-        }
-        if let Some(r) = h_range {
-            let _ = self.known.h_range.set(Some(r));
-        }
-        if let Some(m) = common_mass {
-            let _ = self.known.common_mass.set(Some(m));
-        }
-        self
     }
 
     /// Size in bytes of the particle columns.
@@ -527,24 +401,14 @@ mod tests {
     }
 
     #[test]
-    fn piece_summaries_join_pieces_in_any_order() {
-        let snap = || Snapshot::from_columns(cols(3), Meta::default()).unwrap();
-        let seen = PieceSummaries::default();
-        seen.piece("h", &[0.7, 0.25]);
-        seen.piece("x", &[-9.0, 99.0]);
-        seen.piece("m", &[2.0, 2.0]);
-        seen.piece("h", &[]);
-        seen.piece("h", &[0.5]);
-        seen.piece("m", &[2.0]);
-        let s = seen.apply(snap());
-        assert_eq!(s.h_range(), Some((0.25, 0.7)));
-        assert_eq!(s.common_mass(), Some(2.0));
-        // Masses that differ between pieces give no summary: the column
-        // (1e-3 for all three) is scanned instead.
-        seen.piece("m", &[3.0]);
-        assert_eq!(seen.apply(snap()).common_mass(), Some(1e-3));
-        // Without summaries, the scans: h of cols(3) is 0.5, 1.5, 2.5.
-        assert_eq!(snap().h_range(), Some((0.5, 2.5)));
+    fn h_range_and_common_mass_scan_the_columns() {
+        let snap = |c| Snapshot::from_columns(c, Meta::default()).unwrap();
+        // h of cols(3) is 0.5, 1.5, 2.5; every mass is 1e-3.
+        assert_eq!(snap(cols(3)).h_range(), Some((0.5, 2.5)));
+        assert_eq!(snap(cols(3)).common_mass(), Some(1e-3));
+        let mut c = cols(3);
+        c.m[2] = 2e-3;
+        assert_eq!(snap(c).common_mass(), None);
     }
 
     #[test]

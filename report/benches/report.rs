@@ -11,10 +11,6 @@ use discdiag_analysis::io::{self, WriteOptions};
 use discdiag_analysis::synthetic;
 use discdiag_report::{Params, Quiet, report};
 
-/// The binary's allocator (with `alloc::tune`), as in `discdiag`.
-#[global_allocator]
-static ALLOC: discdiag_analysis::alloc::PoolAlloc = discdiag_analysis::alloc::PoolAlloc;
-
 const N: usize = 1_000_000;
 const SNAPSHOTS: usize = 20;
 
@@ -35,7 +31,6 @@ fn series() -> Vec<PathBuf> {
 }
 
 fn bench(c: &mut Criterion) {
-    discdiag_analysis::alloc::tune();
     let files = series();
     let out = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/bench-report/report");
     let p = Params::default();

@@ -5,15 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use hdf5::types::VarLenUnicode;
-use hdf5::{Dataset, Datatype, Group, H5Type, Location};
+use hdf5::{Dataset, Group, H5Type, Location};
 
-use crate::buffer::{self, Piece, Plain};
 use crate::error::{Error, Result};
-
-/// Most chunks a dataset may have for [`H5::read_1d_checked`] to read it
-/// directly: HDF5 looks chunk `i` up by walking its index, so the look-ups
-/// cost the square of the count.
-const MAX_DIRECT_CHUNKS: usize = 4096;
 
 /// The longest fixed-length string attribute read whole (HDF5 converts a
 /// shorter one to this length).
@@ -25,22 +19,15 @@ pub struct H5 {
     pub file: hdf5::File,
     /// Its path.
     pub path: PathBuf,
-    /// The same file opened for plain reads of uncompressed datasets.
-    raw: std::fs::File,
 }
 
 impl H5 {
     /// Opens `path` read-only.
     pub fn open(path: &Path) -> Result<Self> {
         let file = open_file(path).map_err(|e| err(path, "/", e))?;
-        let raw = std::fs::File::open(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
         Ok(H5 {
             file,
             path: path.to_path_buf(),
-            raw,
         })
     }
 
@@ -127,22 +114,7 @@ impl H5 {
 
     /// Reads a 1-D dataset of length `n` as `T` (converting from the stored
     /// numeric type), checking its shape.
-    pub fn read_1d<T: H5Type + Plain + Default>(&self, ds: &Dataset, n: usize) -> Result<Vec<T>> {
-        self.read_1d_checked(ds, n, |_, _| Ok(()))
-    }
-
-    /// [`H5::read_1d`] that runs `check(first, values)` on the values as they
-    /// arrive (value `first` of the dataset being `values[0]`). An
-    /// uncompressed dataset stored as `T` is read without HDF5, in parallel
-    /// pieces straight into the column (see [`buffer::read_column`]), each
-    /// piece checked while it is in cache; any other is read through HDF5
-    /// and then checked as a whole.
-    pub fn read_1d_checked<T: H5Type + Plain + Default>(
-        &self,
-        ds: &Dataset,
-        n: usize,
-        check: impl Fn(usize, &[T]) -> Result<()> + Sync,
-    ) -> Result<Vec<T>> {
+    pub fn read_1d<T: H5Type>(&self, ds: &Dataset, n: usize) -> Result<Vec<T>> {
         let shape = ds.shape();
         if shape != [n] {
             return Err(self.invalid(format!(
@@ -150,20 +122,7 @@ impl H5 {
                 ds.name()
             )));
         }
-        if let Some(pieces) = direct_pieces::<T>(ds, n) {
-            let io_err = |offset, source: std::io::Error| {
-                self.invalid(format!(
-                    "dataset `{}`: reading byte {offset}: {source}",
-                    ds.name()
-                ))
-            };
-            return buffer::read_column(&self.raw, n, &pieces, io_err, check);
-        }
-        let mut v = buffer::zeroed::<T>(n);
-        ds.read_into_raw(&mut v)
-            .map_err(|e| self.err(&ds.name(), e))?;
-        check(0, &v)?;
-        Ok(v)
+        ds.read_raw::<T>().map_err(|e| self.err(&ds.name(), e))
     }
 
     /// Reads the three columns of an N x 3 dataset (positions, velocities),
@@ -184,55 +143,6 @@ impl H5 {
         };
         Ok([col(0)?, col(1)?, col(2)?])
     }
-}
-
-/// Where the values of `ds` (`n` of them) lie in the file, as pieces for
-/// [`buffer::read_column`], when they can be read without HDF5: stored as
-/// `T` exactly (same type and byte order, so no conversion), unfiltered, and
-/// either contiguous or in chunks that are all allocated. `None` otherwise.
-fn direct_pieces<T: H5Type>(ds: &Dataset, n: usize) -> Option<Vec<Piece>> {
-    if n == 0 || ds.dtype().ok()? != Datatype::from_type::<T>().ok()? || !ds.filters().is_empty() {
-        return None;
-    }
-    let size = std::mem::size_of::<T>();
-    let mut pieces = Vec::new();
-    if !ds.is_chunked() {
-        let offset = ds.offset()?;
-        buffer::split(
-            Piece {
-                first: 0,
-                len: n,
-                offset,
-            },
-            size,
-            &mut pieces,
-        );
-        return Some(pieces);
-    }
-    let chunk = match ds.chunk()?.as_slice() {
-        &[c] if c > 0 => c,
-        _ => return None,
-    };
-    let count = ds.num_chunks()?;
-    if count != n.div_ceil(chunk) || count > MAX_DIRECT_CHUNKS {
-        return None;
-    }
-    let mut runs = (0..count)
-        .map(|i| {
-            let info = ds.chunk_info(i)?;
-            let first = usize::try_from(*info.offset.first()?).ok()?;
-            (info.size == (chunk * size) as u64).then_some((first, info.addr))
-        })
-        .collect::<Option<Vec<_>>>()?;
-    runs.sort_unstable();
-    for (k, &(first, offset)) in runs.iter().enumerate() {
-        if first != k * chunk {
-            return None;
-        }
-        let len = chunk.min(n - first);
-        buffer::split(Piece { first, len, offset }, size, &mut pieces);
-    }
-    Some(pieces)
 }
 
 /// Opens an HDF5 file read-only without HDF5's file lock.
@@ -346,8 +256,10 @@ mod tests {
         assert_eq!(f.attr_string(&h, "absent").unwrap(), None);
     }
 
+    /// Contiguous, chunked, deflated and float32 storage of the same values
+    /// read as those values (float32 as their f64 widening).
     #[test]
-    fn direct_and_hdf5_reads_agree() {
+    fn every_storage_reads_the_same_values() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("t.h5");
         let n = 300_001;
@@ -364,29 +276,16 @@ mod tests {
         drop(file);
         let f = H5::open(&path).unwrap();
         let g = f.file.as_group().unwrap();
-        for (name, direct) in [
-            ("contiguous", true),
-            ("chunked", true),
-            ("deflated", false),
-            ("float32", false),
-        ] {
+        for name in ["contiguous", "chunked", "deflated", "float32"] {
             let ds = f.dataset(&g, name).unwrap();
-            assert_eq!(direct_pieces::<f64>(&ds, n).is_some(), direct, "{name}");
             let got = f.read_1d::<f64>(&ds, n).unwrap();
             let want: Vec<f64> = match name {
                 "float32" => v.iter().map(|&x| f64::from(x as f32)).collect(),
                 _ => v.clone(),
             };
             assert_eq!(got, want, "{name}");
-            let e = f
-                .read_1d_checked::<f64>(&ds, n, |first, x| {
-                    match x.iter().position(|&x| x > 500.0) {
-                        Some(i) => Err(Error::Invalid(format!("{}", first + i))),
-                        None => Ok(()),
-                    }
-                })
-                .unwrap_err();
-            assert_eq!(e.to_string(), "257050", "{name}");
+            let e = f.read_1d::<f64>(&ds, n + 1).unwrap_err().to_string();
+            assert!(e.contains("expected [300002]"), "{e}");
         }
     }
 }

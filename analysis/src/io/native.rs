@@ -24,7 +24,7 @@ use super::ReadOptions;
 use super::h5::{self, H5, put_f64, put_f64s, put_str, put_u64};
 use crate::error::{Error, Result};
 use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
-use crate::snapshot::{CANONICAL, PieceSummaries, Snapshot, check_values};
+use crate::snapshot::{CANONICAL, Snapshot};
 
 /// Root attribute that marks a native file.
 pub const FORMAT_ATTR: &str = "discdiag_format";
@@ -168,7 +168,6 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     let particles = f.group("particles")?;
     let n = f.dataset(&particles, "x")?.size();
     let mut cols: Vec<(&str, ArrayRef)> = Vec::new();
-    let seen = PieceSummaries::default();
     for name in CANONICAL {
         if !opts.wants(name) {
             continue;
@@ -182,21 +181,11 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         let array: ArrayRef = match name {
             "id" => std::sync::Arc::new(UInt64Array::from(f.read_1d::<u64>(&ds, n)?)),
             "itype" => std::sync::Arc::new(Int8Array::from(f.read_1d::<i8>(&ds, n)?)),
-            _ => std::sync::Arc::new(Float64Array::from(f.read_1d_checked::<f64>(
-                &ds,
-                n,
-                |first, v| {
-                    check_values(name, first, v)?;
-                    seen.piece(name, v);
-                    Ok(())
-                },
-            )?)),
+            _ => std::sync::Arc::new(Float64Array::from(f.read_1d::<f64>(&ds, n)?)),
         };
         cols.push((name, array));
     }
-    // Every float column went through `check_values` as it was read, and
-    // `seen` through all of `h` and `m`.
-    Ok(seen.apply(Snapshot::from_checked_arrays(cols, meta, |_| true)?))
+    Snapshot::from_arrays(cols, meta)
 }
 
 fn read_meta(f: &H5, h: &Group) -> Result<Meta> {

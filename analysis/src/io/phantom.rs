@@ -19,9 +19,7 @@
 //!   q = 2 qfacdisc in the notation of Eq. 12;
 //! - units `udist umass utime` (cgs) from the real8 header; G = 1.
 
-use std::collections::HashMap;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
@@ -29,9 +27,7 @@ use super::ReadOptions;
 use super::phantom_dump::{self, ArrayData, Block, Dump};
 use crate::error::{Error, Result};
 use crate::meta::{Accreted, Eos, EosRadius, Meta, Sink, SourceFormat, Units, Viscosity};
-use crate::snapshot::{
-    Columns, EMPTY_RANGE, SCAN_CHUNK, Snapshot, check_values, join_ranges, locked, range_of,
-};
+use crate::snapshot::{Columns, Snapshot};
 
 /// Header values by tag, whatever the file stored them as.
 pub trait HeaderLookup {
@@ -80,22 +76,6 @@ pub fn assemble(
     provenance: String,
     opts: &ReadOptions,
 ) -> Result<Snapshot> {
-    let checked = |_: &str| false;
-    assemble_checked(header, raw, sinks, format, provenance, opts, &checked)
-}
-
-/// [`assemble`] of particles whose columns `checked(name)` passed
-/// [`check_values`] as they were read (before the accreted ones are left out,
-/// which keeps them valid), so that they are not scanned again.
-fn assemble_checked(
-    header: &dyn HeaderLookup,
-    raw: RawParticles,
-    sinks: Vec<Sink>,
-    format: SourceFormat,
-    provenance: String,
-    opts: &ReadOptions,
-    checked: &(dyn Fn(&str) -> bool + Sync),
-) -> Result<Snapshot> {
     let n = raw.xyz[0].len();
     if let Some(counts) = header.values("npartoftype") {
         let total: f64 = counts.iter().sum();
@@ -109,43 +89,37 @@ fn assemble_checked(
         .values("massoftype")
         .ok_or_else(|| Error::Invalid("header has no `massoftype`".into()))?;
     let m: Vec<f64> = match &raw.itype {
-        Some(t) => t
-            .iter()
-            .enumerate()
-            .map(|(i, &ty)| {
-                usize::try_from(ty)
-                    .ok()
-                    .and_then(|k| k.checked_sub(1))
-                    .and_then(|k| massoftype.get(k).copied())
-                    .ok_or_else(|| Error::Invalid(format!("particle {i} has itype {ty}")))
-            })
-            .collect::<Result<_>>()?,
+        Some(t) => {
+            let m: Vec<f64> = t
+                .iter()
+                .enumerate()
+                .map(|(i, &ty)| {
+                    usize::try_from(ty)
+                        .ok()
+                        .and_then(|k| k.checked_sub(1))
+                        .and_then(|k| massoftype.get(k).copied())
+                        .ok_or_else(|| Error::Invalid(format!("particle {i} has itype {ty}")))
+                })
+                .collect::<Result<_>>()?;
+            if let Some(i) = m.iter().position(|&v| v <= 0.0) {
+                return Err(not_positive(i, m[i]));
+            }
+            m
+        }
         None => {
             let m0 = *massoftype.first().unwrap_or(&0.0);
             if m0 <= 0.0 {
                 return Err(not_positive(0, m0));
             }
-            crate::buffer::collect((0..raw.h.len()).into_par_iter().map(|_| m0))
+            vec![m0; raw.h.len()]
         }
     };
-    // One mass for all: checked once above when it is finite.
-    let m_checked = raw.itype.is_none() && m.first().is_some_and(|m0| m0.is_finite());
-    if !m_checked && let Some(i) = m.iter().position(|&v| v <= 0.0) {
-        return Err(not_positive(i, m[i]));
-    }
+    let h = smoothing_lengths(raw.h)?;
 
-    let hfact = header.value("hfact");
-    let derive_rho = raw.rho.is_none() && opts.wants("rho");
-    let common = m_checked.then(|| m[0]);
-    let masses = common.map_or(Masses::Each(&m), Masses::One);
-    let (h, derived_rho, pass) = smoothing(raw.h, masses, hfact.filter(|_| derive_rho))?;
-    let h_valid = pass.valid;
-
-    // Accreted particles (h < 0, and h = 0) are rare: looked for only when
-    // the pass above found an h that is not positive and finite, listed only
-    // if there are any.
+    // Accreted particles (h < 0, and h = 0) are rare: listed only if there
+    // are any.
     let gone = |h: f64| h <= 0.0;
-    let alive: Vec<bool> = if !h_valid && h.par_iter().any(|&h| gone(h)) {
+    let alive: Vec<bool> = if h.par_iter().any(|&h| gone(h)) {
         h.iter().map(|&h| !gone(h)).collect()
     } else {
         Vec::new()
@@ -168,8 +142,8 @@ fn assemble_checked(
         accreted.angular_momentum[2] += r[0] * p[1] - r[1] * p[0];
     }
 
-    let rho_derived = derived_rho.is_some();
-    let rho = raw.rho.filter(|_| opts.wants("rho")).or(derived_rho);
+    let hfact = header.value("hfact");
+    let derive_rho = raw.rho.is_none() && opts.wants("rho");
     let [x, y, z] = raw.xyz;
     let mut cols = Columns {
         id: raw.id.filter(|_| opts.wants("id")),
@@ -179,123 +153,37 @@ fn assemble_checked(
         v: raw.v.filter(|_| opts.wants("vx")),
         m,
         h,
-        rho,
+        rho: raw.rho.filter(|_| opts.wants("rho")),
         a: None,
         itype: raw.itype.filter(|_| opts.wants("itype")),
     };
     if accreted.count > 0 {
         cols.retain(&alive);
     }
+    if let (true, Some(hfact)) = (derive_rho, hfact) {
+        cols.rho = Some(density(&cols.m, &cols.h, hfact));
+    }
     let meta = meta_from_header(header, accreted, sinks, format, provenance);
-    // A valid pass has checked h and the rho it derived.
-    let snap = Snapshot::from_checked_columns(cols, meta, |name| {
-        (name == "m" && m_checked)
-            || (h_valid && (name == "h" || (name == "rho" && rho_derived)))
-            || checked(name)
-    })?;
-    // Without accreted particles the pass saw exactly the snapshot's h.
-    Ok(snap.with_known(h_valid.then_some(pass.range), common))
+    Snapshot::from_columns(cols, meta)
 }
 
-/// One mass for every particle, or one each.
-#[derive(Clone, Copy)]
-enum Masses<'a> {
-    One(f64),
-    Each(&'a [f64]),
-}
-
-impl Masses<'_> {
-    fn of(self, i: usize) -> f64 {
-        match self {
-            Masses::One(m) => m,
-            Masses::Each(m) => m[i],
-        }
+/// The stored smoothing lengths as f64: real4 (as Phantom writes them)
+/// widened in parallel, real8 moved.
+fn smoothing_lengths(h: ArrayData) -> Result<Vec<f64>> {
+    match h {
+        ArrayData::F4(v) => Ok(v.par_iter().map(|&h| f64::from(h)).collect()),
+        ArrayData::F8(v) => Ok(v),
+        _ => Err(Error::Invalid("array `h` holds integers, not reals".into())),
     }
 }
 
-/// What one pass over the smoothing lengths found.
-#[derive(Clone, Copy)]
-struct HPass {
-    /// Every h positive and finite, and every derived rho finite.
-    valid: bool,
-    /// Smallest and largest h.
-    range: (f64, f64),
-}
-
-impl HPass {
-    /// The pass over chunk `h` (and the `rho` derived from it, if any).
-    fn of(h: &[f64], rho: &[f64]) -> HPass {
-        HPass {
-            valid: check_values("h", 0, h).is_ok() && check_values("rho", 0, rho).is_ok(),
-            range: range_of(h),
-        }
-    }
-
-    fn join(self, other: HPass) -> HPass {
-        HPass {
-            valid: self.valid & other.valid,
-            range: join_ranges(self.range, other.range),
-        }
-    }
-}
-
-/// The stored smoothing lengths as f64 and, when `hfact` is given, the
-/// density from them, rho = m (hfact / |h|)^3 (Eq. 3 solved for rho, with
-/// eta = hfact), in one parallel pass that reads each h once and checks and
-/// summarises both while they are in cache ([`HPass`]; `valid` means that no
-/// particle is accreted and that [`check_values`] passes both columns). An h
-/// already f64 is moved, not copied.
-fn smoothing(
-    h: ArrayData,
-    m: Masses<'_>,
-    hfact: Option<f64>,
-) -> Result<(Vec<f64>, Option<Vec<f64>>, HPass)> {
-    let rho = |i: usize, h: f64, hf: f64| m.of(i) * (hf / h.abs()).powi(3);
-    let none = HPass {
-        valid: true,
-        range: EMPTY_RANGE,
-    };
-    let (h, rho, pass) = match (h, hfact) {
-        (ArrayData::F4(v), Some(hf)) => {
-            let (h, r, pass) = crate::buffer::unzip_summarised(
-                v.len(),
-                |i| {
-                    let h = f64::from(v[i]);
-                    (h, rho(i, h, hf))
-                },
-                |_, h, r| HPass::of(h, r),
-                HPass::join,
-            );
-            (h, Some(r), pass)
-        }
-        (ArrayData::F4(v), None) => {
-            let (h, _, pass) = crate::buffer::unzip_summarised(
-                v.len(),
-                |i| (f64::from(v[i]), ()),
-                |_, h, _| HPass::of(h, &[]),
-                HPass::join,
-            );
-            (h, None, pass)
-        }
-        (ArrayData::F8(v), Some(hf)) => {
-            let (r, _, pass) = crate::buffer::unzip_summarised(
-                v.len(),
-                |i| (rho(i, v[i], hf), ()),
-                |first, r, _| HPass::of(&v[first..first + r.len()], r),
-                HPass::join,
-            );
-            (v, Some(r), pass)
-        }
-        (ArrayData::F8(v), None) => {
-            let pass = v
-                .par_chunks(SCAN_CHUNK)
-                .map(|h| HPass::of(h, &[]))
-                .reduce_with(HPass::join);
-            (v, None, pass)
-        }
-        _ => return Err(Error::Invalid("array `h` holds integers, not reals".into())),
-    };
-    Ok((h, rho, pass.unwrap_or(none)))
+/// Phantom's h-rho relation, rho = m (hfact / h)^3 (Eq. 3 solved for rho,
+/// with eta = hfact), for particles of masses `m` and smoothing lengths `h`.
+fn density(m: &[f64], h: &[f64], hfact: f64) -> Vec<f64> {
+    m.par_iter()
+        .zip(h)
+        .map(|(&m, &h)| m * (hfact / h).powi(3))
+        .collect()
 }
 
 /// The error for particle `i` of mass `m` <= 0.
@@ -399,15 +287,6 @@ fn integers(a: ArrayData, tag: &str) -> Result<Vec<i64>> {
         .ok_or_else(|| Error::Invalid(format!("array `{tag}` holds reals, not integers")))
 }
 
-/// An array as f64: moved when it is f64 already; float32 (Phantom's `h`)
-/// widened in parallel into a new huge-page buffer.
-fn widen(a: ArrayData) -> Vec<f64> {
-    match a {
-        ArrayData::F4(v) => crate::buffer::collect(v.par_iter().map(|&x| f64::from(x))),
-        other => other.into_f64(),
-    }
-}
-
 /// Takes a required array of the gas block, as stored.
 fn take_required(block: &mut Block, tag: &str) -> Result<ArrayData> {
     block
@@ -417,79 +296,31 @@ fn take_required(block: &mut Block, tag: &str) -> Result<ArrayData> {
 
 /// Takes a required array of the gas block, as f64.
 fn need(block: &mut Block, tag: &str) -> Result<Vec<f64>> {
-    take_required(block, tag).map(widen)
+    take_required(block, tag).map(ArrayData::into_f64)
 }
 
-/// `iorig` as the schema's unsigned ids (`i as u64`), in place: the same
-/// bits, so no pass over them.
+/// `iorig` as the schema's unsigned ids (`i as u64`): the same bits, so the
+/// vector is reinterpreted in place, not copied.
 pub(crate) fn ids(v: Vec<i64>) -> Vec<u64> {
-    let mut v = std::mem::ManuallyDrop::new(v);
-    // SAFETY: the allocation is handed over whole (pointer, length and
-    // capacity of a vector that is never dropped); i64 and u64 have the same
-    // size and alignment, so it is freed with the layout it was allocated
-    // with, and every bit pattern of an i64 is a valid u64.
-    unsafe { Vec::from_raw_parts(v.as_mut_ptr().cast::<u64>(), v.len(), v.capacity()) }
+    bytemuck::allocation::cast_vec(v)
 }
 
-/// Gas arrays whose pieces were run through [`check_values`] as the parser
-/// read them: per tag, the number of values that passed, or `None` once a
-/// piece failed.
-#[derive(Default)]
-struct Passed(Mutex<HashMap<String, Option<usize>>>);
-
-impl Passed {
-    /// Records the check of one piece of gas array `tag`.
-    fn piece(&self, tag: &str, values: &[f64]) {
-        let ok = check_values(tag, 0, values).is_ok();
-        let mut passed = locked(&self.0);
-        let count = passed.entry(tag.to_owned()).or_insert(Some(0));
-        *count = count.filter(|_| ok).map(|c| c + values.len());
-    }
-
-    /// Whether all `n` values of `tag` passed.
-    fn all(&self, tag: &str, n: usize) -> bool {
-        let passed = locked(&self.0);
-        passed.get(tag) == Some(&Some(n))
-    }
-}
-
-/// Reads a Phantom native dump. The 8-byte real gas arrays (positions,
-/// velocities) are checked piece by piece as they are read, while in cache.
+/// Reads a Phantom native dump.
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
-    let passed = Arc::new(Passed::default());
-    let seen = Arc::clone(&passed);
-    let inspect: phantom_dump::Inspect = Arc::new(move |block, tag, _, values| {
-        if block == 0 {
-            seen.piece(tag, values);
-        }
-    });
     let select = |block, tag: &str| match block {
         0 => gas_tag_wanted(tag, opts),
         1 => true,
         _ => false,
     };
-    let dump = phantom_dump::read_dump_inspected(path, &select, inspect).map_err(|source| {
-        Error::Phantom {
-            path: path.to_path_buf(),
-            source,
-        }
+    let dump = phantom_dump::read_dump(path, &select).map_err(|source| Error::Phantom {
+        path: path.to_path_buf(),
+        source,
     })?;
-    let n = dump.blocks.first().map_or(0, |b| b.n);
-    from_dump_checked(dump, opts, &|name| passed.all(name, n)).map_err(|e| e.in_file(path))
+    from_dump(dump, opts).map_err(|e| e.in_file(path))
 }
 
 /// Converts a parsed dump into a snapshot.
-pub fn from_dump(dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
-    from_dump_checked(dump, opts, &|_| false)
-}
-
-/// [`from_dump`] of a dump whose gas arrays `checked(tag)` passed
-/// [`check_values`] as they were read.
-fn from_dump_checked(
-    mut dump: Dump,
-    opts: &ReadOptions,
-    checked: &(dyn Fn(&str) -> bool + Sync),
-) -> Result<Snapshot> {
+pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
     let npart: i64 = dump
         .header
         .ints("npartoftype")
@@ -507,7 +338,7 @@ fn from_dump_checked(
     let xyz = [need(gas, "x")?, need(gas, "y")?, need(gas, "z")?];
     let h = take_required(gas, "h")?;
     let v = match (gas.take("vx"), gas.take("vy"), gas.take("vz")) {
-        (Some(a), Some(b), Some(c)) => Some([widen(a), widen(b), widen(c)]),
+        (Some(a), Some(b), Some(c)) => Some([a.into_f64(), b.into_f64(), c.into_f64()]),
         _ => None,
     };
     let id = match gas.take("iorig") {
@@ -518,7 +349,7 @@ fn from_dump_checked(
         Some(a) => Some(integers(a, "itype")?.into_iter().map(|i| i as i8).collect()),
         None => None,
     };
-    let rho = gas.take("rho").map(widen);
+    let rho = gas.take("rho").map(ArrayData::into_f64);
     let sinks = match dump.blocks.get_mut(1) {
         Some(b) if b.n > 0 => {
             let n = b.n;
@@ -542,7 +373,7 @@ fn from_dump_checked(
         _ => Vec::new(),
     };
     let provenance = dump.file_id.trim().to_string();
-    assemble_checked(
+    assemble(
         &dump.header,
         RawParticles {
             id,
@@ -556,7 +387,6 @@ fn from_dump_checked(
         SourceFormat::Phantom,
         provenance,
         opts,
-        checked,
     )
 }
 
@@ -569,7 +399,7 @@ mod tests {
     };
 
     /// Reads a little-endian dump of three particles with positions `x` and
-    /// smoothing lengths `h` (read with the parser's direct, checked path).
+    /// smoothing lengths `h`.
     fn read_three(x: [f64; 3], h: [f32; 3]) -> Result<Snapshot> {
         let entry = |data_type, tag: &str, values| HeaderEntry {
             data_type,
@@ -611,13 +441,6 @@ mod tests {
         let path = dir.path().join("dump_00000");
         write_dump(&spec, &mut std::fs::File::create(&path).unwrap()).unwrap();
         read(&path, &ReadOptions::default())
-    }
-
-    /// The h range and the one mass, scanned from the columns of a snapshot
-    /// built afresh from `s`'s table (no summary carried over).
-    fn scanned(s: &Snapshot) -> (Option<(f64, f64)>, Option<f64>) {
-        let fresh = Snapshot::new(s.batch().clone(), s.meta.clone()).unwrap();
-        (fresh.h_range(), fresh.common_mass())
     }
 
     /// A header of `massoftype` and `hfact` only.
@@ -665,11 +488,10 @@ mod tests {
     }
 
     #[test]
-    fn summaries_found_while_reading_match_a_scan_of_the_columns() {
+    fn h_range_and_mass_leave_out_accreted_particles() {
         let s = read_three([0.5, 1.5, 2.5], [0.3, 0.1, 0.2]).unwrap();
         assert_eq!(s.h_range(), Some((f64::from(0.1f32), f64::from(0.3f32))));
         assert_eq!(s.common_mass(), Some(1e-3));
-        assert_eq!((s.h_range(), s.common_mass()), scanned(&s));
         // The header has no hfact, so no rho is derived.
         assert!(s.f64s("rho").is_err());
         // Every particle accreted: nothing left to summarise.
@@ -678,7 +500,7 @@ mod tests {
         // An accreted particle (h < 0) is left out of the range.
         let s = read_three([0.5, 1.5, 2.5], [0.3, -0.9, 0.2]).unwrap();
         assert_eq!(s.h_range(), Some((f64::from(0.2f32), f64::from(0.3f32))));
-        assert_eq!((s.h_range(), s.common_mass()), scanned(&s));
+        assert_eq!(s.common_mass(), Some(1e-3));
         let fixture = read(
             Path::new(concat!(
                 env!("CARGO_MANIFEST_DIR"),
@@ -687,17 +509,13 @@ mod tests {
             &ReadOptions::default(),
         )
         .unwrap();
-        assert_eq!(
-            (fixture.h_range(), fixture.common_mass()),
-            scanned(&fixture)
-        );
         // massoftype 5e-7 (stored as 4.999999999999989e-7).
         let m = fixture.common_mass().unwrap();
         assert!((m - 5e-7).abs() < 1e-12 * 5e-7, "{m}");
     }
 
     #[test]
-    fn positions_checked_while_read_reject_nan_but_not_of_accreted_particles() {
+    fn positions_reject_nan_but_not_of_accreted_particles() {
         let s = read_three([0.5, 1.5, 2.5], [0.1; 3]).unwrap();
         assert_eq!(s.f64s("x").unwrap(), [0.5, 1.5, 2.5]);
         let e = read_three([0.5, f64::NAN, 2.5], [0.1; 3]).unwrap_err();

@@ -13,10 +13,9 @@
 //! * checks both markers of every record and every record length against the remaining
 //!   file size before it allocates anything, so no input can make it panic or allocate
 //!   more than the file holds;
-//! * reads each selected array straight into its `Vec` (one copy, no intermediate buffer)
-//!   and seeks past the arrays the caller did not select; [`read_dump`] reads the arrays
-//!   of a file in the machine's byte order into uninitialised memory, in pieces read in
-//!   parallel ([`crate::buffer::read_column`]);
+//! * reads each selected array straight into its `Vec` (one copy, no intermediate buffer),
+//!   swapping the bytes of each piece after it is read when the file is not in the
+//!   machine's byte order, and seeks past the arrays the caller did not select;
 //! * accepts records that gfortran split into subrecords (records over 2 GiB);
 //! * concatenates the array blocks of the MPI domains.
 //!
@@ -45,9 +44,8 @@ use std::collections::HashMap;
 use std::fs::File;
 use std::io::{self, BufReader, Read, Seek};
 use std::path::Path;
-use std::sync::Arc;
 
-use crate::buffer::{self, Piece, Plain};
+use bytemuck::Pod;
 
 /// First magic number (`int1` in Phantom).
 pub(crate) const INT1: i64 = 60769;
@@ -63,9 +61,9 @@ pub(crate) const TAG_LEN: usize = 16;
 const MAX_FILE_ID: u64 = 1024;
 /// Capacity of the read buffer for small records; bigger payloads bypass it.
 const BUF_CAPACITY: usize = 64 * 1024;
-/// Bytes read at a time into an array before swapping them, for files not in the
-/// machine's byte order.
-const SWAP_CHUNK: usize = 256 * 1024;
+/// Bytes read at a time into an array, so that a piece is swapped (in a file not in the
+/// machine's byte order) while it is in cache.
+const ARRAY_CHUNK: usize = 256 * 1024;
 /// Sections searched by [`Header::ints`], in order.
 const INT_SECTIONS: [DataType; 5] = [
     DataType::DefaultInt,
@@ -552,28 +550,10 @@ pub struct Dump {
 /// Reads the dump at `path`, loading the arrays for which `select(block index, tag)` is
 /// true and seeking past the others. The error does not name the file.
 pub fn read_dump(path: &Path, select: &dyn Fn(usize, &str) -> bool) -> Result<Dump, PhantomError> {
-    read_dump_inspected(path, select, Arc::new(|_, _, _, _| {}))
-}
-
-/// Called with `(block index, tag, index of the first value, values)` on every piece of
-/// every 8-byte real array of a block that [`read_dump_inspected`] reads, just after the
-/// piece is read (in parallel: the pieces of one array in any order).
-pub(crate) type Inspect = Arc<dyn Fn(usize, &str, usize, &[f64]) + Send + Sync>;
-
-/// [`read_dump`] that shows the pieces of the 8-byte real arrays of the blocks to
-/// `inspect` while they are in cache. The pieces it sees of one array never overlap, but
-/// they cover the array only if all of it was read that way: not in another byte order,
-/// nor in records split into subrecords, nor beyond the first MPI domain. Count them.
-pub(crate) fn read_dump_inspected(
-    path: &Path,
-    select: &dyn Fn(usize, &str) -> bool,
-    inspect: Inspect,
-) -> Result<Dump, PhantomError> {
     let io_err = |source| PhantomError::Io { offset: 0, source };
     let file = File::open(path).map_err(io_err)?;
     let len = file.metadata().map_err(io_err)?.len();
-    let direct = file.try_clone().map_err(io_err)?;
-    read_dump_with(file, len, select, Some((direct, inspect)))
+    read_dump_from(file, len, select)
 }
 
 /// Reads a dump of `len_bytes` bytes from `reader`, starting at its current position;
@@ -584,17 +564,6 @@ pub fn read_dump_from<R: Read + Seek>(
     len_bytes: u64,
     select: &dyn Fn(usize, &str) -> bool,
 ) -> Result<Dump, PhantomError> {
-    read_dump_with(reader, len_bytes, select, None)
-}
-
-/// [`read_dump_from`], reading arrays through `direct` when given: the file `reader`
-/// reads, positioned at its start, and what to show the 8-byte real arrays to.
-fn read_dump_with<R: Read + Seek>(
-    reader: R,
-    len_bytes: u64,
-    select: &dyn Fn(usize, &str) -> bool,
-    direct: Option<(File, Inspect)>,
-) -> Result<Dump, PhantomError> {
     let mut src = Source {
         inner: BufReader::with_capacity(BUF_CAPACITY, reader),
         pos: 0,
@@ -602,7 +571,6 @@ fn read_dump_with<R: Read + Seek>(
         records: 0,
         last_offset: 0,
         order: ByteOrder::Little,
-        direct,
     };
     let (layout, version) = read_magic(&mut src)?;
     let (file_id, full) = read_file_id(&mut src)?;
@@ -669,62 +637,6 @@ struct Source<R> {
     records: u64,
     last_offset: u64,
     order: ByteOrder,
-    /// The file `inner` reads, from its start, for reads of arrays at absolute
-    /// offsets (`pos` is then the file offset), and what sees their pieces.
-    direct: Option<(File, Inspect)>,
-}
-
-/// Numeric types that arrays are read into: no padding and every bit pattern valid.
-trait Element: Plain + Default {
-    /// The value with its bytes reversed.
-    fn byte_swapped(self) -> Self;
-
-    /// The values as `f64`, if that is what they are.
-    fn as_f64s(_values: &[Self]) -> Option<&[f64]> {
-        None
-    }
-}
-
-macro_rules! int_element {
-    ($($t:ty),*) => {
-        $(impl Element for $t {
-            fn byte_swapped(self) -> Self {
-                self.swap_bytes()
-            }
-        })*
-    };
-}
-int_element!(i8, i16, i32, i64);
-
-impl Element for f32 {
-    fn byte_swapped(self) -> Self {
-        f32::from_bits(self.to_bits().swap_bytes())
-    }
-}
-
-impl Element for f64 {
-    fn byte_swapped(self) -> Self {
-        f64::from_bits(self.to_bits().swap_bytes())
-    }
-
-    fn as_f64s(values: &[Self]) -> Option<&[f64]> {
-        Some(values)
-    }
-}
-
-/// The bytes of a slice of numbers, for reading into it.
-fn as_bytes_mut<T: Element>(values: &mut [T]) -> &mut [u8] {
-    // SAFETY: `Element` is private and implemented only for i8, i16, i32, i64, f32 and
-    // f64, which have no padding and for which every bit pattern is a valid value, so any
-    // bytes written through the view leave valid values. The view covers exactly the
-    // memory of `values` (size_of_val), u8 has alignment 1, and it borrows `values`
-    // mutably for its whole lifetime, so nothing else can access that memory meanwhile.
-    unsafe {
-        std::slice::from_raw_parts_mut(
-            values.as_mut_ptr().cast::<u8>(),
-            std::mem::size_of_val(values),
-        )
-    }
 }
 
 /// Decodes the signed integer of `width` (1, 2, 4 or 8) bytes at `offset` of `bytes`.
@@ -1026,81 +938,48 @@ impl<R: Read + Seek> Source<R> {
         data: &mut ArrayData,
         n: usize,
         what: &str,
-        array: Option<(usize, &str)>,
     ) -> Result<(), PhantomError> {
         match data {
-            ArrayData::I1(v) => self.fill(rec, v, n, what, array),
-            ArrayData::I2(v) => self.fill(rec, v, n, what, array),
-            ArrayData::I4(v) => self.fill(rec, v, n, what, array),
-            ArrayData::I8(v) => self.fill(rec, v, n, what, array),
-            ArrayData::F4(v) => self.fill(rec, v, n, what, array),
-            ArrayData::F8(v) => self.fill(rec, v, n, what, array),
+            ArrayData::I1(v) => self.fill(rec, v, n, what),
+            ArrayData::I2(v) => self.fill(rec, v, n, what),
+            ArrayData::I4(v) => self.fill(rec, v, n, what),
+            ArrayData::I8(v) => self.fill(rec, v, n, what),
+            ArrayData::F4(v) => self.fill(rec, v, n, what),
+            ArrayData::F8(v) => self.fill(rec, v, n, what),
         }
     }
 
-    /// Appends the `n` values of record `rec` to `out`, reading them straight into its
-    /// memory and then swapping their bytes if the file is not in native order.
-    fn fill<T: Element>(
+    /// Appends the `n` values of record `rec` to `out`: reads them, piece by piece,
+    /// straight into a new vector (zeroed by the allocator, so not written twice), swaps
+    /// the bytes of each piece if the file is not in native order, and moves the vector
+    /// into `out` (or, for the second and later MPI domains, appends it).
+    fn fill<T: Pod>(
         &mut self,
         rec: &Record,
         out: &mut Vec<T>,
         n: usize,
         what: &str,
-        array: Option<(usize, &str)>,
     ) -> Result<(), PhantomError> {
-        expect_values(rec, n, std::mem::size_of::<T>() as u64, what)?;
+        let size = std::mem::size_of::<T>();
+        expect_values(rec, n, size as u64, what)?;
         // The record fits in the file (checked in `begin`), so `n` values do too.
-        let old = out.len();
-        if let (0, true, true, Some((file, inspect))) = (
-            old,
-            self.order.is_native(),
-            rec.pieces.is_empty(),
-            &self.direct,
-        ) {
-            let mut pieces = Vec::new();
-            let run = Piece {
-                first: 0,
-                len: n,
-                offset: self.pos,
-            };
-            buffer::split(run, std::mem::size_of::<T>(), &mut pieces);
-            let io_err = |offset, source| PhantomError::Io { offset, source };
-            let check = |first, values: &[T]| {
-                if let (Some((block, tag)), Some(values)) = (array, T::as_f64s(values)) {
-                    inspect(block, tag, first, values);
-                }
-                Ok(())
-            };
-            *out = buffer::read_column(file, n, &pieces, io_err, check)?;
-            self.skip(rec.len)?;
-            return self.finish(rec);
-        }
-        if old == 0 {
-            // Zeroed allocation (fresh pages from the system, huge pages for large
-            // arrays), not written twice.
-            *out = buffer::zeroed::<T>(n);
-        } else {
-            let new_len = old
-                .checked_add(n)
-                .ok_or_else(|| Self::invalid(rec, format!("{what}: count {n} too large")))?;
-            out.resize(new_len, T::default());
-        }
-        let Some(dest) = out.get_mut(old..) else {
-            return Err(Self::invalid(rec, format!("{what}: internal length error")));
-        };
-        if self.order.is_native() {
-            return self.read_payload(rec, as_bytes_mut(dest));
-        }
-        // Swap each chunk while it is still in cache.
+        let mut values = vec![T::zeroed(); n];
         let mut part = Part::default();
-        let chunk_len = (SWAP_CHUNK / std::mem::size_of::<T>()).max(1);
-        for chunk in dest.chunks_mut(chunk_len) {
-            self.read_part(rec, &mut part, as_bytes_mut(chunk))?;
-            for x in chunk.iter_mut() {
-                *x = x.byte_swapped();
+        let swap = !self.order.is_native();
+        for piece in values.chunks_mut((ARRAY_CHUNK / size).max(1)) {
+            let bytes: &mut [u8] = bytemuck::cast_slice_mut(piece);
+            self.read_part(rec, &mut part, bytes)?;
+            if swap {
+                bytes.chunks_exact_mut(size).for_each(<[u8]>::reverse);
             }
         }
-        self.finish(rec)
+        self.finish(rec)?;
+        if out.is_empty() {
+            *out = values;
+        } else {
+            out.extend_from_slice(&values);
+        }
+        Ok(())
     }
 }
 
@@ -1254,7 +1133,6 @@ fn read_header<R: Read + Seek>(
             &mut data,
             n,
             &format!("the {n} {name} header values"),
-            None,
         )?;
         let values = header_values(data);
         header.add_section(data_type, tags, &values);
@@ -1457,9 +1335,7 @@ fn read_block<R: Read + Seek>(
                 }
             };
             match array.and_then(|i| builder.block.arrays.get_mut(i)) {
-                Some((_, data)) => {
-                    src.read_array(&rec, data, pos.n, &what, Some((pos.block, &tag)))?
-                }
+                Some((_, data)) => src.read_array(&rec, data, pos.n, &what)?,
                 None => {
                     expect_values(&rec, pos.n, data_type.bytes(layout), &what)?;
                     src.skip_payload(&rec)?;
