@@ -22,11 +22,11 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::kernel::{CubicSpline, SUPPORT};
-use crate::neighbours::KdTree;
+use crate::neighbours::{KdTree, NeighbourLists};
 
 /// The gather radius is this factor above `2h`, so that a few Newton steps
 /// that increase `h` reuse the cached neighbour list.
-const CACHE_FACTOR: f64 = 1.08;
+pub const CACHE_FACTOR: f64 = 1.08;
 
 /// Parameters of the density / smoothing-length iteration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,6 +89,17 @@ pub enum DensityError {
         len: usize,
         /// The number of particles in the tree.
         expected: usize,
+    },
+    /// Neighbour lists that are not those of the targets, or whose margin
+    /// is below [`CACHE_FACTOR`].
+    #[error(
+        "neighbour lists of {lists} targets for {targets} targets, or a margin below {CACHE_FACTOR}"
+    )]
+    BadLists {
+        /// Number of lists.
+        lists: usize,
+        /// Number of targets.
+        targets: usize,
     },
     /// A target index beyond the particle arrays.
     #[error("target index {index} out of range for {len} particles")]
@@ -184,13 +195,60 @@ fn sum_cached(kernel: &CubicSpline, cache: &[(f64, f64)], h: f64) -> DensitySum 
     s
 }
 
-/// Solves Eq. A8 for `(h, rho)` at one point `x` carrying mass `mass`.
-/// `cache` is scratch space reused between calls. On failure returns the last
-/// `h` tried.
-fn iterate(
-    tree: &KdTree,
-    masses: &[f64],
+/// Fills `cache` with `(r, m_b)` of every particle `b` within `radius` of a
+/// point, in tree order.
+trait Candidates {
+    fn fill(&mut self, radius: f64, cache: &mut Vec<(f64, f64)>);
+}
+
+/// The candidates of a point found by tree walks.
+struct Walk<'a> {
+    tree: &'a KdTree,
+    masses: &'a [f64],
     x: [f64; 3],
+}
+
+impl Candidates for Walk<'_> {
+    #[inline]
+    fn fill(&mut self, radius: f64, cache: &mut Vec<(f64, f64)>) {
+        cache.clear();
+        self.tree.gather(self.x, radius, |j, _, r2| {
+            cache.push((r2.sqrt(), self.masses[j]))
+        });
+    }
+}
+
+/// The candidates of the `k`-th target of a [`NeighbourLists`], from its
+/// list while the radius is within the list's reach `2 factor h`, else by a
+/// tree walk.
+struct Listed<'a> {
+    lists: &'a NeighbourLists,
+    k: usize,
+    reach: f64,
+    walk: Walk<'a>,
+}
+
+impl Candidates for Listed<'_> {
+    #[inline]
+    fn fill(&mut self, radius: f64, cache: &mut Vec<(f64, f64)>) {
+        if radius > self.reach {
+            return self.walk.fill(radius, cache);
+        }
+        cache.clear();
+        let masses = self.walk.masses;
+        self.lists.for_each(self.k, |j, _, r2| {
+            if r2 < radius * radius {
+                cache.push((r2.sqrt(), masses[j]));
+            }
+        });
+    }
+}
+
+/// Solves Eq. A8 for `(h, rho)` at one point carrying mass `mass`, whose
+/// neighbours `candidates` finds. `cache` is scratch space reused between
+/// calls. On failure returns the last `h` tried.
+fn iterate(
+    mut candidates: impl Candidates,
     mass: f64,
     h_guess: f64,
     params: &DensityParams,
@@ -203,11 +261,8 @@ fn iterate(
     let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
     for _ in 0..params.max_iterations {
         if SUPPORT * h > cache_radius {
-            cache_radius = SUPPORT * h * CACHE_FACTOR;
-            cache.clear();
-            tree.gather(x, cache_radius, |j, _, r2| {
-                cache.push((r2.sqrt(), masses[j]))
-            });
+            cache_radius = SUPPORT * (h * CACHE_FACTOR);
+            candidates.fill(cache_radius, cache);
         }
         let s = sum_cached(&kernel, cache, h);
         let rho_h = mass * eta3 / (h * h * h);
@@ -254,8 +309,7 @@ fn check_params(params: &DensityParams) -> Result<(), DensityError> {
 
 /// One point's solve with its inputs checked and its failure named.
 fn solve_one(
-    tree: &KdTree,
-    masses: &[f64],
+    candidates: impl Candidates,
     (index, x, mass, h): (usize, [f64; 3], f64, f64),
     params: &DensityParams,
     cache: &mut Vec<(f64, f64)>,
@@ -263,12 +317,40 @@ fn solve_one(
     if !(h.is_finite() && h > 0.0 && mass.is_finite() && mass > 0.0) {
         return Err(DensityError::BadInput { index, h, mass });
     }
-    iterate(tree, masses, x, mass, h, params, cache).map_err(|h| DensityError::NoConvergence {
+    iterate(candidates, mass, h, params, cache).map_err(|h| DensityError::NoConvergence {
         index,
         position: x,
         h,
         iterations: params.max_iterations,
     })
+}
+
+/// Checks the parameters, the lengths of the particle arrays and the
+/// targets of a solve on particles.
+fn check_particles(
+    tree: &KdTree,
+    positions: &[[f64; 3]],
+    masses: &[f64],
+    h_guess: &[f64],
+    targets: &[usize],
+    params: &DensityParams,
+) -> Result<(), DensityError> {
+    check_params(params)?;
+    check_lengths(
+        tree,
+        &[
+            ("positions", positions.len()),
+            ("masses", masses.len()),
+            ("h_guess", h_guess.len()),
+        ],
+    )?;
+    match targets.iter().find(|&&i| i >= positions.len()) {
+        Some(&index) => Err(DensityError::BadTarget {
+            index,
+            len: positions.len(),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// Solves Eq. 3 for the particles listed in `targets` (indices into
@@ -282,31 +364,49 @@ pub fn solve_particles(
     targets: &[usize],
     params: &DensityParams,
 ) -> Result<Vec<DensitySolution>, DensityError> {
-    check_params(params)?;
-    check_lengths(
-        tree,
-        &[
-            ("positions", positions.len()),
-            ("masses", masses.len()),
-            ("h_guess", h_guess.len()),
-        ],
-    )?;
-    if let Some(&index) = targets.iter().find(|&&i| i >= positions.len()) {
-        return Err(DensityError::BadTarget {
-            index,
-            len: positions.len(),
+    check_particles(tree, positions, masses, h_guess, targets, params)?;
+    targets
+        .par_iter()
+        .map_init(Vec::new, |cache, &i| {
+            let (x, m, h) = (positions[i], masses[i], h_guess[i]);
+            solve_one(Walk { tree, masses, x }, (i, x, m, h), params, cache)
+        })
+        .collect()
+}
+
+/// [`solve_particles`] with the neighbours of each target taken from
+/// `lists`, built for these `targets` from these `h_guess` with a margin
+/// of at least [`CACHE_FACTOR`]; the tree is walked only for a target whose
+/// `h` grows beyond its list's reach. The solutions are identical to those
+/// of [`solve_particles`].
+pub fn solve_listed(
+    tree: &KdTree,
+    lists: &NeighbourLists,
+    positions: &[[f64; 3]],
+    masses: &[f64],
+    h_guess: &[f64],
+    targets: &[usize],
+    params: &DensityParams,
+) -> Result<Vec<DensitySolution>, DensityError> {
+    check_particles(tree, positions, masses, h_guess, targets, params)?;
+    if lists.len() != targets.len() || lists.factor() < CACHE_FACTOR {
+        return Err(DensityError::BadLists {
+            lists: lists.len(),
+            targets: targets.len(),
         });
     }
     targets
         .par_iter()
-        .map_init(Vec::new, |cache, &i| {
-            solve_one(
-                tree,
-                masses,
-                (i, positions[i], masses[i], h_guess[i]),
-                params,
-                cache,
-            )
+        .enumerate()
+        .map_init(Vec::new, |cache, (k, &i)| {
+            let (x, m, h) = (positions[i], masses[i], h_guess[i]);
+            let listed = Listed {
+                lists,
+                k,
+                reach: SUPPORT * (lists.factor() * h),
+                walk: Walk { tree, masses, x },
+            };
+            solve_one(listed, (i, x, m, h), params, cache)
         })
         .collect()
 }
@@ -328,7 +428,12 @@ pub fn solve_points(
         .par_iter()
         .enumerate()
         .map_init(Vec::new, |cache, (k, &x)| {
-            solve_one(tree, masses, (k, x, mass, h_guess), params, cache)
+            solve_one(
+                Walk { tree, masses, x },
+                (k, x, mass, h_guess),
+                params,
+                cache,
+            )
         })
         .collect()
 }
@@ -423,6 +528,38 @@ mod tests {
         let h1: Vec<f64> = a.iter().map(|s| s.h).collect();
         let b = solve_particles(&tree, &pos, &m, &h1, &t, &p).unwrap();
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn listed_solve_equals_the_tree_solve() {
+        // From guesses both too small and too large, so that some targets
+        // outgrow their lists and walk the tree.
+        let mut rng = Rng::new(12);
+        let pos: Vec<[f64; 3]> = (0..2000)
+            .map(|_| [rng.normal(), rng.normal(), 0.2 * rng.normal()])
+            .collect();
+        let m = vec![1e-3; pos.len()];
+        let h0: Vec<f64> = (0..pos.len()).map(|_| 0.05 + 0.3 * rng.uniform()).collect();
+        let tree = KdTree::build(&pos, &h0, PeriodicBox::open()).unwrap();
+        let targets: Vec<usize> = (0..pos.len()).step_by(3).collect();
+        let p = DensityParams::default();
+        let mut lists = NeighbourLists::default();
+        lists.fill(&tree, &pos, &h0, &targets, CACHE_FACTOR);
+        let listed = solve_listed(&tree, &lists, &pos, &m, &h0, &targets, &p).unwrap();
+        let walked = solve_particles(&tree, &pos, &m, &h0, &targets, &p).unwrap();
+        assert_eq!(listed, walked);
+        assert!(
+            listed
+                .iter()
+                .zip(&targets)
+                .any(|(s, &i)| s.h > CACHE_FACTOR * h0[i]),
+            "some h outgrew its list"
+        );
+        lists.fill(&tree, &pos, &h0, &targets[1..], CACHE_FACTOR);
+        assert!(matches!(
+            solve_listed(&tree, &lists, &pos, &m, &h0, &targets, &p),
+            Err(DensityError::BadLists { .. })
+        ));
     }
 
     #[test]

@@ -19,8 +19,8 @@
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::kernel::{self, CubicSpline};
-use crate::neighbours::KdTree;
+use crate::kernel::{self, CubicSpline, SUPPORT};
+use crate::neighbours::{KdTree, NeighbourLists, batch_len};
 use crate::viscosity::{ArtificialViscosity, mu_ij};
 
 /// Errors building a star.
@@ -46,6 +46,14 @@ pub enum ForceError {
         fluid: usize,
         /// Number of particles in the tree.
         tree: usize,
+    },
+    /// Neighbour lists that are not those of the targets.
+    #[error("neighbour lists of {lists} targets for {targets} targets")]
+    ListsMismatch {
+        /// Number of lists.
+        lists: usize,
+        /// Number of targets.
+        targets: usize,
     },
     /// A target index beyond the particles.
     #[error("target index {index} out of range for {len} particles")]
@@ -215,7 +223,7 @@ pub fn viscous_pair(pi_ij: f64, f_i: f64, f_j: f64) -> f64 {
 }
 
 /// The hydrodynamic acceleration of one particle and what the time step needs.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct HydroForce {
     /// Pressure + viscous acceleration (Eq. 1 without the star).
     pub acc: [f64; 3],
@@ -227,6 +235,51 @@ pub struct HydroForce {
     pub max_neighbour_bin: u32,
 }
 
+/// Where the force loop finds the symmetric neighbours of its targets:
+/// every `j` with `r_ij < 2 max(h_i, h_j)`, in tree order.
+trait Neighbours {
+    /// Calls `f(j, dx, r2)` for each neighbour of `i`, the `k`-th target.
+    fn for_each(
+        &self,
+        k: usize,
+        i: usize,
+        fluid: &[FluidParticle],
+        f: impl FnMut(usize, [f64; 3], f64),
+    );
+}
+
+impl Neighbours for KdTree {
+    #[inline]
+    fn for_each(
+        &self,
+        _k: usize,
+        i: usize,
+        fluid: &[FluidParticle],
+        f: impl FnMut(usize, [f64; 3], f64),
+    ) {
+        self.symmetric(fluid[i].x, fluid[i].h, f);
+    }
+}
+
+impl Neighbours for NeighbourLists {
+    #[inline]
+    fn for_each(
+        &self,
+        k: usize,
+        i: usize,
+        fluid: &[FluidParticle],
+        mut f: impl FnMut(usize, [f64; 3], f64),
+    ) {
+        let h_i = fluid[i].h;
+        NeighbourLists::for_each(self, k, |j, dx, r2| {
+            let s = SUPPORT * h_i.max(fluid[j].h);
+            if r2 < s * s {
+                f(j, dx, r2);
+            }
+        });
+    }
+}
+
 /// Hydrodynamic accelerations (Eq. 1) of the particles `targets`, in
 /// parallel. `fluid` holds every particle, indexed as at the build of `tree`;
 /// `tree` must hold their current smoothing lengths.
@@ -236,18 +289,34 @@ pub fn hydro_forces(
     av: &ArtificialViscosity,
     targets: &[usize],
 ) -> Result<Vec<HydroForce>, ForceError> {
-    check_inputs(tree, fluid, targets)?;
+    if fluid.len() != tree.len() {
+        return Err(ForceError::LengthMismatch {
+            fluid: fluid.len(),
+            tree: tree.len(),
+        });
+    }
+    check_targets(fluid, targets)?;
     Ok(targets
         .par_iter()
-        .map(|&i| hydro_force(tree, fluid, av, i, |_, _| {}))
+        .map(|&i| hydro_force(tree, fluid, av, (0, i), |_, _| {}))
         .collect())
 }
 
 /// Every pair term of Eq. 1 of a set of targets, in target order.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PairForces {
-    /// Pairs of target `k`: `start[k]..start[k + 1]`.
-    start: Vec<usize>,
+    /// Targets per chunk.
+    batch: usize,
+    /// The pairs of `batch` consecutive targets each; chunks beyond the
+    /// targets' keep their memory for the next force loop.
+    chunks: Vec<PairChunk>,
+}
+
+/// The pairs of consecutive targets.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct PairChunk {
+    /// Pairs of local target `l`: `start[l]..start[l + 1]`.
+    start: Vec<u32>,
     /// The neighbour of each pair.
     neighbour: Vec<u32>,
     /// The force of each pair per unit mass of each member, divided by the
@@ -260,82 +329,66 @@ impl PairForces {
     /// The pairs of the `k`-th target: `(j, f)` with the acceleration of the
     /// target `m_j f` and that of `j` `-m_i f`.
     pub fn pairs(&self, k: usize) -> impl Iterator<Item = (usize, [f64; 3])> + '_ {
-        let range = self.start[k]..self.start[k + 1];
-        self.neighbour[range.clone()]
+        let c = &self.chunks[k / self.batch];
+        let l = k % self.batch;
+        let range = c.start[l] as usize..c.start[l + 1] as usize;
+        c.neighbour[range.clone()]
             .iter()
-            .zip(&self.force[range])
+            .zip(&c.force[range])
             .map(|(&j, &f)| (j as usize, f))
-    }
-
-    /// Appends the pairs of another batch of targets.
-    fn append(&mut self, other: PairForces) {
-        let base = self.neighbour.len();
-        self.start
-            .extend(other.start.iter().skip(1).map(|s| s + base));
-        self.neighbour.extend(other.neighbour);
-        self.force.extend(other.force);
-    }
-
-    fn new() -> Self {
-        PairForces {
-            start: vec![0],
-            neighbour: Vec::new(),
-            force: Vec::new(),
-        }
     }
 }
 
-/// [`hydro_forces`] that also returns every pair term, so that a time
-/// integrator can apply each pair's two halves at the same time with the
-/// same weight (the pair terms of `i` and `j` are exact opposites, times the
-/// masses).
+/// [`hydro_forces`] with the neighbours from `lists` (filled for these
+/// `targets` with smoothing lengths that no particle's current one exceeds
+/// by more than the lists' margin), that also replaces the content of
+/// `pairs` by every pair term, so that a time integrator can apply each
+/// pair's two halves at the same time with the same weight (the pair terms
+/// of `i` and `j` are exact opposites, times the masses). The forces are
+/// identical to those of [`hydro_forces`].
 pub fn hydro_pair_forces(
-    tree: &KdTree,
+    lists: &NeighbourLists,
     fluid: &[FluidParticle],
     av: &ArtificialViscosity,
     targets: &[usize],
-) -> Result<(Vec<HydroForce>, PairForces), ForceError> {
-    check_inputs(tree, fluid, targets)?;
-    // Batches small enough to spread a few active particles over every core.
-    let batch = (targets.len() / (8 * rayon::current_num_threads())).clamp(1, 256);
-    let parts: Vec<(Vec<HydroForce>, PairForces)> = targets
-        .par_chunks(batch)
-        .map(|chunk| {
-            let mut pairs = PairForces::new();
-            let forces = chunk
-                .iter()
-                .map(|&i| {
-                    let f = hydro_force(tree, fluid, av, i, |j, f| {
-                        pairs.neighbour.push(j as u32);
-                        pairs.force.push(f);
-                    });
-                    pairs.start.push(pairs.neighbour.len());
-                    f
-                })
-                .collect();
-            (forces, pairs)
-        })
-        .collect();
-    let mut forces = Vec::with_capacity(targets.len());
-    let mut pairs = PairForces::new();
-    for (f, p) in parts {
-        forces.extend(f);
-        pairs.append(p);
-    }
-    Ok((forces, pairs))
-}
-
-fn check_inputs(
-    tree: &KdTree,
-    fluid: &[FluidParticle],
-    targets: &[usize],
-) -> Result<(), ForceError> {
-    if fluid.len() != tree.len() {
-        return Err(ForceError::LengthMismatch {
-            fluid: fluid.len(),
-            tree: tree.len(),
+    pairs: &mut PairForces,
+) -> Result<Vec<HydroForce>, ForceError> {
+    check_targets(fluid, targets)?;
+    if lists.len() != targets.len() {
+        return Err(ForceError::ListsMismatch {
+            lists: lists.len(),
+            targets: targets.len(),
         });
     }
+    let batch = batch_len(targets.len());
+    let used = targets.len().div_ceil(batch);
+    if pairs.chunks.len() < used {
+        pairs.chunks.resize_with(used, PairChunk::default);
+    }
+    pairs.batch = batch;
+    let mut forces = vec![HydroForce::default(); targets.len()];
+    forces
+        .par_chunks_mut(batch)
+        .zip(pairs.chunks[..used].par_iter_mut())
+        .zip(targets.par_chunks(batch))
+        .enumerate()
+        .for_each(|(c, ((out, pc), chunk))| {
+            pc.start.clear();
+            pc.neighbour.clear();
+            pc.force.clear();
+            pc.start.push(0);
+            for (l, (o, &i)) in out.iter_mut().zip(chunk).enumerate() {
+                *o = hydro_force(lists, fluid, av, (c * batch + l, i), |j, f| {
+                    pc.neighbour.push(j as u32);
+                    pc.force.push(f);
+                });
+                pc.start.push(pc.neighbour.len() as u32);
+            }
+        });
+    Ok(forces)
+}
+
+fn check_targets(fluid: &[FluidParticle], targets: &[usize]) -> Result<(), ForceError> {
     if let Some(&index) = targets.iter().find(|&&i| i >= fluid.len()) {
         return Err(ForceError::BadTarget {
             index,
@@ -345,22 +398,22 @@ fn check_inputs(
     Ok(())
 }
 
-/// Eq. 1 for one particle: the sum of [`pressure_pair`] and [`viscous_pair`]
-/// over its symmetric neighbours; `on_pair(j, f)` sees each pair's
-/// acceleration per unit neighbour mass (see [`PairForces`]).
+/// Eq. 1 for particle `i`, the `k`-th target: the sum of [`pressure_pair`]
+/// and [`viscous_pair`] over its symmetric neighbours; `on_pair(j, f)` sees
+/// each pair's acceleration per unit neighbour mass (see [`PairForces`]).
 fn hydro_force(
-    tree: &KdTree,
+    neighbours: &impl Neighbours,
     fluid: &[FluidParticle],
     av: &ArtificialViscosity,
-    i: usize,
+    (k, i): (usize, usize),
     mut on_pair: impl FnMut(usize, [f64; 3]),
 ) -> HydroForce {
     let pi = &fluid[i];
     let mut acc = [0.0; 3];
     let mut vsig = pi.c;
-    let mut neighbours = 0;
+    let mut count = 0;
     let mut max_neighbour_bin = pi.bin;
-    tree.symmetric(pi.x, pi.h, |j, dx, r2| {
+    neighbours.for_each(k, i, fluid, |j, dx, r2| {
         let pj = &fluid[j];
         let r = r2.sqrt();
         let (f_i, f_j) = (pi.gradient_factor(r), pj.gradient_factor(r));
@@ -377,13 +430,13 @@ fn hydro_force(
         }
         on_pair(j, f);
         vsig = vsig.max(av.signal_speed(vr, mu, cbar));
-        neighbours += 1;
+        count += 1;
         max_neighbour_bin = max_neighbour_bin.max(pj.bin);
     });
     HydroForce {
         acc,
         vsig,
-        neighbours,
+        neighbours: count,
         max_neighbour_bin,
     }
 }
@@ -458,6 +511,35 @@ mod tests {
                     "{av:?}: dL/dt = {l:?}, scale {scale_l}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn listed_pair_forces_equal_the_tree_forces_and_are_antisymmetric() {
+        let (tree, fluid) = clump(800, 23);
+        let pos: Vec<[f64; 3]> = fluid.iter().map(|p| p.x).collect();
+        let h: Vec<f64> = fluid.iter().map(|p| p.h).collect();
+        let targets: Vec<usize> = (0..fluid.len()).step_by(2).collect();
+        let av = ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap();
+        let mut lists = NeighbourLists::default();
+        lists.fill(&tree, &pos, &h, &targets, 1.08);
+        let mut pairs = PairForces::default();
+        let listed = hydro_pair_forces(&lists, &fluid, &av, &targets, &mut pairs).unwrap();
+        assert_eq!(listed, hydro_forces(&tree, &fluid, &av, &targets).unwrap());
+        for (k, (&i, f)) in targets.iter().zip(&listed).enumerate() {
+            // The pair terms sum to the acceleration; a target's pair with
+            // another target is the exact opposite of that one's.
+            let mut acc = [0.0; 3];
+            for (j, fij) in pairs.pairs(k) {
+                for a in 0..3 {
+                    acc[a] += fluid[j].m * fij[a];
+                }
+                if j % 2 == 0 && j != i {
+                    let fji = pairs.pairs(j / 2).find(|&(n, _)| n == i).unwrap().1;
+                    assert_eq!(fji, fij.map(|c| -c));
+                }
+            }
+            assert_eq!(acc, f.acc);
         }
     }
 

@@ -52,12 +52,14 @@
 //! velocity, the one the conservation holds for) added to
 //! [`Accreted`](crate::state::Accreted).
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::density::{self, DensityError};
 use crate::forces::{self, FluidParticle, PairForces};
-use crate::neighbours::{KdTree, NeighbourError};
+use crate::neighbours::{KdTree, NeighbourError, NeighbourLists, batch_len};
 use crate::state::{self, Params, Record, State, StateError, StepMode};
 
 /// Deepest bin: steps down to `(t1 - t0) / 2^40`.
@@ -165,6 +167,14 @@ pub struct Simulation {
     ti_begin: Vec<u64>,
     /// Whether the particle is active in the current step.
     active_now: Vec<bool>,
+    /// The neighbour lists of the active particles (memory reused by every
+    /// step).
+    lists: NeighbourLists,
+    /// The pair forces of the active particles (memory reused by every step).
+    pairs: PairForces,
+    /// What the force loop needs of each particle, current for the
+    /// neighbours of the active particles (memory reused by every step).
+    fluid: Vec<FluidParticle>,
     step: u64,
     updates: u64,
     dt_range: (f64, f64),
@@ -188,6 +198,9 @@ impl Simulation {
             bin: vec![0; n],
             ti_begin: vec![0; n],
             active_now: vec![false; n],
+            lists: NeighbourLists::default(),
+            pairs: PairForces::default(),
+            fluid: Vec::new(),
             state,
             step: 0,
             updates: 0,
@@ -246,7 +259,7 @@ impl Simulation {
         self.ti_begin.iter_mut().for_each(|t| *t = 0);
         let all: Vec<usize> = (0..self.len()).collect();
         self.active_now.iter_mut().for_each(|a| *a = true);
-        let (needs, pairs) = self.update(&all)?;
+        let needs = self.update(&all)?;
         self.updates += all.len() as u64;
         for (&i, need) in all.iter().zip(&needs) {
             self.bin[i] = self.desired_bin(i, need.vsig, dt_top)?;
@@ -254,7 +267,7 @@ impl Simulation {
         // The bins are all new: find each particle's largest neighbour bin.
         let neighbour_bins = self.neighbour_bins(&all);
         self.finish_bins(&all, &neighbour_bins, dt_top);
-        self.kick(&all, &pairs, 0, unit);
+        self.kick(&all, 0, unit);
         self.active_now.iter_mut().for_each(|a| *a = false);
 
         let mut ti = 0u64;
@@ -283,7 +296,7 @@ impl Simulation {
             } else {
                 self.refit()?;
             }
-            let (forces, pairs) = self.update(&active)?;
+            let forces = self.update(&active)?;
             if ti < TI_END {
                 for (&i, f) in active.iter().zip(&forces) {
                     let desired = self.desired_bin(i, f.vsig, dt_top)?;
@@ -293,7 +306,7 @@ impl Simulation {
                 let neighbour_bins: Vec<u32> = forces.iter().map(|f| f.max_neighbour_bin).collect();
                 self.finish_bins(&active, &neighbour_bins, dt_top);
             }
-            self.kick(&active, &pairs, ti, unit);
+            self.kick(&active, ti, unit);
             for &i in &active {
                 self.active_now[i] = false;
             }
@@ -349,38 +362,54 @@ impl Simulation {
             .map_err(|e| tree_error(e, &self.state, self.step))
     }
 
-    /// Density and acceleration of the `active` particles; returns their
-    /// signal speeds and largest neighbour bins, and their pair forces.
-    fn update(&mut self, active: &[usize]) -> Result<(Vec<StepNeeds>, PairForces), SimError> {
+    /// Density and acceleration of the `active` particles, and their pair
+    /// forces; returns their signal speeds and largest neighbour bins.
+    ///
+    /// One tree walk per active particle, with the margin of the density
+    /// iteration's cache, finds the neighbours for both the density and the
+    /// force loop. The force loop needs every pair within `2 max(h_i, h_j)`
+    /// of the new smoothing lengths, which the lists hold unless an `h` grew
+    /// by more than the margin; then the lists are searched again.
+    fn update(&mut self, active: &[usize]) -> Result<Vec<StepNeeds>, SimError> {
         let params = self.state.params;
         let p = &mut self.state.particles;
-        let sol =
-            density::solve_particles(&self.tree, &p.pos, &p.mass, &p.h, active, &params.density)
-                .map_err(|source| density_error(source, &p.id, self.step))?;
+        self.lists
+            .fill(&self.tree, &p.pos, &p.h, active, density::CACHE_FACTOR);
+        let sol = density::solve_listed(
+            &self.tree,
+            &self.lists,
+            &p.pos,
+            &p.mass,
+            &p.h,
+            active,
+            &params.density,
+        )
+        .map_err(|source| density_error(source, &p.id, self.step))?;
+        let mut outgrown = false;
         for (&i, s) in active.iter().zip(&sol) {
             if !(s.h.is_finite() && s.rho.is_finite() && s.omega.is_finite()) {
                 return Err(non_finite(p.id[i], self.step, "density"));
             }
+            outgrown |= s.h > density::CACHE_FACTOR * p.h[i];
             p.h[i] = s.h;
             p.rho[i] = s.rho;
             p.omega[i] = s.omega;
         }
-        self.refit()?;
+        if outgrown {
+            self.refit()?;
+            let p = &self.state.particles;
+            self.lists.fill(&self.tree, &p.pos, &p.h, active, 1.0);
+        }
+        self.fill_fluid();
         let p = &mut self.state.particles;
-        let bins = &self.bin;
-        let fluid: Vec<FluidParticle> = (0..p.len())
-            .into_par_iter()
-            .map(|i| {
-                let c = params.eos.sound_speed(p.pos[i]);
-                FluidParticle::new(
-                    p.pos[i], p.vel[i], p.mass[i], p.h[i], p.rho[i], p.omega[i], c,
-                )
-                .with_bin(bins[i])
-            })
-            .collect();
-        let (hydro, pairs) =
-            forces::hydro_pair_forces(&self.tree, &fluid, &params.viscosity, active)
-                .map_err(|e| SimError::Internal(e.to_string()))?;
+        let hydro = forces::hydro_pair_forces(
+            &self.lists,
+            &self.fluid,
+            &params.viscosity,
+            active,
+            &mut self.pairs,
+        )
+        .map_err(|e| SimError::Internal(e.to_string()))?;
         let mut out = Vec::with_capacity(active.len());
         for (&i, f) in active.iter().zip(&hydro) {
             let g = star_pull(&params, p.pos[i], p.h[i]);
@@ -397,7 +426,33 @@ impl Simulation {
                 max_neighbour_bin: f.max_neighbour_bin,
             });
         }
-        Ok((out, pairs))
+        Ok(out)
+    }
+
+    /// The fluid state of every particle in the neighbour lists (the only
+    /// ones the force loop reads): the others keep stale entries, so that
+    /// the sound speed (a `powf`) and the kernel factors are computed for
+    /// the neighbourhood of the active particles, not for all.
+    fn fill_fluid(&mut self) {
+        let n = self.len();
+        let needed: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
+        self.lists
+            .par_for_each_neighbour(|j| needed[j].store(true, Ordering::Relaxed));
+        let (p, bins, eos) = (&self.state.particles, &self.bin, &self.state.params.eos);
+        let placeholder = FluidParticle::new([0.0; 3], [0.0; 3], 1.0, 1.0, 1.0, 1.0, 1.0);
+        self.fluid.resize(n, placeholder);
+        self.fluid
+            .par_iter_mut()
+            .zip(needed.par_iter())
+            .enumerate()
+            .filter(|(_, (_, needed))| needed.load(Ordering::Relaxed))
+            .for_each(|(i, (f, _))| {
+                let c = eos.sound_speed(p.pos[i]);
+                *f = FluidParticle::new(
+                    p.pos[i], p.vel[i], p.mass[i], p.h[i], p.rho[i], p.omega[i], c,
+                )
+                .with_bin(bins[i]);
+            });
     }
 
     /// The bin asked for by the Courant and force criteria and `dt_max`.
@@ -427,18 +482,14 @@ impl Simulation {
         Ok(bin)
     }
 
-    /// The largest bin among the symmetric neighbours of each of `targets`.
+    /// The largest bin among the symmetric neighbours of each of `targets`
+    /// (the neighbours of their pair forces).
     fn neighbour_bins(&self, targets: &[usize]) -> Vec<u32> {
-        let p = &self.state.particles;
-        let bins = &self.bin;
+        let (bins, pairs) = (&self.bin, &self.pairs);
         targets
             .par_iter()
-            .map(|&i| {
-                let mut b = bins[i];
-                self.tree
-                    .symmetric(p.pos[i], p.h[i], |j, _, _| b = b.max(bins[j]));
-                b
-            })
+            .enumerate()
+            .map(|(k, &i)| pairs.pairs(k).fold(bins[i], |b, (j, _)| b.max(bins[j])))
             .collect()
     }
 
@@ -465,8 +516,8 @@ impl Simulation {
     /// `active` particles have their new bins: the star's half-kicks of the
     /// active particles and both halves of each of their pair forces, on
     /// both members of the pair. Ends the step of the active particles.
-    fn kick(&mut self, active: &[usize], pairs: &PairForces, ti: u64, unit: f64) {
-        let p = &self.state.particles;
+    fn kick(&mut self, active: &[usize], ti: u64, unit: f64) {
+        let (p, pairs) = (&self.state.particles, &self.pairs);
         let params = &self.state.params;
         let (bin, ti_begin, active_now) = (&self.bin, &self.ti_begin, &self.active_now);
         // End of the step running after `ti` (none after the interval).
@@ -476,7 +527,7 @@ impl Simulation {
             (false, _) => ti_begin[j] + ticks(bin[j]),
         };
         let drift_vel = &self.drift_vel;
-        let batch = (active.len() / (8 * rayon::current_num_threads())).clamp(1, 256);
+        let batch = batch_len(active.len());
         let kicked: Vec<KickedBatch> = active
             .par_chunks(batch)
             .enumerate()
@@ -640,9 +691,9 @@ fn density_error(source: DensityError, ids: &[u64], step: u64) -> SimError {
             value: f64::NAN,
             reason,
         }),
-        e @ (DensityError::LengthMismatch { .. } | DensityError::BadTarget { .. }) => {
-            SimError::Internal(e.to_string())
-        }
+        e @ (DensityError::LengthMismatch { .. }
+        | DensityError::BadTarget { .. }
+        | DensityError::BadLists { .. }) => SimError::Internal(e.to_string()),
     }
 }
 

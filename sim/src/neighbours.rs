@@ -7,6 +7,7 @@
 //! disc (as in Phantom and GADGET). Queries work for any point, not only for
 //! particles, and honour an optional periodic box (any subset of the axes).
 
+use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::kernel::SUPPORT;
@@ -110,11 +111,12 @@ impl PeriodicBox {
         d
     }
 
-    /// Calls `f` with every periodic image `p + shift` of a point that may lie
-    /// within `reach` of the box `[lo, hi]`.
+    /// Calls `f` with the shift of every periodic image of the box of query
+    /// points `[p_lo, p_hi]` that may lie within `reach` of the box
+    /// `[lo, hi]` (for a single point `p_lo = p_hi`).
     fn for_each_image(
         &self,
-        p: [f64; 3],
+        (p_lo, p_hi): ([f64; 3], [f64; 3]),
         reach: f64,
         lo: [f64; 3],
         hi: [f64; 3],
@@ -124,8 +126,8 @@ impl PeriodicBox {
             match self.axes[a] {
                 None => (0, 0),
                 Some((_, len)) => (
-                    ((lo[a] - reach - p[a]) / len).ceil() as i64,
-                    ((hi[a] + reach - p[a]) / len).floor() as i64,
+                    ((lo[a] - reach - p_hi[a]) / len).ceil() as i64,
+                    ((hi[a] + reach - p_lo[a]) / len).floor() as i64,
                 ),
             }
         };
@@ -134,15 +136,26 @@ impl PeriodicBox {
         for kx in rx.0..=rx.1 {
             for ky in ry.0..=ry.1 {
                 for kz in rz.0..=rz.1 {
-                    f([
-                        p[0] + shift(0, kx),
-                        p[1] + shift(1, ky),
-                        p[2] + shift(2, kz),
-                    ]);
+                    f([shift(0, kx), shift(1, ky), shift(2, kz)]);
                 }
             }
         }
     }
+}
+
+/// Squared distance between the boxes `[a_lo, a_hi]` and `[b_lo, b_hi]`
+/// (0 if they overlap).
+#[inline]
+fn box_distance2((a_lo, a_hi): ([f64; 3], [f64; 3]), (b_lo, b_hi): ([f64; 3], [f64; 3])) -> f64 {
+    let d = |a: usize| (a_lo[a] - b_hi[a]).max(b_lo[a] - a_hi[a]).max(0.0);
+    let (dx, dy, dz) = (d(0), d(1), d(2));
+    dx * dx + dy * dy + dz * dz
+}
+
+/// `p + shift`, a periodic image of `p`.
+#[inline]
+fn shifted(p: [f64; 3], shift: [f64; 3]) -> [f64; 3] {
+    [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]
 }
 
 /// A particle as stored in tree order.
@@ -225,6 +238,8 @@ pub struct KdTree {
     nodes: Vec<Node>,
     /// Tree slot -> index into the arrays the tree was built from.
     index: Vec<usize>,
+    /// Index into the build arrays -> the leaf (node) holding it.
+    leaf: Vec<u32>,
     points: Vec<Point>,
     boundary: PeriodicBox,
 }
@@ -254,9 +269,16 @@ impl KdTree {
             build_nodes(&points, &mut index, 0)
         };
         let points = index.iter().map(|&i| points[i]).collect();
+        let mut leaf = vec![0; index.len()];
+        for (k, node) in nodes.iter().enumerate().filter(|(_, n)| n.right == 0) {
+            for &i in &index[node.start..node.end] {
+                leaf[i] = k as u32;
+            }
+        }
         let mut tree = KdTree {
             nodes,
             index,
+            leaf,
             points,
             boundary,
         };
@@ -317,6 +339,58 @@ impl KdTree {
         self.visit(p, &Symmetric { h }, f);
     }
 
+    /// The points that may be symmetric neighbours, with the margin
+    /// `factor`, of some query point in the box `[lo, hi]` whose smoothing
+    /// lengths are at most `hmax`: every slot within
+    /// `2 factor max(hmax, h_j)` of the box, with the image it was found in,
+    /// in tree order within each image. `found` is cleared first.
+    fn group_candidates(
+        &self,
+        (lo, hi): ([f64; 3], [f64; 3]),
+        hmax: f64,
+        factor: f64,
+        found: &mut GroupCandidates,
+    ) {
+        found.slots.clear();
+        found.shifts.clear();
+        let Some(root) = self.nodes.first() else {
+            return;
+        };
+        let reach = |h: f64| SUPPORT * (factor * hmax.max(h));
+        // A balanced tree of under 2^63 leaves is less than 64 levels deep.
+        let mut stack = [0usize; 64];
+        self.boundary
+            .for_each_image((lo, hi), reach(root.hmax), root.lo, root.hi, |shift| {
+                let image = found.shifts.len() as u32;
+                found.shifts.push(shift);
+                let (qlo, qhi) = (shifted(lo, shift), shifted(hi, shift));
+                let mut depth = 1;
+                stack[0] = 0;
+                while depth > 0 {
+                    depth -= 1;
+                    let k = stack[depth];
+                    let node = &self.nodes[k];
+                    let r = reach(node.hmax);
+                    if box_distance2((node.lo, node.hi), (qlo, qhi)) >= r * r {
+                        continue;
+                    }
+                    if node.right == 0 {
+                        for slot in node.start..node.end {
+                            let pt = &self.points[slot];
+                            let r = reach(pt.h);
+                            if box_distance2((pt.x, pt.x), (qlo, qhi)) < r * r {
+                                found.slots.push((slot as u32, image));
+                            }
+                        }
+                    } else {
+                        stack[depth] = node.right;
+                        stack[depth + 1] = k + 1;
+                        depth += 2;
+                    }
+                }
+            });
+    }
+
     fn visit<R: Reach>(&self, p: [f64; 3], reach: &R, mut f: impl FnMut(usize, [f64; 3], f64)) {
         let Some(root) = self.nodes.first() else {
             return;
@@ -325,7 +399,8 @@ impl KdTree {
         let root_reach = reach.node_reach(root.hmax);
         let mut stack = Vec::with_capacity(64);
         self.boundary
-            .for_each_image(p, root_reach, root.lo, root.hi, |q| {
+            .for_each_image((p, p), root_reach, root.lo, root.hi, |shift| {
+                let q = shifted(p, shift);
                 stack.push(0usize);
                 while let Some(k) = stack.pop() {
                     let node = &self.nodes[k];
@@ -403,6 +478,180 @@ fn bounds(points: &[Point]) -> ([f64; 3], [f64; 3], f64) {
         hmax = hmax.max(p.h);
     }
     (lo, hi, hmax)
+}
+
+/// Targets per parallel task in the loops over the active particles of a
+/// step: small enough that a few active particles still spread over every
+/// core, large enough to amortise the task.
+pub(crate) fn batch_len(targets: usize) -> usize {
+    (targets / (8 * rayon::current_num_threads())).clamp(1, 256)
+}
+
+/// The symmetric neighbours of a set of targets with a margin, so that the
+/// density iteration and the force loop of a step share one search; the
+/// targets in one leaf of the tree share one walk.
+///
+/// Target `k` lists, in tree order, every `j` with
+/// `|x_k - x_j| < 2 factor max(h_k, h_j)` for the smoothing lengths of the
+/// build, with the separation `x_k - x_j`, as [`KdTree::symmetric`] would
+/// find them with `factor h`. Filtering a list by a smaller radius gives the
+/// points, in the order, that a tree query of that radius gives.
+#[derive(Debug, Clone, Default)]
+pub struct NeighbourLists {
+    factor: f64,
+    /// Target `k`'s entries: `(chunk, start, end)`.
+    location: Vec<(u32, u32, u32)>,
+    /// The lists of batches of leaves; chunks beyond those in use keep
+    /// their memory for the next fill.
+    chunks: Vec<ListChunk>,
+    /// Chunks in use.
+    used: usize,
+}
+
+/// The lists of the targets of a batch of leaves.
+#[derive(Debug, Clone, Default)]
+struct ListChunk {
+    j: Vec<u32>,
+    dx: Vec<[f64; 3]>,
+    /// `(k, start, end)` of each target of the batch.
+    targets: Vec<(u32, u32, u32)>,
+    found: GroupCandidates,
+}
+
+/// The candidates of a group walk: `(slot, image)`, and the shift of each
+/// periodic image.
+#[derive(Debug, Clone, Default)]
+struct GroupCandidates {
+    slots: Vec<(u32, u32)>,
+    shifts: Vec<[f64; 3]>,
+}
+
+impl NeighbourLists {
+    /// Replaces the lists by those of `targets` (indices into `positions`
+    /// and `h`, the arrays `tree` holds) with the margin `factor >= 1`,
+    /// found in parallel, reusing the memory of the previous lists.
+    pub fn fill(
+        &mut self,
+        tree: &KdTree,
+        positions: &[[f64; 3]],
+        h: &[f64],
+        targets: &[usize],
+        factor: f64,
+    ) {
+        // Targets sorted by leaf; each run of one leaf is a group.
+        let mut by_leaf: Vec<(u32, u32)> = targets
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| (tree.leaf[i], k as u32))
+            .collect();
+        by_leaf.sort_unstable();
+        let groups: Vec<&[(u32, u32)]> = by_leaf.chunk_by(|a, b| a.0 == b.0).collect();
+        let batch = batch_len(groups.len());
+        self.used = groups.len().div_ceil(batch);
+        if self.chunks.len() < self.used {
+            self.chunks.resize_with(self.used, ListChunk::default);
+        }
+        self.chunks[..self.used]
+            .par_iter_mut()
+            .zip(groups.par_chunks(batch))
+            .for_each(|(c, groups)| {
+                c.j.clear();
+                c.dx.clear();
+                c.targets.clear();
+                for group in groups {
+                    c.fill_group(tree, (positions, h), targets, group, factor);
+                }
+            });
+        self.location.clear();
+        self.location.resize(targets.len(), (0, 0, 0));
+        for (c, chunk) in self.chunks[..self.used].iter().enumerate() {
+            for &(k, start, end) in &chunk.targets {
+                self.location[k as usize] = (c as u32, start, end);
+            }
+        }
+        self.factor = factor;
+    }
+
+    /// The margin the lists were built with.
+    pub fn factor(&self) -> f64 {
+        self.factor
+    }
+
+    /// Number of targets.
+    pub fn len(&self) -> usize {
+        self.location.len()
+    }
+
+    /// Whether there is no target.
+    pub fn is_empty(&self) -> bool {
+        self.location.is_empty()
+    }
+
+    /// Calls `f(j)` for every entry of every target, in parallel (an entry
+    /// may be seen once per target that lists it).
+    pub fn par_for_each_neighbour(&self, f: impl Fn(usize) + Sync) {
+        self.chunks[..self.used]
+            .par_iter()
+            .for_each(|c| c.j.iter().for_each(|&j| f(j as usize)));
+    }
+
+    /// Calls `f(j, dx, r2)` for every entry of the `k`-th target, in tree
+    /// order, with `dx = x_k - x_j` and `r2 = |dx|^2`.
+    #[inline]
+    pub fn for_each(&self, k: usize, mut f: impl FnMut(usize, [f64; 3], f64)) {
+        let (c, start, end) = self.location[k];
+        let c = &self.chunks[c as usize];
+        let range = start as usize..end as usize;
+        for (&j, &dx) in c.j[range.clone()].iter().zip(&c.dx[range]) {
+            let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+            f(j as usize, dx, r2);
+        }
+    }
+}
+
+impl ListChunk {
+    /// Appends the lists of the targets `(leaf, k)` of one leaf: one walk
+    /// for the box of the group, then each target's filter of its
+    /// candidates.
+    fn fill_group(
+        &mut self,
+        tree: &KdTree,
+        (positions, h): (&[[f64; 3]], &[f64]),
+        targets: &[usize],
+        group: &[(u32, u32)],
+        factor: f64,
+    ) {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        let mut hmax = 0.0f64;
+        for &(_, k) in group {
+            let i = targets[k as usize];
+            let p = tree.boundary.wrap(positions[i]);
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
+            hmax = hmax.max(h[i]);
+        }
+        tree.group_candidates((lo, hi), hmax, factor, &mut self.found);
+        for &(_, k) in group {
+            let i = targets[k as usize];
+            let p = tree.boundary.wrap(positions[i]);
+            let start = self.j.len() as u32;
+            for &(slot, image) in &self.found.slots {
+                let q = shifted(p, self.found.shifts[image as usize]);
+                let pt = &tree.points[slot as usize];
+                let dx = [q[0] - pt.x[0], q[1] - pt.x[1], q[2] - pt.x[2]];
+                let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+                let s = SUPPORT * (factor * h[i].max(pt.h));
+                if r2 < s * s {
+                    self.j.push(tree.index[slot as usize] as u32);
+                    self.dx.push(dx);
+                }
+            }
+            self.targets.push((k, start, self.j.len() as u32));
+        }
+    }
 }
 
 /// Subtrees larger than this are built in parallel.
@@ -597,6 +846,52 @@ mod tests {
             });
             assert_eq!(s, sb);
         }
+    }
+
+    /// Lists with the margin `factor` of a random subset of targets: each
+    /// holds exactly the brute-force neighbours within
+    /// `2 factor max(h_i, h_j)`, and filtered to `factor = 1` it is the
+    /// tree's symmetric query, entry by entry and in order.
+    fn check_lists(boundary: PeriodicBox, seed: u64) {
+        let (pos, h) = random_set(3000, seed);
+        let tree = KdTree::build(&pos, &h, boundary).unwrap();
+        let mut rng = Rng::new(seed + 1);
+        let targets: Vec<usize> = (0..pos.len()).filter(|_| rng.uniform() < 0.3).collect();
+        let factor = 1.08;
+        let mut lists = NeighbourLists::default();
+        // A first fill of other targets leaves memory that the second reuses.
+        lists.fill(&tree, &pos, &h, &[5, 900, 17], factor);
+        lists.fill(&tree, &pos, &h, &targets, factor);
+        assert_eq!(lists.len(), targets.len());
+        for (k, &i) in targets.iter().enumerate() {
+            let listed = found(|f| lists.for_each(k, f));
+            let sb = brute_force(&pos, &boundary, pos[i], |j, r2| {
+                let s = 2.0 * factor * h[i].max(h[j]);
+                r2 < s * s
+            });
+            assert_eq!(listed, sb, "target {i}");
+            let mut filtered = Vec::new();
+            lists.for_each(k, |j, dx, r2| {
+                let s = 2.0 * h[i].max(h[j]);
+                if r2 < s * s {
+                    filtered.push((j, dx));
+                }
+            });
+            let mut direct = Vec::new();
+            tree.symmetric(pos[i], h[i], |j, dx, _| direct.push((j, dx)));
+            assert_eq!(filtered, direct, "target {i}");
+        }
+    }
+
+    #[test]
+    fn lists_match_brute_force_and_the_tree_open() {
+        check_lists(PeriodicBox::open(), 31);
+    }
+
+    #[test]
+    fn lists_match_brute_force_and_the_tree_periodic() {
+        let b = PeriodicBox::new([Some((0.0, 1.0)), None, Some((0.0, 1.0))]).unwrap();
+        check_lists(b, 37);
     }
 
     #[test]
