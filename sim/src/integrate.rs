@@ -254,7 +254,7 @@ impl Simulation {
         let dt_top = t_end - t0;
         let unit = dt_top / TI_END as f64;
         self.dt_range = (f64::INFINITY, 0.0);
-        self.accrete();
+        self.accrete()?;
         self.reorder()?;
         self.ti_begin.iter_mut().for_each(|t| *t = 0);
         let all: Vec<usize> = (0..self.len()).collect();
@@ -271,7 +271,6 @@ impl Simulation {
         self.active_now.iter_mut().for_each(|a| *a = false);
 
         let mut ti = 0u64;
-        let mut rebuild = false;
         while ti < TI_END && !self.state.particles.is_empty() {
             let ti_next = (0..self.len())
                 .map(|i| self.ti_begin[i] + ticks(self.bin[i]))
@@ -291,7 +290,7 @@ impl Simulation {
                 self.active_now[i] = true;
             }
             self.predict_velocities(ti, unit);
-            if rebuild || 2 * active.len() >= self.len() {
+            if 2 * active.len() >= self.len() {
                 self.tree = build_tree(&self.state, self.step)?;
             } else {
                 self.refit()?;
@@ -312,7 +311,7 @@ impl Simulation {
             }
             self.step += 1;
             self.updates += active.len() as u64;
-            rebuild = self.accrete();
+            self.accrete()?;
             on_step(&StepInfo {
                 time: self.state.time,
                 step: self.step,
@@ -609,11 +608,11 @@ impl Simulation {
             });
     }
 
-    /// Removes the particles inside the accretion radius, adding them to the
-    /// accreted totals; returns whether any was removed.
-    fn accrete(&mut self) -> bool {
+    /// Removes the particles inside the accretion radius from the particles
+    /// and the tree, adding them to the accreted totals.
+    fn accrete(&mut self) -> Result<(), SimError> {
         let Some(r_acc) = self.state.params.accretion_radius else {
-            return false;
+            return Ok(());
         };
         let p = &self.state.particles;
         let keep: Vec<bool> = p
@@ -626,7 +625,7 @@ impl Simulation {
             })
             .collect();
         if keep.iter().all(|&k| k) {
-            return false;
+            return Ok(());
         }
         for (i, _) in keep.iter().enumerate().filter(|(_, k)| !**k) {
             self.state
@@ -639,7 +638,9 @@ impl Simulation {
         state::retain(&mut self.bin, &keep);
         state::retain(&mut self.ti_begin, &keep);
         state::retain(&mut self.active_now, &keep);
-        true
+        self.tree
+            .retain(&keep)
+            .map_err(|e| SimError::Internal(e.to_string()))
     }
 }
 

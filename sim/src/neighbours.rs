@@ -305,6 +305,48 @@ impl KdTree {
         Ok(())
     }
 
+    /// Removes the points whose `keep` entry (indexed as the build arrays)
+    /// is false, keeping the topology of the tree; the remaining points are
+    /// renumbered as the arrays with the removed entries taken out (as
+    /// `Vec::retain` leaves them). Cheaper than a new build when a few
+    /// points go; queries stay exact.
+    pub fn retain(&mut self, keep: &[bool]) -> Result<(), NeighbourError> {
+        if keep.len() != self.points.len() {
+            return Err(NeighbourError::CountChanged {
+                expected: self.points.len(),
+                got: keep.len(),
+            });
+        }
+        let mut renumbered = vec![usize::MAX; keep.len()];
+        let mut kept = 0;
+        for (i, _) in keep.iter().enumerate().filter(|(_, k)| **k) {
+            renumbered[i] = kept;
+            kept += 1;
+        }
+        // Slots before each old slot that are kept.
+        let mut before = Vec::with_capacity(self.points.len() + 1);
+        let mut points = Vec::with_capacity(kept);
+        let mut index = Vec::with_capacity(kept);
+        for (slot, &i) in self.index.iter().enumerate() {
+            before.push(points.len());
+            if keep[i] {
+                points.push(self.points[slot]);
+                index.push(renumbered[i]);
+            }
+        }
+        before.push(points.len());
+        for node in &mut self.nodes {
+            node.start = before[node.start];
+            node.end = before[node.end];
+        }
+        let mut k = keep.iter();
+        self.leaf.retain(|_| k.next().copied().unwrap_or(true));
+        self.points = points;
+        self.index = index;
+        self.update_boxes();
+        Ok(())
+    }
+
     /// Number of points in the tree.
     pub fn len(&self) -> usize {
         self.points.len()
@@ -912,6 +954,33 @@ mod tests {
             });
             assert_eq!(s, sb);
         }
+    }
+
+    #[test]
+    fn retain_keeps_queries_exact() {
+        let (pos, h) = random_set(1500, 41);
+        let mut tree = KdTree::build(&pos, &h, PeriodicBox::open()).unwrap();
+        let keep: Vec<bool> = (0..pos.len()).map(|i| i % 7 != 3).collect();
+        tree.retain(&keep).unwrap();
+        let mut k = keep.iter();
+        let mut left = pos.clone();
+        left.retain(|_| *k.next().unwrap());
+        let mut k = keep.iter();
+        let mut h_left = h.clone();
+        h_left.retain(|_| *k.next().unwrap());
+        assert_eq!(tree.len(), left.len());
+        let targets: Vec<usize> = (0..left.len()).step_by(5).collect();
+        let mut lists = NeighbourLists::default();
+        lists.fill(&tree, &left, &h_left, &targets, 1.0);
+        for (k, &i) in targets.iter().enumerate() {
+            let s = found(|f| tree.symmetric(left[i], h_left[i], f));
+            let sb = brute_force(&left, &PeriodicBox::open(), left[i], |j, r2| {
+                r2 < 4.0 * h_left[i].max(h_left[j]) * h_left[i].max(h_left[j])
+            });
+            assert_eq!(s, sb);
+            assert_eq!(found(|f| lists.for_each(k, f)), sb);
+        }
+        assert!(tree.retain(&keep[1..]).is_err());
     }
 
     #[test]
