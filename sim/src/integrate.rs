@@ -59,6 +59,7 @@ use thiserror::Error;
 
 use crate::density::{self, DensityError};
 use crate::forces::{self, FluidParticle, PairForces};
+use crate::invalid::InvalidParameter;
 use crate::neighbours::{KdTree, NeighbourError, NeighbourLists, batch_len};
 use crate::state::{self, Params, Record, State, StateError, StepMode};
 
@@ -364,9 +365,9 @@ impl Simulation {
     /// Density and acceleration of the `active` particles, and their pair
     /// forces; returns their signal speeds and largest neighbour bins.
     ///
-    /// One tree walk per active particle, with the margin of the density
-    /// iteration's cache, finds the neighbours for both the density and the
-    /// force loop. The force loop needs every pair within `2 max(h_i, h_j)`
+    /// One search, with the margin of the density iteration's cache (a
+    /// tree walk per leaf holding active particles), finds the neighbours
+    /// for both the density and the force loop. The force loop needs every pair within `2 max(h_i, h_j)`
     /// of the new smoothing lengths, which the lists hold unless an `h` grew
     /// by more than the margin; then the lists are searched again.
     fn update(&mut self, active: &[usize]) -> Result<Vec<StepNeeds>, SimError> {
@@ -687,11 +688,14 @@ fn density_error(source: DensityError, ids: &[u64], step: u64) -> SimError {
                 source,
             }
         }
-        DensityError::BadParams(reason) => SimError::State(StateError::Parameter {
-            name: "density",
-            value: f64::NAN,
-            reason,
-        }),
+        DensityError::BadParams(reason) => {
+            SimError::State(StateError::Parameter(InvalidParameter {
+                owner: "density iteration",
+                name: "density",
+                value: f64::NAN,
+                reason,
+            }))
+        }
         e @ (DensityError::LengthMismatch { .. }
         | DensityError::BadTarget { .. }
         | DensityError::BadLists { .. }) => SimError::Internal(e.to_string()),
