@@ -173,10 +173,18 @@ impl DiscParams {
     }
 
     /// `v_phi(R)` of a particle with smoothing length `h`, with the pressure
-    /// correction (see the module docs).
-    pub fn azimuthal_velocity(&self, r: f64, h: f64) -> Result<f64, SceneError> {
-        let cs = self.eos()?.sound_speed_at_radius(r);
-        let v2 = self.star()?.circular_speed2(r, h) - (self.p + 0.5 * self.q + 1.5) * cs * cs;
+    /// correction (see the module docs), in the scene's equation of state
+    /// `eos` and star `star` ([`DiscParams::eos`], [`DiscParams::star`]),
+    /// which are built and checked once for all particles.
+    pub fn azimuthal_velocity(
+        &self,
+        eos: &LocallyIsothermal,
+        star: &Star,
+        r: f64,
+        h: f64,
+    ) -> Result<f64, SceneError> {
+        let cs = eos.sound_speed_at_radius(r);
+        let v2 = star.circular_speed2(r, h) - (self.p + 0.5 * self.q + 1.5) * cs * cs;
         require("v_phi^2", v2, v2 >= 0.0, "pressure exceeds gravity")?;
         Ok(v2.sqrt())
     }
@@ -216,6 +224,8 @@ impl DiscParams {
     /// Samples the disc: `n` particles of mass `M_disc / n`.
     pub fn build(&self) -> Result<State, SceneError> {
         self.check()?;
+        let eos = self.eos()?;
+        let star = self.star()?;
         let mut rng = Rng::new(self.seed);
         let n = self.n;
         let m = self.disc_mass / n as f64;
@@ -229,7 +239,7 @@ impl DiscParams {
             let phi = TAU * rng.uniform();
             let z = self.scale_height(r) * rng.normal();
             let hi = (self.density.eta * (m / self.density(r, z)).cbrt()).min(self.r_out);
-            let vphi = self.azimuthal_velocity(r, hi)?;
+            let vphi = self.azimuthal_velocity(&eos, &star, r, hi)?;
             let (s, c) = phi.sin_cos();
             pos.push([r * c, r * s, z]);
             vel.push([-vphi * s, vphi * c, 0.0]);
@@ -237,13 +247,13 @@ impl DiscParams {
         }
         let particles = Particles::new((0..n as u64).collect(), pos, vel, vec![m; n], h)?;
         let params = Params {
-            eos: self.eos()?,
+            eos,
             viscosity: ArtificialViscosity::new(
                 self.viscosity.kind(),
                 self.viscosity.alpha(),
                 self.viscosity.beta(),
             )?,
-            star: Some(self.star()?),
+            star: Some(star),
             accretion_radius: Some(self.accretion_radius),
             density: self.density,
             timestep: self.timestep,
@@ -355,7 +365,9 @@ mod tests {
             / m as f64;
         assert!((mass - 0.01).abs() < 1e-8, "mass {mass}");
         // v_phi^2 is the softened circular speed minus 3.375 c_s^2.
-        let v = d.azimuthal_velocity(2.0, 1.0).unwrap();
+        let v = d
+            .azimuthal_velocity(&d.eos().unwrap(), &d.star().unwrap(), 2.0, 1.0)
+            .unwrap();
         let cs2 = 0.0025 * 2f64.powf(-0.75);
         assert!((v * v - (4.0 / 4.01f64.powf(1.5) - 3.375 * cs2)).abs() < 1e-14);
         assert!(DiscParams { n: 1, ..d }.build().is_err());
