@@ -33,6 +33,8 @@
 //! - [`scene`]: initial conditions, `disc` (Sect. 2.2), `sod` (isothermal
 //!   shock tube with its exact solution) and `ring` (viscous ring against the
 //!   Pringle Green's function);
+//! - [`numeric`]: Gamma, the scaled Bessel function `I_nu` and a
+//!   golden-section search, for the scenes' reference solutions;
 //! - [`rng`]: the seeded generator behind reproducible scenes.
 //!
 //! # Running a scene
@@ -70,6 +72,7 @@ pub mod forces;
 pub mod integrate;
 pub mod kernel;
 pub mod neighbours;
+pub mod numeric;
 pub mod rng;
 pub mod scene;
 pub mod state;

@@ -21,66 +21,10 @@ use crate::density::DensityParams;
 use crate::eos::LocallyIsothermal;
 use crate::forces::{STAR_EPSILON, Star};
 use crate::neighbours::PeriodicBox;
+use crate::numeric::{bessel_i_scaled, golden_section_max};
 use crate::rng::Rng;
 use crate::state::{Params, Particles, State, TimestepParams};
 use crate::viscosity::{ArtificialViscosity, AvKind};
-
-/// `Gamma(nu + 1)` by the Lanczos approximation (g = 7, 9 terms; relative
-/// error below 1e-13 for positive arguments).
-fn gamma_plus_one(nu: f64) -> f64 {
-    const G: f64 = 7.0;
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    // Gamma(nu + 1) with z = nu: sqrt(2 pi) t^(z + 1/2) e^-t A(z), t = z + g + 1/2.
-    let z = nu;
-    let a = C[1..]
-        .iter()
-        .enumerate()
-        .fold(C[0], |s, (k, &c)| s + c / (z + k as f64 + 1.0));
-    let t = z + G + 0.5;
-    (2.0 * PI).sqrt() * t.powf(z + 0.5) * (-t).exp() * a
-}
-
-/// The exponentially scaled modified Bessel function `e^-z I_nu(z)` for
-/// `nu >= 0`, `z > 0`: power series below `z = 30`, the asymptotic
-/// expansion above.
-pub fn bessel_i_scaled(nu: f64, z: f64) -> f64 {
-    if z < 30.0 {
-        let y = 0.25 * z * z;
-        let mut term = (0.5 * z).powf(nu) / gamma_plus_one(nu);
-        let mut sum = term;
-        let mut k = 0.0;
-        while term > 1e-17 * sum {
-            k += 1.0;
-            term *= y / (k * (k + nu));
-            sum += term;
-        }
-        sum * (-z).exp()
-    } else {
-        let mu = 4.0 * nu * nu;
-        let mut term = 1.0;
-        let mut sum = 1.0;
-        for k in 1..20 {
-            let kf = k as f64;
-            let odd = 2.0 * kf - 1.0;
-            term *= -(mu - odd * odd) / (kf * 8.0 * z);
-            sum += term;
-            if term.abs() < 1e-16 * sum.abs() {
-                break;
-            }
-        }
-        sum / (2.0 * PI * z).sqrt()
-    }
-}
 
 /// The Green's function `Sigma(R, tau)` of a ring of mass `mass` at `r0`
 /// (module docs), evaluated without overflow as
@@ -119,26 +63,7 @@ pub fn fit_tau(radii: &[f64], r0: f64) -> Result<f64, SceneError> {
             })
             .sum()
     };
-    let (mut a, mut b) = (1e-6f64.ln(), 10f64.ln());
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-    let (mut fc, mut fd) = (log_likelihood(c), log_likelihood(d));
-    while b - a > 1e-7 {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = log_likelihood(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = log_likelihood(d);
-        }
-    }
-    Ok((0.5 * (a + b)).exp())
+    Ok(golden_section_max(log_likelihood, 1e-6f64.ln(), 10f64.ln(), 1e-7).exp())
 }
 
 /// `nu = R0^2 (tau_2 - tau_1) / (12 (t_2 - t_1))` from two fitted `tau`.
@@ -328,33 +253,6 @@ pub fn radii(state: &State) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn bessel_matches_the_closed_form_for_order_one_half() {
-        // I_{1/2}(z) = sqrt(2 / (pi z)) sinh z.
-        for z in [0.01, 0.5, 3.0, 17.0, 29.9, 30.1, 80.0, 400.0] {
-            let exact = (2.0 / (PI * z)).sqrt() * 0.5 * (1.0 - (-2.0 * z).exp());
-            let got = bessel_i_scaled(0.5, z);
-            assert!(
-                (got / exact - 1.0).abs() < 1e-12,
-                "z = {z}: {got} vs {exact}"
-            );
-        }
-        // Series and asymptotic branches agree for order 1/4 where they meet.
-        let mu = 0.25f64;
-        let series_at_40 = {
-            let y = 400.0;
-            let mut t = 20f64.powf(mu) / gamma_plus_one(mu);
-            let mut s = t;
-            for k in 1..200 {
-                t *= y / (k as f64 * (k as f64 + mu));
-                s += t;
-            }
-            s * (-40f64).exp()
-        };
-        assert!((bessel_i_scaled(mu, 40.0) / series_at_40 - 1.0).abs() < 1e-12);
-        assert!((gamma_plus_one(0.25) - 0.906_402_477_055_477).abs() < 1e-13);
-    }
 
     #[test]
     fn green_function_holds_the_ring_mass_and_spreads() {
