@@ -127,7 +127,7 @@ pub fn measure_viscosity(
 /// with `c_s = 0.05` (so `H / R = 0.05`) and Mu96 `alpha = 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RingParams {
-    /// Number of particles (even: mirrored pairs).
+    /// Number of particles.
     pub n: usize,
     /// Seed of the sampling.
     pub seed: u64,
@@ -181,16 +181,15 @@ impl RingParams {
     }
 
     /// Samples the ring: Gaussian in `R` (width `width`) and in `z` (scale
-    /// height `c_s / Omega`), in mirrored pairs, with `v_phi^2 = v_c^2 +
-    /// R (1/rho) dP/dR = v_c^2 - c_s^2 R (R - R0) / w^2` for radial balance,
-    /// `v_c` the star's circular speed softened over `epsilon h` (Eq. 1).
+    /// height `c_s / Omega`), with `v_phi^2 = v_c^2 + R (1/rho) dP/dR =
+    /// v_c^2 - c_s^2 R (R - R0) / w^2` for radial balance, `v_c` the star's
+    /// circular speed softened over `epsilon h` (Eq. 1). Every particle is
+    /// drawn independently, as in the disc scene
+    /// ([`crate::scene::disc`]): mirrored pairs would hold every state
+    /// twice and make error bars from counts sqrt(2) too small. The star
+    /// is fixed at the origin, so the sampled momentum needs no correcting.
     pub fn build(&self) -> Result<State, SceneError> {
-        require(
-            "n",
-            self.n as f64,
-            self.n >= 2 && self.n.is_multiple_of(2),
-            "must be even and at least 2",
-        )?;
+        require("n", self.n as f64, self.n >= 2, "must be at least 2")?;
         require("r0", self.r0, self.r0 > 0.0, "must be positive")?;
         require(
             "width",
@@ -203,9 +202,14 @@ impl RingParams {
         let eos = LocallyIsothermal::isothermal(self.cs)?;
         let mut rng = Rng::new(self.seed);
         let m = self.mass / self.n as f64;
-        let (mut pos, mut vel, mut h) = (Vec::new(), Vec::new(), Vec::new());
+        let n = self.n;
+        let (mut pos, mut vel, mut h) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
         let w = self.width;
-        while pos.len() < self.n {
+        while pos.len() < n {
             let r = self.r0 + w * rng.normal();
             if r <= self.accretion_radius {
                 continue;
@@ -219,13 +223,10 @@ impl RingParams {
             let v2 = star.circular_speed2(r, hg) - self.cs * self.cs * r * (r - self.r0) / (w * w);
             require("v_phi^2", v2, v2 >= 0.0, "pressure exceeds gravity")?;
             let (s, c) = (TAU * rng.uniform()).sin_cos();
-            let x = [r * c, r * s, z];
-            let v = [-v2.sqrt() * s, v2.sqrt() * c, 0.0];
-            pos.extend([x, x.map(|a| -a)]);
-            vel.extend([v, v.map(|a| -a)]);
-            h.extend([hg, hg]);
+            pos.push([r * c, r * s, z]);
+            vel.push([-v2.sqrt() * s, v2.sqrt() * c, 0.0]);
+            h.push(hg);
         }
-        let n = pos.len();
         let particles = Particles::new((0..n as u64).collect(), pos, vel, vec![m; n], h)?;
         let params = Params {
             eos,
@@ -310,7 +311,36 @@ mod tests {
             ..RingParams::default()
         };
         let s = p.build().unwrap();
-        assert_eq!(s.totals().momentum, [0.0; 3]);
+        // Independent draws on orbits of random phase: each in-plane
+        // component of the total momentum is a sum of n terms of mean zero,
+        // within 4 standard deviations, sqrt(sum (m v)^2 / 2), of zero;
+        // v_z = 0, so the vertical one is zero.
+        let momentum = s.totals().momentum;
+        let m = &s.particles.mass;
+        let sd = (s
+            .particles
+            .vel
+            .iter()
+            .zip(m)
+            .map(|(v, m)| m * m * (v[0] * v[0] + v[1] * v[1]))
+            .sum::<f64>()
+            / 2.0)
+            .sqrt();
+        assert!(
+            momentum[..2].iter().all(|c| c.abs() < 4.0 * sd),
+            "{momentum:?} against {sd}"
+        );
+        assert_eq!(momentum[2], 0.0);
+        // No particle has its mirror image in the ring.
+        let key = |x: [f64; 3]| x.map(|a| (a * 1e9).round() as i64);
+        let seen: std::collections::HashSet<_> = s.particles.pos.iter().map(|&x| key(x)).collect();
+        assert!(
+            s.particles
+                .pos
+                .iter()
+                .all(|&x| !seen.contains(&key(x.map(|a| -a))))
+        );
+        assert_eq!(RingParams { n: 3, ..p }.build().unwrap().particles.len(), 3);
         let fitted = fit_tau(&radii(&s), p.r0).unwrap();
         assert!(
             (fitted / p.initial_tau() - 1.0).abs() < 0.15,
