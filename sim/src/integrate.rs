@@ -25,12 +25,13 @@
 //! Because every pair impulse is applied to both members at the same
 //! positions, antisymmetric and along `r_ij`, and the star's pull is
 //! central, linear (apart from the star) and angular momentum are conserved
-//! to round-off with block steps as with a global step. Kicking each
-//! particle with its own pair sum over its own step (the usual block
-//! scheme) instead gives the two halves of a pair different weights at
-//! different times: |dL|/L = 6.8e-5 by t = 2 for the N = 2e4 reference
-//! disc (MG83 alpha = 1, beta = 2), 1.8e-5 with beta = 0, 4.7e-7 without
-//! viscosity, the error of the viscous pair forces across bin boundaries.
+//! to round-off with block steps as with a global step. This is why the
+//! usual block scheme, which kicks each particle with its own pair sum
+//! over its own step, is not used: it gives the two halves of a pair
+//! different weights at different times, |dL|/L = 6.8e-5 by t = 2 for the
+//! N = 2e4 reference disc (MG83 alpha = 1, beta = 2), 1.8e-5 with
+//! beta = 0, 4.7e-7 without viscosity, the error of the viscous pair
+//! forces across bin boundaries.
 //!
 //! The step of a particle is the largest power-of-two fraction of the
 //! interval below `min(C h / v_sig, C_f sqrt(h / |a|), dt_max)` (Courant
