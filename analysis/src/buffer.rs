@@ -2,10 +2,9 @@
 //!
 //! A reader that fills hundreds of megabytes of fresh memory spends much of
 //! its time in page faults: with 4 KiB pages the kernel faults and zeroes
-//! every page separately. Both ways of getting a column here ask the kernel
+//! every page separately. Each way of getting a column here asks the kernel
 //! to back it, on Linux, with 2 MiB transparent huge pages, which cuts the
-//! faults 512-fold (measured in `benches/io.rs`: reads of 1e6 particles about
-//! 30 % faster):
+//! faults 512-fold (`benches/io.rs` measures the reads):
 //! - [`zeroed`] allocates it zeroed (calloc: untouched pages, nothing written
 //!   yet), for columns filled in place;
 //! - [`collect`] (and [`unzip_summarised`], for two at once, summarised on

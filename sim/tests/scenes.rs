@@ -102,9 +102,9 @@ fn block_steps_conserve_angular_momentum_with_accretion_to_round_off() {
     // Each pair force acts on both members at the same time with the same
     // weight and the star's pull is central, so block steps conserve the
     // total including accreted particles as a global step does. Kicking
-    // each particle with its own pair sum instead gave |dL|/L = 6.8e-5 for
-    // the N = 2e4 disc by t = 2 with these (alpha, beta) = (1, 2) (1.3e-15
-    // now), and 2.8e-5 for this case (1.4e-16 now).
+    // each particle with its own pair sum gives |dL|/L = 6.8e-5 for the
+    // N = 2e4 disc by t = 2 with these (alpha, beta) = (1, 2), against
+    // 1.3e-15 with this scheme, and 2.8e-5 for this case, against 1.4e-16.
     let av = ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap();
     let state = disc_with_extremes(600, av, StepMode::Block);
     let l0 = state.totals().angular_momentum;
