@@ -35,7 +35,14 @@
 //!   Pringle Green's function);
 //! - [`numeric`]: Gamma, the scaled Bessel function `I_nu` and a
 //!   golden-section search, for the scenes' reference solutions;
-//! - [`rng`]: the seeded generator behind reproducible scenes.
+//! - [`rng`]: the seeded generator behind reproducible scenes;
+//! - [`invalid`]: the one error of a parameter out of range.
+//!
+//! Each physical scheme has one type here that owns its parameters and
+//! formulas (the viscosity kind with its defaults and continuum
+//! coefficient, the equation of state, the accreted totals); with the
+//! `serde` feature they serialise, so that snapshot headers and the
+//! diagnostics use them rather than copies.
 //!
 //! # Running a scene
 //!
@@ -70,6 +77,7 @@ pub mod density;
 pub mod eos;
 pub mod forces;
 pub mod integrate;
+pub mod invalid;
 pub mod kernel;
 pub mod neighbours;
 pub mod numeric;
@@ -79,4 +87,5 @@ pub mod state;
 pub mod viscosity;
 
 pub use integrate::{SimError, Simulation, StepInfo};
+pub use invalid::InvalidParameter;
 pub use state::{Params, Particles, Record, State};
