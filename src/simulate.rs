@@ -6,7 +6,9 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, anyhow};
+use discdiag_report::run::from::Physics;
 use discdiag_report::run::simulate::{self, Job, Outcome, Request};
+use discdiag_sim::eos::RadiusGeometry;
 use discdiag_sim::scene::SceneKind;
 use discdiag_sim::state::StepMode;
 use serde::Deserialize;
@@ -42,9 +44,46 @@ pub struct Args {
     #[arg(long)]
     global_dt: bool,
     /// A TOML file with any of the keys above (scene, n, tmax, dt-out, av,
-    /// alpha, beta, seed, threads, global-dt); flags override it.
+    /// alpha, beta, seed, threads, global-dt, relax, star-mass,
+    /// accretion-radius, cs0, q, eos-radius); flags override it, and it
+    /// overrides a --from snapshot's header.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Start a new run from the particles of SNAP, any snapshot discdiag
+    /// reads (a Phantom dump, GADGET/SWIFT, a discdiag snapshot): its
+    /// positions, velocities, masses and smoothing lengths at t = 0, with
+    /// the physics (AV kind, alpha, beta, EOS, star, accretion radius) of
+    /// its header; the flags override the header, and what neither gives
+    /// is an error naming the flag.
+    #[arg(long, value_name = "SNAP", conflicts_with_all = ["restart", "convergence"])]
+    from: Option<PathBuf>,
+    /// With --from: the star's mass G M_* (0: no star; default: the
+    /// header's M_* or its sink at the origin).
+    #[arg(long)]
+    star_mass: Option<f64>,
+    /// With --from: particles inside this radius are accreted (0: none;
+    /// default: the header's, or its sink's accretion radius).
+    #[arg(long)]
+    accretion_radius: Option<f64>,
+    /// With --from: the sound speed at R = 1 of the locally isothermal
+    /// EOS (Eq. 12; default: the header's).
+    #[arg(long)]
+    cs0: Option<f64>,
+    /// With --from: the temperature exponent q, c_s ∝ R^(-q/2) (Eq. 11;
+    /// default: the header's).
+    #[arg(long)]
+    q: Option<f64>,
+    /// With --from: the radius in c_s(R), cylindrical (the paper's) or
+    /// spherical (Phantom's; default: the header's).
+    #[arg(long, value_name = "cylindrical|spherical")]
+    eos_radius: Option<String>,
+    /// Relax the disc for ORBITS orbits at R = 1 before t = 0: integrate
+    /// with a drag dv/dt = -Omega_K(R) v on v_R and v_z only, which damps
+    /// the epicyclic and vertical oscillations of the sampled disc and
+    /// keeps its rotation, so that t = 0 is in pressure equilibrium (the
+    /// paper's Sect. 2.2); recorded as relax_orbits in the headers.
+    #[arg(long, value_name = "ORBITS")]
+    relax: Option<f64>,
     /// Continue the run of a snapshot written by `discdiag simulate`, with
     /// the run's id, output cadence (dt-out) and numbering from the
     /// snapshot's header, into the snapshot's own directory (or a new one).
@@ -79,6 +118,15 @@ struct Config {
     threads: Option<usize>,
     #[serde(alias = "global_dt")]
     global_dt: Option<bool>,
+    relax: Option<f64>,
+    #[serde(alias = "star_mass")]
+    star_mass: Option<f64>,
+    #[serde(alias = "accretion_radius")]
+    accretion_radius: Option<f64>,
+    cs0: Option<f64>,
+    q: Option<f64>,
+    #[serde(alias = "eos_radius")]
+    eos_radius: Option<String>,
 }
 
 impl Config {
@@ -106,10 +154,18 @@ impl Args {
             alpha: self.av.alpha.or(c.alpha),
             beta: self.av.beta.or(c.beta),
         };
-        let job = match (self.restart, self.convergence) {
-            (Some(path), _) => Job::Restart(path),
-            (None, true) => Job::Convergence,
-            (None, false) => Job::New,
+        let job = match (self.from, self.restart, self.convergence) {
+            (Some(path), _, _) => Job::From(path),
+            (None, Some(path), _) => Job::Restart(path),
+            (None, None, true) => Job::Convergence,
+            (None, None, false) => Job::New,
+        };
+        let eos_radius = match self.eos_radius.or(c.eos_radius) {
+            Some(r) => Some(
+                r.parse::<RadiusGeometry>()
+                    .map_err(|e| anyhow!("--eos-radius {r}: {e}"))?,
+            ),
+            None => None,
         };
         Ok(Request {
             job,
@@ -127,6 +183,14 @@ impl Args {
             } else {
                 StepMode::Block
             },
+            physics: Physics {
+                star_mass: self.star_mass.or(c.star_mass),
+                accretion_radius: self.accretion_radius.or(c.accretion_radius),
+                cs0: self.cs0.or(c.cs0),
+                q: self.q.or(c.q),
+                eos_radius,
+            },
+            relax: self.relax.or(c.relax),
             inputs: self.config.into_iter().collect(),
             output: self.output,
             replace: self.replace,

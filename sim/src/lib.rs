@@ -30,6 +30,8 @@
 //!   conserved totals and the per-output time-series [`Record`];
 //! - [`integrate`]: [`Simulation`], kick-drift-kick leapfrog with block or
 //!   global time steps and accretion;
+//! - [`relax`]: a disc brought to pressure equilibrium before `t = 0` by a
+//!   drag on its meridional velocity;
 //! - [`scene`]: initial conditions, `disc` (Sect. 2.2), `sod` (isothermal
 //!   shock tube with its exact solution) and `ring` (viscous ring against the
 //!   Pringle Green's function);
@@ -78,6 +80,7 @@ pub mod integrate;
 pub mod invalid;
 pub mod kernel;
 pub mod neighbours;
+pub mod relax;
 pub mod rng;
 pub mod scene;
 pub mod state;

@@ -3,6 +3,8 @@
 //!
 //! - [`simulate`]: a run [`Request`](simulate::Request) in, snapshots,
 //!   `timeseries.csv` and `run.json` out, new or continued from a snapshot;
+//! - [`from`]: the initial state of a run from any snapshot read, with
+//!   the physics of its header and the request's flags;
 //! - [`convergence`]: the error against run time of the scenes with a
 //!   known answer;
 //! - [`snapshot`]: simulator states as snapshots and back, with the run's
@@ -11,6 +13,7 @@
 //!   the paper's runs compared.
 
 pub mod convergence;
+pub mod from;
 pub mod reproduce;
 pub mod simulate;
 pub mod snapshot;

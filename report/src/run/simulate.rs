@@ -17,7 +17,10 @@ use discdiag_sim::state::StepMode;
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 use discdiag_sim::{Record, Simulation, State};
 
+use discdiag_sim::relax::relax;
+
 use super::convergence::{self, Known};
+use super::from::{self, AvFlags, Physics};
 use super::snapshot::{RunHeader, from_snapshot, to_snapshot};
 use crate::error::{Error, Result};
 use crate::progress::Progress;
@@ -30,6 +33,10 @@ pub enum Job {
     New,
     /// The run of this snapshot (written by a run), continued.
     Restart(PathBuf),
+    /// A new run from the particles of this snapshot (any format read),
+    /// with the physics of its header where the request does not set it
+    /// ([`from`](super::from)).
+    From(PathBuf),
     /// The error against run time of a scene with a known answer, over
     /// several resolutions (`convergence.csv` and its figure).
     Convergence,
@@ -60,6 +67,11 @@ pub struct Request {
     pub threads: Option<usize>,
     /// Block or global time steps.
     pub mode: StepMode,
+    /// Star, accretion radius and equation of state of a run from a
+    /// snapshot, over its header's.
+    pub physics: Physics,
+    /// Orbits at `R_0` of relaxation before `t = 0` ([`relax`]), if any.
+    pub relax: Option<f64>,
     /// Files the request was read from (a config file), which the output
     /// directory may hold and must not replace.
     pub inputs: Vec<PathBuf>,
@@ -85,6 +97,8 @@ impl Request {
             seed: None,
             threads: None,
             mode: StepMode::Block,
+            physics: Physics::default(),
+            relax: None,
             inputs: Vec::new(),
             output,
             replace: false,
@@ -146,6 +160,14 @@ impl Request {
         }
         if let Some(n) = self.n {
             check_memory(n)?;
+        }
+        if let Some(o) = self.relax.filter(|o| !(*o >= 0.0 && o.is_finite())) {
+            return bad(format!(
+                "--relax {o}: must be a number of orbits, 0 or more"
+            ));
+        }
+        if !matches!(self.job, Job::From(_)) && self.physics != Physics::default() {
+            return bad("--star-mass, --accretion-radius, --cs0, --q and --eos-radius set the physics of a run --from a snapshot; a scene has its own".into());
         }
         Ok(())
     }
@@ -275,7 +297,7 @@ pub fn run(request: &Request, progress: &dyn Progress) -> Result<Outcome> {
         // Everything is checked before the output directory is touched.
         let plan = match &request.job {
             Job::Convergence => Plan::Convergence(Known::of(request.scene())?),
-            Job::New | Job::Restart(_) => Plan::Run(Box::new(start(request)?)),
+            Job::New | Job::Restart(_) | Job::From(_) => Plan::Run(Box::new(start(request)?)),
         };
         let marker = match plan {
             Plan::Convergence(_) => convergence::FILE,
@@ -340,11 +362,16 @@ fn out_dir(r: &Request, marker: &str) -> Result<(PathBuf, Option<Staging>)> {
         Job::Restart(p) => Some(p.as_path()),
         _ => None,
     };
+    let from = match &r.job {
+        Job::From(p) => Some(p.as_path()),
+        _ => None,
+    };
     let inputs: Vec<&Path> = r
         .inputs
         .iter()
         .map(PathBuf::as_path)
         .chain(restart)
+        .chain(from)
         .collect();
     let continued = restart.is_some_and(|snap| {
         let run_dir = snap.parent().filter(|d| !d.as_os_str().is_empty());
@@ -448,9 +475,13 @@ fn check_outputs(t: f64, tmax: f64, dt_out: f64) -> Result<()> {
 
 /// The start of a new run, or of a run continued from a restart.
 fn start(r: &Request) -> Result<Start> {
+    if let Job::From(path) = &r.job {
+        return start_from(r, path);
+    }
     let Job::Restart(path) = &r.job else {
         check_outputs(0.0, r.tmax(), r.dt_out())?;
         let (state, seed) = r.build()?;
+        check_relax(r, &state)?;
         if state.particles.is_empty() {
             return Err(Error::Request(format!(
                 "the {} scene has no particles{}: give a larger --n",
@@ -465,16 +496,24 @@ fn start(r: &Request) -> Result<Start> {
                 seed,
                 dt_out: r.dt_out(),
                 tmax: r.tmax(),
+                units: from::units(r.scene(), None),
+                from: None,
+                relax_orbits: r.relax,
             },
             state,
             output: 0,
             fresh: true,
         });
     };
-    if r.n.is_some() || r.av.is_some() || r.alpha.is_some() || r.beta.is_some() || r.seed.is_some()
+    if r.n.is_some()
+        || r.av.is_some()
+        || r.alpha.is_some()
+        || r.beta.is_some()
+        || r.seed.is_some()
+        || r.relax.is_some()
     {
         return Err(Error::Request(
-            "--restart continues the run of the snapshot: --n, --av, --alpha, --beta and --seed cannot change".into(),
+            "--restart continues the run of the snapshot: --n, --av, --alpha, --beta, --seed and --relax cannot change".into(),
         ));
     }
     let refuse = |what: String| {
@@ -520,9 +559,71 @@ fn start(r: &Request) -> Result<Start> {
             dt_out,
             tmax,
             scene: rs.scene,
+            units: rs.units,
+            from: rs.from,
+            relax_orbits: rs.relax_orbits,
         },
         state: rs.state,
         fresh: false,
+    })
+}
+
+/// Refuses a relaxation of a state without a star, whose orbits set the
+/// relaxation's drag and length.
+fn check_relax(r: &Request, state: &State) -> Result<()> {
+    if r.relax.is_some_and(|o| o > 0.0) && state.params.star.is_none() {
+        return Err(Error::Request(
+            "--relax damps the orbits about the star, and this run has none".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The start of a new run from the particles of the snapshot `path`.
+fn start_from(r: &Request, path: &Path) -> Result<Start> {
+    if r.n.is_some() || r.seed.is_some() {
+        return Err(Error::Request(
+            "--from takes the particles of the snapshot: --n and --seed cannot be given".into(),
+        ));
+    }
+    let snap = io::read(path, &ReadOptions::default())?;
+    let av = AvFlags {
+        kind: r.av,
+        alpha: r.alpha,
+        beta: r.beta,
+    };
+    let origin = from::origin(path, &snap, &r.physics, av, r.mode)?;
+    check_relax(r, &origin.state)?;
+    let scene = match (origin.scene, r.scene) {
+        (_, Some(s)) => s,
+        (Some(s), None) => s,
+        (None, None) if origin.state.params.star.is_some() => SceneKind::Disc,
+        (None, None) => {
+            return Err(Error::Input {
+                path: path.to_path_buf(),
+                what: "no star and no scene recorded: give --scene disc|sod|ring (its output cadence and units)".into(),
+            });
+        }
+    };
+    let (tmax, dt_out) = (
+        r.tmax.unwrap_or(cadence(scene).0),
+        r.dt_out.unwrap_or(cadence(scene).1),
+    );
+    check_outputs(0.0, tmax, dt_out)?;
+    Ok(Start {
+        header: RunHeader {
+            scene: scene.to_string(),
+            run_id: new_run_id(),
+            seed: None,
+            dt_out,
+            tmax,
+            units: from::units(scene, origin.units),
+            from: Some(path.display().to_string()),
+            relax_orbits: r.relax,
+        },
+        state: origin.state,
+        output: 0,
+        fresh: true,
     })
 }
 
@@ -612,16 +713,41 @@ fn simulate(
     } = start;
     let scene = &header.scene;
     let provenance = format!(
-        "discdiag {} simulate: scene {scene}, N = {}{}",
+        "discdiag {} simulate: scene {scene}, N = {}{}{}{}",
         env!("CARGO_PKG_VERSION"),
         state.particles.len(),
-        header.seed.map_or(String::new(), |s| format!(", seed {s}"))
+        header.seed.map_or(String::new(), |s| format!(", seed {s}")),
+        header
+            .from
+            .as_ref()
+            .map_or(String::new(), |f| format!(", from {f}")),
+        header
+            .relax_orbits
+            .map_or(String::new(), |o| format!(", relaxed {o} orbits"))
     );
     let series = dir.join(TIMESERIES);
     // A restart keeps the rows of the run up to its snapshot.
     let (mut rows, wall0) = match &r.job {
         Job::Restart(path) => earlier_rows(&path.with_file_name(TIMESERIES), state.time),
         _ => (Vec::new(), 0.0),
+    };
+    // The relaxation is preparation, not part of the run's wall time.
+    let state = match header.relax_orbits.filter(|o| fresh && *o > 0.0) {
+        Some(orbits) => {
+            progress.stage("relaxing", PROGRESS_STEPS);
+            let t_relax = orbits
+                * discdiag_sim::relax::orbital_period(
+                    state.params.star.map_or(1.0, |s| s.mass()),
+                    1.0,
+                );
+            relax(state, orbits, |s| {
+                progress.status(
+                    (PROGRESS_STEPS as f64 * s.time / t_relax) as u64,
+                    &format!("relaxing: t = {:.4} / {t_relax:.4}", s.time),
+                );
+            })?
+        }
+        None => state,
     };
     let start = Instant::now();
     let mut sim = Simulation::new(state)?;

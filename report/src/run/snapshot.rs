@@ -52,6 +52,13 @@ pub struct RunHeader {
     pub dt_out: f64,
     /// End time.
     pub tmax: f64,
+    /// Units of the snapshots (the paper's for the disc and ring scenes,
+    /// those of the snapshot a run started from).
+    pub units: Option<Units>,
+    /// The snapshot the run started from (`simulate --from`), if any.
+    pub from: Option<String>,
+    /// Orbits at `R_0` of relaxation before `t = 0` (`--relax`), if any.
+    pub relax_orbits: Option<f64>,
 }
 
 /// A periodic axis, `lo,hi` in the parameters.
@@ -137,6 +144,10 @@ struct RunParameters {
     tmax: Option<f64>,
     #[serde(default, with = "text_opt")]
     output: Option<u64>,
+    #[serde(default)]
+    from: Option<String>,
+    #[serde(default, with = "text_opt")]
+    relax_orbits: Option<f64>,
     #[serde(with = "text")]
     eos_cs0: f64,
     #[serde(with = "text")]
@@ -188,6 +199,8 @@ impl RunParameters {
             dt_out: Some(run.dt_out),
             tmax: Some(run.tmax),
             output: Some(output),
+            from: run.from.clone(),
+            relax_orbits: run.relax_orbits,
             eos_cs0: p.eos.cs0(),
             eos_q: p.eos.q(),
             eos_r0: p.eos.r0(),
@@ -291,7 +304,7 @@ pub fn to_snapshot(s: &State, run: &RunHeader, output: u64, provenance: &str) ->
     let par = &s.params;
     let meta = Meta {
         time: s.time,
-        units: (run.scene == "disc" || run.scene == "ring").then(paper_units),
+        units: run.units,
         g: 1.0,
         m_star: par.star.as_ref().map(Star::mass),
         eos: Some(par.eos),
@@ -322,6 +335,12 @@ pub struct Restart {
     pub tmax: Option<f64>,
     /// Index of this snapshot among the run's outputs.
     pub output: Option<u64>,
+    /// Units of the run's snapshots.
+    pub units: Option<Units>,
+    /// The snapshot the run started from.
+    pub from: Option<String>,
+    /// Orbits of relaxation before `t = 0`.
+    pub relax_orbits: Option<f64>,
     /// The simulator state, bit-identical to the one written.
     pub state: State,
 }
@@ -366,6 +385,9 @@ pub fn from_snapshot(path: &Path, snap: &Snapshot) -> Result<Restart> {
         dt_out: r.dt_out,
         tmax: r.tmax,
         output: r.output,
+        units: snap.meta.units,
+        from: r.from,
+        relax_orbits: r.relax_orbits,
         state,
     })
 }
@@ -414,6 +436,9 @@ mod tests {
             seed: None,
             dt_out: 0.05,
             tmax: 0.15,
+            units: None,
+            from: None,
+            relax_orbits: None,
         }
     }
 
