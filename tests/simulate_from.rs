@@ -193,7 +193,7 @@ fn relaxation_damps_the_meridional_motions_of_the_sampled_disc() {
     // pressure equilibrium; integrated for half an orbit at R = 1 it
     // oscillates. The same half orbit with the relaxation's drag must
     // leave it with the rms v_R / c_s and v_z / c_s at least 1.4 times
-    // smaller (measured 1.7 and 1.6 at N = 2000, seed 3).
+    // smaller (N = 2000, seed 3).
     let half_orbit = std::f64::consts::PI.to_string();
     let run = |relax: Option<&str>, tmax: &str| {
         let dir = tempfile::tempdir().unwrap();

@@ -33,6 +33,7 @@ from ._native import (
     report,
     reynolds,
     sigma,
+    simulate,
     spectrum,
     vertical,
     vr_map,

@@ -17,6 +17,7 @@ mod global;
 mod output;
 mod report;
 mod run;
+mod simulate;
 mod snapshot;
 
 use pyo3::prelude::*;
@@ -43,6 +44,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fluct::pdf, m)?)?;
     m.add_function(wrap_pyfunction!(fluct::diffusion, m)?)?;
     m.add_function(wrap_pyfunction!(report::report, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
