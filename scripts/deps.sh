@@ -3,15 +3,24 @@
 # libhdf5 (found through pkg-config by hdf5-metno) and Python 3 with venv
 # (pyo3 in python/ asks the interpreter for its configuration; the tests
 # build the Python package in a virtual environment); with --test also
-# Debian's chromium, in which the tests load the report's index.html.
+# Debian's chromium, in which the tests load the report's index.html; with
+# --mpi OpenMPI and libclang (the feature `mpi`: rsmpi finds MPI through
+# mpicc and generates its bindings with bindgen) and mpirun for the tests.
 # Debian/Ubuntu only; elsewhere it says what to install.
 set -euo pipefail
 want=()
 pkg-config --exists hdf5 2>/dev/null || want+=(libhdf5-dev pkg-config)
 python3 -c 'import ensurepip, venv' 2>/dev/null || want+=(python3 python3-venv)
-if [ "${1:-}" = "--test" ] && ! command -v chromium >/dev/null 2>&1; then
-  want+=(chromium)
-fi
+for arg in "$@"; do
+  case "$arg" in
+    --test) command -v chromium >/dev/null 2>&1 || want+=(chromium) ;;
+    --mpi)
+      { command -v mpicc && command -v mpirun; } >/dev/null 2>&1 || want+=(libopenmpi-dev openmpi-bin)
+      ls /usr/lib/llvm-*/lib/libclang*.so* >/dev/null 2>&1 || want+=(libclang-dev)
+      ;;
+    *) echo "deps.sh: unknown option $arg (expected --test or --mpi)" >&2; exit 2 ;;
+  esac
+done
 [ ${#want[@]} -eq 0 ] && exit 0
 if command -v apt-get >/dev/null 2>&1; then
   echo "discdiag: installing ${want[*]}" >&2
@@ -20,6 +29,6 @@ if command -v apt-get >/dev/null 2>&1; then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${want[@]}" >/dev/null
 else
-  echo "discdiag: please install ${want[*]} (the HDF5 C library 1.10 or newer with pkg-config metadata; Python 3.9 or newer with venv; chromium for the tests)" >&2
+  echo "discdiag: please install ${want[*]} (the HDF5 C library 1.10 or newer with pkg-config metadata; Python 3.9 or newer with venv; chromium for the tests; an MPI library with mpicc and mpirun, and libclang, for the feature mpi)" >&2
   exit 1
 fi

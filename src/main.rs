@@ -18,6 +18,8 @@ mod outputs;
 mod pdf;
 mod profile;
 mod progress;
+#[cfg(feature = "mpi")]
+mod ranks;
 mod render;
 mod report;
 mod reproduce;
@@ -163,7 +165,7 @@ fn remove_partials_on_interrupt() {
 
 /// The error and its causes on one line, each cause said once (library
 /// errors already name their cause in their own message).
-fn one_line(e: &anyhow::Error) -> String {
+pub(crate) fn one_line(e: &anyhow::Error) -> String {
     let mut msg = e.to_string();
     for cause in e.chain().skip(1) {
         let c = cause.to_string();

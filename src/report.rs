@@ -290,8 +290,13 @@ pub fn print(s: &Summary, out: &Path) {
     );
 }
 
-/// Runs `discdiag report`.
+/// Runs `discdiag report` (across the ranks of an MPI job when started by
+/// an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    #[cfg(feature = "mpi")]
+    if let Some(mpi) = discdiag_report::mpi::Mpi::init() {
+        return run_ranks(a, mpi);
+    }
     let files = expand(&a.snapshots)?;
     let p = a.params()?;
     let bars = Bars::default();
@@ -299,4 +304,33 @@ pub fn run(a: Args) -> Result<()> {
     drop(bars);
     print(&s, &a.output);
     Ok(())
+}
+
+/// `discdiag report` as one rank of an MPI job: rank 0 lists the snapshots,
+/// shows the progress, writes the report and prints.
+#[cfg(feature = "mpi")]
+fn run_ranks(a: Args, mpi: discdiag_report::mpi::Mpi) -> Result<()> {
+    let root = mpi.is_root();
+    let made = a.params().and_then(|p| {
+        let files = if root {
+            expand(&a.snapshots).map_err(|e| crate::one_line(&e))
+        } else {
+            Ok(Vec::new())
+        };
+        let bars: Box<dyn Progress> = if root {
+            Box::new(Bars::default())
+        } else {
+            Box::new(discdiag_report::Quiet)
+        };
+        let s = discdiag_report::mpi::report(&mpi, files, &a.output, &p, bars.as_ref())
+            .map_err(|e| anyhow!(e));
+        drop(bars);
+        s
+    });
+    let shown = made.map(|s| {
+        if let Some(s) = s {
+            print(&s, &a.output);
+        }
+    });
+    crate::ranks::finish(mpi, shown)
 }

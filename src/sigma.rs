@@ -21,31 +21,28 @@ pub struct Args {
     panel_r: f64,
 }
 
-/// Runs `discdiag sigma`.
+impl Args {
+    fn params(&self) -> sigma::Params {
+        sigma::Params {
+            centre: self.common.frame.centre,
+            r: self.r.spec(),
+            fit_p: self.fit_p,
+        }
+    }
+}
+
+/// Runs `discdiag sigma` (with the particles split between the ranks of
+/// an MPI job when started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    #[cfg(feature = "mpi")]
+    if let Some(mpi) = discdiag_report::mpi::Mpi::init() {
+        let r = run_ranks(&a, &mpi);
+        return crate::ranks::finish(mpi, r);
+    }
     let c = &a.common;
     c.check_outputs(&[])?;
     let snap = c.read(&[])?;
-    let params = sigma::Params {
-        centre: c.frame.centre,
-        r: a.r.spec(),
-        fit_p: a.fit_p,
-    };
-    let s = sigma::sigma(&snap, &params).map_err(|e| c.fail(e))?;
-    let (first, last) = (&s.bins[0], &s.bins[s.bins.len() - 1]);
-    println!(
-        "Sigma(R): {} annuli, R = {:.4} .. {:.4}, Sigma = {:.4e} .. {:.4e}",
-        s.bins.len(),
-        first.R_lo,
-        last.R_hi,
-        first.sigma,
-        last.sigma
-    );
-    if let Some(w) = a.fit_p {
-        let mid = &s.bins[s.bins.len() / 2];
-        let sl = s.slope_at(mid.R, w).map_err(|e| c.fail(e))?;
-        println!("p(R = {:.4}) = {:.4} ± {:.4}", sl.R, sl.p, sl.p_err);
-    }
+    let s = sigma::sigma(&snap, &a.params()).map_err(|e| c.fail(e))?;
     let panel = if c.plot.is_some() {
         let vp = vertical::Params {
             centre: c.frame.centre,
@@ -63,7 +60,56 @@ pub fn run(a: Args) -> Result<()> {
     } else {
         None
     };
-    c.emit(snap.meta.units.as_ref(), &s, |u| {
-        figures::sigma(&s, panel.as_ref(), u)
-    })
+    show(&a, &s, snap.meta.units.as_ref(), panel.as_ref())
+}
+
+/// `discdiag sigma` as one rank of an MPI job: each rank reads its part of
+/// the particles; rank 0 prints and writes.
+#[cfg(feature = "mpi")]
+fn run_ranks(a: &Args, mpi: &discdiag_report::mpi::Mpi) -> Result<()> {
+    let c = &a.common;
+    c.check_outputs(&[])?;
+    let opts = discdiag_analysis::io::ReadOptions {
+        format: c.input.format,
+        columns: Some(Vec::new()),
+        ascii_columns: None,
+    };
+    let part = mpi
+        .read_part(&c.snapshot, &opts)
+        .map_err(|e| anyhow::anyhow!(e))?;
+    let s = mpi
+        .sigma(&part, &a.params())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", c.snapshot.display()))?;
+    if !mpi.is_root() {
+        return Ok(());
+    }
+    if c.plot.is_some() {
+        eprintln!("figure without the vertical panel: not made across MPI ranks");
+    }
+    show(a, &s, part.snap.meta.units.as_ref(), None)
+}
+
+/// Prints the profile's range (and slope) and writes the table and figure.
+fn show(
+    a: &Args,
+    s: &sigma::SigmaProfile,
+    units: Option<&discdiag_analysis::meta::Units>,
+    panel: Option<&vertical::VerticalProfile>,
+) -> Result<()> {
+    let c = &a.common;
+    let (first, last) = (&s.bins[0], &s.bins[s.bins.len() - 1]);
+    println!(
+        "Sigma(R): {} annuli, R = {:.4} .. {:.4}, Sigma = {:.4e} .. {:.4e}",
+        s.bins.len(),
+        first.R_lo,
+        last.R_hi,
+        first.sigma,
+        last.sigma
+    );
+    if let Some(w) = a.fit_p {
+        let mid = &s.bins[s.bins.len() / 2];
+        let sl = s.slope_at(mid.R, w).map_err(|e| c.fail(e))?;
+        println!("p(R = {:.4}) = {:.4} ± {:.4}", sl.R, sl.p, sl.p_err);
+    }
+    c.emit(units, s, |u| figures::sigma(s, panel, u))
 }

@@ -154,6 +154,23 @@ pub(crate) fn split(run: Piece, size: usize, pieces: &mut Vec<Piece>) {
     }
 }
 
+/// The parts of `pieces` (values of `size` bytes, tiling a column) that
+/// hold the values `rows`, renumbered so that they tile `0..rows.len()`.
+pub(crate) fn clip(pieces: &[Piece], rows: std::ops::Range<usize>, size: usize) -> Vec<Piece> {
+    pieces
+        .iter()
+        .filter_map(|p| {
+            let lo = p.first.max(rows.start);
+            let hi = (p.first + p.len).min(rows.end);
+            (lo < hi).then(|| Piece {
+                first: lo - rows.start,
+                len: hi - lo,
+                offset: p.offset + ((lo - p.first) * size) as u64,
+            })
+        })
+        .collect()
+}
+
 /// Reads a column of `n` values from `file`, whose `pieces` tile `0..n` in
 /// order, straight into the column's uninitialised memory with `pread`, the
 /// pieces in parallel. `check(first, values)` runs on every piece just after

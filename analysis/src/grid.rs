@@ -14,13 +14,14 @@
 use std::str::FromStr;
 
 use polars::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::frame::{to_lazy, with_cylindrical};
 use crate::snapshot::Snapshot;
 
 /// Where cylindrical coordinates are centred.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub enum Centre {
     /// The first sink when the snapshot has one, else the origin.
     #[default]
@@ -215,7 +216,7 @@ pub fn frame(snap: &Snapshot, origin: Origin, needs: &[&str]) -> Result<LazyFram
 }
 
 /// One binned axis: `n` bins between `lo` and `hi`, linear or logarithmic.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Axis {
     /// Lower edge of the first bin.
     pub lo: f64,
@@ -393,7 +394,7 @@ impl Binned {
 pub const CHUNK_ROWS: usize = 1 << 18;
 
 /// Running statistics of one quantity in one cell, merged across slices.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 struct Moments {
     /// Sum of weights.
     w: f64,
@@ -454,12 +455,126 @@ pub fn cell_value(r: Axis, z: Option<Axis>, values: Vec<f64>) -> Expr {
 }
 
 /// Counts, masses and per-quantity moments of one cell, merged across slices.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 struct Acc {
     n: u64,
     mass: f64,
     mass2: f64,
     q: Vec<Moments>,
+}
+
+impl Acc {
+    /// Takes in the statistics of a disjoint set of particles.
+    fn merge(&mut self, o: &Acc) {
+        self.n += o.n;
+        self.mass += o.mass;
+        self.mass2 += o.mass2;
+        self.q
+            .resize(o.q.len().max(self.q.len()), Moments::default());
+        for (a, b) in self.q.iter_mut().zip(&o.q) {
+            *a = a.merge(*b);
+        }
+    }
+
+    /// The cell, `None` when it holds no particle.
+    fn cell(&self) -> Option<Cell> {
+        (self.n > 0).then(|| {
+            let corr = if self.n > 1 {
+                self.n as f64 / (self.n - 1) as f64
+            } else {
+                f64::NAN
+            };
+            Cell {
+                n: self.n,
+                mass: self.mass,
+                mass2: self.mass2,
+                mean: self.q.iter().map(|m| m.mean).collect(),
+                err: self.q.iter().map(|m| (corr * m.s).sqrt() / m.w).collect(),
+            }
+        })
+    }
+}
+
+/// The statistics [`bin`] makes of the particles of one part of a snapshot
+/// split between processes (each holding a range of its particles): merged
+/// over the parts ([`BinSums::merge`]), they give the cells of the whole
+/// snapshot, equal to [`bin`]'s to round-off (the sums of the parts are
+/// added in another order).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct BinSums {
+    r: Axis,
+    z: Option<Axis>,
+    /// Particles of the parts taken in.
+    rows: usize,
+    accs: Vec<Acc>,
+}
+
+impl BinSums {
+    /// Takes in the sums of another part, binned on the same axes.
+    pub fn merge(&mut self, o: &BinSums) -> Result<()> {
+        if (self.r, self.z, self.accs.len()) != (o.r, o.z, o.accs.len()) {
+            return Err(Error::Diagnostic(
+                "the parts of a snapshot were binned on different axes".into(),
+            ));
+        }
+        self.rows += o.rows;
+        for (a, b) in self.accs.iter_mut().zip(&o.accs) {
+            a.merge(b);
+        }
+        Ok(())
+    }
+
+    /// The cells of the parts taken in, with the checks of [`bin`]: at
+    /// most as many cells as particles, some particle in the range.
+    pub fn binned(self) -> Result<Binned> {
+        let ncells = self.accs.len();
+        if ncells > self.rows.max(1) {
+            return Err(too_many_cells(ncells, self.rows));
+        }
+        let cells: Vec<Option<Cell>> = self.accs.iter().map(Acc::cell).collect();
+        if cells.iter().all(Option::is_none) {
+            let zs = self.z.map_or(String::new(), |z| {
+                format!(", z in [{:.4}, {:.4})", z.lo, z.hi)
+            });
+            return Err(Error::Diagnostic(format!(
+                "no particles at R in [{:.4}, {:.4}){zs}",
+                self.r.lo, self.r.hi
+            )));
+        }
+        Ok(Binned {
+            r: self.r,
+            z: self.z,
+            cells,
+        })
+    }
+}
+
+/// The statistics of [`bin`] over the particles of `lf`, one part of a
+/// snapshot split between processes, to be merged with the other parts'
+/// ([`BinSums`]).
+pub fn bin_sums(
+    lf: LazyFrame,
+    r: Axis,
+    z: Option<Axis>,
+    quantities: &[(&str, Expr)],
+    weight: Weight,
+) -> Result<BinSums> {
+    let mut cut = r.contains(col("R"));
+    if let Some(z) = z {
+        cut = cut.and(z.contains(col("zc")));
+    }
+    let nz = z.map_or(1, |z| z.n);
+    let rows = height(&lf)?;
+    let accs = bin_slices(
+        &lf,
+        rows,
+        cut,
+        cell_index(r, z),
+        r.n * nz,
+        quantities,
+        weight,
+    )?;
+    Ok(BinSums { r, z, rows, accs })
 }
 
 /// Bins the particles of `lf` (a [`frame`]) in R (and in `zc` when `z` is
@@ -540,6 +655,25 @@ fn bin_cells(
     quantities: &[(&str, Expr)],
     weight: Weight,
 ) -> Result<Vec<Option<Cell>>> {
+    let rows = height(lf)?;
+    if ncells > rows.max(1) {
+        return Err(too_many_cells(ncells, rows));
+    }
+    let accs = bin_slices(lf, rows, cut, key, ncells, quantities, weight)?;
+    Ok(accs.iter().map(Acc::cell).collect())
+}
+
+/// The statistics of the cells `0 .. ncells` of the `rows` particles of
+/// `lf` inside `cut`, keyed by `key`, slice by slice.
+fn bin_slices(
+    lf: &LazyFrame,
+    rows: usize,
+    cut: Expr,
+    key: Expr,
+    ncells: usize,
+    quantities: &[(&str, Expr)],
+    weight: Weight,
+) -> Result<Vec<Acc>> {
     let w = match weight {
         Weight::Mass => col("m"),
         Weight::None => lit(1.0),
@@ -569,21 +703,8 @@ fn bin_cells(
         );
         aggs.push((w2 * dev).sum().alias(format!("_t{k}")));
     }
-    let height = lf
-        .clone()
-        .select([len().cast(DataType::UInt64).alias("n")])
-        .collect()?
-        .column("n")?
-        .u64()?
-        .get(0)
-        .unwrap_or(0) as usize;
-    if ncells > height.max(1) {
-        return Err(Error::Diagnostic(format!(
-            "{ncells} bins for {height} particles: more bins than particles leave bins empty; use at most {height} in all"
-        )));
-    }
     let mut accs: Vec<Acc> = vec![Acc::default(); ncells];
-    for off in (0..height.max(1)).step_by(CHUNK_ROWS) {
+    for off in (0..rows.max(1)).step_by(CHUNK_ROWS) {
         let df = lf
             .clone()
             .slice(off as i64, CHUNK_ROWS as IdxSize)
@@ -594,25 +715,26 @@ fn bin_cells(
             .collect()?;
         merge_slice(&df, quantities.len(), &mut accs)?;
     }
-    Ok(accs
-        .into_iter()
-        .map(|a| {
-            (a.n > 0).then(|| {
-                let corr = if a.n > 1 {
-                    a.n as f64 / (a.n - 1) as f64
-                } else {
-                    f64::NAN
-                };
-                Cell {
-                    n: a.n,
-                    mass: a.mass,
-                    mass2: a.mass2,
-                    mean: a.q.iter().map(|m| m.mean).collect(),
-                    err: a.q.iter().map(|m| (corr * m.s).sqrt() / m.w).collect(),
-                }
-            })
-        })
-        .collect())
+    Ok(accs)
+}
+
+/// The number of rows of `lf`.
+fn height(lf: &LazyFrame) -> Result<usize> {
+    Ok(lf
+        .clone()
+        .select([len().cast(DataType::UInt64).alias("n")])
+        .collect()?
+        .column("n")?
+        .u64()?
+        .get(0)
+        .unwrap_or(0) as usize)
+}
+
+/// The error of a grid of `ncells` cells for `rows` particles.
+fn too_many_cells(ncells: usize, rows: usize) -> Error {
+    Error::Diagnostic(format!(
+        "{ncells} bins for {rows} particles: more bins than particles leave bins empty; use at most {rows} in all"
+    ))
 }
 
 /// The error of a range `r` (and `z`) that holds no particle of `lf`,
@@ -685,7 +807,7 @@ pub fn radial_extent(lf: LazyFrame) -> Result<Option<(f64, f64)>> {
 /// stragglers of an evolved disc (inside its inner edge, flung beyond its
 /// outer edge, or left by accretion onto a sink) do not stretch a default
 /// radial range over empty bins.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DiscExtent {
     /// Radius inside which [`DiscExtent::TAIL`] of the particles lie.
     pub r_lo: f64,
@@ -706,10 +828,7 @@ impl DiscExtent {
     /// particles or no spread).
     pub fn of(mut r: Vec<f64>) -> Option<DiscExtent> {
         let n = r.len();
-        if n < 2 {
-            return None;
-        }
-        let k = ((n as f64 * Self::TAIL) as usize).min(n / 2 - 1);
+        let (k, _) = Self::tail_ranks(n)?;
         let cmp = |a: &f64, b: &f64| a.total_cmp(b);
         let lo = *r.select_nth_unstable_by(k, cmp).1;
         let hi = *r.select_nth_unstable_by(n - 1 - k, cmp).1;
@@ -720,11 +839,21 @@ impl DiscExtent {
         })
     }
 
+    /// The ranks (0-based, in increasing order of radius) of the radii
+    /// `r_lo` and `r_hi` of the extent of `n` particles (`None` for fewer
+    /// than two), so that the extent of particles spread over processes can
+    /// be found by selecting these two radii.
+    pub fn tail_ranks(n: usize) -> Option<(usize, usize)> {
+        if n < 2 {
+            return None;
+        }
+        let k = ((n as f64 * Self::TAIL) as usize).min(n / 2 - 1);
+        Some((k, n - 1 - k))
+    }
+
     /// The extent of the particles of `lf` (a [`frame`]).
     pub fn of_frame(lf: &LazyFrame) -> Result<Option<DiscExtent>> {
-        let df = lf.clone().select([col("R")]).collect()?;
-        let r: Vec<f64> = df.column("R")?.f64()?.into_no_null_iter().collect();
-        Ok(Self::of(r))
+        Ok(Self::of(frame_radii(lf)?))
     }
 
     /// `bins` bounded so that each holds at least [`DiscExtent::PER_BIN`]
@@ -732,6 +861,12 @@ impl DiscExtent {
     pub fn bins(&self, bins: usize) -> usize {
         bins.min(self.n / Self::PER_BIN).max(4)
     }
+}
+
+/// The cylindrical radii `R` of the particles of `lf` (a [`frame`]).
+pub fn frame_radii(lf: &LazyFrame) -> Result<Vec<f64>> {
+    let df = lf.clone().select([col("R")]).collect()?;
+    Ok(df.column("R")?.f64()?.into_no_null_iter().collect())
 }
 
 /// A radial binning request whose range defaults to the bulk of the disc
@@ -774,10 +909,25 @@ impl RSpec {
     /// The axis for the particles of `lf` (a [`frame`]), filling a missing
     /// edge from the disc's extent.
     pub fn axis(&self, lf: &LazyFrame) -> Result<Axis> {
+        if self.needs_extent() {
+            self.axis_over(DiscExtent::of_frame(lf)?)
+        } else {
+            self.axis_over(None)
+        }
+    }
+
+    /// Whether an edge is missing, to be taken from the disc's extent.
+    pub fn needs_extent(&self) -> bool {
+        self.rmin.is_none() || self.rmax.is_none()
+    }
+
+    /// The axis with a missing edge filled from the disc's extent `d`
+    /// (which must be known when [`RSpec::needs_extent`]).
+    pub fn axis_over(&self, d: Option<DiscExtent>) -> Result<Axis> {
         match (self.rmin, self.rmax) {
             (Some(lo), Some(hi)) => Axis::new(lo, hi, self.bins, self.log),
             (lo, hi) => {
-                let d = DiscExtent::of_frame(lf)?.ok_or_else(|| {
+                let d = d.ok_or_else(|| {
                     Error::Diagnostic("the snapshot holds too few particles to bin".into())
                 })?;
                 let bins = if lo.is_none() && hi.is_none() {
@@ -964,6 +1114,67 @@ mod tests {
         );
         assert!((merged.w2 - whole.w2).abs() < 1e-9);
         assert!(Moments::default().merge(whole).mean == whole.mean);
+    }
+
+    #[test]
+    fn sums_of_parts_merged_equal_one_binning() {
+        // Three parts of uneven length (one empty), as processes would hold
+        // them; the whole binned in one call is the truth.
+        let n = 5000;
+        let lf = frame(&ring(n), Origin::default(), &["vR"]).unwrap();
+        let r = Axis::new(1.0, 2.0, 7, false).unwrap();
+        let z = Some(Axis::new(-0.2, 0.2, 2, false).unwrap());
+        let q = [("vR", col("vR"))];
+        let whole = bin(lf.clone(), r, z, &q, Weight::Mass).unwrap();
+        let part = |lo: usize, hi: usize| {
+            bin_sums(
+                lf.clone().slice(lo as i64, (hi - lo) as IdxSize),
+                r,
+                z,
+                &q,
+                Weight::Mass,
+            )
+            .unwrap()
+        };
+        let mut sums = part(0, 1234);
+        for p in [part(1234, 1234), part(1234, n)] {
+            sums.merge(&p).unwrap();
+        }
+        let merged = sums.clone().binned().unwrap();
+        for (a, b) in merged.cells.iter().zip(&whole.cells) {
+            let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+            assert_eq!(a.n, b.n);
+            let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs();
+            assert!(close(a.mass, b.mass) && close(a.mass2, b.mass2));
+            assert!(
+                close(a.mean[0], b.mean[0]),
+                "{} vs {}",
+                a.mean[0],
+                b.mean[0]
+            );
+            assert!(close(a.err[0], b.err[0]), "{} vs {}", a.err[0], b.err[0]);
+        }
+        let other = bin_sums(
+            lf.clone(),
+            Axis::new(1.0, 2.0, 8, false).unwrap(),
+            z,
+            &q,
+            Weight::Mass,
+        );
+        assert!(sums.clone().merge(&other.unwrap()).is_err());
+        let empty = bin_sums(lf.slice(0, 0), r, z, &q, Weight::Mass).unwrap();
+        let e = empty.binned().unwrap_err().to_string();
+        assert!(e.contains("14 bins for 0 particles"), "{e}");
+    }
+
+    #[test]
+    fn disc_extent_is_the_two_tail_ranks() {
+        let r: Vec<f64> = (0..2000).map(|i| ((i * 7919) % 2000) as f64).collect();
+        let (lo, hi) = DiscExtent::tail_ranks(r.len()).unwrap();
+        assert_eq!((lo, hi), (4, 1995));
+        let d = DiscExtent::of(r).unwrap();
+        assert_eq!((d.r_lo, d.r_hi), (4.0, 1995.0));
+        assert_eq!(DiscExtent::tail_ranks(1), None);
     }
 
     #[test]

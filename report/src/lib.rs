@@ -13,6 +13,8 @@
 //! - [`summary`]: the schema of `summary.json`;
 //! - [`compare`]: the paper's comparison figures and Table 3 from several
 //!   reports;
+//! - `mpi` (feature `mpi`): the report with the snapshots split between
+//!   the ranks of an MPI job;
 //! - [`table1`]: the paper's simulations (Tables 1 and 2) and the scales
 //!   at which `discdiag reproduce` runs them.
 //!
@@ -23,6 +25,8 @@ pub mod accuracy;
 pub mod compare;
 pub mod error;
 pub mod html;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod params;
 pub mod progress;
 pub mod report;

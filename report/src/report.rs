@@ -731,6 +731,20 @@ pub fn report(
     p: &Params,
     progress: &dyn Progress,
 ) -> Result<Summary> {
+    report_with(files, out, p, progress, |each| {
+        series::run(files, p, progress, each)
+    })
+}
+
+/// [`report`] with the pass over the series made by `pass`, which is
+/// handed the receiver of each snapshot's global diagnostics (`each`).
+pub(crate) fn report_with(
+    files: &[PathBuf],
+    out: &Path,
+    p: &Params,
+    progress: &dyn Progress,
+    pass: impl FnOnce(&dyn Fn(&Global) -> Result<()>) -> Result<Series>,
+) -> Result<Summary> {
     if p.each {
         let mut seen: std::collections::HashMap<String, &PathBuf> = Default::default();
         for f in files {
@@ -744,7 +758,7 @@ pub fn report(
             }
         }
     }
-    Staging::new(out, summary::FILE, files)?.fill(|dir| write_report(dir, files, p, progress))
+    Staging::new(out, summary::FILE, files)?.fill(|dir| write_report(dir, files, p, progress, pass))
 }
 
 /// Writes the report on `files` into the directory `dir`.
@@ -753,6 +767,7 @@ fn write_report(
     files: &[PathBuf],
     p: &Params,
     progress: &dyn Progress,
+    pass: impl FnOnce(&dyn Fn(&Global) -> Result<()>) -> Result<Series>,
 ) -> Result<Summary> {
     for sub in ["tables", "figures"] {
         mkdir(&dir.join(sub))?;
@@ -772,7 +787,7 @@ fn write_report(
             .extend(notes);
         Ok(())
     };
-    let series = series::run(files, p, progress, &each)?;
+    let series = pass(&each)?;
     if p.accuracy {
         let path = &series.last.path;
         let snap = series::read(path, &series.params)?;

@@ -9,6 +9,8 @@
 
 use std::path::{Path, PathBuf};
 
+#[cfg(feature = "mpi")]
+use discdiag_analysis::fluct::diffusion::Observation;
 use discdiag_analysis::fluct::diffusion::Tracker;
 use discdiag_analysis::fluct::pdf::{self, Quantity, Sample};
 use discdiag_analysis::fluct::ring::Ring;
@@ -28,6 +30,7 @@ use discdiag_analysis::render::{self, Image, View};
 use discdiag_analysis::snapshot::range_of;
 use discdiag_analysis::{Meta, Snapshot};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::params::Params;
@@ -222,7 +225,7 @@ pub fn global(
 }
 
 /// What one snapshot contributes to the time averages.
-#[derive(Debug)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Step {
     /// The snapshot.
     pub path: PathBuf,
@@ -336,7 +339,8 @@ fn check_radii(lo: f64, hi: f64, path: &Path, p: &Params) -> Result<()> {
 /// id when the header records one (every snapshot of `discdiag simulate`),
 /// else its particles counted with those accreted (a number accretion
 /// leaves unchanged) and the seed of its initial conditions when recorded.
-struct RunIdentity {
+#[derive(Serialize, Deserialize)]
+pub(crate) struct RunIdentity {
     run_id: Option<String>,
     n: u64,
     seed: Option<String>,
@@ -374,7 +378,7 @@ impl RunIdentity {
 /// Refuses (unless `p.mixed_runs`) the snapshot `snap` at `path` when its
 /// header says it comes from another run than `first`, the identity of the
 /// series' first snapshot at `first_path`: one clear line naming both.
-fn same_run(
+pub(crate) fn same_run(
     first: &RunIdentity,
     first_path: &Path,
     snap: &Snapshot,
@@ -396,13 +400,116 @@ fn same_run(
 /// The D_T tracker through the series: it starts at the first averaged
 /// snapshot that can start it (the initial conditions of a simulation have
 /// no vertical motion to follow).
-enum Track {
+#[derive(Serialize, Deserialize)]
+pub(crate) enum Track {
     /// Not started, with why the last attempt failed.
     Waiting(Option<String>),
     /// Following the particles.
     Running(Box<Tracker>),
     /// Stopped by an error.
     Failed(String),
+    #[cfg(feature = "mpi")]
+    /// It can start at this snapshot, which another process measured while
+    /// this one's tracker was still waiting: it is followed again from
+    /// there ([`retrack`]).
+    StartsAt(PathBuf),
+}
+
+/// What the D_T tracker takes from a snapshot measured by another
+/// process, which had the tracker as it stood after the first averaged
+/// snapshot.
+#[cfg(feature = "mpi")]
+#[derive(Debug, Serialize, Deserialize)]
+pub(crate) enum Sighting {
+    /// Nothing: the snapshot is not averaged, or the tracker has stopped.
+    Nothing,
+    /// The tracker was waiting: whether it can start on this snapshot.
+    Start(Outcome<()>),
+    /// The tracker was running: the tracked particles the snapshot holds.
+    Seen(Outcome<Observation>),
+}
+
+#[cfg(feature = "mpi")]
+impl Sighting {
+    /// What `tracker` (as the measuring process has it) takes from `snap`.
+    pub(crate) fn of(tracker: &Track, snap: &Snapshot, p: &Params, t_first: f64) -> Sighting {
+        if !p.averaged(snap.meta.time, t_first) {
+            return Sighting::Nothing;
+        }
+        match tracker {
+            Track::Waiting(_) | Track::StartsAt(_) => Sighting::Start(
+                Tracker::new(snap, &p.diffusion())
+                    .map(drop)
+                    .map_err(|e| e.to_string()),
+            ),
+            Track::Running(t) => Sighting::Seen(outcome(t.observe(snap))),
+            Track::Failed(_) => Sighting::Nothing,
+        }
+    }
+}
+
+/// Where the tracker takes a snapshot from.
+pub(crate) enum Source {
+    /// The snapshot itself, read by this process.
+    Here(Box<Snapshot>),
+    /// What another process saw of it.
+    #[cfg(feature = "mpi")]
+    There(Sighting),
+}
+
+impl Track {
+    /// The tracker after the snapshot at `path` (averaged) from `source`.
+    fn next(self, path: &Path, source: &Source, p: &Params) -> Track {
+        let at = |e: String| format!("{}: {e}", path.display());
+        match (self, source) {
+            (Track::Waiting(_), Source::Here(snap)) => match Tracker::new(snap, &p.diffusion()) {
+                Ok(t) => Track::Running(Box::new(t)),
+                Err(e) => Track::Waiting(Some(at(e.to_string()))),
+            },
+            (Track::Running(mut tr), Source::Here(snap)) => match tr.push(snap) {
+                Ok(()) => Track::Running(tr),
+                Err(e) => Track::Failed(at(e.to_string())),
+            },
+            #[cfg(feature = "mpi")]
+            (Track::Waiting(_), Source::There(Sighting::Start(Ok(())))) => {
+                Track::StartsAt(path.to_path_buf())
+            }
+            #[cfg(feature = "mpi")]
+            (Track::Waiting(_), Source::There(Sighting::Start(Err(e)))) => {
+                Track::Waiting(Some(at(e.clone())))
+            }
+            #[cfg(feature = "mpi")]
+            (Track::Running(mut tr), Source::There(Sighting::Seen(seen))) => {
+                match seen
+                    .clone()
+                    .and_then(|o| tr.absorb(&o).map_err(|e| e.to_string()))
+                {
+                    Ok(()) => Track::Running(tr),
+                    Err(e) => Track::Failed(at(e)),
+                }
+            }
+            (t, _) => t,
+        }
+    }
+}
+
+/// The tracker followed from the snapshot at `from` through the later
+/// `steps` (each read again), as the single pass would have followed it.
+#[cfg(feature = "mpi")]
+pub(crate) fn retrack(from: &Path, steps: &[Step], p: &Params, t_first: f64) -> Track {
+    let later = steps
+        .iter()
+        .skip_while(|s| s.path != from)
+        .filter(|s| p.averaged(s.meta.time, t_first));
+    let mut track = Track::Waiting(None);
+    for s in later {
+        let snap = match read(&s.path, p) {
+            Ok(snap) => snap,
+            Err(e) => return Track::Failed(e.to_string()),
+        };
+        track = track.next(&s.path, &Source::Here(Box::new(snap)), p);
+    }
+    track
 }
 
 /// The cylindrical radii of the particles of `snap` about the report's
@@ -417,16 +524,17 @@ fn radii(snap: &Snapshot, p: &Params) -> Result<Vec<f64>> {
 }
 
 /// What the pass made of one file.
-enum Done {
-    /// The snapshot (kept until the D_T tracker has seen it), its step and,
-    /// with `each`, its global diagnostics.
-    Read(Box<Snapshot>, Box<Step>, Option<Box<Global>>),
+pub(crate) enum Done {
+    /// Where the tracker takes the snapshot from (the snapshot itself is
+    /// kept until the D_T tracker has seen it), its step and, with `each`,
+    /// its global diagnostics.
+    Read(Source, Box<Step>, Option<Box<Global>>),
     /// Skipped with `skip_bad`, with the reason.
     Skipped(String),
 }
 
 /// Reads `path`, or says why it is skipped (`skip_bad`).
-fn read_or_skip(
+pub(crate) fn read_or_skip(
     path: &Path,
     p: &Params,
     progress: &dyn Progress,
@@ -442,30 +550,36 @@ fn read_or_skip(
     }
 }
 
-/// Measures one snapshot.
-fn measure(snap: Snapshot, path: &Path, p: &Params) -> Done {
-    let samples = alpha_samples(&snap, p);
-    let (s, g) = rayon::join(
-        || step(&snap, path, p, samples.clone()),
-        || p.each.then(|| Box::new(global(&snap, path, p, &samples))),
-    );
-    Done::Read(Box::new(snap), Box::new(s), g)
+/// Measures one snapshot: its step and, with `each`, its global
+/// diagnostics.
+pub(crate) fn measure(snap: &Snapshot, path: &Path, p: &Params) -> (Step, Option<Box<Global>>) {
+    let samples = alpha_samples(snap, p);
+    rayon::join(
+        || step(snap, path, p, samples.clone()),
+        || p.each.then(|| Box::new(global(snap, path, p, &samples))),
+    )
+}
+
+/// Measures one snapshot read by this process.
+fn measure_here(snap: Snapshot, path: &Path, p: &Params) -> Done {
+    let (s, g) = measure(&snap, path, p);
+    Done::Read(Source::Here(Box::new(snap)), Box::new(s), g)
 }
 
 /// Snapshots in flight at once: one per thread, at most this many, so that
 /// memory stays a few snapshots on any machine (each snapshot's own work
 /// is parallel too).
-const MAX_WINDOW: usize = 4;
+pub(crate) const MAX_WINDOW: usize = 4;
 
 /// The sequential side of the pass: what is kept of each snapshot, in
 /// order.
-struct Pass<'a> {
+pub(crate) struct Pass<'a> {
     p: &'a Params,
     each: &'a dyn Fn(&Global) -> Result<()>,
-    steps: Vec<Step>,
+    pub(crate) steps: Vec<Step>,
     skipped: Vec<String>,
-    tracker: Track,
-    t_first: Option<f64>,
+    pub(crate) tracker: Track,
+    pub(crate) t_first: Option<f64>,
     previous: Option<(f64, PathBuf)>,
     last_snap: Option<(Box<Snapshot>, PathBuf)>,
     last_global: Option<Box<Global>>,
@@ -475,15 +589,15 @@ impl Pass<'_> {
     /// Takes in one file's result: times must increase; the tracker follows
     /// the averaged snapshots; the last snapshot (or its global
     /// diagnostics) is kept.
-    fn absorb(&mut self, path: &Path, done: Done) -> Result<()> {
-        let (snap, step, g) = match done {
-            Done::Read(snap, step, g) => (snap, step, g),
+    pub(crate) fn absorb(&mut self, path: &Path, done: Done) -> Result<()> {
+        let (source, step, g) = match done {
+            Done::Read(source, step, g) => (source, step, g),
             Done::Skipped(why) => {
                 self.skipped.push(why);
                 return Ok(());
             }
         };
-        let t = snap.meta.time;
+        let t = step.meta.time;
         if let Some((t0, prev)) = &self.previous
             && t <= *t0
         {
@@ -498,27 +612,194 @@ impl Pass<'_> {
         self.previous = Some((t, path.to_path_buf()));
         let t_first = *self.t_first.get_or_insert(t);
         if self.p.averaged(t, t_first) {
-            self.tracker = match std::mem::replace(&mut self.tracker, Track::Waiting(None)) {
-                Track::Waiting(_) => match Tracker::new(&snap, &self.p.diffusion()) {
-                    Ok(t) => Track::Running(Box::new(t)),
-                    Err(e) => Track::Waiting(Some(format!("{}: {e}", path.display()))),
-                },
-                Track::Running(mut tr) => match tr.push(&snap) {
-                    Ok(()) => Track::Running(tr),
-                    Err(e) => Track::Failed(format!("{}: {e}", path.display())),
-                },
-                failed => failed,
-            };
+            let old = std::mem::replace(&mut self.tracker, Track::Waiting(None));
+            self.tracker = old.next(path, &source, self.p);
         }
         self.steps.push(*step);
-        match g {
-            Some(g) => {
+        match (g, source) {
+            (Some(g), _) => {
                 (self.each)(&g)?;
                 self.last_global = Some(g);
             }
-            None => self.last_snap = Some((snap, path.to_path_buf())),
+            (None, Source::Here(snap)) => self.last_snap = Some((snap, path.to_path_buf())),
+            #[cfg(feature = "mpi")]
+            (None, Source::There(_)) => self.last_snap = None,
         }
         Ok(())
+    }
+}
+
+/// The first readable snapshot of a series, which fixes the radial bins of
+/// the whole pass and the run that every other snapshot must come from.
+pub(crate) struct Start {
+    /// Its index in the files.
+    pub(crate) i0: usize,
+    /// The snapshot.
+    pub(crate) snap: Snapshot,
+    /// The files before it, skipped as unreadable (`skip_bad`).
+    pub(crate) skipped: Vec<String>,
+    /// Its run.
+    pub(crate) run: RunIdentity,
+    /// The bulk of its disc.
+    pub(crate) disc: Option<DiscExtent>,
+}
+
+/// Checks the request and reads the first readable snapshot of `files`.
+pub(crate) fn start(files: &[PathBuf], p: &Params, progress: &dyn Progress) -> Result<Start> {
+    if files.is_empty() {
+        return Err(Error::Request("no snapshots given".into()));
+    }
+    if let Some(t) = p.tmin.filter(|t| !t.is_finite()) {
+        return Err(Error::Request(format!("--tmin {t}: must be a finite time")));
+    }
+    progress.stage("snapshots", files.len() as u64);
+    let mut skipped = Vec::new();
+    for (i, path) in files.iter().enumerate() {
+        let got = read_or_skip(path, p, progress);
+        progress.step();
+        match got? {
+            Ok(snap) => {
+                let r = radii(&snap, p)?;
+                let (lo, hi) = range_of(&r);
+                if r.is_empty() {
+                    return Err(Error::Input {
+                        path: path.clone(),
+                        what: "no gas particles".into(),
+                    });
+                }
+                check_radii(lo, hi, path, p)?;
+                return Ok(Start {
+                    i0: i,
+                    run: RunIdentity::of(&snap),
+                    snap,
+                    skipped,
+                    disc: DiscExtent::of(r),
+                });
+            }
+            Err(why) => skipped.push(why),
+        }
+    }
+    Err(Error::Request(format!(
+        "every one of the {} snapshots was skipped as unreadable",
+        files.len()
+    )))
+}
+
+/// Reads and measures the snapshot at `path` (or skips it, `skip_bad`),
+/// refusing one of another run than `run0`, that of the series' first
+/// snapshot at `first`.
+pub(crate) fn read_and_measure(
+    path: &Path,
+    p: &Params,
+    run0: &RunIdentity,
+    first: &Path,
+    progress: &dyn Progress,
+) -> Result<std::result::Result<Snapshot, String>> {
+    let got = read_or_skip(path, p, progress)?;
+    if let Ok(snap) = &got {
+        same_run(run0, first, snap, path, p)?;
+    }
+    Ok(got)
+}
+
+impl<'a> Pass<'a> {
+    /// An empty pass with `p` fitted to the first snapshot; `skipped`, the
+    /// files before it that were skipped.
+    pub(crate) fn new(
+        p: &'a Params,
+        each: &'a dyn Fn(&Global) -> Result<()>,
+        skipped: Vec<String>,
+        files: usize,
+    ) -> Pass<'a> {
+        Pass {
+            p,
+            each,
+            steps: Vec::with_capacity(files),
+            skipped,
+            tracker: Track::Waiting(None),
+            t_first: None,
+            previous: None,
+            last_snap: None,
+            last_global: None,
+        }
+    }
+
+    /// The parameters, fitted to the first snapshot.
+    #[cfg(feature = "mpi")]
+    pub(crate) fn params(&self) -> &'a Params {
+        self.p
+    }
+
+    /// Keeps `snap`, read by this process, for the global diagnostics when
+    /// it is the last snapshot of the pass.
+    #[cfg(feature = "mpi")]
+    pub(crate) fn keep_last(&mut self, snap: Snapshot, path: &Path) {
+        if self.last_global.is_none() && self.steps.last().is_some_and(|s| s.path == path) {
+            self.last_snap = Some((Box::new(snap), path.to_path_buf()));
+        }
+    }
+
+    /// Whether an averaged snapshot has been taken in (so that the tracker
+    /// has tried to start).
+    #[cfg(feature = "mpi")]
+    pub(crate) fn averaged_any(&self) -> bool {
+        let t_first = self.t_first.unwrap_or_default();
+        self.steps
+            .iter()
+            .any(|s| self.p.averaged(s.meta.time, t_first))
+    }
+
+    /// The series: the tracker followed again where it starts on a
+    /// snapshot another process measured, the global diagnostics of the
+    /// last snapshot (read again when this process does not hold it).
+    pub(crate) fn finish(self, progress: &dyn Progress) -> Result<Series> {
+        let p = self.p;
+        let t_first = self.t_first.unwrap_or_default();
+        if let Some(tmin) = p.tmin
+            && !self.steps.iter().any(|s| p.averaged(s.meta.time, t_first))
+        {
+            let t_last = self.previous.as_ref().map_or(t_first, |(t, _)| *t);
+            return Err(Error::Request(format!(
+                "--tmin {tmin}: no snapshot at t >= {tmin} to average over (the series spans t = {t_first} .. {t_last})"
+            )));
+        }
+        let tracker = match self.tracker {
+            #[cfg(feature = "mpi")]
+            Track::StartsAt(from) => retrack(&from, &self.steps, p, t_first),
+            t => t,
+        };
+        let last = match (self.last_global, self.last_snap) {
+            (Some(g), _) => *g,
+            (None, held) => {
+                let Some(step) = self.steps.last() else {
+                    return Err(Error::Request("no snapshot was read".into()));
+                };
+                let snap = match held {
+                    Some((snap, _)) => *snap,
+                    None => read(&step.path, p)?,
+                };
+                progress.stage("global diagnostics", 1);
+                let g = global(&snap, &step.path, p, &step.alpha);
+                progress.step();
+                g
+            }
+        };
+        Ok(Series {
+            steps: self.steps,
+            last,
+            tracker: match tracker {
+                Track::Running(t) => Ok(*t),
+                Track::Waiting(why) => Err(why.unwrap_or_else(|| {
+                    "no snapshot after the initial conditions (see --tmin)".into()
+                })),
+                Track::Failed(why) => Err(why),
+                #[cfg(feature = "mpi")]
+                Track::StartsAt(from) => Err(format!("{}: not followed", from.display())),
+            },
+            t_first,
+            skipped: self.skipped,
+            params: p.clone(),
+        })
     }
 }
 
@@ -535,68 +816,27 @@ pub fn run(
     progress: &dyn Progress,
     each: &dyn Fn(&Global) -> Result<()>,
 ) -> Result<Series> {
-    if files.is_empty() {
-        return Err(Error::Request("no snapshots given".into()));
-    }
-    if let Some(t) = p.tmin.filter(|t| !t.is_finite()) {
-        return Err(Error::Request(format!("--tmin {t}: must be a finite time")));
-    }
-    progress.stage("snapshots", files.len() as u64);
-    let mut skipped = Vec::new();
-    // The first readable snapshot fixes the radial bins of the whole pass.
-    let mut first = None;
-    for (i, path) in files.iter().enumerate() {
-        let got = read_or_skip(path, p, progress);
-        progress.step();
-        match got? {
-            Ok(s) => {
-                first = Some((i, s));
-                break;
-            }
-            Err(why) => skipped.push(why),
-        }
-    }
-    let Some((i0, snap0)) = first else {
-        return Err(Error::Request(format!(
-            "every one of the {} snapshots was skipped as unreadable",
-            files.len()
-        )));
-    };
-    let r = radii(&snap0, p)?;
-    let (lo, hi) = range_of(&r);
-    if r.is_empty() {
-        return Err(Error::Input {
-            path: files[i0].clone(),
-            what: "no gas particles".into(),
-        });
-    }
-    check_radii(lo, hi, &files[i0], p)?;
-    let run0 = RunIdentity::of(&snap0);
-    let p = &p.fit_to(DiscExtent::of(r));
-    let mut pass = Pass {
-        p,
-        each,
-        steps: Vec::with_capacity(files.len()),
+    let Start {
+        i0,
+        snap,
         skipped,
-        tracker: Track::Waiting(None),
-        t_first: None,
-        previous: None,
-        last_snap: None,
-        last_global: None,
-    };
-    pass.absorb(&files[i0], measure(snap0, &files[i0], p))?;
+        run,
+        disc,
+    } = start(files, p, progress)?;
+    let p = &p.fit_to(disc);
+    let mut pass = Pass::new(p, each, skipped, files.len());
+    pass.absorb(&files[i0], measure_here(snap, &files[i0], p))?;
     let window = rayon::current_num_threads().clamp(1, MAX_WINDOW);
     for chunk in files[i0 + 1..].chunks(window) {
         let done: Vec<Result<Done>> = chunk
             .par_iter()
             .map(|path| {
-                Ok(match read_or_skip(path, p, progress)? {
-                    Ok(snap) => {
-                        same_run(&run0, &files[i0], &snap, path, p)?;
-                        measure(snap, path, p)
-                    }
-                    Err(why) => Done::Skipped(why),
-                })
+                Ok(
+                    match read_and_measure(path, p, &run, &files[i0], progress)? {
+                        Ok(snap) => measure_here(snap, path, p),
+                        Err(why) => Done::Skipped(why),
+                    },
+                )
             })
             .collect();
         for (path, d) in chunk.iter().zip(done) {
@@ -604,39 +844,7 @@ pub fn run(
             pass.absorb(path, d?)?;
         }
     }
-    let t_first = pass.t_first.unwrap_or_default();
-    if let Some(tmin) = p.tmin
-        && !pass.steps.iter().any(|s| p.averaged(s.meta.time, t_first))
-    {
-        let t_last = pass.previous.as_ref().map_or(t_first, |(t, _)| *t);
-        return Err(Error::Request(format!(
-            "--tmin {tmin}: no snapshot at t >= {tmin} to average over (the series spans t = {t_first} .. {t_last})"
-        )));
-    }
-    let last = match (pass.last_global, pass.last_snap) {
-        (Some(g), _) => *g,
-        (None, Some((snap, path))) => {
-            progress.stage("global diagnostics", 1);
-            let samples = pass.steps.last().map_or(&[][..], |s| &s.alpha);
-            let g = global(&snap, &path, p, samples);
-            progress.step();
-            g
-        }
-        (None, None) => return Err(Error::Request("no snapshot was read".into())),
-    };
-    Ok(Series {
-        steps: pass.steps,
-        last,
-        tracker: match pass.tracker {
-            Track::Running(t) => Ok(*t),
-            Track::Waiting(why) => Err(why
-                .unwrap_or_else(|| "no snapshot after the initial conditions (see --tmin)".into())),
-            Track::Failed(why) => Err(why),
-        },
-        t_first,
-        skipped: pass.skipped,
-        params: p.clone(),
-    })
+    pass.finish(progress)
 }
 
 /// The values of one product over the series, or `None` with a note naming

@@ -38,7 +38,7 @@
 
 use std::collections::HashMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::global::disc::Disc;
@@ -48,7 +48,7 @@ use crate::meta::Eos;
 use crate::snapshot::Snapshot;
 
 /// Parameters of the diffusion diagnostic.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Params {
     /// Centre of the cylindrical coordinates.
     pub centre: Centre,
@@ -127,7 +127,7 @@ pub struct Diffusion {
 
 /// The sums of `v_z(t) v_z(0)` over the particles of each jackknife group
 /// at one time, and their counts.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct Sample {
     t: f64,
     sum: Vec<f64>,
@@ -147,8 +147,19 @@ impl Sample {
     }
 }
 
+/// The selected particles one snapshot holds, made by
+/// [`Tracker::observe`] and added by [`Tracker::absorb`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    /// Snapshot time.
+    pub t: f64,
+    /// Slot of each selected particle present, in the snapshot's order, and
+    /// its `v_z` relative to the centre.
+    hits: Vec<(usize, f64)>,
+}
+
 /// The running state of the streaming computation.
-#[derive(Debug)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Tracker {
     params: Params,
     cs_h: f64,
@@ -274,28 +285,49 @@ impl Tracker {
 
     /// Adds the next snapshot (later than the previous one).
     pub fn push(&mut self, snap: &Snapshot) -> Result<()> {
+        let seen = self.observe(snap)?;
+        self.absorb(&seen)
+    }
+
+    /// What [`Tracker::push`] takes from `snap`: the selected particles it
+    /// holds, in its order, with their `v_z` relative to the centre. It
+    /// leaves the tracker as it is, so that the snapshots of a series can
+    /// be observed apart (on other processes) and absorbed in time order.
+    pub fn observe(&self, snap: &Snapshot) -> Result<Observation> {
         let ids = unique_ids(snap)?;
-        let t = snap.meta.time;
+        let vz = snap.f64s("vz")?;
+        let vc = self.centre.resolve(snap)?.vel[2];
+        let hits = ids
+            .iter()
+            .enumerate()
+            .filter_map(|(i, id)| self.slot.get(id).map(|&k| (k, vz[i] - vc)))
+            .collect();
+        Ok(Observation {
+            t: snap.meta.time,
+            hits,
+        })
+    }
+
+    /// Adds the observation of the next snapshot (later than the previous
+    /// one): the particles it lacks are dropped from then on.
+    pub fn absorb(&mut self, seen: &Observation) -> Result<()> {
+        let t = seen.t;
         if t.is_nan() || t <= self.last_time() {
             return Err(Error::Diagnostic(format!(
                 "snapshot times must increase: t = {t} follows t = {}",
                 self.last_time()
             )));
         }
-        let vz = snap.f64s("vz")?;
-        let vc = self.centre.resolve(snap)?.vel[2];
         let mut present = vec![false; self.vz0.len()];
         let mut sample = Sample {
             t,
             sum: vec![0.0; self.groups],
             n: vec![0; self.groups],
         };
-        for (i, id) in ids.iter().enumerate() {
-            if let Some(&k) = self.slot.get(id)
-                && self.alive[k]
-            {
+        for &(k, vz) in &seen.hits {
+            if self.alive[k] {
                 present[k] = true;
-                sample.sum[k % self.groups] += (vz[i] - vc) * self.vz0[k];
+                sample.sum[k % self.groups] += vz * self.vz0[k];
                 sample.n[k % self.groups] += 1;
             }
         }

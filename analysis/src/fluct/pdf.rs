@@ -33,7 +33,7 @@
 
 use average::Kurtosis;
 use polars::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use discdiag_sim::kernel::SUPPORT;
 use discdiag_sim::viscosity::ArtificialViscosity;
@@ -147,7 +147,7 @@ impl Default for Params {
 }
 
 /// The ring samples of one snapshot.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     /// Snapshot time.
     pub time: f64,

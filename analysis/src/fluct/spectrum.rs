@@ -36,7 +36,7 @@ use std::f64::consts::PI;
 
 use rustfft::FftPlanner;
 use rustfft::num_complex::Complex;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use discdiag_sim::kernel::{Dimension, SUPPORT, shape};
 
@@ -51,7 +51,7 @@ use crate::snapshot::Snapshot;
 pub const COMPONENTS: [&str; 3] = ["R", "theta", "z"];
 
 /// A one-sided power spectrum of samples on a ring.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RingSpectrum {
     /// Wavenumbers `k_m = m / (2 pi R_s)`, `m = 1 .. N_g/2 - 1` (or `(N_g-1)/2`).
     pub k: Vec<f64>,
@@ -167,7 +167,7 @@ pub struct Params {
 }
 
 /// The spectra of one snapshot.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SnapshotSpectrum {
     /// Snapshot time.
     pub time: f64,

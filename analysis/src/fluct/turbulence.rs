@@ -29,7 +29,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use polars::prelude::{Expr, col};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::TimeStat;
 use crate::error::{Error, Result};
@@ -41,7 +41,7 @@ use crate::snapshot::Snapshot;
 
 /// How the mean velocity of a cell, about which the fluctuations are taken,
 /// is made.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum MeanFieldKind {
     /// The mass-weighted least-squares line <v_i>(R) = a_i + b_i (R - <R>)
@@ -188,7 +188,7 @@ impl Default for Params {
 }
 
 /// Mass-weighted moments of the fluctuations of one cell.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 struct Moments {
     n: u64,
     mass: f64,
@@ -214,7 +214,7 @@ struct Moments {
 /// index ir * nz + iz (`None`: too few particles). Made by [`mean_field`];
 /// a series is reduced by [`alpha_rs`], [`mach_fluct`] and [`anisotropy`],
 /// so that only one snapshot need be in memory at a time.
-#[derive(Debug)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct MeanField {
     r: Axis,
     z: Axis,

@@ -82,7 +82,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use polars::prelude::col;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::global::disc::Disc;
@@ -307,7 +307,7 @@ fn shape(form: Form, r: f64, z2: f64, p: f64, q: f64, h: f64, cs: f64, cs0: Opti
 /// additive over cells and snapshots: the mass-weighted mean v_R and z^2 of
 /// any union of cells, and its per-particle standard error, are made from
 /// them.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 struct Sums {
     n: u64,
     m: f64,
@@ -406,7 +406,7 @@ fn total<'a>(cells: impl IntoIterator<Item = &'a Vec<Sums>>, nz: usize) -> Vec<S
 /// What one snapshot contributes to alpha_2D at one radius: per azimuthal
 /// sector the sums of each z bin of the v_R(z) profile, and the snapshot's
 /// p, H (and c_s0 for the printed form) with the EOS's q and c_s(R).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RadiusSample {
     r: f64,
     time: f64,

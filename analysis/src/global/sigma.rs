@@ -6,7 +6,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::global::fit;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Centre, RSpec, Weight};
+use crate::grid::{self, Axis, BinSums, Binned, Centre, Origin, RSpec, Weight};
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`sigma`].
@@ -127,6 +127,21 @@ pub fn sigma(snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
     let lf = grid::frame(snap, origin, &[])?;
     let axis = params.r.axis(&lf)?;
     let binned = grid::bin(lf, axis, None, &[], Weight::Mass)?;
+    profile(snap.meta.time, &binned, params.fit_p)
+}
+
+/// The masses that [`sigma`] bins: the particles of `snap` (one part of a
+/// snapshot split between processes) binned on `axis` about `origin`, to be
+/// merged over the parts and made into Sigma(R) by [`profile`].
+pub fn sums(snap: &Snapshot, origin: Origin, axis: Axis) -> Result<BinSums> {
+    let lf = grid::frame(snap, origin, &[])?;
+    grid::bin_sums(lf, axis, None, &[], Weight::Mass)
+}
+
+/// Sigma(R) at `time` from the particles binned in R (Eq. 14), with the
+/// local slope p(R) over a window of a factor `fit_p` when asked.
+pub fn profile(time: f64, binned: &Binned, fit_p: Option<f64>) -> Result<SigmaProfile> {
+    let axis = binned.r;
     let mut bins: Vec<Annulus> = binned
         .cells
         .iter()
@@ -147,10 +162,10 @@ pub fn sigma(snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
         })
         .collect();
     let mut prof = SigmaProfile {
-        time: snap.meta.time,
+        time,
         bins: Vec::new(),
     };
-    if let Some(w) = params.fit_p {
+    if let Some(w) = fit_p {
         prof.bins.clone_from(&bins);
         for b in &mut bins {
             let s = prof.slope_at(b.R, w)?;

@@ -143,6 +143,19 @@ impl H5 {
         n: usize,
         check: impl Fn(usize, &[T]) -> Result<()> + Sync,
     ) -> Result<Vec<T>> {
+        self.read_1d_rows(ds, n, 0..n, check)
+    }
+
+    /// [`H5::read_1d_checked`] of the values `rows` only (the part of one
+    /// process of a snapshot split between processes), `values[0]` being
+    /// value `rows.start` of the dataset.
+    pub fn read_1d_rows<T: H5Type + Plain + Default>(
+        &self,
+        ds: &Dataset,
+        n: usize,
+        rows: std::ops::Range<usize>,
+        check: impl Fn(usize, &[T]) -> Result<()> + Sync,
+    ) -> Result<Vec<T>> {
         let shape = ds.shape();
         if shape != [n] {
             return Err(self.invalid(format!(
@@ -150,6 +163,13 @@ impl H5 {
                 ds.name()
             )));
         }
+        if rows.start > rows.end || rows.end > n {
+            return Err(self.invalid(format!(
+                "rows {rows:?} of dataset `{}` of {n} values",
+                ds.name()
+            )));
+        }
+        let len = rows.len();
         if let Some(pieces) = direct_pieces::<T>(ds, n) {
             let io_err = |offset, source: std::io::Error| {
                 self.invalid(format!(
@@ -157,12 +177,22 @@ impl H5 {
                     ds.name()
                 ))
             };
-            return buffer::read_column(&self.raw, n, &pieces, io_err, check);
+            let pieces = buffer::clip(&pieces, rows.clone(), std::mem::size_of::<T>());
+            let check = |first: usize, v: &[T]| check(first + rows.start, v);
+            return buffer::read_column(&self.raw, len, &pieces, io_err, check);
         }
-        let mut v = buffer::zeroed::<T>(n);
-        ds.read_into_raw(&mut v)
-            .map_err(|e| self.err(&ds.name(), e))?;
-        check(0, &v)?;
+        let v = if len == n {
+            let mut v = buffer::zeroed::<T>(n);
+            ds.read_into_raw(&mut v)
+                .map_err(|e| self.err(&ds.name(), e))?;
+            v
+        } else {
+            ds.read_slice_1d::<T, _>(rows.clone())
+                .map_err(|e| self.err(&ds.name(), e))?
+                .into_raw_vec_and_offset()
+                .0
+        };
+        check(rows.start, &v)?;
         Ok(v)
     }
 

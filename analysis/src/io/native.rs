@@ -149,6 +149,41 @@ fn write_meta(h: &Location, m: &Meta) -> hdf5::Result<()> {
 
 /// Reads a native snapshot.
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
+    read_range(path, opts, None).map(|(snap, _, _)| snap)
+}
+
+/// Reads the `part`-th of `parts` contiguous ranges of the particles of a
+/// native snapshot, with its whole header: the part of one process of a
+/// snapshot split between processes, which never reads the others'
+/// particles. Returns it with the index of its first particle and the
+/// file's particle count. The ranges start at multiples of
+/// [`crate::grid::CHUNK_ROWS`] where the particles allow, so that binning
+/// them slices the snapshot as one process does.
+pub fn read_part(
+    path: &Path,
+    opts: &ReadOptions,
+    part: usize,
+    parts: usize,
+) -> Result<(Snapshot, usize, usize)> {
+    let (snap, rows, n) = read_range(path, opts, Some((part, parts)))?;
+    Ok((snap, rows.start, n))
+}
+
+/// The rows of the `part`-th of `parts` ranges of `n` particles: whole
+/// slices of [`crate::grid::CHUNK_ROWS`] shared out as evenly as they go.
+pub fn part_rows(n: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
+    let slices = n.div_ceil(crate::grid::CHUNK_ROWS);
+    let edge = |k: usize| (slices * k / parts * crate::grid::CHUNK_ROWS).min(n);
+    edge(part)..edge(part + 1)
+}
+
+/// [`read`] of all the particles (`part` `None`) or of one part
+/// ([`read_part`]), with the rows read and the file's particle count.
+fn read_range(
+    path: &Path,
+    opts: &ReadOptions,
+    part: Option<(usize, usize)>,
+) -> Result<(Snapshot, std::ops::Range<usize>, usize)> {
     let f = H5::open(path)?;
     match f.attr_string(&f.file, FORMAT_ATTR)?.as_deref() {
         Some("snapshot") => {}
@@ -167,6 +202,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
 
     let particles = f.group("particles")?;
     let n = f.dataset(&particles, "x")?.size();
+    let rows = part.map_or(0..n, |(k, parts)| part_rows(n, k, parts));
     let mut cols: Vec<(&str, ArrayRef)> = Vec::new();
     let seen = PieceSummaries::default();
     for name in CANONICAL {
@@ -180,11 +216,22 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
             continue;
         };
         let array: ArrayRef = match name {
-            "id" => std::sync::Arc::new(UInt64Array::from(f.read_1d::<u64>(&ds, n)?)),
-            "itype" => std::sync::Arc::new(Int8Array::from(f.read_1d::<i8>(&ds, n)?)),
-            _ => std::sync::Arc::new(Float64Array::from(f.read_1d_checked::<f64>(
+            "id" => std::sync::Arc::new(UInt64Array::from(f.read_1d_rows::<u64>(
                 &ds,
                 n,
+                rows.clone(),
+                |_, _| Ok(()),
+            )?)),
+            "itype" => std::sync::Arc::new(Int8Array::from(f.read_1d_rows::<i8>(
+                &ds,
+                n,
+                rows.clone(),
+                |_, _| Ok(()),
+            )?)),
+            _ => std::sync::Arc::new(Float64Array::from(f.read_1d_rows::<f64>(
+                &ds,
+                n,
+                rows.clone(),
                 |first, v| {
                     check_values(name, first, v)?;
                     seen.piece(name, v);
@@ -196,7 +243,8 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     }
     // Every float column went through `check_values` as it was read, and
     // `seen` through all of `h` and `m`.
-    Ok(seen.apply(Snapshot::from_checked_arrays(cols, meta, |_| true)?))
+    let snap = seen.apply(Snapshot::from_checked_arrays(cols, meta, |_| true)?);
+    Ok((snap, rows, n))
 }
 
 fn read_meta(f: &H5, h: &Group) -> Result<Meta> {

@@ -1,0 +1,255 @@
+//! `discdiag report` under MPI (feature `mpi`; needs `mpirun` on PATH):
+//! the report of K ranks equals the single-process report on the same
+//! snapshots. The single process is the independent truth here: it makes
+//! every number in one pass, where the ranks make them from blocks of the
+//! series sent to rank 0. Tolerance: every number of summary.json within
+//! 1e-12 relative (the reduction takes the same values in the same order,
+//! so they are in fact identical), every table byte for byte. For one
+//! snapshot split between the ranks (`sigma`), every number of the table
+//! within the same 1e-12: the ranks' sums are added in another order.
+#![cfg(feature = "mpi")]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use common::{discdiag, json, ok};
+use serde_json::Value;
+
+/// The relative tolerance of a number of the MPI report against the
+/// single-process one.
+const TOL: f64 = 1e-12;
+
+/// A CI-sized run (N = 2000, one orbit, 9 snapshots), made once for the
+/// whole file.
+fn run() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap().keep();
+        let out = dir.join("demo");
+        ok(&discdiag(&[
+            "demo",
+            "-o",
+            out.to_str().unwrap(),
+            "--n",
+            "2000",
+            "--orbits",
+            "1",
+            "--per-orbit",
+            "8",
+        ]));
+        out.join("run")
+    })
+}
+
+/// `discdiag ARGS` on `ranks` MPI ranks.
+fn mpirun(ranks: usize, args: &[&str]) -> Output {
+    Command::new("mpirun")
+        .args(["--allow-run-as-root", "--oversubscribe", "-np"])
+        .arg(ranks.to_string())
+        .arg(env!("CARGO_BIN_EXE_discdiag"))
+        .args(args)
+        .output()
+        .expect("mpirun runs (install OpenMPI: scripts/deps.sh --mpi)")
+}
+
+/// The snapshot files of `dir`, in name order.
+fn snapshots(dir: &Path) -> Vec<String> {
+    let mut f: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "h5"))
+        .map(|p| p.display().to_string())
+        .collect();
+    f.sort();
+    f
+}
+
+/// The arguments of a report on `files` into `out`, with `extra` flags.
+fn report_args(out: &Path, files: &[String], extra: &[&str]) -> Vec<String> {
+    let mut a = vec![
+        "report".to_string(),
+        "-o".into(),
+        out.display().to_string(),
+        "--name".into(),
+        "series".into(),
+    ];
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a.extend(files.iter().cloned());
+    a
+}
+
+/// Asserts that `got` equals `want` to [`TOL`], naming the path of a
+/// difference.
+fn assert_same_json(got: &Value, want: &Value, at: &str) {
+    match (got, want) {
+        (Value::Number(a), Value::Number(b)) => {
+            let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+            assert!(
+                (a - b).abs() <= TOL * a.abs().max(b.abs()),
+                "{at}: {a} against {b}"
+            );
+        }
+        (Value::Array(a), Value::Array(b)) => {
+            assert_eq!(a.len(), b.len(), "{at}: lengths");
+            for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                assert_same_json(x, y, &format!("{at}[{i}]"));
+            }
+        }
+        (Value::Object(a), Value::Object(b)) => {
+            let keys = |o: &serde_json::Map<String, Value>| o.keys().cloned().collect::<Vec<_>>();
+            assert_eq!(keys(a), keys(b), "{at}: keys");
+            for (k, x) in a {
+                assert_same_json(x, &b[k], &format!("{at}.{k}"));
+            }
+        }
+        _ => assert_eq!(got, want, "{at}"),
+    }
+}
+
+/// Asserts that the report at `got` equals the one at `want`: the summary
+/// to [`TOL`], every table byte for byte, the same files.
+fn assert_same_report(got: &Path, want: &Path) {
+    assert_same_json(
+        &json(&got.join("summary.json")),
+        &json(&want.join("summary.json")),
+        "summary",
+    );
+    let tables = |d: &Path| {
+        let mut t: Vec<_> = std::fs::read_dir(d.join("tables"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        t.sort();
+        t
+    };
+    let names = tables(want);
+    assert!(names.len() > 10, "{names:?}");
+    assert_eq!(tables(got), names);
+    for n in names
+        .iter()
+        .filter(|n| n.to_string_lossy().ends_with(".csv"))
+    {
+        let read = |d: &Path| std::fs::read(d.join("tables").join(n)).unwrap();
+        assert!(read(got) == read(want), "tables/{n:?} differs");
+    }
+}
+
+#[test]
+fn the_report_of_two_and_three_ranks_equals_the_single_process_report() {
+    let files = snapshots(run());
+    assert_eq!(files.len(), 9);
+    let tmp = tempfile::tempdir().unwrap();
+    // The default window (2 and 3 ranks: blocks of 4 + 3 and 3 + 2 + 2 of
+    // the 7 files after the first averaged one), and one with --tmin past
+    // the middle, so that rank 0 takes in 6 files alone before the split.
+    for (case, extra, ranks) in [
+        ("default", &[][..], &[2, 3][..]),
+        ("tmin", &["--tmin", "3.5"][..], &[2][..]),
+    ] {
+        let want = tmp.path().join(format!("{case}-single"));
+        let a = report_args(&want, &files, extra);
+        ok(&discdiag(&a.iter().map(String::as_str).collect::<Vec<_>>()));
+        for &ranks in ranks {
+            let got = tmp.path().join(format!("{case}-{ranks}"));
+            let a = report_args(&got, &files, extra);
+            let r = mpirun(ranks, &a.iter().map(String::as_str).collect::<Vec<_>>());
+            let stdout = ok(&r);
+            assert_eq!(
+                stdout.matches("wrote ").count(),
+                1,
+                "only rank 0 prints: {stdout}"
+            );
+            assert_same_report(&got, &want);
+        }
+    }
+}
+
+#[test]
+fn a_corrupt_snapshot_on_another_rank_stops_every_rank_with_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let files: Vec<String> = snapshots(run())
+        .iter()
+        .map(|f| {
+            let to = tmp.path().join(Path::new(f).file_name().unwrap());
+            std::fs::copy(f, &to).unwrap();
+            to.display().to_string()
+        })
+        .collect();
+    // With two ranks, rank 1 measures the files after the first averaged
+    // one up to the middle of the rest.
+    let bad = &files[3];
+    let bytes = std::fs::read(bad).unwrap();
+    std::fs::write(bad, &bytes[..bytes.len() / 3]).unwrap();
+    let out = tmp.path().join("rep");
+    let a = report_args(&out, &files, &[]);
+    let r = mpirun(2, &a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
+    assert_eq!(ours.len(), 1, "{err}");
+    assert!(ours[0].contains(bad.as_str()), "{err}");
+    assert!(!out.exists(), "a partial report was left behind");
+
+    // Skipped, it leaves the same report as the single process's.
+    let want = tmp.path().join("single");
+    let a = report_args(&want, &files, &["--skip-bad"]);
+    ok(&discdiag(&a.iter().map(String::as_str).collect::<Vec<_>>()));
+    let a = report_args(&out, &files, &["--skip-bad"]);
+    ok(&mpirun(
+        2,
+        &a.iter().map(String::as_str).collect::<Vec<_>>(),
+    ));
+    assert_same_report(&out, &want);
+}
+
+/// Every number of two CSV tables, row by row.
+fn numbers(path: &Path) -> Vec<Vec<f64>> {
+    common::csv(path).1
+}
+
+#[test]
+fn sigma_of_a_snapshot_split_between_ranks_equals_one_process() {
+    // 6e5 particles: three binning slices of 2^18, so that two and three
+    // ranks each read and bin a part (the single process is the truth).
+    let tmp = tempfile::tempdir().unwrap();
+    let snap = tmp.path().join("disc.h5");
+    let disc = discdiag_analysis::synthetic::disc(600_000, 7, 1.0).unwrap();
+    discdiag_analysis::io::write(&snap, &disc, &Default::default()).unwrap();
+    let s = snap.to_str().unwrap();
+    for extra in [&[][..], &["--rmin", "0.5", "--rmax", "3", "--log"][..]] {
+        let table = |name: &str| tmp.path().join(format!("{name}.csv"));
+        let mut a = vec!["sigma", s, "-o"];
+        let want = table("single");
+        let w = want.to_str().unwrap().to_string();
+        a.push(&w);
+        a.extend(extra);
+        ok(&discdiag(&a));
+        for ranks in [2, 3] {
+            let got = table(&format!("ranks{ranks}"));
+            let g = got.to_str().unwrap().to_string();
+            let mut a = vec!["sigma", s, "-o", &g];
+            a.extend(extra);
+            let stdout = ok(&mpirun(ranks, &a));
+            assert_eq!(stdout.matches("Sigma(R):").count(), 1, "{stdout}");
+            let (g, w) = (numbers(&got), numbers(&want));
+            assert_eq!(g.len(), w.len());
+            for (rg, rw) in g.iter().zip(&w) {
+                for (x, y) in rg.iter().zip(rw) {
+                    assert!((x - y).abs() <= TOL * y.abs(), "{x} against {y}");
+                }
+            }
+        }
+    }
+    // A format that cannot be split is one clear error from every rank.
+    let pq = tmp.path().join("disc.parquet");
+    discdiag_analysis::io::write(&pq, &disc, &Default::default()).unwrap();
+    let r = mpirun(2, &["sigma", pq.to_str().unwrap()]);
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
+    assert_eq!(ours.len(), 1, "{err}");
+    assert!(ours[0].contains("only native HDF5"), "{err}");
+}
