@@ -3,8 +3,10 @@
 //! - [`params`]: the choices of a report, from which every diagnostic's
 //!   parameters are made;
 //! - [`series`]: one streaming, parallel pass over the snapshots;
-//! - [`report`]: time averages, tables, figures, `summary.json` and
-//!   `index.html` ([`html`]), written atomically;
+//! - [`report`]: the report directory, written atomically: the time
+//!   averages of the series (`averages`), the tables and figures listed as
+//!   data (`outputs`), the headline numbers (`headlines`), `summary.json`
+//!   and `index.html` ([`html`]);
 //! - [`accuracy`]: how the headline numbers move with the analysis
 //!   resolution (`report --accuracy`);
 //! - [`staging`]: output directories written under a temporary name and
@@ -14,7 +16,8 @@
 //! - [`compare`]: the paper's comparison figures and Table 3 from several
 //!   reports;
 //! - `mpi` (feature `mpi`): the report with the snapshots split between
-//!   the ranks of an MPI job;
+//!   the ranks of an MPI job, and diagnostics of one snapshot whose
+//!   particles are split between them;
 //! - [`table1`]: the paper's simulations (Tables 1 and 2) and the scales
 //!   at which `discdiag reproduce` runs them.
 //!
@@ -22,11 +25,14 @@
 //! crate only runs them over a series, collects and lays out the results.
 
 pub mod accuracy;
+mod averages;
 pub mod compare;
 pub mod error;
+mod headlines;
 pub mod html;
 #[cfg(feature = "mpi")]
 pub mod mpi;
+mod outputs;
 pub mod params;
 pub mod progress;
 pub mod report;
