@@ -14,7 +14,7 @@ use discdiag_analysis::plot::figures::Scales;
 use crate::error::{Error, Result};
 use crate::params::Params;
 use crate::progress::{Progress, Quiet};
-use crate::series::{self, Global};
+use crate::series::{self, Global, Series};
 use crate::staging::Staging;
 use crate::summary::{self, Output, Summary};
 use crate::writer::{Writer, mkdir};
