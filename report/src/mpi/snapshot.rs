@@ -95,11 +95,12 @@ impl Mpi {
         if !r.needs_extent() {
             return Ok(r.axis_over(None)?);
         }
-        let radii = self.agree(
+        let mut radii = self.agree(
             grid::frame(&part.snap, origin, &[])
                 .and_then(|lf| grid::frame_radii(&lf))
                 .map_err(Error::from),
         )?;
+        radii.par_sort_unstable_by(f64::total_cmp);
         let n = self.sum(radii.len() as u64) as usize;
         let extent = DiscExtent::tail_ranks(n).and_then(|(lo, hi)| {
             let (r_lo, r_hi) = (self.select(&radii, lo), self.select(&radii, hi));
@@ -109,15 +110,16 @@ impl Mpi {
     }
 
     /// The value of rank `k` (0-based, increasing) among the non-negative
-    /// `values` of every rank: a bisection over the bit patterns of f64
-    /// (in the order of the values for non-negative numbers), each step
-    /// one sum of counts across the ranks.
+    /// `values` of every rank, each rank's sorted: a bisection over the
+    /// bit patterns of f64 (in the order of the values for non-negative
+    /// numbers), each step a sum across the ranks of the counts at or
+    /// below its middle, found by binary search in the sorted values.
     fn select(&self, values: &[f64], k: usize) -> f64 {
         let (mut lo, mut hi) = (0u64, f64::INFINITY.to_bits());
         while lo < hi {
             let mid = lo + (hi - lo) / 2;
             let x = f64::from_bits(mid);
-            let below = values.par_iter().filter(|&&v| v <= x).count();
+            let below = values.partition_point(|&v| v <= x);
             if self.sum(below as u64) > k as u64 {
                 hi = mid;
             } else {
