@@ -4,7 +4,7 @@
 //! reading, every per-snapshot diagnostic, the time averages, D_T, the
 //! global diagnostics of the last snapshot, every table and figure.
 //! `DISCDIAG_BENCH_BIG=1` makes it 4 snapshots of 1e7 particles instead
-//! (`target/bench-report/snaps-1e7`, 3.4 GB; the MPI figures of
+//! (`target/bench-report/snaps-1e7`, 3.0 GB; the MPI figures of
 //! docs/scaling.md are measured on them).
 
 use std::path::PathBuf;

@@ -148,38 +148,54 @@ fn root(
         &pass.tracker,
     )))?;
     let range = block(next, files.len(), 0, mpi.size());
-    let block_of = |range| Block {
+    let own = Block {
         files,
-        range,
+        range: range.clone(),
         p: &pf,
         run: &run,
         first: &files[i0],
         t_first,
     };
-    let (own, last) = block_of(range.clone()).measure(&pass.tracker, true);
-    // Every block is received before any is decoded, so that no rank is
-    // left waiting to send.
-    let sent: Vec<Vec<u8>> = (1..mpi.size()).map(|r| mpi.receive(r)).collect();
-    let mut blocks = Vec::with_capacity(mpi.size());
-    for (r, bytes) in (1..mpi.size()).zip(sent) {
-        let items: Vec<Outcome<Item>> = decode(&bytes)?;
-        blocks.push((block(next, files.len(), r, mpi.size()), items));
-    }
-    blocks.push((range, own));
-    for (range, items) in blocks {
-        for (path, item) in files[range].iter().zip(items) {
-            progress.step();
-            let done = match item.map_err(Error::Request)? {
-                Item::Measured(step, seen) => Done::Read(Source::There(seen), step, None),
-                Item::Skipped(why) => Done::Skipped(why),
-            };
-            pass.absorb(path, done)?;
+    let (own, last) = own.measure(&pass.tracker, true);
+    // The blocks are taken in as they are received, one at a time (each
+    // holds the tracked particles of its snapshots); after an error the
+    // others are still received, so that no rank is left waiting to send.
+    let mut failed = None;
+    for r in 1..mpi.size() {
+        let bytes = mpi.receive(r);
+        if failed.is_none() {
+            let range = block(next, files.len(), r, mpi.size());
+            failed = decode(&bytes)
+                .and_then(|items| take_in(&mut pass, &files[range], items, progress))
+                .err();
         }
     }
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    take_in(&mut pass, &files[range], own, progress)?;
     if let Some((snap, path)) = last {
         pass.keep_last(snap, &path);
     }
     pass.finish(progress)
+}
+
+/// Takes in, in order, what a rank made of each of `files`.
+fn take_in(
+    pass: &mut Pass,
+    files: &[PathBuf],
+    items: Vec<Outcome<Item>>,
+    progress: &dyn Progress,
+) -> Result<()> {
+    for (path, item) in files.iter().zip(items) {
+        progress.step();
+        let done = match item.map_err(Error::Request)? {
+            Item::Measured(step, seen) => Done::Read(Source::There(seen), step, None),
+            Item::Skipped(why) => Done::Skipped(why),
+        };
+        pass.absorb(path, done)?;
+    }
+    Ok(())
 }
 
 /// Rank 0 takes in the first snapshot and the files after it up to the
