@@ -22,6 +22,8 @@ mod outputs;
 mod pdf;
 mod profile;
 mod progress;
+#[cfg(feature = "mpi")]
+mod ranks;
 mod render;
 mod report;
 mod reproduce;

@@ -115,6 +115,18 @@ impl H5 {
     /// Reads a 1-D dataset of length `n` as `T` (converting from the stored
     /// numeric type), checking its shape.
     pub fn read_1d<T: H5Type>(&self, ds: &Dataset, n: usize) -> Result<Vec<T>> {
+        self.read_1d_rows(ds, n, 0..n)
+    }
+
+    /// [`H5::read_1d`] of the values `rows` only (the part of one process
+    /// of a snapshot split between processes), `values[0]` being value
+    /// `rows.start` of the dataset.
+    pub fn read_1d_rows<T: H5Type>(
+        &self,
+        ds: &Dataset,
+        n: usize,
+        rows: std::ops::Range<usize>,
+    ) -> Result<Vec<T>> {
         let shape = ds.shape();
         if shape != [n] {
             return Err(self.invalid(format!(
@@ -122,7 +134,20 @@ impl H5 {
                 ds.name()
             )));
         }
-        ds.read_raw::<T>().map_err(|e| self.err(&ds.name(), e))
+        if rows.start > rows.end || rows.end > n {
+            return Err(self.invalid(format!(
+                "rows {rows:?} of dataset `{}` of {n} values",
+                ds.name()
+            )));
+        }
+        if rows.len() == n {
+            return ds.read_raw::<T>().map_err(|e| self.err(&ds.name(), e));
+        }
+        Ok(ds
+            .read_slice_1d::<T, _>(rows)
+            .map_err(|e| self.err(&ds.name(), e))?
+            .into_raw_vec_and_offset()
+            .0)
     }
 
     /// Reads the three columns of an N x 3 dataset (positions, velocities),
