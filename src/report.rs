@@ -144,8 +144,13 @@ impl Args {
     }
 }
 
-/// Runs `discdiag report`.
+/// Runs `discdiag report` (across the ranks of an MPI job when started by
+/// an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    #[cfg(feature = "mpi")]
+    if let Some(mpi) = discdiag_report::mpi::Mpi::init() {
+        return run_ranks(a, mpi);
+    }
     let files = discdiag_report::inputs::expand(&a.snapshots)?;
     let p = a.params()?;
     let bars = Bars::default();
@@ -153,4 +158,33 @@ pub fn run(a: Args) -> Result<()> {
     drop(bars);
     print(&s, &a.output);
     Ok(())
+}
+
+/// `discdiag report` as one rank of an MPI job: rank 0 lists the snapshots,
+/// shows the progress, writes the report and prints.
+#[cfg(feature = "mpi")]
+fn run_ranks(a: Args, mpi: discdiag_report::mpi::Mpi) -> Result<()> {
+    let root = mpi.is_root();
+    let made = a.params().and_then(|p| {
+        let files = if root {
+            discdiag_report::inputs::expand(&a.snapshots).map_err(|e| e.to_string())
+        } else {
+            Ok(Vec::new())
+        };
+        let bars: Box<dyn discdiag_report::Progress> = if root {
+            Box::new(Bars::default())
+        } else {
+            Box::new(discdiag_report::Quiet)
+        };
+        let s = discdiag_report::mpi::report(&mpi, files, &a.output, &p, bars.as_ref())
+            .map_err(|e| anyhow!(e));
+        drop(bars);
+        s
+    });
+    let shown = made.map(|s| {
+        if let Some(s) = s {
+            print(&s, &a.output);
+        }
+    });
+    crate::ranks::finish(mpi, shown)
 }

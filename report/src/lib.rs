@@ -17,6 +17,9 @@
 //! - [`summary`]: the schema of `summary.json`;
 //! - [`compare`]: the paper's comparison figures and Table 3 from several
 //!   reports;
+//! - `mpi` (feature `mpi`): the report with the snapshots split between
+//!   the ranks of an MPI job, and diagnostics of one snapshot whose
+//!   particles are split between them;
 //! - [`table1`]: the paper's simulations (Tables 1 and 2) and the scales
 //!   at which `discdiag reproduce` runs them;
 //! - [`run`]: the run layer, the simulator driven to make the series
@@ -33,6 +36,8 @@ pub mod error;
 mod headlines;
 pub mod html;
 pub mod inputs;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 mod outputs;
 pub mod params;
 pub mod progress;

@@ -14,7 +14,7 @@ use discdiag_analysis::plot::figures::Scales;
 use crate::error::{Error, Result};
 use crate::params::Params;
 use crate::progress::{Progress, Quiet};
-use crate::series::{self, Global};
+use crate::series::{self, Global, Series};
 use crate::staging::Staging;
 use crate::summary::{self, Output, Summary};
 use crate::writer::{Writer, mkdir};
@@ -46,6 +46,20 @@ pub fn report(
     p: &Params,
     progress: &dyn Progress,
 ) -> Result<Summary> {
+    report_with(files, out, p, progress, |each| {
+        series::run(files, p, progress, each)
+    })
+}
+
+/// [`report`] with the pass over the series made by `pass`, which is
+/// handed the receiver of each snapshot's global diagnostics (`each`).
+pub(crate) fn report_with(
+    files: &[PathBuf],
+    out: &Path,
+    p: &Params,
+    progress: &dyn Progress,
+    pass: impl FnOnce(&dyn Fn(&Global) -> Result<()>) -> Result<Series>,
+) -> Result<Summary> {
     if p.each {
         let mut seen: std::collections::HashMap<String, &PathBuf> = Default::default();
         for f in files {
@@ -59,7 +73,7 @@ pub fn report(
             }
         }
     }
-    Staging::new(out, summary::FILE, files)?.fill(|dir| write_report(dir, files, p, progress))
+    Staging::new(out, summary::FILE, files)?.fill(|dir| write_report(dir, files, p, progress, pass))
 }
 
 /// Writes the report on `files` into the directory `dir`.
@@ -68,6 +82,7 @@ fn write_report(
     files: &[PathBuf],
     p: &Params,
     progress: &dyn Progress,
+    pass: impl FnOnce(&dyn Fn(&Global) -> Result<()>) -> Result<Series>,
 ) -> Result<Summary> {
     for sub in ["tables", "figures"] {
         mkdir(&dir.join(sub))?;
@@ -87,7 +102,7 @@ fn write_report(
             .extend(notes);
         Ok(())
     };
-    let series = series::run(files, p, progress, &each)?;
+    let series = pass(&each)?;
     if p.accuracy {
         let path = &series.last.path;
         let snap = series::read(path, &series.params)?;

@@ -21,66 +21,10 @@ use crate::density::DensityParams;
 use crate::eos::LocallyIsothermal;
 use crate::forces::{STAR_EPSILON, Star};
 use crate::neighbours::PeriodicBox;
+use crate::numeric::{bessel_i_scaled, golden_section_max};
 use crate::rng::Rng;
 use crate::state::{Params, Particles, State, TimestepParams};
 use crate::viscosity::{ArtificialViscosity, AvKind};
-
-/// `Gamma(nu + 1)` by the Lanczos approximation (g = 7, 9 terms; relative
-/// error below 1e-13 for positive arguments).
-fn gamma_plus_one(nu: f64) -> f64 {
-    const G: f64 = 7.0;
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    // Gamma(nu + 1) with z = nu: sqrt(2 pi) t^(z + 1/2) e^-t A(z), t = z + g + 1/2.
-    let z = nu;
-    let a = C[1..]
-        .iter()
-        .enumerate()
-        .fold(C[0], |s, (k, &c)| s + c / (z + k as f64 + 1.0));
-    let t = z + G + 0.5;
-    (2.0 * PI).sqrt() * t.powf(z + 0.5) * (-t).exp() * a
-}
-
-/// The exponentially scaled modified Bessel function `e^-z I_nu(z)` for
-/// `nu >= 0`, `z > 0`: power series below `z = 30`, the asymptotic
-/// expansion above.
-pub fn bessel_i_scaled(nu: f64, z: f64) -> f64 {
-    if z < 30.0 {
-        let y = 0.25 * z * z;
-        let mut term = (0.5 * z).powf(nu) / gamma_plus_one(nu);
-        let mut sum = term;
-        let mut k = 0.0;
-        while term > 1e-17 * sum {
-            k += 1.0;
-            term *= y / (k * (k + nu));
-            sum += term;
-        }
-        sum * (-z).exp()
-    } else {
-        let mu = 4.0 * nu * nu;
-        let mut term = 1.0;
-        let mut sum = 1.0;
-        for k in 1..20 {
-            let kf = k as f64;
-            let odd = 2.0 * kf - 1.0;
-            term *= -(mu - odd * odd) / (kf * 8.0 * z);
-            sum += term;
-            if term.abs() < 1e-16 * sum.abs() {
-                break;
-            }
-        }
-        sum / (2.0 * PI * z).sqrt()
-    }
-}
 
 /// The Green's function `Sigma(R, tau)` of a ring of mass `mass` at `r0`
 /// (module docs), evaluated without overflow as
@@ -119,26 +63,7 @@ pub fn fit_tau(radii: &[f64], r0: f64) -> Result<f64, SceneError> {
             })
             .sum()
     };
-    let (mut a, mut b) = (1e-6f64.ln(), 10f64.ln());
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-    let (mut fc, mut fd) = (log_likelihood(c), log_likelihood(d));
-    while b - a > 1e-7 {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = log_likelihood(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = log_likelihood(d);
-        }
-    }
-    Ok((0.5 * (a + b)).exp())
+    Ok(golden_section_max(log_likelihood, 1e-6f64.ln(), 10f64.ln(), 1e-7).exp())
 }
 
 /// `nu = R0^2 (tau_2 - tau_1) / (12 (t_2 - t_1))` from two fitted `tau`.
@@ -198,7 +123,7 @@ pub fn measure_viscosity(
 /// with `c_s = 0.05` (so `H / R = 0.05`) and Mu96 `alpha = 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RingParams {
-    /// Number of particles (even: mirrored pairs).
+    /// Number of particles.
     pub n: usize,
     /// Seed of the sampling.
     pub seed: u64,
@@ -252,16 +177,15 @@ impl RingParams {
     }
 
     /// Samples the ring: Gaussian in `R` (width `width`) and in `z` (scale
-    /// height `c_s / Omega`), in mirrored pairs, with `v_phi^2 = v_c^2 +
-    /// R (1/rho) dP/dR = v_c^2 - c_s^2 R (R - R0) / w^2` for radial balance,
-    /// `v_c` the star's circular speed softened over `epsilon h` (Eq. 1).
+    /// height `c_s / Omega`), with `v_phi^2 = v_c^2 + R (1/rho) dP/dR =
+    /// v_c^2 - c_s^2 R (R - R0) / w^2` for radial balance, `v_c` the star's
+    /// circular speed softened over `epsilon h` (Eq. 1). Every particle is
+    /// drawn independently, as in the disc scene
+    /// ([`crate::scene::disc`]): mirrored pairs would hold every state
+    /// twice and make error bars from counts sqrt(2) too small. The star
+    /// is fixed at the origin, so the sampled momentum needs no correcting.
     pub fn build(&self) -> Result<State, SceneError> {
-        require(
-            "n",
-            self.n as f64,
-            self.n >= 2 && self.n.is_multiple_of(2),
-            "must be even and at least 2",
-        )?;
+        require("n", self.n as f64, self.n >= 2, "must be at least 2")?;
         require("r0", self.r0, self.r0 > 0.0, "must be positive")?;
         require(
             "width",
@@ -274,9 +198,14 @@ impl RingParams {
         let eos = LocallyIsothermal::isothermal(self.cs)?;
         let mut rng = Rng::new(self.seed);
         let m = self.mass / self.n as f64;
-        let (mut pos, mut vel, mut h) = (Vec::new(), Vec::new(), Vec::new());
+        let n = self.n;
+        let (mut pos, mut vel, mut h) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
         let w = self.width;
-        while pos.len() < self.n {
+        while pos.len() < n {
             let r = self.r0 + w * rng.normal();
             if r <= self.accretion_radius {
                 continue;
@@ -290,13 +219,10 @@ impl RingParams {
             let v2 = star.circular_speed2(r, hg) - self.cs * self.cs * r * (r - self.r0) / (w * w);
             require("v_phi^2", v2, v2 >= 0.0, "pressure exceeds gravity")?;
             let (s, c) = (TAU * rng.uniform()).sin_cos();
-            let x = [r * c, r * s, z];
-            let v = [-v2.sqrt() * s, v2.sqrt() * c, 0.0];
-            pos.extend([x, x.map(|a| -a)]);
-            vel.extend([v, v.map(|a| -a)]);
-            h.extend([hg, hg]);
+            pos.push([r * c, r * s, z]);
+            vel.push([-v2.sqrt() * s, v2.sqrt() * c, 0.0]);
+            h.push(hg);
         }
-        let n = pos.len();
         let particles = Particles::new((0..n as u64).collect(), pos, vel, vec![m; n], h)?;
         let params = Params {
             eos,
@@ -324,33 +250,6 @@ pub fn radii(state: &State) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn bessel_matches_the_closed_form_for_order_one_half() {
-        // I_{1/2}(z) = sqrt(2 / (pi z)) sinh z.
-        for z in [0.01, 0.5, 3.0, 17.0, 29.9, 30.1, 80.0, 400.0] {
-            let exact = (2.0 / (PI * z)).sqrt() * 0.5 * (1.0 - (-2.0 * z).exp());
-            let got = bessel_i_scaled(0.5, z);
-            assert!(
-                (got / exact - 1.0).abs() < 1e-12,
-                "z = {z}: {got} vs {exact}"
-            );
-        }
-        // Series and asymptotic branches agree for order 1/4 where they meet.
-        let mu = 0.25f64;
-        let series_at_40 = {
-            let y = 400.0;
-            let mut t = 20f64.powf(mu) / gamma_plus_one(mu);
-            let mut s = t;
-            for k in 1..200 {
-                t *= y / (k as f64 * (k as f64 + mu));
-                s += t;
-            }
-            s * (-40f64).exp()
-        };
-        assert!((bessel_i_scaled(mu, 40.0) / series_at_40 - 1.0).abs() < 1e-12);
-        assert!((gamma_plus_one(0.25) - 0.906_402_477_055_477).abs() < 1e-13);
-    }
 
     #[test]
     fn green_function_holds_the_ring_mass_and_spreads() {
@@ -408,7 +307,36 @@ mod tests {
             ..RingParams::default()
         };
         let s = p.build().unwrap();
-        assert_eq!(s.totals().momentum, [0.0; 3]);
+        // Independent draws on orbits of random phase: each in-plane
+        // component of the total momentum is a sum of n terms of mean zero,
+        // within 4 standard deviations, sqrt(sum (m v)^2 / 2), of zero;
+        // v_z = 0, so the vertical one is zero.
+        let momentum = s.totals().momentum;
+        let m = &s.particles.mass;
+        let sd = (s
+            .particles
+            .vel
+            .iter()
+            .zip(m)
+            .map(|(v, m)| m * m * (v[0] * v[0] + v[1] * v[1]))
+            .sum::<f64>()
+            / 2.0)
+            .sqrt();
+        assert!(
+            momentum[..2].iter().all(|c| c.abs() < 4.0 * sd),
+            "{momentum:?} against {sd}"
+        );
+        assert_eq!(momentum[2], 0.0);
+        // No particle has its mirror image in the ring.
+        let key = |x: [f64; 3]| x.map(|a| (a * 1e9).round() as i64);
+        let seen: std::collections::HashSet<_> = s.particles.pos.iter().map(|&x| key(x)).collect();
+        assert!(
+            s.particles
+                .pos
+                .iter()
+                .all(|&x| !seen.contains(&key(x.map(|a| -a))))
+        );
+        assert_eq!(RingParams { n: 3, ..p }.build().unwrap().particles.len(), 3);
         let fitted = fit_tau(&radii(&s), p.r0).unwrap();
         assert!(
             (fitted / p.initial_tau() - 1.0).abs() < 0.15,
