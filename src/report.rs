@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_report::Params;
 
@@ -100,38 +100,9 @@ impl Args {
     /// The report parameters, or one error naming the flag that is out of
     /// range.
     pub fn params(&self) -> Result<Params> {
-        let positive = [
-            ("--dR", self.dr),
-            ("--cs0", self.frame.cs0.unwrap_or(1.0)),
-            ("--k1", self.k1.unwrap_or(1.0)),
-        ];
-        if let Some((flag, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
-            bail!("{flag} {v}: must be a positive number");
-        }
-        if let Some(q) = self.frame.q.filter(|q| !q.is_finite()) {
-            bail!("--q {q}: must be a finite number");
-        }
-        if let Some(r) = self
-            .radii
-            .iter()
-            .chain([&self.ring_r, &self.dt_r])
-            .find(|r| !(r.is_finite() && **r > 0.0))
-        {
-            bail!("radius {r}: --R, --ring-R and --dt-R must be positive");
-        }
-        let counts = [
-            ("--fit-nz", self.fit_nz, 3),
-            ("--ring-points", self.ring_points, 8),
-            ("--grid-nr", self.grid_nr, 1),
-            ("--grid-nz", self.grid_nz, 1),
-            ("--bins", self.bins, 2),
-        ];
-        if let Some((flag, v, min)) = counts.iter().find(|(_, v, min)| v < min) {
-            bail!("{flag} {v}: must be at least {min}");
-        }
         let av = self.av.replacing_headers()?;
         let d = Params::default();
-        Ok(Params {
+        let p = Params {
             av,
             read: discdiag_analysis::io::ReadOptions {
                 format: self.input.format,
@@ -167,7 +138,9 @@ impl Args {
             physical: self.physical,
             accuracy: self.accuracy,
             ..d
-        })
+        };
+        p.check()?;
+        Ok(p)
     }
 }
 
