@@ -1,6 +1,8 @@
 """Snapshots: reading, the Arrow exports (checked by buffer address, so no
 copy is made) and `from_arrow` of foreign tables."""
 
+import sys
+
 import numpy as np
 import pandas as pd
 import polars as pl
@@ -20,7 +22,15 @@ def test_read_gives_the_fixture_and_its_numpy_sums(phantom, truth):
     assert phantom.path == PHANTOM
     meta = phantom.meta
     assert meta["source_format"] == "phantom"
-    assert meta["eos"] == {"cs0": 0.05, "q": 0.75, "radius": "spherical"}
+    # Phantom's c_s = cs0 (r / r0)^-q about r0 = 1, with no floor: r_min is
+    # the smallest normal double.
+    assert meta["eos"] == {
+        "cs0": 0.05,
+        "q": 0.75,
+        "r0": 1.0,
+        "r_min": sys.float_info.min,
+        "radius": "spherical",
+    }
     t = pa.table(phantom)
     # Sums of the exported columns against numpy's on the file's arrays
     # (fixtures/make_fixtures.py): h exactly as stored, rho = m (hfact/h)^3.
