@@ -24,7 +24,7 @@ use discdiag_sim::scene::{SceneError, SceneKind};
 use discdiag_sim::state::{Params, Particles, StepMode, TimestepParams};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 
-use super::snapshot::{from_snapshot, paper_units};
+use super::snapshot::{from_snapshot, paper_units, vectors};
 use crate::error::{Error, Result};
 
 /// The physics a run from a snapshot may set by flag, over the header.
@@ -104,29 +104,21 @@ pub fn origin(
         },
         boundary: base.map_or(PeriodicBox::default(), |b| b.boundary),
     };
-    let velocity = |c: &str| {
-        snap.f64s(c).map(<[f64]>::to_vec).map_err(|_| {
-            input(format!(
-                "no velocity column {c} (a small dump?): a run needs the velocities"
-            ))
-        })
-    };
+    const VELOCITIES: [&str; 3] = ["vx", "vy", "vz"];
+    if let Some(c) = VELOCITIES.into_iter().find(|c| snap.f64s(c).is_err()) {
+        return Err(input(format!(
+            "no velocity column {c} (a small dump?): a run needs the velocities"
+        )));
+    }
     let f = |c: &str| snap.f64s(c).map(<[f64]>::to_vec);
-    let zip3 = |a: Vec<f64>, b: Vec<f64>, c: Vec<f64>| -> Vec<[f64; 3]> {
-        a.into_iter()
-            .zip(b)
-            .zip(c)
-            .map(|((x, y), z)| [x, y, z])
-            .collect()
-    };
     let ids = match snap.ids() {
         Ok(ids) => ids.to_vec(),
         Err(_) => (1..=snap.len() as u64).collect(),
     };
     let particles = Particles::new(
         ids,
-        zip3(f("x")?, f("y")?, f("z")?),
-        zip3(velocity("vx")?, velocity("vy")?, velocity("vz")?),
+        vectors(snap, ["x", "y", "z"])?,
+        vectors(snap, VELOCITIES)?,
         f("m")?,
         f("h")?,
     )

@@ -345,6 +345,20 @@ pub struct Restart {
     pub state: State,
 }
 
+/// The rows of three float columns of `snap` (positions, velocities) as
+/// the simulator's vectors.
+pub(super) fn vectors(
+    snap: &Snapshot,
+    [a, b, c]: [&str; 3],
+) -> discdiag_analysis::Result<Vec<[f64; 3]>> {
+    let (a, b, c) = (snap.f64s(a)?, snap.f64s(b)?, snap.f64s(c)?);
+    Ok(a.iter()
+        .zip(b)
+        .zip(c)
+        .map(|((x, y), z)| [*x, *y, *z])
+        .collect())
+}
+
 /// The run stored in the snapshot `path` written by [`to_snapshot`].
 pub fn from_snapshot(path: &Path, snap: &Snapshot) -> Result<Restart> {
     let input = |what: String| Error::Input {
@@ -360,17 +374,10 @@ pub fn from_snapshot(path: &Path, snap: &Snapshot) -> Result<Restart> {
         .params()
         .map_err(|e| input(format!("run parameters: {e}")))?;
     let f = |c: &str| snap.f64s(c).map(<[f64]>::to_vec);
-    let zip3 = |a: Vec<f64>, b: Vec<f64>, c: Vec<f64>| -> Vec<[f64; 3]> {
-        a.into_iter()
-            .zip(b)
-            .zip(c)
-            .map(|((x, y), z)| [x, y, z])
-            .collect()
-    };
     let particles = Particles::new(
         snap.ids()?.to_vec(),
-        zip3(f("x")?, f("y")?, f("z")?),
-        zip3(f("vx")?, f("vy")?, f("vz")?),
+        vectors(snap, ["x", "y", "z"])?,
+        vectors(snap, ["vx", "vy", "vz"])?,
         f("m")?,
         f("h")?,
     )
