@@ -173,6 +173,8 @@ pub struct FluidParticle {
     grad_norm: f64,
     /// `1 / h`.
     inv_h: f64,
+    /// `(2 h)^2`, the squared kernel support.
+    support2: f64,
 }
 
 impl FluidParticle {
@@ -192,6 +194,7 @@ impl FluidParticle {
             bin: 0,
             grad_norm: kernel.norm(h) / (h * h),
             inv_h: 1.0 / h,
+            support2: (SUPPORT * h) * (SUPPORT * h),
         }
     }
 
@@ -270,10 +273,10 @@ impl Neighbours for NeighbourLists {
         fluid: &[FluidParticle],
         mut f: impl FnMut(usize, [f64; 3], f64),
     ) {
-        let h_i = fluid[i].h;
+        // (2 max(h_i, h_j))^2, as the squared support is monotonic in h.
+        let support2_i = fluid[i].support2;
         NeighbourLists::for_each(self, k, |j, dx, r2| {
-            let s = SUPPORT * h_i.max(fluid[j].h);
-            if r2 < s * s {
+            if r2 < support2_i.max(fluid[j].support2) {
                 f(j, dx, r2);
             }
         });

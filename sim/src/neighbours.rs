@@ -384,8 +384,10 @@ impl KdTree {
     /// The points that may be symmetric neighbours, with the margin
     /// `factor`, of some query point in the box `[lo, hi]` whose smoothing
     /// lengths are at most `hmax`: every slot within
-    /// `2 factor max(hmax, h_j)` of the box, with the image it was found in,
-    /// in tree order within each image. `found` is cleared first.
+    /// `2 factor max(hmax, h_j)` of the box, image by image and in tree
+    /// order within each image, with the position, index and squared
+    /// support `(2 factor h_j)^2` of each, so that the per-target filters
+    /// read them contiguously. `found` is cleared first.
     fn group_candidates(
         &self,
         (lo, hi): ([f64; 3], [f64; 3]),
@@ -393,8 +395,7 @@ impl KdTree {
         factor: f64,
         found: &mut GroupCandidates,
     ) {
-        found.slots.clear();
-        found.shifts.clear();
+        found.clear();
         let Some(root) = self.nodes.first() else {
             return;
         };
@@ -403,8 +404,6 @@ impl KdTree {
         let mut stack = [0usize; 64];
         self.boundary
             .for_each_image((lo, hi), reach(root.hmax), root.lo, root.hi, |shift| {
-                let image = found.shifts.len() as u32;
-                found.shifts.push(shift);
                 let (qlo, qhi) = (shifted(lo, shift), shifted(hi, shift));
                 let mut depth = 1;
                 stack[0] = 0;
@@ -421,7 +420,12 @@ impl KdTree {
                             let pt = &self.points[slot];
                             let r = reach(pt.h);
                             if box_distance2((pt.x, pt.x), (qlo, qhi)) < r * r {
-                                found.slots.push((slot as u32, image));
+                                let s = SUPPORT * (factor * pt.h);
+                                found.x.push(pt.x[0]);
+                                found.y.push(pt.x[1]);
+                                found.z.push(pt.x[2]);
+                                found.support2.push(s * s);
+                                found.j.push(self.index[slot] as u32);
                             }
                         }
                     } else {
@@ -430,6 +434,7 @@ impl KdTree {
                         depth += 2;
                     }
                 }
+                found.images.push((shift, found.j.len()));
             });
     }
 
@@ -560,12 +565,28 @@ struct ListChunk {
     found: GroupCandidates,
 }
 
-/// The candidates of a group walk: `(slot, image)`, and the shift of each
-/// periodic image.
+/// The candidates of a group walk, in structure-of-arrays form: position,
+/// index and squared support `(2 factor h_j)^2` of each, and for each
+/// periodic image its shift and the end of its candidates.
 #[derive(Debug, Clone, Default)]
 struct GroupCandidates {
-    slots: Vec<(u32, u32)>,
-    shifts: Vec<[f64; 3]>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    support2: Vec<f64>,
+    j: Vec<u32>,
+    images: Vec<([f64; 3], usize)>,
+}
+
+impl GroupCandidates {
+    fn clear(&mut self) {
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        self.support2.clear();
+        self.j.clear();
+        self.images.clear();
+    }
 }
 
 impl NeighbourLists {
@@ -676,20 +697,30 @@ impl ListChunk {
             hmax = hmax.max(h[i]);
         }
         tree.group_candidates((lo, hi), hmax, factor, &mut self.found);
+        let found = &self.found;
         for &(_, k) in group {
             let i = targets[k as usize];
             let p = tree.boundary.wrap(positions[i]);
+            let s = SUPPORT * (factor * h[i]);
+            // (2 factor max(h_i, h_j))^2, as both factors are monotonic.
+            let support2_i = s * s;
             let start = self.j.len() as u32;
-            for &(slot, image) in &self.found.slots {
-                let q = shifted(p, self.found.shifts[image as usize]);
-                let pt = &tree.points[slot as usize];
-                let dx = [q[0] - pt.x[0], q[1] - pt.x[1], q[2] - pt.x[2]];
-                let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
-                let s = SUPPORT * (factor * h[i].max(pt.h));
-                if r2 < s * s {
-                    self.j.push(tree.index[slot as usize] as u32);
-                    self.dx.push(dx);
+            let mut first = 0;
+            for &(shift, end) in &found.images {
+                let q = shifted(p, shift);
+                let xs = &found.x[first..end];
+                let n = xs.len();
+                let (ys, zs) = (&found.y[first..][..n], &found.z[first..][..n]);
+                let (support2, js) = (&found.support2[first..][..n], &found.j[first..][..n]);
+                for c in 0..n {
+                    let dx = [q[0] - xs[c], q[1] - ys[c], q[2] - zs[c]];
+                    let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+                    if r2 < support2_i.max(support2[c]) {
+                        self.j.push(js[c]);
+                        self.dx.push(dx);
+                    }
                 }
+                first = end;
             }
             self.targets.push((k, start, self.j.len() as u32));
         }
