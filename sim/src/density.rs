@@ -177,7 +177,8 @@ pub fn sum_at(
     Ok(s)
 }
 
-/// Sums over a cached list of `(r, m_b)`.
+/// Sums over a cached list of `(r, m_b)`, which may hold points beyond
+/// the support `2h`: their terms are zero, added without a branch.
 fn sum_cached(kernel: &CubicSpline, cache: &[(f64, f64)], h: f64) -> DensitySum {
     let mut s = DensitySum {
         rho: 0.0,
@@ -185,12 +186,10 @@ fn sum_cached(kernel: &CubicSpline, cache: &[(f64, f64)], h: f64) -> DensitySum 
         neighbours: 0,
     };
     for &(r, m) in cache {
-        if r < SUPPORT * h {
-            let (w, dw) = density_pair(kernel, m, r, h);
-            s.rho += w;
-            s.drho_dh += dw;
-            s.neighbours += 1;
-        }
+        let (w, dw) = density_pair(kernel, m, r, h);
+        s.rho += w;
+        s.drho_dh += dw;
+        s.neighbours += usize::from(r < SUPPORT * h);
     }
     s
 }
@@ -220,7 +219,9 @@ impl Candidates for Walk<'_> {
 
 /// The candidates of the `k`-th target of a [`NeighbourLists`], from its
 /// list while the radius is within the list's reach `2 factor h`, else by a
-/// tree walk.
+/// tree walk. The whole list is taken (the entries beyond the radius are
+/// symmetric neighbours of larger `h_j`, beyond the support of every `h`
+/// the cache serves, so their terms are zero).
 struct Listed<'a> {
     lists: &'a NeighbourLists,
     k: usize,
@@ -236,11 +237,8 @@ impl Candidates for Listed<'_> {
         }
         cache.clear();
         let masses = self.walk.masses;
-        self.lists.for_each(self.k, |j, _, r2| {
-            if r2 < radius * radius {
-                cache.push((r2.sqrt(), masses[j]));
-            }
-        });
+        self.lists
+            .for_each(self.k, |j, _, r2| cache.push((r2.sqrt(), masses[j])));
     }
 }
 

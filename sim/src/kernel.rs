@@ -46,46 +46,41 @@ impl Dimension {
     }
 }
 
-/// The dimensionless kernel shape `f(q)` of Eq. 2 (without `sigma / h^d`).
+/// `inner` where `q < 1`, else `outer`, by arithmetic rather than a
+/// branch (`outer` must be finite): the pair loops see `q` in no
+/// predictable order, and a mispredicted branch costs more than the
+/// evaluation of both pieces. Either piece times zero is zero, so the
+/// result is the chosen piece exactly (beyond the support, where `outer`
+/// is zero, possibly with a negative sign).
+#[inline(always)]
+fn blend(q: f64, inner: f64, outer: f64) -> f64 {
+    let m = f64::from(u8::from(q < 1.0));
+    m * inner + (1.0 - m) * outer
+}
+
+/// The dimensionless kernel shape `f(q)` of Eq. 2 (without `sigma / h^d`),
+/// without a branch: `1/4 a^3 - b^3` with `a = max(2 - q, 0)` and
+/// `b = max(1 - q, 0)` is each piece of Eq. 2 exactly.
 #[inline]
 pub fn shape(q: f64) -> f64 {
-    if q < 1.0 {
-        let a = 2.0 - q;
-        let b = 1.0 - q;
-        0.25 * a * a * a - b * b * b
-    } else if q < SUPPORT {
-        let a = 2.0 - q;
-        0.25 * a * a * a
-    } else {
-        0.0
-    }
+    let a = (2.0 - q).max(0.0);
+    let b = (1.0 - q).max(0.0);
+    0.25 * a * a * a - b * b * b
 }
 
 /// The derivative `df/dq` of the shape of Eq. 2.
 #[inline]
 pub fn shape_derivative(q: f64) -> f64 {
-    if q < 1.0 {
-        q * (-3.0 + 2.25 * q)
-    } else if q < SUPPORT {
-        let a = 2.0 - q;
-        -0.75 * a * a
-    } else {
-        0.0
-    }
+    let a = (2.0 - q).max(0.0);
+    blend(q, q * (-3.0 + 2.25 * q), -0.75 * a * a)
 }
 
 /// `(df/dq) / q`, finite at `q = 0` (where it is `-3`), so that the kernel
 /// gradient `grad W = sigma / h^(d+2) (f'(q)/q) r_vec` needs no division by `r`.
 #[inline]
 pub fn shape_derivative_over_q(q: f64) -> f64 {
-    if q < 1.0 {
-        -3.0 + 2.25 * q
-    } else if q < SUPPORT {
-        let a = 2.0 - q;
-        -0.75 * a * a / q
-    } else {
-        0.0
-    }
+    let a = (2.0 - q).max(0.0);
+    blend(q, -3.0 + 2.25 * q, -0.75 * a * a / q.max(1.0))
 }
 
 /// The cubic-spline kernel of Eq. 2 in a given number of dimensions.

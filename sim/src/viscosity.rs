@@ -202,9 +202,9 @@ impl ArtificialViscosity {
     /// mean sound speed `cbar` and mean density `rhobar` of the pair.
     #[inline]
     pub fn pi_ij(&self, vr: f64, mu: f64, cbar: f64, rhobar: f64) -> f64 {
-        if !self.acts(vr) {
-            return 0.0;
-        }
+        // Where the viscosity does not act, mu = 0 gives Pi = 0: a factor,
+        // not a branch, as the sign of vr has no order along a pair loop.
+        let mu = self.switch(vr) * mu;
         match *self {
             ArtificialViscosity::Mg83 { alpha, beta } => {
                 (-alpha * cbar * mu + beta * mu * mu) / rhobar
@@ -217,11 +217,15 @@ impl ArtificialViscosity {
     /// terms where the viscosity acts: `cbar + 1.2 (alpha cbar + beta |mu|)`.
     #[inline]
     pub fn signal_speed(&self, vr: f64, mu: f64, cbar: f64) -> f64 {
-        if self.acts(vr) {
-            cbar + SIGNAL_COEFFICIENT * (self.alpha() * cbar + self.beta() * mu.abs())
-        } else {
-            cbar
-        }
+        let viscous = SIGNAL_COEFFICIENT * (self.alpha() * cbar + self.beta() * mu.abs());
+        cbar + self.switch(vr) * viscous
+    }
+
+    /// 1 where the viscosity acts on a pair with `v_ij . r_ij = vr`
+    /// ([`ArtificialViscosity::acts`]), else 0, as a number to multiply by.
+    #[inline]
+    fn switch(&self, vr: f64) -> f64 {
+        f64::from(u8::from(self.acts(vr)))
     }
 }
 
