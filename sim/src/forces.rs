@@ -175,6 +175,8 @@ pub struct FluidParticle {
     inv_h: f64,
     /// `(2 h)^2`, the squared kernel support.
     support2: f64,
+    /// `1 / Omega`, the grad-h factor of the density's rate of change.
+    inv_omega: f64,
 }
 
 impl FluidParticle {
@@ -195,6 +197,7 @@ impl FluidParticle {
             grad_norm: kernel.norm(h) / (h * h),
             inv_h: 1.0 / h,
             support2: (SUPPORT * h) * (SUPPORT * h),
+            inv_omega: 1.0 / omega,
         }
     }
 
@@ -225,6 +228,15 @@ pub fn viscous_pair(pi_ij: f64, f_i: f64, f_j: f64) -> f64 {
     0.5 * pi_ij * (f_i + f_j)
 }
 
+/// The pair term of the SPH continuity equation with grad-h (Price 2012):
+/// `m_j (v_i - v_j) . grad_i W(r_ij, h_i)`, with `vr = v_ij . r_ij`
+/// and `f_i = (dW/dr)/r` at `h_i`; their sum over `j` divided by `Omega_i`
+/// is `d rho_i / dt`, from which a time integrator predicts `h` (Eq. 3).
+#[inline]
+pub fn density_rate_pair(m_j: f64, f_i: f64, vr: f64) -> f64 {
+    m_j * f_i * vr
+}
+
 /// The hydrodynamic acceleration of one particle and what the time step needs.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct HydroForce {
@@ -236,6 +248,8 @@ pub struct HydroForce {
     pub neighbours: usize,
     /// Largest time-step bin among the neighbours (and the particle itself).
     pub max_neighbour_bin: u32,
+    /// `d rho / dt` from the continuity equation ([`density_rate_pair`]).
+    pub drho_dt: f64,
 }
 
 /// Where the force loop finds the symmetric neighbours of its targets:
@@ -416,6 +430,7 @@ fn hydro_force(
     let mut vsig = pi.c;
     let mut count = 0;
     let mut max_neighbour_bin = pi.bin;
+    let mut drho = 0.0;
     neighbours.for_each(k, i, fluid, |j, dx, r2| {
         let pj = &fluid[j];
         let r = r2.sqrt();
@@ -432,6 +447,7 @@ fn hydro_force(
             acc[a] += pj.m * f[a];
         }
         on_pair(j, f);
+        drho += density_rate_pair(pj.m, f_i, vr);
         vsig = vsig.max(av.signal_speed(vr, mu, cbar));
         count += 1;
         max_neighbour_bin = max_neighbour_bin.max(pj.bin);
@@ -441,6 +457,7 @@ fn hydro_force(
         vsig,
         neighbours: count,
         max_neighbour_bin,
+        drho_dt: pi.inv_omega * drho,
     }
 }
 

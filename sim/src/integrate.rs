@@ -169,6 +169,9 @@ pub struct Simulation {
     ti_begin: Vec<u64>,
     /// Whether the particle is active in the current step.
     active_now: Vec<bool>,
+    /// `dh/dt` at the particle's last density and force evaluation, from
+    /// the continuity equation, to predict its `h` at the next one.
+    dh_dt: Vec<f64>,
     /// The neighbour lists of the active particles (memory reused by every
     /// step).
     lists: NeighbourLists,
@@ -200,6 +203,7 @@ impl Simulation {
             bin: vec![0; n],
             ti_begin: vec![0; n],
             active_now: vec![false; n],
+            dh_dt: vec![0.0; n],
             lists: NeighbourLists::default(),
             pairs: PairForces::default(),
             fluid: Vec::new(),
@@ -292,6 +296,7 @@ impl Simulation {
                 self.active_now[i] = true;
             }
             self.predict_velocities(ti, unit);
+            self.predict_h(&active, ti, unit);
             if 2 * active.len() >= self.len() {
                 self.tree = build_tree(&self.state, self.step)?;
             } else {
@@ -351,6 +356,7 @@ impl Simulation {
         state::permute(&mut self.start_vel, &order);
         state::permute(&mut self.bin, &order);
         state::permute(&mut self.ti_begin, &order);
+        state::permute(&mut self.dh_dt, &order);
         self.tree = build_tree(&self.state, self.step)?;
         Ok(())
     }
@@ -422,6 +428,8 @@ impl Simulation {
                 return Err(non_finite(p.id[i], self.step, "signal speed"));
             }
             p.acc[i] = a;
+            // h = eta (m / rho)^(1/3) (Eq. 3): dh/dt = -h/(3 rho) drho/dt.
+            self.dh_dt[i] = -p.h[i] / (3.0 * p.rho[i]) * f.drho_dt;
             out.push(StepNeeds {
                 vsig: f.vsig,
                 max_neighbour_bin: f.max_neighbour_bin,
@@ -610,6 +618,23 @@ impl Simulation {
             });
     }
 
+    /// Starting guesses of the density iteration at integer time `ti`:
+    /// the `h` of each of the `active` particles advanced with its `dh/dt`
+    /// from the start of its step, so that the iteration (Eq. 3) mostly
+    /// converges at its first evaluation. A guess that is not positive
+    /// and finite keeps the old `h`. At the start of an output interval
+    /// (every step start there) the guesses are the `h` of the state, as
+    /// in a restart from it.
+    fn predict_h(&mut self, active: &[usize], ti: u64, unit: f64) {
+        let h = &mut self.state.particles.h;
+        for &i in active {
+            let guess = h[i] + self.dh_dt[i] * ((ti - self.ti_begin[i]) as f64 * unit);
+            if guess.is_finite() && guess > 0.0 {
+                h[i] = guess;
+            }
+        }
+    }
+
     /// Removes the particles inside the accretion radius from the particles
     /// and the tree, adding them to the accreted totals.
     fn accrete(&mut self) -> Result<(), SimError> {
@@ -640,6 +665,7 @@ impl Simulation {
         state::retain(&mut self.bin, &keep);
         state::retain(&mut self.ti_begin, &keep);
         state::retain(&mut self.active_now, &keep);
+        state::retain(&mut self.dh_dt, &keep);
         self.tree
             .retain(&keep)
             .map_err(|e| SimError::Internal(e.to_string()))
