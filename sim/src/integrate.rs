@@ -75,6 +75,14 @@ fn ticks(bin: u32) -> u64 {
     1 << (MAX_BIN - bin)
 }
 
+/// The length of `ticks` integer time units of `unit` each. Through
+/// `i64` (exact, ticks being below 2^41), whose conversion is one
+/// instruction where that of a `u64` is several.
+#[inline]
+fn span(ticks: u64, unit: f64) -> f64 {
+    ticks as i64 as f64 * unit
+}
+
 /// Errors of a run; each names the particle (by id) and the step.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SimError {
@@ -167,6 +175,9 @@ pub struct Simulation {
     bin: Vec<u32>,
     /// Integer start time of the current step.
     ti_begin: Vec<u64>,
+    /// Integer end time of the current step (of the step opened at the
+    /// current time, for an active particle that has its new bin).
+    ti_end: Vec<u64>,
     /// Whether the particle is active in the current step.
     active_now: Vec<bool>,
     /// `dh/dt` at the particle's last density and force evaluation, from
@@ -202,6 +213,7 @@ impl Simulation {
             start_vel: state.particles.vel.clone(),
             bin: vec![0; n],
             ti_begin: vec![0; n],
+            ti_end: vec![0; n],
             active_now: vec![false; n],
             dh_dt: vec![0.0; n],
             lists: NeighbourLists::default(),
@@ -273,25 +285,21 @@ impl Simulation {
         // The bins are all new: find each particle's largest neighbour bin.
         let neighbour_bins = self.neighbour_bins(&all);
         self.finish_bins(&all, &neighbour_bins, dt_top);
+        self.open_steps(&all, 0);
         self.kick(&all, 0, unit);
         self.active_now.iter_mut().for_each(|a| *a = false);
 
         let mut ti = 0u64;
         while ti < TI_END && !self.state.particles.is_empty() {
-            let ti_next = (0..self.len())
-                .map(|i| self.ti_begin[i] + ticks(self.bin[i]))
-                .min()
-                .unwrap_or(TI_END);
-            self.drift((ti_next - ti) as f64 * unit);
+            let ti_next = self.ti_end.iter().copied().min().unwrap_or(TI_END);
+            self.drift(span(ti_next - ti, unit));
             ti = ti_next;
             self.state.time = if ti == TI_END {
                 t_end
             } else {
-                t0 + ti as f64 * unit
+                t0 + span(ti, unit)
             };
-            let active: Vec<usize> = (0..self.len())
-                .filter(|&i| self.ti_begin[i] + ticks(self.bin[i]) == ti)
-                .collect();
+            let active: Vec<usize> = (0..self.len()).filter(|&i| self.ti_end[i] == ti).collect();
             for &i in &active {
                 self.active_now[i] = true;
             }
@@ -312,6 +320,7 @@ impl Simulation {
                 let neighbour_bins: Vec<u32> = forces.iter().map(|f| f.max_neighbour_bin).collect();
                 self.finish_bins(&active, &neighbour_bins, dt_top);
             }
+            self.open_steps(&active, ti);
             self.kick(&active, ti, unit);
             for &i in &active {
                 self.active_now[i] = false;
@@ -356,6 +365,7 @@ impl Simulation {
         state::permute(&mut self.start_vel, &order);
         state::permute(&mut self.bin, &order);
         state::permute(&mut self.ti_begin, &order);
+        state::permute(&mut self.ti_end, &order);
         state::permute(&mut self.dh_dt, &order);
         self.tree = build_tree(&self.state, self.step)?;
         Ok(())
@@ -521,20 +531,28 @@ impl Simulation {
         }
     }
 
+    /// The end of the step that each of the `active` particles opens at
+    /// integer time `ti` with its new bin (none after the interval: the
+    /// end is `ti` there).
+    fn open_steps(&mut self, active: &[usize], ti: u64) {
+        for &i in active {
+            self.ti_end[i] = if ti == TI_END {
+                ti
+            } else {
+                ti + ticks(self.bin[i])
+            };
+        }
+    }
+
     /// The kicks at integer time `ti` (step 4 of the module docs), once the
-    /// `active` particles have their new bins: the star's half-kicks of the
-    /// active particles and both halves of each of their pair forces, on
-    /// both members of the pair. Ends the step of the active particles.
+    /// `active` particles have their new bins and step ends: the star's
+    /// half-kicks of the active particles and both halves of each of their
+    /// pair forces, on both members of the pair. Ends the step of the
+    /// active particles.
     fn kick(&mut self, active: &[usize], ti: u64, unit: f64) {
         let (p, pairs) = (&self.state.particles, &self.pairs);
         let params = &self.state.params;
-        let (bin, ti_begin, active_now) = (&self.bin, &self.ti_begin, &self.active_now);
-        // End of the step running after `ti` (none after the interval).
-        let end = |j: usize| match (active_now[j], ti == TI_END) {
-            (true, true) => ti,
-            (true, false) => ti + ticks(bin[j]),
-            (false, _) => ti_begin[j] + ticks(bin[j]),
-        };
+        let (ti_begin, ti_end, active_now) = (&self.ti_begin, &self.ti_end, &self.active_now);
         let drift_vel = &self.drift_vel;
         let batch = batch_len(active.len());
         let kicked: Vec<KickedBatch> = active
@@ -546,15 +564,15 @@ impl Simulation {
                     .iter()
                     .enumerate()
                     .map(|(k, &i)| {
-                        let end_i = end(i);
+                        let end_i = ti_end[i];
                         let g = star_pull(params, p.pos[i], p.h[i]);
-                        let close = 0.5 * (ti - ti_begin[i]) as f64 * unit;
-                        let open = 0.5 * (end_i - ti) as f64 * unit;
+                        let close = 0.5 * span(ti - ti_begin[i], unit);
+                        let open = 0.5 * span(end_i - ti, unit);
                         let mut dv_close = g.map(|a| close * a);
                         let mut dv_open = g.map(|a| open * a);
                         for (j, f) in pairs.pairs(c * batch + k) {
-                            let close = 0.5 * (ti - ti_begin[i].max(ti_begin[j])) as f64 * unit;
-                            let open = 0.5 * (end_i.min(end(j)) - ti) as f64 * unit;
+                            let close = 0.5 * span(ti - ti_begin[i].max(ti_begin[j]), unit);
+                            let open = 0.5 * span(end_i.min(ti_end[j]) - ti, unit);
                             let (mc, mo) = (p.mass[j] * close, p.mass[j] * open);
                             for a in 0..3 {
                                 dv_close[a] += mc * f[a];
@@ -613,7 +631,7 @@ impl Simulation {
             .zip(p.acc.par_iter())
             .enumerate()
             .for_each(|(i, (v, a))| {
-                let dt = (ti - ti_begin[i]) as f64 * unit;
+                let dt = span(ti - ti_begin[i], unit);
                 *v = std::array::from_fn(|k| start_vel[i][k] + dt * a[k]);
             });
     }
@@ -628,7 +646,7 @@ impl Simulation {
     fn predict_h(&mut self, active: &[usize], ti: u64, unit: f64) {
         let h = &mut self.state.particles.h;
         for &i in active {
-            let guess = h[i] + self.dh_dt[i] * ((ti - self.ti_begin[i]) as f64 * unit);
+            let guess = h[i] + self.dh_dt[i] * span(ti - self.ti_begin[i], unit);
             if guess.is_finite() && guess > 0.0 {
                 h[i] = guess;
             }
@@ -664,6 +682,7 @@ impl Simulation {
         state::retain(&mut self.start_vel, &keep);
         state::retain(&mut self.bin, &keep);
         state::retain(&mut self.ti_begin, &keep);
+        state::retain(&mut self.ti_end, &keep);
         state::retain(&mut self.active_now, &keep);
         state::retain(&mut self.dh_dt, &keep);
         self.tree
