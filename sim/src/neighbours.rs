@@ -563,10 +563,10 @@ struct ListChunk {
     /// `(k, start, end)` of each target of the batch.
     targets: Vec<(u32, u32, u32)>,
     found: GroupCandidates,
-    /// One target's filter writes every candidate here and advances past
-    /// the accepted ones: a compaction without a branch per candidate.
-    kept_j: Vec<u32>,
-    kept_dx: Vec<[f64; 3]>,
+    /// One target's filter writes every candidate's number here and
+    /// advances past the accepted ones: a compaction without a branch per
+    /// candidate.
+    kept: Vec<u32>,
 }
 
 /// The candidates of a group walk, in structure-of-arrays form: position,
@@ -703,35 +703,39 @@ impl ListChunk {
         tree.group_candidates((lo, hi), hmax, factor, &mut self.found);
         let found = &self.found;
         let n = found.j.len();
-        if self.kept_j.len() < n {
-            self.kept_j.resize(n, 0);
-            self.kept_dx.resize(n, [0.0; 3]);
+        if self.kept.len() < n {
+            self.kept.resize(n, 0);
         }
         for &(_, k) in group {
             let i = targets[k as usize];
             let p = tree.boundary.wrap(positions[i]);
             let s = SUPPORT * (factor * h[i]);
-            // (2 factor max(h_i, h_j))^2, as both factors are monotonic.
             let support2_i = s * s;
             let start = self.j.len() as u32;
-            let (mut first, mut kept) = (0, 0);
+            let mut first = 0;
             for &(shift, end) in &found.images {
                 let q = shifted(p, shift);
                 let xs = &found.x[first..end];
                 let m = xs.len();
                 let (ys, zs) = (&found.y[first..][..m], &found.z[first..][..m]);
-                let (support2, js) = (&found.support2[first..][..m], &found.j[first..][..m]);
+                let support2 = &found.support2[first..][..m];
+                let kept = &mut self.kept[..m];
+                let mut count = 0;
                 for c in 0..m {
                     let dx = [q[0] - xs[c], q[1] - ys[c], q[2] - zs[c]];
                     let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
-                    self.kept_j[kept] = js[c];
-                    self.kept_dx[kept] = dx;
-                    kept += usize::from(r2 < support2_i.max(support2[c]));
+                    kept[count.min(m - 1)] = c as u32;
+                    // r2 < (2 factor max(h_i, h_j))^2, both supports being
+                    // monotonic in h.
+                    count += usize::from((r2 < support2_i) | (r2 < support2[c]));
+                }
+                for &c in &kept[..count] {
+                    let c = c as usize;
+                    self.j.push(found.j[first + c]);
+                    self.dx.push([q[0] - xs[c], q[1] - ys[c], q[2] - zs[c]]);
                 }
                 first = end;
             }
-            self.j.extend_from_slice(&self.kept_j[..kept]);
-            self.dx.extend_from_slice(&self.kept_dx[..kept]);
             self.targets.push((k, start, self.j.len() as u32));
         }
     }
