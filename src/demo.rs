@@ -22,6 +22,11 @@ pub struct Args {
     /// Length of the run in orbits at R = 1 (2 pi code units each).
     #[arg(long, default_value_t = 3.0)]
     orbits: f64,
+    /// Orbits at R = 1 of relaxation to pressure equilibrium before t = 0
+    /// (the meridional motions of the sampled disc damped, see `simulate
+    /// --relax`); 0 starts from the sampled disc.
+    #[arg(long, default_value_t = 1.0)]
+    relax: f64,
     /// Snapshots per orbit.
     #[arg(long = "per-orbit", default_value_t = 4)]
     per_orbit: u32,
@@ -36,31 +41,30 @@ pub fn run(a: Args) -> Result<()> {
     let report_dir = a.output.join("report");
     let tmax = 2.0 * PI * a.orbits;
     let dt_out = 2.0 * PI / f64::from(a.per_orbit.max(1));
+    let disc = DiscRun {
+        name: format!("demo disc, N = {}", a.n),
+        n: a.n,
+        tmax,
+        dt_out,
+        av: None,
+        relax: (a.relax != 0.0).then_some(a.relax),
+        threads: a.threads,
+    };
+    disc.check()?;
     eprintln!(
         "demo: simulating the reference disc of Arena & Gonzalez 2013 (Sect. 2.2: Sigma ∝ R^-3/2, \
-         T ∝ R^-3/4, H/R = 0.05 at R = 1, M_disc = 0.01, MG83 alpha = 1, beta = 2) with N = {} for {} orbit(s) at R = 1, \
+         T ∝ R^-3/4, H/R = 0.05 at R = 1, M_disc = 0.01, MG83 alpha = 1, beta = 2) with N = {}, relaxed for {} orbit(s), for {} orbit(s) at R = 1, \
          a snapshot every {:.4} code units, into {}; then every diagnostic of the paper on its snapshots \
          (report) into {}",
         a.n,
+        a.relax,
         a.orbits,
         dt_out,
         run_dir.display(),
         report_dir.display()
     );
     let bars = Bars::default();
-    let (s, t) = simulate_then_report(
-        &DiscRun {
-            name: format!("demo disc, N = {}", a.n),
-            n: a.n,
-            tmax,
-            dt_out,
-            av: None,
-            threads: a.threads,
-        },
-        &run_dir,
-        &report_dir,
-        &bars,
-    )?;
+    let (s, t) = simulate_then_report(&disc, &run_dir, &report_dir, &bars)?;
     drop(bars);
     print(&s, &report_dir);
     let fig = |name: &str| report_dir.join("figures").join(format!("{name}.png"));

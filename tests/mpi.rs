@@ -39,6 +39,8 @@ fn run() -> &'static Path {
             "1",
             "--per-orbit",
             "8",
+            "--relax",
+            "0",
         ]));
         out.join("run")
     })

@@ -15,8 +15,9 @@ use discdiag_analysis::Meta;
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
 use serde_json::Value;
 
-/// A CI-sized demo (N = 2000, half an orbit, 5 snapshots), run once for the
-/// whole file; its directory lives as long as the test process.
+/// A CI-sized demo (N = 2000, half an orbit, 5 snapshots, from the sampled
+/// disc without relaxation, whose noise the fits must flag), run once for
+/// the whole file; its directory lives as long as the test process.
 fn demo() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
@@ -33,6 +34,8 @@ fn demo() -> &'static Path {
             "0.5",
             "--per-orbit",
             "8",
+            "--relax",
+            "0",
         ]));
         assert!(stdout.contains("index.html"), "{stdout}");
         out
@@ -129,6 +132,42 @@ fn demo_writes_every_listed_file_with_decodable_figures_and_finite_numbers() {
     // The table of Mdot_0 has one rate per pair of successive snapshots.
     let (_, rows) = common::csv(&report.join("tables/mdot_central.csv"));
     assert_eq!(rows.len(), 4);
+}
+
+#[test]
+fn the_demo_relaxes_its_disc_before_t0_and_refuses_a_relaxation_out_of_bounds() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("demo");
+    let o = out.to_str().unwrap();
+    let demo = |relax: &str| {
+        discdiag(&[
+            "demo",
+            "-o",
+            o,
+            "--n",
+            "1000",
+            "--orbits",
+            "0.125",
+            "--per-orbit",
+            "8",
+            &format!("--relax={relax}"),
+        ])
+    };
+    for bad in ["-1", "101", "inf"] {
+        assert_clear_error(&demo(bad), &format!("--relax {bad}"));
+        assert!(!out.exists(), "--relax {bad} wrote {}", out.display());
+    }
+    ok(&demo("0.25"));
+    // The run starts from the relaxed disc: its first snapshot is at t = 0
+    // and records the relaxation, and the run's N is that snapshot's (the
+    // particles the star took while relaxing are not part of the run).
+    let first = io::read(&out.join("run/snap_00000.h5"), &ReadOptions::default()).unwrap();
+    assert_eq!(first.meta.time, 0.0);
+    assert_eq!(first.meta.parameters["relax_orbits"], "0.25");
+    assert_eq!(first.meta.accreted.count, 0);
+    let s = json(&out.join("report/summary.json"));
+    assert_eq!(s["run"]["n"], first.len() as u64);
+    assert!(first.len() <= 1000);
 }
 
 /// A headless Chromium that can load local files.

@@ -30,6 +30,12 @@ use crate::state::State;
 /// the drag.
 pub const INTERVALS_PER_ORBIT: usize = 32;
 
+/// The longest relaxation, in orbits at `R_0`: the drag e-folds the
+/// meridional motions once per radian, so after a few orbits they are
+/// gone, and a longer drag only spends time (and lets the inner edge
+/// drain onto the star) before the run starts.
+pub const MAX_ORBITS: f64 = 100.0;
+
 /// The Keplerian orbital period `2 pi sqrt(R^3 / (G M))` at radius `r`
 /// about a star of mass `m_star`.
 pub fn orbital_period(m_star: f64, r: f64) -> f64 {
@@ -70,8 +76,8 @@ pub fn relax(
         "relaxation",
         "orbits",
         orbits,
-        orbits >= 0.0,
-        "must be finite and not negative",
+        (0.0..=MAX_ORBITS).contains(&orbits),
+        "must be within 0 .. 100 orbits",
     )
     .map_err(|e| SimError::State(e.into()))?;
     let Some(star) = state.params.star else {

@@ -37,8 +37,30 @@ pub struct DiscRun {
     pub dt_out: f64,
     /// Artificial viscosity (default: the disc scene's).
     pub av: Option<ArtificialViscosity>,
+    /// Orbits at `R_0` of relaxation before `t = 0`, if any.
+    pub relax: Option<f64>,
     /// Worker threads of the simulation (default: all cores).
     pub threads: Option<usize>,
+}
+
+impl DiscRun {
+    /// The simulation of this run into `run_dir`.
+    fn request(&self, run_dir: &Path) -> Request {
+        Request::disc(
+            self.n,
+            self.tmax,
+            self.dt_out,
+            self.av,
+            self.relax,
+            self.threads,
+            run_dir.to_path_buf(),
+        )
+    }
+
+    /// Refuses, before any work, a run out of range.
+    pub fn check(&self) -> Result<()> {
+        self.request(Path::new("")).check()
+    }
 }
 
 /// Wall times of the two stages of a run, seconds.
@@ -59,15 +81,7 @@ pub fn simulate_then_report(
     progress: &dyn Progress,
 ) -> Result<(Summary, Timing)> {
     let t0 = Instant::now();
-    let request = Request::disc(
-        run.n,
-        run.tmax,
-        run.dt_out,
-        run.av,
-        run.threads,
-        run_dir.to_path_buf(),
-    );
-    simulate::run(&request, progress)?;
+    simulate::run(&run.request(run_dir), progress)?;
     let simulate = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let files = expand(&[run_dir.to_path_buf()])?;
@@ -253,6 +267,7 @@ pub fn reproduce(
             tmax,
             dt_out,
             av: Some(av),
+            relax: None,
             threads: a.threads,
         };
         let (s, t) =

@@ -17,7 +17,7 @@ use discdiag_sim::state::StepMode;
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 use discdiag_sim::{Record, Simulation, State};
 
-use discdiag_sim::relax::relax;
+use discdiag_sim::relax::{MAX_ORBITS, relax};
 
 use super::convergence::{self, Known};
 use super::from::{self, AvFlags, Physics};
@@ -107,13 +107,14 @@ impl Request {
 
     /// A run of the paper's reference disc (Sect. 2.2) with `n` particles
     /// to `tmax`, a snapshot every `dt_out`, the artificial viscosity `av`
-    /// (default: the scene's), into `output` (replacing an earlier run
-    /// there).
+    /// (default: the scene's), relaxed for `relax` orbits first (if any),
+    /// into `output` (replacing an earlier run there).
     pub fn disc(
         n: usize,
         tmax: f64,
         dt_out: f64,
         av: Option<ArtificialViscosity>,
+        relax: Option<f64>,
         threads: Option<usize>,
         output: PathBuf,
     ) -> Request {
@@ -125,6 +126,7 @@ impl Request {
             av: av.map(|a| a.kind()),
             alpha: av.map(|a| a.alpha()),
             beta: av.map(|a| a.beta()),
+            relax,
             threads,
             replace: true,
             ..Request::new(output)
@@ -136,8 +138,9 @@ impl Request {
         self.scene.unwrap_or(SceneKind::Disc)
     }
 
-    /// Refuses, before any work, a request out of range.
-    fn check(&self) -> Result<()> {
+    /// Refuses, before any work, a request out of range ([`run`] calls
+    /// it first).
+    pub fn check(&self) -> Result<()> {
         let bad = |msg: String| Err(Error::Request(msg));
         if let Some(t) = self.tmax.filter(|t| !(*t > 0.0 && t.is_finite())) {
             return bad(format!("--tmax {t}: must be a positive time"));
@@ -161,9 +164,9 @@ impl Request {
         if let Some(n) = self.n {
             check_memory(n)?;
         }
-        if let Some(o) = self.relax.filter(|o| !(*o >= 0.0 && o.is_finite())) {
+        if let Some(o) = self.relax.filter(|o| !(0.0..=MAX_ORBITS).contains(o)) {
             return bad(format!(
-                "--relax {o}: must be a number of orbits, 0 or more"
+                "--relax {o}: must be a number of orbits within 0 .. {MAX_ORBITS}"
             ));
         }
         if !matches!(self.job, Job::From(_)) && self.physics != Physics::default() {
