@@ -12,8 +12,12 @@ use thiserror::Error;
 
 use crate::kernel::SUPPORT;
 
-/// Largest number of particles in a leaf of the tree.
-const LEAF_SIZE: usize = 10;
+/// Largest number of particles in a leaf of the tree; the median splits
+/// leave between half this and this many. A leaf's active particles share
+/// one walk for their neighbour lists ([`NeighbourLists::fill`]): larger
+/// leaves mean fewer walks but more candidates per target, and on the
+/// reference disc (N = 2e4 to 2e5) leaves of 10-20 cost the least CPU time.
+const LEAF_SIZE: usize = 20;
 
 /// Errors building or refitting a [`KdTree`].
 #[derive(Debug, Error, Clone, PartialEq)]
