@@ -769,6 +769,38 @@ mod tests {
         assert_eq!(ticks(0), TI_END);
     }
 
+    /// The parallel batches of the neighbour lists, pair forces and kicks
+    /// follow the number of threads: a run with block steps (inactive
+    /// neighbours receiving reactions) on one thread and on three must
+    /// agree bit for bit.
+    #[test]
+    fn block_steps_do_not_depend_on_the_number_of_threads() {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let state = DiscParams {
+                    n: 2000,
+                    ..DiscParams::default()
+                }
+                .build()
+                .unwrap();
+                let mut sim = Simulation::new(state).unwrap();
+                sim.advance_to(0.1, |_| {}).unwrap();
+                let p = &sim.state.particles;
+                let work = (sim.steps(), sim.updates());
+                (work, p.pos.clone(), p.vel.clone(), sim.drift_vel.clone())
+            })
+        };
+        let one = run(1);
+        let (steps, updates) = one.0;
+        // Fewer updates than steps times particles: some were inactive.
+        assert!(updates < steps * 2000, "{updates} updates in {steps} steps");
+        assert_eq!(one, run(3));
+    }
+
     #[test]
     fn a_nan_position_stops_the_run_naming_particle_and_step() {
         let state = DiscParams {
