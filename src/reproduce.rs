@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use discdiag_report::compare;
 use discdiag_report::run::reproduce::{SetRequest, reproduce};
-use discdiag_report::table1::Scale;
+use discdiag_report::table1::{Scale, SetName};
 
 use crate::progress::Bars;
 use crate::summary::print;
@@ -15,11 +15,14 @@ use crate::summary::print;
 /// Arguments of `discdiag reproduce`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Simulation set of the paper's Table 2: A, B, C, D or E.
-    #[arg(long)]
-    set: char,
+    /// Simulation set of the paper's Table 2 (A, B, C, D or E), or
+    /// `table3`: the six N = 2e5 runs of Table 3 (S6, S10, S13, S17, S18,
+    /// S27), compared with the paper's Table 3 and Fig. 11.
+    #[arg(long, value_parser = parse_set)]
+    set: SetName,
     /// small: Table 1's N / 10 for 3 orbits at R = 1 (minutes per set of
-    /// 2e5-particle runs); paper: Table 1's N to t = 100 (15.9 orbits).
+    /// 2e5-particle runs); medium: N / 10 to t = 100; paper: Table 1's N
+    /// to t = 100 (15.9 orbits); ci: N / 100 for 0.75 orbits (a test).
     #[arg(long, default_value = "small", value_parser = parse_scale)]
     scale: Scale,
     /// Output directory [default: out/reproduce/set_<SET>].
@@ -35,6 +38,10 @@ pub struct Args {
     /// Length of every run in orbits at R = 1, instead of the scale's.
     #[arg(long)]
     orbits: Option<f64>,
+}
+
+fn parse_set(s: &str) -> Result<SetName, String> {
+    s.parse().map_err(|e: discdiag_report::Error| e.to_string())
 }
 
 fn parse_scale(s: &str) -> Result<Scale, String> {
@@ -80,6 +87,9 @@ pub fn run(a: Args) -> Result<()> {
     );
     for t in listed("table", ".csv") {
         println!("  table: {}", cmp.join(t).display());
+    }
+    for t in listed("table", ".md") {
+        println!("  against the paper: {}", cmp.join(t).display());
     }
     println!("  listing: {}", cmp.join(compare::FILE).display());
     println!("wall time per run:");

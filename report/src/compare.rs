@@ -1,5 +1,8 @@
 //! `discdiag compare`: the paper's comparison figures (Figs. 5, 9, 10, 11,
-//! 16, 18, 19, 25) and Table 3 from the `summary.json` of several reports.
+//! 16, 18, 19, 25) and Table 3 from the `summary.json` of several reports,
+//! and, when runs are the paper's runs of Table 3, that table and Fig. 11
+//! with the paper's own numbers beside ours ([`paper`]; from the window of
+//! each report's `window.json` when it has one).
 //!
 //! [`plan`] is pure: summaries in, figures, tables and notes out. A run
 //! that lacks a number is left out of the figure or table that needs it,
@@ -11,6 +14,7 @@
 
 pub mod figures;
 pub mod panels;
+pub mod paper;
 pub mod runs;
 pub mod tables;
 
@@ -21,6 +25,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::progress::Quiet;
+use crate::run::window::Window;
 use crate::staging::Staging;
 use crate::summary::{Output, Summary};
 use crate::writer::Writer;
@@ -80,6 +85,9 @@ pub struct Plan {
     pub table3: Option<(f64, RunTable)>,
     /// Every headline number per run.
     pub headlines: RunTable,
+    /// The paper's Table 3 and Fig. 11 beside ours, when runs are the
+    /// paper's.
+    pub paper: Option<paper::PaperTable3>,
     /// What was left out and why, one line each.
     pub notes: Vec<String>,
 }
@@ -119,6 +127,12 @@ pub struct Comparison {
 
 /// The figures and tables of `runs` (pure: nothing is read or written).
 pub fn plan(runs: &[Summary], opts: &Options) -> Result<Plan> {
+    plan_with(runs, &[], opts)
+}
+
+/// [`plan`] with the Table 3 windows of the runs (`windows[i]` that of
+/// `runs[i]`; missing entries are runs without one).
+pub fn plan_with(runs: &[Summary], windows: &[Option<&Window>], opts: &Options) -> Result<Plan> {
     if runs.is_empty() {
         return Err(Error::Request("no reports to compare".into()));
     }
@@ -170,6 +184,7 @@ pub fn plan(runs: &[Summary], opts: &Options) -> Result<Plan> {
         figures,
         table3,
         headlines,
+        paper: paper::table3(runs, windows),
         notes,
     })
 }
@@ -180,12 +195,21 @@ pub fn plan(runs: &[Summary], opts: &Options) -> Result<Plan> {
 /// place ([`Staging`]): an error leaves `out` as it was.
 pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Comparison> {
     let summaries: Vec<Summary> = reports.iter().map(|r| r.summary.clone()).collect();
+    let windows = reports
+        .iter()
+        .map(|r| match r.dir.is_dir() {
+            true => Window::read(&r.dir),
+            false => Ok(None),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let window_refs: Vec<Option<&Window>> = windows.iter().map(Option::as_ref).collect();
     let Plan {
         figures,
         table3,
         headlines,
+        paper,
         notes,
-    } = plan(&summaries, opts)?;
+    } = plan_with(&summaries, &window_refs, opts)?;
     let inputs: Vec<PathBuf> = reports.iter().map(|r| r.dir.clone()).collect();
     Staging::new(out, FILE, &inputs)?.fill(|dir| {
     let w = Writer::new(dir);
@@ -203,10 +227,34 @@ pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Compari
         &headlines,
         &TABLES,
     )?;
+    let markdown = match paper {
+        Some(t) => {
+            w.table_as(
+                "table3_paper",
+                "Table 3 against the paper: α_cont and α_2D at R = 1, the paper's and ours, the difference in combined errors (run = index into comparison.json runs)",
+                &t.table,
+                &TABLES,
+            )?;
+            w.figure(&t.figure.stem, &t.figure.caption, t.figure.figure);
+            Some(t.markdown)
+        }
+        None => None,
+    };
     for p in figures {
         w.figure(&p.stem, &p.caption, p.figure);
     }
     w.render(&Quiet)?;
+    let mut outputs = w.outputs();
+    if let Some(text) = markdown {
+        let name = "table3_paper.md";
+        let path = dir.join(name);
+        std::fs::write(&path, text).map_err(|source| Error::Io { path, source })?;
+        outputs.push(Output {
+            path: name.into(),
+            kind: "table".into(),
+            caption: "Table 3 of the paper with ours beside it, as Markdown".into(),
+        });
+    }
     let comparison = Comparison {
         version: VERSION,
         runs: reports
@@ -220,7 +268,7 @@ pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Compari
                 n: r.summary.run.n,
             })
             .collect(),
-        outputs: w.outputs(),
+        outputs,
         notes,
     };
     let text = serde_json::to_string_pretty(&comparison)

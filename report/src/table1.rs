@@ -1,15 +1,17 @@
 //! The paper's simulations as data: Table 1 (the 27 runs S1-S27 with their
 //! artificial viscosity and particle number), Table 2 (the five sets A-E
-//! they are grouped in), and the two scales at which `discdiag reproduce`
-//! runs them.
+//! they are grouped in), Table 3 (alpha_cont and alpha_2D at R = 1 of the
+//! eight runs with beta = 0 of Fig. 11), and the scales at which
+//! `discdiag reproduce` runs them.
 //!
 //! Every run is the reference disc of Sect. 2.2; runs differ only in the AV
 //! kind, its alpha and beta, and N. The paper follows each disc to t = 100
 //! code units (15.9 orbits at R = 1, Sect. 2.2). The [`Scale::Small`] scale
 //! divides every N by [`SMALL_DIVISOR`] (so the ratios between runs, and the
 //! factor 20 in N that set D spans, are kept) and stops after
-//! [`SMALL_ORBITS`] orbits at R = 1; both scales write
-//! [`SNAPSHOTS_PER_ORBIT`] snapshots per orbit.
+//! [`SMALL_ORBITS`] orbits at R = 1; [`Scale::Medium`] keeps the paper's
+//! t = 100 with N / [`SMALL_DIVISOR`], and [`Scale::Ci`] is a test's size.
+//! Every scale writes [`SNAPSHOTS_PER_ORBIT`] snapshots per orbit.
 
 use std::f64::consts::TAU;
 use std::fmt;
@@ -131,11 +133,122 @@ pub fn describe(s: char) -> Option<&'static str> {
 /// an unknown set is an error naming the sets there are.
 pub fn set(s: char) -> Result<Vec<&'static PaperRun>> {
     if describe(s).is_none() {
-        return Err(Error::Request(format!(
-            "unknown simulation set {s:?}: Table 2 of the paper has sets A, B, C, D and E"
-        )));
+        return Err(unknown_set(&s.to_string()));
     }
     Ok(RUNS.iter().filter(|r| r.in_set(s)).collect())
+}
+
+fn unknown_set(s: &str) -> Error {
+    Error::Request(format!(
+        "unknown simulation set '{s}': Table 2 of the paper has sets A, B, C, D and E, and `table3` is the six N = 2e5 runs of Table 3"
+    ))
+}
+
+/// One row of Table 3 of the paper: alpha_cont (Eqs. 7-8) and alpha_2D
+/// (App. B) with the error of its fit, both at R = 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Table3Row {
+    /// The run, as in Table 1.
+    pub name: &'static str,
+    /// alpha_cont at R = 1 (the paper gives no error).
+    pub alpha_cont: f64,
+    /// alpha_2D at R = 1.
+    pub alpha_2d: f64,
+    /// The error of alpha_2D "produced by the fitting procedure".
+    pub alpha_2d_err: f64,
+}
+
+const fn t3(name: &'static str, alpha_cont: f64, alpha_2d: f64, alpha_2d_err: f64) -> Table3Row {
+    Table3Row {
+        name,
+        alpha_cont,
+        alpha_2d,
+        alpha_2d_err,
+    }
+}
+
+/// Table 3 of Arena & Gonzalez 2013 (MNRAS 433, 98), as printed: the
+/// eight points of its Fig. 11.
+pub const TABLE3: [Table3Row; 8] = [
+    t3("S6", 0.0301, 0.0490, 0.0063),
+    t3("S10", 0.0597, 0.0668, 0.0040),
+    t3("S13", 0.1476, 0.1453, 0.0023),
+    t3("S17", 0.0601, 0.0759, 0.0043),
+    t3("S18", 0.1204, 0.1249, 0.0033),
+    t3("S27", 0.3009, 0.2949, 0.0075),
+    t3("S25", 0.0372, 0.0500, 0.0013),
+    t3("S26", 0.1852, 0.1776, 0.0009),
+];
+
+/// The row of Table 3 of the run `name`, when the table has it.
+pub fn table3_row(name: &str) -> Option<&'static Table3Row> {
+    TABLE3.iter().find(|r| r.name == name)
+}
+
+/// The runs of Table 3 with N = 2e5 (S25 and S26 have N = 1e6), the set
+/// `table3` of `discdiag reproduce`.
+pub fn table3_runs() -> Vec<&'static PaperRun> {
+    RUNS.iter()
+        .filter(|r| r.n == 200_000 && table3_row(r.name).is_some())
+        .collect()
+}
+
+/// A set of the paper's runs that `discdiag reproduce` runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SetName {
+    /// A set of Table 2 (upper case).
+    Table2(char),
+    /// The runs of Table 3 with N = 2e5 ([`table3_runs`]).
+    Table3,
+}
+
+impl SetName {
+    /// The runs of the set, in Table 1's order.
+    pub fn runs(self) -> Vec<&'static PaperRun> {
+        match self {
+            SetName::Table2(c) => RUNS.iter().filter(|r| r.in_set(c)).collect(),
+            SetName::Table3 => table3_runs(),
+        }
+    }
+
+    /// What the set is for.
+    pub fn describe(self) -> &'static str {
+        match self {
+            SetName::Table2(c) => describe(c).unwrap_or_default(),
+            SetName::Table3 => "α_2D against α_cont at R = 1 (Table 3, Fig. 11), the N = 2e5 runs",
+        }
+    }
+
+    /// The default output directory's name: `set_<S>` or `table3`.
+    pub fn dir_name(self) -> String {
+        match self {
+            SetName::Table2(c) => format!("set_{c}"),
+            SetName::Table3 => "table3".into(),
+        }
+    }
+}
+
+impl FromStr for SetName {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<SetName> {
+        if s.eq_ignore_ascii_case("table3") {
+            return Ok(SetName::Table3);
+        }
+        let mut chars = s.chars();
+        match (chars.next(), chars.next()) {
+            (Some(c), None) if describe(c).is_some() => Ok(SetName::Table2(c.to_ascii_uppercase())),
+            _ => Err(unknown_set(s)),
+        }
+    }
+}
+
+impl fmt::Display for SetName {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SetName::Table2(c) => write!(f, "{c}"),
+            SetName::Table3 => f.write_str("table3"),
+        }
+    }
 }
 
 /// The divisor of N at the small scale: a 2e5-particle run of the paper
@@ -149,7 +262,14 @@ pub const SMALL_ORBITS: f64 = 3.0;
 /// The paper's end time, code units (Sect. 2.2: 15.9 orbits at R = 1).
 pub const PAPER_TMAX: f64 = 100.0;
 
-/// Snapshots per orbit at R = 1, at both scales.
+/// The divisor of N at the CI scale: the 2e5-particle runs have 2000.
+pub const CI_DIVISOR: usize = 100;
+
+/// Length of a CI-scale run, in orbits at R = 1: snapshots at t = 0 and
+/// three more, a quarter orbit apart.
+pub const CI_ORBITS: f64 = 0.75;
+
+/// Snapshots per orbit at R = 1, at every scale.
 pub const SNAPSHOTS_PER_ORBIT: u32 = 4;
 
 /// How large the reproduced runs are.
@@ -160,16 +280,24 @@ pub enum Scale {
     /// instead of hours to days; resolution (h ∝ N^-1/3) is coarser by
     /// 10^1/3 = 2.15 and the time averages cover 3 orbits instead of 15.9.
     Small,
-    /// Table 1's N, to the paper's t = 100 ([`PAPER_TMAX`]).
+    /// Table 1's N divided by [`SMALL_DIVISOR`], to the paper's t = 100:
+    /// the paper's run length and time window at the small scale's
+    /// resolution, about 20 times fewer particle-updates than the paper's.
+    Medium,
+    /// Table 1's N to the paper's t = 100 ([`PAPER_TMAX`]).
     Paper,
+    /// Table 1's N divided by [`CI_DIVISOR`] for [`CI_ORBITS`] orbits: a
+    /// set end to end in a test, its numbers meaningless.
+    Ci,
 }
 
 impl Scale {
     /// The divisor of every run's N.
     pub fn divisor(self) -> usize {
         match self {
-            Scale::Small => SMALL_DIVISOR,
+            Scale::Small | Scale::Medium => SMALL_DIVISOR,
             Scale::Paper => 1,
+            Scale::Ci => CI_DIVISOR,
         }
     }
 
@@ -177,7 +305,8 @@ impl Scale {
     pub fn tmax(self) -> f64 {
         match self {
             Scale::Small => TAU * SMALL_ORBITS,
-            Scale::Paper => PAPER_TMAX,
+            Scale::Medium | Scale::Paper => PAPER_TMAX,
+            Scale::Ci => TAU * CI_ORBITS,
         }
     }
 }
@@ -193,9 +322,11 @@ impl FromStr for Scale {
     fn from_str(s: &str) -> Result<Scale> {
         match s.to_ascii_lowercase().as_str() {
             "small" => Ok(Scale::Small),
+            "medium" => Ok(Scale::Medium),
             "paper" => Ok(Scale::Paper),
+            "ci" => Ok(Scale::Ci),
             _ => Err(Error::Request(format!(
-                "unknown scale {s:?} (expected \"small\" or \"paper\")"
+                "unknown scale {s:?} (expected \"small\", \"medium\", \"paper\" or \"ci\")"
             ))),
         }
     }
@@ -205,7 +336,9 @@ impl fmt::Display for Scale {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Scale::Small => "small",
+            Scale::Medium => "medium",
             Scale::Paper => "paper",
+            Scale::Ci => "ci",
         })
     }
 }
@@ -292,6 +425,36 @@ mod tests {
     }
 
     #[test]
+    fn table3_set_is_the_six_beta_zero_runs_of_n_2e5() {
+        let set: SetName = "Table3".parse().unwrap();
+        let runs = set.runs();
+        let names: Vec<&str> = runs.iter().map(|r| r.name).collect();
+        assert_eq!(names, ["S6", "S10", "S13", "S17", "S18", "S27"]);
+        let kinds: Vec<(AvKind, f64)> = runs.iter().map(|r| (r.av, r.alpha)).collect();
+        assert_eq!(
+            kinds,
+            [(Mg83, 1.0), (Mg83, 2.0), (Mg83, 5.0), (Mu96, 1.0), (Mu96, 2.0), (Mu96, 5.0)]
+        );
+        assert!(runs.iter().all(|r| r.beta == 0.0 && r.n == 200_000));
+        // Fig. 11's other two points are the N = 1e6 runs.
+        let rest: Vec<&str> = TABLE3
+            .iter()
+            .filter(|t| !names.contains(&t.name))
+            .map(|t| t.name)
+            .collect();
+        assert_eq!(rest, ["S25", "S26"]);
+        assert_eq!("e".parse::<SetName>().unwrap(), SetName::Table2('E'));
+        assert_eq!(SetName::Table2('E').runs(), set_runs('E'));
+        let e = "F".parse::<SetName>().unwrap_err().to_string();
+        assert!(e.contains("'F'") && e.contains("A, B, C, D and E"), "{e}");
+        assert!("AB".parse::<SetName>().is_err());
+    }
+
+    fn set_runs(s: char) -> Vec<&'static PaperRun> {
+        set(s).unwrap()
+    }
+
+    #[test]
     fn run_length_and_cadence() {
         assert!((Scale::Small.tmax() / TAU - SMALL_ORBITS).abs() < 1e-12);
         assert_eq!(Scale::Paper.tmax(), 100.0);
@@ -300,5 +463,9 @@ mod tests {
         assert_eq!("Paper".parse::<Scale>().unwrap(), Scale::Paper);
         assert_eq!(Scale::Small.to_string(), "small");
         assert!("huge".parse::<Scale>().is_err());
+        assert_eq!(Scale::Medium.tmax(), 100.0);
+        assert_eq!(Scale::Medium.divisor(), 10);
+        assert_eq!(Scale::Ci.divisor(), 100);
+        assert!((Scale::Ci.tmax() - 0.75 * TAU).abs() < 1e-12);
     }
 }

@@ -37,7 +37,7 @@ pub struct RunTable {
 
 impl RunTable {
     /// An empty table over `rows` (comparison index, summary).
-    fn over(rows: &[(usize, &Summary)]) -> Self {
+    pub(super) fn over(rows: &[(usize, &Summary)]) -> Self {
         RunTable {
             runs: rows.iter().map(|(_, s)| s.run.name.clone()).collect(),
             av: rows.iter().map(|(_, s)| s.run.av.clone()).collect(),
@@ -47,6 +47,14 @@ impl RunTable {
         }
     }
 
+    /// Appends the column `name` with one value per row.
+    pub(super) fn push(&mut self, name: &str, values: Vec<Option<f64>>) {
+        self.columns.push(Column {
+            name: name.to_string(),
+            values,
+        });
+    }
+
     /// Appends the column `name` read from each row's summary.
     fn column(
         &mut self,
@@ -54,10 +62,7 @@ impl RunTable {
         name: &str,
         f: impl Fn(&Summary) -> Option<f64>,
     ) {
-        self.columns.push(Column {
-            name: name.to_string(),
-            values: rows.iter().map(|(_, s)| f(s)).collect(),
-        });
+        self.push(name, rows.iter().map(|(_, s)| f(s)).collect());
     }
 
     /// Appends `name` and `name_err` from a value with its error.

@@ -10,10 +10,12 @@
 //! - [`snapshot`]: simulator states as snapshots and back, with the run's
 //!   parameters in the header;
 //! - [`reproduce`]: a run simulated then reported on, and a whole set of
-//!   the paper's runs compared.
+//!   the paper's runs compared;
+//! - [`window`]: the numbers of Table 3 over the last snapshots of a run.
 
 pub mod convergence;
 pub mod from;
 pub mod reproduce;
 pub mod simulate;
 pub mod snapshot;
+pub mod window;

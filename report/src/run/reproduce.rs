@@ -1,14 +1,23 @@
-//! One simulation set of the paper (Table 2) end to end: every run of the
-//! set (Table 1) is simulated, reported on, and the reports are compared,
-//! so that the paper's comparison figures and Table 3 can be made again
-//! from nothing.
+//! One simulation set of the paper (Table 2, or the runs of Table 3) end
+//! to end: every run of the set (Table 1) is simulated, reported on, and
+//! the reports are compared, so that the paper's comparison figures and
+//! Table 3 can be made again from nothing.
+//!
+//! Each report averages over the last snapshots of its run, the window of
+//! [`window`]: the last [`window::WINDOW_ORBITS`] orbits at R = 1 (the
+//! whole run after t = 0 when it is shorter), the paper measuring at
+//! t = 100 (Sect. 2.2). Beside the report, `window.json` holds alpha_2D
+//! and alpha_cont at R = 1 fitted on each snapshot of the window alone,
+//! their mean and scatter (Table 3), and the run's wall time.
 //!
 //! Layout of the output directory: `runs/<name>` (snapshots,
-//! timeseries.csv, run.json), `reports/<name>` (the report of the run) and
-//! `compare` (the figures, Table 3 and comparison.json). A run whose
-//! `runs/<name>` records (in `reproduce.json`, written after its report)
-//! the same parameters is not run again, so an interrupted set resumes
-//! where it stopped.
+//! timeseries.csv, run.json), `reports/<name>` (the report of the run and
+//! its `window.json`) and `compare` (the figures, Table 3, the comparison
+//! with the paper's Table 3 when the runs are the paper's, and
+//! comparison.json). A run whose `runs/<name>` records (in
+//! `reproduce.json`, written after its report) the same parameters is not
+//! run again, so an interrupted set resumes where it stopped; a missing
+//! `window.json` is measured again from the run's snapshots.
 
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
@@ -18,11 +27,12 @@ use discdiag_sim::viscosity::ArtificialViscosity;
 use serde::{Deserialize, Serialize};
 
 use super::simulate::{self, RUN_JSON, Request};
+use super::window::{self, TABLE3_R, Wall, Window};
 use crate::compare::{self, Comparison, Options, Report};
 use crate::error::{Error, Result};
 use crate::inputs::expand;
 use crate::progress::Progress;
-use crate::table1::{self, PaperRun, Scale};
+use crate::table1::{self, PaperRun, Scale, SetName};
 use crate::{Params, Summary};
 
 /// A disc run (the reference disc of Sect. 2.2) to simulate, then report on.
@@ -58,6 +68,21 @@ pub fn simulate_then_report(
     report_dir: &Path,
     progress: &dyn Progress,
 ) -> Result<(Summary, Timing)> {
+    let p = Params {
+        name: Some(run.name.clone()),
+        ..Params::default()
+    };
+    simulate_then_report_with(run, run_dir, report_dir, &p, progress)
+}
+
+/// [`simulate_then_report`] with the report's parameters `p`.
+fn simulate_then_report_with(
+    run: &DiscRun,
+    run_dir: &Path,
+    report_dir: &Path,
+    p: &Params,
+    progress: &dyn Progress,
+) -> Result<(Summary, Timing)> {
     let t0 = Instant::now();
     let request = Request::disc(
         run.n,
@@ -71,11 +96,7 @@ pub fn simulate_then_report(
     let simulate = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let files = expand(&[run_dir.to_path_buf()])?;
-    let p = Params {
-        name: Some(run.name.clone()),
-        ..Params::default()
-    };
-    let s = crate::report(&files, report_dir, &p, progress)?;
+    let s = crate::report(&files, report_dir, p, progress)?;
     let report = t1.elapsed().as_secs_f64();
     Ok((s, Timing { simulate, report }))
 }
@@ -137,8 +158,8 @@ fn particle_updates(run_dir: &Path) -> Option<u64> {
 /// A set of the paper to reproduce.
 #[derive(Clone, Debug)]
 pub struct SetRequest {
-    /// Simulation set of Table 2: A, B, C, D or E.
-    pub set: char,
+    /// Simulation set of Table 2 (A, B, C, D or E) or the runs of Table 3.
+    pub set: SetName,
     /// The scale of the runs (N and length).
     pub scale: Scale,
     /// Output directory (default: `out/reproduce/set_<SET>`).
@@ -153,8 +174,8 @@ pub struct SetRequest {
 
 /// A reproduced set.
 pub struct SetOutcome {
-    /// The set, upper case.
-    pub set: char,
+    /// The set.
+    pub set: SetName,
     /// The runs compared.
     pub runs: usize,
     /// The comparison directory.
@@ -174,8 +195,8 @@ pub fn reproduce(
     progress: &dyn Progress,
     on_report: &mut dyn FnMut(&Summary, &Path),
 ) -> Result<SetOutcome> {
-    let runs = table1::set(a.set)?;
-    let set = a.set.to_ascii_uppercase();
+    let set = a.set;
+    let runs = set.runs();
     if a.n_divisor == Some(0) {
         return Err(Error::Request("--n-divisor must be at least 1".into()));
     }
@@ -195,14 +216,17 @@ pub fn reproduce(
     let out = a
         .output
         .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/reproduce/set_{set}")));
+        .unwrap_or_else(|| PathBuf::from("out/reproduce").join(set.dir_name()));
+    let t_min = window::start(tmax);
     progress.note(&format!(
-        "reproduce set {set} of Arena & Gonzalez 2013 (Table 2: {}): {} runs of Table 1 at the {} scale, \
-         N / {divisor}, to t = {tmax:.4} ({:.3} orbits at R = 1), a snapshot every {dt_out:.4}, into {}",
-        table1::describe(set).unwrap_or_default(),
+        "reproduce set {set} of Arena & Gonzalez 2013 ({}): {} runs of Table 1 at the {} scale, \
+         N / {divisor}, to t = {tmax:.4} ({:.3} orbits at R = 1), a snapshot every {dt_out:.4}, \
+         averaged over {}, into {}",
+        set.describe(),
         runs.len(),
         a.scale,
         tmax / TAU,
+        t_min.map_or("every snapshot after t = 0".into(), |t| format!("t >= {t:.4}")),
         out.display()
     ));
     let mut pool = rayon::ThreadPoolBuilder::new();
@@ -229,12 +253,28 @@ pub fn reproduce(
             r.alpha,
             r.beta
         );
+        let p = Params {
+            name: Some(r.name.into()),
+            tmin: t_min,
+            ..Params::default()
+        };
+        let measure_window = || -> Result<Window> {
+            let files = expand(std::slice::from_ref(&run_dir))?;
+            pool.install(|| window::measure(&files, &p, TABLE3_R, t_min))
+        };
         if let Some(report) = made.earlier(&run_dir, &report_dir) {
             progress.note(&format!(
                 "{label}: skipped, {} has its report from an earlier call (remove {} to run it again)",
                 report_dir.display(),
                 run_dir.display()
             ));
+            if Window::read(&report_dir)?.is_none() {
+                progress.note(&format!(
+                    "{label}: measuring the window of Table 3 again into {}",
+                    report_dir.join(window::FILE).display()
+                ));
+                measure_window()?.write(&report_dir)?;
+            }
             walls.push(format!("{}: skipped (earlier report)", r.name));
             reports.push(report);
             continue;
@@ -255,14 +295,25 @@ pub fn reproduce(
             av: Some(av),
             threads: a.threads,
         };
-        let (s, t) =
-            pool.install(|| simulate_then_report(&disc, &run_dir, &report_dir, progress))?;
+        let (s, t) = pool.install(|| {
+            simulate_then_report_with(&disc, &run_dir, &report_dir, &p, progress)
+        })?;
+        let t1 = Instant::now();
+        let updates = particle_updates(&run_dir);
+        let mut w = measure_window()?;
+        w.wall = Some(Wall {
+            simulate_s: t.simulate,
+            report_s: t.report + t1.elapsed().as_secs_f64(),
+            particle_updates: updates,
+            threads: pool.current_num_threads(),
+        });
+        w.write(&report_dir)?;
         on_report(&s, &report_dir);
         made.write(&run_dir)?;
         walls.push(format!(
             "{}: N = {n}, {} particle-updates, simulation {:.1} s, report {:.1} s",
             r.name,
-            particle_updates(&run_dir).map_or("?".into(), |u| format!("{:.3e}", u as f64)),
+            updates.map_or("?".into(), |u| format!("{:.3e}", u as f64)),
             t.simulate,
             t.report
         ));
