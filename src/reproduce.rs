@@ -21,8 +21,8 @@ pub struct Args {
     #[arg(long, value_parser = parse_set)]
     set: SetName,
     /// small: Table 1's N / 10 for 3 orbits at R = 1 (minutes per set of
-    /// 2e5-particle runs); medium: N / 10 to t = 100; paper: Table 1's N
-    /// to t = 100 (15.9 orbits); ci: N / 100 for 0.75 orbits (a test).
+    /// 2e5-particle runs); medium: N / 10 to t = 30; paper: Table 1's N
+    /// to t = 100 (15.9 orbits); ci: N / 100 for half an orbit (a test).
     #[arg(long, default_value = "small", value_parser = parse_scale)]
     scale: Scale,
     /// Output directory [default: out/reproduce/set_<SET>].

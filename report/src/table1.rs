@@ -9,8 +9,8 @@
 //! code units (15.9 orbits at R = 1, Sect. 2.2). The [`Scale::Small`] scale
 //! divides every N by [`SMALL_DIVISOR`] (so the ratios between runs, and the
 //! factor 20 in N that set D spans, are kept) and stops after
-//! [`SMALL_ORBITS`] orbits at R = 1; [`Scale::Medium`] keeps the paper's
-//! t = 100 with N / [`SMALL_DIVISOR`], and [`Scale::Ci`] is a test's size.
+//! [`SMALL_ORBITS`] orbits at R = 1; [`Scale::Medium`] runs N /
+//! [`SMALL_DIVISOR`] to [`MEDIUM_TMAX`], and [`Scale::Ci`] is a test's size.
 //! Every scale writes [`SNAPSHOTS_PER_ORBIT`] snapshots per orbit.
 
 use std::f64::consts::TAU;
@@ -262,12 +262,15 @@ pub const SMALL_ORBITS: f64 = 3.0;
 /// The paper's end time, code units (Sect. 2.2: 15.9 orbits at R = 1).
 pub const PAPER_TMAX: f64 = 100.0;
 
+/// End time of a medium-scale run, code units (4.8 orbits at R = 1).
+pub const MEDIUM_TMAX: f64 = 30.0;
+
 /// The divisor of N at the CI scale: the 2e5-particle runs have 2000.
 pub const CI_DIVISOR: usize = 100;
 
 /// Length of a CI-scale run, in orbits at R = 1: snapshots at t = 0 and
-/// three more, a quarter orbit apart.
-pub const CI_ORBITS: f64 = 0.75;
+/// two more, a quarter orbit apart.
+pub const CI_ORBITS: f64 = 0.5;
 
 /// Snapshots per orbit at R = 1, at every scale.
 pub const SNAPSHOTS_PER_ORBIT: u32 = 4;
@@ -280,9 +283,9 @@ pub enum Scale {
     /// instead of hours to days; resolution (h ∝ N^-1/3) is coarser by
     /// 10^1/3 = 2.15 and the time averages cover 3 orbits instead of 15.9.
     Small,
-    /// Table 1's N divided by [`SMALL_DIVISOR`], to the paper's t = 100:
-    /// the paper's run length and time window at the small scale's
-    /// resolution, about 20 times fewer particle-updates than the paper's.
+    /// Table 1's N divided by [`SMALL_DIVISOR`] to t = [`MEDIUM_TMAX`]:
+    /// a first look at the set in under an hour on 2 cores, with a window
+    /// of the last snapshots as long as the paper-scale one.
     Medium,
     /// Table 1's N to the paper's t = 100 ([`PAPER_TMAX`]).
     Paper,
@@ -305,7 +308,8 @@ impl Scale {
     pub fn tmax(self) -> f64 {
         match self {
             Scale::Small => TAU * SMALL_ORBITS,
-            Scale::Medium | Scale::Paper => PAPER_TMAX,
+            Scale::Medium => MEDIUM_TMAX,
+            Scale::Paper => PAPER_TMAX,
             Scale::Ci => TAU * CI_ORBITS,
         }
     }
@@ -433,7 +437,14 @@ mod tests {
         let kinds: Vec<(AvKind, f64)> = runs.iter().map(|r| (r.av, r.alpha)).collect();
         assert_eq!(
             kinds,
-            [(Mg83, 1.0), (Mg83, 2.0), (Mg83, 5.0), (Mu96, 1.0), (Mu96, 2.0), (Mu96, 5.0)]
+            [
+                (Mg83, 1.0),
+                (Mg83, 2.0),
+                (Mg83, 5.0),
+                (Mu96, 1.0),
+                (Mu96, 2.0),
+                (Mu96, 5.0)
+            ]
         );
         assert!(runs.iter().all(|r| r.beta == 0.0 && r.n == 200_000));
         // Fig. 11's other two points are the N = 1e6 runs.
@@ -463,9 +474,9 @@ mod tests {
         assert_eq!("Paper".parse::<Scale>().unwrap(), Scale::Paper);
         assert_eq!(Scale::Small.to_string(), "small");
         assert!("huge".parse::<Scale>().is_err());
-        assert_eq!(Scale::Medium.tmax(), 100.0);
+        assert_eq!(Scale::Medium.tmax(), 30.0);
         assert_eq!(Scale::Medium.divisor(), 10);
         assert_eq!(Scale::Ci.divisor(), 100);
-        assert!((Scale::Ci.tmax() - 0.75 * TAU).abs() < 1e-12);
+        assert!((Scale::Ci.tmax() - 0.5 * TAU).abs() < 1e-12);
     }
 }

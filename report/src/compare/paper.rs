@@ -36,7 +36,10 @@ pub struct PaperTable3 {
 fn is_papers(s: &Summary, row: &Table3Row) -> bool {
     RUNS.iter().any(|r| {
         r.name == row.name
-            && s.run.av.as_deref().is_some_and(|a| a.eq_ignore_ascii_case(&r.av.to_string()))
+            && s.run
+                .av
+                .as_deref()
+                .is_some_and(|a| a.eq_ignore_ascii_case(&r.av.to_string()))
             && s.run.alpha == Some(r.alpha)
             && s.run.beta == Some(r.beta)
     })
@@ -133,15 +136,21 @@ pub fn table3(runs: &[Summary], windows: &[Option<&Window>]) -> Option<PaperTabl
     col(&mut t, "alpha_cont_err", &|o| o.alpha_cont.map(|v| v.err));
     col(&mut t, "alpha_cont_dev", &|o| o.dev_cont());
     col(&mut t, "paper_alpha_2d", &|o| Some(o.paper.alpha_2d));
-    col(&mut t, "paper_alpha_2d_err", &|o| Some(o.paper.alpha_2d_err));
+    col(&mut t, "paper_alpha_2d_err", &|o| {
+        Some(o.paper.alpha_2d_err)
+    });
     col(&mut t, "alpha_2d", &|o| o.alpha_2d.map(|v| v.value));
     col(&mut t, "alpha_2d_err", &|o| o.alpha_2d.map(|v| v.err));
     col(&mut t, "alpha_2d_dev", &|o| o.dev_2d());
     col(&mut t, "window_snapshots", &|o| {
         o.window.map(|w| w.snapshots.len() as f64)
     });
-    col(&mut t, "mdot0_msun_yr", &|o| o.summary.mdot0_msun_yr.map(|v| v.value));
-    col(&mut t, "alpha_rs_mean", &|o| o.summary.alpha_rs_mean.map(|v| v.value));
+    col(&mut t, "mdot0_msun_yr", &|o| {
+        o.summary.mdot0_msun_yr.map(|v| v.value)
+    });
+    col(&mut t, "alpha_rs_mean", &|o| {
+        o.summary.alpha_rs_mean.map(|v| v.value)
+    });
     col(&mut t, "simulate_s", &|o| {
         o.window.and_then(|w| w.wall.as_ref()).map(|w| w.simulate_s)
     });
@@ -173,7 +182,9 @@ fn markdown(ours: &[Ours]) -> String {
     );
     for row in &TABLE3 {
         let run = RUNS.iter().find(|r| r.name == row.name);
-        let av = run.map_or(String::new(), |r| format!("{}, {}", r.av_name(), number(r.alpha)));
+        let av = run.map_or(String::new(), |r| {
+            format!("{}, {}", r.av_name(), number(r.alpha))
+        });
         let paper_2d = format!("{:.4} ± {:.4}", row.alpha_2d, row.alpha_2d_err);
         match ours.iter().find(|o| o.paper.name == row.name) {
             Some(o) => {

@@ -226,7 +226,9 @@ pub fn reproduce(
         runs.len(),
         a.scale,
         tmax / TAU,
-        t_min.map_or("every snapshot after t = 0".into(), |t| format!("t >= {t:.4}")),
+        t_min.map_or("every snapshot after t = 0".into(), |t| format!(
+            "t >= {t:.4}"
+        )),
         out.display()
     ));
     let mut pool = rayon::ThreadPoolBuilder::new();
@@ -295,9 +297,8 @@ pub fn reproduce(
             av: Some(av),
             threads: a.threads,
         };
-        let (s, t) = pool.install(|| {
-            simulate_then_report_with(&disc, &run_dir, &report_dir, &p, progress)
-        })?;
+        let (s, t) =
+            pool.install(|| simulate_then_report_with(&disc, &run_dir, &report_dir, &p, progress))?;
         let t1 = Instant::now();
         let updates = particle_updates(&run_dir);
         let mut w = measure_window()?;

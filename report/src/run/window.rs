@@ -123,8 +123,7 @@ impl Window {
     pub fn write(&self, dir: &Path) -> Result<()> {
         let path = dir.join(FILE);
         let tmp = dir.join(format!(".{FILE}.tmp"));
-        let text =
-            serde_json::to_string_pretty(self).map_err(|e| Error::Request(e.to_string()))?;
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Request(e.to_string()))?;
         std::fs::write(&tmp, text + "\n").map_err(|source| Error::Io {
             path: tmp.clone(),
             source,
@@ -155,7 +154,10 @@ fn single(path: &Path, p: &Params, r: f64) -> Result<SnapshotFit> {
     let snap = series::read(path, p)?;
     let samples = series::alpha_samples(&snap, p);
     let (fit, failures) = series::fits(p, &samples);
-    let found = fit.as_ref().ok().and_then(|f| f.radii.iter().find(|x| x.R == r));
+    let found = fit
+        .as_ref()
+        .ok()
+        .and_then(|f| f.radii.iter().find(|x| x.R == r));
     let (alpha_2d, alpha_2d_err, note) = match found {
         Some(x) => (
             x.alpha_2d.is_finite().then_some(x.alpha_2d),
@@ -223,7 +225,10 @@ pub fn measure(files: &[PathBuf], p: &Params, r: f64, t_min: Option<f64>) -> Res
     let a2: Vec<f64> = snapshots.iter().filter_map(|s| s.alpha_2d).collect();
     let ac: Vec<f64> = snapshots.iter().filter_map(|s| s.alpha_cont).collect();
     let single_err = |pick: fn(&SnapshotFit) -> Option<f64>| {
-        snapshots.iter().find(|s| s.alpha_2d.is_some()).and_then(pick)
+        snapshots
+            .iter()
+            .find(|s| s.alpha_2d.is_some())
+            .and_then(pick)
     };
     let alpha_2d = mean_scatter(&a2, single_err(|s| s.alpha_2d_err));
     let alpha_cont = mean_scatter(&ac, Some(0.0));
