@@ -1,6 +1,7 @@
-//! `discdiag reproduce`: one simulation set of the paper (Table 2) end to
-//! end, every run of the set (Table 1) simulated, reported on, and the
-//! reports compared (`discdiag_report::run::reproduce`).
+//! `discdiag reproduce`: one simulation set of the paper (Table 2, or the
+//! runs of Table 3) end to end, every run of the set (Table 1) simulated,
+//! reported on, and the reports compared
+//! (`discdiag_report::run::reproduce`).
 
 use std::path::PathBuf;
 
@@ -18,14 +19,14 @@ pub struct Args {
     /// Simulation set of the paper's Table 2 (A, B, C, D or E), or
     /// `table3`: the six N = 2e5 runs of Table 3 (S6, S10, S13, S17, S18,
     /// S27), compared with the paper's Table 3 and Fig. 11.
-    #[arg(long, value_parser = parse_set)]
-    set: SetName,
+    #[arg(long)]
+    set: String,
     /// small: Table 1's N / 10 for 3 orbits at R = 1 (minutes per set of
     /// 2e5-particle runs); medium: N / 10 to t = 30; paper: Table 1's N
     /// to t = 100 (15.9 orbits); ci: N / 100 for half an orbit (a test).
     #[arg(long, default_value = "small", value_parser = parse_scale)]
     scale: Scale,
-    /// Output directory [default: out/reproduce/set_<SET>].
+    /// Output directory [default: out/reproduce/set_<SET>, or out/reproduce/table3].
     #[arg(short, long, value_name = "DIR")]
     output: Option<PathBuf>,
     /// Worker threads (default: all cores).
@@ -40,10 +41,6 @@ pub struct Args {
     orbits: Option<f64>,
 }
 
-fn parse_set(s: &str) -> Result<SetName, String> {
-    s.parse().map_err(|e: discdiag_report::Error| e.to_string())
-}
-
 fn parse_scale(s: &str) -> Result<Scale, String> {
     s.parse().map_err(|e: discdiag_report::Error| e.to_string())
 }
@@ -51,7 +48,7 @@ fn parse_scale(s: &str) -> Result<Scale, String> {
 /// Runs `discdiag reproduce`.
 pub fn run(a: Args) -> Result<()> {
     let request = SetRequest {
-        set: a.set,
+        set: a.set.parse::<SetName>()?,
         scale: a.scale,
         output: a.output,
         threads: a.threads,
