@@ -234,7 +234,7 @@ fn fig11(ours: &[Ours]) -> Plot {
             })
             .map(|row| (row.alpha_cont, row.alpha_2d, row.alpha_2d_err))
             .collect();
-        let mine: Vec<(f64, f64, f64)> = ours
+        let of_kind: Vec<&Ours> = ours
             .iter()
             .filter(|o| {
                 o.summary
@@ -243,10 +243,19 @@ fn fig11(ours: &[Ours]) -> Plot {
                     .as_deref()
                     .is_some_and(|a| a.eq_ignore_ascii_case(kind))
             })
+            .collect();
+        let mine: Vec<(f64, f64, f64)> = of_kind
+            .iter()
             .filter_map(|o| Some((o.alpha_cont?.value, o.alpha_2d?.value, o.alpha_2d?.err)))
             .filter(|(x, y, _)| *x > 0.0 && *y > 0.0)
             .collect();
-        for (pts, who) in [(paper, "paper (Table 3)"), (mine, "this work")] {
+        let mut ns: Vec<u64> = of_kind.iter().map(|o| o.summary.run.n).collect();
+        ns.dedup();
+        let this_work = match ns.as_slice() {
+            [n] => format!("this work (N = {n})"),
+            _ => "this work".into(),
+        };
+        for (pts, who) in [(paper, "paper (Table 3)".to_string()), (mine, this_work)] {
             if pts.is_empty() {
                 colour += 1;
                 continue;

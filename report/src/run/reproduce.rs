@@ -262,7 +262,7 @@ pub fn reproduce(
         };
         let measure_window = || -> Result<Window> {
             let files = expand(std::slice::from_ref(&run_dir))?;
-            pool.install(|| window::measure(&files, &p, TABLE3_R, t_min))
+            pool.install(|| window::measure(&files, &p, TABLE3_R, t_min, 0.5 * dt_out))
         };
         if let Some(report) = made.earlier(&run_dir, &report_dir) {
             progress.note(&format!(

@@ -9,7 +9,8 @@
 //! One snapshot is one noisy sample of a flow that changes on the viscous
 //! time (hundreds of orbits), so the window takes the last
 //! [`WINDOW_ORBITS`] orbits at R = 1 as samples of the same state: 7
-//! snapshots at the paper's t = 100 with 4 per orbit (t = 91.1 to 100).
+//! snapshots at the paper's t = 100 with 4 per orbit (t = 91.1 to 100),
+//! at least half an output interval apart.
 //! The standard deviation of the single-snapshot values is the error of
 //! one of them, the number to set beside the paper's single fit; the
 //! standard error of their mean (smaller by sqrt(n) when the snapshots
@@ -187,12 +188,36 @@ fn single(path: &Path, p: &Params, r: f64) -> Result<SnapshotFit> {
     })
 }
 
+/// The snapshots (file, time; in time order) at least `min_spacing` apart,
+/// walking back from the last: a snapshot closer than that to the later
+/// one kept (the end of a run that is not a whole number of output
+/// intervals) is nearly the same sample of the flow, and is left out.
+fn spaced(times: Vec<(PathBuf, f64)>, min_spacing: f64) -> Vec<(PathBuf, f64)> {
+    let mut kept: Vec<(PathBuf, f64)> = Vec::new();
+    for (f, t) in times.into_iter().rev() {
+        if kept
+            .last()
+            .is_none_or(|(_, later)| later - t >= min_spacing)
+        {
+            kept.push((f, t));
+        }
+    }
+    kept.reverse();
+    kept
+}
+
 /// The window's numbers at radius `r` over the snapshots `files` (in time
 /// order) of one run: those at t >= `t_min` (every one when `None`), the
-/// initial conditions at t = 0 left out, each measured alone with the
-/// report's parameters `p` (radial bins fitted to the first snapshot, as
-/// the report's are).
-pub fn measure(files: &[PathBuf], p: &Params, r: f64, t_min: Option<f64>) -> Result<Window> {
+/// initial conditions at t = 0 left out, at least `min_spacing` apart
+/// ([`spaced`]), each measured alone with the report's parameters `p`
+/// (radial bins fitted to the first snapshot, as the report's are).
+pub fn measure(
+    files: &[PathBuf],
+    p: &Params,
+    r: f64,
+    t_min: Option<f64>,
+    min_spacing: f64,
+) -> Result<Window> {
     let p = Params {
         fit_radii: vec![r],
         ..p.clone()
@@ -207,11 +232,13 @@ pub fn measure(files: &[PathBuf], p: &Params, r: f64, t_min: Option<f64>) -> Res
     for f in &files[first.i0 + 1..] {
         times.push((f.clone(), io::read(f, &header_only)?.meta.time));
     }
-    let chosen: Vec<&PathBuf> = times
-        .iter()
-        .filter(|(_, t)| *t > 0.0 && t_min.is_none_or(|m| *t >= m))
-        .map(|(f, _)| f)
-        .collect();
+    let chosen = spaced(
+        times
+            .into_iter()
+            .filter(|(_, t)| *t > 0.0 && t_min.is_none_or(|m| *t >= m))
+            .collect(),
+        min_spacing,
+    );
     if chosen.is_empty() {
         return Err(Error::Request(format!(
             "the window of Table 3 holds no snapshot after t = 0 (from t = {})",
@@ -220,7 +247,7 @@ pub fn measure(files: &[PathBuf], p: &Params, r: f64, t_min: Option<f64>) -> Res
     }
     let snapshots: Vec<SnapshotFit> = chosen
         .par_iter()
-        .map(|f| single(f, &p, r))
+        .map(|(f, _)| single(f, &p, r))
         .collect::<Result<_>>()?;
     let a2: Vec<f64> = snapshots.iter().filter_map(|s| s.alpha_2d).collect();
     let ac: Vec<f64> = snapshots.iter().filter_map(|s| s.alpha_cont).collect();
@@ -259,6 +286,23 @@ mod tests {
             .collect();
         assert_eq!(k, [58, 59, 60, 61, 62, 63]);
         assert_eq!(start(5.0), None);
+    }
+
+    #[test]
+    fn a_snapshot_close_to_the_next_one_kept_is_left_out() {
+        let at = |t: &[f64]| -> Vec<(PathBuf, f64)> {
+            t.iter()
+                .map(|&t| (PathBuf::from(format!("{t}")), t))
+                .collect()
+        };
+        let times = |v: Vec<(PathBuf, f64)>| -> Vec<f64> { v.into_iter().map(|x| x.1).collect() };
+        // t = 30 ends a run written every pi/2: 29.85 is 0.15 before it.
+        let k = std::f64::consts::FRAC_PI_2;
+        let run = at(&[14.0 * k, 18.0 * k, 19.0 * k, 30.0]);
+        assert_eq!(times(spaced(run, 0.5 * k)), [14.0 * k, 18.0 * k, 30.0]);
+        // The paper's t = 100 is 1.04 after 63 pi/2: both kept.
+        let paper = at(&[62.0 * k, 63.0 * k, 100.0]);
+        assert_eq!(times(spaced(paper, 0.5 * k)), [62.0 * k, 63.0 * k, 100.0]);
     }
 
     #[test]
