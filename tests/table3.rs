@@ -192,4 +192,25 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
         assert!((mean - sum / 2.0).abs() <= 1e-12 * mean, "{name}");
         assert!(w["wall"]["simulate_s"].as_f64().unwrap() > 0.0, "{name}");
     }
+
+    // A window lost is measured again from the run's snapshots, with the
+    // same numbers and the wall time of the run; nothing is simulated.
+    let window = out.join("reports/S17/window.json");
+    let before = json(&window);
+    std::fs::remove_file(&window).unwrap();
+    let again = ok(&discdiag(&[
+        "reproduce",
+        "--set",
+        "table3",
+        "--scale",
+        "ci",
+        "-o",
+        out.to_str().unwrap(),
+    ]));
+    assert_eq!(
+        again.matches(": skipped (earlier report)").count(),
+        RUNS.len(),
+        "{again}"
+    );
+    assert_eq!(json(&window), before);
 }

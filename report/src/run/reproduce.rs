@@ -119,7 +119,8 @@ fn simulate_then_report_with(
 const MADE: &str = "reproduce.json";
 
 /// What a run of a set was made with, written to [`MADE`] after its report:
-/// the next call skips the run when it would make the same.
+/// the next call skips the run when it would make the same. It also keeps
+/// the run's wall time, so that a window measured again still has it.
 #[derive(Debug, PartialEq, Serialize, Deserialize)]
 struct Made {
     discdiag: String,
@@ -130,6 +131,8 @@ struct Made {
     n: usize,
     tmax: f64,
     dt_out: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    wall: Option<Wall>,
 }
 
 impl Made {
@@ -143,17 +146,20 @@ impl Made {
             n,
             tmax,
             dt_out,
+            wall: None,
         }
     }
 
-    /// The report of an earlier call that made the same run, if any.
-    fn earlier(&self, run_dir: &Path, report_dir: &Path) -> Option<Report> {
+    /// The report of an earlier call that made the same run, and that
+    /// run's wall time, if any.
+    fn earlier(&self, run_dir: &Path, report_dir: &Path) -> Option<(Report, Option<Wall>)> {
         let text = std::fs::read_to_string(run_dir.join(MADE)).ok()?;
-        let made: Made = serde_json::from_str(&text).ok()?;
+        let mut made: Made = serde_json::from_str(&text).ok()?;
+        let wall = made.wall.take();
         if made != *self {
             return None;
         }
-        Report::read(report_dir).ok()
+        Some((Report::read(report_dir).ok()?, wall))
     }
 
     fn write(&self, run_dir: &Path) -> Result<()> {
@@ -259,7 +265,7 @@ pub fn reproduce(
         let n = r.n_over(divisor);
         let run_dir = out.join("runs").join(r.name);
         let report_dir = out.join("reports").join(r.name);
-        let made = Made::new(r, n, tmax, dt_out);
+        let mut made = Made::new(r, n, tmax, dt_out);
         let label = format!(
             "[{}/{}] {} ({}, alpha = {}, beta = {}, N = {n})",
             i + 1,
@@ -278,7 +284,7 @@ pub fn reproduce(
             let files = expand(std::slice::from_ref(&run_dir))?;
             pool.install(|| window::measure(&files, &p, TABLE3_R, t_min, 0.5 * dt_out))
         };
-        if let Some(report) = made.earlier(&run_dir, &report_dir) {
+        if let Some((report, wall)) = made.earlier(&run_dir, &report_dir) {
             progress.note(&format!(
                 "{label}: skipped, {} has its report from an earlier call (remove {} to run it again)",
                 report_dir.display(),
@@ -289,7 +295,11 @@ pub fn reproduce(
                     "{label}: measuring the window of Table 3 again into {}",
                     report_dir.join(window::FILE).display()
                 ));
-                measure_window()?.write(&report_dir)?;
+                Window {
+                    wall,
+                    ..measure_window()?
+                }
+                .write(&report_dir)?;
             }
             walls.push(format!("{}: skipped (earlier report)", r.name));
             reports.push(report);
@@ -325,6 +335,7 @@ pub fn reproduce(
         });
         w.write(&report_dir)?;
         on_report(&s, &report_dir);
+        made.wall = w.wall.clone();
         made.write(&run_dir)?;
         walls.push(format!(
             "{}: N = {n}, {} particle-updates, simulation {:.1} s, report {:.1} s",
