@@ -18,7 +18,8 @@ pub struct Args {
     // mu96, alpha_cont = alpha <h>/(10 H).
     #[command(flatten)]
     av: AvArgs,
-    /// z bins of the density profile fitted for H.
+    /// z bins of the density profile fitted for H, when the snapshot has
+    /// no equation of state (else H = c_s / Omega_K, Eq. 10).
     #[arg(long, default_value_t = 30)]
     nz: usize,
 }

@@ -163,10 +163,9 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
     // alpha_cont of each run against Eqs. 7-8 evaluated here: k alpha <h>
     // / H with k = 1/20 (MG83, Eq. 8) or 1/10 (Mu96, Eq. 7), <h> the
     // mass-weighted mean smoothing length of the annulus about R = 1 and H
-    // the rms height sqrt(<z^2>) of its particles, which equals the
-    // Gaussian scale height the report fits to rho(z) for a Gaussian
-    // profile; the tolerance covers moment against fit (both agree to
-    // about 1 % on these discs).
+    // the semi-thickness of Sect. 2.2, c_s / Omega_K = H/R R = 0.05 at
+    // R = 1 for the reference disc (Eq. 10); `profile` and the report bin
+    // the same particles, so the two agree to round-off.
     let alpha_cont = column("alpha_cont");
     for (i, (name, av, alpha, _)) in RUNS.iter().enumerate() {
         let k = if *av == "mu96" { 0.1 } else { 0.05 };
@@ -178,11 +177,10 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
         for s in snaps {
             let snap = Path::new(s["path"].as_str().unwrap());
             let h = annulus_mean(snap, "h", dir.path());
-            let z2 = annulus_mean(snap, "zc^2", dir.path());
-            let expect = k * alpha * h / z2.sqrt();
+            let expect = k * alpha * h / 0.05;
             let got = s["alpha_cont"].as_f64().unwrap();
             assert!(
-                (got / expect - 1.0).abs() < 0.05,
+                (got / expect - 1.0).abs() < 1e-9,
                 "{name} t = {}: alpha_cont {got} against {expect}",
                 s["t"]
             );

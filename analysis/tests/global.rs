@@ -622,9 +622,26 @@ fn alpha_cont_follows_eqs_7_and_8() {
         ..alpha_cont::Params::default()
     };
     let mu = alpha_cont::alpha_cont(&s, &p).unwrap();
+    assert_eq!(mu.thickness, alpha_cont::Thickness::Eq10);
     for b in &mu.bins {
-        // h = 0.05 for every particle; H from the sampled columns.
+        // h = 0.05 for every particle; H = c_s / Omega_K (Eq. 10) of the
+        // header's EOS, which is the analytic H of the sampled columns.
         assert!((b.h_mean - 0.05).abs() < 1e-12);
+        let expect = 0.1 * 0.05 / h_of(b.R);
+        assert!(
+            (b.alpha_cont / expect - 1.0).abs() < 1e-12,
+            "R {}: {} vs {expect}",
+            b.R,
+            b.alpha_cont
+        );
+    }
+    // Without an EOS, H is the Gaussian fit to the sampled columns: the
+    // same within the sampling noise.
+    let mut noeos = s.clone();
+    noeos.meta.eos = None;
+    let fitted = alpha_cont::alpha_cont(&noeos, &p).unwrap();
+    assert_eq!(fitted.thickness, alpha_cont::Thickness::Fitted);
+    for b in &fitted.bins {
         let expect = 0.1 * 0.05 / h_of(b.R);
         assert!(
             (b.alpha_cont / expect - 1.0).abs() < 0.03,
@@ -632,6 +649,7 @@ fn alpha_cont_follows_eqs_7_and_8() {
             b.R,
             b.alpha_cont
         );
+        assert!(b.H_err > 0.0);
     }
     let mg = alpha_cont::alpha_cont(
         &s,

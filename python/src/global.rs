@@ -367,8 +367,9 @@ diagnostic! {
 diagnostic! {
     /// The continuum viscosity of the artificial viscosity,
     /// alpha_cont(R) = k alpha <h> / H with k = 1/10 for Mu96 (Eq. 7) and 1/20
-    /// for MG83 (Eq. 8), <h> the mean smoothing length and H the fitted scale
-    /// height (Eq. 9, `nz` z bins) of each annulus. `av` ("mg83" or "mu96") and
+    /// for MG83 (Eq. 8), <h> the mean smoothing length of each annulus and H
+    /// the semi-thickness c_s / Omega_K of Eq. 10 (without an EOS, the
+    /// scale height fitted to rho(z), Eq. 9, `nz` z bins). `av` ("mg83" or "mu96") and
     /// `alpha` default to the header's. Returns the table of
     /// `discdiag alpha-cont -o ac.csv`: columns
     /// `R, h_mean, h_mean_err, H, H_err, alpha_cont, alpha_cont_err, n`.

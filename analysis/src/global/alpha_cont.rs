@@ -1,6 +1,16 @@
 //! The continuum-limit viscosity of SPH artificial viscosity,
 //! alpha_cont(R) = k alpha <h>_theta z(R) / H(R), with k = 1/10 for Mu96
 //! (Eq. 7) and 1/20 for MG83 (Eq. 8).
+//!
+//! H is "the semi-thickness H of the disc defined in Sect. 2.2", that is
+//! H = c_s / Omega_K of Eq. 10 with the run's sound speed (Eq. 12) and the
+//! star's Keplerian frequency, not the thickness the particles happen to
+//! have: a disc sampled with few particles is thinner or thicker than
+//! c_s / Omega_K by its resolution and its viscous heating of the vertical
+//! motions, and the paper's Table 3 is made with Eq. 10 (its <h>/H is 0.59
+//! to 0.60 in every run). Only when the snapshot records no equation of
+//! state is H the Gaussian scale height fitted to rho(z) in the annulus
+//! (Eq. 9), and [`AlphaCont::thickness`] says so.
 
 use polars::prelude::col;
 use serde::Serialize;
@@ -26,7 +36,7 @@ pub struct Params {
     pub av: Option<AvKind>,
     /// AV alpha (default: the snapshot header's).
     pub alpha: Option<f64>,
-    /// z bins of the density profile fitted for H.
+    /// z bins of the density profile fitted for H (without an EOS).
     pub nz: usize,
     /// Equation of state replacing the snapshot's.
     pub eos: Option<LocallyIsothermal>,
@@ -55,9 +65,9 @@ pub struct ContBin {
     pub h_mean: f64,
     /// Its standard error.
     pub h_mean_err: f64,
-    /// Fitted Gaussian scale height.
+    /// Semi-thickness H ([`AlphaCont::thickness`] says which).
     pub H: f64,
-    /// Its error.
+    /// Its error (0 for Eq. 10's).
     pub H_err: f64,
     /// alpha_cont (Eq. 7 or 8).
     pub alpha_cont: f64,
@@ -67,6 +77,19 @@ pub struct ContBin {
     pub n: u64,
 }
 
+/// Where the semi-thickness H of Eqs. 7-8 comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Thickness {
+    /// H = c_s / Omega_K (Eq. 10) of the equation of state and the star,
+    /// as the paper defines it (Sect. 2.2).
+    #[serde(rename = "c_s/Omega_K (Eq. 10)")]
+    Eq10,
+    /// The Gaussian scale height fitted to rho(z) in the annulus (Eq. 9),
+    /// for a snapshot without an equation of state.
+    #[serde(rename = "Gaussian fit of rho(z) (Eq. 9)")]
+    Fitted,
+}
+
 /// alpha_cont(R).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AlphaCont {
@@ -74,6 +97,8 @@ pub struct AlphaCont {
     pub av: AvKind,
     /// AV alpha used.
     pub alpha: f64,
+    /// Where H comes from.
+    pub thickness: Thickness,
     /// Annuli, inside out.
     pub bins: Vec<ContBin>,
 }
@@ -104,7 +129,8 @@ fn av_of(meta: &Meta, params: &Params) -> Result<(AvKind, f64)> {
 }
 
 /// alpha_cont(R) in each annulus, with <h> averaged over azimuth and height
-/// and H from a Gaussian fit of rho(z) in the same annulus.
+/// and H of Eq. 10 at the annulus' radius (module docs), or, without an
+/// equation of state, from a Gaussian fit of rho(z) in the same annulus.
 pub fn alpha_cont(snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
     let (av, alpha) = av_of(&snap.meta, params)?;
     let origin = params.centre.resolve(snap)?;
@@ -112,36 +138,53 @@ pub fn alpha_cont(snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
     let lf = grid::frame(snap, origin, &["h"])?;
     let axis = params.r.axis(&lf)?;
     let b = grid::bin(lf, axis, None, &[("h", col("h"))], Weight::Mass)?;
+    let thickness = if disc.eos.is_some() {
+        Thickness::Eq10
+    } else {
+        Thickness::Fitted
+    };
     let bins = b
         .require(2)?
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
-            let v = profile_at(
-                snap,
-                origin,
-                &disc,
-                0.5 * (lo + hi),
-                hi - lo,
-                params.nz,
-                3.0,
-            )?;
+            let r = axis.centre(i);
+            let (h, h_err) = match disc.h_analytic(r) {
+                Some(h) => (h, 0.0),
+                None => {
+                    let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
+                    let v = profile_at(
+                        snap,
+                        origin,
+                        &disc,
+                        0.5 * (lo + hi),
+                        hi - lo,
+                        params.nz,
+                        3.0,
+                    )?;
+                    (v.H, v.H_err)
+                }
+            };
             let (hm, hm_err) = (c.mean[0], c.err[0]);
-            let a = continuum_alpha(av, alpha, hm, v.H);
+            let a = continuum_alpha(av, alpha, hm, h);
             Ok(ContBin {
-                R: axis.centre(i),
+                R: r,
                 h_mean: hm,
                 h_mean_err: hm_err,
-                H: v.H,
-                H_err: v.H_err,
+                H: h,
+                H_err: h_err,
                 alpha_cont: a,
-                alpha_cont_err: a * ((hm_err / hm).powi(2) + (v.H_err / v.H).powi(2)).sqrt(),
+                alpha_cont_err: a * ((hm_err / hm).powi(2) + (h_err / h).powi(2)).sqrt(),
                 n: c.n,
             })
         })
         .collect::<Result<_>>()?;
-    Ok(AlphaCont { av, alpha, bins })
+    Ok(AlphaCont {
+        av,
+        alpha,
+        thickness,
+        bins,
+    })
 }
 
 impl Diagnostic for AlphaCont {
