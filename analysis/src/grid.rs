@@ -389,8 +389,10 @@ impl Binned {
 }
 
 /// Rows per pass of [`bin`]: the particle table is binned in slices of this
-/// many rows so that the temporary columns of a query (R, z, v_R, bin
-/// indices, ...) never hold more than a slice, whatever the snapshot size.
+/// many rows, so that the temporary columns of a query (R, z, v_R, cell
+/// indices, ...) stay in the processor's cache between the expressions that
+/// make them (whole-frame queries measured 1.6-1.9x slower), and never hold
+/// more than a slice whatever the snapshot size.
 pub const CHUNK_ROWS: usize = 1 << 18;
 
 /// Running statistics of one quantity in one cell, merged across slices.
@@ -444,14 +446,26 @@ fn cell_index(r: Axis, z: Option<Axis>) -> Expr {
     }
 }
 
+/// The column of each particle's cell index, `ir * nz + iz` (the index of
+/// [`Binned::cells`]), added by [`with_cells`] and by [`bin`] before it
+/// evaluates the quantities.
+pub const CELL: &str = "_cell";
+
+/// `lf` (a [`frame`]) with the [`CELL`] column of the grid `r` (and `z`),
+/// computed once for the [`cell_value`]s read from it.
+pub fn with_cells(lf: LazyFrame, r: Axis, z: Option<Axis>) -> LazyFrame {
+    lf.with_column(cell_index(r, z).alias(CELL))
+}
+
 /// The value of `values` (one per cell, in the order of [`Binned::cells`])
-/// at each particle's cell, as an expression over a [`frame`]: a per-cell
-/// result of [`bin`] carried back to the particles, for a second [`bin`]
-/// of quantities relative to it. Valid for particles inside the axes'
-/// ranges (the others get a neighbouring cell's value, and [`bin`] leaves
-/// them out).
-pub fn cell_value(r: Axis, z: Option<Axis>, values: Vec<f64>) -> Expr {
-    lit(Series::new("".into(), values)).gather(cell_index(r, z), false)
+/// at each particle's cell, read from the [`CELL`] column (of
+/// [`with_cells`], or of [`bin`] in its quantities): a per-cell result of a
+/// first [`bin`] carried back to the particles, for a second [`bin`] of
+/// quantities relative to it. Valid for particles inside the axes' ranges
+/// (the others get a neighbouring cell's value, and [`bin`] leaves them
+/// out).
+pub fn cell_value(values: Vec<f64>) -> Expr {
+    lit(Series::new("".into(), values)).gather(col(CELL), false)
 }
 
 /// Counts, masses and per-quantity moments of one cell, merged across slices.
@@ -565,13 +579,14 @@ pub fn bin_sums(
     }
     let nz = z.map_or(1, |z| z.n);
     let rows = height(&lf)?;
-    let accs = bin_slices(
+    let accs = cell_stats(
         &lf,
         rows,
         cut,
         cell_index(r, z),
         r.n * nz,
         quantities,
+        &vec![true; quantities.len()],
         weight,
     )?;
     Ok(BinSums { r, z, rows, accs })
@@ -597,13 +612,50 @@ pub fn bin(
     quantities: &[(&str, Expr)],
     weight: Weight,
 ) -> Result<Binned> {
+    bin_with(lf, r, z, quantities, &vec![true; quantities.len()], weight)
+}
+
+/// [`bin`] with the standard errors of only the quantities named in
+/// `errors` (the others' are NaN): the means of the rest cost a sum per
+/// cell each, without the pass over their deviations.
+pub fn bin_means(
+    lf: LazyFrame,
+    r: Axis,
+    z: Option<Axis>,
+    quantities: &[(&str, Expr)],
+    errors: &[&str],
+    weight: Weight,
+) -> Result<Binned> {
+    let asked: Vec<bool> = quantities
+        .iter()
+        .map(|(name, _)| errors.contains(name))
+        .collect();
+    let mut b = bin_with(lf, r, z, quantities, &asked, weight)?;
+    for c in b.cells.iter_mut().flatten() {
+        for (e, _) in c.err.iter_mut().zip(&asked).filter(|(_, a)| !**a) {
+            *e = f64::NAN;
+        }
+    }
+    Ok(b)
+}
+
+/// [`bin`] with the standard error of quantity `k` when `errors[k]`.
+fn bin_with(
+    lf: LazyFrame,
+    r: Axis,
+    z: Option<Axis>,
+    quantities: &[(&str, Expr)],
+    errors: &[bool],
+    weight: Weight,
+) -> Result<Binned> {
     let mut cut = r.contains(col("R"));
     if let Some(z) = z {
         cut = cut.and(z.contains(col("zc")));
     }
     let nz = z.map_or(1, |z| z.n);
     // One integer key per cell, ir * nz + iz: a single-key group-by.
-    let cells = bin_cells(&lf, cut, cell_index(r, z), r.n * nz, quantities, weight)?;
+    let key = cell_index(r, z);
+    let cells = bin_cells(&lf, cut, key, r.n * nz, quantities, errors, weight)?;
     if cells.iter().all(Option::is_none) {
         return Err(no_particles(lf, r, z)?);
     }
@@ -629,7 +681,9 @@ pub fn bin_sectors(
     let key = theta.index(col("theta")) * lit(per)
         + r.index(col("R")) * lit(z.n as i64)
         + z.index(col("zc"));
-    let mut cells = bin_cells(&lf, cut, key, sectors * r.n * z.n, quantities, weight)?;
+    let errors = vec![true; quantities.len()];
+    let ncells = sectors * r.n * z.n;
+    let mut cells = bin_cells(&lf, cut, key, ncells, quantities, &errors, weight)?;
     if cells.iter().all(Option::is_none) {
         return Err(no_particles(lf, r, Some(z))?);
     }
@@ -653,69 +707,173 @@ fn bin_cells(
     key: Expr,
     ncells: usize,
     quantities: &[(&str, Expr)],
+    errors: &[bool],
     weight: Weight,
 ) -> Result<Vec<Option<Cell>>> {
     let rows = height(lf)?;
     if ncells > rows.max(1) {
         return Err(too_many_cells(ncells, rows));
     }
-    let accs = bin_slices(lf, rows, cut, key, ncells, quantities, weight)?;
+    let accs = cell_stats(lf, rows, cut, key, ncells, quantities, errors, weight)?;
     Ok(accs.iter().map(Acc::cell).collect())
 }
 
 /// The statistics of the cells `0 .. ncells` of the `rows` particles of
-/// `lf` inside `cut`, keyed by `key`, slice by slice.
-fn bin_slices(
+/// `lf` inside `cut`, keyed by `key`, slice by slice: the particles of a
+/// slice, projected onto their cell, mass, weight and quantities, are
+/// grouped by cell once for the counts, masses and weighted means, and once
+/// more for the weighted deviations about each cell's mean of the
+/// quantities `k` with `errors[k]` (for their standard errors), so that every
+/// aggregate is a sum of a column that polars computes over the whole slice
+/// at once, and no sum of squares cancels.
+fn cell_stats(
     lf: &LazyFrame,
     rows: usize,
     cut: Expr,
     key: Expr,
     ncells: usize,
     quantities: &[(&str, Expr)],
+    errors: &[bool],
     weight: Weight,
 ) -> Result<Vec<Acc>> {
     let w = match weight {
         Weight::Mass => col("m"),
         Weight::None => lit(1.0),
     };
-    let mut cols = vec![key.alias("_k"), col("m"), w.alias("_w")];
+    // Internal column names; the aggregates are read back by position.
+    let mut cols = vec![col(CELL), col("m"), w.alias("_w")];
     for (k, (_, e)) in quantities.iter().enumerate() {
         cols.push(e.clone().cast(DataType::Float64).alias(format!("_q{k}")));
     }
-    let sw = col("_w").sum();
-    let mut aggs = vec![
-        len().cast(DataType::UInt64).alias("_n"),
-        col("m").sum().alias("_mass"),
-        (col("m") * col("m")).sum().alias("_mass2"),
-        sw.clone().alias("_sw"),
-        (col("_w") * col("_w")).sum().alias("_sw2"),
+    // Every product is a column made before the grouping, so that each
+    // aggregate is a plain sum over the cell's rows.
+    let mut products = vec![
+        ("m".to_string(), col("m")),
+        ("_mass2".to_string(), col("m") * col("m")),
+        ("_w".to_string(), col("_w")),
+        ("_w2".to_string(), col("_w") * col("_w")),
     ];
     for k in 0..quantities.len() {
-        let q = col(format!("_q{k}"));
-        let mean = (col("_w") * q.clone()).sum() / sw.clone();
-        let dev = q - mean.clone();
-        let w2 = col("_w") * col("_w");
-        aggs.push(mean.alias(format!("_m{k}")));
-        aggs.push(
-            (w2.clone() * dev.clone() * dev.clone())
-                .sum()
-                .alias(format!("_s{k}")),
-        );
-        aggs.push((w2 * dev).sum().alias(format!("_t{k}")));
+        products.push((format!("_wq{k}"), col("_w") * col(format!("_q{k}"))));
     }
+    let (products, sums) = summed(products);
     let mut accs: Vec<Acc> = vec![Acc::default(); ncells];
     for off in (0..rows.max(1)).step_by(CHUNK_ROWS) {
-        let df = lf
+        let particles = lf
             .clone()
             .slice(off as i64, CHUNK_ROWS as IdxSize)
+            .with_column(key.clone().alias(CELL))
             .filter(cut.clone())
             .select(cols.clone())
-            .group_by([col("_k")])
-            .agg(aggs.clone())
             .collect()?;
-        merge_slice(&df, quantities.len(), &mut accs)?;
+        let grouped = particles
+            .clone()
+            .lazy()
+            .select(products.clone())
+            .group_by([col(CELL)])
+            .agg(sums.clone())
+            .collect()?;
+        let mut part = slice_means(&grouped, ncells, quantities.len())?;
+        if errors.contains(&true) {
+            slice_deviations(particles, errors, &mut part)?;
+        }
+        for (a, p) in accs.iter_mut().zip(&part) {
+            a.merge(p);
+        }
     }
     Ok(accs)
+}
+
+/// The counts, masses and weighted means of the cells of one slice, from
+/// its first grouping in [`cell_stats`] (cell, n, the sums of m, m^2, w,
+/// w^2 and of w x for each quantity x).
+fn slice_means(df: &DataFrame, ncells: usize, nq: usize) -> Result<Vec<Acc>> {
+    let cols = df.columns();
+    let n: Vec<u64> = cols[1].u64()?.into_no_null_iter().collect();
+    let f = cols[2..].iter().map(f64s).collect::<Result<Vec<_>>>()?;
+    let mut accs: Vec<Acc> = vec![Acc::default(); ncells];
+    for (row, c) in cells(df)?.into_iter().enumerate() {
+        accs[c] = Acc {
+            n: n[row],
+            mass: f[0][row],
+            mass2: f[1][row],
+            q: (0..nq)
+                .map(|k| Moments {
+                    w: f[2][row],
+                    w2: f[3][row],
+                    mean: f[4 + k][row] / f[2][row],
+                    s: 0.0,
+                    t: 0.0,
+                })
+                .collect(),
+        };
+    }
+    Ok(accs)
+}
+
+/// Fills in the sums of w^2 (x - mean)^2 and w^2 (x - mean) of each
+/// quantity of each cell of one slice (`particles`, the projection of
+/// [`cell_stats`]) about the cell means in `accs`.
+fn slice_deviations(particles: DataFrame, errors: &[bool], accs: &mut [Acc]) -> Result<()> {
+    let w2 = col("_w") * col("_w");
+    let asked: Vec<usize> = (0..errors.len()).filter(|&k| errors[k]).collect();
+    let mut devs = Vec::with_capacity(2 * asked.len());
+    for &k in &asked {
+        let mean: Vec<f64> = accs
+            .iter()
+            .map(|a| a.q.get(k).map_or(0.0, |m| m.mean))
+            .collect();
+        let dev = col(format!("_q{k}")) - cell_value(mean);
+        devs.push((format!("_s{k}"), w2.clone() * dev.clone() * dev.clone()));
+        devs.push((format!("_t{k}"), w2.clone() * dev));
+    }
+    let (devs, sums) = summed(devs);
+    let df = particles
+        .lazy()
+        .select(devs)
+        .group_by([col(CELL)])
+        .agg(sums)
+        .collect()?;
+    let st = df.columns()[2..]
+        .iter()
+        .map(f64s)
+        .collect::<Result<Vec<_>>>()?;
+    for (row, c) in cells(&df)?.into_iter().enumerate() {
+        for (i, &k) in asked.iter().enumerate() {
+            if let Some(m) = accs[c].q.get_mut(k) {
+                m.s = st[2 * i][row];
+                m.t = st[2 * i + 1][row];
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The projection onto the cell and the named `columns`, and the per-cell
+/// aggregates of a grouping of it: the count, then each column's sum, in
+/// the order of `columns`.
+fn summed(columns: Vec<(String, Expr)>) -> (Vec<Expr>, Vec<Expr>) {
+    let mut sums = vec![len().cast(DataType::UInt64).alias("_n")];
+    let mut projection = vec![col(CELL)];
+    for (name, e) in columns {
+        sums.push(col(name.as_str()).sum());
+        projection.push(e.alias(name));
+    }
+    (projection, sums)
+}
+
+/// The cell indices of the rows of a grouping (its first column).
+fn cells(df: &DataFrame) -> Result<Vec<usize>> {
+    Ok(df.columns()[0]
+        .i64()?
+        .into_no_null_iter()
+        .map(|k| k as usize)
+        .collect())
+}
+
+/// The values of a float column (NaN for nulls).
+fn f64s(c: &Column) -> Result<Vec<f64>> {
+    Ok(c.f64()?.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
 }
 
 /// The number of rows of `lf`.
@@ -751,44 +909,6 @@ fn no_particles(lf: LazyFrame, r: Axis, z: Option<Axis>) -> Result<Error> {
         "no particles at R in [{:.4}, {:.4}){zs}: {extent}",
         r.lo, r.hi
     )))
-}
-
-/// Adds the per-cell aggregates of one slice to `accs`.
-fn merge_slice(df: &DataFrame, nq: usize, accs: &mut [Acc]) -> Result<()> {
-    let i64s =
-        |c: &str| -> Result<Vec<i64>> { Ok(df.column(c)?.i64()?.into_no_null_iter().collect()) };
-    let f64s = |c: &str| -> Result<Vec<f64>> {
-        Ok(df
-            .column(c)?
-            .f64()?
-            .iter()
-            .map(|v| v.unwrap_or(f64::NAN))
-            .collect())
-    };
-    let key = i64s("_k")?;
-    let n: Vec<u64> = df.column("_n")?.u64()?.into_no_null_iter().collect();
-    let (mass, mass2) = (f64s("_mass")?, f64s("_mass2")?);
-    let (sw, sw2) = (f64s("_sw")?, f64s("_sw2")?);
-    let per_q =
-        |p: &str| -> Result<Vec<Vec<f64>>> { (0..nq).map(|k| f64s(&format!("{p}{k}"))).collect() };
-    let (means, ss, ts) = (per_q("_m")?, per_q("_s")?, per_q("_t")?);
-    for row in 0..df.height() {
-        let a = &mut accs[key[row] as usize];
-        a.n += n[row];
-        a.mass += mass[row];
-        a.mass2 += mass2[row];
-        a.q.resize(nq, Moments::default());
-        for k in 0..nq {
-            a.q[k] = a.q[k].merge(Moments {
-                w: sw[row],
-                w2: sw2[row],
-                mean: means[k][row],
-                s: ss[k][row],
-                t: ts[k][row],
-            });
-        }
-    }
-    Ok(())
 }
 
 /// Smallest and largest cylindrical radius of the particles of `lf` (a

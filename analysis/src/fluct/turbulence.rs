@@ -332,7 +332,8 @@ pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<
         None => p.r.axis(&lf)?,
     };
     let z = Axis::new(-p.zmax_in_h, p.zmax_in_h, p.nz, false)?;
-    let means = grid::bin(lf.clone(), r, Some(z), &mean_quantities(), Weight::Mass)?;
+    let q = mean_quantities();
+    let means = grid::bin_means(lf.clone(), r, Some(z), &q, &["speed"], Weight::Mass)?;
     let lines: Vec<Option<Line>> = means
         .cells
         .iter()
@@ -340,8 +341,6 @@ pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<
         .collect();
     let per_cell = |f: &dyn Fn(&Line) -> f64| {
         grid::cell_value(
-            r,
-            Some(z),
             lines
                 .iter()
                 .map(|l| l.as_ref().map_or(f64::NAN, f))
@@ -354,8 +353,9 @@ pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<
             - per_cell(&|l| l.slope[k]) * (col("R") - per_cell(&|l| l.r)))
         .alias(["uR", "utheta", "uz"][k])
     };
-    let lf = lf.with_columns([u(0), u(1), u(2)]);
-    let fluct = grid::bin(lf, r, Some(z), &fluct_quantities(), Weight::Mass)?;
+    let lf = grid::with_cells(lf, r, Some(z)).with_columns([u(0), u(1), u(2)]);
+    let q = fluct_quantities();
+    let fluct = grid::bin_means(lf, r, Some(z), &q, &["uRutheta"], Weight::Mass)?;
     let min_n = p.min_n.max(2);
     let cells = means
         .cells
