@@ -872,7 +872,17 @@ fn accelerations_near_the_ring_match_the_force_routine_on_the_whole_disc() {
         .iter()
         .map(|f| f.acc[0].hypot(f.acc[1]))
         .fold(0.0, f64::max);
+    // Accelerations are computed for the particles inside the kernel of
+    // some ring point (the only ones the interpolation reads), zero for
+    // the others.
+    let dist =
+        discdiag_analysis::fluct::ring::distances(&snap, &ring.origin, ring.r, ring.z).unwrap();
+    let support = discdiag_sim::kernel::SUPPORT * ring.h.iter().copied().fold(0.0, f64::max);
     for (k, f) in truth.iter().enumerate() {
+        if dist[ring.rows()[k]] >= support {
+            assert_eq!((ax[k], ay[k]), (0.0, 0.0), "{k}");
+            continue;
+        }
         // Both solve Eq. 3 to the relative tolerance 1e-4 from different
         // starting h.
         assert!(

@@ -5,10 +5,12 @@
 //! loop ([`discdiag_sim::forces::hydro_forces`]).
 //!
 //! Only the particles that matter are used, each set selected by its
-//! distance to the ring circle: the ring's particles (the targets), the
-//! particles they interact with (`j` with `d_j < L + 2 max(h_t, h_j)`, `L`
-//! the ring's reach and `h_t` the largest target `h`), and the neighbours of
-//! those within `2h` of their solved `h`, for their densities (Eq. 3). The star's pull is radial about the centre and adds nothing
+//! distance to the ring circle: the targets, the ring's particles within
+//! `L = 2 h_p` of the circle (`h_p` the largest `h` of the ring points, so
+//! that every particle inside a point's kernel is one), the particles they
+//! interact with (`j` with `d_j < L + 2 max(h_t, h_j)`, `h_t` the largest
+//! target `h`), and the neighbours of those within `2h` of their solved
+//! `h`, for their densities (Eq. 3). The star's pull is radial about the centre and adds nothing
 //! to `a_theta`; it is left out.
 
 use discdiag_sim::density::{self, DensityParams};
@@ -40,7 +42,9 @@ fn max_h(h: &[f64], rows: &[usize]) -> f64 {
 }
 
 /// `(a_x, a_y)` of the hydrodynamic force of Eq. 1 on each particle near
-/// the ring, in the order of [`Ring::rows`] (needs `vx vy vz`).
+/// the ring, in the order of [`Ring::rows`] (needs `vx vy vz`); zero for
+/// the particles outside the kernel of every ring point, whose values no
+/// interpolation on the ring reads.
 pub fn near_ring(
     snap: &Snapshot,
     ring: &Ring,
@@ -57,12 +61,16 @@ pub fn near_ring(
     );
     let (vx, vy, vz) = (snap.f64s("vx")?, snap.f64s("vy")?, snap.f64s("vz")?);
     let dist = distances(snap, &ring.origin, ring.r, ring.z)?;
-    let targets = ring.rows();
+    let reach = SUPPORT * ring.h.iter().copied().fold(0.0, f64::max);
+    let near: Vec<usize> = (0..ring.rows().len())
+        .filter(|&k| dist[ring.rows()[k]] < reach)
+        .collect();
+    let targets: Vec<usize> = near.iter().map(|&k| ring.rows()[k]).collect();
     // Interaction partners: j meets a target i only if
     // |x_i - x_j| < 2 max(h_i, h_j), and |x_i - x_j| > d_j - reach.
-    let h_t = max_h(h, targets);
+    let h_t = max_h(h, &targets);
     let force_rows: Vec<usize> = (0..dist.len())
-        .filter(|&j| dist[j] < ring.reach() + SAFETY * SUPPORT * h_t.max(h[j]))
+        .filter(|&j| dist[j] < reach + SAFETY * SUPPORT * h_t.max(h[j]))
         .collect();
     let d_max = force_rows.iter().map(|&j| dist[j]).fold(0.0, f64::max);
     let pos =
@@ -126,7 +134,11 @@ pub fn near_ring(
             )
         })
         .collect();
-    let forces = hydro_forces(&f_tree, &fluid, av, &index_in(&force_rows, targets))
+    let forces = hydro_forces(&f_tree, &fluid, av, &index_in(&force_rows, &targets))
         .map_err(|e| sim_error("forces (Eq. 1)", e))?;
-    Ok(forces.iter().map(|f| (f.acc[0], f.acc[1])).unzip())
+    let (mut ax, mut ay) = (vec![0.0; ring.rows().len()], vec![0.0; ring.rows().len()]);
+    for (&k, f) in near.iter().zip(&forces) {
+        (ax[k], ay[k]) = (f.acc[0], f.acc[1]);
+    }
+    Ok((ax, ay))
 }
