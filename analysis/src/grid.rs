@@ -581,7 +581,6 @@ pub fn bin_sums(
     let rows = height(&lf)?;
     let accs = cell_stats(
         &lf,
-        rows,
         cut,
         cell_index(r, z),
         r.n * nz,
@@ -714,12 +713,12 @@ fn bin_cells(
     if ncells > rows.max(1) {
         return Err(too_many_cells(ncells, rows));
     }
-    let accs = cell_stats(lf, rows, cut, key, ncells, quantities, errors, weight)?;
+    let accs = cell_stats(lf, cut, key, ncells, quantities, errors, weight)?;
     Ok(accs.iter().map(Acc::cell).collect())
 }
 
-/// The statistics of the cells `0 .. ncells` of the `rows` particles of
-/// `lf` inside `cut`, keyed by `key`, slice by slice: the particles of a
+/// The statistics of the cells `0 .. ncells` of the particles of `lf`
+/// inside `cut`, keyed by `key`, slice by slice: the particles of a
 /// slice, projected onto their cell, mass, weight and quantities, are
 /// grouped by cell once for the counts, masses and weighted means, and once
 /// more for the weighted deviations about each cell's mean of the
@@ -728,7 +727,6 @@ fn bin_cells(
 /// at once, and no sum of squares cancels.
 fn cell_stats(
     lf: &LazyFrame,
-    rows: usize,
     cut: Expr,
     key: Expr,
     ncells: usize,
@@ -758,7 +756,7 @@ fn cell_stats(
     }
     let (products, sums) = summed(products);
     let mut accs: Vec<Acc> = vec![Acc::default(); ncells];
-    for off in (0..rows.max(1)).step_by(CHUNK_ROWS) {
+    for off in (0..height(lf)?.max(1)).step_by(CHUNK_ROWS) {
         let particles = lf
             .clone()
             .slice(off as i64, CHUNK_ROWS as IdxSize)
