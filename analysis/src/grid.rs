@@ -327,7 +327,8 @@ pub struct Cell {
     pub mass2: f64,
     /// Weighted mean of each quantity, in the order asked.
     pub mean: Vec<f64>,
-    /// Standard error of each mean (NaN when `n < 2`).
+    /// Standard error of each mean (NaN when `n < 2`, and for the
+    /// quantities whose error [`bin_means`] was not asked).
     pub err: Vec<f64>,
 }
 
@@ -1114,6 +1115,27 @@ mod tests {
             assert!((c.mean[0] - a.centre(i)).abs() < 1e-3, "{}", c.mean[0]);
             let s = 0.25 / 12f64.sqrt();
             assert!((c.err[0] - s / 250f64.sqrt()).abs() < 1e-3 * s);
+        }
+    }
+
+    #[test]
+    fn means_without_errors_where_none_is_asked() {
+        let s = ring(1000);
+        let lf = frame(&s, Origin::default(), &["vR"]).unwrap();
+        let a = Axis::new(1.0, 2.0, 4, false).unwrap();
+        let q = [("vR", col("vR")), ("twice", lit(2.0) * col("vR"))];
+        let b = bin_means(lf, a, None, &q, &["twice"], Weight::Mass).unwrap();
+        for (i, c) in b.require(2).unwrap().iter().enumerate() {
+            // v_R = R uniform on the bin: mean at the centre, s = w/sqrt(12).
+            assert!((c.mean[0] - a.centre(i)).abs() < 1e-3, "{}", c.mean[0]);
+            assert!(
+                (c.mean[1] - 2.0 * a.centre(i)).abs() < 2e-3,
+                "{}",
+                c.mean[1]
+            );
+            assert!(c.err[0].is_nan());
+            let s = 2.0 * 0.25 / 12f64.sqrt();
+            assert!((c.err[1] - s / 250f64.sqrt()).abs() < 1e-3 * s);
         }
     }
 
