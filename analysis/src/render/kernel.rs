@@ -166,7 +166,7 @@ const COLUMN_INTERVALS: usize = 1024;
 pub struct ColumnTable {
     /// Per interval: `F_i`, `F_{i+1} - F_i`, `L_i`, `L_{i+1} - L_i`; one
     /// extra all-zero entry serves `s >= 4`.
-    rows: Vec<[f64; 4]>,
+    rows: Box<Rows>,
 }
 
 impl ColumnTable {
@@ -174,11 +174,12 @@ impl ColumnTable {
         let nodes: Vec<(f64, f64)> = (0..=COLUMN_INTERVALS)
             .map(|i| column((4.0 * i as f64 / COLUMN_INTERVALS as f64).sqrt()))
             .collect();
-        let mut rows: Vec<[f64; 4]> = nodes
-            .windows(2)
-            .map(|w| [w[0].0, w[1].0 - w[0].0, w[0].1, w[1].1 - w[0].1])
-            .collect();
-        rows.push([0.0; 4]);
+        let rows = Box::new(std::array::from_fn(|i| {
+            match (nodes.get(i), nodes.get(i + 1)) {
+                (Some(a), Some(b)) => [a.0, b.0 - a.0, a.1, b.1 - a.1],
+                _ => [0.0; 4],
+            }
+        }));
         ColumnTable { rows }
     }
 
@@ -193,12 +194,102 @@ impl ColumnTable {
     /// in units of `h`).
     #[inline(always)]
     pub fn corrected(&self, s: f64, c: f64) -> f64 {
-        let t = s * (COLUMN_INTERVALS as f64 / 4.0);
-        let i = (t as usize).min(COLUMN_INTERVALS);
-        let f = t - i as f64;
-        let r = &self.rows[i];
-        (r[0] + c * r[2]) + f * (r[1] + c * r[3])
+        lookup(&self.rows, s, c)
     }
+
+    /// [`ColumnTable::corrected`] at `s = (u0 + k a)² + v2` for `k` in
+    /// `0..out.len()` (the pixel centres of one image row), into `out`;
+    /// returns their sum. Four pixels at a time with AVX2 gathers where the
+    /// processor has them (the same values to rounding: fused multiply-adds).
+    pub fn corrected_row(&self, out: &mut [f64], row: (f64, f64, f64), c: f64) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the processor has the features the function is
+            // compiled for (checked just above).
+            return unsafe { corrected_row_avx2(&self.rows, out, row, c) };
+        }
+        corrected_row_scalar(&self.rows, out, row, c)
+    }
+}
+
+/// The table rows of [`ColumnTable`].
+type Rows = [[f64; 4]; COLUMN_INTERVALS + 1];
+
+/// [`ColumnTable::corrected`] at `s = q²` from the table's rows.
+#[inline(always)]
+fn lookup(rows: &Rows, s: f64, c: f64) -> f64 {
+    let t = s * (COLUMN_INTERVALS as f64 / 4.0);
+    // Through u32: the conversions between f64 and u32 are single
+    // instructions, those of usize are not.
+    let i = (t as u32).min(COLUMN_INTERVALS as u32);
+    let f = t - f64::from(i);
+    let r = &rows[i as usize];
+    (r[0] + c * r[2]) + f * (r[1] + c * r[3])
+}
+
+/// [`ColumnTable::corrected_row`], one pixel at a time. Not inlined: as a
+/// leaf of its own its loop keeps every value in a register.
+#[inline(never)]
+fn corrected_row_scalar(rows: &Rows, out: &mut [f64], (u0, a, v2): (f64, f64, f64), c: f64) -> f64 {
+    let mut sum = 0.0;
+    for (k, o) in out.iter_mut().enumerate() {
+        let u = u0 + k as u32 as f64 * a;
+        *o = lookup(rows, u * u + v2, c);
+        sum += *o;
+    }
+    sum
+}
+
+/// [`ColumnTable::corrected_row`], four pixels at a time: the four table
+/// entries of each pixel by AVX2 gathers.
+///
+/// # Safety
+/// The processor must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn corrected_row_avx2(
+    rows: &Rows,
+    out: &mut [f64],
+    (u0, a, v2): (f64, f64, f64),
+    c: f64,
+) -> f64 {
+    use std::arch::x86_64::*;
+    let n4 = out.len() / 4 * 4;
+    let base = rows.as_ptr().cast::<f64>();
+    let scale = _mm256_set1_pd(COLUMN_INTERVALS as f64 / 4.0);
+    let top = _mm256_set1_pd(COLUMN_INTERVALS as f64);
+    let (vc, vv2, va) = (_mm256_set1_pd(c), _mm256_set1_pd(v2), _mm256_set1_pd(a));
+    let lanes = _mm256_set_pd(3.0, 2.0, 1.0, 0.0);
+    let mut acc = _mm256_setzero_pd();
+    for (k, o) in out[..n4].chunks_exact_mut(4).enumerate() {
+        let k = _mm256_add_pd(_mm256_set1_pd((4 * k) as u32 as f64), lanes);
+        let u = _mm256_fmadd_pd(k, va, _mm256_set1_pd(u0));
+        // t = s * 256 in [0, 1024]: the index in i32 is exact.
+        let t = _mm256_min_pd(_mm256_mul_pd(_mm256_fmadd_pd(u, u, vv2), scale), top);
+        let ti = _mm256_cvttpd_epi32(t);
+        let f = _mm256_sub_pd(t, _mm256_cvtepi32_pd(ti));
+        let idx = _mm_slli_epi32::<2>(ti);
+        // SAFETY: every index is at most COLUMN_INTERVALS, a row of the
+        // table, and the offsets 0..4 stay inside that row.
+        let (f0, d0, l0, d1) = unsafe {
+            (
+                _mm256_i32gather_pd::<8>(base, idx),
+                _mm256_i32gather_pd::<8>(base.add(1), idx),
+                _mm256_i32gather_pd::<8>(base.add(2), idx),
+                _mm256_i32gather_pd::<8>(base.add(3), idx),
+            )
+        };
+        let v = _mm256_fmadd_pd(f, _mm256_fmadd_pd(vc, d1, d0), _mm256_fmadd_pd(vc, l0, f0));
+        // SAFETY: `o` is a chunk of four f64.
+        unsafe { _mm256_storeu_pd(o.as_mut_ptr(), v) };
+        acc = _mm256_add_pd(acc, v);
+    }
+    let mut lanes_sum = [0.0; 4];
+    // SAFETY: `lanes_sum` holds four f64.
+    unsafe { _mm256_storeu_pd(lanes_sum.as_mut_ptr(), acc) };
+    let rest = corrected_row_scalar(rows, &mut out[n4..], (u0 + n4 as u32 as f64 * a, a, v2), c);
+    lanes_sum.iter().sum::<f64>() + rest
 }
 
 /// Cells of the corner table along each axis over `[-2, 2]`.
