@@ -356,29 +356,33 @@ fn column_large<const C: usize>(
     let corr = a * a / 24.0;
     // Pixel centre i at u = u0 + i a (units of h).
     let u0 = (grid.x0 + 0.5 * dx - x) / h;
-    s.vals.clear();
+    // Room for the whole box; rows overwrite what earlier particles left.
+    let room = (i1 - i0 + 1) * (j1 - j0 + 1);
+    if s.vals.len() < room {
+        s.vals.resize(room, 0.0);
+    }
     s.runs.clear();
     let mut sum = 0.0;
+    let mut k = 0;
+    let (first, last) = (i0 as i64, i1 as i64);
     for j in j0..=j1 {
         let v = (grid.y0 + (j as f64 + 0.5) * dx - y) / h;
         let v2 = v * v;
         if v2 >= SUPPORT * SUPPORT {
             continue;
         }
-        // Centres with |u| < c, widened by a pixel on each side against
-        // rounding; F is zero beyond the support.
+        // Centres with |u| < c, widened by two pixels on each side against
+        // the rounding of the conversions; F is zero beyond the support.
         let c = (SUPPORT * SUPPORT - v2).sqrt();
-        let lo = ((-c - u0) / a).floor() - 1.0;
-        let hi = ((c - u0) / a).ceil() + 1.0;
-        let lo = (lo.max(i0 as f64) as usize).max(i0);
-        let hi = (hi.min(i1 as f64).max(0.0) as usize).min(i1);
+        let lo = (((-c - u0) / a) as i64 - 2).max(first);
+        let hi = (((c - u0) / a) as i64 + 2).min(last);
         if lo > hi {
             continue;
         }
-        let (start, n) = (s.vals.len(), hi - lo + 1);
-        s.vals.resize(start + n, 0.0);
-        sum += t.corrected_row(&mut s.vals[start..], (u0 + lo as f64 * a, a, v2), corr);
+        let (lo, n) = (lo as usize, (hi - lo + 1) as usize);
+        sum += t.corrected_row(&mut s.vals[k..k + n], (u0 + lo as f64 * a, a, v2), corr);
         s.runs.push((j * grid.nx + lo, n));
+        k += n;
     }
     // Pixel values times the pixel area (a² in units of h²) add up to the
     // particle's unit mass when its support is inside the image.

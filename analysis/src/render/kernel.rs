@@ -255,15 +255,14 @@ unsafe fn corrected_row_avx2(
     c: f64,
 ) -> f64 {
     use std::arch::x86_64::*;
-    let n4 = out.len() / 4 * 4;
     let base = rows.as_ptr().cast::<f64>();
     let scale = _mm256_set1_pd(COLUMN_INTERVALS as f64 / 4.0);
     let top = _mm256_set1_pd(COLUMN_INTERVALS as f64);
     let (vc, vv2, va) = (_mm256_set1_pd(c), _mm256_set1_pd(v2), _mm256_set1_pd(a));
     let lanes = _mm256_set_pd(3.0, 2.0, 1.0, 0.0);
-    let mut acc = _mm256_setzero_pd();
-    for (k, o) in out[..n4].chunks_exact_mut(4).enumerate() {
-        let k = _mm256_add_pd(_mm256_set1_pd((4 * k) as u32 as f64), lanes);
+    // F + c ∇²F at the pixels k..k + 4 of the row.
+    let four = |k: usize| {
+        let k = _mm256_add_pd(_mm256_set1_pd(k as u32 as f64), lanes);
         let u = _mm256_fmadd_pd(k, va, _mm256_set1_pd(u0));
         // t = s * 256 in [0, 1024]: the index in i32 is exact.
         let t = _mm256_min_pd(_mm256_mul_pd(_mm256_fmadd_pd(u, u, vv2), scale), top);
@@ -280,16 +279,30 @@ unsafe fn corrected_row_avx2(
                 _mm256_i32gather_pd::<8>(base.add(3), idx),
             )
         };
-        let v = _mm256_fmadd_pd(f, _mm256_fmadd_pd(vc, d1, d0), _mm256_fmadd_pd(vc, l0, f0));
+        _mm256_fmadd_pd(f, _mm256_fmadd_pd(vc, d1, d0), _mm256_fmadd_pd(vc, l0, f0))
+    };
+    let mut acc = _mm256_setzero_pd();
+    let (body, tail) = out.split_at_mut(out.len() / 4 * 4);
+    for (k, o) in body.chunks_exact_mut(4).enumerate() {
+        let v = four(4 * k);
         // SAFETY: `o` is a chunk of four f64.
         unsafe { _mm256_storeu_pd(o.as_mut_ptr(), v) };
         acc = _mm256_add_pd(acc, v);
     }
-    let mut lanes_sum = [0.0; 4];
-    // SAFETY: `lanes_sum` holds four f64.
-    unsafe { _mm256_storeu_pd(lanes_sum.as_mut_ptr(), acc) };
-    let rest = corrected_row_scalar(rows, &mut out[n4..], (u0 + n4 as u32 as f64 * a, a, v2), c);
-    lanes_sum.iter().sum::<f64>() + rest
+    let mut sums = [0.0; 4];
+    // SAFETY: `sums` holds four f64.
+    unsafe { _mm256_storeu_pd(sums.as_mut_ptr(), acc) };
+    let mut sum = sums.iter().sum::<f64>();
+    if !tail.is_empty() {
+        // The last one to three pixels: four computed, the ones inside the
+        // row kept.
+        let mut last = [0.0; 4];
+        // SAFETY: `last` holds four f64.
+        unsafe { _mm256_storeu_pd(last.as_mut_ptr(), four(body.len())) };
+        tail.copy_from_slice(&last[..tail.len()]);
+        sum += tail.iter().sum::<f64>();
+    }
+    sum
 }
 
 /// Cells of the corner table along each axis over `[-2, 2]`.
