@@ -263,10 +263,7 @@ fn add<const C: usize>(
 fn add_run<const C: usize>(img: &mut [f64], start: usize, v: &[f64], amp: [f64; C]) {
     let px = &mut img[start * C..(start + v.len()) * C];
     if C == 1 {
-        // One channel: a plain loop over the slice, which vectorises.
-        for (dst, v) in px.iter_mut().zip(v) {
-            *dst += amp[0] * v;
-        }
+        axpy(px, v, amp[0]);
         return;
     }
     for (dst, v) in px.chunks_exact_mut(C).zip(v) {
@@ -274,6 +271,34 @@ fn add_run<const C: usize>(img: &mut [f64], start: usize, v: &[f64], amp: [f64; 
             dst[c] += amp[c] * v;
         }
     }
+}
+
+/// `dst += amp × v`, element by element, four at a time with AVX2 where
+/// the processor has it.
+#[inline(always)]
+fn axpy(dst: &mut [f64], v: &[f64], amp: f64) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the processor has the features the function is compiled
+        // for (checked just above).
+        return unsafe { axpy_avx2(dst, v, amp) };
+    }
+    axpy_plain(dst, v, amp);
+}
+
+/// [`axpy`] for any processor.
+#[inline(always)]
+fn axpy_plain(dst: &mut [f64], v: &[f64], amp: f64) {
+    for (d, v) in dst.iter_mut().zip(v) {
+        *d += amp * v;
+    }
+}
+
+/// [`axpy`], the same loop compiled for AVX2 (which vectorises it).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn axpy_avx2(dst: &mut [f64], v: &[f64], amp: f64) {
+    axpy_plain(dst, v, amp);
 }
 
 /// One particle's column: `w ∫∫_pixel F / (h² dx²)` in each pixel.
