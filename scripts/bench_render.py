@@ -126,8 +126,8 @@ def main():
     print(f"discdiag.render 4096 x 4096        {dd_4096 * 1e3:8.1f} ms")
     print(f"sarracen interpolate_3d_proj 4096  {sa_4096 * 1e3:8.1f} ms  ({sa_4096 / dd_4096:.1f}x discdiag)")
     for pixels in (512, 4096):
-        ours, theirs = kernel_values(sdf, pixels)
-        print(f"  kernel values at {pixels} x {pixels}: discdiag {ours:.2e}, sarracen {theirs:.2e}")
+        count_ours, count_theirs = kernel_values(sdf, pixels)
+        print(f"  kernel values at {pixels} x {pixels}: discdiag {count_ours:.2e}, sarracen {count_theirs:.2e}")
     print(f"  mass in the image / total: discdiag {ours.sum() * area / total:.8f}, sarracen {theirs.sum() * area / total:.8f}")
     print(f"  median |sarracen / discdiag - 1| of the pixels above 1% of the peak: {diff:.1e}")
 

@@ -1,9 +1,9 @@
 //! Column-density images of the 1e6-particle synthetic disc
 //! (`discdiag_analysis::synthetic`, R in [0.5, 4]) held in memory: 512 x 512
-//! and 4096 x 4096 face-on over [-4.2, 4.2]², the comparison of
-//! docs/performance.md (`scripts/render_sarracen.py` times sarracen on the
-//! same particles). `DISCDIAG_BENCH_WRITE=DIR` also writes the disc to
-//! `DIR/disc1e6.h5` for that script.
+//! and 4096 x 4096 face-on over [-4.2, 4.2]² (`scripts/bench_render.py`
+//! times the Python package against sarracen on the disc of
+//! `scripts/compare_sarracen.py`). `DISCDIAG_BENCH_WRITE=DIR` also writes
+//! this disc to `DIR/disc1e6.h5`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use discdiag_analysis::render::{self, Params};

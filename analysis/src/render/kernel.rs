@@ -473,6 +473,41 @@ mod tests {
     }
 
     #[test]
+    fn a_row_holds_the_table_at_each_pixel_centre() {
+        // Rows of 1 to 85 pixels (every length modulo four), crossing the
+        // support's edge, on the dispatched path (AVX2 where there is
+        // one) and the plain one, against the table one value at a time.
+        let t = ColumnTable::get();
+        let f0 = column(0.0).0;
+        let cases = [
+            (-2.1, 0.05, 0.0, 1e-4, 85),
+            (-1.3, 0.25, 1.7, 2.6e-3, 11),
+            (-0.4, 0.11, 3.99, 5e-4, 3),
+            (0.7, 0.3, 0.5, 0.0, 1),
+            (-1.9, 0.2, 0.01, 1e-3, 22),
+        ];
+        for (u0, a, v2, c, n) in cases {
+            let (mut fast, mut plain) = (vec![0.0; n], vec![0.0; n]);
+            let sum = t.corrected_row(&mut fast, (u0, a, v2), c);
+            let plain_sum = corrected_row_scalar(&t.rows, &mut plain, (u0, a, v2), c);
+            for k in 0..n {
+                let u = u0 + k as f64 * a;
+                let want = t.corrected(u * u + v2, c);
+                assert!(
+                    (fast[k] - want).abs() < 1e-14 * f0,
+                    "{u0} {a} {v2}, pixel {k}"
+                );
+                assert!(
+                    (plain[k] - want).abs() < 1e-15 * f0,
+                    "{u0} {a} {v2}, pixel {k}"
+                );
+            }
+            assert!((sum - fast.iter().sum::<f64>()).abs() < 1e-13 * f0);
+            assert!((plain_sum - plain.iter().sum::<f64>()).abs() < 1e-13 * f0);
+        }
+    }
+
+    #[test]
     fn tables_interpolate_the_exact_values() {
         let t = ColumnTable::get();
         // F and its Laplacian hold q^4 ln q and q^2 ln q terms (from the
