@@ -16,9 +16,8 @@
 //!   integral of `W`.
 //!
 //! Work is split over particles between rayon threads, each filling its own
-//! image from batches it takes in turn; the images are summed at the end.
-
-use std::sync::atomic::{AtomicUsize, Ordering};
+//! image from batches of neighbouring particles dealt round to it; the
+//! images are summed at the end.
 
 use discdiag_sim::kernel::SUPPORT;
 use rayon::prelude::*;
@@ -111,33 +110,31 @@ struct Scratch {
     gy: Vec<(f64, f64)>,
 }
 
-/// Particles a thread takes at a time: small enough that the threads end
-/// together, large enough that taking them costs nothing.
+/// Particles in one batch of [`deposit`]: small enough that the threads'
+/// shares of the image cost about the same, large enough that a batch
+/// keeps the pixels it touches in the cache.
 const BATCH: usize = 1024;
 
 /// The images (`C` interleaved channels per pixel, `grid.nx * grid.ny * C`
 /// values) of `p` under `kernel`.
 ///
-/// Each thread fills its own image from batches of particles it takes in
-/// turn (no atomics, and no thread idles while another still has work);
-/// the images are summed at the end.
+/// The particles, sorted by position, are cut into batches dealt round
+/// to the threads (thread `t` of `T` takes batches `t`, `t + T`, ...), so
+/// that every thread gets particles from all over the image; each fills its
+/// own image (no atomics), and the images are summed in thread order, so
+/// that the result is the same from run to run.
 pub fn deposit<const C: usize>(grid: &Grid, p: &Particles<C>, kernel: Kernel) -> Vec<f64> {
     let n = p.x.len();
     let len = grid.nx * grid.ny * C;
     let sorted = sorted(grid, p);
     let batches = n.div_ceil(BATCH);
     let threads = rayon::current_num_threads().clamp(1, batches.max(1));
-    let next = AtomicUsize::new(0);
     let mut images: Vec<Vec<f64>> = (0..threads)
         .into_par_iter()
-        .map(|_| {
+        .map(|t| {
             let mut img = vec![0.0; len];
             let mut s = Scratch::default();
-            loop {
-                let b = next.fetch_add(1, Ordering::Relaxed);
-                if b >= batches {
-                    break;
-                }
+            for b in (t..batches).step_by(threads) {
                 for q in &sorted[b * BATCH..((b + 1) * BATCH).min(n)] {
                     match kernel {
                         Kernel::Column => column(grid, (q.x, q.y, q.h), q.w, &mut img, &mut s),
