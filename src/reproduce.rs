@@ -1,13 +1,14 @@
-//! `discdiag reproduce`: one simulation set of the paper (Table 2) end to
-//! end, every run of the set (Table 1) simulated, reported on, and the
-//! reports compared (`discdiag_report::run::reproduce`).
+//! `discdiag reproduce`: one simulation set of the paper (Table 2, or the
+//! runs of Table 3) end to end, every run of the set (Table 1) simulated,
+//! reported on, and the reports compared
+//! (`discdiag_report::run::reproduce`).
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 use discdiag_report::compare;
 use discdiag_report::run::reproduce::{SetRequest, reproduce};
-use discdiag_report::table1::Scale;
+use discdiag_report::table1::{Scale, SetName};
 
 use crate::progress::Bars;
 use crate::summary::print;
@@ -15,14 +16,17 @@ use crate::summary::print;
 /// Arguments of `discdiag reproduce`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Simulation set of the paper's Table 2: A, B, C, D or E.
+    /// Simulation set of the paper's Table 2 (A, B, C, D or E), or
+    /// `table3`: the six N = 2e5 runs of Table 3 (S6, S10, S13, S17, S18,
+    /// S27), compared with the paper's Table 3 and Fig. 11.
     #[arg(long)]
-    set: char,
+    set: String,
     /// small: Table 1's N / 10 for 3 orbits at R = 1 (minutes per set of
-    /// 2e5-particle runs); paper: Table 1's N to t = 100 (15.9 orbits).
+    /// 2e5-particle runs); medium: N / 10 to t = 30; paper: Table 1's N
+    /// to t = 100 (15.9 orbits); ci: N / 100 for half an orbit (a test).
     #[arg(long, default_value = "small", value_parser = parse_scale)]
     scale: Scale,
-    /// Output directory [default: out/reproduce/set_<SET>].
+    /// Output directory [default: out/reproduce/set_<SET>, or out/reproduce/table3].
     #[arg(short, long, value_name = "DIR")]
     output: Option<PathBuf>,
     /// Worker threads (default: all cores).
@@ -44,7 +48,7 @@ fn parse_scale(s: &str) -> Result<Scale, String> {
 /// Runs `discdiag reproduce`.
 pub fn run(a: Args) -> Result<()> {
     let request = SetRequest {
-        set: a.set,
+        set: a.set.parse::<SetName>()?,
         scale: a.scale,
         output: a.output,
         threads: a.threads,
@@ -80,6 +84,9 @@ pub fn run(a: Args) -> Result<()> {
     );
     for t in listed("table", ".csv") {
         println!("  table: {}", cmp.join(t).display());
+    }
+    for t in listed("table", ".md") {
+        println!("  against the paper: {}", cmp.join(t).display());
     }
     println!("  listing: {}", cmp.join(compare::FILE).display());
     println!("wall time per run:");
