@@ -118,7 +118,8 @@ pub struct Summary {
     pub version: u32,
     /// The run.
     pub run: Run,
-    /// alpha_2D at each fit radius (App. B, Fig. 9), on the last snapshot.
+    /// alpha_2D at each fit radius (App. B, Fig. 9): one fit of the v_R(z)
+    /// profile averaged over the snapshots of the time averages.
     pub alpha_2d: Vec<AtRadius>,
     /// Inverse-variance mean of the meaningful alpha_2D fits.
     pub alpha_2d_mean: Option<Value>,
