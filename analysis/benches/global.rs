@@ -1,11 +1,14 @@
 //! Global diagnostics on a disc held in memory (the snapshot is built before
-//! timing, as if just read): Sigma(R), the <v_R>(R, z) map and the alpha_2D
-//! fit at R = 1 and 2, separately and together on 1e6 particles, and
-//! together on 1e7 (run `--bench global_1e7` under `/usr/bin/time -v` to see
-//! the peak memory against the 640 MB of particle columns).
+//! timing, as if just read): Sigma(R), the <v_R>(R, z) map, the alpha_2D
+//! fit at R = 1 and 2, the vertical profile with H, the midplane Mach
+//! number, Mdot(R), alpha_cont(R) and a mass-weighted radial profile of
+//! the speed |v|, each with its defaults, on 1e6 particles; the first
+//! three together on 1e6 and on 1e7 particles (run `--bench global_1e7`
+//! under `/usr/bin/time -v` to see the peak memory against the 640 MB of
+//! particle columns).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use discdiag_analysis::global::{alpha, sigma, vrmap};
+use discdiag_analysis::global::{alpha, alpha_cont, mach, mdot, profile, sigma, vertical, vrmap};
 use discdiag_analysis::meta::{LocallyIsothermal, Meta, RadiusGeometry};
 use discdiag_analysis::{Columns, Snapshot};
 use discdiag_sim::rng::Rng;
@@ -78,6 +81,33 @@ fn bench(c: &mut Criterion) {
                 alpha::fit_alpha(&s, &ap).expect("fit-alpha"),
             )
         })
+    });
+    let vertical_p = vertical::Params::default();
+    g.bench_function("vertical", |b| {
+        b.iter(|| vertical::vertical(&s, &vertical_p).expect("vertical"))
+    });
+    let mach_p = mach::Params::default();
+    g.bench_function("mach", |b| {
+        b.iter(|| mach::mach(&s, &mach_p).expect("mach"))
+    });
+    let mdot_p = mdot::Params::default();
+    g.bench_function("mdot", |b| {
+        b.iter(|| mdot::mdot(&s, &mdot_p).expect("mdot"))
+    });
+    let cont_p = alpha_cont::Params {
+        av: Some(discdiag_sim::viscosity::AvKind::Mu96),
+        alpha: Some(1.0),
+        ..alpha_cont::Params::default()
+    };
+    g.bench_function("alpha_cont", |b| {
+        b.iter(|| alpha_cont::alpha_cont(&s, &cont_p).expect("alpha-cont"))
+    });
+    let profile_p = profile::Params {
+        quantity: "v".into(),
+        ..profile::Params::default()
+    };
+    g.bench_function("profile_v", |b| {
+        b.iter(|| profile::profile(&s, &profile_p).expect("profile"))
     });
     g.finish();
 }
