@@ -447,6 +447,16 @@ fn cell_index(r: Axis, z: Option<Axis>) -> Expr {
     }
 }
 
+/// Whether a particle of a [`frame`] lies inside the ranges of `r` (and
+/// `z`): the particles [`cell_index`] is valid for.
+fn inside(r: Axis, z: Option<Axis>) -> Expr {
+    let cut = r.contains(col("R"));
+    match z {
+        Some(z) => cut.and(z.contains(col("zc"))),
+        None => cut,
+    }
+}
+
 /// The column of each particle's cell index, `ir * nz + iz` (the index of
 /// [`Binned::cells`]), added by [`with_cells`] and by [`bin`] before it
 /// evaluates the quantities.
@@ -574,10 +584,7 @@ pub fn bin_sums(
     quantities: &[(&str, Expr)],
     weight: Weight,
 ) -> Result<BinSums> {
-    let mut cut = r.contains(col("R"));
-    if let Some(z) = z {
-        cut = cut.and(z.contains(col("zc")));
-    }
+    let cut = inside(r, z);
     let nz = z.map_or(1, |z| z.n);
     let rows = height(&lf)?;
     let accs = cell_stats(
@@ -648,10 +655,7 @@ fn bin_with(
     errors: &[bool],
     weight: Weight,
 ) -> Result<Binned> {
-    let mut cut = r.contains(col("R"));
-    if let Some(z) = z {
-        cut = cut.and(z.contains(col("zc")));
-    }
+    let cut = inside(r, z);
     let nz = z.map_or(1, |z| z.n);
     // One integer key per cell, ir * nz + iz: a single-key group-by.
     let key = cell_index(r, z);
@@ -676,11 +680,9 @@ pub fn bin_sectors(
     weight: Weight,
 ) -> Result<Vec<Binned>> {
     let theta = Axis::new(-std::f64::consts::PI, std::f64::consts::PI, sectors, false)?;
-    let cut = r.contains(col("R")).and(z.contains(col("zc")));
+    let cut = inside(r, Some(z));
     let per = (r.n * z.n) as i64;
-    let key = theta.index(col("theta")) * lit(per)
-        + r.index(col("R")) * lit(z.n as i64)
-        + z.index(col("zc"));
+    let key = theta.index(col("theta")) * lit(per) + cell_index(r, Some(z));
     let errors = vec![true; quantities.len()];
     let ncells = sectors * r.n * z.n;
     let mut cells = bin_cells(&lf, cut, key, ncells, quantities, &errors, weight)?;
