@@ -64,15 +64,18 @@ fn annulus_mean(snap: &Path, quantity: &str, dir: &Path) -> f64 {
 fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("t3");
-    let stdout = ok(&discdiag(&[
-        "reproduce",
-        "--set",
-        "table3",
-        "--scale",
-        "ci",
-        "-o",
-        out.to_str().unwrap(),
-    ]));
+    let reproduce = || {
+        ok(&discdiag(&[
+            "reproduce",
+            "--set",
+            "table3",
+            "--scale",
+            "ci",
+            "-o",
+            out.to_str().unwrap(),
+        ]))
+    };
+    let stdout = reproduce();
     let cmp = out.join("compare");
     let listing = json(&cmp.join("comparison.json"));
     let runs = listing["runs"].as_array().unwrap();
@@ -196,15 +199,7 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
     let window = out.join("reports/S17/window.json");
     let before = json(&window);
     std::fs::remove_file(&window).unwrap();
-    let again = ok(&discdiag(&[
-        "reproduce",
-        "--set",
-        "table3",
-        "--scale",
-        "ci",
-        "-o",
-        out.to_str().unwrap(),
-    ]));
+    let again = reproduce();
     assert_eq!(
         again.matches(": skipped (earlier report)").count(),
         RUNS.len(),
