@@ -345,6 +345,122 @@ fn damaged_native_files_name_the_dataset() {
     );
 }
 
+/// A snapshot of `n` particles whose every value is its own: x = i, h and m
+/// positive, ids from 1, types alternating.
+fn numbered(n: usize) -> Snapshot {
+    let f = |scale: f64, offset: f64| (0..n).map(|i| offset + scale * i as f64).collect();
+    let c = Columns {
+        id: Some((1..=n as u64).collect()),
+        x: f(1.0, 0.0),
+        y: f(-0.5, 3.0),
+        z: f(1e-3, -1.0),
+        v: Some([f(0.25, 0.0), f(-0.25, 1.0), f(0.0, 0.0)]),
+        m: vec![1e-6; n],
+        h: f(1e-7, 0.01),
+        rho: Some(f(2.0, 1.0)),
+        itype: Some((0..n).map(|i| (i % 2) as i8 + 1).collect()),
+        ..Columns::default()
+    };
+    Snapshot::from_columns(c, Meta::default()).unwrap()
+}
+
+/// Native files laid out as earlier versions wrote them (chunks of 65 536
+/// values), contiguous, and deflated read back as the same values, over
+/// more particles than one piece of a read holds.
+#[test]
+fn native_files_of_every_layout_read_the_same_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 300_001;
+    let src = numbered(n);
+    let good = dir.path().join("good.h5");
+    io::write(&good, &src, &WriteOptions::default()).unwrap();
+    let relayout = |name: &str, chunk: Option<usize>| {
+        let path = dir.path().join(name);
+        std::fs::copy(&good, &path).unwrap();
+        let f = hdf5::File::open_rw(&path).unwrap();
+        let g = f.group("particles").unwrap();
+        for c in src.column_names() {
+            let ds = g.dataset(&c).unwrap();
+            let builder = g.new_dataset_builder();
+            let copy = |b: hdf5::DatasetBuilder| {
+                let b = match chunk {
+                    Some(k) => b.chunk(k),
+                    None => b,
+                };
+                match c.as_str() {
+                    "id" => b.with_data(&ds.read_raw::<u64>().unwrap()).create("new"),
+                    "itype" => b.with_data(&ds.read_raw::<i8>().unwrap()).create("new"),
+                    _ => b.with_data(&ds.read_raw::<f64>().unwrap()).create("new"),
+                }
+            };
+            copy(builder).unwrap();
+            g.unlink(&c).unwrap();
+            g.link_hard("new", &c).unwrap();
+            g.unlink("new").unwrap();
+        }
+        drop(f);
+        path
+    };
+    let deflated = dir.path().join("deflated.h5");
+    io::write(
+        &deflated,
+        &src,
+        &WriteOptions {
+            compression: Some(1),
+        },
+    )
+    .unwrap();
+    for path in [
+        good.clone(),
+        relayout("chunks65536.h5", Some(65_536)),
+        relayout("contiguous.h5", None),
+        deflated,
+    ] {
+        let back = io::read(&path, &ReadOptions::default()).unwrap();
+        assert_eq!(back.column_names(), src.column_names(), "{path:?}");
+        for c in ["x", "y", "z", "vx", "vy", "vz", "m", "h", "rho"] {
+            assert_eq!(back.f64s(c).unwrap(), src.f64s(c).unwrap(), "{path:?} {c}");
+        }
+        assert_eq!(back.ids().unwrap(), src.ids().unwrap(), "{path:?}");
+        assert_eq!(
+            back.batch().column_by_name("itype"),
+            src.batch().column_by_name("itype")
+        );
+    }
+}
+
+/// A bad value anywhere in a native file, also in a later piece of a
+/// read, is named by its particle index in the file.
+#[test]
+fn a_bad_native_value_is_named_by_its_particle_wherever_it_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 300_001;
+    let src = numbered(n);
+    for (column, particle, value, says) in [
+        ("x", 0, f64::NAN, "non-finite value NaN"),
+        ("vy", 131_071, f64::INFINITY, "non-finite value inf"),
+        ("h", 131_072, -1.0, "non-positive smoothing length -1"),
+        ("rho", 250_001, f64::NEG_INFINITY, "non-finite value -inf"),
+        ("m", n - 1, 0.0, "non-positive mass 0"),
+    ] {
+        let path = dir.path().join(format!("{column}.h5"));
+        io::write(&path, &src, &WriteOptions::default()).unwrap();
+        {
+            let f = hdf5::File::open_rw(&path).unwrap();
+            let ds = f.group("particles").unwrap().dataset(column).unwrap();
+            let mut v: Vec<f64> = ds.read_raw().unwrap();
+            v[particle] = value;
+            ds.write_raw(&v).unwrap();
+        }
+        let e = io::read(&path, &ReadOptions::default())
+            .unwrap_err()
+            .to_string();
+        let want = format!("column `{column}`: particle {particle} has the {says}");
+        assert!(e.ends_with(&want), "{e}");
+        assert!(e.starts_with(&path.display().to_string()), "{e}");
+    }
+}
+
 #[test]
 fn files_with_no_particles_are_refused_and_never_written() {
     let dir = tempfile::tempdir().unwrap();

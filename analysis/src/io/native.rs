@@ -16,18 +16,19 @@
 //! is bit-exact.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use arrow_array::{Array, ArrayRef, Float64Array, Int8Array, UInt64Array};
 use hdf5::{Group, H5Type, Location};
 
 use super::ReadOptions;
-use super::h5::{self, H5, put_f64, put_f64s, put_str, put_u64};
+use super::h5::{self, H5, put_f64, put_f64s, put_str, put_u64, unchecked};
 use crate::error::{Error, Result};
 use crate::meta::{
     Accreted, LocallyIsothermal, Meta, RadiusGeometry, Sink, SourceFormat, Units, Viscosity,
     header_eos,
 };
-use crate::snapshot::{CANONICAL, Snapshot};
+use crate::snapshot::{CANONICAL, Snapshot, check_values};
 
 /// Root attribute that marks a native file.
 pub const FORMAT_ATTR: &str = "discdiag_format";
@@ -219,26 +220,30 @@ fn read_range(
             }
             continue;
         };
+        let rows = rows.clone();
         let array: ArrayRef = match name {
-            "id" => std::sync::Arc::new(UInt64Array::from(f.read_1d_rows::<u64>(
+            "id" => Arc::new(UInt64Array::from(f.read_1d_rows(
                 &ds,
                 n,
-                rows.clone(),
+                rows,
+                unchecked::<u64>,
             )?)),
-            "itype" => std::sync::Arc::new(Int8Array::from(f.read_1d_rows::<i8>(
+            "itype" => Arc::new(Int8Array::from(f.read_1d_rows(
                 &ds,
                 n,
-                rows.clone(),
+                rows,
+                unchecked::<i8>,
             )?)),
-            _ => std::sync::Arc::new(Float64Array::from(f.read_1d_rows::<f64>(
+            _ => Arc::new(Float64Array::from(f.read_1d_rows(
                 &ds,
                 n,
-                rows.clone(),
+                rows,
+                |v, at| check_values(name, v, at),
             )?)),
         };
         cols.push((name, array));
     }
-    let snap = Snapshot::from_arrays(cols, meta)?;
+    let snap = Snapshot::from_checked_arrays(cols, meta)?;
     Ok((snap, rows, n))
 }
 
