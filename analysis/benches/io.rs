@@ -5,12 +5,13 @@
 //! `DISCDIAG_BENCH_BIG=1` to add N = 1e7 (about 1 GB of columns).
 //!
 //! Groups `io_n{N}`: write and read of the native HDF5, Parquet and Arrow
-//! files, and `cat` of each. Groups `phantom_n{N}`: reading a Phantom native
+//! files, `cat` of each, and `fresh`: the file read into new vectors of one
+//! column's size (8 N bytes), the floor of a reader that makes new columns. Groups `phantom_n{N}`: reading a Phantom native
 //! dump laid out like Phantom's full dumps, through `io::read` (parse and
 //! build the snapshot) and through the parser alone, against `cat`. Each
 //! read allocates its columns afresh, as the reads of a series do.
-//! `cargo bench -p discdiag-analysis --bench io -- 'read|cat'` leaves out the
-//! writes.
+//! `cargo bench -p discdiag-analysis --bench io -- 'read|cat|fresh'` leaves
+//! out the writes.
 
 use std::hint::black_box;
 use std::io::Read;
@@ -72,6 +73,21 @@ fn cat(path: &Path, buf: &mut [u8]) -> usize {
     }
 }
 
+/// Reads a file into new vectors of `piece` bytes each, as a reader that
+/// makes fresh columns must at the least: the kernel copies the file into
+/// memory it first has to fault in and zero, with no parsing and no check.
+fn fresh(path: &Path, piece: usize) -> Vec<Vec<u8>> {
+    let mut f = std::fs::File::open(path).unwrap();
+    let mut out = Vec::new();
+    loop {
+        let mut v = Vec::with_capacity(piece);
+        match (&mut f).take(piece as u64).read_to_end(&mut v).unwrap() {
+            0 => return out,
+            _ => out.push(v),
+        }
+    }
+}
+
 fn sizes() -> Vec<usize> {
     let mut n = vec![1_000_000];
     if std::env::var_os("DISCDIAG_BENCH_BIG").is_some() {
@@ -99,6 +115,9 @@ fn bench_formats(c: &mut Criterion) {
             });
             g.bench_function(BenchmarkId::new("cat", ext), |b| {
                 b.iter(|| black_box(cat(&path, &mut buf)))
+            });
+            g.bench_function(BenchmarkId::new("fresh", ext), |b| {
+                b.iter(|| black_box(fresh(&path, 8 * n)))
             });
         }
         g.finish();
