@@ -429,6 +429,30 @@ fn native_files_of_every_layout_read_the_same_values() {
     }
 }
 
+/// The parts of a native file read as the processes of a split snapshot
+/// read them join into the whole file, compressed or not.
+#[test]
+fn native_parts_join_into_the_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let n = 300_001;
+    let src = numbered(n);
+    for compression in [None, Some(1)] {
+        let path = dir.path().join("parts.h5");
+        io::write(&path, &src, &WriteOptions { compression }).unwrap();
+        let mut x = Vec::new();
+        let mut h = Vec::new();
+        for part in 0..3 {
+            let (snap, first, total) =
+                io::native::read_part(&path, &ReadOptions::default(), part, 3).unwrap();
+            assert_eq!((first, total), (x.len(), n));
+            x.extend_from_slice(snap.f64s("x").unwrap());
+            h.extend_from_slice(snap.f64s("h").unwrap());
+        }
+        assert_eq!(x, src.f64s("x").unwrap(), "{compression:?}");
+        assert_eq!(h, src.f64s("h").unwrap(), "{compression:?}");
+    }
+}
+
 /// A bad value anywhere in a native file, also in a later piece of a
 /// read, is named by its particle index in the file.
 #[test]
