@@ -567,9 +567,10 @@ struct ListChunk {
     /// `(k, start, end)` of each target of the batch.
     targets: Vec<(u32, u32, u32)>,
     found: GroupCandidates,
-    /// One target's filter writes every candidate's number here and
-    /// advances past the accepted ones: a compaction without a branch per
-    /// candidate.
+    /// One target's tests of its candidates in one image, 0 or 1 each
+    /// ([`GroupCandidates::filter`]).
+    accepted: Vec<u64>,
+    /// The numbers of the candidates that one target accepts in one image.
     kept: Vec<u32>,
 }
 
@@ -594,6 +595,48 @@ impl GroupCandidates {
         self.support2.clear();
         self.j.clear();
         self.images.clear();
+    }
+
+    /// Writes to the front of `kept`, in order, the numbers of the
+    /// candidates in `range` within `2 factor max(h_i, h_j)` of `q` (a
+    /// target's image, `support2_i = (2 factor h_i)^2`), and returns how
+    /// many there are. Two passes without a branch per candidate: the
+    /// tests, independent of each other and so computed two to a vector
+    /// register, into `accepted`; then a compaction that writes every
+    /// candidate's number and advances past the accepted ones. `accepted`
+    /// and `kept` hold a slot for every candidate. Out of line: inlined
+    /// into the loop over targets it costs more instructions.
+    #[inline(never)]
+    fn filter(
+        &self,
+        q: [f64; 3],
+        support2_i: f64,
+        range: std::ops::Range<usize>,
+        accepted: &mut [u64],
+        kept: &mut [u32],
+    ) -> usize {
+        let xs = &self.x[range.clone()];
+        let m = xs.len();
+        if m == 0 {
+            return 0;
+        }
+        let (ys, zs) = (&self.y[range.start..][..m], &self.z[range.start..][..m]);
+        let support2 = &self.support2[range.start..][..m];
+        let accepted = &mut accepted[..m];
+        for c in 0..m {
+            let dx = [q[0] - xs[c], q[1] - ys[c], q[2] - zs[c]];
+            let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+            // r2 < (2 factor max(h_i, h_j))^2, both supports being
+            // monotonic in h.
+            accepted[c] = u64::from((r2 < support2_i) | (r2 < support2[c]));
+        }
+        let kept = &mut kept[..m];
+        let mut count = 0;
+        for (c, &a) in accepted.iter().enumerate() {
+            kept[count.min(m - 1)] = (range.start + c) as u32;
+            count += a as usize;
+        }
+        count
     }
 }
 
@@ -709,7 +752,9 @@ impl ListChunk {
         let n = found.j.len();
         if self.kept.len() < n {
             self.kept.resize(n, 0);
+            self.accepted.resize(n, 0);
         }
+        let (kept, accepted) = (&mut self.kept[..n], &mut self.accepted[..n]);
         for &(_, k) in group {
             let i = targets[k as usize];
             let p = tree.boundary.wrap(positions[i]);
@@ -719,25 +764,13 @@ impl ListChunk {
             let mut first = 0;
             for &(shift, end) in &found.images {
                 let q = shifted(p, shift);
-                let xs = &found.x[first..end];
-                let m = xs.len();
-                let (ys, zs) = (&found.y[first..][..m], &found.z[first..][..m]);
-                let support2 = &found.support2[first..][..m];
-                let kept = &mut self.kept[..m];
-                let mut count = 0;
-                for c in 0..m {
-                    let dx = [q[0] - xs[c], q[1] - ys[c], q[2] - zs[c]];
-                    let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
-                    kept[count.min(m - 1)] = c as u32;
-                    // r2 < (2 factor max(h_i, h_j))^2, both supports being
-                    // monotonic in h.
-                    count += usize::from((r2 < support2_i) | (r2 < support2[c]));
-                }
-                for &c in &kept[..count] {
+                let count = found.filter(q, support2_i, first..end, accepted, kept);
+                let kept = &kept[..count];
+                self.j.extend(kept.iter().map(|&c| found.j[c as usize]));
+                self.dx.extend(kept.iter().map(|&c| {
                     let c = c as usize;
-                    self.j.push(found.j[first + c]);
-                    self.dx.push([q[0] - xs[c], q[1] - ys[c], q[2] - zs[c]]);
-                }
+                    [q[0] - found.x[c], q[1] - found.y[c], q[2] - found.z[c]]
+                }));
                 first = end;
             }
             self.targets.push((k, start, self.j.len() as u32));
