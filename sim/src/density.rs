@@ -177,19 +177,35 @@ pub fn sum_at(
     Ok(s)
 }
 
-/// Sums over a cached list of `(r, m_b)`, which may hold points beyond
-/// the support `2h`: their terms are zero, added without a branch.
-fn sum_cached(kernel: &CubicSpline, cache: &[(f64, f64)], h: f64) -> DensitySum {
+/// Scratch space of one point's density iteration, reused between points.
+#[derive(Debug, Clone, Default)]
+struct Cache {
+    /// `(r, m_b)` of the candidate neighbours.
+    pairs: Vec<(f64, f64)>,
+    /// Their [`density_pair`] terms at the `h` being tried.
+    terms: Vec<(f64, f64)>,
+}
+
+/// Sums over the cached `(r, m_b)`, which may hold points beyond the
+/// support `2h`: their terms are zero, added without a branch. The terms
+/// are computed first, independently of each other and so two to a vector
+/// register, then added in the order of the cache.
+fn sum_cached(kernel: &CubicSpline, cache: &mut Cache, h: f64) -> DensitySum {
+    let Cache { pairs, terms } = cache;
+    terms.resize(pairs.len(), (0.0, 0.0));
+    let mut neighbours = 0;
+    for (t, &(r, m)) in terms.iter_mut().zip(pairs.iter()) {
+        *t = density_pair(kernel, m, r, h);
+        neighbours += usize::from(r < SUPPORT * h);
+    }
     let mut s = DensitySum {
         rho: 0.0,
         drho_dh: 0.0,
-        neighbours: 0,
+        neighbours,
     };
-    for &(r, m) in cache {
-        let (w, dw) = density_pair(kernel, m, r, h);
+    for &(w, dw) in terms.iter() {
         s.rho += w;
         s.drho_dh += dw;
-        s.neighbours += usize::from(r < SUPPORT * h);
     }
     s
 }
@@ -250,7 +266,7 @@ fn iterate(
     mass: f64,
     h_guess: f64,
     params: &DensityParams,
-    cache: &mut Vec<(f64, f64)>,
+    cache: &mut Cache,
 ) -> Result<DensitySolution, f64> {
     let kernel = CubicSpline::three_d();
     let eta3 = params.eta.powi(3);
@@ -260,7 +276,7 @@ fn iterate(
     for _ in 0..params.max_iterations {
         if SUPPORT * h > cache_radius {
             cache_radius = SUPPORT * (h * CACHE_FACTOR);
-            candidates.fill(cache_radius, cache);
+            candidates.fill(cache_radius, &mut cache.pairs);
         }
         let s = sum_cached(&kernel, cache, h);
         let rho_h = mass * eta3 / (h * h * h);
@@ -310,7 +326,7 @@ fn solve_one(
     candidates: impl Candidates,
     (index, x, mass, h): (usize, [f64; 3], f64, f64),
     params: &DensityParams,
-    cache: &mut Vec<(f64, f64)>,
+    cache: &mut Cache,
 ) -> Result<DensitySolution, DensityError> {
     if !(h.is_finite() && h > 0.0 && mass.is_finite() && mass > 0.0) {
         return Err(DensityError::BadInput { index, h, mass });
@@ -365,7 +381,7 @@ pub fn solve_particles(
     check_particles(tree, positions, masses, h_guess, targets, params)?;
     targets
         .par_iter()
-        .map_init(Vec::new, |cache, &i| {
+        .map_init(Cache::default, |cache, &i| {
             let (x, m, h) = (positions[i], masses[i], h_guess[i]);
             solve_one(Walk { tree, masses, x }, (i, x, m, h), params, cache)
         })
@@ -396,7 +412,7 @@ pub fn solve_listed(
     targets
         .par_iter()
         .enumerate()
-        .map_init(Vec::new, |cache, (k, &i)| {
+        .map_init(Cache::default, |cache, (k, &i)| {
             let (x, m, h) = (positions[i], masses[i], h_guess[i]);
             let listed = Listed {
                 lists,
@@ -425,7 +441,7 @@ pub fn solve_points(
     points
         .par_iter()
         .enumerate()
-        .map_init(Vec::new, |cache, (k, &x)| {
+        .map_init(Cache::default, |cache, (k, &x)| {
             solve_one(
                 Walk { tree, masses, x },
                 (k, x, mass, h_guess),
