@@ -39,6 +39,11 @@ pub struct Args {
     /// Length of every run in orbits at R = 1, instead of the scale's.
     #[arg(long)]
     orbits: Option<f64>,
+    /// Simulate only these runs of the set (comma-separated names, e.g.
+    /// `S6,S27`); the set's other runs are compared only if an earlier
+    /// call left their reports in the output directory.
+    #[arg(long, value_delimiter = ',', value_name = "NAMES")]
+    runs: Option<Vec<String>>,
 }
 
 fn parse_scale(s: &str) -> Result<Scale, String> {
@@ -54,6 +59,7 @@ pub fn run(a: Args) -> Result<()> {
         threads: a.threads,
         n_divisor: a.n_divisor,
         orbits: a.orbits,
+        only: a.runs,
     };
     let bars = Bars::default();
     let done = reproduce(&request, &bars, &mut |s, dir| {

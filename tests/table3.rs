@@ -11,7 +11,7 @@ mod common;
 
 use std::path::Path;
 
-use common::{Csv, csv, discdiag, json, labelled_csv, ok};
+use common::{Csv, assert_clear_error, csv, discdiag, json, labelled_csv, ok};
 
 /// Table 1 of the paper for the runs of Table 3 with N = 2e5: name, AV
 /// kind, alpha, beta.
@@ -64,8 +64,8 @@ fn annulus_mean(snap: &Path, quantity: &str, dir: &Path) -> f64 {
 fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("t3");
-    let reproduce = || {
-        ok(&discdiag(&[
+    let reproduce_with = |extra: &[&str]| {
+        let mut args = vec![
             "reproduce",
             "--set",
             "table3",
@@ -73,9 +73,39 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
             "ci",
             "-o",
             out.to_str().unwrap(),
-        ]))
+        ];
+        args.extend_from_slice(extra);
+        discdiag(&args)
     };
+    let reproduce = || ok(&reproduce_with(&[]));
+
+    // A name outside the set is refused before anything runs.
+    let refused = reproduce_with(&["--runs", "S6,S99"]);
+    assert_clear_error(&refused, "--runs S99: not a run of set table3");
+    assert!(!out.exists());
+
+    // A part of the set: only the runs asked for are simulated and compared.
+    let part = ok(&reproduce_with(&["--runs", "S27,S6"]));
+    let listing = json(&out.join("compare").join("comparison.json"));
+    let names: Vec<&str> = listing["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["S6", "S27"], "{part}");
+    for (name, ..) in RUNS {
+        let wanted = name == "S6" || name == "S27";
+        assert_eq!(out.join("runs").join(name).exists(), wanted, "{name}");
+    }
+
+    // The whole set then simulates the other four and keeps the two.
     let stdout = reproduce();
+    assert_eq!(
+        stdout.matches(": skipped (earlier report)").count(),
+        2,
+        "{stdout}"
+    );
     let cmp = out.join("compare");
     let listing = json(&cmp.join("comparison.json"));
     let runs = listing["runs"].as_array().unwrap();
@@ -87,7 +117,8 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
         assert_eq!(r["beta"], beta, "{name}");
         // Table 1's N = 2e5 over the CI scale's 100.
         assert_eq!(r["N"], 2000, "{name}");
-        assert!(stdout.contains(&format!("{name}: N = 2000, ")), "{stdout}");
+        let ran = format!("{name}: N = 2000, ");
+        assert!(part.contains(&ran) || stdout.contains(&ran), "{stdout}");
     }
     for f in [
         "table3_paper.csv",

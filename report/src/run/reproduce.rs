@@ -17,7 +17,9 @@
 //! comparison.json). A run whose `runs/<name>` records (in
 //! `reproduce.json`, written after its report) the same parameters is not
 //! run again, so an interrupted set resumes where it stopped; a missing
-//! `window.json` is measured again from the run's snapshots.
+//! `window.json` is measured again from the run's snapshots. A set can be
+//! run a part at a time ([`SetRequest::only`]): the comparison takes every
+//! run of the set whose report is in the output directory.
 
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
@@ -190,6 +192,11 @@ pub struct SetRequest {
     pub n_divisor: Option<usize>,
     /// Length of every run in orbits at R = 1, instead of the scale's.
     pub orbits: Option<f64>,
+    /// Only these runs of the set are simulated (default: every run); the
+    /// set's other runs enter the comparison when an earlier call made
+    /// their reports in the same directory, so that a set can be run a
+    /// part at a time, across sessions or machines.
+    pub only: Option<Vec<String>>,
 }
 
 /// A reproduced set.
@@ -217,6 +224,22 @@ pub fn reproduce(
 ) -> Result<SetOutcome> {
     let set = a.set;
     let runs = set.runs();
+    let asked = |name: &str| a.only.as_ref().is_none_or(|o| o.iter().any(|n| n == name));
+    if let Some(o) = &a.only {
+        if o.is_empty() {
+            return Err(Error::Request("--runs names no run".into()));
+        }
+        if let Some(bad) = o
+            .iter()
+            .find(|n| !runs.iter().any(|r| r.name == n.as_str()))
+        {
+            let names: Vec<&str> = runs.iter().map(|r| r.name).collect();
+            return Err(Error::Request(format!(
+                "--runs {bad}: not a run of set {set} (its runs: {})",
+                names.join(", ")
+            )));
+        }
+    }
     if a.n_divisor == Some(0) {
         return Err(Error::Request("--n-divisor must be at least 1".into()));
     }
@@ -303,6 +326,14 @@ pub fn reproduce(
             }
             walls.push(format!("{}: skipped (earlier report)", r.name));
             reports.push(report);
+            continue;
+        }
+        if !asked(r.name) {
+            progress.note(&format!(
+                "{label}: not in --runs and without an earlier report in {}: left out",
+                report_dir.display()
+            ));
+            walls.push(format!("{}: left out (not in --runs)", r.name));
             continue;
         }
         progress.note(&format!(
