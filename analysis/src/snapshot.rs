@@ -142,13 +142,11 @@ fn valid_h(h: f64) -> bool {
     (h > 0.0) & (h <= f64::MAX)
 }
 
-/// Checks the values of float column `name`, `values[0]` being particle
-/// `first`: every value finite and, for `h` and `m`, positive. This is the
-/// one value check of every snapshot, run by [`Snapshot::new`] once over
-/// each column (the columns in parallel), or by a reader on each piece of a
-/// column as it lands ([`Snapshot::from_checked_arrays`]); the error names
-/// the first particle that fails.
-pub(crate) fn check_values(name: &str, values: &[f64], first: usize) -> Result<()> {
+/// Checks the values of float column `name`: every value finite and, for `h`
+/// and `m`, positive. This is the one value check of every snapshot, run by
+/// [`Snapshot::new`] once over each column (the columns in parallel); the
+/// error names the first particle that fails.
+fn check_values(name: &str, values: &[f64]) -> Result<()> {
     // One vectorised pass; NaN fails both comparisons.
     let positive = name == "h" || name == "m";
     let ok = if positive {
@@ -160,8 +158,8 @@ pub(crate) fn check_values(name: &str, values: &[f64], first: usize) -> Result<(
         return Ok(());
     }
     let bad = |x: f64| !x.is_finite() || (positive && x <= 0.0);
-    let at = values.iter().position(|&x| bad(x)).unwrap_or(0);
-    let (particle, v) = (first + at, values[at]);
+    let particle = values.iter().position(|&x| bad(x)).unwrap_or(0);
+    let v = values[particle];
     Err(Error::Invalid(if v.is_finite() {
         let what = if name == "h" {
             "smoothing length"
@@ -175,9 +173,8 @@ pub(crate) fn check_values(name: &str, values: &[f64], first: usize) -> Result<(
 }
 
 /// Checks one column against the canonical schema: known name, canonical
-/// type, no nulls, and (with `values`) finite floats and positive `h` and
-/// `m`.
-fn check_column(name: &str, dtype: &DataType, col: &ArrayRef, values: bool) -> Result<()> {
+/// type, no nulls, finite floats and positive `h` and `m`.
+fn check_column(name: &str, dtype: &DataType, col: &ArrayRef) -> Result<()> {
     let want = canonical_type(name)
         .ok_or_else(|| Error::Invalid(format!("column `{name}` is not in the schema")))?;
     if dtype != &want {
@@ -189,8 +186,8 @@ fn check_column(name: &str, dtype: &DataType, col: &ArrayRef, values: bool) -> R
         return Err(Error::Invalid(format!("column `{name}` has null values")));
     }
     match col.as_any().downcast_ref::<Float64Array>() {
-        Some(f) if values => check_values(name, f.values(), 0),
-        _ => Ok(()),
+        Some(f) => check_values(name, f.values()),
+        None => Ok(()),
     }
 }
 
@@ -232,20 +229,7 @@ impl Snapshot {
 
     /// Builds a snapshot from named Arrow arrays in any order; they are put in
     /// canonical order and validated.
-    pub fn from_arrays(cols: Vec<(&str, ArrayRef)>, meta: Meta) -> Result<Self> {
-        Self::assemble(cols, meta, true)
-    }
-
-    /// [`Snapshot::from_arrays`] of arrays whose float values the caller has
-    /// already passed through [`check_values`], piece by piece as it read
-    /// them: everything else is validated, the values are not scanned again.
-    pub(crate) fn from_checked_arrays(cols: Vec<(&str, ArrayRef)>, meta: Meta) -> Result<Self> {
-        Self::assemble(cols, meta, false)
-    }
-
-    /// The arrays in canonical order as a record batch, validated (the float
-    /// values only with `values`).
-    fn assemble(mut cols: Vec<(&str, ArrayRef)>, meta: Meta, values: bool) -> Result<Self> {
+    pub fn from_arrays(mut cols: Vec<(&str, ArrayRef)>, meta: Meta) -> Result<Self> {
         cols.sort_by_key(|(n, _)| CANONICAL.iter().position(|c| c == n));
         let n = cols.first().map_or(0, |(_, a)| a.len());
         let fields: Vec<Field> = cols
@@ -268,18 +252,13 @@ impl Snapshot {
             &RecordBatchOptions::new().with_row_count(Some(n)),
         )
         .map_err(|e| Error::Invalid(e.to_string()))?;
-        Self::validate(batch, meta, values)
+        Self::new(batch, meta)
     }
 
     /// Wraps a record batch, checking that it follows the canonical schema:
     /// the required columns are there, every column has its canonical type,
     /// no column has nulls, every float is finite and every `h` is positive.
     pub fn new(batch: RecordBatch, meta: Meta) -> Result<Self> {
-        Self::validate(batch, meta, true)
-    }
-
-    /// [`Snapshot::new`], scanning the float values only with `values`.
-    fn validate(batch: RecordBatch, meta: Meta, values: bool) -> Result<Self> {
         meta.check()?;
         let schema = batch.schema();
         for req in REQUIRED {
@@ -291,9 +270,7 @@ impl Snapshot {
             .fields()
             .par_iter()
             .zip(batch.columns())
-            .try_for_each(|(field, col)| {
-                check_column(field.name(), field.data_type(), col, values)
-            })?;
+            .try_for_each(|(field, col)| check_column(field.name(), field.data_type(), col))?;
         Ok(Snapshot { batch, meta })
     }
 

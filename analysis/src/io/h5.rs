@@ -13,27 +13,6 @@ use crate::error::{Error, Result};
 /// shorter one to this length).
 const FIXED_STRING: usize = 1024;
 
-/// Values per piece of a 1-D read: 1 MiB of f64, small enough to be still
-/// in the core's cache when it is checked. libhdf5 reads a piece of a
-/// contiguous dataset, or of a chunk larger than its chunk cache (as the
-/// native writer makes them), straight into the vector.
-const PIECE: usize = 1 << 17;
-
-/// The values per piece of a 1-D read of `ds`: [`PIECE`], or, for a
-/// filtered (compressed) dataset, whole chunks, so that each chunk is
-/// decompressed once.
-fn piece_len(ds: &Dataset) -> usize {
-    match ds.chunk() {
-        Some(c) if !ds.filters().is_empty() => PIECE.next_multiple_of(c[0].max(1)),
-        _ => PIECE,
-    }
-}
-
-/// The piece check of [`H5::read_1d_rows`] for values that need none.
-pub fn unchecked<T>(_: &[T], _: usize) -> Result<()> {
-    Ok(())
-}
-
 /// An open HDF5 file together with its path, for error messages.
 pub struct H5 {
     /// The file.
@@ -136,21 +115,17 @@ impl H5 {
     /// Reads a 1-D dataset of length `n` as `T` (converting from the stored
     /// numeric type), checking its shape.
     pub fn read_1d<T: H5Type>(&self, ds: &Dataset, n: usize) -> Result<Vec<T>> {
-        self.read_1d_rows(ds, n, 0..n, unchecked)
+        self.read_1d_rows(ds, n, 0..n)
     }
 
     /// [`H5::read_1d`] of the values `rows` only (the part of one process
     /// of a snapshot split between processes), `values[0]` being value
-    /// `rows.start` of the dataset. The values are read piece by piece
-    /// straight into the vector, and `check` sees each piece, with the
-    /// index of its first value in the vector, as soon as it has landed,
-    /// while it is still in the core's cache.
+    /// `rows.start` of the dataset.
     pub fn read_1d_rows<T: H5Type>(
         &self,
         ds: &Dataset,
         n: usize,
         rows: std::ops::Range<usize>,
-        mut check: impl FnMut(&[T], usize) -> Result<()>,
     ) -> Result<Vec<T>> {
         let shape = ds.shape();
         if shape != [n] {
@@ -165,53 +140,14 @@ impl H5 {
                 ds.name()
             )));
         }
-        let e = |source| self.err(&ds.name(), source);
-        let mem_type = hdf5::Datatype::from_type::<T>().map_err(e)?;
-        let stored = ds.dtype().map_err(e)?;
-        if stored.conv_path(&mem_type).is_none() {
-            let held = stored
-                .to_descriptor()
-                .map_or_else(|_| "unknown".to_string(), |d| d.to_string());
-            return Err(self.invalid(format!(
-                "dataset `{}` holds {held}, which does not convert to {}",
-                ds.name(),
-                mem_type
-                    .to_descriptor()
-                    .map_or_else(|_| "unknown".to_string(), |d| d.to_string())
-            )));
+        if rows.len() == n {
+            return ds.read_raw::<T>().map_err(|e| self.err(&ds.name(), e));
         }
-        let space = ds.space().map_err(e)?;
-        let piece = piece_len(ds);
-        let mut values: Vec<T> = Vec::with_capacity(rows.len());
-        let mut start = rows.start;
-        while start < rows.end {
-            let len = (piece - start % piece).min(rows.end - start);
-            let file_space = space.select(start..start + len).map_err(e)?;
-            let mem_space = hdf5::Dataspace::try_new(len).map_err(e)?;
-            let done = values.len();
-            let dst = values.spare_capacity_mut()[..len].as_mut_ptr();
-            // SAFETY: `dst` points to `len` values of the vector's capacity,
-            // which `mem_space` (`len` values, all selected) describes; the
-            // memory type is `T`'s, which the stored type converts to.
-            let read = hdf5::sync::sync(|| {
-                hdf5::h5check(unsafe {
-                    hdf5_sys::h5d::H5Dread(
-                        ds.id(),
-                        mem_type.id(),
-                        mem_space.id(),
-                        file_space.id(),
-                        hdf5_sys::h5p::H5P_DEFAULT,
-                        dst.cast(),
-                    )
-                })
-            });
-            read.map_err(e)?;
-            // SAFETY: the read succeeded, so it wrote all `len` values.
-            unsafe { values.set_len(done + len) };
-            check(&values[done..], done)?;
-            start += len;
-        }
-        Ok(values)
+        Ok(ds
+            .read_slice_1d::<T, _>(rows)
+            .map_err(|e| self.err(&ds.name(), e))?
+            .into_raw_vec_and_offset()
+            .0)
     }
 
     /// Reads the three columns of an N x 3 dataset (positions, velocities),

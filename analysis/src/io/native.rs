@@ -16,19 +16,18 @@
 //! is bit-exact.
 
 use std::path::Path;
-use std::sync::Arc;
 
 use arrow_array::{Array, ArrayRef, Float64Array, Int8Array, UInt64Array};
 use hdf5::{Group, H5Type, Location};
 
 use super::ReadOptions;
-use super::h5::{self, H5, put_f64, put_f64s, put_str, put_u64, unchecked};
+use super::h5::{self, H5, put_f64, put_f64s, put_str, put_u64};
 use crate::error::{Error, Result};
 use crate::meta::{
     Accreted, LocallyIsothermal, Meta, RadiusGeometry, Sink, SourceFormat, Units, Viscosity,
     header_eos,
 };
-use crate::snapshot::{CANONICAL, Snapshot, check_values};
+use crate::snapshot::{CANONICAL, Snapshot};
 
 /// Root attribute that marks a native file.
 pub const FORMAT_ATTR: &str = "discdiag_format";
@@ -220,30 +219,26 @@ fn read_range(
             }
             continue;
         };
-        let rows = rows.clone();
         let array: ArrayRef = match name {
-            "id" => Arc::new(UInt64Array::from(f.read_1d_rows(
+            "id" => std::sync::Arc::new(UInt64Array::from(f.read_1d_rows::<u64>(
                 &ds,
                 n,
-                rows,
-                unchecked::<u64>,
+                rows.clone(),
             )?)),
-            "itype" => Arc::new(Int8Array::from(f.read_1d_rows(
+            "itype" => std::sync::Arc::new(Int8Array::from(f.read_1d_rows::<i8>(
                 &ds,
                 n,
-                rows,
-                unchecked::<i8>,
+                rows.clone(),
             )?)),
-            _ => Arc::new(Float64Array::from(f.read_1d_rows(
+            _ => std::sync::Arc::new(Float64Array::from(f.read_1d_rows::<f64>(
                 &ds,
                 n,
-                rows,
-                |v, at| check_values(name, v, at),
+                rows.clone(),
             )?)),
         };
         cols.push((name, array));
     }
-    let snap = Snapshot::from_checked_arrays(cols, meta)?;
+    let snap = Snapshot::from_arrays(cols, meta)?;
     Ok((snap, rows, n))
 }
 
