@@ -237,4 +237,30 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
         "{again}"
     );
     assert_eq!(json(&window), before);
+
+    // A run stopped after its first output resumes from its last snapshot
+    // and ends as the uninterrupted run did, bit for bit: the same
+    // energies and angular momenta at every output (every column of
+    // timeseries.csv but the wall time) and the same Table 3 window.
+    let run = out.join("runs/S13");
+    let series = |text: String| -> Vec<String> {
+        text.lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+            .collect()
+    };
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap();
+    let whole = series(read(&run.join("timeseries.csv")));
+    let window = out.join("reports/S13/window.json");
+    let measured = json(&window);
+    for f in ["snap_00002.h5", "run.json", "reproduce.json"] {
+        std::fs::remove_file(run.join(f)).unwrap();
+    }
+    let resumed = reproduce();
+    assert!(resumed.contains("(resumed at t = 1.5708)"), "{resumed}");
+    assert_eq!(series(read(&run.join("timeseries.csv"))), whole);
+    let again = json(&window);
+    assert_eq!(again["wall"]["resumed_at"], std::f64::consts::FRAC_PI_2);
+    for key in ["alpha_2d", "alpha_cont", "snapshots"] {
+        assert_eq!(again[key], measured[key], "{key}");
+    }
 }

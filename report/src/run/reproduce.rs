@@ -16,7 +16,9 @@
 //! with the paper's Table 3 when the runs are the paper's, and
 //! comparison.json). A run whose `runs/<name>` records (in
 //! `reproduce.json`, written after its report) the same parameters is not
-//! run again, so an interrupted set resumes where it stopped; a missing
+//! run again, so an interrupted set resumes where it stopped (a run
+//! stopped part-way resumes from its last snapshot, bit for bit as if it
+//! had not stopped: [`Request::interrupted`]); a missing
 //! `window.json` is measured again from the run's snapshots. A set can be
 //! run a part at a time ([`SetRequest::only`]): the comparison takes every
 //! run of the set whose report is in the output directory.
@@ -77,10 +79,12 @@ impl DiscRun {
 
 /// Wall times of the two stages of a run, seconds.
 pub struct Timing {
-    /// The simulation.
+    /// The simulation (of every call that made it, when resumed).
     pub simulate: f64,
     /// The report.
     pub report: f64,
+    /// The time of the snapshot an interrupted simulation was resumed from.
+    pub resumed_at: Option<f64>,
 }
 
 /// Simulates `run` into `run_dir` (replacing an earlier run there whole,
@@ -96,25 +100,56 @@ pub fn simulate_then_report(
         name: Some(run.name.clone()),
         ..Params::default()
     };
-    simulate_then_report_with(run, run_dir, report_dir, &p, progress)
+    simulate_then_report_with(run, run_dir, report_dir, &p, false, progress)
 }
 
-/// [`simulate_then_report`] with the report's parameters `p`.
+/// [`simulate_then_report`] with the report's parameters `p`; with
+/// `resume`, a run of the same request interrupted in `run_dir`
+/// ([`Request::interrupted`]) is continued from its last snapshot instead.
 fn simulate_then_report_with(
     run: &DiscRun,
     run_dir: &Path,
     report_dir: &Path,
     p: &Params,
+    resume: bool,
     progress: &dyn Progress,
 ) -> Result<(Summary, Timing)> {
     let t0 = Instant::now();
-    simulate::run(&run.request(run_dir), progress)?;
-    let simulate = t0.elapsed().as_secs_f64();
+    let request = run.request(run_dir);
+    let interrupted = match resume {
+        true => request.interrupted()?,
+        false => None,
+    };
+    match &interrupted {
+        Some(at) => {
+            progress.note(&format!(
+                "{}: resuming the interrupted run from {} (t = {:.4})",
+                run.name,
+                at.snapshot.display(),
+                at.t
+            ));
+            simulate::run(&request.resumed(at), progress)?;
+        }
+        None => {
+            simulate::run(&request, progress)?;
+        }
+    }
+    let simulate = match interrupted {
+        Some(_) => simulate::wall_reached(run_dir).unwrap_or_else(|| t0.elapsed().as_secs_f64()),
+        None => t0.elapsed().as_secs_f64(),
+    };
     let t1 = Instant::now();
     let files = expand(&[run_dir.to_path_buf()])?;
     let s = crate::report(&files, report_dir, p, progress)?;
     let report = t1.elapsed().as_secs_f64();
-    Ok((s, Timing { simulate, report }))
+    Ok((
+        s,
+        Timing {
+            simulate,
+            report,
+            resumed_at: interrupted.map(|at| at.t),
+        },
+    ))
 }
 
 /// The file in a run directory recording what the run was made with.
@@ -353,26 +388,30 @@ pub fn reproduce(
             relax: None,
             threads: a.threads,
         };
-        let (s, t) =
-            pool.install(|| simulate_then_report_with(&disc, &run_dir, &report_dir, &p, progress))?;
+        let (s, t) = pool.install(|| {
+            simulate_then_report_with(&disc, &run_dir, &report_dir, &p, true, progress)
+        })?;
         let t1 = Instant::now();
-        let updates = particle_updates(&run_dir);
+        let updates = particle_updates(&run_dir).filter(|_| t.resumed_at.is_none());
         let mut w = measure_window()?;
         w.wall = Some(Wall {
             simulate_s: t.simulate,
             report_s: t.report + t1.elapsed().as_secs_f64(),
             particle_updates: updates,
             threads: pool.current_num_threads(),
+            resumed_at: t.resumed_at,
         });
         w.write(&report_dir)?;
         on_report(&s, &report_dir);
         made.wall = w.wall.clone();
         made.write(&run_dir)?;
         walls.push(format!(
-            "{}: N = {n}, {} particle-updates, simulation {:.1} s, report {:.1} s",
+            "{}: N = {n}, {} particle-updates, simulation {:.1} s{}, report {:.1} s",
             r.name,
             updates.map_or("?".into(), |u| format!("{:.3e}", u as f64)),
             t.simulate,
+            t.resumed_at
+                .map_or(String::new(), |t| format!(" (resumed at t = {t:.4})")),
             t.report
         ));
         reports.push(Report {

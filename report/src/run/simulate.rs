@@ -185,6 +185,70 @@ impl Request {
         self.dt_out.unwrap_or(cadence(self.scene()).1)
     }
 
+    /// The last snapshot in `output` of this very run, stopped there before
+    /// its end: a new run (no `run.json`, which a run writes when it ends)
+    /// whose latest snapshot has the scene, seed, particles (those left
+    /// plus those accreted), every parameter of the state, cadence, end
+    /// time and relaxation that this request gives. [`Request::resumed`]
+    /// from it continues bit for bit as the uninterrupted run would have.
+    /// Anything else in `output` (another run, an unreadable file) is no
+    /// such run.
+    pub fn interrupted(&self) -> Result<Option<Interrupted>> {
+        if self.job != Job::New || self.output.join(RUN_JSON).exists() {
+            return Ok(None);
+        }
+        let Ok(entries) = std::fs::read_dir(&self.output) else {
+            return Ok(None);
+        };
+        let latest = entries
+            .flatten()
+            .filter_map(|e| {
+                let name = e.file_name().into_string().ok()?;
+                let k: u64 = name
+                    .strip_prefix("snap_")?
+                    .strip_suffix(".h5")?
+                    .parse()
+                    .ok()?;
+                Some((k, e.path()))
+            })
+            .max_by_key(|(k, _)| *k);
+        let Some((_, path)) = latest else {
+            return Ok(None);
+        };
+        let Ok(rs) = io::read(&path, &ReadOptions::default())
+            .map_err(Error::from)
+            .and_then(|snap| from_snapshot(&path, &snap))
+        else {
+            return Ok(None);
+        };
+        let (initial, seed) = self.build()?;
+        let had = rs.state.particles.len() as u64 + rs.state.accreted.count;
+        let same = rs.scene == self.scene().to_string()
+            && rs.seed == seed
+            && had == initial.particles.len() as u64
+            && rs.state.params == initial.params
+            && rs.dt_out == Some(self.dt_out())
+            && rs.tmax == Some(self.tmax())
+            && rs.relax_orbits == self.relax
+            && rs.state.time < self.tmax();
+        Ok(same.then_some(Interrupted {
+            t: rs.state.time,
+            snapshot: path,
+        }))
+    }
+
+    /// This run continued from `at` (of [`Request::interrupted`]) to its
+    /// end, in the same directory.
+    pub fn resumed(&self, at: &Interrupted) -> Request {
+        Request {
+            job: Job::Restart(at.snapshot.clone()),
+            tmax: self.tmax,
+            threads: self.threads,
+            mode: self.mode,
+            ..Request::new(self.output.clone())
+        }
+    }
+
     /// The viscosity asked for, with the scene's `default` supplying what
     /// was not given ([`ArtificialViscosity::with_defaults`]).
     fn viscosity(&self, default: ArtificialViscosity) -> Result<ArtificialViscosity> {
@@ -247,6 +311,23 @@ impl Request {
         p.timestep.mode = self.mode;
         Ok(p)
     }
+}
+
+/// Where a run stopped before its end ([`Request::interrupted`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Interrupted {
+    /// Its last snapshot.
+    pub snapshot: PathBuf,
+    /// The snapshot's time.
+    pub t: f64,
+}
+
+/// The wall time of the simulation of the run in `dir` up to its last
+/// output, over all the calls that made it (the last row of its
+/// `timeseries.csv`, which a restart carries on).
+pub fn wall_reached(dir: &Path) -> Option<f64> {
+    let (rows, wall) = earlier_rows(&dir.join(TIMESERIES), f64::INFINITY);
+    (!rows.is_empty()).then_some(wall)
 }
 
 /// The end time and the time between outputs of `scene` when not given.

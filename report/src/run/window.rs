@@ -69,14 +69,20 @@ pub struct SnapshotFit {
 /// How long the run took, as `discdiag reproduce` measured it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Wall {
-    /// Wall time of the simulation, seconds.
+    /// Wall time of the simulation, seconds (up to its last snapshot in
+    /// each call, when it was resumed).
     pub simulate_s: f64,
     /// Wall time of the report and the window's fits, seconds.
     pub report_s: f64,
-    /// Particle-updates of the simulation, from its run.json.
+    /// Particle-updates of the simulation, from its run.json (unknown for
+    /// a resumed simulation, whose run.json counts its last call's only).
     pub particle_updates: Option<u64>,
     /// Worker threads of the simulation.
     pub threads: usize,
+    /// The time of the snapshot an interrupted simulation was resumed
+    /// from, if it was.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resumed_at: Option<f64>,
 }
 
 /// The numbers of Table 3 over the window.
