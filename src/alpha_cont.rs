@@ -6,6 +6,7 @@ use discdiag_analysis::global::alpha_cont;
 use discdiag_analysis::plot::figures;
 
 use crate::global_args::{AvArgs, Common, RArgs};
+use crate::ranks::Ranks;
 
 /// Arguments of `discdiag alpha-cont`.
 #[derive(clap::Args)]
@@ -24,15 +25,23 @@ pub struct Args {
     nz: usize,
 }
 
-/// Runs `discdiag alpha-cont`.
+/// Runs `discdiag alpha-cont` (each snapshot split between the ranks of an MPI
+/// job when started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Measures alpha_cont(R) and, on rank 0, prints and writes it.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     if a.av.beta.is_some() {
         bail!("--beta: alpha_cont (Eqs. 7-8) does not depend on beta");
     }
     let av = a.av.kind()?;
     c.check_outputs(&[])?;
-    let snap = c.read(&[])?;
+    let snap = ranks.read(&c.input, &c.snapshot, &[])?;
     let p = alpha_cont::Params {
         centre: c.frame.centre,
         r: a.r.spec(),
@@ -41,7 +50,10 @@ pub fn run(a: Args) -> Result<()> {
         nz: a.nz,
         eos: c.eos()?,
     };
-    let ac = alpha_cont::alpha_cont(&snap, &p).map_err(|e| c.fail(e))?;
+    let ac = alpha_cont::alpha_cont_in(ranks.particles(), &snap, &p).map_err(|e| c.fail(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     println!(
         "alpha_cont ({:?}, alpha = {}): {} annuli",
         ac.av,

@@ -6,6 +6,7 @@ use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE};
 use discdiag_analysis::plot;
 
+use crate::ranks::Ranks;
 use crate::turbulence_args::TurbulenceArgs;
 
 /// Arguments of `discdiag alpha-rs`.
@@ -15,11 +16,22 @@ pub struct Args {
     grid: TurbulenceArgs,
 }
 
-/// Runs `discdiag alpha-rs`.
+/// Runs `discdiag alpha-rs` (each snapshot split between the ranks of an MPI
+/// job when started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Measures the mean fields and, on rank 0, prints and writes the result.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let p = a.grid.params((None, None))?;
-    let fields = a.grid.fields(&p)?;
+    let fields = a.grid.fields(&p, ranks)?;
     let r = turbulence::alpha_rs(&fields).map_err(|e| anyhow!(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     let m = r.alpha_rs.mean;
     println!(
         "alpha_RS ({} mean field) over {} cells, {} snapshot(s): mean {:.4e} ± {:.1e} (time std)",

@@ -5,6 +5,7 @@ use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE};
 use discdiag_analysis::plot;
 
+use crate::ranks::Ranks;
 use crate::turbulence_args::TurbulenceArgs;
 
 /// Arguments of `discdiag anisotropy` (`--rmin`/`--rmax` default to the
@@ -15,11 +16,22 @@ pub struct Args {
     grid: TurbulenceArgs,
 }
 
-/// Runs `discdiag anisotropy`.
+/// Runs `discdiag anisotropy` (each snapshot split between the ranks of an MPI
+/// job when started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Measures the mean fields and, on rank 0, prints and writes the result.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let p = a.grid.params((Some(MEAN_RANGE.0), Some(MEAN_RANGE.1)))?;
-    let fields = a.grid.fields(&p)?;
+    let fields = a.grid.fields(&p, ranks)?;
     let d = turbulence::anisotropy(&fields).map_err(|e| anyhow!(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     println!(
         "delta = ({:.3} ± {:.2}, {:.3} ± {:.2}, {:.3} ± {:.2}); sigma = ({:.3e}, {:.3e}, {:.3e}) over {} snapshot(s)",
         d.delta_R.mean,

@@ -10,6 +10,7 @@ use discdiag_analysis::plot::figures;
 
 use crate::fit_args::FitArgs;
 use crate::global_args::Common;
+use crate::ranks::Ranks;
 
 /// Arguments of `discdiag fit-alpha`.
 #[derive(clap::Args)]
@@ -23,8 +24,16 @@ pub struct Args {
     fit: FitArgs,
 }
 
-/// Runs `discdiag fit-alpha`.
+/// Runs `discdiag fit-alpha` (each snapshot split between the ranks of an MPI
+/// job when started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Fits alpha_2D and, on rank 0, prints and writes it.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     c.check_outputs(&a.more)?;
     let params = a.fit.params(c)?;
@@ -35,15 +44,18 @@ pub fn run(a: Args) -> Result<()> {
     let mut series = SeriesFit::new(&params);
     let mut units = None;
     for path in &files {
-        let snap = c.input.read(path, Some(vec!["vx".into()]))?;
+        let snap = ranks.read(&c.input, path, &["vx"])?;
         units = units.or(snap.meta.units);
         series
-            .push(&snap)
+            .push_in(ranks.particles(), &snap)
             .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         bar.inc(1);
     }
     bar.finish_and_clear();
     let f = series.finish().map_err(|e| anyhow!(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     for r in &f.radii {
         if r.meaningful {
             println!(

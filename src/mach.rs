@@ -5,6 +5,7 @@ use discdiag_analysis::global::mach;
 use discdiag_analysis::plot::figures;
 
 use crate::global_args::{Common, RArgs};
+use crate::ranks::Ranks;
 
 /// Arguments of `discdiag mach`.
 #[derive(clap::Args)]
@@ -18,18 +19,29 @@ pub struct Args {
     zmid_in_h: f64,
 }
 
-/// Runs `discdiag mach`.
+/// Runs `discdiag mach` (split between the ranks of an MPI job when
+/// started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Measures Ma(R) and, on rank 0, prints and writes it.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     c.check_outputs(&[])?;
-    let snap = c.read(&["vx"])?;
+    let snap = ranks.read(&c.input, &c.snapshot, &["vx"])?;
     let p = mach::Params {
         centre: c.frame.centre,
         r: a.r.spec(),
         zmid_in_h: a.zmid_in_h,
         eos: c.eos()?,
     };
-    let m = mach::mach(&snap, &p).map_err(|e| c.fail(e))?;
+    let m = mach::mach_in(ranks.particles(), &snap, &p).map_err(|e| c.fail(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     let (lo, hi) = m
         .bins
         .iter()

@@ -6,6 +6,7 @@ use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MachKind};
 use discdiag_analysis::plot;
 
+use crate::ranks::Ranks;
 use crate::turbulence_args::TurbulenceArgs;
 
 /// Arguments of `discdiag mach-fluct`.
@@ -25,11 +26,22 @@ fn parse_kind(s: &str) -> Result<MachKind, String> {
         .map_err(|e: discdiag_analysis::Error| e.to_string())
 }
 
-/// Runs `discdiag mach-fluct`.
+/// Runs `discdiag mach-fluct` (each snapshot split between the ranks of an MPI
+/// job when started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Measures the mean fields and, on rank 0, prints and writes the result.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let p = a.grid.params((None, None))?;
-    let fields = a.grid.fields(&p)?;
+    let fields = a.grid.fields(&p, ranks)?;
     let m = turbulence::mach_fluct(&fields, a.ma_f).map_err(|e| anyhow!(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     println!(
         "{} ({} mean field) over {} cells, {} snapshot(s); mean over R in [{}, {}]: {:.4} ± {:.1e}; whole grid: {} {:.4}, {} {:.4}, {} {:.4}, {} {:.4}",
         m.ma_f.quantity,

@@ -22,7 +22,6 @@ mod outputs;
 mod pdf;
 mod profile;
 mod progress;
-#[cfg(feature = "mpi")]
 mod ranks;
 mod render;
 mod report;

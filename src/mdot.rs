@@ -8,6 +8,7 @@ use discdiag_analysis::global::mdot;
 use discdiag_analysis::plot::figures;
 
 use crate::global_args::{Common, RArgs};
+use crate::ranks::Ranks;
 
 /// Arguments of `discdiag mdot`.
 #[derive(clap::Args)]
@@ -24,8 +25,17 @@ pub struct Args {
     central: bool,
 }
 
-/// Runs `discdiag mdot`.
+/// Runs `discdiag mdot` (each snapshot split between the ranks of an MPI
+/// job when started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Measures the profile (or the central rate) and, on rank 0, prints and
+/// writes it.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     c.check_outputs(&a.more)?;
     if a.central {
@@ -33,11 +43,14 @@ pub fn run(a: Args) -> Result<()> {
         let bar = crate::progress::bar(files.len() as u64, "reading");
         let mut metas = Vec::with_capacity(files.len());
         for f in &files {
-            metas.push(c.input.read(f, Some(Vec::new()))?.meta);
+            metas.push(ranks.read(&c.input, f, &[])?.meta);
             bar.inc(1);
         }
         bar.finish_and_clear();
         let cp = mdot::central(&metas).map_err(|e| anyhow!(e))?;
+        if !ranks.is_root() {
+            return Ok(());
+        }
         for r in &cp.rates {
             match cp.msun_per_yr {
                 Some(k) => println!(
@@ -54,12 +67,15 @@ pub fn run(a: Args) -> Result<()> {
     if !a.more.is_empty() {
         bail!("several snapshots are only read with --central");
     }
-    let snap = c.read(&["vx"])?;
+    let snap = ranks.read(&c.input, &c.snapshot, &["vx"])?;
     let p = mdot::Params {
         centre: c.frame.centre,
         r: a.r.spec(),
     };
-    let m = mdot::mdot(&snap, &p).map_err(|e| c.fail(e))?;
+    let m = mdot::mdot_in(ranks.particles(), &snap, &p).map_err(|e| c.fail(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     let inner = &m.bins[0];
     let unit = |v: f64| {
         m.msun_per_yr

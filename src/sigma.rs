@@ -5,6 +5,7 @@ use discdiag_analysis::global::{sigma, vertical};
 use discdiag_analysis::plot::figures;
 
 use crate::global_args::{Common, RArgs};
+use crate::ranks::Ranks;
 
 /// Arguments of `discdiag sigma`.
 #[derive(clap::Args)]
@@ -34,15 +35,19 @@ impl Args {
 /// Runs `discdiag sigma` (with the particles split between the ranks of
 /// an MPI job when started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
-    #[cfg(feature = "mpi")]
-    if let Some(mpi) = discdiag_report::mpi::Mpi::init() {
-        let r = run_ranks(&a, &mpi);
-        return crate::ranks::finish(mpi, r);
-    }
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Measures Sigma(R) (and the panel's profile) and, on rank 0, prints and
+/// writes them.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     c.check_outputs(&[])?;
-    let snap = c.read(&[])?;
-    let s = sigma::sigma(&snap, &a.params()).map_err(|e| c.fail(e))?;
+    let snap = ranks.read(&c.input, &c.snapshot, &[])?;
+    let parts = ranks.particles();
+    let s = sigma::sigma_in(parts, &snap, &a.params()).map_err(|e| c.fail(e))?;
     let panel = if c.plot.is_some() {
         let vp = vertical::Params {
             centre: c.frame.centre,
@@ -50,43 +55,22 @@ pub fn run(a: Args) -> Result<()> {
             eos: c.eos()?,
             ..vertical::Params::default()
         };
-        match vertical::vertical(&snap, &vp) {
+        match vertical::vertical_in(parts, &snap, &vp) {
             Ok(v) => Some(v),
             Err(e) => {
-                eprintln!("figure without the vertical panel: {e}");
+                if ranks.is_root() {
+                    eprintln!("figure without the vertical panel: {e}");
+                }
                 None
             }
         }
     } else {
         None
     };
-    show(&a, &s, snap.meta.units.as_ref(), panel.as_ref())
-}
-
-/// `discdiag sigma` as one rank of an MPI job: each rank reads its part of
-/// the particles; rank 0 prints and writes.
-#[cfg(feature = "mpi")]
-fn run_ranks(a: &Args, mpi: &discdiag_report::mpi::Mpi) -> Result<()> {
-    let c = &a.common;
-    c.check_outputs(&[])?;
-    let opts = discdiag_analysis::io::ReadOptions {
-        format: c.input.format,
-        columns: Some(Vec::new()),
-        ascii_columns: None,
-    };
-    let part = mpi
-        .read_part(&c.snapshot, &opts)
-        .map_err(|e| anyhow::anyhow!(e))?;
-    let s = mpi
-        .sigma(&part, &a.params())
-        .map_err(|e| anyhow::anyhow!("{}: {e}", c.snapshot.display()))?;
-    if !mpi.is_root() {
+    if !ranks.is_root() {
         return Ok(());
     }
-    if c.plot.is_some() {
-        eprintln!("figure without the vertical panel: not made across MPI ranks");
-    }
-    show(a, &s, part.snap.meta.units.as_ref(), None)
+    show(a, &s, snap.meta.units.as_ref(), panel.as_ref())
 }
 
 /// Prints the profile's range (and slope) and writes the table and figure.

@@ -8,6 +8,7 @@ use discdiag_analysis::fluct::turbulence::{self, MeanField, MeanFieldKind, Param
 use discdiag_analysis::grid::RSpec;
 
 use crate::global_args::Common;
+use crate::ranks::Ranks;
 
 /// The snapshots and the mean-field grid.
 #[derive(clap::Args, Clone, Debug)]
@@ -70,7 +71,7 @@ impl TurbulenceArgs {
 
     /// The mean field of every snapshot on the radial axis of the first,
     /// reading one snapshot at a time.
-    pub fn fields(&self, p: &Params) -> Result<Vec<MeanField>> {
+    pub fn fields(&self, p: &Params, ranks: &Ranks) -> Result<Vec<MeanField>> {
         self.common.check_outputs(&self.more)?;
         if self.common.physical {
             bail!("--physical: the figures of the fluctuation diagnostics are in code units");
@@ -81,9 +82,9 @@ impl TurbulenceArgs {
         let bar = crate::progress::bar(files.len() as u64, "snapshots");
         let mut out: Vec<MeanField> = Vec::with_capacity(files.len());
         for path in files {
-            let snap = self.common.input.read(path, Some(vec!["vx".into()]))?;
+            let snap = ranks.read(&self.common.input, path, &["vx"])?;
             let r = out.first().map(MeanField::radial_axis);
-            let f = turbulence::mean_field(&snap, p, r)
+            let f = turbulence::mean_field_in(ranks.particles(), &snap, p, r)
                 .map_err(|e| anyhow!("{}: {e}", path.display()))?;
             out.push(f);
             bar.inc(1);

@@ -6,6 +6,7 @@ use discdiag_analysis::global::vertical;
 use discdiag_analysis::plot::figures;
 
 use crate::global_args::{Common, RArgs};
+use crate::ranks::Ranks;
 
 /// Arguments of `discdiag vertical`.
 #[derive(clap::Args)]
@@ -31,11 +32,19 @@ pub struct Args {
     rbins: RArgs,
 }
 
-/// Runs `discdiag vertical`.
+/// Runs `discdiag vertical` (split between the ranks of an MPI job when
+/// started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Fits the profile(s) and, on rank 0, prints and writes them.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     c.check_outputs(&[])?;
-    let snap = c.read(&[])?;
+    let snap = ranks.read(&c.input, &c.snapshot, &[])?;
     if a.all_r {
         let p = vertical::AllParams {
             centre: c.frame.centre,
@@ -44,7 +53,11 @@ pub fn run(a: Args) -> Result<()> {
             zmax_in_h: a.zmax_in_h,
             eos: c.eos()?,
         };
-        let all = vertical::scale_heights(&snap, &p).map_err(|e| c.fail(e))?;
+        let all =
+            vertical::scale_heights_in(ranks.particles(), &snap, &p).map_err(|e| c.fail(e))?;
+        if !ranks.is_root() {
+            return Ok(());
+        }
         for v in &all.radii {
             println!(
                 "R = {:.4}: H = {:.5} ± {:.5}{}",
@@ -66,7 +79,10 @@ pub fn run(a: Args) -> Result<()> {
         zmax_in_h: a.zmax_in_h,
         eos: c.eos()?,
     };
-    let v = vertical::vertical(&snap, &p).map_err(|e| c.fail(e))?;
+    let v = vertical::vertical_in(ranks.particles(), &snap, &p).map_err(|e| c.fail(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     println!(
         "H(R = {}) = {:.5} ± {:.5} (chi2_red {:.2}, {} particles){}",
         v.R,

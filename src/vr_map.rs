@@ -7,6 +7,7 @@ use discdiag_analysis::grid::RSpec;
 use discdiag_analysis::plot::figures;
 
 use crate::global_args::Common;
+use crate::ranks::Ranks;
 
 /// Arguments of `discdiag vr-map`.
 #[derive(clap::Args)]
@@ -36,11 +37,19 @@ pub struct Args {
     min_n: u64,
 }
 
-/// Runs `discdiag vr-map`.
+/// Runs `discdiag vr-map` (split between the ranks of an MPI job when
+/// started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Makes the map and, on rank 0, prints and writes it.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     c.check_outputs(&[])?;
-    let snap = c.read(&["vx"])?;
+    let snap = ranks.read(&c.input, &c.snapshot, &["vx"])?;
     let p = vrmap::Params {
         centre: c.frame.centre,
         r: RSpec {
@@ -55,7 +64,10 @@ pub fn run(a: Args) -> Result<()> {
         min_n: a.min_n,
         eos: c.eos()?,
     };
-    let m = vrmap::vr_map(&snap, &p).map_err(|e| c.fail(e))?;
+    let m = vrmap::vr_map_in(ranks.particles(), &snap, &p).map_err(|e| c.fail(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     let inflow = m.cells.iter().filter(|c| c.vR < 0.0).count();
     println!(
         "<v_R>(R, z): {} cells ({} left out with fewer than {} particles), R = {:.4} .. {:.4}, |z| < {:.4}; inflow in {} cells",

@@ -5,8 +5,10 @@
 //! series sent to rank 0. Tolerance: every number of summary.json within
 //! 1e-12 relative (the reduction takes the same values in the same order,
 //! so they are in fact identical), every table byte for byte. For one
-//! snapshot split between the ranks (`sigma`), every number of the table
-//! within the same 1e-12: the ranks' sums are added in another order.
+//! snapshot split between the ranks (`sigma` and the other binned
+//! diagnostics, the mean fields of the fluctuation diagnostics), every
+//! number of the table within the same 1e-12: the ranks' sums are added in
+//! another order.
 #![cfg(feature = "mpi")]
 
 mod common;
@@ -254,4 +256,62 @@ fn sigma_of_a_snapshot_split_between_ranks_equals_one_process() {
     let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
     assert_eq!(ours.len(), 1, "{err}");
     assert!(ours[0].contains("only native HDF5"), "{err}");
+}
+
+#[test]
+fn the_binned_diagnostics_of_a_split_snapshot_equal_one_process() {
+    // 3e5 particles: two binning slices of 2^18, one per rank; a second
+    // snapshot for the commands that average over several. The single
+    // process on the same files is the truth, every number of the table
+    // within TOL (the ranks' sums are added in another order).
+    let tmp = tempfile::tempdir().unwrap();
+    let snaps: Vec<String> = [(11, 1.0), (12, 1.5)]
+        .iter()
+        .map(|&(seed, t)| {
+            let path = tmp.path().join(format!("disc{seed}.h5"));
+            let disc = discdiag_analysis::synthetic::disc(300_000, seed, t).unwrap();
+            discdiag_analysis::io::write(&path, &disc, &Default::default()).unwrap();
+            path.display().to_string()
+        })
+        .collect();
+    let (one, two) = (snaps[0].as_str(), snaps[1].as_str());
+    let cases: [(&str, Vec<&str>); 12] = [
+        ("sigma", vec![one, "--centre", "com"]),
+        ("vertical", vec![one, "--R", "1.5"]),
+        (
+            "vertical",
+            vec![one, "--all-R", "--bins", "5", "--centre", "com"],
+        ),
+        ("vr-map", vec![one, "--centre", "com"]),
+        ("mach", vec![one]),
+        ("mdot", vec![one, "--log"]),
+        ("mdot", vec![one, two, "--central"]),
+        ("alpha-cont", vec![one]),
+        ("fit-alpha", vec![one, two, "--R", "1", "--R", "2"]),
+        ("alpha-rs", vec![one, two]),
+        ("mach-fluct", vec![one, two, "--mean-field", "cell"]),
+        ("anisotropy", vec![one, two, "--centre", "com"]),
+    ];
+    for (k, (command, args)) in cases.iter().enumerate() {
+        let out = |who: &str| tmp.path().join(format!("{k}-{command}-{who}.json"));
+        let (want, got) = (out("single"), out("ranks"));
+        let with = |o: &Path| {
+            let mut a = vec![command.to_string(), "-o".into(), o.display().to_string()];
+            a.extend(args.iter().map(|s| s.to_string()));
+            a
+        };
+        let a = with(&want);
+        let single = ok(&discdiag(&a.iter().map(String::as_str).collect::<Vec<_>>()));
+        let a = with(&got);
+        let stdout = ok(&mpirun(
+            2,
+            &a.iter().map(String::as_str).collect::<Vec<_>>(),
+        ));
+        assert_eq!(
+            stdout.lines().count(),
+            single.lines().count(),
+            "{command}: only rank 0 prints: {stdout}"
+        );
+        assert_same_json(&json(&got), &json(&want), command);
+    }
 }

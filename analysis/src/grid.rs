@@ -101,38 +101,50 @@ impl Centre {
                 .ok_or_else(|| {
                     Error::Diagnostic("`--centre sink`: the snapshot has no sink particle".into())
                 }),
-            Centre::Com => centre_of_mass(snap),
+            Centre::Com => com_origin(&com_sums(snap)?),
         }
     }
 }
 
-/// Mass-weighted mean position (and velocity, when present) of the gas.
-fn centre_of_mass(snap: &Snapshot) -> Result<Origin> {
-    if snap.is_empty() {
-        return Err(Error::Diagnostic(
-            "`--centre com`: the snapshot holds no particles".into(),
-        ));
-    }
+/// The sums over the particles of `snap` that make the centre of mass of
+/// the gas: sum m, then the sums of m x, m y, m z and of m vx, m vy, m vz
+/// (zero without velocities). Over the parts of a snapshot split between
+/// processes they add up to the whole snapshot's ([`Particles::origin`]).
+pub fn com_sums(snap: &Snapshot) -> Result<Vec<f64>> {
     let has_v = snap.has("vx");
     let names: &[&str] = if has_v {
         &["x", "y", "z", "vx", "vy", "vz"]
     } else {
         &["x", "y", "z"]
     };
-    let exprs: Vec<Expr> = names
-        .iter()
-        .map(|c| ((col(*c) * col("m")).sum() / col("m").sum()).alias(*c))
-        .collect();
+    let mut exprs = vec![col("m").sum().alias("_m")];
+    exprs.extend(names.iter().map(|c| (col(*c) * col("m")).sum().alias(*c)));
     let df = to_lazy(&snap.project(if has_v { &["vx", "vy", "vz"] } else { &[] })?)?
         .select(exprs)
         .collect()?;
-    let get = |c: &str| -> Result<f64> { Ok(df.column(c)?.f64()?.get(0).unwrap_or(0.0)) };
+    let mut sums = vec![0.0; 7];
+    for (k, c) in std::iter::once("_m")
+        .chain(names.iter().copied())
+        .enumerate()
+    {
+        sums[k] = df.column(c)?.f64()?.get(0).unwrap_or(0.0);
+    }
+    Ok(sums)
+}
+
+/// The mass-weighted mean position and velocity of the gas, from its
+/// [`com_sums`].
+fn com_origin(sums: &[f64]) -> Result<Origin> {
+    let m = sums[0];
+    if m.is_nan() || m <= 0.0 {
+        return Err(Error::Diagnostic(
+            "`--centre com`: the snapshot holds no particles".into(),
+        ));
+    }
     let mut o = Origin::default();
     for k in 0..3 {
-        o.pos[k] = get(names[k])?;
-        if has_v {
-            o.vel[k] = get(names[k + 3])?;
-        }
+        o.pos[k] = sums[1 + k] / m;
+        o.vel[k] = sums[4 + k] / m;
     }
     Ok(o)
 }
@@ -529,15 +541,21 @@ impl Acc {
 pub struct BinSums {
     r: Axis,
     z: Option<Axis>,
+    /// Azimuthal sectors each cell is split into (1: not split).
+    sectors: usize,
     /// Particles of the parts taken in.
     rows: usize,
+    /// Whether the standard error of each quantity is made (NaN otherwise).
+    errors: Vec<bool>,
     accs: Vec<Acc>,
 }
 
 impl BinSums {
-    /// Takes in the sums of another part, binned on the same axes.
+    /// Takes in the sums of another part, binned on the same grid.
     pub fn merge(&mut self, o: &BinSums) -> Result<()> {
-        if (self.r, self.z, self.accs.len()) != (o.r, o.z, o.accs.len()) {
+        if (self.r, self.z, self.sectors, &self.errors, self.accs.len())
+            != (o.r, o.z, o.sectors, &o.errors, o.accs.len())
+        {
             return Err(Error::Diagnostic(
                 "the parts of a snapshot were binned on different axes".into(),
             ));
@@ -549,54 +567,223 @@ impl BinSums {
         Ok(())
     }
 
-    /// The cells of the parts taken in, with the checks of [`bin`]: at
-    /// most as many cells as particles, some particle in the range.
-    pub fn binned(self) -> Result<Binned> {
+    /// The cells of the parts taken in (`None` where empty), checked to be
+    /// no more than the particles.
+    fn into_cells(self) -> Result<Vec<Option<Cell>>> {
         let ncells = self.accs.len();
         if ncells > self.rows.max(1) {
             return Err(too_many_cells(ncells, self.rows));
         }
-        let cells: Vec<Option<Cell>> = self.accs.iter().map(Acc::cell).collect();
-        if cells.iter().all(Option::is_none) {
-            let zs = self.z.map_or(String::new(), |z| {
-                format!(", z in [{:.4}, {:.4})", z.lo, z.hi)
-            });
-            return Err(Error::Diagnostic(format!(
-                "no particles at R in [{:.4}, {:.4}){zs}",
-                self.r.lo, self.r.hi
-            )));
+        let mut cells: Vec<Option<Cell>> = self.accs.iter().map(Acc::cell).collect();
+        for c in cells.iter_mut().flatten() {
+            for (e, _) in c.err.iter_mut().zip(&self.errors).filter(|(_, a)| !**a) {
+                *e = f64::NAN;
+            }
         }
-        Ok(Binned {
-            r: self.r,
-            z: self.z,
-            cells,
-        })
+        Ok(cells)
     }
 }
 
-/// The statistics of [`bin`] over the particles of `lf`, one part of a
-/// snapshot split between processes, to be merged with the other parts'
-/// ([`BinSums`]).
-pub fn bin_sums(
-    lf: LazyFrame,
+/// The statistics of the particles of `lf` (a [`frame`], all or one part
+/// of a snapshot) in the cells of `r` and `z`, each split into `sectors`
+/// sectors of azimuth (`lf` then holds `theta`), with the standard error of
+/// quantity `k` when `errors[k]`.
+#[allow(clippy::too_many_arguments)]
+fn sums(
+    lf: &LazyFrame,
     r: Axis,
     z: Option<Axis>,
+    sectors: usize,
     quantities: &[(&str, Expr)],
+    errors: &[bool],
     weight: Weight,
 ) -> Result<BinSums> {
     let cut = inside(r, z);
-    let nz = z.map_or(1, |z| z.n);
-    let rows = height(&lf)?;
-    let accs = cell_stats(
-        &lf,
-        cut,
-        cell_index(r, z),
-        r.n * nz,
-        quantities,
-        &vec![true; quantities.len()],
-        weight,
-    )?;
-    Ok(BinSums { r, z, rows, accs })
+    let per = r.n * z.map_or(1, |z| z.n);
+    let key = if sectors > 1 {
+        let theta = Axis::new(-std::f64::consts::PI, std::f64::consts::PI, sectors, false)?;
+        theta.index(col("theta")) * lit(per as i64) + cell_index(r, z)
+    } else {
+        cell_index(r, z)
+    };
+    let rows = height(lf)?;
+    let accs = cell_stats(lf, cut, key, sectors * per, quantities, errors, weight)?;
+    Ok(BinSums {
+        r,
+        z,
+        sectors,
+        rows,
+        errors: errors.to_vec(),
+        accs,
+    })
+}
+
+/// Where the particles of the snapshot that a diagnostic measures are: all
+/// in this process ([`Whole`]), or split between processes that each hold
+/// a part of them (the ranks of an MPI job) and reduce what they sum over
+/// their own. A diagnostic that takes its centre, radial axis and bins
+/// through the provided methods gives the numbers of the whole snapshot
+/// either way.
+///
+/// The required methods are the reductions. Each takes this process's own
+/// outcome: across processes, an error on one must come back on every one,
+/// so that no process waits in a reduction another has left. An error that
+/// depends only on the header or the parameters arises on every process
+/// alike.
+pub trait Particles {
+    /// The sum of `n` over the processes.
+    fn total(&self, n: Result<usize>) -> Result<usize>;
+
+    /// The element-wise sum of `v` over the processes (`v` of one length
+    /// on every process).
+    fn sum(&self, v: Result<Vec<f64>>) -> Result<Vec<f64>>;
+
+    /// The binning statistics of every process merged, in the order of the
+    /// parts (so in particle order).
+    fn reduce(&self, sums: Result<BinSums>) -> Result<BinSums>;
+
+    /// The smallest and the largest of `span` over the processes (`None` on
+    /// a process without particles).
+    fn span(&self, span: Result<Option<(f64, f64)>>) -> Result<Option<(f64, f64)>>;
+
+    /// The [`DiscExtent`] of the cylindrical radii of every process,
+    /// `radii` being this process's.
+    fn extent(&self, radii: Result<Vec<f64>>) -> Result<Option<DiscExtent>>;
+
+    /// The centre `c` of the whole snapshot, `snap` holding this process's
+    /// particles and the whole header.
+    fn origin(&self, snap: &Snapshot, c: Centre) -> Result<Origin> {
+        match c {
+            Centre::Com => com_origin(&self.sum(com_sums(snap))?),
+            c => c.resolve(snap),
+        }
+    }
+
+    /// The radial axis of `spec` over the whole snapshot, a missing edge
+    /// from its [`DiscExtent`]; `lf` is a [`frame`] of this process's
+    /// particles.
+    fn axis(&self, spec: &RSpec, lf: &LazyFrame) -> Result<Axis> {
+        if spec.needs_extent() {
+            spec.axis_over(self.extent(frame_radii(lf))?)
+        } else {
+            spec.axis_over(None)
+        }
+    }
+
+    /// [`bin`] of the whole snapshot, `lf` a [`frame`] of this process's
+    /// particles.
+    fn bin(
+        &self,
+        lf: LazyFrame,
+        r: Axis,
+        z: Option<Axis>,
+        quantities: &[(&str, Expr)],
+        weight: Weight,
+    ) -> Result<Binned> {
+        let errors = vec![true; quantities.len()];
+        let mut b = binned(self, lf, r, z, 1, quantities, &errors, weight)?;
+        Ok(b.remove(0))
+    }
+
+    /// [`bin_means`] of the whole snapshot, `lf` a [`frame`] of this
+    /// process's particles.
+    fn bin_means(
+        &self,
+        lf: LazyFrame,
+        r: Axis,
+        z: Option<Axis>,
+        quantities: &[(&str, Expr)],
+        errors: &[&str],
+        weight: Weight,
+    ) -> Result<Binned> {
+        let asked: Vec<bool> = quantities
+            .iter()
+            .map(|(name, _)| errors.contains(name))
+            .collect();
+        let mut b = binned(self, lf, r, z, 1, quantities, &asked, weight)?;
+        Ok(b.remove(0))
+    }
+
+    /// [`bin_sectors`] of the whole snapshot, `lf` a [`frame`] of this
+    /// process's particles.
+    fn bin_sectors(
+        &self,
+        lf: LazyFrame,
+        r: Axis,
+        z: Axis,
+        sectors: usize,
+        quantities: &[(&str, Expr)],
+        weight: Weight,
+    ) -> Result<Vec<Binned>> {
+        let errors = vec![true; quantities.len()];
+        binned(self, lf, r, Some(z), sectors, quantities, &errors, weight)
+    }
+}
+
+/// Every particle of the snapshot in this process: each reduction is the
+/// process's own outcome.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Whole;
+
+impl Particles for Whole {
+    fn total(&self, n: Result<usize>) -> Result<usize> {
+        n
+    }
+
+    fn sum(&self, v: Result<Vec<f64>>) -> Result<Vec<f64>> {
+        v
+    }
+
+    fn reduce(&self, sums: Result<BinSums>) -> Result<BinSums> {
+        sums
+    }
+
+    fn span(&self, span: Result<Option<(f64, f64)>>) -> Result<Option<(f64, f64)>> {
+        span
+    }
+
+    fn extent(&self, radii: Result<Vec<f64>>) -> Result<Option<DiscExtent>> {
+        radii.map(DiscExtent::of)
+    }
+}
+
+/// The cells of the whole snapshot whose particles `p` holds (`lf` this
+/// process's) on `r`, `z` and `sectors` sectors of azimuth, one [`Binned`]
+/// per sector in order of azimuth: the shared path of [`bin`],
+/// [`bin_means`] and [`bin_sectors`]. A grid of more cells than the
+/// snapshot has particles is refused before the cells are allocated; a
+/// range without particles is an error naming the disc's radial span.
+#[allow(clippy::too_many_arguments)]
+fn binned<P: Particles + ?Sized>(
+    p: &P,
+    lf: LazyFrame,
+    r: Axis,
+    z: Option<Axis>,
+    sectors: usize,
+    quantities: &[(&str, Expr)],
+    errors: &[bool],
+    weight: Weight,
+) -> Result<Vec<Binned>> {
+    let per = r.n * z.map_or(1, |z| z.n);
+    let rows = p.total(height(&lf))?;
+    if sectors * per > rows.max(1) {
+        return Err(too_many_cells(sectors * per, rows));
+    }
+    let mine = sums(&lf, r, z, sectors, quantities, errors, weight);
+    let mut cells = p.reduce(mine)?.into_cells()?;
+    if cells.iter().all(Option::is_none) {
+        return Err(no_particles(p.span(radial_extent(lf))?, r, z));
+    }
+    let mut out = Vec::with_capacity(sectors);
+    for _ in 0..sectors {
+        let rest = cells.split_off(per);
+        out.push(Binned {
+            r,
+            z,
+            cells: std::mem::replace(&mut cells, rest),
+        });
+    }
+    Ok(out)
 }
 
 /// Bins the particles of `lf` (a [`frame`]) in R (and in `zc` when `z` is
@@ -619,7 +806,7 @@ pub fn bin(
     quantities: &[(&str, Expr)],
     weight: Weight,
 ) -> Result<Binned> {
-    bin_with(lf, r, z, quantities, &vec![true; quantities.len()], weight)
+    Whole.bin(lf, r, z, quantities, weight)
 }
 
 /// [`bin`] with the standard errors of only the quantities named in
@@ -633,37 +820,7 @@ pub fn bin_means(
     errors: &[&str],
     weight: Weight,
 ) -> Result<Binned> {
-    let asked: Vec<bool> = quantities
-        .iter()
-        .map(|(name, _)| errors.contains(name))
-        .collect();
-    let mut b = bin_with(lf, r, z, quantities, &asked, weight)?;
-    for c in b.cells.iter_mut().flatten() {
-        for (e, _) in c.err.iter_mut().zip(&asked).filter(|(_, a)| !**a) {
-            *e = f64::NAN;
-        }
-    }
-    Ok(b)
-}
-
-/// [`bin`] with the standard error of quantity `k` when `errors[k]`.
-fn bin_with(
-    lf: LazyFrame,
-    r: Axis,
-    z: Option<Axis>,
-    quantities: &[(&str, Expr)],
-    errors: &[bool],
-    weight: Weight,
-) -> Result<Binned> {
-    let cut = inside(r, z);
-    let nz = z.map_or(1, |z| z.n);
-    // One integer key per cell, ir * nz + iz: a single-key group-by.
-    let key = cell_index(r, z);
-    let cells = bin_cells(&lf, cut, key, r.n * nz, quantities, errors, weight)?;
-    if cells.iter().all(Option::is_none) {
-        return Err(no_particles(lf, r, z)?);
-    }
-    Ok(Binned { r, z, cells })
+    Whole.bin_means(lf, r, z, quantities, errors, weight)
 }
 
 /// [`bin`] with every R-z cell also split into `sectors` equal sectors of
@@ -679,45 +836,7 @@ pub fn bin_sectors(
     quantities: &[(&str, Expr)],
     weight: Weight,
 ) -> Result<Vec<Binned>> {
-    let theta = Axis::new(-std::f64::consts::PI, std::f64::consts::PI, sectors, false)?;
-    let cut = inside(r, Some(z));
-    let per = (r.n * z.n) as i64;
-    let key = theta.index(col("theta")) * lit(per) + cell_index(r, Some(z));
-    let errors = vec![true; quantities.len()];
-    let ncells = sectors * r.n * z.n;
-    let mut cells = bin_cells(&lf, cut, key, ncells, quantities, &errors, weight)?;
-    if cells.iter().all(Option::is_none) {
-        return Err(no_particles(lf, r, Some(z))?);
-    }
-    let mut out = Vec::with_capacity(sectors);
-    for _ in 0..sectors {
-        let rest = cells.split_off(r.n * z.n);
-        out.push(Binned {
-            r,
-            z: Some(z),
-            cells: std::mem::replace(&mut cells, rest),
-        });
-    }
-    Ok(out)
-}
-
-/// The cells `0 .. ncells` of the particles of `lf` inside `cut`, keyed by
-/// `key` (the shared pass of [`bin`] and [`bin_sectors`]).
-fn bin_cells(
-    lf: &LazyFrame,
-    cut: Expr,
-    key: Expr,
-    ncells: usize,
-    quantities: &[(&str, Expr)],
-    errors: &[bool],
-    weight: Weight,
-) -> Result<Vec<Option<Cell>>> {
-    let rows = height(lf)?;
-    if ncells > rows.max(1) {
-        return Err(too_many_cells(ncells, rows));
-    }
-    let accs = cell_stats(lf, cut, key, ncells, quantities, errors, weight)?;
-    Ok(accs.iter().map(Acc::cell).collect())
+    Whole.bin_sectors(lf, r, z, sectors, quantities, weight)
 }
 
 /// The statistics of the cells `0 .. ncells` of the particles of `lf`
@@ -896,20 +1015,20 @@ fn too_many_cells(ncells: usize, rows: usize) -> Error {
     ))
 }
 
-/// The error of a range `r` (and `z`) that holds no particle of `lf`,
-/// naming the disc's radial extent.
-fn no_particles(lf: LazyFrame, r: Axis, z: Option<Axis>) -> Result<Error> {
+/// The error of a range `r` (and `z`) that holds no particle of a disc
+/// whose radii span `span` (`None`: no particle at all).
+fn no_particles(span: Option<(f64, f64)>, r: Axis, z: Option<Axis>) -> Error {
     let zs = z.map_or(String::new(), |z| {
         format!(", z in [{:.4}, {:.4})", z.lo, z.hi)
     });
-    let extent = match radial_extent(lf)? {
+    let extent = match span {
         Some((lo, hi)) => format!("the disc spans R = {lo:.4} .. {hi:.4}"),
         None => "the snapshot holds no particles".to_string(),
     };
-    Ok(Error::Diagnostic(format!(
+    Error::Diagnostic(format!(
         "no particles at R in [{:.4}, {:.4}){zs}: {extent}",
         r.lo, r.hi
-    )))
+    ))
 }
 
 /// Smallest and largest cylindrical radius of the particles of `lf` (a
@@ -1030,11 +1149,7 @@ impl RSpec {
     /// The axis for the particles of `lf` (a [`frame`]), filling a missing
     /// edge from the disc's extent.
     pub fn axis(&self, lf: &LazyFrame) -> Result<Axis> {
-        if self.needs_extent() {
-            self.axis_over(DiscExtent::of_frame(lf)?)
-        } else {
-            self.axis_over(None)
-        }
+        Whole.axis(self, lf)
     }
 
     /// Whether an edge is missing, to be taken from the disc's extent.
@@ -1269,21 +1384,23 @@ mod tests {
         let q = [("vR", col("vR"))];
         let whole = bin(lf.clone(), r, z, &q, Weight::Mass).unwrap();
         let part = |lo: usize, hi: usize| {
-            bin_sums(
-                lf.clone().slice(lo as i64, (hi - lo) as IdxSize),
+            sums(
+                &lf.clone().slice(lo as i64, (hi - lo) as IdxSize),
                 r,
                 z,
+                1,
                 &q,
+                &[true],
                 Weight::Mass,
             )
             .unwrap()
         };
-        let mut sums = part(0, 1234);
+        let mut all = part(0, 1234);
         for p in [part(1234, 1234), part(1234, n)] {
-            sums.merge(&p).unwrap();
+            all.merge(&p).unwrap();
         }
-        let merged = sums.clone().binned().unwrap();
-        for (a, b) in merged.cells.iter().zip(&whole.cells) {
+        let merged = all.clone().into_cells().unwrap();
+        for (a, b) in merged.iter().zip(&whole.cells) {
             let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
             assert_eq!(a.n, b.n);
             let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs();
@@ -1296,16 +1413,18 @@ mod tests {
             );
             assert!(close(a.err[0], b.err[0]), "{} vs {}", a.err[0], b.err[0]);
         }
-        let other = bin_sums(
-            lf.clone(),
+        let other = sums(
+            &lf,
             Axis::new(1.0, 2.0, 8, false).unwrap(),
             z,
+            1,
             &q,
+            &[true],
             Weight::Mass,
         );
-        assert!(sums.clone().merge(&other.unwrap()).is_err());
-        let empty = bin_sums(lf.slice(0, 0), r, z, &q, Weight::Mass).unwrap();
-        let e = empty.binned().unwrap_err().to_string();
+        assert!(all.clone().merge(&other.unwrap()).is_err());
+        let empty = sums(&lf.slice(0, 0), r, z, 1, &q, &[true], Weight::Mass).unwrap();
+        let e = empty.into_cells().unwrap_err().to_string();
         assert!(e.contains("14 bins for 0 particles"), "{e}");
     }
 

@@ -35,7 +35,7 @@ use super::TimeStat;
 use crate::error::{Error, Result};
 use crate::global::disc::{Disc, cs_expr};
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Axis, Centre, RSpec, Weight};
+use crate::grid::{self, Axis, Centre, Particles, RSpec, Weight, Whole};
 use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
@@ -319,7 +319,20 @@ fn fluct_quantities() -> [(&'static str, Expr); 8] {
 /// The mean field of `snap` on the grid of `p`, with the radial axis
 /// `r_fixed` when given (the first snapshot's, for a time series).
 pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<MeanField> {
-    let origin = p.centre.resolve(snap)?;
+    mean_field_in(&Whole, snap, p, r_fixed)
+}
+
+/// [`mean_field`] of the snapshot whose particles `parts` holds, `snap`
+/// being this process's part of them: the cell means of the first binning
+/// are those of the whole snapshot, so the fluctuations of the second are
+/// taken about them on every process.
+pub fn mean_field_in(
+    parts: &dyn Particles,
+    snap: &Snapshot,
+    p: &Params,
+    r_fixed: Option<Axis>,
+) -> Result<MeanField> {
+    let origin = parts.origin(snap, p.centre)?;
     let disc = Disc::from_meta(&snap.meta, p.eos);
     let eos = disc.require_eos("the fluctuation diagnostics")?;
     let lf = grid::frame(snap, origin, &V)?;
@@ -329,11 +342,11 @@ pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<
         .with_column(z_over_h(&disc, eos));
     let r = match r_fixed {
         Some(r) => r,
-        None => p.r.axis(&lf)?,
+        None => parts.axis(&p.r, &lf)?,
     };
     let z = Axis::new(-p.zmax_in_h, p.zmax_in_h, p.nz, false)?;
     let q = mean_quantities();
-    let means = grid::bin_means(lf.clone(), r, Some(z), &q, &["speed"], Weight::Mass)?;
+    let means = parts.bin_means(lf.clone(), r, Some(z), &q, &["speed"], Weight::Mass)?;
     let lines: Vec<Option<Line>> = means
         .cells
         .iter()
@@ -355,7 +368,7 @@ pub fn mean_field(snap: &Snapshot, p: &Params, r_fixed: Option<Axis>) -> Result<
     };
     let lf = grid::with_cells(lf, r, Some(z)).with_columns([u(0), u(1), u(2)]);
     let q = fluct_quantities();
-    let fluct = grid::bin_means(lf, r, Some(z), &q, &["uRutheta"], Weight::Mass)?;
+    let fluct = parts.bin_means(lf, r, Some(z), &q, &["uRutheta"], Weight::Mass)?;
     let min_n = p.min_n.max(2);
     let cells = means
         .cells

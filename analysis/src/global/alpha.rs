@@ -90,7 +90,7 @@ use crate::global::fit;
 use crate::global::sigma::{self, SigmaProfile};
 use crate::global::table::{Diagnostic, Table};
 use crate::global::vertical::profile_at;
-use crate::grid::{self, Axis, Cell, Centre, Origin, RSpec, Weight};
+use crate::grid::{self, Axis, Cell, Centre, Origin, Particles, RSpec, Weight, Whole};
 use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
@@ -440,6 +440,16 @@ impl RadiusSample {
 /// one is its radius's, so that a radius the fit cannot do leaves the
 /// others.
 pub fn sample(snap: &Snapshot, params: &Params) -> Result<Vec<Result<RadiusSample>>> {
+    sample_in(&Whole, snap, params)
+}
+
+/// [`sample`] of the snapshot whose particles `parts` holds, `snap` being
+/// this process's part of them.
+pub fn sample_in(
+    parts: &dyn Particles,
+    snap: &Snapshot,
+    params: &Params,
+) -> Result<Vec<Result<RadiusSample>>> {
     if params.radii.is_empty() {
         return Err(Error::Diagnostic("give at least one radius".into()));
     }
@@ -449,10 +459,11 @@ pub fn sample(snap: &Snapshot, params: &Params) -> Result<Vec<Result<RadiusSampl
             params.sectors
         )));
     }
-    let origin = params.centre.resolve(snap)?;
+    let origin = parts.origin(snap, params.centre)?;
     let disc = Disc::from_meta(&snap.meta, params.eos);
     let eos = disc.require_eos("alpha_2D")?;
-    let sig = sigma::sigma(
+    let sig = sigma::sigma_in(
+        parts,
         snap,
         &sigma::Params {
             centre: Centre::Point(origin.pos),
@@ -463,12 +474,13 @@ pub fn sample(snap: &Snapshot, params: &Params) -> Result<Vec<Result<RadiusSampl
     let cs0 = match params.form {
         Form::Derived => None,
         Form::Paper => {
-            let v = profile_at(snap, origin, &disc, 1.0, params.dr, params.nz, 3.0)
+            let v = profile_at(parts, snap, origin, &disc, 1.0, params.dr, params.nz, 3.0)
                 .map_err(|e| Error::Diagnostic(format!("H(R0 = 1) for the printed form: {e}")))?;
             Some(v.H * disc.omega(1.0))
         }
     };
     let at = At {
+        parts,
         snap,
         origin,
         disc: &disc,
@@ -482,6 +494,7 @@ pub fn sample(snap: &Snapshot, params: &Params) -> Result<Vec<Result<RadiusSampl
 
 /// What the samples of one snapshot at every radius share.
 struct At<'a> {
+    parts: &'a dyn Particles,
     snap: &'a Snapshot,
     origin: Origin,
     disc: &'a Disc,
@@ -496,6 +509,7 @@ impl At<'_> {
     fn sample(&self, r: f64) -> Result<RadiusSample> {
         let params = self.params;
         let vert = profile_at(
+            self.parts,
             self.snap,
             self.origin,
             self.disc,
@@ -507,7 +521,7 @@ impl At<'_> {
         let slope = self.sig.slope_at(r, params.p_window)?;
         let zmax = params.zmax_in_h * self.eos.sound_speed_at_radius(r) / self.disc.omega(r);
         let z = Axis::new(-zmax, zmax, params.nz, false)?;
-        let per = grid::bin_sectors(
+        let per = self.parts.bin_sectors(
             grid::frame(self.snap, self.origin, &["vR", "theta"])?,
             Axis::around(r, params.dr)?,
             z,
@@ -569,7 +583,13 @@ impl SeriesFit {
     /// Adds the samples of `snap`; an error when a radius cannot be
     /// sampled (no EOS, an empty annulus).
     pub fn push(&mut self, snap: &Snapshot) -> Result<()> {
-        let samples = sample(snap, &self.params)?;
+        self.push_in(&Whole, snap)
+    }
+
+    /// [`SeriesFit::push`] of the snapshot whose particles `parts` holds,
+    /// `snap` being this process's part of them.
+    pub fn push_in(&mut self, parts: &dyn Particles, snap: &Snapshot) -> Result<()> {
+        let samples = sample_in(parts, snap, &self.params)?;
         for (all, s) in self.per_radius.iter_mut().zip(samples) {
             all.push(s?);
         }

@@ -19,7 +19,7 @@ use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::table::{Diagnostic, Table};
 use crate::global::vertical::profile_at;
-use crate::grid::{self, Centre, RSpec, Weight};
+use crate::grid::{self, Centre, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
 use discdiag_sim::viscosity::AvKind;
@@ -132,12 +132,18 @@ fn av_of(meta: &Meta, params: &Params) -> Result<(AvKind, f64)> {
 /// and H of Eq. 10 at the annulus' radius (module docs), or, without an
 /// equation of state, from a Gaussian fit of rho(z) in the same annulus.
 pub fn alpha_cont(snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
+    alpha_cont_in(&Whole, snap, params)
+}
+
+/// [`alpha_cont`] of the snapshot whose particles `parts` holds, `snap`
+/// being this process's part of them.
+pub fn alpha_cont_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
     let (av, alpha) = av_of(&snap.meta, params)?;
-    let origin = params.centre.resolve(snap)?;
+    let origin = parts.origin(snap, params.centre)?;
     let disc = Disc::from_meta(&snap.meta, params.eos);
     let lf = grid::frame(snap, origin, &["h"])?;
-    let axis = params.r.axis(&lf)?;
-    let b = grid::bin(lf, axis, None, &[("h", col("h"))], Weight::Mass)?;
+    let axis = parts.axis(&params.r, &lf)?;
+    let b = parts.bin(lf, axis, None, &[("h", col("h"))], Weight::Mass)?;
     let thickness = if disc.eos.is_some() {
         Thickness::Eq10
     } else {
@@ -154,6 +160,7 @@ pub fn alpha_cont(snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
                 None => {
                     let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
                     let v = profile_at(
+                        parts,
                         snap,
                         origin,
                         &disc,

@@ -6,7 +6,7 @@ use serde::Serialize;
 use crate::error::Result;
 use crate::global::disc::{Disc, cs_expr};
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Axis, Centre, Origin, RSpec, Weight};
+use crate::grid::{self, Axis, Centre, Origin, Particles, RSpec, Weight, Whole};
 use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
@@ -64,6 +64,7 @@ pub fn mach_expr(eos: LocallyIsothermal) -> Expr {
 
 /// Midplane statistics of |v|/c_s in the annuli of `axis`.
 pub(crate) fn midplane_mach(
+    parts: &dyn Particles,
     snap: &Snapshot,
     origin: Origin,
     disc: &Disc,
@@ -74,17 +75,23 @@ pub(crate) fn midplane_mach(
     let lf = grid::frame(snap, origin, &["vx", "vy", "vz"])?;
     let slab = disc.h_expr(eos) * lit(zmid_in_h);
     let lf = lf.filter((col("zc") * col("zc")).lt(slab.clone() * slab));
-    grid::bin(lf, axis, None, &[("mach", mach_expr(eos))], Weight::Mass)
+    parts.bin(lf, axis, None, &[("mach", mach_expr(eos))], Weight::Mass)
 }
 
 /// Ma(R) = <|v| / c_s> over the midplane slab of each annulus; every annulus
 /// needs at least 2 midplane particles.
 pub fn mach(snap: &Snapshot, params: &Params) -> Result<MachProfile> {
-    let origin = params.centre.resolve(snap)?;
+    mach_in(&Whole, snap, params)
+}
+
+/// [`mach`] of the snapshot whose particles `parts` holds, `snap` being
+/// this process's part of them.
+pub fn mach_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<MachProfile> {
+    let origin = parts.origin(snap, params.centre)?;
     let disc = Disc::from_meta(&snap.meta, params.eos);
     let eos = disc.require_eos("the Mach number")?;
-    let axis = params.r.axis(&grid::frame(snap, origin, &[])?)?;
-    let b = midplane_mach(snap, origin, &disc, axis, params.zmid_in_h)?;
+    let axis = parts.axis(&params.r, &grid::frame(snap, origin, &[])?)?;
+    let b = midplane_mach(parts, snap, origin, &disc, axis, params.zmid_in_h)?;
     let bins = b
         .require(2)?
         .iter()

@@ -7,7 +7,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::global::sigma::annulus_density;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Centre, RSpec, Weight};
+use crate::grid::{self, Centre, Particles, RSpec, Weight, Whole};
 use crate::meta::{Meta, Units};
 use crate::snapshot::Snapshot;
 
@@ -78,10 +78,16 @@ pub fn accretion_rate(r: f64, sigma: f64, vr: f64) -> f64 {
 
 /// The radial profile Mdot(R). Every annulus needs at least 2 particles.
 pub fn mdot(snap: &Snapshot, params: &Params) -> Result<MdotProfile> {
-    let origin = params.centre.resolve(snap)?;
+    mdot_in(&Whole, snap, params)
+}
+
+/// [`mdot`] of the snapshot whose particles `parts` holds, `snap` being
+/// this process's part of them.
+pub fn mdot_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<MdotProfile> {
+    let origin = parts.origin(snap, params.centre)?;
     let lf = grid::frame(snap, origin, &["vR"])?;
-    let axis = params.r.axis(&lf)?;
-    let b = grid::bin(lf, axis, None, &[("vR", col("vR"))], Weight::Mass)?;
+    let axis = parts.axis(&params.r, &lf)?;
+    let b = parts.bin(lf, axis, None, &[("vR", col("vR"))], Weight::Mass)?;
     let bins: Vec<MdotBin> = b
         .require(2)?
         .iter()

@@ -367,7 +367,7 @@ pub fn profile(snap: &Snapshot, params: &Params) -> Result<Profile> {
     let lf = grid::frame(snap, origin, &q.needs)?;
     let r = params.r.axis(&lf)?;
     let z = if params.map {
-        let zmax = map_height(&lf, r, &disc, params.zmax, params.zmax_in_h)?;
+        let zmax = map_height(&grid::Whole, &lf, r, &disc, params.zmax, params.zmax_in_h)?;
         Some(Axis::new(-zmax, zmax, params.nz, false)?)
     } else {
         None

@@ -98,6 +98,7 @@ pub fn mach_at(snap: &Snapshot, radii: &[f64], params: &Params) -> Result<Vec<Ma
         .iter()
         .map(|&r| {
             let b = midplane_mach(
+                &crate::grid::Whole,
                 snap,
                 origin,
                 &disc,

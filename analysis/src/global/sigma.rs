@@ -6,7 +6,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::global::fit;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Axis, BinSums, Binned, Centre, Origin, RSpec, Weight};
+use crate::grid::{self, Binned, Centre, Particles, RSpec, Weight, Whole};
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`sigma`].
@@ -123,24 +123,22 @@ impl SigmaProfile {
 /// Sigma = 0 (a gap, or the stragglers' range of an evolved disc): it is no
 /// error, and the slope fits leave it out.
 pub fn sigma(snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
-    let origin = params.centre.resolve(snap)?;
-    let lf = grid::frame(snap, origin, &[])?;
-    let axis = params.r.axis(&lf)?;
-    let binned = grid::bin(lf, axis, None, &[], Weight::Mass)?;
-    profile(snap.meta.time, &binned, params.fit_p)
+    sigma_in(&Whole, snap, params)
 }
 
-/// The masses that [`sigma`] bins: the particles of `snap` (one part of a
-/// snapshot split between processes) binned on `axis` about `origin`, to be
-/// merged over the parts and made into Sigma(R) by [`profile`].
-pub fn sums(snap: &Snapshot, origin: Origin, axis: Axis) -> Result<BinSums> {
+/// [`sigma`] of the snapshot whose particles `parts` holds, `snap` being
+/// this process's part of them.
+pub fn sigma_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
+    let origin = parts.origin(snap, params.centre)?;
     let lf = grid::frame(snap, origin, &[])?;
-    grid::bin_sums(lf, axis, None, &[], Weight::Mass)
+    let axis = parts.axis(&params.r, &lf)?;
+    let binned = parts.bin(lf, axis, None, &[], Weight::Mass)?;
+    profile(snap.meta.time, &binned, params.fit_p)
 }
 
 /// Sigma(R) at `time` from the particles binned in R (Eq. 14), with the
 /// local slope p(R) over a window of a factor `fit_p` when asked.
-pub fn profile(time: f64, binned: &Binned, fit_p: Option<f64>) -> Result<SigmaProfile> {
+fn profile(time: f64, binned: &Binned, fit_p: Option<f64>) -> Result<SigmaProfile> {
     let axis = binned.r;
     let mut bins: Vec<Annulus> = binned
         .cells

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::fit;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Axis, Centre, Origin, RSpec, Weight};
+use crate::grid::{self, Axis, Centre, Origin, Particles, RSpec, Weight, Whole};
 use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
@@ -259,9 +259,9 @@ impl Bins<'_> {
 }
 
 /// Mass-weighted rms height of the annulus `r`.
-fn rms_height(snap: &Snapshot, origin: Origin, r: Axis) -> Result<f64> {
+fn rms_height(parts: &dyn Particles, snap: &Snapshot, origin: Origin, r: Axis) -> Result<f64> {
     let lf = grid::frame(snap, origin, &[])?;
-    let b = grid::bin(lf, r, None, &[("z2", col("zc") * col("zc"))], Weight::Mass)?;
+    let b = parts.bin(lf, r, None, &[("z2", col("zc") * col("zc"))], Weight::Mass)?;
     Ok(b.require(1)?[0].mean[0].sqrt())
 }
 
@@ -270,9 +270,20 @@ fn rms_height(snap: &Snapshot, origin: Origin, r: Axis) -> Result<f64> {
 /// the disc, or an annulus with fewer than 10 particles in the z range, is
 /// an error.
 pub fn vertical(snap: &Snapshot, params: &Params) -> Result<VerticalProfile> {
-    let origin = params.centre.resolve(snap)?;
+    vertical_in(&Whole, snap, params)
+}
+
+/// [`vertical`] of the snapshot whose particles `parts` holds, `snap`
+/// being this process's part of them.
+pub fn vertical_in(
+    parts: &dyn Particles,
+    snap: &Snapshot,
+    params: &Params,
+) -> Result<VerticalProfile> {
+    let origin = parts.origin(snap, params.centre)?;
     let disc = Disc::from_meta(&snap.meta, params.eos);
     profile_at(
+        parts,
         snap,
         origin,
         &disc,
@@ -284,7 +295,9 @@ pub fn vertical(snap: &Snapshot, params: &Params) -> Result<VerticalProfile> {
 }
 
 /// [`vertical`] about a resolved centre (shared by the α diagnostics).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn profile_at(
+    parts: &dyn Particles,
     snap: &Snapshot,
     origin: Origin,
     disc: &Disc,
@@ -303,12 +316,12 @@ pub(crate) fn profile_at(
     let h_analytic = disc.h_analytic(r);
     let h_guess = match h_analytic {
         Some(h) => h,
-        None => rms_height(snap, origin, ra)?,
+        None => rms_height(parts, snap, origin, ra)?,
     };
     let zmax = zmax_in_h * h_guess;
     let za = Axis::new(-zmax, zmax, nz, false)?;
     let lf = grid::frame(snap, origin, &[])?;
-    let b = grid::bin(lf, ra, Some(za), &[], Weight::Mass)?;
+    let b = parts.bin(lf, ra, Some(za), &[], Weight::Mass)?;
     let n: u64 = b.cells.iter().flatten().map(|c| c.n).sum();
     if n < 10 {
         return Err(Error::Diagnostic(format!(
@@ -394,13 +407,24 @@ pub struct AllParams {
 
 /// The Gaussian scale height of every annulus of `params.r`.
 pub fn scale_heights(snap: &Snapshot, params: &AllParams) -> Result<ScaleHeights> {
-    let origin = params.centre.resolve(snap)?;
+    scale_heights_in(&Whole, snap, params)
+}
+
+/// [`scale_heights`] of the snapshot whose particles `parts` holds, `snap`
+/// being this process's part of them.
+pub fn scale_heights_in(
+    parts: &dyn Particles,
+    snap: &Snapshot,
+    params: &AllParams,
+) -> Result<ScaleHeights> {
+    let origin = parts.origin(snap, params.centre)?;
     let disc = Disc::from_meta(&snap.meta, params.eos);
-    let axis = params.r.axis(&grid::frame(snap, origin, &[])?)?;
+    let axis = parts.axis(&params.r, &grid::frame(snap, origin, &[])?)?;
     let radii = (0..axis.n)
         .map(|i| {
             let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
             profile_at(
+                parts,
                 snap,
                 origin,
                 &disc,

@@ -7,7 +7,7 @@ use serde::Serialize;
 use crate::error::Result;
 use crate::global::disc::Disc;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Axis, Centre, RSpec, Weight};
+use crate::grid::{self, Axis, Centre, Particles, RSpec, Weight, Whole};
 use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
@@ -81,6 +81,7 @@ pub struct VrMap {
 /// else `zmax_in_h` times the analytic H at the outer edge (Eq. 13) or,
 /// without an EOS, times the rms height of the particles of `lf` in `r`.
 pub(crate) fn map_height(
+    parts: &dyn Particles,
     lf: &LazyFrame,
     r: Axis,
     disc: &Disc,
@@ -91,7 +92,7 @@ pub(crate) fn map_height(
         (Some(z), _) => Ok(z),
         (None, Some(h)) => Ok(zmax_in_h * h),
         (None, None) => {
-            let b = grid::bin(
+            let b = parts.bin(
                 lf.clone(),
                 Axis::new(r.lo, r.hi, 1, false)?,
                 None,
@@ -106,13 +107,19 @@ pub(crate) fn map_height(
 /// <v_R>_theta(R, z): mass-weighted azimuthal means of v_R (DESIGN
 /// convention v_R = (x v_x + y v_y)/R) in R-z cells, with standard errors.
 pub fn vr_map(snap: &Snapshot, params: &Params) -> Result<VrMap> {
-    let origin = params.centre.resolve(snap)?;
+    vr_map_in(&Whole, snap, params)
+}
+
+/// [`vr_map`] of the snapshot whose particles `parts` holds, `snap` being
+/// this process's part of them.
+pub fn vr_map_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<VrMap> {
+    let origin = parts.origin(snap, params.centre)?;
     let disc = Disc::from_meta(&snap.meta, params.eos);
     let lf = grid::frame(snap, origin, &["vR"])?;
-    let r = params.r.axis(&lf)?;
-    let zmax = map_height(&lf, r, &disc, params.zmax, params.zmax_in_h)?;
+    let r = parts.axis(&params.r, &lf)?;
+    let zmax = map_height(parts, &lf, r, &disc, params.zmax, params.zmax_in_h)?;
     let z = Axis::new(-zmax, zmax, params.nz, false)?;
-    let b = grid::bin(lf, r, Some(z), &[("vR", col("vR"))], Weight::Mass)?;
+    let b = parts.bin(lf, r, Some(z), &[("vR", col("vR"))], Weight::Mass)?;
     let mut cells = Vec::new();
     let mut skipped = 0;
     for ir in 0..r.n {

@@ -27,7 +27,7 @@ const LAUNCHED: [&str; 4] = ["OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE", "P
 
 /// The MPI job this process is one rank of.
 pub struct Mpi {
-    world: SimpleCommunicator,
+    pub(crate) world: SimpleCommunicator,
     /// Finalises MPI when dropped.
     _universe: Universe,
 }
@@ -89,8 +89,8 @@ impl Mpi {
         Ok(())
     }
 
-    /// The sum of `v` over the ranks, on every rank.
-    pub(crate) fn sum(&self, v: u64) -> u64 {
+    /// The sum of the counts `v` over the ranks, on every rank.
+    pub(crate) fn count(&self, v: u64) -> u64 {
         let mut total = 0u64;
         self.world
             .all_reduce_into(&v, &mut total, SystemOperation::sum());

@@ -1,22 +1,23 @@
 //! One snapshot split between the ranks of an MPI job: each rank reads a
 //! contiguous range of its particles ([`Mpi::read_part`], never the whole
-//! file) and a binned diagnostic reduces its partial sums: every rank bins
-//! its own particles on the axes of the whole snapshot, rank 0 merges the
-//! sums in rank order (so in particle order) and sends the merged sums to
-//! every rank, which makes the same table from them. The numbers equal
-//! those of one process to round-off: the same sums, added in another
-//! order (the radial range of the disc is selected exactly across ranks).
-//!
-//! Done so far: Sigma(R) (Eq. 14), from native HDF5 snapshots, about a
-//! centre that needs no particle sums (a point, the sink, or auto).
+//! file), and the diagnostics, written against
+//! [`discdiag_analysis::grid::Particles`], reduce their partial sums: every
+//! rank bins its own particles on the axes of the whole snapshot, rank 0
+//! merges the sums in rank order (so in particle order) and sends the
+//! merged sums to every rank, which makes the same table from them; the
+//! centre of mass is an all-reduced sum. The numbers equal those of one
+//! process to round-off: the same sums, added in another order (the radial
+//! range of the disc is selected exactly across ranks).
 
 use std::path::Path;
 
+use discdiag_analysis as analysis;
 use discdiag_analysis::Snapshot;
-use discdiag_analysis::global::sigma::{self, SigmaProfile};
-use discdiag_analysis::grid::{self, Axis, BinSums, Centre, DiscExtent, Origin, RSpec};
+use discdiag_analysis::grid::{BinSums, DiscExtent, Particles};
 use discdiag_analysis::io::{self, ReadOptions};
 use discdiag_analysis::meta::SourceFormat;
+use mpi::collective::SystemOperation;
+use mpi::traits::*;
 use rayon::prelude::*;
 
 use super::{Mpi, decode};
@@ -64,51 +65,6 @@ impl Mpi {
         self.agree(read())
     }
 
-    /// Sigma(R) (Eq. 14) of the snapshot whose parts the ranks hold, on
-    /// every rank: [`sigma::sigma`] of the whole snapshot, to round-off.
-    pub fn sigma(&self, part: &Part, p: &sigma::Params) -> Result<SigmaProfile> {
-        let origin = self.origin(part, p.centre)?;
-        let axis = self.axis(part, origin, &p.r)?;
-        let sums = self.agree(sigma::sums(&part.snap, origin, axis).map_err(Error::from))?;
-        let all = self.merged(sums)?;
-        Ok(sigma::profile(
-            part.snap.meta.time,
-            &all.binned()?,
-            p.fit_p,
-        )?)
-    }
-
-    /// The centre, which must not need sums over the particles.
-    fn origin(&self, part: &Part, centre: Centre) -> Result<Origin> {
-        if centre == Centre::Com {
-            return Err(Error::Request(
-                "--centre com: the centre of mass is not reduced across MPI ranks; give the centre as X,Y,Z, or sink".into(),
-            ));
-        }
-        Ok(centre.resolve(&part.snap)?)
-    }
-
-    /// The radial axis of `r` for the whole snapshot: a missing edge from
-    /// the extent of the disc ([`DiscExtent`]), its two radii selected
-    /// exactly across the ranks.
-    fn axis(&self, part: &Part, origin: Origin, r: &RSpec) -> Result<Axis> {
-        if !r.needs_extent() {
-            return Ok(r.axis_over(None)?);
-        }
-        let mut radii = self.agree(
-            grid::frame(&part.snap, origin, &[])
-                .and_then(|lf| grid::frame_radii(&lf))
-                .map_err(Error::from),
-        )?;
-        radii.par_sort_unstable_by(f64::total_cmp);
-        let n = self.sum(radii.len() as u64) as usize;
-        let extent = DiscExtent::tail_ranks(n).and_then(|(lo, hi)| {
-            let (r_lo, r_hi) = (self.select(&radii, lo), self.select(&radii, hi));
-            (r_hi > r_lo).then_some(DiscExtent { r_lo, r_hi, n })
-        });
-        Ok(r.axis_over(extent)?)
-    }
-
     /// The value of rank `k` (0-based, increasing) among the non-negative
     /// `values` of every rank, each rank's sorted: a bisection over the
     /// bit patterns of f64 (in the order of the values for non-negative
@@ -120,7 +76,7 @@ impl Mpi {
             let mid = lo + (hi - lo) / 2;
             let x = f64::from_bits(mid);
             let below = values.partition_point(|&v| v <= x);
-            if self.sum(below as u64) > k as u64 {
+            if self.count(below as u64) > k as u64 {
                 hi = mid;
             } else {
                 lo = mid + 1;
@@ -146,5 +102,72 @@ impl Mpi {
             self.broadcasted()?
         };
         all.map_err(Error::Request)
+    }
+}
+
+/// The ranks' parts of one snapshot: every reduction is collective, each
+/// rank's outcome agreed first ([`Mpi::agree`]) so that an error on one
+/// rank is the error of all.
+impl Particles for Mpi {
+    fn total(&self, n: analysis::Result<usize>) -> analysis::Result<usize> {
+        let n = self.agreed(n)?;
+        Ok(self.count(n as u64) as usize)
+    }
+
+    fn sum(&self, v: analysis::Result<Vec<f64>>) -> analysis::Result<Vec<f64>> {
+        let v = self.agreed(v)?;
+        let mut total = vec![0.0; v.len()];
+        self.world
+            .all_reduce_into(&v[..], &mut total[..], SystemOperation::sum());
+        Ok(total)
+    }
+
+    fn reduce(&self, sums: analysis::Result<BinSums>) -> analysis::Result<BinSums> {
+        let mine = self.agreed(sums)?;
+        self.merged(mine).map_err(into_analysis)
+    }
+
+    fn span(
+        &self,
+        span: analysis::Result<Option<(f64, f64)>>,
+    ) -> analysis::Result<Option<(f64, f64)>> {
+        let (lo, hi) = self
+            .agreed(span)?
+            .unwrap_or((f64::INFINITY, f64::NEG_INFINITY));
+        let (mut min, mut max) = (0.0, 0.0);
+        self.world
+            .all_reduce_into(&lo, &mut min, SystemOperation::min());
+        self.world
+            .all_reduce_into(&hi, &mut max, SystemOperation::max());
+        Ok((min <= max).then_some((min, max)))
+    }
+
+    /// The two tail radii of [`DiscExtent`] selected exactly across the
+    /// ranks ([`Mpi::select`]), each rank's radii sorted once.
+    fn extent(&self, radii: analysis::Result<Vec<f64>>) -> analysis::Result<Option<DiscExtent>> {
+        let mut radii = self.agreed(radii)?;
+        radii.par_sort_unstable_by(f64::total_cmp);
+        let n = self.count(radii.len() as u64) as usize;
+        Ok(DiscExtent::tail_ranks(n).and_then(|(lo, hi)| {
+            let (r_lo, r_hi) = (self.select(&radii, lo), self.select(&radii, hi));
+            (r_hi > r_lo).then_some(DiscExtent { r_lo, r_hi, n })
+        }))
+    }
+}
+
+impl Mpi {
+    /// `r` on every rank if it is `Ok` on every rank, as [`Mpi::agree`],
+    /// for the outcomes of the analysis crate.
+    fn agreed<T>(&self, r: analysis::Result<T>) -> analysis::Result<T> {
+        self.agree(r.map_err(Error::from)).map_err(into_analysis)
+    }
+}
+
+/// An error of this crate as one of the analysis crate (the one it wraps,
+/// or its line).
+fn into_analysis(e: Error) -> analysis::Error {
+    match e {
+        Error::Analysis(e) => e,
+        e => analysis::Error::Diagnostic(e.to_string()),
     }
 }
