@@ -3,6 +3,7 @@
 //! Eqs. 25-27 (Figs. 23-25), time-averaged over the snapshots.
 
 use crate::global_args::AvArgs;
+use crate::ranks::Ranks;
 use crate::ring_args::RingArgs;
 use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::pdf::{self, Quantity};
@@ -56,7 +57,9 @@ pub fn run(a: Args) -> Result<()> {
         Quantity::LnRho => &["vx"],
         Quantity::ATheta => &["ax", "vx"],
     };
-    let samples = a.ring.each(columns, |s| pdf::sample(s, &params))?;
+    let samples = a
+        .ring
+        .each(&Ranks::One, columns, |_, s| pdf::sample(s, &params))?;
     let p = pdf::pdf(&samples, &params).map_err(|e| anyhow!(e))?;
     println!(
         "PDF of {} on the ring R = {}, z = {} ({} points, {} snapshot(s)): S = {:.4} ± {:.4}, K = {:.4} ± {:.4} (Gaussian: 0, 3)",

@@ -6,8 +6,10 @@ use std::path::PathBuf;
 use anyhow::{Result, anyhow, bail};
 use discdiag_analysis::Snapshot;
 use discdiag_analysis::fluct::ring::RingParams;
+use discdiag_analysis::grid::Particles;
 
 use crate::global_args::Common;
+use crate::ranks::Ranks;
 
 /// The snapshots and the ring of App. A3.
 #[derive(clap::Args, Clone, Debug)]
@@ -48,8 +50,9 @@ impl RingArgs {
     /// at a time; errors name the file.
     pub fn each<T>(
         &self,
+        ranks: &Ranks,
         columns: &[&str],
-        mut f: impl FnMut(&Snapshot) -> discdiag_analysis::Result<T>,
+        mut f: impl FnMut(&dyn Particles, &Snapshot) -> discdiag_analysis::Result<T>,
     ) -> Result<Vec<T>> {
         self.common.check_outputs(&self.more)?;
         if self.common.physical {
@@ -58,13 +61,13 @@ impl RingArgs {
         let files: Vec<&PathBuf> = std::iter::once(&self.common.snapshot)
             .chain(&self.more)
             .collect();
-        let mut want: Vec<String> = columns.iter().map(|c| c.to_string()).collect();
-        want.push("rho".into());
+        let mut want = columns.to_vec();
+        want.push("rho");
         let bar = crate::progress::bar(files.len() as u64, "snapshots");
         let mut out = Vec::with_capacity(files.len());
         for path in files {
-            let snap = self.common.input.read(path, Some(want.clone()))?;
-            out.push(f(&snap).map_err(|e| anyhow!("{}: {e}", path.display()))?);
+            let snap = ranks.read(&self.common.input, path, &want)?;
+            out.push(f(ranks.particles(), &snap).map_err(|e| anyhow!("{}: {e}", path.display()))?);
             bar.inc(1);
         }
         bar.finish_and_clear();

@@ -5,6 +5,7 @@ use anyhow::{Result, anyhow};
 use discdiag_analysis::fluct::spectrum::{self, COMPONENTS};
 use discdiag_analysis::plot;
 
+use crate::ranks::Ranks;
 use crate::ring_args::RingArgs;
 
 /// Arguments of `discdiag spectrum`.
@@ -19,12 +20,20 @@ pub struct Args {
     fit_slope: Option<Option<f64>>,
 }
 
-/// Runs `discdiag spectrum`.
+/// Runs `discdiag spectrum` (each snapshot split between the ranks of an
+/// MPI job when started by an MPI launcher, with the feature `mpi`).
 pub fn run(a: Args) -> Result<()> {
+    let ranks = Ranks::start();
+    let outcome = measure(&a, &ranks);
+    ranks.finish(outcome)
+}
+
+/// Measures the spectra and, on rank 0, prints and writes them.
+fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
     let ring = a.ring.ring();
-    let per = a
-        .ring
-        .each(&["vx"], |s| spectrum::snapshot_spectrum(s, &ring))?;
+    let per = a.ring.each(ranks, &["vx"], |parts, s| {
+        spectrum::snapshot_spectrum_in(parts, s, &ring)
+    })?;
     let fit_k1 = match a.fit_slope {
         Some(None) => Some(spectrum::default_k1(&per).map_err(|e| anyhow!(e))?),
         Some(k1) => k1,
@@ -32,6 +41,9 @@ pub fn run(a: Args) -> Result<()> {
     };
     let params = spectrum::Params { ring, fit_k1 };
     let s = spectrum::average(&per, &params).map_err(|e| anyhow!(e))?;
+    if !ranks.is_root() {
+        return Ok(());
+    }
     println!(
         "ring R = {}, z = {}, {} points, {} snapshot(s): h = {:.4e} ± {:.1e}, k_2 = 1/h = {:.4} ± {:.1e}",
         s.R,

@@ -88,25 +88,31 @@ fn report_args(out: &Path, files: &[String], extra: &[&str]) -> Vec<String> {
 /// Asserts that `got` equals `want` to [`TOL`], naming the path of a
 /// difference.
 fn assert_same_json(got: &Value, want: &Value, at: &str) {
+    assert_close_json(got, want, at, TOL)
+}
+
+/// Asserts that `got` equals `want` to `tol` relative, naming the path of a
+/// difference.
+fn assert_close_json(got: &Value, want: &Value, at: &str, tol: f64) {
     match (got, want) {
         (Value::Number(a), Value::Number(b)) => {
             let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
             assert!(
-                (a - b).abs() <= TOL * a.abs().max(b.abs()),
+                (a - b).abs() <= tol * a.abs().max(b.abs()),
                 "{at}: {a} against {b}"
             );
         }
         (Value::Array(a), Value::Array(b)) => {
             assert_eq!(a.len(), b.len(), "{at}: lengths");
             for (i, (x, y)) in a.iter().zip(b).enumerate() {
-                assert_same_json(x, y, &format!("{at}[{i}]"));
+                assert_close_json(x, y, &format!("{at}[{i}]"), tol);
             }
         }
         (Value::Object(a), Value::Object(b)) => {
             let keys = |o: &serde_json::Map<String, Value>| o.keys().cloned().collect::<Vec<_>>();
             assert_eq!(keys(a), keys(b), "{at}: keys");
             for (k, x) in a {
-                assert_same_json(x, &b[k], &format!("{at}.{k}"));
+                assert_close_json(x, &b[k], &format!("{at}.{k}"), tol);
             }
         }
         _ => assert_eq!(got, want, "{at}"),
@@ -258,42 +264,23 @@ fn sigma_of_a_snapshot_split_between_ranks_equals_one_process() {
     assert!(ours[0].contains("only native HDF5"), "{err}");
 }
 
-#[test]
-fn the_binned_diagnostics_of_a_split_snapshot_equal_one_process() {
-    // 3e5 particles: two binning slices of 2^18, one per rank; a second
-    // snapshot for the commands that average over several. The single
-    // process on the same files is the truth, every number of the table
-    // within TOL (the ranks' sums are added in another order).
-    let tmp = tempfile::tempdir().unwrap();
-    let snaps: Vec<String> = [(11, 1.0), (12, 1.5)]
-        .iter()
-        .map(|&(seed, t)| {
-            let path = tmp.path().join(format!("disc{seed}.h5"));
-            let disc = discdiag_analysis::synthetic::disc(300_000, seed, t).unwrap();
-            discdiag_analysis::io::write(&path, &disc, &Default::default()).unwrap();
-            path.display().to_string()
-        })
-        .collect();
-    let (one, two) = (snaps[0].as_str(), snaps[1].as_str());
-    let cases: [(&str, Vec<&str>); 12] = [
-        ("sigma", vec![one, "--centre", "com"]),
-        ("vertical", vec![one, "--R", "1.5"]),
-        (
-            "vertical",
-            vec![one, "--all-R", "--bins", "5", "--centre", "com"],
-        ),
-        ("vr-map", vec![one, "--centre", "com"]),
-        ("mach", vec![one]),
-        ("mdot", vec![one, "--log"]),
-        ("mdot", vec![one, two, "--central"]),
-        ("alpha-cont", vec![one]),
-        ("fit-alpha", vec![one, two, "--R", "1", "--R", "2"]),
-        ("alpha-rs", vec![one, two]),
-        ("mach-fluct", vec![one, two, "--mean-field", "cell"]),
-        ("anisotropy", vec![one, two, "--centre", "com"]),
-    ];
+/// Two synthetic discs of 3e5 particles in `dir` (two binning slices of
+/// 2^18, one per rank), for the diagnostics of a split snapshot.
+fn discs(dir: &Path) -> [String; 2] {
+    [(11, 1.0), (12, 1.5)].map(|(seed, t)| {
+        let path = dir.join(format!("disc{seed}.h5"));
+        let disc = discdiag_analysis::synthetic::disc(300_000, seed, t).unwrap();
+        discdiag_analysis::io::write(&path, &disc, &Default::default()).unwrap();
+        path.display().to_string()
+    })
+}
+
+/// Asserts that each `(command, args)` writes with `-o` on 2 ranks the
+/// JSON table it writes alone, every number within `tol` relative, and
+/// prints once (rank 0).
+fn split_equals_single(dir: &Path, tol: f64, cases: &[(&str, Vec<&str>)]) {
     for (k, (command, args)) in cases.iter().enumerate() {
-        let out = |who: &str| tmp.path().join(format!("{k}-{command}-{who}.json"));
+        let out = |who: &str| dir.join(format!("{k}-{command}-{who}.json"));
         let (want, got) = (out("single"), out("ranks"));
         let with = |o: &Path| {
             let mut a = vec![command.to_string(), "-o".into(), o.display().to_string()];
@@ -312,6 +299,70 @@ fn the_binned_diagnostics_of_a_split_snapshot_equal_one_process() {
             single.lines().count(),
             "{command}: only rank 0 prints: {stdout}"
         );
-        assert_same_json(&json(&got), &json(&want), command);
+        assert_close_json(&json(&got), &json(&want), command, tol);
     }
+}
+
+#[test]
+fn the_binned_diagnostics_of_a_split_snapshot_equal_one_process() {
+    // The single process on the same files is the truth, every number of
+    // the table within TOL (the ranks' sums are added in another order).
+    let tmp = tempfile::tempdir().unwrap();
+    let [one, two] = discs(tmp.path());
+    let (one, two) = (one.as_str(), two.as_str());
+    split_equals_single(
+        tmp.path(),
+        TOL,
+        &[
+            ("sigma", vec![one, "--centre", "com"]),
+            ("vertical", vec![one, "--R", "1.5"]),
+            (
+                "vertical",
+                vec![one, "--all-R", "--bins", "5", "--centre", "com"],
+            ),
+            ("vr-map", vec![one, "--centre", "com"]),
+            ("mach", vec![one]),
+            ("mdot", vec![one, "--log"]),
+            ("mdot", vec![one, two, "--central"]),
+            ("alpha-cont", vec![one]),
+            ("fit-alpha", vec![one, two, "--R", "1", "--R", "2"]),
+            ("alpha-rs", vec![one, two]),
+            ("mach-fluct", vec![one, two, "--mean-field", "cell"]),
+            ("anisotropy", vec![one, two, "--centre", "com"]),
+        ],
+    );
+}
+
+#[test]
+fn the_ring_spectrum_of_a_split_snapshot_equals_one_process() {
+    // Each rank sums its particles' kernel terms at the ring points, at
+    // every iteration of h; the single process is the truth. Tolerance
+    // 1e-10 relative: the fluctuations are 1e-3 to 1e-4 of the orbital
+    // velocity they are taken from, so the sums' round-off grows by as much
+    // in them (3e-12 measured on a power). One snapshot per case, so that
+    // no standard deviation over snapshots (of nearly equal powers, which
+    // cancels further) stands between the ring's sums and the table.
+    let tmp = tempfile::tempdir().unwrap();
+    let [one, two] = discs(tmp.path());
+    let (one, two) = (one.as_str(), two.as_str());
+    split_equals_single(
+        tmp.path(),
+        1e-10,
+        &[
+            ("spectrum", vec![one, "--R", "2", "--points", "256"]),
+            (
+                "spectrum",
+                vec![
+                    two,
+                    "--R",
+                    "1.5",
+                    "--z",
+                    "0.05",
+                    "--centre",
+                    "com",
+                    "--fit-slope",
+                ],
+            ),
+        ],
+    );
 }

@@ -630,7 +630,7 @@ fn sums(
 /// so that no process waits in a reduction another has left. An error that
 /// depends only on the header or the parameters arises on every process
 /// alike.
-pub trait Particles {
+pub trait Particles: std::fmt::Debug {
     /// The sum of `n` over the processes.
     fn total(&self, n: Result<usize>) -> Result<usize>;
 
@@ -649,6 +649,10 @@ pub trait Particles {
     /// The [`DiscExtent`] of the cylindrical radii of every process,
     /// `radii` being this process's.
     fn extent(&self, radii: Result<Vec<f64>>) -> Result<Option<DiscExtent>>;
+
+    /// The `k`-th smallest (0-based) of the non-negative `values` of every
+    /// process together (`k` below their total number).
+    fn nth(&self, values: Result<Vec<f64>>, k: usize) -> Result<f64>;
 
     /// The centre `c` of the whole snapshot, `snap` holding this process's
     /// particles and the whole header.
@@ -744,6 +748,17 @@ impl Particles for Whole {
 
     fn extent(&self, radii: Result<Vec<f64>>) -> Result<Option<DiscExtent>> {
         radii.map(DiscExtent::of)
+    }
+
+    fn nth(&self, values: Result<Vec<f64>>, k: usize) -> Result<f64> {
+        let mut v = values?;
+        if k >= v.len() {
+            return Err(Error::Diagnostic(format!(
+                "value {k} of {} asked for",
+                v.len()
+            )));
+        }
+        Ok(*v.select_nth_unstable_by(k, f64::total_cmp).1)
     }
 }
 

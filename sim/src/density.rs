@@ -242,6 +242,65 @@ impl Candidates for Listed<'_> {
     }
 }
 
+/// The Newton-bisection state of one point's solve of Eq. A8: the `h`
+/// tried next and the bracket `[lo, hi]` of the root found so far.
+#[derive(Clone, Copy, Debug)]
+struct Bracket {
+    h: f64,
+    lo: f64,
+    hi: f64,
+}
+
+impl Bracket {
+    /// The solve from the first guess `h`.
+    fn new(h: f64) -> Bracket {
+        Bracket {
+            h,
+            lo: 0.0,
+            hi: f64::INFINITY,
+        }
+    }
+
+    /// Takes in the kernel sums `s` at the current `h` of a point carrying
+    /// mass `mass`: the solution when the next step is below the tolerance,
+    /// else `None` with `h` moved (the Newton step inside the bracket, else
+    /// bisection, else doubling while no upper bound is known).
+    fn step(
+        &mut self,
+        s: &DensitySum,
+        mass: f64,
+        params: &DensityParams,
+    ) -> Option<DensitySolution> {
+        let h = self.h;
+        let rho_h = mass * params.eta.powi(3) / (h * h * h);
+        let f = s.rho - rho_h;
+        let df = s.drho_dh + 3.0 * rho_h / h;
+        if f < 0.0 {
+            self.lo = h;
+        } else {
+            self.hi = h;
+        }
+        let newton = h - f / df;
+        let h_new = if df > 0.0 && newton > self.lo && newton < self.hi {
+            newton
+        } else if self.hi.is_finite() {
+            0.5 * (self.lo + self.hi)
+        } else {
+            2.0 * h
+        };
+        if (h_new - h).abs() < params.tolerance * h {
+            return Some(DensitySolution {
+                h,
+                rho: s.rho,
+                omega: 1.0 + h * s.drho_dh / (3.0 * s.rho),
+                neighbours: s.neighbours,
+            });
+        }
+        self.h = h_new;
+        None
+    }
+}
+
 /// Solves Eq. A8 for `(h, rho)` at one point carrying mass `mass`, whose
 /// neighbours `candidates` finds. `cache` is scratch space reused between
 /// calls. On failure returns the last `h` tried.
@@ -253,43 +312,18 @@ fn iterate(
     cache: &mut Vec<(f64, f64)>,
 ) -> Result<DensitySolution, f64> {
     let kernel = CubicSpline::three_d();
-    let eta3 = params.eta.powi(3);
-    let mut h = h_guess;
+    let mut b = Bracket::new(h_guess);
     let mut cache_radius = 0.0;
-    let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
     for _ in 0..params.max_iterations {
-        if SUPPORT * h > cache_radius {
-            cache_radius = SUPPORT * (h * CACHE_FACTOR);
+        if SUPPORT * b.h > cache_radius {
+            cache_radius = SUPPORT * (b.h * CACHE_FACTOR);
             candidates.fill(cache_radius, cache);
         }
-        let s = sum_cached(&kernel, cache, h);
-        let rho_h = mass * eta3 / (h * h * h);
-        let f = s.rho - rho_h;
-        let df = s.drho_dh + 3.0 * rho_h / h;
-        if f < 0.0 {
-            lo = h;
-        } else {
-            hi = h;
+        if let Some(sol) = b.step(&sum_cached(&kernel, cache, b.h), mass, params) {
+            return Ok(sol);
         }
-        let newton = h - f / df;
-        let h_new = if df > 0.0 && newton > lo && newton < hi {
-            newton
-        } else if hi.is_finite() {
-            0.5 * (lo + hi)
-        } else {
-            2.0 * h
-        };
-        if (h_new - h).abs() < params.tolerance * h {
-            return Ok(DensitySolution {
-                h,
-                rho: s.rho,
-                omega: 1.0 + h * s.drho_dh / (3.0 * s.rho),
-                neighbours: s.neighbours,
-            });
-        }
-        h = h_new;
     }
-    Err(h)
+    Err(b.h)
 }
 
 fn check_params(params: &DensityParams) -> Result<(), DensityError> {
@@ -420,20 +454,62 @@ pub fn solve_points(
     h_guess: f64,
     params: &DensityParams,
 ) -> Result<Vec<DensitySolution>, DensityError> {
-    check_params(params)?;
     check_lengths(tree, &[("masses", masses.len())])?;
-    points
-        .par_iter()
-        .enumerate()
-        .map_init(Vec::new, |cache, (k, &x)| {
-            solve_one(
-                Walk { tree, masses, x },
-                (k, x, mass, h_guess),
-                params,
-                cache,
-            )
-        })
-        .collect()
+    solve_points_summed(points, mass, h_guess, params, |active, h| {
+        active
+            .par_iter()
+            .zip(h)
+            .map(|(&k, &h)| sum_at(tree, masses, points[k], h))
+            .collect()
+    })
+}
+
+/// [`solve_points`] with the kernel sums taken from `sums`: given the
+/// points still iterating (indices into `points`) and their current `h`,
+/// it returns the sums of Eq. A8 there. Every point iterates in step with
+/// the others and stops where a solve of its own would stop, so the
+/// particles may be spread over processes that each sum their own and add
+/// the sums up inside `sums`.
+pub fn solve_points_summed<E: From<DensityError>>(
+    points: &[[f64; 3]],
+    mass: f64,
+    h_guess: f64,
+    params: &DensityParams,
+    mut sums: impl FnMut(&[usize], &[f64]) -> Result<Vec<DensitySum>, E>,
+) -> Result<Vec<DensitySolution>, E> {
+    check_params(params)?;
+    if !(h_guess.is_finite() && h_guess > 0.0 && mass.is_finite() && mass > 0.0) {
+        return Err(DensityError::BadInput {
+            index: 0,
+            h: h_guess,
+            mass,
+        }
+        .into());
+    }
+    let mut brackets = vec![Bracket::new(h_guess); points.len()];
+    let mut solved: Vec<Option<DensitySolution>> = vec![None; points.len()];
+    let mut active: Vec<usize> = (0..points.len()).collect();
+    for _ in 0..params.max_iterations {
+        if active.is_empty() {
+            break;
+        }
+        let h: Vec<f64> = active.iter().map(|&k| brackets[k].h).collect();
+        let s = sums(&active, &h)?;
+        for (&k, s) in active.iter().zip(&s) {
+            solved[k] = brackets[k].step(s, mass, params);
+        }
+        active.retain(|&k| solved[k].is_none());
+    }
+    match active.first() {
+        Some(&k) => Err(DensityError::NoConvergence {
+            index: k,
+            position: points[k],
+            h: brackets[k].h,
+            iterations: params.max_iterations,
+        }
+        .into()),
+        None => Ok(solved.into_iter().flatten().collect()),
+    }
 }
 
 /// SPH interpolation of a particle quantity at `x` with smoothing length `h`:

@@ -40,15 +40,21 @@
 //! support of the median `h` of the particles that reach the ring), with `L`
 //! enlarged until it covers the kernel support `2 h_a` of every point, so
 //! the sums are exactly those over the whole snapshot.
+//!
+//! The particles may be split between processes ([`Ring::build_in`]): each
+//! then sums the kernel terms of its own particles at the points (the
+//! density and its derivative at every iteration of `h`, the normalisation,
+//! each interpolated quantity, the normal equations of the mean flow) and
+//! the sums are reduced, so the ring is that of the whole snapshot.
 
-use discdiag_sim::density::{self, DensityError, DensityParams};
+use discdiag_sim::density::{self, DensityError, DensityParams, DensitySum};
 use discdiag_sim::kernel::SUPPORT;
 use discdiag_sim::neighbours::{KdTree, PeriodicBox};
 use nalgebra::{SMatrix, SVector};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::grid::{Centre, Origin};
+use crate::grid::{Centre, Origin, Particles, Whole};
 use crate::snapshot::Snapshot;
 
 /// The paper's `eta` of Eq. A8, used when the snapshot has no `hfact`.
@@ -81,9 +87,11 @@ impl Default for RingParams {
     }
 }
 
-/// The ring: points, their Eq. A8 solution, and the particles near it.
+/// The ring: points, their Eq. A8 solution, and the particles near it
+/// (this process's, of a snapshot whose particles `parts` holds: every sum
+/// at the points is reduced over the processes).
 #[derive(Debug)]
-pub struct Ring {
+pub struct Ring<'a> {
     /// Radius `R_s`.
     pub r: f64,
     /// Height `z_s`.
@@ -109,6 +117,8 @@ pub struct Ring {
     tree: KdTree,
     /// The interpolated unity at each point (the normalisation).
     norm: Vec<f64>,
+    /// Where the snapshot's particles are.
+    parts: &'a dyn Particles,
 }
 
 /// The most ring points: at R = 2 and h = 0.01 (a disc of some 1e8
@@ -124,13 +134,33 @@ fn sim_error(e: DensityError) -> Error {
     Error::Diagnostic(format!("ring density iteration (Eq. A8): {e}"))
 }
 
-impl Ring {
+/// An error of the solve of Eq. A8 at the points: the solver's, or one of
+/// the reduction of its sums.
+struct SolveError(Error);
+
+impl From<DensityError> for SolveError {
+    fn from(e: DensityError) -> Self {
+        SolveError(sim_error(e))
+    }
+}
+
+impl Ring<'static> {
     /// Lays the ring on `snap` and solves Eq. A8 at its points.
     ///
     /// Errors: a radius or point count out of range, a ring that no
     /// particle reaches within `2h`, or a height above the disc surface (the
     /// highest or lowest particle of the annulus around `R_s`).
-    pub fn build(snap: &Snapshot, p: &RingParams) -> Result<Ring> {
+    pub fn build(snap: &Snapshot, p: &RingParams) -> Result<Ring<'static>> {
+        Ring::build_in(&Whole, snap, p)
+    }
+}
+
+impl<'a> Ring<'a> {
+    /// [`Ring::build`] on the snapshot whose particles `parts` holds, `snap`
+    /// being this process's part of them: each process sums the kernel
+    /// terms of its own particles at the points, and the sums are reduced
+    /// at every iteration of `h`, so the ring is that of the whole snapshot.
+    pub fn build_in(parts: &'a dyn Particles, snap: &Snapshot, p: &RingParams) -> Result<Ring<'a>> {
         if !(p.r.is_finite() && p.r > 0.0 && p.z.is_finite()) {
             return Err(Error::Diagnostic(format!(
                 "the ring needs a positive radius and a finite height, got R = {}, z = {}",
@@ -150,34 +180,38 @@ impl Ring {
                 "eta must be positive, got {eta}"
             )));
         }
-        let origin = p.centre.resolve(snap)?;
+        let origin = parts.origin(snap, p.centre)?;
         let (x, y, z) = (snap.f64s("x")?, snap.f64s("y")?, snap.f64s("z")?);
         let (m, h) = (snap.f64s("m")?, snap.f64s("h")?);
         let dist = distances(snap, &origin, p.r, p.z)?;
-        check_surface(snap, p, &origin)?;
+        check_surface(parts, snap, p, &origin)?;
         // The particles whose kernels reach the ring.
-        let (mut touch_h, touch_m): (Vec<f64>, Vec<f64>) = dist
+        let (touch_h, touch_m): (Vec<f64>, Vec<f64>) = dist
             .par_iter()
             .zip(h)
             .zip(m)
             .filter(|((d, h), _)| **d < SUPPORT * **h)
             .map(|((_, &h), &m)| (h, m))
             .unzip();
-        let touch_n = touch_h.len();
+        let touch_n = parts.total(Ok(touch_h.len()))?;
         if touch_n == 0 {
             return Err(Error::Diagnostic(format!(
                 "no particle is within 2h of the ring at R = {}, z = {}: the ring lies outside the disc",
                 p.r, p.z
             )));
         }
-        let mass = snap
-            .common_mass()
-            .unwrap_or(touch_m.iter().sum::<f64>() / touch_n as f64);
+        // The common particle mass, else the mean mass of those particles.
+        let range = m.iter().fold(None, |r: Option<(f64, f64)>, &v| {
+            Some(r.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))
+        });
+        let mass = match parts.span(Ok(range))? {
+            Some((lo, hi)) if lo == hi => lo,
+            _ => parts.sum(Ok(vec![touch_m.iter().sum::<f64>()]))?[0] / touch_n as f64,
+        };
         // Their median h: the first guess of the points' h and of the
         // selection radius (the few large h of the disc's surface layers
         // would select most of the disc).
-        touch_h.sort_unstable_by(f64::total_cmp);
-        let h_guess = touch_h[touch_n / 2];
+        let h_guess = parts.nth(Ok(touch_h), touch_n / 2)?;
         let rho_col = snap.f64s("rho").ok();
         let theta: Vec<f64> = (0..p.points)
             .map(|j| std::f64::consts::TAU * j as f64 / p.points as f64)
@@ -209,18 +243,34 @@ impl Ring {
                 .collect();
             let tree = KdTree::build(&pos, &hs, PeriodicBox::open())
                 .map_err(|e| Error::Diagnostic(format!("ring neighbour tree: {e}")))?;
-            let sol = density::solve_points(&tree, &masses, &points, mass, h_guess, &params)
-                .map_err(sim_error)?;
+            let sol = density::solve_points_summed(&points, mass, h_guess, &params, |active, h| {
+                let mine = active
+                    .par_iter()
+                    .zip(h)
+                    .map(|(&k, &h)| density::sum_at(&tree, &masses, points[k], h))
+                    .collect::<std::result::Result<Vec<DensitySum>, _>>()
+                    .map(|s| {
+                        s.iter()
+                            .flat_map(|s| [s.rho, s.drho_dh, s.neighbours as f64])
+                            .collect()
+                    })
+                    .map_err(sim_error);
+                let all = parts.sum(mine).map_err(SolveError)?;
+                Ok::<_, SolveError>(
+                    all.chunks(3)
+                        .map(|c| DensitySum {
+                            rho: c[0],
+                            drho_dh: c[1],
+                            neighbours: c[2] as usize,
+                        })
+                        .collect(),
+                )
+            })
+            .map_err(|SolveError(e)| e)?;
             let h_max = sol.iter().map(|s| s.h).fold(0.0, f64::max);
             if SUPPORT * h_max < reach {
-                let norm = points
-                    .par_iter()
-                    .zip(&sol)
-                    .map(|(&x, s)| {
-                        density::interpolate(&tree, &masses, &particle_rho, x, s.h, |_| 1.0)
-                    })
-                    .collect::<std::result::Result<Vec<f64>, _>>()
-                    .map_err(sim_error)?;
+                let h: Vec<f64> = sol.iter().map(|s| s.h).collect();
+                let norm = summed_at(parts, &tree, &masses, &particle_rho, &points, &h, |_| 1.0)?;
                 return Ok(Ring {
                     r: p.r,
                     z: p.z,
@@ -236,6 +286,7 @@ impl Ring {
                     particle_rho,
                     tree,
                     norm,
+                    parts,
                 });
             }
             reach = 2.0 * SUPPORT * h_max;
@@ -284,7 +335,8 @@ impl Ring {
     /// particle column `values` (indexed by snapshot row).
     pub fn interpolate(&self, values: &[f64]) -> Result<Vec<f64>> {
         self.check_rows(values.len())?;
-        self.interpolate_by(|j| values[self.rows[j]])
+        let rows = &self.rows;
+        self.interpolate_by(|j| values[rows[j]])
     }
 
     /// Normalised SPH interpolation of values given only for the particles
@@ -301,15 +353,16 @@ impl Ring {
     }
 
     fn interpolate_by(&self, value: impl Fn(usize) -> f64 + Sync) -> Result<Vec<f64>> {
-        self.points
-            .par_iter()
-            .zip(self.h.par_iter().zip(&self.norm))
-            .map(|(&x, (&h, &norm))| {
-                density::interpolate(&self.tree, &self.masses, &self.particle_rho, x, h, &value)
-                    .map(|v| v / norm)
-            })
-            .collect::<std::result::Result<Vec<f64>, _>>()
-            .map_err(sim_error)
+        let sums = summed_at(
+            self.parts,
+            &self.tree,
+            &self.masses,
+            &self.particle_rho,
+            &self.points,
+            &self.h,
+            value,
+        )?;
+        Ok(sums.iter().zip(&self.norm).map(|(v, n)| v / n).collect())
     }
 
     /// The cylindrical coordinates `(R, z)` about the centre and velocity
@@ -460,6 +513,17 @@ impl MeanFlow {
                 *bi += m * vi * t;
             }
         }
+        // The normal equations of every process's particles.
+        let mine: Vec<f64> = a
+            .iter()
+            .chain(b.iter().flat_map(|bi| bi.iter()))
+            .copied()
+            .collect();
+        let all = ring.parts.sum(Ok(mine))?;
+        let (sa, sb) = all.split_at(TERMS * TERMS);
+        let a = SMatrix::<f64, TERMS, TERMS>::from_column_slice(sa);
+        let b: [SVector<f64, TERMS>; 3] =
+            std::array::from_fn(|i| SVector::from_column_slice(&sb[i * TERMS..(i + 1) * TERMS]));
         let svd = a.svd(true, true);
         let eps = RANK_TOLERANCE * svd.singular_values.max();
         let solve = |bi: &SVector<f64, TERMS>| {
@@ -488,6 +552,27 @@ impl MeanFlow {
     }
 }
 
+/// The SPH sums `sum_b m_b / rho_b A_b W(|x_a - x_b|, h_a)` at every point
+/// `x_a` of `points` with its `h_a`, `A_b = value(b)`, over the particles
+/// of `tree` (this process's), added up over the processes of `parts`.
+fn summed_at(
+    parts: &dyn Particles,
+    tree: &KdTree,
+    masses: &[f64],
+    rho: &[f64],
+    points: &[[f64; 3]],
+    h: &[f64],
+    value: impl Fn(usize) -> f64 + Sync,
+) -> Result<Vec<f64>> {
+    let mine = points
+        .par_iter()
+        .zip(h)
+        .map(|(&x, &h)| density::interpolate(tree, masses, rho, x, h, &value))
+        .collect::<std::result::Result<Vec<f64>, _>>()
+        .map_err(sim_error);
+    parts.sum(mine)
+}
+
 /// The distance of each particle of `snap` to the ring circle of radius `r`
 /// at height `z` about `origin`, in the R-z plane.
 pub fn distances(snap: &Snapshot, origin: &Origin, r: f64, z: f64) -> Result<Vec<f64>> {
@@ -505,7 +590,12 @@ pub fn distances(snap: &Snapshot, origin: &Origin, r: f64, z: f64) -> Result<Vec
 
 /// Refuses a ring height beyond the disc surface at `R_s`: above the highest
 /// (below the lowest) particle of the annulus `|R - R_s| < 2h`.
-fn check_surface(snap: &Snapshot, p: &RingParams, origin: &Origin) -> Result<()> {
+fn check_surface(
+    parts: &dyn Particles,
+    snap: &Snapshot,
+    p: &RingParams,
+    origin: &Origin,
+) -> Result<()> {
     let (x, y, z, h) = (
         snap.f64s("x")?,
         snap.f64s("y")?,
@@ -529,12 +619,12 @@ fn check_surface(snap: &Snapshot, p: &RingParams, origin: &Origin) -> Result<()>
             || (f64::INFINITY, f64::NEG_INFINITY),
             |a, b| (a.0.min(b.0), a.1.max(b.1)),
         );
-    if lo > hi {
+    let Some((lo, hi)) = parts.span(Ok((lo <= hi).then_some((lo, hi))))? else {
         return Err(Error::Diagnostic(format!(
             "no particle is within 2h of R = {}: the ring lies outside the disc",
             p.r
         )));
-    }
+    };
     if p.z > hi || p.z < lo {
         return Err(Error::Diagnostic(format!(
             "z = {} is beyond the disc surface at R = {} (its particles span z = {lo:.4} .. {hi:.4})",

@@ -45,6 +45,7 @@ use super::{TimeStat, column_stats};
 use crate::error::{Error, Result};
 use crate::global::fit;
 use crate::global::table::{Diagnostic, Table};
+use crate::grid::{Particles, Whole};
 use crate::snapshot::Snapshot;
 
 /// Names of the velocity components, in order.
@@ -180,12 +181,22 @@ pub struct SnapshotSpectrum {
 /// Lays the ring on `snap`, interpolates the velocity fluctuations and
 /// returns the spectrum of each component (needs `vx vy vz`).
 pub fn snapshot_spectrum(snap: &Snapshot, ring: &RingParams) -> Result<SnapshotSpectrum> {
+    snapshot_spectrum_in(&Whole, snap, ring)
+}
+
+/// [`snapshot_spectrum`] of the snapshot whose particles `parts` holds,
+/// `snap` being this process's part of them ([`Ring::build_in`]).
+pub fn snapshot_spectrum_in(
+    parts: &dyn Particles,
+    snap: &Snapshot,
+    ring: &RingParams,
+) -> Result<SnapshotSpectrum> {
     for c in ["vx", "vy", "vz"] {
         if !snap.has(c) {
             return Err(Error::MissingColumn(c.into()));
         }
     }
-    on_ring(snap, &Ring::build(snap, ring)?)
+    on_ring(snap, &Ring::build_in(parts, snap, ring)?)
 }
 
 /// The spectra of the velocity fluctuations on a ring already laid on

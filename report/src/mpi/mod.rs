@@ -32,6 +32,12 @@ pub struct Mpi {
     _universe: Universe,
 }
 
+impl std::fmt::Debug for Mpi {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Mpi {{ rank: {}, size: {} }}", self.rank(), self.size())
+    }
+}
+
 impl Mpi {
     /// Initialises MPI when the process was started by an MPI launcher
     /// (`None` otherwise, or when MPI is already initialised), with only

@@ -114,11 +114,19 @@ impl Particles for Mpi {
         Ok(self.count(n as u64) as usize)
     }
 
+    /// Reduced on rank 0 and broadcast, so that every rank holds the same
+    /// bits (a solve that iterates on the sums takes the same steps on
+    /// every rank).
     fn sum(&self, v: analysis::Result<Vec<f64>>) -> analysis::Result<Vec<f64>> {
         let v = self.agreed(v)?;
+        let root = self.world.process_at_rank(0);
         let mut total = vec![0.0; v.len()];
-        self.world
-            .all_reduce_into(&v[..], &mut total[..], SystemOperation::sum());
+        if self.is_root() {
+            root.reduce_into_root(&v[..], &mut total[..], SystemOperation::sum());
+        } else {
+            root.reduce_into(&v[..], SystemOperation::sum());
+        }
+        root.broadcast_into(&mut total[..]);
         Ok(total)
     }
 
@@ -152,6 +160,19 @@ impl Particles for Mpi {
             let (r_lo, r_hi) = (self.select(&radii, lo), self.select(&radii, hi));
             (r_hi > r_lo).then_some(DiscExtent { r_lo, r_hi, n })
         }))
+    }
+
+    /// Each rank's values sorted once, then selected exactly.
+    fn nth(&self, values: analysis::Result<Vec<f64>>, k: usize) -> analysis::Result<f64> {
+        let mut values = self.agreed(values)?;
+        values.par_sort_unstable_by(f64::total_cmp);
+        let n = self.count(values.len() as u64) as usize;
+        if k >= n {
+            return Err(analysis::Error::Diagnostic(format!(
+                "value {k} of {n} asked for"
+            )));
+        }
+        Ok(self.select(&values, k))
     }
 }
 
