@@ -253,15 +253,29 @@ fn sigma_of_a_snapshot_split_between_ranks_equals_one_process() {
             }
         }
     }
-    // A format that cannot be split is one clear error from every rank.
+    // Parquet is split too (the row groups of each rank's range, and the
+    // range inside them): the single process on the same file is the truth.
     let pq = tmp.path().join("disc.parquet");
     discdiag_analysis::io::write(&pq, &disc, &Default::default()).unwrap();
-    let r = mpirun(2, &["sigma", pq.to_str().unwrap()]);
+    let p = pq.to_str().unwrap();
+    let (want, got) = (tmp.path().join("pq1.csv"), tmp.path().join("pq2.csv"));
+    ok(&discdiag(&["sigma", p, "-o", want.to_str().unwrap()]));
+    ok(&mpirun(2, &["sigma", p, "-o", got.to_str().unwrap()]));
+    let (g, w) = (numbers(&got), numbers(&want));
+    assert_eq!(g.len(), w.len());
+    for (rg, rw) in g.iter().zip(&w) {
+        for (x, y) in rg.iter().zip(rw) {
+            assert!((x - y).abs() <= TOL * y.abs(), "{x} against {y}");
+        }
+    }
+    // A format that cannot be split is one clear error from every rank.
+    let dump = common::fixture("phantom/disc20k_00000");
+    let r = mpirun(2, &["sigma", dump.to_str().unwrap()]);
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);
     let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
     assert_eq!(ours.len(), 1, "{err}");
-    assert!(ours[0].contains("only native HDF5"), "{err}");
+    assert!(ours[0].contains("only native HDF5 and Parquet"), "{err}");
 }
 
 /// Two synthetic discs of 3e5 particles in `dir` (two binning slices of

@@ -17,7 +17,7 @@ use arrow_array::{ArrayRef, RecordBatch};
 use arrow_schema::{ArrowError, Schema};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::ProjectionMask;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::arrow_reader::{ParquetRecordBatchReaderBuilder, RowSelection, RowSelector};
 
 use super::ReadOptions;
 use crate::error::{Error, Result};
@@ -192,25 +192,70 @@ pub fn read_ipc(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
 
 /// Reads a Parquet file, decoding only the projected columns.
 pub fn read_parquet(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
+    read_parquet_rows(path, opts, None).map(|(snap, _, _)| snap)
+}
+
+/// The `part`-th of `parts` contiguous ranges of the particles of a Parquet
+/// file ([`crate::io::native::part_rows`]), decoding only the row groups
+/// that hold them and, inside those, only the rows of the range: the
+/// part's snapshot (with the file's whole metadata), the index of its first
+/// particle and the file's particle count.
+pub fn read_parquet_part(
+    path: &Path,
+    opts: &ReadOptions,
+    part: usize,
+    parts: usize,
+) -> Result<(Snapshot, usize, usize)> {
+    read_parquet_rows(path, opts, Some((part, parts)))
+}
+
+/// [`read_parquet`] of all the rows (`part` `None`) or of one part
+/// ([`read_parquet_part`]).
+fn read_parquet_rows(
+    path: &Path,
+    opts: &ReadOptions,
+    part: Option<(usize, usize)>,
+) -> Result<(Snapshot, usize, usize)> {
     let file = File::open(path).map_err(io_err(path))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(parquet_err(path))?;
     let schema = builder.schema().clone();
     let proj = projection(&schema, opts);
-    let rows = builder.metadata().file_metadata().num_rows().max(1) as usize;
+    let n = builder.metadata().file_metadata().num_rows().max(0) as usize;
+    let rows = part.map_or(0..n, |(k, parts)| crate::io::native::part_rows(n, k, parts));
     let mask = ProjectionMask::roots(
         builder.parquet_schema(),
         proj.iter().map(|(i, _)| *i).collect::<Vec<_>>(),
     );
-    let reader = builder
+    let mut builder = builder
         .with_projection(mask)
-        .with_batch_size(rows)
-        .build()
-        .map_err(parquet_err(path))?;
+        .with_batch_size(rows.len().max(1));
+    if part.is_some() {
+        // The row groups that overlap the range, and the range inside them.
+        let (mut groups, mut first) = (Vec::new(), None);
+        let mut start = 0;
+        for (g, meta) in builder.metadata().row_groups().iter().enumerate() {
+            let end = start + meta.num_rows().max(0) as usize;
+            if start < rows.end && end > rows.start {
+                first.get_or_insert(start);
+                groups.push(g);
+            }
+            start = end;
+        }
+        let skip = rows.start - first.unwrap_or(rows.start);
+        builder = builder
+            .with_row_groups(groups)
+            .with_row_selection(RowSelection::from(vec![
+                RowSelector::skip(skip),
+                RowSelector::select(rows.len()),
+            ]));
+    }
+    let reader = builder.build().map_err(parquet_err(path))?;
     let batches = reader
         .collect::<std::result::Result<Vec<_>, _>>()
         .map_err(arrow_err(path))?;
     let names: Vec<&str> = proj.iter().map(|(_, c)| *c).collect();
-    assemble(path, &schema, &names, batches, SourceFormat::Parquet)
+    let snap = assemble(path, &schema, &names, batches, SourceFormat::Parquet)?;
+    Ok((snap, rows.start, n))
 }
 
 #[cfg(test)]
@@ -273,5 +318,41 @@ mod tests {
         let s = read_parquet(&path, &ReadOptions::default()).unwrap();
         assert_eq!(s.f64s("x").unwrap(), [1.0, 2.0, 3.0]);
         assert_eq!(s.f64s("m").unwrap(), [1e-3; 3]);
+    }
+
+    #[test]
+    fn parts_of_a_parquet_file_are_its_rows_in_order() {
+        // 6e5 particles in row groups of 1e5: the three parts (of 2^18,
+        // 2^18 and the rest) start and end inside row groups; the parts
+        // together are the whole file, read at once by the same reader.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("disc.parquet");
+        let snap = crate::synthetic::disc(600_000, 3, 1.0).unwrap();
+        let batch = with_meta(&snap).unwrap();
+        let props = parquet::file::properties::WriterProperties::builder()
+            .set_max_row_group_row_count(Some(100_000))
+            .build();
+        let mut w = ArrowWriter::try_new(File::create(&path).unwrap(), batch.schema(), Some(props))
+            .unwrap();
+        w.write(&batch).unwrap();
+        assert_eq!(w.close().unwrap().num_row_groups(), 6);
+        let opts = ReadOptions::default();
+        let whole = read_parquet(&path, &opts).unwrap();
+        let mut next = 0;
+        for k in 0..3 {
+            let (part, first, n) = read_parquet_part(&path, &opts, k, 3).unwrap();
+            assert_eq!((first, n), (next, 600_000));
+            assert_eq!(part.meta, whole.meta);
+            for c in ["x", "vz", "h"] {
+                let all = whole.f64s(c).unwrap();
+                assert_eq!(
+                    part.f64s(c).unwrap(),
+                    &all[first..first + part.len()],
+                    "{c}"
+                );
+            }
+            next += part.len();
+        }
+        assert_eq!(next, 600_000);
     }
 }

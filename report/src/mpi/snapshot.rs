@@ -35,25 +35,30 @@ pub struct Part {
 }
 
 impl Mpi {
-    /// Reads this rank's part of the native HDF5 snapshot at `path` (the
-    /// `rank`-th of `size` contiguous ranges of its particles, whole
-    /// binning slices each), or every rank's one error.
+    /// Reads this rank's part of the snapshot at `path` (the `rank`-th of
+    /// `size` contiguous ranges of its particles, whole binning slices
+    /// each) from a native HDF5 or a Parquet file, or every rank's one
+    /// error.
     pub fn read_part(&self, path: &Path, opts: &ReadOptions) -> Result<Part> {
         let read = || -> Result<Part> {
             let format = match opts.format {
                 Some(f) => f,
                 None => io::detect::detect(path)?,
             };
-            if format != SourceFormat::Native {
-                return Err(Error::Input {
-                    path: path.to_path_buf(),
-                    what: format!(
-                        "a {} snapshot: only native HDF5 snapshots are split between MPI ranks (`discdiag convert` makes one)",
-                        format.name()
-                    ),
-                });
-            }
-            let (snap, first, n) = io::native::read_part(path, opts, self.rank(), self.size())?;
+            let (rank, size) = (self.rank(), self.size());
+            let (snap, first, n) = match format {
+                SourceFormat::Native => io::native::read_part(path, opts, rank, size)?,
+                SourceFormat::Parquet => io::arrow::read_parquet_part(path, opts, rank, size)?,
+                _ => {
+                    return Err(Error::Input {
+                        path: path.to_path_buf(),
+                        what: format!(
+                            "a {} snapshot: only native HDF5 and Parquet snapshots are split between MPI ranks (`discdiag convert` makes one)",
+                            format.name()
+                        ),
+                    });
+                }
+            };
             if n == 0 {
                 return Err(Error::Input {
                     path: path.to_path_buf(),
