@@ -1106,11 +1106,6 @@ impl DiscExtent {
         Some((k, n - 1 - k))
     }
 
-    /// The extent of the particles of `lf` (a [`frame`]).
-    pub fn of_frame(lf: &LazyFrame) -> Result<Option<DiscExtent>> {
-        Ok(Self::of(frame_radii(lf)?))
-    }
-
     /// `bins` bounded so that each holds at least [`DiscExtent::PER_BIN`]
     /// particles on average (and at least four bins).
     pub fn bins(&self, bins: usize) -> usize {
