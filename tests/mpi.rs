@@ -5,8 +5,10 @@
 //! series sent to rank 0. Tolerance: every number of summary.json within
 //! 1e-12 relative (the reduction takes the same values in the same order,
 //! so they are in fact identical), every table byte for byte. For one
-//! snapshot split between the ranks (`sigma`), every number of the table
-//! within the same 1e-12: the ranks' sums are added in another order.
+//! snapshot split between the ranks (`sigma` and the other binned
+//! diagnostics, the mean fields of the fluctuation diagnostics), every
+//! number of the table within the same 1e-12: the ranks' sums are added in
+//! another order.
 #![cfg(feature = "mpi")]
 
 mod common;
@@ -86,25 +88,31 @@ fn report_args(out: &Path, files: &[String], extra: &[&str]) -> Vec<String> {
 /// Asserts that `got` equals `want` to [`TOL`], naming the path of a
 /// difference.
 fn assert_same_json(got: &Value, want: &Value, at: &str) {
+    assert_close_json(got, want, at, TOL)
+}
+
+/// Asserts that `got` equals `want` to `tol` relative, naming the path of a
+/// difference.
+fn assert_close_json(got: &Value, want: &Value, at: &str, tol: f64) {
     match (got, want) {
         (Value::Number(a), Value::Number(b)) => {
             let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
             assert!(
-                (a - b).abs() <= TOL * a.abs().max(b.abs()),
+                (a - b).abs() <= tol * a.abs().max(b.abs()),
                 "{at}: {a} against {b}"
             );
         }
         (Value::Array(a), Value::Array(b)) => {
             assert_eq!(a.len(), b.len(), "{at}: lengths");
             for (i, (x, y)) in a.iter().zip(b).enumerate() {
-                assert_same_json(x, y, &format!("{at}[{i}]"));
+                assert_close_json(x, y, &format!("{at}[{i}]"), tol);
             }
         }
         (Value::Object(a), Value::Object(b)) => {
             let keys = |o: &serde_json::Map<String, Value>| o.keys().cloned().collect::<Vec<_>>();
             assert_eq!(keys(a), keys(b), "{at}: keys");
             for (k, x) in a {
-                assert_same_json(x, &b[k], &format!("{at}.{k}"));
+                assert_close_json(x, &b[k], &format!("{at}.{k}"), tol);
             }
         }
         _ => assert_eq!(got, want, "{at}"),
@@ -245,13 +253,130 @@ fn sigma_of_a_snapshot_split_between_ranks_equals_one_process() {
             }
         }
     }
-    // A format that cannot be split is one clear error from every rank.
+    // Parquet is split too (the row groups of each rank's range, and the
+    // range inside them): the single process on the same file is the truth.
     let pq = tmp.path().join("disc.parquet");
     discdiag_analysis::io::write(&pq, &disc, &Default::default()).unwrap();
-    let r = mpirun(2, &["sigma", pq.to_str().unwrap()]);
+    let p = pq.to_str().unwrap();
+    let (want, got) = (tmp.path().join("pq1.csv"), tmp.path().join("pq2.csv"));
+    ok(&discdiag(&["sigma", p, "-o", want.to_str().unwrap()]));
+    ok(&mpirun(2, &["sigma", p, "-o", got.to_str().unwrap()]));
+    let (g, w) = (numbers(&got), numbers(&want));
+    assert_eq!(g.len(), w.len());
+    for (rg, rw) in g.iter().zip(&w) {
+        for (x, y) in rg.iter().zip(rw) {
+            assert!((x - y).abs() <= TOL * y.abs(), "{x} against {y}");
+        }
+    }
+    // A format that cannot be split is one clear error from every rank.
+    let dump = common::fixture("phantom/disc20k_00000");
+    let r = mpirun(2, &["sigma", dump.to_str().unwrap()]);
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);
     let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
     assert_eq!(ours.len(), 1, "{err}");
-    assert!(ours[0].contains("only native HDF5"), "{err}");
+    assert!(ours[0].contains("only native HDF5 and Parquet"), "{err}");
+}
+
+/// Two synthetic discs of 3e5 particles in `dir` (two binning slices of
+/// 2^18, one per rank), for the diagnostics of a split snapshot.
+fn discs(dir: &Path) -> [String; 2] {
+    [(11, 1.0), (12, 1.5)].map(|(seed, t)| {
+        let path = dir.join(format!("disc{seed}.h5"));
+        let disc = discdiag_analysis::synthetic::disc(300_000, seed, t).unwrap();
+        discdiag_analysis::io::write(&path, &disc, &Default::default()).unwrap();
+        path.display().to_string()
+    })
+}
+
+/// Asserts that each `(command, args)` writes with `-o` on 2 ranks the
+/// JSON table it writes alone, every number within `tol` relative, and
+/// prints once (rank 0).
+fn split_equals_single(dir: &Path, tol: f64, cases: &[(&str, Vec<&str>)]) {
+    for (k, (command, args)) in cases.iter().enumerate() {
+        let out = |who: &str| dir.join(format!("{k}-{command}-{who}.json"));
+        let (want, got) = (out("single"), out("ranks"));
+        let with = |o: &Path| {
+            let mut a = vec![command.to_string(), "-o".into(), o.display().to_string()];
+            a.extend(args.iter().map(|s| s.to_string()));
+            a
+        };
+        let a = with(&want);
+        let single = ok(&discdiag(&a.iter().map(String::as_str).collect::<Vec<_>>()));
+        let a = with(&got);
+        let stdout = ok(&mpirun(
+            2,
+            &a.iter().map(String::as_str).collect::<Vec<_>>(),
+        ));
+        assert_eq!(
+            stdout.lines().count(),
+            single.lines().count(),
+            "{command}: only rank 0 prints: {stdout}"
+        );
+        assert_close_json(&json(&got), &json(&want), command, tol);
+    }
+}
+
+#[test]
+fn the_binned_diagnostics_of_a_split_snapshot_equal_one_process() {
+    // The single process on the same files is the truth, every number of
+    // the table within TOL (the ranks' sums are added in another order).
+    let tmp = tempfile::tempdir().unwrap();
+    let [one, two] = discs(tmp.path());
+    let (one, two) = (one.as_str(), two.as_str());
+    split_equals_single(
+        tmp.path(),
+        TOL,
+        &[
+            ("sigma", vec![one, "--centre", "com"]),
+            ("vertical", vec![one, "--R", "1.5"]),
+            (
+                "vertical",
+                vec![one, "--all-R", "--bins", "5", "--centre", "com"],
+            ),
+            ("vr-map", vec![one, "--centre", "com"]),
+            ("mach", vec![one]),
+            ("mdot", vec![one, "--log"]),
+            ("mdot", vec![one, two, "--central"]),
+            ("alpha-cont", vec![one]),
+            ("fit-alpha", vec![one, two, "--R", "1", "--R", "2"]),
+            ("alpha-rs", vec![one, two]),
+            ("mach-fluct", vec![one, two, "--mean-field", "cell"]),
+            ("anisotropy", vec![one, two, "--centre", "com"]),
+        ],
+    );
+}
+
+#[test]
+fn the_ring_spectrum_of_a_split_snapshot_equals_one_process() {
+    // Each rank sums its particles' kernel terms at the ring points, at
+    // every iteration of h; the single process is the truth. Tolerance
+    // 1e-10 relative: the fluctuations are 1e-3 to 1e-4 of the orbital
+    // velocity they are taken from, so the sums' round-off grows by as much
+    // in them (3e-12 measured on a power). One snapshot per case, so that
+    // no standard deviation over snapshots (of nearly equal powers, which
+    // cancels further) stands between the ring's sums and the table.
+    let tmp = tempfile::tempdir().unwrap();
+    let [one, two] = discs(tmp.path());
+    let (one, two) = (one.as_str(), two.as_str());
+    split_equals_single(
+        tmp.path(),
+        1e-10,
+        &[
+            ("spectrum", vec![one, "--R", "2", "--points", "256"]),
+            (
+                "spectrum",
+                vec![
+                    two,
+                    "--R",
+                    "1.5",
+                    "--z",
+                    "0.05",
+                    "--centre",
+                    "com",
+                    "--fit-slope",
+                ],
+            ),
+        ],
+    );
 }

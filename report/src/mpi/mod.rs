@@ -27,9 +27,15 @@ const LAUNCHED: [&str; 4] = ["OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_SIZE", "P
 
 /// The MPI job this process is one rank of.
 pub struct Mpi {
-    world: SimpleCommunicator,
+    pub(crate) world: SimpleCommunicator,
     /// Finalises MPI when dropped.
     _universe: Universe,
+}
+
+impl std::fmt::Debug for Mpi {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Mpi {{ rank: {}, size: {} }}", self.rank(), self.size())
+    }
 }
 
 impl Mpi {
@@ -89,8 +95,8 @@ impl Mpi {
         Ok(())
     }
 
-    /// The sum of `v` over the ranks, on every rank.
-    pub(crate) fn sum(&self, v: u64) -> u64 {
+    /// The sum of the counts `v` over the ranks, on every rank.
+    pub(crate) fn count(&self, v: u64) -> u64 {
         let mut total = 0u64;
         self.world
             .all_reduce_into(&v, &mut total, SystemOperation::sum());
