@@ -76,8 +76,7 @@ impl Ranks {
     }
 
     /// The command's outcome once every rank is done: rank 0's (the
-    /// caller names its error); a rank other than 0 that failed exits with
-    /// code 2 without a word, since rank 0 names the error for every rank.
+    /// caller names its error and exits non-zero); see [`finish`].
     pub fn finish(self, outcome: Result<()>) -> Result<()> {
         match self {
             Ranks::One => outcome,
@@ -88,13 +87,17 @@ impl Ranks {
 }
 
 /// The end of a command run as one rank of an MPI job: finalises MPI and
-/// returns rank 0's outcome ([`Ranks::finish`]).
+/// returns rank 0's outcome. A rank other than 0 that failed ends quietly
+/// and successfully: the ranks agree on every error, so rank 0 holds the
+/// same one, names it and gives the job its non-zero exit. (A rank that
+/// exited non-zero first would have the launcher abort the job, and could
+/// kill rank 0 before it had named the error.)
 #[cfg(feature = "mpi")]
 pub fn finish(mpi: Mpi, outcome: Result<()>) -> Result<()> {
     let root = mpi.is_root();
     drop(mpi);
     match outcome {
-        Err(_) if !root => std::process::exit(2),
+        Err(_) if !root => Ok(()),
         r => r,
     }
 }
