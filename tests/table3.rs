@@ -263,4 +263,16 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
     for key in ["alpha_2d", "alpha_cont", "snapshots"] {
         assert_eq!(again[key], measured[key], "{key}");
     }
+
+    // Stopped after its simulation (before its report was recorded), the
+    // run is only reported on: nothing is simulated again.
+    std::fs::remove_file(run.join("reproduce.json")).unwrap();
+    let reported = reproduce();
+    assert!(reported.contains("(resumed at t = 3.1416)"), "{reported}");
+    assert_eq!(series(read(&run.join("timeseries.csv"))), whole);
+    let last = json(&window);
+    assert_eq!(last["wall"]["resumed_at"], std::f64::consts::PI);
+    for key in ["alpha_2d", "alpha_cont", "snapshots"] {
+        assert_eq!(last[key], measured[key], "{key}");
+    }
 }

@@ -18,7 +18,8 @@
 //! `reproduce.json`, written after its report) the same parameters is not
 //! run again, so an interrupted set resumes where it stopped (a run
 //! stopped part-way resumes from its last snapshot, bit for bit as if it
-//! had not stopped: [`Request::interrupted`]); a missing
+//! had not stopped, and a run stopped after its simulation is only
+//! reported on: [`Request::interrupted`]); a missing
 //! `window.json` is measured again from the run's snapshots. A set can be
 //! run a part at a time ([`SetRequest::only`]): the comparison takes every
 //! run of the set whose report is in the output directory.
@@ -83,7 +84,8 @@ pub struct Timing {
     pub simulate: f64,
     /// The report.
     pub report: f64,
-    /// The time of the snapshot an interrupted simulation was resumed from.
+    /// The time of the snapshot an interrupted simulation was resumed from
+    /// (its end time when only the report was left).
     pub resumed_at: Option<f64>,
 }
 
@@ -104,8 +106,9 @@ pub fn simulate_then_report(
 }
 
 /// [`simulate_then_report`] with the report's parameters `p`; with
-/// `resume`, a run of the same request interrupted in `run_dir`
-/// ([`Request::interrupted`]) is continued from its last snapshot instead.
+/// `resume`, a run of the same request left in `run_dir` by an earlier
+/// call ([`Request::interrupted`]) is continued from its last snapshot
+/// instead, or only reported on when its simulation is complete.
 fn simulate_then_report_with(
     run: &DiscRun,
     run_dir: &Path,
@@ -121,6 +124,13 @@ fn simulate_then_report_with(
         false => None,
     };
     match &interrupted {
+        Some(at) if at.complete => {
+            progress.note(&format!(
+                "{}: the simulation in {} is complete; reporting on it",
+                run.name,
+                run_dir.display()
+            ));
+        }
         Some(at) => {
             progress.note(&format!(
                 "{}: resuming the interrupted run from {} (t = {:.4})",

@@ -185,16 +185,17 @@ impl Request {
         self.dt_out.unwrap_or(cadence(self.scene()).1)
     }
 
-    /// The last snapshot in `output` of this very run, stopped there before
-    /// its end: a new run (no `run.json`, which a run writes when it ends)
-    /// whose latest snapshot has the scene, seed, particles (those left
-    /// plus those accreted), every parameter of the state, cadence, end
-    /// time and relaxation that this request gives. [`Request::resumed`]
-    /// from it continues bit for bit as the uninterrupted run would have.
+    /// The last snapshot in `output` of this very run, made there by an
+    /// earlier call: the latest snapshot has the scene, seed, particles
+    /// (those left plus those accreted), every parameter of the state,
+    /// cadence, end time and relaxation that this new run's request gives.
+    /// [`Request::resumed`] from it continues bit for bit as the
+    /// uninterrupted run would have; at the end time
+    /// ([`Interrupted::complete`]) there is nothing left to simulate.
     /// Anything else in `output` (another run, an unreadable file) is no
     /// such run.
     pub fn interrupted(&self) -> Result<Option<Interrupted>> {
-        if self.job != Job::New || self.output.join(RUN_JSON).exists() {
+        if self.job != Job::New {
             return Ok(None);
         }
         let Ok(entries) = std::fs::read_dir(&self.output) else {
@@ -229,10 +230,10 @@ impl Request {
             && rs.state.params == initial.params
             && rs.dt_out == Some(self.dt_out())
             && rs.tmax == Some(self.tmax())
-            && rs.relax_orbits == self.relax
-            && rs.state.time < self.tmax();
+            && rs.relax_orbits == self.relax;
         Ok(same.then_some(Interrupted {
             t: rs.state.time,
+            complete: rs.state.time >= self.tmax() * (1.0 - 1e-12),
             snapshot: path,
         }))
     }
@@ -313,13 +314,16 @@ impl Request {
     }
 }
 
-/// Where a run stopped before its end ([`Request::interrupted`]).
+/// Where an earlier call left a run ([`Request::interrupted`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Interrupted {
     /// Its last snapshot.
     pub snapshot: PathBuf,
     /// The snapshot's time.
     pub t: f64,
+    /// Whether the snapshot is the run's last (at its end time): the
+    /// simulation is done, what came after it (a report) was not.
+    pub complete: bool,
 }
 
 /// The wall time of the simulation of the run in `dir` up to its last

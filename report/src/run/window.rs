@@ -80,7 +80,7 @@ pub struct Wall {
     /// Worker threads of the simulation.
     pub threads: usize,
     /// The time of the snapshot an interrupted simulation was resumed
-    /// from, if it was.
+    /// from, if it was (its end time when only the report was left).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resumed_at: Option<f64>,
 }
