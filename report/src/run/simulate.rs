@@ -233,7 +233,7 @@ impl Request {
             && rs.relax_orbits == self.relax;
         Ok(same.then_some(Interrupted {
             t: rs.state.time,
-            complete: rs.state.time >= self.tmax() * (1.0 - 1e-12),
+            complete: ended(rs.state.time, self.tmax()),
             snapshot: path,
         }))
     }
@@ -245,7 +245,6 @@ impl Request {
             job: Job::Restart(at.snapshot.clone()),
             tmax: self.tmax,
             threads: self.threads,
-            mode: self.mode,
             ..Request::new(self.output.clone())
         }
     }
@@ -332,6 +331,12 @@ pub struct Interrupted {
 pub fn wall_reached(dir: &Path) -> Option<f64> {
     let (rows, wall) = earlier_rows(&dir.join(TIMESERIES), f64::INFINITY);
     (!rows.is_empty()).then_some(wall)
+}
+
+/// Whether a run at time `t` has reached its end time `tmax` (to within
+/// the round-off of the step that lands on it).
+fn ended(t: f64, tmax: f64) -> bool {
+    t >= tmax * (1.0 - 1e-12)
 }
 
 /// The end time and the time between outputs of `scene` when not given.
@@ -867,7 +872,7 @@ fn simulate(
     progress.stage("", PROGRESS_STEPS);
     progress.status(0, &format!("t = 0 / {tmax}"));
     let (steps0, updates0) = (sim.steps(), sim.updates());
-    while sim.state().time < tmax * (1.0 - 1e-12) {
+    while !ended(sim.state().time, tmax) {
         k += 1;
         let target = (j as f64 * dt_out).min(tmax);
         j += 1;
