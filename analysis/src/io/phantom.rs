@@ -52,8 +52,13 @@ fn parameters(h: &dyn HeaderLookup) -> std::collections::BTreeMap<String, String
         .collect()
 }
 
-/// Gas-block arrays as read, before Phantom's conventions are applied.
+/// Gas-block arrays as read, before Phantom's conventions are applied: all the
+/// particles of the file, or a contiguous range of them.
 pub struct RawParticles {
+    /// The particles of the file (of every part, accreted ones included).
+    pub total: usize,
+    /// The index in the file of the first particle of these arrays.
+    pub first: usize,
     /// `iorig`, when present.
     pub id: Option<Vec<u64>>,
     /// Positions.
@@ -78,7 +83,7 @@ pub fn assemble(
     provenance: String,
     opts: &ReadOptions,
 ) -> Result<Snapshot> {
-    let n = raw.xyz[0].len();
+    let n = raw.total;
     if let Some(counts) = header.values("npartoftype") {
         let total: f64 = counts.iter().sum();
         if total != n as f64 {
@@ -87,6 +92,7 @@ pub fn assemble(
             )));
         }
     }
+    let first = raw.first;
     let massoftype = header
         .values("massoftype")
         .ok_or_else(|| Error::Invalid("header has no `massoftype`".into()))?;
@@ -100,11 +106,13 @@ pub fn assemble(
                         .ok()
                         .and_then(|k| k.checked_sub(1))
                         .and_then(|k| massoftype.get(k).copied())
-                        .ok_or_else(|| Error::Invalid(format!("particle {i} has itype {ty}")))
+                        .ok_or_else(|| {
+                            Error::Invalid(format!("particle {} has itype {ty}", first + i))
+                        })
                 })
                 .collect::<Result<_>>()?;
             if let Some(i) = m.iter().position(|&v| v <= 0.0) {
-                return Err(not_positive(i, m[i]));
+                return Err(not_positive(first + i, m[i]));
             }
             m
         }
@@ -305,16 +313,55 @@ pub(crate) fn ids(v: Vec<i64>) -> Vec<u64> {
 
 /// Reads a Phantom native dump.
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
-    let select = |block, tag: &str| match block {
-        0 => gas_tag_wanted(tag, opts),
-        1 => true,
-        _ => false,
-    };
+    let select = |block, tag: &str| select(block, tag, opts);
     let dump = phantom_dump::read_dump(path, &select).map_err(|source| Error::Phantom {
         path: path.to_path_buf(),
         source,
     })?;
     from_dump(dump, opts).map_err(|e| e.in_file(path))
+}
+
+/// Reads the `part`-th of `parts` contiguous ranges of the particles of a
+/// Phantom native dump ([`crate::io::native::part_rows`] of the gas block's
+/// particles over all its MPI blocks), with the whole header and the sinks,
+/// seeking into each array to the range; returns it, the index in the file
+/// of its first particle and the file's particle count. Its accreted
+/// particles (h <= 0) are left out and counted in its [`Accreted`], which
+/// covers this range only: the parts' totals sum to the file's.
+pub fn read_part(
+    path: &Path,
+    opts: &ReadOptions,
+    part: usize,
+    parts: usize,
+) -> Result<(Snapshot, usize, usize)> {
+    read_rows(path, opts, &|n| super::native::part_rows(n, part, parts))
+}
+
+/// [`read_part`] of the particles `rows(n)` of the file's `n`.
+pub fn read_rows(
+    path: &Path,
+    opts: &ReadOptions,
+    rows: &dyn Fn(usize) -> std::ops::Range<usize>,
+) -> Result<(Snapshot, usize, usize)> {
+    let select = |block, tag: &str| select(block, tag, opts);
+    let dump =
+        phantom_dump::read_dump_rows(path, &select, rows).map_err(|source| Error::Phantom {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let (first, n) = dump.blocks.first().map_or((0, 0), |b| (b.first, b.n));
+    let snap = from_dump(dump, opts).map_err(|e| e.in_file(path))?;
+    Ok((snap, first, n))
+}
+
+/// The arrays a read with `opts` loads: of the gas block those it needs,
+/// the sinks whole.
+fn select(block: usize, tag: &str, opts: &ReadOptions) -> bool {
+    match block {
+        0 => gas_tag_wanted(tag, opts),
+        1 => true,
+        _ => false,
+    }
 }
 
 /// Converts a parsed dump into a snapshot.
@@ -348,6 +395,7 @@ pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
         None => None,
     };
     let rho = gas.take("rho").map(ArrayData::into_f64);
+    let (total, first) = (gas.n, gas.first);
     let sinks = match dump.blocks.get_mut(1) {
         Some(b) if b.n > 0 => {
             let n = b.n;
@@ -374,6 +422,8 @@ pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
     assemble(
         &dump.header,
         RawParticles {
+            total,
+            first,
             id,
             xyz,
             v,
@@ -464,6 +514,8 @@ mod tests {
     fn an_empty_snapshot_has_no_summaries() {
         for h in [ArrayData::F4(Vec::new()), ArrayData::F8(Vec::new())] {
             let raw = RawParticles {
+                total: 0,
+                first: 0,
                 id: None,
                 xyz: [Vec::new(), Vec::new(), Vec::new()],
                 v: None,
@@ -510,6 +562,207 @@ mod tests {
         // massoftype 5e-7 (stored as 4.999999999999989e-7).
         let m = fixture.common_mass().unwrap();
         assert!((m - 5e-7).abs() < 1e-12 * 5e-7, "{m}");
+    }
+
+    /// A little- or big-endian dump of three MPI blocks of 7, 0 and 13
+    /// particles (every third accreted, h < 0; types 1 and 2) and one sink,
+    /// its records split into gfortran subrecords of `max_subrecord` bytes.
+    fn three_blocks(byte_order: ByteOrder, max_subrecord: usize) -> Vec<u8> {
+        let counts = [7usize, 0, 13];
+        let n: usize = counts.iter().sum();
+        let header = vec![
+            HeaderEntry {
+                data_type: DataType::DefaultInt,
+                tag: "npartoftype".into(),
+                values: HeaderValues::Int(vec![16, 4, 0, 0, 0, 0, 0, 0]),
+            },
+            HeaderEntry {
+                data_type: DataType::DefaultInt,
+                tag: "nblocks".into(),
+                values: HeaderValues::Int(vec![3]),
+            },
+            HeaderEntry {
+                data_type: DataType::DefaultReal,
+                tag: "massoftype".into(),
+                values: HeaderValues::Real(vec![1e-3, 3e-3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            },
+            HeaderEntry {
+                data_type: DataType::DefaultReal,
+                tag: "hfact".into(),
+                values: HeaderValues::Real(vec![1.2]),
+            },
+        ];
+        let mut start = 0;
+        // One sink in all, in the first MPI block.
+        let domains = counts
+            .iter()
+            .enumerate()
+            .map(|(d, &c)| {
+                let i: Vec<usize> = (start..start + c).collect();
+                start += c;
+                let f8 = |tag, f: &dyn Fn(f64) -> f64| {
+                    let v = i.iter().map(|&i| f(i as f64)).collect();
+                    ArraySpec::new(tag, DataType::DefaultReal, ArrayData::F8(v))
+                };
+                let h = i
+                    .iter()
+                    .map(|&i| {
+                        if i % 3 == 1 {
+                            -0.1
+                        } else {
+                            0.05 + 0.01 * i as f32
+                        }
+                    })
+                    .collect();
+                let itype = i.iter().map(|&i| 1 + (i % 5 == 2) as i8).collect();
+                let iorig = i.iter().map(|&i| 100 + i as i64).collect();
+                let gas = vec![
+                    ArraySpec::new("iorig", DataType::Int8, ArrayData::I8(iorig)),
+                    ArraySpec::new("itype", DataType::Int1, ArrayData::I1(itype)),
+                    f8("x", &|i| 0.5 + 0.1 * i),
+                    f8("y", &|i| 1.0 - 0.03 * i),
+                    f8("z", &|i| 0.01 * (i - 9.0)),
+                    f8("vx", &|i| -0.2 * i),
+                    f8("vy", &|i| 0.7 + i),
+                    f8("vz", &|i| 1e-3 * i),
+                    ArraySpec::new("h", DataType::Real4, ArrayData::F4(h)),
+                ];
+                let sink = match d {
+                    0 => BlockSpec {
+                        n: 1,
+                        arrays: vec![ArraySpec::new(
+                            "m",
+                            DataType::DefaultReal,
+                            ArrayData::F8(vec![0.9]),
+                        )],
+                    },
+                    _ => BlockSpec::default(),
+                };
+                vec![BlockSpec { n: c, arrays: gas }, sink]
+            })
+            .collect();
+        assert_eq!(start, n);
+        let spec = DumpSpec {
+            byte_order,
+            real_bytes: 8,
+            int_bytes: 4,
+            version: 1,
+            file_id: "FT:Phantom:test: (hydro+dust)".to_owned(),
+            header,
+            domains,
+            max_subrecord,
+        };
+        let mut bytes = Vec::new();
+        write_dump(&spec, &mut bytes).unwrap();
+        bytes
+    }
+
+    /// Asserts that the parts concatenate to the whole: every column equal,
+    /// the header the same, the accreted totals summed.
+    fn assert_parts_make_whole(whole: &Snapshot, parts: &[Snapshot]) {
+        let names = whole.column_names();
+        for part in parts {
+            assert_eq!(part.column_names(), names);
+            let meta = |s: &Snapshot| Meta {
+                accreted: Accreted::default(),
+                ..s.meta.clone()
+            };
+            assert_eq!(meta(part), meta(whole));
+        }
+        for name in names
+            .iter()
+            .filter(|c| !matches!(c.as_str(), "id" | "itype"))
+        {
+            let joined: Vec<f64> = parts
+                .iter()
+                .flat_map(|p| p.f64s(name).unwrap().to_vec())
+                .collect();
+            assert_eq!(joined, whole.f64s(name).unwrap(), "column {name}");
+        }
+        let ids: Vec<u64> = parts
+            .iter()
+            .flat_map(|p| p.ids().unwrap().to_vec())
+            .collect();
+        assert_eq!(ids, whole.ids().unwrap());
+        let itypes: Option<Vec<i8>> = parts
+            .iter()
+            .map(|p| p.itypes().map(<[i8]>::to_vec))
+            .collect::<Option<Vec<_>>>()
+            .map(|v| v.concat());
+        assert_eq!(itypes.as_deref(), whole.itypes());
+        let (a, want) = (parts.iter().map(|p| &p.meta.accreted), &whole.meta.accreted);
+        let count: u64 = a.clone().map(|a| a.count).sum();
+        assert_eq!(count, want.count);
+        let close = |got: f64, want: f64| (got - want).abs() <= 1e-14 * want.abs().max(1e-300);
+        let mass: f64 = a.clone().map(|a| a.mass).sum();
+        assert!(close(mass, want.mass), "{mass} against {}", want.mass);
+        for k in 0..3 {
+            let p: f64 = a.clone().map(|a| a.momentum[k]).sum();
+            let l: f64 = a.clone().map(|a| a.angular_momentum[k]).sum();
+            assert!(close(p, want.momentum[k]), "momentum {k}");
+            assert!(close(l, want.angular_momentum[k]), "angular momentum {k}");
+        }
+    }
+
+    #[test]
+    fn parts_of_a_dump_concatenate_to_the_whole_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let fixture = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../fixtures/phantom/disc20k_00000"
+        ))
+        .to_path_buf();
+        let mut dumps = vec![(fixture, 20_000)];
+        // Subrecords of 8 bytes (one f8 each, and h values split across
+        // them) and of 44 (none aligned to a value).
+        for (k, (order, piece)) in [
+            (ByteOrder::Little, GFORTRAN_MAX_SUBRECORD),
+            (ByteOrder::Big, 8),
+            (ByteOrder::Little, 44),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let path = dir.path().join(format!("blocks{k}_00000"));
+            std::fs::write(&path, three_blocks(order, piece)).unwrap();
+            dumps.push((path, 20));
+        }
+        let opts = ReadOptions::default();
+        for (path, n) in &dumps {
+            let whole = read(path, &opts).unwrap();
+            for parts in 1..=4 {
+                let split: Vec<(Snapshot, usize, usize)> = (0..parts)
+                    .map(|k| {
+                        read_rows(path, &opts, &|n| n * k / parts..n * (k + 1) / parts).unwrap()
+                    })
+                    .collect();
+                for (k, (_, first, total)) in split.iter().enumerate() {
+                    assert_eq!((*first, *total), (n * k / parts, *n));
+                }
+                let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
+                assert_parts_make_whole(&whole, &snaps);
+                // The slices of the MPI split: all of so few in the last part.
+                let snaps: Vec<Snapshot> = (0..parts)
+                    .map(|k| read_part(path, &opts, k, parts).unwrap().0)
+                    .collect();
+                assert_eq!(snaps[parts - 1].len(), whole.len());
+                assert_parts_make_whole(&whole, &snaps);
+            }
+        }
+        let whole = read(&dumps[1].0, &opts).unwrap();
+        assert_eq!((whole.len(), whole.meta.accreted.count), (13, 7));
+    }
+
+    #[test]
+    fn a_part_of_a_truncated_dump_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("blocks_00000");
+        let bytes = three_blocks(ByteOrder::Little, 44);
+        // Cut inside the last MPI block, which the first part does not read.
+        std::fs::write(&path, &bytes[..bytes.len() - 30]).unwrap();
+        let opts = ReadOptions::default();
+        let e = read_rows(&path, &opts, &|_| 0..3).unwrap_err().to_string();
+        assert!(e.contains("truncated file"), "{e}");
     }
 
     #[test]

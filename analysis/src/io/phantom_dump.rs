@@ -17,7 +17,12 @@
 //!   swapping the bytes of each piece after it is read when the file is not in the
 //!   machine's byte order, and seeks past the arrays the caller did not select;
 //! * accepts records that gfortran split into subrecords (records over 2 GiB);
-//! * concatenates the array blocks of the MPI domains.
+//! * concatenates the array blocks of the MPI domains;
+//! * reads, on request ([`read_dump_rows`]), only a contiguous range of the particles of
+//!   the gas block (in their order over the MPI domains): each domain's element counts
+//!   say which part of the range its arrays hold, and the reader seeks inside each array
+//!   record (across gfortran subrecords) to that part, so that a process reads about its
+//!   share of the file.
 //!
 //! Every array block of the file is returned as a [`Block`] with its element count and
 //! the list of its arrays; `select(block index, tag)` decides which arrays are loaded.
@@ -42,7 +47,8 @@
 
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::{self, BufReader, Read, Seek};
+use std::io::{self, BufReader, Read, Seek, SeekFrom};
+use std::ops::Range;
 use std::path::Path;
 
 use bytemuck::Pod;
@@ -505,7 +511,11 @@ impl Header {
 pub struct Block {
     /// Number of elements (particles) in the block, summed over MPI domains.
     pub n: usize,
-    /// The arrays that were selected, each of length `n`, in file order.
+    /// Index, over all MPI domains, of the first loaded element: 0 unless only a range
+    /// of the gas block was read ([`read_dump_rows`]).
+    pub first: usize,
+    /// The arrays that were selected, in file order: each of length `n`, or of the length
+    /// of the range read.
     pub arrays: Vec<(String, ArrayData)>,
     /// Every array the file has in this block, loaded or not, in file order.
     pub available: Vec<(String, DataType)>,
@@ -564,6 +574,54 @@ pub fn read_dump_from<R: Read + Seek>(
     len_bytes: u64,
     select: &dyn Fn(usize, &str) -> bool,
 ) -> Result<Dump, PhantomError> {
+    read_rows(reader, len_bytes, select, None)
+}
+
+/// Reads the dump at `path` as [`read_dump`] does, but loads of the gas block (block
+/// index 0) only the particles `rows(n)` of its `n` over all MPI domains (clipped to
+/// `0..n`), seeking past the others inside each array record; the other blocks are
+/// loaded whole. The gas block's `first` is where the range starts. The error does not
+/// name the file.
+pub fn read_dump_rows(
+    path: &Path,
+    select: &dyn Fn(usize, &str) -> bool,
+    rows: &dyn Fn(usize) -> Range<usize>,
+) -> Result<Dump, PhantomError> {
+    let io_err = |source| PhantomError::Io { offset: 0, source };
+    let file = File::open(path).map_err(io_err)?;
+    let len = file.metadata().map_err(io_err)?.len();
+    read_dump_rows_from(file, len, select, rows)
+}
+
+/// [`read_dump_rows`] from `reader`, at its current position, with `len_bytes` bytes
+/// from there to the end (see [`read_dump_from`]). The dump is passed twice: once loading
+/// nothing, to find the number of particles of the gas block (the element counts of
+/// every MPI domain, which follow the arrays of the domain before), then loading the
+/// range.
+pub fn read_dump_rows_from<R: Read + Seek>(
+    mut reader: R,
+    len_bytes: u64,
+    select: &dyn Fn(usize, &str) -> bool,
+    rows: &dyn Fn(usize) -> Range<usize>,
+) -> Result<Dump, PhantomError> {
+    let io_err = |source| PhantomError::Io { offset: 0, source };
+    let start = reader.stream_position().map_err(io_err)?;
+    let counted = read_rows(&mut reader, len_bytes, &|_, _| false, None)?;
+    let n = counted.blocks.first().map_or(0, |b| b.n);
+    let range = rows(n);
+    let first = range.start.min(n);
+    let range = first..range.end.clamp(first, n);
+    reader.seek(SeekFrom::Start(start)).map_err(io_err)?;
+    read_rows(reader, len_bytes, select, Some(range))
+}
+
+/// [`read_dump_from`], loading of the gas block only `rows` (all of it when `None`).
+fn read_rows<R: Read + Seek>(
+    reader: R,
+    len_bytes: u64,
+    select: &dyn Fn(usize, &str) -> bool,
+    rows: Option<Range<usize>>,
+) -> Result<Dump, PhantomError> {
     let mut src = Source {
         inner: BufReader::with_capacity(BUF_CAPACITY, reader),
         pos: 0,
@@ -575,7 +633,7 @@ pub fn read_dump_from<R: Read + Seek>(
     let (layout, version) = read_magic(&mut src)?;
     let (file_id, full) = read_file_id(&mut src)?;
     let header = read_header(&mut src, layout)?;
-    let (mpi_blocks, blocks) = read_blocks(&mut src, layout, &header, select)?;
+    let (mpi_blocks, blocks) = read_blocks(&mut src, layout, &header, select, rows)?;
     if src.pos != src.len {
         return Err(PhantomError::TrailingData {
             offset: src.pos,
@@ -883,6 +941,36 @@ impl<R: Read + Seek> Source<R> {
         Ok(())
     }
 
+    /// Moves `n` bytes forwards in the payload of `rec` (at most what is left of it),
+    /// continuing from `part` across subrecord boundaries, as [`Source::read_part`]
+    /// reads them.
+    fn skip_part(&mut self, rec: &Record, part: &mut Part, mut n: u64) -> Result<(), PhantomError> {
+        if rec.pieces.is_empty() {
+            return self.skip(n);
+        }
+        while n > 0 {
+            let Some(&piece) = rec.pieces.get(part.piece) else {
+                return Err(Self::invalid(
+                    rec,
+                    "seek past the last subrecord".to_owned(),
+                ));
+            };
+            let left = piece.saturating_sub(part.used);
+            if left == 0 {
+                // Trailing marker of this subrecord and leading marker of the next.
+                self.skip(8)?;
+                part.piece += 1;
+                part.used = 0;
+                continue;
+            }
+            let take = left.min(n);
+            self.skip(take)?;
+            part.used = part.used.saturating_add(take);
+            n -= take;
+        }
+        Ok(())
+    }
+
     /// Skips the payload of `rec` and checks and passes its trailing marker.
     fn skip_payload(&mut self, rec: &Record) -> Result<(), PhantomError> {
         if rec.pieces.is_empty() {
@@ -931,41 +1019,51 @@ impl<R: Read + Seek> Source<R> {
         Ok((rec, value))
     }
 
-    /// Appends the `n` values of record `rec` to `data`, after checking the record length.
+    /// Appends the values `rows` (within `0..n`) of the `n` values of record `rec` to
+    /// `data`, after checking the record length.
     fn read_array(
         &mut self,
         rec: &Record,
         data: &mut ArrayData,
         n: usize,
+        rows: Range<usize>,
         what: &str,
     ) -> Result<(), PhantomError> {
         match data {
-            ArrayData::I1(v) => self.fill(rec, v, n, what),
-            ArrayData::I2(v) => self.fill(rec, v, n, what),
-            ArrayData::I4(v) => self.fill(rec, v, n, what),
-            ArrayData::I8(v) => self.fill(rec, v, n, what),
-            ArrayData::F4(v) => self.fill(rec, v, n, what),
-            ArrayData::F8(v) => self.fill(rec, v, n, what),
+            ArrayData::I1(v) => self.fill(rec, v, n, rows, what),
+            ArrayData::I2(v) => self.fill(rec, v, n, rows, what),
+            ArrayData::I4(v) => self.fill(rec, v, n, rows, what),
+            ArrayData::I8(v) => self.fill(rec, v, n, rows, what),
+            ArrayData::F4(v) => self.fill(rec, v, n, rows, what),
+            ArrayData::F8(v) => self.fill(rec, v, n, rows, what),
         }
     }
 
-    /// Appends the `n` values of record `rec` to `out`: reads them, piece by piece,
-    /// straight into a new vector (zeroed by the allocator, so not written twice), swaps
-    /// the bytes of each piece if the file is not in native order, and moves the vector
-    /// into `out` (or, for the second and later MPI domains, appends it).
+    /// Appends the values `rows` (within `0..n`) of the `n` values of record `rec` to
+    /// `out`: seeks to the first, reads them, piece by piece, straight into a new vector
+    /// (zeroed by the allocator, so not written twice), swaps the bytes of each piece if
+    /// the file is not in native order, seeks past the rest, and moves the vector into
+    /// `out` (or, for the second and later MPI domains, appends it).
     fn fill<T: Pod>(
         &mut self,
         rec: &Record,
         out: &mut Vec<T>,
         n: usize,
+        rows: Range<usize>,
         what: &str,
     ) -> Result<(), PhantomError> {
         let size = std::mem::size_of::<T>();
         expect_values(rec, n, size as u64, what)?;
+        if rows.start > rows.end || rows.end > n {
+            let reason = format!("{what}: values {rows:?} asked of {n}");
+            return Err(Self::invalid(rec, reason));
+        }
         // The record fits in the file (checked in `begin`), so `n` values do too.
-        let mut values = vec![T::zeroed(); n];
+        let mut values = vec![T::zeroed(); rows.len()];
         let mut part = Part::default();
         let swap = !self.order.is_native();
+        let bytes_of = |values: usize| values as u64 * size as u64;
+        self.skip_part(rec, &mut part, bytes_of(rows.start))?;
         for piece in values.chunks_mut((ARRAY_CHUNK / size).max(1)) {
             let bytes: &mut [u8] = bytemuck::cast_slice_mut(piece);
             self.read_part(rec, &mut part, bytes)?;
@@ -973,6 +1071,7 @@ impl<R: Read + Seek> Source<R> {
                 bytes.chunks_exact_mut(size).for_each(<[u8]>::reverse);
             }
         }
+        self.skip_part(rec, &mut part, bytes_of(n - rows.end))?;
         self.finish(rec)?;
         if out.is_empty() {
             *out = values;
@@ -1132,6 +1231,7 @@ fn read_header<R: Read + Seek>(
             &values_rec,
             &mut data,
             n,
+            0..n,
             &format!("the {n} {name} header values"),
         )?;
         let values = header_values(data);
@@ -1174,6 +1274,7 @@ fn read_blocks<R: Read + Seek>(
     layout: Layout,
     header: &Header,
     select: &dyn Fn(usize, &str) -> bool,
+    rows: Option<Range<usize>>,
 ) -> Result<(u64, Vec<Block>), PhantomError> {
     let (rec, nblockarrays) = src.read_int(layout, "number of array blocks")?;
     let nblocks = header.int("nblocks").unwrap_or(1);
@@ -1234,7 +1335,8 @@ fn read_blocks<R: Read + Seek>(
             });
         }
         for (pos, builder) in heads.iter().zip(builders.iter_mut()) {
-            read_block(src, layout, select, pos, builder)?;
+            let rows = rows.clone().filter(|_| pos.block == 0);
+            read_block(src, layout, select, pos, rows, builder)?;
         }
     }
     let mut blocks = Vec::with_capacity(narraylengths);
@@ -1250,7 +1352,11 @@ fn read_blocks<R: Read + Seek>(
                 )));
             }
         }
-        blocks.push(builder.block);
+        let mut block = builder.block;
+        if let (0, Some(rows)) = (b, &rows) {
+            block.first = rows.start.min(block.n);
+        }
+        blocks.push(block);
     }
     Ok((domains, blocks))
 }
@@ -1267,15 +1373,20 @@ struct BlockPos {
     nums: [u64; 8],
 }
 
-/// Reads the arrays of one block of one MPI domain into `builder`.
+/// Reads the arrays of one block of one MPI domain into `builder`: of the elements
+/// `rows` of the block over all domains (all when `None`), the part that this domain
+/// holds.
 fn read_block<R: Read + Seek>(
     src: &mut Source<R>,
     layout: Layout,
     select: &dyn Fn(usize, &str) -> bool,
     pos: &BlockPos,
+    rows: Option<Range<usize>>,
     builder: &mut BlockBuilder,
 ) -> Result<(), PhantomError> {
     let before = builder.block.n;
+    let local = |i: usize| i.clamp(before, before.saturating_add(pos.n)) - before;
+    let mine = rows.map_or(0..pos.n, |r| local(r.start)..local(r.end.max(r.start)));
     let place = format!(
         "array block {} in MPI block {}",
         pos.block + 1,
@@ -1335,7 +1446,7 @@ fn read_block<R: Read + Seek>(
                 }
             };
             match array.and_then(|i| builder.block.arrays.get_mut(i)) {
-                Some((_, data)) => src.read_array(&rec, data, pos.n, &what)?,
+                Some((_, data)) => src.read_array(&rec, data, pos.n, mine.clone(), &what)?,
                 None => {
                     expect_values(&rec, pos.n, data_type.bytes(layout), &what)?;
                     src.skip_payload(&rec)?;

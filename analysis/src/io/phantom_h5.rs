@@ -78,6 +78,8 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     phantom::assemble(
         &header,
         RawParticles {
+            total: n,
+            first: 0,
             id,
             xyz,
             v,
