@@ -269,13 +269,17 @@ fn sigma_of_a_snapshot_split_between_ranks_equals_one_process() {
         }
     }
     // A format that cannot be split is one clear error from every rank.
-    let dump = common::fixture("phantom/disc20k_00000");
-    let r = mpirun(2, &["sigma", dump.to_str().unwrap()]);
+    let ipc = tmp.path().join("disc.arrow");
+    discdiag_analysis::io::write(&ipc, &disc, &Default::default()).unwrap();
+    let r = mpirun(2, &["sigma", ipc.to_str().unwrap()]);
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);
     let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
     assert_eq!(ours.len(), 1, "{err}");
-    assert!(ours[0].contains("only native HDF5 and Parquet"), "{err}");
+    assert!(
+        ours[0].contains("only native HDF5, Parquet and Phantom"),
+        "{err}"
+    );
 }
 
 /// Two synthetic discs of 3e5 particles in `dir` (two binning slices of
@@ -379,4 +383,217 @@ fn the_ring_spectrum_of_a_split_snapshot_equals_one_process() {
             ),
         ],
     );
+}
+
+/// `snap` as a Phantom full dump of a double-precision build, written by
+/// the repository's Phantom writer (checked byte for byte against a dump
+/// Phantom wrote, in the analysis crate's tests): its particles cut into
+/// MPI blocks of `blocks` particles each (their sum), the particles for
+/// which `accreted(i)` accreted (h < 0, as Phantom marks them), records
+/// longer than
+/// 1 MiB + 3 bytes split into gfortran subrecords (as gfortran splits
+/// those over 2 GiB), so that the ranks' ranges start inside MPI blocks
+/// and subrecords.
+fn phantom_dump(
+    path: &Path,
+    snap: &discdiag_analysis::Snapshot,
+    blocks: &[usize],
+    accreted: &dyn Fn(usize) -> bool,
+) {
+    use discdiag_analysis::io::phantom_dump::{
+        ArrayData, ByteOrder, DataType, HeaderEntry, HeaderValues,
+    };
+    use discdiag_analysis::io::phantom_write::{ArraySpec, BlockSpec, DumpSpec, write_dump};
+    let n = snap.len();
+    assert_eq!(blocks.iter().sum::<usize>(), n);
+    let entry = |data_type, tag: &str, values| HeaderEntry {
+        data_type,
+        tag: tag.to_owned(),
+        values,
+    };
+    let mut npartoftype = vec![0; 8];
+    npartoftype[0] = n as i64;
+    let mut massoftype = vec![0.0; 8];
+    massoftype[0] = snap.common_mass().unwrap();
+    let eos = snap.meta.eos.unwrap();
+    let header = vec![
+        entry(
+            DataType::DefaultInt,
+            "npartoftype",
+            HeaderValues::Int(npartoftype),
+        ),
+        entry(
+            DataType::DefaultInt,
+            "nblocks",
+            HeaderValues::Int(vec![blocks.len() as i64]),
+        ),
+        entry(DataType::Int4, "iexternalforce", HeaderValues::Int(vec![1])),
+        entry(DataType::Int4, "ieos", HeaderValues::Int(vec![3])),
+        entry(
+            DataType::DefaultReal,
+            "RK2",
+            HeaderValues::Real(vec![1.5 * eos.cs0().powi(2)]),
+        ),
+        entry(
+            DataType::DefaultReal,
+            "qfacdisc",
+            HeaderValues::Real(vec![eos.q() / 2.0]),
+        ),
+        entry(
+            DataType::DefaultReal,
+            "time",
+            HeaderValues::Real(vec![snap.meta.time]),
+        ),
+        entry(
+            DataType::DefaultReal,
+            "hfact",
+            HeaderValues::Real(vec![1.14]),
+        ),
+        entry(
+            DataType::DefaultReal,
+            "alpha",
+            HeaderValues::Real(vec![1.0]),
+        ),
+        entry(
+            DataType::DefaultReal,
+            "massoftype",
+            HeaderValues::Real(massoftype),
+        ),
+    ];
+    let col = |c: &str| snap.f64s(c).unwrap();
+    let h: Vec<f32> = col("h")
+        .iter()
+        .enumerate()
+        .map(|(i, &h)| if accreted(i) { -(h as f32) } else { h as f32 })
+        .collect();
+    let mut start = 0;
+    let domains = blocks
+        .iter()
+        .map(|&b| {
+            let r = start..start + b;
+            start += b;
+            let f8 = |c: &str| {
+                ArraySpec::new(
+                    c,
+                    DataType::DefaultReal,
+                    ArrayData::F8(col(c)[r.clone()].to_vec()),
+                )
+            };
+            let iorig = (r.start as i64 + 1..=r.end as i64).collect();
+            let gas = vec![
+                ArraySpec::new("iorig", DataType::Int8, ArrayData::I8(iorig)),
+                f8("x"),
+                f8("y"),
+                f8("z"),
+                f8("vx"),
+                f8("vy"),
+                f8("vz"),
+                ArraySpec::new("h", DataType::Real4, ArrayData::F4(h[r.clone()].to_vec())),
+            ];
+            vec![BlockSpec { n: b, arrays: gas }, BlockSpec::default()]
+        })
+        .collect();
+    let spec = DumpSpec {
+        byte_order: ByteOrder::Little,
+        real_bytes: 8,
+        int_bytes: 4,
+        version: 1,
+        file_id: "FT:Phantom:2026.0.1: (hydro): discdiag test".to_owned(),
+        header,
+        domains,
+        max_subrecord: (1 << 20) + 3,
+    };
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    write_dump(&spec, &mut out).unwrap();
+}
+
+/// The first binning slice of 2^18 particles: rank 0's range of 2.
+const SLICE: usize = 1 << 18;
+
+/// The synthetic discs of [`discs`] as Phantom dumps of three MPI blocks
+/// (the ranks' ranges, two binning slices of 2^18, cut the second), every
+/// 97th particle of the first and every 53rd of the second accreted (so
+/// that the central accretion rate between them is not 0) past the first
+/// slice: rank 1 holds them all, and rank 0's part is exactly one slice.
+/// (Accreted particles in rank 0's range shift the binning slices of the
+/// rest, which regroups the sums: the fitted H of `vertical` then moves by
+/// 1e-11 relative, the round-off of the sums grown by the fit.)
+fn phantom_discs(dir: &Path) -> [String; 2] {
+    [(11, 1.0, 97), (12, 1.5, 53)].map(|(seed, t, every)| {
+        let path = dir.join(format!("disc{seed}_00000"));
+        let disc = discdiag_analysis::synthetic::disc(300_000, seed, t).unwrap();
+        let accreted = |i: usize| i >= SLICE && i % every == 0;
+        phantom_dump(&path, &disc, &[100_000, 190_000, 10_000], &accreted);
+        path.display().to_string()
+    })
+}
+
+#[test]
+fn the_diagnostics_of_a_split_phantom_dump_equal_one_process() {
+    // Each rank seeks into every array of every MPI block to its range; the
+    // accreted particles are summed over the ranks. The single process on
+    // the same files is the truth, to the tolerances of the native tests.
+    let tmp = tempfile::tempdir().unwrap();
+    let [one, two] = phantom_discs(tmp.path());
+    let (one, two) = (one.as_str(), two.as_str());
+    let fixture = common::fixture("phantom/disc20k_00000");
+    let real = fixture.to_str().unwrap();
+    split_equals_single(
+        tmp.path(),
+        TOL,
+        &[
+            ("sigma", vec![one, "--centre", "com"]),
+            ("sigma", vec![real, "--log"]),
+            ("vertical", vec![one, "--R", "1.5"]),
+            (
+                "vertical",
+                vec![one, "--all-R", "--bins", "5", "--centre", "com"],
+            ),
+            ("vr-map", vec![one, "--centre", "com"]),
+            ("mach", vec![one]),
+            ("mach", vec![real]),
+            ("mdot", vec![one, "--log"]),
+            ("mdot", vec![one, two, "--central"]),
+            ("alpha-cont", vec![one, "--av", "mg83"]),
+            ("fit-alpha", vec![one, two, "--R", "1", "--R", "2"]),
+            ("alpha-rs", vec![one, two]),
+            ("mach-fluct", vec![one, two, "--mean-field", "cell"]),
+            ("anisotropy", vec![one, two, "--centre", "com"]),
+        ],
+    );
+    split_equals_single(
+        tmp.path(),
+        1e-10,
+        &[("spectrum", vec![one, "--R", "2", "--points", "256"])],
+    );
+    // The central rate differences the accreted masses, which each rank
+    // counts only in its range: the reduced totals make it the whole's.
+    let mdot = |o: &Path| -> f64 { json(o)["rates"][0]["mdot0"].as_f64().unwrap() };
+    let got = mdot(&tmp.path().join("8-mdot-ranks.json"));
+    let count = |every: usize| (SLICE..300_000).filter(|i| i % every == 0).count();
+    let want = (count(53) - count(97)) as f64 * (0.01 / 300_000.0) / 0.5;
+    assert!((got - want).abs() <= 1e-9 * want, "{got} against {want}");
+}
+
+#[test]
+fn a_truncated_phantom_dump_stops_every_rank_with_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("disc_00000");
+    let disc = discdiag_analysis::synthetic::disc(300_000, 3, 1.0).unwrap();
+    phantom_dump(&path, &disc, &[200_000, 100_000], &|i| i % 997 == 0);
+    // Cut inside the second MPI block, past both ranks' ranges' starts.
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() - 1000]).unwrap();
+    let out = tmp.path().join("sigma.csv");
+    let r = mpirun(
+        2,
+        &["sigma", path.to_str().unwrap(), "-o", out.to_str().unwrap()],
+    );
+    assert!(!r.status.success());
+    let err = String::from_utf8_lossy(&r.stderr);
+    let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
+    assert_eq!(ours.len(), 1, "{err}");
+    assert!(ours[0].contains(path.to_str().unwrap()), "{err}");
+    assert!(ours[0].contains("truncated"), "{err}");
+    assert!(!out.exists(), "a partial table was left behind");
 }

@@ -15,7 +15,7 @@ use discdiag_analysis as analysis;
 use discdiag_analysis::Snapshot;
 use discdiag_analysis::grid::{BinSums, DiscExtent, Particles};
 use discdiag_analysis::io::{self, ReadOptions};
-use discdiag_analysis::meta::SourceFormat;
+use discdiag_analysis::meta::{Accreted, SourceFormat};
 use mpi::collective::SystemOperation;
 use mpi::traits::*;
 use rayon::prelude::*;
@@ -37,10 +37,12 @@ pub struct Part {
 impl Mpi {
     /// Reads this rank's part of the snapshot at `path` (the `rank`-th of
     /// `size` contiguous ranges of its particles, whole binning slices
-    /// each) from a native HDF5 or a Parquet file, or every rank's one
-    /// error.
+    /// each) from a native HDF5, a Parquet file or a Phantom dump, or every
+    /// rank's one error. The particles a Phantom dump keeps as accreted
+    /// (h <= 0) are summed over the ranks ([`Mpi::accreted`]), so that the
+    /// part's header and particle count are those of the whole snapshot.
     pub fn read_part(&self, path: &Path, opts: &ReadOptions) -> Result<Part> {
-        let read = || -> Result<Part> {
+        let read = || -> Result<(Part, SourceFormat)> {
             let format = match opts.format {
                 Some(f) => f,
                 None => io::detect::detect(path)?,
@@ -49,25 +51,48 @@ impl Mpi {
             let (snap, first, n) = match format {
                 SourceFormat::Native => io::native::read_part(path, opts, rank, size)?,
                 SourceFormat::Parquet => io::arrow::read_parquet_part(path, opts, rank, size)?,
+                SourceFormat::Phantom => io::phantom::read_part(path, opts, rank, size)?,
                 _ => {
                     return Err(Error::Input {
                         path: path.to_path_buf(),
                         what: format!(
-                            "a {} snapshot: only native HDF5 and Parquet snapshots are split between MPI ranks (`discdiag convert` makes one)",
+                            "a {} snapshot: only native HDF5, Parquet and Phantom snapshots are split between MPI ranks (`discdiag convert` makes a native one)",
                             format.name()
                         ),
                     });
                 }
             };
-            if n == 0 {
-                return Err(Error::Input {
-                    path: path.to_path_buf(),
-                    what: "no particles".into(),
-                });
-            }
-            Ok(Part { snap, first, n })
+            Ok((Part { snap, first, n }, format))
         };
-        self.agree(read())
+        let (mut part, format) = self.agree(read())?;
+        if format == SourceFormat::Phantom {
+            part.n = self.count(part.snap.len() as u64) as usize;
+            let whole = self.accreted(&part.snap.meta.accreted);
+            part.snap.meta.accreted = whole;
+        }
+        if part.n == 0 {
+            return Err(Error::Input {
+                path: path.to_path_buf(),
+                what: "no particles".into(),
+            });
+        }
+        Ok(part)
+    }
+
+    /// The accreted totals of the whole snapshot from those of each rank's
+    /// part: the counts and the sums of mass, momentum and angular
+    /// momentum over the ranks, on every rank.
+    fn accreted(&self, mine: &Accreted) -> Accreted {
+        let mut v = vec![mine.mass];
+        v.extend(mine.momentum);
+        v.extend(mine.angular_momentum);
+        let total = self.summed(&v);
+        Accreted {
+            count: self.count(mine.count),
+            mass: total[0],
+            momentum: [total[1], total[2], total[3]],
+            angular_momentum: [total[4], total[5], total[6]],
+        }
     }
 
     /// The value of rank `k` (0-based, increasing) among the non-negative
@@ -88,6 +113,21 @@ impl Mpi {
             }
         }
         f64::from_bits(lo)
+    }
+
+    /// The sums over the ranks of each rank's `v` (of one length on every
+    /// rank), reduced on rank 0 and broadcast, so that every rank holds the
+    /// same bits.
+    fn summed(&self, v: &[f64]) -> Vec<f64> {
+        let root = self.world.process_at_rank(0);
+        let mut total = vec![0.0; v.len()];
+        if self.is_root() {
+            root.reduce_into_root(v, &mut total[..], SystemOperation::sum());
+        } else {
+            root.reduce_into(v, SystemOperation::sum());
+        }
+        root.broadcast_into(&mut total[..]);
+        total
     }
 
     /// The sums of every rank merged in rank order, on every rank.
@@ -124,15 +164,7 @@ impl Particles for Mpi {
     /// every rank).
     fn sum(&self, v: analysis::Result<Vec<f64>>) -> analysis::Result<Vec<f64>> {
         let v = self.agreed(v)?;
-        let root = self.world.process_at_rank(0);
-        let mut total = vec![0.0; v.len()];
-        if self.is_root() {
-            root.reduce_into_root(&v[..], &mut total[..], SystemOperation::sum());
-        } else {
-            root.reduce_into(&v[..], SystemOperation::sum());
-        }
-        root.broadcast_into(&mut total[..]);
-        Ok(total)
+        Ok(self.summed(&v))
     }
 
     fn reduce(&self, sums: analysis::Result<BinSums>) -> analysis::Result<BinSums> {
