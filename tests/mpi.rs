@@ -522,7 +522,7 @@ fn phantom_discs(dir: &Path) -> [String; 2] {
     [(11, 1.0, 97), (12, 1.5, 53)].map(|(seed, t, every)| {
         let path = dir.join(format!("disc{seed}_00000"));
         let disc = discdiag_analysis::synthetic::disc(300_000, seed, t).unwrap();
-        let accreted = |i: usize| i >= SLICE && i % every == 0;
+        let accreted = |i: usize| i >= SLICE && i.is_multiple_of(every);
         phantom_dump(&path, &disc, &[100_000, 190_000, 10_000], &accreted);
         path.display().to_string()
     })
@@ -570,7 +570,7 @@ fn the_diagnostics_of_a_split_phantom_dump_equal_one_process() {
     // counts only in its range: the reduced totals make it the whole's.
     let mdot = |o: &Path| -> f64 { json(o)["rates"][0]["mdot0"].as_f64().unwrap() };
     let got = mdot(&tmp.path().join("8-mdot-ranks.json"));
-    let count = |every: usize| (SLICE..300_000).filter(|i| i % every == 0).count();
+    let count = |every: usize| (SLICE..300_000).filter(|i| i.is_multiple_of(every)).count();
     let want = (count(53) - count(97)) as f64 * (0.01 / 300_000.0) / 0.5;
     assert!((got - want).abs() <= 1e-9 * want, "{got} against {want}");
 }
@@ -580,7 +580,9 @@ fn a_truncated_phantom_dump_stops_every_rank_with_one_line() {
     let tmp = tempfile::tempdir().unwrap();
     let path = tmp.path().join("disc_00000");
     let disc = discdiag_analysis::synthetic::disc(300_000, 3, 1.0).unwrap();
-    phantom_dump(&path, &disc, &[200_000, 100_000], &|i| i % 997 == 0);
+    phantom_dump(&path, &disc, &[200_000, 100_000], &|i| {
+        i.is_multiple_of(997)
+    });
     // Cut inside the second MPI block, past both ranks' ranges' starts.
     let bytes = std::fs::read(&path).unwrap();
     std::fs::write(&path, &bytes[..bytes.len() - 1000]).unwrap();
