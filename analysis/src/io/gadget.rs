@@ -16,6 +16,7 @@
 //!
 //! The conversion applied is recorded in the snapshot's provenance.
 
+use std::ops::Range;
 use std::path::Path;
 
 use hdf5::Group;
@@ -63,8 +64,32 @@ fn units(f: &H5) -> Result<Option<Units>> {
     Ok(None)
 }
 
-/// Reads a GADGET or SWIFT snapshot; `format` says which conventions apply.
+/// Reads a GADGET or SWIFT snapshot; the file says which conventions
+/// apply.
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
+    read_rows(path, opts, &|n| 0..n).map(|(snap, _, _)| snap)
+}
+
+/// Reads the `part`-th of `parts` contiguous ranges of the gas particles of
+/// a GADGET or SWIFT snapshot ([`crate::io::native::part_rows`], the split
+/// of a native snapshot), a hyperslab of every `PartType0` dataset, with
+/// the whole header; returns it, the index in the file of its first
+/// particle and the file's gas particle count.
+pub fn read_part(
+    path: &Path,
+    opts: &ReadOptions,
+    part: usize,
+    parts: usize,
+) -> Result<(Snapshot, usize, usize)> {
+    read_rows(path, opts, &|n| super::native::part_rows(n, part, parts))
+}
+
+/// [`read_part`] of the gas particles `rows(n)` of the file's `n`.
+pub fn read_rows(
+    path: &Path,
+    opts: &ReadOptions,
+    rows: &dyn Fn(usize) -> Range<usize>,
+) -> Result<(Snapshot, usize, usize)> {
     let f = H5::open(path)?;
     let swift = f.file.group("HydroScheme").is_ok();
     let header = f.group("Header")?;
@@ -78,22 +103,23 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         )));
     }
     let n = n_gas as usize;
+    let rows = rows(n);
     let gas = f.group("PartType0")?;
-    let xyz = f.read_nx3(&f.dataset(&gas, "Coordinates")?, n)?;
+    let xyz = f.read_nx3_rows(&f.dataset(&gas, "Coordinates")?, n, rows.clone())?;
     let v = match gas.dataset("Velocities") {
-        Ok(ds) if opts.wants("vx") => Some(f.read_nx3(&ds, n)?),
+        Ok(ds) if opts.wants("vx") => Some(f.read_nx3_rows(&ds, n, rows.clone())?),
         _ => None,
     };
     let id = match gas.dataset("ParticleIDs") {
-        Ok(ds) if opts.wants("id") => Some(f.read_1d::<u64>(&ds, n)?),
+        Ok(ds) if opts.wants("id") => Some(f.read_1d_rows::<u64>(&ds, n, rows.clone())?),
         _ => None,
     };
     let m = match gas.dataset("Masses") {
-        Ok(ds) => f.read_1d::<f64>(&ds, n)?,
+        Ok(ds) => f.read_1d_rows::<f64>(&ds, n, rows.clone())?,
         Err(_) => {
             let table = f.attr_f64s(&header, "MassTable")?.unwrap_or_default();
             match table.first() {
-                Some(&m0) if m0 > 0.0 => vec![m0; n],
+                Some(&m0) if m0 > 0.0 => vec![m0; rows.len()],
                 _ => {
                     return Err(f.invalid(
                         "no `/PartType0/Masses` dataset and `/Header/MassTable[0]` is not positive",
@@ -104,7 +130,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     };
     let h_ds = first_dataset(&gas, &["SmoothingLength", "SmoothingLengths"])
         .ok_or_else(|| f.invalid("missing dataset `/PartType0/SmoothingLength`"))?;
-    let mut h = f.read_1d::<f64>(&h_ds, n)?;
+    let mut h = f.read_1d_rows::<f64>(&h_ds, n, rows.clone())?;
     let conversion = if swift {
         let scheme = f.group("HydroScheme")?;
         let gamma = f.attr_f64(&scheme, "Kernel gamma")?.ok_or_else(|| {
@@ -117,11 +143,11 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         "h = SmoothingLength / 2 (GADGET stores the kernel support radius)".to_string()
     };
     let rho = match first_dataset(&gas, &["Density", "Densities"]) {
-        Some(ds) if opts.wants("rho") => Some(f.read_1d::<f64>(&ds, n)?),
+        Some(ds) if opts.wants("rho") => Some(f.read_1d_rows::<f64>(&ds, n, rows.clone())?),
         _ => None,
     };
     let a = match first_dataset(&gas, &["Acceleration", "Accelerations"]) {
-        Some(ds) if opts.wants("ax") => Some(f.read_nx3(&ds, n)?),
+        Some(ds) if opts.wants("ax") => Some(f.read_nx3_rows(&ds, n, rows.clone())?),
         _ => None,
     };
     let units = units(&f)?;
@@ -142,7 +168,7 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         ..Meta::default()
     };
     let [x, y, z] = xyz;
-    Snapshot::from_columns(
+    let snap = Snapshot::from_columns(
         Columns {
             id,
             x,
@@ -157,4 +183,47 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         },
         meta,
     )
+    .map_err(|e| e.in_file(path))?;
+    Ok((snap, rows.start, n))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::phantom::tests::assert_parts_make_whole;
+
+    /// The parts of K = 1..4 contiguous ranges (hyperslabs of every
+    /// `PartType0` dataset, the masses of GADGET's `MassTable`)
+    /// concatenate to the whole read, of the GADGET and SWIFT fixtures
+    /// h5py wrote; the MPI split of so few particles gives them all to the
+    /// last part.
+    #[test]
+    fn parts_concatenate_to_the_whole_read() {
+        let opts = ReadOptions::default();
+        for file in ["gadget/disc2k_gadget.hdf5", "swift/disc2k_swift.hdf5"] {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../fixtures")
+                .join(file);
+            let whole = read(&path, &opts).unwrap();
+            let n = 2_000;
+            assert_eq!(whole.len(), n);
+            for parts in 1..=4 {
+                let split: Vec<(Snapshot, usize, usize)> = (0..parts)
+                    .map(|k| {
+                        read_rows(&path, &opts, &|n| n * k / parts..n * (k + 1) / parts).unwrap()
+                    })
+                    .collect();
+                for (k, (_, first, total)) in split.iter().enumerate() {
+                    assert_eq!((*first, *total), (n * k / parts, n), "{file}");
+                }
+                let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
+                assert_parts_make_whole(&whole, &snaps);
+                let snaps: Vec<Snapshot> = (0..parts)
+                    .map(|k| read_part(&path, &opts, k, parts).unwrap().0)
+                    .collect();
+                assert_eq!(snaps[parts - 1].len(), n);
+                assert_parts_make_whole(&whole, &snaps);
+            }
+        }
+    }
 }

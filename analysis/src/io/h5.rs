@@ -134,12 +134,7 @@ impl H5 {
                 ds.name()
             )));
         }
-        if rows.start > rows.end || rows.end > n {
-            return Err(self.invalid(format!(
-                "rows {rows:?} of dataset `{}` of {n} values",
-                ds.name()
-            )));
-        }
+        self.check_rows(ds, n, &rows)?;
         if rows.len() == n {
             return ds.read_raw::<T>().map_err(|e| self.err(&ds.name(), e));
         }
@@ -153,6 +148,18 @@ impl H5 {
     /// Reads the three columns of an N x 3 dataset (positions, velocities),
     /// each straight into its own vector through a strided selection.
     pub fn read_nx3(&self, ds: &Dataset, n: usize) -> Result<[Vec<f64>; 3]> {
+        self.read_nx3_rows(ds, n, 0..n)
+    }
+
+    /// [`H5::read_nx3`] of the rows `rows` only (a hyperslab of those rows
+    /// per column: the part of one process of a snapshot split between
+    /// processes), `values[0]` being row `rows.start` of the dataset.
+    pub fn read_nx3_rows(
+        &self,
+        ds: &Dataset,
+        n: usize,
+        rows: std::ops::Range<usize>,
+    ) -> Result<[Vec<f64>; 3]> {
         let shape = ds.shape();
         if shape != [n, 3] {
             return Err(self.invalid(format!(
@@ -160,13 +167,25 @@ impl H5 {
                 ds.name()
             )));
         }
+        self.check_rows(ds, n, &rows)?;
         let col = |k: usize| -> Result<Vec<f64>> {
             let a = ds
-                .read_slice_1d::<f64, _>((.., k))
+                .read_slice_1d::<f64, _>((rows.clone(), k))
                 .map_err(|e| self.err(&ds.name(), e))?;
             Ok(a.into_raw_vec_and_offset().0)
         };
         Ok([col(0)?, col(1)?, col(2)?])
+    }
+
+    /// An error unless `rows` is a range of the `n` rows of `ds`.
+    fn check_rows(&self, ds: &Dataset, n: usize, rows: &std::ops::Range<usize>) -> Result<()> {
+        if rows.start > rows.end || rows.end > n {
+            return Err(self.invalid(format!(
+                "rows {rows:?} of dataset `{}` of {n} values",
+                ds.name()
+            )));
+        }
+        Ok(())
     }
 }
 

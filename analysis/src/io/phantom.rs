@@ -439,7 +439,7 @@ pub fn from_dump(mut dump: Dump, opts: &ReadOptions) -> Result<Snapshot> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::io::phantom_dump::{ByteOrder, DataType, HeaderEntry, HeaderValues};
     use crate::io::phantom_write::{
@@ -659,7 +659,7 @@ mod tests {
 
     /// Asserts that the parts concatenate to the whole: every column equal,
     /// the header the same, the accreted totals summed.
-    fn assert_parts_make_whole(whole: &Snapshot, parts: &[Snapshot]) {
+    pub(crate) fn assert_parts_make_whole(whole: &Snapshot, parts: &[Snapshot]) {
         let names = whole.column_names();
         for part in parts {
             assert_eq!(part.column_names(), names);

@@ -7,6 +7,7 @@
 //! dump, so the same conventions apply ([`super::phantom::assemble`]).
 
 use std::collections::HashMap;
+use std::ops::Range;
 use std::path::Path;
 
 use super::ReadOptions;
@@ -48,6 +49,31 @@ fn read_header(f: &H5) -> Result<Header> {
 
 /// Reads a `phantom2hdf5` file.
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
+    read_rows(path, opts, &|n| 0..n).map(|(snap, _, _)| snap)
+}
+
+/// Reads the `part`-th of `parts` contiguous ranges of the particles of a
+/// `phantom2hdf5` file ([`crate::io::native::part_rows`], the split of a
+/// native snapshot), a hyperslab of every particle dataset, with the whole
+/// header and the sinks; returns it, the index in the file of its first
+/// particle and the file's particle count. Its accreted particles (h <= 0)
+/// are left out and counted in its [`crate::meta::Accreted`], which covers
+/// this range only: the parts' totals sum to the file's.
+pub fn read_part(
+    path: &Path,
+    opts: &ReadOptions,
+    part: usize,
+    parts: usize,
+) -> Result<(Snapshot, usize, usize)> {
+    read_rows(path, opts, &|n| super::native::part_rows(n, part, parts))
+}
+
+/// [`read_part`] of the particles `rows(n)` of the file's `n`.
+pub fn read_rows(
+    path: &Path,
+    opts: &ReadOptions,
+    rows: &dyn Fn(usize) -> Range<usize>,
+) -> Result<(Snapshot, usize, usize)> {
     let f = H5::open(path)?;
     let header = read_header(&f)?;
     let p = f.group("particles")?;
@@ -56,18 +82,21 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     if n == 0 {
         return Err(f.invalid("`/particles/h` is empty: the file holds no particles"));
     }
-    let h = f.read_1d::<f64>(&h_ds, n)?;
-    let xyz = f.read_nx3(&f.dataset(&p, "xyz")?, n)?;
+    let rows = rows(n);
+    let h = f.read_1d_rows::<f64>(&h_ds, n, rows.clone())?;
+    let xyz = f.read_nx3_rows(&f.dataset(&p, "xyz")?, n, rows.clone())?;
     let v = match p.dataset("vxyz") {
-        Ok(ds) if opts.wants("vx") => Some(f.read_nx3(&ds, n)?),
+        Ok(ds) if opts.wants("vx") => Some(f.read_nx3_rows(&ds, n, rows.clone())?),
         _ => None,
     };
     let id = match p.dataset("iorig") {
-        Ok(ds) if opts.wants("id") => Some(phantom::ids(f.read_1d::<i64>(&ds, n)?)),
+        Ok(ds) if opts.wants("id") => {
+            Some(phantom::ids(f.read_1d_rows::<i64>(&ds, n, rows.clone())?))
+        }
         _ => None,
     };
     let itype = match p.dataset("itype") {
-        Ok(ds) => Some(f.read_1d::<i8>(&ds, n)?),
+        Ok(ds) => Some(f.read_1d_rows::<i8>(&ds, n, rows.clone())?),
         Err(_) => None,
     };
     let sinks = read_sinks(&f)?;
@@ -75,11 +104,11 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
     let provenance = format!("phantom2hdf5 conversion of a Phantom dump ({name})");
-    phantom::assemble(
+    let snap = phantom::assemble(
         &header,
         RawParticles {
             total: n,
-            first: 0,
+            first: rows.start,
             id,
             xyz,
             v,
@@ -92,6 +121,8 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         provenance,
         opts,
     )
+    .map_err(|e| e.in_file(path))?;
+    Ok((snap, rows.start, n))
 }
 
 fn read_sinks(f: &H5) -> Result<Vec<Sink>> {
@@ -128,15 +159,67 @@ fn read_sinks(f: &H5) -> Result<Vec<Sink>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::phantom::tests::assert_parts_make_whole;
+
+    /// The file Phantom's `phantom2hdf5` wrote (20000 particles).
+    fn fixture() -> &'static Path {
+        Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../fixtures/phantom/disc20k_00000.h5"
+        ))
+    }
+
+    /// The parts of K = 1..4 contiguous ranges (hyperslabs of every
+    /// dataset) concatenate to the whole read, of the phantom2hdf5 fixture
+    /// and of a copy of it in which every 997th particle is accreted (h < 0):
+    /// their accreted totals sum to the whole's. The MPI split of so few
+    /// particles gives them all to the last part.
+    #[test]
+    fn parts_concatenate_to_the_whole_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let accreted = dir.path().join("accreted.h5");
+        std::fs::copy(fixture(), &accreted).unwrap();
+        {
+            let f = hdf5::File::with_options()
+                .with_fapl(|p| p.file_locking(false))
+                .open_rw(&accreted)
+                .unwrap();
+            let ds = f.dataset("particles/h").unwrap();
+            let mut h = ds.read_raw::<f32>().unwrap();
+            h.iter_mut().step_by(997).for_each(|h| *h = -*h);
+            ds.write_raw(&h).unwrap();
+        }
+        let opts = ReadOptions::default();
+        for path in [fixture(), accreted.as_path()] {
+            let whole = read(path, &opts).unwrap();
+            let n = 20_000;
+            for parts in 1..=4 {
+                let split: Vec<(Snapshot, usize, usize)> = (0..parts)
+                    .map(|k| {
+                        read_rows(path, &opts, &|n| n * k / parts..n * (k + 1) / parts).unwrap()
+                    })
+                    .collect();
+                for (k, (_, first, total)) in split.iter().enumerate() {
+                    assert_eq!((*first, *total), (n * k / parts, n));
+                }
+                let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
+                assert_parts_make_whole(&whole, &snaps);
+                let snaps: Vec<Snapshot> = (0..parts)
+                    .map(|k| read_part(path, &opts, k, parts).unwrap().0)
+                    .collect();
+                assert_eq!(snaps[parts - 1].len(), whole.len());
+                assert_parts_make_whole(&whole, &snaps);
+            }
+        }
+        let whole = read(&accreted, &opts).unwrap();
+        assert_eq!((whole.len(), whole.meta.accreted.count), (19_979, 21));
+    }
 
     /// The shared phantom2hdf5 fixture with its `npartoftype` changed from
     /// 20000 to 19999 gas particles is refused, naming both counts.
     #[test]
     fn a_wrong_npartoftype_is_refused() {
-        let fixture = Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../fixtures/phantom/disc20k_00000.h5"
-        ));
+        let fixture = fixture();
         assert_eq!(
             read(fixture, &ReadOptions::default()).unwrap().len(),
             20_000
