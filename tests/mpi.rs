@@ -277,7 +277,7 @@ fn sigma_of_a_snapshot_split_between_ranks_equals_one_process() {
     let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
     assert_eq!(ours.len(), 1, "{err}");
     assert!(
-        ours[0].contains("only native HDF5, Parquet and Phantom"),
+        ours[0].contains("Parquet and Phantom snapshots are split"),
         "{err}"
     );
 }
@@ -598,4 +598,189 @@ fn a_truncated_phantom_dump_stops_every_rank_with_one_line() {
     assert!(ours[0].contains(path.to_str().unwrap()), "{err}");
     assert!(ours[0].contains("truncated"), "{err}");
     assert!(!out.exists(), "a partial table was left behind");
+}
+
+/// A scalar dataset `name` of `file`.
+fn h5_scalar<T: hdf5::H5Type>(file: &hdf5::File, name: &str, v: T) {
+    file.new_dataset::<T>()
+        .create(name)
+        .unwrap()
+        .write_scalar(&v)
+        .unwrap();
+}
+
+/// A dataset `name` of `file` of `shape` holding `v` (row-major).
+fn h5_array<T: hdf5::H5Type>(file: &hdf5::File, name: &str, shape: &[usize], v: &[T]) {
+    file.new_dataset::<T>()
+        .shape(shape)
+        .create(name)
+        .unwrap()
+        .write_raw(v)
+        .unwrap();
+}
+
+/// The N x 3 rows of the columns `c` of `snap`, row-major, as `T`.
+fn nx3<T>(snap: &discdiag_analysis::Snapshot, c: [&str; 3], to: fn(f64) -> T) -> Vec<T> {
+    let [a, b, d] = c.map(|c| snap.f64s(c).unwrap());
+    (0..snap.len())
+        .flat_map(|i| [to(a[i]), to(b[i]), to(d[i])])
+        .collect()
+}
+
+/// `snap` in the layout Phantom's `phantom2hdf5` writes (a `header` group
+/// of one dataset per tag, `particles/{xyz, vxyz}` N x 3 f64, `h` float32,
+/// `iorig` int64), written here through the hdf5 crate, not by discdiag:
+/// the particles for which `accreted(i)` accreted (h < 0).
+fn phantom_h5(path: &Path, snap: &discdiag_analysis::Snapshot, accreted: &dyn Fn(usize) -> bool) {
+    let n = snap.len();
+    let file = hdf5::File::create(path).unwrap();
+    let eos = snap.meta.eos.unwrap();
+    let mut npartoftype = vec![0i64; 8];
+    npartoftype[0] = n as i64;
+    let mut massoftype = vec![0.0; 8];
+    massoftype[0] = snap.common_mass().unwrap();
+    h5_array(&file, "header/npartoftype", &[8], &npartoftype);
+    h5_array(&file, "header/massoftype", &[8], &massoftype);
+    h5_scalar(&file, "header/iexternalforce", 1i32);
+    h5_scalar(&file, "header/ieos", 3i32);
+    h5_scalar(&file, "header/RK2", 1.5 * eos.cs0().powi(2));
+    h5_scalar(&file, "header/qfacdisc", eos.q() / 2.0);
+    h5_scalar(&file, "header/time", snap.meta.time);
+    h5_scalar(&file, "header/hfact", 1.14);
+    h5_scalar(&file, "header/alpha", 1.0);
+    h5_array(
+        &file,
+        "particles/xyz",
+        &[n, 3],
+        &nx3(snap, ["x", "y", "z"], |v| v),
+    );
+    h5_array(
+        &file,
+        "particles/vxyz",
+        &[n, 3],
+        &nx3(snap, ["vx", "vy", "vz"], |v| v),
+    );
+    let h: Vec<f32> = snap
+        .f64s("h")
+        .unwrap()
+        .iter()
+        .enumerate()
+        .map(|(i, &h)| if accreted(i) { -(h as f32) } else { h as f32 })
+        .collect();
+    h5_array(&file, "particles/h", &[n], &h);
+    let iorig: Vec<i64> = (1..=n as i64).collect();
+    h5_array(&file, "particles/iorig", &[n], &iorig);
+}
+
+/// `snap` as a GADGET (`swift` false) or SWIFT HDF5 snapshot of its gas,
+/// written here through the hdf5 crate, not by discdiag, in the codes'
+/// conventions: single-precision `PartType0` datasets; GADGET's mass in
+/// `MassTable`, its `SmoothingLength` the kernel support 2h and its units
+/// in `Parameters`; SWIFT's `Masses`, its `SmoothingLengths` 2h / gamma
+/// (`HydroScheme/Kernel gamma`) and its `Units` group.
+fn gadget_h5(path: &Path, snap: &discdiag_analysis::Snapshot, swift: bool) {
+    const GAMMA: f64 = 1.825742;
+    let n = snap.len();
+    let m0 = snap.common_mass().unwrap();
+    let file = hdf5::File::create(path).unwrap();
+    let header = file.create_group("Header").unwrap();
+    let attr = |g: &hdf5::Group, name: &str, v: &[f64]| {
+        g.new_attr_builder().with_data(v).create(name).unwrap();
+    };
+    header
+        .new_attr_builder()
+        .with_data(&[n as u32, 0, 0, 0, 0, 0])
+        .create("NumPart_ThisFile")
+        .unwrap();
+    attr(
+        &header,
+        "MassTable",
+        &[if swift { 0.0 } else { m0 }, 0.0, 0.0, 0.0, 0.0, 0.0],
+    );
+    attr(&header, "Time", &[snap.meta.time]);
+    let (udist, umass, utime) = (1.496e15, 1.9891e33, 5.022728790082334e9);
+    let h = snap.f64s("h").unwrap();
+    let f32s = |v: &[f64], k: f64| -> Vec<f32> { v.iter().map(|&x| (k * x) as f32).collect() };
+    let gas = |name: &str| format!("PartType0/{name}");
+    h5_array(
+        &file,
+        &gas("Coordinates"),
+        &[n, 3],
+        &nx3(snap, ["x", "y", "z"], |v| v as f32),
+    );
+    h5_array(
+        &file,
+        &gas("Velocities"),
+        &[n, 3],
+        &nx3(snap, ["vx", "vy", "vz"], |v| v as f32),
+    );
+    let ids: Vec<u32> = (1..=n as u32).collect();
+    h5_array(&file, &gas("ParticleIDs"), &[n], &ids);
+    if swift {
+        let units = file.create_group("Units").unwrap();
+        attr(&units, "Unit length in cgs (U_L)", &[udist]);
+        attr(&units, "Unit mass in cgs (U_M)", &[umass]);
+        attr(&units, "Unit time in cgs (U_t)", &[utime]);
+        attr(
+            &file.create_group("HydroScheme").unwrap(),
+            "Kernel gamma",
+            &[GAMMA],
+        );
+        h5_array(&file, &gas("Masses"), &[n], &vec![m0 as f32; n]);
+        h5_array(&file, &gas("SmoothingLengths"), &[n], &f32s(h, 2.0 / GAMMA));
+    } else {
+        let p = file.create_group("Parameters").unwrap();
+        attr(&p, "UnitLength_in_cm", &[udist]);
+        attr(&p, "UnitMass_in_g", &[umass]);
+        attr(&p, "UnitVelocity_in_cm_per_s", &[udist / utime]);
+        h5_array(&file, &gas("SmoothingLength"), &[n], &f32s(h, 2.0));
+    }
+}
+
+#[test]
+fn the_diagnostics_of_split_phantom_hdf5_gadget_and_swift_files_equal_one_process() {
+    // Each rank reads a hyperslab of its range of every dataset; the
+    // accreted particles of the phantom2hdf5 files (past rank 0's slice,
+    // see `phantom_discs`) are summed over the ranks. The single process
+    // on the same files is the truth, to the tolerance of the native tests.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let [one, two] = [(11, 1.0, 97), (12, 1.5, 53)].map(|(seed, t, every)| {
+        let path = dir.join(format!("disc{seed}.h5"));
+        let disc = discdiag_analysis::synthetic::disc(300_000, seed, t).unwrap();
+        phantom_h5(&path, &disc, &|i| i >= SLICE && i.is_multiple_of(every));
+        path.display().to_string()
+    });
+    let disc = discdiag_analysis::synthetic::disc(300_000, 13, 1.0).unwrap();
+    let [gadget, swift] = [false, true].map(|swift| {
+        let path = dir.join(format!("disc-{swift}.hdf5"));
+        gadget_h5(&path, &disc, swift);
+        path.display().to_string()
+    });
+    let fixture = common::fixture("phantom/disc20k_00000.h5");
+    let real = fixture.to_str().unwrap();
+    let (one, two, gadget, swift) = (one.as_str(), two.as_str(), gadget.as_str(), swift.as_str());
+    split_equals_single(
+        dir,
+        TOL,
+        &[
+            ("sigma", vec![one, "--centre", "com"]),
+            ("sigma", vec![real, "--log"]),
+            ("vertical", vec![one, "--R", "1.5"]),
+            ("mach", vec![one]),
+            ("mdot", vec![one, two, "--central"]),
+            ("sigma", vec![gadget, "--centre", "com"]),
+            ("vr-map", vec![gadget]),
+            ("sigma", vec![swift, "--log"]),
+            ("vertical", vec![swift, "--all-R", "--bins", "5"]),
+        ],
+    );
+    // The central rate differences the accreted masses, which each rank
+    // counts only in its range: the reduced totals make it the whole's.
+    let got = json(&dir.join("4-mdot-ranks.json"))["rates"][0]["mdot0"]
+        .as_f64()
+        .unwrap();
+    let count = |every: usize| (SLICE..300_000).filter(|i| i.is_multiple_of(every)).count();
+    let want = (count(53) - count(97)) as f64 * (0.01 / 300_000.0) / 0.5;
+    assert!((got - want).abs() <= 1e-9 * want, "{got} against {want}");
 }

@@ -37,10 +37,12 @@ pub struct Part {
 impl Mpi {
     /// Reads this rank's part of the snapshot at `path` (the `rank`-th of
     /// `size` contiguous ranges of its particles, whole binning slices
-    /// each) from a native HDF5, a Parquet file or a Phantom dump, or every
-    /// rank's one error. The particles a Phantom dump keeps as accreted
-    /// (h <= 0) are summed over the ranks ([`Mpi::accreted`]), so that the
-    /// part's header and particle count are those of the whole snapshot.
+    /// each) from an HDF5 file (native, phantom2hdf5, GADGET or SWIFT: a
+    /// hyperslab of each dataset), a Parquet file or a Phantom dump, or
+    /// every rank's one error. The particles a Phantom dump or its
+    /// phantom2hdf5 conversion keeps as accreted (h <= 0) are summed over
+    /// the ranks ([`Mpi::accreted`]), so that the part's header and
+    /// particle count are those of the whole snapshot.
     pub fn read_part(&self, path: &Path, opts: &ReadOptions) -> Result<Part> {
         let read = || -> Result<(Part, SourceFormat)> {
             let format = match opts.format {
@@ -52,11 +54,15 @@ impl Mpi {
                 SourceFormat::Native => io::native::read_part(path, opts, rank, size)?,
                 SourceFormat::Parquet => io::arrow::read_parquet_part(path, opts, rank, size)?,
                 SourceFormat::Phantom => io::phantom::read_part(path, opts, rank, size)?,
+                SourceFormat::PhantomHdf5 => io::phantom_h5::read_part(path, opts, rank, size)?,
+                SourceFormat::Gadget | SourceFormat::Swift => {
+                    io::gadget::read_part(path, opts, rank, size)?
+                }
                 _ => {
                     return Err(Error::Input {
                         path: path.to_path_buf(),
                         what: format!(
-                            "a {} snapshot: only native HDF5, Parquet and Phantom snapshots are split between MPI ranks (`discdiag convert` makes a native one)",
+                            "a {} snapshot: only HDF5 (native, phantom2hdf5, GADGET, SWIFT), Parquet and Phantom snapshots are split between MPI ranks (`discdiag convert` makes a native one)",
                             format.name()
                         ),
                     });
@@ -65,7 +71,7 @@ impl Mpi {
             Ok((Part { snap, first, n }, format))
         };
         let (mut part, format) = self.agree(read())?;
-        if format == SourceFormat::Phantom {
+        if matches!(format, SourceFormat::Phantom | SourceFormat::PhantomHdf5) {
             part.n = self.count(part.snap.len() as u64) as usize;
             let whole = self.accreted(&part.snap.meta.accreted);
             part.snap.meta.accreted = whole;
