@@ -390,119 +390,17 @@ fn the_ring_spectrum_of_a_split_snapshot_equals_one_process() {
 /// Phantom wrote, in the analysis crate's tests): its particles cut into
 /// MPI blocks of `blocks` particles each (their sum), the particles for
 /// which `accreted(i)` accreted (h < 0, as Phantom marks them), records
-/// longer than
-/// 1 MiB + 3 bytes split into gfortran subrecords (as gfortran splits
-/// those over 2 GiB), so that the ranks' ranges start inside MPI blocks
-/// and subrecords.
+/// longer than 1 MiB + 3 bytes split into gfortran subrecords (as gfortran
+/// splits those over 2 GiB), so that the ranks' ranges start inside MPI
+/// blocks and subrecords.
 fn phantom_dump(
     path: &Path,
     snap: &discdiag_analysis::Snapshot,
     blocks: &[usize],
     accreted: &dyn Fn(usize) -> bool,
 ) {
-    use discdiag_analysis::io::phantom_dump::{
-        ArrayData, ByteOrder, DataType, HeaderEntry, HeaderValues,
-    };
-    use discdiag_analysis::io::phantom_write::{ArraySpec, BlockSpec, DumpSpec, write_dump};
-    let n = snap.len();
-    assert_eq!(blocks.iter().sum::<usize>(), n);
-    let entry = |data_type, tag: &str, values| HeaderEntry {
-        data_type,
-        tag: tag.to_owned(),
-        values,
-    };
-    let mut npartoftype = vec![0; 8];
-    npartoftype[0] = n as i64;
-    let mut massoftype = vec![0.0; 8];
-    massoftype[0] = snap.common_mass().unwrap();
-    let eos = snap.meta.eos.unwrap();
-    let header = vec![
-        entry(
-            DataType::DefaultInt,
-            "npartoftype",
-            HeaderValues::Int(npartoftype),
-        ),
-        entry(
-            DataType::DefaultInt,
-            "nblocks",
-            HeaderValues::Int(vec![blocks.len() as i64]),
-        ),
-        entry(DataType::Int4, "iexternalforce", HeaderValues::Int(vec![1])),
-        entry(DataType::Int4, "ieos", HeaderValues::Int(vec![3])),
-        entry(
-            DataType::DefaultReal,
-            "RK2",
-            HeaderValues::Real(vec![1.5 * eos.cs0().powi(2)]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "qfacdisc",
-            HeaderValues::Real(vec![eos.q() / 2.0]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "time",
-            HeaderValues::Real(vec![snap.meta.time]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "hfact",
-            HeaderValues::Real(vec![1.14]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "alpha",
-            HeaderValues::Real(vec![1.0]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "massoftype",
-            HeaderValues::Real(massoftype),
-        ),
-    ];
-    let col = |c: &str| snap.f64s(c).unwrap();
-    let h: Vec<f32> = col("h")
-        .iter()
-        .enumerate()
-        .map(|(i, &h)| if accreted(i) { -(h as f32) } else { h as f32 })
-        .collect();
-    let mut start = 0;
-    let domains = blocks
-        .iter()
-        .map(|&b| {
-            let r = start..start + b;
-            start += b;
-            let f8 = |c: &str| {
-                ArraySpec::new(
-                    c,
-                    DataType::DefaultReal,
-                    ArrayData::F8(col(c)[r.clone()].to_vec()),
-                )
-            };
-            let iorig = (r.start as i64 + 1..=r.end as i64).collect();
-            let gas = vec![
-                ArraySpec::new("iorig", DataType::Int8, ArrayData::I8(iorig)),
-                f8("x"),
-                f8("y"),
-                f8("z"),
-                f8("vx"),
-                f8("vy"),
-                f8("vz"),
-                ArraySpec::new("h", DataType::Real4, ArrayData::F4(h[r.clone()].to_vec())),
-            ];
-            vec![BlockSpec { n: b, arrays: gas }, BlockSpec::default()]
-        })
-        .collect();
-    let spec = DumpSpec {
-        byte_order: ByteOrder::Little,
-        real_bytes: 8,
-        int_bytes: 4,
-        version: 1,
-        file_id: "FT:Phantom:2026.0.1: (hydro): discdiag test".to_owned(),
-        header,
-        domains,
-        max_subrecord: (1 << 20) + 3,
-    };
+    use discdiag_analysis::io::phantom_write::{snapshot_dump, write_dump};
+    let spec = snapshot_dump(snap, blocks, accreted, (1 << 20) + 3).unwrap();
     let mut out = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
     write_dump(&spec, &mut out).unwrap();
 }

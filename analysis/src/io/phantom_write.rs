@@ -66,6 +66,119 @@ use super::phantom_dump::{
     ArrayData, ByteOrder, DataType, HeaderEntry, HeaderValues, INT1, INT1_OLD, INT2, Layout,
     TAG_LEN,
 };
+use crate::error::{Error, Result};
+use crate::snapshot::Snapshot;
+
+/// The Phantom full dump of a double-precision build (`iorig` int8; x, y,
+/// z, vx, vy, vz real8; h real4, as Phantom writes it) of the particles
+/// of `snap`, one gas type of its common mass, cut into MPI blocks of
+/// `blocks` particles (which sum to its count), the particles for which
+/// `accreted(i)` marked accreted (h < 0, as Phantom keeps them), records
+/// longer than `max_subrecord` bytes split into gfortran subrecords. The
+/// header holds what discdiag reads back: `npartoftype`, `massoftype`,
+/// `nblocks`, `time`, a point-mass star (`iexternalforce` = 1), the
+/// locally isothermal EOS (`ieos` = 3, RK2 = 3/2 c_s0^2, `qfacdisc` =
+/// q/2), `hfact` and the viscosity's `alpha` when `snap` has them. For
+/// making large dumps to measure and test the reader on, from a synthetic
+/// disc.
+pub fn snapshot_dump(
+    snap: &Snapshot,
+    blocks: &[usize],
+    accreted: &dyn Fn(usize) -> bool,
+    max_subrecord: usize,
+) -> Result<DumpSpec> {
+    let n = snap.len();
+    if blocks.iter().sum::<usize>() != n {
+        return Err(Error::Invalid(format!(
+            "MPI blocks of {} particles in all for a snapshot of {n}",
+            blocks.iter().sum::<usize>()
+        )));
+    }
+    let m0 = snap.common_mass().ok_or_else(|| {
+        Error::Invalid("the particles have several masses: a dump of one type needs one".into())
+    })?;
+    let entry = |data_type, tag: &str, values| HeaderEntry {
+        data_type,
+        tag: tag.to_owned(),
+        values,
+    };
+    let real = |tag: &str, v: f64| entry(DataType::DefaultReal, tag, HeaderValues::Real(vec![v]));
+    let mut npartoftype = vec![0; 8];
+    npartoftype[0] = n as i64;
+    let mut massoftype = vec![0.0; 8];
+    massoftype[0] = m0;
+    let mut header = vec![
+        entry(
+            DataType::DefaultInt,
+            "npartoftype",
+            HeaderValues::Int(npartoftype),
+        ),
+        entry(
+            DataType::DefaultInt,
+            "nblocks",
+            HeaderValues::Int(vec![blocks.len() as i64]),
+        ),
+        entry(DataType::Int4, "iexternalforce", HeaderValues::Int(vec![1])),
+        real("time", snap.meta.time),
+        entry(
+            DataType::DefaultReal,
+            "massoftype",
+            HeaderValues::Real(massoftype),
+        ),
+    ];
+    if let Some(eos) = snap.meta.eos {
+        header.push(entry(DataType::Int4, "ieos", HeaderValues::Int(vec![3])));
+        header.push(real("RK2", 1.5 * eos.cs0().powi(2)));
+        header.push(real("qfacdisc", eos.q() / 2.0));
+    }
+    header.extend(snap.meta.hfact.map(|h| real("hfact", h)));
+    header.extend(snap.meta.av.as_ref().map(|av| real("alpha", av.alpha)));
+    const TAGS: [&str; 6] = ["x", "y", "z", "vx", "vy", "vz"];
+    let cols = TAGS
+        .iter()
+        .map(|c| snap.f64s(c))
+        .collect::<Result<Vec<_>>>()?;
+    let h: Vec<f32> = snap
+        .f64s("h")?
+        .iter()
+        .enumerate()
+        .map(|(i, &h)| if accreted(i) { -(h as f32) } else { h as f32 })
+        .collect();
+    let mut start = 0;
+    let mut domains = Vec::with_capacity(blocks.len());
+    for &b in blocks {
+        let r = start..start + b;
+        start += b;
+        let mut gas = vec![ArraySpec::new(
+            "iorig",
+            DataType::Int8,
+            ArrayData::I8((r.start as i64 + 1..=r.end as i64).collect()),
+        )];
+        for (tag, c) in TAGS.iter().zip(&cols) {
+            gas.push(ArraySpec::new(
+                tag,
+                DataType::DefaultReal,
+                ArrayData::F8(c[r.clone()].to_vec()),
+            ));
+        }
+        gas.push(ArraySpec::new(
+            "h",
+            DataType::Real4,
+            ArrayData::F4(h[r].to_vec()),
+        ));
+        domains.push(vec![BlockSpec { n: b, arrays: gas }, BlockSpec::default()]);
+    }
+    Ok(DumpSpec {
+        byte_order: ByteOrder::Little,
+        real_bytes: 8,
+        int_bytes: 4,
+        version: 1,
+        file_id: "FT:Phantom:2026.0.1: (hydro): discdiag synthetic disc".to_owned(),
+        header,
+        domains,
+        max_subrecord,
+    })
+}
 
 /// Longest subrecord gfortran writes (2³¹ − 9 bytes): longer records are split.
 pub const GFORTRAN_MAX_SUBRECORD: usize = 2_147_483_639;
@@ -579,6 +692,46 @@ mod tests {
 
     fn le(v: i32) -> [u8; 4] {
         v.to_le_bytes()
+    }
+
+    /// The dump of a synthetic disc in three MPI blocks reads back as the
+    /// disc: the positions and velocities bit for bit, h rounded to real4,
+    /// the accreted particles left out and their mass counted, the header's
+    /// EOS, hfact and star.
+    #[test]
+    fn a_snapshot_dump_reads_back_as_the_snapshot() {
+        let disc = crate::synthetic::disc(1000, 5, 0.5).unwrap();
+        let accreted = |i: usize| i % 100 == 7;
+        let spec = snapshot_dump(&disc, &[300, 600, 100], &accreted, 1000).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("disc_00000");
+        std::fs::write(&path, write(&spec).unwrap()).unwrap();
+        let back = crate::io::read(&path, &Default::default()).unwrap();
+        let kept: Vec<usize> = (0..1000).filter(|&i| !accreted(i)).collect();
+        assert_eq!(back.len(), 990);
+        for c in ["x", "y", "z", "vx", "vy", "vz", "h"] {
+            let (want, got) = (disc.f64s(c).unwrap(), back.f64s(c).unwrap());
+            for (&i, &g) in kept.iter().zip(got) {
+                let w = if c == "h" {
+                    f64::from(want[i] as f32)
+                } else {
+                    want[i]
+                };
+                assert_eq!(g, w, "{c} of particle {i}");
+            }
+        }
+        let ids: Vec<u64> = kept.iter().map(|&i| i as u64 + 1).collect();
+        assert_eq!(back.ids().unwrap(), ids);
+        assert_eq!(back.meta.accreted.count, 10);
+        assert!((back.meta.accreted.mass - 10.0 * 1e-5).abs() <= 1e-18);
+        let eos = back.meta.eos.unwrap();
+        assert!((eos.cs0() - 0.05).abs() <= 1e-15 && (eos.q() - 0.75).abs() <= 1e-15);
+        assert_eq!(
+            (back.meta.hfact, back.meta.m_star, back.meta.time),
+            (Some(1.14), Some(1.0), 0.5)
+        );
+        let e = snapshot_dump(&disc, &[999], &accreted, 1000).unwrap_err();
+        assert!(e.to_string().contains("1000"), "{e}");
     }
 
     #[test]
