@@ -268,16 +268,40 @@ fn sigma_of_a_snapshot_split_between_ranks_equals_one_process() {
             assert!((x - y).abs() <= TOL * y.abs(), "{x} against {y}");
         }
     }
-    // A format that cannot be split is one clear error from every rank.
+    // Arrow IPC too (the rows of each rank's range, cut out of the
+    // memory-mapped batch).
     let ipc = tmp.path().join("disc.arrow");
     discdiag_analysis::io::write(&ipc, &disc, &Default::default()).unwrap();
-    let r = mpirun(2, &["sigma", ipc.to_str().unwrap()]);
+    let i = ipc.to_str().unwrap();
+    let (want, got) = (tmp.path().join("ipc1.csv"), tmp.path().join("ipc2.csv"));
+    ok(&discdiag(&[
+        "sigma",
+        i,
+        "-o",
+        want.to_str().unwrap(),
+        "--log",
+    ]));
+    ok(&mpirun(
+        2,
+        &["sigma", i, "-o", got.to_str().unwrap(), "--log"],
+    ));
+    let (g, w) = (numbers(&got), numbers(&want));
+    assert_eq!(g.len(), w.len());
+    for (rg, rw) in g.iter().zip(&w) {
+        for (x, y) in rg.iter().zip(rw) {
+            assert!((x - y).abs() <= TOL * y.abs(), "{x} against {y}");
+        }
+    }
+    // A format that cannot be split (ASCII: no index to seek to a row by)
+    // is one clear error from every rank.
+    let ascii = common::fixture("ascii/disc2k.txt");
+    let r = mpirun(2, &["sigma", ascii.to_str().unwrap()]);
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);
     let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
     assert_eq!(ours.len(), 1, "{err}");
     assert!(
-        ours[0].contains("Parquet and Phantom snapshots are split"),
+        ours[0].contains("Arrow IPC and Phantom snapshots are split"),
         "{err}"
     );
 }

@@ -190,6 +190,102 @@ pub fn read_ipc(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     assemble(path, &schema, &names, batches, SourceFormat::Arrow)
 }
 
+/// The `part`-th of `parts` contiguous ranges of the rows of an Arrow IPC
+/// file ([`crate::io::native::part_rows`]), without reading the others:
+/// the file is memory-mapped and every record batch decoded without a
+/// copy (which reads its metadata only), then the batches are cut to the
+/// range, so that only the pages of the range's values of the projected
+/// columns are read. Returns the part's snapshot (with the file's whole
+/// metadata), the index of its first row and the file's row count. The
+/// part's columns stay in the mapping (the file must not be truncated
+/// while they are in use; discdiag never writes over a file it reads).
+pub fn read_ipc_part(
+    path: &Path,
+    opts: &ReadOptions,
+    part: usize,
+    parts: usize,
+) -> Result<(Snapshot, usize, usize)> {
+    read_ipc_rows(path, opts, &|n| {
+        crate::io::native::part_rows(n, part, parts)
+    })
+}
+
+/// [`read_ipc_part`] of the rows `rows(n)` of the file's `n`.
+pub fn read_ipc_rows(
+    path: &Path,
+    opts: &ReadOptions,
+    rows: &dyn Fn(usize) -> std::ops::Range<usize>,
+) -> Result<(Snapshot, usize, usize)> {
+    let file = File::open(path).map_err(io_err(path))?;
+    // SAFETY: the mapping is only read, and discdiag writes every output
+    // under a temporary name renamed into place, never into a file it
+    // reads.
+    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io_err(path))?;
+    let buffer = arrow_buffer::Buffer::from(bytes::Bytes::from_owner(map));
+    let ipc = |what: String| Error::format(path, format!("not an Arrow IPC file: {what}"));
+    let len = buffer.len();
+    let tail: [u8; 10] = buffer
+        .get(len.saturating_sub(10)..)
+        .and_then(|t| t.try_into().ok())
+        .ok_or_else(|| ipc(format!("{len} bytes")))?;
+    let footer_len = arrow_ipc::reader::read_footer_length(tail).map_err(arrow_err(path))?;
+    let footer_at = (len - 10)
+        .checked_sub(footer_len)
+        .ok_or_else(|| ipc(format!("a footer of {footer_len} bytes in {len}")))?;
+    let footer = arrow_ipc::root_as_footer(&buffer[footer_at..len - 10])
+        .map_err(|e| ipc(format!("footer: {e}")))?;
+    let schema = Arc::new(
+        arrow_ipc::convert::try_fb_to_schema(
+            footer
+                .schema()
+                .ok_or_else(|| ipc("a footer without a schema".into()))?,
+        )
+        .map_err(arrow_err(path))?,
+    );
+    let proj = projection(&schema, opts);
+    let mut decoder = arrow_ipc::reader::FileDecoder::new(schema.clone(), footer.version())
+        .with_projection(proj.iter().map(|(i, _)| *i).collect());
+    let block_data = |b: &arrow_ipc::Block| -> Result<arrow_buffer::Buffer> {
+        let start = usize::try_from(b.offset()).ok();
+        let size = usize::try_from(b.metaDataLength())
+            .ok()
+            .zip(usize::try_from(b.bodyLength()).ok());
+        match (start, size) {
+            (Some(start), Some((meta, body))) if start + meta + body <= footer_at => {
+                Ok(buffer.slice_with_length(start, meta + body))
+            }
+            _ => Err(ipc(format!("a block at byte {} past the data", b.offset()))),
+        }
+    };
+    for block in footer.dictionaries().iter().flatten() {
+        decoder
+            .read_dictionary(block, &block_data(block)?)
+            .map_err(arrow_err(path))?;
+    }
+    let mut batches = Vec::new();
+    for block in footer.recordBatches().iter().flatten() {
+        let batch = decoder
+            .read_record_batch(block, &block_data(block)?)
+            .map_err(arrow_err(path))?;
+        batches.extend(batch);
+    }
+    let n = batches.iter().map(RecordBatch::num_rows).sum();
+    let rows = rows(n);
+    let mut start = 0;
+    let mut mine = Vec::new();
+    for batch in &batches {
+        let end = start + batch.num_rows();
+        let (lo, hi) = (rows.start.max(start), rows.end.min(end));
+        if lo < hi {
+            mine.push(batch.slice(lo - start, hi - lo));
+        }
+        start = end;
+    }
+    let names: Vec<&str> = proj.iter().map(|(_, c)| *c).collect();
+    let snap = assemble(path, &schema, &names, mine, SourceFormat::Arrow)?;
+    Ok((snap, rows.start, n))
+}
+
 /// Reads a Parquet file, decoding only the projected columns.
 pub fn read_parquet(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     read_parquet_rows(path, opts, None).map(|(snap, _, _)| snap)
@@ -318,6 +414,60 @@ mod tests {
         let s = read_parquet(&path, &ReadOptions::default()).unwrap();
         assert_eq!(s.f64s("x").unwrap(), [1.0, 2.0, 3.0]);
         assert_eq!(s.f64s("m").unwrap(), [1e-3; 3]);
+    }
+
+    /// The parts of an Arrow IPC file concatenate to the whole read: of
+    /// K = 1..4 ranges of the one-batch file pyarrow wrote (with columns
+    /// of other types, cast), and of the MPI split of 6e5 rows in batches
+    /// of 1e5 (parts of 2^18, 2^18 and the rest, ending inside batches).
+    #[test]
+    fn parts_of_an_arrow_ipc_file_concatenate_to_the_whole_read() {
+        use crate::io::phantom::tests::assert_parts_make_whole;
+        let opts = ReadOptions::default();
+        let fixture = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../fixtures/arrow/disc2k_pyarrow.arrow"
+        ));
+        let whole = read_ipc(fixture, &opts).unwrap();
+        let n = 2_000;
+        assert_eq!(whole.len(), n);
+        for parts in 1..=4 {
+            let split: Vec<(Snapshot, usize, usize)> = (0..parts)
+                .map(|k| {
+                    read_ipc_rows(fixture, &opts, &|n| n * k / parts..n * (k + 1) / parts).unwrap()
+                })
+                .collect();
+            for (k, (_, first, total)) in split.iter().enumerate() {
+                assert_eq!((*first, *total), (n * k / parts, n));
+            }
+            let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
+            assert_parts_make_whole(&whole, &snaps);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("disc.arrow");
+        let snap = crate::synthetic::disc(600_000, 3, 1.0).unwrap();
+        let batch = with_meta(&snap).unwrap();
+        let mut w =
+            arrow_ipc::writer::FileWriter::try_new(File::create(&path).unwrap(), &batch.schema())
+                .unwrap();
+        for k in 0..6 {
+            w.write(&batch.slice(k * 100_000, 100_000)).unwrap();
+        }
+        w.finish().unwrap();
+        let whole = read_ipc(&path, &opts).unwrap();
+        let parts: Vec<(Snapshot, usize, usize)> = (0..3)
+            .map(|k| read_ipc_part(&path, &opts, k, 3).unwrap())
+            .collect();
+        let firsts: Vec<(usize, usize)> = parts.iter().map(|(_, f, n)| (*f, *n)).collect();
+        assert_eq!(
+            firsts,
+            [(0, 600_000), (1 << 18, 600_000), (1 << 19, 600_000)]
+        );
+        let snaps: Vec<Snapshot> = parts.into_iter().map(|(s, _, _)| s).collect();
+        assert_parts_make_whole(&whole, &snaps);
+        std::fs::write(&path, b"ARROW1 too short").unwrap();
+        let e = read_ipc_part(&path, &opts, 0, 2).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("{}: ", path.display())), "{e}");
     }
 
     #[test]

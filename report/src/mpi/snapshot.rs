@@ -38,8 +38,8 @@ impl Mpi {
     /// Reads this rank's part of the snapshot at `path` (the `rank`-th of
     /// `size` contiguous ranges of its particles, whole binning slices
     /// each) from an HDF5 file (native, phantom2hdf5, GADGET or SWIFT: a
-    /// hyperslab of each dataset), a Parquet file or a Phantom dump, or
-    /// every rank's one error. The particles a Phantom dump or its
+    /// hyperslab of each dataset), a Parquet or Arrow IPC file or a Phantom
+    /// dump, or every rank's one error. The particles a Phantom dump or its
     /// phantom2hdf5 conversion keeps as accreted (h <= 0) are summed over
     /// the ranks ([`Mpi::accreted`]), so that the part's header and
     /// particle count are those of the whole snapshot.
@@ -53,6 +53,7 @@ impl Mpi {
             let (snap, first, n) = match format {
                 SourceFormat::Native => io::native::read_part(path, opts, rank, size)?,
                 SourceFormat::Parquet => io::arrow::read_parquet_part(path, opts, rank, size)?,
+                SourceFormat::Arrow => io::arrow::read_ipc_part(path, opts, rank, size)?,
                 SourceFormat::Phantom => io::phantom::read_part(path, opts, rank, size)?,
                 SourceFormat::PhantomHdf5 => io::phantom_h5::read_part(path, opts, rank, size)?,
                 SourceFormat::Gadget | SourceFormat::Swift => {
@@ -62,7 +63,7 @@ impl Mpi {
                     return Err(Error::Input {
                         path: path.to_path_buf(),
                         what: format!(
-                            "a {} snapshot: only HDF5 (native, phantom2hdf5, GADGET, SWIFT), Parquet and Phantom snapshots are split between MPI ranks (`discdiag convert` makes a native one)",
+                            "a {} snapshot: only HDF5 (native, phantom2hdf5, GADGET, SWIFT), Parquet, Arrow IPC and Phantom snapshots are split between MPI ranks (`discdiag convert` makes a native one)",
                             format.name()
                         ),
                     });
