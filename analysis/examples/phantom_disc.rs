@@ -4,7 +4,7 @@
 //! a dump between MPI ranks on a large file (docs/scaling.md):
 //!
 //! ```sh
-//! cargo run --release -p discdiag-analysis --example phantom_disc -- 10000000 big_00000
+//! cargo run -p discdiag-analysis --example phantom_disc -- 10000000 big_00000
 //! ```
 //!
 //! Arguments: the particle count N and the output path (written
