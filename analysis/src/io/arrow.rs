@@ -249,10 +249,13 @@ pub fn read_ipc_rows(
         let start = usize::try_from(b.offset()).ok();
         let size = usize::try_from(b.metaDataLength())
             .ok()
-            .zip(usize::try_from(b.bodyLength()).ok());
+            .zip(usize::try_from(b.bodyLength()).ok())
+            .and_then(|(meta, body)| meta.checked_add(body));
         match (start, size) {
-            (Some(start), Some((meta, body))) if start + meta + body <= footer_at => {
-                Ok(buffer.slice_with_length(start, meta + body))
+            (Some(start), Some(size))
+                if start.checked_add(size).is_some_and(|e| e <= footer_at) =>
+            {
+                Ok(buffer.slice_with_length(start, size))
             }
             _ => Err(ipc(format!("a block at byte {} past the data", b.offset()))),
         }
