@@ -27,21 +27,15 @@ pub struct Args {
 
 /// Runs `discdiag alpha-cont` (each snapshot split between the ranks of an MPI
 /// job when started by an MPI launcher, with the feature `mpi`).
-pub fn run(a: Args) -> Result<()> {
-    let ranks = Ranks::start();
-    let outcome = measure(&a, &ranks);
-    ranks.finish(outcome)
-}
-
+///
 /// Measures alpha_cont(R) and, on rank 0, prints and writes it.
-fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
+pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     if a.av.beta.is_some() {
         bail!("--beta: alpha_cont (Eqs. 7-8) does not depend on beta");
     }
     let av = a.av.kind()?;
-    c.check_outputs(&[])?;
-    let snap = ranks.read(&c.input, &c.snapshot, &[])?;
+    let snap = c.open(ranks, &[])?;
     let p = alpha_cont::Params {
         centre: c.frame.centre,
         r: a.r.spec(),

@@ -18,14 +18,9 @@ pub struct Args {
 
 /// Runs `discdiag anisotropy` (each snapshot split between the ranks of an MPI
 /// job when started by an MPI launcher, with the feature `mpi`).
-pub fn run(a: Args) -> Result<()> {
-    let ranks = Ranks::start();
-    let outcome = measure(&a, &ranks);
-    ranks.finish(outcome)
-}
-
+///
 /// Measures the mean fields and, on rank 0, prints and writes the result.
-fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
+pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let p = a.grid.params((Some(MEAN_RANGE.0), Some(MEAN_RANGE.1)))?;
     let fields = a.grid.fields(&p, ranks)?;
     let d = turbulence::anisotropy(&fields).map_err(|e| anyhow!(e))?;

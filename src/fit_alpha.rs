@@ -26,14 +26,9 @@ pub struct Args {
 
 /// Runs `discdiag fit-alpha` (each snapshot split between the ranks of an MPI
 /// job when started by an MPI launcher, with the feature `mpi`).
-pub fn run(a: Args) -> Result<()> {
-    let ranks = Ranks::start();
-    let outcome = measure(&a, &ranks);
-    ranks.finish(outcome)
-}
-
+///
 /// Fits alpha_2D and, on rank 0, prints and writes it.
-fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
+pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     c.check_outputs(&a.more)?;
     let params = a.fit.params(c)?;

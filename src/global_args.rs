@@ -15,6 +15,7 @@ use discdiag_analysis::plot::{self, Figure};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 
 use crate::input::InputArgs;
+use crate::ranks::Ranks;
 
 /// Input, centre, EOS override and outputs.
 #[derive(clap::Args, Clone, Debug)]
@@ -139,12 +140,12 @@ impl Common {
         )
     }
 
-    /// Reads the snapshot with only `columns` besides x, y, z, m, h.
-    pub fn read(&self, columns: &[&str]) -> Result<Snapshot> {
-        self.input.read(
-            &self.snapshot,
-            Some(columns.iter().map(|c| c.to_string()).collect()),
-        )
+    /// Checks the outputs ([`Common::check_outputs`] with no other
+    /// snapshot), then reads this process's particles of the snapshot
+    /// ([`Ranks::read`]) with only `columns` besides x, y, z, m, h.
+    pub fn open(&self, ranks: &Ranks, columns: &[&str]) -> Result<Snapshot> {
+        self.check_outputs(&[])?;
+        ranks.read(&self.input, &self.snapshot, columns)
     }
 
     /// The EOS given on the command line, if any.

@@ -21,17 +21,11 @@ pub struct Args {
 
 /// Runs `discdiag mach` (split between the ranks of an MPI job when
 /// started by an MPI launcher, with the feature `mpi`).
-pub fn run(a: Args) -> Result<()> {
-    let ranks = Ranks::start();
-    let outcome = measure(&a, &ranks);
-    ranks.finish(outcome)
-}
-
+///
 /// Measures Ma(R) and, on rank 0, prints and writes it.
-fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
+pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
-    c.check_outputs(&[])?;
-    let snap = ranks.read(&c.input, &c.snapshot, &["vx"])?;
+    let snap = c.open(ranks, &["vx"])?;
     let p = mach::Params {
         centre: c.frame.centre,
         r: a.r.spec(),

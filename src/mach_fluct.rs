@@ -28,14 +28,9 @@ fn parse_kind(s: &str) -> Result<MachKind, String> {
 
 /// Runs `discdiag mach-fluct` (each snapshot split between the ranks of an MPI
 /// job when started by an MPI launcher, with the feature `mpi`).
-pub fn run(a: Args) -> Result<()> {
-    let ranks = Ranks::start();
-    let outcome = measure(&a, &ranks);
-    ranks.finish(outcome)
-}
-
+///
 /// Measures the mean fields and, on rank 0, prints and writes the result.
-fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
+pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let p = a.grid.params((None, None))?;
     let fields = a.grid.fields(&p, ranks)?;
     let m = turbulence::mach_fluct(&fields, a.ma_f).map_err(|e| anyhow!(e))?;

@@ -40,6 +40,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+use crate::ranks::Ranks;
+
 /// Diagnostics for 3D SPH simulations of protoplanetary discs
 /// (Arena & Gonzalez 2013, MNRAS 433, 98).
 #[derive(Parser)]
@@ -106,20 +108,20 @@ fn main() -> ExitCode {
         Command::Info(a) => info::run(a),
         Command::Convert(a) => convert::run(a),
         Command::Simulate(a) => simulate::run(a),
-        Command::Sigma(a) => sigma::run(a),
-        Command::Vertical(a) => vertical::run(a),
-        Command::VrMap(a) => vr_map::run(a),
-        Command::Mach(a) => mach::run(a),
-        Command::Mdot(a) => mdot::run(a),
-        Command::FitAlpha(a) => fit_alpha::run(a),
-        Command::AlphaCont(a) => alpha_cont::run(a),
+        Command::Sigma(a) => Ranks::run(|r| sigma::run(&a, r)),
+        Command::Vertical(a) => Ranks::run(|r| vertical::run(&a, r)),
+        Command::VrMap(a) => Ranks::run(|r| vr_map::run(&a, r)),
+        Command::Mach(a) => Ranks::run(|r| mach::run(&a, r)),
+        Command::Mdot(a) => Ranks::run(|r| mdot::run(&a, r)),
+        Command::FitAlpha(a) => Ranks::run(|r| fit_alpha::run(&a, r)),
+        Command::AlphaCont(a) => Ranks::run(|r| alpha_cont::run(&a, r)),
         Command::Reynolds(a) => reynolds::run(a),
-        Command::AlphaRs(a) => alpha_rs::run(a),
-        Command::MachFluct(a) => mach_fluct::run(a),
-        Command::Anisotropy(a) => anisotropy::run(a),
+        Command::AlphaRs(a) => Ranks::run(|r| alpha_rs::run(&a, r)),
+        Command::MachFluct(a) => Ranks::run(|r| mach_fluct::run(&a, r)),
+        Command::Anisotropy(a) => Ranks::run(|r| anisotropy::run(&a, r)),
         Command::Profile(a) => profile::run(a),
         Command::Render(a) => render::run(a),
-        Command::Spectrum(a) => spectrum::run(a),
+        Command::Spectrum(a) => Ranks::run(|r| spectrum::run(&a, r)),
         Command::Pdf(a) => pdf::run(a),
         Command::Diffusion(a) => diffusion::run(a),
         Command::Report(a) => report::run(a),

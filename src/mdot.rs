@@ -27,15 +27,10 @@ pub struct Args {
 
 /// Runs `discdiag mdot` (each snapshot split between the ranks of an MPI
 /// job when started by an MPI launcher, with the feature `mpi`).
-pub fn run(a: Args) -> Result<()> {
-    let ranks = Ranks::start();
-    let outcome = measure(&a, &ranks);
-    ranks.finish(outcome)
-}
-
+///
 /// Measures the profile (or the central rate) and, on rank 0, prints and
 /// writes it.
-fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
+pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
     c.check_outputs(&a.more)?;
     if a.central {

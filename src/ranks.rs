@@ -23,10 +23,19 @@ pub enum Ranks {
 }
 
 impl Ranks {
-    /// The ranks of the MPI job this process was started in (with the
-    /// feature `mpi`), else this process alone. Called before anything
+    /// Runs a command: `measure` on every rank of the MPI job this process
+    /// was started in (with the feature `mpi`), else on this process alone,
+    /// then the outcome of [`Ranks::finish`]. MPI starts before anything
     /// else, so that only rank 0 names an error.
-    pub fn start() -> Ranks {
+    pub fn run(measure: impl FnOnce(&Ranks) -> Result<()>) -> Result<()> {
+        let ranks = Ranks::start();
+        let outcome = measure(&ranks);
+        ranks.finish(outcome)
+    }
+
+    /// The ranks of the MPI job this process was started in (with the
+    /// feature `mpi`), else this process alone.
+    fn start() -> Ranks {
         #[cfg(feature = "mpi")]
         if let Some(mpi) = Mpi::init() {
             return Ranks::Mpi(mpi);
@@ -77,7 +86,7 @@ impl Ranks {
 
     /// The command's outcome once every rank is done: rank 0's (the
     /// caller names its error and exits non-zero); see [`finish`].
-    pub fn finish(self, outcome: Result<()>) -> Result<()> {
+    fn finish(self, outcome: Result<()>) -> Result<()> {
         match self {
             Ranks::One => outcome,
             #[cfg(feature = "mpi")]

@@ -6,6 +6,7 @@ use discdiag_analysis::plot::figures;
 
 use crate::fit_args::FitArgs;
 use crate::global_args::Common;
+use crate::ranks::Ranks;
 
 /// Arguments of `discdiag reynolds`.
 #[derive(clap::Args)]
@@ -22,8 +23,7 @@ pub struct Args {
 /// Runs `discdiag reynolds`.
 pub fn run(a: Args) -> Result<()> {
     let c = &a.common;
-    c.check_outputs(&[])?;
-    let snap = c.read(&["vx"])?;
+    let snap = c.open(&Ranks::One, &["vx"])?;
     let p = reynolds::Params {
         alpha: a.fit.params(c)?,
         zmid_in_h: a.zmid_in_h,

@@ -34,18 +34,12 @@ impl Args {
 
 /// Runs `discdiag sigma` (with the particles split between the ranks of
 /// an MPI job when started by an MPI launcher, with the feature `mpi`).
-pub fn run(a: Args) -> Result<()> {
-    let ranks = Ranks::start();
-    let outcome = measure(&a, &ranks);
-    ranks.finish(outcome)
-}
-
+///
 /// Measures Sigma(R) (and the panel's profile) and, on rank 0, prints and
 /// writes them.
-fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
+pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
-    c.check_outputs(&[])?;
-    let snap = ranks.read(&c.input, &c.snapshot, &[])?;
+    let snap = c.open(ranks, &[])?;
     let parts = ranks.particles();
     let s = sigma::sigma_in(parts, &snap, &a.params()).map_err(|e| c.fail(e))?;
     let panel = if c.plot.is_some() {

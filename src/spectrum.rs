@@ -22,14 +22,9 @@ pub struct Args {
 
 /// Runs `discdiag spectrum` (each snapshot split between the ranks of an
 /// MPI job when started by an MPI launcher, with the feature `mpi`).
-pub fn run(a: Args) -> Result<()> {
-    let ranks = Ranks::start();
-    let outcome = measure(&a, &ranks);
-    ranks.finish(outcome)
-}
-
+///
 /// Measures the spectra and, on rank 0, prints and writes them.
-fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
+pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let ring = a.ring.ring();
     let per = a.ring.each(ranks, &["vx"], |parts, s| {
         spectrum::snapshot_spectrum_in(parts, s, &ring)

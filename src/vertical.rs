@@ -34,17 +34,11 @@ pub struct Args {
 
 /// Runs `discdiag vertical` (split between the ranks of an MPI job when
 /// started by an MPI launcher, with the feature `mpi`).
-pub fn run(a: Args) -> Result<()> {
-    let ranks = Ranks::start();
-    let outcome = measure(&a, &ranks);
-    ranks.finish(outcome)
-}
-
+///
 /// Fits the profile(s) and, on rank 0, prints and writes them.
-fn measure(a: &Args, ranks: &Ranks) -> Result<()> {
+pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
-    c.check_outputs(&[])?;
-    let snap = ranks.read(&c.input, &c.snapshot, &[])?;
+    let snap = c.open(ranks, &[])?;
     if a.all_r {
         let p = vertical::AllParams {
             centre: c.frame.centre,
