@@ -442,8 +442,15 @@ fn native_parts_join_into_the_whole() {
         let mut x = Vec::new();
         let mut h = Vec::new();
         for part in 0..3 {
-            let (snap, first, total) =
-                io::native::read_part(&path, &ReadOptions::default(), part, 3).unwrap();
+            let (snap, first, total) = io::read_part(
+                &path,
+                &ReadOptions::default(),
+                SourceFormat::Native,
+                part,
+                3,
+            )
+            .unwrap()
+            .unwrap();
             assert_eq!((first, total), (x.len(), n));
             x.extend_from_slice(snap.f64s("x").unwrap());
             h.extend_from_slice(snap.f64s("h").unwrap());

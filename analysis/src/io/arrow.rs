@@ -190,27 +190,15 @@ pub fn read_ipc(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     assemble(path, &schema, &names, batches, SourceFormat::Arrow)
 }
 
-/// The `part`-th of `parts` contiguous ranges of the rows of an Arrow IPC
-/// file ([`crate::io::native::part_rows`]), without reading the others:
+/// The rows `rows(n)` of the `n` of an Arrow IPC file (of a part,
+/// [`crate::io::read_part`]), without reading the others:
 /// the file is memory-mapped and every record batch decoded without a
 /// copy (which reads its metadata only), then the batches are cut to the
 /// range, so that only the pages of the range's values of the projected
-/// columns are read. Returns the part's snapshot (with the file's whole
-/// metadata), the index of its first row and the file's row count. The
-/// part's columns stay in the mapping (the file must not be truncated
+/// columns are read. Returns their snapshot (with the file's whole
+/// metadata), the index of their first row and the file's row count. Their
+/// columns stay in the mapping (the file must not be truncated
 /// while they are in use; discdiag never writes over a file it reads).
-pub fn read_ipc_part(
-    path: &Path,
-    opts: &ReadOptions,
-    part: usize,
-    parts: usize,
-) -> Result<(Snapshot, usize, usize)> {
-    read_ipc_rows(path, opts, &|n| {
-        crate::io::native::part_rows(n, part, parts)
-    })
-}
-
-/// [`read_ipc_part`] of the rows `rows(n)` of the file's `n`.
 pub fn read_ipc_rows(
     path: &Path,
     opts: &ReadOptions,
@@ -291,36 +279,25 @@ pub fn read_ipc_rows(
 
 /// Reads a Parquet file, decoding only the projected columns.
 pub fn read_parquet(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
-    read_parquet_rows(path, opts, None).map(|(snap, _, _)| snap)
+    read_parquet_rows(path, opts, &|n| 0..n).map(|(snap, _, _)| snap)
 }
 
-/// The `part`-th of `parts` contiguous ranges of the particles of a Parquet
-/// file ([`crate::io::native::part_rows`]), decoding only the row groups
-/// that hold them and, inside those, only the rows of the range: the
-/// part's snapshot (with the file's whole metadata), the index of its first
-/// particle and the file's particle count.
-pub fn read_parquet_part(
+/// The rows `rows(n)` of the `n` of a Parquet file (of a part,
+/// [`crate::io::read_part`]), decoding only the row groups that hold them
+/// and, inside those, only those rows: their snapshot (with the file's
+/// whole metadata), the index of their first row and the file's row
+/// count.
+pub(crate) fn read_parquet_rows(
     path: &Path,
     opts: &ReadOptions,
-    part: usize,
-    parts: usize,
-) -> Result<(Snapshot, usize, usize)> {
-    read_parquet_rows(path, opts, Some((part, parts)))
-}
-
-/// [`read_parquet`] of all the rows (`part` `None`) or of one part
-/// ([`read_parquet_part`]).
-fn read_parquet_rows(
-    path: &Path,
-    opts: &ReadOptions,
-    part: Option<(usize, usize)>,
+    rows: &dyn Fn(usize) -> std::ops::Range<usize>,
 ) -> Result<(Snapshot, usize, usize)> {
     let file = File::open(path).map_err(io_err(path))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(parquet_err(path))?;
     let schema = builder.schema().clone();
     let proj = projection(&schema, opts);
     let n = builder.metadata().file_metadata().num_rows().max(0) as usize;
-    let rows = part.map_or(0..n, |(k, parts)| crate::io::native::part_rows(n, k, parts));
+    let rows = rows(n);
     let mask = ProjectionMask::roots(
         builder.parquet_schema(),
         proj.iter().map(|(i, _)| *i).collect::<Vec<_>>(),
@@ -328,7 +305,7 @@ fn read_parquet_rows(
     let mut builder = builder
         .with_projection(mask)
         .with_batch_size(rows.len().max(1));
-    if part.is_some() {
+    if rows.len() < n {
         // The row groups that overlap the range, and the range inside them.
         let (mut groups, mut first) = (Vec::new(), None);
         let mut start = 0;
@@ -360,6 +337,7 @@ fn read_parquet_rows(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::read_part;
     use arrow_array::{
         BooleanArray, Decimal128Array, Float64Array, Int32Array, StringArray, TimestampSecondArray,
     };
@@ -459,7 +437,11 @@ mod tests {
         w.finish().unwrap();
         let whole = read_ipc(&path, &opts).unwrap();
         let parts: Vec<(Snapshot, usize, usize)> = (0..3)
-            .map(|k| read_ipc_part(&path, &opts, k, 3).unwrap())
+            .map(|k| {
+                read_part(&path, &opts, SourceFormat::Arrow, k, 3)
+                    .unwrap()
+                    .unwrap()
+            })
             .collect();
         let firsts: Vec<(usize, usize)> = parts.iter().map(|(_, f, n)| (*f, *n)).collect();
         assert_eq!(
@@ -469,7 +451,9 @@ mod tests {
         let snaps: Vec<Snapshot> = parts.into_iter().map(|(s, _, _)| s).collect();
         assert_parts_make_whole(&whole, &snaps);
         std::fs::write(&path, b"ARROW1 too short").unwrap();
-        let e = read_ipc_part(&path, &opts, 0, 2).unwrap_err().to_string();
+        let e = read_part(&path, &opts, SourceFormat::Arrow, 0, 2)
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with(&format!("{}: ", path.display())), "{e}");
     }
 
@@ -493,7 +477,9 @@ mod tests {
         let whole = read_parquet(&path, &opts).unwrap();
         let mut next = 0;
         for k in 0..3 {
-            let (part, first, n) = read_parquet_part(&path, &opts, k, 3).unwrap();
+            let (part, first, n) = read_part(&path, &opts, SourceFormat::Parquet, k, 3)
+                .unwrap()
+                .unwrap();
             assert_eq!((first, n), (next, 600_000));
             assert_eq!(part.meta, whole.meta);
             for c in ["x", "vz", "h"] {

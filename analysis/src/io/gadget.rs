@@ -70,21 +70,10 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     read_rows(path, opts, &|n| 0..n).map(|(snap, _, _)| snap)
 }
 
-/// Reads the `part`-th of `parts` contiguous ranges of the gas particles of
-/// a GADGET or SWIFT snapshot ([`crate::io::native::part_rows`], the split
-/// of a native snapshot), a hyperslab of every `PartType0` dataset, with
-/// the whole header; returns it, the index in the file of its first
+/// [`read`] of the gas particles `rows(n)` of the file's `n` (of a part,
+/// [`crate::io::read_part`]): a hyperslab of every `PartType0` dataset,
+/// with the whole header; returns it, the index in the file of its first
 /// particle and the file's gas particle count.
-pub fn read_part(
-    path: &Path,
-    opts: &ReadOptions,
-    part: usize,
-    parts: usize,
-) -> Result<(Snapshot, usize, usize)> {
-    read_rows(path, opts, &|n| super::native::part_rows(n, part, parts))
-}
-
-/// [`read_part`] of the gas particles `rows(n)` of the file's `n`.
 pub fn read_rows(
     path: &Path,
     opts: &ReadOptions,
@@ -219,7 +208,12 @@ mod tests {
                 let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
                 assert_parts_make_whole(&whole, &snaps);
                 let snaps: Vec<Snapshot> = (0..parts)
-                    .map(|k| read_part(&path, &opts, k, parts).unwrap().0)
+                    .map(|k| {
+                        crate::io::read_part(&path, &opts, SourceFormat::Gadget, k, parts)
+                            .unwrap()
+                            .unwrap()
+                            .0
+                    })
                     .collect();
                 assert_eq!(snaps[parts - 1].len(), n);
                 assert_parts_make_whole(&whole, &snaps);

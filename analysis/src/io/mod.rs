@@ -18,6 +18,7 @@ pub mod phantom_dump;
 pub mod phantom_h5;
 pub mod phantom_write;
 
+use std::ops::Range;
 use std::path::Path;
 
 use crate::cleanup;
@@ -114,6 +115,42 @@ pub fn read_as(path: &Path, opts: &ReadOptions) -> Result<(SourceFormat, Snapsho
     };
     snap.and_then(|s| holds_particles(&s, "the file holds no particles").map(|()| (format, s)))
         .map_err(|e| e.in_file(path))
+}
+
+/// Reads the `part`-th of `parts` contiguous ranges ([`part_rows`]) of the
+/// particles of a `format` snapshot, with its whole header: the part of one
+/// process of a snapshot split between processes, which never reads the
+/// others' particles. Returns the part, the index in the file of its first
+/// particle and the file's particle count; `None` for a format that is not
+/// read in parts (only the HDF5 flavours, Parquet, Arrow IPC and Phantom
+/// dumps are: each format's `read_rows` says what a part holds).
+pub fn read_part(
+    path: &Path,
+    opts: &ReadOptions,
+    format: SourceFormat,
+    part: usize,
+    parts: usize,
+) -> Result<Option<(Snapshot, usize, usize)>> {
+    let rows = |n| part_rows(n, part, parts);
+    let read = match format {
+        SourceFormat::Native => native::read_rows(path, opts, &rows),
+        SourceFormat::Parquet => arrow::read_parquet_rows(path, opts, &rows),
+        SourceFormat::Arrow => arrow::read_ipc_rows(path, opts, &rows),
+        SourceFormat::Phantom => phantom::read_rows(path, opts, &rows),
+        SourceFormat::PhantomHdf5 => phantom_h5::read_rows(path, opts, &rows),
+        SourceFormat::Gadget | SourceFormat::Swift => gadget::read_rows(path, opts, &rows),
+        SourceFormat::Ascii | SourceFormat::Memory => return Ok(None),
+    };
+    read.map(Some)
+}
+
+/// The rows of the `part`-th of `parts` ranges of `n` particles: whole
+/// slices of [`crate::grid::CHUNK_ROWS`] shared out as evenly as they go,
+/// so that binning a part slices the snapshot as one process does.
+pub fn part_rows(n: usize, part: usize, parts: usize) -> Range<usize> {
+    let slices = n.div_ceil(crate::grid::CHUNK_ROWS);
+    let edge = |k: usize| (slices * k / parts * crate::grid::CHUNK_ROWS).min(n);
+    edge(part)..edge(part + 1)
 }
 
 /// Reads a snapshot from a stream that can be opened only once (a FIFO,

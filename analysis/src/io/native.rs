@@ -154,41 +154,17 @@ fn write_meta(h: &Location, m: &Meta) -> hdf5::Result<()> {
 
 /// Reads a native snapshot.
 pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
-    read_range(path, opts, None).map(|(snap, _, _)| snap)
+    read_rows(path, opts, &|n| 0..n).map(|(snap, _, _)| snap)
 }
 
-/// Reads the `part`-th of `parts` contiguous ranges of the particles of a
-/// native snapshot, with its whole header: the part of one process of a
-/// snapshot split between processes, which never reads the others'
-/// particles. Returns it with the index of its first particle and the
-/// file's particle count. The ranges start at multiples of
-/// [`crate::grid::CHUNK_ROWS`] where the particles allow, so that binning
-/// them slices the snapshot as one process does.
-pub fn read_part(
+/// [`read`] of the particles `rows(n)` of the file's `n` (of a part,
+/// [`crate::io::read_part`]), with the whole header; returns it, the index
+/// of its first particle and the file's particle count.
+pub(crate) fn read_rows(
     path: &Path,
     opts: &ReadOptions,
-    part: usize,
-    parts: usize,
+    rows: &dyn Fn(usize) -> std::ops::Range<usize>,
 ) -> Result<(Snapshot, usize, usize)> {
-    let (snap, rows, n) = read_range(path, opts, Some((part, parts)))?;
-    Ok((snap, rows.start, n))
-}
-
-/// The rows of the `part`-th of `parts` ranges of `n` particles: whole
-/// slices of [`crate::grid::CHUNK_ROWS`] shared out as evenly as they go.
-pub fn part_rows(n: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
-    let slices = n.div_ceil(crate::grid::CHUNK_ROWS);
-    let edge = |k: usize| (slices * k / parts * crate::grid::CHUNK_ROWS).min(n);
-    edge(part)..edge(part + 1)
-}
-
-/// [`read`] of all the particles (`part` `None`) or of one part
-/// ([`read_part`]), with the rows read and the file's particle count.
-fn read_range(
-    path: &Path,
-    opts: &ReadOptions,
-    part: Option<(usize, usize)>,
-) -> Result<(Snapshot, std::ops::Range<usize>, usize)> {
     let f = H5::open(path)?;
     match f.attr_string(&f.file, FORMAT_ATTR)?.as_deref() {
         Some("snapshot") => {}
@@ -207,7 +183,7 @@ fn read_range(
 
     let particles = f.group("particles")?;
     let n = f.dataset(&particles, "x")?.size();
-    let rows = part.map_or(0..n, |(k, parts)| part_rows(n, k, parts));
+    let rows = rows(n);
     let mut cols: Vec<(&str, ArrayRef)> = Vec::new();
     for name in CANONICAL {
         if !opts.wants(name) {
@@ -239,7 +215,7 @@ fn read_range(
         cols.push((name, array));
     }
     let snap = Snapshot::from_arrays(cols, meta)?;
-    Ok((snap, rows, n))
+    Ok((snap, rows.start, n))
 }
 
 fn read_meta(f: &H5, h: &Group) -> Result<Meta> {

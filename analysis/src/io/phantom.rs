@@ -321,23 +321,13 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     from_dump(dump, opts).map_err(|e| e.in_file(path))
 }
 
-/// Reads the `part`-th of `parts` contiguous ranges of the particles of a
-/// Phantom native dump ([`crate::io::native::part_rows`] of the gas block's
-/// particles over all its MPI blocks), with the whole header and the sinks,
-/// seeking into each array to the range; returns it, the index in the file
-/// of its first particle and the file's particle count. Its accreted
-/// particles (h <= 0) are left out and counted in its [`Accreted`], which
-/// covers this range only: the parts' totals sum to the file's.
-pub fn read_part(
-    path: &Path,
-    opts: &ReadOptions,
-    part: usize,
-    parts: usize,
-) -> Result<(Snapshot, usize, usize)> {
-    read_rows(path, opts, &|n| super::native::part_rows(n, part, parts))
-}
-
-/// [`read_part`] of the particles `rows(n)` of the file's `n`.
+/// [`read`] of the particles `rows(n)` of the file's `n`, counted over the
+/// gas block's MPI blocks (of a part, [`crate::io::read_part`]), with the
+/// whole header and the sinks, seeking into each array to the rows;
+/// returns it, the index in the file of its first particle and the file's
+/// particle count. Its accreted particles (h <= 0) are left out and
+/// counted in its [`Accreted`], which covers these rows only: the parts'
+/// totals sum to the file's.
 pub fn read_rows(
     path: &Path,
     opts: &ReadOptions,
@@ -743,7 +733,12 @@ pub(crate) mod tests {
                 assert_parts_make_whole(&whole, &snaps);
                 // The slices of the MPI split: all of so few in the last part.
                 let snaps: Vec<Snapshot> = (0..parts)
-                    .map(|k| read_part(path, &opts, k, parts).unwrap().0)
+                    .map(|k| {
+                        crate::io::read_part(path, &opts, SourceFormat::Phantom, k, parts)
+                            .unwrap()
+                            .unwrap()
+                            .0
+                    })
                     .collect();
                 assert_eq!(snaps[parts - 1].len(), whole.len());
                 assert_parts_make_whole(&whole, &snaps);

@@ -52,23 +52,13 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     read_rows(path, opts, &|n| 0..n).map(|(snap, _, _)| snap)
 }
 
-/// Reads the `part`-th of `parts` contiguous ranges of the particles of a
-/// `phantom2hdf5` file ([`crate::io::native::part_rows`], the split of a
-/// native snapshot), a hyperslab of every particle dataset, with the whole
-/// header and the sinks; returns it, the index in the file of its first
-/// particle and the file's particle count. Its accreted particles (h <= 0)
-/// are left out and counted in its [`crate::meta::Accreted`], which covers
-/// this range only: the parts' totals sum to the file's.
-pub fn read_part(
-    path: &Path,
-    opts: &ReadOptions,
-    part: usize,
-    parts: usize,
-) -> Result<(Snapshot, usize, usize)> {
-    read_rows(path, opts, &|n| super::native::part_rows(n, part, parts))
-}
-
-/// [`read_part`] of the particles `rows(n)` of the file's `n`.
+/// [`read`] of the particles `rows(n)` of the file's `n` (of a part,
+/// [`crate::io::read_part`]): a hyperslab of every particle dataset, with
+/// the whole header and the sinks; returns it, the index in the file of
+/// its first particle and the file's particle count. Its accreted
+/// particles (h <= 0) are left out and counted in its
+/// [`crate::meta::Accreted`], which covers these rows only: the parts'
+/// totals sum to the file's.
 pub fn read_rows(
     path: &Path,
     opts: &ReadOptions,
@@ -205,7 +195,12 @@ mod tests {
                 let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
                 assert_parts_make_whole(&whole, &snaps);
                 let snaps: Vec<Snapshot> = (0..parts)
-                    .map(|k| read_part(path, &opts, k, parts).unwrap().0)
+                    .map(|k| {
+                        crate::io::read_part(path, &opts, SourceFormat::PhantomHdf5, k, parts)
+                            .unwrap()
+                            .unwrap()
+                            .0
+                    })
                     .collect();
                 assert_eq!(snaps[parts - 1].len(), whole.len());
                 assert_parts_make_whole(&whole, &snaps);

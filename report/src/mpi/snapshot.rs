@@ -49,26 +49,14 @@ impl Mpi {
                 Some(f) => f,
                 None => io::detect::detect(path)?,
             };
-            let (rank, size) = (self.rank(), self.size());
-            let (snap, first, n) = match format {
-                SourceFormat::Native => io::native::read_part(path, opts, rank, size)?,
-                SourceFormat::Parquet => io::arrow::read_parquet_part(path, opts, rank, size)?,
-                SourceFormat::Arrow => io::arrow::read_ipc_part(path, opts, rank, size)?,
-                SourceFormat::Phantom => io::phantom::read_part(path, opts, rank, size)?,
-                SourceFormat::PhantomHdf5 => io::phantom_h5::read_part(path, opts, rank, size)?,
-                SourceFormat::Gadget | SourceFormat::Swift => {
-                    io::gadget::read_part(path, opts, rank, size)?
-                }
-                _ => {
-                    return Err(Error::Input {
-                        path: path.to_path_buf(),
-                        what: format!(
-                            "a {} snapshot: only HDF5 (native, phantom2hdf5, GADGET, SWIFT), Parquet, Arrow IPC and Phantom snapshots are split between MPI ranks (`discdiag convert` makes a native one)",
-                            format.name()
-                        ),
-                    });
-                }
-            };
+            let (snap, first, n) = io::read_part(path, opts, format, self.rank(), self.size())?
+                .ok_or_else(|| Error::Input {
+                    path: path.to_path_buf(),
+                    what: format!(
+                        "a {} snapshot: only HDF5 (native, phantom2hdf5, GADGET, SWIFT), Parquet, Arrow IPC and Phantom snapshots are split between MPI ranks (`discdiag convert` makes a native one)",
+                        format.name()
+                    ),
+                })?;
             Ok((Part { snap, first, n }, format))
         };
         let (mut part, format) = self.agree(read())?;
