@@ -915,44 +915,43 @@ impl<R: Read + Seek> Source<R> {
         if rec.pieces.is_empty() {
             return self.read_raw(buf);
         }
-        while !buf.is_empty() {
-            let Some(&piece) = rec.pieces.get(part.piece) else {
-                return Err(Self::invalid(
-                    rec,
-                    "read past the last subrecord".to_owned(),
-                ));
-            };
-            let left = piece.saturating_sub(part.used);
-            if left == 0 {
-                // Trailing marker of this subrecord and leading marker of the next.
-                self.skip(8)?;
-                part.piece += 1;
-                part.used = 0;
-                continue;
-            }
-            let take = usize::try_from(left).map_or(buf.len(), |left| left.min(buf.len()));
-            let Some((head, tail)) = buf.split_at_mut_checked(take) else {
+        self.walk_part(rec, part, buf.len() as u64, "read", |src, take| {
+            let Some((head, tail)) = std::mem::take(&mut buf).split_at_mut_checked(take as usize)
+            else {
                 return Err(Self::invalid(rec, "inconsistent subrecords".to_owned()));
             };
-            self.read_raw(head)?;
-            part.used = part.used.saturating_add(take as u64);
+            src.read_raw(head)?;
             buf = tail;
-        }
-        Ok(())
+            Ok(())
+        })
     }
 
     /// Moves `n` bytes forwards in the payload of `rec` (at most what is left of it),
     /// continuing from `part` across subrecord boundaries, as [`Source::read_part`]
     /// reads them.
-    fn skip_part(&mut self, rec: &Record, part: &mut Part, mut n: u64) -> Result<(), PhantomError> {
+    fn skip_part(&mut self, rec: &Record, part: &mut Part, n: u64) -> Result<(), PhantomError> {
         if rec.pieces.is_empty() {
             return self.skip(n);
         }
+        self.walk_part(rec, part, n, "seek", Self::skip)
+    }
+
+    /// Passes `n` bytes of the subrecords of `rec` from `part` on, handing `step` each
+    /// run of them inside one subrecord and passing the markers between subrecords;
+    /// `what` names the move in the error past the last subrecord.
+    fn walk_part(
+        &mut self,
+        rec: &Record,
+        part: &mut Part,
+        mut n: u64,
+        what: &str,
+        mut step: impl FnMut(&mut Self, u64) -> Result<(), PhantomError>,
+    ) -> Result<(), PhantomError> {
         while n > 0 {
             let Some(&piece) = rec.pieces.get(part.piece) else {
                 return Err(Self::invalid(
                     rec,
-                    "seek past the last subrecord".to_owned(),
+                    format!("{what} past the last subrecord"),
                 ));
             };
             let left = piece.saturating_sub(part.used);
@@ -964,7 +963,7 @@ impl<R: Read + Seek> Source<R> {
                 continue;
             }
             let take = left.min(n);
-            self.skip(take)?;
+            step(self, take)?;
             part.used = part.used.saturating_add(take);
             n -= take;
         }
