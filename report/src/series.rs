@@ -640,11 +640,12 @@ pub(crate) struct Start {
     pub(crate) skipped: Vec<String>,
     /// Its run.
     pub(crate) run: RunIdentity,
-    /// The bulk of its disc.
-    pub(crate) disc: Option<DiscExtent>,
+    /// The parameters fitted to the bulk of its disc ([`Params::fit_to`]).
+    pub(crate) p: Params,
 }
 
-/// Checks the request and reads the first readable snapshot of `files`.
+/// Checks the request, reads the first readable snapshot of `files` and
+/// fits the parameters to its disc.
 pub(crate) fn start(files: &[PathBuf], p: &Params, progress: &dyn Progress) -> Result<Start> {
     if files.is_empty() {
         return Err(Error::Request("no snapshots given".into()));
@@ -673,7 +674,7 @@ pub(crate) fn start(files: &[PathBuf], p: &Params, progress: &dyn Progress) -> R
                     run: RunIdentity::of(&snap),
                     snap,
                     skipped,
-                    disc: DiscExtent::of(r),
+                    p: p.fit_to(DiscExtent::of(r)),
                 });
             }
             Err(why) => skipped.push(why),
@@ -816,23 +817,17 @@ pub fn run(
     progress: &dyn Progress,
     each: &dyn Fn(&Global) -> Result<()>,
 ) -> Result<Series> {
-    let Start {
-        i0,
-        snap,
-        skipped,
-        run,
-        disc,
-    } = start(files, p, progress)?;
-    let p = &p.fit_to(disc);
-    let mut pass = Pass::new(p, each, skipped, files.len());
-    pass.absorb(&files[i0], measure_here(snap, &files[i0], p))?;
+    let first = start(files, p, progress)?;
+    let (i0, run, p) = (first.i0, &first.run, &first.p);
+    let mut pass = Pass::new(p, each, first.skipped, files.len());
+    pass.absorb(&files[i0], measure_here(first.snap, &files[i0], p))?;
     let window = rayon::current_num_threads().clamp(1, MAX_WINDOW);
     for chunk in files[i0 + 1..].chunks(window) {
         let done: Vec<Result<Done>> = chunk
             .par_iter()
             .map(|path| {
                 Ok(
-                    match read_and_measure(path, p, &run, &files[i0], progress)? {
+                    match read_and_measure(path, p, run, &files[i0], progress)? {
                         Ok(snap) => measure_here(snap, path, p),
                         Err(why) => Done::Skipped(why),
                     },

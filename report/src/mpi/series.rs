@@ -37,7 +37,7 @@ use crate::error::{Error, Result};
 use crate::params::Params;
 use crate::progress::Progress;
 use crate::series::{
-    self, Done, Global, Outcome, Pass, RunIdentity, Series, Sighting, Source, Start, Step, Track,
+    self, Done, Global, Outcome, Pass, RunIdentity, Series, Sighting, Source, Step, Track,
 };
 use crate::summary::Summary;
 
@@ -116,22 +116,16 @@ fn root(
     progress: &dyn Progress,
     each: &dyn Fn(&Global) -> Result<()>,
 ) -> Result<Series> {
-    let Start {
-        i0,
-        snap,
-        skipped,
-        run,
-        disc,
-    } = match series::start(files, p, progress) {
+    let first = match series::start(files, p, progress) {
         Ok(s) => s,
         Err(e) => {
             mpi.broadcast(&Err::<(), String>(e.to_string()))?;
             return Err(e);
         }
     };
-    let pf = p.fit_to(disc);
-    let mut pass = Pass::new(&pf, each, skipped, files.len());
-    let next = match head(&mut pass, files, i0, snap, &run, progress) {
+    let (i0, run, pf) = (first.i0, &first.run, &first.p);
+    let mut pass = Pass::new(pf, each, first.skipped, files.len());
+    let next = match head(&mut pass, files, i0, first.snap, run, progress) {
         Ok(next) => next,
         Err(e) => {
             mpi.broadcast(&Err::<(), String>(e.to_string()))?;
@@ -141,8 +135,8 @@ fn root(
     let t_first = pass.t_first.unwrap_or_default();
     mpi.broadcast(&Ok::<_, String>((
         i0,
-        &run,
-        disc,
+        run,
+        pf.disc,
         next,
         t_first,
         &pass.tracker,
@@ -151,8 +145,8 @@ fn root(
     let own = Block {
         files,
         range: range.clone(),
-        p: &pf,
-        run: &run,
+        p: pf,
+        run,
         first: &files[i0],
         t_first,
     };

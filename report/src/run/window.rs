@@ -229,7 +229,7 @@ pub fn measure(
         ..p.clone()
     };
     let first = series::start(files, &p, &Quiet)?;
-    let p = p.fit_to(first.disc);
+    let p = &first.p;
     let header_only = ReadOptions {
         columns: Some(Vec::new()),
         ..p.read.clone()
@@ -253,7 +253,7 @@ pub fn measure(
     }
     let snapshots: Vec<SnapshotFit> = chosen
         .par_iter()
-        .map(|(f, _)| single(f, &p, r))
+        .map(|(f, _)| single(f, p, r))
         .collect::<Result<_>>()?;
     let a2: Vec<f64> = snapshots.iter().filter_map(|s| s.alpha_2d).collect();
     let ac: Vec<f64> = snapshots.iter().filter_map(|s| s.alpha_cont).collect();
