@@ -179,7 +179,7 @@ pub fn read_rows(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::phantom::tests::assert_parts_make_whole;
+    use crate::io::phantom::tests::assert_splits_make_whole;
 
     /// The parts of K = 1..4 contiguous ranges (hyperslabs of every
     /// `PartType0` dataset, the masses of GADGET's `MassTable`)
@@ -196,28 +196,7 @@ mod tests {
             let whole = read(&path, &opts).unwrap();
             let n = 2_000;
             assert_eq!(whole.len(), n);
-            for parts in 1..=4 {
-                let split: Vec<(Snapshot, usize, usize)> = (0..parts)
-                    .map(|k| {
-                        read_rows(&path, &opts, &|n| n * k / parts..n * (k + 1) / parts).unwrap()
-                    })
-                    .collect();
-                for (k, (_, first, total)) in split.iter().enumerate() {
-                    assert_eq!((*first, *total), (n * k / parts, n), "{file}");
-                }
-                let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
-                assert_parts_make_whole(&whole, &snaps);
-                let snaps: Vec<Snapshot> = (0..parts)
-                    .map(|k| {
-                        crate::io::read_part(&path, &opts, SourceFormat::Gadget, k, parts)
-                            .unwrap()
-                            .unwrap()
-                            .0
-                    })
-                    .collect();
-                assert_eq!(snaps[parts - 1].len(), n);
-                assert_parts_make_whole(&whole, &snaps);
-            }
+            assert_splits_make_whole(&path, SourceFormat::Gadget, read_rows, &whole, n);
         }
     }
 }

@@ -647,6 +647,49 @@ pub(crate) mod tests {
         bytes
     }
 
+    /// A reader's `read_rows`.
+    pub(crate) type ReadRows = fn(
+        &Path,
+        &ReadOptions,
+        &dyn Fn(usize) -> std::ops::Range<usize>,
+    ) -> Result<(Snapshot, usize, usize)>;
+
+    /// Asserts that the `format` file at `path`, of `n` particles read
+    /// whole as `whole`, read in K = 1..4 parts, makes the whole, both
+    /// split at any rows (through `read_rows`: each part's first particle
+    /// and the file's count returned as well) and split as MPI splits it
+    /// ([`crate::io::read_part`], which gives so few particles all to the
+    /// last part).
+    pub(crate) fn assert_splits_make_whole(
+        path: &Path,
+        format: SourceFormat,
+        read_rows: ReadRows,
+        whole: &Snapshot,
+        n: usize,
+    ) {
+        let opts = ReadOptions::default();
+        for parts in 1..=4 {
+            let split: Vec<(Snapshot, usize, usize)> = (0..parts)
+                .map(|k| read_rows(path, &opts, &|n| n * k / parts..n * (k + 1) / parts).unwrap())
+                .collect();
+            for (k, (_, first, total)) in split.iter().enumerate() {
+                assert_eq!((*first, *total), (n * k / parts, n), "{}", path.display());
+            }
+            let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
+            assert_parts_make_whole(whole, &snaps);
+            let snaps: Vec<Snapshot> = (0..parts)
+                .map(|k| {
+                    crate::io::read_part(path, &opts, format, k, parts)
+                        .unwrap()
+                        .unwrap()
+                        .0
+                })
+                .collect();
+            assert_eq!(snaps[parts - 1].len(), whole.len());
+            assert_parts_make_whole(whole, &snaps);
+        }
+    }
+
     /// Asserts that the parts concatenate to the whole: every column equal,
     /// the header the same, the accreted totals summed.
     pub(crate) fn assert_parts_make_whole(whole: &Snapshot, parts: &[Snapshot]) {
@@ -720,29 +763,7 @@ pub(crate) mod tests {
         let opts = ReadOptions::default();
         for (path, n) in &dumps {
             let whole = read(path, &opts).unwrap();
-            for parts in 1..=4 {
-                let split: Vec<(Snapshot, usize, usize)> = (0..parts)
-                    .map(|k| {
-                        read_rows(path, &opts, &|n| n * k / parts..n * (k + 1) / parts).unwrap()
-                    })
-                    .collect();
-                for (k, (_, first, total)) in split.iter().enumerate() {
-                    assert_eq!((*first, *total), (n * k / parts, *n));
-                }
-                let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
-                assert_parts_make_whole(&whole, &snaps);
-                // The slices of the MPI split: all of so few in the last part.
-                let snaps: Vec<Snapshot> = (0..parts)
-                    .map(|k| {
-                        crate::io::read_part(path, &opts, SourceFormat::Phantom, k, parts)
-                            .unwrap()
-                            .unwrap()
-                            .0
-                    })
-                    .collect();
-                assert_eq!(snaps[parts - 1].len(), whole.len());
-                assert_parts_make_whole(&whole, &snaps);
-            }
+            assert_splits_make_whole(path, SourceFormat::Phantom, read_rows, &whole, *n);
         }
         let whole = read(&dumps[1].0, &opts).unwrap();
         assert_eq!((whole.len(), whole.meta.accreted.count), (13, 7));

@@ -149,7 +149,7 @@ fn read_sinks(f: &H5) -> Result<Vec<Sink>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::phantom::tests::assert_parts_make_whole;
+    use crate::io::phantom::tests::assert_splits_make_whole;
 
     /// The file Phantom's `phantom2hdf5` wrote (20000 particles).
     fn fixture() -> &'static Path {
@@ -183,28 +183,7 @@ mod tests {
         for path in [fixture(), accreted.as_path()] {
             let whole = read(path, &opts).unwrap();
             let n = 20_000;
-            for parts in 1..=4 {
-                let split: Vec<(Snapshot, usize, usize)> = (0..parts)
-                    .map(|k| {
-                        read_rows(path, &opts, &|n| n * k / parts..n * (k + 1) / parts).unwrap()
-                    })
-                    .collect();
-                for (k, (_, first, total)) in split.iter().enumerate() {
-                    assert_eq!((*first, *total), (n * k / parts, n));
-                }
-                let snaps: Vec<Snapshot> = split.into_iter().map(|(s, _, _)| s).collect();
-                assert_parts_make_whole(&whole, &snaps);
-                let snaps: Vec<Snapshot> = (0..parts)
-                    .map(|k| {
-                        crate::io::read_part(path, &opts, SourceFormat::PhantomHdf5, k, parts)
-                            .unwrap()
-                            .unwrap()
-                            .0
-                    })
-                    .collect();
-                assert_eq!(snaps[parts - 1].len(), whole.len());
-                assert_parts_make_whole(&whole, &snaps);
-            }
+            assert_splits_make_whole(path, SourceFormat::PhantomHdf5, read_rows, &whole, n);
         }
         let whole = read(&accreted, &opts).unwrap();
         assert_eq!((whole.len(), whole.meta.accreted.count), (19_979, 21));
