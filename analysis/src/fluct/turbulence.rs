@@ -28,7 +28,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use polars::prelude::{Expr, col};
+use polars::prelude::{Expr, IntoLazy, col};
 use serde::{Deserialize, Serialize};
 
 use super::TimeStat;
@@ -336,10 +336,14 @@ pub fn mean_field_in(
     let disc = Disc::from_meta(&snap.meta, p.eos);
     let eos = disc.require_eos("the fluctuation diagnostics")?;
     let lf = grid::frame(snap, origin, &V)?;
-    // c_s before zc becomes z/H: a spherical EOS needs the height.
+    // c_s before zc becomes z/H: a spherical EOS needs the height. The
+    // columns are computed once here, not again by each query the two
+    // binnings make of them (the radii, the counts, each slice).
     let lf = lf
         .with_column(cs_expr(eos).alias("cs"))
-        .with_column(z_over_h(&disc, eos));
+        .with_column(z_over_h(&disc, eos))
+        .collect()?
+        .lazy();
     let r = match r_fixed {
         Some(r) => r,
         None => parts.axis(&p.r, &lf)?,
@@ -366,7 +370,18 @@ pub fn mean_field_in(
             - per_cell(&|l| l.slope[k]) * (col("R") - per_cell(&|l| l.r)))
         .alias(["uR", "utheta", "uz"][k])
     };
-    let lf = grid::with_cells(lf, r, Some(z)).with_columns([u(0), u(1), u(2)]);
+    let lf = grid::with_cells(lf, r, Some(z))
+        .select([
+            col("m"),
+            col("R"),
+            col("zc"),
+            col(grid::CELL),
+            u(0),
+            u(1),
+            u(2),
+        ])
+        .collect()?
+        .lazy();
     let q = fluct_quantities();
     let fluct = parts.bin_means(lf, r, Some(z), &q, &["uRutheta"], Weight::Mass)?;
     let min_n = p.min_n.max(2);
