@@ -607,7 +607,16 @@ fn sums(
         cell_index(r, z)
     };
     let rows = height(lf)?;
-    let accs = cell_stats(lf, cut, key, sectors * per, quantities, errors, weight)?;
+    let accs = cell_stats(
+        lf,
+        rows,
+        cut,
+        key,
+        sectors * per,
+        quantities,
+        errors,
+        weight,
+    )?;
     Ok(BinSums {
         r,
         z,
@@ -854,16 +863,18 @@ pub fn bin_sectors(
     Whole.bin_sectors(lf, r, z, sectors, quantities, weight)
 }
 
-/// The statistics of the cells `0 .. ncells` of the particles of `lf`
-/// inside `cut`, keyed by `key`, slice by slice: the particles of a
+/// The statistics of the cells `0 .. ncells` of the `rows` particles of
+/// `lf` inside `cut`, keyed by `key`, slice by slice: the particles of a
 /// slice, projected onto their cell, mass, weight and quantities, are
 /// grouped by cell once for the counts, masses and weighted means, and once
 /// more for the weighted deviations about each cell's mean of the
 /// quantities `k` with `errors[k]` (for their standard errors), so that every
 /// aggregate is a sum of a column that polars computes over the whole slice
 /// at once, and no sum of squares cancels.
+#[allow(clippy::too_many_arguments)]
 fn cell_stats(
     lf: &LazyFrame,
+    rows: usize,
     cut: Expr,
     key: Expr,
     ncells: usize,
@@ -893,7 +904,7 @@ fn cell_stats(
     }
     let (products, sums) = summed(products);
     let mut accs: Vec<Acc> = vec![Acc::default(); ncells];
-    for off in (0..height(lf)?.max(1)).step_by(CHUNK_ROWS) {
+    for off in (0..rows.max(1)).step_by(CHUNK_ROWS) {
         let particles = lf
             .clone()
             .slice(off as i64, CHUNK_ROWS as IdxSize)
