@@ -106,6 +106,7 @@ struct Scratch {
     u: Vec<(usize, f64)>,
     vals: Vec<f64>,
     runs: Vec<(usize, usize)>,
+    rows: Vec<(f64, f64, usize)>,
     gx: Vec<(f64, f64)>,
     gy: Vec<(f64, f64)>,
 }
@@ -254,48 +255,72 @@ fn add<const C: usize>(
     }
 }
 
-/// Adds `amp[c] × v` to the pixels `start..start + v.len()` of `img` (pixel
-/// indices, `C` channels each).
-#[inline(always)]
-fn add_run<const C: usize>(img: &mut [f64], start: usize, v: &[f64], amp: [f64; C]) {
-    let px = &mut img[start * C..(start + v.len()) * C];
-    if C == 1 {
-        axpy(px, v, amp[0]);
-        return;
-    }
-    for (dst, v) in px.chunks_exact_mut(C).zip(v) {
-        for c in 0..C {
-            dst[c] += amp[c] * v;
-        }
-    }
-}
-
-/// `dst += amp × v`, element by element, four at a time with AVX2 where
-/// the processor has it.
-#[inline(always)]
-fn axpy(dst: &mut [f64], v: &[f64], amp: f64) {
+/// Adds `amp[c] × v` to the runs of pixels `start..start + len` of `img`
+/// (pixel indices, `C` channels each), the runs' values `v` one after the
+/// other in `vals`. One channel four pixels at a time with AVX2 where the
+/// processor has it.
+fn add_runs<const C: usize>(img: &mut [f64], runs: &[(usize, usize)], vals: &[f64], amp: [f64; C]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if C == 1
+        && std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+    {
         // SAFETY: the processor has the features the function is compiled
         // for (checked just above).
-        return unsafe { axpy_avx2(dst, v, amp) };
+        return unsafe { add_runs_avx2(img, runs, vals, amp[0]) };
     }
-    axpy_plain(dst, v, amp);
+    let mut k = 0;
+    for &(start, len) in runs {
+        let px = &mut img[start * C..(start + len) * C];
+        for (dst, v) in px.chunks_exact_mut(C).zip(&vals[k..k + len]) {
+            for c in 0..C {
+                dst[c] += amp[c] * v;
+            }
+        }
+        k += len;
+    }
 }
 
-/// [`axpy`] for any processor.
-#[inline(always)]
-fn axpy_plain(dst: &mut [f64], v: &[f64], amp: f64) {
-    for (d, v) in dst.iter_mut().zip(v) {
-        *d += amp * v;
-    }
-}
-
-/// [`axpy`], the same loop compiled for AVX2 (which vectorises it).
+/// [`add_runs`] of one channel, four pixels at a time (fused), each run's
+/// last one to three pixels by masked loads and stores.
+///
+/// # Safety
+/// The processor must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn axpy_avx2(dst: &mut [f64], v: &[f64], amp: f64) {
-    axpy_plain(dst, v, amp);
+unsafe fn add_runs_avx2(img: &mut [f64], runs: &[(usize, usize)], vals: &[f64], amp: f64) {
+    use std::arch::x86_64::*;
+    let vamp = _mm256_set1_pd(amp);
+    let lanes = _mm256_set_epi64x(3, 2, 1, 0);
+    let mut k = 0;
+    for &(start, len) in runs {
+        let (dst, src) = (&mut img[start..start + len], &vals[k..k + len]);
+        let (d, v) = (dst.as_mut_ptr(), src.as_ptr());
+        let mut i = 0;
+        while i + 4 <= len {
+            // SAFETY: i + 4 <= len, the length of both slices.
+            unsafe {
+                let sum =
+                    _mm256_fmadd_pd(vamp, _mm256_loadu_pd(v.add(i)), _mm256_loadu_pd(d.add(i)));
+                _mm256_storeu_pd(d.add(i), sum);
+            }
+            i += 4;
+        }
+        if i < len {
+            let mask = _mm256_cmpgt_epi64(_mm256_set1_epi64x((len - i) as i64), lanes);
+            // SAFETY: the mask selects the lanes below len - i, inside both
+            // slices; the others are neither read nor written.
+            unsafe {
+                let sum = _mm256_fmadd_pd(
+                    vamp,
+                    _mm256_maskload_pd(v.add(i), mask),
+                    _mm256_maskload_pd(d.add(i), mask),
+                );
+                _mm256_maskstore_pd(d.add(i), mask, sum);
+            }
+        }
+        k += len;
+    }
 }
 
 /// One particle's column: `w ∫∫_pixel F / (h² dx²)` in each pixel.
@@ -352,7 +377,7 @@ fn column_small<const C: usize>(
                 .zip(s.a.windows(2))
                 .map(|(b, a)| (b[1] - b[0]) - (a[1] - a[0])),
         );
-        add_run(img, j * grid.nx + i0, &s.vals[..cols], amp);
+        add_runs(img, &[(j * grid.nx + i0, cols)], &s.vals, amp);
         std::mem::swap(&mut s.a, &mut s.b);
     }
 }
@@ -372,23 +397,19 @@ fn column_large<const C: usize>(
     img: &mut [f64],
     s: &mut Scratch,
 ) {
-    let t = ColumnTable::get();
     let dx = grid.dx;
     let a = dx / h;
-    let corr = a * a / 24.0;
+    let col = ColumnTable::get().at(a * a / 24.0);
     // Pixel centre i at u = u0 + i a (units of h).
     let u0 = (grid.x0 + 0.5 * dx - x) / h;
-    // Room for the whole box; rows overwrite what earlier particles left.
-    let room = (i1 - i0 + 1) * (j1 - j0 + 1);
-    if s.vals.len() < room {
-        s.vals.resize(room, 0.0);
-    }
+    s.rows.clear();
     s.runs.clear();
-    let mut sum = 0.0;
-    let mut k = 0;
     let (first, last) = (i0 as i64, i1 as i64);
+    let inv_a = h / dx;
+    // Row centre j at v = v0 + (j - j0) a (units of h).
+    let v0 = (grid.y0 + (j0 as f64 + 0.5) * dx - y) / h;
     for j in j0..=j1 {
-        let v = (grid.y0 + (j as f64 + 0.5) * dx - y) / h;
+        let v = v0 + (j - j0) as f64 * a;
         let v2 = v * v;
         if v2 >= SUPPORT * SUPPORT {
             continue;
@@ -396,16 +417,16 @@ fn column_large<const C: usize>(
         // Centres with |u| < c, widened by two pixels on each side against
         // the rounding of the conversions; F is zero beyond the support.
         let c = (SUPPORT * SUPPORT - v2).sqrt();
-        let lo = (((-c - u0) / a) as i64 - 2).max(first);
-        let hi = (((c - u0) / a) as i64 + 2).min(last);
+        let lo = (((-c - u0) * inv_a) as i64 - 2).max(first);
+        let hi = (((c - u0) * inv_a) as i64 + 2).min(last);
         if lo > hi {
             continue;
         }
         let (lo, n) = (lo as usize, (hi - lo + 1) as usize);
-        sum += t.corrected_row(&mut s.vals[k..k + n], (u0 + lo as f64 * a, a, v2), corr);
+        s.rows.push((u0 + lo as f64 * a, v2, n));
         s.runs.push((j * grid.nx + lo, n));
-        k += n;
     }
+    let sum = col.rows(&s.rows, a, &mut s.vals);
     // Pixel values times the pixel area (a² in units of h²) add up to the
     // particle's unit mass when its support is inside the image.
     let norm = if inside && sum > 0.0 {
@@ -414,11 +435,7 @@ fn column_large<const C: usize>(
         1.0
     };
     let amp: [f64; C] = std::array::from_fn(|c| w[c] * norm / (h * h));
-    let mut k = 0;
-    for &(start, len) in &s.runs {
-        add_run(img, start, &s.vals[k..k + len], amp);
-        k += len;
-    }
+    add_runs(img, &s.runs, &s.vals, amp);
 }
 
 /// Gauss-Legendre nodes and weights on `[-1, 1]`.

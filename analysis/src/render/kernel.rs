@@ -3,8 +3,9 @@
 //!
 //! - [`column`]: its exact line-of-sight integral `F(q) = ∫ W(√(q² + z²)) dz`
 //!   (in units of `1/h²`), and the 2D Laplacian of `F`;
-//! - [`ColumnTable`]: `F` and its Laplacian tabulated in `s = q²` (no square
-//!   root per pixel), for the pixels of particles larger than a pixel;
+//! - [`ColumnTable`]: `F` and its Laplacian as polynomials on pieces of
+//!   `s = q²` (no square root and no table look-up per pixel), for the
+//!   pixels of particles larger than a pixel;
 //! - [`CornerTable`]: `G(u, v) = ∫_{-2}^{u} ∫_{-2}^{v} F dy dx`, the fraction of
 //!   a particle's mass in the quarter-plane below and left of `(u, v)`, so
 //!   that the mass in any pixel is four corner values (exact pixel-area
@@ -38,33 +39,44 @@ struct Piece {
 fn pieces() -> [Piece; 2] {
     let fit = |lo: f64, hi: f64| {
         let r: [f64; 4] = std::array::from_fn(|i| lo + (hi - lo) * i as f64 / 3.0);
-        // Vandermonde system a c = f, solved by Gaussian elimination with
-        // partial pivoting (4 x 4).
-        let mut a: [[f64; 5]; 4] = std::array::from_fn(|i| {
-            let x = r[i];
-            [1.0, x, x * x, x * x * x, shape(x)]
-        });
-        for k in 0..4 {
-            let p = (k..4)
-                .max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))
-                .unwrap_or(k);
-            a.swap(k, p);
-            let pivot = a[k];
-            for row in a.iter_mut().skip(k + 1) {
-                let f = row[k] / pivot[k];
-                for (v, p) in row.iter_mut().zip(pivot).skip(k) {
-                    *v -= f * p;
-                }
-            }
+        Piece {
+            lo,
+            hi,
+            c: interpolate(r, r.map(shape)),
         }
-        let mut c = [0.0; 4];
-        for k in (0..4).rev() {
-            let s: f64 = (k + 1..4).map(|j| a[k][j] * c[j]).sum();
-            c[k] = (a[k][4] - s) / a[k][k];
-        }
-        Piece { lo, hi, c }
     };
     [fit(0.0, 1.0), fit(1.0, SUPPORT)]
+}
+
+/// The coefficients `c` of the polynomial `Σ_j c[j] x^j` of degree `N - 1`
+/// through the points `(x[i], y[i])`: the Vandermonde system solved by
+/// Gaussian elimination with partial pivoting.
+fn interpolate<const N: usize>(x: [f64; N], y: [f64; N]) -> [f64; N] {
+    // Rows [x^0 .. x^(N-1) | y].
+    let mut a: [Vec<f64>; N] = std::array::from_fn(|i| {
+        let mut row: Vec<f64> = (0..N).map(|j| x[i].powi(j as i32)).collect();
+        row.push(y[i]);
+        row
+    });
+    for k in 0..N {
+        let p = (k..N)
+            .max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))
+            .unwrap_or(k);
+        a.swap(k, p);
+        let pivot = a[k].clone();
+        for row in a.iter_mut().skip(k + 1) {
+            let f = row[k] / pivot[k];
+            for (v, p) in row.iter_mut().zip(&pivot).skip(k) {
+                *v -= f * p;
+            }
+        }
+    }
+    let mut c = [0.0; N];
+    for k in (0..N).rev() {
+        let s: f64 = (k + 1..N).map(|j| a[k][j] * c[j]).sum();
+        c[k] = (a[k][N] - s) / a[k][k];
+    }
+    c
 }
 
 /// `sigma_3 = 1/pi`, the 3D normalisation of Eq. 2.
@@ -158,151 +170,278 @@ pub fn point(r2: f64) -> f64 {
     sigma3() * shape(r2.sqrt())
 }
 
-/// Intervals of the column table over `s = q²` in `[0, 4]`.
-const COLUMN_INTERVALS: usize = 1024;
+/// Pieces of [`ColumnTable`] over `s = q²` in `[0, 4)`: piece 0 is `[0,
+/// 1/32)`, piece `k >= 1` the octave `[2^(k-6), 2^(k-5))`, so that a
+/// piece is the exponent of `s` as an `f32`. The octaves narrow towards
+/// `s = 0`, where `F` and `∇²F` hold `s² ln s` and `s ln s` terms (from the
+/// `r³` of the kernel) that no polynomial follows far.
+const PIECES: usize = 8;
 
-/// `F(s)` and `∇²F(s)` tabulated at `s_i = 4 i / 1024` for linear
-/// interpolation in `s = q²`, zero beyond the support.
+/// Coefficients of each piece's polynomial (degree 7).
+const COEFFS: usize = 8;
+
+/// The bounds `[lo, hi)` of piece `k` of [`ColumnTable`].
+fn piece_bounds(k: usize) -> (f64, f64) {
+    if k == 0 {
+        (0.0, 1.0 / 32.0)
+    } else {
+        let lo = 2f64.powi(k as i32 - 6);
+        (lo, 2.0 * lo)
+    }
+}
+
+/// The piece of [`ColumnTable`] holding `s` in `[0, 4)`: the exponent of
+/// `s` offset so that `[1/32, 1/16)` is piece 1, everything below piece 0
+/// (the same integer steps as the AVX2 path).
+#[inline(always)]
+fn piece_of(s: f32) -> usize {
+    ((s.to_bits() >> 23) as i32 - 121).max(0) as usize
+}
+
+/// `F(s)` and `∇²F(s)` as one polynomial of degree 7 per piece of `s = q²`
+/// (see [`PIECES`]) in the piece's own variable `t = 2 (s - lo)/(hi - lo) -
+/// 1` in `[-1, 1]`, each interpolating the exact [`column`] at the 8
+/// Chebyshev nodes of its piece, zero beyond the support. It meets the
+/// exact values to 4e-6 of `F(0)` in piece 0 and to 1.5e-6 elsewhere (for
+/// `F + ∇²F / 384`, the largest correction a pixel gets), as close as
+/// linear interpolation on 1024 steps of `s` (6e-6 and 2e-6), and a row of
+/// pixels evaluates it with no table look-up: the coefficients of all
+/// pieces fit one AVX2 register per power, and a permutation picks each
+/// pixel's.
 pub struct ColumnTable {
-    /// Per interval: `F_i`, `F_{i+1} - F_i`, `L_i`, `L_{i+1} - L_i`; one
-    /// extra all-zero entry serves `s >= 4`.
-    rows: Box<Rows>,
+    /// `F`'s coefficients, `f[j][k]` of `t^j` in piece `k`.
+    f: [[f32; PIECES]; COEFFS],
+    /// `∇²F`'s coefficients, as `f`.
+    lap: [[f32; PIECES]; COEFFS],
+}
+
+/// Eight `f32`, one per piece, aligned for one AVX2 load.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct Row8([f32; PIECES]);
+
+/// [`ColumnTable`] for one pixel-average correction `c`: the coefficients
+/// of `F + c ∇²F`, with the pieces' variables, as a row of pixels reads
+/// them.
+pub struct Column {
+    /// `coef[j]` of `t^j`, per piece.
+    coef: [Row8; COEFFS],
+    /// Per piece, `t = s scale + offset` (both exact in `f32`: the widths
+    /// are powers of two).
+    scale: Row8,
+    offset: Row8,
 }
 
 impl ColumnTable {
     fn build() -> ColumnTable {
-        let nodes: Vec<(f64, f64)> = (0..=COLUMN_INTERVALS)
-            .map(|i| column((4.0 * i as f64 / COLUMN_INTERVALS as f64).sqrt()))
-            .collect();
-        let rows = Box::new(std::array::from_fn(|i| {
-            match (nodes.get(i), nodes.get(i + 1)) {
-                (Some(a), Some(b)) => [a.0, b.0 - a.0, a.1, b.1 - a.1],
-                _ => [0.0; 4],
+        let mut f = [[0.0; PIECES]; COEFFS];
+        let mut lap = [[0.0; PIECES]; COEFFS];
+        for k in 0..PIECES {
+            let (lo, hi) = piece_bounds(k);
+            let t: [f64; COEFFS] =
+                std::array::from_fn(|i| -((2 * i + 1) as f64 * PI / (2 * COEFFS) as f64).cos());
+            let exact: [(f64, f64); COEFFS] =
+                std::array::from_fn(|i| column((lo + 0.5 * (t[i] + 1.0) * (hi - lo)).sqrt()));
+            let cf = interpolate(t, exact.map(|v| v.0));
+            let cl = interpolate(t, exact.map(|v| v.1));
+            for j in 0..COEFFS {
+                f[j][k] = cf[j] as f32;
+                lap[j][k] = cl[j] as f32;
             }
-        }));
-        ColumnTable { rows }
+        }
+        ColumnTable { f, lap }
     }
 
-    /// The shared table (built once, in about a millisecond).
+    /// The shared table (built once, in well under a millisecond).
     pub fn get() -> &'static ColumnTable {
         static T: OnceLock<ColumnTable> = OnceLock::new();
         T.get_or_init(ColumnTable::build)
     }
 
-    /// `F + c ∇²F` at `s = q²` (0 for `s >= 4`): the pixel average of `F`
-    /// over a square of side `a` to fourth order when `c = a² / 24` (both
-    /// in units of `h`).
-    #[inline(always)]
-    pub fn corrected(&self, s: f64, c: f64) -> f64 {
-        lookup(&self.rows, s, c)
-    }
-
-    /// [`ColumnTable::corrected`] at `s = (u0 + k a)² + v2` for `k` in
-    /// `0..out.len()` (the pixel centres of one image row), into `out`;
-    /// returns their sum. Four pixels at a time with AVX2 gathers where the
-    /// processor has them (the same values to rounding: fused multiply-adds).
-    pub fn corrected_row(&self, out: &mut [f64], row: (f64, f64, f64), c: f64) -> f64 {
+    /// The polynomials of `F + c ∇²F`: the pixel average of `F` over a
+    /// square of side `a` to fourth order when `c = a² / 24` (both in units
+    /// of `h`).
+    pub fn at(&self, c: f64) -> Column {
+        let mut col = Column {
+            coef: [Row8([0.0; PIECES]); COEFFS],
+            scale: Row8(std::array::from_fn(|k| {
+                let (lo, hi) = piece_bounds(k);
+                (2.0 / (hi - lo)) as f32
+            })),
+            offset: Row8(std::array::from_fn(|k| {
+                let (lo, hi) = piece_bounds(k);
+                (-2.0 * lo / (hi - lo) - 1.0) as f32
+            })),
+        };
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
             // SAFETY: the processor has the features the function is
             // compiled for (checked just above).
-            return unsafe { corrected_row_avx2(&self.rows, out, row, c) };
+            unsafe { combine_fma(self, c as f32, &mut col.coef) };
+            return col;
         }
-        corrected_row_scalar(&self.rows, out, row, c)
+        combine(self, c as f32, &mut col.coef);
+        col
+    }
+
+    /// `F + c ∇²F` at `s = q²` (0 for `s >= 4`), as [`ColumnTable::at`].
+    pub fn corrected(&self, s: f64, c: f64) -> f64 {
+        self.at(c).value(s)
     }
 }
 
-/// The table rows of [`ColumnTable`].
-type Rows = [[f64; 4]; COLUMN_INTERVALS + 1];
-
-/// [`ColumnTable::corrected`] at `s = q²` from the table's rows.
+/// `coef = f + c lap`, coefficient by coefficient (fused).
 #[inline(always)]
-fn lookup(rows: &Rows, s: f64, c: f64) -> f64 {
-    let t = s * (COLUMN_INTERVALS as f64 / 4.0);
-    // Through u32: the conversions between f64 and u32 are single
-    // instructions, those of usize are not.
-    let i = (t as u32).min(COLUMN_INTERVALS as u32);
-    let f = t - f64::from(i);
-    let r = &rows[i as usize];
-    (r[0] + c * r[2]) + f * (r[1] + c * r[3])
+fn combine(t: &ColumnTable, c: f32, coef: &mut [Row8; COEFFS]) {
+    for ((out, f), l) in coef.iter_mut().zip(&t.f).zip(&t.lap) {
+        for ((o, f), l) in out.0.iter_mut().zip(f).zip(l) {
+            *o = c.mul_add(*l, *f);
+        }
+    }
 }
 
-/// [`ColumnTable::corrected_row`], one pixel at a time. Not inlined: as a
-/// leaf of its own its loop keeps every value in a register.
+/// [`combine`] compiled with FMA instructions (the same values).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn combine_fma(t: &ColumnTable, c: f32, coef: &mut [Row8; COEFFS]) {
+    combine(t, c, coef);
+}
+
+impl Column {
+    /// `F + c ∇²F` at `s = q²` (0 for `s >= 4`), evaluated in `f32` from
+    /// `s` rounded to `f32`, as every row of [`Column::row`] does.
+    pub fn value(&self, s: f64) -> f64 {
+        f64::from(self.value_f32(s as f32))
+    }
+
+    #[inline(always)]
+    fn value_f32(&self, s: f32) -> f32 {
+        if !(s < 4.0) {
+            return 0.0;
+        }
+        let k = piece_of(s);
+        let t = s.mul_add(self.scale.0[k], self.offset.0[k]);
+        self.coef
+            .iter()
+            .rev()
+            .fold(0.0, |p: f32, c| p.mul_add(t, c.0[k]))
+    }
+
+    /// [`Column::value`] at the pixel centres of image rows, one after
+    /// the other into `out` (grown as needed, to at least seven values more
+    /// than the rows hold): row `(u0, v2, n)` at `s = (u0 + k a)² + v2` for
+    /// `k` in `0..n`. Returns the sum of the values. Eight pixels at a time
+    /// with AVX2 where the processor has it (the same values: the same
+    /// operations, fused alike).
+    pub fn rows(&self, rows: &[(f64, f64, usize)], a: f64, out: &mut Vec<f64>) -> f64 {
+        let need = rows.iter().map(|r| r.2).sum::<usize>() + 7;
+        if out.len() < need {
+            out.resize(need, 0.0);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the processor has the features the function is
+            // compiled for (checked just above), and `out` has room for
+            // the rows and seven more values.
+            return unsafe { rows_avx2(self, rows, a, out) };
+        }
+        rows_scalar(self, rows, a, out)
+    }
+}
+
+/// [`Column::rows`], one pixel at a time. Not inlined: as a leaf of its
+/// own its loop keeps every value in a register.
 #[inline(never)]
-fn corrected_row_scalar(rows: &Rows, out: &mut [f64], (u0, a, v2): (f64, f64, f64), c: f64) -> f64 {
+fn rows_scalar(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]) -> f64 {
     let mut sum = 0.0;
-    for (k, o) in out.iter_mut().enumerate() {
-        let u = u0 + k as u32 as f64 * a;
-        *o = lookup(rows, u * u + v2, c);
-        sum += *o;
+    let mut at = 0;
+    for &(u0, v2, n) in rows {
+        for (k, o) in out[at..at + n].iter_mut().enumerate() {
+            let u = u0 + k as u32 as f64 * a;
+            *o = col.value(u * u + v2);
+            sum += *o;
+        }
+        at += n;
     }
     sum
 }
 
-/// [`ColumnTable::corrected_row`], four pixels at a time: the four table
-/// entries of each pixel by AVX2 gathers.
+/// [`Column::rows`], eight pixels at a time: `s` in `f64` as the scalar
+/// path computes it, rounded to `f32`, each pixel's coefficients picked
+/// from the eight pieces by one permutation per power. A row's last eight
+/// are stored whole (the next row overwrites the extra ones) and summed
+/// without the extra ones.
 ///
 /// # Safety
-/// The processor must support AVX2 and FMA.
+/// The processor must support AVX2 and FMA, and `out` must hold the rows'
+/// values and seven more.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn corrected_row_avx2(
-    rows: &Rows,
-    out: &mut [f64],
-    (u0, a, v2): (f64, f64, f64),
-    c: f64,
-) -> f64 {
+unsafe fn rows_avx2(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]) -> f64 {
     use std::arch::x86_64::*;
-    let base = rows.as_ptr().cast::<f64>();
-    let scale = _mm256_set1_pd(COLUMN_INTERVALS as f64 / 4.0);
-    let top = _mm256_set1_pd(COLUMN_INTERVALS as f64);
-    let (vc, vv2, va) = (_mm256_set1_pd(c), _mm256_set1_pd(v2), _mm256_set1_pd(a));
-    let lanes = _mm256_set_pd(3.0, 2.0, 1.0, 0.0);
-    // F + c ∇²F at the pixels k..k + 4 of the row.
-    let four = |k: usize| {
-        let k = _mm256_add_pd(_mm256_set1_pd(k as u32 as f64), lanes);
-        let u = _mm256_fmadd_pd(k, va, _mm256_set1_pd(u0));
-        // t = s * 256 in [0, 1024]: the index in i32 is exact.
-        let t = _mm256_min_pd(_mm256_mul_pd(_mm256_fmadd_pd(u, u, vv2), scale), top);
-        let ti = _mm256_cvttpd_epi32(t);
-        let f = _mm256_sub_pd(t, _mm256_cvtepi32_pd(ti));
-        let idx = _mm_slli_epi32::<2>(ti);
-        // SAFETY: every index is at most COLUMN_INTERVALS, a row of the
-        // table, and the offsets 0..4 stay inside that row.
-        let (f0, d0, l0, d1) = unsafe {
-            (
-                _mm256_i32gather_pd::<8>(base, idx),
-                _mm256_i32gather_pd::<8>(base.add(1), idx),
-                _mm256_i32gather_pd::<8>(base.add(2), idx),
-                _mm256_i32gather_pd::<8>(base.add(3), idx),
-            )
-        };
-        _mm256_fmadd_pd(f, _mm256_fmadd_pd(vc, d1, d0), _mm256_fmadd_pd(vc, l0, f0))
+    let load = |r: &Row8| {
+        // SAFETY: a Row8 is eight f32, aligned to 32 bytes.
+        unsafe { _mm256_load_ps(r.0.as_ptr()) }
     };
+    let coef: [__m256; COEFFS] = std::array::from_fn(|j| load(&col.coef[j]));
+    let (scale, offset) = (load(&col.scale), load(&col.offset));
+    let va = _mm256_set1_pd(a);
+    let lanes = _mm256_set_pd(3.0, 2.0, 1.0, 0.0);
+    let bias = _mm256_set1_epi32(121);
+    let support = _mm256_set1_ps(4.0);
     let mut acc = _mm256_setzero_pd();
-    let (body, tail) = out.split_at_mut(out.len() / 4 * 4);
-    for (k, o) in body.chunks_exact_mut(4).enumerate() {
-        let v = four(4 * k);
-        // SAFETY: `o` is a chunk of four f64.
-        unsafe { _mm256_storeu_pd(o.as_mut_ptr(), v) };
-        acc = _mm256_add_pd(acc, v);
+    let mut at = 0;
+    for &(u0, v2, n) in rows {
+        let (vu0, vv2) = (_mm256_set1_pd(u0), _mm256_set1_pd(v2));
+        // s at the pixels k..k + 4, as the scalar path: unfused.
+        let s4 = |k: __m256d| {
+            let u = _mm256_add_pd(_mm256_mul_pd(k, va), vu0);
+            _mm256_cvtpd_ps(_mm256_add_pd(_mm256_mul_pd(u, u), vv2))
+        };
+        let mut k = 0;
+        while k < n {
+            let k0 = _mm256_add_pd(_mm256_set1_pd(k as u32 as f64), lanes);
+            let k1 = _mm256_add_pd(k0, _mm256_set1_pd(4.0));
+            let s = _mm256_set_m128(s4(k1), s4(k0));
+            let piece = _mm256_max_epi32(
+                _mm256_sub_epi32(_mm256_srli_epi32::<23>(_mm256_castps_si256(s)), bias),
+                _mm256_setzero_si256(),
+            );
+            let pick = |r: __m256| _mm256_permutevar8x32_ps(r, piece);
+            let t = _mm256_fmadd_ps(s, pick(scale), pick(offset));
+            let mut p = pick(coef[COEFFS - 1]);
+            for c in coef[..COEFFS - 1].iter().rev() {
+                p = _mm256_fmadd_ps(p, t, pick(*c));
+            }
+            let p = _mm256_and_ps(p, _mm256_cmp_ps::<_CMP_LT_OQ>(s, support));
+            let (mut lo, mut hi) = (
+                _mm256_cvtps_pd(_mm256_castps256_ps128(p)),
+                _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(p)),
+            );
+            // SAFETY: `out` holds eight values from `at + k` (the row's
+            // and, at its end, up to seven more).
+            unsafe {
+                let o = out.as_mut_ptr().add(at + k);
+                _mm256_storeu_pd(o, lo);
+                _mm256_storeu_pd(o.add(4), hi);
+            }
+            if n - k < 8 {
+                let left = _mm256_set1_pd((n - k) as u32 as f64);
+                lo = _mm256_and_pd(lo, _mm256_cmp_pd::<_CMP_LT_OQ>(lanes, left));
+                let lanes_hi = _mm256_add_pd(lanes, _mm256_set1_pd(4.0));
+                hi = _mm256_and_pd(hi, _mm256_cmp_pd::<_CMP_LT_OQ>(lanes_hi, left));
+            }
+            acc = _mm256_add_pd(acc, _mm256_add_pd(lo, hi));
+            k += 8;
+        }
+        at += n;
     }
     let mut sums = [0.0; 4];
     // SAFETY: `sums` holds four f64.
     unsafe { _mm256_storeu_pd(sums.as_mut_ptr(), acc) };
-    let mut sum = sums.iter().sum::<f64>();
-    if !tail.is_empty() {
-        // The last one to three pixels: four computed, the ones inside the
-        // row kept.
-        let mut last = [0.0; 4];
-        // SAFETY: `last` holds four f64.
-        unsafe { _mm256_storeu_pd(last.as_mut_ptr(), four(body.len())) };
-        tail.copy_from_slice(&last[..tail.len()]);
-        sum += tail.iter().sum::<f64>();
-    }
-    sum
+    sums.iter().sum::<f64>()
 }
 
 /// Cells of the corner table along each axis over `[-2, 2]`.
@@ -326,13 +465,14 @@ impl CornerTable {
         let (wa, wb) = (0.652_145_154_862_546_1, 0.347_854_845_137_453_9);
         let gauss = [(-b, wb), (-a, wa), (a, wa), (b, wb)];
         let centre = |k: usize| -SUPPORT + (k as f64 + 0.5) * d;
+        let f = col.at(0.0);
         let cell = |i: usize, j: usize| {
             let mut s = 0.0;
             for &(x, wx) in &gauss {
                 let u = centre(i) + 0.5 * d * x;
                 for &(y, wy) in &gauss {
                     let v = centre(j) + 0.5 * d * y;
-                    s += wx * wy * col.corrected(u * u + v * v, 0.0);
+                    s += wx * wy * f.value(u * u + v * v);
                 }
             }
             s * 0.25 * d * d
@@ -375,8 +515,9 @@ impl CornerTable {
     pub fn at(&self, (i, fx): (usize, f64), (j, fy): (usize, f64)) -> f64 {
         let w = CORNER_CELLS + 1;
         let k = j * w + i;
-        let lo = self.g[k] + fx * (self.g[k + 1] - self.g[k]);
-        let hi = self.g[k + w] + fx * (self.g[k + w + 1] - self.g[k + w]);
+        let (b, t) = (&self.g[k..k + 2], &self.g[k + w..k + w + 2]);
+        let lo = b[0] + fx * (b[1] - b[0]);
+        let hi = t[0] + fx * (t[1] - t[0]);
         lo + fy * (hi - lo)
     }
 }
@@ -474,7 +615,7 @@ mod tests {
 
     #[test]
     fn a_row_holds_the_table_at_each_pixel_centre() {
-        // Rows of 1 to 85 pixels (every length modulo four), crossing the
+        // Rows of 1 to 85 pixels (every length modulo eight), crossing the
         // support's edge, on the dispatched path (AVX2 where there is
         // one) and the plain one, against the table one value at a time.
         let t = ColumnTable::get();
@@ -485,11 +626,15 @@ mod tests {
             (-0.4, 0.11, 3.99, 5e-4, 3),
             (0.7, 0.3, 0.5, 0.0, 1),
             (-1.9, 0.2, 0.01, 1e-3, 22),
+            (-2.05, 0.25, 0.2, 2.6e-3, 16),
+            (-1.0, 0.1, 0.9, 1e-3, 7),
+            (-0.3, 0.2, 0.0, 2e-4, 12),
+            (0.1, 0.05, 2.0, 0.0, 2),
         ];
         for (u0, a, v2, c, n) in cases {
             let (mut fast, mut plain) = (vec![0.0; n], vec![0.0; n]);
-            let sum = t.corrected_row(&mut fast, (u0, a, v2), c);
-            let plain_sum = corrected_row_scalar(&t.rows, &mut plain, (u0, a, v2), c);
+            let sum = t.at(c).rows(&[(u0, v2, n)], a, &mut fast);
+            let plain_sum = rows_scalar(&t.at(c), &[(u0, v2, n)], a, &mut plain);
             for k in 0..n {
                 let u = u0 + k as f64 * a;
                 let want = t.corrected(u * u + v2, c);
@@ -502,7 +647,7 @@ mod tests {
                     "{u0} {a} {v2}, pixel {k}"
                 );
             }
-            assert!((sum - fast.iter().sum::<f64>()).abs() < 1e-13 * f0);
+            assert!((sum - fast[..n].iter().sum::<f64>()).abs() < 1e-13 * f0);
             assert!((plain_sum - plain.iter().sum::<f64>()).abs() < 1e-13 * f0);
         }
     }
