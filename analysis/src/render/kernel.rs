@@ -317,7 +317,7 @@ impl Column {
 
     #[inline(always)]
     fn value_f32(&self, s: f32) -> f32 {
-        if !(s < 4.0) {
+        if s.is_nan() || s >= 4.0 {
             return 0.0;
         }
         let k = piece_of(s);
