@@ -268,16 +268,40 @@ fn sigma_of_a_snapshot_split_between_ranks_equals_one_process() {
             assert!((x - y).abs() <= TOL * y.abs(), "{x} against {y}");
         }
     }
-    // A format that cannot be split is one clear error from every rank.
+    // Arrow IPC too (the rows of each rank's range, cut out of the
+    // memory-mapped batch).
     let ipc = tmp.path().join("disc.arrow");
     discdiag_analysis::io::write(&ipc, &disc, &Default::default()).unwrap();
-    let r = mpirun(2, &["sigma", ipc.to_str().unwrap()]);
+    let i = ipc.to_str().unwrap();
+    let (want, got) = (tmp.path().join("ipc1.csv"), tmp.path().join("ipc2.csv"));
+    ok(&discdiag(&[
+        "sigma",
+        i,
+        "-o",
+        want.to_str().unwrap(),
+        "--log",
+    ]));
+    ok(&mpirun(
+        2,
+        &["sigma", i, "-o", got.to_str().unwrap(), "--log"],
+    ));
+    let (g, w) = (numbers(&got), numbers(&want));
+    assert_eq!(g.len(), w.len());
+    for (rg, rw) in g.iter().zip(&w) {
+        for (x, y) in rg.iter().zip(rw) {
+            assert!((x - y).abs() <= TOL * y.abs(), "{x} against {y}");
+        }
+    }
+    // A format that cannot be split (ASCII: no index to seek to a row by)
+    // is one clear error from every rank.
+    let ascii = common::fixture("ascii/disc2k.txt");
+    let r = mpirun(2, &["sigma", ascii.to_str().unwrap()]);
     assert!(!r.status.success());
     let err = String::from_utf8_lossy(&r.stderr);
     let ours: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
     assert_eq!(ours.len(), 1, "{err}");
     assert!(
-        ours[0].contains("only native HDF5, Parquet and Phantom"),
+        ours[0].contains("Arrow IPC and Phantom snapshots are split"),
         "{err}"
     );
 }
@@ -390,119 +414,17 @@ fn the_ring_spectrum_of_a_split_snapshot_equals_one_process() {
 /// Phantom wrote, in the analysis crate's tests): its particles cut into
 /// MPI blocks of `blocks` particles each (their sum), the particles for
 /// which `accreted(i)` accreted (h < 0, as Phantom marks them), records
-/// longer than
-/// 1 MiB + 3 bytes split into gfortran subrecords (as gfortran splits
-/// those over 2 GiB), so that the ranks' ranges start inside MPI blocks
-/// and subrecords.
+/// longer than 1 MiB + 3 bytes split into gfortran subrecords (as gfortran
+/// splits those over 2 GiB), so that the ranks' ranges start inside MPI
+/// blocks and subrecords.
 fn phantom_dump(
     path: &Path,
     snap: &discdiag_analysis::Snapshot,
     blocks: &[usize],
     accreted: &dyn Fn(usize) -> bool,
 ) {
-    use discdiag_analysis::io::phantom_dump::{
-        ArrayData, ByteOrder, DataType, HeaderEntry, HeaderValues,
-    };
-    use discdiag_analysis::io::phantom_write::{ArraySpec, BlockSpec, DumpSpec, write_dump};
-    let n = snap.len();
-    assert_eq!(blocks.iter().sum::<usize>(), n);
-    let entry = |data_type, tag: &str, values| HeaderEntry {
-        data_type,
-        tag: tag.to_owned(),
-        values,
-    };
-    let mut npartoftype = vec![0; 8];
-    npartoftype[0] = n as i64;
-    let mut massoftype = vec![0.0; 8];
-    massoftype[0] = snap.common_mass().unwrap();
-    let eos = snap.meta.eos.unwrap();
-    let header = vec![
-        entry(
-            DataType::DefaultInt,
-            "npartoftype",
-            HeaderValues::Int(npartoftype),
-        ),
-        entry(
-            DataType::DefaultInt,
-            "nblocks",
-            HeaderValues::Int(vec![blocks.len() as i64]),
-        ),
-        entry(DataType::Int4, "iexternalforce", HeaderValues::Int(vec![1])),
-        entry(DataType::Int4, "ieos", HeaderValues::Int(vec![3])),
-        entry(
-            DataType::DefaultReal,
-            "RK2",
-            HeaderValues::Real(vec![1.5 * eos.cs0().powi(2)]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "qfacdisc",
-            HeaderValues::Real(vec![eos.q() / 2.0]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "time",
-            HeaderValues::Real(vec![snap.meta.time]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "hfact",
-            HeaderValues::Real(vec![1.14]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "alpha",
-            HeaderValues::Real(vec![1.0]),
-        ),
-        entry(
-            DataType::DefaultReal,
-            "massoftype",
-            HeaderValues::Real(massoftype),
-        ),
-    ];
-    let col = |c: &str| snap.f64s(c).unwrap();
-    let h: Vec<f32> = col("h")
-        .iter()
-        .enumerate()
-        .map(|(i, &h)| if accreted(i) { -(h as f32) } else { h as f32 })
-        .collect();
-    let mut start = 0;
-    let domains = blocks
-        .iter()
-        .map(|&b| {
-            let r = start..start + b;
-            start += b;
-            let f8 = |c: &str| {
-                ArraySpec::new(
-                    c,
-                    DataType::DefaultReal,
-                    ArrayData::F8(col(c)[r.clone()].to_vec()),
-                )
-            };
-            let iorig = (r.start as i64 + 1..=r.end as i64).collect();
-            let gas = vec![
-                ArraySpec::new("iorig", DataType::Int8, ArrayData::I8(iorig)),
-                f8("x"),
-                f8("y"),
-                f8("z"),
-                f8("vx"),
-                f8("vy"),
-                f8("vz"),
-                ArraySpec::new("h", DataType::Real4, ArrayData::F4(h[r.clone()].to_vec())),
-            ];
-            vec![BlockSpec { n: b, arrays: gas }, BlockSpec::default()]
-        })
-        .collect();
-    let spec = DumpSpec {
-        byte_order: ByteOrder::Little,
-        real_bytes: 8,
-        int_bytes: 4,
-        version: 1,
-        file_id: "FT:Phantom:2026.0.1: (hydro): discdiag test".to_owned(),
-        header,
-        domains,
-        max_subrecord: (1 << 20) + 3,
-    };
+    use discdiag_analysis::io::phantom_write::{snapshot_dump, write_dump};
+    let spec = snapshot_dump(snap, blocks, accreted, (1 << 20) + 3).unwrap();
     let mut out = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
     write_dump(&spec, &mut out).unwrap();
 }
@@ -598,4 +520,189 @@ fn a_truncated_phantom_dump_stops_every_rank_with_one_line() {
     assert!(ours[0].contains(path.to_str().unwrap()), "{err}");
     assert!(ours[0].contains("truncated"), "{err}");
     assert!(!out.exists(), "a partial table was left behind");
+}
+
+/// A scalar dataset `name` of `file`.
+fn h5_scalar<T: hdf5::H5Type>(file: &hdf5::File, name: &str, v: T) {
+    file.new_dataset::<T>()
+        .create(name)
+        .unwrap()
+        .write_scalar(&v)
+        .unwrap();
+}
+
+/// A dataset `name` of `file` of `shape` holding `v` (row-major).
+fn h5_array<T: hdf5::H5Type>(file: &hdf5::File, name: &str, shape: &[usize], v: &[T]) {
+    file.new_dataset::<T>()
+        .shape(shape)
+        .create(name)
+        .unwrap()
+        .write_raw(v)
+        .unwrap();
+}
+
+/// The N x 3 rows of the columns `c` of `snap`, row-major, as `T`.
+fn nx3<T>(snap: &discdiag_analysis::Snapshot, c: [&str; 3], to: fn(f64) -> T) -> Vec<T> {
+    let [a, b, d] = c.map(|c| snap.f64s(c).unwrap());
+    (0..snap.len())
+        .flat_map(|i| [to(a[i]), to(b[i]), to(d[i])])
+        .collect()
+}
+
+/// `snap` in the layout Phantom's `phantom2hdf5` writes (a `header` group
+/// of one dataset per tag, `particles/{xyz, vxyz}` N x 3 f64, `h` float32,
+/// `iorig` int64), written here through the hdf5 crate, not by discdiag:
+/// the particles for which `accreted(i)` accreted (h < 0).
+fn phantom_h5(path: &Path, snap: &discdiag_analysis::Snapshot, accreted: &dyn Fn(usize) -> bool) {
+    let n = snap.len();
+    let file = hdf5::File::create(path).unwrap();
+    let eos = snap.meta.eos.unwrap();
+    let mut npartoftype = vec![0i64; 8];
+    npartoftype[0] = n as i64;
+    let mut massoftype = vec![0.0; 8];
+    massoftype[0] = snap.common_mass().unwrap();
+    h5_array(&file, "header/npartoftype", &[8], &npartoftype);
+    h5_array(&file, "header/massoftype", &[8], &massoftype);
+    h5_scalar(&file, "header/iexternalforce", 1i32);
+    h5_scalar(&file, "header/ieos", 3i32);
+    h5_scalar(&file, "header/RK2", 1.5 * eos.cs0().powi(2));
+    h5_scalar(&file, "header/qfacdisc", eos.q() / 2.0);
+    h5_scalar(&file, "header/time", snap.meta.time);
+    h5_scalar(&file, "header/hfact", 1.14);
+    h5_scalar(&file, "header/alpha", 1.0);
+    h5_array(
+        &file,
+        "particles/xyz",
+        &[n, 3],
+        &nx3(snap, ["x", "y", "z"], |v| v),
+    );
+    h5_array(
+        &file,
+        "particles/vxyz",
+        &[n, 3],
+        &nx3(snap, ["vx", "vy", "vz"], |v| v),
+    );
+    let h: Vec<f32> = snap
+        .f64s("h")
+        .unwrap()
+        .iter()
+        .enumerate()
+        .map(|(i, &h)| if accreted(i) { -(h as f32) } else { h as f32 })
+        .collect();
+    h5_array(&file, "particles/h", &[n], &h);
+    let iorig: Vec<i64> = (1..=n as i64).collect();
+    h5_array(&file, "particles/iorig", &[n], &iorig);
+}
+
+/// `snap` as a GADGET (`swift` false) or SWIFT HDF5 snapshot of its gas,
+/// written here through the hdf5 crate, not by discdiag, in the codes'
+/// conventions: single-precision `PartType0` datasets; GADGET's mass in
+/// `MassTable`, its `SmoothingLength` the kernel support 2h and its units
+/// in `Parameters`; SWIFT's `Masses`, its `SmoothingLengths` 2h / gamma
+/// (`HydroScheme/Kernel gamma`) and its `Units` group.
+fn gadget_h5(path: &Path, snap: &discdiag_analysis::Snapshot, swift: bool) {
+    const GAMMA: f64 = 1.825742;
+    let n = snap.len();
+    let m0 = snap.common_mass().unwrap();
+    let file = hdf5::File::create(path).unwrap();
+    let header = file.create_group("Header").unwrap();
+    let attr = |g: &hdf5::Group, name: &str, v: &[f64]| {
+        g.new_attr_builder().with_data(v).create(name).unwrap();
+    };
+    header
+        .new_attr_builder()
+        .with_data(&[n as u32, 0, 0, 0, 0, 0])
+        .create("NumPart_ThisFile")
+        .unwrap();
+    attr(
+        &header,
+        "MassTable",
+        &[if swift { 0.0 } else { m0 }, 0.0, 0.0, 0.0, 0.0, 0.0],
+    );
+    attr(&header, "Time", &[snap.meta.time]);
+    let (udist, umass, utime) = (1.496e15, 1.9891e33, 5.022728790082334e9);
+    let h = snap.f64s("h").unwrap();
+    let f32s = |v: &[f64], k: f64| -> Vec<f32> { v.iter().map(|&x| (k * x) as f32).collect() };
+    let gas = |name: &str| format!("PartType0/{name}");
+    h5_array(
+        &file,
+        &gas("Coordinates"),
+        &[n, 3],
+        &nx3(snap, ["x", "y", "z"], |v| v as f32),
+    );
+    h5_array(
+        &file,
+        &gas("Velocities"),
+        &[n, 3],
+        &nx3(snap, ["vx", "vy", "vz"], |v| v as f32),
+    );
+    let ids: Vec<u32> = (1..=n as u32).collect();
+    h5_array(&file, &gas("ParticleIDs"), &[n], &ids);
+    if swift {
+        let units = file.create_group("Units").unwrap();
+        attr(&units, "Unit length in cgs (U_L)", &[udist]);
+        attr(&units, "Unit mass in cgs (U_M)", &[umass]);
+        attr(&units, "Unit time in cgs (U_t)", &[utime]);
+        attr(
+            &file.create_group("HydroScheme").unwrap(),
+            "Kernel gamma",
+            &[GAMMA],
+        );
+        h5_array(&file, &gas("Masses"), &[n], &vec![m0 as f32; n]);
+        h5_array(&file, &gas("SmoothingLengths"), &[n], &f32s(h, 2.0 / GAMMA));
+    } else {
+        let p = file.create_group("Parameters").unwrap();
+        attr(&p, "UnitLength_in_cm", &[udist]);
+        attr(&p, "UnitMass_in_g", &[umass]);
+        attr(&p, "UnitVelocity_in_cm_per_s", &[udist / utime]);
+        h5_array(&file, &gas("SmoothingLength"), &[n], &f32s(h, 2.0));
+    }
+}
+
+#[test]
+fn the_diagnostics_of_split_phantom_hdf5_gadget_and_swift_files_equal_one_process() {
+    // Each rank reads a hyperslab of its range of every dataset; the
+    // accreted particles of the phantom2hdf5 files (past rank 0's slice,
+    // see `phantom_discs`) are summed over the ranks. The single process
+    // on the same files is the truth, to the tolerance of the native tests.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let [one, two] = [(11, 1.0, 97), (12, 1.5, 53)].map(|(seed, t, every)| {
+        let path = dir.join(format!("disc{seed}.h5"));
+        let disc = discdiag_analysis::synthetic::disc(300_000, seed, t).unwrap();
+        phantom_h5(&path, &disc, &|i| i >= SLICE && i.is_multiple_of(every));
+        path.display().to_string()
+    });
+    let disc = discdiag_analysis::synthetic::disc(300_000, 13, 1.0).unwrap();
+    let [gadget, swift] = [false, true].map(|swift| {
+        let path = dir.join(format!("disc-{swift}.hdf5"));
+        gadget_h5(&path, &disc, swift);
+        path.display().to_string()
+    });
+    let fixture = common::fixture("phantom/disc20k_00000.h5");
+    let real = fixture.to_str().unwrap();
+    let (one, two, gadget, swift) = (one.as_str(), two.as_str(), gadget.as_str(), swift.as_str());
+    split_equals_single(
+        dir,
+        TOL,
+        &[
+            ("sigma", vec![one, "--centre", "com"]),
+            ("sigma", vec![real, "--log"]),
+            ("vertical", vec![one, "--R", "1.5"]),
+            ("mach", vec![one]),
+            ("mdot", vec![one, two, "--central"]),
+            ("sigma", vec![gadget, "--centre", "com"]),
+            ("vr-map", vec![gadget]),
+            ("sigma", vec![swift, "--log"]),
+            ("vertical", vec![swift, "--all-R", "--bins", "5"]),
+        ],
+    );
+    // The central rate differences the accreted masses, which each rank
+    // counts only in its range: the reduced totals make it the whole's.
+    let got = json(&dir.join("4-mdot-ranks.json"))["rates"][0]["mdot0"]
+        .as_f64()
+        .unwrap();
+    let count = |every: usize| (SLICE..300_000).filter(|i| i.is_multiple_of(every)).count();
+    let want = (count(53) - count(97)) as f64 * (0.01 / 300_000.0) / 0.5;
+    assert!((got - want).abs() <= 1e-9 * want, "{got} against {want}");
 }
