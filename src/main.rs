@@ -87,7 +87,7 @@ enum Command {
     Render(render::Args),
     /// Power spectra of the velocity fluctuations on a ring (Eq. 24, App. A3).
     Spectrum(spectrum::Args),
-    /// PDF of ln(rho/<rho>) or a_theta on a ring, S, K and the log-normal model (Eqs. 25-27).
+    /// PDF of ln(rho/⟨rho⟩) or a_theta on a ring, S, K and the log-normal model (Eqs. 25-27).
     Pdf(pdf::Args),
     /// Turbulent diffusion coefficient D_T(t) by particle id (Eqs. 20-21).
     Diffusion(diffusion::Args),

@@ -1,4 +1,4 @@
-//! `discdiag pdf`: PDFs on the ring of App. A3 of ln(rho/<rho>) or
+//! `discdiag pdf`: PDFs on the ring of App. A3 of ln(rho/⟨rho⟩) or
 //! a_theta/<|a_theta|>, skewness and kurtosis, and the log-normal model of
 //! Eqs. 25-27 (Figs. 23-25), time-averaged over the snapshots.
 
@@ -12,7 +12,7 @@ use discdiag_analysis::plot;
 /// The sampled quantity.
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
 pub enum QuantityArg {
-    /// ln(rho / <rho>), rho from Eq. A8 at the ring points.
+    /// ln(rho / ⟨rho⟩), rho from Eq. A8 at the ring points.
     Lnrho,
     /// a_theta / <|a_theta|>, from the snapshot's ax ay az columns (or
     /// computed by the simulator's force routine when it has none).

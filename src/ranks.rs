@@ -85,7 +85,7 @@ impl Ranks {
     }
 
     /// The command's outcome once every rank is done: rank 0's (the
-    /// caller names its error and exits non-zero); see [`finish`].
+    /// caller names its error and exits non-zero); see `finish`.
     fn finish(self, outcome: Result<()>) -> Result<()> {
         match self {
             Ranks::One => outcome,

@@ -26,7 +26,7 @@ pub struct Args {
     /// to t = 100 (15.9 orbits); ci: N / 100 for half an orbit (a test).
     #[arg(long, default_value = "small", value_parser = parse_scale)]
     scale: Scale,
-    /// Output directory [default: out/reproduce/set_<SET>, or out/reproduce/table3].
+    /// Output directory [default: out/reproduce/set_A for `--set A`, or out/reproduce/table3].
     #[arg(short, long, value_name = "DIR")]
     output: Option<PathBuf>,
     /// Worker threads (default: all cores).

@@ -6,8 +6,8 @@
 //!
 //! The bindings are thin: each function turns its arguments into the
 //! library's parameters, runs the library on a worker thread with the GIL
-//! released ([`run::compute`]), and hands the result back as a
-//! `pyarrow.Table`, a polars `DataFrame` or a dict ([`output`]).
+//! released (`run::compute`), and hands the result back as a
+//! `pyarrow.Table`, a polars `DataFrame` or a dict (`output`).
 
 mod args;
 mod arrow;

@@ -5,7 +5,7 @@
 //! - [`params`]: the choices of a report, from which every diagnostic's
 //!   parameters are made;
 //! - [`series`]: one streaming, parallel pass over the snapshots;
-//! - [`report`]: the report directory, written atomically: the time
+//! - [`report`](mod@report): the report directory, written atomically: the time
 //!   averages of the series (`averages`), the tables and figures listed as
 //!   data (`outputs`), the headline numbers (`headlines`), `summary.json`
 //!   and `index.html` ([`html`]);

@@ -239,7 +239,7 @@ pub struct Step {
     pub field_range: Outcome<MeanField>,
     /// Ring spectra.
     pub spectrum: Outcome<SnapshotSpectrum>,
-    /// ln(rho/<rho>) on the ring.
+    /// ln(rho/⟨rho⟩) on the ring.
     pub lnrho: Outcome<Sample>,
     /// a_theta on the ring.
     pub a_theta: Outcome<Sample>,

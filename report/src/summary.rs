@@ -130,7 +130,7 @@ pub struct Summary {
     /// Mean alpha_RS (Eq. 18) over R in [1, 2.5], with its standard error
     /// (particle sampling, or the time scatter when larger).
     pub alpha_rs_mean: Option<Value>,
-    /// Re_T = <Ma> / |<alpha_RS>| (Eq. 19) over R in [1, 2.5], with its
+    /// Re_T = ⟨Ma⟩ / |⟨alpha_RS⟩| (Eq. 19) over R in [1, 2.5], with its
     /// propagated standard error; `null` (reason in `notes`) when alpha_RS
     /// is within 2 standard errors of zero.
     pub re_t: Option<Value>,
@@ -162,7 +162,7 @@ pub struct Summary {
     /// the transfer).
     #[serde(default)]
     pub spectral_fit: Option<String>,
-    /// S and K of the PDF of ln(rho/<rho>) on the ring (Figs. 23, 25).
+    /// S and K of the PDF of ln(rho/⟨rho⟩) on the ring (Figs. 23, 25).
     pub pdf_lnrho: Option<Shape>,
     /// S and K of the PDF of a_theta / <|a_theta|> on the ring (Figs. 24, 25).
     pub pdf_a_theta: Option<Shape>,

@@ -1,5 +1,5 @@
 //! The files of an output directory as they are written: tables through
-//! the analysis crate's [`write`], figures queued and rendered in parallel
+//! the analysis crate's [`write()`], figures queued and rendered in parallel
 //! (PNG and SVG), and the list of what was written with captions.
 
 use std::path::{Path, PathBuf};
@@ -56,7 +56,7 @@ impl Writer {
     }
 
     /// Writes `d` as `rel.EXT` for each of `exts` (`csv`, `parquet`,
-    /// `json`: see [`write`]).
+    /// `json`: see [`write()`]).
     pub fn table_as(
         &self,
         rel: &str,

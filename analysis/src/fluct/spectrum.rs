@@ -146,7 +146,7 @@ pub fn window_top() -> f64 {
 
 /// The default `k_1` of the slope fit: `k_W / 4`, two octaves below the top
 /// of the window, with `k_2 = 1/h` averaged over the snapshots as
-/// [`average`] takes it.
+/// [`average()`] takes it.
 pub fn default_k1(snaps: &[SnapshotSpectrum]) -> Result<f64> {
     if snaps.is_empty() {
         return Err(Error::Diagnostic(

@@ -44,7 +44,7 @@ use crate::snapshot::Snapshot;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum MeanFieldKind {
-    /// The mass-weighted least-squares line <v_i>(R) = a_i + b_i (R - <R>)
+    /// The mass-weighted least-squares line ⟨v_i⟩(R) = a_i + b_i (R - ⟨R⟩)
     /// across the cell, so that the shear of the rotation inside a cell is
     /// not counted as turbulence (the default; a departure from the paper).
     #[default]
@@ -674,7 +674,7 @@ pub fn re_t_of(ma: RangeMean, alpha: RangeMean) -> std::result::Result<(f64, f64
 /// Re_T over R in [`MEAN_RANGE`], or why it is not determined.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TurbulentReynolds {
-    /// Re_T = <Ma> / |<alpha_RS>| (Eq. 19).
+    /// Re_T = ⟨Ma⟩ / |⟨alpha_RS⟩| (Eq. 19).
     pub value: Option<f64>,
     /// Its standard error.
     pub err: Option<f64>,

@@ -1,5 +1,5 @@
 //! The continuum-limit viscosity of SPH artificial viscosity,
-//! alpha_cont(R) = k alpha <h>_theta z(R) / H(R), with k = 1/10 for Mu96
+//! alpha_cont(R) = k alpha ⟨h⟩_theta z(R) / H(R), with k = 1/10 for Mu96
 //! (Eq. 7) and 1/20 for MG83 (Eq. 8).
 //!
 //! H is "the semi-thickness H of the disc defined in Sect. 2.2", that is
@@ -7,7 +7,7 @@
 //! star's Keplerian frequency, not the thickness the particles happen to
 //! have: a disc sampled with few particles is thinner or thicker than
 //! c_s / Omega_K by its resolution and its viscous heating of the vertical
-//! motions, and the paper's Table 3 is made with Eq. 10 (its <h>/H is 0.59
+//! motions, and the paper's Table 3 is made with Eq. 10 (its ⟨h⟩/H is 0.59
 //! to 0.60 in every run). Only when the snapshot records no equation of
 //! state is H the Gaussian scale height fitted to rho(z) in the annulus
 //! (Eq. 9), and [`AlphaCont::thickness`] says so.
@@ -61,7 +61,7 @@ impl Default for Params {
 pub struct ContBin {
     /// Radius.
     pub R: f64,
-    /// Mass-weighted <h>_theta z.
+    /// Mass-weighted ⟨h⟩_theta z.
     pub h_mean: f64,
     /// Its standard error.
     pub h_mean_err: f64,
@@ -103,7 +103,7 @@ pub struct AlphaCont {
     pub bins: Vec<ContBin>,
 }
 
-/// alpha_cont = k alpha <h> / H (Eqs. 7, 8), k the scheme's
+/// alpha_cont = k alpha ⟨h⟩ / H (Eqs. 7, 8), k the scheme's
 /// [`AvKind::continuum_coefficient`].
 pub fn continuum_alpha(av: AvKind, alpha: f64, h_mean: f64, h: f64) -> f64 {
     av.continuum_coefficient() * alpha * h_mean / h
@@ -128,7 +128,7 @@ fn av_of(meta: &Meta, params: &Params) -> Result<(AvKind, f64)> {
     Ok((kind, alpha))
 }
 
-/// alpha_cont(R) in each annulus, with <h> averaged over azimuth and height
+/// alpha_cont(R) in each annulus, with ⟨h⟩ averaged over azimuth and height
 /// and H of Eq. 10 at the annulus' radius (module docs), or, without an
 /// equation of state, from a Gaussian fit of rho(z) in the same annulus.
 pub fn alpha_cont(snap: &Snapshot, params: &Params) -> Result<AlphaCont> {

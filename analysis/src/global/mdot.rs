@@ -176,7 +176,7 @@ fn central_mass(m: &Meta) -> f64 {
 }
 
 /// The central accretion rate Mdot_0(t) (Sect. 4.3.1) from the mass the star
-/// has taken in ([`central_mass`]): finite differences between successive
+/// has taken in (`central_mass`): finite differences between successive
 /// snapshots, sorted by time.
 pub fn central(metas: &[Meta]) -> Result<CentralProfile> {
     let mut pts: Vec<(f64, f64)> = metas.iter().map(|m| (m.time, central_mass(m))).collect();

@@ -223,7 +223,7 @@ pub fn write(path: &Path, d: &impl Diagnostic) -> Result<()> {
     }
 }
 
-/// The formats [`write`] writes a diagnostic in, named by the extension.
+/// The formats [`write()`] writes a diagnostic in, named by the extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TableFormat {
     /// `.csv`: the flat table.

@@ -2,7 +2,7 @@
 //!
 //! [`read`] sniffs the format from the file's first bytes (or takes it from
 //! [`ReadOptions::format`]) and dispatches to the reader; every reader
-//! converts to the canonical schema of [`crate::snapshot`]. [`write`] picks
+//! converts to the canonical schema of [`crate::snapshot`]. [`write()`] picks
 //! the format from the output file's extension and writes through a
 //! temporary file that is renamed into place, so an interrupted or failed
 //! write never leaves a partial file.
@@ -219,7 +219,7 @@ pub fn extension(path: &Path) -> Option<String> {
         .map(str::to_ascii_lowercase)
 }
 
-/// Formats [`write`] can produce, chosen by the output file's extension.
+/// Formats [`write()`] can produce, chosen by the output file's extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum OutputFormat {
     /// `.h5` / `.hdf5`: the native HDF5 layout.

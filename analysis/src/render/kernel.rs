@@ -1,7 +1,7 @@
 //! The cubic spline of Eq. 2 as images need it, all derived from
 //! [`discdiag_sim::kernel`] (there is one kernel in the code base):
 //!
-//! - [`column`]: its exact line-of-sight integral `F(q) = ∫ W(√(q² + z²)) dz`
+//! - [`column()`]: its exact line-of-sight integral `F(q) = ∫ W(√(q² + z²)) dz`
 //!   (in units of `1/h²`), and the 2D Laplacian of `F`;
 //! - [`ColumnTable`]: `F` and its Laplacian as polynomials on pieces of
 //!   `s = q²` (no square root and no table look-up per pixel), for the
@@ -199,8 +199,8 @@ fn piece_of(s: f32) -> usize {
 }
 
 /// `F(s)` and `∇²F(s)` as one polynomial of degree 7 per piece of `s = q²`
-/// (see [`PIECES`]) in the piece's own variable `t = 2 (s - lo)/(hi - lo) -
-/// 1` in `[-1, 1]`, each interpolating the exact [`column`] at the 8
+/// (see `PIECES`) in the piece's own variable `t = 2 (s - lo)/(hi - lo) -
+/// 1` in `[-1, 1]`, each interpolating the exact [`column()`] at the 8
 /// Chebyshev nodes of its piece, zero beyond the support. It meets the
 /// exact values to 4e-6 of `F(0)` in piece 0 and to 1.5e-6 elsewhere (for
 /// `F + ∇²F / 384`, the largest correction a pixel gets), as close as
@@ -310,7 +310,7 @@ fn combine_fma(t: &ColumnTable, c: f32, coef: &mut [Row8; COEFFS]) {
 
 impl Column {
     /// `F + c ∇²F` at `s = q²` (0 for `s >= 4`), evaluated in `f32` from
-    /// `s` rounded to `f32`, as every row of [`Column::row`] does.
+    /// `s` rounded to `f32`, as every row of `Column::row` does.
     pub fn value(&self, s: f64) -> f64 {
         f64::from(self.value_f32(s as f32))
     }

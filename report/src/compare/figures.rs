@@ -202,7 +202,7 @@ pub fn fig19(runs: &[Summary], notes: &mut Vec<String>) -> Option<Plot> {
     )
 }
 
-/// Fig. 25: skewness S and kurtosis K of the PDFs of ln(rho/<rho>) and of
+/// Fig. 25: skewness S and kurtosis K of the PDFs of ln(rho/⟨rho⟩) and of
 /// a_theta / <|a_theta|> on the ring (Eqs. 26-27), one row each, against
 /// the AV alpha per (AV kind, beta) and against N, error bars the time
 /// standard deviation; S has the Gaussian line S = 0.

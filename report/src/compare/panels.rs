@@ -183,7 +183,7 @@ fn row(fig: &str, runs: &[Summary], q: &Quantity, notes: &mut Vec<String>) -> Op
     Some([Panel::Xy(a), Panel::Xy(n)])
 }
 
-/// A figure of one row of [`row`] panels per quantity (rows without data
+/// A figure of one row of `row` panels per quantity (rows without data
 /// left out); `None`, with a note, when no quantity has data.
 pub fn figure(
     fig: &str,

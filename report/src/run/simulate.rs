@@ -35,7 +35,7 @@ pub enum Job {
     Restart(PathBuf),
     /// A new run from the particles of this snapshot (any format read),
     /// with the physics of its header where the request does not set it
-    /// ([`from`](super::from)).
+    /// ([`super::from`]).
     From(PathBuf),
     /// The error against run time of a scene with a known answer, over
     /// several resolutions (`convergence.csv` and its figure).

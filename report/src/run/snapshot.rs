@@ -1,7 +1,7 @@
 //! Simulator states as snapshots, and back (for restarts).
 //!
 //! Every physical and numerical parameter of the run goes into
-//! [`Meta::parameters`] by serde: [`RunParameters`] is serialised field by
+//! [`Meta::parameters`] by serde: `RunParameters` is serialised field by
 //! field, numbers as text in Rust's shortest round-trip form, so that a
 //! state rebuilt from a written snapshot is bit-identical to the one
 //! written.

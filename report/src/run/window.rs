@@ -215,7 +215,7 @@ fn spaced(times: Vec<(PathBuf, f64)>, min_spacing: f64) -> Vec<(PathBuf, f64)> {
 /// The window's numbers at radius `r` over the snapshots `files` (in time
 /// order) of one run: those at t >= `t_min` (every one when `None`), the
 /// initial conditions at t = 0 left out, at least `min_spacing` apart
-/// ([`spaced`]), each measured alone with the report's parameters `p`
+/// (`spaced`), each measured alone with the report's parameters `p`
 /// (radial bins fitted to the first snapshot, as the report's are).
 pub fn measure(
     files: &[PathBuf],
