@@ -5,19 +5,31 @@
 //! loop ([`discdiag_sim::forces::hydro_forces`]).
 //!
 //! Only the particles that matter are used, each set selected by its
-//! distance to the ring circle: the targets, the ring's particles within
+//! distance `d` to the ring circle: the targets, the ring's particles within
 //! `L = 2 h_p` of the circle (`h_p` the largest `h` of the ring points, so
-//! that every particle inside a point's kernel is one), the particles they
-//! interact with (`j` with `d_j < L + 2 max(h_t, h_j)`, `h_t` the largest
-//! target `h`), and the neighbours of those within `2h` of their solved
-//! `h`, for their densities (Eq. 3). The star's pull is radial about the centre and adds nothing
-//! to `a_theta`; it is left out.
+//! that every particle inside a point's kernel is one), and the particles
+//! they interact with, `|x_i - x_j| < 2 max(h_i, h_j)` for the solved `h`.
+//! The densities are solved on a torus of particles about the ring, grown
+//! until it holds every neighbour each solve needs (Eq. 3 sums over the
+//! particles within `2h` of each), in two stages: the targets first, whose
+//! neighbours lie within their own support; then the candidate partners
+//! (`d_j < L + 2 max(h_t, h_j)` with a margin on the snapshot's `h`, `h_t`
+//! the largest target `h`). A candidate farther from the ring than
+//! `L + 2 h_t` meets no target when its solved `h` is below
+//! `(d_j - L) / 2`, and that is proven without solving it: the Eq. 3 sum
+//! over any subset of the particles is below the whole one, so a trial `h`
+//! at which the subset's density already exceeds `eta^3 m / h^3` bounds
+//! the solution from above. Such candidates add no term and are left out,
+//! so that the outlying particles of large `h` far above the disc, whose
+//! neighbour spheres would span the disc, cost nothing. The star's pull is
+//! radial about the centre and adds nothing to `a_theta`; it is left out.
 
-use discdiag_sim::density::{self, DensityParams};
+use discdiag_sim::density::{self, DensityParams, DensitySolution};
 use discdiag_sim::forces::{FluidParticle, hydro_forces};
 use discdiag_sim::kernel::SUPPORT;
 use discdiag_sim::neighbours::{KdTree, PeriodicBox};
 use discdiag_sim::viscosity::ArtificialViscosity;
+use rayon::prelude::*;
 
 use super::ring::{Ring, distances};
 use crate::error::{Error, Result};
@@ -32,13 +44,153 @@ fn sim_error(what: &str, e: impl std::fmt::Display) -> Error {
     Error::Diagnostic(format!("accelerations from the force routine: {what}: {e}"))
 }
 
-/// Rows of the particles closer than `reach` to the ring, ascending.
-fn within(dist: &[f64], reach: f64) -> Vec<usize> {
-    (0..dist.len()).filter(|&i| dist[i] < reach).collect()
-}
+/// The solved `h` of a candidate partner proven apart from the targets may
+/// exceed the bound the proof gives by this factor: a hundred times the
+/// solver's relative tolerance on `h` (1e-4), by which its converged `h`
+/// can lie off the root of Eq. 3.
+const SOLVED_MARGIN: f64 = 1.01;
 
 fn max_h(h: &[f64], rows: &[usize]) -> f64 {
     rows.iter().map(|&i| h[i]).fold(0.0, f64::max)
+}
+
+/// The particle columns the density solves read, by snapshot row, and
+/// each particle's distance to the ring circle.
+struct Columns<'a> {
+    pos: &'a (dyn Fn(usize) -> [f64; 3] + Sync),
+    m: &'a [f64],
+    h: &'a [f64],
+    dist: &'a [f64],
+}
+
+/// The particles closer than `radius` to the ring circle, with a neighbour
+/// tree over them.
+struct Torus {
+    radius: f64,
+    /// Snapshot rows, ascending.
+    rows: Vec<usize>,
+    pos: Vec<[f64; 3]>,
+    masses: Vec<f64>,
+    h: Vec<f64>,
+    tree: KdTree,
+    /// Whether it holds every particle of the snapshot.
+    whole: bool,
+}
+
+/// What the Eq. 3 sums over a [`Torus`] prove about whether a candidate
+/// partner can meet a target.
+enum Apart {
+    /// Its solved `h` is too small to reach any target.
+    Proven,
+    /// It may meet a target: closer than the targets' support, or with
+    /// every neighbour of the trial `h` in the torus and no bound found.
+    Possible,
+    /// The torus misses some of its neighbours and no bound was found.
+    Unknown,
+}
+
+impl Torus {
+    fn new(cols: &Columns, radius: f64) -> Result<Torus> {
+        let rows: Vec<usize> = (0..cols.dist.len())
+            .filter(|&i| cols.dist[i] < radius)
+            .collect();
+        let pos: Vec<[f64; 3]> = rows.iter().map(|&i| (cols.pos)(i)).collect();
+        let masses: Vec<f64> = rows.iter().map(|&i| cols.m[i]).collect();
+        let h: Vec<f64> = rows.iter().map(|&i| cols.h[i]).collect();
+        let tree =
+            KdTree::build(&pos, &h, PeriodicBox::open()).map_err(|e| sim_error("tree", e))?;
+        let whole = rows.len() == cols.dist.len();
+        Ok(Torus {
+            radius,
+            rows,
+            pos,
+            masses,
+            h,
+            tree,
+            whole,
+        })
+    }
+
+    /// The radius that holds the neighbours of `rows` (snapshot rows)
+    /// within the support of their snapshot `h`, with the margin [`SAFETY`].
+    fn radius_for(cols: &Columns, rows: &[usize]) -> f64 {
+        let d_max = rows.iter().map(|&j| cols.dist[j]).fold(0.0, f64::max);
+        d_max + SAFETY * SUPPORT * max_h(cols.h, rows)
+    }
+
+    /// Whether it holds every particle closer than `r` to one at distance
+    /// `d` from the ring.
+    fn holds(&self, d: f64, r: f64) -> bool {
+        self.whole || d + r <= self.radius
+    }
+
+    /// The Eq. 3 solutions of `rows` (snapshot rows), the torus grown first
+    /// until it holds the neighbours within the support of the snapshot's
+    /// `h` (with the margin [`SAFETY`]) and of the solved `h` of every one.
+    fn solve(
+        &mut self,
+        cols: &Columns,
+        rows: &[usize],
+        params: &DensityParams,
+    ) -> Result<Vec<DensitySolution>> {
+        let d_max = rows.iter().map(|&j| cols.dist[j]).fold(0.0, f64::max);
+        let mut margin = SAFETY * SUPPORT * max_h(cols.h, rows);
+        loop {
+            if !self.holds(d_max, margin) {
+                *self = Torus::new(cols, d_max + margin)?;
+            }
+            let index: Vec<usize> = rows
+                .iter()
+                .map(|r| self.rows.binary_search(r).unwrap_or_default())
+                .collect();
+            let sol = density::solve_particles(
+                &self.tree,
+                &self.pos,
+                &self.masses,
+                &self.h,
+                &index,
+                params,
+            )
+            .map_err(|e| sim_error("density (Eq. 3)", e))?;
+            let h_max = sol.iter().map(|s| s.h).fold(0.0, f64::max);
+            if self.holds(d_max, SUPPORT * h_max) {
+                return Ok(sol);
+            }
+            margin = SAFETY * SUPPORT * h_max;
+        }
+    }
+
+    /// Whether the candidate partner `j` (a snapshot row) is proven apart
+    /// from the targets, which lie within `reach` of the ring and whose
+    /// solved `h` are at most `h_t`: its solved `h` must stay below
+    /// `(d_j - reach) / 2`, proven by a trial `h` (from its snapshot `h`,
+    /// doubled up to that bound) at which the torus's Eq. 3 density already
+    /// exceeds `eta^3 m_j / h^3`.
+    fn apart(&self, cols: &Columns, j: usize, reach: f64, h_t: f64, eta: f64) -> Result<Apart> {
+        let gap = cols.dist[j] - reach;
+        if gap < SUPPORT * h_t {
+            return Ok(Apart::Possible);
+        }
+        let top = gap / (SOLVED_MARGIN * SUPPORT);
+        let x = (cols.pos)(j);
+        let need = eta.powi(3) * cols.m[j];
+        let mut trial = cols.h[j].min(top);
+        loop {
+            let s = density::sum_at(&self.tree, &self.masses, x, trial)
+                .map_err(|e| sim_error("density (Eq. 3)", e))?;
+            if s.rho * trial.powi(3) >= need {
+                return Ok(Apart::Proven);
+            }
+            if trial >= top {
+                return Ok(if self.holds(cols.dist[j], SUPPORT * top) {
+                    Apart::Possible
+                } else {
+                    Apart::Unknown
+                });
+            }
+            trial = (2.0 * trial).min(top);
+        }
+    }
 }
 
 /// `(a_x, a_y)` of the hydrodynamic force of Eq. 1 on each particle near
@@ -66,50 +218,71 @@ pub fn near_ring(
         .filter(|&k| dist[ring.rows()[k]] < reach)
         .collect();
     let targets: Vec<usize> = near.iter().map(|&k| ring.rows()[k]).collect();
-    // Interaction partners: j meets a target i only if
+    // Candidate partners: j meets a target i only if
     // |x_i - x_j| < 2 max(h_i, h_j), and |x_i - x_j| > d_j - reach.
-    let h_t = max_h(h, &targets);
-    let force_rows: Vec<usize> = (0..dist.len())
-        .filter(|&j| dist[j] < reach + SAFETY * SUPPORT * h_t.max(h[j]))
+    let h_in = max_h(h, &targets);
+    let candidates: Vec<usize> = (0..dist.len())
+        .filter(|&j| dist[j] < reach + SAFETY * SUPPORT * h_in.max(h[j]))
         .collect();
-    let d_max = force_rows.iter().map(|&j| dist[j]).fold(0.0, f64::max);
-    let pos =
-        |rows: &[usize]| -> Vec<[f64; 3]> { rows.iter().map(|&i| [x[i], y[i], z[i]]).collect() };
-    let col = |c: &[f64], rows: &[usize]| -> Vec<f64> { rows.iter().map(|&i| c[i]).collect() };
-    // Positions of `sub` (ascending) within `all` (ascending).
-    let index_in = |all: &[usize], sub: &[usize]| -> Vec<usize> {
-        sub.iter()
-            .map(|r| all.binary_search(r).unwrap_or_default())
-            .collect()
-    };
-    // Their densities: the neighbours within 2h of each, enlarged until the
-    // solved h are covered.
     let params = DensityParams {
         eta,
         ..DensityParams::default()
     };
-    let mut margin = SAFETY * SUPPORT * max_h(h, &force_rows);
-    let sol = loop {
-        let density_rows = within(&dist, d_max + margin);
-        let d_pos = pos(&density_rows);
-        let d_h = col(h, &density_rows);
-        let d_m = col(m, &density_rows);
-        let d_tree =
-            KdTree::build(&d_pos, &d_h, PeriodicBox::open()).map_err(|e| sim_error("tree", e))?;
-        let sol = density::solve_particles(
-            &d_tree,
-            &d_pos,
-            &d_m,
-            &d_h,
-            &index_in(&density_rows, &force_rows),
-            &params,
-        )
-        .map_err(|e| sim_error("density (Eq. 3)", e))?;
-        let h_max = sol.iter().map(|s| s.h).fold(0.0, f64::max);
-        if SUPPORT * h_max < margin {
-            break sol;
+    let cols = Columns {
+        pos: &|i: usize| [x[i], y[i], z[i]],
+        m,
+        h,
+        dist: &dist,
+    };
+    // The targets first: their neighbours lie within their own support.
+    let mut torus = Torus::new(&cols, Torus::radius_for(&cols, &targets))?;
+    let sol_t = torus.solve(&cols, &targets, &params)?;
+    let h_t = sol_t.iter().map(|s| s.h).fold(0.0, f64::max);
+    let mut sorted = targets.clone();
+    sorted.sort_unstable();
+    let mut open: Vec<usize> = candidates
+        .into_iter()
+        .filter(|j| sorted.binary_search(j).is_err())
+        .collect();
+    // Then the candidates that may meet a target, the torus doubled while
+    // it misses neighbours of some undecided one.
+    let mut partners = Vec::new();
+    loop {
+        let verdicts: Vec<Apart> = open
+            .par_iter()
+            .map(|&j| torus.apart(&cols, j, reach, h_t, eta))
+            .collect::<Result<_>>()?;
+        let mut unknown = Vec::new();
+        for (&j, verdict) in open.iter().zip(verdicts) {
+            match verdict {
+                Apart::Proven => {}
+                Apart::Possible => partners.push(j),
+                Apart::Unknown => unknown.push(j),
+            }
         }
-        margin = SAFETY * SUPPORT * h_max;
+        if unknown.is_empty() {
+            break;
+        }
+        open = unknown;
+        torus = Torus::new(&cols, 2.0 * torus.radius)?;
+    }
+    partners.sort_unstable();
+    let sol_p = torus.solve(&cols, &partners, &params)?;
+    let mut solved: Vec<(usize, DensitySolution)> = targets
+        .iter()
+        .copied()
+        .zip(sol_t)
+        .chain(partners.into_iter().zip(sol_p))
+        .collect();
+    solved.sort_unstable_by_key(|&(i, _)| i);
+    let (force_rows, sol): (Vec<usize>, Vec<DensitySolution>) = solved.into_iter().unzip();
+    let pos =
+        |rows: &[usize]| -> Vec<[f64; 3]> { rows.iter().map(|&i| [x[i], y[i], z[i]]).collect() };
+    // Positions of `sub` within `all` (ascending).
+    let index_in = |all: &[usize], sub: &[usize]| -> Vec<usize> {
+        sub.iter()
+            .map(|r| all.binary_search(r).unwrap_or_default())
+            .collect()
     };
     let f_pos = pos(&force_rows);
     let f_h: Vec<f64> = sol.iter().map(|s| s.h).collect();
