@@ -892,13 +892,17 @@ fn cell_stats(
         cols.push(e.clone().cast(DataType::Float64).alias(format!("_q{k}")));
     }
     // Every product is a column made before the grouping, so that each
-    // aggregate is a plain sum over the cell's rows.
+    // aggregate is a plain sum over the cell's rows. Mass weights are the
+    // masses: their sums are those of m and m^2, not summed twice.
+    let mass_weighted = weight == Weight::Mass;
     let mut products = vec![
         ("m".to_string(), col("m")),
         ("_mass2".to_string(), col("m") * col("m")),
-        ("_w".to_string(), col("_w")),
-        ("_w2".to_string(), col("_w") * col("_w")),
     ];
+    if !mass_weighted {
+        products.push(("_w".to_string(), col("_w")));
+        products.push(("_w2".to_string(), col("_w") * col("_w")));
+    }
     for k in 0..quantities.len() {
         products.push((format!("_wq{k}"), col("_w") * col(format!("_q{k}"))));
     }
@@ -919,7 +923,7 @@ fn cell_stats(
             .group_by([col(CELL)])
             .agg(sums.clone())
             .collect()?;
-        let mut part = slice_means(&grouped, ncells, quantities.len())?;
+        let mut part = slice_means(&grouped, ncells, quantities.len(), mass_weighted)?;
         if errors.contains(&true) {
             slice_deviations(particles, errors, &mut part)?;
         }
@@ -931,12 +935,14 @@ fn cell_stats(
 }
 
 /// The counts, masses and weighted means of the cells of one slice, from
-/// its first grouping in [`cell_stats`] (cell, n, the sums of m, m^2, w,
-/// w^2 and of w x for each quantity x).
-fn slice_means(df: &DataFrame, ncells: usize, nq: usize) -> Result<Vec<Acc>> {
+/// its first grouping in [`cell_stats`] (cell, n, the sums of m, m^2, then
+/// of w and w^2 unless the weights are the masses, and of w x for each
+/// quantity x).
+fn slice_means(df: &DataFrame, ncells: usize, nq: usize, mass_weighted: bool) -> Result<Vec<Acc>> {
     let cols = df.columns();
     let n: Vec<u64> = cols[1].u64()?.into_no_null_iter().collect();
     let f = cols[2..].iter().map(f64s).collect::<Result<Vec<_>>>()?;
+    let (w, w2, q) = if mass_weighted { (0, 1, 2) } else { (2, 3, 4) };
     let mut accs: Vec<Acc> = vec![Acc::default(); ncells];
     for (row, c) in cells(df)?.into_iter().enumerate() {
         accs[c] = Acc {
@@ -945,9 +951,9 @@ fn slice_means(df: &DataFrame, ncells: usize, nq: usize) -> Result<Vec<Acc>> {
             mass2: f[1][row],
             q: (0..nq)
                 .map(|k| Moments {
-                    w: f[2][row],
-                    w2: f[3][row],
-                    mean: f[4 + k][row] / f[2][row],
+                    w: f[w][row],
+                    w2: f[w2][row],
+                    mean: f[q + k][row] / f[w][row],
                     s: 0.0,
                     t: 0.0,
                 })
