@@ -22,6 +22,7 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 use crate::kernel::{CubicSpline, SUPPORT};
+use crate::lanes::Lanes;
 use crate::neighbours::{KdTree, NeighbourLists};
 
 /// The gather radius is this factor above `2h`, so that a few Newton steps
@@ -147,9 +148,10 @@ pub struct DensitySum {
     pub neighbours: usize,
 }
 
-/// The density pair term of Eq. A8: `(m_b W(r, h), m_b dW/dh(r, h))`.
-#[inline]
-pub fn density_pair(kernel: &CubicSpline, m_b: f64, r: f64, h: f64) -> (f64, f64) {
+/// The density pair term of Eq. A8: `(m_b W(r, h), m_b dW/dh(r, h))`, of
+/// one pair or several ([`Lanes`]).
+#[inline(always)]
+pub fn density_pair<L: Lanes>(kernel: &CubicSpline, m_b: L, r: L, h: f64) -> (L, L) {
     (m_b * kernel.w(r, h), m_b * kernel.dw_dh(r, h))
 }
 
@@ -189,15 +191,20 @@ struct Cache {
 /// Sums over the cached `(r, m_b)`, which may hold points beyond the
 /// support `2h`: their terms are zero, added without a branch. The terms
 /// are computed first, independently of each other and so two to a vector
-/// register, then added in the order of the cache.
+/// register (four with AVX2: the same operations), then added in the
+/// order of the cache.
 fn sum_cached(kernel: &CubicSpline, cache: &mut Cache, h: f64) -> DensitySum {
     let Cache { pairs, terms } = cache;
     terms.resize(pairs.len(), (0.0, 0.0));
-    let mut neighbours = 0;
-    for (t, &(r, m)) in terms.iter_mut().zip(pairs.iter()) {
-        *t = density_pair(kernel, m, r, h);
-        neighbours += usize::from(r < SUPPORT * h);
-    }
+    #[cfg(target_arch = "x86_64")]
+    let neighbours = if crate::lanes::has_avx2() {
+        // SAFETY: the processor has AVX2.
+        unsafe { terms_avx2(kernel, pairs, terms, h) }
+    } else {
+        terms_one_by_one(kernel, pairs, terms, h)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let neighbours = terms_one_by_one(kernel, pairs, terms, h);
     let mut s = DensitySum {
         rho: 0.0,
         drho_dh: 0.0,
@@ -208,6 +215,64 @@ fn sum_cached(kernel: &CubicSpline, cache: &mut Cache, h: f64) -> DensitySum {
         s.drho_dh += dw;
     }
     s
+}
+
+/// Writes the [`density_pair`] terms of `pairs` at `h` into `terms` (as
+/// long) and returns how many pairs lie within the support `2h`.
+#[inline(always)]
+fn terms_one_by_one(
+    kernel: &CubicSpline,
+    pairs: &[(f64, f64)],
+    terms: &mut [(f64, f64)],
+    h: f64,
+) -> usize {
+    let mut neighbours = 0;
+    for (t, &(r, m)) in terms.iter_mut().zip(pairs) {
+        *t = density_pair(kernel, m, r, h);
+        neighbours += usize::from(r < SUPPORT * h);
+    }
+    neighbours
+}
+
+/// [`terms_one_by_one`] four pairs at a time, with the same bits.
+///
+/// # Safety
+/// The processor has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn terms_avx2(
+    kernel: &CubicSpline,
+    pairs: &[(f64, f64)],
+    terms: &mut [(f64, f64)],
+    h: f64,
+) -> usize {
+    use crate::lanes::F64x4;
+    use std::arch::x86_64::*;
+    let blocks = pairs.len() / 4;
+    let support = _mm256_set1_pd(SUPPORT * h);
+    let mut inside = 0;
+    for (t, p) in terms
+        .chunks_exact_mut(4)
+        .zip(pairs.chunks_exact(4))
+        .take(blocks)
+    {
+        // SAFETY: AVX2 is there; `p` and `t` hold four (f64, f64) each,
+        // read and written as two vectors of four f64.
+        unsafe {
+            let a = _mm256_loadu_pd(p.as_ptr().cast());
+            let b = _mm256_loadu_pd(p.as_ptr().cast::<f64>().add(4));
+            // r and m of pairs 0, 2, 1, 3.
+            let (r, m) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+            let (w, dw) = density_pair(kernel, F64x4(m), F64x4(r), h);
+            let out = t.as_mut_ptr().cast::<f64>();
+            _mm256_storeu_pd(out, _mm256_unpacklo_pd(w.0, dw.0));
+            _mm256_storeu_pd(out.add(4), _mm256_unpackhi_pd(w.0, dw.0));
+            let within = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r, support));
+            inside += within.count_ones() as usize;
+        }
+    }
+    let done = 4 * blocks;
+    inside + terms_one_by_one(kernel, &pairs[done..], &mut terms[done..], h)
 }
 
 /// Fills `cache` with `(r, m_b)` of every particle `b` within `radius` of a
@@ -572,6 +637,44 @@ mod tests {
         let m = vec![1.0 / pos.len() as f64; pos.len()];
         let b = PeriodicBox::new([Some((0.0, 1.0)); 3]).unwrap();
         (pos, m, b)
+    }
+
+    #[test]
+    fn four_terms_at_a_time_give_the_bits_of_one_at_a_time() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            assert!(
+                crate::lanes::has_avx2(),
+                "this test needs a processor with AVX2"
+            );
+            let kernel = CubicSpline::three_d();
+            let mut rng = Rng::new(3);
+            for len in 0..40 {
+                let h = 0.05 + rng.uniform();
+                // Separations across both pieces of the kernel, its edge
+                // and beyond it, coincident points included.
+                let pairs: Vec<(f64, f64)> = (0..len)
+                    .map(|k| {
+                        let r = if k % 7 == 0 {
+                            0.0
+                        } else {
+                            2.4 * h * rng.uniform()
+                        };
+                        (r, 1e-3 * (1.0 + rng.uniform()))
+                    })
+                    .collect();
+                let mut one = vec![(0.0, 0.0); len];
+                let mut four = vec![(0.0, 0.0); len];
+                let n_one = terms_one_by_one(&kernel, &pairs, &mut one, h);
+                // SAFETY: the processor has AVX2 (asserted above).
+                let n_four = unsafe { terms_avx2(&kernel, &pairs, &mut four, h) };
+                let bits = |t: &[(f64, f64)]| -> Vec<(u64, u64)> {
+                    t.iter().map(|&(w, d)| (w.to_bits(), d.to_bits())).collect()
+                };
+                assert_eq!(n_one, n_four, "{len} pairs");
+                assert_eq!(bits(&one), bits(&four), "{len} pairs");
+            }
+        }
     }
 
     #[test]

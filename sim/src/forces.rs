@@ -21,6 +21,7 @@ use thiserror::Error;
 
 use crate::invalid::InvalidParameter;
 use crate::kernel::{self, CubicSpline, SUPPORT};
+use crate::lanes::Lanes;
 use crate::neighbours::{KdTree, NeighbourLists, batch_len};
 use crate::viscosity::{ArtificialViscosity, mu_ij};
 
@@ -206,35 +207,106 @@ impl FluidParticle {
         FluidParticle { bin, ..self }
     }
 
-    /// `(dW/dr)(r, h) / r` for this particle's `h`.
-    #[inline]
-    fn gradient_factor(&self, r: f64) -> f64 {
+    /// The fields a pair term reads, one lane.
+    #[inline(always)]
+    fn side(&self) -> Side<f64> {
+        Side {
+            v: self.v,
+            m: self.m,
+            h: self.h,
+            rho: self.rho,
+            c: self.c,
+            p_term: self.p_term,
+            grad_norm: self.grad_norm,
+            inv_h: self.inv_h,
+        }
+    }
+}
+
+/// What a pair term reads of one member of the pair, for one pair or for
+/// several at once ([`Lanes`]).
+#[derive(Clone, Copy)]
+struct Side<L> {
+    v: [L; 3],
+    m: L,
+    h: L,
+    rho: L,
+    c: L,
+    p_term: L,
+    grad_norm: L,
+    inv_h: L,
+}
+
+impl<L: Lanes> Side<L> {
+    /// `(dW/dr)(r, h) / r` for this member's `h`.
+    #[inline(always)]
+    fn gradient_factor(&self, r: L) -> L {
         self.grad_norm * kernel::shape_derivative_over_q(r * self.inv_h)
     }
 }
 
 /// The pressure pair term of Eq. 1 with grad-h, as a factor of `r_ij`:
 /// `P_i/(Omega_i rho_i^2) F_i + P_j/(Omega_j rho_j^2) F_j`, where
-/// `F = (dW/dr)/r` is evaluated with `h_i` and `h_j` respectively.
-#[inline]
-pub fn pressure_pair(p_term_i: f64, f_i: f64, p_term_j: f64, f_j: f64) -> f64 {
+/// `F = (dW/dr)/r` is evaluated with `h_i` and `h_j` respectively. The two
+/// products are rounded before the sum, so the term is the same for
+/// `(i, j)` and `(j, i)`.
+#[inline(always)]
+pub fn pressure_pair<L: Lanes>(p_term_i: L, f_i: L, p_term_j: L, f_j: L) -> L {
     p_term_i * f_i + p_term_j * f_j
 }
 
 /// The viscous pair term of Eq. 1, as a factor of `r_ij`: `Pi_ij (F_i + F_j) / 2`
 /// with `Pi_ij` from Eq. 4-6 and the mean of the two kernel gradients.
-#[inline]
-pub fn viscous_pair(pi_ij: f64, f_i: f64, f_j: f64) -> f64 {
-    0.5 * pi_ij * (f_i + f_j)
+#[inline(always)]
+pub fn viscous_pair<L: Lanes>(pi_ij: L, f_i: L, f_j: L) -> L {
+    L::splat(0.5) * pi_ij * (f_i + f_j)
 }
 
 /// The pair term of the SPH continuity equation with grad-h (Price 2012):
 /// `m_j (v_i - v_j) . grad_i W(r_ij, h_i)`, with `vr = v_ij . r_ij`
 /// and `f_i = (dW/dr)/r` at `h_i`; their sum over `j` divided by `Omega_i`
 /// is `d rho_i / dt`, from which a time integrator predicts `h` (Eq. 3).
-#[inline]
-pub fn density_rate_pair(m_j: f64, f_i: f64, vr: f64) -> f64 {
+#[inline(always)]
+pub fn density_rate_pair<L: Lanes>(m_j: L, f_i: L, vr: L) -> L {
     m_j * f_i * vr
+}
+
+/// What one pair (or several, [`Lanes`]) gives target `i`.
+struct PairTerm<L> {
+    /// The acceleration per unit neighbour mass (see [`PairForces`]).
+    f: [L; 3],
+    /// [`density_rate_pair`].
+    drho: L,
+    /// The pair's signal speed.
+    vsig: L,
+}
+
+/// Eq. 1 (with Eq. 4-6) of target `i` and neighbour `j` at separation
+/// `dx = x_i - x_j`, `r2 = |dx|^2`: [`pressure_pair`] plus [`viscous_pair`]
+/// along `dx`, the continuity term and the signal speed.
+#[inline(always)]
+fn pair_term<L: Lanes>(
+    pi: &Side<L>,
+    pj: &Side<L>,
+    av: &ArtificialViscosity,
+    dx: [L; 3],
+    r2: L,
+) -> PairTerm<L> {
+    let half = L::splat(0.5);
+    let r = r2.sqrt();
+    let (f_i, f_j) = (pi.gradient_factor(r), pj.gradient_factor(r));
+    let dv = [pi.v[0] - pj.v[0], pi.v[1] - pj.v[1], pi.v[2] - pj.v[2]];
+    let vr = dv[0] * dx[0] + dv[1] * dx[1] + dv[2] * dx[2];
+    let hbar = half * (pi.h + pj.h);
+    let cbar = half * (pi.c + pj.c);
+    let mu = mu_ij(hbar, vr, r2);
+    let visc = av.pi_ij(vr, mu, cbar, half * (pi.rho + pj.rho));
+    let coeff = pressure_pair(pi.p_term, f_i, pj.p_term, f_j) + viscous_pair(visc, f_i, f_j);
+    PairTerm {
+        f: [-coeff * dx[0], -coeff * dx[1], -coeff * dx[2]],
+        drho: density_rate_pair(pj.m, f_i, vr),
+        vsig: av.signal_speed(vr, mu, cbar),
+    }
 }
 
 /// The hydrodynamic acceleration of one particle and what the time step needs.
@@ -370,11 +442,39 @@ pub fn hydro_pair_forces(
     targets: &[usize],
     pairs: &mut PairForces,
 ) -> Result<Vec<HydroForce>, ForceError> {
+    listed_pair_forces(lists, fluid, av, targets, pairs, vector_lanes())
+}
+
+/// Whether the listed force loop runs four pairs at a time (on processors
+/// with AVX2).
+fn vector_lanes() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return crate::lanes::has_avx2();
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
+}
+
+/// [`hydro_pair_forces`], four pairs at a time if `vector` (which the
+/// processor must then support) or one at a time: the same bits either way.
+fn listed_pair_forces(
+    lists: &NeighbourLists,
+    fluid: &[FluidParticle],
+    av: &ArtificialViscosity,
+    targets: &[usize],
+    pairs: &mut PairForces,
+    vector: bool,
+) -> Result<Vec<HydroForce>, ForceError> {
     check_targets(fluid, targets)?;
     if lists.len() != targets.len() {
         return Err(ForceError::ListsMismatch {
             lists: lists.len(),
             targets: targets.len(),
+        });
+    }
+    if lists.particles() != fluid.len() {
+        return Err(ForceError::LengthMismatch {
+            fluid: fluid.len(),
+            tree: lists.particles(),
         });
     }
     let batch = batch_len(targets.len());
@@ -395,10 +495,18 @@ pub fn hydro_pair_forces(
             pc.force.clear();
             pc.start.push(0);
             for (l, (o, &i)) in out.iter_mut().zip(chunk).enumerate() {
-                *o = hydro_force(lists, fluid, av, (c * batch + l, i), |j, f| {
-                    pc.neighbour.push(j as u32);
-                    pc.force.push(f);
-                });
+                let k = c * batch + l;
+                *o = match vector {
+                    // SAFETY: `vector` only where the processor has AVX2,
+                    // and every listed index is below `fluid.len()` (the
+                    // lists were filled from as many particles).
+                    #[cfg(target_arch = "x86_64")]
+                    true => unsafe { avx2::listed_force(fluid, av, i, lists.entries(k), pc) },
+                    _ => hydro_force(lists, fluid, av, (k, i), |j, f| {
+                        pc.neighbour.push(j as u32);
+                        pc.force.push(f);
+                    }),
+                };
                 pc.start.push(pc.neighbour.len() as u32);
             }
         });
@@ -426,6 +534,7 @@ fn hydro_force(
     mut on_pair: impl FnMut(usize, [f64; 3]),
 ) -> HydroForce {
     let pi = &fluid[i];
+    let side_i = pi.side();
     let mut acc = [0.0; 3];
     let mut vsig = pi.c;
     let mut count = 0;
@@ -433,22 +542,13 @@ fn hydro_force(
     let mut drho = 0.0;
     neighbours.for_each(k, i, fluid, |j, dx, r2| {
         let pj = &fluid[j];
-        let r = r2.sqrt();
-        let (f_i, f_j) = (pi.gradient_factor(r), pj.gradient_factor(r));
-        let dv = [pi.v[0] - pj.v[0], pi.v[1] - pj.v[1], pi.v[2] - pj.v[2]];
-        let vr = dv[0] * dx[0] + dv[1] * dx[1] + dv[2] * dx[2];
-        let hbar = 0.5 * (pi.h + pj.h);
-        let cbar = 0.5 * (pi.c + pj.c);
-        let mu = mu_ij(hbar, vr, r2);
-        let visc = av.pi_ij(vr, mu, cbar, 0.5 * (pi.rho + pj.rho));
-        let coeff = pressure_pair(pi.p_term, f_i, pj.p_term, f_j) + viscous_pair(visc, f_i, f_j);
-        let f = [-coeff * dx[0], -coeff * dx[1], -coeff * dx[2]];
-        for a in 0..3 {
-            acc[a] += pj.m * f[a];
+        let t = pair_term(&side_i, &pj.side(), av, dx, r2);
+        for (acc, f) in acc.iter_mut().zip(t.f) {
+            *acc += pj.m * f;
         }
-        on_pair(j, f);
-        drho += density_rate_pair(pj.m, f_i, vr);
-        vsig = vsig.max(av.signal_speed(vr, mu, cbar));
+        on_pair(j, t.f);
+        drho += t.drho;
+        vsig = vsig.max(t.vsig);
         count += 1;
         max_neighbour_bin = max_neighbour_bin.max(pj.bin);
     });
@@ -458,6 +558,145 @@ fn hydro_force(
         neighbours: count,
         max_neighbour_bin,
         drho_dt: pi.inv_omega * drho,
+    }
+}
+
+/// The listed force loop four pairs at a time.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::*;
+    use std::mem::{offset_of, size_of};
+
+    use super::{FluidParticle, HydroForce, PairChunk, Side, pair_term};
+    use crate::lanes::{F64x4, Lanes};
+    use crate::viscosity::ArtificialViscosity;
+
+    /// `FluidParticle`s per `f64`-sized step of a gather's index.
+    const STRIDE: i32 = (size_of::<FluidParticle>() / size_of::<f64>()) as i32;
+    const _: () = assert!(size_of::<FluidParticle>().is_multiple_of(size_of::<f64>()));
+
+    /// Hydrodynamic force of target `i` over its list `(j, dx)`, appending
+    /// its interacting pairs to `pc`, as `hydro_force` with the same lists
+    /// gives it, bit for bit: the pair terms of four entries at a time (the
+    /// neighbours' fields gathered from `fluid`), entries beyond both
+    /// supports weighted by zero, then the sums in the list's order (an
+    /// added zero leaves a sum that starts at +0 unchanged).
+    ///
+    /// # Safety
+    /// The processor has AVX2, and every `j` is below `fluid.len()`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn listed_force(
+        fluid: &[FluidParticle],
+        av: &ArtificialViscosity,
+        i: usize,
+        (j, dx): (&[u32], &[[f64; 3]]),
+        pc: &mut PairChunk,
+    ) -> HydroForce {
+        let pi = &fluid[i];
+        let one = pi.side();
+        let side_i = Side {
+            v: one.v.map(F64x4::splat),
+            m: F64x4::splat(one.m),
+            h: F64x4::splat(one.h),
+            rho: F64x4::splat(one.rho),
+            c: F64x4::splat(one.c),
+            p_term: F64x4::splat(one.p_term),
+            grad_norm: F64x4::splat(one.grad_norm),
+            inv_h: F64x4::splat(one.inv_h),
+        };
+        let support2_i = F64x4::splat(pi.support2);
+        let base = fluid.as_ptr().cast::<u8>();
+        // SAFETY: the offset of a field lies inside the first particle.
+        let field = |offset: usize| unsafe { base.add(offset).cast::<f64>() };
+        let n = j.len();
+        let first = pc.neighbour.len();
+        pc.neighbour.resize(first + n, 0);
+        pc.force.resize(first + n, [0.0; 3]);
+        let mut kept = first;
+        let (mut acc, mut drho, mut count) = ([0.0; 3], 0.0, 0);
+        let mut vsig = F64x4::splat(pi.c);
+        let mut max_neighbour_bin = pi.bin;
+        for block in (0..n).step_by(4) {
+            let lanes = (n - block).min(4);
+            // The block's entries, the missing lanes of the last one a
+            // copy of its first neighbour at zero separation.
+            let (jb, db) = match (j[block..].first_chunk(), dx[block..].first_chunk()) {
+                (Some(&jb), Some(&db)) => (jb, db),
+                _ => {
+                    let (mut jb, mut db) = ([j[block]; 4], [[0.0; 3]; 4]);
+                    jb[..lanes].copy_from_slice(&j[block..]);
+                    db[..lanes].copy_from_slice(&dx[block..]);
+                    (jb, db)
+                }
+            };
+            // SAFETY: AVX2 is there; every index of `jb` is below
+            // `fluid.len()`, so the gathers read fields of particles, and
+            // those of `db` read its 12 values.
+            let (pj, support2_j, d) = unsafe {
+                let idx =
+                    _mm_mullo_epi32(_mm_loadu_si128(jb.as_ptr().cast()), _mm_set1_epi32(STRIDE));
+                let gather = |offset: usize| F64x4(_mm256_i32gather_pd::<8>(field(offset), idx));
+                let v = offset_of!(FluidParticle, v);
+                let pj = Side {
+                    v: [v, v + 8, v + 16].map(gather),
+                    m: gather(offset_of!(FluidParticle, m)),
+                    h: gather(offset_of!(FluidParticle, h)),
+                    rho: gather(offset_of!(FluidParticle, rho)),
+                    c: gather(offset_of!(FluidParticle, c)),
+                    p_term: gather(offset_of!(FluidParticle, p_term)),
+                    grad_norm: gather(offset_of!(FluidParticle, grad_norm)),
+                    inv_h: gather(offset_of!(FluidParticle, inv_h)),
+                };
+                let d_idx = _mm_setr_epi32(0, 3, 6, 9);
+                let dp = db.as_ptr().cast::<f64>();
+                let d = [0, 1, 2].map(|a| F64x4(_mm256_i32gather_pd::<8>(dp.add(a), d_idx)));
+                (pj, gather(offset_of!(FluidParticle, support2)), d)
+            };
+            let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            // 1 for an interacting pair, r2 < (2 max(h_i, h_j))^2, of a
+            // lane in use; else 0.
+            let in_use = F64x4(_mm256_setr_pd(0.0, 1.0, 2.0, 3.0)).lt(F64x4::splat(lanes as f64));
+            let keep = r2.lt(support2_i.max(support2_j)) * in_use;
+            let t = pair_term(&side_i, &pj, av, d, r2);
+            let f = t.f.map(|c| c * keep);
+            let mf = f.map(|c| pj.m * c);
+            vsig = vsig.max(t.vsig * keep);
+            let lane = |x: F64x4| {
+                let mut out = [0.0; 4];
+                // SAFETY: AVX2 is there; `out` holds four values.
+                unsafe { _mm256_storeu_pd(out.as_mut_ptr(), x.0) };
+                out
+            };
+            let (f, mf) = (f.map(lane), mf.map(lane));
+            let (dr, keep) = (lane(t.drho * keep), lane(keep));
+            for l in 0..lanes {
+                for a in 0..3 {
+                    acc[a] += mf[a][l];
+                }
+                drho += dr[l];
+                pc.neighbour[kept] = jb[l];
+                pc.force[kept] = [f[0][l], f[1][l], f[2][l]];
+                let k = keep[l] as u32;
+                kept += k as usize;
+                count += k as usize;
+                max_neighbour_bin = max_neighbour_bin.max(k * fluid[jb[l] as usize].bin);
+            }
+        }
+        pc.neighbour.truncate(kept);
+        pc.force.truncate(kept);
+        let vsig = {
+            let mut out = [0.0; 4];
+            // SAFETY: AVX2 is there; `out` holds four values.
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), vsig.0) };
+            out.into_iter().fold(0.0, f64::max)
+        };
+        HydroForce {
+            acc,
+            vsig,
+            neighbours: count,
+            max_neighbour_bin,
+            drho_dt: pi.inv_omega * drho,
+        }
     }
 }
 
@@ -560,6 +799,55 @@ mod tests {
                 }
             }
             assert_eq!(acc, f.acc);
+        }
+    }
+
+    /// Every bit of a force, for comparisons that tell -0 from +0.
+    fn bits(f: &HydroForce) -> ([u64; 3], u64, u64, usize, u32) {
+        (
+            f.acc.map(f64::to_bits),
+            f.vsig.to_bits(),
+            f.drho_dt.to_bits(),
+            f.neighbours,
+            f.max_neighbour_bin,
+        )
+    }
+
+    #[test]
+    fn four_pairs_at_a_time_give_the_bits_of_one_at_a_time() {
+        assert!(
+            !cfg!(target_arch = "x86_64") || vector_lanes(),
+            "this test needs a processor with AVX2"
+        );
+        // Lists of every length modulo 4, with entries beyond both supports
+        // (the margin), random bins, both viscosities.
+        let (_, fluid) = clump(900, 31);
+        let mut rng = Rng::new(5);
+        let fluid: Vec<FluidParticle> = fluid
+            .into_iter()
+            .map(|p| p.with_bin((4.0 * rng.uniform()) as u32))
+            .collect();
+        let pos: Vec<[f64; 3]> = fluid.iter().map(|p| p.x).collect();
+        let h: Vec<f64> = fluid.iter().map(|p| p.h).collect();
+        let tree = KdTree::build(&pos, &h, PeriodicBox::open()).unwrap();
+        let targets: Vec<usize> = (0..fluid.len()).step_by(3).collect();
+        let mut lists = NeighbourLists::default();
+        lists.fill(&tree, &pos, &h, &targets, 1.08);
+        for av in [
+            ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap(),
+            ArtificialViscosity::new(AvKind::Mu96, 0.5, 0.0).unwrap(),
+        ] {
+            let (mut one, mut four) = (PairForces::default(), PairForces::default());
+            let a = listed_pair_forces(&lists, &fluid, &av, &targets, &mut one, false).unwrap();
+            let b = listed_pair_forces(&lists, &fluid, &av, &targets, &mut four, vector_lanes())
+                .unwrap();
+            for (k, (a, b)) in a.iter().zip(&b).enumerate() {
+                assert_eq!(bits(a), bits(b), "target {k}, {av:?}");
+                let pairs = |p: &PairForces| -> Vec<(usize, [u64; 3])> {
+                    p.pairs(k).map(|(j, f)| (j, f.map(f64::to_bits))).collect()
+                };
+                assert_eq!(pairs(&one), pairs(&four), "target {k}, {av:?}");
+            }
         }
     }
 

@@ -12,6 +12,8 @@
 
 use std::f64::consts::PI;
 
+use crate::lanes::Lanes;
+
 /// Support radius of the kernel in units of `h`: `W = 0` for `q >= 2` (Eq. 2).
 pub const SUPPORT: f64 = 2.0;
 
@@ -53,34 +55,44 @@ impl Dimension {
 /// result is the chosen piece exactly (beyond the support, where `outer`
 /// is zero, possibly with a negative sign).
 #[inline(always)]
-fn blend(q: f64, inner: f64, outer: f64) -> f64 {
-    let m = f64::from(u8::from(q < 1.0));
-    m * inner + (1.0 - m) * outer
+fn blend<L: Lanes>(q: L, inner: L, outer: L) -> L {
+    let m = q.lt(L::splat(1.0));
+    m * inner + (L::splat(1.0) - m) * outer
 }
 
 /// The dimensionless kernel shape `f(q)` of Eq. 2 (without `sigma / h^d`),
 /// without a branch: `1/4 a^3 - b^3` with `a = max(2 - q, 0)` and
-/// `b = max(1 - q, 0)` is each piece of Eq. 2 exactly.
-#[inline]
-pub fn shape(q: f64) -> f64 {
-    let a = (2.0 - q).max(0.0);
-    let b = (1.0 - q).max(0.0);
-    0.25 * a * a * a - b * b * b
+/// `b = max(1 - q, 0)` is each piece of Eq. 2 exactly. For one `q` or
+/// several at once ([`Lanes`]).
+#[inline(always)]
+pub fn shape<L: Lanes>(q: L) -> L {
+    let a = (L::splat(2.0) - q).max(L::splat(0.0));
+    let b = (L::splat(1.0) - q).max(L::splat(0.0));
+    L::splat(0.25) * a * a * a - b * b * b
 }
 
 /// The derivative `df/dq` of the shape of Eq. 2.
-#[inline]
-pub fn shape_derivative(q: f64) -> f64 {
-    let a = (2.0 - q).max(0.0);
-    blend(q, q * (-3.0 + 2.25 * q), -0.75 * a * a)
+#[inline(always)]
+pub fn shape_derivative<L: Lanes>(q: L) -> L {
+    let a = (L::splat(2.0) - q).max(L::splat(0.0));
+    blend(
+        q,
+        q * (L::splat(-3.0) + L::splat(2.25) * q),
+        L::splat(-0.75) * a * a,
+    )
 }
 
 /// `(df/dq) / q`, finite at `q = 0` (where it is `-3`), so that the kernel
-/// gradient `grad W = sigma / h^(d+2) (f'(q)/q) r_vec` needs no division by `r`.
-#[inline]
-pub fn shape_derivative_over_q(q: f64) -> f64 {
-    let a = (2.0 - q).max(0.0);
-    blend(q, -3.0 + 2.25 * q, -0.75 * a * a / q.max(1.0))
+/// gradient `grad W = sigma / h^(d+2) (f'(q)/q) r_vec` needs no division by
+/// `r`; for one `q` or several at once ([`Lanes`]).
+#[inline(always)]
+pub fn shape_derivative_over_q<L: Lanes>(q: L) -> L {
+    let a = (L::splat(2.0) - q).max(L::splat(0.0));
+    blend(
+        q,
+        L::splat(-3.0) + L::splat(2.25) * q,
+        L::splat(-0.75) * a * a / q.max(L::splat(1.0)),
+    )
 }
 
 /// The cubic-spline kernel of Eq. 2 in a given number of dimensions.
@@ -111,10 +123,10 @@ impl CubicSpline {
         self.dim.sigma() / h.powi(self.dim.d())
     }
 
-    /// `W(r, h)` of Eq. 2.
-    #[inline]
-    pub fn w(&self, r: f64, h: f64) -> f64 {
-        self.norm(h) * shape(r / h)
+    /// `W(r, h)` of Eq. 2, at one `r` or several ([`Lanes`]).
+    #[inline(always)]
+    pub fn w<L: Lanes>(&self, r: L, h: f64) -> L {
+        L::splat(self.norm(h)) * shape(r / L::splat(h))
     }
 
     /// `dW/dr (r, h) = sigma / h^(d+1) f'(q)` from Eq. 2.
@@ -132,10 +144,11 @@ impl CubicSpline {
 
     /// `dW/dh (r, h) = -sigma / h^(d+1) [d f(q) + q f'(q)]`, the derivative
     /// entering the grad-h term `Omega` of the density iteration (Eq. 3).
-    #[inline]
-    pub fn dw_dh(&self, r: f64, h: f64) -> f64 {
-        let q = r / h;
-        -self.norm(h) / h * (f64::from(self.dim.d()) * shape(q) + q * shape_derivative(q))
+    #[inline(always)]
+    pub fn dw_dh<L: Lanes>(&self, r: L, h: f64) -> L {
+        let q = r / L::splat(h);
+        L::splat(-self.norm(h) / h)
+            * (L::splat(f64::from(self.dim.d())) * shape(q) + q * shape_derivative(q))
     }
 }
 

@@ -550,6 +550,8 @@ pub(crate) fn batch_len(targets: usize) -> usize {
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourLists {
     factor: f64,
+    /// Number of particles of the fill: every entry is below it.
+    particles: usize,
     /// Target `k`'s entries: `(chunk, start, end)`.
     location: Vec<(u32, u32, u32)>,
     /// The lists of batches of leaves; chunks beyond those in use keep
@@ -605,9 +607,43 @@ impl GroupCandidates {
     /// register, into `accepted`; then a compaction that writes every
     /// candidate's number and advances past the accepted ones. `accepted`
     /// and `kept` hold a slot for every candidate. Out of line: inlined
-    /// into the loop over targets it costs more instructions.
+    /// into the loop over targets it costs more instructions. With AVX2
+    /// the tests go four to a register (the same operations: the same
+    /// lists).
     #[inline(never)]
     fn filter(
+        &self,
+        q: [f64; 3],
+        support2_i: f64,
+        range: std::ops::Range<usize>,
+        accepted: &mut [u64],
+        kept: &mut [u32],
+    ) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::has_avx2() {
+            // SAFETY: the processor has AVX2.
+            return unsafe { self.filter_avx2(q, support2_i, range, accepted, kept) };
+        }
+        self.filter_lanes(q, support2_i, range, accepted, kept)
+    }
+
+    /// [`GroupCandidates::filter`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn filter_avx2(
+        &self,
+        q: [f64; 3],
+        support2_i: f64,
+        range: std::ops::Range<usize>,
+        accepted: &mut [u64],
+        kept: &mut [u32],
+    ) -> usize {
+        self.filter_lanes(q, support2_i, range, accepted, kept)
+    }
+
+    /// The body of [`GroupCandidates::filter`].
+    #[inline(always)]
+    fn filter_lanes(
         &self,
         q: [f64; 3],
         support2_i: f64,
@@ -684,6 +720,13 @@ impl NeighbourLists {
             }
         }
         self.factor = factor;
+        self.particles = positions.len();
+    }
+
+    /// Number of particles the lists were filled from (every listed index
+    /// is below it).
+    pub fn particles(&self) -> usize {
+        self.particles
     }
 
     /// The margin the lists were built with.
@@ -713,13 +756,21 @@ impl NeighbourLists {
     /// order, with `dx = x_k - x_j` and `r2 = |dx|^2`.
     #[inline]
     pub fn for_each(&self, k: usize, mut f: impl FnMut(usize, [f64; 3], f64)) {
-        let (c, start, end) = self.location[k];
-        let c = &self.chunks[c as usize];
-        let range = start as usize..end as usize;
-        for (&j, &dx) in c.j[range.clone()].iter().zip(&c.dx[range]) {
+        let (j, dx) = self.entries(k);
+        for (&j, &dx) in j.iter().zip(dx) {
             let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
             f(j as usize, dx, r2);
         }
+    }
+
+    /// The entries of the `k`-th target, in tree order: the indices `j`
+    /// and the separations `x_k - x_j`.
+    #[inline]
+    pub(crate) fn entries(&self, k: usize) -> (&[u32], &[[f64; 3]]) {
+        let (c, start, end) = self.location[k];
+        let c = &self.chunks[c as usize];
+        let range = start as usize..end as usize;
+        (&c.j[range.clone()], &c.dx[range])
     }
 }
 

@@ -7,6 +7,7 @@ use std::str::FromStr;
 use thiserror::Error;
 
 use crate::invalid::InvalidParameter;
+use crate::lanes::Lanes;
 
 /// `epsilon^2` of Eq. 5, keeping `mu_ij` finite for close pairs.
 pub const EPSILON2: f64 = 0.01;
@@ -108,10 +109,11 @@ pub enum ArtificialViscosity {
     },
 }
 
-/// `mu_ij = hbar (v_ij . r_ij) / (r_ij^2 + eps^2 hbar^2)` (Eq. 5).
-#[inline]
-pub fn mu_ij(hbar: f64, vr: f64, r2: f64) -> f64 {
-    hbar * vr / (r2 + EPSILON2 * hbar * hbar)
+/// `mu_ij = hbar (v_ij . r_ij) / (r_ij^2 + eps^2 hbar^2)` (Eq. 5), of one
+/// pair or several ([`Lanes`]).
+#[inline(always)]
+pub fn mu_ij<L: Lanes>(hbar: L, vr: L, r2: L) -> L {
+    hbar * vr / (r2 + L::splat(EPSILON2) * hbar * hbar)
 }
 
 impl ArtificialViscosity {
@@ -192,40 +194,42 @@ impl ArtificialViscosity {
     /// only on approaching pairs (Eq. 4), Mu96 on all pairs (Eq. 6).
     #[inline]
     pub fn acts(&self, vr: f64) -> bool {
-        match self {
-            ArtificialViscosity::Mg83 { .. } => vr < 0.0,
-            ArtificialViscosity::Mu96 { .. } => true,
-        }
+        self.switch(vr) == 1.0
     }
 
     /// `Pi_ij` from Eq. 4 (MG83) or Eq. 6 (Mu96), given `mu_ij` (Eq. 5), the
-    /// mean sound speed `cbar` and mean density `rhobar` of the pair.
-    #[inline]
-    pub fn pi_ij(&self, vr: f64, mu: f64, cbar: f64, rhobar: f64) -> f64 {
+    /// mean sound speed `cbar` and mean density `rhobar` of the pair (or of
+    /// several pairs, [`Lanes`]).
+    #[inline(always)]
+    pub fn pi_ij<L: Lanes>(&self, vr: L, mu: L, cbar: L, rhobar: L) -> L {
         // Where the viscosity does not act, mu = 0 gives Pi = 0: a factor,
         // not a branch, as the sign of vr has no order along a pair loop.
         let mu = self.switch(vr) * mu;
         match *self {
             ArtificialViscosity::Mg83 { alpha, beta } => {
-                (-alpha * cbar * mu + beta * mu * mu) / rhobar
+                (-L::splat(alpha) * cbar * mu + L::splat(beta) * mu * mu) / rhobar
             }
-            ArtificialViscosity::Mu96 { alpha } => -alpha * cbar * mu / rhobar,
+            ArtificialViscosity::Mu96 { alpha } => -L::splat(alpha) * cbar * mu / rhobar,
         }
     }
 
     /// Pair signal speed for the Courant condition, including the viscous
     /// terms where the viscosity acts: `cbar + 1.2 (alpha cbar + beta |mu|)`.
-    #[inline]
-    pub fn signal_speed(&self, vr: f64, mu: f64, cbar: f64) -> f64 {
-        let viscous = SIGNAL_COEFFICIENT * (self.alpha() * cbar + self.beta() * mu.abs());
+    #[inline(always)]
+    pub fn signal_speed<L: Lanes>(&self, vr: L, mu: L, cbar: L) -> L {
+        let viscous = L::splat(SIGNAL_COEFFICIENT)
+            * (L::splat(self.alpha()) * cbar + L::splat(self.beta()) * mu.abs());
         cbar + self.switch(vr) * viscous
     }
 
     /// 1 where the viscosity acts on a pair with `v_ij . r_ij = vr`
     /// ([`ArtificialViscosity::acts`]), else 0, as a number to multiply by.
-    #[inline]
-    fn switch(&self, vr: f64) -> f64 {
-        f64::from(u8::from(self.acts(vr)))
+    #[inline(always)]
+    fn switch<L: Lanes>(&self, vr: L) -> L {
+        match self {
+            ArtificialViscosity::Mg83 { .. } => vr.lt(L::splat(0.0)),
+            ArtificialViscosity::Mu96 { .. } => L::splat(1.0),
+        }
     }
 }
 
