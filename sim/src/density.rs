@@ -91,10 +91,11 @@ pub enum DensityError {
         /// The number of particles in the tree.
         expected: usize,
     },
-    /// Neighbour lists that are not those of the targets, or whose margin
-    /// is below [`CACHE_FACTOR`].
+    /// Neighbour lists that are not those of the targets, whose margin
+    /// is below [`CACHE_FACTOR`], or filled from other particles.
     #[error(
-        "neighbour lists of {lists} targets for {targets} targets, or a margin below {CACHE_FACTOR}"
+        "neighbour lists of {lists} targets for {targets} targets, or a margin below \
+         {CACHE_FACTOR}, or filled from other particles"
     )]
     BadLists {
         /// Number of lists.
@@ -318,8 +319,60 @@ impl Candidates for Listed<'_> {
         }
         cache.clear();
         let masses = self.walk.masses;
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::has_avx2() {
+            // SAFETY: the processor has AVX2, and every listed index is
+            // below `masses.len()` (checked by `solve_listed`).
+            return unsafe { listed_pairs_avx2(self.lists.entries(self.k), masses, cache) };
+        }
         self.lists
             .for_each(self.k, |j, _, r2| cache.push((r2.sqrt(), masses[j])));
+    }
+}
+
+/// `(r, m_j)` of the list entries `(j, dx)`, appended to `cache`, four at a
+/// time: the `r2` of [`NeighbourLists::for_each`], its square root and the
+/// masses gathered, the same bits as one at a time.
+///
+/// # Safety
+/// The processor has AVX2, and every `j` is below `masses.len()`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn listed_pairs_avx2(
+    (j, dx): (&[u32], &[[f64; 3]]),
+    masses: &[f64],
+    cache: &mut Vec<(f64, f64)>,
+) {
+    use crate::lanes::F64x4;
+    use std::arch::x86_64::*;
+    let n = j.len();
+    cache.resize(n, (0.0, 0.0));
+    let blocks = n / 4;
+    for ((out, jb), db) in cache
+        .chunks_exact_mut(4)
+        .zip(j.chunks_exact(4))
+        .zip(dx.chunks_exact(4))
+        .take(blocks)
+    {
+        // SAFETY: AVX2 is there; `db` holds 12 values and `out` 8, and
+        // every index of `jb` is below `masses.len()`.
+        unsafe {
+            let dp = db.as_ptr().cast::<f64>();
+            let d_idx = _mm_setr_epi32(0, 3, 6, 9);
+            let d = [0, 1, 2].map(|a| F64x4(_mm256_i32gather_pd::<8>(dp.add(a), d_idx)));
+            let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().0;
+            let j4 = _mm_loadu_si128(jb.as_ptr().cast());
+            let m = _mm256_i32gather_pd::<8>(masses.as_ptr(), j4);
+            let (lo, hi) = (_mm256_unpacklo_pd(r, m), _mm256_unpackhi_pd(r, m));
+            let o = out.as_mut_ptr().cast::<f64>();
+            _mm256_storeu_pd(o, _mm256_permute2f128_pd::<0x20>(lo, hi));
+            _mm256_storeu_pd(o.add(4), _mm256_permute2f128_pd::<0x31>(lo, hi));
+        }
+    }
+    for k in 4 * blocks..n {
+        let d = dx[k];
+        let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        cache[k] = (r2.sqrt(), masses[j[k] as usize]);
     }
 }
 
@@ -502,7 +555,10 @@ pub fn solve_listed(
     params: &DensityParams,
 ) -> Result<Vec<DensitySolution>, DensityError> {
     check_particles(tree, positions, masses, h_guess, targets, params)?;
-    if lists.len() != targets.len() || lists.factor() < CACHE_FACTOR {
+    if lists.len() != targets.len()
+        || lists.factor() < CACHE_FACTOR
+        || lists.particles() != masses.len()
+    {
         return Err(DensityError::BadLists {
             lists: lists.len(),
             targets: targets.len(),

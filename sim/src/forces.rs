@@ -612,29 +612,32 @@ mod avx2 {
         let first = pc.neighbour.len();
         pc.neighbour.resize(first + n, 0);
         pc.force.resize(first + n, [0.0; 3]);
-        let mut kept = first;
-        let (mut acc, mut drho, mut count) = ([0.0; 3], 0.0, 0);
+        let (out_j, out_f) = (&mut pc.neighbour[first..], &mut pc.force[first..]);
+        let mut kept = 0;
+        let (mut acc, mut drho) = ([0.0; 3], 0.0);
         let mut vsig = F64x4::splat(pi.c);
-        let mut max_neighbour_bin = pi.bin;
+        let mut max_bin = _mm_set1_epi32(pi.bin as i32);
+        let mut tail_j: [u32; 4];
+        let mut tail_d = [[0.0; 3]; 4];
         for block in (0..n).step_by(4) {
             let lanes = (n - block).min(4);
             // The block's entries, the missing lanes of the last one a
             // copy of its first neighbour at zero separation.
             let (jb, db) = match (j[block..].first_chunk(), dx[block..].first_chunk()) {
-                (Some(&jb), Some(&db)) => (jb, db),
+                (Some(jb), Some(db)) => (jb, db),
                 _ => {
-                    let (mut jb, mut db) = ([j[block]; 4], [[0.0; 3]; 4]);
-                    jb[..lanes].copy_from_slice(&j[block..]);
-                    db[..lanes].copy_from_slice(&dx[block..]);
-                    (jb, db)
+                    tail_j = [j[block]; 4];
+                    tail_j[..lanes].copy_from_slice(&j[block..]);
+                    tail_d[..lanes].copy_from_slice(&dx[block..]);
+                    (&tail_j, &tail_d)
                 }
             };
             // SAFETY: AVX2 is there; every index of `jb` is below
             // `fluid.len()`, so the gathers read fields of particles, and
             // those of `db` read its 12 values.
-            let (pj, support2_j, d) = unsafe {
-                let idx =
-                    _mm_mullo_epi32(_mm_loadu_si128(jb.as_ptr().cast()), _mm_set1_epi32(STRIDE));
+            let (pj, support2_j, bin_j, d) = unsafe {
+                let j4 = _mm_loadu_si128(jb.as_ptr().cast());
+                let idx = _mm_mullo_epi32(j4, _mm_set1_epi32(STRIDE));
                 let gather = |offset: usize| F64x4(_mm256_i32gather_pd::<8>(field(offset), idx));
                 let v = offset_of!(FluidParticle, v);
                 let pj = Side {
@@ -647,56 +650,72 @@ mod avx2 {
                     grad_norm: gather(offset_of!(FluidParticle, grad_norm)),
                     inv_h: gather(offset_of!(FluidParticle, inv_h)),
                 };
+                let bins = base.add(offset_of!(FluidParticle, bin)).cast::<i32>();
+                let bin_j = _mm_i32gather_epi32::<4>(bins, _mm_add_epi32(idx, idx));
                 let d_idx = _mm_setr_epi32(0, 3, 6, 9);
                 let dp = db.as_ptr().cast::<f64>();
                 let d = [0, 1, 2].map(|a| F64x4(_mm256_i32gather_pd::<8>(dp.add(a), d_idx)));
-                (pj, gather(offset_of!(FluidParticle, support2)), d)
+                (pj, gather(offset_of!(FluidParticle, support2)), bin_j, d)
             };
             let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            // 1 for an interacting pair, r2 < (2 max(h_i, h_j))^2, of a
-            // lane in use; else 0.
-            let in_use = F64x4(_mm256_setr_pd(0.0, 1.0, 2.0, 3.0)).lt(F64x4::splat(lanes as f64));
-            let keep = r2.lt(support2_i.max(support2_j)) * in_use;
+            // All ones for an interacting pair, r2 < (2 max(h_i, h_j))^2,
+            // of a lane in use; else zero.
+            let mask = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_LT_OQ>(r2.0, support2_i.max(support2_j).0),
+                _mm256_cmp_pd::<_CMP_LT_OQ>(
+                    _mm256_setr_pd(0.0, 1.0, 2.0, 3.0),
+                    _mm256_set1_pd(lanes as f64),
+                ),
+            );
+            let keep = F64x4(_mm256_and_pd(mask, _mm256_set1_pd(1.0)));
+            let bits = _mm256_movemask_pd(mask) as usize;
+            // The low halves of the 64-bit mask lanes, for the bins.
+            let mask32 = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+                _mm256_castpd_si256(mask),
+                _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7),
+            ));
+            max_bin = _mm_max_epu32(max_bin, _mm_and_si128(bin_j, mask32));
             let t = pair_term(&side_i, &pj, av, d, r2);
             let f = t.f.map(|c| c * keep);
             let mf = f.map(|c| pj.m * c);
             vsig = vsig.max(t.vsig * keep);
-            let lane = |x: F64x4| {
-                let mut out = [0.0; 4];
-                // SAFETY: AVX2 is there; `out` holds four values.
-                unsafe { _mm256_storeu_pd(out.as_mut_ptr(), x.0) };
-                out
-            };
-            let (f, mf) = (f.map(lane), mf.map(lane));
-            let (dr, keep) = (lane(t.drho * keep), lane(keep));
+            let (f, mf, dr) = (f.map(lane), mf.map(lane), lane(t.drho * keep));
             for l in 0..lanes {
                 for a in 0..3 {
                     acc[a] += mf[a][l];
                 }
                 drho += dr[l];
-                pc.neighbour[kept] = jb[l];
-                pc.force[kept] = [f[0][l], f[1][l], f[2][l]];
-                let k = keep[l] as u32;
-                kept += k as usize;
-                count += k as usize;
-                max_neighbour_bin = max_neighbour_bin.max(k * fluid[jb[l] as usize].bin);
+                out_j[kept] = jb[l];
+                out_f[kept] = [f[0][l], f[1][l], f[2][l]];
+                kept += (bits >> l) & 1;
             }
         }
-        pc.neighbour.truncate(kept);
-        pc.force.truncate(kept);
-        let vsig = {
-            let mut out = [0.0; 4];
+        pc.neighbour.truncate(first + kept);
+        pc.force.truncate(first + kept);
+        let max_neighbour_bin = {
+            let mut out = [0u32; 4];
             // SAFETY: AVX2 is there; `out` holds four values.
-            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), vsig.0) };
-            out.into_iter().fold(0.0, f64::max)
+            unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), max_bin) };
+            out.into_iter().fold(0, u32::max)
         };
+        let vsig = lane(vsig).into_iter().fold(0.0, f64::max);
         HydroForce {
             acc,
             vsig,
-            neighbours: count,
+            neighbours: kept,
             max_neighbour_bin,
             drho_dt: pi.inv_omega * drho,
         }
+    }
+
+    /// The four lanes of `x`.
+    #[inline(always)]
+    fn lane(x: F64x4) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        // SAFETY: an `F64x4` exists only where AVX2 is there; `out` holds
+        // four values.
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), x.0) };
+        out
     }
 }
 
