@@ -339,7 +339,7 @@ impl Candidates for Listed<'_> {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn listed_pairs_avx2(
-    (j, dx): (&[u32], &[[f64; 3]]),
+    (j, dx): (&[u32], [&[f64]; 3]),
     masses: &[f64],
     cache: &mut Vec<(f64, f64)>,
 ) {
@@ -348,18 +348,17 @@ unsafe fn listed_pairs_avx2(
     let n = j.len();
     cache.resize(n, (0.0, 0.0));
     let blocks = n / 4;
-    for ((out, jb), db) in cache
+    for (b, (out, jb)) in cache
         .chunks_exact_mut(4)
         .zip(j.chunks_exact(4))
-        .zip(dx.chunks_exact(4))
         .take(blocks)
+        .enumerate()
     {
-        // SAFETY: AVX2 is there; `db` holds 12 values and `out` 8, and
-        // every index of `jb` is below `masses.len()`.
+        // SAFETY: AVX2 is there; each axis of `dx` holds four values at
+        // `4 b`, `out` holds 8, and every index of `jb` is below
+        // `masses.len()`.
         unsafe {
-            let dp = db.as_ptr().cast::<f64>();
-            let d_idx = _mm_setr_epi32(0, 3, 6, 9);
-            let d = [0, 1, 2].map(|a| F64x4(_mm256_i32gather_pd::<8>(dp.add(a), d_idx)));
+            let d = dx.map(|d| F64x4(_mm256_loadu_pd(d[4 * b..4 * b + 4].as_ptr())));
             let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().0;
             let j4 = _mm_loadu_si128(jb.as_ptr().cast());
             let m = _mm256_i32gather_pd::<8>(masses.as_ptr(), j4);
@@ -370,7 +369,7 @@ unsafe fn listed_pairs_avx2(
         }
     }
     for k in 4 * blocks..n {
-        let d = dx[k];
+        let d = dx.map(|d| d[k]);
         let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         cache[k] = (r2.sqrt(), masses[j[k] as usize]);
     }

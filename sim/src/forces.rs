@@ -589,7 +589,7 @@ mod avx2 {
         fluid: &[FluidParticle],
         av: &ArtificialViscosity,
         i: usize,
-        (j, dx): (&[u32], &[[f64; 3]]),
+        (j, dx): (&[u32], [&[f64]; 3]),
         pc: &mut PairChunk,
     ) -> HydroForce {
         let pi = &fluid[i];
@@ -618,23 +618,30 @@ mod avx2 {
         let mut vsig = F64x4::splat(pi.c);
         let mut max_bin = _mm_set1_epi32(pi.bin as i32);
         let mut tail_j: [u32; 4];
-        let mut tail_d = [[0.0; 3]; 4];
+        let mut tail_d = [[0.0; 4]; 3];
         for block in (0..n).step_by(4) {
             let lanes = (n - block).min(4);
             // The block's entries, the missing lanes of the last one a
             // copy of its first neighbour at zero separation.
-            let (jb, db) = match (j[block..].first_chunk(), dx[block..].first_chunk()) {
-                (Some(jb), Some(db)) => (jb, db),
+            let blocks = (
+                j[block..].first_chunk::<4>(),
+                dx.map(|d| d[block..].first_chunk::<4>()),
+            );
+            let (jb, db) = match blocks {
+                (Some(jb), [Some(x), Some(y), Some(z)]) => (jb, [x, y, z]),
                 _ => {
                     tail_j = [j[block]; 4];
                     tail_j[..lanes].copy_from_slice(&j[block..]);
-                    tail_d[..lanes].copy_from_slice(&dx[block..]);
-                    (&tail_j, &tail_d)
+                    for (t, d) in tail_d.iter_mut().zip(dx) {
+                        t[..lanes].copy_from_slice(&d[block..]);
+                    }
+                    let [x, y, z] = &tail_d;
+                    (&tail_j, [x, y, z])
                 }
             };
             // SAFETY: AVX2 is there; every index of `jb` is below
             // `fluid.len()`, so the gathers read fields of particles, and
-            // those of `db` read its 12 values.
+            // `db` holds four values per axis.
             let (pj, support2_j, bin_j, d) = unsafe {
                 let j4 = _mm_loadu_si128(jb.as_ptr().cast());
                 let idx = _mm_mullo_epi32(j4, _mm_set1_epi32(STRIDE));
@@ -652,9 +659,7 @@ mod avx2 {
                 };
                 let bins = base.add(offset_of!(FluidParticle, bin)).cast::<i32>();
                 let bin_j = _mm_i32gather_epi32::<4>(bins, _mm_add_epi32(idx, idx));
-                let d_idx = _mm_setr_epi32(0, 3, 6, 9);
-                let dp = db.as_ptr().cast::<f64>();
-                let d = [0, 1, 2].map(|a| F64x4(_mm256_i32gather_pd::<8>(dp.add(a), d_idx)));
+                let d = db.map(|d| F64x4(_mm256_loadu_pd(d.as_ptr())));
                 (pj, gather(offset_of!(FluidParticle, support2)), bin_j, d)
             };
             let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];

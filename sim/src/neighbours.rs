@@ -565,7 +565,8 @@ pub struct NeighbourLists {
 #[derive(Debug, Clone, Default)]
 struct ListChunk {
     j: Vec<u32>,
-    dx: Vec<[f64; 3]>,
+    /// The separations `x_k - x_j`, one array per axis.
+    dx: [Vec<f64>; 3],
     /// `(k, start, end)` of each target of the batch.
     targets: Vec<(u32, u32, u32)>,
     found: GroupCandidates,
@@ -676,6 +677,74 @@ impl GroupCandidates {
     }
 }
 
+impl GroupCandidates {
+    /// Appends the candidates `kept` (numbers below the candidates' count)
+    /// to a list of a target's image at `q`: their indices to `j`, their
+    /// separations `q - x` to `dx`. Four at a time with AVX2 (the same
+    /// subtractions).
+    fn append(&self, q: [f64; 3], kept: &[u32], j: &mut Vec<u32>, dx: &mut [Vec<f64>; 3]) {
+        let start = j.len();
+        j.resize(start + kept.len(), 0);
+        for d in dx.iter_mut() {
+            d.resize(start + kept.len(), 0.0);
+        }
+        let [ox, oy, oz] = dx;
+        let j = &mut j[start..];
+        let mut out = [&mut ox[start..], &mut oy[start..], &mut oz[start..]];
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::has_avx2() {
+            // SAFETY: the processor has AVX2, and every number of `kept`
+            // is below the candidates' count.
+            done = unsafe { self.append_avx2(q, kept, j, &mut out) };
+        }
+        let [ox, oy, oz] = out;
+        for (k, &c) in kept.iter().enumerate().skip(done) {
+            let c = c as usize;
+            j[k] = self.j[c];
+            ox[k] = q[0] - self.x[c];
+            oy[k] = q[1] - self.y[c];
+            oz[k] = q[2] - self.z[c];
+        }
+    }
+
+    /// The first multiple of four of [`GroupCandidates::append`]'s
+    /// entries, written four at a time; returns how many.
+    ///
+    /// # Safety
+    /// The processor has AVX2, and every number of `kept` is below the
+    /// candidates' count.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn append_avx2(
+        &self,
+        q: [f64; 3],
+        kept: &[u32],
+        j: &mut [u32],
+        dx: &mut [&mut [f64]; 3],
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let blocks = kept.len() / 4;
+        let axes = [&self.x, &self.y, &self.z];
+        for b in 0..blocks {
+            let k = 4 * b;
+            // SAFETY: AVX2 is there; the four numbers at `k` index the
+            // candidates, and the outputs hold four values at `k`.
+            unsafe {
+                let c = _mm_loadu_si128(kept[k..k + 4].as_ptr().cast());
+                let jc = _mm_i32gather_epi32::<4>(self.j.as_ptr().cast(), c);
+                _mm_storeu_si128(j[k..k + 4].as_mut_ptr().cast(), jc);
+                for a in 0..3 {
+                    let x = _mm256_i32gather_pd::<8>(axes[a].as_ptr(), c);
+                    let d = _mm256_sub_pd(_mm256_set1_pd(q[a]), x);
+                    _mm256_storeu_pd(dx[a][k..k + 4].as_mut_ptr(), d);
+                }
+            }
+        }
+        4 * blocks
+    }
+}
+
 impl NeighbourLists {
     /// Replaces the lists by those of `targets` (indices into `positions`
     /// and `h`, the arrays `tree` holds) with the margin `factor >= 1`,
@@ -706,7 +775,7 @@ impl NeighbourLists {
             .zip(groups.par_chunks(batch))
             .for_each(|(c, groups)| {
                 c.j.clear();
-                c.dx.clear();
+                c.dx.iter_mut().for_each(Vec::clear);
                 c.targets.clear();
                 for group in groups {
                     c.fill_group(tree, (positions, h), targets, group, factor);
@@ -756,21 +825,25 @@ impl NeighbourLists {
     /// order, with `dx = x_k - x_j` and `r2 = |dx|^2`.
     #[inline]
     pub fn for_each(&self, k: usize, mut f: impl FnMut(usize, [f64; 3], f64)) {
-        let (j, dx) = self.entries(k);
-        for (&j, &dx) in j.iter().zip(dx) {
+        let (j, [dx, dy, dz]) = self.entries(k);
+        for (k, &j) in j.iter().enumerate() {
+            let dx = [dx[k], dy[k], dz[k]];
             let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
             f(j as usize, dx, r2);
         }
     }
 
     /// The entries of the `k`-th target, in tree order: the indices `j`
-    /// and the separations `x_k - x_j`.
+    /// and the separations `x_k - x_j`, axis by axis (all as long).
     #[inline]
-    pub(crate) fn entries(&self, k: usize) -> (&[u32], &[[f64; 3]]) {
+    pub(crate) fn entries(&self, k: usize) -> (&[u32], [&[f64]; 3]) {
         let (c, start, end) = self.location[k];
         let c = &self.chunks[c as usize];
         let range = start as usize..end as usize;
-        (&c.j[range.clone()], &c.dx[range])
+        let [dx, dy, dz] = &c.dx;
+        let n = range.len();
+        let dx = [dx, dy, dz].map(|d| &d[range.start..][..n]);
+        (&c.j[range], dx)
     }
 }
 
@@ -816,12 +889,7 @@ impl ListChunk {
             for &(shift, end) in &found.images {
                 let q = shifted(p, shift);
                 let count = found.filter(q, support2_i, first..end, accepted, kept);
-                let kept = &kept[..count];
-                self.j.extend(kept.iter().map(|&c| found.j[c as usize]));
-                self.dx.extend(kept.iter().map(|&c| {
-                    let c = c as usize;
-                    [q[0] - found.x[c], q[1] - found.y[c], q[2] - found.z[c]]
-                }));
+                found.append(q, &kept[..count], &mut self.j, &mut self.dx);
                 first = end;
             }
             self.targets.push((k, start, self.j.len() as u32));
