@@ -577,6 +577,30 @@ struct ListChunk {
     kept: Vec<u32>,
 }
 
+/// For each 4-bit set of accepted lanes, the byte shuffle that moves the
+/// 32-bit lanes of the set, in order, to the front of a register.
+#[cfg(target_arch = "x86_64")]
+const PACK: [[u8; 16]; 16] = {
+    let mut table = [[0x80; 16]; 16];
+    let mut bits = 0;
+    while bits < 16 {
+        let (mut lane, mut to) = (0, 0);
+        while lane < 4 {
+            if bits & (1 << lane) != 0 {
+                let mut byte = 0;
+                while byte < 4 {
+                    table[bits][4 * to + byte] = (4 * lane + byte) as u8;
+                    byte += 1;
+                }
+                to += 1;
+            }
+            lane += 1;
+        }
+        bits += 1;
+    }
+    table
+};
+
 /// The candidates of a group walk, in structure-of-arrays form: position,
 /// index and squared support `(2 factor h_j)^2` of each, and for each
 /// periodic image its shift and the end of its candidates.
@@ -603,14 +627,15 @@ impl GroupCandidates {
     /// Writes to the front of `kept`, in order, the numbers of the
     /// candidates in `range` within `2 factor max(h_i, h_j)` of `q` (a
     /// target's image, `support2_i = (2 factor h_i)^2`), and returns how
-    /// many there are. Two passes without a branch per candidate: the
-    /// tests, independent of each other and so computed two to a vector
-    /// register, into `accepted`; then a compaction that writes every
-    /// candidate's number and advances past the accepted ones. `accepted`
-    /// and `kept` hold a slot for every candidate. Out of line: inlined
-    /// into the loop over targets it costs more instructions. With AVX2
-    /// the tests go four to a register (the same operations: the same
-    /// lists).
+    /// many there are. `accepted` and `kept` hold a slot for every
+    /// candidate. Without a branch per candidate: with AVX2 four tests at
+    /// a time pack the accepted numbers ([`GroupCandidates::filter_avx2`]);
+    /// else two passes, the tests, independent of each other and so
+    /// computed two to a vector register, into `accepted`, then a
+    /// compaction that writes every candidate's number and advances past
+    /// the accepted ones. Both make the same tests: the same lists. Out of
+    /// line: inlined into the loop over targets it costs more
+    /// instructions.
     #[inline(never)]
     fn filter(
         &self,
@@ -623,28 +648,73 @@ impl GroupCandidates {
         #[cfg(target_arch = "x86_64")]
         if crate::lanes::has_avx2() {
             // SAFETY: the processor has AVX2.
-            return unsafe { self.filter_avx2(q, support2_i, range, accepted, kept) };
+            return unsafe { self.filter_avx2(q, support2_i, range, kept) };
         }
-        self.filter_lanes(q, support2_i, range, accepted, kept)
+        self.filter_two_passes(q, support2_i, range, accepted, kept)
     }
 
-    /// [`GroupCandidates::filter`] compiled for AVX2.
+    /// [`GroupCandidates::filter`] four candidates at a time, in one pass:
+    /// the same tests, whose four results select, from a table, the
+    /// shuffle that packs the accepted numbers to the front of a register
+    /// stored at the end of `kept` so far.
+    ///
+    /// # Safety
+    /// The processor has AVX2.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn filter_avx2(
+    unsafe fn filter_avx2(
         &self,
         q: [f64; 3],
         support2_i: f64,
         range: std::ops::Range<usize>,
-        accepted: &mut [u64],
         kept: &mut [u32],
     ) -> usize {
-        self.filter_lanes(q, support2_i, range, accepted, kept)
+        use std::arch::x86_64::*;
+        let m = range.len();
+        let axes = [&self.x, &self.y, &self.z].map(|a| &a[range.clone()]);
+        let support2 = &self.support2[range.clone()];
+        let kept = &mut kept[..m];
+        let (q4, s2i) = (q.map(|c| _mm256_set1_pd(c)), _mm256_set1_pd(support2_i));
+        let mut count = 0;
+        let blocks = m / 4;
+        let [xs, ys, zs] = axes.map(|a| a.chunks_exact(4));
+        let lanes = xs.zip(ys).zip(zs).zip(support2.chunks_exact(4));
+        for (k, (((x, y), z), s2j)) in lanes.enumerate() {
+            // SAFETY: AVX2 is there; every chunk holds four values, and
+            // `kept` four at `count <= 4 k`.
+            unsafe {
+                let d = [(q4[0], x), (q4[1], y), (q4[2], z)]
+                    .map(|(q, c)| _mm256_sub_pd(q, _mm256_loadu_pd(c.as_ptr())));
+                let r2 = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(d[0], d[0]), _mm256_mul_pd(d[1], d[1])),
+                    _mm256_mul_pd(d[2], d[2]),
+                );
+                let accept = _mm256_or_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, s2i),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_loadu_pd(s2j.as_ptr())),
+                );
+                let bits = _mm256_movemask_pd(accept) as usize;
+                let numbers = _mm_add_epi32(
+                    _mm_set1_epi32((range.start + 4 * k) as i32),
+                    _mm_setr_epi32(0, 1, 2, 3),
+                );
+                let packed = _mm_shuffle_epi8(numbers, _mm_loadu_si128(PACK[bits].as_ptr().cast()));
+                _mm_storeu_si128(kept[count..count + 4].as_mut_ptr().cast(), packed);
+                count += bits.count_ones() as usize;
+            }
+        }
+        for c in 4 * blocks..m {
+            let dx = [0, 1, 2].map(|a| q[a] - axes[a][c]);
+            let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+            kept[count] = (range.start + c) as u32;
+            count += usize::from((r2 < support2_i) | (r2 < support2[c]));
+        }
+        count
     }
 
-    /// The body of [`GroupCandidates::filter`].
+    /// [`GroupCandidates::filter`] in two passes.
     #[inline(always)]
-    fn filter_lanes(
+    fn filter_two_passes(
         &self,
         q: [f64; 3],
         support2_i: f64,
@@ -1123,6 +1193,38 @@ mod tests {
             let mut direct = Vec::new();
             tree.symmetric(pos[i], h[i], |j, dx, _| direct.push((j, dx)));
             assert_eq!(filtered, direct, "target {i}");
+        }
+    }
+
+    #[test]
+    fn the_filter_four_at_a_time_keeps_what_two_passes_keep() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            assert!(
+                crate::lanes::has_avx2(),
+                "this test needs a processor with AVX2"
+            );
+            let mut rng = Rng::new(9);
+            let mut found = GroupCandidates::default();
+            for _ in 0..300 {
+                let (p, h) = (rng.uniform(), 0.05 + 0.2 * rng.uniform());
+                found.x.push(p);
+                found.y.push(rng.uniform());
+                found.z.push(rng.uniform());
+                found.support2.push(4.0 * h * h);
+                found.j.push(found.j.len() as u32);
+            }
+            let (mut accepted, mut one, mut four) = (vec![0; 300], vec![0; 300], vec![0; 300]);
+            for start in 0..40 {
+                let range = start..300 - 3 * start;
+                let q = [rng.uniform(), rng.uniform(), rng.uniform()];
+                let s2 = 0.3 * rng.uniform();
+                let n = found.filter_two_passes(q, s2, range.clone(), &mut accepted, &mut one);
+                // SAFETY: the processor has AVX2 (asserted above).
+                let m = unsafe { found.filter_avx2(q, s2, range, &mut four) };
+                assert!(n > 0 && n < 300 - 4 * start, "{n} of a range from {start}");
+                assert_eq!(one[..n], four[..m], "range from {start}");
+            }
         }
     }
 
