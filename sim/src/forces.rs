@@ -606,7 +606,8 @@ mod avx2 {
         };
         let support2_i = F64x4::splat(pi.support2);
         let base = fluid.as_ptr().cast::<u8>();
-        // SAFETY: the offset of a field lies inside the first particle.
+        // SAFETY: `fluid[i]` exists, so there is a first particle, and the
+        // offset of a field lies inside it.
         let field = |offset: usize| unsafe { base.add(offset).cast::<f64>() };
         let n = j.len();
         let first = pc.neighbour.len();
