@@ -706,3 +706,42 @@ fn the_diagnostics_of_split_phantom_hdf5_gadget_and_swift_files_equal_one_proces
     let want = (count(53) - count(97)) as f64 * (0.01 / 300_000.0) / 0.5;
     assert!((got - want).abs() <= 1e-9 * want, "{got} against {want}");
 }
+
+#[test]
+fn a_dump_whose_particles_were_all_accreted_reads_on_every_rank_as_alone() {
+    // A single process keeps a dump whose particles were all accreted (its
+    // header still holds the accreted mass); the ranks, which each hold
+    // none of its particles, read it too.
+    let tmp = tempfile::tempdir().unwrap();
+    let n = 300_000;
+    let path = |name: &str| tmp.path().join(name).display().to_string();
+    let (one, all) = (path("one_00000"), path("all_00001"));
+    let disc = discdiag_analysis::synthetic::disc(n, 11, 1.0).unwrap();
+    phantom_dump(Path::new(&one), &disc, &[n], &|i| i.is_multiple_of(97));
+    let disc = discdiag_analysis::synthetic::disc(n, 12, 1.5).unwrap();
+    phantom_dump(Path::new(&all), &disc, &[200_000, 100_000], &|_| true);
+    split_equals_single(
+        tmp.path(),
+        TOL,
+        &[("mdot", vec![one.as_str(), all.as_str(), "--central"])],
+    );
+    // Every particle accreted between the two: the rate is exact.
+    let got = json(&tmp.path().join("0-mdot-ranks.json"))["rates"][0]["mdot0"]
+        .as_f64()
+        .unwrap();
+    let kept = (0..n).filter(|i| !i.is_multiple_of(97)).count();
+    let want = kept as f64 * (0.01 / n as f64) / 0.5;
+    assert!((got - want).abs() <= 1e-9 * want, "{got} against {want}");
+    // A diagnostic of its (absent) disc fails alike, with one line.
+    let single = discdiag(&["sigma", &all]);
+    let ranks = mpirun(2, &["sigma", &all]);
+    assert!(!single.status.success() && !ranks.status.success());
+    let line = |o: &Output| -> Vec<String> {
+        String::from_utf8_lossy(&o.stderr)
+            .lines()
+            .filter(|l| l.starts_with("error: "))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(line(&ranks), line(&single));
+}

@@ -65,7 +65,9 @@ impl Mpi {
             let whole = self.accreted(&part.snap.meta.accreted);
             part.snap.meta.accreted = whole;
         }
-        if part.n == 0 {
+        // A dump whose particles were all accreted is kept, as one process
+        // keeps it: its header still holds the accreted mass.
+        if part.n == 0 && part.snap.meta.accreted.count == 0 {
             return Err(Error::Input {
                 path: path.to_path_buf(),
                 what: "no particles".into(),
