@@ -1,8 +1,9 @@
-//! Numbers that the pair terms of the kernel, the viscosity and the force
-//! loop are written for once: one `f64`, or (on x86-64 processors with
-//! AVX2) four pairs at a time in a vector register, with the same IEEE
-//! operations in the same order in every lane, so that both give the same
-//! bits. No operation fuses a multiply and an add.
+//! Numbers that the pair terms of the kernel (Eq. 2), the viscosity
+//! (Eq. 4-6), the force loop (Eq. 1) and the density sums (Eq. A8) are
+//! written for once: one `f64`, or (on x86-64 processors with AVX2) four
+//! pairs at a time in a vector register, with the same IEEE operations in
+//! the same order in every lane, so that both give the same bits. No
+//! operation fuses a multiply and an add.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
