@@ -162,8 +162,10 @@ fn shifted(p: [f64; 3], shift: [f64; 3]) -> [f64; 3] {
     [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]
 }
 
-/// A particle as stored in tree order.
+/// A particle as stored in tree order (`repr(C)`: four `f64` in a row,
+/// which the AVX2 group walk loads at once).
 #[derive(Debug, Clone, Copy)]
+#[repr(C)]
 struct Point {
     x: [f64; 3],
     h: f64,
@@ -420,18 +422,7 @@ impl KdTree {
                         continue;
                     }
                     if node.right == 0 {
-                        for slot in node.start..node.end {
-                            let pt = &self.points[slot];
-                            let r = reach(pt.h);
-                            if box_distance2((pt.x, pt.x), (qlo, qhi)) < r * r {
-                                let s = SUPPORT * (factor * pt.h);
-                                found.x.push(pt.x[0]);
-                                found.y.push(pt.x[1]);
-                                found.z.push(pt.x[2]);
-                                found.support2.push(s * s);
-                                found.j.push(self.index[slot] as u32);
-                            }
-                        }
+                        self.leaf_candidates(node.start..node.end, (qlo, qhi), hmax, factor, found);
                     } else {
                         stack[depth] = node.right;
                         stack[depth + 1] = k + 1;
@@ -440,6 +431,133 @@ impl KdTree {
                 }
                 found.images.push((shift, found.j.len()));
             });
+    }
+
+    /// Appends to `found` the points of the tree slots `slots` (one leaf)
+    /// within `2 factor max(hmax, h_j)` of the box `[qlo, qhi]`, in order
+    /// ([`KdTree::group_candidates`]); four points at a time with AVX2
+    /// (the same tests).
+    #[inline]
+    fn leaf_candidates(
+        &self,
+        slots: std::ops::Range<usize>,
+        (qlo, qhi): ([f64; 3], [f64; 3]),
+        hmax: f64,
+        factor: f64,
+        found: &mut GroupCandidates,
+    ) {
+        let mut first = slots.start;
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::has_avx2() {
+            // SAFETY: the processor has AVX2.
+            first = unsafe {
+                self.leaf_candidates_avx2(slots.clone(), (qlo, qhi), hmax, factor, found)
+            };
+        }
+        for slot in first..slots.end {
+            let pt = &self.points[slot];
+            let r = SUPPORT * (factor * hmax.max(pt.h));
+            if box_distance2((pt.x, pt.x), (qlo, qhi)) < r * r {
+                let s = SUPPORT * (factor * pt.h);
+                found.x.push(pt.x[0]);
+                found.y.push(pt.x[1]);
+                found.z.push(pt.x[2]);
+                found.support2.push(s * s);
+                found.j.push(self.index[slot] as u32);
+            }
+        }
+    }
+
+    /// [`KdTree::leaf_candidates`] for the first multiple of four of the
+    /// slots, four points at a time, each four accepted ones packed to the
+    /// front of a register (the tables of [`PACK_F64`] and [`PACK_LOW32`])
+    /// and stored at the end of `found`; returns the first slot not done.
+    ///
+    /// # Safety
+    /// The processor has AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn leaf_candidates_avx2(
+        &self,
+        slots: std::ops::Range<usize>,
+        (qlo, qhi): ([f64; 3], [f64; 3]),
+        hmax: f64,
+        factor: f64,
+        found: &mut GroupCandidates,
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let points = &self.points[slots.clone()];
+        let index = &self.index[slots.clone()];
+        let blocks = points.len() / 4;
+        let (lo, hi) = (
+            qlo.map(|c| _mm256_set1_pd(c)),
+            qhi.map(|c| _mm256_set1_pd(c)),
+        );
+        let (support, factor4) = (_mm256_set1_pd(SUPPORT), _mm256_set1_pd(factor));
+        let (hmax4, zero) = (_mm256_set1_pd(hmax), _mm256_setzero_pd());
+        for v in [
+            &mut found.x,
+            &mut found.y,
+            &mut found.z,
+            &mut found.support2,
+        ] {
+            v.reserve(4 * blocks);
+        }
+        found.j.reserve(4 * blocks);
+        for (pts, idx) in points.chunks_exact(4).zip(index.chunks_exact(4)) {
+            // SAFETY: AVX2 is there; a `Point` is four f64 (`repr(C)`),
+            // `idx` four usize, and each array of `found` has room for four
+            // more values (reserved above, at most four per block).
+            unsafe {
+                // Rows (x, y, z, h) of the four points, transposed.
+                let row = |k: usize| _mm256_loadu_pd(pts[k].x.as_ptr());
+                let (a, b, c, d) = (row(0), row(1), row(2), row(3));
+                let (ab_lo, ab_hi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                let (cd_lo, cd_hi) = (_mm256_unpacklo_pd(c, d), _mm256_unpackhi_pd(c, d));
+                let x = [
+                    _mm256_permute2f128_pd::<0x20>(ab_lo, cd_lo),
+                    _mm256_permute2f128_pd::<0x20>(ab_hi, cd_hi),
+                    _mm256_permute2f128_pd::<0x31>(ab_lo, cd_lo),
+                ];
+                let h = _mm256_permute2f128_pd::<0x31>(ab_hi, cd_hi);
+                // box_distance2 of the point and the box, lane by lane.
+                let dist = |k: usize| {
+                    let d = _mm256_max_pd(_mm256_sub_pd(x[k], hi[k]), _mm256_sub_pd(lo[k], x[k]));
+                    _mm256_max_pd(d, zero)
+                };
+                let (dx, dy, dz) = (dist(0), dist(1), dist(2));
+                let d2 = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                    _mm256_mul_pd(dz, dz),
+                );
+                let r = _mm256_mul_pd(support, _mm256_mul_pd(factor4, _mm256_max_pd(hmax4, h)));
+                let bits = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, _mm256_mul_pd(r, r)))
+                    as usize;
+                let s = _mm256_mul_pd(support, _mm256_mul_pd(factor4, h));
+                let pack = _mm256_loadu_si256(PACK_F64[bits].as_ptr().cast());
+                let packed = |v: __m256d| {
+                    _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), pack))
+                };
+                let n = bits.count_ones() as usize;
+                for (out, v) in [
+                    (&mut found.x, x[0]),
+                    (&mut found.y, x[1]),
+                    (&mut found.z, x[2]),
+                    (&mut found.support2, _mm256_mul_pd(s, s)),
+                ] {
+                    let len = out.len();
+                    _mm256_storeu_pd(out.as_mut_ptr().add(len), packed(v));
+                    out.set_len(len + n);
+                }
+                let j = _mm256_loadu_si256(idx.as_ptr().cast());
+                let low = _mm256_loadu_si256(PACK_LOW32[bits].as_ptr().cast());
+                let j = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(j, low));
+                let len = found.j.len();
+                _mm_storeu_si128(found.j.as_mut_ptr().add(len).cast(), j);
+                found.j.set_len(len + n);
+            }
+        }
+        slots.start + 4 * blocks
     }
 
     fn visit<R: Reach>(&self, p: [f64; 3], reach: &R, mut f: impl FnMut(usize, [f64; 3], f64)) {
@@ -600,6 +718,41 @@ const PACK: [[u8; 16]; 16] = {
     }
     table
 };
+
+/// For each 4-bit set of accepted lanes, the 32-bit lane permutation that
+/// moves the 64-bit lanes of the set, in order, to the front of a register.
+#[cfg(target_arch = "x86_64")]
+const PACK_F64: [[u32; 8]; 16] = pack_table(2);
+
+/// For each 4-bit set of accepted 64-bit lanes, the 32-bit lane
+/// permutation that moves the low halves of the set, in order, to the
+/// front of a register.
+#[cfg(target_arch = "x86_64")]
+const PACK_LOW32: [[u32; 8]; 16] = pack_table(1);
+
+/// The permutation tables of [`PACK_F64`] (`width` 2: both halves of each
+/// accepted 64-bit lane) and [`PACK_LOW32`] (`width` 1: its low half).
+#[cfg(target_arch = "x86_64")]
+const fn pack_table(width: usize) -> [[u32; 8]; 16] {
+    let mut table = [[0; 8]; 16];
+    let mut bits = 0;
+    while bits < 16 {
+        let (mut lane, mut to) = (0, 0);
+        while lane < 4 {
+            if bits & (1 << lane) != 0 {
+                let mut half = 0;
+                while half < width {
+                    table[bits][width * to + half] = (2 * lane + half) as u32;
+                    half += 1;
+                }
+                to += 1;
+            }
+            lane += 1;
+        }
+        bits += 1;
+    }
+    table
+}
 
 /// The candidates of a group walk, in structure-of-arrays form: position,
 /// index and squared support `(2 factor h_j)^2` of each, and for each
