@@ -162,8 +162,10 @@ fn shifted(p: [f64; 3], shift: [f64; 3]) -> [f64; 3] {
     [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]
 }
 
-/// A particle as stored in tree order.
+/// A particle as stored in tree order (`repr(C)`: four `f64` in a row,
+/// which the AVX2 group walk loads at once).
 #[derive(Debug, Clone, Copy)]
+#[repr(C)]
 struct Point {
     x: [f64; 3],
     h: f64,
@@ -420,18 +422,7 @@ impl KdTree {
                         continue;
                     }
                     if node.right == 0 {
-                        for slot in node.start..node.end {
-                            let pt = &self.points[slot];
-                            let r = reach(pt.h);
-                            if box_distance2((pt.x, pt.x), (qlo, qhi)) < r * r {
-                                let s = SUPPORT * (factor * pt.h);
-                                found.x.push(pt.x[0]);
-                                found.y.push(pt.x[1]);
-                                found.z.push(pt.x[2]);
-                                found.support2.push(s * s);
-                                found.j.push(self.index[slot] as u32);
-                            }
-                        }
+                        self.leaf_candidates(node.start..node.end, (qlo, qhi), hmax, factor, found);
                     } else {
                         stack[depth] = node.right;
                         stack[depth + 1] = k + 1;
@@ -440,6 +431,133 @@ impl KdTree {
                 }
                 found.images.push((shift, found.j.len()));
             });
+    }
+
+    /// Appends to `found` the points of the tree slots `slots` (one leaf)
+    /// within `2 factor max(hmax, h_j)` of the box `[qlo, qhi]`, in order
+    /// ([`KdTree::group_candidates`]); four points at a time with AVX2
+    /// (the same tests).
+    #[inline]
+    fn leaf_candidates(
+        &self,
+        slots: std::ops::Range<usize>,
+        (qlo, qhi): ([f64; 3], [f64; 3]),
+        hmax: f64,
+        factor: f64,
+        found: &mut GroupCandidates,
+    ) {
+        let mut first = slots.start;
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::has_avx2() {
+            // SAFETY: the processor has AVX2.
+            first = unsafe {
+                self.leaf_candidates_avx2(slots.clone(), (qlo, qhi), hmax, factor, found)
+            };
+        }
+        for slot in first..slots.end {
+            let pt = &self.points[slot];
+            let r = SUPPORT * (factor * hmax.max(pt.h));
+            if box_distance2((pt.x, pt.x), (qlo, qhi)) < r * r {
+                let s = SUPPORT * (factor * pt.h);
+                found.x.push(pt.x[0]);
+                found.y.push(pt.x[1]);
+                found.z.push(pt.x[2]);
+                found.support2.push(s * s);
+                found.j.push(self.index[slot] as u32);
+            }
+        }
+    }
+
+    /// [`KdTree::leaf_candidates`] for the first multiple of four of the
+    /// slots, four points at a time, each four accepted ones packed to the
+    /// front of a register (the tables of [`PACK_F64`] and [`PACK_LOW32`])
+    /// and stored at the end of `found`; returns the first slot not done.
+    ///
+    /// # Safety
+    /// The processor has AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn leaf_candidates_avx2(
+        &self,
+        slots: std::ops::Range<usize>,
+        (qlo, qhi): ([f64; 3], [f64; 3]),
+        hmax: f64,
+        factor: f64,
+        found: &mut GroupCandidates,
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let points = &self.points[slots.clone()];
+        let index = &self.index[slots.clone()];
+        let blocks = points.len() / 4;
+        let (lo, hi) = (
+            qlo.map(|c| _mm256_set1_pd(c)),
+            qhi.map(|c| _mm256_set1_pd(c)),
+        );
+        let (support, factor4) = (_mm256_set1_pd(SUPPORT), _mm256_set1_pd(factor));
+        let (hmax4, zero) = (_mm256_set1_pd(hmax), _mm256_setzero_pd());
+        for v in [
+            &mut found.x,
+            &mut found.y,
+            &mut found.z,
+            &mut found.support2,
+        ] {
+            v.reserve(4 * blocks);
+        }
+        found.j.reserve(4 * blocks);
+        for (pts, idx) in points.chunks_exact(4).zip(index.chunks_exact(4)) {
+            // SAFETY: AVX2 is there; a `Point` is four f64 (`repr(C)`),
+            // `idx` four usize, and each array of `found` has room for four
+            // more values (reserved above, at most four per block).
+            unsafe {
+                // Rows (x, y, z, h) of the four points, transposed.
+                let row = |k: usize| _mm256_loadu_pd(pts[k].x.as_ptr());
+                let (a, b, c, d) = (row(0), row(1), row(2), row(3));
+                let (ab_lo, ab_hi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                let (cd_lo, cd_hi) = (_mm256_unpacklo_pd(c, d), _mm256_unpackhi_pd(c, d));
+                let x = [
+                    _mm256_permute2f128_pd::<0x20>(ab_lo, cd_lo),
+                    _mm256_permute2f128_pd::<0x20>(ab_hi, cd_hi),
+                    _mm256_permute2f128_pd::<0x31>(ab_lo, cd_lo),
+                ];
+                let h = _mm256_permute2f128_pd::<0x31>(ab_hi, cd_hi);
+                // box_distance2 of the point and the box, lane by lane.
+                let dist = |k: usize| {
+                    let d = _mm256_max_pd(_mm256_sub_pd(x[k], hi[k]), _mm256_sub_pd(lo[k], x[k]));
+                    _mm256_max_pd(d, zero)
+                };
+                let (dx, dy, dz) = (dist(0), dist(1), dist(2));
+                let d2 = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                    _mm256_mul_pd(dz, dz),
+                );
+                let r = _mm256_mul_pd(support, _mm256_mul_pd(factor4, _mm256_max_pd(hmax4, h)));
+                let bits = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, _mm256_mul_pd(r, r)))
+                    as usize;
+                let s = _mm256_mul_pd(support, _mm256_mul_pd(factor4, h));
+                let pack = _mm256_loadu_si256(PACK_F64[bits].as_ptr().cast());
+                let packed = |v: __m256d| {
+                    _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), pack))
+                };
+                let n = bits.count_ones() as usize;
+                for (out, v) in [
+                    (&mut found.x, x[0]),
+                    (&mut found.y, x[1]),
+                    (&mut found.z, x[2]),
+                    (&mut found.support2, _mm256_mul_pd(s, s)),
+                ] {
+                    let len = out.len();
+                    _mm256_storeu_pd(out.as_mut_ptr().add(len), packed(v));
+                    out.set_len(len + n);
+                }
+                let j = _mm256_loadu_si256(idx.as_ptr().cast());
+                let low = _mm256_loadu_si256(PACK_LOW32[bits].as_ptr().cast());
+                let j = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(j, low));
+                let len = found.j.len();
+                _mm_storeu_si128(found.j.as_mut_ptr().add(len).cast(), j);
+                found.j.set_len(len + n);
+            }
+        }
+        slots.start + 4 * blocks
     }
 
     fn visit<R: Reach>(&self, p: [f64; 3], reach: &R, mut f: impl FnMut(usize, [f64; 3], f64)) {
@@ -550,6 +668,8 @@ pub(crate) fn batch_len(targets: usize) -> usize {
 #[derive(Debug, Clone, Default)]
 pub struct NeighbourLists {
     factor: f64,
+    /// Number of particles of the fill: every entry is below it.
+    particles: usize,
     /// Target `k`'s entries: `(chunk, start, end)`.
     location: Vec<(u32, u32, u32)>,
     /// The lists of batches of leaves; chunks beyond those in use keep
@@ -563,7 +683,8 @@ pub struct NeighbourLists {
 #[derive(Debug, Clone, Default)]
 struct ListChunk {
     j: Vec<u32>,
-    dx: Vec<[f64; 3]>,
+    /// The separations `x_k - x_j`, one array per axis.
+    dx: [Vec<f64>; 3],
     /// `(k, start, end)` of each target of the batch.
     targets: Vec<(u32, u32, u32)>,
     found: GroupCandidates,
@@ -572,6 +693,65 @@ struct ListChunk {
     accepted: Vec<u64>,
     /// The numbers of the candidates that one target accepts in one image.
     kept: Vec<u32>,
+}
+
+/// For each 4-bit set of accepted lanes, the byte shuffle that moves the
+/// 32-bit lanes of the set, in order, to the front of a register.
+#[cfg(target_arch = "x86_64")]
+const PACK: [[u8; 16]; 16] = {
+    let mut table = [[0x80; 16]; 16];
+    let mut bits = 0;
+    while bits < 16 {
+        let (mut lane, mut to) = (0, 0);
+        while lane < 4 {
+            if bits & (1 << lane) != 0 {
+                let mut byte = 0;
+                while byte < 4 {
+                    table[bits][4 * to + byte] = (4 * lane + byte) as u8;
+                    byte += 1;
+                }
+                to += 1;
+            }
+            lane += 1;
+        }
+        bits += 1;
+    }
+    table
+};
+
+/// For each 4-bit set of accepted lanes, the 32-bit lane permutation that
+/// moves the 64-bit lanes of the set, in order, to the front of a register.
+#[cfg(target_arch = "x86_64")]
+const PACK_F64: [[u32; 8]; 16] = pack_table(2);
+
+/// For each 4-bit set of accepted 64-bit lanes, the 32-bit lane
+/// permutation that moves the low halves of the set, in order, to the
+/// front of a register.
+#[cfg(target_arch = "x86_64")]
+const PACK_LOW32: [[u32; 8]; 16] = pack_table(1);
+
+/// The permutation tables of [`PACK_F64`] (`width` 2: both halves of each
+/// accepted 64-bit lane) and [`PACK_LOW32`] (`width` 1: its low half).
+#[cfg(target_arch = "x86_64")]
+const fn pack_table(width: usize) -> [[u32; 8]; 16] {
+    let mut table = [[0; 8]; 16];
+    let mut bits = 0;
+    while bits < 16 {
+        let (mut lane, mut to) = (0, 0);
+        while lane < 4 {
+            if bits & (1 << lane) != 0 {
+                let mut half = 0;
+                while half < width {
+                    table[bits][width * to + half] = (2 * lane + half) as u32;
+                    half += 1;
+                }
+                to += 1;
+            }
+            lane += 1;
+        }
+        bits += 1;
+    }
+    table
 }
 
 /// The candidates of a group walk, in structure-of-arrays form: position,
@@ -600,14 +780,94 @@ impl GroupCandidates {
     /// Writes to the front of `kept`, in order, the numbers of the
     /// candidates in `range` within `2 factor max(h_i, h_j)` of `q` (a
     /// target's image, `support2_i = (2 factor h_i)^2`), and returns how
-    /// many there are. Two passes without a branch per candidate: the
-    /// tests, independent of each other and so computed two to a vector
-    /// register, into `accepted`; then a compaction that writes every
-    /// candidate's number and advances past the accepted ones. `accepted`
-    /// and `kept` hold a slot for every candidate. Out of line: inlined
-    /// into the loop over targets it costs more instructions.
+    /// many there are. `accepted` and `kept` hold a slot for every
+    /// candidate. Without a branch per candidate: with AVX2 four tests at
+    /// a time pack the accepted numbers ([`GroupCandidates::filter_avx2`]);
+    /// else two passes, the tests, independent of each other and so
+    /// computed two to a vector register, into `accepted`, then a
+    /// compaction that writes every candidate's number and advances past
+    /// the accepted ones. Both make the same tests: the same lists. Out of
+    /// line: inlined into the loop over targets it costs more
+    /// instructions.
     #[inline(never)]
     fn filter(
+        &self,
+        q: [f64; 3],
+        support2_i: f64,
+        range: std::ops::Range<usize>,
+        accepted: &mut [u64],
+        kept: &mut [u32],
+    ) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::has_avx2() {
+            // SAFETY: the processor has AVX2.
+            return unsafe { self.filter_avx2(q, support2_i, range, kept) };
+        }
+        self.filter_two_passes(q, support2_i, range, accepted, kept)
+    }
+
+    /// [`GroupCandidates::filter`] four candidates at a time, in one pass:
+    /// the same tests, whose four results select, from a table, the
+    /// shuffle that packs the accepted numbers to the front of a register
+    /// stored at the end of `kept` so far.
+    ///
+    /// # Safety
+    /// The processor has AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn filter_avx2(
+        &self,
+        q: [f64; 3],
+        support2_i: f64,
+        range: std::ops::Range<usize>,
+        kept: &mut [u32],
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let m = range.len();
+        let axes = [&self.x, &self.y, &self.z].map(|a| &a[range.clone()]);
+        let support2 = &self.support2[range.clone()];
+        let kept = &mut kept[..m];
+        let (q4, s2i) = (q.map(|c| _mm256_set1_pd(c)), _mm256_set1_pd(support2_i));
+        let mut count = 0;
+        let blocks = m / 4;
+        let [xs, ys, zs] = axes.map(|a| a.chunks_exact(4));
+        let lanes = xs.zip(ys).zip(zs).zip(support2.chunks_exact(4));
+        for (k, (((x, y), z), s2j)) in lanes.enumerate() {
+            // SAFETY: AVX2 is there; every chunk holds four values, and
+            // `kept` four at `count <= 4 k`.
+            unsafe {
+                let d = [(q4[0], x), (q4[1], y), (q4[2], z)]
+                    .map(|(q, c)| _mm256_sub_pd(q, _mm256_loadu_pd(c.as_ptr())));
+                let r2 = _mm256_add_pd(
+                    _mm256_add_pd(_mm256_mul_pd(d[0], d[0]), _mm256_mul_pd(d[1], d[1])),
+                    _mm256_mul_pd(d[2], d[2]),
+                );
+                let accept = _mm256_or_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, s2i),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_loadu_pd(s2j.as_ptr())),
+                );
+                let bits = _mm256_movemask_pd(accept) as usize;
+                let numbers = _mm_add_epi32(
+                    _mm_set1_epi32((range.start + 4 * k) as i32),
+                    _mm_setr_epi32(0, 1, 2, 3),
+                );
+                let packed = _mm_shuffle_epi8(numbers, _mm_loadu_si128(PACK[bits].as_ptr().cast()));
+                _mm_storeu_si128(kept[count..count + 4].as_mut_ptr().cast(), packed);
+                count += bits.count_ones() as usize;
+            }
+        }
+        for c in 4 * blocks..m {
+            let dx = [0, 1, 2].map(|a| q[a] - axes[a][c]);
+            let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
+            kept[count] = (range.start + c) as u32;
+            count += usize::from((r2 < support2_i) | (r2 < support2[c]));
+        }
+        count
+    }
+
+    /// [`GroupCandidates::filter`] in two passes.
+    #[inline(always)]
+    fn filter_two_passes(
         &self,
         q: [f64; 3],
         support2_i: f64,
@@ -637,6 +897,74 @@ impl GroupCandidates {
             count += a as usize;
         }
         count
+    }
+}
+
+impl GroupCandidates {
+    /// Appends the candidates `kept` (numbers below the candidates' count)
+    /// to a list of a target's image at `q`: their indices to `j`, their
+    /// separations `q - x` to `dx`. Four at a time with AVX2 (the same
+    /// subtractions).
+    fn append(&self, q: [f64; 3], kept: &[u32], j: &mut Vec<u32>, dx: &mut [Vec<f64>; 3]) {
+        let start = j.len();
+        j.resize(start + kept.len(), 0);
+        for d in dx.iter_mut() {
+            d.resize(start + kept.len(), 0.0);
+        }
+        let [ox, oy, oz] = dx;
+        let j = &mut j[start..];
+        let mut out = [&mut ox[start..], &mut oy[start..], &mut oz[start..]];
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::has_avx2() {
+            // SAFETY: the processor has AVX2, and every number of `kept`
+            // is below the candidates' count.
+            done = unsafe { self.append_avx2(q, kept, j, &mut out) };
+        }
+        let [ox, oy, oz] = out;
+        for (k, &c) in kept.iter().enumerate().skip(done) {
+            let c = c as usize;
+            j[k] = self.j[c];
+            ox[k] = q[0] - self.x[c];
+            oy[k] = q[1] - self.y[c];
+            oz[k] = q[2] - self.z[c];
+        }
+    }
+
+    /// The first multiple of four of [`GroupCandidates::append`]'s
+    /// entries, written four at a time; returns how many.
+    ///
+    /// # Safety
+    /// The processor has AVX2, and every number of `kept` is below the
+    /// candidates' count.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn append_avx2(
+        &self,
+        q: [f64; 3],
+        kept: &[u32],
+        j: &mut [u32],
+        dx: &mut [&mut [f64]; 3],
+    ) -> usize {
+        use std::arch::x86_64::*;
+        let blocks = kept.len() / 4;
+        let axes = [&self.x, &self.y, &self.z];
+        for b in 0..blocks {
+            let k = 4 * b;
+            // SAFETY: AVX2 is there; the four numbers at `k` index the
+            // candidates, and the outputs hold four values at `k`.
+            unsafe {
+                let c = _mm_loadu_si128(kept[k..k + 4].as_ptr().cast());
+                let jc = _mm_i32gather_epi32::<4>(self.j.as_ptr().cast(), c);
+                _mm_storeu_si128(j[k..k + 4].as_mut_ptr().cast(), jc);
+                for a in 0..3 {
+                    let x = _mm256_i32gather_pd::<8>(axes[a].as_ptr(), c);
+                    let d = _mm256_sub_pd(_mm256_set1_pd(q[a]), x);
+                    _mm256_storeu_pd(dx[a][k..k + 4].as_mut_ptr(), d);
+                }
+            }
+        }
+        4 * blocks
     }
 }
 
@@ -670,7 +998,7 @@ impl NeighbourLists {
             .zip(groups.par_chunks(batch))
             .for_each(|(c, groups)| {
                 c.j.clear();
-                c.dx.clear();
+                c.dx.iter_mut().for_each(Vec::clear);
                 c.targets.clear();
                 for group in groups {
                     c.fill_group(tree, (positions, h), targets, group, factor);
@@ -684,6 +1012,13 @@ impl NeighbourLists {
             }
         }
         self.factor = factor;
+        self.particles = positions.len();
+    }
+
+    /// Number of particles the lists were filled from (every listed index
+    /// is below it).
+    pub fn particles(&self) -> usize {
+        self.particles
     }
 
     /// The margin the lists were built with.
@@ -713,13 +1048,25 @@ impl NeighbourLists {
     /// order, with `dx = x_k - x_j` and `r2 = |dx|^2`.
     #[inline]
     pub fn for_each(&self, k: usize, mut f: impl FnMut(usize, [f64; 3], f64)) {
-        let (c, start, end) = self.location[k];
-        let c = &self.chunks[c as usize];
-        let range = start as usize..end as usize;
-        for (&j, &dx) in c.j[range.clone()].iter().zip(&c.dx[range]) {
+        let (j, [dx, dy, dz]) = self.entries(k);
+        for (k, &j) in j.iter().enumerate() {
+            let dx = [dx[k], dy[k], dz[k]];
             let r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2];
             f(j as usize, dx, r2);
         }
+    }
+
+    /// The entries of the `k`-th target, in tree order: the indices `j`
+    /// and the separations `x_k - x_j`, axis by axis (all as long).
+    #[inline]
+    pub(crate) fn entries(&self, k: usize) -> (&[u32], [&[f64]; 3]) {
+        let (c, start, end) = self.location[k];
+        let c = &self.chunks[c as usize];
+        let range = start as usize..end as usize;
+        let [dx, dy, dz] = &c.dx;
+        let n = range.len();
+        let dx = [dx, dy, dz].map(|d| &d[range.start..][..n]);
+        (&c.j[range], dx)
     }
 }
 
@@ -765,12 +1112,7 @@ impl ListChunk {
             for &(shift, end) in &found.images {
                 let q = shifted(p, shift);
                 let count = found.filter(q, support2_i, first..end, accepted, kept);
-                let kept = &kept[..count];
-                self.j.extend(kept.iter().map(|&c| found.j[c as usize]));
-                self.dx.extend(kept.iter().map(|&c| {
-                    let c = c as usize;
-                    [q[0] - found.x[c], q[1] - found.y[c], q[2] - found.z[c]]
-                }));
+                found.append(q, &kept[..count], &mut self.j, &mut self.dx);
                 first = end;
             }
             self.targets.push((k, start, self.j.len() as u32));
@@ -1004,6 +1346,38 @@ mod tests {
             let mut direct = Vec::new();
             tree.symmetric(pos[i], h[i], |j, dx, _| direct.push((j, dx)));
             assert_eq!(filtered, direct, "target {i}");
+        }
+    }
+
+    #[test]
+    fn the_filter_four_at_a_time_keeps_what_two_passes_keep() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            assert!(
+                crate::lanes::has_avx2(),
+                "this test needs a processor with AVX2"
+            );
+            let mut rng = Rng::new(9);
+            let mut found = GroupCandidates::default();
+            for _ in 0..300 {
+                let (p, h) = (rng.uniform(), 0.05 + 0.2 * rng.uniform());
+                found.x.push(p);
+                found.y.push(rng.uniform());
+                found.z.push(rng.uniform());
+                found.support2.push(4.0 * h * h);
+                found.j.push(found.j.len() as u32);
+            }
+            let (mut accepted, mut one, mut four) = (vec![0; 300], vec![0; 300], vec![0; 300]);
+            for start in 0..40 {
+                let range = start..300 - 3 * start;
+                let q = [rng.uniform(), rng.uniform(), rng.uniform()];
+                let s2 = 0.3 * rng.uniform();
+                let n = found.filter_two_passes(q, s2, range.clone(), &mut accepted, &mut one);
+                // SAFETY: the processor has AVX2 (asserted above).
+                let m = unsafe { found.filter_avx2(q, s2, range, &mut four) };
+                assert!(n > 0 && n < 300 - 4 * start, "{n} of a range from {start}");
+                assert_eq!(one[..n], four[..m], "range from {start}");
+            }
         }
     }
 
