@@ -17,6 +17,7 @@ use discdiag_sim::density::{DensityParams, solve_particles};
 use discdiag_sim::neighbours::{KdTree, PeriodicBox};
 use discdiag_sim::rng::Rng;
 use discdiag_sim::scene::disc::DiscParams;
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 const N: usize = 20_000;
@@ -78,6 +79,16 @@ fn snapshot(
     v: impl Fn(usize, [f64; 3]) -> [f64; 3],
     a: Option<&dyn Fn(usize, [f64; 3]) -> [f64; 3]>,
 ) -> Snapshot {
+    snapshot_with_h(t, v, a, disc().h.clone())
+}
+
+/// [`snapshot`] with the smoothing lengths `h` in place of the disc's.
+fn snapshot_with_h(
+    t: f64,
+    v: impl Fn(usize, [f64; 3]) -> [f64; 3],
+    a: Option<&dyn Fn(usize, [f64; 3]) -> [f64; 3]>,
+    h: Vec<f64>,
+) -> Snapshot {
     let d = disc();
     let col = |f: &dyn Fn(usize, [f64; 3]) -> [f64; 3], k: usize| -> Vec<f64> {
         d.pos.iter().enumerate().map(|(i, &x)| f(i, x)[k]).collect()
@@ -89,7 +100,7 @@ fn snapshot(
         z: d.pos.iter().map(|x| x[2]).collect(),
         v: Some([col(&v, 0), col(&v, 1), col(&v, 2)]),
         m: d.m.clone(),
-        h: d.h.clone(),
+        h,
         rho: Some(d.rho.clone()),
         a: a.map(|a| [col(a, 0), col(a, 1), col(a, 2)]),
         itype: None,
@@ -829,9 +840,35 @@ fn sequences_without_unique_ids_or_increasing_times_are_clear_errors() {
 
 #[test]
 fn accelerations_near_the_ring_match_the_force_routine_on_the_whole_disc() {
+    let snap = ring_accelerations_match_the_whole_disc(1.0);
+    // Through the PDF: computed, and said so.
+    let p = pdf::Params {
+        ring: RingParams {
+            points: 64,
+            ..RingParams::default()
+        },
+        quantity: Quantity::ATheta,
+        av: Some(ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap()),
+        ..pdf::Params::default()
+    };
+    let s = pdf::sample(&snap, &p).unwrap();
+    assert!(s.accelerations.unwrap().contains("force routine"));
+}
+
+#[test]
+fn ring_accelerations_from_a_snapshot_whose_h_are_too_small_meet_every_partner() {
+    // Half the Eq. 3 h (another code's eta, or h written before the last
+    // density update): the solved h are twice the snapshot's, beyond the
+    // selection's margin, and the pairs they reach must still be found.
+    ring_accelerations_match_the_whole_disc(0.5);
+}
+
+/// Asserts that [`accel::near_ring`] on the disc with its Eq. 3 `h` scaled
+/// by `h_scale` in the snapshot gives the accelerations of Eq. 3 solved for
+/// every particle of the disc, then Eq. 1; returns the snapshot.
+fn ring_accelerations_match_the_whole_disc(h_scale: f64) -> Snapshot {
     use discdiag_analysis::fluct::accel;
     use discdiag_sim::forces::{FluidParticle, hydro_forces};
-    use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
     let mut rng = Rng::new(13);
     let d = disc();
     let noise: Vec<[f64; 3]> = (0..N)
@@ -842,7 +879,7 @@ fn accelerations_near_the_ring_match_the_force_routine_on_the_whole_disc() {
         let k = kepler(i, x);
         [k[0] + noise[i][0], k[1] + noise[i][1], noise[i][2]]
     };
-    let snap = snapshot(0.0, v, None);
+    let snap = snapshot_with_h(0.0, v, None, d.h.iter().map(|h| h * h_scale).collect());
     let ring = Ring::build(&snap, &ring(64, 0.0)).unwrap();
     let av = ArtificialViscosity::new(AvKind::Mg83, 1.0, 2.0).unwrap();
     let (ax, ay) = accel::near_ring(&snap, &ring, &av, &eos(), 1.14).unwrap();
@@ -898,16 +935,5 @@ fn accelerations_near_the_ring_match_the_force_routine_on_the_whole_disc() {
             f.acc[1]
         );
     }
-    // Through the PDF: computed, and said so.
-    let p = pdf::Params {
-        ring: RingParams {
-            points: 64,
-            ..RingParams::default()
-        },
-        quantity: Quantity::ATheta,
-        av: Some(av),
-        ..pdf::Params::default()
-    };
-    let s = pdf::sample(&snap, &p).unwrap();
-    assert!(s.accelerations.unwrap().contains("force routine"));
+    snap
 }

@@ -12,9 +12,12 @@
 //! The densities are solved on a torus of particles about the ring, grown
 //! until it holds every neighbour each solve needs (Eq. 3 sums over the
 //! particles within `2h` of each), in two stages: the targets first, whose
-//! neighbours lie within their own support; then the candidate partners
-//! (`d_j < L + 2 max(h_t, h_j)` with a margin on the snapshot's `h`, `h_t`
-//! the largest target `h`). A candidate farther from the ring than
+//! neighbours lie within their own support; then the candidate partners,
+//! `d_j < L + 2 max(h_t, s h_j)` with `h_t` the largest solved target `h`
+//! and `s` a margin on the snapshot's `h_j`, grown to the partners' largest
+//! ratio of solved to snapshot `h` until none exceeds it (a snapshot's `h`
+//! may be off the Eq. 3 ones, written by another code or before the last
+//! density update). A candidate farther from the ring than
 //! `L + 2 h_t` meets no target when its solved `h` is below
 //! `(d_j - L) / 2`, and that is proven without solving it: the Eq. 3 sum
 //! over any subset of the particles is below the whole one, so a trial `h`
@@ -37,7 +40,8 @@ use crate::meta::{LocallyIsothermal, RadiusGeometry};
 use crate::snapshot::Snapshot;
 
 /// Margin on the snapshot's `h` in the selections, for `h` that the Eq. 3
-/// solution changes a little.
+/// solution changes a little (and on the largest ratio of solved to
+/// snapshot `h` when the solution changes them more).
 const SAFETY: f64 = 1.25;
 
 fn sim_error(what: &str, e: impl std::fmt::Display) -> Error {
@@ -218,12 +222,6 @@ pub fn near_ring(
         .filter(|&k| dist[ring.rows()[k]] < reach)
         .collect();
     let targets: Vec<usize> = near.iter().map(|&k| ring.rows()[k]).collect();
-    // Candidate partners: j meets a target i only if
-    // |x_i - x_j| < 2 max(h_i, h_j), and |x_i - x_j| > d_j - reach.
-    let h_in = max_h(h, &targets);
-    let candidates: Vec<usize> = (0..dist.len())
-        .filter(|&j| dist[j] < reach + SAFETY * SUPPORT * h_in.max(h[j]))
-        .collect();
     let params = DensityParams {
         eta,
         ..DensityParams::default()
@@ -240,34 +238,53 @@ pub fn near_ring(
     let h_t = sol_t.iter().map(|s| s.h).fold(0.0, f64::max);
     let mut sorted = targets.clone();
     sorted.sort_unstable();
-    let mut open: Vec<usize> = candidates
-        .into_iter()
-        .filter(|j| sorted.binary_search(j).is_err())
-        .collect();
-    // Then the candidates that may meet a target, the torus doubled while
-    // it misses neighbours of some undecided one.
-    let mut partners = Vec::new();
-    loop {
-        let verdicts: Vec<Apart> = open
-            .par_iter()
-            .map(|&j| torus.apart(&cols, j, reach, h_t, eta))
-            .collect::<Result<_>>()?;
-        let mut unknown = Vec::new();
-        for (&j, verdict) in open.iter().zip(verdicts) {
-            match verdict {
-                Apart::Proven => {}
-                Apart::Possible => partners.push(j),
-                Apart::Unknown => unknown.push(j),
+    // Then the partners: j meets a target i only if
+    // |x_i - x_j| < 2 max(h_i, h_j), and |x_i - x_j| > d_j - reach. The
+    // candidates are taken with the targets' solved h and their own
+    // snapshot h times `safety`, which grows to the largest ratio of solved
+    // to snapshot h among the partners until none exceeds it: a snapshot
+    // whose h are off the Eq. 3 ones (another eta, a stale h) is off alike
+    // for neighbouring particles.
+    let mut safety = SAFETY;
+    let (partners, sol_p) = loop {
+        let mut open: Vec<usize> = (0..dist.len())
+            .filter(|&j| dist[j] < reach + SUPPORT * h_t.max(safety * h[j]))
+            .filter(|j| sorted.binary_search(j).is_err())
+            .collect();
+        // The candidates that may meet a target, the torus doubled while
+        // it misses neighbours of some undecided one.
+        let mut partners = Vec::new();
+        loop {
+            let verdicts: Vec<Apart> = open
+                .par_iter()
+                .map(|&j| torus.apart(&cols, j, reach, h_t, eta))
+                .collect::<Result<_>>()?;
+            let mut unknown = Vec::new();
+            for (&j, verdict) in open.iter().zip(verdicts) {
+                match verdict {
+                    Apart::Proven => {}
+                    Apart::Possible => partners.push(j),
+                    Apart::Unknown => unknown.push(j),
+                }
             }
+            if unknown.is_empty() {
+                break;
+            }
+            open = unknown;
+            torus = Torus::new(&cols, 2.0 * torus.radius)?;
         }
-        if unknown.is_empty() {
-            break;
+        partners.sort_unstable();
+        let sol_p = torus.solve(&cols, &partners, &params)?;
+        let ratio = partners
+            .iter()
+            .zip(&sol_p)
+            .map(|(&j, s)| s.h / h[j])
+            .fold(0.0, f64::max);
+        if ratio <= safety {
+            break (partners, sol_p);
         }
-        open = unknown;
-        torus = Torus::new(&cols, 2.0 * torus.radius)?;
-    }
-    partners.sort_unstable();
-    let sol_p = torus.solve(&cols, &partners, &params)?;
+        safety = SAFETY * ratio;
+    };
     let mut solved: Vec<(usize, DensitySolution)> = targets
         .iter()
         .copied()
