@@ -15,6 +15,15 @@ pub enum FormArg {
     Paper,
 }
 
+impl From<FormArg> for Form {
+    fn from(f: FormArg) -> Form {
+        match f {
+            FormArg::Derived => Form::Derived,
+            FormArg::Paper => Form::Paper,
+        }
+    }
+}
+
 /// The alpha_2D fit flags.
 #[derive(clap::Args, Clone, Debug)]
 pub struct FitArgs {
@@ -66,10 +75,7 @@ impl FitArgs {
             dr: self.dr,
             nz: self.nz,
             zmax_in_h: self.zmax_in_h,
-            form: match self.form {
-                FormArg::Derived => Form::Derived,
-                FormArg::Paper => Form::Paper,
-            },
+            form: self.form.into(),
             joint: self.joint,
             min_n: self.min_n,
             max_rel_err: self.max_rel_err,

@@ -32,6 +32,11 @@ pub struct Args {
     /// z bins of the v_R(z) profile of the alpha_2D fit.
     #[arg(long = "fit-nz", default_value_t = 20)]
     pub fit_nz: usize,
+    /// Model of the alpha_2D fit: derived (TL02 Eq. 11 with the EOS's
+    /// c_s(R)) or paper (Eq. 15 as printed, c_s0 = the fitted H(R0)
+    /// Omega(R0) of App. B).
+    #[arg(long = "fit-form", value_enum, default_value = "derived")]
+    pub fit_form: crate::fit_args::FormArg,
     /// Radius R_s of the ring of the spectra and PDFs.
     #[arg(long = "ring-R", default_value_t = 2.0)]
     pub ring_r: f64,
@@ -119,6 +124,7 @@ impl Args {
             },
             fit_dr: self.dr,
             fit_nz: self.fit_nz,
+            fit_form: self.fit_form.into(),
             r_bins: self.bins,
             ring: RingParams {
                 r: self.ring_r,

@@ -222,6 +222,8 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
         }
         let mean = alpha_cont[i].unwrap();
         assert!((mean - sum / 2.0).abs() <= 1e-12 * mean, "{name}");
+        // alpha_2D as the paper fitted it: Eq. 15 with c_s0 = H(R0) (App. B).
+        assert_eq!(w["form"], "paper", "{name}");
         assert!(w["wall"]["simulate_s"].as_f64().unwrap() > 0.0, "{name}");
     }
 
@@ -237,6 +239,24 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
         "{again}"
     );
     assert_eq!(json(&window), before);
+    // So is a window fitted with another model (one written before windows
+    // recorded their model was fitted with TL02's Eq. 11).
+    let mut stale = before.clone();
+    stale.as_object_mut().unwrap().remove("form");
+    stale["alpha_2d"] = serde_json::Value::Null;
+    std::fs::write(&window, stale.to_string()).unwrap();
+    let again = reproduce_with(&[]);
+    ok(&again);
+    let said = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        said.contains(
+            "S17 (Mu96, alpha = 1, beta = 0, N = 2000): measuring the window of Table 3 again"
+        ),
+        "{said}"
+    );
+    assert_eq!(json(&window), before);
+    let line = md.lines().find(|l| l.starts_with("| S6 |")).unwrap();
+    assert!(line.contains("Eq. 15 with c_s0 = H(R0)"), "{line}");
 
     // A run stopped after its first output resumes from its last snapshot
     // and ends as the uninterrupted run did, bit for bit: the same

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use discdiag_analysis::fluct::turbulence::MeanFieldKind;
+use discdiag_analysis::global::alpha::Form;
 use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::meta::{LocallyIsothermal, RadiusGeometry};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
@@ -52,6 +53,18 @@ pub fn eos(cs0: Option<f64>, q: Option<f64>) -> PyResult<Option<LocallyIsotherma
 pub fn mean_field(s: &str) -> PyResult<MeanFieldKind> {
     s.parse()
         .map_err(|e: discdiag_analysis::Error| error::arg(e.to_string()))
+}
+
+/// The model of the alpha_2D fit: "derived" (TL02 Eq. 11) or "paper"
+/// (Eq. 15 as printed).
+pub fn form(s: &str) -> PyResult<Form> {
+    match s {
+        "derived" => Ok(Form::Derived),
+        "paper" => Ok(Form::Paper),
+        other => Err(error::arg(format!(
+            "form `{other}`: expected \"derived\" (TL02 Eq. 11) or \"paper\" (Eq. 15 as printed)"
+        ))),
+    }
 }
 
 /// One path or a sequence of them.

@@ -3,7 +3,7 @@
 //! arguments. Each takes a `Snapshot` or a path; code units throughout
 //! (G = M_star = R0 = 1).
 
-use discdiag_analysis::global::alpha::{self, Form};
+use discdiag_analysis::global::alpha;
 use discdiag_analysis::global::alpha_cont as alpha_cont_;
 use discdiag_analysis::global::vrmap;
 use discdiag_analysis::global::{mach as mach_, mdot as mdot_, profile as profile_};
@@ -224,15 +224,7 @@ fn fit_params(
             Err(_) => r.extract::<Vec<f64>>()?,
         },
     };
-    let form = match form {
-        "derived" => Form::Derived,
-        "paper" => Form::Paper,
-        other => {
-            return Err(error::arg(format!(
-                "form `{other}`: expected \"derived\" (TL02 Eq. 11) or \"paper\" (Eq. 15 as printed)"
-            )));
-        }
-    };
+    let form = args::form(form)?;
     Ok(alpha::Params {
         centre: c.centre,
         radii,

@@ -23,7 +23,8 @@ use crate::{args, error, run};
 /// existing directory is refused. Returns `out` as a `pathlib.Path`.
 ///
 /// Keywords as the command line's flags: `R` the fit radii (default
-/// [1, 2]), `dR`, `fit_nz`; the ring `ring_R`, `ring_z`, `ring_points`
+/// [1, 2]), `dR`, `fit_nz`, `fit_form` ("derived", TL02 Eq. 11, or
+/// "paper", Eq. 15 as printed); the ring `ring_R`, `ring_z`, `ring_points`
 /// and `k1` of the slope fit; the R-(z/H) grid `grid_nr`, `grid_nz` and
 /// its `mean_field` ("linear" in R across a cell, or "cell", the paper's
 /// plain cell mean);
@@ -33,7 +34,7 @@ use crate::{args, error, run};
 /// `beta`; the EOS `cs0`, `q`; `centre`; `format` and `ascii_columns` for
 /// reading.
 #[pyfunction]
-#[pyo3(signature = (paths, out, *, R=None, dR=0.2, fit_nz=20, ring_R=2.0, ring_z=0.0, ring_points=1024, k1=None, grid_nr=30, grid_nz=12, mean_field="linear", dt_R=2.0, bins=40, tmin=None, each=false, skip_bad=false, mixed_runs=false, av=None, alpha=None, beta=0.0, name=None, accuracy=false, centre=None, cs0=None, q=None, physical=false, format=None, ascii_columns=None))]
+#[pyo3(signature = (paths, out, *, R=None, dR=0.2, fit_nz=20, fit_form="derived", ring_R=2.0, ring_z=0.0, ring_points=1024, k1=None, grid_nr=30, grid_nz=12, mean_field="linear", dt_R=2.0, bins=40, tmin=None, each=false, skip_bad=false, mixed_runs=false, av=None, alpha=None, beta=0.0, name=None, accuracy=false, centre=None, cs0=None, q=None, physical=false, format=None, ascii_columns=None))]
 #[allow(non_snake_case, clippy::too_many_arguments)]
 pub fn report<'py>(
     py: Python<'py>,
@@ -42,6 +43,7 @@ pub fn report<'py>(
     R: Option<Vec<f64>>,
     dR: f64,
     fit_nz: usize,
+    fit_form: &str,
     ring_R: f64,
     ring_z: f64,
     ring_points: usize,
@@ -82,6 +84,7 @@ pub fn report<'py>(
         fit_radii: R.unwrap_or(d.fit_radii.clone()),
         fit_dr: dR,
         fit_nz,
+        fit_form: args::form(fit_form)?,
         r_bins: bins,
         ring: RingParams {
             r: ring_R,

@@ -2,6 +2,7 @@
 fixture, a series with fluctuations): the same table or dict, bit for bit;
 and Sigma of the Phantom fixture against numpy's exact sums."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -118,15 +119,16 @@ def test_frames_and_dicts_hold_the_same_table(phantom):
 
 
 def test_report_equals_the_cli(cli, tmp_path, series):
-    flags = {"R": [1.5], "grid_nr": 8, "grid_nz": 6, "ring_points": 256}
+    flags = {"R": [1.5], "fit_form": "paper", "grid_nr": 8, "grid_nz": 6, "ring_points": 256}
     # The run directory stands for its snapshot files, as on the command line.
     out = discdiag.report(series[0].parent, tmp_path / "py", **flags)
     assert out == tmp_path / "py"
     code, _, err = cli.run(
-        "report", *series, "-o", tmp_path / "cli", "--R", 1.5, "--grid-nr", 8, "--grid-nz", 6, "--ring-points", 256
+        "report", *series, "-o", tmp_path / "cli", "--R", 1.5, "--fit-form", "paper", "--grid-nr", 8, "--grid-nz", 6, "--ring-points", 256
     )
     assert code == 0, err
     tables = sorted(p.relative_to(out) for p in (out / "tables").glob("*.csv"))
     assert len(tables) > 10 and (out / "index.html").exists()
     for t in tables + [Path("summary.json")]:
         assert (out / t).read_text() == (tmp_path / "cli" / t).read_text(), t
+    assert json.loads((out / "summary.json").read_text())["alpha_2d_form"] == "paper"

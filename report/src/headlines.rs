@@ -132,6 +132,7 @@ pub(crate) fn summary(
         version: summary::VERSION,
         run,
         alpha_2d,
+        alpha_2d_form: p.fit_form,
         alpha_2d_mean,
         alpha_cont,
         re_eff,

@@ -7,6 +7,7 @@ use discdiag_analysis::fluct::pdf::{self, Quantity};
 use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::fluct::spectrum;
 use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MeanFieldKind};
+use discdiag_analysis::global::alpha::Form;
 use discdiag_analysis::global::{alpha, alpha_cont, mach, mdot, reynolds, sigma, vertical, vrmap};
 use discdiag_analysis::grid::{Centre, DiscExtent, RSpec};
 use discdiag_analysis::io::ReadOptions;
@@ -38,6 +39,10 @@ pub struct Params {
     pub fit_dr: f64,
     /// z bins of the v_R(z) profile of the fit.
     pub fit_nz: usize,
+    /// The model of the fit: TL02's Eq. 11 with the EOS's c_s(R) (the
+    /// default), or the paper's Eq. 15 as printed, whose c_s0 is the
+    /// fitted H(R0) Omega(R0) (App. B step ii).
+    pub fit_form: Form,
     /// Radial bins of Sigma, Mdot, Mach and the v_R map.
     pub r_bins: usize,
     /// The ring of the spectra and PDFs (App. A3).
@@ -99,6 +104,7 @@ impl Default for Params {
             fit_radii: a.radii,
             fit_dr: a.dr,
             fit_nz: a.nz,
+            fit_form: a.form,
             r_bins: 40,
             ring,
             pdf_bins: pdf::Params::default().bins,
@@ -280,6 +286,7 @@ impl Params {
             radii: self.fit_radii.clone(),
             dr: self.fit_dr,
             nz: self.fit_nz,
+            form: self.fit_form,
             eos: self.eos,
             sigma_bins: self.r(self.r_bins, true),
             ..alpha::Params::default()

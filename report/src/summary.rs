@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use discdiag_analysis::global::alpha::Form;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -121,6 +122,10 @@ pub struct Summary {
     /// alpha_2D at each fit radius (App. B, Fig. 9): one fit of the v_R(z)
     /// profile averaged over the snapshots of the time averages.
     pub alpha_2d: Vec<AtRadius>,
+    /// The model of those fits (`derived`, TL02 Eq. 11, or `paper`, Eq. 15
+    /// as printed; summaries written before this field used `derived`).
+    #[serde(default)]
+    pub alpha_2d_form: Form,
     /// Inverse-variance mean of the meaningful alpha_2D fits.
     pub alpha_2d_mean: Option<Value>,
     /// alpha_cont (Eqs. 7-8) at each fit radius (Fig. 11, Table 3).

@@ -48,6 +48,7 @@ fn summary(name: &str, av: &str, alpha: f64, beta: f64, n: u64, k: f64) -> Summa
             at(1.0, Some(0.05 * k), Some(0.004 * k)),
             at(2.0, Some(0.06 * k), Some(0.005 * k)),
         ],
+        alpha_2d_form: Default::default(),
         alpha_2d_mean: Some(v(0.055 * k, 0.003 * k)),
         alpha_cont: vec![at(1.0, Some(0.03 * k), None), at(2.0, Some(0.04 * k), None)],
         re_eff: vec![

@@ -95,7 +95,7 @@ use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
 /// Which radial factor the TL02 profile carries (see the module docs).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Form {
     /// (alpha/2) c_s(R) H(R)/R [...]: TL02 Eq. 11, the default.

@@ -11,6 +11,7 @@
 //! combined error: sqrt(ours^2 + paper's^2) for alpha_2D, ours alone for
 //! alpha_cont, of which the paper gives no error.
 
+use discdiag_analysis::global::alpha::Form;
 use discdiag_analysis::plot::{Figure, Panel, Series, XyPanel, dashed};
 
 use super::Plot;
@@ -78,13 +79,26 @@ impl Ours<'_> {
                     w.snapshots.first().map_or(0.0, |s| s.t),
                     w.snapshots.last().map_or(0.0, |s| s.t),
                 );
-                format!("mean of {n} single-snapshot fits, t = {t0:.1}-{t1:.1}")
+                format!(
+                    "mean of {n} single-snapshot fits, t = {t0:.1}-{t1:.1}, {}",
+                    model(w.form)
+                )
             }
             _ => format!(
-                "report's fit of its {} snapshots, t <= {:.1}",
-                self.summary.run.snapshots, self.summary.run.t_last
+                "report's fit of its {} snapshots, t <= {:.1}, {}",
+                self.summary.run.snapshots,
+                self.summary.run.t_last,
+                model(self.summary.alpha_2d_form)
             ),
         }
+    }
+}
+
+/// The model of an alpha_2D fit, as the table says it.
+fn model(form: Form) -> &'static str {
+    match form {
+        Form::Derived => "TL02 Eq. 11 with the EOS's c_s",
+        Form::Paper => "Eq. 15 with c_s0 = H(R0) of the ρ(z) fit (App. B)",
     }
 }
 

@@ -32,7 +32,7 @@ use discdiag_sim::viscosity::ArtificialViscosity;
 use serde::{Deserialize, Serialize};
 
 use super::simulate::{self, RUN_JSON, Request};
-use super::window::{self, TABLE3_R, Wall, Window};
+use super::window::{self, TABLE3_FORM, TABLE3_R, Wall, Window};
 use crate::compare::{self, Comparison, Options, Report};
 use crate::error::{Error, Result};
 use crate::inputs::expand;
@@ -350,6 +350,10 @@ pub fn reproduce(
         };
         let measure_window = || -> Result<Window> {
             let files = expand(std::slice::from_ref(&run_dir))?;
+            let p = Params {
+                fit_form: TABLE3_FORM,
+                ..p.clone()
+            };
             pool.install(|| window::measure(&files, &p, TABLE3_R, t_min, 0.5 * dt_out))
         };
         if let Some((report, wall)) = made.earlier(&run_dir, &report_dir) {
@@ -358,7 +362,7 @@ pub fn reproduce(
                 report_dir.display(),
                 run_dir.display()
             ));
-            if Window::read(&report_dir)?.is_none() {
+            if Window::read(&report_dir)?.is_none_or(|w| w.form != TABLE3_FORM) {
                 progress.note(&format!(
                     "{label}: measuring the window of Table 3 again into {}",
                     report_dir.join(window::FILE).display()

@@ -21,6 +21,7 @@ use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 
 use discdiag_analysis::fluct::TimeStat;
+use discdiag_analysis::global::alpha::Form;
 use discdiag_analysis::global::alpha_cont;
 use discdiag_analysis::io::{self, ReadOptions};
 use rayon::prelude::*;
@@ -37,6 +38,13 @@ pub const WINDOW_ORBITS: f64 = 1.5;
 
 /// The radius of Table 3 and Fig. 11 (Sect. 4.4.2).
 pub const TABLE3_R: f64 = 1.0;
+
+/// The model of Table 3's alpha_2D fits: the paper's procedure (App. B
+/// step ii), Eq. 15 as printed with c_s0 = H(R0) Omega(R0) from the fit of
+/// rho(z) at R0. At R = R0 it differs from TL02's Eq. 11 with the EOS's
+/// c_s only by that c_s0, which is larger than the EOS's by how much
+/// thicker than c_s/Omega the simulated disc is.
+pub const TABLE3_FORM: Form = Form::Paper;
 
 /// The file of a report directory that holds the window's numbers.
 pub const FILE: &str = "window.json";
@@ -91,6 +99,10 @@ pub struct Wall {
 pub struct Window {
     /// The radius, code units.
     pub R: f64,
+    /// The model of the fits (the window files written before this field
+    /// were fitted with the default model).
+    #[serde(default)]
+    pub form: Form,
     /// The window's start asked for (`None`: the whole run after t = 0).
     pub t_min: Option<f64>,
     /// Every snapshot of the window, in time order.
@@ -267,6 +279,7 @@ pub fn measure(
     let alpha_cont = mean_scatter(&ac, Some(0.0));
     Ok(Window {
         R: r,
+        form: p.fit_form,
         t_min,
         alpha_2d_sem: alpha_2d
             .filter(|_| a2.len() > 1)
