@@ -183,6 +183,11 @@ pub struct Simulation {
     /// `dh/dt` at the particle's last density and force evaluation, from
     /// the continuity equation, to predict its `h` at the next one.
     dh_dt: Vec<f64>,
+    /// `dh/dt` at the evaluation before the last one, and the time between
+    /// the two (zero when there is no such pair in the current output
+    /// interval): their difference quotient is the `d^2h/dt^2` of the
+    /// prediction.
+    dh_dt_before: Vec<(f64, f64)>,
     /// The neighbour lists of the active particles (memory reused by every
     /// step).
     lists: NeighbourLists,
@@ -216,6 +221,7 @@ impl Simulation {
             ti_end: vec![0; n],
             active_now: vec![false; n],
             dh_dt: vec![0.0; n],
+            dh_dt_before: vec![(0.0, 0.0); n],
             lists: NeighbourLists::default(),
             pairs: PairForces::default(),
             fluid: Vec::new(),
@@ -275,6 +281,7 @@ impl Simulation {
         self.accrete()?;
         self.reorder()?;
         self.ti_begin.iter_mut().for_each(|t| *t = 0);
+        self.dh_dt_before.iter_mut().for_each(|r| *r = (0.0, 0.0));
         let all: Vec<usize> = (0..self.len()).collect();
         self.active_now.iter_mut().for_each(|a| *a = true);
         let needs = self.update(&all)?;
@@ -367,6 +374,7 @@ impl Simulation {
         state::permute(&mut self.ti_begin, &order);
         state::permute(&mut self.ti_end, &order);
         state::permute(&mut self.dh_dt, &order);
+        state::permute(&mut self.dh_dt_before, &order);
         self.tree = build_tree(&self.state, self.step)?;
         Ok(())
     }
@@ -439,6 +447,7 @@ impl Simulation {
             }
             p.acc[i] = a;
             // h = eta (m / rho)^(1/3) (Eq. 3): dh/dt = -h/(3 rho) drho/dt.
+            self.dh_dt_before[i].0 = self.dh_dt[i];
             self.dh_dt[i] = -p.h[i] / (3.0 * p.rho[i]) * f.drho_dt;
             out.push(StepNeeds {
                 vsig: f.vsig,
@@ -637,19 +646,24 @@ impl Simulation {
     }
 
     /// Starting guesses of the density iteration at integer time `ti`:
-    /// the `h` of each of the `active` particles advanced with its `dh/dt`
-    /// from the start of its step, so that the iteration (Eq. 3) mostly
-    /// converges at its first evaluation. A guess that is not positive
-    /// and finite keeps the old `h`. At the start of an output interval
-    /// (every step start there) the guesses are the `h` of the state, as
-    /// in a restart from it.
+    /// the `h` of each of the `active` particles advanced from the start
+    /// of its step to second order, with its `dh/dt` and the `d^2h/dt^2`
+    /// of its last two rates, so that the iteration (Eq. 3) mostly
+    /// converges at its first evaluation (to first order only, for the
+    /// first step of an output interval, when there is one rate). A guess
+    /// that is not positive and finite keeps the old `h`. At the start of
+    /// an output interval (every step start there) the guesses are the
+    /// `h` of the state, as in a restart from it.
     fn predict_h(&mut self, active: &[usize], ti: u64, unit: f64) {
         let h = &mut self.state.particles.h;
         for &i in active {
-            let guess = h[i] + self.dh_dt[i] * span(ti - self.ti_begin[i], unit);
+            let dt = span(ti - self.ti_begin[i], unit);
+            let rate = self.dh_dt[i];
+            let guess = h[i] + dt * (rate + 0.5 * dt * d2h_dt2(rate, self.dh_dt_before[i]));
             if guess.is_finite() && guess > 0.0 {
                 h[i] = guess;
             }
+            self.dh_dt_before[i].1 = dt;
         }
     }
 
@@ -685,10 +699,17 @@ impl Simulation {
         state::retain(&mut self.ti_end, &keep);
         state::retain(&mut self.active_now, &keep);
         state::retain(&mut self.dh_dt, &keep);
+        state::retain(&mut self.dh_dt_before, &keep);
         self.tree
             .retain(&keep)
             .map_err(|e| SimError::Internal(e.to_string()))
     }
+}
+
+/// `d^2h/dt^2` from the last rate `dh/dt` and the one `(before, dt)` the
+/// time `dt` before it (zero without one, `dt = 0`).
+fn d2h_dt2(rate: f64, (before, dt): (f64, f64)) -> f64 {
+    if dt > 0.0 { (rate - before) / dt } else { 0.0 }
 }
 
 /// The kicks of a batch of active particles: their start and drift
