@@ -418,13 +418,17 @@ impl PairForces {
     /// The pairs of the `k`-th target: `(j, f)` with the acceleration of the
     /// target `m_j f` and that of `j` `-m_i f`.
     pub fn pairs(&self, k: usize) -> impl Iterator<Item = (usize, [f64; 3])> + '_ {
+        let (j, f) = self.pair_slices(k);
+        j.iter().zip(f).map(|(&j, &f)| (j as usize, f))
+    }
+
+    /// The pairs of the `k`-th target as the neighbours `j` and the `f` of
+    /// [`PairForces::pairs`], in the same order (as long).
+    pub(crate) fn pair_slices(&self, k: usize) -> (&[u32], &[[f64; 3]]) {
         let c = &self.chunks[k / self.batch];
         let l = k % self.batch;
         let range = c.start[l] as usize..c.start[l + 1] as usize;
-        c.neighbour[range.clone()]
-            .iter()
-            .zip(&c.force[range])
-            .map(|(&j, &f)| (j as usize, f))
+        (&c.neighbour[range.clone()], &c.force[range])
     }
 }
 

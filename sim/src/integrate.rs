@@ -61,6 +61,7 @@ use thiserror::Error;
 use crate::density::{self, DensityError};
 use crate::forces::{self, FluidParticle, PairForces};
 use crate::invalid::InvalidParameter;
+use crate::kick::{KickFields, pair_kicks};
 use crate::neighbours::{KdTree, NeighbourError, NeighbourLists, batch_len};
 use crate::state::{self, Params, Record, State, StateError, StepMode};
 
@@ -561,7 +562,12 @@ impl Simulation {
     fn kick(&mut self, active: &[usize], ti: u64, unit: f64) {
         let (p, pairs) = (&self.state.particles, &self.pairs);
         let params = &self.state.params;
-        let (ti_begin, ti_end, active_now) = (&self.ti_begin, &self.ti_end, &self.active_now);
+        let fields = KickFields {
+            mass: &p.mass,
+            ti_begin: &self.ti_begin,
+            ti_end: &self.ti_end,
+            active_now: &self.active_now,
+        };
         let drift_vel = &self.drift_vel;
         let batch = batch_len(active.len());
         let kicked: Vec<KickedBatch> = active
@@ -573,27 +579,14 @@ impl Simulation {
                     .iter()
                     .enumerate()
                     .map(|(k, &i)| {
-                        let end_i = ti_end[i];
                         let g = star_pull(params, p.pos[i], p.h[i]);
-                        let close = 0.5 * span(ti - ti_begin[i], unit);
-                        let open = 0.5 * span(end_i - ti, unit);
-                        let mut dv_close = g.map(|a| close * a);
-                        let mut dv_open = g.map(|a| open * a);
-                        for (j, f) in pairs.pairs(c * batch + k) {
-                            let close = 0.5 * span(ti - ti_begin[i].max(ti_begin[j]), unit);
-                            let open = 0.5 * span(end_i.min(ti_end[j]) - ti, unit);
-                            let (mc, mo) = (p.mass[j] * close, p.mass[j] * open);
-                            for a in 0..3 {
-                                dv_close[a] += mc * f[a];
-                                dv_open[a] += mo * f[a];
-                            }
-                            if !active_now[j] {
-                                let w = -p.mass[i] * (close + open);
-                                reactions.push((j, f.map(|c| w * c)));
-                            }
-                        }
-                        let v = std::array::from_fn(|a| drift_vel[i][a] + dv_close[a]);
-                        [v, std::array::from_fn(|a| v[a] + dv_open[a])]
+                        let close = 0.5 * span(ti - fields.ti_begin[i], unit);
+                        let open = 0.5 * span(fields.ti_end[i] - ti, unit);
+                        let mut dv = [g.map(|a| close * a), g.map(|a| open * a)];
+                        let pairs = pairs.pair_slices(c * batch + k);
+                        pair_kicks(&fields, (i, ti, unit), pairs, &mut dv, &mut reactions);
+                        let v = std::array::from_fn(|a| drift_vel[i][a] + dv[0][a]);
+                        [v, std::array::from_fn(|a| v[a] + dv[1][a])]
                     })
                     .collect();
                 (velocities, reactions)

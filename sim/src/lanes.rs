@@ -29,6 +29,8 @@ pub trait Lanes:
     fn sqrt(self) -> Self;
     /// The larger of `self` and `other` (neither NaN).
     fn max(self, other: Self) -> Self;
+    /// The smaller of `self` and `other` (neither NaN).
+    fn min(self, other: Self) -> Self;
     /// Absolute value (the sign bit cleared).
     fn abs(self) -> Self;
     /// 1 where `self < other`, else 0: a factor to multiply by, where a
@@ -50,6 +52,10 @@ impl Lanes for f64 {
     #[inline(always)]
     fn max(self, other: Self) -> Self {
         f64::max(self, other)
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        f64::min(self, other)
     }
     #[inline(always)]
     fn abs(self) -> Self {
@@ -125,6 +131,10 @@ mod avx {
         #[inline(always)]
         fn max(self, other: Self) -> Self {
             F64x4(unsafe { _mm256_max_pd(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn min(self, other: Self) -> Self {
+            F64x4(unsafe { _mm256_min_pd(self.0, other.0) })
         }
         #[inline(always)]
         fn abs(self) -> Self {

@@ -81,6 +81,7 @@ pub mod forces;
 pub mod integrate;
 pub mod invalid;
 pub mod kernel;
+mod kick;
 pub mod lanes;
 pub mod neighbours;
 pub mod numeric;
