@@ -410,25 +410,28 @@ struct PairChunk {
     neighbour: Vec<u32>,
     /// The force of each pair per unit mass of each member, divided by the
     /// other member's mass: `-(pressure_pair + viscous_pair) r_ij`, so that
-    /// target `i` is accelerated by `m_j f` and neighbour `j` by `-m_i f`.
-    force: Vec<[f64; 3]>,
+    /// target `i` is accelerated by `m_j f` and neighbour `j` by `-m_i f`;
+    /// one array per axis.
+    force: [Vec<f64>; 3],
 }
 
 impl PairForces {
     /// The pairs of the `k`-th target: `(j, f)` with the acceleration of the
     /// target `m_j f` and that of `j` `-m_i f`.
     pub fn pairs(&self, k: usize) -> impl Iterator<Item = (usize, [f64; 3])> + '_ {
-        let (j, f) = self.pair_slices(k);
-        j.iter().zip(f).map(|(&j, &f)| (j as usize, f))
+        let (j, [x, y, z]) = self.pair_slices(k);
+        (0..j.len()).map(move |p| (j[p] as usize, [x[p], y[p], z[p]]))
     }
 
     /// The pairs of the `k`-th target as the neighbours `j` and the `f` of
-    /// [`PairForces::pairs`], in the same order (as long).
-    pub(crate) fn pair_slices(&self, k: usize) -> (&[u32], &[[f64; 3]]) {
+    /// [`PairForces::pairs`] axis by axis, in the same order (all as long).
+    pub(crate) fn pair_slices(&self, k: usize) -> (&[u32], [&[f64]; 3]) {
         let c = &self.chunks[k / self.batch];
         let l = k % self.batch;
         let range = c.start[l] as usize..c.start[l + 1] as usize;
-        (&c.neighbour[range.clone()], &c.force[range])
+        let [x, y, z] = &c.force;
+        let f = [x, y, z].map(|a| &a[range.clone()]);
+        (&c.neighbour[range], f)
     }
 }
 
@@ -496,7 +499,7 @@ fn listed_pair_forces(
         .for_each(|(c, ((out, pc), chunk))| {
             pc.start.clear();
             pc.neighbour.clear();
-            pc.force.clear();
+            pc.force.iter_mut().for_each(Vec::clear);
             pc.start.push(0);
             for (l, (o, &i)) in out.iter_mut().zip(chunk).enumerate() {
                 let k = c * batch + l;
@@ -508,7 +511,9 @@ fn listed_pair_forces(
                     true => unsafe { avx2::listed_force(fluid, av, i, lists.entries(k), pc) },
                     _ => hydro_force(lists, fluid, av, (k, i), |j, f| {
                         pc.neighbour.push(j as u32);
-                        pc.force.push(f);
+                        for (a, f) in pc.force.iter_mut().zip(f) {
+                            a.push(f);
+                        }
                     }),
                 };
                 pc.start.push(pc.neighbour.len() as u32);
@@ -573,6 +578,7 @@ mod avx2 {
 
     use super::{FluidParticle, HydroForce, PairChunk, Side, pair_term};
     use crate::lanes::{F64x4, Lanes};
+    use crate::neighbours::{PACK, PACK_F64};
     use crate::viscosity::ArtificialViscosity;
 
     /// `FluidParticle`s per `f64`-sized step of a gather's index.
@@ -615,9 +621,13 @@ mod avx2 {
         let field = |offset: usize| unsafe { base.add(offset).cast::<f64>() };
         let n = j.len();
         let first = pc.neighbour.len();
-        pc.neighbour.resize(first + n, 0);
-        pc.force.resize(first + n, [0.0; 3]);
-        let (out_j, out_f) = (&mut pc.neighbour[first..], &mut pc.force[first..]);
+        // Room for a block of four at every entry's place.
+        let room = first + n.next_multiple_of(4);
+        pc.neighbour.resize(room, 0);
+        pc.force.iter_mut().for_each(|a| a.resize(room, 0.0));
+        let out_j = &mut pc.neighbour[first..];
+        let [fx, fy, fz] = &mut pc.force;
+        let mut out_f = [fx, fy, fz].map(|a| &mut a[first..]);
         let mut kept = 0;
         let (mut acc, mut drho) = ([0.0; 3], 0.0);
         let mut vsig = F64x4::splat(pi.c);
@@ -689,19 +699,31 @@ mod avx2 {
             let f = t.f.map(|c| c * keep);
             let mf = f.map(|c| pj.m * c);
             vsig = vsig.max(t.vsig * keep);
-            let (f, mf, dr) = (f.map(lane), mf.map(lane), lane(t.drho * keep));
+            // The interacting pairs' records packed to the front of the
+            // registers, stored at the end of the records so far.
+            // SAFETY: AVX2 is there; `kept <= block`, so the four lanes
+            // stored at `kept` lie within the room of the entries.
+            unsafe {
+                let pack = _mm256_loadu_si256(PACK_F64[bits].as_ptr().cast());
+                for (out, f) in out_f.iter_mut().zip(&f) {
+                    let packed = _mm256_permutevar8x32_epi32(_mm256_castpd_si256(f.0), pack);
+                    _mm256_storeu_si256(out[kept..kept + 4].as_mut_ptr().cast(), packed);
+                }
+                let j4 = _mm_loadu_si128(jb.as_ptr().cast());
+                let packed = _mm_shuffle_epi8(j4, _mm_loadu_si128(PACK[bits].as_ptr().cast()));
+                _mm_storeu_si128(out_j[kept..kept + 4].as_mut_ptr().cast(), packed);
+            }
+            kept += bits.count_ones() as usize;
+            let (mf, dr) = (mf.map(lane), lane(t.drho * keep));
             for l in 0..lanes {
                 for a in 0..3 {
                     acc[a] += mf[a][l];
                 }
                 drho += dr[l];
-                out_j[kept] = jb[l];
-                out_f[kept] = [f[0][l], f[1][l], f[2][l]];
-                kept += (bits >> l) & 1;
             }
         }
         pc.neighbour.truncate(first + kept);
-        pc.force.truncate(first + kept);
+        pc.force.iter_mut().for_each(|a| a.truncate(first + kept));
         let max_neighbour_bin = {
             let mut out = [0u32; 4];
             // SAFETY: AVX2 is there; `out` holds four values.

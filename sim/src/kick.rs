@@ -82,11 +82,12 @@ fn time(ti: u64) -> f64 {
 ///
 /// # Panics
 /// If the fields do not all hold as many particles, or `i` or a `j` is not
-/// below that number.
+/// below that number, or an axis of the pair forces does not hold one
+/// value per pair.
 pub(crate) fn pair_kicks(
     fields: &KickFields,
     (i, now, unit): (usize, u64, f64),
-    pairs: (&[u32], &[[f64; 3]]),
+    pairs: (&[u32], [&[f64]; 3]),
     dv: &mut [[f64; 3]; 2],
     reactions: &mut Vec<(usize, [f64; 3])>,
 ) {
@@ -97,8 +98,10 @@ pub(crate) fn pair_kicks(
             i < n && pairs.0.iter().all(|&j| (j as usize) < n),
             "pair kick of a particle beyond the fields"
         );
-        // SAFETY: the processor has AVX2, and `i` and every `j` are below
-        // the length of every field (checked above).
+        assert!(pairs.1.iter().all(|a| a.len() == pairs.0.len()));
+        // SAFETY: the processor has AVX2, `i` and every `j` are below the
+        // length of every field, and every axis of the pair forces holds
+        // one value per pair (checked above).
         return unsafe { avx2::pair_kicks(fields, (i, now, unit), pairs, dv, reactions) };
     }
     pair_kicks_one_by_one(fields, (i, now, unit), pairs, dv, reactions);
@@ -108,7 +111,7 @@ pub(crate) fn pair_kicks(
 fn pair_kicks_one_by_one(
     fields: &KickFields,
     (i, now, unit): (usize, u64, f64),
-    (js, fs): (&[u32], &[[f64; 3]]),
+    (js, fs): (&[u32], [&[f64]; 3]),
     dv: &mut [[f64; 3]; 2],
     reactions: &mut Vec<(usize, [f64; 3])>,
 ) {
@@ -119,8 +122,8 @@ fn pair_kicks_one_by_one(
         unit,
         neg_mass: -fields.mass[i],
     };
-    for (&j, &f) in js.iter().zip(fs) {
-        let j = j as usize;
+    for (p, &j) in js.iter().enumerate() {
+        let (j, f) = (j as usize, fs.map(|a| a[p]));
         let [close, open, reaction] = pair_kick(
             &target,
             time(fields.ti_begin[j]),
@@ -151,13 +154,13 @@ mod avx2 {
     /// lane by lane in the pairs' order; the last pairs one at a time.
     ///
     /// # Safety
-    /// The processor has AVX2, and `i` and every `j` are below the length
-    /// of every field of `fields`.
+    /// The processor has AVX2, `i` and every `j` are below the length of
+    /// every field of `fields`, and every axis of `fs` is as long as `js`.
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn pair_kicks(
         fields: &KickFields,
         (i, now, unit): (usize, u64, f64),
-        (js, fs): (&[u32], &[[f64; 3]]),
+        (js, fs): (&[u32], [&[f64]; 3]),
         dv: &mut [[f64; 3]; 2],
         reactions: &mut Vec<(usize, [f64; 3])>,
     ) {
@@ -168,16 +171,16 @@ mod avx2 {
             unit: F64x4::splat(unit),
             neg_mass: F64x4::splat(-fields.mass[i]),
         };
-        let n = js.len().min(fs.len());
+        let n = js.len();
         let blocks = n / 4;
         let first = reactions.len();
         reactions.resize(first + 4 * blocks, (0, [0.0; 3]));
         let out = &mut reactions[first..];
         let mut kept = 0;
-        for (jb, fb) in js.chunks_exact(4).zip(fs.chunks_exact(4)).take(blocks) {
+        for (b, jb) in js.chunks_exact(4).enumerate() {
             // SAFETY: AVX2 is there; every index of `jb` is below the
             // fields' length, so the gathers read particles' fields, and
-            // `fb` holds four [f64; 3], read with the offsets 0, 3, 6, 9.
+            // each axis of `fs` holds as many values as `js`, four at `4 b`.
             let (begin_j, end_j, m_j, f) = unsafe {
                 let j4 = _mm_loadu_si128(jb.as_ptr().cast());
                 let ticks = |t: &[u64]| {
@@ -185,9 +188,7 @@ mod avx2 {
                     F64x4(exact_f64(x))
                 };
                 let m = F64x4(_mm256_i32gather_pd::<8>(fields.mass.as_ptr(), j4));
-                let stride = _mm_setr_epi32(0, 3, 6, 9);
-                let base = fb.as_ptr().cast::<f64>();
-                let f = [0, 1, 2].map(|a| F64x4(_mm256_i32gather_pd::<8>(base.add(a), stride)));
+                let f = fs.map(|a| F64x4(_mm256_loadu_pd(a[4 * b..4 * b + 4].as_ptr())));
                 (ticks(fields.ti_begin), ticks(fields.ti_end), m, f)
             };
             let [close, open, reaction] = pair_kick(&target, begin_j, end_j, m_j, f);
@@ -213,7 +214,7 @@ mod avx2 {
         pair_kicks_one_by_one(
             fields,
             (i, now, unit),
-            (&js[done..n], &fs[done..n]),
+            (&js[done..], fs.map(|a| &a[done..])),
             dv,
             reactions,
         );
@@ -323,10 +324,13 @@ mod tests {
                 })
                 .collect();
             let (want_dv, want_r) = integer_spans(&fields, (i, now, unit), (&js, &fs));
+            let axes: [Vec<f64>; 3] = [0, 1, 2].map(|a| fs.iter().map(|f| f[a]).collect());
+            let [x, y, z] = &axes;
+            let soa = (&js[..], [&x[..], &y[..], &z[..]]);
             let (mut one_dv, mut one_r) = ([[0.0; 3]; 2], vec![(7, [1.0; 3])]);
-            pair_kicks_one_by_one(&fields, (i, now, unit), (&js, &fs), &mut one_dv, &mut one_r);
+            pair_kicks_one_by_one(&fields, (i, now, unit), soa, &mut one_dv, &mut one_r);
             let (mut dv, mut r) = ([[0.0; 3]; 2], vec![(7, [1.0; 3])]);
-            pair_kicks(&fields, (i, now, unit), (&js, &fs), &mut dv, &mut r);
+            pair_kicks(&fields, (i, now, unit), soa, &mut dv, &mut r);
             assert_eq!(one_r[0], (7, [1.0; 3]), "earlier reactions kept");
             assert_eq!(
                 bits(&want_dv, &want_r),

@@ -698,7 +698,7 @@ struct ListChunk {
 /// For each 4-bit set of accepted lanes, the byte shuffle that moves the
 /// 32-bit lanes of the set, in order, to the front of a register.
 #[cfg(target_arch = "x86_64")]
-const PACK: [[u8; 16]; 16] = {
+pub(crate) const PACK: [[u8; 16]; 16] = {
     let mut table = [[0x80; 16]; 16];
     let mut bits = 0;
     while bits < 16 {
@@ -722,7 +722,7 @@ const PACK: [[u8; 16]; 16] = {
 /// For each 4-bit set of accepted lanes, the 32-bit lane permutation that
 /// moves the 64-bit lanes of the set, in order, to the front of a register.
 #[cfg(target_arch = "x86_64")]
-const PACK_F64: [[u32; 8]; 16] = pack_table(2);
+pub(crate) const PACK_F64: [[u32; 8]; 16] = pack_table(2);
 
 /// For each 4-bit set of accepted 64-bit lanes, the 32-bit lane
 /// permutation that moves the low halves of the set, in order, to the
