@@ -396,6 +396,8 @@ pub fn hydro_forces(
 pub struct PairForces {
     /// Targets per chunk.
     batch: usize,
+    /// Number of particles of the force loop: every neighbour is below it.
+    particles: usize,
     /// The pairs of `batch` consecutive targets each; chunks beyond the
     /// targets' keep their memory for the next force loop.
     chunks: Vec<PairChunk>,
@@ -421,6 +423,12 @@ impl PairForces {
     pub fn pairs(&self, k: usize) -> impl Iterator<Item = (usize, [f64; 3])> + '_ {
         let (j, [x, y, z]) = self.pair_slices(k);
         (0..j.len()).map(move |p| (j[p] as usize, [x[p], y[p], z[p]]))
+    }
+
+    /// Number of particles of the force loop that filled the pairs (every
+    /// neighbour is below it).
+    pub(crate) fn particles(&self) -> usize {
+        self.particles
     }
 
     /// The pairs of the `k`-th target as the neighbours `j` and the `f` of
@@ -490,6 +498,7 @@ fn listed_pair_forces(
         pairs.chunks.resize_with(used, PairChunk::default);
     }
     pairs.batch = batch;
+    pairs.particles = fluid.len();
     let mut forces = vec![HydroForce::default(); targets.len()];
     forces
         .par_chunks_mut(batch)

@@ -61,7 +61,7 @@ use thiserror::Error;
 use crate::density::{self, DensityError};
 use crate::forces::{self, FluidParticle, PairForces};
 use crate::invalid::InvalidParameter;
-use crate::kick::{KickFields, pair_kicks};
+use crate::kick::{KickFields, PairKicks};
 use crate::neighbours::{KdTree, NeighbourError, NeighbourLists, batch_len};
 use crate::state::{self, Params, Record, State, StateError, StepMode};
 
@@ -568,6 +568,8 @@ impl Simulation {
             ti_end: &self.ti_end,
             active_now: &self.active_now,
         };
+        let (ti_begin, ti_end) = (fields.ti_begin, fields.ti_end);
+        let kicks = PairKicks::new(pairs, fields);
         let drift_vel = &self.drift_vel;
         let batch = batch_len(active.len());
         let kicked: Vec<KickedBatch> = active
@@ -580,11 +582,10 @@ impl Simulation {
                     .enumerate()
                     .map(|(k, &i)| {
                         let g = star_pull(params, p.pos[i], p.h[i]);
-                        let close = 0.5 * span(ti - fields.ti_begin[i], unit);
-                        let open = 0.5 * span(fields.ti_end[i] - ti, unit);
+                        let close = 0.5 * span(ti - ti_begin[i], unit);
+                        let open = 0.5 * span(ti_end[i] - ti, unit);
                         let mut dv = [g.map(|a| close * a), g.map(|a| open * a)];
-                        let pairs = pairs.pair_slices(c * batch + k);
-                        pair_kicks(&fields, (i, ti, unit), pairs, &mut dv, &mut reactions);
+                        kicks.target(c * batch + k, (i, ti, unit), &mut dv, &mut reactions);
                         let v = std::array::from_fn(|a| drift_vel[i][a] + dv[0][a]);
                         [v, std::array::from_fn(|a| v[a] + dv[1][a])]
                     })

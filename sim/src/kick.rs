@@ -10,6 +10,7 @@
 //! exact, and `(t_a - t_b) unit` is the same number as when the difference
 //! is taken in integers and then converted.
 
+use crate::forces::PairForces;
 use crate::lanes::Lanes;
 
 /// What the pair kicks read of every particle, indexed as the pairs'
@@ -26,12 +27,61 @@ pub(crate) struct KickFields<'a> {
     pub active_now: &'a [bool],
 }
 
-impl KickFields<'_> {
-    /// Number of particles: every field holds as many.
-    fn len(&self) -> Option<usize> {
-        let n = self.mass.len();
-        (self.ti_begin.len() == n && self.ti_end.len() == n && self.active_now.len() == n)
-            .then_some(n)
+/// The pair kicks of one step: the pairs of its force loop and what the
+/// kicks read of its particles, checked to hold one value per particle.
+pub(crate) struct PairKicks<'a> {
+    pairs: &'a PairForces,
+    fields: KickFields<'a>,
+}
+
+impl<'a> PairKicks<'a> {
+    /// The kicks of `pairs` with `fields`.
+    ///
+    /// # Panics
+    /// If a field does not hold one value per particle of the force loop
+    /// that filled `pairs`.
+    pub(crate) fn new(pairs: &'a PairForces, fields: KickFields<'a>) -> Self {
+        let n = pairs.particles();
+        assert!(
+            fields.mass.len() == n
+                && fields.ti_begin.len() == n
+                && fields.ti_end.len() == n
+                && fields.active_now.len() == n,
+            "kick fields of another number of particles than the pairs"
+        );
+        PairKicks { pairs, fields }
+    }
+
+    /// The pair kicks of the `k`-th target of the force loop, particle
+    /// `i`, at integer time `now`, integer times being `unit` long: adds
+    /// the closing and opening halves to `dv` (`[closing, opening]`, in the
+    /// pairs' order) and appends the reactions `(j, dv_j)` on the inactive
+    /// neighbours to `reactions`, in the pairs' order. Four pairs at a time
+    /// on processors with AVX2, the same bits.
+    ///
+    /// # Panics
+    /// If `i` is not below the number of particles.
+    pub(crate) fn target(
+        &self,
+        k: usize,
+        (i, now, unit): (usize, u64, f64),
+        dv: &mut [[f64; 3]; 2],
+        reactions: &mut Vec<(usize, [f64; 3])>,
+    ) {
+        assert!(
+            i < self.pairs.particles(),
+            "kick of a particle beyond the pairs'"
+        );
+        let pairs = self.pairs.pair_slices(k);
+        #[cfg(target_arch = "x86_64")]
+        if crate::lanes::has_avx2() {
+            // SAFETY: the processor has AVX2; `i` and, by the invariant of
+            // `PairForces`, every neighbour are below the number of
+            // particles, which every field holds (checked by `new`), and
+            // every axis of the pair forces holds one value per pair.
+            return unsafe { avx2::pair_kicks(&self.fields, (i, now, unit), pairs, dv, reactions) };
+        }
+        pair_kicks_one_by_one(&self.fields, (i, now, unit), pairs, dv, reactions);
     }
 }
 
@@ -74,40 +124,7 @@ fn time(ti: u64) -> f64 {
     ti as i64 as f64
 }
 
-/// The pair kicks of active particle `i` at integer time `now`, over its
-/// pairs `(j, f)`: adds the closing and opening halves to `dv` (`[closing,
-/// opening]`, in the pairs' order) and appends the reactions `(j, dv_j)` on
-/// the inactive neighbours to `reactions`, in the pairs' order. Four pairs
-/// at a time on processors with AVX2, the same bits.
-///
-/// # Panics
-/// If the fields do not all hold as many particles, or `i` or a `j` is not
-/// below that number, or an axis of the pair forces does not hold one
-/// value per pair.
-pub(crate) fn pair_kicks(
-    fields: &KickFields,
-    (i, now, unit): (usize, u64, f64),
-    pairs: (&[u32], [&[f64]; 3]),
-    dv: &mut [[f64; 3]; 2],
-    reactions: &mut Vec<(usize, [f64; 3])>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if crate::lanes::has_avx2() {
-        let n = fields.len().expect("kick fields of one length");
-        assert!(
-            i < n && pairs.0.iter().all(|&j| (j as usize) < n),
-            "pair kick of a particle beyond the fields"
-        );
-        assert!(pairs.1.iter().all(|a| a.len() == pairs.0.len()));
-        // SAFETY: the processor has AVX2, `i` and every `j` are below the
-        // length of every field, and every axis of the pair forces holds
-        // one value per pair (checked above).
-        return unsafe { avx2::pair_kicks(fields, (i, now, unit), pairs, dv, reactions) };
-    }
-    pair_kicks_one_by_one(fields, (i, now, unit), pairs, dv, reactions);
-}
-
-/// [`pair_kicks`] one pair at a time.
+/// [`PairKicks::target`] one pair at a time, over the pairs `(j, f)`.
 fn pair_kicks_one_by_one(
     fields: &KickFields,
     (i, now, unit): (usize, u64, f64),
@@ -149,7 +166,8 @@ mod avx2 {
     use super::{KickFields, Target, pair_kick, pair_kicks_one_by_one, time};
     use crate::lanes::{F64x4, Lanes};
 
-    /// [`super::pair_kicks`] with the pair terms of four pairs at a time
+    /// [`super::PairKicks::target`] over the pairs `(js, fs)`, with the
+    /// pair terms of four pairs at a time
     /// (the neighbours' fields gathered), their sums and reactions taken
     /// lane by lane in the pairs' order; the last pairs one at a time.
     ///
@@ -330,7 +348,14 @@ mod tests {
             let (mut one_dv, mut one_r) = ([[0.0; 3]; 2], vec![(7, [1.0; 3])]);
             pair_kicks_one_by_one(&fields, (i, now, unit), soa, &mut one_dv, &mut one_r);
             let (mut dv, mut r) = ([[0.0; 3]; 2], vec![(7, [1.0; 3])]);
-            pair_kicks(&fields, (i, now, unit), soa, &mut dv, &mut r);
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the processor has AVX2 (asserted above), every `j` and
+            // `i` are below `n`, and every axis holds `len` values.
+            unsafe {
+                avx2::pair_kicks(&fields, (i, now, unit), soa, &mut dv, &mut r)
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            pair_kicks_one_by_one(&fields, (i, now, unit), soa, &mut dv, &mut r);
             assert_eq!(one_r[0], (7, [1.0; 3]), "earlier reactions kept");
             assert_eq!(
                 bits(&want_dv, &want_r),
