@@ -719,6 +719,10 @@ pub(crate) const PACK: [[u8; 16]; 16] = {
     table
 };
 
+/// The number of accepted lanes of each 4-bit set.
+#[cfg(target_arch = "x86_64")]
+pub(crate) const ACCEPTED: [u8; 16] = [0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4];
+
 /// For each 4-bit set of accepted lanes, the 32-bit lane permutation that
 /// moves the 64-bit lanes of the set, in order, to the front of a register.
 #[cfg(target_arch = "x86_64")]
@@ -830,30 +834,32 @@ impl GroupCandidates {
         let (q4, s2i) = (q.map(|c| _mm256_set1_pd(c)), _mm256_set1_pd(support2_i));
         let mut count = 0;
         let blocks = m / 4;
-        let [xs, ys, zs] = axes.map(|a| a.chunks_exact(4));
-        let lanes = xs.zip(ys).zip(zs).zip(support2.chunks_exact(4));
-        for (k, (((x, y), z), s2j)) in lanes.enumerate() {
-            // SAFETY: AVX2 is there; every chunk holds four values, and
-            // `kept` four at `count <= 4 k`.
+        let mut numbers = _mm_add_epi32(
+            _mm_set1_epi32(range.start as i32),
+            _mm_setr_epi32(0, 1, 2, 3),
+        );
+        let out = kept.as_mut_ptr();
+        for k in (0..4 * blocks).step_by(4) {
+            // SAFETY: AVX2 is there; every axis and `support2` hold `m`
+            // values, four at `k <= m - 4`, and `kept` four at
+            // `count <= k`.
             unsafe {
-                let d = [(q4[0], x), (q4[1], y), (q4[2], z)]
-                    .map(|(q, c)| _mm256_sub_pd(q, _mm256_loadu_pd(c.as_ptr())));
+                let load = |a: &[f64]| _mm256_loadu_pd(a.as_ptr().add(k));
+                let d = [(q4[0], axes[0]), (q4[1], axes[1]), (q4[2], axes[2])]
+                    .map(|(q, c)| _mm256_sub_pd(q, load(c)));
                 let r2 = _mm256_add_pd(
                     _mm256_add_pd(_mm256_mul_pd(d[0], d[0]), _mm256_mul_pd(d[1], d[1])),
                     _mm256_mul_pd(d[2], d[2]),
                 );
                 let accept = _mm256_or_pd(
                     _mm256_cmp_pd::<_CMP_LT_OQ>(r2, s2i),
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_loadu_pd(s2j.as_ptr())),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, load(support2)),
                 );
                 let bits = _mm256_movemask_pd(accept) as usize;
-                let numbers = _mm_add_epi32(
-                    _mm_set1_epi32((range.start + 4 * k) as i32),
-                    _mm_setr_epi32(0, 1, 2, 3),
-                );
                 let packed = _mm_shuffle_epi8(numbers, _mm_loadu_si128(PACK[bits].as_ptr().cast()));
-                _mm_storeu_si128(kept[count..count + 4].as_mut_ptr().cast(), packed);
-                count += bits.count_ones() as usize;
+                _mm_storeu_si128(out.add(count).cast(), packed);
+                count += usize::from(ACCEPTED[bits]);
+                numbers = _mm_add_epi32(numbers, _mm_set1_epi32(4));
             }
         }
         for c in 4 * blocks..m {
