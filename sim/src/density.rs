@@ -189,23 +189,24 @@ struct Cache {
     terms: Vec<(f64, f64)>,
 }
 
-/// Sums over the cached `(r, m_b)`, which may hold points beyond the
-/// support `2h`: their terms are zero, added without a branch. The terms
+/// Sums of the 3D kernel over the cached `(r, m_b)`, which may hold
+/// points beyond the support `2h`: their terms are zero, added without a
+/// branch. The terms
 /// are computed first, independently of each other and so two to a vector
 /// register (four with AVX2: the same operations), then added in the
 /// order of the cache.
-fn sum_cached(kernel: &CubicSpline, cache: &mut Cache, h: f64) -> DensitySum {
+fn sum_cached(cache: &mut Cache, h: f64) -> DensitySum {
     let Cache { pairs, terms } = cache;
     terms.resize(pairs.len(), (0.0, 0.0));
     #[cfg(target_arch = "x86_64")]
     let neighbours = if crate::lanes::has_avx2() {
         // SAFETY: the processor has AVX2.
-        unsafe { terms_avx2(kernel, pairs, terms, h) }
+        unsafe { terms_avx2(pairs, terms, h) }
     } else {
-        terms_one_by_one(kernel, pairs, terms, h)
+        terms_one_by_one(pairs, terms, h)
     };
     #[cfg(not(target_arch = "x86_64"))]
-    let neighbours = terms_one_by_one(kernel, pairs, terms, h);
+    let neighbours = terms_one_by_one(pairs, terms, h);
     let mut s = DensitySum {
         rho: 0.0,
         drho_dh: 0.0,
@@ -218,18 +219,14 @@ fn sum_cached(kernel: &CubicSpline, cache: &mut Cache, h: f64) -> DensitySum {
     s
 }
 
-/// Writes the [`density_pair`] terms of `pairs` at `h` into `terms` (as
+/// Writes the 3D [`density_pair`] terms of `pairs` at `h` into `terms` (as
 /// long) and returns how many pairs lie within the support `2h`.
 #[inline(always)]
-fn terms_one_by_one(
-    kernel: &CubicSpline,
-    pairs: &[(f64, f64)],
-    terms: &mut [(f64, f64)],
-    h: f64,
-) -> usize {
+fn terms_one_by_one(pairs: &[(f64, f64)], terms: &mut [(f64, f64)], h: f64) -> usize {
+    let kernel = CubicSpline::three_d();
     let mut neighbours = 0;
     for (t, &(r, m)) in terms.iter_mut().zip(pairs) {
-        *t = density_pair(kernel, m, r, h);
+        *t = density_pair(&kernel, m, r, h);
         neighbours += usize::from(r < SUPPORT * h);
     }
     neighbours
@@ -241,14 +238,10 @@ fn terms_one_by_one(
 /// The processor has AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn terms_avx2(
-    kernel: &CubicSpline,
-    pairs: &[(f64, f64)],
-    terms: &mut [(f64, f64)],
-    h: f64,
-) -> usize {
+unsafe fn terms_avx2(pairs: &[(f64, f64)], terms: &mut [(f64, f64)], h: f64) -> usize {
     use crate::lanes::F64x4;
     use std::arch::x86_64::*;
+    let kernel = CubicSpline::three_d();
     let blocks = pairs.len() / 4;
     let support = _mm256_set1_pd(SUPPORT * h);
     let mut inside = 0;
@@ -264,7 +257,7 @@ unsafe fn terms_avx2(
             let b = _mm256_loadu_pd(p.as_ptr().cast::<f64>().add(4));
             // r and m of pairs 0, 2, 1, 3.
             let (r, m) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
-            let (w, dw) = density_pair(kernel, F64x4(m), F64x4(r), h);
+            let (w, dw) = density_pair(&kernel, F64x4(m), F64x4(r), h);
             let out = t.as_mut_ptr().cast::<f64>();
             _mm256_storeu_pd(out, _mm256_unpacklo_pd(w.0, dw.0));
             _mm256_storeu_pd(out.add(4), _mm256_unpackhi_pd(w.0, dw.0));
@@ -273,7 +266,7 @@ unsafe fn terms_avx2(
         }
     }
     let done = 4 * blocks;
-    inside + terms_one_by_one(kernel, &pairs[done..], &mut terms[done..], h)
+    inside + terms_one_by_one(&pairs[done..], &mut terms[done..], h)
 }
 
 /// Fills `cache` with `(r, m_b)` of every particle `b` within `radius` of a
@@ -444,7 +437,6 @@ fn iterate(
     params: &DensityParams,
     cache: &mut Cache,
 ) -> Result<DensitySolution, f64> {
-    let kernel = CubicSpline::three_d();
     let mut b = Bracket::new(h_guess);
     let mut cache_radius = 0.0;
     for _ in 0..params.max_iterations {
@@ -452,7 +444,7 @@ fn iterate(
             cache_radius = SUPPORT * (b.h * CACHE_FACTOR);
             candidates.fill(cache_radius, &mut cache.pairs);
         }
-        if let Some(sol) = b.step(&sum_cached(&kernel, cache, b.h), mass, params) {
+        if let Some(sol) = b.step(&sum_cached(cache, b.h), mass, params) {
             return Ok(sol);
         }
     }
@@ -702,7 +694,6 @@ mod tests {
                 crate::lanes::has_avx2(),
                 "this test needs a processor with AVX2"
             );
-            let kernel = CubicSpline::three_d();
             let mut rng = Rng::new(3);
             for len in 0..40 {
                 let h = 0.05 + rng.uniform();
@@ -720,9 +711,9 @@ mod tests {
                     .collect();
                 let mut one = vec![(0.0, 0.0); len];
                 let mut four = vec![(0.0, 0.0); len];
-                let n_one = terms_one_by_one(&kernel, &pairs, &mut one, h);
+                let n_one = terms_one_by_one(&pairs, &mut one, h);
                 // SAFETY: the processor has AVX2 (asserted above).
-                let n_four = unsafe { terms_avx2(&kernel, &pairs, &mut four, h) };
+                let n_four = unsafe { terms_avx2(&pairs, &mut four, h) };
                 let bits = |t: &[(f64, f64)]| -> Vec<(u64, u64)> {
                     t.iter().map(|&(w, d)| (w.to_bits(), d.to_bits())).collect()
                 };
