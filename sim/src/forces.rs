@@ -417,6 +417,24 @@ struct PairChunk {
     force: [Vec<f64>; 3],
 }
 
+impl PairChunk {
+    /// Empties the chunk, with room for `entries` pairs: memory too small
+    /// is replaced, not grown, as none of its content is kept.
+    fn clear(&mut self, entries: usize) {
+        fn clear_with_room<T>(v: &mut Vec<T>, room: usize) {
+            v.clear();
+            if v.capacity() < room {
+                *v = Vec::with_capacity(room);
+            }
+        }
+        self.start.clear();
+        clear_with_room(&mut self.neighbour, entries);
+        for a in &mut self.force {
+            clear_with_room(a, entries);
+        }
+    }
+}
+
 impl PairForces {
     /// The pairs of the `k`-th target: `(j, f)` with the acceleration of the
     /// target `m_j f` and that of `j` `-m_i f`.
@@ -506,9 +524,10 @@ fn listed_pair_forces(
         .zip(targets.par_chunks(batch))
         .enumerate()
         .for_each(|(c, ((out, pc), chunk))| {
-            pc.start.clear();
-            pc.neighbour.clear();
-            pc.force.iter_mut().for_each(Vec::clear);
+            let entries = (c * batch..c * batch + chunk.len())
+                .map(|k| lists.entries(k).0.len().next_multiple_of(4))
+                .sum();
+            pc.clear(entries);
             pc.start.push(0);
             for (l, (o, &i)) in out.iter_mut().zip(chunk).enumerate() {
                 let k = c * batch + l;
@@ -587,7 +606,7 @@ mod avx2 {
 
     use super::{FluidParticle, HydroForce, PairChunk, Side, pair_term};
     use crate::lanes::{F64x4, Lanes};
-    use crate::neighbours::{PACK, PACK_F64};
+    use crate::neighbours::{ACCEPTED, PACK, PACK_F64};
     use crate::viscosity::ArtificialViscosity;
 
     /// `FluidParticle`s per `f64`-sized step of a gather's index.
@@ -630,13 +649,14 @@ mod avx2 {
         let field = |offset: usize| unsafe { base.add(offset).cast::<f64>() };
         let n = j.len();
         let first = pc.neighbour.len();
-        // Room for a block of four at every entry's place.
-        let room = first + n.next_multiple_of(4);
-        pc.neighbour.resize(room, 0);
-        pc.force.iter_mut().for_each(|a| a.resize(room, 0.0));
-        let out_j = &mut pc.neighbour[first..];
+        // Room for a block of four at every entry's place, past the
+        // records so far, written before it is counted in the records.
+        let room = n.next_multiple_of(4);
+        pc.neighbour.reserve(room);
+        pc.force.iter_mut().for_each(|a| a.reserve(room));
+        let out_j = pc.neighbour.spare_capacity_mut().as_mut_ptr().cast::<u32>();
         let [fx, fy, fz] = &mut pc.force;
-        let mut out_f = [fx, fy, fz].map(|a| &mut a[first..]);
+        let out_f = [fx, fy, fz].map(|a| a.spare_capacity_mut().as_mut_ptr().cast::<f64>());
         let mut kept = 0;
         let (mut acc, mut drho) = ([0.0; 3], 0.0);
         let mut vsig = F64x4::splat(pi.c);
@@ -711,18 +731,18 @@ mod avx2 {
             // The interacting pairs' records packed to the front of the
             // registers, stored at the end of the records so far.
             // SAFETY: AVX2 is there; `kept <= block`, so the four lanes
-            // stored at `kept` lie within the room of the entries.
+            // stored at `kept` lie within the room reserved past them.
             unsafe {
                 let pack = _mm256_loadu_si256(PACK_F64[bits].as_ptr().cast());
-                for (out, f) in out_f.iter_mut().zip(&f) {
+                for (out, f) in out_f.iter().zip(&f) {
                     let packed = _mm256_permutevar8x32_epi32(_mm256_castpd_si256(f.0), pack);
-                    _mm256_storeu_si256(out[kept..kept + 4].as_mut_ptr().cast(), packed);
+                    _mm256_storeu_si256(out.add(kept).cast(), packed);
                 }
                 let j4 = _mm_loadu_si128(jb.as_ptr().cast());
                 let packed = _mm_shuffle_epi8(j4, _mm_loadu_si128(PACK[bits].as_ptr().cast()));
-                _mm_storeu_si128(out_j[kept..kept + 4].as_mut_ptr().cast(), packed);
+                _mm_storeu_si128(out_j.add(kept).cast(), packed);
             }
-            kept += bits.count_ones() as usize;
+            kept += usize::from(ACCEPTED[bits]);
             let (mf, dr) = (mf.map(lane), lane(t.drho * keep));
             for l in 0..lanes {
                 for a in 0..3 {
@@ -731,8 +751,13 @@ mod avx2 {
                 drho += dr[l];
             }
         }
-        pc.neighbour.truncate(first + kept);
-        pc.force.iter_mut().for_each(|a| a.truncate(first + kept));
+        // SAFETY: the `kept` records past the first were written above (the
+        // stores of each block at the count of the records before it), and
+        // the room reserved holds them.
+        unsafe {
+            pc.neighbour.set_len(first + kept);
+            pc.force.iter_mut().for_each(|a| a.set_len(first + kept));
+        }
         let max_neighbour_bin = {
             let mut out = [0u32; 4];
             // SAFETY: AVX2 is there; `out` holds four values.
