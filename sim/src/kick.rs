@@ -268,6 +268,9 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
 
+    /// The closing and opening sums and the reactions of some pair kicks.
+    type Kicks = ([[f64; 3]; 2], Vec<(usize, [f64; 3])>);
+
     /// The pair kicks as integer spans converted to `f64`, as the
     /// integrator's module docs state them: `t_p = max(t_b,i, t_b,j)`,
     /// `t_n = min(t_e,i, t_e,j)`, closing `m_j f (t - t_p) unit / 2`,
@@ -277,7 +280,7 @@ mod tests {
         fields: &KickFields,
         (i, now, unit): (usize, u64, f64),
         (js, fs): (&[u32], &[[f64; 3]]),
-    ) -> ([[f64; 3]; 2], Vec<(usize, [f64; 3])>) {
+    ) -> Kicks {
         let span = |ticks: u64| 0.5 * (ticks as f64 * unit);
         let mut dv = [[0.0; 3]; 2];
         let mut reactions = Vec::new();
