@@ -576,7 +576,8 @@ impl Simulation {
             .par_chunks(batch)
             .enumerate()
             .map(|(c, chunk)| {
-                let mut reactions = Vec::new();
+                let pairs = (0..chunk.len()).map(|k| kicks.pairs(c * batch + k)).sum();
+                let mut reactions = Vec::with_capacity(pairs);
                 let velocities = chunk
                     .iter()
                     .enumerate()

@@ -52,6 +52,12 @@ impl<'a> PairKicks<'a> {
         PairKicks { pairs, fields }
     }
 
+    /// Number of pairs of the `k`-th target of the force loop (the most
+    /// reactions its kicks append).
+    pub(crate) fn pairs(&self, k: usize) -> usize {
+        self.pairs.pair_slices(k).0.len()
+    }
+
     /// The pair kicks of the `k`-th target of the force loop, particle
     /// `i`, at integer time `now`, integer times being `unit` long: adds
     /// the closing and opening halves to `dv` (`[closing, opening]`, in the
@@ -192,8 +198,8 @@ mod avx2 {
         let n = js.len();
         let blocks = n / 4;
         let first = reactions.len();
-        reactions.resize(first + 4 * blocks, (0, [0.0; 3]));
-        let out = &mut reactions[first..];
+        reactions.reserve(4 * blocks);
+        let out = reactions.spare_capacity_mut();
         let mut kept = 0;
         for (b, jb) in js.chunks_exact(4).enumerate() {
             // SAFETY: AVX2 is there; every index of `jb` is below the
@@ -218,16 +224,18 @@ mod avx2 {
                 }
                 let j = j as usize;
                 // SAFETY: `kept` counts some of the pairs before this one,
-                // so it is below `out.len() = 4 blocks`; `j` is below the
+                // so it is below the `4 blocks` reserved; `j` is below the
                 // fields' length.
                 unsafe {
-                    *out.get_unchecked_mut(kept) =
-                        (j, [reaction[0][l], reaction[1][l], reaction[2][l]]);
+                    out.get_unchecked_mut(kept)
+                        .write((j, [reaction[0][l], reaction[1][l], reaction[2][l]]));
                     kept += usize::from(!*fields.active_now.get_unchecked(j));
                 }
             }
         }
-        reactions.truncate(first + kept);
+        // SAFETY: the `kept` reactions past the first were written above
+        // (each at the count of the reactions before it).
+        unsafe { reactions.set_len(first + kept) };
         let done = 4 * blocks;
         pair_kicks_one_by_one(
             fields,

@@ -7,6 +7,8 @@
 //! disc (as in Phantom and GADGET). Queries work for any point, not only for
 //! particles, and honour an optional periodic box (any subset of the axes).
 
+use std::mem::MaybeUninit;
+
 use rayon::prelude::*;
 use thiserror::Error;
 
@@ -912,28 +914,32 @@ impl GroupCandidates {
     /// separations `q - x` to `dx`. Four at a time with AVX2 (the same
     /// subtractions).
     fn append(&self, q: [f64; 3], kept: &[u32], j: &mut Vec<u32>, dx: &mut [Vec<f64>; 3]) {
-        let start = j.len();
-        j.resize(start + kept.len(), 0);
-        for d in dx.iter_mut() {
-            d.resize(start + kept.len(), 0.0);
-        }
+        let n = kept.len();
+        j.reserve(n);
+        dx.iter_mut().for_each(|d| d.reserve(n));
         let [ox, oy, oz] = dx;
-        let j = &mut j[start..];
-        let mut out = [&mut ox[start..], &mut oy[start..], &mut oz[start..]];
+        let out_j = &mut j.spare_capacity_mut()[..n];
+        let [sx, sy, sz] = [ox, oy, oz].map(|d| &mut d.spare_capacity_mut()[..n]);
         let mut done = 0;
         #[cfg(target_arch = "x86_64")]
         if crate::lanes::has_avx2() {
             // SAFETY: the processor has AVX2, and every number of `kept`
             // is below the candidates' count.
-            done = unsafe { self.append_avx2(q, kept, j, &mut out) };
+            done = unsafe { self.append_avx2(q, kept, out_j, [&mut *sx, &mut *sy, &mut *sz]) };
         }
-        let [ox, oy, oz] = out;
         for (k, &c) in kept.iter().enumerate().skip(done) {
             let c = c as usize;
-            j[k] = self.j[c];
-            ox[k] = q[0] - self.x[c];
-            oy[k] = q[1] - self.y[c];
-            oz[k] = q[2] - self.z[c];
+            out_j[k].write(self.j[c]);
+            sx[k].write(q[0] - self.x[c]);
+            sy[k].write(q[1] - self.y[c]);
+            sz[k].write(q[2] - self.z[c]);
+        }
+        // SAFETY: the `n` entries past each array's length were written
+        // above, four at a time and then one at a time, within the room
+        // reserved.
+        unsafe {
+            j.set_len(j.len() + n);
+            dx.iter_mut().for_each(|d| d.set_len(d.len() + n));
         }
     }
 
@@ -949,8 +955,8 @@ impl GroupCandidates {
         &self,
         q: [f64; 3],
         kept: &[u32],
-        j: &mut [u32],
-        dx: &mut [&mut [f64]; 3],
+        j: &mut [MaybeUninit<u32>],
+        dx: [&mut [MaybeUninit<f64>]; 3],
     ) -> usize {
         use std::arch::x86_64::*;
         let blocks = kept.len() / 4;
@@ -966,7 +972,7 @@ impl GroupCandidates {
                 for a in 0..3 {
                     let x = _mm256_i32gather_pd::<8>(axes[a].as_ptr(), c);
                     let d = _mm256_sub_pd(_mm256_set1_pd(q[a]), x);
-                    _mm256_storeu_pd(dx[a][k..k + 4].as_mut_ptr(), d);
+                    _mm256_storeu_pd(dx[a][k..k + 4].as_mut_ptr().cast(), d);
                 }
             }
         }
