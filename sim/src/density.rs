@@ -339,9 +339,10 @@ unsafe fn listed_pairs_avx2(
     use crate::lanes::F64x4;
     use std::arch::x86_64::*;
     let n = j.len();
-    cache.resize(n, (0.0, 0.0));
+    cache.reserve(n);
+    let room = &mut cache.spare_capacity_mut()[..n];
     let blocks = n / 4;
-    for (b, (out, jb)) in cache
+    for (b, (out, jb)) in room
         .chunks_exact_mut(4)
         .zip(j.chunks_exact(4))
         .take(blocks)
@@ -364,8 +365,11 @@ unsafe fn listed_pairs_avx2(
     for k in 4 * blocks..n {
         let d = dx.map(|d| d[k]);
         let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        cache[k] = (r2.sqrt(), masses[j[k] as usize]);
+        room[k].write((r2.sqrt(), masses[j[k] as usize]));
     }
+    // SAFETY: the `n` pairs were written above, four at a time and then
+    // one at a time, within the room reserved.
+    unsafe { cache.set_len(cache.len() + n) };
 }
 
 /// The Newton-bisection state of one point's solve of Eq. A8: the `h`
