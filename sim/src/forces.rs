@@ -396,6 +396,8 @@ pub fn hydro_forces(
 pub struct PairForces {
     /// Targets per chunk.
     batch: usize,
+    /// Number of particles of the force loop: every neighbour is below it.
+    particles: usize,
     /// The pairs of `batch` consecutive targets each; chunks beyond the
     /// targets' keep their memory for the next force loop.
     chunks: Vec<PairChunk>,
@@ -410,21 +412,52 @@ struct PairChunk {
     neighbour: Vec<u32>,
     /// The force of each pair per unit mass of each member, divided by the
     /// other member's mass: `-(pressure_pair + viscous_pair) r_ij`, so that
-    /// target `i` is accelerated by `m_j f` and neighbour `j` by `-m_i f`.
-    force: Vec<[f64; 3]>,
+    /// target `i` is accelerated by `m_j f` and neighbour `j` by `-m_i f`;
+    /// one array per axis.
+    force: [Vec<f64>; 3],
+}
+
+impl PairChunk {
+    /// Empties the chunk, with room for `entries` pairs: memory too small
+    /// is replaced, not grown, as none of its content is kept.
+    fn clear(&mut self, entries: usize) {
+        fn clear_with_room<T>(v: &mut Vec<T>, room: usize) {
+            v.clear();
+            if v.capacity() < room {
+                *v = Vec::with_capacity(room);
+            }
+        }
+        self.start.clear();
+        clear_with_room(&mut self.neighbour, entries);
+        for a in &mut self.force {
+            clear_with_room(a, entries);
+        }
+    }
 }
 
 impl PairForces {
     /// The pairs of the `k`-th target: `(j, f)` with the acceleration of the
     /// target `m_j f` and that of `j` `-m_i f`.
     pub fn pairs(&self, k: usize) -> impl Iterator<Item = (usize, [f64; 3])> + '_ {
+        let (j, [x, y, z]) = self.pair_slices(k);
+        (0..j.len()).map(move |p| (j[p] as usize, [x[p], y[p], z[p]]))
+    }
+
+    /// Number of particles of the force loop that filled the pairs (every
+    /// neighbour is below it).
+    pub(crate) fn particles(&self) -> usize {
+        self.particles
+    }
+
+    /// The pairs of the `k`-th target as the neighbours `j` and the `f` of
+    /// [`PairForces::pairs`] axis by axis, in the same order (all as long).
+    pub(crate) fn pair_slices(&self, k: usize) -> (&[u32], [&[f64]; 3]) {
         let c = &self.chunks[k / self.batch];
         let l = k % self.batch;
         let range = c.start[l] as usize..c.start[l + 1] as usize;
-        c.neighbour[range.clone()]
-            .iter()
-            .zip(&c.force[range])
-            .map(|(&j, &f)| (j as usize, f))
+        let [x, y, z] = &c.force;
+        let f = [x, y, z].map(|a| &a[range.clone()]);
+        (&c.neighbour[range], f)
     }
 }
 
@@ -483,6 +516,7 @@ fn listed_pair_forces(
         pairs.chunks.resize_with(used, PairChunk::default);
     }
     pairs.batch = batch;
+    pairs.particles = fluid.len();
     let mut forces = vec![HydroForce::default(); targets.len()];
     forces
         .par_chunks_mut(batch)
@@ -490,9 +524,10 @@ fn listed_pair_forces(
         .zip(targets.par_chunks(batch))
         .enumerate()
         .for_each(|(c, ((out, pc), chunk))| {
-            pc.start.clear();
-            pc.neighbour.clear();
-            pc.force.clear();
+            let entries = (c * batch..c * batch + chunk.len())
+                .map(|k| lists.entries(k).0.len().next_multiple_of(4))
+                .sum();
+            pc.clear(entries);
             pc.start.push(0);
             for (l, (o, &i)) in out.iter_mut().zip(chunk).enumerate() {
                 let k = c * batch + l;
@@ -504,7 +539,9 @@ fn listed_pair_forces(
                     true => unsafe { avx2::listed_force(fluid, av, i, lists.entries(k), pc) },
                     _ => hydro_force(lists, fluid, av, (k, i), |j, f| {
                         pc.neighbour.push(j as u32);
-                        pc.force.push(f);
+                        for (a, f) in pc.force.iter_mut().zip(f) {
+                            a.push(f);
+                        }
                     }),
                 };
                 pc.start.push(pc.neighbour.len() as u32);
@@ -569,6 +606,7 @@ mod avx2 {
 
     use super::{FluidParticle, HydroForce, PairChunk, Side, pair_term};
     use crate::lanes::{F64x4, Lanes};
+    use crate::neighbours::{ACCEPTED, PACK, PACK_F64};
     use crate::viscosity::ArtificialViscosity;
 
     /// `FluidParticle`s per `f64`-sized step of a gather's index.
@@ -611,9 +649,14 @@ mod avx2 {
         let field = |offset: usize| unsafe { base.add(offset).cast::<f64>() };
         let n = j.len();
         let first = pc.neighbour.len();
-        pc.neighbour.resize(first + n, 0);
-        pc.force.resize(first + n, [0.0; 3]);
-        let (out_j, out_f) = (&mut pc.neighbour[first..], &mut pc.force[first..]);
+        // Room for a block of four at every entry's place, past the
+        // records so far, written before it is counted in the records.
+        let room = n.next_multiple_of(4);
+        pc.neighbour.reserve(room);
+        pc.force.iter_mut().for_each(|a| a.reserve(room));
+        let out_j = pc.neighbour.spare_capacity_mut().as_mut_ptr().cast::<u32>();
+        let [fx, fy, fz] = &mut pc.force;
+        let out_f = [fx, fy, fz].map(|a| a.spare_capacity_mut().as_mut_ptr().cast::<f64>());
         let mut kept = 0;
         let (mut acc, mut drho) = ([0.0; 3], 0.0);
         let mut vsig = F64x4::splat(pi.c);
@@ -685,19 +728,36 @@ mod avx2 {
             let f = t.f.map(|c| c * keep);
             let mf = f.map(|c| pj.m * c);
             vsig = vsig.max(t.vsig * keep);
-            let (f, mf, dr) = (f.map(lane), mf.map(lane), lane(t.drho * keep));
+            // The interacting pairs' records packed to the front of the
+            // registers, stored at the end of the records so far.
+            // SAFETY: AVX2 is there; `kept <= block`, so the four lanes
+            // stored at `kept` lie within the room reserved past them.
+            unsafe {
+                let pack = _mm256_loadu_si256(PACK_F64[bits].as_ptr().cast());
+                for (out, f) in out_f.iter().zip(&f) {
+                    let packed = _mm256_permutevar8x32_epi32(_mm256_castpd_si256(f.0), pack);
+                    _mm256_storeu_si256(out.add(kept).cast(), packed);
+                }
+                let j4 = _mm_loadu_si128(jb.as_ptr().cast());
+                let packed = _mm_shuffle_epi8(j4, _mm_loadu_si128(PACK[bits].as_ptr().cast()));
+                _mm_storeu_si128(out_j.add(kept).cast(), packed);
+            }
+            kept += usize::from(ACCEPTED[bits]);
+            let (mf, dr) = (mf.map(lane), lane(t.drho * keep));
             for l in 0..lanes {
                 for a in 0..3 {
                     acc[a] += mf[a][l];
                 }
                 drho += dr[l];
-                out_j[kept] = jb[l];
-                out_f[kept] = [f[0][l], f[1][l], f[2][l]];
-                kept += (bits >> l) & 1;
             }
         }
-        pc.neighbour.truncate(first + kept);
-        pc.force.truncate(first + kept);
+        // SAFETY: the `kept` records past the first were written above (the
+        // stores of each block at the count of the records before it), and
+        // the room reserved holds them.
+        unsafe {
+            pc.neighbour.set_len(first + kept);
+            pc.force.iter_mut().for_each(|a| a.set_len(first + kept));
+        }
         let max_neighbour_bin = {
             let mut out = [0u32; 4];
             // SAFETY: AVX2 is there; `out` holds four values.

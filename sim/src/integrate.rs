@@ -61,6 +61,7 @@ use thiserror::Error;
 use crate::density::{self, DensityError};
 use crate::forces::{self, FluidParticle, PairForces};
 use crate::invalid::InvalidParameter;
+use crate::kick::{KickFields, PairKicks};
 use crate::neighbours::{KdTree, NeighbourError, NeighbourLists, batch_len};
 use crate::state::{self, Params, Record, State, StateError, StepMode};
 
@@ -183,6 +184,11 @@ pub struct Simulation {
     /// `dh/dt` at the particle's last density and force evaluation, from
     /// the continuity equation, to predict its `h` at the next one.
     dh_dt: Vec<f64>,
+    /// `dh/dt` at the evaluation before the last one, and the time between
+    /// the two (zero when there is no such pair in the current output
+    /// interval): their difference quotient is the `d^2h/dt^2` of the
+    /// prediction.
+    dh_dt_before: Vec<(f64, f64)>,
     /// The neighbour lists of the active particles (memory reused by every
     /// step).
     lists: NeighbourLists,
@@ -216,6 +222,7 @@ impl Simulation {
             ti_end: vec![0; n],
             active_now: vec![false; n],
             dh_dt: vec![0.0; n],
+            dh_dt_before: vec![(0.0, 0.0); n],
             lists: NeighbourLists::default(),
             pairs: PairForces::default(),
             fluid: Vec::new(),
@@ -275,6 +282,7 @@ impl Simulation {
         self.accrete()?;
         self.reorder()?;
         self.ti_begin.iter_mut().for_each(|t| *t = 0);
+        self.dh_dt_before.iter_mut().for_each(|r| *r = (0.0, 0.0));
         let all: Vec<usize> = (0..self.len()).collect();
         self.active_now.iter_mut().for_each(|a| *a = true);
         let needs = self.update(&all)?;
@@ -367,6 +375,7 @@ impl Simulation {
         state::permute(&mut self.ti_begin, &order);
         state::permute(&mut self.ti_end, &order);
         state::permute(&mut self.dh_dt, &order);
+        state::permute(&mut self.dh_dt_before, &order);
         self.tree = build_tree(&self.state, self.step)?;
         Ok(())
     }
@@ -439,6 +448,7 @@ impl Simulation {
             }
             p.acc[i] = a;
             // h = eta (m / rho)^(1/3) (Eq. 3): dh/dt = -h/(3 rho) drho/dt.
+            self.dh_dt_before[i].0 = self.dh_dt[i];
             self.dh_dt[i] = -p.h[i] / (3.0 * p.rho[i]) * f.drho_dt;
             out.push(StepNeeds {
                 vsig: f.vsig,
@@ -552,39 +562,33 @@ impl Simulation {
     fn kick(&mut self, active: &[usize], ti: u64, unit: f64) {
         let (p, pairs) = (&self.state.particles, &self.pairs);
         let params = &self.state.params;
-        let (ti_begin, ti_end, active_now) = (&self.ti_begin, &self.ti_end, &self.active_now);
+        let fields = KickFields {
+            mass: &p.mass,
+            ti_begin: &self.ti_begin,
+            ti_end: &self.ti_end,
+            active_now: &self.active_now,
+        };
+        let (ti_begin, ti_end) = (fields.ti_begin, fields.ti_end);
+        let kicks = PairKicks::new(pairs, fields);
         let drift_vel = &self.drift_vel;
         let batch = batch_len(active.len());
         let kicked: Vec<KickedBatch> = active
             .par_chunks(batch)
             .enumerate()
             .map(|(c, chunk)| {
-                let mut reactions = Vec::new();
+                let pairs = (0..chunk.len()).map(|k| kicks.pairs(c * batch + k)).sum();
+                let mut reactions = Vec::with_capacity(pairs);
                 let velocities = chunk
                     .iter()
                     .enumerate()
                     .map(|(k, &i)| {
-                        let end_i = ti_end[i];
                         let g = star_pull(params, p.pos[i], p.h[i]);
                         let close = 0.5 * span(ti - ti_begin[i], unit);
-                        let open = 0.5 * span(end_i - ti, unit);
-                        let mut dv_close = g.map(|a| close * a);
-                        let mut dv_open = g.map(|a| open * a);
-                        for (j, f) in pairs.pairs(c * batch + k) {
-                            let close = 0.5 * span(ti - ti_begin[i].max(ti_begin[j]), unit);
-                            let open = 0.5 * span(end_i.min(ti_end[j]) - ti, unit);
-                            let (mc, mo) = (p.mass[j] * close, p.mass[j] * open);
-                            for a in 0..3 {
-                                dv_close[a] += mc * f[a];
-                                dv_open[a] += mo * f[a];
-                            }
-                            if !active_now[j] {
-                                let w = -p.mass[i] * (close + open);
-                                reactions.push((j, f.map(|c| w * c)));
-                            }
-                        }
-                        let v = std::array::from_fn(|a| drift_vel[i][a] + dv_close[a]);
-                        [v, std::array::from_fn(|a| v[a] + dv_open[a])]
+                        let open = 0.5 * span(ti_end[i] - ti, unit);
+                        let mut dv = [g.map(|a| close * a), g.map(|a| open * a)];
+                        kicks.target(c * batch + k, (i, ti, unit), &mut dv, &mut reactions);
+                        let v = std::array::from_fn(|a| drift_vel[i][a] + dv[0][a]);
+                        [v, std::array::from_fn(|a| v[a] + dv[1][a])]
                     })
                     .collect();
                 (velocities, reactions)
@@ -637,19 +641,24 @@ impl Simulation {
     }
 
     /// Starting guesses of the density iteration at integer time `ti`:
-    /// the `h` of each of the `active` particles advanced with its `dh/dt`
-    /// from the start of its step, so that the iteration (Eq. 3) mostly
-    /// converges at its first evaluation. A guess that is not positive
-    /// and finite keeps the old `h`. At the start of an output interval
-    /// (every step start there) the guesses are the `h` of the state, as
-    /// in a restart from it.
+    /// the `h` of each of the `active` particles advanced from the start
+    /// of its step to second order, with its `dh/dt` and the `d^2h/dt^2`
+    /// of its last two rates, so that the iteration (Eq. 3) mostly
+    /// converges at its first evaluation (to first order only, for the
+    /// first step of an output interval, when there is one rate). A guess
+    /// that is not positive and finite keeps the old `h`. At the start of
+    /// an output interval (every step start there) the guesses are the
+    /// `h` of the state, as in a restart from it.
     fn predict_h(&mut self, active: &[usize], ti: u64, unit: f64) {
         let h = &mut self.state.particles.h;
         for &i in active {
-            let guess = h[i] + self.dh_dt[i] * span(ti - self.ti_begin[i], unit);
+            let dt = span(ti - self.ti_begin[i], unit);
+            let rate = self.dh_dt[i];
+            let guess = h[i] + dt * (rate + 0.5 * dt * d2h_dt2(rate, self.dh_dt_before[i]));
             if guess.is_finite() && guess > 0.0 {
                 h[i] = guess;
             }
+            self.dh_dt_before[i].1 = dt;
         }
     }
 
@@ -685,10 +694,17 @@ impl Simulation {
         state::retain(&mut self.ti_end, &keep);
         state::retain(&mut self.active_now, &keep);
         state::retain(&mut self.dh_dt, &keep);
+        state::retain(&mut self.dh_dt_before, &keep);
         self.tree
             .retain(&keep)
             .map_err(|e| SimError::Internal(e.to_string()))
     }
+}
+
+/// `d^2h/dt^2` from the last rate `dh/dt` and the one `(before, dt)` the
+/// time `dt` before it (zero without one, `dt = 0`).
+fn d2h_dt2(rate: f64, (before, dt): (f64, f64)) -> f64 {
+    if dt > 0.0 { (rate - before) / dt } else { 0.0 }
 }
 
 /// The kicks of a batch of active particles: their start and drift

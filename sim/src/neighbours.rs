@@ -7,6 +7,8 @@
 //! disc (as in Phantom and GADGET). Queries work for any point, not only for
 //! particles, and honour an optional periodic box (any subset of the axes).
 
+use std::mem::MaybeUninit;
+
 use rayon::prelude::*;
 use thiserror::Error;
 
@@ -698,7 +700,7 @@ struct ListChunk {
 /// For each 4-bit set of accepted lanes, the byte shuffle that moves the
 /// 32-bit lanes of the set, in order, to the front of a register.
 #[cfg(target_arch = "x86_64")]
-const PACK: [[u8; 16]; 16] = {
+pub(crate) const PACK: [[u8; 16]; 16] = {
     let mut table = [[0x80; 16]; 16];
     let mut bits = 0;
     while bits < 16 {
@@ -719,10 +721,14 @@ const PACK: [[u8; 16]; 16] = {
     table
 };
 
+/// The number of accepted lanes of each 4-bit set.
+#[cfg(target_arch = "x86_64")]
+pub(crate) const ACCEPTED: [u8; 16] = [0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4];
+
 /// For each 4-bit set of accepted lanes, the 32-bit lane permutation that
 /// moves the 64-bit lanes of the set, in order, to the front of a register.
 #[cfg(target_arch = "x86_64")]
-const PACK_F64: [[u32; 8]; 16] = pack_table(2);
+pub(crate) const PACK_F64: [[u32; 8]; 16] = pack_table(2);
 
 /// For each 4-bit set of accepted 64-bit lanes, the 32-bit lane
 /// permutation that moves the low halves of the set, in order, to the
@@ -830,30 +836,32 @@ impl GroupCandidates {
         let (q4, s2i) = (q.map(|c| _mm256_set1_pd(c)), _mm256_set1_pd(support2_i));
         let mut count = 0;
         let blocks = m / 4;
-        let [xs, ys, zs] = axes.map(|a| a.chunks_exact(4));
-        let lanes = xs.zip(ys).zip(zs).zip(support2.chunks_exact(4));
-        for (k, (((x, y), z), s2j)) in lanes.enumerate() {
-            // SAFETY: AVX2 is there; every chunk holds four values, and
-            // `kept` four at `count <= 4 k`.
+        let mut numbers = _mm_add_epi32(
+            _mm_set1_epi32(range.start as i32),
+            _mm_setr_epi32(0, 1, 2, 3),
+        );
+        let out = kept.as_mut_ptr();
+        for k in (0..4 * blocks).step_by(4) {
+            // SAFETY: AVX2 is there; every axis and `support2` hold `m`
+            // values, four at `k <= m - 4`, and `kept` four at
+            // `count <= k`.
             unsafe {
-                let d = [(q4[0], x), (q4[1], y), (q4[2], z)]
-                    .map(|(q, c)| _mm256_sub_pd(q, _mm256_loadu_pd(c.as_ptr())));
+                let load = |a: &[f64]| _mm256_loadu_pd(a.as_ptr().add(k));
+                let d = [(q4[0], axes[0]), (q4[1], axes[1]), (q4[2], axes[2])]
+                    .map(|(q, c)| _mm256_sub_pd(q, load(c)));
                 let r2 = _mm256_add_pd(
                     _mm256_add_pd(_mm256_mul_pd(d[0], d[0]), _mm256_mul_pd(d[1], d[1])),
                     _mm256_mul_pd(d[2], d[2]),
                 );
                 let accept = _mm256_or_pd(
                     _mm256_cmp_pd::<_CMP_LT_OQ>(r2, s2i),
-                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, _mm256_loadu_pd(s2j.as_ptr())),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(r2, load(support2)),
                 );
                 let bits = _mm256_movemask_pd(accept) as usize;
-                let numbers = _mm_add_epi32(
-                    _mm_set1_epi32((range.start + 4 * k) as i32),
-                    _mm_setr_epi32(0, 1, 2, 3),
-                );
                 let packed = _mm_shuffle_epi8(numbers, _mm_loadu_si128(PACK[bits].as_ptr().cast()));
-                _mm_storeu_si128(kept[count..count + 4].as_mut_ptr().cast(), packed);
-                count += bits.count_ones() as usize;
+                _mm_storeu_si128(out.add(count).cast(), packed);
+                count += usize::from(ACCEPTED[bits]);
+                numbers = _mm_add_epi32(numbers, _mm_set1_epi32(4));
             }
         }
         for c in 4 * blocks..m {
@@ -906,28 +914,32 @@ impl GroupCandidates {
     /// separations `q - x` to `dx`. Four at a time with AVX2 (the same
     /// subtractions).
     fn append(&self, q: [f64; 3], kept: &[u32], j: &mut Vec<u32>, dx: &mut [Vec<f64>; 3]) {
-        let start = j.len();
-        j.resize(start + kept.len(), 0);
-        for d in dx.iter_mut() {
-            d.resize(start + kept.len(), 0.0);
-        }
+        let n = kept.len();
+        j.reserve(n);
+        dx.iter_mut().for_each(|d| d.reserve(n));
         let [ox, oy, oz] = dx;
-        let j = &mut j[start..];
-        let mut out = [&mut ox[start..], &mut oy[start..], &mut oz[start..]];
+        let out_j = &mut j.spare_capacity_mut()[..n];
+        let [sx, sy, sz] = [ox, oy, oz].map(|d| &mut d.spare_capacity_mut()[..n]);
         let mut done = 0;
         #[cfg(target_arch = "x86_64")]
         if crate::lanes::has_avx2() {
             // SAFETY: the processor has AVX2, and every number of `kept`
             // is below the candidates' count.
-            done = unsafe { self.append_avx2(q, kept, j, &mut out) };
+            done = unsafe { self.append_avx2(q, kept, out_j, [&mut *sx, &mut *sy, &mut *sz]) };
         }
-        let [ox, oy, oz] = out;
         for (k, &c) in kept.iter().enumerate().skip(done) {
             let c = c as usize;
-            j[k] = self.j[c];
-            ox[k] = q[0] - self.x[c];
-            oy[k] = q[1] - self.y[c];
-            oz[k] = q[2] - self.z[c];
+            out_j[k].write(self.j[c]);
+            sx[k].write(q[0] - self.x[c]);
+            sy[k].write(q[1] - self.y[c]);
+            sz[k].write(q[2] - self.z[c]);
+        }
+        // SAFETY: the `n` entries past each array's length were written
+        // above, four at a time and then one at a time, within the room
+        // reserved.
+        unsafe {
+            j.set_len(j.len() + n);
+            dx.iter_mut().for_each(|d| d.set_len(d.len() + n));
         }
     }
 
@@ -943,8 +955,8 @@ impl GroupCandidates {
         &self,
         q: [f64; 3],
         kept: &[u32],
-        j: &mut [u32],
-        dx: &mut [&mut [f64]; 3],
+        j: &mut [MaybeUninit<u32>],
+        dx: [&mut [MaybeUninit<f64>]; 3],
     ) -> usize {
         use std::arch::x86_64::*;
         let blocks = kept.len() / 4;
@@ -960,7 +972,7 @@ impl GroupCandidates {
                 for a in 0..3 {
                     let x = _mm256_i32gather_pd::<8>(axes[a].as_ptr(), c);
                     let d = _mm256_sub_pd(_mm256_set1_pd(q[a]), x);
-                    _mm256_storeu_pd(dx[a][k..k + 4].as_mut_ptr(), d);
+                    _mm256_storeu_pd(dx[a][k..k + 4].as_mut_ptr().cast(), d);
                 }
             }
         }
