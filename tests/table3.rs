@@ -255,6 +255,7 @@ fn table3_set_runs_reports_and_compares_with_the_papers_table_3() {
         "{said}"
     );
     assert_eq!(json(&window), before);
+    let md = std::fs::read_to_string(cmp.join("table3_paper.md")).unwrap();
     let line = md.lines().find(|l| l.starts_with("| S6 |")).unwrap();
     assert!(line.contains("Eq. 15 with c_s0 = H(R0)"), "{line}");
 

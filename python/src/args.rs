@@ -55,16 +55,11 @@ pub fn mean_field(s: &str) -> PyResult<MeanFieldKind> {
         .map_err(|e: discdiag_analysis::Error| error::arg(e.to_string()))
 }
 
-/// The model of the alpha_2D fit: "derived" (TL02 Eq. 11) or "paper"
-/// (Eq. 15 as printed).
-pub fn form(s: &str) -> PyResult<Form> {
-    match s {
-        "derived" => Ok(Form::Derived),
-        "paper" => Ok(Form::Paper),
-        other => Err(error::arg(format!(
-            "form `{other}`: expected \"derived\" (TL02 Eq. 11) or \"paper\" (Eq. 15 as printed)"
-        ))),
-    }
+/// The model of the alpha_2D fit given as keyword `key`: "derived" (TL02
+/// Eq. 11) or "paper" (Eq. 15 as printed).
+pub fn form(key: &str, s: &str) -> PyResult<Form> {
+    s.parse()
+        .map_err(|e: discdiag_analysis::Error| error::arg(format!("{key}: {e}")))
 }
 
 /// One path or a sequence of them.

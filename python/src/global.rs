@@ -224,7 +224,7 @@ fn fit_params(
             Err(_) => r.extract::<Vec<f64>>()?,
         },
     };
-    let form = args::form(form)?;
+    let form = args::form("form", form)?;
     Ok(alpha::Params {
         centre: c.centre,
         radii,

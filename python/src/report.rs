@@ -84,7 +84,7 @@ pub fn report<'py>(
         fit_radii: R.unwrap_or(d.fit_radii.clone()),
         fit_dr: dR,
         fit_nz,
-        fit_form: args::form(fit_form)?,
+        fit_form: args::form("fit_form", fit_form)?,
         r_bins: bins,
         ring: RingParams {
             r: ring_R,

@@ -146,6 +146,15 @@ pub fn plan_with(runs: &[Summary], windows: &[Option<&Window>], opts: &Options) 
             )
         })
         .collect();
+    if let Some(other) = runs
+        .iter()
+        .find(|s| s.alpha_2d_form != runs[0].alpha_2d_form)
+    {
+        notes.push(format!(
+            "α_2D of the runs was fitted with different models (run {}: {}, run {}: {}; report --fit-form): Figs. 9-11 and Table 3 set them side by side",
+            runs[0].run.name, runs[0].alpha_2d_form, other.run.name, other.alpha_2d_form
+        ));
+    }
     let radius = runs::common_radius(runs, opts.radius);
     let figures = [
         figures::fig5(runs, &mut notes),

@@ -300,6 +300,22 @@ fn an_explicit_radius_picks_table3_and_fig11_there() {
 }
 
 #[test]
+fn runs_fitted_with_different_models_are_compared_with_a_note() {
+    let mut input = runs();
+    input[2].alpha_2d_form = discdiag_analysis::global::alpha::Form::Paper;
+    let dir = tempfile::tempdir().unwrap();
+    let c = compare::compare(&reports(input), dir.path(), &Options::default()).unwrap();
+    let note = "run S6: derived, run S8: paper";
+    assert!(
+        c.notes
+            .iter()
+            .any(|n| n.contains("different models") && n.contains(note)),
+        "{:?}",
+        c.notes
+    );
+}
+
+#[test]
 fn a_run_with_nulls_is_left_out_with_a_note() {
     let mut input = runs();
     let noisy = &mut input[1];

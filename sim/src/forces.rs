@@ -743,7 +743,7 @@ mod avx2 {
                 _mm_storeu_si128(out_j.add(kept).cast(), packed);
             }
             kept += usize::from(ACCEPTED[bits]);
-            let (mf, dr) = (mf.map(lane), lane(t.drho * keep));
+            let (mf, dr) = (mf.map(F64x4::to_array), (t.drho * keep).to_array());
             for l in 0..lanes {
                 for a in 0..3 {
                     acc[a] += mf[a][l];
@@ -764,7 +764,7 @@ mod avx2 {
             unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), max_bin) };
             out.into_iter().fold(0, u32::max)
         };
-        let vsig = lane(vsig).into_iter().fold(0.0, f64::max);
+        let vsig = vsig.to_array().into_iter().fold(0.0, f64::max);
         HydroForce {
             acc,
             vsig,
@@ -772,16 +772,6 @@ mod avx2 {
             max_neighbour_bin,
             drho_dt: pi.inv_omega * drho,
         }
-    }
-
-    /// The four lanes of `x`.
-    #[inline(always)]
-    fn lane(x: F64x4) -> [f64; 4] {
-        let mut out = [0.0; 4];
-        // SAFETY: an `F64x4` exists only where AVX2 is there; `out` holds
-        // four values.
-        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), x.0) };
-        out
     }
 }
 

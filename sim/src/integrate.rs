@@ -69,6 +69,8 @@ use crate::state::{self, Params, Record, State, StateError, StepMode};
 const MAX_BIN: u32 = 40;
 /// Integer length of an output interval.
 const TI_END: u64 = 1 << MAX_BIN;
+// The kicks' lanes take integer times as `f64` exactly below 2^52 (`kick`).
+const _: () = assert!(TI_END < 1 << 52);
 
 /// Integer length of a step in bin `b`.
 #[inline]
@@ -645,8 +647,9 @@ impl Simulation {
     /// of its step to second order, with its `dh/dt` and the `d^2h/dt^2`
     /// of its last two rates, so that the iteration (Eq. 3) mostly
     /// converges at its first evaluation (to first order only, for the
-    /// first step of an output interval, when there is one rate). A guess
-    /// that is not positive and finite keeps the old `h`. At the start of
+    /// first step of an output interval, when there is one rate). A
+    /// second-order guess that is not positive and finite falls back to the
+    /// first-order one, and that to the old `h`. At the start of
     /// an output interval (every step start there) the guesses are the
     /// `h` of the state, as in a restart from it.
     fn predict_h(&mut self, active: &[usize], ti: u64, unit: f64) {
@@ -654,8 +657,11 @@ impl Simulation {
         for &i in active {
             let dt = span(ti - self.ti_begin[i], unit);
             let rate = self.dh_dt[i];
-            let guess = h[i] + dt * (rate + 0.5 * dt * d2h_dt2(rate, self.dh_dt_before[i]));
-            if guess.is_finite() && guess > 0.0 {
+            let second = h[i] + dt * (rate + 0.5 * dt * d2h_dt2(rate, self.dh_dt_before[i]));
+            if let Some(guess) = [second, h[i] + dt * rate]
+                .into_iter()
+                .find(|g| g.is_finite() && *g > 0.0)
+            {
                 h[i] = guess;
             }
             self.dh_dt_before[i].1 = dt;

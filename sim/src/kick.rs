@@ -5,7 +5,7 @@
 //! pair at a time, or (on x86-64 processors with AVX2) four, with the same
 //! bits; the sums over the pairs are taken in the pairs' order either way.
 //!
-//! Integer times enter as `f64`: every time is an integer below `2^53`, so
+//! Integer times enter as `f64`: every time is an integer below `2^52`, so
 //! its conversion, the difference of two and their maximum or minimum are
 //! exact, and `(t_a - t_b) unit` is the same number as when the difference
 //! is taken in integers and then converted.
@@ -216,7 +216,11 @@ mod avx2 {
                 (ticks(fields.ti_begin), ticks(fields.ti_end), m, f)
             };
             let [close, open, reaction] = pair_kick(&target, begin_j, end_j, m_j, f);
-            let (close, open, reaction) = (close.map(lane), open.map(lane), reaction.map(lane));
+            let (close, open, reaction) = (
+                close.map(F64x4::to_array),
+                open.map(F64x4::to_array),
+                reaction.map(F64x4::to_array),
+            );
             for (l, &j) in jb.iter().enumerate() {
                 for a in 0..3 {
                     dv[0][a] += close[a][l];
@@ -258,16 +262,6 @@ mod avx2 {
             let biased = _mm256_castsi256_pd(_mm256_or_si256(x, magic));
             _mm256_sub_pd(biased, _mm256_set1_pd(TWO_52))
         }
-    }
-
-    /// The four lanes of `x`.
-    #[inline(always)]
-    fn lane(x: F64x4) -> [f64; 4] {
-        let mut out = [0.0; 4];
-        // SAFETY: an `F64x4` exists only where AVX2 is there; `out` holds
-        // four values.
-        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), x.0) };
-        out
     }
 }
 

@@ -119,6 +119,17 @@ mod avx {
 
     impl sealed::Sealed for F64x4 {}
 
+    impl F64x4 {
+        /// The four lanes, in order.
+        #[inline(always)]
+        pub(crate) fn to_array(self) -> [f64; 4] {
+            let mut out = [0.0; 4];
+            // `out` holds four values.
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
+        }
+    }
+
     impl Lanes for F64x4 {
         #[inline(always)]
         fn splat(x: f64) -> Self {

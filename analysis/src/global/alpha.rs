@@ -106,6 +106,31 @@ pub enum Form {
     Paper,
 }
 
+impl std::fmt::Display for Form {
+    /// `derived` or `paper`, as [`Form`] is parsed and serialised.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Form::Derived => "derived",
+            Form::Paper => "paper",
+        })
+    }
+}
+
+impl std::str::FromStr for Form {
+    type Err = Error;
+
+    /// Parses `derived` or `paper`.
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "derived" => Ok(Form::Derived),
+            "paper" => Ok(Form::Paper),
+            _ => Err(Error::Diagnostic(format!(
+                "form `{s}`: expected \"derived\" (TL02 Eq. 11) or \"paper\" (Eq. 15 as printed)"
+            ))),
+        }
+    }
+}
+
 /// Parameters of [`fit_alpha`], [`sample`] and [`fit_samples`].
 #[derive(Clone, Debug)]
 pub struct Params {

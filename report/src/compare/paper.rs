@@ -98,7 +98,7 @@ impl Ours<'_> {
 fn model(form: Form) -> &'static str {
     match form {
         Form::Derived => "TL02 Eq. 11 with the EOS's c_s",
-        Form::Paper => "Eq. 15 with c_s0 = H(R0) of the ρ(z) fit (App. B)",
+        Form::Paper => "Eq. 15 with c_s0 = H(R0) Ω(R0) of the ρ(z) fit (App. B)",
     }
 }
 

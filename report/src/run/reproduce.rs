@@ -362,13 +362,14 @@ pub fn reproduce(
                 report_dir.display(),
                 run_dir.display()
             ));
-            if Window::read(&report_dir)?.is_none_or(|w| w.form != TABLE3_FORM) {
+            let old = Window::read(&report_dir)?;
+            if old.as_ref().is_none_or(|w| w.form != TABLE3_FORM) {
                 progress.note(&format!(
                     "{label}: measuring the window of Table 3 again into {}",
                     report_dir.join(window::FILE).display()
                 ));
                 Window {
-                    wall,
+                    wall: wall.or(old.and_then(|w| w.wall)),
                     ..measure_window()?
                 }
                 .write(&report_dir)?;
