@@ -179,8 +179,18 @@ fn fixed(v: Option<f64>, digits: usize) -> String {
     v.map_or("—".into(), |v| format!("{v:.digits$}"))
 }
 
+/// A value and its error to four decimals, or to the error's second
+/// significant digit when that is finer (an error of 1.5e-5 is not
+/// shown as 0.0000).
 fn pm(v: Option<Value>) -> String {
-    v.map_or("—".into(), |v| format!("{:.4} ± {:.4}", v.value, v.err))
+    v.map_or("—".into(), |v| {
+        let digits = if v.err > 0.0 && v.err.is_finite() {
+            (1 - v.err.log10().floor() as i32).clamp(4, 12) as usize
+        } else {
+            4
+        };
+        format!("{:.digits$} ± {:.digits$}", v.value, v.err)
+    })
 }
 
 fn sci(v: Option<Value>) -> String {
@@ -312,5 +322,20 @@ fn fig11(ours: &[Ours]) -> Plot {
             cols: 1,
             size: (900, 700),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_error_is_shown_to_its_second_significant_digit() {
+        let v = |value, err| Some(Value { value, err });
+        assert_eq!(pm(v(0.031231, 2.4e-5)), "0.031231 ± 0.000024");
+        assert_eq!(pm(v(0.0446, 0.0137)), "0.0446 ± 0.0137");
+        assert_eq!(pm(v(0.158187, 1.44e-4)), "0.15819 ± 0.00014");
+        assert_eq!(pm(v(0.3, 0.0)), "0.3000 ± 0.0000");
+        assert_eq!(pm(None), "—");
     }
 }
