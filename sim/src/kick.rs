@@ -106,6 +106,21 @@ struct Target<L> {
     neg_mass: L,
 }
 
+impl<L: Lanes> Target<L> {
+    /// The active particle `i` at the kick's integer time `now`, in every
+    /// lane.
+    #[inline(always)]
+    fn new(fields: &KickFields, i: usize, now: u64, unit: f64) -> Self {
+        Target {
+            now: L::splat(time(now)),
+            begin: L::splat(time(fields.ti_begin[i])),
+            end: L::splat(time(fields.ti_end[i])),
+            unit: L::splat(unit),
+            neg_mass: L::splat(-fields.mass[i]),
+        }
+    }
+}
+
 /// The pair impulse of `i` and `j` (step 4 of [`crate::integrate`]) per
 /// unit pair acceleration `f` (`i` is accelerated by `m_j f`, `j` by
 /// `-m_i f`, see [`crate::forces::PairForces`]): with `t_p` the later of
@@ -138,13 +153,7 @@ fn pair_kicks_one_by_one(
     dv: &mut [[f64; 3]; 2],
     reactions: &mut Vec<(usize, [f64; 3])>,
 ) {
-    let target = Target {
-        now: time(now),
-        begin: time(fields.ti_begin[i]),
-        end: time(fields.ti_end[i]),
-        unit,
-        neg_mass: -fields.mass[i],
-    };
+    let target = Target::<f64>::new(fields, i, now, unit);
     for (p, &j) in js.iter().enumerate() {
         let (j, f) = (j as usize, fs.map(|a| a[p]));
         let [close, open, reaction] = pair_kick(
@@ -169,8 +178,8 @@ fn pair_kicks_one_by_one(
 mod avx2 {
     use std::arch::x86_64::*;
 
-    use super::{KickFields, Target, pair_kick, pair_kicks_one_by_one, time};
-    use crate::lanes::{F64x4, Lanes};
+    use super::{KickFields, Target, pair_kick, pair_kicks_one_by_one};
+    use crate::lanes::F64x4;
 
     /// [`super::PairKicks::target`] over the pairs `(js, fs)`, with the
     /// pair terms of four pairs at a time
@@ -188,13 +197,7 @@ mod avx2 {
         dv: &mut [[f64; 3]; 2],
         reactions: &mut Vec<(usize, [f64; 3])>,
     ) {
-        let target = Target {
-            now: F64x4::splat(time(now)),
-            begin: F64x4::splat(time(fields.ti_begin[i])),
-            end: F64x4::splat(time(fields.ti_end[i])),
-            unit: F64x4::splat(unit),
-            neg_mass: F64x4::splat(-fields.mass[i]),
-        };
+        let target = Target::<F64x4>::new(fields, i, now, unit);
         let n = js.len();
         let blocks = n / 4;
         let first = reactions.len();
