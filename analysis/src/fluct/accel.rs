@@ -54,8 +54,17 @@ fn sim_error(what: &str, e: impl std::fmt::Display) -> Error {
 /// can lie off the root of Eq. 3.
 const SOLVED_MARGIN: f64 = 1.01;
 
-fn max_h(h: &[f64], rows: &[usize]) -> f64 {
-    rows.iter().map(|&i| h[i]).fold(0.0, f64::max)
+/// The largest value of `column` over `rows` (snapshot rows), 0 for none.
+fn max_at(column: &[f64], rows: &[usize]) -> f64 {
+    rows.iter().map(|&i| column[i]).fold(0.0, f64::max)
+}
+
+/// The positions of the rows `sub` within the ascending rows `all`, which
+/// hold every one of them.
+fn positions_in(all: &[usize], sub: &[usize]) -> Vec<usize> {
+    sub.iter()
+        .map(|r| all.binary_search(r).unwrap_or_default())
+        .collect()
 }
 
 /// The particle columns the density solves read, by snapshot row, and
@@ -118,8 +127,7 @@ impl Torus {
     /// The radius that holds the neighbours of `rows` (snapshot rows)
     /// within the support of their snapshot `h`, with the margin [`SAFETY`].
     fn radius_for(cols: &Columns, rows: &[usize]) -> f64 {
-        let d_max = rows.iter().map(|&j| cols.dist[j]).fold(0.0, f64::max);
-        d_max + SAFETY * SUPPORT * max_h(cols.h, rows)
+        max_at(cols.dist, rows) + SAFETY * SUPPORT * max_at(cols.h, rows)
     }
 
     /// Whether it holds every particle closer than `r` to one at distance
@@ -137,16 +145,13 @@ impl Torus {
         rows: &[usize],
         params: &DensityParams,
     ) -> Result<Vec<DensitySolution>> {
-        let d_max = rows.iter().map(|&j| cols.dist[j]).fold(0.0, f64::max);
-        let mut margin = SAFETY * SUPPORT * max_h(cols.h, rows);
+        let d_max = max_at(cols.dist, rows);
+        let mut margin = SAFETY * SUPPORT * max_at(cols.h, rows);
         loop {
             if !self.holds(d_max, margin) {
                 *self = Torus::new(cols, d_max + margin)?;
             }
-            let index: Vec<usize> = rows
-                .iter()
-                .map(|r| self.rows.binary_search(r).unwrap_or_default())
-                .collect();
+            let index = positions_in(&self.rows, rows);
             let sol = density::solve_particles(
                 &self.tree,
                 &self.pos,
@@ -295,12 +300,6 @@ pub fn near_ring(
     let (force_rows, sol): (Vec<usize>, Vec<DensitySolution>) = solved.into_iter().unzip();
     let pos =
         |rows: &[usize]| -> Vec<[f64; 3]> { rows.iter().map(|&i| [x[i], y[i], z[i]]).collect() };
-    // Positions of `sub` within `all` (ascending).
-    let index_in = |all: &[usize], sub: &[usize]| -> Vec<usize> {
-        sub.iter()
-            .map(|r| all.binary_search(r).unwrap_or_default())
-            .collect()
-    };
     let f_pos = pos(&force_rows);
     let f_h: Vec<f64> = sol.iter().map(|s| s.h).collect();
     let f_tree =
@@ -324,7 +323,7 @@ pub fn near_ring(
             )
         })
         .collect();
-    let forces = hydro_forces(&f_tree, &fluid, av, &index_in(&force_rows, &targets))
+    let forces = hydro_forces(&f_tree, &fluid, av, &positions_in(&force_rows, &targets))
         .map_err(|e| sim_error("forces (Eq. 1)", e))?;
     let (mut ax, mut ay) = (vec![0.0; ring.rows().len()], vec![0.0; ring.rows().len()]);
     for (&k, f) in near.iter().zip(&forces) {
