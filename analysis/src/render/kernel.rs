@@ -23,6 +23,9 @@ use std::sync::OnceLock;
 
 use discdiag_sim::kernel::{Dimension, SUPPORT, shape};
 
+#[cfg(target_arch = "x86_64")]
+use super::simd::{Avx2, Avx512, Lanes};
+
 /// One piece of the kernel shape: `f(r) = Σ_k c[k] r^k` for `lo <= r < hi`
 /// (`r` in units of `h`).
 #[derive(Clone, Copy, Debug)]
@@ -329,23 +332,30 @@ impl Column {
     }
 
     /// [`Column::value`] at the pixel centres of image rows, one after
-    /// the other into `out` (grown as needed, to at least seven values more
-    /// than the rows hold): row `(u0, v2, n)` at `s = (u0 + k a)² + v2` for
-    /// `k` in `0..n`. Returns the sum of the values. Eight pixels at a time
-    /// with AVX2 where the processor has it (the same values: the same
-    /// operations, fused alike).
+    /// the other into `out` (grown as needed, to at least fifteen values
+    /// more than the rows hold): row `(u0, v2, n)` at `s = (u0 + k a)² +
+    /// v2` for `k` in `0..n`. Returns the sum of the values. Sixteen pixels
+    /// at a time with AVX-512, eight with AVX2, where the processor has
+    /// them (the same values: the same operations, fused alike).
     pub fn rows(&self, rows: &[(f64, f64, usize)], a: f64, out: &mut Vec<f64>) -> f64 {
-        let need = rows.iter().map(|r| r.2).sum::<usize>() + 7;
+        let need = rows.iter().map(|r| r.2).sum::<usize>() + 15;
         if out.len() < need {
             out.resize(need, 0.0);
         }
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
-            // SAFETY: the processor has the features the function is
-            // compiled for (checked just above), and `out` has room for
-            // the rows and seven more values.
-            return unsafe { rows_avx2(self, rows, a, out) };
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the processor has the features the function is
+                // compiled for (checked just above), and `out` has room
+                // for the rows and fifteen more values.
+                return unsafe { rows_avx512(self, rows, a, out) };
+            }
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: as above, for AVX2 and seven more values.
+                return unsafe { rows_avx2(self, rows, a, out) };
+            }
         }
         rows_scalar(self, rows, a, out)
     }
@@ -368,80 +378,106 @@ fn rows_scalar(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]
     sum
 }
 
-/// [`Column::rows`], eight pixels at a time: `s` in `f64` as the scalar
-/// path computes it, rounded to `f32`, each pixel's coefficients picked
-/// from the eight pieces by one permutation per power. A row's last eight
-/// are stored whole (the next row overwrites the extra ones) and summed
+/// [`Column::rows`], [`Lanes::N`] pixels at a time: `s` in `f64` as the
+/// scalar path computes it, rounded to `f32`, each pixel's coefficients
+/// picked from the eight pieces by one permutation per power. A row's last
+/// `N` are stored whole (the next row overwrites the extra ones) and summed
 /// without the extra ones.
 ///
 /// # Safety
-/// The processor must support AVX2 and FMA, and `out` must hold the rows'
-/// values and seven more.
+/// The processor must have the features of `L`, and `out` must hold the
+/// rows' values and `L::N - 1` more.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn rows_simd<L: Lanes>(
+    col: &Column,
+    rows: &[(f64, f64, usize)],
+    a: f64,
+    out: &mut [f64],
+) -> f64 {
+    let half = L::N / 2;
+    // SAFETY (the whole body): the caller guarantees the features, and
+    // `out` holds `L::N` values from `at + k` (the row's and, at its end,
+    // up to `L::N - 1` more).
+    unsafe {
+        let coef: [L::Ps; COEFFS] = std::array::from_fn(|j| L::pieces(col.coef[j].0.as_ptr()));
+        let (scale, offset) = (
+            L::pieces(col.scale.0.as_ptr()),
+            L::pieces(col.offset.0.as_ptr()),
+        );
+        let va = L::splat_pd(a);
+        let lanes = L::iota_pd();
+        let step = L::splat_pd(half as f64);
+        let support = L::splat_ps(4.0);
+        let mut acc = L::splat_pd(0.0);
+        let mut at = 0;
+        for &(u0, v2, n) in rows {
+            let (vu0, vv2) = (L::splat_pd(u0), L::splat_pd(v2));
+            let mut k = 0;
+            while k < n {
+                let k0 = L::add_pd(L::splat_pd(k as u32 as f64), lanes);
+                let k1 = L::add_pd(k0, step);
+                let s = L::join(
+                    square_plus::<L>(k0, va, vu0, vv2),
+                    square_plus::<L>(k1, va, vu0, vv2),
+                );
+                let piece = L::exponent_above(s, 121);
+                let t = L::fmadd_ps(s, L::pick(scale, piece), L::pick(offset, piece));
+                let mut p = L::pick(coef[COEFFS - 1], piece);
+                for c in coef[..COEFFS - 1].iter().rev() {
+                    p = L::fmadd_ps(p, t, L::pick(*c, piece));
+                }
+                let (mut lo, mut hi) = L::split(L::below(p, s, support));
+                let o = out.as_mut_ptr().add(at + k);
+                L::store_pd(o, lo);
+                L::store_pd(o.add(half), hi);
+                if n - k < L::N {
+                    lo = L::first(lo, n - k);
+                    hi = L::first(hi, (n - k).saturating_sub(half));
+                }
+                acc = L::add_pd(acc, L::add_pd(lo, hi));
+                k += L::N;
+            }
+            at += n;
+        }
+        L::sum_pd(acc)
+    }
+}
+
+/// `s = (u0 + k a)² + v2` at the pixels `k`, unfused, as the scalar path.
+///
+/// # Safety
+/// The processor must have the features of `L`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn square_plus<L: Lanes>(k: L::Pd, a: L::Pd, u0: L::Pd, v2: L::Pd) -> L::Pd {
+    // SAFETY: the caller guarantees the features.
+    unsafe {
+        let u = L::add_pd(L::mul_pd(k, a), u0);
+        L::add_pd(L::mul_pd(u, u), v2)
+    }
+}
+
+/// [`rows_simd`] with AVX2, eight pixels at a time.
+///
+/// # Safety
+/// As [`rows_simd`] for [`Avx2`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn rows_avx2(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]) -> f64 {
-    use std::arch::x86_64::*;
-    let load = |r: &Row8| {
-        // SAFETY: a Row8 is eight f32, aligned to 32 bytes.
-        unsafe { _mm256_load_ps(r.0.as_ptr()) }
-    };
-    let coef: [__m256; COEFFS] = std::array::from_fn(|j| load(&col.coef[j]));
-    let (scale, offset) = (load(&col.scale), load(&col.offset));
-    let va = _mm256_set1_pd(a);
-    let lanes = _mm256_set_pd(3.0, 2.0, 1.0, 0.0);
-    let bias = _mm256_set1_epi32(121);
-    let support = _mm256_set1_ps(4.0);
-    let mut acc = _mm256_setzero_pd();
-    let mut at = 0;
-    for &(u0, v2, n) in rows {
-        let (vu0, vv2) = (_mm256_set1_pd(u0), _mm256_set1_pd(v2));
-        // s at the pixels k..k + 4, as the scalar path: unfused.
-        let s4 = |k: __m256d| {
-            let u = _mm256_add_pd(_mm256_mul_pd(k, va), vu0);
-            _mm256_cvtpd_ps(_mm256_add_pd(_mm256_mul_pd(u, u), vv2))
-        };
-        let mut k = 0;
-        while k < n {
-            let k0 = _mm256_add_pd(_mm256_set1_pd(k as u32 as f64), lanes);
-            let k1 = _mm256_add_pd(k0, _mm256_set1_pd(4.0));
-            let s = _mm256_set_m128(s4(k1), s4(k0));
-            let piece = _mm256_max_epi32(
-                _mm256_sub_epi32(_mm256_srli_epi32::<23>(_mm256_castps_si256(s)), bias),
-                _mm256_setzero_si256(),
-            );
-            let pick = |r: __m256| _mm256_permutevar8x32_ps(r, piece);
-            let t = _mm256_fmadd_ps(s, pick(scale), pick(offset));
-            let mut p = pick(coef[COEFFS - 1]);
-            for c in coef[..COEFFS - 1].iter().rev() {
-                p = _mm256_fmadd_ps(p, t, pick(*c));
-            }
-            let p = _mm256_and_ps(p, _mm256_cmp_ps::<_CMP_LT_OQ>(s, support));
-            let (mut lo, mut hi) = (
-                _mm256_cvtps_pd(_mm256_castps256_ps128(p)),
-                _mm256_cvtps_pd(_mm256_extractf128_ps::<1>(p)),
-            );
-            // SAFETY: `out` holds eight values from `at + k` (the row's
-            // and, at its end, up to seven more).
-            unsafe {
-                let o = out.as_mut_ptr().add(at + k);
-                _mm256_storeu_pd(o, lo);
-                _mm256_storeu_pd(o.add(4), hi);
-            }
-            if n - k < 8 {
-                let left = _mm256_set1_pd((n - k) as u32 as f64);
-                lo = _mm256_and_pd(lo, _mm256_cmp_pd::<_CMP_LT_OQ>(lanes, left));
-                let lanes_hi = _mm256_add_pd(lanes, _mm256_set1_pd(4.0));
-                hi = _mm256_and_pd(hi, _mm256_cmp_pd::<_CMP_LT_OQ>(lanes_hi, left));
-            }
-            acc = _mm256_add_pd(acc, _mm256_add_pd(lo, hi));
-            k += 8;
-        }
-        at += n;
-    }
-    let mut sums = [0.0; 4];
-    // SAFETY: `sums` holds four f64.
-    unsafe { _mm256_storeu_pd(sums.as_mut_ptr(), acc) };
-    sums.iter().sum::<f64>()
+    // SAFETY: as the caller guarantees.
+    unsafe { rows_simd::<Avx2>(col, rows, a, out) }
+}
+
+/// [`rows_simd`] with AVX-512, sixteen pixels at a time.
+///
+/// # Safety
+/// As [`rows_simd`] for [`Avx512`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn rows_avx512(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]) -> f64 {
+    // SAFETY: as the caller guarantees.
+    unsafe { rows_simd::<Avx512>(col, rows, a, out) }
 }
 
 /// Cells of the corner table along each axis over `[-2, 2]`.
@@ -615,9 +651,26 @@ mod tests {
 
     #[test]
     fn a_row_holds_the_table_at_each_pixel_centre() {
-        // Rows of 1 to 85 pixels (every length modulo eight), crossing the
-        // support's edge, on the dispatched path (AVX2 where there is
-        // one) and the plain one, against the table one value at a time.
+        // Rows of 1 to 85 pixels (every length modulo sixteen), crossing
+        // the support's edge, on every vector path the processor has, the
+        // dispatched one and the plain one, against the table one value at
+        // a time.
+        type Path = fn(&Column, &[(f64, f64, usize)], f64, &mut [f64]) -> f64;
+        let mut paths: Vec<Path> = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: AVX2 and FMA are there; the rows' buffers hold
+                // fifteen values more than the rows.
+                paths.push(|c, r, a, o| unsafe { rows_avx2(c, r, a, o) });
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: as above, for AVX-512F.
+                paths.push(|c, r, a, o| unsafe { rows_avx512(c, r, a, o) });
+            }
+        }
         let t = ColumnTable::get();
         let f0 = column(0.0).0;
         let cases = [
@@ -630,24 +683,41 @@ mod tests {
             (-1.0, 0.1, 0.9, 1e-3, 7),
             (-0.3, 0.2, 0.0, 2e-4, 12),
             (0.1, 0.05, 2.0, 0.0, 2),
+            (-1.6, 0.1, 0.3, 1e-3, 31),
+            (-1.8, 0.1, 0.1, 1e-3, 37),
         ];
         for (u0, a, v2, c, n) in cases {
-            let (mut fast, mut plain) = (vec![0.0; n], vec![0.0; n]);
+            let want: Vec<f64> = (0..n)
+                .map(|k| {
+                    let u = u0 + k as f64 * a;
+                    t.corrected(u * u + v2, c)
+                })
+                .collect();
+            let mut fast = vec![0.0; n];
             let sum = t.at(c).rows(&[(u0, v2, n)], a, &mut fast);
+            let mut plain = vec![0.0; n];
             let plain_sum = rows_scalar(&t.at(c), &[(u0, v2, n)], a, &mut plain);
+            let mut all = vec![(fast, sum)];
+            for path in &paths {
+                let mut out = vec![0.0; n + 15];
+                let sum = path(&t.at(c), &[(u0, v2, n)], a, &mut out);
+                all.push((out, sum));
+            }
+            for (out, sum) in &all {
+                for k in 0..n {
+                    assert!(
+                        (out[k] - want[k]).abs() < 1e-14 * f0,
+                        "{u0} {a} {v2}, pixel {k}"
+                    );
+                }
+                assert!((sum - out[..n].iter().sum::<f64>()).abs() < 1e-13 * f0);
+            }
             for k in 0..n {
-                let u = u0 + k as f64 * a;
-                let want = t.corrected(u * u + v2, c);
                 assert!(
-                    (fast[k] - want).abs() < 1e-14 * f0,
-                    "{u0} {a} {v2}, pixel {k}"
-                );
-                assert!(
-                    (plain[k] - want).abs() < 1e-15 * f0,
+                    (plain[k] - want[k]).abs() < 1e-15 * f0,
                     "{u0} {a} {v2}, pixel {k}"
                 );
             }
-            assert!((sum - fast[..n].iter().sum::<f64>()).abs() < 1e-13 * f0);
             assert!((plain_sum - plain.iter().sum::<f64>()).abs() < 1e-13 * f0);
         }
     }

@@ -22,6 +22,8 @@
 
 pub mod deposit;
 pub mod kernel;
+#[cfg(target_arch = "x86_64")]
+mod simd;
 
 use std::borrow::Cow;
 use std::fs::File;
