@@ -313,7 +313,7 @@ fn combine_fma(t: &ColumnTable, c: f32, coef: &mut [Row8; COEFFS]) {
 
 impl Column {
     /// `F + c ∇²F` at `s = q²` (0 for `s >= 4`), evaluated in `f32` from
-    /// `s` rounded to `f32`, as every row of `Column::row` does.
+    /// `s` rounded to `f32`, as every pixel of [`Column::rows`] is.
     pub fn value(&self, s: f64) -> f64 {
         f64::from(self.value_f32(s as f32))
     }
@@ -361,6 +361,15 @@ impl Column {
     }
 }
 
+/// `s = (u0 + k a)² + v2` at pixel `k` of a row, in `f32` from `u0`, `a`
+/// and `v2` rounded to `f32`, by two fused multiply-adds (as the vector
+/// paths form it: the same bits).
+#[inline(always)]
+fn row_s(k: u32, u0: f64, a: f64, v2: f64) -> f32 {
+    let u = (k as f32).mul_add(a as f32, u0 as f32);
+    u.mul_add(u, v2 as f32)
+}
+
 /// [`Column::rows`], one pixel at a time. Not inlined: as a leaf of its
 /// own its loop keeps every value in a register.
 #[inline(never)]
@@ -369,8 +378,7 @@ fn rows_scalar(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]
     let mut at = 0;
     for &(u0, v2, n) in rows {
         for (k, o) in out[at..at + n].iter_mut().enumerate() {
-            let u = u0 + k as u32 as f64 * a;
-            *o = col.value(u * u + v2);
+            *o = f64::from(col.value_f32(row_s(k as u32, u0, a, v2)));
             sum += *o;
         }
         at += n;
@@ -378,8 +386,8 @@ fn rows_scalar(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]
     sum
 }
 
-/// [`Column::rows`], [`Lanes::N`] pixels at a time: `s` in `f64` as the
-/// scalar path computes it, rounded to `f32`, each pixel's coefficients
+/// [`Column::rows`], [`Lanes::N`] pixels at a time: `s` as [`row_s`]
+/// forms it, each pixel's coefficients
 /// picked from the eight pieces by one permutation per power. A row's last
 /// `N` are stored whole (the next row overwrites the extra ones) and summed
 /// without the extra ones.
@@ -405,22 +413,18 @@ unsafe fn rows_simd<L: Lanes>(
             L::pieces(col.scale.0.as_ptr()),
             L::pieces(col.offset.0.as_ptr()),
         );
-        let va = L::splat_pd(a);
-        let lanes = L::iota_pd();
-        let step = L::splat_pd(half as f64);
+        let va = L::splat_ps(a as f32);
+        let step = L::splat_ps(L::N as f32);
         let support = L::splat_ps(4.0);
         let mut acc = L::splat_pd(0.0);
         let mut at = 0;
         for &(u0, v2, n) in rows {
-            let (vu0, vv2) = (L::splat_pd(u0), L::splat_pd(v2));
+            let (vu0, vv2) = (L::splat_ps(u0 as f32), L::splat_ps(v2 as f32));
+            let mut kv = L::iota_ps();
             let mut k = 0;
             while k < n {
-                let k0 = L::add_pd(L::splat_pd(k as u32 as f64), lanes);
-                let k1 = L::add_pd(k0, step);
-                let s = L::join(
-                    square_plus::<L>(k0, va, vu0, vv2),
-                    square_plus::<L>(k1, va, vu0, vv2),
-                );
+                let u = L::fmadd_ps(kv, va, vu0);
+                let s = L::fmadd_ps(u, u, vv2);
                 let piece = L::exponent_above(s, 121);
                 let t = L::fmadd_ps(s, L::pick(scale, piece), L::pick(offset, piece));
                 let mut p = L::pick(coef[COEFFS - 1], piece);
@@ -436,25 +440,12 @@ unsafe fn rows_simd<L: Lanes>(
                     hi = L::first(hi, (n - k).saturating_sub(half));
                 }
                 acc = L::add_pd(acc, L::add_pd(lo, hi));
+                kv = L::add_ps(kv, step);
                 k += L::N;
             }
             at += n;
         }
         L::sum_pd(acc)
-    }
-}
-
-/// `s = (u0 + k a)² + v2` at the pixels `k`, unfused, as the scalar path.
-///
-/// # Safety
-/// The processor must have the features of `L`.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-unsafe fn square_plus<L: Lanes>(k: L::Pd, a: L::Pd, u0: L::Pd, v2: L::Pd) -> L::Pd {
-    // SAFETY: the caller guarantees the features.
-    unsafe {
-        let u = L::add_pd(L::mul_pd(k, a), u0);
-        L::add_pd(L::mul_pd(u, u), v2)
     }
 }
 
@@ -652,9 +643,12 @@ mod tests {
     #[test]
     fn a_row_holds_the_table_at_each_pixel_centre() {
         // Rows of 1 to 85 pixels (every length modulo sixteen), crossing
-        // the support's edge, on every vector path the processor has, the
-        // dispatched one and the plain one, against the table one value at
-        // a time.
+        // the support's edge, on every vector path the processor has and
+        // the dispatched one, each the same bits as the plain one, and
+        // that against the table at `s` formed in `f64`: in `f32`, `s` is
+        // good to about 1e-6 (a few 2^-24 of 4), and |dF/ds| <= 0.66 (its
+        // value at s = 0, 1.4 F(0)), so a pixel is good to 2e-6 of F(0)
+        // (2.3e-7 in these rows).
         type Path = fn(&Column, &[(f64, f64, usize)], f64, &mut [f64]) -> f64;
         let mut paths: Vec<Path> = Vec::new();
         #[cfg(target_arch = "x86_64")]
@@ -704,17 +698,12 @@ mod tests {
                 all.push((out, sum));
             }
             for (out, sum) in &all {
-                for k in 0..n {
-                    assert!(
-                        (out[k] - want[k]).abs() < 1e-14 * f0,
-                        "{u0} {a} {v2}, pixel {k}"
-                    );
-                }
+                assert_eq!(out[..n], plain[..], "{u0} {a} {v2}");
                 assert!((sum - out[..n].iter().sum::<f64>()).abs() < 1e-13 * f0);
             }
             for k in 0..n {
                 assert!(
-                    (plain[k] - want[k]).abs() < 1e-15 * f0,
+                    (plain[k] - want[k]).abs() < 2e-6 * f0,
                     "{u0} {a} {v2}, pixel {k}"
                 );
             }

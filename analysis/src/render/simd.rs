@@ -30,6 +30,10 @@ pub(super) trait Lanes {
     unsafe fn pieces(p: *const f32) -> Self::Ps;
     /// `v` in every lane.
     unsafe fn splat_ps(v: f32) -> Self::Ps;
+    /// `0, 1, .. N - 1`.
+    unsafe fn iota_ps() -> Self::Ps;
+    /// `a + b`.
+    unsafe fn add_ps(a: Self::Ps, b: Self::Ps) -> Self::Ps;
     /// `a b + c`, rounded once.
     unsafe fn fmadd_ps(a: Self::Ps, b: Self::Ps, c: Self::Ps) -> Self::Ps;
     /// The lanes of `r` numbered by `i` (each in `0..8`).
@@ -38,19 +42,13 @@ pub(super) trait Lanes {
     unsafe fn exponent_above(s: Self::Ps, bias: i32) -> Self::Pi;
     /// `p` where `s < lim`, 0 elsewhere (and where `s` is NaN).
     unsafe fn below(p: Self::Ps, s: Self::Ps, lim: Self::Ps) -> Self::Ps;
-    /// `lo` and `hi` rounded to `f32`, `lo` in the lower lanes.
-    unsafe fn join(lo: Self::Pd, hi: Self::Pd) -> Self::Ps;
     /// The lower and upper halves of `p` widened to `f64`.
     unsafe fn split(p: Self::Ps) -> (Self::Pd, Self::Pd);
 
     /// `v` in every lane.
     unsafe fn splat_pd(v: f64) -> Self::Pd;
-    /// `0, 1, .. N / 2 - 1`.
-    unsafe fn iota_pd() -> Self::Pd;
     /// `a + b`.
     unsafe fn add_pd(a: Self::Pd, b: Self::Pd) -> Self::Pd;
-    /// `a b`.
-    unsafe fn mul_pd(a: Self::Pd, b: Self::Pd) -> Self::Pd;
     /// `d` in lanes below `n`, 0 above.
     unsafe fn first(d: Self::Pd, n: usize) -> Self::Pd;
     /// The sum of the lanes.
@@ -95,6 +93,14 @@ impl Lanes for Avx2 {
         unsafe { _mm256_set1_ps(v) }
     }
     #[inline(always)]
+    unsafe fn iota_ps() -> __m256 {
+        unsafe { _mm256_set_ps(7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0) }
+    }
+    #[inline(always)]
+    unsafe fn add_ps(a: __m256, b: __m256) -> __m256 {
+        unsafe { _mm256_add_ps(a, b) }
+    }
+    #[inline(always)]
     unsafe fn fmadd_ps(a: __m256, b: __m256, c: __m256) -> __m256 {
         unsafe { _mm256_fmadd_ps(a, b, c) }
     }
@@ -119,10 +125,6 @@ impl Lanes for Avx2 {
         unsafe { _mm256_and_ps(p, _mm256_cmp_ps::<_CMP_LT_OQ>(s, lim)) }
     }
     #[inline(always)]
-    unsafe fn join(lo: __m256d, hi: __m256d) -> __m256 {
-        unsafe { _mm256_set_m128(_mm256_cvtpd_ps(hi), _mm256_cvtpd_ps(lo)) }
-    }
-    #[inline(always)]
     unsafe fn split(p: __m256) -> (__m256d, __m256d) {
         unsafe {
             (
@@ -136,16 +138,8 @@ impl Lanes for Avx2 {
         unsafe { _mm256_set1_pd(v) }
     }
     #[inline(always)]
-    unsafe fn iota_pd() -> __m256d {
-        unsafe { _mm256_set_pd(3.0, 2.0, 1.0, 0.0) }
-    }
-    #[inline(always)]
     unsafe fn add_pd(a: __m256d, b: __m256d) -> __m256d {
         unsafe { _mm256_add_pd(a, b) }
-    }
-    #[inline(always)]
-    unsafe fn mul_pd(a: __m256d, b: __m256d) -> __m256d {
-        unsafe { _mm256_mul_pd(a, b) }
     }
     #[inline(always)]
     unsafe fn first(d: __m256d, n: usize) -> __m256d {
@@ -178,6 +172,19 @@ impl Lanes for Avx512 {
         unsafe { _mm512_set1_ps(v) }
     }
     #[inline(always)]
+    unsafe fn iota_ps() -> __m512 {
+        unsafe {
+            _mm512_set_ps(
+                15.0, 14.0, 13.0, 12.0, 11.0, 10.0, 9.0, 8.0, 7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0,
+                0.0,
+            )
+        }
+    }
+    #[inline(always)]
+    unsafe fn add_ps(a: __m512, b: __m512) -> __m512 {
+        unsafe { _mm512_add_ps(a, b) }
+    }
+    #[inline(always)]
     unsafe fn fmadd_ps(a: __m512, b: __m512, c: __m512) -> __m512 {
         unsafe { _mm512_fmadd_ps(a, b, c) }
     }
@@ -202,14 +209,6 @@ impl Lanes for Avx512 {
         unsafe { _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_LT_OQ>(s, lim), p) }
     }
     #[inline(always)]
-    unsafe fn join(lo: __m512d, hi: __m512d) -> __m512 {
-        unsafe {
-            let lo = _mm256_castps_pd(_mm512_cvtpd_ps(lo));
-            let hi = _mm256_castps_pd(_mm512_cvtpd_ps(hi));
-            _mm512_castpd_ps(_mm512_insertf64x4::<1>(_mm512_castpd256_pd512(lo), hi))
-        }
-    }
-    #[inline(always)]
     unsafe fn split(p: __m512) -> (__m512d, __m512d) {
         unsafe {
             let d = _mm512_castps_pd(p);
@@ -224,16 +223,8 @@ impl Lanes for Avx512 {
         unsafe { _mm512_set1_pd(v) }
     }
     #[inline(always)]
-    unsafe fn iota_pd() -> __m512d {
-        unsafe { _mm512_set_pd(7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0) }
-    }
-    #[inline(always)]
     unsafe fn add_pd(a: __m512d, b: __m512d) -> __m512d {
         unsafe { _mm512_add_pd(a, b) }
-    }
-    #[inline(always)]
-    unsafe fn mul_pd(a: __m512d, b: __m512d) -> __m512d {
-        unsafe { _mm512_mul_pd(a, b) }
     }
     #[inline(always)]
     unsafe fn first(d: __m512d, n: usize) -> __m512d {
