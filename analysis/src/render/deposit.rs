@@ -414,11 +414,13 @@ fn column_large<const C: usize>(
         if v2 >= SUPPORT * SUPPORT {
             continue;
         }
-        // Centres with |u| < c, widened by two pixels on each side against
-        // the rounding of the conversions; F is zero beyond the support.
+        // Centres with |u| < c: pixels from floor((-c - u0)/a) + 1 to
+        // ceil((c - u0)/a) - 1, which the truncations (towards zero, at
+        // most one pixel outwards) hold, widened by one pixel on each side
+        // against rounding; F is zero beyond the support.
         let c = (SUPPORT * SUPPORT - v2).sqrt();
-        let lo = (((-c - u0) * inv_a) as i64 - 2).max(first);
-        let hi = (((c - u0) * inv_a) as i64 + 2).min(last);
+        let lo = (((-c - u0) * inv_a) as i64 - 1).max(first);
+        let hi = (((c - u0) * inv_a) as i64 + 1).min(last);
         if lo > hi {
             continue;
         }
