@@ -1,7 +1,9 @@
 //! Runs the reference disc as `discdiag simulate --scene disc` does
 //! (`refresh`, then `advance_to` every pi/2 and to `tmax`), without writing
 //! snapshots, and prints the work, the CPU time and the conserved totals:
-//! the figures of docs/performance.md without the I/O crates.
+//! the figures of docs/performance.md without the I/O crates. As there,
+//! the run goes inside a thread pool, so that the serial parts of a step
+//! run on one of its workers.
 //!
 //! `cargo run --release -p discdiag-sim --example disc_run -- N TMAX BETA`
 //! (defaults 20000, 2, 2: MG83 with alpha = 1); `RAYON_NUM_THREADS` sets
@@ -22,7 +24,11 @@ fn cpu_seconds() -> Option<f64> {
     Some((ticks(11)? + ticks(12)?) / 100.0)
 }
 
-fn main() -> Result<(), Box<dyn Error>> {
+fn main() -> Result<(), Box<dyn Error + Send + Sync>> {
+    rayon::ThreadPoolBuilder::new().build()?.install(run)
+}
+
+fn run() -> Result<(), Box<dyn Error + Send + Sync>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let n: usize = args.first().map_or(Ok(20_000), |s| s.parse())?;
     let tmax: f64 = args.get(1).map_or(Ok(2.0), |s| s.parse())?;
