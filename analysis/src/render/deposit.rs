@@ -180,8 +180,9 @@ struct Packed<const C: usize> {
 /// cell of the image holding their centre, cells along a Z-order (Morton)
 /// curve, so that the particles one after the other touch the same pixels
 /// while these are in the cache (at 2048 x 2048 pixels this alone makes a
-/// render 1.7 times faster). A counting sort: two passes over the
-/// particles.
+/// render 1.7 times faster). A stable counting sort, one chunk of the
+/// particles per thread, each counting its own and writing them to their
+/// slots.
 fn sorted<const C: usize>(grid: &Grid, p: &Particles<C>) -> Vec<Packed<C>> {
     let side = grid.nx.max(grid.ny);
     let cell = side.div_ceil(ORDER_CELLS).max(ORDER_CELL) as f64 * grid.dx;
@@ -193,36 +194,72 @@ fn sorted<const C: usize>(grid: &Grid, p: &Particles<C>) -> Vec<Packed<C>> {
             .zip(p.y)
             .map(|(&x, &y)| morton(at(x, grid.x0), at(y, grid.y0)))
             .collect();
-    let mut next = vec![0usize; ORDER_CELLS * ORDER_CELLS];
-    for &k in &key {
-        next[usize::from(k)] += 1;
-    }
+    let n = key.len();
+    let cells = ORDER_CELLS * ORDER_CELLS;
+    let chunk = n.div_ceil(rayon::current_num_threads().max(1)).max(1);
+    // Each chunk's first slot in each cell: the cells in order, and within
+    // a cell the chunks in order, so that the sort is stable.
+    let mut next: Vec<Vec<usize>> = key
+        .par_chunks(chunk)
+        .map(|ks| {
+            let mut count = vec![0usize; cells];
+            for &k in ks {
+                count[usize::from(k)] += 1;
+            }
+            count
+        })
+        .collect();
     let mut total = 0;
-    for c in &mut next {
-        let count = *c;
-        *c = total;
-        total += count;
+    for c in 0..cells {
+        for count in &mut next {
+            let v = count[c];
+            count[c] = total;
+            total += v;
+        }
     }
-    let empty = Packed {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        h: 0.0,
-        w: [0.0; C],
-    };
-    let mut out = vec![empty; key.len()];
-    for (j, &k) in key.iter().enumerate() {
-        let slot = &mut next[usize::from(k)];
-        out[*slot] = Packed {
-            x: p.x[j],
-            y: p.y[j],
-            z: p.z[j],
-            h: p.h[j],
-            w: std::array::from_fn(|c| p.w[c][j]),
-        };
-        *slot += 1;
-    }
+    let mut out: Vec<Packed<C>> = Vec::with_capacity(n);
+    let slots = Slots(out.spare_capacity_mut().as_mut_ptr());
+    key.par_chunks(chunk)
+        .zip(next.par_iter_mut())
+        .enumerate()
+        .for_each(|(t, (ks, next))| {
+            for (k, &key) in ks.iter().enumerate() {
+                let j = t * chunk + k;
+                let slot = &mut next[usize::from(key)];
+                let q = Packed {
+                    x: p.x[j],
+                    y: p.y[j],
+                    z: p.z[j],
+                    h: p.h[j],
+                    w: std::array::from_fn(|c| p.w[c][j]),
+                };
+                // SAFETY: the slots of the chunks' cells are disjoint ranges
+                // below n (the prefix sums above), each slot taken once.
+                unsafe { slots.write(*slot, q) };
+                *slot += 1;
+            }
+        });
+    // SAFETY: the counts add up to n, so every slot below n was written.
+    unsafe { out.set_len(n) };
     out
+}
+
+/// The uninitialised slots of [`sorted`]'s output, written from several
+/// threads at disjoint indices.
+struct Slots<T>(*mut std::mem::MaybeUninit<T>);
+
+// SAFETY: the threads write disjoint slots (see `sorted`).
+unsafe impl<T: Send> Sync for Slots<T> {}
+
+impl<T> Slots<T> {
+    /// Writes `v` into slot `i`.
+    ///
+    /// # Safety
+    /// `i` is inside the allocation and no other thread writes it.
+    unsafe fn write(&self, i: usize, v: T) {
+        // SAFETY: as the caller promises.
+        unsafe { (*self.0.add(i)).write(v) };
+    }
 }
 
 /// The Z-order index of cell `(i, j)`, both below 256: the bits of `i` and
