@@ -22,7 +22,7 @@
 use discdiag_sim::kernel::SUPPORT;
 use rayon::prelude::*;
 
-use super::kernel::{ColumnTable, CornerTable, plane_integral, point};
+use super::kernel::{ColumnTable, Coord, CornerTable, plane_integral, point};
 
 /// Particles smaller than this many pixels (in `h`) take the exact
 /// corner-table path in column images; larger ones the corrected pixel
@@ -103,7 +103,7 @@ pub enum Kernel {
 struct Scratch {
     a: Vec<f64>,
     b: Vec<f64>,
-    u: Vec<(usize, f64)>,
+    u: Vec<Coord>,
     vals: Vec<f64>,
     runs: Vec<(usize, usize)>,
     rows: Vec<(f64, f64, usize)>,
@@ -398,23 +398,20 @@ fn column_small<const C: usize>(
     let g = CornerTable::get();
     s.u.clear();
     s.u.extend((i0..=i1 + 1).map(|c| CornerTable::coord((grid.x0 + c as f64 * dx - x) / h)));
-    let corner_row = |k: usize, out: &mut Vec<f64>, u: &[(usize, f64)]| {
-        let v = CornerTable::coord((grid.y0 + k as f64 * dx - y) / h);
-        out.clear();
-        out.extend(u.iter().map(|&cu| g.at(cu, v)));
-    };
+    let v = |k: usize| CornerTable::coord((grid.y0 + k as f64 * dx - y) / h);
     let cols = i1 - i0 + 1;
     let amp: [f64; C] = std::array::from_fn(|c| w[c] / (dx * dx));
-    corner_row(j0, &mut s.a, &s.u);
+    g.row(&s.u, v(j0), &mut s.a);
     for j in j0..=j1 {
-        corner_row(j + 1, &mut s.b, &s.u);
-        s.vals.clear();
-        s.vals.extend(
-            s.b.windows(2)
-                .zip(s.a.windows(2))
-                .map(|(b, a)| (b[1] - b[0]) - (a[1] - a[0])),
-        );
-        add_runs(img, &[(j * grid.nx + i0, cols)], &s.vals, amp);
+        g.row(&s.u, v(j + 1), &mut s.b);
+        let start = (j * grid.nx + i0) * C;
+        let px = &mut img[start..start + cols * C];
+        for ((dst, b), a) in px.chunks_exact_mut(C).zip(s.b.windows(2)).zip(s.a.windows(2)) {
+            let m = (b[1] - b[0]) - (a[1] - a[0]);
+            for c in 0..C {
+                dst[c] += amp[c] * m;
+            }
+        }
         std::mem::swap(&mut s.a, &mut s.b);
     }
 }

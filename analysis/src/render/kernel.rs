@@ -530,23 +530,56 @@ impl CornerTable {
     /// The table coordinate of `u` (units of `h`, clamped to the support):
     /// the cell index and the fraction within it.
     #[inline(always)]
-    pub fn coord(u: f64) -> (usize, f64) {
+    pub fn coord(u: f64) -> Coord {
         let t = (u.clamp(-SUPPORT, SUPPORT) + SUPPORT) * (CORNER_CELLS as f64 / (2.0 * SUPPORT));
         let i = (t as usize).min(CORNER_CELLS - 1);
-        (i, t - i as f64)
+        Coord { i, f: t - i as f64 }
+    }
+
+    /// The two table rows `j` and `j + 1` of a coordinate's cell.
+    #[inline(always)]
+    fn rows(&self, v: Coord) -> &[f64; 2 * (CORNER_CELLS + 1)] {
+        let k = v.i.min(CORNER_CELLS - 1) * (CORNER_CELLS + 1);
+        self.g[k..k + 2 * (CORNER_CELLS + 1)]
+            .try_into()
+            .expect("a cell's two rows lie inside the table")
     }
 
     /// `G` at table coordinates `(x, y)` from [`CornerTable::coord`],
     /// bilinear.
     #[inline(always)]
-    pub fn at(&self, (i, fx): (usize, f64), (j, fy): (usize, f64)) -> f64 {
-        let w = CORNER_CELLS + 1;
-        let k = j * w + i;
-        let (b, t) = (&self.g[k..k + 2], &self.g[k + w..k + w + 2]);
-        let lo = b[0] + fx * (b[1] - b[0]);
-        let hi = t[0] + fx * (t[1] - t[0]);
+    pub fn at(&self, x: Coord, y: Coord) -> f64 {
+        Self::bilinear(self.rows(y), x, y.f)
+    }
+
+    /// `G` at `(x, y)` for every `x` of `xs` (one row of corners), into
+    /// `out`: the values of [`CornerTable::at`], the table's two rows
+    /// looked up once.
+    pub fn row(&self, xs: &[Coord], y: Coord, out: &mut Vec<f64>) {
+        let rows = self.rows(y);
+        out.clear();
+        out.extend(xs.iter().map(|&x| Self::bilinear(rows, x, y.f)));
+    }
+
+    /// Bilinear interpolation in a cell of `rows` (from [`Self::rows`]).
+    #[inline(always)]
+    fn bilinear(rows: &[f64; 2 * (CORNER_CELLS + 1)], x: Coord, fy: f64) -> f64 {
+        const W: usize = CORNER_CELLS + 1;
+        // The clamp (a no-op: `coord` keeps the index below the last cell)
+        // bounds the four indices by the array's length.
+        let i = x.i.min(CORNER_CELLS - 1);
+        let lo = rows[i] + x.f * (rows[i + 1] - rows[i]);
+        let hi = rows[W + i] + x.f * (rows[W + i + 1] - rows[W + i]);
         lo + fy * (hi - lo)
     }
+}
+
+/// A coordinate of the [`CornerTable`]: the cell (below the last) and the
+/// fraction within it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Coord {
+    i: usize,
+    f: f64,
 }
 
 #[cfg(test)]
