@@ -406,7 +406,11 @@ fn column_small<const C: usize>(
         g.row(&s.u, v(j + 1), &mut s.b);
         let start = (j * grid.nx + i0) * C;
         let px = &mut img[start..start + cols * C];
-        for ((dst, b), a) in px.chunks_exact_mut(C).zip(s.b.windows(2)).zip(s.a.windows(2)) {
+        for ((dst, b), a) in px
+            .chunks_exact_mut(C)
+            .zip(s.b.windows(2))
+            .zip(s.a.windows(2))
+        {
             let m = (b[1] - b[0]) - (a[1] - a[0]);
             for c in 0..C {
                 dst[c] += amp[c] * m;
