@@ -404,18 +404,13 @@ fn column_small<const C: usize>(
     g.row(&s.u, v(j0), &mut s.a);
     for j in j0..=j1 {
         g.row(&s.u, v(j + 1), &mut s.b);
-        let start = (j * grid.nx + i0) * C;
-        let px = &mut img[start..start + cols * C];
-        for ((dst, b), a) in px
-            .chunks_exact_mut(C)
-            .zip(s.b.windows(2))
-            .zip(s.a.windows(2))
-        {
-            let m = (b[1] - b[0]) - (a[1] - a[0]);
-            for c in 0..C {
-                dst[c] += amp[c] * m;
-            }
-        }
+        s.vals.clear();
+        s.vals.extend(
+            s.b.windows(2)
+                .zip(s.a.windows(2))
+                .map(|(b, a)| (b[1] - b[0]) - (a[1] - a[0])),
+        );
+        add_runs(img, &[(j * grid.nx + i0, cols)], &s.vals, amp);
         std::mem::swap(&mut s.a, &mut s.b);
     }
 }
