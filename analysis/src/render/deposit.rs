@@ -22,7 +22,7 @@
 use discdiag_sim::kernel::SUPPORT;
 use rayon::prelude::*;
 
-use super::kernel::{ColumnTable, CornerTable, plane_integral, point};
+use super::kernel::{ColumnTable, Coord, CornerTable, plane_integral, point};
 
 /// Particles smaller than this many pixels (in `h`) take the exact
 /// corner-table path in column images; larger ones the corrected pixel
@@ -103,7 +103,7 @@ pub enum Kernel {
 struct Scratch {
     a: Vec<f64>,
     b: Vec<f64>,
-    u: Vec<(usize, f64)>,
+    u: Vec<Coord>,
     vals: Vec<f64>,
     runs: Vec<(usize, usize)>,
     rows: Vec<(f64, f64, usize)>,
@@ -180,8 +180,9 @@ struct Packed<const C: usize> {
 /// cell of the image holding their centre, cells along a Z-order (Morton)
 /// curve, so that the particles one after the other touch the same pixels
 /// while these are in the cache (at 2048 x 2048 pixels this alone makes a
-/// render 1.7 times faster). A counting sort: two passes over the
-/// particles.
+/// render 1.7 times faster). A stable counting sort, one chunk of the
+/// particles per thread, each counting its own and writing them to their
+/// slots.
 fn sorted<const C: usize>(grid: &Grid, p: &Particles<C>) -> Vec<Packed<C>> {
     let side = grid.nx.max(grid.ny);
     let cell = side.div_ceil(ORDER_CELLS).max(ORDER_CELL) as f64 * grid.dx;
@@ -193,36 +194,72 @@ fn sorted<const C: usize>(grid: &Grid, p: &Particles<C>) -> Vec<Packed<C>> {
             .zip(p.y)
             .map(|(&x, &y)| morton(at(x, grid.x0), at(y, grid.y0)))
             .collect();
-    let mut next = vec![0usize; ORDER_CELLS * ORDER_CELLS];
-    for &k in &key {
-        next[usize::from(k)] += 1;
-    }
+    let n = key.len();
+    let cells = ORDER_CELLS * ORDER_CELLS;
+    let chunk = n.div_ceil(rayon::current_num_threads().max(1)).max(1);
+    // Each chunk's first slot in each cell: the cells in order, and within
+    // a cell the chunks in order, so that the sort is stable.
+    let mut next: Vec<Vec<usize>> = key
+        .par_chunks(chunk)
+        .map(|ks| {
+            let mut count = vec![0usize; cells];
+            for &k in ks {
+                count[usize::from(k)] += 1;
+            }
+            count
+        })
+        .collect();
     let mut total = 0;
-    for c in &mut next {
-        let count = *c;
-        *c = total;
-        total += count;
+    for c in 0..cells {
+        for count in &mut next {
+            let v = count[c];
+            count[c] = total;
+            total += v;
+        }
     }
-    let empty = Packed {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        h: 0.0,
-        w: [0.0; C],
-    };
-    let mut out = vec![empty; key.len()];
-    for (j, &k) in key.iter().enumerate() {
-        let slot = &mut next[usize::from(k)];
-        out[*slot] = Packed {
-            x: p.x[j],
-            y: p.y[j],
-            z: p.z[j],
-            h: p.h[j],
-            w: std::array::from_fn(|c| p.w[c][j]),
-        };
-        *slot += 1;
-    }
+    let mut out: Vec<Packed<C>> = Vec::with_capacity(n);
+    let slots = Slots(out.spare_capacity_mut().as_mut_ptr());
+    key.par_chunks(chunk)
+        .zip(next.par_iter_mut())
+        .enumerate()
+        .for_each(|(t, (ks, next))| {
+            for (k, &key) in ks.iter().enumerate() {
+                let j = t * chunk + k;
+                let slot = &mut next[usize::from(key)];
+                let q = Packed {
+                    x: p.x[j],
+                    y: p.y[j],
+                    z: p.z[j],
+                    h: p.h[j],
+                    w: std::array::from_fn(|c| p.w[c][j]),
+                };
+                // SAFETY: the slots of the chunks' cells are disjoint ranges
+                // below n (the prefix sums above), each slot taken once.
+                unsafe { slots.write(*slot, q) };
+                *slot += 1;
+            }
+        });
+    // SAFETY: the counts add up to n, so every slot below n was written.
+    unsafe { out.set_len(n) };
     out
+}
+
+/// The uninitialised slots of [`sorted`]'s output, written from several
+/// threads at disjoint indices.
+struct Slots<T>(*mut std::mem::MaybeUninit<T>);
+
+// SAFETY: the threads write disjoint slots (see `sorted`).
+unsafe impl<T: Send> Sync for Slots<T> {}
+
+impl<T> Slots<T> {
+    /// Writes `v` into slot `i`.
+    ///
+    /// # Safety
+    /// `i` is inside the allocation and no other thread writes it.
+    unsafe fn write(&self, i: usize, v: T) {
+        // SAFETY: as the caller promises.
+        unsafe { (*self.0.add(i)).write(v) };
+    }
 }
 
 /// The Z-order index of cell `(i, j)`, both below 256: the bits of `i` and
@@ -361,16 +398,12 @@ fn column_small<const C: usize>(
     let g = CornerTable::get();
     s.u.clear();
     s.u.extend((i0..=i1 + 1).map(|c| CornerTable::coord((grid.x0 + c as f64 * dx - x) / h)));
-    let corner_row = |k: usize, out: &mut Vec<f64>, u: &[(usize, f64)]| {
-        let v = CornerTable::coord((grid.y0 + k as f64 * dx - y) / h);
-        out.clear();
-        out.extend(u.iter().map(|&cu| g.at(cu, v)));
-    };
+    let v = |k: usize| CornerTable::coord((grid.y0 + k as f64 * dx - y) / h);
     let cols = i1 - i0 + 1;
     let amp: [f64; C] = std::array::from_fn(|c| w[c] / (dx * dx));
-    corner_row(j0, &mut s.a, &s.u);
+    g.row(&s.u, v(j0), &mut s.a);
     for j in j0..=j1 {
-        corner_row(j + 1, &mut s.b, &s.u);
+        g.row(&s.u, v(j + 1), &mut s.b);
         s.vals.clear();
         s.vals.extend(
             s.b.windows(2)
