@@ -124,7 +124,8 @@ mod avx {
         #[inline(always)]
         pub(crate) fn to_array(self) -> [f64; 4] {
             let mut out = [0.0; 4];
-            // `out` holds four values.
+            // SAFETY: an `F64x4` exists only where AVX2 is there; `out`
+            // holds four values.
             unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
             out
         }

@@ -545,16 +545,9 @@ impl CornerTable {
             .expect("a cell's two rows lie inside the table")
     }
 
-    /// `G` at table coordinates `(x, y)` from [`CornerTable::coord`],
-    /// bilinear.
-    #[inline(always)]
-    pub fn at(&self, x: Coord, y: Coord) -> f64 {
-        Self::bilinear(self.rows(y), x, y.f)
-    }
-
-    /// `G` at `(x, y)` for every `x` of `xs` (one row of corners), into
-    /// `out`: the values of [`CornerTable::at`], the table's two rows
-    /// looked up once.
+    /// `G` at table coordinates `(x, y)` (from [`CornerTable::coord`]),
+    /// bilinear, for every `x` of `xs` (one row of corners), into `out`:
+    /// the table's two rows of `y` looked up once.
     pub fn row(&self, xs: &[Coord], y: Coord, out: &mut Vec<f64>) {
         let rows = self.rows(y);
         out.clear();
@@ -761,7 +754,11 @@ mod tests {
         assert_eq!(t.corrected(4.0, 0.1), 0.0);
         assert_eq!(t.corrected(9.0, 0.1), 0.0);
         let g = CornerTable::get();
-        let at = |u: f64, v: f64| g.at(CornerTable::coord(u), CornerTable::coord(v));
+        let at = |u: f64, v: f64| {
+            let mut out = Vec::new();
+            g.row(&[CornerTable::coord(u)], CornerTable::coord(v), &mut out);
+            out[0]
+        };
         assert_eq!(at(2.0, 2.0), 1.0);
         assert_eq!(at(-2.0, 1.0), 0.0);
         assert_eq!(at(5.0, 5.0), 1.0);
