@@ -73,6 +73,13 @@ fn parse_slice(s: &str) -> Result<f64, String> {
 
 /// Runs `discdiag render`.
 pub fn run(a: Args) -> Result<()> {
+    for out in &a.output {
+        render::check_output(out).map_err(|e| anyhow!(e))?;
+    }
+    crate::outputs::refuse_inputs(
+        [a.snapshot.as_path()],
+        a.output.iter().map(PathBuf::as_path),
+    )?;
     let mode = match a.slice {
         Some(z) => Mode::Slice {
             z,

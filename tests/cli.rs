@@ -267,6 +267,10 @@ fn no_command_writes_over_one_of_its_inputs() {
         // A later snapshot of the series is an input too.
         refused(&[cmd, &[other, snap.as_str(), "-o", &link]].concat());
     }
+    for out in [&snap, &link, &hard] {
+        refused(&["render", &snap, "-o", out]);
+    }
+    refused(&["render", &native, "-o", &png]);
     refused(&["sigma", &ascii, "-o", &ascii]);
     refused(&["convert", &native, "--columns", "x,y,z,m,h", "-o", &native]);
     refused(&["convert", &snap, "-o", &snap]);

@@ -129,6 +129,21 @@ fn render_edge_on_slices_and_means() {
         dir.path().join("x.tiff").to_str().unwrap(),
     ]);
     assert_clear_error(&bad, "x.tiff: cannot tell the output format");
+    // A bad output among good ones is refused before any is written.
+    let first = dir.path().join("first.npy");
+    let bad = discdiag(&[
+        "render",
+        s,
+        "-o",
+        first.to_str().unwrap(),
+        "-o",
+        dir.path().join("x.tiff").to_str().unwrap(),
+    ]);
+    assert_clear_error(&bad, "x.tiff: cannot tell the output format");
+    assert!(
+        !first.exists(),
+        "first.npy was written before the bad output"
+    );
     let bad = discdiag(&[
         "render",
         s,

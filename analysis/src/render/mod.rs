@@ -528,17 +528,45 @@ pub fn write_npy(path: &Path, img: &Image) -> Result<()> {
     })
 }
 
+/// What [`write`] makes of an output path, by its extension.
+enum Output {
+    /// `.png` or `.svg`: the figure.
+    Figure,
+    /// `.npy`: the array.
+    Npy,
+    /// `.csv`, `.parquet` or `.json`: one row per pixel.
+    Table,
+}
+
+impl Output {
+    /// The output `path` names, or the error that it names none.
+    fn of(path: &Path) -> Result<Self> {
+        match crate::io::extension(path).as_deref() {
+            Some("png" | "svg") => Ok(Output::Figure),
+            Some("npy") => Ok(Output::Npy),
+            Some("csv" | "parquet" | "json") => Ok(Output::Table),
+            _ => Err(Error::format(
+                path,
+                "cannot tell the output format from the extension (use .png, .svg, .npy, .csv, .parquet or .json)",
+            )),
+        }
+    }
+}
+
+/// Checks that [`write`] can tell the format of `path` from its extension,
+/// so that a command can refuse a bad output before it renders or writes
+/// anything.
+pub fn check_output(path: &Path) -> Result<()> {
+    Output::of(path).map(|_| ())
+}
+
 /// Writes the image to `path` in the format its extension names: `.png` or
 /// `.svg` (the figure `fig` makes), `.npy` (the array), `.csv`, `.parquet`
 /// or `.json` (one row per pixel, see [`Diagnostic::table`]).
 pub fn write(path: &Path, img: &Image, fig: impl FnOnce() -> Figure) -> Result<()> {
-    match crate::io::extension(path).as_deref() {
-        Some("png" | "svg") => plot::save(path, &fig()),
-        Some("npy") => write_npy(path, img),
-        Some("csv" | "parquet" | "json") => crate::global::write(path, img),
-        _ => Err(Error::format(
-            path,
-            "cannot tell the output format from the extension (use .png, .svg, .npy, .csv, .parquet or .json)",
-        )),
+    match Output::of(path)? {
+        Output::Figure => plot::save(path, &fig()),
+        Output::Npy => write_npy(path, img),
+        Output::Table => crate::global::write(path, img),
     }
 }
