@@ -11,7 +11,9 @@
 //!    leapfrog's half-step velocity);
 //! 2. density (Eq. 3) and force (Eq. 1) of the particles whose step ends
 //!    (the active ones), using the velocities `v + a (t - t_b)` predicted
-//!    from each particle's last own step start `t_b`;
+//!    from each particle's last own step start `t_b` (for the particles the
+//!    force loop reads: the others' velocities are predicted when they are
+//!    read, and are the state's again at the end of the interval);
 //! 3. new steps for the active particles (below);
 //! 4. kicks. The star's pull on an active particle closes its old step and
 //!    opens its new one, `(dt_old + dt_new) / 2` times the acceleration.
@@ -53,6 +55,7 @@
 //! velocity, the one the conservation holds for) added to
 //! [`Accreted`](crate::state::Accreted).
 
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
@@ -183,6 +186,8 @@ pub struct Simulation {
     ti_end: Vec<u64>,
     /// Whether the particle is active in the current step.
     active_now: Vec<bool>,
+    /// The particles by the end of their current step.
+    ends: StepEnds,
     /// `dh/dt` at the particle's last density and force evaluation, from
     /// the continuity equation, to predict its `h` at the next one.
     dh_dt: Vec<f64>,
@@ -223,6 +228,7 @@ impl Simulation {
             ti_begin: vec![0; n],
             ti_end: vec![0; n],
             active_now: vec![false; n],
+            ends: StepEnds::default(),
             dh_dt: vec![0.0; n],
             dh_dt_before: vec![(0.0, 0.0); n],
             lists: NeighbourLists::default(),
@@ -287,7 +293,7 @@ impl Simulation {
         self.dh_dt_before.iter_mut().for_each(|r| *r = (0.0, 0.0));
         let all: Vec<usize> = (0..self.len()).collect();
         self.active_now.iter_mut().for_each(|a| *a = true);
-        let needs = self.update(&all)?;
+        let needs = self.update(&all, None)?;
         self.updates += all.len() as u64;
         for (&i, need) in all.iter().zip(&needs) {
             self.bin[i] = self.desired_bin(i, need.vsig, dt_top)?;
@@ -295,32 +301,34 @@ impl Simulation {
         // The bins are all new: find each particle's largest neighbour bin.
         let neighbour_bins = self.neighbour_bins(&all);
         self.finish_bins(&all, &neighbour_bins, dt_top);
+        self.ends = StepEnds::default();
         self.open_steps(&all, 0);
         self.kick(&all, 0, unit);
         self.active_now.iter_mut().for_each(|a| *a = false);
 
         let mut ti = 0u64;
         while ti < TI_END && !self.state.particles.is_empty() {
-            let ti_next = self.ti_end.iter().copied().min().unwrap_or(TI_END);
-            self.drift(span(ti_next - ti, unit));
+            let (ti_next, active) = self
+                .ends
+                .pop_first()
+                .ok_or_else(|| SimError::Internal("no particle's step ends".into()))?;
+            let inside = self.drift(span(ti_next - ti, unit));
             ti = ti_next;
             self.state.time = if ti == TI_END {
                 t_end
             } else {
                 t0 + span(ti, unit)
             };
-            let active: Vec<usize> = (0..self.len()).filter(|&i| self.ti_end[i] == ti).collect();
             for &i in &active {
                 self.active_now[i] = true;
             }
-            self.predict_velocities(ti, unit);
             self.predict_h(&active, ti, unit);
             if 2 * active.len() >= self.len() {
                 self.tree = build_tree(&self.state, self.step)?;
             } else {
                 self.refit()?;
             }
-            let forces = self.update(&active)?;
+            let forces = self.update(&active, Some((ti, unit)))?;
             if ti < TI_END {
                 for (&i, f) in active.iter().zip(&forces) {
                     let desired = self.desired_bin(i, f.vsig, dt_top)?;
@@ -337,7 +345,9 @@ impl Simulation {
             }
             self.step += 1;
             self.updates += active.len() as u64;
-            self.accrete()?;
+            if inside {
+                self.accrete()?;
+            }
             on_step(&StepInfo {
                 time: self.state.time,
                 step: self.step,
@@ -357,7 +367,7 @@ impl Simulation {
     pub fn refresh(&mut self) -> Result<(), SimError> {
         self.reorder()?;
         let all: Vec<usize> = (0..self.len()).collect();
-        self.update(&all)?;
+        self.update(&all, None)?;
         self.updates += all.len() as u64;
         Ok(())
     }
@@ -392,13 +402,20 @@ impl Simulation {
 
     /// Density and acceleration of the `active` particles, and their pair
     /// forces; returns their signal speeds and largest neighbour bins.
+    /// With `predict = Some((ti, unit))` the velocities the force loop reads
+    /// are first predicted to integer time `ti` (the state's velocities are
+    /// current without).
     ///
     /// One search, with the margin of the density iteration's cache (a
     /// tree walk per leaf holding active particles), finds the neighbours
     /// for both the density and the force loop. The force loop needs every pair within `2 max(h_i, h_j)`
     /// of the new smoothing lengths, which the lists hold unless an `h` grew
     /// by more than the margin; then the lists are searched again.
-    fn update(&mut self, active: &[usize]) -> Result<Vec<StepNeeds>, SimError> {
+    fn update(
+        &mut self,
+        active: &[usize],
+        predict: Option<(u64, f64)>,
+    ) -> Result<Vec<StepNeeds>, SimError> {
         let params = self.state.params;
         let p = &mut self.state.particles;
         self.lists
@@ -428,7 +445,7 @@ impl Simulation {
             let p = &self.state.particles;
             self.lists.fill(&self.tree, &p.pos, &p.h, active, 1.0);
         }
-        self.fill_fluid();
+        self.fill_fluid(predict);
         let p = &mut self.state.particles;
         let hydro = forces::hydro_pair_forces(
             &self.lists,
@@ -463,26 +480,35 @@ impl Simulation {
     /// The fluid state of every particle in the neighbour lists (the only
     /// ones the force loop reads): the others keep stale entries, so that
     /// the sound speed (a `powf`) and the kernel factors are computed for
-    /// the neighbourhood of the active particles, not for all.
-    fn fill_fluid(&mut self) {
+    /// the neighbourhood of the active particles, not for all. With
+    /// `predict = Some((ti, unit))` their velocities are first predicted to
+    /// integer time `ti`, `v = v_b + a (t - t_b)` from the start `t_b` of
+    /// each one's step (and kept in the state).
+    fn fill_fluid(&mut self, predict: Option<(u64, f64)>) {
         let n = self.len();
         let needed: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
         self.lists
             .par_for_each_neighbour(|j| needed[j].store(true, Ordering::Relaxed));
-        let (p, bins, eos) = (&self.state.particles, &self.bin, &self.state.params.eos);
+        let p = &mut self.state.particles;
+        let (pos, mass, h, rho, omega, acc) = (&p.pos, &p.mass, &p.h, &p.rho, &p.omega, &p.acc);
+        let (bins, eos) = (&self.bin, &self.state.params.eos);
+        let (start_vel, ti_begin) = (&self.start_vel, &self.ti_begin);
         let placeholder = FluidParticle::new([0.0; 3], [0.0; 3], 1.0, 1.0, 1.0, 1.0, 1.0);
         self.fluid.resize(n, placeholder);
         self.fluid
             .par_iter_mut()
+            .zip(p.vel.par_iter_mut())
             .zip(needed.par_iter())
             .enumerate()
             .filter(|(_, (_, needed))| needed.load(Ordering::Relaxed))
-            .for_each(|(i, (f, _))| {
-                let c = eos.sound_speed(p.pos[i]);
-                *f = FluidParticle::new(
-                    p.pos[i], p.vel[i], p.mass[i], p.h[i], p.rho[i], p.omega[i], c,
-                )
-                .with_bin(bins[i]);
+            .for_each(|(i, ((f, v), _))| {
+                if let Some((ti, unit)) = predict {
+                    let dt = span(ti - ti_begin[i], unit);
+                    *v = std::array::from_fn(|k| start_vel[i][k] + dt * acc[i][k]);
+                }
+                let c = eos.sound_speed(pos[i]);
+                *f = FluidParticle::new(pos[i], *v, mass[i], h[i], rho[i], omega[i], c)
+                    .with_bin(bins[i]);
             });
     }
 
@@ -553,6 +579,7 @@ impl Simulation {
             } else {
                 ti + ticks(self.bin[i])
             };
+            self.ends.push(self.ti_end[i], i);
         }
     }
 
@@ -615,31 +642,27 @@ impl Simulation {
     }
 
     /// `x += w dt` for every particle, with its drift velocity `w`, wrapped
-    /// into the periodic box.
-    fn drift(&mut self, dt: f64) {
+    /// into the periodic box. Returns whether a particle then lies inside
+    /// the accretion radius (positions change nowhere else, so a step
+    /// without one skips the accretion scan).
+    fn drift(&mut self, dt: f64) -> bool {
         let boundary = self.state.params.boundary;
+        let r2_acc = self
+            .state
+            .params
+            .accretion_radius
+            .map_or(f64::NEG_INFINITY, |r| r * r);
         let drift_vel = &self.drift_vel;
         self.state
             .particles
             .pos
             .par_iter_mut()
             .zip(drift_vel.par_iter())
-            .for_each(|(x, v)| *x = boundary.wrap(std::array::from_fn(|k| x[k] + v[k] * dt)));
-    }
-
-    /// Velocities at integer time `ti`, `v = v_b + a (t - t_b)` from the
-    /// start `t_b` of each particle's step.
-    fn predict_velocities(&mut self, ti: u64, unit: f64) {
-        let p = &mut self.state.particles;
-        let (start_vel, ti_begin) = (&self.start_vel, &self.ti_begin);
-        p.vel
-            .par_iter_mut()
-            .zip(p.acc.par_iter())
-            .enumerate()
-            .for_each(|(i, (v, a))| {
-                let dt = span(ti - ti_begin[i], unit);
-                *v = std::array::from_fn(|k| start_vel[i][k] + dt * a[k]);
-            });
+            .map(|(x, v)| {
+                *x = boundary.wrap(std::array::from_fn(|k| x[k] + v[k] * dt));
+                inside(*x, r2_acc)
+            })
+            .reduce(|| false, |a, b| a || b)
     }
 
     /// Starting guesses of the density iteration at integer time `ti`:
@@ -675,15 +698,8 @@ impl Simulation {
             return Ok(());
         };
         let p = &self.state.particles;
-        let keep: Vec<bool> = p
-            .pos
-            .iter()
-            .map(|x| {
-                let r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-                // A NaN position is kept (and then reported), not accreted.
-                r2 >= r_acc * r_acc || r2.is_nan()
-            })
-            .collect();
+        // A NaN position is kept (and then reported), not accreted.
+        let keep: Vec<bool> = p.pos.iter().map(|&x| !inside(x, r_acc * r_acc)).collect();
         if keep.iter().all(|&k| k) {
             return Ok(());
         }
@@ -701,9 +717,47 @@ impl Simulation {
         state::retain(&mut self.active_now, &keep);
         state::retain(&mut self.dh_dt, &keep);
         state::retain(&mut self.dh_dt_before, &keep);
+        self.ends = StepEnds::of(&self.ti_end);
         self.tree
             .retain(&keep)
             .map_err(|e| SimError::Internal(e.to_string()))
+    }
+}
+
+/// Whether `x` lies closer to the origin than the radius whose square is
+/// `r2_acc` (never for a NaN position).
+#[inline]
+fn inside(x: [f64; 3], r2_acc: f64) -> bool {
+    x[0] * x[0] + x[1] * x[1] + x[2] * x[2] < r2_acc
+}
+
+/// The particles by the integer end time of their current step, so that a
+/// step finds its active particles and the next step's end without a scan
+/// of all particles.
+#[derive(Debug, Clone, Default)]
+struct StepEnds(BTreeMap<u64, Vec<usize>>);
+
+impl StepEnds {
+    /// Every particle `i` by its step end `ti_end[i]`.
+    fn of(ti_end: &[u64]) -> Self {
+        let mut ends = StepEnds::default();
+        for (i, &t) in ti_end.iter().enumerate() {
+            ends.push(t, i);
+        }
+        ends
+    }
+
+    /// Files particle `i` under step end `t`.
+    fn push(&mut self, t: u64, i: usize) {
+        self.0.entry(t).or_default().push(i);
+    }
+
+    /// The earliest step end and its particles in ascending order (the
+    /// order of the particle arrays), removed.
+    fn pop_first(&mut self) -> Option<(u64, Vec<usize>)> {
+        let (t, mut particles) = self.0.pop_first()?;
+        particles.sort_unstable();
+        Some((t, particles))
     }
 }
 
