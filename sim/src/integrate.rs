@@ -717,7 +717,7 @@ impl Simulation {
         state::retain(&mut self.active_now, &keep);
         state::retain(&mut self.dh_dt, &keep);
         state::retain(&mut self.dh_dt_before, &keep);
-        self.ends = StepEnds::of(&self.ti_end);
+        self.ends.retain(&keep);
         self.tree
             .retain(&keep)
             .map_err(|e| SimError::Internal(e.to_string()))
@@ -738,13 +738,17 @@ fn inside(x: [f64; 3], r2_acc: f64) -> bool {
 struct StepEnds(BTreeMap<u64, Vec<usize>>);
 
 impl StepEnds {
-    /// Every particle `i` by its step end `ti_end[i]`.
-    fn of(ti_end: &[u64]) -> Self {
-        let mut ends = StepEnds::default();
-        for (i, &t) in ti_end.iter().enumerate() {
-            ends.push(t, i);
+    /// Drops the particles whose `keep` entry is false and renumbers the
+    /// others as the particle arrays' `retain` does.
+    fn retain(&mut self, keep: &[bool]) {
+        let removed: Vec<usize> = (0..keep.len()).filter(|&i| !keep[i]).collect();
+        for particles in self.0.values_mut() {
+            particles.retain(|&i| keep[i]);
+            for i in particles.iter_mut() {
+                *i -= removed.partition_point(|&r| r < *i);
+            }
         }
-        ends
+        self.0.retain(|_, particles| !particles.is_empty());
     }
 
     /// Files particle `i` under step end `t`.
