@@ -305,9 +305,18 @@ impl KdTree {
                 got: positions.len(),
             });
         }
-        for (p, &i) in self.points.iter_mut().zip(&self.index) {
-            p.x = self.boundary.wrap(positions[i]);
-            p.h = h[i];
+        if self.boundary.is_open() {
+            for (p, &i) in self.points.iter_mut().zip(&self.index) {
+                *p = Point {
+                    x: positions[i],
+                    h: h[i],
+                };
+            }
+        } else {
+            for (p, &i) in self.points.iter_mut().zip(&self.index) {
+                p.x = self.boundary.wrap(positions[i]);
+                p.h = h[i];
+            }
         }
         self.update_boxes();
         Ok(())
@@ -606,9 +615,9 @@ impl KdTree {
             } else {
                 let (a, b) = (&self.nodes[k + 1], &self.nodes[node.right]);
                 (
-                    std::array::from_fn(|i| a.lo[i].min(b.lo[i])),
-                    std::array::from_fn(|i| a.hi[i].max(b.hi[i])),
-                    a.hmax.max(b.hmax),
+                    std::array::from_fn(|i| smaller(a.lo[i], b.lo[i])),
+                    std::array::from_fn(|i| larger(a.hi[i], b.hi[i])),
+                    larger(a.hmax, b.hmax),
                 )
             };
             let n = &mut self.nodes[k];
@@ -626,6 +635,14 @@ fn check_inputs(positions: &[[f64; 3]], h: &[f64]) -> Result<(), NeighbourError>
             lengths: h.len(),
         });
     }
+    // `c - c` is +0 for a finite `c` and NaN otherwise: one pass without a
+    // branch per point, then the search for the first bad one if any.
+    let all_finite = positions.iter().zip(h).fold(true, |ok, (x, &h)| {
+        ok & ((x[0] - x[0]) + (x[1] - x[1]) + (x[2] - x[2]) + (h - h) == 0.0)
+    });
+    if all_finite {
+        return Ok(());
+    }
     match positions
         .iter()
         .zip(h)
@@ -636,17 +653,30 @@ fn check_inputs(positions: &[[f64; 3]], h: &[f64]) -> Result<(), NeighbourError>
     }
 }
 
-/// Bounding box and largest `h` of a set of points.
+/// The smaller of two numbers that are not NaN (the tree's are finite):
+/// one compare and select, where `f64::min` also handles NaN.
+#[inline(always)]
+fn smaller(a: f64, b: f64) -> f64 {
+    if b < a { b } else { a }
+}
+
+/// The larger of two numbers that are not NaN ([`smaller`]).
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if b > a { b } else { a }
+}
+
+/// Bounding box and largest `h` of a set of (finite) points.
 fn bounds(points: &[Point]) -> ([f64; 3], [f64; 3], f64) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     let mut hmax = 0.0f64;
     for p in points {
         for a in 0..3 {
-            lo[a] = lo[a].min(p.x[a]);
-            hi[a] = hi[a].max(p.x[a]);
+            lo[a] = smaller(lo[a], p.x[a]);
+            hi[a] = larger(hi[a], p.x[a]);
         }
-        hmax = hmax.max(p.h);
+        hmax = larger(hmax, p.h);
     }
     (lo, hi, hmax)
 }
