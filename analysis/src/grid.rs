@@ -182,25 +182,11 @@ pub const FRAME_COLUMNS: [&str; 17] = [
 /// nothing else. A needed column the snapshot lacks is
 /// [`Error::MissingColumn`], naming it (e.g. `vx` for `vR`).
 pub fn frame(snap: &Snapshot, origin: Origin, needs: &[&str]) -> Result<LazyFrame> {
-    let mut keep: Vec<&str> = vec!["m", "R", "zc"];
-    for n in needs {
-        if !keep.contains(n) {
-            keep.push(n);
-        }
-    }
+    let keep = kept(needs);
     let mut raw: Vec<&str> = Vec::new();
     for n in &keep {
-        let r = raw_columns(n);
-        if r.is_empty() {
-            return Err(Error::Diagnostic(format!(
-                "`{n}` is not a particle column (known: {})",
-                FRAME_COLUMNS.join(", ")
-            )));
-        }
-        for c in r {
-            if !snap.has(c) {
-                return Err(Error::MissingColumn((*c).to_string()));
-            }
+        check_column(snap, n)?;
+        for c in raw_columns(n) {
             if !raw.contains(c) {
                 raw.push(c);
             }
@@ -225,6 +211,116 @@ pub fn frame(snap: &Snapshot, origin: Origin, needs: &[&str]) -> Result<LazyFram
     }
     let lf = with_cylindrical(lf, origin.pos, has_v);
     Ok(lf.select(keep.iter().map(|c| col(*c)).collect::<Vec<_>>()))
+}
+
+/// `m`, `R`, `zc` and then the other columns of `needs`, once each: the
+/// columns of a [`frame`].
+fn kept<'a>(needs: &[&'a str]) -> Vec<&'a str> {
+    let mut keep: Vec<&str> = vec!["m", "R", "zc"];
+    for n in needs {
+        if !keep.contains(n) {
+            keep.push(n);
+        }
+    }
+    keep
+}
+
+/// Whether [`frame`] can make the column `n` of `snap`: an error naming an
+/// unknown column, or the snapshot's column it lacks (e.g. `vx` for `vR`).
+fn check_column(snap: &Snapshot, n: &str) -> Result<()> {
+    let r = raw_columns(n);
+    if r.is_empty() {
+        return Err(Error::Diagnostic(format!(
+            "`{n}` is not a particle column (known: {})",
+            FRAME_COLUMNS.join(", ")
+        )));
+    }
+    match r.iter().find(|c| !snap.has(c)) {
+        Some(c) => Err(Error::MissingColumn((*c).to_string())),
+        None => Ok(()),
+    }
+}
+
+/// The particles of one snapshot about one origin as [`frame`] makes them,
+/// for several diagnostics to bin: a lazy plan, of which each query
+/// computes the columns it projects, or ([`Frame::held`]) computed once
+/// and kept in memory, so that the diagnostics of one snapshot that read
+/// the same cylindrical columns (the mean fields and the alpha_2D samples
+/// of a report step) do not compute them again. A query of a held frame
+/// reads the same values as one of the plan, so it gives the same bits.
+#[derive(Clone)]
+pub struct Frame {
+    origin: Origin,
+    lf: LazyFrame,
+    columns: Vec<String>,
+    /// The columns asked for that the snapshot cannot make, with why.
+    absent: Vec<(String, String)>,
+}
+
+impl Frame {
+    /// The plan of `snap` about `origin` with `m`, `R`, `zc` and the
+    /// columns of `needs` (an error as [`frame`]'s for one the snapshot
+    /// lacks).
+    pub fn new(snap: &Snapshot, origin: Origin, needs: &[&str]) -> Result<Frame> {
+        Ok(Frame {
+            origin,
+            lf: frame(snap, origin, needs)?,
+            columns: kept(needs).into_iter().map(String::from).collect(),
+            absent: Vec::new(),
+        })
+    }
+
+    /// The plan of `snap` about `origin` with `m`, `R`, `zc` and those
+    /// columns of `wanted` that the snapshot can make; [`Frame::select`]
+    /// of another is the error [`frame`] gives for it.
+    pub fn available(snap: &Snapshot, origin: Origin, wanted: &[&str]) -> Result<Frame> {
+        let (mut have, mut absent) = (Vec::new(), Vec::new());
+        for n in wanted {
+            match check_column(snap, n) {
+                Ok(()) => have.push(*n),
+                Err(Error::MissingColumn(c)) => absent.push((n.to_string(), c)),
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(Frame {
+            absent,
+            ..Frame::new(snap, origin, &have)?
+        })
+    }
+
+    /// The frame computed now and held in memory.
+    pub fn held(self) -> Result<Frame> {
+        Ok(Frame {
+            lf: self.lf.collect()?.lazy(),
+            ..self
+        })
+    }
+
+    /// The centre of its cylindrical coordinates.
+    pub fn origin(&self) -> Origin {
+        self.origin
+    }
+
+    /// `m`, `R`, `zc` and the columns of `needs`, as [`frame`] of the
+    /// snapshot gives them.
+    pub fn select(&self, needs: &[&str]) -> Result<LazyFrame> {
+        let keep = kept(needs);
+        for n in &keep {
+            if let Some((_, c)) = self.absent.iter().find(|(a, _)| a == n) {
+                return Err(Error::MissingColumn(c.clone()));
+            }
+            if !self.columns.iter().any(|c| c == n) {
+                return Err(Error::Diagnostic(format!(
+                    "`{n}` is not a column of this frame (it holds {})",
+                    self.columns.join(", ")
+                )));
+            }
+        }
+        Ok(self
+            .lf
+            .clone()
+            .select(keep.iter().map(|c| col(*c)).collect::<Vec<_>>()))
+    }
 }
 
 /// One binned axis: `n` bins between `lo` and `hi`, linear or logarithmic.
@@ -584,27 +680,51 @@ impl BinSums {
     }
 }
 
+/// How the cell of each particle is found by a binning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Keys {
+    /// Computed from `R` and `zc`, each cell split into this many sectors of
+    /// azimuth (`theta`; 1: not split).
+    Sectors(usize),
+    /// Read from the [`CELL`] column that [`with_cells`] added on the same
+    /// grid.
+    Held,
+}
+
+impl Keys {
+    /// Sectors each cell is split into.
+    fn sectors(self) -> usize {
+        match self {
+            Keys::Sectors(k) => k,
+            Keys::Held => 1,
+        }
+    }
+}
+
 /// The statistics of the particles of `lf` (a [`frame`], all or one part
-/// of a snapshot) in the cells of `r` and `z`, each split into `sectors`
-/// sectors of azimuth (`lf` then holds `theta`), with the standard error of
-/// quantity `k` when `errors[k]`.
+/// of a snapshot) in the cells of `r` and `z`, found as `keys` says (split
+/// into sectors of azimuth, `lf` then holds `theta`), with the standard
+/// error of quantity `k` when `errors[k]`.
 #[allow(clippy::too_many_arguments)]
 fn sums(
     lf: &LazyFrame,
     r: Axis,
     z: Option<Axis>,
-    sectors: usize,
+    keys: Keys,
     quantities: &[(&str, Expr)],
     errors: &[bool],
     weight: Weight,
 ) -> Result<BinSums> {
     let cut = inside(r, z);
     let per = r.n * z.map_or(1, |z| z.n);
-    let key = if sectors > 1 {
-        let theta = Axis::new(-std::f64::consts::PI, std::f64::consts::PI, sectors, false)?;
-        theta.index(col("theta")) * lit(per as i64) + cell_index(r, z)
-    } else {
-        cell_index(r, z)
+    let sectors = keys.sectors();
+    let key = match keys {
+        Keys::Held => col(CELL),
+        Keys::Sectors(1) => cell_index(r, z),
+        Keys::Sectors(k) => {
+            let theta = Axis::new(-std::f64::consts::PI, std::f64::consts::PI, k, false)?;
+            theta.index(col("theta")) * lit(per as i64) + cell_index(r, z)
+        }
     };
     let rows = height(lf)?;
     let accs = cell_stats(
@@ -694,7 +814,7 @@ pub trait Particles: std::fmt::Debug {
         weight: Weight,
     ) -> Result<Binned> {
         let errors = vec![true; quantities.len()];
-        let mut b = binned(self, lf, r, z, 1, quantities, &errors, weight)?;
+        let mut b = binned(self, lf, r, z, Keys::Sectors(1), quantities, &errors, weight)?;
         Ok(b.remove(0))
     }
 
@@ -713,7 +833,27 @@ pub trait Particles: std::fmt::Debug {
             .iter()
             .map(|(name, _)| errors.contains(name))
             .collect();
-        let mut b = binned(self, lf, r, z, 1, quantities, &asked, weight)?;
+        let mut b = binned(self, lf, r, z, Keys::Sectors(1), quantities, &asked, weight)?;
+        Ok(b.remove(0))
+    }
+
+    /// [`Particles::bin_means`] of a frame `lf` that holds the [`CELL`]
+    /// column of [`with_cells`] on the same `r` and `z`: the cells are read
+    /// from it, not computed again (the same cells, so the same sums).
+    fn bin_held_means(
+        &self,
+        lf: LazyFrame,
+        r: Axis,
+        z: Option<Axis>,
+        quantities: &[(&str, Expr)],
+        errors: &[&str],
+        weight: Weight,
+    ) -> Result<Binned> {
+        let asked: Vec<bool> = quantities
+            .iter()
+            .map(|(name, _)| errors.contains(name))
+            .collect();
+        let mut b = binned(self, lf, r, z, Keys::Held, quantities, &asked, weight)?;
         Ok(b.remove(0))
     }
 
@@ -729,7 +869,16 @@ pub trait Particles: std::fmt::Debug {
         weight: Weight,
     ) -> Result<Vec<Binned>> {
         let errors = vec![true; quantities.len()];
-        binned(self, lf, r, Some(z), sectors, quantities, &errors, weight)
+        binned(
+            self,
+            lf,
+            r,
+            Some(z),
+            Keys::Sectors(sectors),
+            quantities,
+            &errors,
+            weight,
+        )
     }
 }
 
@@ -783,17 +932,18 @@ fn binned<P: Particles + ?Sized>(
     lf: LazyFrame,
     r: Axis,
     z: Option<Axis>,
-    sectors: usize,
+    keys: Keys,
     quantities: &[(&str, Expr)],
     errors: &[bool],
     weight: Weight,
 ) -> Result<Vec<Binned>> {
     let per = r.n * z.map_or(1, |z| z.n);
+    let sectors = keys.sectors();
     let rows = p.total(height(&lf))?;
     if sectors * per > rows.max(1) {
         return Err(too_many_cells(sectors * per, rows));
     }
-    let mine = sums(&lf, r, z, sectors, quantities, errors, weight);
+    let mine = sums(&lf, r, z, keys, quantities, errors, weight);
     let mut cells = p.reduce(mine)?.into_cells()?;
     if cells.iter().all(Option::is_none) {
         return Err(no_particles(p.span(radial_extent(lf))?, r, z));
@@ -1415,7 +1565,7 @@ mod tests {
                 &lf.clone().slice(lo as i64, (hi - lo) as IdxSize),
                 r,
                 z,
-                1,
+                Keys::Sectors(1),
                 &q,
                 &[true],
                 Weight::Mass,
@@ -1444,13 +1594,13 @@ mod tests {
             &lf,
             Axis::new(1.0, 2.0, 8, false).unwrap(),
             z,
-            1,
+            Keys::Sectors(1),
             &q,
             &[true],
             Weight::Mass,
         );
         assert!(all.clone().merge(&other.unwrap()).is_err());
-        let empty = sums(&lf.slice(0, 0), r, z, 1, &q, &[true], Weight::Mass).unwrap();
+        let empty = sums(&lf.slice(0, 0), r, z, Keys::Sectors(1), &q, &[true], Weight::Mass).unwrap();
         let e = empty.into_cells().unwrap_err().to_string();
         assert!(e.contains("14 bins for 0 particles"), "{e}");
     }

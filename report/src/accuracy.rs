@@ -140,7 +140,7 @@ fn measure(snap: &Snapshot, path: &Path, g: Group, q: &Params) -> (Vec<(String, 
             products.a_theta = a.ok().map(|s| vec![s]);
         }
         Group::Grid => {
-            let (f, r) = series::mean_fields(snap, q);
+            let (f, r) = series::mean_fields(snap, &series::step_frame(snap, q), q);
             products.fields = f.ok().map(|f| vec![f]);
             products.ranges = r.ok().map(|f| vec![f]);
         }

@@ -35,7 +35,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::params::Params;
 use crate::progress::Progress;
-use discdiag_analysis::grid::DiscExtent;
+use discdiag_analysis::grid::{DiscExtent, Frame, Whole};
 
 /// A diagnostic's result, or why it could not be made on this snapshot.
 pub type Outcome<T> = std::result::Result<T, String>;
@@ -112,13 +112,50 @@ impl Global {
     }
 }
 
+/// The cylindrical columns that the mean fields and the alpha_2D samples
+/// of a step read (with `m`, `R` and `zc`).
+const STEP_COLUMNS: [&str; 4] = ["vR", "vtheta", "vz", "theta"];
+
+/// The particles of `snap` about the report's centre with the cylindrical
+/// columns of a step, computed once and held while the step's products
+/// read them (those the snapshot cannot make are left out, and a product
+/// that needs one says so).
+pub fn step_frame(snap: &Snapshot, p: &Params) -> Outcome<Frame> {
+    outcome(
+        p.centre
+            .resolve(snap)
+            .and_then(|origin| Frame::available(snap, origin, &STEP_COLUMNS)?.held()),
+    )
+}
+
 /// The alpha_2D samples of `snap` at every fit radius (App. B (i)-(ii)),
 /// each its own outcome, so that a radius the fit cannot do (too few
 /// particles in its z bins, say) leaves the others.
 pub fn alpha_samples(snap: &Snapshot, p: &Params) -> Vec<Outcome<RadiusSample>> {
-    match alpha::sample(snap, &p.alpha()) {
+    per_radius(outcome(alpha::sample(snap, &p.alpha())), p)
+}
+
+/// [`alpha_samples`] from the step `frame` of `snap`.
+pub fn alpha_samples_on(
+    snap: &Snapshot,
+    frame: &Outcome<Frame>,
+    p: &Params,
+) -> Vec<Outcome<RadiusSample>> {
+    let samples = match frame {
+        Ok(f) => outcome(alpha::sample_on(&Whole, &snap.meta, f, &p.alpha())),
+        Err(e) => Err(e.clone()),
+    };
+    per_radius(samples, p)
+}
+
+/// The outcome of each fit radius: its own, or the error common to all.
+fn per_radius(
+    samples: Outcome<Vec<discdiag_analysis::Result<RadiusSample>>>,
+    p: &Params,
+) -> Vec<Outcome<RadiusSample>> {
+    match samples {
         Ok(v) => v.into_iter().map(outcome).collect(),
-        Err(e) => vec![Err(e.to_string()); p.fit_radii.len()],
+        Err(e) => vec![Err(e); p.fit_radii.len()],
     }
 }
 
@@ -247,14 +284,19 @@ pub struct Step {
     pub alpha: Vec<Outcome<RadiusSample>>,
 }
 
-/// The mean fields of `snap` over the disc and over R in [1, 2.5]. Their
-/// radial bins span the disc extent of `p` (fixed by the first snapshot),
-/// so that the cells of every snapshot line up.
-pub fn mean_fields(snap: &Snapshot, p: &Params) -> (Outcome<MeanField>, Outcome<MeanField>) {
-    rayon::join(
-        || outcome(turbulence::mean_field(snap, &p.turbulence(), None)),
-        || outcome(turbulence::mean_field(snap, &p.anisotropy(), None)),
-    )
+/// The mean fields of `snap` over the disc and over R in [1, 2.5], from
+/// its step `frame`. Their radial bins span the disc extent of `p` (fixed
+/// by the first snapshot), so that the cells of every snapshot line up.
+pub fn mean_fields(
+    snap: &Snapshot,
+    frame: &Outcome<Frame>,
+    p: &Params,
+) -> (Outcome<MeanField>, Outcome<MeanField>) {
+    let field = |tp: turbulence::Params| match frame {
+        Ok(f) => outcome(turbulence::mean_field_on(&Whole, &snap.meta, f, &tp, None)),
+        Err(e) => Err(e.clone()),
+    };
+    rayon::join(|| field(p.turbulence()), || field(p.anisotropy()))
 }
 
 /// The ring spectra and both PDF samples of `snap`, from one ring.
@@ -275,10 +317,19 @@ pub fn ring_products(
     }
 }
 
-/// The products of one snapshot, with its alpha_2D `samples`.
-fn step(snap: &Snapshot, path: &Path, p: &Params, samples: Vec<Outcome<RadiusSample>>) -> Step {
-    let ((field, field_range), (spectrum, lnrho, a_theta)) =
-        rayon::join(|| mean_fields(snap, p), || ring_products(snap, p));
+/// The products of one snapshot from its step `frame`, with its alpha_2D
+/// `samples`.
+fn step(
+    snap: &Snapshot,
+    frame: &Outcome<Frame>,
+    path: &Path,
+    p: &Params,
+    samples: Vec<Outcome<RadiusSample>>,
+) -> Step {
+    let ((field, field_range), (spectrum, lnrho, a_theta)) = rayon::join(
+        || mean_fields(snap, frame, p),
+        || ring_products(snap, p),
+    );
     Step {
         path: path.to_path_buf(),
         meta: snap.meta.clone(),
@@ -553,9 +604,10 @@ pub(crate) fn read_or_skip(
 /// Measures one snapshot: its step and, with `each`, its global
 /// diagnostics.
 pub(crate) fn measure(snap: &Snapshot, path: &Path, p: &Params) -> (Step, Option<Box<Global>>) {
-    let samples = alpha_samples(snap, p);
+    let frame = step_frame(snap, p);
+    let samples = alpha_samples_on(snap, &frame, p);
     rayon::join(
-        || step(snap, path, p, samples.clone()),
+        || step(snap, &frame, path, p, samples.clone()),
         || p.each.then(|| Box::new(global(snap, path, p, &samples))),
     )
 }

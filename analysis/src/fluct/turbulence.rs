@@ -35,8 +35,8 @@ use super::TimeStat;
 use crate::error::{Error, Result};
 use crate::global::disc::{Disc, cs_expr};
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Axis, Centre, Particles, RSpec, Weight, Whole};
-use crate::meta::LocallyIsothermal;
+use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
+use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
 
 /// How the mean velocity of a cell, about which the fluctuations are taken,
@@ -333,24 +333,38 @@ pub fn mean_field_in(
     r_fixed: Option<Axis>,
 ) -> Result<MeanField> {
     let origin = parts.origin(snap, p.centre)?;
-    let disc = Disc::from_meta(&snap.meta, p.eos);
+    let frame = Frame::available(snap, origin, &V)?;
+    mean_field_on(parts, &snap.meta, &frame, p, r_fixed)
+}
+
+/// [`mean_field_in`] of the particles of `frame` (which gives the centre:
+/// `p.centre` is not used), `meta` the snapshot's header: several mean
+/// fields of one snapshot share one held [`Frame`] and so compute its
+/// cylindrical columns once.
+pub fn mean_field_on(
+    parts: &dyn Particles,
+    meta: &Meta,
+    frame: &Frame,
+    p: &Params,
+    r_fixed: Option<Axis>,
+) -> Result<MeanField> {
+    let disc = Disc::from_meta(meta, p.eos);
     let eos = disc.require_eos("the fluctuation diagnostics")?;
-    let lf = grid::frame(snap, origin, &V)?;
-    // c_s before zc becomes z/H: a spherical EOS needs the height. The
-    // columns are computed once here, not again by each query the two
-    // binnings make of them (the radii, the counts, each slice).
-    let lf = lf
-        .with_column(cs_expr(eos).alias("cs"))
-        .with_column(z_over_h(&disc, eos))
-        .collect()?
-        .lazy();
     let r = match r_fixed {
         Some(r) => r,
-        None => parts.axis(&p.r, &lf)?,
+        None => parts.axis(&p.r, &frame.select(&[])?)?,
     };
     let z = Axis::new(-p.zmax_in_h, p.zmax_in_h, p.nz, false)?;
+    // c_s before zc becomes z/H: a spherical EOS needs the height. The
+    // columns and the cells are computed once here, not again by each
+    // query the two binnings make of them (the counts, each slice).
+    let lf = frame
+        .select(&V)?
+        .with_column(cs_expr(eos).alias("cs"))
+        .with_column(z_over_h(&disc, eos));
+    let lf = grid::with_cells(lf, r, Some(z)).collect()?.lazy();
     let q = mean_quantities();
-    let means = parts.bin_means(lf.clone(), r, Some(z), &q, &["speed"], Weight::Mass)?;
+    let means = parts.bin_held_means(lf.clone(), r, Some(z), &q, &["speed"], Weight::Mass)?;
     let lines: Vec<Option<Line>> = means
         .cells
         .iter()
@@ -370,7 +384,7 @@ pub fn mean_field_in(
             - per_cell(&|l| l.slope[k]) * (col("R") - per_cell(&|l| l.r)))
         .alias(["uR", "utheta", "uz"][k])
     };
-    let lf = grid::with_cells(lf, r, Some(z))
+    let lf = lf
         .select([
             col("m"),
             col("R"),
@@ -383,7 +397,7 @@ pub fn mean_field_in(
         .collect()?
         .lazy();
     let q = fluct_quantities();
-    let fluct = parts.bin_means(lf, r, Some(z), &q, &["uRutheta"], Weight::Mass)?;
+    let fluct = parts.bin_held_means(lf, r, Some(z), &q, &["uRutheta"], Weight::Mass)?;
     let min_n = p.min_n.max(2);
     let cells = means
         .cells

@@ -90,8 +90,8 @@ use crate::global::fit;
 use crate::global::sigma::{self, SigmaProfile};
 use crate::global::table::{Diagnostic, Table};
 use crate::global::vertical::profile_at;
-use crate::grid::{self, Axis, Cell, Centre, Origin, Particles, RSpec, Weight, Whole};
-use crate::meta::LocallyIsothermal;
+use crate::grid::{Axis, Cell, Centre, Frame, Particles, RSpec, Weight, Whole};
+use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
 
 /// Which radial factor the TL02 profile carries (see the module docs).
@@ -475,6 +475,20 @@ pub fn sample_in(
     snap: &Snapshot,
     params: &Params,
 ) -> Result<Vec<Result<RadiusSample>>> {
+    let origin = parts.origin(snap, params.centre)?;
+    let frame = Frame::available(snap, origin, &["vR", "theta"])?;
+    sample_on(parts, &snap.meta, &frame, params)
+}
+
+/// [`sample_in`] of the particles of `frame` (which gives the centre:
+/// `params.centre` is not used), `meta` the snapshot's header: for
+/// diagnostics of one snapshot that share a held [`Frame`].
+pub fn sample_on(
+    parts: &dyn Particles,
+    meta: &Meta,
+    frame: &Frame,
+    params: &Params,
+) -> Result<Vec<Result<RadiusSample>>> {
     if params.radii.is_empty() {
         return Err(Error::Diagnostic("give at least one radius".into()));
     }
@@ -484,14 +498,14 @@ pub fn sample_in(
             params.sectors
         )));
     }
-    let origin = parts.origin(snap, params.centre)?;
-    let disc = Disc::from_meta(&snap.meta, params.eos);
+    let disc = Disc::from_meta(meta, params.eos);
     let eos = disc.require_eos("alpha_2D")?;
-    let sig = sigma::sigma_in(
+    let sig = sigma::sigma_on(
         parts,
-        snap,
+        frame,
+        meta.time,
         &sigma::Params {
-            centre: Centre::Point(origin.pos),
+            centre: Centre::Point(frame.origin().pos),
             r: params.sigma_bins,
             fit_p: None,
         },
@@ -499,15 +513,15 @@ pub fn sample_in(
     let cs0 = match params.form {
         Form::Derived => None,
         Form::Paper => {
-            let v = profile_at(parts, snap, origin, &disc, 1.0, params.dr, params.nz, 3.0)
+            let v = profile_at(parts, frame, &disc, 1.0, params.dr, params.nz, 3.0)
                 .map_err(|e| Error::Diagnostic(format!("H(R0 = 1) for the printed form: {e}")))?;
             Some(v.H * disc.omega(1.0))
         }
     };
     let at = At {
         parts,
-        snap,
-        origin,
+        time: meta.time,
+        frame,
         disc: &disc,
         eos,
         sig: &sig,
@@ -520,8 +534,8 @@ pub fn sample_in(
 /// What the samples of one snapshot at every radius share.
 struct At<'a> {
     parts: &'a dyn Particles,
-    snap: &'a Snapshot,
-    origin: Origin,
+    time: f64,
+    frame: &'a Frame,
     disc: &'a Disc,
     eos: LocallyIsothermal,
     sig: &'a SigmaProfile,
@@ -535,8 +549,7 @@ impl At<'_> {
         let params = self.params;
         let vert = profile_at(
             self.parts,
-            self.snap,
-            self.origin,
+            self.frame,
             self.disc,
             r,
             params.dr,
@@ -547,7 +560,7 @@ impl At<'_> {
         let zmax = params.zmax_in_h * self.eos.sound_speed_at_radius(r) / self.disc.omega(r);
         let z = Axis::new(-zmax, zmax, params.nz, false)?;
         let per = self.parts.bin_sectors(
-            grid::frame(self.snap, self.origin, &["vR", "theta"])?,
+            self.frame.select(&["vR", "theta"])?,
             Axis::around(r, params.dr)?,
             z,
             params.sectors,
@@ -556,7 +569,7 @@ impl At<'_> {
         )?;
         Ok(RadiusSample {
             r,
-            time: self.snap.meta.time,
+            time: self.time,
             z,
             cells: per
                 .iter()

@@ -19,7 +19,7 @@ use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::table::{Diagnostic, Table};
 use crate::global::vertical::profile_at;
-use crate::grid::{self, Centre, Particles, RSpec, Weight, Whole};
+use crate::grid::{Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
 use discdiag_sim::viscosity::AvKind;
@@ -141,7 +141,8 @@ pub fn alpha_cont_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) ->
     let (av, alpha) = av_of(&snap.meta, params)?;
     let origin = parts.origin(snap, params.centre)?;
     let disc = Disc::from_meta(&snap.meta, params.eos);
-    let lf = grid::frame(snap, origin, &["h"])?;
+    let frame = Frame::new(snap, origin, &["h"])?;
+    let lf = frame.select(&["h"])?;
     let axis = parts.axis(&params.r, &lf)?;
     let b = parts.bin(lf, axis, None, &[("h", col("h"))], Weight::Mass)?;
     let thickness = if disc.eos.is_some() {
@@ -161,8 +162,7 @@ pub fn alpha_cont_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) ->
                     let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
                     let v = profile_at(
                         parts,
-                        snap,
-                        origin,
+                        &frame,
                         &disc,
                         0.5 * (lo + hi),
                         hi - lo,

@@ -6,7 +6,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::global::fit;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Binned, Centre, Particles, RSpec, Weight, Whole};
+use crate::grid::{Binned, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`sigma`].
@@ -130,10 +130,22 @@ pub fn sigma(snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
 /// this process's part of them.
 pub fn sigma_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
     let origin = parts.origin(snap, params.centre)?;
-    let lf = grid::frame(snap, origin, &[])?;
+    sigma_on(parts, &Frame::new(snap, origin, &[])?, snap.meta.time, params)
+}
+
+/// [`sigma_in`] of the particles of `frame` (which gives the centre:
+/// `params.centre` is not used) at `time`, for diagnostics of one
+/// snapshot that share a held [`Frame`].
+pub fn sigma_on(
+    parts: &dyn Particles,
+    frame: &Frame,
+    time: f64,
+    params: &Params,
+) -> Result<SigmaProfile> {
+    let lf = frame.select(&[])?;
     let axis = parts.axis(&params.r, &lf)?;
     let binned = parts.bin(lf, axis, None, &[], Weight::Mass)?;
-    profile(snap.meta.time, &binned, params.fit_p)
+    profile(time, &binned, params.fit_p)
 }
 
 /// Sigma(R) at `time` from the particles binned in R (Eq. 14), with the

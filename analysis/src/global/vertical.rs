@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::fit;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Axis, Centre, Origin, Particles, RSpec, Weight, Whole};
+use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
@@ -259,8 +259,8 @@ impl Bins<'_> {
 }
 
 /// Mass-weighted rms height of the annulus `r`.
-fn rms_height(parts: &dyn Particles, snap: &Snapshot, origin: Origin, r: Axis) -> Result<f64> {
-    let lf = grid::frame(snap, origin, &[])?;
+fn rms_height(parts: &dyn Particles, frame: &Frame, r: Axis) -> Result<f64> {
+    let lf = frame.select(&[])?;
     let b = parts.bin(lf, r, None, &[("z2", col("zc") * col("zc"))], Weight::Mass)?;
     Ok(b.require(1)?[0].mean[0].sqrt())
 }
@@ -284,8 +284,7 @@ pub fn vertical_in(
     let disc = Disc::from_meta(&snap.meta, params.eos);
     profile_at(
         parts,
-        snap,
-        origin,
+        &Frame::new(snap, origin, &[])?,
         &disc,
         params.r,
         params.dr,
@@ -298,8 +297,7 @@ pub fn vertical_in(
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn profile_at(
     parts: &dyn Particles,
-    snap: &Snapshot,
-    origin: Origin,
+    frame: &Frame,
     disc: &Disc,
     r: f64,
     dr: f64,
@@ -316,12 +314,11 @@ pub(crate) fn profile_at(
     let h_analytic = disc.h_analytic(r);
     let h_guess = match h_analytic {
         Some(h) => h,
-        None => rms_height(parts, snap, origin, ra)?,
+        None => rms_height(parts, frame, ra)?,
     };
     let zmax = zmax_in_h * h_guess;
     let za = Axis::new(-zmax, zmax, nz, false)?;
-    let lf = grid::frame(snap, origin, &[])?;
-    let b = parts.bin(lf, ra, Some(za), &[], Weight::Mass)?;
+    let b = parts.bin(frame.select(&[])?, ra, Some(za), &[], Weight::Mass)?;
     let n: u64 = b.cells.iter().flatten().map(|c| c.n).sum();
     if n < 10 {
         return Err(Error::Diagnostic(format!(
@@ -419,14 +416,14 @@ pub fn scale_heights_in(
 ) -> Result<ScaleHeights> {
     let origin = parts.origin(snap, params.centre)?;
     let disc = Disc::from_meta(&snap.meta, params.eos);
-    let axis = parts.axis(&params.r, &grid::frame(snap, origin, &[])?)?;
+    let frame = Frame::new(snap, origin, &[])?;
+    let axis = parts.axis(&params.r, &frame.select(&[])?)?;
     let radii = (0..axis.n)
         .map(|i| {
             let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
             profile_at(
                 parts,
-                snap,
-                origin,
+                &frame,
                 &disc,
                 0.5 * (lo + hi),
                 hi - lo,
