@@ -814,7 +814,16 @@ pub trait Particles: std::fmt::Debug {
         weight: Weight,
     ) -> Result<Binned> {
         let errors = vec![true; quantities.len()];
-        let mut b = binned(self, lf, r, z, Keys::Sectors(1), quantities, &errors, weight)?;
+        let mut b = binned(
+            self,
+            lf,
+            r,
+            z,
+            Keys::Sectors(1),
+            quantities,
+            &errors,
+            weight,
+        )?;
         Ok(b.remove(0))
     }
 
@@ -1515,6 +1524,38 @@ mod tests {
         }
     }
 
+    #[test]
+    fn held_frames_and_cells_bin_as_the_plan() {
+        let s = ring(1000);
+        let (r, z) = (
+            Axis::new(1.0, 2.0, 4, false).unwrap(),
+            Some(Axis::new(-0.2, 0.2, 2, false).unwrap()),
+        );
+        let q = [("vR", col("vR"))];
+        let lf = frame(&s, Origin::default(), &["vR"]).unwrap();
+        let plan = bin(lf, r, z, &q, Weight::Mass).unwrap();
+        let held = Frame::new(&s, Origin::default(), &["vR", "theta"])
+            .unwrap()
+            .held()
+            .unwrap();
+        let cells = with_cells(held.select(&["vR"]).unwrap(), r, z)
+            .collect()
+            .unwrap()
+            .lazy();
+        let b = Whole
+            .bin_held_means(cells, r, z, &q, &["vR"], Weight::Mass)
+            .unwrap();
+        assert_eq!(b.cells, plan.cells);
+        // R = 1 + (i + 1/2)/1000 and z = ±0.1 by parity: 125 per cell.
+        assert!(b.cells.iter().all(|c| c.as_ref().unwrap().n == 125));
+        let bare = Frame::available(&s.project(&[]).unwrap(), Origin::default(), &["vR"]);
+        let e = bare.unwrap().select(&["vR"]).err();
+        assert_eq!(
+            e.map(|e| e.to_string()).as_deref(),
+            Some("the snapshot has no column `vx`")
+        );
+    }
+
     fn moments(x: &[f64], w: &[f64]) -> Moments {
         let sw: f64 = w.iter().sum();
         let mean = x.iter().zip(w).map(|(x, w)| w * x).sum::<f64>() / sw;
@@ -1600,7 +1641,16 @@ mod tests {
             Weight::Mass,
         );
         assert!(all.clone().merge(&other.unwrap()).is_err());
-        let empty = sums(&lf.slice(0, 0), r, z, Keys::Sectors(1), &q, &[true], Weight::Mass).unwrap();
+        let empty = sums(
+            &lf.slice(0, 0),
+            r,
+            z,
+            Keys::Sectors(1),
+            &q,
+            &[true],
+            Weight::Mass,
+        )
+        .unwrap();
         let e = empty.into_cells().unwrap_err().to_string();
         assert!(e.contains("14 bins for 0 particles"), "{e}");
     }

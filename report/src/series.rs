@@ -326,10 +326,8 @@ fn step(
     p: &Params,
     samples: Vec<Outcome<RadiusSample>>,
 ) -> Step {
-    let ((field, field_range), (spectrum, lnrho, a_theta)) = rayon::join(
-        || mean_fields(snap, frame, p),
-        || ring_products(snap, p),
-    );
+    let ((field, field_range), (spectrum, lnrho, a_theta)) =
+        rayon::join(|| mean_fields(snap, frame, p), || ring_products(snap, p));
     Step {
         path: path.to_path_buf(),
         meta: snap.meta.clone(),

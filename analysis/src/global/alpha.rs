@@ -548,13 +548,7 @@ impl At<'_> {
     fn sample(&self, r: f64) -> Result<RadiusSample> {
         let params = self.params;
         let vert = profile_at(
-            self.parts,
-            self.frame,
-            self.disc,
-            r,
-            params.dr,
-            params.nz,
-            3.0,
+            self.parts, self.frame, self.disc, r, params.dr, params.nz, 3.0,
         )?;
         let slope = self.sig.slope_at(r, params.p_window)?;
         let zmax = params.zmax_in_h * self.eos.sound_speed_at_radius(r) / self.disc.omega(r);

@@ -130,7 +130,12 @@ pub fn sigma(snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
 /// this process's part of them.
 pub fn sigma_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
     let origin = parts.origin(snap, params.centre)?;
-    sigma_on(parts, &Frame::new(snap, origin, &[])?, snap.meta.time, params)
+    sigma_on(
+        parts,
+        &Frame::new(snap, origin, &[])?,
+        snap.meta.time,
+        params,
+    )
 }
 
 /// [`sigma_in`] of the particles of `frame` (which gives the centre:
