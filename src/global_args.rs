@@ -134,10 +134,11 @@ impl Common {
         if let Some(p) = &self.plot {
             plot::FigureFormat::of(p)?;
         }
-        crate::outputs::refuse_inputs(
+        discdiag_analysis::io::refuse_inputs(
             std::iter::once(self.snapshot.as_path()).chain(more.iter().map(PathBuf::as_path)),
             self.output.iter().chain(&self.plot).map(PathBuf::as_path),
-        )
+        )?;
+        Ok(())
     }
 
     /// Checks the outputs ([`Common::check_outputs`] with no other

@@ -18,7 +18,6 @@ mod input;
 mod mach;
 mod mach_fluct;
 mod mdot;
-mod outputs;
 mod pdf;
 mod profile;
 mod progress;

@@ -74,6 +74,15 @@ pub enum Error {
     /// (an empty bin, a radius outside the disc, a fit that cannot run).
     #[error("{0}")]
     Diagnostic(String),
+    /// An output that is one of the inputs: writing it would destroy the
+    /// data being read.
+    #[error("{}: the output is the input {}; choose another output", output.display(), input.display())]
+    OutputIsInput {
+        /// The output asked for.
+        output: PathBuf,
+        /// The input it would overwrite.
+        input: PathBuf,
+    },
     /// An error from polars.
     #[error("polars: {0}")]
     Polars(#[from] polars::error::PolarsError),

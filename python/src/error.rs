@@ -34,9 +34,10 @@ pub fn analysis(e: Error, what: Option<&Path>) -> PyErr {
         | Error::Hdf5 { .. }
         | Error::Arrow { .. }
         | Error::Parquet { .. } => PyOSError::new_err(msg),
-        Error::Invalid(_) | Error::MissingColumn(_) | Error::Diagnostic(_) => {
-            PyValueError::new_err(msg)
-        }
+        Error::Invalid(_)
+        | Error::MissingColumn(_)
+        | Error::Diagnostic(_)
+        | Error::OutputIsInput { .. } => PyValueError::new_err(msg),
         Error::Polars(_) => PyRuntimeError::new_err(msg),
     }
 }

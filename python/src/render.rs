@@ -1,6 +1,9 @@
 //! `discdiag.render`: an image of a snapshot as a NumPy array, with the
 //! keyword arguments of `discdiag render`.
 
+use std::path::PathBuf;
+
+use discdiag_analysis::io;
 use discdiag_analysis::plot::figures::{self, Scales};
 use discdiag_analysis::render::{self as render_, Mode, View};
 use numpy::{PyArray1, PyArrayMethods};
@@ -120,6 +123,11 @@ pub fn render<'py>(
         (None, _, false) => Mode::Column,
     };
     let outputs = output.map(args::paths).transpose()?.unwrap_or_default();
+    for out in &outputs {
+        render_::check_output(out).map_err(|e| error::analysis(e, None))?;
+    }
+    io::refuse_inputs(input.path(), outputs.iter().map(PathBuf::as_path))
+        .map_err(|e| error::analysis(e, None))?;
     let p = render_::Params {
         centre: args::centre(centre)?,
         quantity,

@@ -113,3 +113,18 @@ def test_render_exclusive_arguments_raise_valueerror(phantom):
         discdiag.render(phantom, slice=0.0, column=True)
     with pytest.raises(ValueError, match="normalise applies to a slice"):
         discdiag.render(phantom, normalise=True)
+
+
+def test_render_refuses_an_output_that_is_its_input(cli, tmp_path):
+    snap = tmp_path / "snap.parquet"
+    code, _, err = cli.run("convert", PHANTOM, "-o", snap)
+    assert code == 0, err
+    link = tmp_path / "link.parquet"
+    link.symlink_to(snap)
+    before = snap.read_bytes()
+    for source in (snap, str(snap), discdiag.read(snap)):
+        for out in (snap, link, [tmp_path / "fine.npy", link]):
+            with pytest.raises(ValueError, match="the output is the input"):
+                discdiag.render(source, pixels=16, output=out)
+    assert snap.read_bytes() == before
+    assert not (tmp_path / "fine.npy").exists()

@@ -19,17 +19,6 @@ use discdiag_analysis::cleanup::{self, Partial};
 
 use crate::error::{Error, Result};
 
-/// Whether `a` and `b` are the same existing file: the same device and
-/// inode, so that a symbolic link (followed by `metadata`) or a hard link to
-/// an input counts as the input. A path that does not exist yet is no input.
-pub fn same_file(a: &Path, b: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
-    match (std::fs::metadata(a), std::fs::metadata(b)) {
-        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
-        _ => false,
-    }
-}
-
 /// The kind of the directory being written.
 const PARTIAL: &str = "partial";
 /// The kind of the earlier output moved aside during the swap.

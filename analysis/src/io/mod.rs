@@ -212,6 +212,35 @@ pub fn distinct<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Result<()> {
     Ok(())
 }
 
+/// Whether `a` and `b` are the same existing file: the same device and
+/// inode, so that a symbolic link (followed by `metadata`) or a hard link to
+/// an input counts as the input. A path that does not exist yet is no input.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// Refuses, before anything is written, an output that is one of the
+/// inputs ([`same_file`]): the rule every writer of discdiag follows, the
+/// command line's and the Python package's alike.
+pub fn refuse_inputs<'a>(
+    inputs: impl IntoIterator<Item = &'a Path> + Clone,
+    outputs: impl IntoIterator<Item = &'a Path>,
+) -> Result<()> {
+    for out in outputs {
+        if let Some(input) = inputs.clone().into_iter().find(|i| same_file(i, out)) {
+            return Err(Error::OutputIsInput {
+                output: out.to_path_buf(),
+                input: input.to_path_buf(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The extension of `path` in lower case, which names an output's format.
 pub fn extension(path: &Path) -> Option<String> {
     path.extension()

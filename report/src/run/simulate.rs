@@ -7,7 +7,7 @@ use std::hash::{BuildHasher, Hasher};
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
-use discdiag_analysis::io::{self, ReadOptions, WriteOptions};
+use discdiag_analysis::io::{self, ReadOptions, WriteOptions, same_file};
 use discdiag_sim::scene::SceneError;
 use discdiag_sim::scene::SceneKind;
 use discdiag_sim::scene::disc::DiscParams;
@@ -24,7 +24,7 @@ use super::from::{self, AvFlags, Physics};
 use super::snapshot::{RunHeader, from_snapshot, to_snapshot};
 use crate::error::{Error, Result};
 use crate::progress::Progress;
-use crate::staging::{Staging, same_file};
+use crate::staging::Staging;
 
 /// What a run is asked to do.
 #[derive(Clone, Debug, PartialEq)]
