@@ -849,6 +849,42 @@ mod tests {
         assert_eq!(ticks(0), TI_END);
     }
 
+    /// After an accretion the step ends hold the kept particles, numbered
+    /// as the compacted arrays number them, by the same ends (an end whose
+    /// particles all went is gone), and the arrays keep their kept
+    /// elements in order, as `Vec::retain` keeps them.
+    #[test]
+    fn an_accretion_renumbers_the_step_ends_and_compacts_the_arrays() {
+        let mut rng = crate::rng::Rng::new(3);
+        let n = 500;
+        let ti_end: Vec<u64> = (0..n).map(|_| (8.0 * rng.uniform()) as u64).collect();
+        let keep: Vec<bool> = ti_end
+            .iter()
+            .map(|&t| t != 7 && rng.uniform() > 0.1)
+            .collect();
+        let mut ends = StepEnds::default();
+        for (i, &t) in ti_end.iter().enumerate() {
+            ends.push(t, i);
+        }
+        ends.retain(&keep);
+        let mut kept = ti_end.clone();
+        state::retain(&mut kept, &keep);
+        let mut expected = ti_end.clone();
+        let mut k = keep.iter();
+        expected.retain(|_| *k.next().unwrap());
+        assert_eq!(kept, expected);
+        let mut by_end = BTreeMap::<u64, Vec<usize>>::new();
+        for (i, &t) in expected.iter().enumerate() {
+            by_end.entry(t).or_default().push(i);
+        }
+        assert!(!by_end.contains_key(&7));
+        let mut got = BTreeMap::new();
+        while let Some((t, particles)) = ends.pop_first() {
+            got.insert(t, particles);
+        }
+        assert_eq!(got, by_end);
+    }
+
     /// The parallel batches of the neighbour lists, pair forces and kicks
     /// follow the number of threads: a run with block steps (inactive
     /// neighbours receiving reactions) on one thread and on three must

@@ -635,10 +635,10 @@ fn check_inputs(positions: &[[f64; 3]], h: &[f64]) -> Result<(), NeighbourError>
             lengths: h.len(),
         });
     }
-    // `c - c` is +0 for a finite `c` and NaN otherwise: one pass without a
-    // branch per point, then the search for the first bad one if any.
+    // `0 c` is a zero for a finite `c` and NaN otherwise: one pass without
+    // a branch per point, then the search for the first bad one if any.
     let all_finite = positions.iter().zip(h).fold(true, |ok, (x, &h)| {
-        ok & ((x[0] - x[0]) + (x[1] - x[1]) + (x[2] - x[2]) + (h - h) == 0.0)
+        ok & (0.0 * x[0] + 0.0 * x[1] + 0.0 * x[2] + 0.0 * h == 0.0)
     });
     if all_finite {
         return Ok(());
