@@ -75,6 +75,10 @@ const TI_END: u64 = 1 << MAX_BIN;
 // The kicks' lanes take integer times as `f64` exactly below 2^52 (`kick`).
 const _: () = assert!(TI_END < 1 << 52);
 
+/// Particles per task of the passes over all particles (the drift, the
+/// fluid state's): a plain loop within, few tasks.
+const PASS_CHUNK: usize = 2048;
+
 /// Integer length of a step in bin `b`.
 #[inline]
 fn ticks(bin: u32) -> u64 {
@@ -496,19 +500,22 @@ impl Simulation {
         let placeholder = FluidParticle::new([0.0; 3], [0.0; 3], 1.0, 1.0, 1.0, 1.0, 1.0);
         self.fluid.resize(n, placeholder);
         self.fluid
-            .par_iter_mut()
-            .zip(p.vel.par_iter_mut())
-            .zip(needed.par_iter())
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(p.vel.par_chunks_mut(PASS_CHUNK))
+            .zip(needed.par_chunks(PASS_CHUNK))
             .enumerate()
-            .filter(|(_, (_, needed))| needed.load(Ordering::Relaxed))
-            .for_each(|(i, ((f, v), _))| {
-                if let Some((ti, unit)) = predict {
-                    let dt = span(ti - ti_begin[i], unit);
-                    *v = std::array::from_fn(|k| start_vel[i][k] + dt * acc[i][k]);
+            .for_each(|(chunk, ((fs, vs), needed))| {
+                let items = fs.iter_mut().zip(vs).zip(needed).enumerate();
+                for (l, ((f, v), _)) in items.filter(|(_, (_, n))| n.load(Ordering::Relaxed)) {
+                    let i = chunk * PASS_CHUNK + l;
+                    if let Some((ti, unit)) = predict {
+                        let dt = span(ti - ti_begin[i], unit);
+                        *v = std::array::from_fn(|k| start_vel[i][k] + dt * acc[i][k]);
+                    }
+                    let c = eos.sound_speed(pos[i]);
+                    *f = FluidParticle::new(pos[i], *v, mass[i], h[i], rho[i], omega[i], c)
+                        .with_bin(bins[i]);
                 }
-                let c = eos.sound_speed(pos[i]);
-                *f = FluidParticle::new(pos[i], *v, mass[i], h[i], rho[i], omega[i], c)
-                    .with_bin(bins[i]);
             });
     }
 
@@ -652,15 +659,21 @@ impl Simulation {
             .params
             .accretion_radius
             .map_or(f64::NEG_INFINITY, |r| r * r);
+        let open = boundary.is_open();
         let drift_vel = &self.drift_vel;
         self.state
             .particles
             .pos
-            .par_iter_mut()
-            .zip(drift_vel.par_iter())
-            .map(|(x, v)| {
-                *x = boundary.wrap(std::array::from_fn(|k| x[k] + v[k] * dt));
-                inside(*x, r2_acc)
+            .par_chunks_mut(PASS_CHUNK)
+            .zip(drift_vel.par_chunks(PASS_CHUNK))
+            .map(|(xs, vs)| {
+                let mut any = false;
+                for (x, v) in xs.iter_mut().zip(vs) {
+                    let moved = std::array::from_fn(|k| x[k] + v[k] * dt);
+                    *x = if open { moved } else { boundary.wrap(moved) };
+                    any |= inside(*x, r2_acc);
+                }
+                any
             })
             .reduce(|| false, |a, b| a || b)
     }
