@@ -864,10 +864,9 @@ mod tests {
 
     /// After an accretion the step ends hold the kept particles, numbered
     /// as the compacted arrays number them, by the same ends (an end whose
-    /// particles all went is gone), and the arrays keep their kept
-    /// elements in order, as `Vec::retain` keeps them.
+    /// particles all went is gone).
     #[test]
-    fn an_accretion_renumbers_the_step_ends_and_compacts_the_arrays() {
+    fn an_accretion_renumbers_the_step_ends() {
         let mut rng = crate::rng::Rng::new(3);
         let n = 500;
         let ti_end: Vec<u64> = (0..n).map(|_| (8.0 * rng.uniform()) as u64).collect();
@@ -880,12 +879,7 @@ mod tests {
             ends.push(t, i);
         }
         ends.retain(&keep);
-        let mut kept = ti_end.clone();
-        state::retain(&mut kept, &keep);
-        let mut expected = ti_end.clone();
-        let mut k = keep.iter();
-        expected.retain(|_| *k.next().unwrap());
-        assert_eq!(kept, expected);
+        let expected: Vec<u64> = (0..n).filter(|&i| keep[i]).map(|i| ti_end[i]).collect();
         let mut by_end = BTreeMap::<u64, Vec<usize>>::new();
         for (i, &t) in expected.iter().enumerate() {
             by_end.entry(t).or_default().push(i);

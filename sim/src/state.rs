@@ -277,20 +277,9 @@ pub(crate) fn permute<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
 }
 
 /// Keeps `v[k]` where `keep[k]`.
-pub(crate) fn retain<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
-    // Elements beyond `keep` are kept; those before the first removed one
-    // stay where they are.
-    let Some(first) = keep.iter().take(v.len()).position(|&k| !k) else {
-        return;
-    };
-    let mut kept = first;
-    for i in first + 1..v.len() {
-        if keep.get(i).copied().unwrap_or(true) {
-            v[kept] = v[i];
-            kept += 1;
-        }
-    }
-    v.truncate(kept);
+pub(crate) fn retain<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut k = keep.iter().copied();
+    v.retain(|_| k.next().unwrap_or(true));
 }
 
 /// Mass, linear and angular momentum of the accreted particles, kept so that
