@@ -15,9 +15,11 @@
 //!   6 x 6 per overlap for smaller ones), renormalised to the exact plane
 //!   integral of `W`.
 //!
-//! Work is split over particles between rayon threads, each filling its own
-//! image from batches of neighbouring particles dealt round to it; the
-//! images are summed at the end.
+//! Work is split over tiles of the image between rayon threads, all
+//! writing one image, in an order that makes every pixel's sum the same
+//! bits for any number of threads (see [`deposit`]).
+
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use discdiag_sim::kernel::SUPPORT;
 use rayon::prelude::*;
@@ -58,17 +60,17 @@ impl Grid {
     /// `origin` with `n` pixels, clipped to the image (`None`: no overlap),
     /// and whether the interval lies inside the image.
     fn span(&self, a: f64, r: f64, origin: f64, n: usize) -> Option<(usize, usize, bool)> {
-        let lo = ((a - r - origin) / self.dx).floor();
-        let hi = ((a + r - origin) / self.dx).floor();
-        if !(hi >= 0.0 && lo < n as f64) {
+        // The floors of `lo` and `hi` compare with 0 and `n` as they do, and
+        // where they are kept (from 0 up) they are the truncations: no call
+        // of `floor` (a library call without SSE4.1).
+        let lo = (a - r - origin) / self.dx;
+        let hi = (a + r - origin) / self.dx;
+        let top = n as f64;
+        if !(hi >= 0.0 && lo < top) {
             return None;
         }
-        let inside = lo >= 0.0 && hi < n as f64;
-        Some((
-            lo.max(0.0) as usize,
-            hi.min(n as f64 - 1.0) as usize,
-            inside,
-        ))
+        let inside = lo >= 0.0 && hi < top;
+        Some((lo.max(0.0) as usize, (hi as usize).min(n - 1), inside))
     }
 }
 
@@ -98,73 +100,229 @@ pub enum Kernel {
     Slice(f64),
 }
 
-/// Per-thread buffers of one particle's pixel values.
+/// One task's buffers of one particle's pixel values.
 #[derive(Default)]
 struct Scratch {
     a: Vec<f64>,
     b: Vec<f64>,
     u: Vec<Coord>,
     vals: Vec<f64>,
-    runs: Vec<(usize, usize)>,
+    runs: Vec<Run>,
     rows: Vec<(f64, f64, usize)>,
     gx: Vec<(f64, f64)>,
     gy: Vec<(f64, f64)>,
 }
 
-/// Particles in one batch of [`deposit`]: small enough that the threads'
-/// shares of the image cost about the same, large enough that a batch
-/// keeps the pixels it touches in the cache.
-const BATCH: usize = 1024;
-
-/// The images (`C` interleaved channels per pixel, `grid.nx * grid.ny * C`
-/// values) of `p` under `kernel`.
-///
-/// The particles, sorted by position, are cut into batches dealt round
-/// to the threads (thread `t` of `T` takes batches `t`, `t + T`, ...), so
-/// that every thread gets particles from all over the image; each fills its
-/// own image (no atomics), and the images are summed in thread order, so
-/// that the result is the same from run to run.
-pub fn deposit<const C: usize>(grid: &Grid, p: &Particles<C>, kernel: Kernel) -> Vec<f64> {
-    let n = p.x.len();
-    let len = grid.nx * grid.ny * C;
-    let sorted = sorted(grid, p);
-    let batches = n.div_ceil(BATCH);
-    let threads = rayon::current_num_threads().clamp(1, batches.max(1));
-    let mut images: Vec<Vec<f64>> = (0..threads)
-        .into_par_iter()
-        .map(|t| {
-            let mut img = vec![0.0; len];
-            let mut s = Scratch::default();
-            for b in (t..batches).step_by(threads) {
-                for q in &sorted[b * BATCH..((b + 1) * BATCH).min(n)] {
-                    match kernel {
-                        Kernel::Column => column(grid, (q.x, q.y, q.h), q.w, &mut img, &mut s),
-                        Kernel::Slice(z0) => {
-                            slice(grid, (q.x, q.y, q.z - z0, q.h), q.w, &mut img, &mut s)
-                        }
-                    }
-                }
-            }
-            img
-        })
-        .collect();
-    let Some(mut sum) = images.pop() else {
-        return vec![0.0; len];
-    };
-    for img in &images {
-        sum.par_chunks_mut(1 << 14)
-            .zip(img.par_chunks(1 << 14))
-            .for_each(|(a, b)| a.iter_mut().zip(b).for_each(|(a, b)| *a += b));
-    }
-    sum
+/// Pixels `col..col + len` of image row `row`.
+#[derive(Clone, Copy)]
+struct Run {
+    row: usize,
+    col: usize,
+    len: usize,
 }
 
-/// Cells of the image along each axis by which [`sorted`] orders the
+/// The images (`C` interleaved channels per pixel, `grid.nx * grid.ny * C`
+/// values) of `p` under `kernel`, the same bits whatever the number of
+/// threads and however rayon schedules them.
+///
+/// The image is cut into square tiles (their side from the particles'
+/// sizes: the smallest that the particles doing all but 1/64 of the work
+/// fit into, and at least a 32nd of the image) and each particle belongs
+/// to the tile holding the lower left pixel of its support, so that it
+/// writes only into that tile and the three above and to the right of it
+/// (a block of 2 x 2 tiles). One task per tile deposits its particles, one
+/// after the other in their sorted order, straight into the one image; a
+/// task starts only once the tasks of its eight neighbours that come
+/// before it are done (the order of the parities of a tile's column and
+/// row, in which neighbours always differ), and those that come after wait
+/// for it, so that two tasks running at once never write the same pixel
+/// and every pixel receives its particles' values in one order fixed by
+/// the image and the particles alone. The few particles wider than a tile
+/// are added at the end, one after the other.
+pub fn deposit<const C: usize>(grid: &Grid, p: &Particles<C>, kernel: Kernel) -> Vec<f64> {
+    let len = grid.nx * grid.ny * C;
+    let mut img = vec![0.0; len];
+    let plan = plan(grid, p);
+    let image = Image(img.as_mut_ptr());
+    let one = |q: &Packed<C>, win: &mut Window<C>, s: &mut Scratch| match kernel {
+        Kernel::Column => column(grid, (q.x, q.y, q.h), q.w, win, s),
+        Kernel::Slice(z0) => slice(grid, (q.x, q.y, q.z - z0, q.h), q.w, win, s),
+    };
+    let tiles = plan.tiles;
+    let pending: Vec<AtomicUsize> = (0..tiles.count())
+        .map(|t| AtomicUsize::new(tiles.before(t).count()))
+        .collect();
+    let task = |t: usize| {
+        let (c0, r0) = tiles.origin(t);
+        let (c1, r1) = (
+            (c0 + 2 * tiles.side).min(grid.nx),
+            (r0 + 2 * tiles.side).min(grid.ny),
+        );
+        // SAFETY: the window is the tile's block of 2 x 2 tiles, which only
+        // the tasks of the tile's eight neighbours also write, and none of
+        // those runs now: the earlier ones are done (`pending` reached 0),
+        // the later ones wait for this one.
+        let mut win = unsafe { Window::new(image, grid.nx, (c0, c1), (r0, r1)) };
+        let mut s = Scratch::default();
+        for q in &plan.particles[plan.starts[t]..plan.starts[t + 1]] {
+            one(q, &mut win, &mut s);
+        }
+    };
+    rayon::scope(|scope| {
+        for t in (0..tiles.count()).filter(|&t| pending[t].load(Ordering::Relaxed) == 0) {
+            spawn_tile(scope, t, &task, &pending, &tiles);
+        }
+    });
+    // SAFETY: every task is done; this window is the only one.
+    let mut win = unsafe { Window::new(image, grid.nx, (0, grid.nx), (0, grid.ny)) };
+    let mut s = Scratch::default();
+    for q in &plan.particles[plan.starts[tiles.count()]..] {
+        one(q, &mut win, &mut s);
+    }
+    img
+}
+
+/// Runs tile `t`'s task, then spawns each later neighbour whose earlier
+/// neighbours are now all done (the release and acquire of `pending` order
+/// a task's pixels before those of the tasks it lets start).
+fn spawn_tile<'s, F: Fn(usize) + Sync>(
+    scope: &rayon::Scope<'s>,
+    t: usize,
+    task: &'s F,
+    pending: &'s [AtomicUsize],
+    tiles: &'s Tiles,
+) {
+    scope.spawn(move |scope| {
+        task(t);
+        for u in tiles.after(t) {
+            if pending[u].fetch_sub(1, Ordering::AcqRel) == 1 {
+                spawn_tile(scope, u, task, pending, tiles);
+            }
+        }
+    });
+}
+
+/// The tiles of [`deposit`]: `nx` x `ny` squares of `side` pixels from the
+/// image's lower left corner, numbered row by row.
+#[derive(Clone, Copy)]
+struct Tiles {
+    side: usize,
+    nx: usize,
+    ny: usize,
+}
+
+impl Tiles {
+    fn count(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// The lower left pixel (column, row) of tile `t`.
+    fn origin(&self, t: usize) -> (usize, usize) {
+        ((t % self.nx) * self.side, (t / self.nx) * self.side)
+    }
+
+    /// The tiles next to `t` (sides and corners).
+    fn neighbours(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
+        let (i, j) = ((t % self.nx) as isize, (t / self.nx) as isize);
+        (-1..=1)
+            .flat_map(move |dj| (-1..=1).map(move |di| (i + di, j + dj)))
+            .filter(move |&(a, b)| {
+                (a, b) != (i, j) && a >= 0 && b >= 0 && a < self.nx as isize && b < self.ny as isize
+            })
+            .map(move |(a, b)| b as usize * self.nx + a as usize)
+    }
+
+    /// The neighbours of `t` whose tasks come before its own.
+    fn before(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
+        self.neighbours(t)
+            .filter(move |&u| self.colour(u) < self.colour(t))
+    }
+
+    /// The neighbours of `t` whose tasks come after its own.
+    fn after(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
+        self.neighbours(t)
+            .filter(move |&u| self.colour(u) > self.colour(t))
+    }
+
+    /// The order of a tile's task among its neighbours': the parities of
+    /// its column and row, 0 to 3. Neighbours differ in at least one, so
+    /// any two neighbours are ordered, and tiles of one colour are never
+    /// neighbours, so they run at once.
+    fn colour(&self, t: usize) -> usize {
+        (t % self.nx) % 2 + 2 * ((t / self.nx) % 2)
+    }
+}
+
+/// The image's values, shared by the tasks of [`deposit`], each writing
+/// through its own [`Window`].
+#[derive(Clone, Copy)]
+struct Image(*mut f64);
+
+// SAFETY: the tasks write disjoint windows at any one time (see `deposit`).
+unsafe impl Send for Image {}
+// SAFETY: as above.
+unsafe impl Sync for Image {}
+
+/// The part of the image one task may write: pixel columns `c0..c1` of rows
+/// `r0..r1`, `C` channels a pixel, rows of `nx` pixels.
+struct Window<const C: usize> {
+    img: Image,
+    nx: usize,
+    cols: (usize, usize),
+    rows: (usize, usize),
+}
+
+impl<const C: usize> Window<C> {
+    /// The window of columns `cols` and rows `rows` of the image at `img`,
+    /// whose rows are `nx` pixels long.
+    ///
+    /// # Safety
+    /// The window lies inside the image, and while it lives no other
+    /// window of the image overlapping it is used.
+    unsafe fn new(img: Image, nx: usize, cols: (usize, usize), rows: (usize, usize)) -> Self {
+        Window {
+            img,
+            nx,
+            cols,
+            rows,
+        }
+    }
+
+    /// The values of `run`'s pixels. Panics when the run leaves the
+    /// window (a bug of the tiling, never of the input).
+    #[inline(always)]
+    fn run(&mut self, run: Run) -> &mut [f64] {
+        assert!(
+            run.row >= self.rows.0
+                && run.row < self.rows.1
+                && run.col >= self.cols.0
+                && run.col + run.len <= self.cols.1,
+            "a particle's pixels lie outside its tiles"
+        );
+        // SAFETY: the run lies inside the window (just checked), so inside
+        // the image, and no one else uses the window (see `new`).
+        unsafe {
+            std::slice::from_raw_parts_mut(
+                self.img.0.add((run.row * self.nx + run.col) * C),
+                run.len * C,
+            )
+        }
+    }
+}
+
+/// Cells of the image along each axis by which [`plan`] orders the
 /// particles (at most; a cell is at least [`ORDER_CELL`] pixels).
 const ORDER_CELLS: usize = 256;
 
-/// The smallest side of a cell of [`sorted`], pixels.
+/// The smallest side of a cell of [`plan`], pixels (a power of two).
 const ORDER_CELL: usize = 16;
+
+/// The most tiles of [`deposit`] along an axis.
+const MAX_TILES: usize = 32;
+
+/// The particles wider than a tile carry at most `1 / GIANT_SHARE` of the
+/// work (pixels covered): they are deposited by one thread.
+const GIANT_SHARE: u64 = 64;
 
 /// One particle as the deposit reads it.
 #[derive(Clone, Copy)]
@@ -176,56 +334,138 @@ struct Packed<const C: usize> {
     w: [f64; C],
 }
 
-/// The particles in the order they are deposited, packed together: by the
-/// cell of the image holding their centre, cells along a Z-order (Morton)
-/// curve, so that the particles one after the other touch the same pixels
-/// while these are in the cache (at 2048 x 2048 pixels this alone makes a
-/// render 1.7 times faster). A stable counting sort, one chunk of the
-/// particles per thread, each counting its own and writing them to their
-/// slots.
-fn sorted<const C: usize>(grid: &Grid, p: &Particles<C>) -> Vec<Packed<C>> {
+/// The particles as [`deposit`] takes them: the tiles, and the particles
+/// touching the image packed together tile by tile, tile `t`'s at
+/// `starts[t]..starts[t + 1]`, then those wider than a tile (from
+/// `starts[tiles.count()]`).
+struct Plan<const C: usize> {
+    tiles: Tiles,
+    particles: Vec<Packed<C>>,
+    starts: Vec<usize>,
+}
+
+/// Marks a particle whose support misses the image.
+const OFF: u32 = u32::MAX;
+
+/// [`deposit`]'s tiles and particles. The tile's side is the smallest
+/// whole number of order cells (and at least a [`MAX_TILES`]th of the
+/// image) that the particles carrying all but [`GIANT_SHARE`] of the work
+/// fit into. Within a tile (and among the giants) the particles are in the
+/// order of the cell of the image holding the lower left pixel of their
+/// support, cells along a Z-order (Morton) curve, so that the particles one
+/// after the other touch the same pixels while these are in the cache (at
+/// 2048 x 2048 pixels this alone makes a render 1.7 times faster). A
+/// stable counting sort, one chunk of the particles per thread, each
+/// counting its own and writing them to their slots: the same order for
+/// any number of chunks.
+fn plan<const C: usize>(grid: &Grid, p: &Particles<C>) -> Plan<C> {
+    let n = p.x.len();
     let side = grid.nx.max(grid.ny);
-    let cell = side.div_ceil(ORDER_CELLS).max(ORDER_CELL) as f64 * grid.dx;
-    let top = (ORDER_CELLS - 1) as f64;
-    // Centres off the image go to its border cells (NaN to cell 0).
-    let at = |v: f64, origin: f64| ((v - origin) / cell).clamp(0.0, top) as u32;
-    let key: Vec<u16> =
-        p.x.par_iter()
-            .zip(p.y)
-            .map(|(&x, &y)| morton(at(x, grid.x0), at(y, grid.y0)))
-            .collect();
-    let n = key.len();
-    let cells = ORDER_CELLS * ORDER_CELLS;
+    // A power of two, so that a pixel's cell is a shift.
+    let cell = side
+        .div_ceil(ORDER_CELLS)
+        .max(ORDER_CELL)
+        .next_power_of_two();
+    let shift = cell.trailing_zeros();
     let chunk = n.div_ceil(rayon::current_num_threads().max(1)).max(1);
-    // Each chunk's first slot in each cell: the cells in order, and within
-    // a cell the chunks in order, so that the sort is stable.
-    let mut next: Vec<Vec<usize>> = key
+    // Each particle's lower left cell and width in cells (`OFF` when it
+    // misses the image), and the work (pixels of its box) by width.
+    let mut code = vec![OFF; n];
+    let hist: Vec<Vec<u64>> = code
+        .par_chunks_mut(chunk)
+        .enumerate()
+        .map(|(t, codes)| {
+            let mut hist = vec![0u64; ORDER_CELLS + 1];
+            for (k, code) in codes.iter_mut().enumerate() {
+                let j = t * chunk + k;
+                let (x, y, r) = (p.x[j], p.y[j], 2.0 * p.h[j]);
+                if let (Some((i0, i1, _)), Some((j0, j1, _))) = (
+                    grid.span(x, r, grid.x0, grid.nx),
+                    grid.span(y, r, grid.y0, grid.ny),
+                ) {
+                    let (w, h) = (i1 - i0 + 1, j1 - j0 + 1);
+                    let wide = (w.max(h) + cell - 1) >> shift;
+                    hist[wide] += (w * h) as u64;
+                    *code = ((i0 >> shift) | (j0 >> shift) << 8 | wide << 16) as u32;
+                }
+            }
+            hist
+        })
+        .collect();
+    let work: Vec<u64> = (0..=ORDER_CELLS)
+        .map(|k| hist.iter().map(|h| h[k]).sum())
+        .collect();
+    let total: u64 = work.iter().sum();
+    let least = side.div_ceil(MAX_TILES * cell).max(1);
+    let mut wider = total;
+    let mut span = 1;
+    loop {
+        wider -= work[span];
+        if span >= ORDER_CELLS || (span >= least && wider * GIANT_SHARE <= total) {
+            break;
+        }
+        span += 1;
+    }
+    let tiles = Tiles {
+        side: span * cell,
+        nx: grid.nx.div_ceil(span * cell),
+        ny: grid.ny.div_ceil(span * cell),
+    };
+    // Slots per tile: the Z-order indices of its cells; each cell's slot
+    // looked up, not divided out per particle.
+    let per_tile = span.next_power_of_two().pow(2);
+    let giants = tiles.count() * per_tile;
+    let slot_of: Vec<u32> = (0..ORDER_CELLS * ORDER_CELLS)
+        .map(|c| {
+            let (ci, cj) = (c % ORDER_CELLS, c / ORDER_CELLS);
+            let tile = (cj / span).min(tiles.ny - 1) * tiles.nx + (ci / span).min(tiles.nx - 1);
+            let z = morton((ci % span) as u32, (cj % span) as u32);
+            (tile * per_tile + usize::from(z)) as u32
+        })
+        .collect();
+    let bucket = |code: u32| {
+        let at = slot_of[(code & 0xffff) as usize] as usize;
+        if (code >> 16) as usize > span {
+            giants + at
+        } else {
+            at
+        }
+    };
+    let buckets = 2 * giants;
+    // Each chunk's first slot in each bucket: the buckets in order, and
+    // within a bucket the chunks in order, so that the sort is stable.
+    let mut next: Vec<Vec<usize>> = code
         .par_chunks(chunk)
-        .map(|ks| {
-            let mut count = vec![0usize; cells];
-            for &k in ks {
-                count[usize::from(k)] += 1;
+        .map(|cs| {
+            let mut count = vec![0usize; buckets];
+            for &c in cs.iter().filter(|&&c| c != OFF) {
+                count[bucket(c)] += 1;
             }
             count
         })
         .collect();
-    let mut total = 0;
-    for c in 0..cells {
+    let mut placed = 0;
+    let mut starts = Vec::with_capacity(tiles.count() + 1);
+    for b in 0..buckets {
+        if b % per_tile == 0 && b <= giants {
+            starts.push(placed);
+        }
         for count in &mut next {
-            let v = count[c];
-            count[c] = total;
-            total += v;
+            let v = count[b];
+            count[b] = placed;
+            placed += v;
         }
     }
-    let mut out: Vec<Packed<C>> = Vec::with_capacity(n);
+    starts.push(placed);
+    let mut out: Vec<Packed<C>> = Vec::with_capacity(placed);
     let slots = Slots(out.spare_capacity_mut().as_mut_ptr());
-    key.par_chunks(chunk)
+    code.par_chunks(chunk)
         .zip(next.par_iter_mut())
         .enumerate()
-        .for_each(|(t, (ks, next))| {
-            for (k, &key) in ks.iter().enumerate() {
+        .for_each(|(t, (cs, next))| {
+            for (k, &c) in cs.iter().enumerate().filter(|&(_, &c)| c != OFF) {
                 let j = t * chunk + k;
-                let slot = &mut next[usize::from(key)];
+                let slot = &mut next[bucket(c)];
                 let q = Packed {
                     x: p.x[j],
                     y: p.y[j],
@@ -233,22 +473,28 @@ fn sorted<const C: usize>(grid: &Grid, p: &Particles<C>) -> Vec<Packed<C>> {
                     h: p.h[j],
                     w: std::array::from_fn(|c| p.w[c][j]),
                 };
-                // SAFETY: the slots of the chunks' cells are disjoint ranges
-                // below n (the prefix sums above), each slot taken once.
+                // SAFETY: the slots of the chunks' buckets are disjoint
+                // ranges below `placed` (the prefix sums above), each slot
+                // taken once.
                 unsafe { slots.write(*slot, q) };
                 *slot += 1;
             }
         });
-    // SAFETY: the counts add up to n, so every slot below n was written.
-    unsafe { out.set_len(n) };
-    out
+    // SAFETY: the counts add up to `placed`, so every slot below it was
+    // written.
+    unsafe { out.set_len(placed) };
+    Plan {
+        tiles,
+        particles: out,
+        starts,
+    }
 }
 
-/// The uninitialised slots of [`sorted`]'s output, written from several
+/// The uninitialised slots of [`plan`]'s output, written from several
 /// threads at disjoint indices.
 struct Slots<T>(*mut std::mem::MaybeUninit<T>);
 
-// SAFETY: the threads write disjoint slots (see `sorted`).
+// SAFETY: the threads write disjoint slots (see `plan`).
 unsafe impl<T: Send> Sync for Slots<T> {}
 
 impl<T> Slots<T> {
@@ -273,30 +519,10 @@ fn morton(i: u32, j: u32) -> u16 {
     (spread(i) | (spread(j) << 1)) as u16
 }
 
-/// Adds `amp[c] × vals` over pixels `i0..i0 + cols`, `j0..` to `img`.
-fn add<const C: usize>(
-    grid: &Grid,
-    img: &mut [f64],
-    (i0, j0, cols): (usize, usize, usize),
-    vals: &[f64],
-    amp: [f64; C],
-) {
-    for (r, row) in vals.chunks_exact(cols).enumerate() {
-        let start = ((j0 + r) * grid.nx + i0) * C;
-        let px = &mut img[start..start + cols * C];
-        for (dst, v) in px.chunks_exact_mut(C).zip(row) {
-            for c in 0..C {
-                dst[c] += amp[c] * v;
-            }
-        }
-    }
-}
-
-/// Adds `amp[c] × v` to the runs of pixels `start..start + len` of `img`
-/// (pixel indices, `C` channels each), the runs' values `v` one after the
-/// other in `vals`. One channel four pixels at a time with AVX2 where the
-/// processor has it.
-fn add_runs<const C: usize>(img: &mut [f64], runs: &[(usize, usize)], vals: &[f64], amp: [f64; C]) {
+/// Adds `amp[c] × v` to the pixels of `runs` in `win`, the runs' values
+/// `v` one after the other in `vals`. One channel four pixels at a time
+/// with AVX2 where the processor has it.
+fn add_runs<const C: usize>(win: &mut Window<C>, runs: &[Run], vals: &[f64], amp: [f64; C]) {
     #[cfg(target_arch = "x86_64")]
     if C == 1
         && std::arch::is_x86_feature_detected!("avx2")
@@ -304,17 +530,17 @@ fn add_runs<const C: usize>(img: &mut [f64], runs: &[(usize, usize)], vals: &[f6
     {
         // SAFETY: the processor has the features the function is compiled
         // for (checked just above).
-        return unsafe { add_runs_avx2(img, runs, vals, amp[0]) };
+        return unsafe { add_runs_avx2(win, runs, vals, amp[0]) };
     }
     let mut k = 0;
-    for &(start, len) in runs {
-        let px = &mut img[start * C..(start + len) * C];
-        for (dst, v) in px.chunks_exact_mut(C).zip(&vals[k..k + len]) {
+    for &run in runs {
+        let px = win.run(run);
+        for (dst, v) in px.chunks_exact_mut(C).zip(&vals[k..k + run.len]) {
             for c in 0..C {
                 dst[c] += amp[c] * v;
             }
         }
-        k += len;
+        k += run.len;
     }
 }
 
@@ -325,17 +551,18 @@ fn add_runs<const C: usize>(img: &mut [f64], runs: &[(usize, usize)], vals: &[f6
 /// The processor must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn add_runs_avx2(img: &mut [f64], runs: &[(usize, usize)], vals: &[f64], amp: f64) {
+unsafe fn add_runs_avx2<const C: usize>(win: &mut Window<C>, runs: &[Run], vals: &[f64], amp: f64) {
     use std::arch::x86_64::*;
     let vamp = _mm256_set1_pd(amp);
     let lanes = _mm256_set_epi64x(3, 2, 1, 0);
     let mut k = 0;
-    for &(start, len) in runs {
-        let (dst, src) = (&mut img[start..start + len], &vals[k..k + len]);
+    for &run in runs {
+        let len = run.len;
+        let (dst, src) = (win.run(run), &vals[k..k + len]);
         let (d, v) = (dst.as_mut_ptr(), src.as_ptr());
         let mut i = 0;
         while i + 4 <= len {
-            // SAFETY: i + 4 <= len, the length of both slices.
+            // SAFETY: i + 4 <= len, the length of both slices (one channel).
             unsafe {
                 let sum =
                     _mm256_fmadd_pd(vamp, _mm256_loadu_pd(v.add(i)), _mm256_loadu_pd(d.add(i)));
@@ -365,7 +592,7 @@ fn column<const C: usize>(
     grid: &Grid,
     (x, y, h): (f64, f64, f64),
     w: [f64; C],
-    img: &mut [f64],
+    win: &mut Window<C>,
     s: &mut Scratch,
 ) {
     let r = 2.0 * h;
@@ -376,9 +603,9 @@ fn column<const C: usize>(
         return;
     };
     if h < SMALL_H * grid.dx {
-        column_small(grid, (x, y, h), (i0, i1, j0, j1), w, img, s);
+        column_small(grid, (x, y, h), (i0, i1, j0, j1), w, win, s);
     } else {
-        column_large(grid, (x, y, h), (i0, i1, j0, j1), in_x && in_y, w, img, s);
+        column_large(grid, (x, y, h), (i0, i1, j0, j1), in_x && in_y, w, win, s);
     }
 }
 
@@ -391,7 +618,7 @@ fn column_small<const C: usize>(
     (x, y, h): (f64, f64, f64),
     (i0, i1, j0, j1): (usize, usize, usize, usize),
     w: [f64; C],
-    img: &mut [f64],
+    win: &mut Window<C>,
     s: &mut Scratch,
 ) {
     let dx = grid.dx;
@@ -410,7 +637,16 @@ fn column_small<const C: usize>(
                 .zip(s.a.windows(2))
                 .map(|(b, a)| (b[1] - b[0]) - (a[1] - a[0])),
         );
-        add_runs(img, &[(j * grid.nx + i0, cols)], &s.vals, amp);
+        add_runs(
+            win,
+            &[Run {
+                row: j,
+                col: i0,
+                len: cols,
+            }],
+            &s.vals,
+            amp,
+        );
         std::mem::swap(&mut s.a, &mut s.b);
     }
 }
@@ -427,7 +663,7 @@ fn column_large<const C: usize>(
     (i0, i1, j0, j1): (usize, usize, usize, usize),
     inside: bool,
     w: [f64; C],
-    img: &mut [f64],
+    win: &mut Window<C>,
     s: &mut Scratch,
 ) {
     let dx = grid.dx;
@@ -459,7 +695,11 @@ fn column_large<const C: usize>(
         }
         let (lo, n) = (lo as usize, (hi - lo + 1) as usize);
         s.rows.push((u0 + lo as f64 * a, v2, n));
-        s.runs.push((j * grid.nx + lo, n));
+        s.runs.push(Run {
+            row: j,
+            col: lo,
+            len: n,
+        });
     }
     let sum = col.rows(&s.rows, a, &mut s.vals);
     // Pixel values times the pixel area (a² in units of h²) add up to the
@@ -470,7 +710,7 @@ fn column_large<const C: usize>(
         1.0
     };
     let amp: [f64; C] = std::array::from_fn(|c| w[c] * norm / (h * h));
-    add_runs(img, &s.runs, &s.vals, amp);
+    add_runs(win, &s.runs, &s.vals, amp);
 }
 
 /// Gauss-Legendre nodes and weights on `[-1, 1]`.
@@ -519,7 +759,7 @@ fn slice<const C: usize>(
     grid: &Grid,
     (x, y, dz, h): (f64, f64, f64, f64),
     w: [f64; C],
-    img: &mut [f64],
+    win: &mut Window<C>,
     s: &mut Scratch,
 ) {
     let wz = dz / h;
@@ -567,5 +807,111 @@ fn slice<const C: usize>(
         1.0
     };
     let amp: [f64; C] = std::array::from_fn(|c| w[c] * norm / (h * dx * dx));
-    add(grid, img, (i0, j0, cols), &s.vals[..cols * rows], amp);
+    s.runs.clear();
+    s.runs.extend((j0..j0 + rows).map(|row| Run {
+        row,
+        col: i0,
+        len: cols,
+    }));
+    add_runs(win, &s.runs, &s.vals[..cols * rows], amp);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Centre;
+    use crate::render::{self, Mode, Params};
+    use discdiag_sim::rng::Rng;
+
+    /// `f` run in a pool of each of `threads` threads.
+    fn in_pools<T: Send>(threads: &[usize], f: impl Fn() -> T + Sync) -> Vec<T> {
+        threads
+            .iter()
+            .map(|&k| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(k)
+                    .build()
+                    .expect("a thread pool")
+                    .install(&f)
+            })
+            .collect()
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|v| v.to_bits()).collect()
+    }
+
+    #[test]
+    fn images_are_the_same_bits_in_pools_of_any_size() {
+        let snap = crate::synthetic::disc(30_000, 7, 0.0).expect("a synthetic disc");
+        let column = |quantity: &str| Params {
+            quantity: quantity.into(),
+            pixels: 192,
+            centre: Centre::Point([0.0; 3]),
+            ..Params::default()
+        };
+        let slice = Params {
+            mode: Mode::Slice {
+                z: 0.0,
+                normalised: false,
+            },
+            ..column("rho")
+        };
+        for params in [column("rho"), column("vz"), slice] {
+            let images = in_pools(&[1, 2, 3], || {
+                bits(&render::render(&snap, &params).expect("an image").values)
+            });
+            assert!(images[0].iter().any(|&b| f64::from_bits(b) > 0.0));
+            assert_eq!(images[0], images[1], "{:?}, 1 and 2 threads", params.mode);
+            assert_eq!(images[0], images[2], "{:?}, 1 and 3 threads", params.mode);
+        }
+    }
+
+    #[test]
+    fn particles_wider_than_a_tile_keep_their_mass_and_the_bits() {
+        // 40000 particles of 0.3 to 3 pixels and six of 18 (1.2 % of the
+        // pixels covered; wider than the tiles of 16 pixels), all inside
+        // a 256 x 256 image: each deposits its whole weight (the corner
+        // table's telescoping sums and the large particles'
+        // renormalisation), so the image holds their total to rounding.
+        let grid = Grid {
+            x0: 0.0,
+            y0: 0.0,
+            dx: 1.0,
+            nx: 256,
+            ny: 256,
+        };
+        let mut rng = Rng::new(11);
+        let n = 40_006;
+        let mut p: [Vec<f64>; 5] = Default::default();
+        for k in 0..n {
+            let h = if k % 8000 == 0 {
+                18.0
+            } else {
+                0.3 + 2.7 * rng.uniform()
+            };
+            let at = |u: f64| 2.0 * h + (256.0 - 4.0 * h) * u;
+            p[0].push(at(rng.uniform()));
+            p[1].push(at(rng.uniform()));
+            p[2].push(0.0);
+            p[3].push(h);
+            p[4].push(0.5 + rng.uniform());
+        }
+        let parts = Particles {
+            x: &p[0],
+            y: &p[1],
+            z: &p[2],
+            h: &p[3],
+            w: [&p[4]],
+        };
+        let plan = plan(&grid, &parts);
+        assert_eq!(plan.tiles.side, 16);
+        assert_eq!(plan.particles.len() - plan.starts[plan.tiles.count()], 6);
+        let images = in_pools(&[1, 2, 3], || deposit(&grid, &parts, Kernel::Column));
+        let mass: f64 = p[4].iter().sum();
+        let held: f64 = images[0].iter().sum();
+        assert!((held / mass - 1.0).abs() < 1e-12, "{held} against {mass}");
+        assert_eq!(bits(&images[0]), bits(&images[1]));
+        assert_eq!(bits(&images[0]), bits(&images[2]));
+    }
 }
