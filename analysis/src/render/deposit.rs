@@ -24,7 +24,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use discdiag_sim::kernel::SUPPORT;
 use rayon::prelude::*;
 
-use super::kernel::{ColumnTable, Coord, CornerTable, plane_integral, point};
+use super::kernel::{Chords, ColumnTable, Coord, CornerTable, plane_integral, point};
 
 /// Particles smaller than this many pixels (in `h`) take the exact
 /// corner-table path in column images; larger ones the corrected pixel
@@ -107,8 +107,7 @@ struct Scratch {
     b: Vec<f64>,
     u: Vec<Coord>,
     vals: Vec<f64>,
-    runs: Vec<Run>,
-    rows: Vec<(f64, f64, usize)>,
+    chords: Chords,
     gx: Vec<(f64, f64)>,
     gy: Vec<(f64, f64)>,
 }
@@ -522,7 +521,12 @@ fn morton(i: u32, j: u32) -> u16 {
 /// Adds `amp[c] × v` to the pixels of `runs` in `win`, the runs' values
 /// `v` one after the other in `vals`. One channel four pixels at a time
 /// with AVX2 where the processor has it.
-fn add_runs<const C: usize>(win: &mut Window<C>, runs: &[Run], vals: &[f64], amp: [f64; C]) {
+fn add_runs<const C: usize>(
+    win: &mut Window<C>,
+    runs: impl IntoIterator<Item = Run>,
+    vals: &[f64],
+    amp: [f64; C],
+) {
     #[cfg(target_arch = "x86_64")]
     if C == 1
         && std::arch::is_x86_feature_detected!("avx2")
@@ -533,7 +537,7 @@ fn add_runs<const C: usize>(win: &mut Window<C>, runs: &[Run], vals: &[f64], amp
         return unsafe { add_runs_avx2(win, runs, vals, amp[0]) };
     }
     let mut k = 0;
-    for &run in runs {
+    for run in runs {
         let px = win.run(run);
         for (dst, v) in px.chunks_exact_mut(C).zip(&vals[k..k + run.len]) {
             for c in 0..C {
@@ -551,12 +555,17 @@ fn add_runs<const C: usize>(win: &mut Window<C>, runs: &[Run], vals: &[f64], amp
 /// The processor must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn add_runs_avx2<const C: usize>(win: &mut Window<C>, runs: &[Run], vals: &[f64], amp: f64) {
+unsafe fn add_runs_avx2<const C: usize>(
+    win: &mut Window<C>,
+    runs: impl IntoIterator<Item = Run>,
+    vals: &[f64],
+    amp: f64,
+) {
     use std::arch::x86_64::*;
     let vamp = _mm256_set1_pd(amp);
     let lanes = _mm256_set_epi64x(3, 2, 1, 0);
     let mut k = 0;
-    for &run in runs {
+    for run in runs {
         let len = run.len;
         let (dst, src) = (win.run(run), &vals[k..k + len]);
         let (d, v) = (dst.as_mut_ptr(), src.as_ptr());
@@ -639,7 +648,7 @@ fn column_small<const C: usize>(
         );
         add_runs(
             win,
-            &[Run {
+            [Run {
                 row: j,
                 col: i0,
                 len: cols,
@@ -669,39 +678,20 @@ fn column_large<const C: usize>(
     let dx = grid.dx;
     let a = dx / h;
     let col = ColumnTable::get().at(a * a / 24.0);
-    // Pixel centre i at u = u0 + i a (units of h).
+    // Pixel centre i at u = u0 + i a, row centre j at v = v0 + (j - j0) a
+    // (units of h).
     let u0 = (grid.x0 + 0.5 * dx - x) / h;
-    s.rows.clear();
-    s.runs.clear();
-    let (first, last) = (i0 as i64, i1 as i64);
-    let inv_a = h / dx;
-    // Row centre j at v = v0 + (j - j0) a (units of h).
     let v0 = (grid.y0 + (j0 as f64 + 0.5) * dx - y) / h;
-    for j in j0..=j1 {
-        let v = v0 + (j - j0) as f64 * a;
-        let v2 = v * v;
-        if v2 >= SUPPORT * SUPPORT {
-            continue;
-        }
-        // Centres with |u| < c: pixels from floor((-c - u0)/a) + 1 to
-        // ceil((c - u0)/a) - 1, which the truncations (towards zero, at
-        // most one pixel outwards) hold, widened by one pixel on each side
-        // against rounding; F is zero beyond the support.
-        let c = (SUPPORT * SUPPORT - v2).sqrt();
-        let lo = (((-c - u0) * inv_a) as i64 - 1).max(first);
-        let hi = (((c - u0) * inv_a) as i64 + 1).min(last);
-        if lo > hi {
-            continue;
-        }
-        let (lo, n) = (lo as usize, (hi - lo + 1) as usize);
-        s.rows.push((u0 + lo as f64 * a, v2, n));
-        s.runs.push(Run {
-            row: j,
-            col: lo,
-            len: n,
-        });
-    }
-    let sum = col.rows(&s.rows, a, &mut s.vals);
+    let across = Across {
+        u0,
+        v0,
+        a,
+        inv_a: h / dx,
+        first: i0 as i32,
+        last: i1 as i32,
+    };
+    chords(&across, j1 - j0 + 1, &mut s.chords);
+    let sum = col.rows(&s.chords, u0, a, &mut s.vals);
     // Pixel values times the pixel area (a² in units of h²) add up to the
     // particle's unit mass when its support is inside the image.
     let norm = if inside && sum > 0.0 {
@@ -710,7 +700,133 @@ fn column_large<const C: usize>(
         1.0
     };
     let amp: [f64; C] = std::array::from_fn(|c| w[c] * norm / (h * h));
-    add_runs(win, &s.runs, &s.vals, amp);
+    let ch = &s.chords;
+    let runs = (0..ch.rows).map(|r| Run {
+        row: j0 + r,
+        col: ch.lo[r] as usize,
+        len: ch.n[r] as usize,
+    });
+    add_runs(win, runs, &s.vals, amp);
+}
+
+/// One particle's pixel centres in units of its `h` as [`chords`] reads
+/// them: column `i`'s at `u0 + i a`, row `r`'s (counted from the particle's
+/// first row) at `v0 + r a`, `inv_a = 1 / a`, and the particle's columns
+/// `first..=last` in the image.
+struct Across {
+    u0: f64,
+    v0: f64,
+    a: f64,
+    inv_a: f64,
+    first: i32,
+    last: i32,
+}
+
+/// The pixels of each of `rows` rows whose centres may lie inside the
+/// particle's support, into `out`: in row `r` (at `v`), the centres with
+/// `|u| < c = √(4 - v²)` are pixels `floor((-c - u0)/a) + 1` to
+/// `ceil((c - u0)/a) - 1`, which the truncations (towards zero, at most one
+/// pixel outwards) hold, widened by one pixel on each side against
+/// rounding, within `first..=last`; `F` is zero beyond the support. A row
+/// outside the support or the image gets no pixels (and `lo = first`).
+/// Eight rows at a time with AVX-512 where the processor has it (the same
+/// values).
+fn chords(g: &Across, rows: usize, out: &mut Chords) {
+    let room = rows.next_multiple_of(8);
+    if out.v2.len() < room {
+        out.v2.resize(room, 0.0);
+        out.lo.resize(room, 0);
+        out.n.resize(room, 0);
+    }
+    out.rows = rows;
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+        && std::arch::is_x86_feature_detected!("avx2")
+    {
+        // SAFETY: the processor has the features the function is compiled
+        // for (checked just above), and `out` has room for whole groups of
+        // eight rows.
+        return unsafe { chords_avx512(g, out) };
+    }
+    chords_scalar(g, out);
+}
+
+/// [`chords`], one row at a time.
+fn chords_scalar(g: &Across, out: &mut Chords) {
+    for r in 0..out.rows {
+        let v = g.v0 + r as f64 * g.a;
+        let v2 = v * v;
+        let (mut lo, mut n) = (g.first, 0);
+        if v2 < SUPPORT * SUPPORT {
+            let c = (SUPPORT * SUPPORT - v2).sqrt();
+            let l = (((-c - g.u0) * g.inv_a) as i64 - 1).max(i64::from(g.first));
+            let h = (((c - g.u0) * g.inv_a) as i64 + 1).min(i64::from(g.last));
+            if l <= h {
+                (lo, n) = (l as i32, (h - l + 1) as i32);
+            }
+        }
+        out.v2[r] = v2;
+        out.lo[r] = lo;
+        out.n[r] = n;
+    }
+}
+
+/// [`chords`] eight rows at a time: the same operations in `f64` lanes, the
+/// ends clamped to `first..=last` (one pixel beyond, so that an empty row
+/// stays empty) before their conversion to integers, which then needs no
+/// saturation: the same integers as the saturating conversions of
+/// [`chords_scalar`].
+///
+/// # Safety
+/// The processor must support AVX-512F, AVX-512VL and AVX2, and `out` must
+/// have room for `out.rows` rounded up to eight.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2")]
+unsafe fn chords_avx512(g: &Across, out: &mut Chords) {
+    use std::arch::x86_64::*;
+    let iota = _mm512_set_pd(7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0);
+    let (a, v0, u0, inv_a) = (
+        _mm512_set1_pd(g.a),
+        _mm512_set1_pd(g.v0),
+        _mm512_set1_pd(g.u0),
+        _mm512_set1_pd(g.inv_a),
+    );
+    let support = _mm512_set1_pd(SUPPORT * SUPPORT);
+    let sign = _mm512_castpd_si512(_mm512_set1_pd(-0.0));
+    let (first, last) = (f64::from(g.first), f64::from(g.last));
+    let (lo_min, lo_max) = (_mm512_set1_pd(first), _mm512_set1_pd(last + 2.0));
+    let (hi_min, hi_max) = (_mm512_set1_pd(first - 2.0), _mm512_set1_pd(last));
+    let (first_i, last_i) = (_mm256_set1_epi32(g.first), _mm256_set1_epi32(g.last));
+    let one = _mm256_set1_epi32(1);
+    let zero = _mm256_setzero_si256();
+    for r in (0..out.rows).step_by(8) {
+        let v = _mm512_add_pd(
+            v0,
+            _mm512_mul_pd(_mm512_add_pd(_mm512_set1_pd(r as f64), iota), a),
+        );
+        let v2 = _mm512_mul_pd(v, v);
+        let inside = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(v2, support);
+        let c = _mm512_sqrt_pd(_mm512_sub_pd(support, v2));
+        let neg = _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(c), sign));
+        // Where c is NaN (outside the support) max takes the bound.
+        let l = _mm512_mul_pd(_mm512_sub_pd(neg, u0), inv_a);
+        let h = _mm512_mul_pd(_mm512_sub_pd(c, u0), inv_a);
+        let l = _mm512_min_pd(_mm512_max_pd(l, lo_min), lo_max);
+        let h = _mm512_min_pd(_mm512_max_pd(h, hi_min), hi_max);
+        let l = _mm256_max_epi32(_mm256_sub_epi32(_mm512_cvttpd_epi32(l), one), first_i);
+        let h = _mm256_min_epi32(_mm256_add_epi32(_mm512_cvttpd_epi32(h), one), last_i);
+        let n = _mm256_maskz_mov_epi32(inside, _mm256_add_epi32(_mm256_sub_epi32(h, l), one));
+        let some = _mm256_cmpgt_epi32(n, zero);
+        let n = _mm256_and_si256(n, some);
+        let lo = _mm256_blendv_epi8(first_i, l, some);
+        // SAFETY: `out` has room for the eight rows from `r` (see above).
+        unsafe {
+            _mm512_storeu_pd(out.v2.as_mut_ptr().add(r), v2);
+            _mm256_storeu_si256(out.lo.as_mut_ptr().add(r).cast(), lo);
+            _mm256_storeu_si256(out.n.as_mut_ptr().add(r).cast(), n);
+        }
+    }
 }
 
 /// Gauss-Legendre nodes and weights on `[-1, 1]`.
@@ -807,13 +923,12 @@ fn slice<const C: usize>(
         1.0
     };
     let amp: [f64; C] = std::array::from_fn(|c| w[c] * norm / (h * dx * dx));
-    s.runs.clear();
-    s.runs.extend((j0..j0 + rows).map(|row| Run {
+    let runs = (j0..j0 + rows).map(|row| Run {
         row,
         col: i0,
         len: cols,
-    }));
-    add_runs(win, &s.runs, &s.vals[..cols * rows], amp);
+    });
+    add_runs(win, runs, &s.vals[..cols * rows], amp);
 }
 
 #[cfg(test)]
@@ -864,6 +979,75 @@ mod tests {
             assert!(images[0].iter().any(|&b| f64::from_bits(b) > 0.0));
             assert_eq!(images[0], images[1], "{:?}, 1 and 2 threads", params.mode);
             assert_eq!(images[0], images[2], "{:?}, 1 and 3 threads", params.mode);
+        }
+    }
+
+    #[test]
+    fn the_chords_hold_every_pixel_centre_inside_the_support() {
+        // Random particles of 4 to 60 pixels, some across the image's
+        // edges: every pixel centre of the particle's columns with s = u² +
+        // v² < 4 (formed in f64 from the pixel's own position) lies in its
+        // row's chord, the chord is at most two pixels wider each side than
+        // those centres, and every vector path gives the same chords as
+        // the plain one.
+        let mut rng = Rng::new(5);
+        for _ in 0..2000 {
+            let (nx, dx) = (300usize, 0.01);
+            let h = dx * (4.0 + 56.0 * rng.uniform());
+            let (x, y) = (-0.5 + 4.0 * rng.uniform(), -0.5 + 4.0 * rng.uniform());
+            let grid = Grid {
+                x0: 0.0,
+                y0: 0.0,
+                dx,
+                nx,
+                ny: nx,
+            };
+            let (Some((i0, i1, _)), Some((j0, j1, _))) = (
+                grid.span(x, 2.0 * h, 0.0, nx),
+                grid.span(y, 2.0 * h, 0.0, nx),
+            ) else {
+                continue;
+            };
+            let g = Across {
+                u0: (0.5 * dx - x) / h,
+                v0: ((j0 as f64 + 0.5) * dx - y) / h,
+                a: dx / h,
+                inv_a: h / dx,
+                first: i0 as i32,
+                last: i1 as i32,
+            };
+            let rows = j1 - j0 + 1;
+            let mut plain = Chords::default();
+            plain.v2.resize(rows, 0.0);
+            plain.lo.resize(rows, 0);
+            plain.n.resize(rows, 0);
+            plain.rows = rows;
+            chords_scalar(&g, &mut plain);
+            let mut fast = Chords::default();
+            chords(&g, rows, &mut fast);
+            assert_eq!(fast.v2[..rows], plain.v2[..]);
+            assert_eq!(fast.lo[..rows], plain.lo[..]);
+            assert_eq!(fast.n[..rows], plain.n[..]);
+            for r in 0..rows {
+                let v = ((j0 + r) as f64 + 0.5) * dx - y;
+                let inside: Vec<i32> = (i0..=i1)
+                    .filter(|&i| {
+                        let u = (i as f64 + 0.5) * dx - x;
+                        (u * u + v * v) / (h * h) < 4.0
+                    })
+                    .map(|i| i as i32)
+                    .collect();
+                let (lo, n) = (plain.lo[r], plain.n[r]);
+                if let (Some(&a), Some(&b)) = (inside.first(), inside.last()) {
+                    assert!(
+                        lo <= a && b < lo + n,
+                        "row {r}: {a}..={b} outside {lo} + {n}"
+                    );
+                    assert!(a - lo <= 2 && lo + n - 1 - b <= 2, "row {r}: too wide");
+                } else {
+                    assert!(n <= 4, "row {r}: {n} pixels and no centre inside");
+                }
+            }
         }
     }
 

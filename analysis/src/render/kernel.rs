@@ -331,14 +331,15 @@ impl Column {
             .fold(0.0, |p: f32, c| p.mul_add(t, c.0[k]))
     }
 
-    /// [`Column::value`] at the pixel centres of image rows, one after
-    /// the other into `out` (grown as needed, to at least fifteen values
-    /// more than the rows hold): row `(u0, v2, n)` at `s = (u0 + k a)² +
-    /// v2` for `k` in `0..n`. Returns the sum of the values. Sixteen pixels
-    /// at a time with AVX-512, eight with AVX2, where the processor has
-    /// them (the same values: the same operations, fused alike).
-    pub fn rows(&self, rows: &[(f64, f64, usize)], a: f64, out: &mut Vec<f64>) -> f64 {
-        let need = rows.iter().map(|r| r.2).sum::<usize>() + 15;
+    /// [`Column::value`] at the pixel centres of the rows of `chords`, one
+    /// after the other into `out` (grown as needed, to at least fifteen
+    /// values more than the rows hold): row `i` at `s = (u0 + (lo_i + k)
+    /// a)² + v2_i` for `k` in `0..n_i`, its first centre `u0 + lo_i a`
+    /// formed in `f64`. Returns the sum of the values. Sixteen pixels at a
+    /// time with AVX-512, eight with AVX2, where the processor has them
+    /// (the same values: the same operations, fused alike).
+    pub fn rows(&self, chords: &Chords, u0: f64, a: f64, out: &mut Vec<f64>) -> f64 {
+        let need = chords.pixels() + 15;
         if out.len() < need {
             out.resize(need, 0.0);
         }
@@ -348,16 +349,62 @@ impl Column {
                 // SAFETY: the processor has the features the function is
                 // compiled for (checked just above), and `out` has room
                 // for the rows and fifteen more values.
-                return unsafe { rows_avx512(self, rows, a, out) };
+                return unsafe { rows_avx512(self, chords, u0, a, out) };
             }
             if std::arch::is_x86_feature_detected!("avx2")
                 && std::arch::is_x86_feature_detected!("fma")
             {
                 // SAFETY: as above, for AVX2 and seven more values.
-                return unsafe { rows_avx2(self, rows, a, out) };
+                return unsafe { rows_avx2(self, chords, u0, a, out) };
             }
         }
-        rows_scalar(self, rows, a, out)
+        rows_scalar(self, chords, u0, a, out)
+    }
+}
+
+/// The rows of pixels of one particle's column image: row `i` holds the
+/// pixels from column `lo[i]`, `n[i]` of them, at the squared offset
+/// `v2[i]` (units of `h²`) from the particle across the row. The vectors
+/// may hold more values than `rows` (room for whole vector stores).
+#[derive(Default)]
+pub struct Chords {
+    /// Rows held.
+    pub rows: usize,
+    /// Squared offset of each row's pixel centres from the particle.
+    pub v2: Vec<f64>,
+    /// Each row's first pixel.
+    pub lo: Vec<i32>,
+    /// Each row's pixels (0 for a row outside the support).
+    pub n: Vec<i32>,
+}
+
+impl Chords {
+    /// One row at `v2`, `n` pixels from column 0.
+    pub fn one(v2: f64, n: usize) -> Chords {
+        Chords {
+            rows: 1,
+            v2: vec![v2],
+            lo: vec![0],
+            n: vec![n as i32],
+        }
+    }
+
+    /// The pixels of all rows.
+    pub fn pixels(&self) -> usize {
+        self.n[..self.rows].iter().map(|&n| n as usize).sum()
+    }
+
+    /// Each row's first pixel centre `u0 + lo a` (units of `h`), `v2` and
+    /// pixel count.
+    #[inline(always)]
+    fn iter(&self, u0: f64, a: f64) -> impl Iterator<Item = (f64, f64, usize)> + '_ {
+        (0..self.rows).map(move |i| {
+            (
+                u0 + f64::from(self.lo[i]) * a,
+                self.v2[i],
+                self.n[i] as usize,
+            )
+        })
     }
 }
 
@@ -373,10 +420,10 @@ fn row_s(k: u32, u0: f64, a: f64, v2: f64) -> f32 {
 /// [`Column::rows`], one pixel at a time. Not inlined: as a leaf of its
 /// own its loop keeps every value in a register.
 #[inline(never)]
-fn rows_scalar(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]) -> f64 {
+fn rows_scalar(col: &Column, chords: &Chords, u0: f64, a: f64, out: &mut [f64]) -> f64 {
     let mut sum = 0.0;
     let mut at = 0;
-    for &(u0, v2, n) in rows {
+    for (u0, v2, n) in chords.iter(u0, a) {
         for (k, o) in out[at..at + n].iter_mut().enumerate() {
             *o = f64::from(col.value_f32(row_s(k as u32, u0, a, v2)));
             sum += *o;
@@ -399,7 +446,8 @@ fn rows_scalar(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]
 #[inline(always)]
 unsafe fn rows_simd<L: Lanes>(
     col: &Column,
-    rows: &[(f64, f64, usize)],
+    chords: &Chords,
+    u0: f64,
     a: f64,
     out: &mut [f64],
 ) -> f64 {
@@ -418,7 +466,7 @@ unsafe fn rows_simd<L: Lanes>(
         let support = L::splat_ps(4.0);
         let mut acc = L::splat_pd(0.0);
         let mut at = 0;
-        for &(u0, v2, n) in rows {
+        for (u0, v2, n) in chords.iter(u0, a) {
             let (vu0, vv2) = (L::splat_ps(u0 as f32), L::splat_ps(v2 as f32));
             let mut kv = L::iota_ps();
             let mut k = 0;
@@ -455,9 +503,9 @@ unsafe fn rows_simd<L: Lanes>(
 /// As [`rows_simd`] for [`Avx2`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn rows_avx2(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]) -> f64 {
+unsafe fn rows_avx2(col: &Column, chords: &Chords, u0: f64, a: f64, out: &mut [f64]) -> f64 {
     // SAFETY: as the caller guarantees.
-    unsafe { rows_simd::<Avx2>(col, rows, a, out) }
+    unsafe { rows_simd::<Avx2>(col, chords, u0, a, out) }
 }
 
 /// [`rows_simd`] with AVX-512, sixteen pixels at a time.
@@ -466,9 +514,9 @@ unsafe fn rows_avx2(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut 
 /// As [`rows_simd`] for [`Avx512`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn rows_avx512(col: &Column, rows: &[(f64, f64, usize)], a: f64, out: &mut [f64]) -> f64 {
+unsafe fn rows_avx512(col: &Column, chords: &Chords, u0: f64, a: f64, out: &mut [f64]) -> f64 {
     // SAFETY: as the caller guarantees.
-    unsafe { rows_simd::<Avx512>(col, rows, a, out) }
+    unsafe { rows_simd::<Avx512>(col, chords, u0, a, out) }
 }
 
 /// Cells of the corner table along each axis over `[-2, 2]`.
@@ -675,7 +723,7 @@ mod tests {
         // good to about 1e-6 (a few 2^-24 of 4), and |dF/ds| <= 0.66 (its
         // value at s = 0, 1.4 F(0)), so a pixel is good to 2e-6 of F(0)
         // (2.3e-7 in these rows).
-        type Path = fn(&Column, &[(f64, f64, usize)], f64, &mut [f64]) -> f64;
+        type Path = fn(&Column, &Chords, f64, f64, &mut [f64]) -> f64;
         let mut paths: Vec<Path> = Vec::new();
         #[cfg(target_arch = "x86_64")]
         {
@@ -684,11 +732,11 @@ mod tests {
             {
                 // SAFETY: AVX2 and FMA are there; the rows' buffers hold
                 // fifteen values more than the rows.
-                paths.push(|c, r, a, o| unsafe { rows_avx2(c, r, a, o) });
+                paths.push(|c, r, u, a, o| unsafe { rows_avx2(c, r, u, a, o) });
             }
             if std::arch::is_x86_feature_detected!("avx512f") {
                 // SAFETY: as above, for AVX-512F.
-                paths.push(|c, r, a, o| unsafe { rows_avx512(c, r, a, o) });
+                paths.push(|c, r, u, a, o| unsafe { rows_avx512(c, r, u, a, o) });
             }
         }
         let t = ColumnTable::get();
@@ -714,13 +762,14 @@ mod tests {
                 })
                 .collect();
             let mut fast = vec![0.0; n];
-            let sum = t.at(c).rows(&[(u0, v2, n)], a, &mut fast);
+            let row = Chords::one(v2, n);
+            let sum = t.at(c).rows(&row, u0, a, &mut fast);
             let mut plain = vec![0.0; n];
-            let plain_sum = rows_scalar(&t.at(c), &[(u0, v2, n)], a, &mut plain);
+            let plain_sum = rows_scalar(&t.at(c), &row, u0, a, &mut plain);
             let mut all = vec![(fast, sum)];
             for path in &paths {
                 let mut out = vec![0.0; n + 15];
-                let sum = path(&t.at(c), &[(u0, v2, n)], a, &mut out);
+                let sum = path(&t.at(c), &row, u0, a, &mut out);
                 all.push((out, sum));
             }
             for (out, sum) in &all {
