@@ -39,7 +39,7 @@ LIM = (-4.2, 4.2)
 def kernel_values(sdf, pixels):
     """Kernel evaluations of one face-on column image over LIM^2: discdiag's
     (the pixels of each row's chord of the support, widened by a pixel on
-    each side, for particles of 4 pixels or more in h; the (n + 1)^2 corner
+    each side as the deposit does, for particles of 4 pixels or more in h; the (n + 1)^2 corner
     values of the corner table for smaller ones) and sarracen's
     interpolate_3d_proj (the pixel centres of its rounded box inside the
     support), the latter counted on 20000 particles and scaled."""
@@ -61,8 +61,8 @@ def kernel_values(sdf, pixels):
         c = np.sqrt(np.clip(4 - v * v, 0, None))[v * v < 4]
         u0 = (edge(0.5) - x[k]) / h[k]
         a = dx / h[k]
-        a_lo = np.clip(np.floor((-c - u0) / a) - 1, i0[k], i1[k])
-        a_hi = np.clip(np.ceil((c - u0) / a) + 1, i0[k], i1[k])
+        a_lo = np.clip(np.trunc((-c - u0) / a), i0[k], i1[k])
+        a_hi = np.clip(np.trunc((c - u0) / a) + 1, i0[k], i1[k])
         chords += (a_hi - a_lo + 1).sum()
     ours += chords * big.size / max(pick.size, 1)
     sample = rng.choice(len(x), min(20000, len(x)), replace=False)

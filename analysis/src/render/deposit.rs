@@ -724,13 +724,13 @@ struct Across {
 
 /// The pixels of each of `rows` rows whose centres may lie inside the
 /// particle's support, into `out`: in row `r` (at `v`), the centres with
-/// `|u| < c = √(4 - v²)` are pixels `floor((-c - u0)/a) + 1` to
-/// `ceil((c - u0)/a) - 1`, which the truncations (towards zero, at most one
-/// pixel outwards) hold, widened by one pixel on each side against
-/// rounding, within `first..=last`; `F` is zero beyond the support. A row
-/// outside the support or the image gets no pixels (and `lo = first`).
-/// Eight rows at a time with AVX-512 where the processor has it (the same
-/// values).
+/// `|u| < c = √(4 - v²)` are pixels `floor(x) + 1` to `ceil(y) - 1` for
+/// `x = (-c - u0)/a`, `y = (c - u0)/a`; the row takes `trunc(x)` to
+/// `trunc(y) + 1` within `first..=last` (from column 0 on, where the
+/// truncations are floors: one pixel more on each side, against rounding;
+/// `F` is zero beyond the support). A row outside the support or the image
+/// gets no pixels (and `lo = first`). Eight rows at a time with AVX-512
+/// where the processor has it (the same values).
 fn chords(g: &Across, rows: usize, out: &mut Chords) {
     let room = rows.next_multiple_of(8);
     if out.v2.len() < room {
@@ -760,7 +760,7 @@ fn chords_scalar(g: &Across, out: &mut Chords) {
         let (mut lo, mut n) = (g.first, 0);
         if v2 < SUPPORT * SUPPORT {
             let c = (SUPPORT * SUPPORT - v2).sqrt();
-            let l = (((-c - g.u0) * g.inv_a) as i64 - 1).max(i64::from(g.first));
+            let l = (((-c - g.u0) * g.inv_a) as i64).max(i64::from(g.first));
             let h = (((c - g.u0) * g.inv_a) as i64 + 1).min(i64::from(g.last));
             if l <= h {
                 (lo, n) = (l as i32, (h - l + 1) as i32);
@@ -814,7 +814,7 @@ unsafe fn chords_avx512(g: &Across, out: &mut Chords) {
         let h = _mm512_mul_pd(_mm512_sub_pd(c, u0), inv_a);
         let l = _mm512_min_pd(_mm512_max_pd(l, lo_min), lo_max);
         let h = _mm512_min_pd(_mm512_max_pd(h, hi_min), hi_max);
-        let l = _mm256_max_epi32(_mm256_sub_epi32(_mm512_cvttpd_epi32(l), one), first_i);
+        let l = _mm256_max_epi32(_mm512_cvttpd_epi32(l), first_i);
         let h = _mm256_min_epi32(_mm256_add_epi32(_mm512_cvttpd_epi32(h), one), last_i);
         let n = _mm256_maskz_mov_epi32(inside, _mm256_add_epi32(_mm256_sub_epi32(h, l), one));
         let some = _mm256_cmpgt_epi32(n, zero);
@@ -987,7 +987,7 @@ mod tests {
         // Random particles of 4 to 60 pixels, some across the image's
         // edges: every pixel centre of the particle's columns with s = u² +
         // v² < 4 (formed in f64 from the pixel's own position) lies in its
-        // row's chord, the chord is at most two pixels wider each side than
+        // row's chord, the chord is at most one pixel wider each side than
         // those centres, and every vector path gives the same chords as
         // the plain one.
         let mut rng = Rng::new(5);
@@ -1043,9 +1043,9 @@ mod tests {
                         lo <= a && b < lo + n,
                         "row {r}: {a}..={b} outside {lo} + {n}"
                     );
-                    assert!(a - lo <= 2 && lo + n - 1 - b <= 2, "row {r}: too wide");
+                    assert!(a - lo <= 1 && lo + n - 1 - b <= 1, "row {r}: too wide");
                 } else {
-                    assert!(n <= 4, "row {r}: {n} pixels and no centre inside");
+                    assert!(n <= 2, "row {r}: {n} pixels and no centre inside");
                 }
             }
         }
