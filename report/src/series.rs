@@ -207,9 +207,39 @@ pub fn reynolds_of(mach: &Outcome<Vec<MachAt>>, fit: &Outcome<AlphaFit>) -> Outc
     }
 }
 
+/// The cylindrical columns that the global diagnostics read (with `m`,
+/// `R` and `zc`): v_R for the v_R map and Mdot, the velocities about the
+/// centre for the Mach numbers, h for alpha_cont.
+const GLOBAL_COLUMNS: [&str; 5] = ["vR", "vx", "vy", "vz", "h"];
+
+/// The particles of `snap` about the report's centre with the columns of
+/// the global diagnostics, computed once and held while they read them
+/// (those the snapshot cannot make are left out, and a diagnostic that
+/// needs one says so).
+fn global_frame(snap: &Snapshot, p: &Params) -> Outcome<Frame> {
+    outcome(
+        p.centre
+            .resolve(snap)
+            .and_then(|origin| Frame::available(snap, origin, &GLOBAL_COLUMNS)?.held()),
+    )
+}
+
+/// The outcome of the diagnostic `f` of the particles of `frame`, or the
+/// error that left no frame.
+fn on<T>(
+    frame: &Outcome<Frame>,
+    f: impl FnOnce(&Frame) -> discdiag_analysis::Result<T>,
+) -> Outcome<T> {
+    match frame {
+        Ok(frame) => outcome(f(frame)),
+        Err(e) => Err(e.clone()),
+    }
+}
+
 /// The global diagnostics of one snapshot, each computed independently
-/// (in parallel) so that one failing leaves the others; the alpha_2D fit
-/// from the snapshot's `samples` ([`alpha_samples`]).
+/// (in parallel) so that one failing leaves the others, all from one held
+/// frame of the snapshot; the alpha_2D fit from the snapshot's `samples`
+/// ([`alpha_samples`]).
 pub fn global(
     snap: &Snapshot,
     path: &Path,
@@ -217,6 +247,8 @@ pub fn global(
     samples: &[Outcome<RadiusSample>],
 ) -> Global {
     let mut g = Global::unmeasured(snap, path);
+    let frame = &global_frame(snap, p);
+    let meta = &snap.meta;
     {
         let Global {
             sigma,
@@ -235,24 +267,39 @@ pub fn global(
             ..
         } = &mut g;
         rayon::scope(|s| {
-            s.spawn(|_| *sigma = outcome(sigma::sigma(snap, &p.sigma())));
-            s.spawn(|_| *vertical = outcome(vertical::vertical(snap, &p.vertical())));
-            s.spawn(|_| *heights = outcome(vertical::scale_heights(snap, &p.scale_heights())));
-            s.spawn(|_| *vr_map = outcome(vrmap::vr_map(snap, &p.vr_map())));
-            s.spawn(|_| *mach = outcome(mach::mach(snap, &p.mach())));
-            s.spawn(|_| *mdot = outcome(mdot::mdot(snap, &p.mdot())));
+            s.spawn(|_| {
+                *sigma = on(frame, |f| sigma::sigma_on(&Whole, f, meta.time, &p.sigma()));
+            });
+            s.spawn(|_| {
+                *vertical = on(frame, |f| {
+                    vertical::vertical_on(&Whole, meta, f, &p.vertical())
+                });
+            });
+            s.spawn(|_| {
+                *heights = on(frame, |f| {
+                    vertical::scale_heights_on(&Whole, meta, f, &p.scale_heights())
+                });
+            });
+            s.spawn(|_| *vr_map = on(frame, |f| vrmap::vr_map_on(&Whole, meta, f, &p.vr_map())));
+            s.spawn(|_| *mach = on(frame, |f| mach::mach_on(&Whole, meta, f, &p.mach())));
+            s.spawn(|_| *mdot = on(frame, |f| mdot::mdot_on(&Whole, meta, f, &p.mdot())));
             s.spawn(|_| (*alpha, *fit_failures) = fits(p, samples));
             s.spawn(|_| {
-                *fit_mach = outcome(reynolds::mach_at(snap, &p.fit_radii, &p.reynolds()));
+                *fit_mach = on(frame, |f| {
+                    reynolds::mach_at_on(&Whole, meta, f, &p.fit_radii, &p.reynolds())
+                });
             });
             s.spawn(|_| *face_on = outcome(render::render(snap, &p.render(View::Face))));
             s.spawn(|_| *edge_on = outcome(render::render(snap, &p.render(View::Edge))));
             s.spawn(|_| {
-                *alpha_cont = outcome(alpha_cont::alpha_cont(snap, &p.alpha_cont()));
+                let cont = |q: alpha_cont::Params| {
+                    on(frame, |f| alpha_cont::alpha_cont_on(&Whole, meta, f, &q))
+                };
+                *alpha_cont = cont(p.alpha_cont());
                 *alpha_cont_at = p
                     .fit_radii
                     .iter()
-                    .map(|&r| outcome(alpha_cont::alpha_cont(snap, &p.alpha_cont_at(r))))
+                    .map(|&r| cont(p.alpha_cont_at(r)))
                     .collect();
             });
         });

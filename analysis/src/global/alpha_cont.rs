@@ -138,10 +138,26 @@ pub fn alpha_cont(snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
 /// [`alpha_cont`] of the snapshot whose particles `parts` holds, `snap`
 /// being this process's part of them.
 pub fn alpha_cont_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
-    let (av, alpha) = av_of(&snap.meta, params)?;
     let origin = parts.origin(snap, params.centre)?;
-    let disc = Disc::from_meta(&snap.meta, params.eos);
-    let frame = Frame::new(snap, origin, &["h"])?;
+    alpha_cont_on(
+        parts,
+        &snap.meta,
+        &Frame::new(snap, origin, &["h"])?,
+        params,
+    )
+}
+
+/// [`alpha_cont_in`] of the particles of `frame` (which gives the centre:
+/// `params.centre` is not used), `meta` the snapshot's header: for
+/// diagnostics of one snapshot that share a held [`Frame`].
+pub fn alpha_cont_on(
+    parts: &dyn Particles,
+    meta: &Meta,
+    frame: &Frame,
+    params: &Params,
+) -> Result<AlphaCont> {
+    let (av, alpha) = av_of(meta, params)?;
+    let disc = Disc::from_meta(meta, params.eos);
     let lf = frame.select(&["h"])?;
     let axis = parts.axis(&params.r, &lf)?;
     let b = parts.bin(lf, axis, None, &[("h", col("h"))], Weight::Mass)?;
@@ -162,7 +178,7 @@ pub fn alpha_cont_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) ->
                     let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
                     let v = profile_at(
                         parts,
-                        &frame,
+                        frame,
                         &disc,
                         0.5 * (lo + hi),
                         hi - lo,

@@ -6,8 +6,8 @@ use serde::Serialize;
 use crate::error::Result;
 use crate::global::disc::{Disc, cs_expr};
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Axis, Centre, Origin, Particles, RSpec, Weight, Whole};
-use crate::meta::LocallyIsothermal;
+use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
+use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`mach`].
@@ -62,17 +62,21 @@ pub fn mach_expr(eos: LocallyIsothermal) -> Expr {
     (col("vx") * col("vx") + col("vy") * col("vy") + col("vz") * col("vz")).sqrt() / cs_expr(eos)
 }
 
-/// Midplane statistics of |v|/c_s in the annuli of `axis`.
+/// The columns of a [`Frame`] that the Mach number reads (with `m`, `R`
+/// and `zc`): the velocities about the centre.
+pub(crate) const VELOCITIES: [&str; 3] = ["vx", "vy", "vz"];
+
+/// Midplane statistics of |v|/c_s of the particles of `frame` in the
+/// annuli of `axis`.
 pub(crate) fn midplane_mach(
     parts: &dyn Particles,
-    snap: &Snapshot,
-    origin: Origin,
+    frame: &Frame,
     disc: &Disc,
     axis: Axis,
     zmid_in_h: f64,
 ) -> Result<grid::Binned> {
     let eos = disc.require_eos("the Mach number")?;
-    let lf = grid::frame(snap, origin, &["vx", "vy", "vz"])?;
+    let lf = frame.select(&VELOCITIES)?;
     let slab = disc.h_expr(eos) * lit(zmid_in_h);
     let lf = lf.filter((col("zc") * col("zc")).lt(slab.clone() * slab));
     parts.bin(lf, axis, None, &[("mach", mach_expr(eos))], Weight::Mass)
@@ -88,10 +92,27 @@ pub fn mach(snap: &Snapshot, params: &Params) -> Result<MachProfile> {
 /// this process's part of them.
 pub fn mach_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<MachProfile> {
     let origin = parts.origin(snap, params.centre)?;
-    let disc = Disc::from_meta(&snap.meta, params.eos);
+    mach_on(
+        parts,
+        &snap.meta,
+        &Frame::new(snap, origin, &VELOCITIES)?,
+        params,
+    )
+}
+
+/// [`mach_in`] of the particles of `frame` (which gives the centre:
+/// `params.centre` is not used), `meta` the snapshot's header: for
+/// diagnostics of one snapshot that share a held [`Frame`].
+pub fn mach_on(
+    parts: &dyn Particles,
+    meta: &Meta,
+    frame: &Frame,
+    params: &Params,
+) -> Result<MachProfile> {
+    let disc = Disc::from_meta(meta, params.eos);
     let eos = disc.require_eos("the Mach number")?;
-    let axis = parts.axis(&params.r, &grid::frame(snap, origin, &[])?)?;
-    let b = midplane_mach(parts, snap, origin, &disc, axis, params.zmid_in_h)?;
+    let axis = parts.axis(&params.r, &frame.select(&[])?)?;
+    let b = midplane_mach(parts, frame, &disc, axis, params.zmid_in_h)?;
     let bins = b
         .require(2)?
         .iter()

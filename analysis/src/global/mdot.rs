@@ -7,7 +7,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::global::sigma::annulus_density;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Centre, Particles, RSpec, Weight, Whole};
+use crate::grid::{Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{Meta, Units};
 use crate::snapshot::Snapshot;
 
@@ -85,7 +85,24 @@ pub fn mdot(snap: &Snapshot, params: &Params) -> Result<MdotProfile> {
 /// this process's part of them.
 pub fn mdot_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<MdotProfile> {
     let origin = parts.origin(snap, params.centre)?;
-    let lf = grid::frame(snap, origin, &["vR"])?;
+    mdot_on(
+        parts,
+        &snap.meta,
+        &Frame::new(snap, origin, &["vR"])?,
+        params,
+    )
+}
+
+/// [`mdot_in`] of the particles of `frame` (which gives the centre:
+/// `params.centre` is not used), `meta` the snapshot's header: for
+/// diagnostics of one snapshot that share a held [`Frame`].
+pub fn mdot_on(
+    parts: &dyn Particles,
+    meta: &Meta,
+    frame: &Frame,
+    params: &Params,
+) -> Result<MdotProfile> {
+    let lf = frame.select(&["vR"])?;
     let axis = parts.axis(&params.r, &lf)?;
     let b = parts.bin(lf, axis, None, &[("vR", col("vR"))], Weight::Mass)?;
     let bins: Vec<MdotBin> = b
@@ -117,7 +134,7 @@ pub fn mdot_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Resul
     Ok(MdotProfile {
         bins,
         r_t,
-        msun_per_yr: snap.meta.units.as_ref().map(msun_per_year),
+        msun_per_yr: meta.units.as_ref().map(msun_per_year),
     })
 }
 

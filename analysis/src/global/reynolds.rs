@@ -7,9 +7,10 @@ use serde::Serialize;
 use crate::error::Result;
 use crate::global::alpha::{self, AlphaFit, fit_alpha};
 use crate::global::disc::Disc;
-use crate::global::mach::midplane_mach;
+use crate::global::mach::{VELOCITIES, midplane_mach};
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::Axis;
+use crate::grid::{Axis, Frame, Particles, Whole};
+use crate::meta::Meta;
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`reynolds`].
@@ -93,14 +94,32 @@ pub struct MachAt {
 /// alpha_2D.
 pub fn mach_at(snap: &Snapshot, radii: &[f64], params: &Params) -> Result<Vec<MachAt>> {
     let origin = params.alpha.centre.resolve(snap)?;
-    let disc = Disc::from_meta(&snap.meta, params.alpha.eos);
+    mach_at_on(
+        &Whole,
+        &snap.meta,
+        &Frame::new(snap, origin, &VELOCITIES)?,
+        radii,
+        params,
+    )
+}
+
+/// [`mach_at`] of the particles of `frame` (which gives the centre:
+/// `params.alpha.centre` is not used), `meta` the snapshot's header: for
+/// diagnostics of one snapshot that share a held [`Frame`].
+pub fn mach_at_on(
+    parts: &dyn Particles,
+    meta: &Meta,
+    frame: &Frame,
+    radii: &[f64],
+    params: &Params,
+) -> Result<Vec<MachAt>> {
+    let disc = Disc::from_meta(meta, params.alpha.eos);
     radii
         .iter()
         .map(|&r| {
             let b = midplane_mach(
-                &crate::grid::Whole,
-                snap,
-                origin,
+                parts,
+                frame,
                 &disc,
                 Axis::around(r, params.alpha.dr)?,
                 params.zmid_in_h,

@@ -12,7 +12,7 @@ use crate::global::disc::Disc;
 use crate::global::fit;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
-use crate::meta::LocallyIsothermal;
+use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`vertical`].
@@ -281,10 +281,22 @@ pub fn vertical_in(
     params: &Params,
 ) -> Result<VerticalProfile> {
     let origin = parts.origin(snap, params.centre)?;
-    let disc = Disc::from_meta(&snap.meta, params.eos);
+    vertical_on(parts, &snap.meta, &Frame::new(snap, origin, &[])?, params)
+}
+
+/// [`vertical_in`] of the particles of `frame` (which gives the centre:
+/// `params.centre` is not used), `meta` the snapshot's header: for
+/// diagnostics of one snapshot that share a held [`Frame`].
+pub fn vertical_on(
+    parts: &dyn Particles,
+    meta: &Meta,
+    frame: &Frame,
+    params: &Params,
+) -> Result<VerticalProfile> {
+    let disc = Disc::from_meta(meta, params.eos);
     profile_at(
         parts,
-        &Frame::new(snap, origin, &[])?,
+        frame,
         &disc,
         params.r,
         params.dr,
@@ -415,15 +427,26 @@ pub fn scale_heights_in(
     params: &AllParams,
 ) -> Result<ScaleHeights> {
     let origin = parts.origin(snap, params.centre)?;
-    let disc = Disc::from_meta(&snap.meta, params.eos);
-    let frame = Frame::new(snap, origin, &[])?;
+    scale_heights_on(parts, &snap.meta, &Frame::new(snap, origin, &[])?, params)
+}
+
+/// [`scale_heights_in`] of the particles of `frame` (which gives the
+/// centre: `params.centre` is not used), `meta` the snapshot's header: for
+/// diagnostics of one snapshot that share a held [`Frame`].
+pub fn scale_heights_on(
+    parts: &dyn Particles,
+    meta: &Meta,
+    frame: &Frame,
+    params: &AllParams,
+) -> Result<ScaleHeights> {
+    let disc = Disc::from_meta(meta, params.eos);
     let axis = parts.axis(&params.r, &frame.select(&[])?)?;
     let radii = (0..axis.n)
         .map(|i| {
             let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
             profile_at(
                 parts,
-                &frame,
+                frame,
                 &disc,
                 0.5 * (lo + hi),
                 hi - lo,

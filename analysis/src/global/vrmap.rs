@@ -7,8 +7,8 @@ use serde::Serialize;
 use crate::error::Result;
 use crate::global::disc::Disc;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::{self, Axis, Centre, Particles, RSpec, Weight, Whole};
-use crate::meta::LocallyIsothermal;
+use crate::grid::{Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
+use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`vr_map`].
@@ -114,8 +114,25 @@ pub fn vr_map(snap: &Snapshot, params: &Params) -> Result<VrMap> {
 /// this process's part of them.
 pub fn vr_map_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<VrMap> {
     let origin = parts.origin(snap, params.centre)?;
-    let disc = Disc::from_meta(&snap.meta, params.eos);
-    let lf = grid::frame(snap, origin, &["vR"])?;
+    vr_map_on(
+        parts,
+        &snap.meta,
+        &Frame::new(snap, origin, &["vR"])?,
+        params,
+    )
+}
+
+/// [`vr_map_in`] of the particles of `frame` (which gives the centre:
+/// `params.centre` is not used), `meta` the snapshot's header: for
+/// diagnostics of one snapshot that share a held [`Frame`].
+pub fn vr_map_on(
+    parts: &dyn Particles,
+    meta: &Meta,
+    frame: &Frame,
+    params: &Params,
+) -> Result<VrMap> {
+    let disc = Disc::from_meta(meta, params.eos);
+    let lf = frame.select(&["vR"])?;
     let r = parts.axis(&params.r, &lf)?;
     let zmax = map_height(parts, &lf, r, &disc, params.zmax, params.zmax_in_h)?;
     let z = Axis::new(-zmax, zmax, params.nz, false)?;
