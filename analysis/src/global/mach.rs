@@ -1,6 +1,6 @@
 //! Midplane Mach number Ma(R) = |v| / c_s (Sect. 3.1 (ii b), Sect. 4.2.2).
 
-use polars::prelude::{Expr, col, lit};
+use polars::prelude::{Expr, IntoLazy, col, lit};
 use serde::Serialize;
 
 use crate::error::Result;
@@ -67,7 +67,9 @@ pub fn mach_expr(eos: LocallyIsothermal) -> Expr {
 pub(crate) const VELOCITIES: [&str; 3] = ["vx", "vy", "vz"];
 
 /// Midplane statistics of |v|/c_s of the particles of `frame` in the
-/// annuli of `axis`.
+/// annuli of `axis`. The particles of the slab |z| < `zmid_in_h` H(R) are
+/// found once and held: a binning reads its rows in slices, and a slice of
+/// a filter still to be run would run it over every particle again.
 pub(crate) fn midplane_mach(
     parts: &dyn Particles,
     frame: &Frame,
@@ -76,10 +78,19 @@ pub(crate) fn midplane_mach(
     zmid_in_h: f64,
 ) -> Result<grid::Binned> {
     let eos = disc.require_eos("the Mach number")?;
-    let lf = frame.select(&VELOCITIES)?;
     let slab = disc.h_expr(eos) * lit(zmid_in_h);
-    let lf = lf.filter((col("zc") * col("zc")).lt(slab.clone() * slab));
-    parts.bin(lf, axis, None, &[("mach", mach_expr(eos))], Weight::Mass)
+    let midplane = frame
+        .select(&VELOCITIES)?
+        .filter((col("zc") * col("zc")).lt(slab.clone() * slab))
+        .collect()?
+        .lazy();
+    parts.bin(
+        midplane,
+        axis,
+        None,
+        &[("mach", mach_expr(eos))],
+        Weight::Mass,
+    )
 }
 
 /// Ma(R) = <|v| / c_s> over the midplane slab of each annulus; every annulus
