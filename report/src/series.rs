@@ -121,10 +121,17 @@ const STEP_COLUMNS: [&str; 4] = ["vR", "vtheta", "vz", "theta"];
 /// read them (those the snapshot cannot make are left out, and a product
 /// that needs one says so).
 pub fn step_frame(snap: &Snapshot, p: &Params) -> Outcome<Frame> {
+    held_frame(snap, p, &STEP_COLUMNS)
+}
+
+/// The particles of `snap` about the report's centre with `columns` (and
+/// `m`, `R`, `zc`), computed once and held; those the snapshot cannot make
+/// are left out, and a diagnostic that needs one says so.
+fn held_frame(snap: &Snapshot, p: &Params, columns: &[&str]) -> Outcome<Frame> {
     outcome(
         p.centre
             .resolve(snap)
-            .and_then(|origin| Frame::available(snap, origin, &STEP_COLUMNS)?.held()),
+            .and_then(|origin| Frame::available(snap, origin, columns)?.held()),
     )
 }
 
@@ -212,18 +219,6 @@ pub fn reynolds_of(mach: &Outcome<Vec<MachAt>>, fit: &Outcome<AlphaFit>) -> Outc
 /// centre for the Mach numbers, h for alpha_cont.
 const GLOBAL_COLUMNS: [&str; 5] = ["vR", "vx", "vy", "vz", "h"];
 
-/// The particles of `snap` about the report's centre with the columns of
-/// the global diagnostics, computed once and held while they read them
-/// (those the snapshot cannot make are left out, and a diagnostic that
-/// needs one says so).
-fn global_frame(snap: &Snapshot, p: &Params) -> Outcome<Frame> {
-    outcome(
-        p.centre
-            .resolve(snap)
-            .and_then(|origin| Frame::available(snap, origin, &GLOBAL_COLUMNS)?.held()),
-    )
-}
-
 /// The outcome of the diagnostic `f` of the particles of `frame`, or the
 /// error that left no frame.
 fn on<T>(
@@ -246,8 +241,25 @@ pub fn global(
     p: &Params,
     samples: &[Outcome<RadiusSample>],
 ) -> Global {
+    global_on(
+        snap,
+        path,
+        p,
+        samples,
+        &held_frame(snap, p, &GLOBAL_COLUMNS),
+    )
+}
+
+/// [`global`] from `frame`, a held frame of `snap` about the report's
+/// centre with the columns of [`GLOBAL_COLUMNS`].
+fn global_on(
+    snap: &Snapshot,
+    path: &Path,
+    p: &Params,
+    samples: &[Outcome<RadiusSample>],
+    frame: &Outcome<Frame>,
+) -> Global {
     let mut g = Global::unmeasured(snap, path);
-    let frame = &global_frame(snap, p);
     let meta = &snap.meta;
     {
         let Global {
@@ -647,13 +659,23 @@ pub(crate) fn read_or_skip(
 }
 
 /// Measures one snapshot: its step and, with `each`, its global
-/// diagnostics.
+/// diagnostics, both from one held frame (with the columns of both when
+/// `each`).
 pub(crate) fn measure(snap: &Snapshot, path: &Path, p: &Params) -> (Step, Option<Box<Global>>) {
-    let frame = step_frame(snap, p);
+    let frame = if p.each {
+        let mut columns = STEP_COLUMNS.to_vec();
+        columns.extend(GLOBAL_COLUMNS.iter().filter(|c| !STEP_COLUMNS.contains(c)));
+        held_frame(snap, p, &columns)
+    } else {
+        step_frame(snap, p)
+    };
     let samples = alpha_samples_on(snap, &frame, p);
     rayon::join(
         || step(snap, &frame, path, p, samples.clone()),
-        || p.each.then(|| Box::new(global(snap, path, p, &samples))),
+        || {
+            p.each
+                .then(|| Box::new(global_on(snap, path, p, &samples, &frame)))
+        },
     )
 }
 
