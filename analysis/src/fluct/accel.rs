@@ -27,10 +27,10 @@
 //! neighbour spheres would span the disc, cost nothing. The star's pull is
 //! radial about the centre and adds nothing to `a_theta`; it is left out.
 
-use discdiag_sim::density::{self, DensityParams, DensitySolution};
-use discdiag_sim::forces::{FluidParticle, hydro_forces};
+use discdiag_sim::density::{self, CACHE_FACTOR, DensityParams, DensitySolution};
+use discdiag_sim::forces::{FluidParticle, PairForces, hydro_pair_forces};
 use discdiag_sim::kernel::SUPPORT;
-use discdiag_sim::neighbours::{KdTree, PeriodicBox};
+use discdiag_sim::neighbours::{KdTree, NeighbourLists, PeriodicBox};
 use discdiag_sim::viscosity::ArtificialViscosity;
 use rayon::prelude::*;
 
@@ -76,8 +76,16 @@ struct Columns<'a> {
     dist: &'a [f64],
 }
 
+/// The snapshot rows closer than `radius` to the ring circle, ascending.
+fn rows_within(dist: &[f64], radius: f64) -> Vec<usize> {
+    (0..dist.len())
+        .into_par_iter()
+        .filter(|&i| dist[i] < radius)
+        .collect()
+}
+
 /// The particles closer than `radius` to the ring circle, with a neighbour
-/// tree over them.
+/// tree over them and the Eq. 3 solutions found on it so far.
 struct Torus {
     radius: f64,
     /// Snapshot rows, ascending.
@@ -88,6 +96,10 @@ struct Torus {
     tree: KdTree,
     /// Whether it holds every particle of the snapshot.
     whole: bool,
+    /// The Eq. 3 solution of each particle solved on this tree, by
+    /// position in `rows`: a solve depends on the tree alone, so a particle
+    /// is solved once however many solves ask for it.
+    solved: Vec<Option<DensitySolution>>,
 }
 
 /// What the Eq. 3 sums over a [`Torus`] prove about whether a candidate
@@ -104,15 +116,14 @@ enum Apart {
 
 impl Torus {
     fn new(cols: &Columns, radius: f64) -> Result<Torus> {
-        let rows: Vec<usize> = (0..cols.dist.len())
-            .filter(|&i| cols.dist[i] < radius)
-            .collect();
+        let rows = rows_within(cols.dist, radius);
         let pos: Vec<[f64; 3]> = rows.iter().map(|&i| (cols.pos)(i)).collect();
         let masses: Vec<f64> = rows.iter().map(|&i| cols.m[i]).collect();
         let h: Vec<f64> = rows.iter().map(|&i| cols.h[i]).collect();
         let tree =
             KdTree::build(&pos, &h, PeriodicBox::open()).map_err(|e| sim_error("tree", e))?;
         let whole = rows.len() == cols.dist.len();
+        let solved = vec![None; rows.len()];
         Ok(Torus {
             radius,
             rows,
@@ -121,6 +132,7 @@ impl Torus {
             h,
             tree,
             whole,
+            solved,
         })
     }
 
@@ -152,21 +164,45 @@ impl Torus {
                 *self = Torus::new(cols, d_max + margin)?;
             }
             let index = positions_in(&self.rows, rows);
-            let sol = density::solve_particles(
-                &self.tree,
-                &self.pos,
-                &self.masses,
-                &self.h,
-                &index,
-                params,
-            )
-            .map_err(|e| sim_error("density (Eq. 3)", e))?;
+            self.solve_new(&index, params)?;
+            let sol: Vec<DensitySolution> = index.iter().filter_map(|&k| self.solved[k]).collect();
             let h_max = sol.iter().map(|s| s.h).fold(0.0, f64::max);
             if self.holds(d_max, SUPPORT * h_max) {
                 return Ok(sol);
             }
             margin = SAFETY * SUPPORT * h_max;
         }
+    }
+
+    /// Solves Eq. 3 for the particles at `index` (positions in `rows`) not
+    /// solved on this tree yet, from their snapshot `h`, with neighbour
+    /// lists of margin [`CACHE_FACTOR`] found by one walk per leaf of the
+    /// tree (the solutions of a walk per particle, bit for bit).
+    fn solve_new(&mut self, index: &[usize], params: &DensityParams) -> Result<()> {
+        let new: Vec<usize> = index
+            .iter()
+            .copied()
+            .filter(|&k| self.solved[k].is_none())
+            .collect();
+        if new.is_empty() {
+            return Ok(());
+        }
+        let mut lists = NeighbourLists::default();
+        lists.fill(&self.tree, &self.pos, &self.h, &new, CACHE_FACTOR);
+        let sol = density::solve_listed(
+            &self.tree,
+            &lists,
+            &self.pos,
+            &self.masses,
+            &self.h,
+            &new,
+            params,
+        )
+        .map_err(|e| sim_error("density (Eq. 3)", e))?;
+        for (&k, s) in new.iter().zip(sol) {
+            self.solved[k] = Some(s);
+        }
+        Ok(())
     }
 
     /// Whether the candidate partner `j` (a snapshot row) is proven apart
@@ -241,8 +277,6 @@ pub fn near_ring(
     let mut torus = Torus::new(&cols, Torus::radius_for(&cols, &targets))?;
     let sol_t = torus.solve(&cols, &targets, &params)?;
     let h_t = sol_t.iter().map(|s| s.h).fold(0.0, f64::max);
-    let mut sorted = targets.clone();
-    sorted.sort_unstable();
     // Then the partners: j meets a target i only if
     // |x_i - x_j| < 2 max(h_i, h_j), and |x_i - x_j| > d_j - reach. The
     // candidates are taken with the targets' solved h and their own
@@ -250,15 +284,25 @@ pub fn near_ring(
     // to snapshot h among the partners until none exceeds it: a snapshot
     // whose h are off the Eq. 3 ones (another eta, a stale h) is off alike
     // for neighbouring particles.
+    // A candidate's verdict does not depend on `safety`: the candidates
+    // of a larger one are those of the smaller plus new ones, and only
+    // those are judged.
     let mut safety = SAFETY;
+    let mut decided = vec![false; dist.len()];
+    for &i in &targets {
+        decided[i] = true;
+    }
+    let mut partners = Vec::new();
     let (partners, sol_p) = loop {
         let mut open: Vec<usize> = (0..dist.len())
-            .filter(|&j| dist[j] < reach + SUPPORT * h_t.max(safety * h[j]))
-            .filter(|j| sorted.binary_search(j).is_err())
+            .into_par_iter()
+            .filter(|&j| !decided[j] && dist[j] < reach + SUPPORT * h_t.max(safety * h[j]))
             .collect();
+        for &j in &open {
+            decided[j] = true;
+        }
         // The candidates that may meet a target, the torus doubled while
         // it misses neighbours of some undecided one.
-        let mut partners = Vec::new();
         loop {
             let verdicts: Vec<Apart> = open
                 .par_iter()
@@ -286,7 +330,7 @@ pub fn near_ring(
             .map(|(&j, s)| s.h / h[j])
             .fold(0.0, f64::max);
         if ratio <= safety {
-            break (partners, sol_p);
+            break (std::mem::take(&mut partners), sol_p);
         }
         safety = SAFETY * ratio;
     };
@@ -323,7 +367,10 @@ pub fn near_ring(
             )
         })
         .collect();
-    let forces = hydro_forces(&f_tree, &fluid, av, &positions_in(&force_rows, &targets))
+    let f_targets = positions_in(&force_rows, &targets);
+    let mut lists = NeighbourLists::default();
+    lists.fill(&f_tree, &f_pos, &f_h, &f_targets, 1.0);
+    let forces = hydro_pair_forces(&lists, &fluid, av, &f_targets, &mut PairForces::default())
         .map_err(|e| sim_error("forces (Eq. 1)", e))?;
     let (mut ax, mut ay) = (vec![0.0; ring.rows().len()], vec![0.0; ring.rows().len()]);
     for (&k, f) in near.iter().zip(&forces) {
