@@ -44,6 +44,11 @@ use crate::snapshot::Snapshot;
 /// snapshot `h` when the solution changes them more).
 const SAFETY: f64 = 1.25;
 
+/// Particles per batch of neighbour lists in a density solve: enough to
+/// keep both cores busy, few enough that the lists stay in cache-sized
+/// memory reused from batch to batch.
+const LIST_BATCH: usize = 4096;
+
 fn sim_error(what: &str, e: impl std::fmt::Display) -> Error {
     Error::Diagnostic(format!("accelerations from the force routine: {what}: {e}"))
 }
@@ -117,9 +122,9 @@ enum Apart {
 impl Torus {
     fn new(cols: &Columns, radius: f64) -> Result<Torus> {
         let rows = rows_within(cols.dist, radius);
-        let pos: Vec<[f64; 3]> = rows.iter().map(|&i| (cols.pos)(i)).collect();
-        let masses: Vec<f64> = rows.iter().map(|&i| cols.m[i]).collect();
-        let h: Vec<f64> = rows.iter().map(|&i| cols.h[i]).collect();
+        let pos: Vec<[f64; 3]> = rows.par_iter().map(|&i| (cols.pos)(i)).collect();
+        let masses: Vec<f64> = rows.par_iter().map(|&i| cols.m[i]).collect();
+        let h: Vec<f64> = rows.par_iter().map(|&i| cols.h[i]).collect();
         let tree =
             KdTree::build(&pos, &h, PeriodicBox::open()).map_err(|e| sim_error("tree", e))?;
         let whole = rows.len() == cols.dist.len();
@@ -177,30 +182,37 @@ impl Torus {
     /// Solves Eq. 3 for the particles at `index` (positions in `rows`) not
     /// solved on this tree yet, from their snapshot `h`, with neighbour
     /// lists of margin [`CACHE_FACTOR`] found by one walk per leaf of the
-    /// tree (the solutions of a walk per particle, bit for bit).
+    /// tree (the solutions of a walk per particle, bit for bit). They are
+    /// solved [`LIST_BATCH`] at a time in tree order, so that one leaf's
+    /// particles share a walk and the lists' memory is reused.
     fn solve_new(&mut self, index: &[usize], params: &DensityParams) -> Result<()> {
-        let new: Vec<usize> = index
+        let mut wanted = vec![false; self.rows.len()];
+        for &k in index {
+            wanted[k] = self.solved[k].is_none();
+        }
+        let new: Vec<usize> = self
+            .tree
+            .order()
             .iter()
             .copied()
-            .filter(|&k| self.solved[k].is_none())
+            .filter(|&k| wanted[k])
             .collect();
-        if new.is_empty() {
-            return Ok(());
-        }
         let mut lists = NeighbourLists::default();
-        lists.fill(&self.tree, &self.pos, &self.h, &new, CACHE_FACTOR);
-        let sol = density::solve_listed(
-            &self.tree,
-            &lists,
-            &self.pos,
-            &self.masses,
-            &self.h,
-            &new,
-            params,
-        )
-        .map_err(|e| sim_error("density (Eq. 3)", e))?;
-        for (&k, s) in new.iter().zip(sol) {
-            self.solved[k] = Some(s);
+        for batch in new.chunks(LIST_BATCH) {
+            lists.fill(&self.tree, &self.pos, &self.h, batch, CACHE_FACTOR);
+            let sol = density::solve_listed(
+                &self.tree,
+                &lists,
+                &self.pos,
+                &self.masses,
+                &self.h,
+                batch,
+                params,
+            )
+            .map_err(|e| sim_error("density (Eq. 3)", e))?;
+            for (&k, s) in batch.iter().zip(sol) {
+                self.solved[k] = Some(s);
+            }
         }
         Ok(())
     }
@@ -208,9 +220,12 @@ impl Torus {
     /// Whether the candidate partner `j` (a snapshot row) is proven apart
     /// from the targets, which lie within `reach` of the ring and whose
     /// solved `h` are at most `h_t`: its solved `h` must stay below
-    /// `(d_j - reach) / 2`, proven by a trial `h` (from its snapshot `h`,
-    /// doubled up to that bound) at which the torus's Eq. 3 density already
-    /// exceeds `eta^3 m_j / h^3`.
+    /// `(d_j - reach) / 2`, proven by a trial `h` at which the torus's
+    /// Eq. 3 density already exceeds `eta^3 m_j / h^3`. `rho h^3` grows
+    /// with `h` (each `m W(r, h) h^3` does), so a proof at any trial is one
+    /// at the bound: the trials (from the snapshot `h`, grown by [`SAFETY`]
+    /// up to the bound) only keep the gathers small, the snapshot's `h`
+    /// being near the solved one.
     fn apart(&self, cols: &Columns, j: usize, reach: f64, h_t: f64, eta: f64) -> Result<Apart> {
         let gap = cols.dist[j] - reach;
         if gap < SUPPORT * h_t {
@@ -233,7 +248,7 @@ impl Torus {
                     Apart::Unknown
                 });
             }
-            trial = (2.0 * trial).min(top);
+            trial = (SAFETY * trial).min(top);
         }
     }
 }
