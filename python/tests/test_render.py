@@ -45,7 +45,8 @@ def test_render_equals_the_cli_npy(cli, tmp_path, phantom, kwargs, flags):
 def test_column_density_holds_the_mass_of_random_particles():
     # 20000 particles from 0.01 to 10 pixels in h, all kernels inside the
     # extent: the image times the pixel area is numpy's sum of the masses
-    # to 1e-6.
+    # to 1e-6, and no pixel is below 0 (a column density of positive
+    # masses, for the corner path and the corrected pixel centres alike).
     rng = np.random.default_rng(3)
     n, dx = 20_000, 8.0 / 128
     table = pa.table(
@@ -62,6 +63,7 @@ def test_column_density_holds_the_mass_of_random_particles():
     assert img.shape == (128, 128)
     total = np.sum(table["m"].to_numpy())
     assert abs(img.sum() * dx * dx / total - 1) < 1e-6
+    assert img.min() >= 0.0
 
 
 def test_face_on_column_density_of_the_phantom_fixture_matches_numpy(phantom):

@@ -621,7 +621,10 @@ fn column<const C: usize>(
 /// The column of a particle smaller than [`SMALL_H`] pixels: the fraction
 /// of its mass in each pixel `i0..=i1`, `j0..=j1` from the four corner
 /// values of the [`CornerTable`] (the pixel sums telescope to the table's
-/// corners, so a particle inside the image deposits its whole weight).
+/// corners, so a particle inside the image deposits its whole weight). A
+/// fraction that rounding leaves below 0 (by 1e-17 of the mass: the table's
+/// mixed differences are not negative) is 0, so that no pixel of a column
+/// density is below 0.
 fn column_small<const C: usize>(
     grid: &Grid,
     (x, y, h): (f64, f64, f64),
@@ -644,7 +647,7 @@ fn column_small<const C: usize>(
         s.vals.extend(
             s.b.windows(2)
                 .zip(s.a.windows(2))
-                .map(|(b, a)| (b[1] - b[0]) - (a[1] - a[0])),
+                .map(|(b, a)| ((b[1] - b[0]) - (a[1] - a[0])).max(0.0)),
         );
         add_runs(
             win,

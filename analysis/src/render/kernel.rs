@@ -313,7 +313,10 @@ fn combine_fma(t: &ColumnTable, c: f32, coef: &mut [Row8; COEFFS]) {
 
 impl Column {
     /// `F + c ∇²F` at `s = q²` (0 for `s >= 4`), evaluated in `f32` from
-    /// `s` rounded to `f32`, as every pixel of [`Column::rows`] is.
+    /// `s` rounded to `f32`, as every pixel of [`Column::rows`] is. Near
+    /// the support's edge, where the exact value falls to 0, the
+    /// polynomials' error (1.5e-6 of `F(0)`) could make it negative: it is
+    /// 0 there, so that no pixel of a column density is below 0.
     pub fn value(&self, s: f64) -> f64 {
         f64::from(self.value_f32(s as f32))
     }
@@ -325,10 +328,13 @@ impl Column {
         }
         let k = piece_of(s);
         let t = s.mul_add(self.scale.0[k], self.offset.0[k]);
-        self.coef
+        let p = self
+            .coef
             .iter()
             .rev()
-            .fold(0.0, |p: f32, c| p.mul_add(t, c.0[k]))
+            .fold(0.0, |p: f32, c| p.mul_add(t, c.0[k]));
+        // As `maxps` does it (+0 for -0 too), so every path has the bits.
+        if p > 0.0 { p } else { 0.0 }
     }
 
     /// [`Column::value`] at the pixel centres of the rows of `chords`, one
@@ -479,7 +485,7 @@ unsafe fn rows_simd<L: Lanes>(
                 for c in coef[..COEFFS - 1].iter().rev() {
                     p = L::fmadd_ps(p, t, L::pick(*c, piece));
                 }
-                let (mut lo, mut hi) = L::split(L::below(p, s, support));
+                let (mut lo, mut hi) = L::split(L::inside(p, s, support));
                 let o = out.as_mut_ptr().add(at + k);
                 L::store_pd(o, lo);
                 L::store_pd(o.add(half), hi);
@@ -783,6 +789,24 @@ mod tests {
                 );
             }
             assert!((plain_sum - plain.iter().sum::<f64>()).abs() < 1e-13 * f0);
+        }
+    }
+
+    #[test]
+    fn column_values_are_never_negative() {
+        // The exact F + c ∇²F is not negative inside the support for the
+        // corrections a pixel gets (to the rounding of its quadrature,
+        // 1e-15); the polynomials meet it to 1.5e-6 of F(0), so near q = 2,
+        // where it falls to 0 as (2 - q)^3.5, they alone would dip below 0.
+        let t = ColumnTable::get();
+        for c in [0.0, 1e-4, 1.0 / 384.0] {
+            let col = t.at(c);
+            for k in 0..200_000 {
+                let s = 4.0 * k as f64 / 200_000.0;
+                let (f, l) = column(s.sqrt());
+                assert!(f + c * l >= -1e-15, "exact, c {c}, s {s}: {}", f + c * l);
+                assert!(col.value(s) >= 0.0, "c {c}, s {s}: {}", col.value(s));
+            }
         }
     }
 

@@ -40,8 +40,8 @@ pub(super) trait Lanes {
     unsafe fn pick(r: Self::Ps, i: Self::Pi) -> Self::Ps;
     /// The biased exponent of each lane of `s` less `bias`, and at least 0.
     unsafe fn exponent_above(s: Self::Ps, bias: i32) -> Self::Pi;
-    /// `p` where `s < lim`, 0 elsewhere (and where `s` is NaN).
-    unsafe fn below(p: Self::Ps, s: Self::Ps, lim: Self::Ps) -> Self::Ps;
+    /// `max(p, 0)` where `s < lim`, 0 elsewhere (and where `s` is NaN).
+    unsafe fn inside(p: Self::Ps, s: Self::Ps, lim: Self::Ps) -> Self::Ps;
     /// The lower and upper halves of `p` widened to `f64`.
     unsafe fn split(p: Self::Ps) -> (Self::Pd, Self::Pd);
 
@@ -121,8 +121,11 @@ impl Lanes for Avx2 {
         }
     }
     #[inline(always)]
-    unsafe fn below(p: __m256, s: __m256, lim: __m256) -> __m256 {
-        unsafe { _mm256_and_ps(p, _mm256_cmp_ps::<_CMP_LT_OQ>(s, lim)) }
+    unsafe fn inside(p: __m256, s: __m256, lim: __m256) -> __m256 {
+        unsafe {
+            let p = _mm256_max_ps(p, _mm256_setzero_ps());
+            _mm256_and_ps(p, _mm256_cmp_ps::<_CMP_LT_OQ>(s, lim))
+        }
     }
     #[inline(always)]
     unsafe fn split(p: __m256) -> (__m256d, __m256d) {
@@ -205,8 +208,11 @@ impl Lanes for Avx512 {
         }
     }
     #[inline(always)]
-    unsafe fn below(p: __m512, s: __m512, lim: __m512) -> __m512 {
-        unsafe { _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_LT_OQ>(s, lim), p) }
+    unsafe fn inside(p: __m512, s: __m512, lim: __m512) -> __m512 {
+        unsafe {
+            let inside = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(s, lim);
+            _mm512_maskz_max_ps(inside, p, _mm512_setzero_ps())
+        }
     }
     #[inline(always)]
     unsafe fn split(p: __m512) -> (__m512d, __m512d) {
