@@ -1,8 +1,9 @@
 //! Hydrodynamic accelerations (Eq. 1: pressure with grad-h, plus the
 //! artificial viscosity of Eqs. 4-6) of the particles near a [`Ring`], for
 //! snapshots that hold no `ax ay az`, computed with the simulator's density
-//! iteration ([`discdiag_sim::density::solve_particles`], Eq. 3) and force
-//! loop ([`discdiag_sim::forces::hydro_forces`]).
+//! iteration ([`discdiag_sim::density::solve_listed`], Eq. 3) and force
+//! loop ([`discdiag_sim::forces::hydro_pair_forces`]) over the simulator's
+//! neighbour lists.
 //!
 //! Only the particles that matter are used, each set selected by its
 //! distance `d` to the ring circle: the targets, the ring's particles within
