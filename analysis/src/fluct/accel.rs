@@ -1,8 +1,9 @@
 //! Hydrodynamic accelerations (Eq. 1: pressure with grad-h, plus the
 //! artificial viscosity of Eqs. 4-6) of the particles near a [`Ring`], for
 //! snapshots that hold no `ax ay az`, computed with the simulator's density
-//! iteration ([`discdiag_sim::density::solve_particles`], Eq. 3) and force
-//! loop ([`discdiag_sim::forces::hydro_forces`]).
+//! iteration ([`discdiag_sim::density::solve_listed`], Eq. 3) and force
+//! loop ([`discdiag_sim::forces::hydro_pair_forces`]) over the simulator's
+//! neighbour lists.
 //!
 //! Only the particles that matter are used, each set selected by its
 //! distance `d` to the ring circle: the targets, the ring's particles within
@@ -27,10 +28,10 @@
 //! neighbour spheres would span the disc, cost nothing. The star's pull is
 //! radial about the centre and adds nothing to `a_theta`; it is left out.
 
-use discdiag_sim::density::{self, DensityParams, DensitySolution};
-use discdiag_sim::forces::{FluidParticle, hydro_forces};
+use discdiag_sim::density::{self, CACHE_FACTOR, DensityParams, DensitySolution};
+use discdiag_sim::forces::{FluidParticle, PairForces, hydro_pair_forces};
 use discdiag_sim::kernel::SUPPORT;
-use discdiag_sim::neighbours::{KdTree, PeriodicBox};
+use discdiag_sim::neighbours::{KdTree, NeighbourLists, PeriodicBox};
 use discdiag_sim::viscosity::ArtificialViscosity;
 use rayon::prelude::*;
 
@@ -43,6 +44,11 @@ use crate::snapshot::Snapshot;
 /// solution changes a little (and on the largest ratio of solved to
 /// snapshot `h` when the solution changes them more).
 const SAFETY: f64 = 1.25;
+
+/// Particles per batch of neighbour lists in a density solve: enough to
+/// keep both cores busy, few enough that the lists stay in cache-sized
+/// memory reused from batch to batch.
+const LIST_BATCH: usize = 4096;
 
 fn sim_error(what: &str, e: impl std::fmt::Display) -> Error {
     Error::Diagnostic(format!("accelerations from the force routine: {what}: {e}"))
@@ -76,8 +82,16 @@ struct Columns<'a> {
     dist: &'a [f64],
 }
 
+/// The snapshot rows closer than `radius` to the ring circle, ascending.
+fn rows_within(dist: &[f64], radius: f64) -> Vec<usize> {
+    (0..dist.len())
+        .into_par_iter()
+        .filter(|&i| dist[i] < radius)
+        .collect()
+}
+
 /// The particles closer than `radius` to the ring circle, with a neighbour
-/// tree over them.
+/// tree over them and the Eq. 3 solutions found on it so far.
 struct Torus {
     radius: f64,
     /// Snapshot rows, ascending.
@@ -88,6 +102,10 @@ struct Torus {
     tree: KdTree,
     /// Whether it holds every particle of the snapshot.
     whole: bool,
+    /// The Eq. 3 solution of each particle solved on this tree, by
+    /// position in `rows`: a solve depends on the tree alone, so a particle
+    /// is solved once however many solves ask for it.
+    solved: Vec<Option<DensitySolution>>,
 }
 
 /// What the Eq. 3 sums over a [`Torus`] prove about whether a candidate
@@ -104,15 +122,14 @@ enum Apart {
 
 impl Torus {
     fn new(cols: &Columns, radius: f64) -> Result<Torus> {
-        let rows: Vec<usize> = (0..cols.dist.len())
-            .filter(|&i| cols.dist[i] < radius)
-            .collect();
-        let pos: Vec<[f64; 3]> = rows.iter().map(|&i| (cols.pos)(i)).collect();
-        let masses: Vec<f64> = rows.iter().map(|&i| cols.m[i]).collect();
-        let h: Vec<f64> = rows.iter().map(|&i| cols.h[i]).collect();
+        let rows = rows_within(cols.dist, radius);
+        let pos: Vec<[f64; 3]> = rows.par_iter().map(|&i| (cols.pos)(i)).collect();
+        let masses: Vec<f64> = rows.par_iter().map(|&i| cols.m[i]).collect();
+        let h: Vec<f64> = rows.par_iter().map(|&i| cols.h[i]).collect();
         let tree =
             KdTree::build(&pos, &h, PeriodicBox::open()).map_err(|e| sim_error("tree", e))?;
         let whole = rows.len() == cols.dist.len();
+        let solved = vec![None; rows.len()];
         Ok(Torus {
             radius,
             rows,
@@ -121,6 +138,7 @@ impl Torus {
             h,
             tree,
             whole,
+            solved,
         })
     }
 
@@ -152,15 +170,8 @@ impl Torus {
                 *self = Torus::new(cols, d_max + margin)?;
             }
             let index = positions_in(&self.rows, rows);
-            let sol = density::solve_particles(
-                &self.tree,
-                &self.pos,
-                &self.masses,
-                &self.h,
-                &index,
-                params,
-            )
-            .map_err(|e| sim_error("density (Eq. 3)", e))?;
+            self.solve_new(&index, params)?;
+            let sol: Vec<DensitySolution> = index.iter().filter_map(|&k| self.solved[k]).collect();
             let h_max = sol.iter().map(|s| s.h).fold(0.0, f64::max);
             if self.holds(d_max, SUPPORT * h_max) {
                 return Ok(sol);
@@ -169,12 +180,53 @@ impl Torus {
         }
     }
 
+    /// Solves Eq. 3 for the particles at `index` (positions in `rows`) not
+    /// solved on this tree yet, from their snapshot `h`, with neighbour
+    /// lists of margin [`CACHE_FACTOR`] found by one walk per leaf of the
+    /// tree (the solutions of a walk per particle, bit for bit). They are
+    /// solved [`LIST_BATCH`] at a time in tree order, so that one leaf's
+    /// particles share a walk and the lists' memory is reused.
+    fn solve_new(&mut self, index: &[usize], params: &DensityParams) -> Result<()> {
+        let mut wanted = vec![false; self.rows.len()];
+        for &k in index {
+            wanted[k] = self.solved[k].is_none();
+        }
+        let new: Vec<usize> = self
+            .tree
+            .order()
+            .iter()
+            .copied()
+            .filter(|&k| wanted[k])
+            .collect();
+        let mut lists = NeighbourLists::default();
+        for batch in new.chunks(LIST_BATCH) {
+            lists.fill(&self.tree, &self.pos, &self.h, batch, CACHE_FACTOR);
+            let sol = density::solve_listed(
+                &self.tree,
+                &lists,
+                &self.pos,
+                &self.masses,
+                &self.h,
+                batch,
+                params,
+            )
+            .map_err(|e| sim_error("density (Eq. 3)", e))?;
+            for (&k, s) in batch.iter().zip(sol) {
+                self.solved[k] = Some(s);
+            }
+        }
+        Ok(())
+    }
+
     /// Whether the candidate partner `j` (a snapshot row) is proven apart
     /// from the targets, which lie within `reach` of the ring and whose
     /// solved `h` are at most `h_t`: its solved `h` must stay below
-    /// `(d_j - reach) / 2`, proven by a trial `h` (from its snapshot `h`,
-    /// doubled up to that bound) at which the torus's Eq. 3 density already
-    /// exceeds `eta^3 m_j / h^3`.
+    /// `(d_j - reach) / 2`, proven by a trial `h` at which the torus's
+    /// Eq. 3 density already exceeds `eta^3 m_j / h^3`. `rho h^3` grows
+    /// with `h` (each `m W(r, h) h^3` does), so a proof at any trial is one
+    /// at the bound: the trials (from the snapshot `h`, grown by [`SAFETY`]
+    /// up to the bound) only keep the gathers small, the snapshot's `h`
+    /// being near the solved one.
     fn apart(&self, cols: &Columns, j: usize, reach: f64, h_t: f64, eta: f64) -> Result<Apart> {
         let gap = cols.dist[j] - reach;
         if gap < SUPPORT * h_t {
@@ -197,7 +249,7 @@ impl Torus {
                     Apart::Unknown
                 });
             }
-            trial = (2.0 * trial).min(top);
+            trial = (SAFETY * trial).min(top);
         }
     }
 }
@@ -241,8 +293,6 @@ pub fn near_ring(
     let mut torus = Torus::new(&cols, Torus::radius_for(&cols, &targets))?;
     let sol_t = torus.solve(&cols, &targets, &params)?;
     let h_t = sol_t.iter().map(|s| s.h).fold(0.0, f64::max);
-    let mut sorted = targets.clone();
-    sorted.sort_unstable();
     // Then the partners: j meets a target i only if
     // |x_i - x_j| < 2 max(h_i, h_j), and |x_i - x_j| > d_j - reach. The
     // candidates are taken with the targets' solved h and their own
@@ -250,15 +300,25 @@ pub fn near_ring(
     // to snapshot h among the partners until none exceeds it: a snapshot
     // whose h are off the Eq. 3 ones (another eta, a stale h) is off alike
     // for neighbouring particles.
+    // A candidate's verdict does not depend on `safety`: the candidates
+    // of a larger one are those of the smaller plus new ones, and only
+    // those are judged.
     let mut safety = SAFETY;
+    let mut decided = vec![false; dist.len()];
+    for &i in &targets {
+        decided[i] = true;
+    }
+    let mut partners = Vec::new();
     let (partners, sol_p) = loop {
         let mut open: Vec<usize> = (0..dist.len())
-            .filter(|&j| dist[j] < reach + SUPPORT * h_t.max(safety * h[j]))
-            .filter(|j| sorted.binary_search(j).is_err())
+            .into_par_iter()
+            .filter(|&j| !decided[j] && dist[j] < reach + SUPPORT * h_t.max(safety * h[j]))
             .collect();
+        for &j in &open {
+            decided[j] = true;
+        }
         // The candidates that may meet a target, the torus doubled while
         // it misses neighbours of some undecided one.
-        let mut partners = Vec::new();
         loop {
             let verdicts: Vec<Apart> = open
                 .par_iter()
@@ -286,7 +346,7 @@ pub fn near_ring(
             .map(|(&j, s)| s.h / h[j])
             .fold(0.0, f64::max);
         if ratio <= safety {
-            break (partners, sol_p);
+            break (std::mem::take(&mut partners), sol_p);
         }
         safety = SAFETY * ratio;
     };
@@ -323,7 +383,10 @@ pub fn near_ring(
             )
         })
         .collect();
-    let forces = hydro_forces(&f_tree, &fluid, av, &positions_in(&force_rows, &targets))
+    let f_targets = positions_in(&force_rows, &targets);
+    let mut lists = NeighbourLists::default();
+    lists.fill(&f_tree, &f_pos, &f_h, &f_targets, 1.0);
+    let forces = hydro_pair_forces(&lists, &fluid, av, &f_targets, &mut PairForces::default())
         .map_err(|e| sim_error("forces (Eq. 1)", e))?;
     let (mut ax, mut ay) = (vec![0.0; ring.rows().len()], vec![0.0; ring.rows().len()]);
     for (&k, f) in near.iter().zip(&forces) {
