@@ -838,12 +838,7 @@ pub trait Particles: std::fmt::Debug {
         errors: &[&str],
         weight: Weight,
     ) -> Result<Binned> {
-        let asked: Vec<bool> = quantities
-            .iter()
-            .map(|(name, _)| errors.contains(name))
-            .collect();
-        let mut b = binned(self, lf, r, z, Keys::Sectors(1), quantities, &asked, weight)?;
-        Ok(b.remove(0))
+        means(self, lf, r, z, Keys::Sectors(1), quantities, errors, weight)
     }
 
     /// [`Particles::bin_means`] of a frame `lf` that holds the [`CELL`]
@@ -858,12 +853,7 @@ pub trait Particles: std::fmt::Debug {
         errors: &[&str],
         weight: Weight,
     ) -> Result<Binned> {
-        let asked: Vec<bool> = quantities
-            .iter()
-            .map(|(name, _)| errors.contains(name))
-            .collect();
-        let mut b = binned(self, lf, r, z, Keys::Held, quantities, &asked, weight)?;
-        Ok(b.remove(0))
+        means(self, lf, r, z, Keys::Held, quantities, errors, weight)
     }
 
     /// [`bin_sectors`] of the whole snapshot, `lf` a [`frame`] of this
@@ -927,6 +917,28 @@ impl Particles for Whole {
         }
         Ok(*v.select_nth_unstable_by(k, f64::total_cmp).1)
     }
+}
+
+/// The means of `quantities` in the cells of `r` and `z`, found as `keys`
+/// says, with the standard errors of those named in `errors`: the one
+/// binning behind [`Particles::bin_means`] and [`Particles::bin_held_means`].
+#[allow(clippy::too_many_arguments)]
+fn means<P: Particles + ?Sized>(
+    p: &P,
+    lf: LazyFrame,
+    r: Axis,
+    z: Option<Axis>,
+    keys: Keys,
+    quantities: &[(&str, Expr)],
+    errors: &[&str],
+    weight: Weight,
+) -> Result<Binned> {
+    let asked: Vec<bool> = quantities
+        .iter()
+        .map(|(name, _)| errors.contains(name))
+        .collect();
+    let mut b = binned(p, lf, r, z, keys, quantities, &asked, weight)?;
+    Ok(b.remove(0))
 }
 
 /// The cells of the whole snapshot whose particles `p` holds (`lf` this
