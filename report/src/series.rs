@@ -148,10 +148,9 @@ pub fn alpha_samples_on(
     frame: &Outcome<Frame>,
     p: &Params,
 ) -> Vec<Outcome<RadiusSample>> {
-    let samples = match frame {
-        Ok(f) => outcome(alpha::sample_on(&Whole, &snap.meta, f, &p.alpha())),
-        Err(e) => Err(e.clone()),
-    };
+    let samples = on(frame, |f| {
+        alpha::sample_on(&Whole, &snap.meta, f, &p.alpha())
+    });
     per_radius(samples, p)
 }
 
@@ -351,9 +350,10 @@ pub fn mean_fields(
     frame: &Outcome<Frame>,
     p: &Params,
 ) -> (Outcome<MeanField>, Outcome<MeanField>) {
-    let field = |tp: turbulence::Params| match frame {
-        Ok(f) => outcome(turbulence::mean_field_on(&Whole, &snap.meta, f, &tp, None)),
-        Err(e) => Err(e.clone()),
+    let field = |tp: turbulence::Params| {
+        on(frame, |f| {
+            turbulence::mean_field_on(&Whole, &snap.meta, f, &tp, None)
+        })
     };
     rayon::join(|| field(p.turbulence()), || field(p.anisotropy()))
 }
