@@ -102,40 +102,17 @@ impl Error {
     /// This error with a file path that is `from` or lies under it named
     /// under `to` instead: errors raised while an output is written under
     /// its temporary name name the output the user asked for.
-    pub fn moved(self, from: &Path, to: &Path) -> Error {
-        let fix = |p: PathBuf| moved_path(p, from, to);
-        match self {
-            Error::Format { path, what } => Error::Format {
-                path: fix(path),
-                what,
-            },
-            Error::Io { path, source } => Error::Io {
-                path: fix(path),
-                source,
-            },
-            Error::Phantom { path, source } => Error::Phantom {
-                path: fix(path),
-                source,
-            },
-            Error::Hdf5 {
-                path,
-                object,
-                source,
-            } => Error::Hdf5 {
-                path: fix(path),
-                object,
-                source,
-            },
-            Error::Arrow { path, source } => Error::Arrow {
-                path: fix(path),
-                source,
-            },
-            Error::Parquet { path, source } => Error::Parquet {
-                path: fix(path),
-                source,
-            },
-            other => other,
+    pub fn moved(mut self, from: &Path, to: &Path) -> Error {
+        if let Error::Format { path, .. }
+        | Error::Io { path, .. }
+        | Error::Phantom { path, .. }
+        | Error::Hdf5 { path, .. }
+        | Error::Arrow { path, .. }
+        | Error::Parquet { path, .. } = &mut self
+        {
+            *path = moved_path(std::mem::take(path), from, to);
         }
+        self
     }
 
     /// Attaches a file name to an error that was raised without one

@@ -46,21 +46,16 @@ pub enum Error {
 impl Error {
     /// This error with a file path that is `from` or lies under it named
     /// under `to` instead (a report's staging directory as its `-o`).
-    pub fn moved(self, from: &Path, to: &Path) -> Error {
-        let fix = |p: PathBuf| discdiag_analysis::error::moved_path(p, from, to);
+    pub fn moved(mut self, from: &Path, to: &Path) -> Error {
+        if let Error::Io { path, .. } | Error::Input { path, .. } = &mut self {
+            *path = discdiag_analysis::error::moved_path(std::mem::take(path), from, to);
+            return self;
+        }
         match self {
             Error::Analysis(e) => Error::Analysis(e.moved(from, to)),
             Error::Snapshot { path, source } => Error::Snapshot {
                 path,
                 source: source.moved(from, to),
-            },
-            Error::Io { path, source } => Error::Io {
-                path: fix(path),
-                source,
-            },
-            Error::Input { path, what } => Error::Input {
-                path: fix(path),
-                what,
             },
             other => other,
         }
