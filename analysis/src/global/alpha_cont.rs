@@ -18,7 +18,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::table::{Diagnostic, Table};
-use crate::global::vertical::profile_at;
+use crate::global::vertical::annulus_profile;
 use crate::grid::{Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
@@ -175,16 +175,7 @@ pub fn alpha_cont_on(
             let (h, h_err) = match disc.h_analytic(r) {
                 Some(h) => (h, 0.0),
                 None => {
-                    let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
-                    let v = profile_at(
-                        parts,
-                        frame,
-                        &disc,
-                        0.5 * (lo + hi),
-                        hi - lo,
-                        params.nz,
-                        3.0,
-                    )?;
+                    let v = annulus_profile(parts, frame, &disc, axis, i, params.nz, 3.0)?;
                     (v.H, v.H_err)
                 }
             };

@@ -305,6 +305,21 @@ pub fn vertical_on(
     )
 }
 
+/// [`profile_at`] of the `i`-th annulus of `axis`: at its mid-radius, over
+/// its whole width.
+pub(crate) fn annulus_profile(
+    parts: &dyn Particles,
+    frame: &Frame,
+    disc: &Disc,
+    axis: Axis,
+    i: usize,
+    nz: usize,
+    zmax_in_h: f64,
+) -> Result<VerticalProfile> {
+    let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
+    profile_at(parts, frame, disc, 0.5 * (lo + hi), hi - lo, nz, zmax_in_h)
+}
+
 /// [`vertical`] about a resolved centre (shared by the α diagnostics).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn profile_at(
@@ -442,18 +457,7 @@ pub fn scale_heights_on(
     let disc = Disc::from_meta(meta, params.eos);
     let axis = parts.axis(&params.r, &frame.select(&[])?)?;
     let radii = (0..axis.n)
-        .map(|i| {
-            let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
-            profile_at(
-                parts,
-                frame,
-                &disc,
-                0.5 * (lo + hi),
-                hi - lo,
-                params.nz,
-                params.zmax_in_h,
-            )
-        })
+        .map(|i| annulus_profile(parts, frame, &disc, axis, i, params.nz, params.zmax_in_h))
         .collect::<Result<_>>()?;
     Ok(ScaleHeights { radii })
 }
