@@ -19,6 +19,7 @@ use std::sync::Once;
 
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -178,8 +179,11 @@ pub struct Figure {
     pub size: (u32, u32),
 }
 
-type DrawResult<DB> =
-    std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+type DrawResult<DB, T = ()> =
+    std::result::Result<T, DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// The chart of a colour map, on linear axes.
+type MapChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 const PALETTE: [RGBColor; 5] = [
     RGBColor(31, 119, 180),
@@ -543,20 +547,7 @@ fn draw_map<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &MapPanel) -> 
     };
     let x = range(p.cells.iter().flat_map(|c| [c[0], c[1]]), false);
     let y = range(p.cells.iter().flat_map(|c| [c[2], c[3]]), false);
-    let mut chart = ChartBuilder::on(&main)
-        .caption(&p.title, (FAMILY, 18))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(p.x_desc.as_str())
-        .y_desc(p.y_desc.as_str())
-        .label_style((FAMILY, 13))
-        .axis_desc_style((FAMILY, 15))
-        .draw()?;
+    let mut chart = map_axes(&main, &p.title, x.0..x.1, y.0..y.1, &p.x_desc, &p.y_desc)?;
     chart.draw_series(p.cells.iter().map(|c| {
         let t = (c[4] - vmin) / (vmax - vmin);
         Rectangle::new(
@@ -565,6 +556,34 @@ fn draw_map<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &MapPanel) -> 
         )
     }))?;
     colorbar(&bar, (vmin, vmax), &p.bar_desc, p.diverging)
+}
+
+/// The axes of a colour map (cells or an image) in `main`: `title` above,
+/// the ranges `x` and `y` labelled `x_desc` and `y_desc`, and no grid lines
+/// across the colours.
+fn map_axes<'a, DB: DrawingBackend>(
+    main: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    x: Range<f64>,
+    y: Range<f64>,
+    x_desc: &str,
+    y_desc: &str,
+) -> DrawResult<DB, MapChart<'a, DB>> {
+    let mut chart = ChartBuilder::on(main)
+        .caption(title, (FAMILY, 18))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FAMILY, 13))
+        .axis_desc_style((FAMILY, 15))
+        .draw()?;
+    Ok(chart)
 }
 
 /// The colorbar of a map in `bar`: the colours from `vmin` (bottom) to
@@ -653,20 +672,7 @@ fn draw_image<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &ImagePanel)
     let (main, bar) = area.split_horizontally(w.saturating_sub(130));
     let (vmin, vmax) = image_range(p);
     let [x0, x1, y0, y1] = p.extent;
-    let mut chart = ChartBuilder::on(&main)
-        .caption(&p.title, (FAMILY, 18))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(p.x_desc.as_str())
-        .y_desc(p.y_desc.as_str())
-        .label_style((FAMILY, 13))
-        .axis_desc_style((FAMILY, 15))
-        .draw()?;
+    let chart = map_axes(&main, &p.title, x0..x1, y0..y1, &p.x_desc, &p.y_desc)?;
     // The image resampled (nearest pixel) to the plotting area and blitted
     // in one piece; non-finite pixels stay white.
     let plot = chart.plotting_area();
