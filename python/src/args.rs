@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use discdiag_analysis::fluct::turbulence::MeanFieldKind;
-use discdiag_analysis::global::alpha::Form;
+use discdiag_analysis::global::alpha::{self, Form};
 use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::meta::{LocallyIsothermal, RadiusGeometry};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
@@ -99,6 +99,48 @@ pub fn viscosity(
     }
 }
 
+/// The alpha_2D fit parameters from the keyword arguments of the `fit`
+/// group of [`diagnostic_with!`].
+#[allow(non_snake_case, clippy::too_many_arguments)]
+pub fn fit(
+    R: Option<&Bound<'_, PyAny>>,
+    dR: f64,
+    nz: usize,
+    zmax_in_H: f64,
+    form: &str,
+    joint: bool,
+    min_n: u64,
+    max_rel_err: f64,
+    min_chi2_p: f64,
+    sectors: usize,
+    c: &Common,
+) -> PyResult<alpha::Params> {
+    let d = alpha::Params::default();
+    let radii = match R {
+        None => d.radii.clone(),
+        Some(r) => match r.extract::<f64>() {
+            Ok(one) => vec![one],
+            Err(_) => r.extract::<Vec<f64>>()?,
+        },
+    };
+    let form = self::form("form", form)?;
+    Ok(alpha::Params {
+        centre: c.centre,
+        radii,
+        dr: dR,
+        nz,
+        zmax_in_h: zmax_in_H,
+        form,
+        joint,
+        min_n,
+        max_rel_err,
+        min_chi2_p,
+        sectors,
+        eos: c.eos,
+        ..d
+    })
+}
+
 /// The keyword arguments every diagnostic shares, parsed: the centre
 /// (`centre`), the EOS override (`cs0`, `q`) and the form of the result
 /// (`frame`).
@@ -160,3 +202,78 @@ macro_rules! diagnostic {
     };
 }
 pub(crate) use diagnostic;
+
+/// Defines a diagnostic (as [`diagnostic!`]) whose first keyword arguments
+/// are a group it shares with others, which the body sees parsed as
+/// `$bound`, followed by its own keyword arguments listed:
+/// - `fit`: the alpha_2D fit's `R` to `sectors` (of `fit_alpha` and
+///   `reynolds`, whose docs say what each means), parsed by [`fit`];
+/// - `ring`: the ring of App. A3, `R`, `z`, `points` and `eta` (of
+///   `spectrum` and `pdf`), as a `RingParams` about the centre.
+macro_rules! diagnostic_with {
+    (fit; $($rest:tt)*) => {
+        $crate::args::diagnostic_with! {
+            @group [
+                R: Option<&Bound<'py, PyAny>> = None,
+                dR: f64 = 0.2,
+                nz: usize = 20,
+                zmax_in_H: f64 = 2.0,
+                form: &str = "derived",
+                joint: bool = false,
+                min_n: u64 = 10,
+                max_rel_err: f64 = 1.0/3.0,
+                min_chi2_p: f64 = 1e-3,
+                sectors: usize = 12
+            ] |c| $crate::args::fit(
+                R,
+                dR,
+                nz,
+                zmax_in_H,
+                form,
+                joint,
+                min_n,
+                max_rel_err,
+                min_chi2_p,
+                sectors,
+                c,
+            )?;
+            $($rest)*
+        }
+    };
+    (ring; $($rest:tt)*) => {
+        $crate::args::diagnostic_with! {
+            @group [
+                R: f64 = 2.0,
+                z: f64 = 0.0,
+                points: usize = 1024,
+                eta: Option<f64> = None
+            ] |c| discdiag_analysis::fluct::ring::RingParams {
+                centre: c.centre,
+                r: R,
+                z,
+                points,
+                eta,
+            };
+            $($rest)*
+        }
+    };
+    (
+        @group [$($garg:ident : $gty:ty = $gvalue:expr),*] |$gc:ident| $parse:expr;
+        $(#[$doc:meta])*
+        fn $name:ident($py:ident, $snap:ident $(, $arg:ident : $ty:ty = $value:expr)* $(,)?)
+            -> $default:expr, $common:ident, $bound:ident $body:block
+    ) => {
+        $crate::args::diagnostic! {
+            $(#[$doc])*
+            fn $name($py, $snap $(, $garg: $gty = $gvalue)* $(, $arg: $ty = $value)*)
+                -> $default, $common {
+                let $bound = {
+                    let $gc = &$common;
+                    $parse
+                };
+                $body
+            }
+        }
+    };
+}
+pub(crate) use diagnostic_with;

@@ -5,14 +5,12 @@
 
 use discdiag_analysis::fluct::diffusion::{self as diffusion_, Tracker};
 use discdiag_analysis::fluct::pdf::{self as pdf_, Quantity};
-use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::fluct::spectrum as spectrum_;
 use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MeanField};
-use discdiag_analysis::grid::Centre;
 use pyo3::prelude::*;
 use pyo3::types::PyBool;
 
-use crate::args::diagnostic;
+use crate::args::{diagnostic, diagnostic_with};
 use crate::output::{Frame, emit};
 use crate::snapshot::{Input, inputs};
 use crate::{args, error, run};
@@ -116,19 +114,7 @@ turbulence_fn!(
     (Some(MEAN_RANGE.0), Some(MEAN_RANGE.1))
 );
 
-/// The ring of App. A3.
-#[allow(non_snake_case)]
-fn ring(R: f64, z: f64, points: usize, eta: Option<f64>, centre: Centre) -> RingParams {
-    RingParams {
-        centre,
-        r: R,
-        z,
-        points,
-        eta,
-    }
-}
-
-diagnostic! {
+diagnostic_with! { ring;
     /// Power spectra P(k) of the velocity fluctuations u_R, u_theta, u_z along
     /// a ring of `points` points at radius `R` and height `z` (Eq. 24, App. A3,
     /// Figs. 20-22): each fluctuation about the mean flow is interpolated by
@@ -144,14 +130,9 @@ diagnostic! {
     fn spectrum(
         py,
         snaps,
-        R: f64 = 2.0,
-        z: f64 = 0.0,
-        points: usize = 1024,
-        eta: Option<f64> = None,
         fit_slope: Option<&Bound<'py, PyAny>> = None,
-    ) -> Frame::Pyarrow, c {
+    ) -> Frame::Pyarrow, c, ring {
         let list = inputs(snaps)?;
-        let ring = ring(R, z, points, eta, c.centre);
         // None or False: no fit; True: the default k_1; a number: that k_1.
         let fit: Option<Option<f64>> = match fit_slope {
             None => None,
@@ -178,7 +159,7 @@ diagnostic! {
     }
 }
 
-diagnostic! {
+diagnostic_with! { ring;
     /// The PDF on the ring of `spectrum` of ln(rho/<rho>) (`quantity="lnrho"`,
     /// rho from Eq. A8 at the ring points) or a_theta/<|a_theta|>
     /// (`quantity="a_theta"`, from `ax ay az`, or computed by the simulator's
@@ -192,17 +173,13 @@ diagnostic! {
     fn pdf(
         py,
         snaps,
-        R: f64 = 2.0,
-        z: f64 = 0.0,
-        points: usize = 1024,
-        eta: Option<f64> = None,
         quantity: &str = "lnrho",
         bins: usize = 40,
         b: f64 = 0.5,
         av: Option<&str> = None,
         alpha: Option<f64> = None,
         beta: f64 = 0.0,
-    ) -> Frame::Pyarrow, c {
+    ) -> Frame::Pyarrow, c, ring {
         let list = inputs(snaps)?;
         let quantity = match quantity {
             "lnrho" => Quantity::LnRho,
@@ -214,7 +191,7 @@ diagnostic! {
             }
         };
         let params = pdf_::Params {
-            ring: ring(R, z, points, eta, c.centre),
+            ring,
             quantity,
             bins,
             b,

@@ -12,7 +12,7 @@ use discdiag_analysis::grid::{RSpec, Weight};
 use discdiag_sim::viscosity::AvKind;
 use pyo3::prelude::*;
 
-use crate::args::diagnostic;
+use crate::args::{diagnostic, diagnostic_with};
 use crate::output::{Frame, emit};
 use crate::snapshot::{distinct, input, inputs};
 use crate::{args, error, run};
@@ -201,47 +201,6 @@ diagnostic! {
     }
 }
 
-/// The alpha_2D fit parameters, shared by `fit_alpha` and `reynolds`.
-#[allow(non_snake_case, clippy::too_many_arguments)]
-fn fit_params(
-    R: Option<&Bound<'_, PyAny>>,
-    dR: f64,
-    nz: usize,
-    zmax_in_H: f64,
-    form: &str,
-    joint: bool,
-    min_n: u64,
-    max_rel_err: f64,
-    min_chi2_p: f64,
-    sectors: usize,
-    c: &args::Common,
-) -> PyResult<alpha::Params> {
-    let d = alpha::Params::default();
-    let radii = match R {
-        None => d.radii.clone(),
-        Some(r) => match r.extract::<f64>() {
-            Ok(one) => vec![one],
-            Err(_) => r.extract::<Vec<f64>>()?,
-        },
-    };
-    let form = args::form("form", form)?;
-    Ok(alpha::Params {
-        centre: c.centre,
-        radii,
-        dr: dR,
-        nz,
-        zmax_in_h: zmax_in_H,
-        form,
-        joint,
-        min_n,
-        max_rel_err,
-        min_chi2_p,
-        sectors,
-        eos: c.eos,
-        ..d
-    })
-}
-
 /// The one snapshot of a diagnostic that takes one.
 fn one(snaps: &Bound<'_, PyAny>, what: &str) -> PyResult<crate::snapshot::Input> {
     let list = inputs(snaps)?;
@@ -251,7 +210,7 @@ fn one(snaps: &Bound<'_, PyAny>, what: &str) -> PyResult<crate::snapshot::Input>
         .map_err(|_| error::arg(format!("{what} takes one snapshot ({n} given)")))
 }
 
-diagnostic! {
+diagnostic_with! { fit;
     /// The effective viscosity alpha_2D (App. B, Fig. 8): the TL02 meridional
     /// flow v_R(z) = (alpha/2) c_s H/R [(6p + q - 3) - (9 - 5q) z^2/H^2]
     /// (Eq. 15 with the derived radial factor; `form="paper"` takes Eq. 15 as
@@ -270,35 +229,9 @@ diagnostic! {
     /// (radii with alpha_2d, alpha_2d_err, chi2_red, p, q, H, cs, n,
     /// meaningful, note and the v_R bins; alpha_2d_mean and its error);
     /// `frame="pyarrow"` or `"polars"` gives its flat table.
-    fn fit_alpha(
-        py,
-        snaps,
-        R: Option<&Bound<'py, PyAny>> = None,
-        dR: f64 = 0.2,
-        nz: usize = 20,
-        zmax_in_H: f64 = 2.0,
-        form: &str = "derived",
-        joint: bool = false,
-        min_n: u64 = 10,
-        max_rel_err: f64 = 1.0/3.0,
-        min_chi2_p: f64 = 1e-3,
-        sectors: usize = 12,
-    ) -> Frame::Dict, c {
+    fn fit_alpha(py, snaps) -> Frame::Dict, c, p {
         let list = inputs(snaps)?;
         distinct(&list)?;
-        let p = fit_params(
-            R,
-            dR,
-            nz,
-            zmax_in_H,
-            form,
-            joint,
-            min_n,
-            max_rel_err,
-            min_chi2_p,
-            sectors,
-            &c,
-        )?;
         let f = run::compute(py, move || {
             let mut series = alpha::SeriesFit::new(&p);
             for i in &list {
@@ -312,42 +245,16 @@ diagnostic! {
     }
 }
 
-diagnostic! {
+diagnostic_with! { fit;
     /// The effective Reynolds number Re_eff = Ma / alpha_2D (Eq. 16) at the
     /// radii of the alpha_2D fit (same arguments as `fit_alpha`), Ma the
     /// midplane Mach number over |z| < `zmid_in_H` H. Returns the table of
     /// `discdiag reynolds -o re.csv`: columns
     /// `R, mach, mach_err, alpha_2d, alpha_2d_err, re, re_err, meaningful`.
-    fn reynolds(
-        py,
-        snaps,
-        R: Option<&Bound<'py, PyAny>> = None,
-        dR: f64 = 0.2,
-        nz: usize = 20,
-        zmax_in_H: f64 = 2.0,
-        form: &str = "derived",
-        joint: bool = false,
-        min_n: u64 = 10,
-        max_rel_err: f64 = 1.0/3.0,
-        min_chi2_p: f64 = 1e-3,
-        sectors: usize = 12,
-        zmid_in_H: f64 = 0.5,
-    ) -> Frame::Pyarrow, c {
+    fn reynolds(py, snaps, zmid_in_H: f64 = 0.5) -> Frame::Pyarrow, c, fit {
         let input = one(snaps, "reynolds")?;
         let p = reynolds_::Params {
-            alpha: fit_params(
-                R,
-                dR,
-                nz,
-                zmax_in_H,
-                form,
-                joint,
-                min_n,
-                max_rel_err,
-                min_chi2_p,
-                sectors,
-                &c,
-            )?,
+            alpha: fit,
             zmid_in_h: zmid_in_H,
         };
         run::diagnose(py, input, Some(&["vx"]), c.frame, move |snap| {
