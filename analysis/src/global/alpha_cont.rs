@@ -17,6 +17,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::global::disc::Disc;
+use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
 use crate::global::vertical::annulus_profile;
 use crate::grid::{Centre, Frame, Particles, RSpec, Weight, Whole};
@@ -138,11 +139,10 @@ pub fn alpha_cont(snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
 /// [`alpha_cont`] of the snapshot whose particles `parts` holds, `snap`
 /// being this process's part of them.
 pub fn alpha_cont_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<AlphaCont> {
-    let origin = parts.origin(snap, params.centre)?;
     alpha_cont_on(
         parts,
         &snap.meta,
-        &Frame::new(snap, origin, &["h"])?,
+        &frame_in(parts, snap, params.centre, &["h"])?,
         params,
     )
 }

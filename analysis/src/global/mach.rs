@@ -5,6 +5,7 @@ use serde::Serialize;
 
 use crate::error::Result;
 use crate::global::disc::{Disc, cs_expr};
+use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
@@ -102,11 +103,10 @@ pub fn mach(snap: &Snapshot, params: &Params) -> Result<MachProfile> {
 /// [`mach`] of the snapshot whose particles `parts` holds, `snap` being
 /// this process's part of them.
 pub fn mach_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<MachProfile> {
-    let origin = parts.origin(snap, params.centre)?;
     mach_on(
         parts,
         &snap.meta,
-        &Frame::new(snap, origin, &VELOCITIES)?,
+        &frame_in(parts, snap, params.centre, &VELOCITIES)?,
         params,
     )
 }

@@ -5,6 +5,7 @@ use polars::prelude::col;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::global::frame_in;
 use crate::global::sigma::annulus_density;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{Centre, Frame, Particles, RSpec, Weight, Whole};
@@ -84,11 +85,10 @@ pub fn mdot(snap: &Snapshot, params: &Params) -> Result<MdotProfile> {
 /// [`mdot`] of the snapshot whose particles `parts` holds, `snap` being
 /// this process's part of them.
 pub fn mdot_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<MdotProfile> {
-    let origin = parts.origin(snap, params.centre)?;
     mdot_on(
         parts,
         &snap.meta,
-        &Frame::new(snap, origin, &["vR"])?,
+        &frame_in(parts, snap, params.centre, &["vR"])?,
         params,
     )
 }

@@ -20,3 +20,20 @@ pub mod vertical;
 pub mod vrmap;
 
 pub use table::{Diagnostic, Table, write};
+
+use crate::error::Result;
+use crate::grid::{Centre, Frame, Particles};
+use crate::snapshot::Snapshot;
+
+/// The [`Frame`] of `snap` with the columns `needs`, about `centre` as
+/// resolved over all the particles `parts` holds (so that every process's
+/// part is measured about the same point): what the `_in` form of a
+/// diagnostic hands to its `_on` form.
+pub(crate) fn frame_in(
+    parts: &dyn Particles,
+    snap: &Snapshot,
+    centre: Centre,
+    needs: &[&str],
+) -> Result<Frame> {
+    Frame::new(snap, parts.origin(snap, centre)?, needs)
+}

@@ -5,6 +5,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::global::fit;
+use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{Binned, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::snapshot::Snapshot;
@@ -129,10 +130,9 @@ pub fn sigma(snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
 /// [`sigma`] of the snapshot whose particles `parts` holds, `snap` being
 /// this process's part of them.
 pub fn sigma_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<SigmaProfile> {
-    let origin = parts.origin(snap, params.centre)?;
     sigma_on(
         parts,
-        &Frame::new(snap, origin, &[])?,
+        &frame_in(parts, snap, params.centre, &[])?,
         snap.meta.time,
         params,
     )

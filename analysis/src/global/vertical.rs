@@ -10,6 +10,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::fit;
+use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
@@ -280,8 +281,12 @@ pub fn vertical_in(
     snap: &Snapshot,
     params: &Params,
 ) -> Result<VerticalProfile> {
-    let origin = parts.origin(snap, params.centre)?;
-    vertical_on(parts, &snap.meta, &Frame::new(snap, origin, &[])?, params)
+    vertical_on(
+        parts,
+        &snap.meta,
+        &frame_in(parts, snap, params.centre, &[])?,
+        params,
+    )
 }
 
 /// [`vertical_in`] of the particles of `frame` (which gives the centre:
@@ -441,8 +446,12 @@ pub fn scale_heights_in(
     snap: &Snapshot,
     params: &AllParams,
 ) -> Result<ScaleHeights> {
-    let origin = parts.origin(snap, params.centre)?;
-    scale_heights_on(parts, &snap.meta, &Frame::new(snap, origin, &[])?, params)
+    scale_heights_on(
+        parts,
+        &snap.meta,
+        &frame_in(parts, snap, params.centre, &[])?,
+        params,
+    )
 }
 
 /// [`scale_heights_in`] of the particles of `frame` (which gives the

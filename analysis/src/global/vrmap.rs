@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use crate::error::Result;
 use crate::global::disc::Disc;
+use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
@@ -113,11 +114,10 @@ pub fn vr_map(snap: &Snapshot, params: &Params) -> Result<VrMap> {
 /// [`vr_map`] of the snapshot whose particles `parts` holds, `snap` being
 /// this process's part of them.
 pub fn vr_map_in(parts: &dyn Particles, snap: &Snapshot, params: &Params) -> Result<VrMap> {
-    let origin = parts.origin(snap, params.centre)?;
     vr_map_on(
         parts,
         &snap.meta,
-        &Frame::new(snap, origin, &["vR"])?,
+        &frame_in(parts, snap, params.centre, &["vR"])?,
         params,
     )
 }
