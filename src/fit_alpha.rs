@@ -30,9 +30,8 @@ pub struct Args {
 /// Fits alpha_2D and, on rank 0, prints and writes it.
 pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
-    c.check_outputs(&a.more)?;
+    let files = c.series(&a.more)?;
     let params = a.fit.params(c)?;
-    let files: Vec<&PathBuf> = std::iter::once(&c.snapshot).chain(&a.more).collect();
     // The jackknife takes the snapshots as independent samples.
     discdiag_analysis::io::distinct(files.iter().map(|p| p.as_path())).map_err(|e| anyhow!(e))?;
     let bar = crate::progress::bar(files.len() as u64, "snapshots");

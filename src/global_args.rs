@@ -141,6 +141,13 @@ impl Common {
         Ok(())
     }
 
+    /// Checks the outputs ([`Common::check_outputs`]) and lists the
+    /// snapshots of a series: this one, then `more`.
+    pub fn series<'a>(&'a self, more: &'a [PathBuf]) -> Result<Vec<&'a PathBuf>> {
+        self.check_outputs(more)?;
+        Ok(std::iter::once(&self.snapshot).chain(more).collect())
+    }
+
     /// Checks the outputs ([`Common::check_outputs`] with no other
     /// snapshot), then reads this process's particles of the snapshot
     /// ([`Ranks::read`]) with only `columns` besides x, y, z, m, h.

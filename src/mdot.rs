@@ -32,9 +32,8 @@ pub struct Args {
 /// writes it.
 pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let c = &a.common;
-    c.check_outputs(&a.more)?;
+    let files = c.series(&a.more)?;
     if a.central {
-        let files: Vec<&PathBuf> = std::iter::once(&c.snapshot).chain(&a.more).collect();
         let bar = crate::progress::bar(files.len() as u64, "reading");
         let mut metas = Vec::with_capacity(files.len());
         for f in &files {

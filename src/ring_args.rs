@@ -54,13 +54,10 @@ impl RingArgs {
         columns: &[&str],
         mut f: impl FnMut(&dyn Particles, &Snapshot) -> discdiag_analysis::Result<T>,
     ) -> Result<Vec<T>> {
-        self.common.check_outputs(&self.more)?;
+        let files = self.common.series(&self.more)?;
         if self.common.physical {
             bail!("--physical: the figures of the ring diagnostics are in code units");
         }
-        let files: Vec<&PathBuf> = std::iter::once(&self.common.snapshot)
-            .chain(&self.more)
-            .collect();
         let mut want = columns.to_vec();
         want.push("rho");
         let bar = crate::progress::bar(files.len() as u64, "snapshots");

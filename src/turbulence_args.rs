@@ -72,13 +72,10 @@ impl TurbulenceArgs {
     /// The mean field of every snapshot on the radial axis of the first,
     /// reading one snapshot at a time.
     pub fn fields(&self, p: &Params, ranks: &Ranks) -> Result<Vec<MeanField>> {
-        self.common.check_outputs(&self.more)?;
+        let files = self.common.series(&self.more)?;
         if self.common.physical {
             bail!("--physical: the figures of the fluctuation diagnostics are in code units");
         }
-        let files: Vec<&PathBuf> = std::iter::once(&self.common.snapshot)
-            .chain(&self.more)
-            .collect();
         let bar = crate::progress::bar(files.len() as u64, "snapshots");
         let mut out: Vec<MeanField> = Vec::with_capacity(files.len());
         for path in files {
