@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use discdiag_analysis::fluct::turbulence::MeanFieldKind;
-use discdiag_analysis::global::alpha::{self, Form};
+use discdiag_analysis::global::alpha::Form;
 use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::meta::{LocallyIsothermal, RadiusGeometry};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
@@ -99,46 +99,17 @@ pub fn viscosity(
     }
 }
 
-/// The alpha_2D fit parameters from the keyword arguments of the `fit`
-/// group of [`diagnostic_with!`].
-#[allow(non_snake_case, clippy::too_many_arguments)]
-pub fn fit(
-    R: Option<&Bound<'_, PyAny>>,
-    dR: f64,
-    nz: usize,
-    zmax_in_H: f64,
-    form: &str,
-    joint: bool,
-    min_n: u64,
-    max_rel_err: f64,
-    min_chi2_p: f64,
-    sectors: usize,
-    c: &Common,
-) -> PyResult<alpha::Params> {
-    let d = alpha::Params::default();
-    let radii = match R {
-        None => d.radii.clone(),
+/// The radii `R` of the alpha_2D fit: one radius or a list, `None` for
+/// `default`.
+#[allow(non_snake_case)]
+pub fn radii(R: Option<&Bound<'_, PyAny>>, default: &[f64]) -> PyResult<Vec<f64>> {
+    match R {
+        None => Ok(default.to_vec()),
         Some(r) => match r.extract::<f64>() {
-            Ok(one) => vec![one],
-            Err(_) => r.extract::<Vec<f64>>()?,
+            Ok(one) => Ok(vec![one]),
+            Err(_) => r.extract::<Vec<f64>>(),
         },
-    };
-    let form = self::form("form", form)?;
-    Ok(alpha::Params {
-        centre: c.centre,
-        radii,
-        dr: dR,
-        nz,
-        zmax_in_h: zmax_in_H,
-        form,
-        joint,
-        min_n,
-        max_rel_err,
-        min_chi2_p,
-        sectors,
-        eos: c.eos,
-        ..d
-    })
+    }
 }
 
 /// The keyword arguments every diagnostic shares, parsed: the centre
@@ -204,10 +175,11 @@ macro_rules! diagnostic {
 pub(crate) use diagnostic;
 
 /// Defines a diagnostic (as [`diagnostic!`]) whose first keyword arguments
-/// are a group it shares with others, which the body sees parsed as
-/// `$bound`, followed by its own keyword arguments listed:
+/// are a group it shares with others, followed by its own keyword
+/// arguments listed. The body parses the group by calling `$bound()`,
+/// where it needs it, so that its arguments are checked in its order:
 /// - `fit`: the alpha_2D fit's `R` to `sectors` (of `fit_alpha` and
-///   `reynolds`, whose docs say what each means), parsed by [`fit`];
+///   `reynolds`, whose docs say what each means), as `alpha::Params`;
 /// - `ring`: the ring of App. A3, `R`, `z`, `points` and `eta` (of
 ///   `spectrum` and `pdf`), as a `RingParams` about the centre.
 macro_rules! diagnostic_with {
@@ -224,19 +196,24 @@ macro_rules! diagnostic_with {
                 max_rel_err: f64 = 1.0/3.0,
                 min_chi2_p: f64 = 1e-3,
                 sectors: usize = 12
-            ] |c| $crate::args::fit(
-                R,
-                dR,
-                nz,
-                zmax_in_H,
-                form,
-                joint,
-                min_n,
-                max_rel_err,
-                min_chi2_p,
-                sectors,
-                c,
-            )?;
+            ] |c| -> PyResult<discdiag_analysis::global::alpha::Params> {
+                let d = discdiag_analysis::global::alpha::Params::default();
+                Ok(discdiag_analysis::global::alpha::Params {
+                    centre: c.centre,
+                    radii: $crate::args::radii(R, &d.radii)?,
+                    dr: dR,
+                    nz,
+                    zmax_in_h: zmax_in_H,
+                    form: $crate::args::form("form", form)?,
+                    joint,
+                    min_n,
+                    max_rel_err,
+                    min_chi2_p,
+                    sectors,
+                    eos: c.eos,
+                    ..d
+                })
+            }
             $($rest)*
         }
     };
@@ -247,18 +224,20 @@ macro_rules! diagnostic_with {
                 z: f64 = 0.0,
                 points: usize = 1024,
                 eta: Option<f64> = None
-            ] |c| discdiag_analysis::fluct::ring::RingParams {
-                centre: c.centre,
-                r: R,
-                z,
-                points,
-                eta,
-            };
+            ] |c| -> discdiag_analysis::fluct::ring::RingParams {
+                discdiag_analysis::fluct::ring::RingParams {
+                    centre: c.centre,
+                    r: R,
+                    z,
+                    points,
+                    eta,
+                }
+            }
             $($rest)*
         }
     };
     (
-        @group [$($garg:ident : $gty:ty = $gvalue:expr),*] |$gc:ident| $parse:expr;
+        @group [$($garg:ident : $gty:ty = $gvalue:expr),*] |$gc:ident| -> $ret:ty $parse:block
         $(#[$doc:meta])*
         fn $name:ident($py:ident, $snap:ident $(, $arg:ident : $ty:ty = $value:expr)* $(,)?)
             -> $default:expr, $common:ident, $bound:ident $body:block
@@ -267,7 +246,7 @@ macro_rules! diagnostic_with {
             $(#[$doc])*
             fn $name($py, $snap $(, $garg: $gty = $gvalue)* $(, $arg: $ty = $value)*)
                 -> $default, $common {
-                let $bound = {
+                let $bound = || -> $ret {
                     let $gc = &$common;
                     $parse
                 };

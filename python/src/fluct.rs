@@ -133,6 +133,7 @@ diagnostic_with! { ring;
         fit_slope: Option<&Bound<'py, PyAny>> = None,
     ) -> Frame::Pyarrow, c, ring {
         let list = inputs(snaps)?;
+        let ring = ring();
         // None or False: no fit; True: the default k_1; a number: that k_1.
         let fit: Option<Option<f64>> = match fit_slope {
             None => None,
@@ -191,7 +192,7 @@ diagnostic_with! { ring;
             }
         };
         let params = pdf_::Params {
-            ring,
+            ring: ring(),
             quantity,
             bins,
             b,

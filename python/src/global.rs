@@ -229,9 +229,10 @@ diagnostic_with! { fit;
     /// (radii with alpha_2d, alpha_2d_err, chi2_red, p, q, H, cs, n,
     /// meaningful, note and the v_R bins; alpha_2d_mean and its error);
     /// `frame="pyarrow"` or `"polars"` gives its flat table.
-    fn fit_alpha(py, snaps) -> Frame::Dict, c, p {
+    fn fit_alpha(py, snaps) -> Frame::Dict, c, fit {
         let list = inputs(snaps)?;
         distinct(&list)?;
+        let p = fit()?;
         let f = run::compute(py, move || {
             let mut series = alpha::SeriesFit::new(&p);
             for i in &list {
@@ -254,7 +255,7 @@ diagnostic_with! { fit;
     fn reynolds(py, snaps, zmid_in_H: f64 = 0.5) -> Frame::Pyarrow, c, fit {
         let input = one(snaps, "reynolds")?;
         let p = reynolds_::Params {
-            alpha: fit,
+            alpha: fit()?,
             zmid_in_h: zmid_in_H,
         };
         run::diagnose(py, input, Some(&["vx"]), c.frame, move |snap| {
