@@ -55,6 +55,21 @@ pub fn mean_field(s: &str) -> PyResult<MeanFieldKind> {
         .map_err(|e: discdiag_analysis::Error| error::arg(e.to_string()))
 }
 
+/// The value of the keyword `key` named `s` among `choices`; another name
+/// is an error that lists theirs.
+pub fn choice<T: Clone>(key: &str, s: &str, choices: &[(&str, T)]) -> PyResult<T> {
+    if let Some((_, v)) = choices.iter().find(|(name, _)| *name == s) {
+        return Ok(v.clone());
+    }
+    let names: Vec<String> = choices.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+    let listed = match names.split_last() {
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    };
+    Err(error::arg(format!("{key} `{s}`: expected {listed}")))
+}
+
 /// The model of the alpha_2D fit given as keyword `key`: "derived" (TL02
 /// Eq. 11) or "paper" (Eq. 15 as printed).
 pub fn form(key: &str, s: &str) -> PyResult<Form> {

@@ -182,15 +182,11 @@ diagnostic_with! { ring;
         beta: f64 = 0.0,
     ) -> Frame::Pyarrow, c, ring {
         let list = inputs(snaps)?;
-        let quantity = match quantity {
-            "lnrho" => Quantity::LnRho,
-            "a_theta" => Quantity::ATheta,
-            other => {
-                return Err(error::arg(format!(
-                    "quantity `{other}`: expected \"lnrho\" or \"a_theta\""
-                )));
-            }
-        };
+        let quantity = args::choice(
+            "quantity",
+            quantity,
+            &[("lnrho", Quantity::LnRho), ("a_theta", Quantity::ATheta)],
+        )?;
         let params = pdf_::Params {
             ring: ring(),
             quantity,

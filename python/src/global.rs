@@ -330,15 +330,11 @@ diagnostic! {
         zmax_in_H: f64 = 3.0,
     ) -> Frame::Pyarrow, c {
         let input = input(snap)?;
-        let weight = match weight {
-            "mass" => Weight::Mass,
-            "none" => Weight::None,
-            other => {
-                return Err(error::arg(format!(
-                    "weight `{other}`: expected \"mass\" or \"none\""
-                )));
-            }
-        };
+        let weight = args::choice(
+            "weight",
+            weight,
+            &[("mass", Weight::Mass), ("none", Weight::None)],
+        )?;
         let p = profile_::Params {
             centre: c.centre,
             quantity,

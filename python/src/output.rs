@@ -6,6 +6,7 @@ use discdiag_analysis::global::Diagnostic;
 use pyo3::prelude::*;
 use serde::Serialize;
 
+use crate::args;
 use crate::arrow::ArrowBatch;
 use crate::error;
 
@@ -23,15 +24,18 @@ pub enum Frame {
 impl Frame {
     /// Parses the `frame` argument, `default` when not given.
     pub fn parse(s: Option<&str>, default: Frame) -> PyResult<Frame> {
-        match s {
-            None => Ok(default),
-            Some("pyarrow") => Ok(Frame::Pyarrow),
-            Some("polars") => Ok(Frame::Polars),
-            Some("dict") => Ok(Frame::Dict),
-            Some(other) => Err(error::arg(format!(
-                "frame `{other}`: expected \"pyarrow\", \"polars\" or \"dict\""
-            ))),
-        }
+        let Some(s) = s else {
+            return Ok(default);
+        };
+        args::choice(
+            "frame",
+            s,
+            &[
+                ("pyarrow", Frame::Pyarrow),
+                ("polars", Frame::Polars),
+                ("dict", Frame::Dict),
+            ],
+        )
     }
 }
 
