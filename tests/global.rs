@@ -85,15 +85,9 @@ fn sigma_of_the_phantom_fixture_matches_its_truth() {
             csv.to_str().unwrap(),
         ]);
         assert!(ok(&out).starts_with("Sigma(R): 1 annuli"));
-        let text = std::fs::read_to_string(&csv).unwrap();
-        let mut lines = text.lines();
-        assert_eq!(lines.next(), Some("R_lo,R_hi,R,sigma,sigma_err,n"));
-        let row: Vec<f64> = lines
-            .next()
-            .unwrap()
-            .split(',')
-            .map(|v| v.parse().unwrap())
-            .collect();
+        let (head, rows) = common::csv(&csv);
+        assert_eq!(head.join(","), "R_lo,R_hi,R,sigma,sigma_err,n");
+        let row = &rows[0];
         let want = truth["annulus_sigma"][k].as_f64().unwrap();
         assert!((row[3] / want - 1.0).abs() < 1e-12, "{} vs {want}", row[3]);
         let n = truth["annulus_mass"][k].as_f64().unwrap() / truth["massoftype"].as_f64().unwrap();
@@ -326,15 +320,9 @@ fn central_accretion_rate_over_snapshots() {
         csv.to_str().unwrap(),
     ]));
     assert!(out.contains("t = 15.0000"), "{out}");
-    let text = std::fs::read_to_string(&csv).unwrap();
-    let mut lines = text.lines();
-    assert_eq!(lines.next(), Some("t,mdot0,mdot0_msun_yr"));
-    let row: Vec<f64> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(|v| v.parse().unwrap())
-        .collect();
+    let (head, rows) = common::csv(&csv);
+    assert_eq!(head.join(","), "t,mdot0,mdot0_msun_yr");
+    let row = &rows[0];
     assert_eq!(row[0], 15.0);
     assert!((row[1] - 2e-6).abs() < 1e-18);
     // The paper's time unit is 1e3 / (2 pi) yr.
