@@ -55,6 +55,21 @@ pub fn mean_field(s: &str) -> PyResult<MeanFieldKind> {
         .map_err(|e: discdiag_analysis::Error| error::arg(e.to_string()))
 }
 
+/// The value of the keyword `key` named `s` among `choices`; another name
+/// is an error that lists theirs.
+pub fn choice<T: Clone>(key: &str, s: &str, choices: &[(&str, T)]) -> PyResult<T> {
+    if let Some((_, v)) = choices.iter().find(|(name, _)| *name == s) {
+        return Ok(v.clone());
+    }
+    let names: Vec<String> = choices.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+    let listed = match names.split_last() {
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    };
+    Err(error::arg(format!("{key} `{s}`: expected {listed}")))
+}
+
 /// The model of the alpha_2D fit given as keyword `key`: "derived" (TL02
 /// Eq. 11) or "paper" (Eq. 15 as printed).
 pub fn form(key: &str, s: &str) -> PyResult<Form> {
@@ -96,6 +111,19 @@ pub fn viscosity(
                 .map_err(|e| error::arg(format!("av: {e}")))
         }
         _ => Err(error::arg("av and alpha go together: give both")),
+    }
+}
+
+/// The radii `R` of the alpha_2D fit: one radius or a list, `None` for
+/// `default`.
+#[allow(non_snake_case)]
+pub fn radii(R: Option<&Bound<'_, PyAny>>, default: &[f64]) -> PyResult<Vec<f64>> {
+    match R {
+        None => Ok(default.to_vec()),
+        Some(r) => match r.extract::<f64>() {
+            Ok(one) => Ok(vec![one]),
+            Err(_) => r.extract::<Vec<f64>>(),
+        },
     }
 }
 
@@ -160,3 +188,86 @@ macro_rules! diagnostic {
     };
 }
 pub(crate) use diagnostic;
+
+/// Defines a diagnostic (as [`diagnostic!`]) whose first keyword arguments
+/// are a group it shares with others, followed by its own keyword
+/// arguments listed. The body parses the group by calling `$bound()`,
+/// where it needs it, so that its arguments are checked in its order:
+/// - `fit`: the alpha_2D fit's `R` to `sectors` (of `fit_alpha` and
+///   `reynolds`, whose docs say what each means), as `alpha::Params`;
+/// - `ring`: the ring of App. A3, `R`, `z`, `points` and `eta` (of
+///   `spectrum` and `pdf`), as a `RingParams` about the centre.
+macro_rules! diagnostic_with {
+    (fit; $($rest:tt)*) => {
+        $crate::args::diagnostic_with! {
+            @group [
+                R: Option<&Bound<'py, PyAny>> = None,
+                dR: f64 = 0.2,
+                nz: usize = 20,
+                zmax_in_H: f64 = 2.0,
+                form: &str = "derived",
+                joint: bool = false,
+                min_n: u64 = 10,
+                max_rel_err: f64 = 1.0/3.0,
+                min_chi2_p: f64 = 1e-3,
+                sectors: usize = 12
+            ] |c| -> PyResult<discdiag_analysis::global::alpha::Params> {
+                let d = discdiag_analysis::global::alpha::Params::default();
+                Ok(discdiag_analysis::global::alpha::Params {
+                    centre: c.centre,
+                    radii: $crate::args::radii(R, &d.radii)?,
+                    dr: dR,
+                    nz,
+                    zmax_in_h: zmax_in_H,
+                    form: $crate::args::form("form", form)?,
+                    joint,
+                    min_n,
+                    max_rel_err,
+                    min_chi2_p,
+                    sectors,
+                    eos: c.eos,
+                    ..d
+                })
+            }
+            $($rest)*
+        }
+    };
+    (ring; $($rest:tt)*) => {
+        $crate::args::diagnostic_with! {
+            @group [
+                R: f64 = 2.0,
+                z: f64 = 0.0,
+                points: usize = 1024,
+                eta: Option<f64> = None
+            ] |c| -> discdiag_analysis::fluct::ring::RingParams {
+                discdiag_analysis::fluct::ring::RingParams {
+                    centre: c.centre,
+                    r: R,
+                    z,
+                    points,
+                    eta,
+                }
+            }
+            $($rest)*
+        }
+    };
+    (
+        @group [$($garg:ident : $gty:ty = $gvalue:expr),*] |$gc:ident| -> $ret:ty $parse:block
+        $(#[$doc:meta])*
+        fn $name:ident($py:ident, $snap:ident $(, $arg:ident : $ty:ty = $value:expr)* $(,)?)
+            -> $default:expr, $common:ident, $bound:ident $body:block
+    ) => {
+        $crate::args::diagnostic! {
+            $(#[$doc])*
+            fn $name($py, $snap $(, $garg: $gty = $gvalue)* $(, $arg: $ty = $value)*)
+                -> $default, $common {
+                let $bound = || -> $ret {
+                    let $gc = &$common;
+                    $parse
+                };
+                $body
+            }
+        }
+    };
+}
+pub(crate) use diagnostic_with;
