@@ -96,6 +96,17 @@ pub fn read_as(path: &Path, opts: &ReadOptions) -> Result<(SourceFormat, Snapsho
     if kind.is_dir() {
         return Err(Error::format(path, "is a directory, not a snapshot file"));
     }
+    {
+        use std::os::unix::fs::FileTypeExt;
+        // A device (/dev/zero, a terminal, a disk) never ends like a file:
+        // copying one as a stream would fill the temporary directory.
+        if kind.is_char_device() || kind.is_block_device() {
+            return Err(Error::format(
+                path,
+                "is a device, not a snapshot file (a FIFO or a pipe is read, a device is not)",
+            ));
+        }
+    }
     if !kind.is_file() {
         return read_stream(path, opts);
     }
@@ -174,12 +185,61 @@ fn read_stream(path: &Path, opts: &ReadOptions) -> Result<(SourceFormat, Snapsho
     let result = (|| {
         let mut from = std::fs::File::open(path).map_err(io(path))?;
         let mut to = std::fs::File::create_new(&copy).map_err(io(&copy))?;
-        std::io::copy(&mut from, &mut to).map_err(io(path))?;
+        copy_leaving_room(&mut from, &mut to, &copy, STREAM_CHUNK, stream_spare)
+            .map_err(|e| e.in_file(path))?;
         drop(to);
         read_as(&copy, opts)
     })();
     let _ = std::fs::remove_file(&copy);
     result.map_err(|e| e.moved(&copy, path))
+}
+
+/// Bytes a stream's copy is made in between two looks at the free space.
+const STREAM_CHUNK: u64 = 64 << 20;
+
+/// Space a stream's copy leaves free on the filesystem of the temporary
+/// directory: 1 GiB, or 5 % of the filesystem when that is less.
+fn stream_spare(total: u64) -> u64 {
+    (1u64 << 30).min(total / 20)
+}
+
+/// Copies the stream `from` to `to` (the file `copy`), `chunk` bytes at a
+/// time, stopping with an error once the filesystem of `copy` has less
+/// than `spare(its size)` bytes free: a stream that does not end (`cat
+/// /dev/zero |`) must not fill the disk, for this process or the
+/// machine's others.
+fn copy_leaving_room(
+    from: &mut impl std::io::Read,
+    to: &mut std::fs::File,
+    copy: &Path,
+    chunk: u64,
+    spare: fn(u64) -> u64,
+) -> Result<()> {
+    use std::io::Read;
+    let dir = copy.parent().unwrap_or(Path::new("."));
+    let mut copied = 0u64;
+    loop {
+        let n = std::io::copy(&mut from.by_ref().take(chunk), to).map_err(|source| Error::Io {
+            path: copy.to_path_buf(),
+            source,
+        })?;
+        if n == 0 {
+            return Ok(());
+        }
+        copied += n;
+        if let Ok(fs) = rustix::fs::statvfs(dir) {
+            let free = fs.f_bavail.saturating_mul(fs.f_frsize);
+            if free < spare(fs.f_blocks.saturating_mul(fs.f_frsize)) {
+                return Err(Error::Invalid(format!(
+                    "the stream has not ended after {:.1} GB, and its copy in {} would leave \
+                     only {:.1} GB free: write the snapshot to a file first",
+                    copied as f64 / 1e9,
+                    dir.display(),
+                    free as f64 / 1e9
+                )));
+            }
+        }
+    }
 }
 
 /// Refuses a snapshot with no particles at all, none left and none accreted
@@ -337,6 +397,44 @@ mod tests {
             format!("{}: boom", out.display())
         );
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    /// A device never ends like a file: it is refused, not copied.
+    #[test]
+    fn a_device_is_refused_before_any_byte_is_copied() {
+        for dev in ["/dev/zero", "/dev/null"] {
+            let e = read(Path::new(dev), &ReadOptions::default())
+                .unwrap_err()
+                .to_string();
+            assert_eq!(
+                e,
+                format!(
+                    "{dev}: is a device, not a snapshot file (a FIFO or a pipe is read, a device is not)"
+                )
+            );
+        }
+    }
+
+    /// A stream that does not end stops once the free space falls below
+    /// the spare (here more than the filesystem holds: after one chunk).
+    #[test]
+    fn an_endless_stream_stops_before_filling_the_disk() {
+        let dir = tempfile::tempdir().unwrap();
+        let copy = dir.path().join("copy");
+        let mut to = std::fs::File::create_new(&copy).unwrap();
+        let e = copy_leaving_room(&mut std::io::repeat(0), &mut to, &copy, 4096, |_| u64::MAX)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("the stream has not ended after 0.0 GB, and its copy in "),
+            "{e}"
+        );
+        assert!(e.ends_with("write the snapshot to a file first"), "{e}");
+        assert_eq!(std::fs::metadata(&copy).unwrap().len(), 4096);
+        // With room to spare, a stream that ends is copied whole.
+        let mut to = std::fs::File::create(&copy).unwrap();
+        copy_leaving_room(&mut &[7u8; 10_000][..], &mut to, &copy, 4096, |_| 0).unwrap();
+        assert_eq!(std::fs::read(&copy).unwrap(), vec![7u8; 10_000]);
     }
 
     /// A FIFO is opened once: the snapshot streamed through it is the
