@@ -1295,9 +1295,12 @@ impl DiscExtent {
     }
 
     /// `bins` bounded so that each holds at least [`DiscExtent::PER_BIN`]
-    /// particles on average (and at least four bins).
+    /// particles on average, the bound never below four bins. Fewer bins
+    /// than that bound are kept as asked, and zero stays zero, for
+    /// [`Axis::new`] to refuse: a count the user gave is never replaced by
+    /// a larger one.
     pub fn bins(&self, bins: usize) -> usize {
-        bins.min(self.n / Self::PER_BIN).max(4)
+        bins.min((self.n / Self::PER_BIN).max(4))
     }
 }
 
@@ -1358,6 +1361,11 @@ impl RSpec {
     /// The axis with a missing edge filled from the disc's extent `d`
     /// (which must be known when [`RSpec::needs_extent`]).
     pub fn axis_over(&self, d: Option<DiscExtent>) -> Result<Axis> {
+        if let Some(lo) = self.rmin.filter(|lo| *lo < 0.0) {
+            return Err(Error::Diagnostic(format!(
+                "radial range from R = {lo}: a cylindrical radius is never negative"
+            )));
+        }
         match (self.rmin, self.rmax) {
             (Some(lo), Some(hi)) => Axis::new(lo, hi, self.bins, self.log),
             (lo, hi) => {
