@@ -99,6 +99,18 @@ pub fn lognormal_sigma2(mach: f64, b: f64) -> f64 {
     (b * b * mach * mach).ln_1p()
 }
 
+/// An error unless `b` of Eq. 26 is a positive number (a zero `b` would
+/// read as a fluctuation Mach number of zero, a NaN as no model at all),
+/// checked before the ring is sampled.
+fn check_b(b: f64) -> Result<()> {
+    if b.is_finite() && b > 0.0 {
+        return Ok(());
+    }
+    Err(Error::Diagnostic(format!(
+        "b = {b} of Eq. 26 (sigma_p^2 = ln(1 + b^2 Ma^2)) must be a positive number"
+    )))
+}
+
 /// Skewness and kurtosis of a log-normal variable whose logarithm has the
 /// variance `sigma2` (Eq. 27).
 pub fn lognormal_moments(sigma2: f64) -> Moments {
@@ -166,12 +178,14 @@ pub struct Sample {
 
 /// Samples the quantity on the ring of `snap`.
 pub fn sample(snap: &Snapshot, params: &Params) -> Result<Sample> {
+    check_b(params.b)?;
     sample_on(snap, &Ring::build(snap, &params.ring)?, params)
 }
 
 /// Samples the quantity on a ring already laid on `snap` with
 /// `params.ring`.
 pub fn sample_on(snap: &Snapshot, ring: &Ring, params: &Params) -> Result<Sample> {
+    check_b(params.b)?;
     let independent =
         (std::f64::consts::TAU * ring.r / (SUPPORT * ring.h_mean())).clamp(1.0, ring.len() as f64);
     match params.quantity {
@@ -405,6 +419,7 @@ fn histogram(values: &[f64], axis: Axis) -> Result<Vec<u64>> {
 /// The PDF, moments and log-normal comparison of per-snapshot samples, on
 /// `params.bins` equal bins spanning every sampled value.
 pub fn pdf(samples: &[Sample], params: &Params) -> Result<Pdf> {
+    check_b(params.b)?;
     if samples.is_empty() {
         return Err(Error::Diagnostic(
             "a PDF needs at least one snapshot".into(),

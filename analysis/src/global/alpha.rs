@@ -191,6 +191,27 @@ impl Default for Params {
 /// Fewest sectors a jackknife over them is taken with.
 pub const MIN_SECTORS: usize = 4;
 
+impl Params {
+    /// An error when a threshold of the meaningless-fit test cannot be
+    /// one: a relative error bound that is not positive and finite, or a
+    /// chi^2 p-value bound outside [0, 1] (a NaN would pass every fit).
+    fn check_thresholds(&self) -> Result<()> {
+        if !(self.max_rel_err.is_finite() && self.max_rel_err > 0.0) {
+            return Err(Error::Diagnostic(format!(
+                "--max-rel-err {}: the bound on the relative error must be a positive number",
+                self.max_rel_err
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.min_chi2_p) {
+            return Err(Error::Diagnostic(format!(
+                "--min-chi2-p {}: the bound on the chi^2 p-value must be within [0, 1]",
+                self.min_chi2_p
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// One z bin of the v_R profile.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[allow(non_snake_case)]
@@ -492,6 +513,7 @@ pub fn sample_on(
     if params.radii.is_empty() {
         return Err(Error::Diagnostic("give at least one radius".into()));
     }
+    params.check_thresholds()?;
     if params.sectors < MIN_SECTORS {
         return Err(Error::Diagnostic(format!(
             "{} azimuthal sectors: the jackknife needs at least {MIN_SECTORS}",
@@ -814,6 +836,7 @@ fn jackknife_var(v: &[f64]) -> f64 {
 /// the jackknife over the (snapshot, sector) cells and over the snapshots
 /// (see the module docs).
 pub fn fit_samples(samples: &[RadiusSample], params: &Params) -> Result<RadiusFit> {
+    params.check_thresholds()?;
     let first = samples
         .first()
         .ok_or_else(|| Error::Diagnostic("alpha_2D: no snapshot to fit".into()))?;

@@ -23,7 +23,7 @@ use crate::global::vertical::annulus_profile;
 use crate::grid::{Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
 use crate::snapshot::Snapshot;
-use discdiag_sim::viscosity::AvKind;
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 
 /// Parameters of [`alpha_cont`].
 #[derive(Clone, Debug)]
@@ -126,6 +126,9 @@ fn av_of(meta: &Meta, params: &Params) -> Result<(AvKind, f64)> {
         .alpha
         .or_else(|| header.map(|a| a.alpha))
         .ok_or_else(|| Error::Diagnostic("alpha_cont needs the AV alpha: give --alpha".into()))?;
+    // The scheme's own constructor checks alpha (Eqs. 7-8 have no beta).
+    ArtificialViscosity::new(kind, alpha, 0.0)
+        .map_err(|e| Error::Diagnostic(format!("--alpha: {e}")))?;
     Ok((kind, alpha))
 }
 

@@ -3,7 +3,7 @@
 use polars::prelude::{Expr, IntoLazy, col, lit};
 use serde::Serialize;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::global::disc::{Disc, cs_expr};
 use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
@@ -78,6 +78,11 @@ pub(crate) fn midplane_mach(
     axis: Axis,
     zmid_in_h: f64,
 ) -> Result<grid::Binned> {
+    if !(zmid_in_h.is_finite() && zmid_in_h > 0.0) {
+        return Err(Error::Diagnostic(format!(
+            "the midplane slab |z| < {zmid_in_h} H needs a positive, finite half-height (--zmid-in-H)"
+        )));
+    }
     let eos = disc.require_eos("the Mach number")?;
     let slab = disc.h_expr(eos) * lit(zmid_in_h);
     let midplane = frame

@@ -4,7 +4,7 @@
 use polars::prelude::{LazyFrame, col};
 use serde::Serialize;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
@@ -152,6 +152,12 @@ pub fn vr_map_on(
                 _ => skipped += 1,
             }
         }
+    }
+    if cells.is_empty() {
+        return Err(Error::Diagnostic(format!(
+            "no R-z cell of the v_R map holds at least {} particles (all {skipped} left out): use fewer bins or a lower --min-n",
+            params.min_n.max(2)
+        )));
     }
     Ok(VrMap {
         r,
