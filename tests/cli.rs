@@ -348,3 +348,104 @@ fn av_flags_are_one_set_refused_alike_before_any_work() {
     );
     assert!(!o.exists());
 }
+
+/// A flag value no measurement can have (a zero count, a negative radius,
+/// a NaN or an out-of-range bound) stops the command with one line naming
+/// it, before any output is written, rather than being replaced by another
+/// value or passed through to a result.
+#[test]
+fn impossible_flag_values_are_refused_and_nothing_is_written() {
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, png) = (dir.path().join("o.csv"), dir.path().join("o.png"));
+    let outs = ["-o", csv.to_str().unwrap(), "--plot", png.to_str().unwrap()];
+    let cases: [(&[&str], &str); 12] = [
+        (
+            &["sigma", "--bins", "0"],
+            "the number of bins must be at least 1",
+        ),
+        (
+            &["mach", "--bins", "0"],
+            "the number of bins must be at least 1",
+        ),
+        (
+            &["profile", "--quantity", "vz", "--bins", "0"],
+            "the number of bins must be at least 1",
+        ),
+        (
+            &["sigma", "--rmin=-1"],
+            "radial range from R = -1: a cylindrical radius is never negative",
+        ),
+        (
+            &["mach", "--zmid-in-H", "NaN"],
+            "|z| < NaN H needs a positive, finite half-height (--zmid-in-H)",
+        ),
+        (
+            &["reynolds", "--zmid-in-H=-1"],
+            "|z| < -1 H needs a positive, finite half-height",
+        ),
+        (
+            &["fit-alpha", "--max-rel-err", "NaN"],
+            "--max-rel-err NaN: the bound on the relative error must be a positive number",
+        ),
+        (
+            &["fit-alpha", "--min-chi2-p", "2"],
+            "--min-chi2-p 2: the bound on the chi^2 p-value must be within [0, 1]",
+        ),
+        (
+            &["pdf", "--b", "0"],
+            "b = 0 of Eq. 26 (sigma_p^2 = ln(1 + b^2 Ma^2)) must be a positive number",
+        ),
+        (&["pdf", "--b", "NaN"], "b = NaN of Eq. 26"),
+        (
+            &["alpha-cont", "--av", "mg83", "--alpha=-1"],
+            "--alpha: artificial viscosity: alpha = -1 is invalid",
+        ),
+        (
+            &["vr-map", "--min-n", "99999999"],
+            "no R-z cell of the v_R map holds at least 99999999 particles",
+        ),
+    ];
+    for (args, why) in cases {
+        let run = discdiag(&[&args[..1], &[s], &args[1..], &outs].concat());
+        assert_clear_error(&run, why);
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "{args:?} left {left:?}");
+    }
+    // A count the user gives is kept, not raised to the four-bin floor of
+    // the default range.
+    let run = discdiag(&["sigma", s, "--bins", "2", "-o", csv.to_str().unwrap()]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert_eq!(common::csv(&csv).1.len(), 2);
+}
+
+/// A device never ends like a file: it is refused at once, not copied to a
+/// temporary file until the disk (or a tmpfs' memory) is full.
+#[test]
+fn a_device_given_as_a_snapshot_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.h5");
+    for dev in ["/dev/zero", "/dev/urandom"] {
+        let start = std::time::Instant::now();
+        let err = assert_clear_error(
+            &discdiag(&["info", dev]),
+            "is a device, not a snapshot file",
+        );
+        assert!(err.starts_with(&format!("error: {dev}: ")), "{err}");
+        assert_clear_error(
+            &discdiag(&["convert", dev, "-o", out.to_str().unwrap()]),
+            "is a device",
+        );
+        assert!(
+            start.elapsed().as_secs() < 20,
+            "{dev}: took {:?}",
+            start.elapsed()
+        );
+        assert!(!out.exists());
+    }
+}
