@@ -28,6 +28,7 @@ pub struct Args {
 /// Runs `discdiag convert`.
 pub fn run(a: Args) -> Result<()> {
     io::OutputFormat::from_path(&a.output)?;
+    discdiag_analysis::io::refuse_missing_dirs([a.output.as_path()])?;
     discdiag_analysis::io::refuse_inputs([a.input_file.as_path()], [a.output.as_path()])?;
     let snap = a.input.read(&a.input_file, a.columns.clone())?;
     let opts = WriteOptions {

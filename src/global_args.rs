@@ -124,9 +124,9 @@ impl Frame {
 
 impl Common {
     /// Checks the outputs before anything is read or written: `-o` and
-    /// `--plot` must name a table and a figure format by their extensions,
-    /// and neither may be the snapshot or one of `more` (through a link
-    /// too).
+    /// `--plot` must name a table and a figure format by their extensions
+    /// and lie in existing directories, and neither may be the snapshot or
+    /// one of `more` (through a link too).
     pub fn check_outputs(&self, more: &[PathBuf]) -> Result<()> {
         if let Some(o) = &self.output {
             TableFormat::of(o)?;
@@ -134,6 +134,9 @@ impl Common {
         if let Some(p) = &self.plot {
             plot::FigureFormat::of(p)?;
         }
+        discdiag_analysis::io::refuse_missing_dirs(
+            self.output.iter().chain(&self.plot).map(PathBuf::as_path),
+        )?;
         discdiag_analysis::io::refuse_inputs(
             std::iter::once(self.snapshot.as_path()).chain(more.iter().map(PathBuf::as_path)),
             self.output.iter().chain(&self.plot).map(PathBuf::as_path),
@@ -187,12 +190,19 @@ impl Common {
         d: &impl Diagnostic,
         fig: impl FnOnce(&Scales) -> Figure,
     ) -> Result<()> {
+        // The figure's units first: a --physical that the snapshot cannot
+        // honour fails before the table is written.
+        let scales = self
+            .plot
+            .as_ref()
+            .map(|p| self.scales(units).map(|s| (p, s)))
+            .transpose()?;
         if let Some(out) = &self.output {
             write(out, d).map_err(|e| anyhow!(e))?;
             eprintln!("wrote {}", out.display());
         }
-        if let Some(p) = &self.plot {
-            save(p, &fig(&self.scales(units)?))?;
+        if let Some((p, scales)) = scales {
+            save(p, &fig(&scales))?;
         }
         Ok(())
     }

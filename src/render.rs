@@ -76,6 +76,7 @@ pub fn run(a: Args) -> Result<()> {
     for out in &a.output {
         render::check_output(out).map_err(|e| anyhow!(e))?;
     }
+    discdiag_analysis::io::refuse_missing_dirs(a.output.iter().map(PathBuf::as_path))?;
     discdiag_analysis::io::refuse_inputs(
         [a.snapshot.as_path()],
         a.output.iter().map(PathBuf::as_path),

@@ -449,3 +449,60 @@ fn a_device_given_as_a_snapshot_is_refused_at_once() {
         assert!(!out.exists());
     }
 }
+
+/// A command with several outputs checks every one before writing any: an
+/// output in a missing directory, or a figure in physical units of a
+/// snapshot without units, fails with nothing written (not the table
+/// first and then the error).
+#[test]
+fn an_output_that_cannot_be_written_stops_the_command_before_any_output() {
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let at = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let (csv, png, missing) = (at("o.csv"), at("o.png"), at("missing/o.png"));
+    let file = at("file");
+    std::fs::write(&file, b"").unwrap();
+    let under_file = format!("{file}/o.npy");
+    let npy = at("missing/o.npy");
+    let h5 = at("missing/o.h5");
+    let parquet = fixture("arrow/disc2k_pyarrow.parquet");
+    let cases: [(Vec<&str>, String); 5] = [
+        (
+            vec!["sigma", s, "-o", &csv, "--plot", &missing],
+            format!("{missing}: no directory {} to write it in", at("missing")),
+        ),
+        (
+            vec!["render", s, "--pixels", "8", "-o", &png, "-o", &npy],
+            format!("{npy}: no directory {} to write it in", at("missing")),
+        ),
+        (
+            vec!["render", s, "--pixels", "8", "-o", &png, "-o", &under_file],
+            format!("{under_file}: {file} is not a directory"),
+        ),
+        (
+            vec!["convert", s, "-o", &h5],
+            format!("{h5}: no directory {} to write it in", at("missing")),
+        ),
+        (
+            vec![
+                "sigma",
+                parquet.to_str().unwrap(),
+                "-o",
+                &csv,
+                "--plot",
+                &png,
+                "--physical",
+            ],
+            "--physical: the snapshot records no units".into(),
+        ),
+    ];
+    for (args, why) in &cases {
+        assert_clear_error(&discdiag(args), why);
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(left, ["file"], "{args:?} left {left:?}");
+    }
+}

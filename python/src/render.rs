@@ -126,6 +126,8 @@ pub fn render<'py>(
     for out in &outputs {
         render_::check_output(out).map_err(|e| error::analysis(e, None))?;
     }
+    io::refuse_missing_dirs(outputs.iter().map(PathBuf::as_path))
+        .map_err(|e| error::analysis(e, None))?;
     io::refuse_inputs(input.path(), outputs.iter().map(PathBuf::as_path))
         .map_err(|e| error::analysis(e, None))?;
     let p = render_::Params {

@@ -301,6 +301,31 @@ pub fn refuse_inputs<'a>(
     Ok(())
 }
 
+/// Refuses, before anything is read or written, an output whose directory
+/// does not exist or is not a directory: a command with several outputs
+/// (a table and a figure, the images of `render`) would otherwise write
+/// the first and then fail on the next, leaving a partial result behind.
+pub fn refuse_missing_dirs<'a>(outputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
+    for out in outputs {
+        let dir = out
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        if !dir.is_dir() {
+            let why = if dir.exists() {
+                format!("{} is not a directory", dir.display())
+            } else {
+                format!("no directory {} to write it in", dir.display())
+            };
+            return Err(Error::Io {
+                path: out.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, why),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// The extension of `path` in lower case, which names an output's format.
 pub fn extension(path: &Path) -> Option<String> {
     path.extension()
