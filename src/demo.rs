@@ -28,7 +28,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1.0)]
     relax: f64,
     /// Snapshots per orbit.
-    #[arg(long = "per-orbit", default_value_t = 4)]
+    #[arg(long = "per-orbit", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..))]
     per_orbit: u32,
     /// Worker threads (default: all cores).
     #[arg(long)]
@@ -40,7 +40,7 @@ pub fn run(a: Args) -> Result<()> {
     let run_dir = a.output.join("run");
     let report_dir = a.output.join("report");
     let tmax = 2.0 * PI * a.orbits;
-    let dt_out = 2.0 * PI / f64::from(a.per_orbit.max(1));
+    let dt_out = 2.0 * PI / f64::from(a.per_orbit);
     let disc = DiscRun {
         name: format!("demo disc, N = {}", a.n),
         n: a.n,

@@ -337,3 +337,33 @@ fn config_file_and_bad_input() {
         "speed",
     );
 }
+
+/// A run that fails before its first output leaves no directory behind,
+/// and requests that could not start in reasonable time are refused
+/// before any work: 10^5 threads, a demo with no snapshot per orbit.
+#[test]
+fn failed_or_impossible_runs_leave_nothing_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = out.to_str().unwrap();
+    // Two particles: the first density pass cannot converge.
+    assert_clear_error(
+        &discdiag(&["simulate", "--n", "2", "-o", o]),
+        "density iteration did not converge",
+    );
+    assert!(!out.exists(), "left {}", out.display());
+    let start = std::time::Instant::now();
+    assert_clear_error(
+        &discdiag(&["simulate", "--n", "100", "--threads", "100000", "-o", o]),
+        "--threads 100000: at most 1024",
+    );
+    assert!(start.elapsed().as_secs() < 20, "{:?}", start.elapsed());
+    let demo = discdiag(&["demo", "--per-orbit", "0", "-o", o]);
+    assert_eq!(demo.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&demo.stderr);
+    assert!(
+        err.starts_with("error: invalid value '0' for '--per-orbit <PER_ORBIT>'"),
+        "{err}"
+    );
+    assert!(!out.exists(), "left {}", out.display());
+}

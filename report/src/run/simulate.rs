@@ -151,6 +151,11 @@ impl Request {
         if self.threads == Some(0) {
             return bad("--threads must be at least 1".into());
         }
+        if let Some(t) = self.threads.filter(|t| *t > MAX_THREADS) {
+            return bad(format!(
+                "--threads {t}: at most {MAX_THREADS} (more threads than cores only slow a run; starting 10^5 of them takes minutes)"
+            ));
+        }
         if let Some(a) = self.alpha.filter(|a| !(0.0..=MAX_ALPHA).contains(a)) {
             return bad(format!(
                 "--alpha {a}: must be within 0 .. {MAX_ALPHA} (the paper's runs use up to 1; beyond, the viscous time step collapses)"
@@ -396,20 +401,24 @@ pub fn run(request: &Request, progress: &dyn Progress) -> Result<Outcome> {
             Plan::Convergence(_) => convergence::FILE,
             Plan::Run(_) => TIMESERIES,
         };
+        let fresh = !request.output.exists();
         let (dir, staging) = out_dir(request, marker)?;
         let outcome = match plan {
-            Plan::Run(start) => Outcome::Run(simulate(
-                *start,
-                request,
-                &dir,
-                pool.current_num_threads(),
-                progress,
-            )?),
-            Plan::Convergence(known) => {
-                convergence::study(request, known, &dir, progress)?;
-                Outcome::Convergence(request.output.join(convergence::FILE))
+            Plan::Run(start) => {
+                simulate(*start, request, &dir, pool.current_num_threads(), progress)
+                    .map(Outcome::Run)
             }
+            Plan::Convergence(known) => convergence::study(request, known, &dir, progress)
+                .map(|()| Outcome::Convergence(request.output.join(convergence::FILE))),
         };
+        let outcome = outcome.inspect_err(|_| {
+            // A run that fails before its first output (a density pass
+            // that does not converge) leaves no empty directory it made;
+            // one with outputs keeps them, to be resumed from.
+            if fresh {
+                let _ = std::fs::remove_dir(&dir);
+            }
+        })?;
         if let Some(s) = staging {
             s.commit()?;
         }
@@ -520,6 +529,9 @@ struct Start {
     fresh: bool,
 }
 
+/// The most worker threads a run starts: a thousand took 15 s to start
+/// and stop for a run of one step, and 10^5 did not start within a minute.
+const MAX_THREADS: usize = 1024;
 /// The largest AV alpha a run accepts: 10 times the paper's largest.
 const MAX_ALPHA: f64 = 10.0;
 /// The largest AV beta a run accepts: 10 times the paper's largest.
