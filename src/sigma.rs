@@ -17,9 +17,11 @@ pub struct Args {
     /// Fit the local slope p(R) over the bins within this factor of each R.
     #[arg(long)]
     fit_p: Option<f64>,
-    /// Radius of the vertical-profile panel of the figure (Fig. 2).
-    #[arg(long, default_value_t = 1.0)]
-    panel_r: f64,
+    /// Radius of the vertical-profile panel of the figure (Fig. 2)
+    /// [default: 1, and the figure goes without the panel where the
+    /// profile cannot be fitted there; a radius given must be fitted].
+    #[arg(long)]
+    panel_r: Option<f64>,
 }
 
 impl Args {
@@ -45,12 +47,15 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let panel = if c.plot.is_some() {
         let vp = vertical::Params {
             centre: c.frame.centre,
-            r: a.panel_r,
+            r: a.panel_r.unwrap_or(1.0),
             eos: c.eos()?,
             ..vertical::Params::default()
         };
         match vertical::vertical_in(parts, &snap, &vp) {
             Ok(v) => Some(v),
+            Err(e) if a.panel_r.is_some() => {
+                return Err(anyhow::anyhow!("{}: --panel-r: {e}", c.snapshot.display()));
+            }
             Err(e) => {
                 if ranks.is_root() {
                     eprintln!("figure without the vertical panel: {e}");

@@ -360,7 +360,7 @@ fn impossible_flag_values_are_refused_and_nothing_is_written() {
     let dir = tempfile::tempdir().unwrap();
     let (csv, png) = (dir.path().join("o.csv"), dir.path().join("o.png"));
     let outs = ["-o", csv.to_str().unwrap(), "--plot", png.to_str().unwrap()];
-    let cases: [(&[&str], &str); 12] = [
+    let cases: [(&[&str], &str); 14] = [
         (
             &["sigma", "--bins", "0"],
             "the number of bins must be at least 1",
@@ -405,6 +405,15 @@ fn impossible_flag_values_are_refused_and_nothing_is_written() {
         (
             &["vr-map", "--min-n", "99999999"],
             "no R-z cell of the v_R map holds at least 99999999 particles",
+        ),
+        // The panel's radius, when given, must be one its profile is fitted at.
+        (
+            &["sigma", "--panel-r", "NaN"],
+            "--panel-r: annulus R = NaN ± 0.1: need 0 < dR < 2R",
+        ),
+        (
+            &["sigma", "--panel-r", "100"],
+            "--panel-r: no particles at R in [99.9000, 100.1000)",
         ),
     ];
     for (args, why) in cases {

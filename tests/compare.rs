@@ -149,3 +149,38 @@ fn a_malformed_summary_is_one_error_naming_the_file() {
     assert_clear_error(&res, "empty/summary.json");
     assert!(!out.exists());
 }
+
+/// A `--radius` at which no run was fitted (or not a number) is refused
+/// with the runs' fit radii, and nothing is written, rather than a
+/// comparison whose Table 3 and Fig. 11 are silently left out.
+#[test]
+fn a_radius_no_run_was_fitted_at_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    report(dir.path(), "S6", "mg83", 1.0, 200_000, 0.03, [0.05, 0.006]);
+    let out = dir.path().join("cmp");
+    let run = dir.path().join("S6");
+    for r in ["NaN", "100", "0"] {
+        let res = discdiag(&[
+            "compare",
+            run.to_str().unwrap(),
+            "--radius",
+            r,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_clear_error(
+            &res,
+            &format!("--radius {r}: no run was fitted there (their fit radii: 1)"),
+        );
+        assert!(!out.exists());
+    }
+    ok(&discdiag(&[
+        "compare",
+        run.to_str().unwrap(),
+        "--radius",
+        "1",
+        "-o",
+        out.to_str().unwrap(),
+    ]));
+    assert!(out.join("table3.csv").exists());
+}

@@ -631,3 +631,23 @@ fn an_empty_or_invalid_tmin_window_is_an_error() {
         assert!(!out.exists(), "--tmin {tmin}: wrote a report");
     }
 }
+
+/// A ring height that is not a number is refused before any snapshot is
+/// read, as the ring diagnostics' own `--z NaN` is, rather than a report
+/// whose spectra and PDFs all fail into notes.
+#[test]
+fn a_ring_height_that_is_not_a_number_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("rep");
+    let snap = common::fixture("phantom/disc20k_00000");
+    let r = discdiag(&[
+        "report",
+        snap.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--ring-z",
+        "NaN",
+    ]);
+    assert_clear_error(&r, "--ring-z NaN: must be a finite height");
+    assert!(!out.exists());
+}

@@ -136,6 +136,20 @@ pub fn plan_with(runs: &[Summary], windows: &[Option<&Window>], opts: &Options) 
     if runs.is_empty() {
         return Err(Error::Request("no reports to compare".into()));
     }
+    if let Some(r) = opts.radius {
+        let fitted = runs::radii(runs, |s| &s.alpha_2d);
+        if !fitted.iter().any(|&f| runs::same_radius(f, r)) {
+            let list: Vec<String> = fitted.iter().map(|&f| runs::number(f)).collect();
+            return Err(Error::Request(format!(
+                "--radius {r}: no run was fitted there (their fit radii: {})",
+                if list.is_empty() {
+                    "none".into()
+                } else {
+                    list.join(", ")
+                }
+            )));
+        }
+    }
     let mut notes: Vec<String> = runs
         .iter()
         .filter(|s| s.run.alpha.is_none())

@@ -142,6 +142,9 @@ impl Params {
         if let Some(q) = self.eos.map(|e| e.q()).filter(|q| !q.is_finite()) {
             return bad(format!("--q {q}: must be a finite number"));
         }
+        if !self.ring.z.is_finite() {
+            return bad(format!("--ring-z {}: must be a finite height", self.ring.z));
+        }
         if let Some(r) = self
             .fit_radii
             .iter()
