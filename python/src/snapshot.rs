@@ -397,14 +397,18 @@ pub fn from_arrow(
             .map(|b| b.project(&idx))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| error::arg(format!("{TABLE}: {e}")))?;
-        assemble(
+        let snap = assemble(
             Path::new(TABLE),
             &schema,
             &names,
             batches,
             SourceFormat::Memory,
         )
-        .map_err(|e| error::arg(e.to_string()))
+        .map_err(|e| error::arg(e.to_string()))?;
+        // As read() refuses a file with no particles, and write() to make one.
+        io::holds_particles(&snap, "the table holds no particles")
+            .map_err(|e| error::arg(format!("{TABLE}: {e}")))?;
+        Ok(snap)
     })?;
     Ok(PySnapshot {
         snap: Arc::new(snap),

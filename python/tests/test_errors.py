@@ -2,6 +2,7 @@
 the command line's one-line message; the GIL is released during a
 computation, and Ctrl-C interrupts one promptly."""
 
+import math
 import subprocess
 import sys
 import textwrap
@@ -52,6 +53,13 @@ def test_diagnostic_errors_raise_valueerror_with_the_cli_message(cli, phantom):
         (lambda: discdiag.spectrum(phantom, points=4), ["spectrum", f, "--points", 4]),
         (lambda: discdiag.vertical(phantom, R=50.0), ["vertical", f, "--R", 50]),
         (lambda: discdiag.profile(phantom, "vq^2"), ["profile", f, "--quantity", "vq^2"]),
+        # Values no measurement can have, refused rather than replaced.
+        (lambda: discdiag.sigma(phantom, bins=0), ["sigma", f, "--bins", 0]),
+        (lambda: discdiag.sigma(phantom, rmin=-1.0), ["sigma", f, "--rmin=-1"]),
+        (lambda: discdiag.mach(phantom, zmid_in_H=math.nan), ["mach", f, "--zmid-in-H", "NaN"]),
+        (lambda: discdiag.fit_alpha(phantom, min_chi2_p=2.0), ["fit-alpha", f, "--min-chi2-p", 2]),
+        (lambda: discdiag.pdf(phantom, b=0.0), ["pdf", f, "--b", 0]),
+        (lambda: discdiag.vr_map(phantom, min_n=10**8), ["vr-map", f, "--min-n", 10**8]),
     ]
     for call, args in cases:
         with pytest.raises(ValueError) as e:

@@ -129,3 +129,6 @@ def test_from_arrow_refuses_what_is_not_a_snapshot(phantom):
         discdiag.from_arrow(t, mass=1.0)
     with pytest.raises(TypeError, match="not an Arrow table"):
         discdiag.from_arrow(42)
+    # As read() refuses a file with no particles.
+    with pytest.raises(ValueError, match="^from_arrow: the table holds no particles$"):
+        discdiag.from_arrow(t.slice(0, 0))

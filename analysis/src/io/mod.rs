@@ -244,10 +244,11 @@ fn copy_leaving_room(
 
 /// Refuses a snapshot with no particles at all, none left and none accreted
 /// (`why` says what that means where it is met): there is nothing in it to
-/// measure, and neither [`read`] nor [`write`] lets one through. A snapshot
+/// measure, and neither [`read`] nor [`write`] (nor the Python package's
+/// `from_arrow`) lets one through. A snapshot
 /// whose particles were all accreted is kept, as its header still records
 /// the accreted mass (as Phantom keeps accreted particles in its dumps).
-fn holds_particles(snap: &Snapshot, why: &str) -> Result<()> {
+pub fn holds_particles(snap: &Snapshot, why: &str) -> Result<()> {
     if snap.is_empty() && snap.meta.accreted.count == 0 {
         return Err(Error::Invalid(why.into()));
     }
