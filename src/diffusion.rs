@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Result, anyhow, bail};
 use discdiag_analysis::fluct::diffusion::{self, Tracker};
 use discdiag_analysis::plot;
+use discdiag_analysis::snapshot::OneRun;
 
 use crate::global_args::Common;
 
@@ -39,13 +40,16 @@ pub fn run(a: Args) -> Result<()> {
         eos: c.eos()?,
     };
     let columns = Some(vec!["id".to_string(), "vz".to_string()]);
+    let mut run = OneRun::default();
     let first = c.input.read(&c.snapshot, columns.clone())?;
+    run.check(&c.snapshot, &first).map_err(|e| anyhow!(e))?;
     let mut tracker = Tracker::new(&first, &params).map_err(|e| c.fail(e))?;
     drop(first);
     let bar = crate::progress::bar(a.more.len() as u64 + 1, "snapshots");
     bar.inc(1);
     for path in &a.more {
         let snap = c.input.read(path, columns.clone())?;
+        run.check(path, &snap).map_err(|e| anyhow!(e))?;
         tracker
             .push(&snap)
             .map_err(|e| anyhow!("{}: {e}", path.display()))?;

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Result, anyhow};
 use discdiag_analysis::global::alpha::SeriesFit;
 use discdiag_analysis::plot::figures;
+use discdiag_analysis::snapshot::OneRun;
 
 use crate::fit_args::FitArgs;
 use crate::global_args::Common;
@@ -37,8 +38,9 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     let bar = crate::progress::bar(files.len() as u64, "snapshots");
     let mut series = SeriesFit::new(&params);
     let mut units = None;
+    let mut run = OneRun::default();
     for path in &files {
-        let snap = ranks.read(&c.input, path, &["vx"])?;
+        let snap = ranks.read_in(&c.input, path, &["vx"], &mut run)?;
         units = units.or(snap.meta.units);
         series
             .push_in(ranks.particles(), &snap)

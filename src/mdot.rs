@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Result, anyhow, bail};
 use discdiag_analysis::global::mdot;
 use discdiag_analysis::plot::figures;
+use discdiag_analysis::snapshot::OneRun;
 
 use crate::global_args::{Common, RArgs};
 use crate::ranks::Ranks;
@@ -36,8 +37,9 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     if a.central {
         let bar = crate::progress::bar(files.len() as u64, "reading");
         let mut metas = Vec::with_capacity(files.len());
+        let mut run = OneRun::default();
         for f in &files {
-            metas.push(ranks.read(&c.input, f, &[])?.meta);
+            metas.push(ranks.read_in(&c.input, f, &[], &mut run)?.meta);
             bar.inc(1);
         }
         bar.finish_and_clear();

@@ -8,6 +8,7 @@ use std::path::Path;
 use anyhow::Result;
 use discdiag_analysis::Snapshot;
 use discdiag_analysis::grid::{Particles, Whole};
+use discdiag_analysis::snapshot::OneRun;
 #[cfg(feature = "mpi")]
 use discdiag_report::mpi::Mpi;
 
@@ -63,6 +64,20 @@ impl Ranks {
                     .snap)
             }
         }
+    }
+
+    /// [`Ranks::read`] of a snapshot of a series, refused when its header
+    /// records another run than the series' first (`run` holds that run).
+    pub fn read_in(
+        &self,
+        input: &InputArgs,
+        path: &Path,
+        columns: &[&str],
+        run: &mut OneRun,
+    ) -> Result<Snapshot> {
+        let snap = self.read(input, path, columns)?;
+        run.check(path, &snap).map_err(|e| anyhow::anyhow!(e))?;
+        Ok(snap)
     }
 
     /// Where the particles that [`Ranks::read`] gives are: what the

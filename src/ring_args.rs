@@ -7,6 +7,7 @@ use anyhow::{Result, anyhow, bail};
 use discdiag_analysis::Snapshot;
 use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::grid::Particles;
+use discdiag_analysis::snapshot::OneRun;
 
 use crate::global_args::Common;
 use crate::ranks::Ranks;
@@ -62,8 +63,9 @@ impl RingArgs {
         want.push("rho");
         let bar = crate::progress::bar(files.len() as u64, "snapshots");
         let mut out = Vec::with_capacity(files.len());
+        let mut run = OneRun::default();
         for path in files {
-            let snap = ranks.read(&self.common.input, path, &want)?;
+            let snap = ranks.read_in(&self.common.input, path, &want, &mut run)?;
             out.push(f(ranks.particles(), &snap).map_err(|e| anyhow!("{}: {e}", path.display()))?);
             bar.inc(1);
         }

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Result, anyhow, bail};
 use discdiag_analysis::fluct::turbulence::{self, MeanField, MeanFieldKind, Params};
 use discdiag_analysis::grid::RSpec;
+use discdiag_analysis::snapshot::OneRun;
 
 use crate::global_args::Common;
 use crate::ranks::Ranks;
@@ -78,8 +79,9 @@ impl TurbulenceArgs {
         }
         let bar = crate::progress::bar(files.len() as u64, "snapshots");
         let mut out: Vec<MeanField> = Vec::with_capacity(files.len());
+        let mut run = OneRun::default();
         for path in files {
-            let snap = ranks.read(&self.common.input, path, &["vx"])?;
+            let snap = ranks.read_in(&self.common.input, path, &["vx"], &mut run)?;
             let r = out.first().map(MeanField::radial_axis);
             let f = turbulence::mean_field_in(ranks.particles(), &snap, p, r)
                 .map_err(|e| anyhow!("{}: {e}", path.display()))?;

@@ -5,6 +5,7 @@ mod common;
 
 use common::{assert_clear_error, discdiag, fixture};
 
+use std::path::Path;
 use std::process::Output;
 
 use discdiag_analysis::io::{self, WriteOptions};
@@ -514,4 +515,66 @@ fn an_output_that_cannot_be_written_stops_the_command_before_any_output() {
             .collect();
         assert_eq!(left, ["file"], "{args:?} left {left:?}");
     }
+}
+
+/// A series of two runs' snapshots (their headers record two run ids) is
+/// refused by every command that combines snapshots, naming both files,
+/// as `report` refuses it: D_T would follow particle ids across runs and
+/// Mdot_0 difference their accreted masses. Snapshots of one run pass.
+#[test]
+fn a_series_of_two_runs_is_refused_by_every_series_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, run: &str, t: f64| {
+        let mut snap = discdiag_analysis::synthetic::disc(3000, 5, t).unwrap();
+        snap.meta.parameters.insert(Meta::RUN_ID.into(), run.into());
+        let p = dir.path().join(name);
+        io::write(&p, &snap, &WriteOptions::default()).unwrap();
+        p.to_string_lossy().into_owned()
+    };
+    let (a1, a2, b2) = (
+        write("a1.h5", "aaaa", 1.0),
+        write("a2.h5", "aaaa", 2.0),
+        write("b2.h5", "bbbb", 2.0),
+    );
+    let out = dir.path().join("o.csv");
+    let o = out.to_str().unwrap();
+    let series: [&[&str]; 9] = [
+        &["mdot", "--central"],
+        &["diffusion", "--R", "2"],
+        &["fit-alpha"],
+        &["alpha-rs"],
+        &["mach-fluct"],
+        &["anisotropy"],
+        &["spectrum"],
+        &["pdf"],
+        &["report"],
+    ];
+    for cmd in series {
+        let o = if cmd[0] == "report" {
+            dir.path().join("rep").to_string_lossy().into_owned()
+        } else {
+            o.to_string()
+        };
+        let err = assert_clear_error(
+            &discdiag(
+                &[
+                    &cmd[..1],
+                    &[a1.as_str(), b2.as_str()],
+                    &cmd[1..],
+                    &["-o", &o],
+                ]
+                .concat(),
+            ),
+            &format!(
+                "error: {b2}: from another run than {a1} (run id bbbb, not aaaa); give the snapshots of one run"
+            ),
+        );
+        assert!(!Path::new(&o).exists(), "{cmd:?}: {err}");
+    }
+    let run = discdiag(&["mdot", "--central", &a1, &a2, "-o", o]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
 }

@@ -455,3 +455,89 @@ mod tests {
         );
     }
 }
+
+/// Which run a snapshot comes from, as far as its header tells: the run's
+/// id when the header records one (every snapshot of `discdiag simulate`),
+/// else its particles counted with those accreted (a number accretion
+/// leaves unchanged) and the seed of its initial conditions when recorded.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunIdentity {
+    run_id: Option<String>,
+    n: u64,
+    seed: Option<String>,
+}
+
+impl RunIdentity {
+    /// The identity of the run of `snap`.
+    pub fn of(snap: &Snapshot) -> RunIdentity {
+        let m = &snap.meta;
+        RunIdentity {
+            run_id: m.parameters.get(Meta::RUN_ID).cloned(),
+            n: snap.len() as u64 + m.accreted.count,
+            seed: m.parameters.get(Meta::SEED).cloned(),
+        }
+    }
+
+    /// Why a snapshot of identity `other` is not of the run of `self`, if
+    /// it is not.
+    pub fn conflict(&self, other: &RunIdentity) -> Option<String> {
+        if self.run_id.is_some() && other.run_id.is_some() {
+            return self.recorded_conflict(other);
+        }
+        if self.n != other.n {
+            return Some(format!(
+                "N = {} (gas and accreted), not {}",
+                other.n, self.n
+            ));
+        }
+        self.recorded_conflict(other)
+    }
+
+    /// [`RunIdentity::conflict`] as far as the headers record it: the run
+    /// ids when both have one, else the seeds when both have one.
+    pub fn recorded_conflict(&self, other: &RunIdentity) -> Option<String> {
+        if let (Some(a), Some(b)) = (&self.run_id, &other.run_id) {
+            return (a != b).then(|| format!("run id {b}, not {a}"));
+        }
+        match (&self.seed, &other.seed) {
+            (Some(a), Some(b)) if a != b => Some(format!("seed {b}, not {a}")),
+            _ => None,
+        }
+    }
+}
+
+/// The run of a series' first snapshot, against which each later one is
+/// checked: the time averages, D_T and Mdot_0(t) of snapshots of two runs
+/// (particles followed by id across runs, accreted masses differenced)
+/// measure nothing. Only what the headers record is compared (the run id,
+/// else the seed): a particle count that changes may be particles a code
+/// removed as accreted without counting them, which D_T follows.
+#[derive(Default)]
+pub struct OneRun {
+    first: Option<(RunIdentity, std::path::PathBuf)>,
+}
+
+impl OneRun {
+    /// An error naming `path` and the series' first snapshot when the
+    /// header of `snap` (at `path`) records another run than the first's;
+    /// the first snapshot seen sets the run.
+    pub fn check(&mut self, path: &std::path::Path, snap: &Snapshot) -> Result<()> {
+        let id = RunIdentity::of(snap);
+        match &self.first {
+            None => {
+                self.first = Some((id, path.to_path_buf()));
+                Ok(())
+            }
+            Some((first, first_path)) => match first.recorded_conflict(&id) {
+                // A series that is not one, not a bad file: a Diagnostic
+                // error (ValueError in Python), naming both files.
+                Some(why) => Err(Error::Diagnostic(format!(
+                    "{}: from another run than {} ({why}); give the snapshots of one run",
+                    path.display(),
+                    first_path.display()
+                ))),
+                None => Ok(()),
+            },
+        }
+    }
+}

@@ -7,6 +7,7 @@ use discdiag_analysis::fluct::diffusion::{self as diffusion_, Tracker};
 use discdiag_analysis::fluct::pdf::{self as pdf_, Quantity};
 use discdiag_analysis::fluct::spectrum as spectrum_;
 use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MeanField};
+use discdiag_analysis::snapshot::OneRun;
 use pyo3::prelude::*;
 use pyo3::types::PyBool;
 
@@ -22,16 +23,19 @@ fn each<T>(
     columns: &[&str],
     mut f: impl FnMut(&discdiag_analysis::Snapshot) -> discdiag_analysis::Result<T>,
 ) -> PyResult<Vec<T>> {
+    let mut run = OneRun::default();
     list.iter()
-        .map(|i| f(&*i.load(Some(columns))?).map_err(|e| i.fail(e)))
+        .enumerate()
+        .map(|(k, i)| f(&*i.load_in(k, Some(columns), &mut run)?).map_err(|e| i.fail(e)))
         .collect()
 }
 
 /// The mean fields of a series on the radial axis of the first snapshot.
 fn fields(list: &[Input], p: &turbulence::Params) -> PyResult<Vec<MeanField>> {
     let mut out: Vec<MeanField> = Vec::with_capacity(list.len());
-    for i in list {
-        let snap = i.load(Some(&["vx"]))?;
+    let mut run = OneRun::default();
+    for (k, i) in list.iter().enumerate() {
+        let snap = i.load_in(k, Some(&["vx"]), &mut run)?;
         let r = out.first().map(MeanField::radial_axis);
         out.push(turbulence::mean_field(&snap, p, r).map_err(|e| i.fail(e))?);
     }
@@ -229,11 +233,12 @@ diagnostic! {
             let Some((first, rest)) = list.split_first() else {
                 return Err(error::arg("no snapshots given"));
             };
-            let mut tracker =
-                Tracker::new(&*first.load(Some(columns))?, &params).map_err(|e| first.fail(e))?;
-            for i in rest {
+            let mut run = OneRun::default();
+            let mut tracker = Tracker::new(&*first.load_in(0, Some(columns), &mut run)?, &params)
+                .map_err(|e| first.fail(e))?;
+            for (k, i) in rest.iter().enumerate() {
                 tracker
-                    .push(&*i.load(Some(columns))?)
+                    .push(&*i.load_in(k + 1, Some(columns), &mut run)?)
                     .map_err(|e| i.fail(e))?;
             }
             tracker.finish().map_err(|e| error::analysis(e, None))

@@ -9,6 +9,7 @@ use discdiag_analysis::global::vrmap;
 use discdiag_analysis::global::{mach as mach_, mdot as mdot_, profile as profile_};
 use discdiag_analysis::global::{reynolds as reynolds_, sigma as sigma_, vertical as vertical_};
 use discdiag_analysis::grid::{RSpec, Weight};
+use discdiag_analysis::snapshot::OneRun;
 use discdiag_sim::viscosity::AvKind;
 use pyo3::prelude::*;
 
@@ -181,9 +182,11 @@ diagnostic! {
         let list = inputs(snaps)?;
         if central {
             let profile = run::compute(py, move || {
+                let mut run = OneRun::default();
                 let metas = list
                     .iter()
-                    .map(|i| i.load(Some(&[])).map(|s| s.meta.clone()))
+                    .enumerate()
+                    .map(|(k, i)| i.load_in(k, Some(&[]), &mut run).map(|s| s.meta.clone()))
                     .collect::<PyResult<Vec<_>>>()?;
                 mdot_::central(&metas).map_err(|e| error::analysis(e, None))
             })?;
@@ -235,9 +238,10 @@ diagnostic_with! { fit;
         let p = fit()?;
         let f = run::compute(py, move || {
             let mut series = alpha::SeriesFit::new(&p);
-            for i in &list {
+            let mut run = OneRun::default();
+            for (k, i) in list.iter().enumerate() {
                 series
-                    .push(&*i.load(Some(&["vx"]))?)
+                    .push(&*i.load_in(k, Some(&["vx"]), &mut run)?)
                     .map_err(|e| i.fail(e))?;
             }
             series.finish().map_err(|e| error::analysis(e, None))

@@ -12,6 +12,7 @@ use arrow_schema::{DataType, Field, Schema};
 use discdiag_analysis::io::arrow::{META_KEY, assemble, projection, with_meta};
 use discdiag_analysis::io::{self, ReadOptions};
 use discdiag_analysis::meta::{Meta, SourceFormat};
+use discdiag_analysis::snapshot::OneRun;
 use discdiag_analysis::{Error, Snapshot};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -187,6 +188,25 @@ impl Input {
                     .map_err(|e| error::analysis(e, None))
             }
         }
+    }
+
+    /// [`Input::load`] of the `k`-th snapshot of a series, refused (as on
+    /// the command line) when its header records another run than the
+    /// series' first (`run` holds that run); a snapshot in memory without
+    /// a file is named by its place in the list.
+    pub fn load_in(
+        &self,
+        k: usize,
+        columns: Option<&[&str]>,
+        run: &mut OneRun,
+    ) -> PyResult<Arc<Snapshot>> {
+        let snap = self.load(columns)?;
+        let name = self
+            .path()
+            .map_or_else(|| PathBuf::from(format!("snapshot {k}")), Path::to_path_buf);
+        run.check(&name, &snap)
+            .map_err(|e| error::analysis(e, None))?;
+        Ok(snap)
     }
 
     /// An error of a diagnostic on this snapshot, named as on the command

@@ -9,6 +9,8 @@ import textwrap
 import threading
 import time
 
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 
 import discdiag
@@ -139,3 +141,27 @@ def test_ctrl_c_interrupts_a_long_computation():
     word, *elapsed = p.stdout.split()
     assert word == "interrupted", p.stdout + p.stderr
     assert float(elapsed[0]) < 0.5 + 0.5, elapsed
+
+
+def test_a_series_of_two_runs_raises_valueerror_as_the_cli_refuses_it(cli, tmp_path):
+    """Snapshots whose headers record two run ids are not one series:
+    every diagnostic over snapshots refuses them with the command line's
+    message (Mdot_0 would difference two runs' accreted masses)."""
+    t = pa.table(discdiag.read(PHANTOM))
+    paths = []
+    for name, run, time in [("a.parquet", "aaaa", 1.0), ("b.parquet", "bbbb", 2.0)]:
+        snap = discdiag.from_arrow(t, meta={"time": time, "parameters": {"run_id": run}})
+        pq.write_table(pa.table(snap), tmp_path / name)
+        paths.append(tmp_path / name)
+    a, b = paths
+    message = cli.error("alpha-rs", a, b)
+    assert message == f"{b}: from another run than {a} (run id bbbb, not aaaa); give the snapshots of one run"
+    for call in [
+        lambda: discdiag.alpha_rs([a, b]),
+        lambda: discdiag.fit_alpha([a, b]),
+        lambda: discdiag.mdot([a, b], central=True),
+        lambda: discdiag.spectrum([a, b]),
+    ]:
+        with pytest.raises(ValueError) as e:
+            call()
+        assert str(e.value) == message

@@ -443,45 +443,7 @@ fn check_radii(lo: f64, hi: f64, path: &Path, p: &Params) -> Result<()> {
     Ok(())
 }
 
-/// Which run a snapshot comes from, as far as its header tells: the run's
-/// id when the header records one (every snapshot of `discdiag simulate`),
-/// else its particles counted with those accreted (a number accretion
-/// leaves unchanged) and the seed of its initial conditions when recorded.
-#[derive(Serialize, Deserialize)]
-pub(crate) struct RunIdentity {
-    run_id: Option<String>,
-    n: u64,
-    seed: Option<String>,
-}
-
-impl RunIdentity {
-    fn of(snap: &Snapshot) -> RunIdentity {
-        let m = &snap.meta;
-        RunIdentity {
-            run_id: m.parameters.get(Meta::RUN_ID).cloned(),
-            n: snap.len() as u64 + m.accreted.count,
-            seed: m.parameters.get(Meta::SEED).cloned(),
-        }
-    }
-
-    /// Why a snapshot of identity `other` is not of the run of `self`, if
-    /// it is not.
-    fn conflict(&self, other: &RunIdentity) -> Option<String> {
-        if let (Some(a), Some(b)) = (&self.run_id, &other.run_id) {
-            return (a != b).then(|| format!("run id {b}, not {a}"));
-        }
-        if self.n != other.n {
-            return Some(format!(
-                "N = {} (gas and accreted), not {}",
-                other.n, self.n
-            ));
-        }
-        match (&self.seed, &other.seed) {
-            (Some(a), Some(b)) if a != b => Some(format!("seed {b}, not {a}")),
-            _ => None,
-        }
-    }
-}
+pub(crate) use discdiag_analysis::snapshot::RunIdentity;
 
 /// Refuses (unless `p.mixed_runs`) the snapshot `snap` at `path` when its
 /// header says it comes from another run than `first`, the identity of the
