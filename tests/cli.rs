@@ -578,3 +578,25 @@ fn a_series_of_two_runs_is_refused_by_every_series_command() {
         String::from_utf8_lossy(&run.stderr)
     );
 }
+
+/// An output whose name fits the file system (250 bytes and an extension)
+/// is written: its temporary name, longer by a dot, a kind and a process
+/// id, used to exceed the 255-byte limit and refuse it.
+#[test]
+fn an_output_with_a_name_near_the_limit_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    let name = "a".repeat(250);
+    for (cmd, ext) in [("sigma", "csv"), ("convert", "h5")] {
+        let out = dir.path().join(format!("{name}.{ext}"));
+        let run = discdiag(&[cmd, s, "-o", out.to_str().unwrap()]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        assert!(out.exists());
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+}

@@ -25,11 +25,37 @@ fn in_flight() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
 /// The name of the partial output of kind `kind` (`tmp`, `partial`, `old`)
 /// for the final output `path`, in this process: `.NAME.KIND-PID` beside it.
 pub fn partial_name(path: &Path, kind: &str) -> PathBuf {
+    let name = stem(path);
+    path.with_file_name(format!(".{name}.{kind}-{}", std::process::id()))
+}
+
+/// Longest output name kept whole in a partial output's name: with the dot,
+/// `.partial-` and a ten-digit process id it stays within the 255 bytes a
+/// file name may have.
+const MAX_STEM: usize = 200;
+
+/// The NAME of the partial outputs of `path`: its file name, or for a name
+/// longer than [`MAX_STEM`] bytes (which the partial name's additions
+/// would take past the file system's limit, refusing an output that
+/// itself fits) its first 180 bytes and a hash of the whole name, so that
+/// two long names differing only at their end do not share one.
+fn stem(path: &Path) -> String {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.{kind}-{}", std::process::id()))
+    if name.len() <= MAX_STEM {
+        return name;
+    }
+    let mut cut = 180;
+    while !name.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    // FNV-1a: stable across builds, so a later run finds the leftovers.
+    let hash = name.bytes().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    format!("{}~{hash:016x}", &name[..cut])
 }
 
 /// A partial output registered for removal on SIGINT/SIGTERM while the guard
@@ -90,7 +116,8 @@ pub fn alive(pid: u32) -> bool {
 /// The process id of a leftover `.NAME.KIND-PID` of `path` for one of
 /// `kinds`, when `entry` (a file name in `path`'s directory) is one.
 pub fn leftover_pid(path: &Path, kinds: &[&str], entry: &str) -> Option<u32> {
-    let name = path.file_name()?.to_string_lossy();
+    path.file_name()?;
+    let name = stem(path);
     kinds.iter().find_map(|kind| {
         entry
             .strip_prefix(&format!(".{name}.{kind}-"))
@@ -124,6 +151,28 @@ mod tests {
 
     /// A process id no process has (above the kernel's pid_max limit).
     const DEAD: u32 = 4_194_305;
+
+    /// An output name that fits the file system's 255 bytes has partial
+    /// outputs that fit too, distinct for names that differ at the end,
+    /// and found again as leftovers.
+    #[test]
+    fn a_long_output_name_has_a_partial_name_that_fits() {
+        let dir = tempfile::tempdir().unwrap();
+        let long = |last: char| dir.path().join(format!("{}{last}.csv", "é".repeat(124)));
+        let (a, b) = (long('a'), long('b'));
+        assert_eq!(a.file_name().unwrap().len(), 253);
+        let (pa, pb) = (partial_name(&a, "partial"), partial_name(&b, "partial"));
+        assert!(pa.file_name().unwrap().len() <= 255, "{}", pa.display());
+        assert_ne!(pa, pb);
+        std::fs::write(&pa, b"x").unwrap();
+        std::fs::write(&a, b"x").unwrap();
+        let entry = pa.file_name().unwrap().to_string_lossy().into_owned();
+        assert_eq!(
+            leftover_pid(&a, &["partial"], &entry),
+            Some(std::process::id())
+        );
+        assert_eq!(leftover_pid(&b, &["partial"], &entry), None);
+    }
 
     #[test]
     fn sweep_removes_dead_leftovers_only() {
