@@ -103,9 +103,9 @@ pub enum Kernel {
 /// One task's buffers of one particle's pixel values.
 #[derive(Default)]
 struct Scratch {
-    a: Vec<f64>,
-    b: Vec<f64>,
+    corners: [Vec<f64>; 2],
     u: Vec<Coord>,
+    v: Vec<Coord>,
     vals: Vec<f64>,
     chords: Chords,
     gx: Vec<(f64, f64)>,
@@ -634,33 +634,19 @@ fn column_small<const C: usize>(
     s: &mut Scratch,
 ) {
     let dx = grid.dx;
-    let g = CornerTable::get();
+    let coord = |edge: f64, k: usize, at: f64| CornerTable::coord((edge + k as f64 * dx - at) / h);
     s.u.clear();
-    s.u.extend((i0..=i1 + 1).map(|c| CornerTable::coord((grid.x0 + c as f64 * dx - x) / h)));
-    let v = |k: usize| CornerTable::coord((grid.y0 + k as f64 * dx - y) / h);
-    let cols = i1 - i0 + 1;
+    s.u.extend((i0..=i1 + 1).map(|c| coord(grid.x0, c, x)));
+    s.v.clear();
+    s.v.extend((j0..=j1 + 1).map(|k| coord(grid.y0, k, y)));
+    CornerTable::get().pixels(&s.u, &s.v, &mut s.corners, &mut s.vals);
     let amp: [f64; C] = std::array::from_fn(|c| w[c] / (dx * dx));
-    g.row(&s.u, v(j0), &mut s.a);
-    for j in j0..=j1 {
-        g.row(&s.u, v(j + 1), &mut s.b);
-        s.vals.clear();
-        s.vals.extend(
-            s.b.windows(2)
-                .zip(s.a.windows(2))
-                .map(|(b, a)| ((b[1] - b[0]) - (a[1] - a[0])).max(0.0)),
-        );
-        add_runs(
-            win,
-            [Run {
-                row: j,
-                col: i0,
-                len: cols,
-            }],
-            &s.vals,
-            amp,
-        );
-        std::mem::swap(&mut s.a, &mut s.b);
-    }
+    let runs = (j0..=j1).map(|row| Run {
+        row,
+        col: i0,
+        len: i1 - i0 + 1,
+    });
+    add_runs(win, runs, &s.vals, amp);
 }
 
 /// The column of a particle of [`SMALL_H`] pixels or more: the pixel-centre

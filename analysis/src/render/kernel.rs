@@ -608,6 +608,45 @@ impl CornerTable {
         out.extend(xs.iter().map(|&x| Self::bilinear(rows, x, y.f)));
     }
 
+    /// The fractions of the mass in the pixels between corners `xs` (along
+    /// a row) and `ys` (along a column), from the four corner values of
+    /// each (the mixed difference of `G`; one that rounding leaves below 0,
+    /// by 1e-17 of the mass, is 0): the `ys.len() - 1` rows of
+    /// `xs.len() - 1` pixels one after the other into `out` (grown as
+    /// needed; `corners` holds two rows of corners). Each corner's `G` is
+    /// computed once, shared by its four pixels, so the pixels telescope to
+    /// the outer corners. With AVX-512, where the processor has it, a row
+    /// of up to [`CORNER_ROW`] corners at a time in one to three vectors,
+    /// the table's values by gathers (the same operations, so the same
+    /// values).
+    pub fn pixels(
+        &self,
+        xs: &[Coord],
+        ys: &[Coord],
+        corners: &mut [Vec<f64>; 2],
+        out: &mut Vec<f64>,
+    ) {
+        let (cols, rows) = (xs.len().saturating_sub(1), ys.len().saturating_sub(1));
+        let need = cols * rows + CORNER_ROW;
+        if out.len() < need {
+            out.resize(need, 0.0);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if xs.len() <= CORNER_ROW && std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the processor has the features the function is
+            // compiled for (checked just above), the row fits the vectors
+            // and `out` has room for whole vectors past the last pixel.
+            return unsafe {
+                match xs.len().div_ceil(8) {
+                    0 | 1 => pixels_avx512::<1>(self, xs, ys, out),
+                    2 => pixels_avx512::<2>(self, xs, ys, out),
+                    _ => pixels_avx512::<3>(self, xs, ys, out),
+                }
+            };
+        }
+        pixels_scalar(self, xs, ys, corners, out);
+    }
+
     /// Bilinear interpolation in a cell of `rows` (from [`Self::rows`]).
     #[inline(always)]
     fn bilinear(rows: &[f64; 2 * (CORNER_CELLS + 1)], x: Coord, fy: f64) -> f64 {
@@ -618,6 +657,100 @@ impl CornerTable {
         let lo = rows[i] + x.f * (rows[i + 1] - rows[i]);
         let hi = rows[W + i] + x.f * (rows[W + i + 1] - rows[W + i]);
         lo + fy * (hi - lo)
+    }
+}
+
+/// [`CornerTable::pixels`], one corner at a time.
+fn pixels_scalar(
+    g: &CornerTable,
+    xs: &[Coord],
+    ys: &[Coord],
+    [a, b]: &mut [Vec<f64>; 2],
+    out: &mut [f64],
+) {
+    let cols = xs.len().saturating_sub(1);
+    let Some((&first, rest)) = ys.split_first() else {
+        return;
+    };
+    g.row(xs, first, a);
+    for (r, &y) in rest.iter().enumerate() {
+        g.row(xs, y, b);
+        let px = &mut out[r * cols..(r + 1) * cols];
+        for ((o, b), a) in px.iter_mut().zip(b.windows(2)).zip(a.windows(2)) {
+            *o = ((b[1] - b[0]) - (a[1] - a[0])).max(0.0);
+        }
+        std::mem::swap(a, b);
+    }
+}
+
+/// The most corners of a row [`CornerTable::pixels`] takes in vectors.
+const CORNER_ROW: usize = 24;
+
+/// [`CornerTable::pixels`] with AVX-512, `V` vectors of eight corners: each
+/// corner's four table values gathered, interpolated as
+/// [`CornerTable::bilinear`] does, the differences along a row by a shift
+/// of one lane, each pixel's value the difference of two rows' differences.
+///
+/// # Safety
+/// The processor must support AVX-512F, `xs` hold at most `8 V <=`
+/// [`CORNER_ROW`] corners and `out` room for `8 V` values past the last
+/// pixel.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2")]
+unsafe fn pixels_avx512<const V: usize>(
+    g: &CornerTable,
+    xs: &[Coord],
+    ys: &[Coord],
+    out: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    const W: usize = CORNER_CELLS + 1;
+    let cols = xs.len().saturating_sub(1);
+    let (mut idx, mut fx) = ([0i32; CORNER_ROW], [0.0; CORNER_ROW]);
+    for (k, x) in xs.iter().enumerate() {
+        // The clamp (a no-op, as in `bilinear`) keeps the gathers in the table.
+        idx[k] = x.i.min(CORNER_CELLS - 1) as i32;
+        fx[k] = x.f;
+    }
+    // SAFETY (the whole body): the caller guarantees the features and the
+    // room in `out`; every gathered index is below the last cell of a row
+    // pair of the table, which `rows` hands out whole.
+    unsafe {
+        let idx: [__m256i; V] =
+            std::array::from_fn(|v| _mm256_loadu_si256(idx.as_ptr().add(8 * v).cast()));
+        let fx: [__m512d; V] = std::array::from_fn(|v| _mm512_loadu_pd(fx.as_ptr().add(8 * v)));
+        let zero = _mm512_setzero_pd();
+        let mut prev = [zero; V];
+        for (r, &y) in ys.iter().enumerate() {
+            let rows = g.rows(y).as_ptr();
+            let fy = _mm512_set1_pd(y.f);
+            let corner: [__m512d; V] = std::array::from_fn(|v| {
+                let at = |p: *const f64| _mm512_i32gather_pd::<8>(idx[v], p.cast());
+                let (r00, r01) = (at(rows), at(rows.add(1)));
+                let (r10, r11) = (at(rows.add(W)), at(rows.add(W + 1)));
+                let lo = _mm512_add_pd(r00, _mm512_mul_pd(fx[v], _mm512_sub_pd(r01, r00)));
+                let hi = _mm512_add_pd(r10, _mm512_mul_pd(fx[v], _mm512_sub_pd(r11, r10)));
+                _mm512_add_pd(lo, _mm512_mul_pd(fy, _mm512_sub_pd(hi, lo)))
+            });
+            let diff: [__m512d; V] = std::array::from_fn(|v| {
+                let next = if v + 1 < V { corner[v + 1] } else { zero };
+                let shifted = _mm512_castsi512_pd(_mm512_alignr_epi64::<1>(
+                    _mm512_castpd_si512(next),
+                    _mm512_castpd_si512(corner[v]),
+                ));
+                _mm512_sub_pd(shifted, corner[v])
+            });
+            if r > 0 {
+                let o = out.as_mut_ptr().add((r - 1) * cols);
+                for v in 0..V {
+                    _mm512_storeu_pd(
+                        o.add(8 * v),
+                        _mm512_max_pd(_mm512_sub_pd(diff[v], prev[v]), zero),
+                    );
+                }
+            }
+            prev = diff;
+        }
     }
 }
 
@@ -789,6 +922,49 @@ mod tests {
                 );
             }
             assert!((plain_sum - plain.iter().sum::<f64>()).abs() < 1e-13 * f0);
+        }
+    }
+
+    #[test]
+    fn a_small_particles_pixels_telescope_on_every_path() {
+        // Corner grids of 1 to 24 corners a row (every vector count), over
+        // a particle's whole support and across it: the pixels add up to
+        // the mixed difference of G at the outer corners (to 1e-15, the
+        // pixels' rounding, and the 1e-17 of a clamped negative), and the
+        // vector path gives the plain one's bits.
+        let g = CornerTable::get();
+        let mut rng = discdiag_sim::rng::Rng::new(3);
+        for n in 1..=24 {
+            for _ in 0..20 {
+                let step = 4.4 / n as f64 * (0.5 + rng.uniform());
+                let (x0, y0) = (-2.2 + 0.3 * rng.uniform(), -2.2 + 0.3 * rng.uniform());
+                let ny = 1 + (n * 7) % 20;
+                let xs: Vec<Coord> = (0..n)
+                    .map(|k| CornerTable::coord(x0 + k as f64 * step))
+                    .collect();
+                let ys: Vec<Coord> = (0..ny)
+                    .map(|k| CornerTable::coord(y0 + k as f64 * step))
+                    .collect();
+                let (cols, rows) = (n - 1, ny - 1);
+                let mut plain = vec![0.0; cols * rows];
+                pixels_scalar(g, &xs, &ys, &mut Default::default(), &mut plain);
+                let mut fast = Vec::new();
+                g.pixels(&xs, &ys, &mut Default::default(), &mut fast);
+                assert_eq!(fast[..cols * rows], plain[..], "{n} x {ny} corners");
+                let corner = |x: Coord, y: Coord| {
+                    let mut out = Vec::new();
+                    g.row(&[x], y, &mut out);
+                    out[0]
+                };
+                let (xa, xb, ya, yb) = (xs[0], xs[n - 1], ys[0], ys[ny - 1]);
+                let want = corner(xb, yb) - corner(xa, yb) - corner(xb, ya) + corner(xa, ya);
+                let held: f64 = plain.iter().sum();
+                assert!(
+                    (held - want).abs() < 1e-15,
+                    "{n} x {ny}: {held} against {want}"
+                );
+                assert!(plain.iter().all(|&v| v >= 0.0));
+            }
         }
     }
 
