@@ -10,6 +10,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::fit;
+use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
@@ -280,8 +281,12 @@ pub fn vertical_in(
     snap: &Snapshot,
     params: &Params,
 ) -> Result<VerticalProfile> {
-    let origin = parts.origin(snap, params.centre)?;
-    vertical_on(parts, &snap.meta, &Frame::new(snap, origin, &[])?, params)
+    vertical_on(
+        parts,
+        &snap.meta,
+        &frame_in(parts, snap, params.centre, &[])?,
+        params,
+    )
 }
 
 /// [`vertical_in`] of the particles of `frame` (which gives the centre:
@@ -303,6 +308,21 @@ pub fn vertical_on(
         params.nz,
         params.zmax_in_h,
     )
+}
+
+/// [`profile_at`] of the `i`-th annulus of `axis`: at its mid-radius, over
+/// its whole width.
+pub(crate) fn annulus_profile(
+    parts: &dyn Particles,
+    frame: &Frame,
+    disc: &Disc,
+    axis: Axis,
+    i: usize,
+    nz: usize,
+    zmax_in_h: f64,
+) -> Result<VerticalProfile> {
+    let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
+    profile_at(parts, frame, disc, 0.5 * (lo + hi), hi - lo, nz, zmax_in_h)
 }
 
 /// [`vertical`] about a resolved centre (shared by the α diagnostics).
@@ -426,8 +446,12 @@ pub fn scale_heights_in(
     snap: &Snapshot,
     params: &AllParams,
 ) -> Result<ScaleHeights> {
-    let origin = parts.origin(snap, params.centre)?;
-    scale_heights_on(parts, &snap.meta, &Frame::new(snap, origin, &[])?, params)
+    scale_heights_on(
+        parts,
+        &snap.meta,
+        &frame_in(parts, snap, params.centre, &[])?,
+        params,
+    )
 }
 
 /// [`scale_heights_in`] of the particles of `frame` (which gives the
@@ -442,18 +466,7 @@ pub fn scale_heights_on(
     let disc = Disc::from_meta(meta, params.eos);
     let axis = parts.axis(&params.r, &frame.select(&[])?)?;
     let radii = (0..axis.n)
-        .map(|i| {
-            let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
-            profile_at(
-                parts,
-                frame,
-                &disc,
-                0.5 * (lo + hi),
-                hi - lo,
-                params.nz,
-                params.zmax_in_h,
-            )
-        })
+        .map(|i| annulus_profile(parts, frame, &disc, axis, i, params.nz, params.zmax_in_h))
         .collect::<Result<_>>()?;
     Ok(ScaleHeights { radii })
 }
