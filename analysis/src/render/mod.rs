@@ -301,7 +301,9 @@ fn grid_of(ext: [f64; 4], pixels: usize) -> Result<Grid> {
         )));
     }
     if pixels == 0 {
-        return Err(Error::Diagnostic("the pixel count must be at least 1".into()));
+        return Err(Error::Diagnostic(
+            "the pixel count must be at least 1".into(),
+        ));
     }
     let (w, h) = (x1 - x0, y1 - y0);
     let dx = w.max(h) / pixels as f64;
