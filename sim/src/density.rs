@@ -23,7 +23,7 @@ use thiserror::Error;
 
 use crate::kernel::{CubicSpline, SUPPORT};
 use crate::lanes::Lanes;
-use crate::neighbours::{KdTree, NeighbourLists};
+use crate::neighbours::{KdTree, NeighbourLists, batch_len};
 
 /// The gather radius is this factor above `2h`, so that a few Newton steps
 /// that increase `h` reuse the cached neighbour list.
@@ -559,20 +559,35 @@ pub fn solve_listed(
             targets: targets.len(),
         });
     }
-    targets
-        .par_iter()
+    // Written in place, batch by batch, each batch its own task: a
+    // collected `Result` would gather the pieces in a list and copy them
+    // once more on one thread.
+    let batch = batch_len(targets.len());
+    let unset = DensitySolution {
+        h: 0.0,
+        rho: 0.0,
+        omega: 0.0,
+        neighbours: 0,
+    };
+    let mut out = vec![unset; targets.len()];
+    out.par_chunks_mut(batch)
+        .zip(targets.par_chunks(batch))
         .enumerate()
-        .map_init(Cache::default, |cache, (k, &i)| {
-            let (x, m, h) = (positions[i], masses[i], h_guess[i]);
-            let listed = Listed {
-                lists,
-                k,
-                reach: SUPPORT * (lists.factor() * h),
-                walk: Walk { tree, masses, x },
-            };
-            solve_one(listed, (i, x, m, h), params, cache)
-        })
-        .collect()
+        .with_max_len(1)
+        .try_for_each_init(Cache::default, |cache, (c, (out, chunk))| {
+            for (l, (o, &i)) in out.iter_mut().zip(chunk).enumerate() {
+                let (x, m, h) = (positions[i], masses[i], h_guess[i]);
+                let listed = Listed {
+                    lists,
+                    k: c * batch + l,
+                    reach: SUPPORT * (lists.factor() * h),
+                    walk: Walk { tree, masses, x },
+                };
+                *o = solve_one(listed, (i, x, m, h), params, cache)?;
+            }
+            Ok(())
+        })?;
+    Ok(out)
 }
 
 /// Solves Eq. A8 at arbitrary points, each carrying mass `mass` (typically

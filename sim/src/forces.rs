@@ -523,6 +523,7 @@ fn listed_pair_forces(
         .zip(pairs.chunks[..used].par_iter_mut())
         .zip(targets.par_chunks(batch))
         .enumerate()
+        .with_max_len(1)
         .for_each(|(c, ((out, pc), chunk))| {
             let entries = (c * batch..c * batch + chunk.len())
                 .map(|k| lists.entries(k).0.len().next_multiple_of(4))

@@ -491,8 +491,13 @@ impl Simulation {
     fn fill_fluid(&mut self, predict: Option<(u64, f64)>) {
         let n = self.len();
         let needed: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
-        self.lists
-            .par_for_each_neighbour(|j| needed[j].store(true, Ordering::Relaxed));
+        // A flag is written once: the other workers' copies of its cache
+        // line stay valid while it is read for the other entries.
+        self.lists.par_for_each_neighbour(|j| {
+            if !needed[j].load(Ordering::Relaxed) {
+                needed[j].store(true, Ordering::Relaxed);
+            }
+        });
         let p = &mut self.state.particles;
         let (pos, mass, h, rho, omega, acc) = (&p.pos, &p.mass, &p.h, &p.rho, &p.omega, &p.acc);
         let (bins, eos) = (&self.bin, &self.state.params.eos);
@@ -504,6 +509,7 @@ impl Simulation {
             .zip(p.vel.par_chunks_mut(PASS_CHUNK))
             .zip(needed.par_chunks(PASS_CHUNK))
             .enumerate()
+            .with_max_len(1)
             .for_each(|(chunk, ((fs, vs), needed))| {
                 let items = fs.iter_mut().zip(vs).zip(needed).enumerate();
                 for (l, ((f, v), _)) in items.filter(|(_, (_, n))| n.load(Ordering::Relaxed)) {
@@ -611,6 +617,7 @@ impl Simulation {
         let kicked: Vec<KickedBatch> = active
             .par_chunks(batch)
             .enumerate()
+            .with_max_len(1)
             .map(|(c, chunk)| {
                 let pairs = (0..chunk.len()).map(|k| kicks.pairs(c * batch + k)).sum();
                 let mut reactions = Vec::with_capacity(pairs);
@@ -666,6 +673,7 @@ impl Simulation {
             .pos
             .par_chunks_mut(PASS_CHUNK)
             .zip(drift_vel.par_chunks(PASS_CHUNK))
+            .with_max_len(1)
             .map(|(xs, vs)| {
                 let mut any = false;
                 for (x, v) in xs.iter_mut().zip(vs) {

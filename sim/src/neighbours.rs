@@ -683,7 +683,11 @@ fn bounds(points: &[Point]) -> ([f64; 3], [f64; 3], f64) {
 
 /// Targets per parallel task in the loops over the active particles of a
 /// step: small enough that a few active particles still spread over every
-/// core, large enough to amortise the task.
+/// core, large enough to amortise the task. The loops make each batch a
+/// task of its own (`with_max_len(1)`), so that a worker that finishes
+/// early takes the next batch: rayon's adaptive splitting would hand each
+/// worker a few long runs of batches, and one of two workers would wait at
+/// the end of each loop.
 pub(crate) fn batch_len(targets: usize) -> usize {
     (targets / (8 * rayon::current_num_threads())).clamp(1, 256)
 }
@@ -1038,6 +1042,7 @@ impl NeighbourLists {
         self.chunks[..self.used]
             .par_iter_mut()
             .zip(groups.par_chunks(batch))
+            .with_max_len(1)
             .for_each(|(c, groups)| {
                 c.j.clear();
                 c.dx.iter_mut().for_each(Vec::clear);
@@ -1083,6 +1088,7 @@ impl NeighbourLists {
     pub fn par_for_each_neighbour(&self, f: impl Fn(usize) + Sync) {
         self.chunks[..self.used]
             .par_iter()
+            .with_max_len(1)
             .for_each(|c| c.j.iter().for_each(|&j| f(j as usize)));
     }
 
