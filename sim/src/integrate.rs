@@ -279,7 +279,7 @@ impl Simulation {
     pub fn advance_to(
         &mut self,
         t_end: f64,
-        mut on_step: impl FnMut(&StepInfo),
+        on_step: impl FnMut(&StepInfo),
     ) -> Result<(), SimError> {
         let t0 = self.state.time;
         if !(t_end.is_finite() && t_end > t0) {
@@ -288,6 +288,16 @@ impl Simulation {
                 to: t_end,
             });
         }
+        with_workers_awake(|| self.advance_steps(t_end, on_step))
+    }
+
+    /// The steps of [`Simulation::advance_to`] to the valid target `t_end`.
+    fn advance_steps(
+        &mut self,
+        t_end: f64,
+        mut on_step: impl FnMut(&StepInfo),
+    ) -> Result<(), SimError> {
+        let t0 = self.state.time;
         let dt_top = t_end - t0;
         let unit = dt_top / TI_END as f64;
         self.dt_range = (f64::INFINITY, 0.0);
@@ -743,6 +753,46 @@ impl Simulation {
             .retain(&keep)
             .map_err(|e| SimError::Internal(e.to_string()))
     }
+}
+
+/// Runs `f` while the other workers of the current thread pool poll the
+/// pool for work instead of going to sleep when they find none. A step
+/// alternates short serial parts with a handful of parallel loops; a worker
+/// that fell asleep in a serial part must be woken for the next loop, which
+/// on this virtual machine costs more than many small loops' share of the
+/// work. Only the scheduling changes: every loop splits its work as before.
+fn with_workers_awake<R>(f: impl FnOnce() -> R) -> R {
+    let helpers = rayon::current_num_threads().saturating_sub(1);
+    if helpers == 0 {
+        return f();
+    }
+    /// Ends the polling when `f` returns or unwinds.
+    struct Done<'a>(&'a AtomicBool);
+    impl Drop for Done<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Release);
+        }
+    }
+    let done = AtomicBool::new(false);
+    let caller = rayon::current_thread_index();
+    rayon::in_place_scope(|s| {
+        for _ in 0..helpers {
+            s.spawn(|_| {
+                // The caller itself may pick up a poller while it waits
+                // inside `f`; polling there would never end.
+                if caller.is_some() && rayon::current_thread_index() == caller {
+                    return;
+                }
+                while !done.load(Ordering::Acquire) {
+                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                        std::hint::spin_loop();
+                    }
+                }
+            });
+        }
+        let _done = Done(&done);
+        f()
+    })
 }
 
 /// Whether `x` lies closer to the origin than the radius whose square is
