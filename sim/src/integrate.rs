@@ -777,22 +777,41 @@ fn with_workers_awake<R>(f: impl FnOnce() -> R) -> R {
     let caller = rayon::current_thread_index();
     rayon::in_place_scope(|s| {
         for _ in 0..helpers {
-            s.spawn(|_| {
-                // The caller itself may pick up a poller while it waits
-                // inside `f`; polling there would never end.
-                if caller.is_some() && rayon::current_thread_index() == caller {
-                    return;
-                }
-                while !done.load(Ordering::Acquire) {
-                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                        std::hint::spin_loop();
-                    }
-                }
-            });
+            s.spawn(|s| poll(s, &done, caller));
         }
         let _done = Done(&done);
         f()
     })
+}
+
+/// Empty polling rounds after which a poller hands over to a new one
+/// (a millisecond or two).
+const POLL_ROUNDS: u32 = 2_000;
+
+/// Executes the pool's work as it comes until `done`. A worker may pick up
+/// a poller while it waits inside one of the run's own tasks, which would
+/// then wait for the poller: so after [`POLL_ROUNDS`] empty rounds the
+/// poller returns, leaving a new one queued, and the task it interrupted
+/// resumes. The caller of the run never polls (it would wait for itself).
+fn poll<'s>(s: &rayon::Scope<'s>, done: &'s AtomicBool, caller: Option<usize>) {
+    if caller.is_some() && rayon::current_thread_index() == caller {
+        return;
+    }
+    let mut idle = 0;
+    while !done.load(Ordering::Acquire) {
+        if rayon::yield_now() == Some(rayon::Yield::Executed) {
+            idle = 0;
+        } else if idle == POLL_ROUNDS {
+            s.spawn(move |s| poll(s, done, caller));
+            return;
+        } else {
+            // Leaves the core to any other runnable thread (on a loaded
+            // machine, possibly the run's own caller); returns at once
+            // on a free core.
+            idle += 1;
+            std::thread::yield_now();
+        }
+    }
 }
 
 /// Whether `x` lies closer to the origin than the radius whose square is
