@@ -279,7 +279,7 @@ impl Simulation {
     pub fn advance_to(
         &mut self,
         t_end: f64,
-        mut on_step: impl FnMut(&StepInfo),
+        on_step: impl FnMut(&StepInfo),
     ) -> Result<(), SimError> {
         let t0 = self.state.time;
         if !(t_end.is_finite() && t_end > t0) {
@@ -288,6 +288,16 @@ impl Simulation {
                 to: t_end,
             });
         }
+        with_workers_awake(|| self.advance_steps(t_end, on_step))
+    }
+
+    /// The steps of [`Simulation::advance_to`] to the valid target `t_end`.
+    fn advance_steps(
+        &mut self,
+        t_end: f64,
+        mut on_step: impl FnMut(&StepInfo),
+    ) -> Result<(), SimError> {
+        let t0 = self.state.time;
         let dt_top = t_end - t0;
         let unit = dt_top / TI_END as f64;
         self.dt_range = (f64::INFINITY, 0.0);
@@ -491,8 +501,13 @@ impl Simulation {
     fn fill_fluid(&mut self, predict: Option<(u64, f64)>) {
         let n = self.len();
         let needed: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
-        self.lists
-            .par_for_each_neighbour(|j| needed[j].store(true, Ordering::Relaxed));
+        // A flag is written once: the other workers' copies of its cache
+        // line stay valid while it is read for the other entries.
+        self.lists.par_for_each_neighbour(|j| {
+            if !needed[j].load(Ordering::Relaxed) {
+                needed[j].store(true, Ordering::Relaxed);
+            }
+        });
         let p = &mut self.state.particles;
         let (pos, mass, h, rho, omega, acc) = (&p.pos, &p.mass, &p.h, &p.rho, &p.omega, &p.acc);
         let (bins, eos) = (&self.bin, &self.state.params.eos);
@@ -504,6 +519,7 @@ impl Simulation {
             .zip(p.vel.par_chunks_mut(PASS_CHUNK))
             .zip(needed.par_chunks(PASS_CHUNK))
             .enumerate()
+            .with_max_len(1)
             .for_each(|(chunk, ((fs, vs), needed))| {
                 let items = fs.iter_mut().zip(vs).zip(needed).enumerate();
                 for (l, ((f, v), _)) in items.filter(|(_, (_, n))| n.load(Ordering::Relaxed)) {
@@ -611,6 +627,7 @@ impl Simulation {
         let kicked: Vec<KickedBatch> = active
             .par_chunks(batch)
             .enumerate()
+            .with_max_len(1)
             .map(|(c, chunk)| {
                 let pairs = (0..chunk.len()).map(|k| kicks.pairs(c * batch + k)).sum();
                 let mut reactions = Vec::with_capacity(pairs);
@@ -666,6 +683,7 @@ impl Simulation {
             .pos
             .par_chunks_mut(PASS_CHUNK)
             .zip(drift_vel.par_chunks(PASS_CHUNK))
+            .with_max_len(1)
             .map(|(xs, vs)| {
                 let mut any = false;
                 for (x, v) in xs.iter_mut().zip(vs) {
@@ -734,6 +752,65 @@ impl Simulation {
         self.tree
             .retain(&keep)
             .map_err(|e| SimError::Internal(e.to_string()))
+    }
+}
+
+/// Runs `f` while the other workers of the current thread pool poll the
+/// pool for work instead of going to sleep when they find none. A step
+/// alternates short serial parts with a handful of parallel loops; a worker
+/// that fell asleep in a serial part must be woken for the next loop, which
+/// on this virtual machine costs more than many small loops' share of the
+/// work. Only the scheduling changes: every loop splits its work as before.
+fn with_workers_awake<R>(f: impl FnOnce() -> R) -> R {
+    let helpers = rayon::current_num_threads().saturating_sub(1);
+    if helpers == 0 {
+        return f();
+    }
+    /// Ends the polling when `f` returns or unwinds.
+    struct Done<'a>(&'a AtomicBool);
+    impl Drop for Done<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Release);
+        }
+    }
+    let done = AtomicBool::new(false);
+    let caller = rayon::current_thread_index();
+    rayon::in_place_scope(|s| {
+        for _ in 0..helpers {
+            s.spawn(|s| poll(s, &done, caller));
+        }
+        let _done = Done(&done);
+        f()
+    })
+}
+
+/// Empty polling rounds after which a poller hands over to a new one
+/// (a millisecond or two).
+const POLL_ROUNDS: u32 = 2_000;
+
+/// Executes the pool's work as it comes until `done`. A worker may pick up
+/// a poller while it waits inside one of the run's own tasks, which would
+/// then wait for the poller: so after [`POLL_ROUNDS`] empty rounds the
+/// poller returns, leaving a new one queued, and the task it interrupted
+/// resumes. The caller of the run never polls (it would wait for itself).
+fn poll<'s>(s: &rayon::Scope<'s>, done: &'s AtomicBool, caller: Option<usize>) {
+    if caller.is_some() && rayon::current_thread_index() == caller {
+        return;
+    }
+    let mut idle = 0;
+    while !done.load(Ordering::Acquire) {
+        if rayon::yield_now() == Some(rayon::Yield::Executed) {
+            idle = 0;
+        } else if idle == POLL_ROUNDS {
+            s.spawn(move |s| poll(s, done, caller));
+            return;
+        } else {
+            // Leaves the core to any other runnable thread (on a loaded
+            // machine, possibly the run's own caller); returns at once
+            // on a free core.
+            idle += 1;
+            std::thread::yield_now();
+        }
     }
 }
 
