@@ -5,6 +5,7 @@ mod common;
 
 use common::{assert_clear_error, discdiag, fixture};
 
+use std::path::Path;
 use std::process::Output;
 
 use discdiag_analysis::io::{self, WriteOptions};
@@ -347,4 +348,255 @@ fn av_flags_are_one_set_refused_alike_before_any_work() {
         "--beta: alpha_cont (Eqs. 7-8) does not depend on beta",
     );
     assert!(!o.exists());
+}
+
+/// A flag value no measurement can have (a zero count, a negative radius,
+/// a NaN or an out-of-range bound) stops the command with one line naming
+/// it, before any output is written, rather than being replaced by another
+/// value or passed through to a result.
+#[test]
+fn impossible_flag_values_are_refused_and_nothing_is_written() {
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, png) = (dir.path().join("o.csv"), dir.path().join("o.png"));
+    let outs = ["-o", csv.to_str().unwrap(), "--plot", png.to_str().unwrap()];
+    let cases: [(&[&str], &str); 14] = [
+        (
+            &["sigma", "--bins", "0"],
+            "the number of bins must be at least 1",
+        ),
+        (
+            &["mach", "--bins", "0"],
+            "the number of bins must be at least 1",
+        ),
+        (
+            &["profile", "--quantity", "vz", "--bins", "0"],
+            "the number of bins must be at least 1",
+        ),
+        (
+            &["sigma", "--rmin=-1"],
+            "radial range from R = -1: a cylindrical radius is never negative",
+        ),
+        (
+            &["mach", "--zmid-in-H", "NaN"],
+            "|z| < NaN H needs a positive, finite half-height (--zmid-in-H)",
+        ),
+        (
+            &["reynolds", "--zmid-in-H=-1"],
+            "|z| < -1 H needs a positive, finite half-height",
+        ),
+        (
+            &["fit-alpha", "--max-rel-err", "NaN"],
+            "--max-rel-err NaN: the bound on the relative error must be a positive number",
+        ),
+        (
+            &["fit-alpha", "--min-chi2-p", "2"],
+            "--min-chi2-p 2: the bound on the chi^2 p-value must be within [0, 1]",
+        ),
+        (
+            &["pdf", "--b", "0"],
+            "b = 0 of Eq. 26 (sigma_p^2 = ln(1 + b^2 Ma^2)) must be a positive number",
+        ),
+        (&["pdf", "--b", "NaN"], "b = NaN of Eq. 26"),
+        (
+            &["alpha-cont", "--av", "mg83", "--alpha=-1"],
+            "--alpha: artificial viscosity: alpha = -1 is invalid",
+        ),
+        (
+            &["vr-map", "--min-n", "99999999"],
+            "no R-z cell of the v_R map holds at least 99999999 particles",
+        ),
+        // The panel's radius, when given, must be one its profile is fitted at.
+        (
+            &["sigma", "--panel-r", "NaN"],
+            "--panel-r: annulus R = NaN ± 0.1: need 0 < dR < 2R",
+        ),
+        (
+            &["sigma", "--panel-r", "100"],
+            "--panel-r: no particles at R in [99.9000, 100.1000)",
+        ),
+    ];
+    for (args, why) in cases {
+        let run = discdiag(&[&args[..1], &[s], &args[1..], &outs].concat());
+        assert_clear_error(&run, why);
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "{args:?} left {left:?}");
+    }
+    // A count the user gives is kept, not raised to the four-bin floor of
+    // the default range.
+    let run = discdiag(&["sigma", s, "--bins", "2", "-o", csv.to_str().unwrap()]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert_eq!(common::csv(&csv).1.len(), 2);
+}
+
+/// A device never ends like a file: it is refused at once, not copied to a
+/// temporary file until the disk (or a tmpfs' memory) is full.
+#[test]
+fn a_device_given_as_a_snapshot_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.h5");
+    for dev in ["/dev/zero", "/dev/urandom"] {
+        let start = std::time::Instant::now();
+        let err = assert_clear_error(
+            &discdiag(&["info", dev]),
+            "is a device, not a snapshot file",
+        );
+        assert!(err.starts_with(&format!("error: {dev}: ")), "{err}");
+        assert_clear_error(
+            &discdiag(&["convert", dev, "-o", out.to_str().unwrap()]),
+            "is a device",
+        );
+        assert!(
+            start.elapsed().as_secs() < 20,
+            "{dev}: took {:?}",
+            start.elapsed()
+        );
+        assert!(!out.exists());
+    }
+}
+
+/// A command with several outputs checks every one before writing any: an
+/// output in a missing directory, or a figure in physical units of a
+/// snapshot without units, fails with nothing written (not the table
+/// first and then the error).
+#[test]
+fn an_output_that_cannot_be_written_stops_the_command_before_any_output() {
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let at = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let (csv, png, missing) = (at("o.csv"), at("o.png"), at("missing/o.png"));
+    let file = at("file");
+    std::fs::write(&file, b"").unwrap();
+    let under_file = format!("{file}/o.npy");
+    let npy = at("missing/o.npy");
+    let h5 = at("missing/o.h5");
+    let parquet = fixture("arrow/disc2k_pyarrow.parquet");
+    let cases: [(Vec<&str>, String); 5] = [
+        (
+            vec!["sigma", s, "-o", &csv, "--plot", &missing],
+            format!("{missing}: no directory {} to write it in", at("missing")),
+        ),
+        (
+            vec!["render", s, "--pixels", "8", "-o", &png, "-o", &npy],
+            format!("{npy}: no directory {} to write it in", at("missing")),
+        ),
+        (
+            vec!["render", s, "--pixels", "8", "-o", &png, "-o", &under_file],
+            format!("{under_file}: {file} is not a directory"),
+        ),
+        (
+            vec!["convert", s, "-o", &h5],
+            format!("{h5}: no directory {} to write it in", at("missing")),
+        ),
+        (
+            vec![
+                "sigma",
+                parquet.to_str().unwrap(),
+                "-o",
+                &csv,
+                "--plot",
+                &png,
+                "--physical",
+            ],
+            "--physical: the snapshot records no units".into(),
+        ),
+    ];
+    for (args, why) in &cases {
+        assert_clear_error(&discdiag(args), why);
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(left, ["file"], "{args:?} left {left:?}");
+    }
+}
+
+/// A series of two runs' snapshots (their headers record two run ids) is
+/// refused by every command that combines snapshots, naming both files,
+/// as `report` refuses it: D_T would follow particle ids across runs and
+/// Mdot_0 difference their accreted masses. Snapshots of one run pass.
+#[test]
+fn a_series_of_two_runs_is_refused_by_every_series_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, run: &str, t: f64| {
+        let mut snap = discdiag_analysis::synthetic::disc(3000, 5, t).unwrap();
+        snap.meta.parameters.insert(Meta::RUN_ID.into(), run.into());
+        let p = dir.path().join(name);
+        io::write(&p, &snap, &WriteOptions::default()).unwrap();
+        p.to_string_lossy().into_owned()
+    };
+    let (a1, a2, b2) = (
+        write("a1.h5", "aaaa", 1.0),
+        write("a2.h5", "aaaa", 2.0),
+        write("b2.h5", "bbbb", 2.0),
+    );
+    let out = dir.path().join("o.csv");
+    let o = out.to_str().unwrap();
+    let series: [&[&str]; 9] = [
+        &["mdot", "--central"],
+        &["diffusion", "--R", "2"],
+        &["fit-alpha"],
+        &["alpha-rs"],
+        &["mach-fluct"],
+        &["anisotropy"],
+        &["spectrum"],
+        &["pdf"],
+        &["report"],
+    ];
+    for cmd in series {
+        let o = if cmd[0] == "report" {
+            dir.path().join("rep").to_string_lossy().into_owned()
+        } else {
+            o.to_string()
+        };
+        let err = assert_clear_error(
+            &discdiag(
+                &[
+                    &cmd[..1],
+                    &[a1.as_str(), b2.as_str()],
+                    &cmd[1..],
+                    &["-o", &o],
+                ]
+                .concat(),
+            ),
+            &format!(
+                "error: {b2}: from another run than {a1} (run id bbbb, not aaaa); give the snapshots of one run"
+            ),
+        );
+        assert!(!Path::new(&o).exists(), "{cmd:?}: {err}");
+    }
+    let run = discdiag(&["mdot", "--central", &a1, &a2, "-o", o]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
+/// An output whose name fits the file system (250 bytes and an extension)
+/// is written: its temporary name, longer by a dot, a kind and a process
+/// id, used to exceed the 255-byte limit and refuse it.
+#[test]
+fn an_output_with_a_name_near_the_limit_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    let name = "a".repeat(250);
+    for (cmd, ext) in [("sigma", "csv"), ("convert", "h5")] {
+        let out = dir.path().join(format!("{name}.{ext}"));
+        let run = discdiag(&[cmd, s, "-o", out.to_str().unwrap()]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        assert!(out.exists());
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
 }

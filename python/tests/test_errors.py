@@ -2,12 +2,15 @@
 the command line's one-line message; the GIL is released during a
 computation, and Ctrl-C interrupts one promptly."""
 
+import math
 import subprocess
 import sys
 import textwrap
 import threading
 import time
 
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 
 import discdiag
@@ -52,6 +55,13 @@ def test_diagnostic_errors_raise_valueerror_with_the_cli_message(cli, phantom):
         (lambda: discdiag.spectrum(phantom, points=4), ["spectrum", f, "--points", 4]),
         (lambda: discdiag.vertical(phantom, R=50.0), ["vertical", f, "--R", 50]),
         (lambda: discdiag.profile(phantom, "vq^2"), ["profile", f, "--quantity", "vq^2"]),
+        # Values no measurement can have, refused rather than replaced.
+        (lambda: discdiag.sigma(phantom, bins=0), ["sigma", f, "--bins", 0]),
+        (lambda: discdiag.sigma(phantom, rmin=-1.0), ["sigma", f, "--rmin=-1"]),
+        (lambda: discdiag.mach(phantom, zmid_in_H=math.nan), ["mach", f, "--zmid-in-H", "NaN"]),
+        (lambda: discdiag.fit_alpha(phantom, min_chi2_p=2.0), ["fit-alpha", f, "--min-chi2-p", 2]),
+        (lambda: discdiag.pdf(phantom, b=0.0), ["pdf", f, "--b", 0]),
+        (lambda: discdiag.vr_map(phantom, min_n=10**8), ["vr-map", f, "--min-n", 10**8]),
     ]
     for call, args in cases:
         with pytest.raises(ValueError) as e:
@@ -131,3 +141,27 @@ def test_ctrl_c_interrupts_a_long_computation():
     word, *elapsed = p.stdout.split()
     assert word == "interrupted", p.stdout + p.stderr
     assert float(elapsed[0]) < 0.5 + 0.5, elapsed
+
+
+def test_a_series_of_two_runs_raises_valueerror_as_the_cli_refuses_it(cli, tmp_path):
+    """Snapshots whose headers record two run ids are not one series:
+    every diagnostic over snapshots refuses them with the command line's
+    message (Mdot_0 would difference two runs' accreted masses)."""
+    t = pa.table(discdiag.read(PHANTOM))
+    paths = []
+    for name, run, time in [("a.parquet", "aaaa", 1.0), ("b.parquet", "bbbb", 2.0)]:
+        snap = discdiag.from_arrow(t, meta={"time": time, "parameters": {"run_id": run}})
+        pq.write_table(pa.table(snap), tmp_path / name)
+        paths.append(tmp_path / name)
+    a, b = paths
+    message = cli.error("alpha-rs", a, b)
+    assert message == f"{b}: from another run than {a} (run id bbbb, not aaaa); give the snapshots of one run"
+    for call in [
+        lambda: discdiag.alpha_rs([a, b]),
+        lambda: discdiag.fit_alpha([a, b]),
+        lambda: discdiag.mdot([a, b], central=True),
+        lambda: discdiag.spectrum([a, b]),
+    ]:
+        with pytest.raises(ValueError) as e:
+            call()
+        assert str(e.value) == message
