@@ -382,80 +382,6 @@ impl Snapshot {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn cols(n: usize) -> Columns {
-        let f = |k: f64| (0..n).map(|i| k + i as f64).collect::<Vec<_>>();
-        Columns {
-            id: Some((1..=n as u64).collect()),
-            x: f(0.0),
-            y: f(1.0),
-            z: f(2.0),
-            v: None,
-            m: vec![1e-3; n],
-            h: f(0.5),
-            ..Columns::default()
-        }
-    }
-
-    #[test]
-    fn h_range_and_common_mass_scan_the_columns() {
-        let snap = |c| Snapshot::from_columns(c, Meta::default()).unwrap();
-        // h of cols(3) is 0.5, 1.5, 2.5; every mass is 1e-3.
-        assert_eq!(snap(cols(3)).h_range(), Some((0.5, 2.5)));
-        assert_eq!(snap(cols(3)).common_mass(), Some(1e-3));
-        let mut c = cols(3);
-        c.m[2] = 2e-3;
-        assert_eq!(snap(c).common_mass(), None);
-    }
-
-    #[test]
-    fn columns_are_moved_not_copied() {
-        let c = cols(10);
-        let ptr = c.x.as_ptr();
-        let s = Snapshot::from_columns(c, Meta::default()).unwrap();
-        assert_eq!(s.f64s("x").unwrap().as_ptr(), ptr);
-        assert_eq!(s.column_names(), ["id", "x", "y", "z", "m", "h"]);
-    }
-
-    #[test]
-    fn non_finite_and_non_positive_h_are_rejected() {
-        let mut c = cols(4);
-        c.y[2] = f64::NAN;
-        let e = Snapshot::from_columns(c, Meta::default()).unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "column `y`: particle 2 has the non-finite value NaN"
-        );
-        let mut c = cols(4);
-        c.h[3] = 0.0;
-        let e = Snapshot::from_columns(c, Meta::default()).unwrap_err();
-        assert!(e.to_string().contains("particle 3"), "{e}");
-    }
-
-    #[test]
-    fn retain_compacts_every_column() {
-        let mut c = cols(5);
-        c.retain(&[true, false, true, false, true]);
-        assert_eq!(c.id.as_deref(), Some(&[1, 3, 5][..]));
-        assert_eq!(c.x, [0.0, 2.0, 4.0]);
-        assert_eq!(c.h, [0.5, 2.5, 4.5]);
-    }
-
-    #[test]
-    fn projection_keeps_required_and_names_missing() {
-        let s = Snapshot::from_columns(cols(3), Meta::default()).unwrap();
-        let p = s.project(&[]).unwrap();
-        assert_eq!(p.column_names(), ["x", "y", "z", "m", "h"]);
-        assert_eq!(
-            s.project(&["vx"]).unwrap_err().to_string(),
-            "the snapshot has no column `vx`"
-        );
-    }
-}
-
 /// Which run a snapshot comes from, as far as its header tells: the run's
 /// id when the header records one (every snapshot of `discdiag simulate`),
 /// else its particles counted with those accreted (a number accretion
@@ -539,5 +465,79 @@ impl OneRun {
                 None => Ok(()),
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cols(n: usize) -> Columns {
+        let f = |k: f64| (0..n).map(|i| k + i as f64).collect::<Vec<_>>();
+        Columns {
+            id: Some((1..=n as u64).collect()),
+            x: f(0.0),
+            y: f(1.0),
+            z: f(2.0),
+            v: None,
+            m: vec![1e-3; n],
+            h: f(0.5),
+            ..Columns::default()
+        }
+    }
+
+    #[test]
+    fn h_range_and_common_mass_scan_the_columns() {
+        let snap = |c| Snapshot::from_columns(c, Meta::default()).unwrap();
+        // h of cols(3) is 0.5, 1.5, 2.5; every mass is 1e-3.
+        assert_eq!(snap(cols(3)).h_range(), Some((0.5, 2.5)));
+        assert_eq!(snap(cols(3)).common_mass(), Some(1e-3));
+        let mut c = cols(3);
+        c.m[2] = 2e-3;
+        assert_eq!(snap(c).common_mass(), None);
+    }
+
+    #[test]
+    fn columns_are_moved_not_copied() {
+        let c = cols(10);
+        let ptr = c.x.as_ptr();
+        let s = Snapshot::from_columns(c, Meta::default()).unwrap();
+        assert_eq!(s.f64s("x").unwrap().as_ptr(), ptr);
+        assert_eq!(s.column_names(), ["id", "x", "y", "z", "m", "h"]);
+    }
+
+    #[test]
+    fn non_finite_and_non_positive_h_are_rejected() {
+        let mut c = cols(4);
+        c.y[2] = f64::NAN;
+        let e = Snapshot::from_columns(c, Meta::default()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "column `y`: particle 2 has the non-finite value NaN"
+        );
+        let mut c = cols(4);
+        c.h[3] = 0.0;
+        let e = Snapshot::from_columns(c, Meta::default()).unwrap_err();
+        assert!(e.to_string().contains("particle 3"), "{e}");
+    }
+
+    #[test]
+    fn retain_compacts_every_column() {
+        let mut c = cols(5);
+        c.retain(&[true, false, true, false, true]);
+        assert_eq!(c.id.as_deref(), Some(&[1, 3, 5][..]));
+        assert_eq!(c.x, [0.0, 2.0, 4.0]);
+        assert_eq!(c.h, [0.5, 2.5, 4.5]);
+    }
+
+    #[test]
+    fn projection_keeps_required_and_names_missing() {
+        let s = Snapshot::from_columns(cols(3), Meta::default()).unwrap();
+        let p = s.project(&[]).unwrap();
+        assert_eq!(p.column_names(), ["x", "y", "z", "m", "h"]);
+        assert_eq!(
+            s.project(&["vx"]).unwrap_err().to_string(),
+            "the snapshot has no column `vx`"
+        );
     }
 }
