@@ -21,7 +21,11 @@ Best of 5 (discdiag) and of 3 (sarracen, after one call that compiles its
 numba kernels) at 512 x 512, best of 2 and 1 at 4096 x 4096, on the
 page-cached file.
 
-Usage: python3 scripts/bench_render.py N   (needs discdiag built in
+With `density` after N, the disc's h are those of its midplane density
+(compare_sarracen.write_dump's h_from_density: 0.3 to 3 pixels of 512,
+as a real disc of N = 1e6 has) instead of 0.05 R (0.6 to 12 pixels).
+
+Usage: python3 scripts/bench_render.py N [density]   (needs discdiag built in
 release, `pip install ./python`, and sarracen, matplotlib)
 """
 import os
@@ -88,7 +92,7 @@ def main():
 
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "synthetic_00000")
-        write_dump(path, n)
+        write_dump(path, n, h_from_density="density" in sys.argv[2:])
         snap = discdiag.read(path)
         sdf = sarracen.read_phantom(path)
     sdf.calc_density()

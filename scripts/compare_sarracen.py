@@ -34,7 +34,11 @@ def tags(names):
     return b"".join(t.ljust(16).encode() for t in names)
 
 
-def write_dump(path, n):
+def write_dump(path, n, h_from_density=False):
+    """The synthetic disc: R uniform in [0.2, 4] (so Sigma ~ 1/R), H = 0.05
+    R^1.25, Keplerian. h = 0.05 R, or with `h_from_density` the h of
+    hfact = 1.14 at the disc's midplane density (about 0.3 to 3 pixels of
+    512 over [-4.2, 4.2]^2 at N = 1e6, as a real disc of that N has)."""
     rng = np.random.default_rng(1)
     r = 0.2 + 3.8 * rng.random(n)
     phi = 2 * np.pi * rng.random(n)
@@ -42,7 +46,12 @@ def write_dump(path, n):
         "x": r * np.cos(phi), "y": r * np.sin(phi), "z": 0.05 * r * rng.standard_normal(n) * r**0.25,
         "vx": -np.sin(phi) / np.sqrt(r), "vy": np.cos(phi) / np.sqrt(r), "vz": np.zeros(n),
     }
-    cols4 = {"h": (0.05 * r).astype("<f4"), "alpha": np.ones(n, "<f4"),
+    if h_from_density:
+        volume = np.sqrt(2 * np.pi) * 0.05 * r**1.25 * 2 * np.pi * r * 3.8 / n
+        h = 1.14 * volume ** (1 / 3)
+    else:
+        h = 0.05 * r
+    cols4 = {"h": h.astype("<f4"), "alpha": np.ones(n, "<f4"),
              "divv": np.zeros(n, "<f4"), "dt": np.full(n, 0.01, "<f4")}
     with open(path, "wb") as f:
         record(f, np.array([60769], "<i4").tobytes() + np.array([60878.0], "<f8").tobytes()
