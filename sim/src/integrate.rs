@@ -322,7 +322,7 @@ impl Simulation {
 
         let mut ti = 0u64;
         while ti < TI_END && !self.state.particles.is_empty() {
-            let (ti_next, active) = self
+            let (ti_next, mut active) = self
                 .ends
                 .pop_first()
                 .ok_or_else(|| SimError::Internal("no particle's step ends".into()))?;
@@ -339,6 +339,7 @@ impl Simulation {
             self.predict_h(&active, ti, unit);
             if 2 * active.len() >= self.len() {
                 self.tree = build_tree(&self.state, self.step)?;
+                self.renumber(&mut active);
             } else {
                 self.refit()?;
             }
@@ -390,20 +391,37 @@ impl Simulation {
         self.state.particles.len()
     }
 
-    /// Sorts the particles into tree order (better memory locality for the
-    /// neighbour loops) and rebuilds the tree.
+    /// Builds the tree and sorts the particles into its order.
     fn reorder(&mut self) -> Result<(), SimError> {
-        let order = build_tree(&self.state, self.step)?.order().to_vec();
+        self.tree = build_tree(&self.state, self.step)?;
+        self.renumber(&mut []);
+        Ok(())
+    }
+
+    /// Renumbers the particles in the order of the current tree, so that
+    /// the neighbours of a leaf lie close in memory (the neighbour loops
+    /// gather them): every per-particle array is permuted, and the step
+    /// ends and `active` (left ascending) renumbered.
+    fn renumber(&mut self, active: &mut [usize]) {
+        let order = self.tree.renumber_by_slot();
+        let mut renumbered = vec![0; order.len()];
+        for (k, &i) in order.iter().enumerate() {
+            renumbered[i] = k;
+        }
         self.state.particles.permute(&order);
         state::permute(&mut self.drift_vel, &order);
         state::permute(&mut self.start_vel, &order);
         state::permute(&mut self.bin, &order);
         state::permute(&mut self.ti_begin, &order);
         state::permute(&mut self.ti_end, &order);
+        state::permute(&mut self.active_now, &order);
         state::permute(&mut self.dh_dt, &order);
         state::permute(&mut self.dh_dt_before, &order);
-        self.tree = build_tree(&self.state, self.step)?;
-        Ok(())
+        self.ends.renumber(&renumbered);
+        for i in active.iter_mut() {
+            *i = renumbered[*i];
+        }
+        active.sort_unstable();
     }
 
     /// Refits the tree to the current positions and smoothing lengths.
@@ -839,6 +857,15 @@ impl StepEnds {
             }
         }
         self.0.retain(|_, particles| !particles.is_empty());
+    }
+
+    /// Renumbers every particle `i` as `renumbered[i]`.
+    fn renumber(&mut self, renumbered: &[usize]) {
+        for particles in self.0.values_mut() {
+            for i in particles.iter_mut() {
+                *i = renumbered[*i];
+            }
+        }
     }
 
     /// Files particle `i` under step end `t`.

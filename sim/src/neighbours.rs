@@ -364,6 +364,16 @@ impl KdTree {
         Ok(())
     }
 
+    /// Renumbers the points by their slots, so that point `k` is the one
+    /// in slot `k` (tree order), and returns the former index of each:
+    /// arrays indexed as the build arrays are renumbered alike by
+    /// `new[k] = old[order[k]]`. The tree itself is unchanged.
+    pub fn renumber_by_slot(&mut self) -> Vec<usize> {
+        let order = std::mem::replace(&mut self.index, (0..self.points.len()).collect());
+        self.leaf = order.iter().map(|&i| self.leaf[i]).collect();
+        order
+    }
+
     /// Number of points in the tree.
     pub fn len(&self) -> usize {
         self.points.len()
@@ -1359,6 +1369,52 @@ mod tests {
                 r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
             });
             assert_eq!(s, sb);
+        }
+    }
+
+    #[test]
+    fn renumbered_by_slot_the_tree_serves_the_permuted_points() {
+        let (pos, h) = random_set(2000, 41);
+        let b = PeriodicBox::new([Some((0.0, 1.0)), None, None]).unwrap();
+        let mut tree = KdTree::build(&pos, &h, b).unwrap();
+        let order = tree.renumber_by_slot();
+        let mut seen = vec![false; pos.len()];
+        order.iter().for_each(|&i| seen[i] = true);
+        assert!(seen.iter().all(|&s| s), "order is a permutation");
+        assert!(tree.order().iter().enumerate().all(|(k, &i)| k == i));
+        let pos: Vec<[f64; 3]> = order.iter().map(|&i| pos[i]).collect();
+        let h: Vec<f64> = order.iter().map(|&i| h[i]).collect();
+        for i in (0..pos.len()).step_by(37) {
+            let s = found(|f| tree.symmetric(pos[i], h[i], f));
+            let sb = brute_force(&pos, &b, pos[i], |j, r2| {
+                r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
+            });
+            assert_eq!(s, sb, "particle {i}");
+        }
+        // The renumbered points' lists match the brute-force ones as well
+        // (the lists read the leaves through the renumbered `leaf`), and a
+        // refit with the renumbered arrays keeps every query exact.
+        let targets: Vec<usize> = (0..pos.len()).step_by(7).collect();
+        let mut lists = NeighbourLists::default();
+        lists.fill(&tree, &pos, &h, &targets, 1.0);
+        for (k, &i) in targets.iter().enumerate() {
+            let listed = found(|f| lists.for_each(k, f));
+            let sb = brute_force(&pos, &b, pos[i], |j, r2| {
+                r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
+            });
+            assert_eq!(listed, sb, "target {i}");
+        }
+        let moved: Vec<[f64; 3]> = pos
+            .iter()
+            .map(|x| [x[0] + 0.01, x[1], x[2] - 0.02])
+            .collect();
+        tree.refit(&moved, &h).unwrap();
+        for i in (0..pos.len()).step_by(53) {
+            let s = found(|f| tree.symmetric(moved[i], h[i], f));
+            let sb = brute_force(&moved, &b, moved[i], |j, r2| {
+                r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
+            });
+            assert_eq!(s, sb, "moved particle {i}");
         }
     }
 
