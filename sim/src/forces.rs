@@ -150,11 +150,13 @@ impl Star {
 }
 
 /// What the force loop needs of one particle (of any particle: targets and
-/// neighbours alike).
+/// neighbours alike). The fields a neighbour's pair term reads come first,
+/// in rows of four `f64`, so that the four-lane force loop loads them as
+/// three aligned rows per neighbour (one cache line and half of the next)
+/// and transposes them into one register per field.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(64))]
 pub struct FluidParticle {
-    /// Position.
-    pub x: [f64; 3],
     /// Velocity (predicted to the current time for inactive particles).
     pub v: [f64; 3],
     /// Mass.
@@ -167,15 +169,19 @@ pub struct FluidParticle {
     pub c: f64,
     /// `P / (Omega rho^2)`, the particle's factor in the pressure term of Eq. 1.
     pub p_term: f64,
-    /// Time-step bin (larger = shorter step); the force loop reports the
-    /// largest bin among the neighbours, for the time-step limiter.
-    pub bin: u32,
     /// `sigma / h^5`, so that `grad W(r, h) = grad_norm (f'(q)/q) r_vec`.
     grad_norm: f64,
     /// `1 / h`.
     inv_h: f64,
     /// `(2 h)^2`, the squared kernel support.
     support2: f64,
+    /// Time-step bin (larger = shorter step); the force loop reports the
+    /// largest bin among the neighbours, for the time-step limiter.
+    pub bin: u32,
+    /// Zero: completes the row of `bin`, which the force loop loads whole.
+    pad: u32,
+    /// Position.
+    pub x: [f64; 3],
     /// `1 / Omega`, the grad-h factor of the density's rate of change.
     inv_omega: f64,
 }
@@ -195,6 +201,7 @@ impl FluidParticle {
             c,
             p_term: c * c / (omega * rho),
             bin: 0,
+            pad: 0,
             grad_norm: kernel.norm(h) / (h * h),
             inv_h: 1.0 / h,
             support2: (SUPPORT * h) * (SUPPORT * h),
@@ -603,21 +610,35 @@ fn hydro_force(
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use std::arch::x86_64::*;
-    use std::mem::{offset_of, size_of};
+    use std::mem::{align_of, offset_of};
 
     use super::{FluidParticle, HydroForce, PairChunk, Side, pair_term};
     use crate::lanes::{F64x4, Lanes};
     use crate::neighbours::{ACCEPTED, PACK, PACK_F64};
     use crate::viscosity::ArtificialViscosity;
 
-    /// `FluidParticle`s per `f64`-sized step of a gather's index.
-    const STRIDE: i32 = (size_of::<FluidParticle>() / size_of::<f64>()) as i32;
-    const _: () = assert!(size_of::<FluidParticle>().is_multiple_of(size_of::<f64>()));
+    // The rows the loop loads: (v, m), (h, rho, c, p_term) and
+    // (grad_norm, inv_h, support2, bin), each 32-byte aligned.
+    const _: () = assert!(
+        offset_of!(FluidParticle, v) == 0
+            && offset_of!(FluidParticle, m) == 24
+            && offset_of!(FluidParticle, h) == 32
+            && offset_of!(FluidParticle, rho) == 40
+            && offset_of!(FluidParticle, c) == 48
+            && offset_of!(FluidParticle, p_term) == 56
+            && offset_of!(FluidParticle, grad_norm) == 64
+            && offset_of!(FluidParticle, inv_h) == 72
+            && offset_of!(FluidParticle, support2) == 80
+            && offset_of!(FluidParticle, bin) == 88
+            && offset_of!(FluidParticle, pad) == 92
+            && align_of::<FluidParticle>() >= 32
+    );
 
     /// Hydrodynamic force of target `i` over its list `(j, dx)`, appending
     /// its interacting pairs to `pc`, as `hydro_force` with the same lists
     /// gives it, bit for bit: the pair terms of four entries at a time (the
-    /// neighbours' fields gathered from `fluid`), entries beyond both
+    /// neighbours' fields loaded from `fluid` as rows and transposed),
+    /// entries beyond both
     /// supports weighted by zero, then the sums in the list's order (an
     /// added zero leaves a sum that starts at +0 unchanged).
     ///
@@ -644,10 +665,6 @@ mod avx2 {
             inv_h: F64x4::splat(one.inv_h),
         };
         let support2_i = F64x4::splat(pi.support2);
-        let base = fluid.as_ptr().cast::<u8>();
-        // SAFETY: `fluid[i]` exists, so there is a first particle, and the
-        // offset of a field lies inside it.
-        let field = |offset: usize| unsafe { base.add(offset).cast::<f64>() };
         let n = j.len();
         let first = pc.neighbour.len();
         // Room for a block of four at every entry's place, past the
@@ -685,27 +702,35 @@ mod avx2 {
                 }
             };
             // SAFETY: AVX2 is there; every index of `jb` is below
-            // `fluid.len()`, so the gathers read fields of particles, and
-            // `db` holds four values per axis.
+            // `fluid.len()`, so each row is one of a particle's (32-byte
+            // aligned, asserted above), and `db` holds four values per axis.
             let (pj, support2_j, bin_j, d) = unsafe {
-                let j4 = _mm_loadu_si128(jb.as_ptr().cast());
-                let idx = _mm_mullo_epi32(j4, _mm_set1_epi32(STRIDE));
-                let gather = |offset: usize| F64x4(_mm256_i32gather_pd::<8>(field(offset), idx));
-                let v = offset_of!(FluidParticle, v);
-                let pj = Side {
-                    v: [v, v + 8, v + 16].map(gather),
-                    m: gather(offset_of!(FluidParticle, m)),
-                    h: gather(offset_of!(FluidParticle, h)),
-                    rho: gather(offset_of!(FluidParticle, rho)),
-                    c: gather(offset_of!(FluidParticle, c)),
-                    p_term: gather(offset_of!(FluidParticle, p_term)),
-                    grad_norm: gather(offset_of!(FluidParticle, grad_norm)),
-                    inv_h: gather(offset_of!(FluidParticle, inv_h)),
+                let row = |r: usize| {
+                    jb.map(|j| {
+                        let p = fluid.as_ptr().add(j as usize).cast::<f64>();
+                        F64x4(_mm256_load_pd(p.add(4 * r)))
+                    })
                 };
-                let bins = base.add(offset_of!(FluidParticle, bin)).cast::<i32>();
-                let bin_j = _mm_i32gather_epi32::<4>(bins, _mm_add_epi32(idx, idx));
+                let [vx, vy, vz, m] = F64x4::transpose(row(0));
+                let [h, rho, c, p_term] = F64x4::transpose(row(1));
+                let [grad_norm, inv_h, support2, bin] = F64x4::transpose(row(2));
+                let pj = Side {
+                    v: [vx, vy, vz],
+                    m,
+                    h,
+                    rho,
+                    c,
+                    p_term,
+                    grad_norm,
+                    inv_h,
+                };
+                // The bins are the low halves of the last column's lanes.
+                let bin_j = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+                    _mm256_castpd_si256(bin.0),
+                    _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7),
+                ));
                 let d = db.map(|d| F64x4(_mm256_loadu_pd(d.as_ptr())));
-                (pj, gather(offset_of!(FluidParticle, support2)), bin_j, d)
+                (pj, support2, bin_j, d)
             };
             let r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
             // All ones for an interacting pair, r2 < (2 max(h_i, h_j))^2,

@@ -131,6 +131,27 @@ mod avx {
         }
     }
 
+    impl F64x4 {
+        /// The columns of four rows of four values: lane `l` of column
+        /// `k` is lane `k` of row `l` (a 4 x 4 transpose in eight
+        /// shuffles), so that fields stored side by side in each of four
+        /// structs become one register per field.
+        #[inline(always)]
+        pub(crate) fn transpose(rows: [F64x4; 4]) -> [F64x4; 4] {
+            let [a, b, c, d] = rows.map(|r| r.0);
+            unsafe {
+                let (ab_lo, ab_hi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                let (cd_lo, cd_hi) = (_mm256_unpacklo_pd(c, d), _mm256_unpackhi_pd(c, d));
+                [
+                    F64x4(_mm256_permute2f128_pd::<0x20>(ab_lo, cd_lo)),
+                    F64x4(_mm256_permute2f128_pd::<0x20>(ab_hi, cd_hi)),
+                    F64x4(_mm256_permute2f128_pd::<0x31>(ab_lo, cd_lo)),
+                    F64x4(_mm256_permute2f128_pd::<0x31>(ab_hi, cd_hi)),
+                ]
+            }
+        }
+    }
+
     impl Lanes for F64x4 {
         #[inline(always)]
         fn splat(x: f64) -> Self {

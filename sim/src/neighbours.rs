@@ -506,6 +506,7 @@ impl KdTree {
         factor: f64,
         found: &mut GroupCandidates,
     ) -> usize {
+        use crate::lanes::F64x4;
         use std::arch::x86_64::*;
         let points = &self.points[slots.clone()];
         let index = &self.index[slots.clone()];
@@ -531,16 +532,9 @@ impl KdTree {
             // more values (reserved above, at most four per block).
             unsafe {
                 // Rows (x, y, z, h) of the four points, transposed.
-                let row = |k: usize| _mm256_loadu_pd(pts[k].x.as_ptr());
-                let (a, b, c, d) = (row(0), row(1), row(2), row(3));
-                let (ab_lo, ab_hi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
-                let (cd_lo, cd_hi) = (_mm256_unpacklo_pd(c, d), _mm256_unpackhi_pd(c, d));
-                let x = [
-                    _mm256_permute2f128_pd::<0x20>(ab_lo, cd_lo),
-                    _mm256_permute2f128_pd::<0x20>(ab_hi, cd_hi),
-                    _mm256_permute2f128_pd::<0x31>(ab_lo, cd_lo),
-                ];
-                let h = _mm256_permute2f128_pd::<0x31>(ab_hi, cd_hi);
+                let row = |k: usize| F64x4(_mm256_loadu_pd(pts[k].x.as_ptr()));
+                let [x0, x1, x2, h] = F64x4::transpose([0, 1, 2, 3].map(row)).map(|c| c.0);
+                let x = [x0, x1, x2];
                 // box_distance2 of the point and the box, lane by lane.
                 let dist = |k: usize| {
                     let d = _mm256_max_pd(_mm256_sub_pd(x[k], hi[k]), _mm256_sub_pd(lo[k], x[k]));
