@@ -52,7 +52,7 @@ pub fn run(a: Args) -> Result<()> {
         run.check(path, &snap).map_err(|e| anyhow!(e))?;
         tracker
             .push(&snap)
-            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            .map_err(|e| crate::flags::in_file(path, e))?;
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -44,7 +44,7 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
         units = units.or(snap.meta.units);
         series
             .push_in(ranks.particles(), &snap)
-            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            .map_err(|e| crate::flags::in_file(path, e))?;
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -166,7 +166,7 @@ impl Common {
 
     /// Labels a diagnostic error with the snapshot's name.
     pub fn fail(&self, e: discdiag_analysis::Error) -> anyhow::Error {
-        anyhow!("{}: {e}", self.snapshot.display())
+        crate::flags::in_file(&self.snapshot, e)
     }
 
     /// The units of figure axes for a snapshot with `units` (`--physical`

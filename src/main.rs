@@ -12,6 +12,7 @@ mod demo;
 mod diffusion;
 mod fit_alpha;
 mod fit_args;
+mod flags;
 mod global_args;
 mod info;
 mod input;
@@ -131,7 +132,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", one_line(&e));
+            eprintln!("error: {}{}", one_line(&e), flags::hint(&e));
             ExitCode::from(2)
         }
     }

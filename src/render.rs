@@ -103,7 +103,7 @@ pub fn run(a: Args) -> Result<()> {
         eos: a.frame.eos()?,
     };
     let snap = a.input.read(&a.snapshot, p.columns())?;
-    let fail = |e: discdiag_analysis::Error| anyhow!("{}: {e}", a.snapshot.display());
+    let fail = |e: discdiag_analysis::Error| crate::flags::in_file(&a.snapshot, e);
     let img = render::render(&snap, &p).map_err(fail)?;
     let [x0, x1, y0, y1] = img.extent();
     let (lo, hi) = img

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Result, bail};
 use discdiag_analysis::Snapshot;
 use discdiag_analysis::fluct::ring::RingParams;
 use discdiag_analysis::grid::Particles;
@@ -66,7 +66,7 @@ impl RingArgs {
         let mut run = OneRun::default();
         for path in files {
             let snap = ranks.read_in(&self.common.input, path, &want, &mut run)?;
-            out.push(f(ranks.particles(), &snap).map_err(|e| anyhow!("{}: {e}", path.display()))?);
+            out.push(f(ranks.particles(), &snap).map_err(|e| crate::flags::in_file(path, e))?);
             bar.inc(1);
         }
         bar.finish_and_clear();

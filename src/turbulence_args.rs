@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Result, bail};
 use discdiag_analysis::fluct::turbulence::{self, MeanField, MeanFieldKind, Params};
 use discdiag_analysis::grid::RSpec;
 use discdiag_analysis::snapshot::OneRun;
@@ -84,7 +84,7 @@ impl TurbulenceArgs {
             let snap = ranks.read_in(&self.common.input, path, &["vx"], &mut run)?;
             let r = out.first().map(MeanField::radial_axis);
             let f = turbulence::mean_field_in(ranks.particles(), &snap, p, r)
-                .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+                .map_err(|e| crate::flags::in_file(path, e))?;
             out.push(f);
             bar.inc(1);
         }

@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::io::phantom_dump::PhantomError;
+use crate::param::Param;
 
 /// Result alias used throughout the crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
@@ -20,6 +21,9 @@ pub enum Error {
         path: PathBuf,
         /// What is wrong, naming the record, dataset or column.
         what: String,
+        /// The parameter that would let the file be read (its format,
+        /// its column names), when one would.
+        param: Option<Param>,
     },
     /// An operating-system I/O error on a file.
     #[error("{}: {source}", path.display())]
@@ -74,6 +78,17 @@ pub enum Error {
     /// (an empty bin, a radius outside the disc, a fit that cannot run).
     #[error("{0}")]
     Diagnostic(String),
+    /// A parameter is missing (neither given nor in the header) or has a
+    /// value that cannot be used. The message says so in the domain's
+    /// words; `param` names the parameter, so that each front end can say
+    /// how to give it (a flag, a keyword).
+    #[error("{what}")]
+    Param {
+        /// The parameter.
+        param: Param,
+        /// What is missing or wrong, with the value that was bad.
+        what: String,
+    },
     /// An output that is one of the inputs: writing it would destroy the
     /// data being read.
     #[error("{}: the output is the input {}; choose another output", output.display(), input.display())]
@@ -120,14 +135,8 @@ impl Error {
     /// name their file and are returned unchanged.
     pub fn in_file(self, path: &Path) -> Self {
         match self {
-            Error::Invalid(what) => Error::Format {
-                path: path.to_path_buf(),
-                what,
-            },
-            Error::MissingColumn(c) => Error::Format {
-                path: path.to_path_buf(),
-                what: format!("no column `{c}`"),
-            },
+            Error::Invalid(what) => Error::format(path, what),
+            Error::MissingColumn(c) => Error::format(path, format!("no column `{c}`")),
             other => other,
         }
     }
@@ -137,6 +146,57 @@ impl Error {
         Error::Format {
             path: path.to_path_buf(),
             what: what.into(),
+            param: None,
+        }
+    }
+
+    /// A [`Error::Format`] error of a file that `param` would let be read.
+    pub fn format_needing(path: &Path, param: Param, what: impl Into<String>) -> Self {
+        Error::Format {
+            path: path.to_path_buf(),
+            what: what.into(),
+            param: Some(param),
+        }
+    }
+
+    /// Shorthand for a [`Error::Param`] error.
+    pub fn param(param: Param, what: impl Into<String>) -> Self {
+        Error::Param {
+            param,
+            what: what.into(),
+        }
+    }
+
+    /// The error of a diagnostic that needs the equation of state, which
+    /// neither the call nor the snapshot's header gives: `what` is what
+    /// needs it.
+    pub fn no_eos(what: &str) -> Self {
+        Error::param(
+            Param::Eos,
+            format!(
+                "{what} needs the sound speed, but the snapshot records no equation of state: \
+                 give the sound speed c_s0 at R = 1 and its exponent q"
+            ),
+        )
+    }
+
+    /// This error of a computation with `context` (what was being
+    /// computed) before its message: a [`Error::Param`] error stays one,
+    /// naming its parameter; any other becomes a [`Error::Diagnostic`].
+    pub fn within(self, context: &str) -> Self {
+        match self {
+            Error::Param { param, what } => Error::param(param, format!("{context}: {what}")),
+            other => Error::Diagnostic(format!("{context}: {other}")),
+        }
+    }
+
+    /// The parameter this error names, whose value would avoid it (see
+    /// [`Error::Param`]); front ends add how to give it to the message.
+    pub fn named_param(&self) -> Option<Param> {
+        match self {
+            Error::Param { param, .. } => Some(*param),
+            Error::Format { param, .. } => *param,
+            _ => None,
         }
     }
 }

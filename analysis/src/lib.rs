@@ -17,6 +17,7 @@ pub mod global;
 pub mod grid;
 pub mod io;
 pub mod meta;
+pub mod param;
 pub mod plot;
 pub mod render;
 pub mod snapshot;
@@ -24,4 +25,5 @@ pub mod synthetic;
 
 pub use error::{Error, Result};
 pub use meta::Meta;
+pub use param::Param;
 pub use snapshot::{Columns, Snapshot};
