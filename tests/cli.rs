@@ -388,11 +388,11 @@ fn impossible_flag_values_are_refused_and_nothing_is_written() {
         ),
         (
             &["fit-alpha", "--max-rel-err", "NaN"],
-            "--max-rel-err NaN: the bound on the relative error must be a positive number",
+            "the bound NaN on the relative error of a meaningful fit must be a positive number (--max-rel-err)",
         ),
         (
             &["fit-alpha", "--min-chi2-p", "2"],
-            "--min-chi2-p 2: the bound on the chi^2 p-value must be within [0, 1]",
+            "the bound 2 on the chi^2 p-value of a meaningful fit must be within [0, 1] (--min-chi2-p)",
         ),
         (
             &["pdf", "--b", "0"],
@@ -401,11 +401,12 @@ fn impossible_flag_values_are_refused_and_nothing_is_written() {
         (&["pdf", "--b", "NaN"], "b = NaN of Eq. 26"),
         (
             &["alpha-cont", "--av", "mg83", "--alpha=-1"],
-            "--alpha: artificial viscosity: alpha = -1 is invalid",
+            "alpha_cont: artificial viscosity: alpha = -1 is invalid (must be finite and non-negative) (--alpha)",
         ),
         (
             &["vr-map", "--min-n", "99999999"],
-            "no R-z cell of the v_R map holds at least 99999999 particles",
+            "no R-z cell of the v_R map holds at least 99999999 particles (all 1200 left out): \
+             use fewer cells or a lower minimum of particles per cell (--nr, --nz, --min-n)",
         ),
         // The panel's radius, when given, must be one its profile is fitted at.
         (

@@ -384,7 +384,7 @@ fn bad_input_is_one_line_and_writes_nothing() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("bad centre `1,2`: expected X,Y,Z"));
     assert_clear_error(
         &discdiag(&["sigma", s, "--centre", "sink"]),
-        "no sink particle",
+        "the snapshot has no sink particle (--centre)",
     );
     assert_clear_error(
         &discdiag(&["profile", s, "--quantity", "vR +", "-o", o]),
@@ -396,9 +396,55 @@ fn bad_input_is_one_line_and_writes_nothing() {
     );
     assert_clear_error(
         &discdiag(&["alpha-cont", s, "-o", o]),
-        "give --av mg83|mu96",
+        "(the header says `phantom`): give mg83 or mu96 (--av)",
     );
     assert!(!out_csv.exists());
+}
+
+/// A parameter that the snapshot's header lacks or the user gave out of
+/// range is named in the library's words, and the command line ends the
+/// line with the flags that give it (the same library errors reach Python
+/// users, who are told their keywords instead: python/tests).
+#[test]
+fn errors_naming_a_parameter_end_with_its_flags() {
+    let phantom = fixture("phantom/disc20k_00000");
+    let ascii = fixture("ascii/disc2k.txt");
+    let (p, a) = (phantom.to_str().unwrap(), ascii.to_str().unwrap());
+    let cases: [(&[&str], &str); 5] = [
+        // The ASCII file records no EOS, which the Mach number needs.
+        (
+            &["mach", a],
+            "the Mach number needs the sound speed, but the snapshot records no equation \
+             of state: give the sound speed c_s0 at R = 1 and its exponent q (--cs0, --q)",
+        ),
+        // Nor an artificial viscosity, which alpha_cont and a_theta need.
+        (
+            &["alpha-cont", a],
+            "alpha_cont needs the scheme of the artificial viscosity (the header says \
+             nothing): give mg83 or mu96 (--av)",
+        ),
+        (
+            &["pdf", a, "--quantity", "a_theta"],
+            "the header records no artificial viscosity: give its scheme (mg83 or mu96), \
+             alpha and beta (--av, --alpha, --beta)",
+        ),
+        // A bound of the alpha_2D fit's test outside its range.
+        (
+            &["fit-alpha", p, "--min-chi2-p", "1.5"],
+            "the bound 1.5 on the chi^2 p-value of a meaningful fit must be within [0, 1] \
+             (--min-chi2-p)",
+        ),
+        // The spectral slope's k_1 beyond the kernel's resolution.
+        (
+            &["spectrum", p, "--fit-slope", "1000"],
+            "the slope fit's k_1 = 1000 must be positive and below k_W = 0.8480, where the \
+             kernel transfer |W~(2 pi k h)|^2 falls to 0.9 (--fit-slope)",
+        ),
+    ];
+    for (args, message) in cases {
+        let err = assert_clear_error(&discdiag(args), message);
+        assert!(err.trim_end().ends_with(message), "{err}");
+    }
 }
 
 #[test]

@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::frame::{to_lazy, with_cylindrical};
+use crate::param::Param;
 use crate::snapshot::Snapshot;
 
 /// Where cylindrical coordinates are centred.
@@ -99,7 +100,10 @@ impl Centre {
                     vel: s.vel,
                 })
                 .ok_or_else(|| {
-                    Error::Diagnostic("`--centre sink`: the snapshot has no sink particle".into())
+                    Error::param(
+                        Param::Centre,
+                        "the centre asked for is the sink, and the snapshot has no sink particle",
+                    )
                 }),
             Centre::Com => com_origin(&com_sums(snap)?),
         }
@@ -137,8 +141,9 @@ pub fn com_sums(snap: &Snapshot) -> Result<Vec<f64>> {
 fn com_origin(sums: &[f64]) -> Result<Origin> {
     let m = sums[0];
     if m.is_nan() || m <= 0.0 {
-        return Err(Error::Diagnostic(
-            "`--centre com`: the snapshot holds no particles".into(),
+        return Err(Error::param(
+            Param::Centre,
+            "the centre asked for is the centre of mass, and the snapshot holds no particles",
         ));
     }
     let mut o = Origin::default();

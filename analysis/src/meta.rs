@@ -6,6 +6,7 @@ use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::param::Param;
 
 /// Physical units of the code units, in cgs.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -75,18 +76,22 @@ impl TryFrom<&Viscosity> for ArtificialViscosity {
     type Error = Error;
     fn try_from(av: &Viscosity) -> Result<Self> {
         let kind = av.scheme().ok_or_else(|| {
-            Error::Diagnostic(format!(
-                "the header's artificial viscosity `{}` is not one the simulator implements \
-                 (give --av mg83|mu96 --alpha A --beta B)",
-                av.kind
-            ))
+            Error::param(
+                Param::Viscosity,
+                format!(
+                    "the header's artificial viscosity `{}` is not one the simulator implements: \
+                     give its scheme (mg83 or mu96), alpha and beta",
+                    av.kind
+                ),
+            )
         })?;
         let beta = match (kind, av.beta) {
             (_, Some(b)) => b,
             (AvKind::Mu96, None) => 0.0,
             (AvKind::Mg83, None) => {
-                return Err(Error::Diagnostic(
-                    "the header's MG83 viscosity has no beta (give --beta)".into(),
+                return Err(Error::param(
+                    Param::Viscosity,
+                    "the header's MG83 viscosity has no beta: give the scheme (mg83 or mu96), alpha and beta",
                 ));
             }
         };

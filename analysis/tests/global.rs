@@ -8,7 +8,7 @@ use discdiag_analysis::global::{
 };
 use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::meta::{LocallyIsothermal, Meta, RadiusGeometry, Sink, Viscosity};
-use discdiag_analysis::{Columns, Snapshot};
+use discdiag_analysis::{Columns, Error, Param, Snapshot};
 
 /// SplitMix64 with Box-Muller normals: deterministic, dependency-free.
 struct Rng(u64);
@@ -580,7 +580,22 @@ fn bad_input_gives_clear_errors() {
     let mut noeos = s.clone();
     noeos.meta.eos = None;
     let e = alpha::fit_alpha(&noeos, &alpha_params(alpha::Form::Derived)).unwrap_err();
-    assert!(e.to_string().contains("--cs0 and --q"), "{e}");
+    assert_needs_eos(&e, "alpha_2D");
+}
+
+/// `e` is the error of `what` that needs an EOS the snapshot lacks: it
+/// names the EOS as the parameter, in the domain's words, and no front
+/// end's way of giving it.
+fn assert_needs_eos(e: &Error, what: &str) {
+    assert_eq!(e.named_param(), Some(Param::Eos), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with(&format!("{what} needs the sound speed"))
+            && msg.contains("c_s0 at R = 1 and its exponent q")
+            && !msg.contains("--")
+            && !msg.contains("cs0="),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -601,7 +616,7 @@ fn mach_of_a_keplerian_disc_is_vk_over_cs() {
     let mut noeos = s.clone();
     noeos.meta.eos = None;
     let e = mach::mach(&noeos, &mach::Params::default()).unwrap_err();
-    assert!(e.to_string().contains("--cs0 and --q"), "{e}");
+    assert_needs_eos(&e, "the Mach number");
 }
 
 #[test]
@@ -665,8 +680,19 @@ fn alpha_cont_follows_eqs_7_and_8() {
         alpha: 1.0,
         beta: None,
     });
-    let e = alpha_cont::alpha_cont(&s, &p).unwrap_err().to_string();
-    assert!(e.contains("`phantom`") && e.contains("--av"), "{e}");
+    let e = alpha_cont::alpha_cont(&s, &p).unwrap_err();
+    assert_eq!(e.named_param(), Some(Param::Av), "{e}");
+    assert!(e.to_string().contains("the header says `phantom`"), "{e}");
+    s.meta.av = None;
+    let e = alpha_cont::alpha_cont(
+        &s,
+        &alpha_cont::Params {
+            av: Some(discdiag_sim::viscosity::AvKind::Mu96),
+            ..p.clone()
+        },
+    )
+    .unwrap_err();
+    assert_eq!(e.named_param(), Some(Param::Alpha), "{e}");
 }
 
 #[test]

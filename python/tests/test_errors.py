@@ -1,6 +1,7 @@
 """Bad input raises OSError (files) or ValueError (arguments, data) with
-the command line's one-line message; the GIL is released during a
-computation, and Ctrl-C interrupts one promptly."""
+the command line's one-line message, where a parameter it names is given
+by its keyword arguments instead of the command line's flags; the GIL is
+released during a computation, and Ctrl-C interrupts one promptly."""
 
 import math
 import subprocess
@@ -15,6 +16,24 @@ import pytest
 
 import discdiag
 from conftest import PHANTOM, ROOT
+
+ASCII = ROOT / "fixtures" / "ascii" / "disc2k.txt"
+
+
+def without(message, names):
+    """`message` without the names of the parameter it ends with, ` (a, b)`,
+    which must be there."""
+    hint = f" ({', '.join(names)})"
+    assert message.endswith(hint), (message, hint)
+    return message[: -len(hint)]
+
+
+def assert_same_but_named(py, cli, keywords, flags):
+    """The Python message `py` is the command line's `cli` with the
+    parameter's keywords where the command line names its flags, and names
+    no flag."""
+    assert without(py, keywords) == without(cli, flags)
+    assert "--" not in py, py
 
 
 def test_unreadable_files_raise_oserror_with_the_cli_message(cli, tmp_path):
@@ -48,7 +67,6 @@ def test_report_inputs_raise_oserror_with_the_cli_message(cli, tmp_path):
 def test_diagnostic_errors_raise_valueerror_with_the_cli_message(cli, phantom):
     f = PHANTOM
     cases = [
-        (lambda: discdiag.alpha_cont(phantom), ["alpha-cont", f]),
         (lambda: discdiag.diffusion([f, f]), ["diffusion", f, f]),
         (lambda: discdiag.fit_alpha([f, f]), ["fit-alpha", f, f]),
         (lambda: discdiag.anisotropy(phantom), ["anisotropy", f]),
@@ -58,15 +76,92 @@ def test_diagnostic_errors_raise_valueerror_with_the_cli_message(cli, phantom):
         # Values no measurement can have, refused rather than replaced.
         (lambda: discdiag.sigma(phantom, bins=0), ["sigma", f, "--bins", 0]),
         (lambda: discdiag.sigma(phantom, rmin=-1.0), ["sigma", f, "--rmin=-1"]),
-        (lambda: discdiag.mach(phantom, zmid_in_H=math.nan), ["mach", f, "--zmid-in-H", "NaN"]),
-        (lambda: discdiag.fit_alpha(phantom, min_chi2_p=2.0), ["fit-alpha", f, "--min-chi2-p", 2]),
         (lambda: discdiag.pdf(phantom, b=0.0), ["pdf", f, "--b", 0]),
-        (lambda: discdiag.vr_map(phantom, min_n=10**8), ["vr-map", f, "--min-n", 10**8]),
     ]
     for call, args in cases:
         with pytest.raises(ValueError) as e:
             call()
         assert str(e.value) == cli.error(*args), args
+
+
+def test_errors_naming_a_parameter_name_its_keywords_where_the_cli_names_flags(cli, phantom):
+    """A parameter the snapshot's header lacks (the EOS, the artificial
+    viscosity) or that was given out of range is named by the keyword
+    arguments that give it, never by the command line's flags, in the
+    command line's message otherwise."""
+    f = PHANTOM
+    cases = [
+        # The ASCII fixture records no EOS and no artificial viscosity.
+        (lambda: discdiag.mach(str(ASCII)), ["mach", ASCII], ["cs0=", "q="], ["--cs0", "--q"]),
+        (
+            lambda: discdiag.profile(str(ASCII), "cs/H"),
+            ["profile", ASCII, "--quantity", "cs/H"],
+            ["cs0=", "q="],
+            ["--cs0", "--q"],
+        ),
+        (lambda: discdiag.alpha_cont(str(ASCII)), ["alpha-cont", ASCII], ["av="], ["--av"]),
+        (lambda: discdiag.alpha_cont(phantom), ["alpha-cont", f], ["av="], ["--av"]),
+        (
+            lambda: discdiag.pdf(str(ASCII), quantity="a_theta"),
+            ["pdf", ASCII, "--quantity", "a_theta"],
+            ["av=", "alpha=", "beta="],
+            ["--av", "--alpha", "--beta"],
+        ),
+        # Bounds and counts out of range.
+        (
+            lambda: discdiag.fit_alpha(phantom, min_chi2_p=2.0),
+            ["fit-alpha", f, "--min-chi2-p", 2],
+            ["min_chi2_p="],
+            ["--min-chi2-p"],
+        ),
+        (
+            lambda: discdiag.mach(phantom, zmid_in_H=math.nan),
+            ["mach", f, "--zmid-in-H", "NaN"],
+            ["zmid_in_H="],
+            ["--zmid-in-H"],
+        ),
+        (
+            lambda: discdiag.vr_map(phantom, min_n=10**8),
+            ["vr-map", f, "--min-n", 10**8],
+            ["nr=", "nz=", "min_n="],
+            ["--nr", "--nz", "--min-n"],
+        ),
+        (
+            lambda: discdiag.spectrum(phantom, fit_slope=1000.0),
+            ["spectrum", f, "--fit-slope", 1000],
+            ["fit_slope="],
+            ["--fit-slope"],
+        ),
+        (
+            lambda: discdiag.sigma(phantom, centre="sink"),
+            ["sigma", f, "--centre", "sink"],
+            ["centre="],
+            ["--centre"],
+        ),
+    ]
+    for call, args, keywords, flags in cases:
+        with pytest.raises(ValueError) as e:
+            call()
+        assert_same_but_named(str(e.value), cli.error(*args), keywords, flags)
+    with pytest.raises(ValueError) as e:
+        discdiag.mach(str(ASCII))
+    assert str(e.value) == (
+        f"{ASCII}: the Mach number needs the sound speed, but the snapshot records no "
+        "equation of state: give the sound speed c_s0 at R = 1 and its exponent q (cs0=, q=)"
+    )
+
+
+def test_a_file_that_needs_its_format_or_columns_named_names_the_keyword(cli, tmp_path):
+    """Reading errors that naming the format or the columns would mend
+    stay OSErrors, and name the keywords."""
+    junk = tmp_path / "junk.bin"
+    junk.write_bytes(b"\x00\x01 not a snapshot")
+    bare = tmp_path / "bare.txt"
+    bare.write_text("1 2 3 4 5\n")
+    for path, keywords, flags in [(junk, ["format="], ["--format"]), (bare, ["ascii_columns="], ["--ascii-columns"])]:
+        with pytest.raises(OSError) as e:
+            discdiag.read(path)
+        assert_same_but_named(str(e.value), cli.error("info", path), keywords, flags)
 
 
 @pytest.mark.parametrize(

@@ -45,6 +45,7 @@ use crate::error::{Error, Result};
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Weight};
 use crate::meta::{LocallyIsothermal, RadiusGeometry};
+use crate::param::Param;
 use crate::snapshot::Snapshot;
 
 /// The paper's `b` of Eq. 26.
@@ -206,9 +207,9 @@ pub fn sample_on(snap: &Snapshot, ring: &Ring, params: &Params) -> Result<Sample
                 (ring.a_theta(snap)?, None)
             } else {
                 computed_a_theta(snap, ring, params).map_err(|e| {
-                    Error::Diagnostic(format!(
-                        "the snapshot has no column `ax`; computing a_theta with the force routine: {e}"
-                    ))
+                    e.within(
+                        "the snapshot has no column `ax`; computing a_theta with the force routine",
+                    )
                 })?
             };
             let mean_abs = a.iter().map(|v| v.abs()).sum::<f64>() / a.len() as f64;
@@ -240,15 +241,16 @@ fn computed_a_theta(
         (Some(av), _) => av,
         (None, Some(v)) => ArtificialViscosity::try_from(v)?,
         (None, None) => {
-            return Err(Error::Diagnostic(
-                "the header records no artificial viscosity (give --av mg83|mu96 --alpha A --beta B)"
-                    .into(),
+            return Err(Error::param(
+                Param::Viscosity,
+                "the header records no artificial viscosity: give its scheme (mg83 or mu96), alpha and beta",
             ));
         }
     };
-    let eos = params.eos.or(snap.meta.eos).ok_or_else(|| {
-        Error::Diagnostic("the header records no equation of state (give --cs0 and --q)".into())
-    })?;
+    let eos = params
+        .eos
+        .or(snap.meta.eos)
+        .ok_or_else(|| Error::no_eos("the force routine"))?;
     let eta = params.ring.eta.or(snap.meta.hfact).unwrap_or(ETA);
     let (ax, ay) = accel::near_ring(snap, ring, &av, &eos, eta)?;
     let how = format!(
@@ -267,7 +269,7 @@ fn ring_mach(
     ring: &Ring,
     eos: Option<LocallyIsothermal>,
 ) -> std::result::Result<f64, String> {
-    let eos = eos.ok_or("the snapshot records no equation of state (give --cs0 and --q)")?;
+    let eos = eos.ok_or_else(|| Error::no_eos("Ma on the ring").to_string())?;
     let v = ring.fluctuations(snap).map_err(|e| e.to_string())?;
     let n = ring.len() as f64;
     let u2: f64 = v

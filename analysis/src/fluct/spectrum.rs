@@ -46,6 +46,7 @@ use crate::error::{Error, Result};
 use crate::global::fit;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{Particles, Whole};
+use crate::param::Param;
 use crate::snapshot::Snapshot;
 
 /// Names of the velocity components, in order.
@@ -348,10 +349,13 @@ fn fit_slope(
     component: &'static str,
 ) -> Result<Option<Slope>> {
     if !(k1.is_finite() && k1 > 0.0 && k1 < k_w) {
-        return Err(Error::Diagnostic(format!(
-            "--fit-slope: k_1 = {k1} must be positive and below k_W = {k_w:.4}, where the \
-             kernel transfer |W~(2 pi k h)|^2 falls to {TRANSFER_MIN}"
-        )));
+        return Err(Error::param(
+            Param::FitSlope,
+            format!(
+                "the slope fit's k_1 = {k1} must be positive and below k_W = {k_w:.4}, where the \
+                 kernel transfer |W~(2 pi k h)|^2 falls to {TRANSFER_MIN}"
+            ),
+        ));
     }
     let p_max = p.iter().map(|p| p.mean).fold(0.0, f64::max);
     let (lx, ly): (Vec<f64>, Vec<f64>) = k

@@ -37,6 +37,7 @@ use crate::global::disc::{Disc, cs_expr};
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
+use crate::param::Param;
 use crate::snapshot::Snapshot;
 
 /// How the mean velocity of a cell, about which the fluctuations are taken,
@@ -626,9 +627,13 @@ fn field(grids: &[MeanField], name: &str, f: &dyn Fn(&Moments) -> f64) -> Result
         }
     }
     if cells.is_empty() {
-        return Err(Error::Diagnostic(format!(
-            "no R-z cell holds enough particles in every snapshot for {name}: use fewer bins or a lower --min-n"
-        )));
+        return Err(Error::param(
+            Param::Cells,
+            format!(
+                "no R-z cell holds enough particles in every snapshot for {name}: \
+                 use fewer cells or a lower minimum of particles per cell"
+            ),
+        ));
     }
     let average = |keys: &[usize]| average(grids, keys, f);
     let radial = (0..nr)

@@ -92,6 +92,7 @@ use crate::global::table::{Diagnostic, Table};
 use crate::global::vertical::profile_at;
 use crate::grid::{Axis, Cell, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
+use crate::param::Param;
 use crate::snapshot::Snapshot;
 
 /// Which radial factor the TL02 profile carries (see the module docs).
@@ -197,16 +198,22 @@ impl Params {
     /// chi^2 p-value bound outside [0, 1] (a NaN would pass every fit).
     fn check_thresholds(&self) -> Result<()> {
         if !(self.max_rel_err.is_finite() && self.max_rel_err > 0.0) {
-            return Err(Error::Diagnostic(format!(
-                "--max-rel-err {}: the bound on the relative error must be a positive number",
-                self.max_rel_err
-            )));
+            return Err(Error::param(
+                Param::MaxRelErr,
+                format!(
+                    "the bound {} on the relative error of a meaningful fit must be a positive number",
+                    self.max_rel_err
+                ),
+            ));
         }
         if !(0.0..=1.0).contains(&self.min_chi2_p) {
-            return Err(Error::Diagnostic(format!(
-                "--min-chi2-p {}: the bound on the chi^2 p-value must be within [0, 1]",
-                self.min_chi2_p
-            )));
+            return Err(Error::param(
+                Param::MinChi2P,
+                format!(
+                    "the bound {} on the chi^2 p-value of a meaningful fit must be within [0, 1]",
+                    self.min_chi2_p
+                ),
+            ));
         }
         Ok(())
     }
@@ -535,8 +542,9 @@ pub fn sample_on(
     let cs0 = match params.form {
         Form::Derived => None,
         Form::Paper => {
-            let v = profile_at(parts, frame, &disc, 1.0, params.dr, params.nz, 3.0)
-                .map_err(|e| Error::Diagnostic(format!("H(R0 = 1) for the printed form: {e}")))?;
+            let annulus = (1.0, params.dr, Param::AnnulusWidth);
+            let v = profile_at(parts, frame, &disc, annulus, params.nz, 3.0)
+                .map_err(|e| e.within("H(R0 = 1) for the printed form"))?;
             Some(v.H * disc.omega(1.0))
         }
     };
@@ -569,9 +577,8 @@ impl At<'_> {
     /// The sample at radius `r`.
     fn sample(&self, r: f64) -> Result<RadiusSample> {
         let params = self.params;
-        let vert = profile_at(
-            self.parts, self.frame, self.disc, r, params.dr, params.nz, 3.0,
-        )?;
+        let annulus = (r, params.dr, Param::AnnulusWidth);
+        let vert = profile_at(self.parts, self.frame, self.disc, annulus, params.nz, 3.0)?;
         let slope = self.sig.slope_at(r, params.p_window)?;
         let zmax = params.zmax_in_h * self.eos.sound_speed_at_radius(r) / self.disc.omega(r);
         let z = Axis::new(-zmax, zmax, params.nz, false)?;

@@ -22,6 +22,7 @@ use crate::global::table::{Diagnostic, Table};
 use crate::global::vertical::annulus_profile;
 use crate::grid::{Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
+use crate::param::Param;
 use crate::snapshot::Snapshot;
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
 
@@ -117,18 +118,27 @@ fn av_of(meta: &Meta, params: &Params) -> Result<(AvKind, f64)> {
         .av
         .or_else(|| header.and_then(|a| a.scheme()))
         .ok_or_else(|| {
-            Error::Diagnostic(format!(
-                "alpha_cont needs the AV implementation (the header says {}): give --av mg83|mu96",
-                header.map_or("nothing".to_string(), |a| format!("`{}`", a.kind))
-            ))
+            Error::param(
+                Param::Av,
+                format!(
+                    "alpha_cont needs the scheme of the artificial viscosity (the header says {}): \
+                     give mg83 or mu96",
+                    header.map_or("nothing".to_string(), |a| format!("`{}`", a.kind))
+                ),
+            )
         })?;
     let alpha = params
         .alpha
         .or_else(|| header.map(|a| a.alpha))
-        .ok_or_else(|| Error::Diagnostic("alpha_cont needs the AV alpha: give --alpha".into()))?;
+        .ok_or_else(|| {
+            Error::param(
+                Param::Alpha,
+                "alpha_cont needs the alpha of the artificial viscosity, which the header does not record",
+            )
+        })?;
     // The scheme's own constructor checks alpha (Eqs. 7-8 have no beta).
     ArtificialViscosity::new(kind, alpha, 0.0)
-        .map_err(|e| Error::Diagnostic(format!("--alpha: {e}")))?;
+        .map_err(|e| Error::param(Param::Alpha, format!("alpha_cont: {e}")))?;
     Ok((kind, alpha))
 }
 

@@ -45,11 +45,7 @@ impl Disc {
 
     /// The equation of state, or an error saying it is needed for `what`.
     pub fn require_eos(&self, what: &str) -> Result<LocallyIsothermal> {
-        self.eos.ok_or_else(|| {
-            Error::Diagnostic(format!(
-                "{what} needs the sound speed, but the snapshot records no equation of state: give --cs0 and --q"
-            ))
-        })
+        self.eos.ok_or_else(|| Error::no_eos(what))
     }
 
     /// Sound speed c_s(R) of the EOS (Eq. 12).

@@ -9,6 +9,7 @@ use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
+use crate::param::Param;
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`mach`].
@@ -79,9 +80,10 @@ pub(crate) fn midplane_mach(
     zmid_in_h: f64,
 ) -> Result<grid::Binned> {
     if !(zmid_in_h.is_finite() && zmid_in_h > 0.0) {
-        return Err(Error::Diagnostic(format!(
-            "the midplane slab |z| < {zmid_in_h} H needs a positive, finite half-height (--zmid-in-H)"
-        )));
+        return Err(Error::param(
+            Param::ZmidInH,
+            format!("the midplane slab |z| < {zmid_in_h} H needs a positive, finite half-height"),
+        ));
     }
     let eos = disc.require_eos("the Mach number")?;
     let slab = disc.h_expr(eos) * lit(zmid_in_h);

@@ -108,8 +108,13 @@ fn quoted(src: &str) -> String {
 }
 
 impl Parser<'_> {
+    /// What an error of the expression names: the quantity, quoted.
+    fn quantity(&self) -> String {
+        format!("quantity `{}`", quoted(self.src))
+    }
+
     fn err(&self, what: &str) -> Error {
-        Error::Diagnostic(format!("quantity `{}`: {what}", quoted(self.src)))
+        Error::Diagnostic(format!("{}: {what}", self.quantity()))
     }
 
     fn peek(&self) -> Option<&Tok> {
@@ -191,8 +196,7 @@ impl Parser<'_> {
 
     fn eos(&self, name: &str) -> Result<LocallyIsothermal> {
         self.disc
-            .eos
-            .ok_or_else(|| self.err(&format!("`{name}` needs the EOS: give --cs0 and --q")))
+            .require_eos(&format!("{}: `{name}`", self.quantity()))
     }
 
     fn atom(&mut self) -> Result<Expr> {
@@ -486,11 +490,12 @@ mod tests {
         assert!(depth(&parse(&beyond, &disc).unwrap_err().to_string()));
         assert!(parse(&vec!["R"; 100].join("+"), &disc).is_ok());
         let no_eos = Disc { eos: None, ..disc };
+        let e = parse("cs/H", &no_eos).unwrap_err();
+        assert_eq!(e.named_param(), Some(crate::Param::Eos));
         assert!(
-            parse("cs", &no_eos)
-                .unwrap_err()
-                .to_string()
-                .contains("--cs0")
+            e.to_string()
+                .starts_with("quantity `cs/H`: `cs` needs the sound speed"),
+            "{e}"
         );
     }
 }

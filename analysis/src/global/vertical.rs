@@ -14,6 +14,7 @@ use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{self, Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
+use crate::param::Param;
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`vertical`].
@@ -303,8 +304,7 @@ pub fn vertical_on(
         parts,
         frame,
         &disc,
-        params.r,
-        params.dr,
+        (params.r, params.dr, Param::AnnulusWidth),
         params.nz,
         params.zmax_in_h,
     )
@@ -322,17 +322,25 @@ pub(crate) fn annulus_profile(
     zmax_in_h: f64,
 ) -> Result<VerticalProfile> {
     let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
-    profile_at(parts, frame, disc, 0.5 * (lo + hi), hi - lo, nz, zmax_in_h)
+    profile_at(
+        parts,
+        frame,
+        disc,
+        (0.5 * (lo + hi), hi - lo, Param::Bins),
+        nz,
+        zmax_in_h,
+    )
 }
 
-/// [`vertical`] about a resolved centre (shared by the α diagnostics).
-#[allow(clippy::too_many_arguments)]
+/// [`vertical`] about a resolved centre (shared by the α diagnostics), in
+/// the annulus `(r, dr, widen)`: its radius, its width, and the parameter
+/// that widens it (the width itself, or fewer radial bins) for the error
+/// of an annulus with too few particles.
 pub(crate) fn profile_at(
     parts: &dyn Particles,
     frame: &Frame,
     disc: &Disc,
-    r: f64,
-    dr: f64,
+    (r, dr, widen): (f64, f64, Param),
     nz: usize,
     zmax_in_h: f64,
 ) -> Result<VerticalProfile> {
@@ -353,10 +361,17 @@ pub(crate) fn profile_at(
     let b = parts.bin(frame.select(&[])?, ra, Some(za), &[], Weight::Mass)?;
     let n: u64 = b.cells.iter().flatten().map(|c| c.n).sum();
     if n < 10 {
-        return Err(Error::Diagnostic(format!(
-            "the annulus R = {r} ± {} holds {n} particles within |z| < {zmax:.4}, at least 10 needed: widen it with --dR",
-            dr / 2.0
-        )));
+        let how = match widen {
+            Param::Bins => "fewer radial bins widen it",
+            _ => "widen it",
+        };
+        return Err(Error::param(
+            widen,
+            format!(
+                "the annulus R = {r} ± {} holds {n} particles within |z| < {zmax:.4}, at least 10 needed: {how}",
+                dr / 2.0
+            ),
+        ));
     }
     let area = std::f64::consts::PI * (ra.hi * ra.hi - ra.lo * ra.lo);
     let dz = (za.hi - za.lo) / nz as f64;

@@ -10,6 +10,7 @@ use crate::global::frame_in;
 use crate::global::table::{Diagnostic, Table};
 use crate::grid::{Axis, Centre, Frame, Particles, RSpec, Weight, Whole};
 use crate::meta::{LocallyIsothermal, Meta};
+use crate::param::Param;
 use crate::snapshot::Snapshot;
 
 /// Parameters of [`vr_map`].
@@ -154,10 +155,14 @@ pub fn vr_map_on(
         }
     }
     if cells.is_empty() {
-        return Err(Error::Diagnostic(format!(
-            "no R-z cell of the v_R map holds at least {} particles (all {skipped} left out): use fewer bins or a lower --min-n",
-            params.min_n.max(2)
-        )));
+        return Err(Error::param(
+            Param::Cells,
+            format!(
+                "no R-z cell of the v_R map holds at least {} particles (all {skipped} left out): \
+                 use fewer cells or a lower minimum of particles per cell",
+                params.min_n.max(2)
+            ),
+        ));
     }
     Ok(VrMap {
         r,

@@ -14,6 +14,7 @@ use std::path::Path;
 use super::ReadOptions;
 use crate::error::{Error, Result};
 use crate::meta::{Meta, SourceFormat};
+use crate::param::Param;
 use crate::snapshot::{Columns, Snapshot};
 
 /// The canonical column a header name stands for.
@@ -50,11 +51,30 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
         path: path.to_path_buf(),
         source,
     })?;
-    parse(&text, opts).map_err(|what| Error::format(path, what))
+    parse(&text, opts).map_err(|e| match e {
+        Unparsed::Data(what) => Error::format(path, what),
+        Unparsed::Names(what) => Error::format_needing(path, Param::AsciiColumns, what),
+    })
+}
+
+/// Why the text of an ASCII column file does not parse.
+#[derive(Debug)]
+enum Unparsed {
+    /// The numbers are wrong (naming the line).
+    Data(String),
+    /// The column names are missing or wrong: naming the columns in the
+    /// call mends it.
+    Names(String),
+}
+
+impl From<String> for Unparsed {
+    fn from(what: String) -> Self {
+        Unparsed::Data(what)
+    }
 }
 
 /// Parses the text of an ASCII column file; errors name the line.
-fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String> {
+fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, Unparsed> {
     let mut comment_header: Option<Vec<&str>> = None;
     let mut names: Option<Vec<String>> = opts.ascii_columns.clone();
     let mut rows: Vec<Vec<f64>> = Vec::new();
@@ -76,10 +96,10 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
                 if rows.is_empty() {
                     ncol = v.len();
                 } else if v.len() != ncol {
-                    return Err(format!(
+                    return Err(Unparsed::Data(format!(
                         "line {lineno} has {} numbers, the first data line has {ncol}",
                         v.len()
-                    ));
+                    )));
                 }
                 rows.push(v);
             }
@@ -91,12 +111,14 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
                     .iter()
                     .find(|t| parse_number(t).is_none())
                     .unwrap_or(&"");
-                return Err(format!("line {lineno}: `{bad}` is not a number"));
+                return Err(Unparsed::Data(format!(
+                    "line {lineno}: `{bad}` is not a number"
+                )));
             }
         }
     }
     if rows.is_empty() {
-        return Err("no data lines".into());
+        return Err(Unparsed::Data("no data lines".into()));
     }
     let names = names
         .or_else(|| {
@@ -105,23 +127,25 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
                 .map(|h| h.iter().map(|s| s.to_string()).collect())
         })
         .ok_or_else(|| {
-            format!("no header line naming the {ncol} columns; name them with --ascii-columns")
+            Unparsed::Names(format!(
+                "no header line naming the {ncol} columns: name them"
+            ))
         })?;
     if names.len() != ncol {
-        return Err(format!(
-            "{} column names for {ncol} data columns; name them with --ascii-columns",
+        return Err(Unparsed::Names(format!(
+            "{} column names for {ncol} data columns: name them",
             names.len()
-        ));
+        )));
     }
     for (k, name) in names.iter().enumerate() {
         let Some(c) = canonical(name) else { continue };
         if let Some(j) = names[..k].iter().position(|o| canonical(o) == Some(c)) {
-            return Err(format!(
-                "columns {} (`{}`) and {} (`{name}`) both name `{c}`; rename one with --ascii-columns (`-` skips a column)",
+            return Err(Unparsed::Names(format!(
+                "columns {} (`{}`) and {} (`{name}`) both name `{c}`: rename one, or skip it as `-`",
                 j + 1,
                 names[j],
                 k + 1
-            ));
+            )));
         }
     }
     let mut cols = Columns::default();
@@ -186,7 +210,10 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
         ("h", &cols.h),
     ] {
         if col.is_empty() {
-            return Err(format!("no column `{name}` (columns: {})", names.join(" ")));
+            return Err(Unparsed::Data(format!(
+                "no column `{name}` (columns: {})",
+                names.join(" ")
+            )));
         }
     }
     cols.v = triple(v, "v")?;
@@ -199,7 +226,7 @@ fn parse(text: &str, opts: &ReadOptions) -> std::result::Result<Snapshot, String
             ..Meta::default()
         },
     )
-    .map_err(|e| e.to_string())
+    .map_err(|e| Unparsed::Data(e.to_string()))
 }
 
 /// All three components or none.
@@ -241,29 +268,50 @@ mod tests {
         assert_eq!(s.column_names(), ["x", "y", "z", "m", "h"]);
     }
 
+    /// The message of the error of parsing `text`, and whether naming the
+    /// columns would mend it.
+    fn refusal(text: &str) -> (String, bool) {
+        match parse(text, &ReadOptions::default()).unwrap_err() {
+            Unparsed::Data(what) => (what, false),
+            Unparsed::Names(what) => (what, true),
+        }
+    }
+
     #[test]
     fn errors_name_the_line() {
-        let e = parse("x y z m h\n1 2 3 4 5\n1 2 3 4\n", &ReadOptions::default()).unwrap_err();
+        let (e, _) = refusal("x y z m h\n1 2 3 4 5\n1 2 3 4\n");
         assert_eq!(e, "line 3 has 4 numbers, the first data line has 5");
-        let e = parse(
-            "x y z m h\n1 2 3 4 5\n1 2 nan? 4 5\n",
-            &ReadOptions::default(),
-        )
-        .unwrap_err();
+        let (e, _) = refusal("x y z m h\n1 2 3 4 5\n1 2 nan? 4 5\n");
         assert_eq!(e, "line 3: `nan?` is not a number");
-        let e = parse("x y z h\n1 2 3 4\n", &ReadOptions::default()).unwrap_err();
+        let (e, _) = refusal("x y z h\n1 2 3 4\n");
         assert!(e.starts_with("no column `m`"), "{e}");
-        let e = parse("x y z m h\n1 2 3 4 inf\n", &ReadOptions::default()).unwrap_err();
+        let (e, _) = refusal("x y z m h\n1 2 3 4 inf\n");
         assert!(e.contains("non-finite"), "{e}");
-        let e = parse("x y z m h h\n1 2 3 4 0.1 7\n", &ReadOptions::default()).unwrap_err();
+    }
+
+    #[test]
+    fn errors_of_the_column_names_say_that_naming_them_mends_them() {
+        let (e, names) = refusal("x y z m h h\n1 2 3 4 0.1 7\n");
         assert!(
-            e.starts_with("columns 5 (`h`) and 6 (`h`) both name `h`"),
+            names && e.starts_with("columns 5 (`h`) and 6 (`h`) both name `h`"),
             "{e}"
         );
-        let e = parse("x y z mass m h\n1 2 3 4 5 0.1\n", &ReadOptions::default()).unwrap_err();
+        let (e, names) = refusal("x y z mass m h\n1 2 3 4 5 0.1\n");
         assert!(
-            e.starts_with("columns 4 (`mass`) and 5 (`m`) both name `m`"),
+            names && e.starts_with("columns 4 (`mass`) and 5 (`m`) both name `m`"),
             "{e}"
         );
+        let (e, names) = refusal("1 2 3 4 5\n");
+        assert!(
+            names && e == "no header line naming the 5 columns: name them",
+            "{e}"
+        );
+        let (e, names) = refusal("x y z m\n1 2 3 4 5\n");
+        assert!(
+            names && e == "4 column names for 5 data columns: name them",
+            "{e}"
+        );
+        let (_, names) = refusal("x y z m h\n1 2 3 4 5\n1 2 3 4\n");
+        assert!(!names);
     }
 }

@@ -14,6 +14,7 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::meta::SourceFormat;
+use crate::param::Param;
 
 /// The HDF5 superblock signature.
 pub const HDF5_MAGIC: [u8; 8] = [0x89, b'H', b'D', b'F', b'\r', b'\n', 0x1a, b'\n'];
@@ -39,10 +40,11 @@ pub fn detect(path: &Path) -> Result<SourceFormat> {
         Some(Sniffed::Hdf5) => detect_hdf5(path),
         Some(Sniffed::Format(f)) => Ok(f),
         None if n == 0 => Err(Error::format(path, "the file is empty")),
-        None => Err(Error::format(
+        None => Err(Error::format_needing(
             path,
+            Param::Format,
             format!(
-                "unknown format (first bytes {}); use --format to name it",
+                "unknown format (first bytes {}): name the format",
                 hex(&head[..head.len().min(8)])
             ),
         )),
