@@ -154,7 +154,11 @@ fn the_demo_relaxes_its_disc_before_t0_and_refuses_a_relaxation_out_of_bounds() 
         ])
     };
     for bad in ["-1", "101", "inf"] {
-        assert_clear_error(&demo(bad), &format!("--relax {bad}"));
+        let err = assert_clear_error(
+            &demo(bad),
+            &format!("the relaxation of {bad} orbits must be within 0 .. "),
+        );
+        assert!(err.trim_end().ends_with(" (--relax)"), "{err}");
         assert!(!out.exists(), "--relax {bad} wrote {}", out.display());
     }
     ok(&demo("0.25"));
@@ -295,7 +299,11 @@ fn a_radius_outside_the_disc_is_a_clear_error() {
         "--ring-R",
         "50",
     ]);
-    assert_clear_error(&r, "--ring-R 50 is outside the disc");
+    assert_clear_error(
+        &r,
+        "the ring's radius R = 50 is outside the disc, whose particles span",
+    );
+    assert_clear_error(&r, " (--ring-R)");
     assert!(!out.exists());
 }
 
@@ -602,7 +610,7 @@ fn snapshots_of_different_runs_are_refused_unless_asked() {
         ([&a0, &b0], vec![]),
     ] {
         let r = report(files, &[extra.as_slice(), &past].concat());
-        assert_clear_error(&r, "--tmin 1000000000: no snapshot");
+        assert_clear_error(&r, "no snapshot at t >= 1000000000");
     }
     assert!(!out.exists());
 }
@@ -614,9 +622,18 @@ fn an_empty_or_invalid_tmin_window_is_an_error() {
     let run = demo().join("run");
     let (a, b) = (run.join("snap_00003.h5"), run.join("snap_00004.h5"));
     for (tmin, needle) in [
-        ("1e9", "--tmin 1000000000: no snapshot at t >= 1000000000"),
-        ("nan", "--tmin NaN: must be a finite time"),
-        ("inf", "--tmin inf: must be a finite time"),
+        (
+            "1e9",
+            "no snapshot at t >= 1000000000, where the time averages start",
+        ),
+        (
+            "nan",
+            "the start time NaN of the time averages must be finite (--tmin)",
+        ),
+        (
+            "inf",
+            "the start time inf of the time averages must be finite (--tmin)",
+        ),
     ] {
         let r = discdiag(&[
             "report",
@@ -648,6 +665,9 @@ fn a_ring_height_that_is_not_a_number_is_refused() {
         "--ring-z",
         "NaN",
     ]);
-    assert_clear_error(&r, "--ring-z NaN: must be a finite height");
+    assert_clear_error(
+        &r,
+        "the height z = NaN of the ring must be finite (--ring-z)",
+    );
     assert!(!out.exists());
 }

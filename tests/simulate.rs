@@ -124,11 +124,11 @@ fn restart_takes_the_cadence_from_the_header_and_continues_the_run_exactly() {
     // A restart that cannot continue the run is refused, writing nothing.
     assert_clear_error(
         &again(&["--tmax", "0.04"]),
-        "--tmax 0.04 is not after the snapshot's time 0.05",
+        "the end time 0.04 is not after the snapshot's time 0.05: nothing to continue (--tmax)",
     );
     assert_clear_error(
         &again(&["--tmax", "0.1", "--scene", "sod"]),
-        "--scene sod: the snapshot is of a disc run",
+        "the scene sod is not the snapshot's: it is of a disc run",
     );
     assert_eq!(names(part.path()).len(), 3 + 2, "{:?}", names(part.path()));
     ok(&again(&["--tmax", "0.1"]));
@@ -317,19 +317,19 @@ fn config_file_and_bad_input() {
         &[
             "simulate", "--scene", "sod", "--dt-out", "1e-12", "--tmax", "0.01", "-o", o,
         ],
-        "would write 10000000000 snapshots, at most 10000 allowed",
+        "would be 10000000000 snapshots, at most 10000 allowed",
     );
     bad(
         &["simulate", "--scene", "sod", "--alpha", "1e6", "-o", o],
-        "--alpha 1000000: must be within 0 .. 10",
+        "the viscosity's alpha = 1000000 must be within 0 .. 10",
     );
     bad(
         &["simulate", "--scene", "sod", "--beta", "1e6", "-o", o],
-        "--beta 1000000: must be within 0 .. 20",
+        "the viscosity's beta = 1000000 must be within 0 .. 20",
     );
     bad(
         &["simulate", "--scene", "disc", "--n", "1000000000", "-o", o],
-        "--n 1000000000: the run would need about 1200.0 GB",
+        "1000000000 particles would need about 1200.0 GB",
     );
     std::fs::write(&cfg, "scene = \"sod\"\nspeed = 3\n").unwrap();
     bad(
@@ -355,7 +355,7 @@ fn failed_or_impossible_runs_leave_nothing_behind() {
     let start = std::time::Instant::now();
     assert_clear_error(
         &discdiag(&["simulate", "--n", "100", "--threads", "100000", "-o", o]),
-        "--threads 100000: at most 1024",
+        "100000 threads: at most 1024",
     );
     assert!(start.elapsed().as_secs() < 20, "{:?}", start.elapsed());
     let demo = discdiag(&["demo", "--per-orbit", "0", "-o", o]);

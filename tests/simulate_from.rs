@@ -71,15 +71,15 @@ fn a_run_from_the_phantom_dump_keeps_its_particles_and_conserved_totals() {
             "-o",
             d,
         ]),
-        "give --av mg83|mu96",
+        "not one the simulator implements: give its scheme, mg83 or mu96 (--av)",
     );
     assert_clear_error(
         &discdiag(&["simulate", "--from", src, "--av", "mg83", "-o", d]),
-        "give --accretion-radius",
+        "the header records no accretion radius: give it, or 0 for none (--accretion-radius)",
     );
     assert_clear_error(
         &discdiag(&["simulate", "--from", src, "--n", "10", "-o", d]),
-        "--n and --seed cannot be given",
+        "a run from a snapshot takes its particles: the number of particles cannot be given (--n)",
     );
     let tmax = 0.004;
     ok(&discdiag(&[
@@ -231,6 +231,6 @@ fn relaxation_damps_the_meridional_motions_of_the_sampled_disc() {
             "-o",
             dir.path().to_str().unwrap(),
         ]),
-        "--relax damps the orbits about the star",
+        "the relaxation damps the orbits about the star, and this run has none (--relax)",
     );
 }

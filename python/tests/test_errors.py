@@ -61,7 +61,9 @@ def test_report_inputs_raise_oserror_with_the_cli_message(cli, tmp_path):
         assert str(e.value) == cli.error("report", bad, "-o", tmp_path / "out")
     with pytest.raises(ValueError) as e:
         discdiag.report(PHANTOM, tmp_path / "out", ring_points=4)
-    assert str(e.value) == cli.error("report", PHANTOM, "-o", tmp_path / "out", "--ring-points", 4)
+    cli_message = cli.error("report", PHANTOM, "-o", tmp_path / "out", "--ring-points", 4)
+    assert str(e.value) == "4 points on the ring: at least 8 needed (ring_points=)"
+    assert_same_but_named(str(e.value), cli_message, ["ring_points="], ["--ring-points"])
 
 
 def test_diagnostic_errors_raise_valueerror_with_the_cli_message(cli, phantom):

@@ -28,11 +28,17 @@ def test_simulate_writes_the_clis_run(cli, tmp_path):
         assert a.to_arrow().equals(b.to_arrow())
 
 
-def test_simulate_errors_are_the_clis(cli, tmp_path):
+def test_simulate_errors_are_the_clis_with_keywords_for_flags(cli, tmp_path):
     msg = cli.error("simulate", "--scene", "sod", "--tmax=-1", "-o", tmp_path / "a")
+    assert msg == "the end time -1 must be a positive time (--tmax)"
     with pytest.raises(ValueError) as e:
         discdiag.simulate(tmp_path / "a", scene="sod", tmax=-1.0)
-    assert str(e.value) == msg
+    assert str(e.value) == "the end time -1 must be a positive time (tmax=)"
+    msg = cli.error("simulate", "--scene", "ring", "--av", "mg83", "-o", tmp_path / "a")
+    with pytest.raises(ValueError) as e:
+        discdiag.simulate(tmp_path / "a", scene="ring", av="mg83")
+    assert msg.endswith(": only its alpha can be set (--av)"), msg
+    assert str(e.value) == msg.replace("(--av)", "(av=)")
     with pytest.raises(ValueError, match="unknown"):
         discdiag.simulate(tmp_path / "b", scene="nope")
     with pytest.raises(OSError):

@@ -120,7 +120,7 @@ pub(crate) fn fluct(series: Series, p: &Params, notes: &mut Vec<String>) -> (Flu
                 format!("at t >= {t}")
             });
         notes.push(format!(
-            "time averages, the alpha_2D fit and D_T over the {} of {n_all} snapshots {from} (see --tmin)",
+            "time averages, the alpha_2D fit and D_T over the {} of {n_all} snapshots {from} (see their start time tmin)",
             steps.len()
         ));
     }

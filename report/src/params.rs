@@ -12,7 +12,7 @@ use discdiag_analysis::global::{alpha, alpha_cont, mach, mdot, reynolds, sigma, 
 use discdiag_analysis::grid::{Centre, DiscExtent, RSpec};
 use discdiag_analysis::io::ReadOptions;
 use discdiag_analysis::meta::LocallyIsothermal;
-use discdiag_analysis::render;
+use discdiag_analysis::{Param, render};
 use discdiag_sim::viscosity::ArtificialViscosity;
 
 use crate::error::{Error, Result};
@@ -126,44 +126,72 @@ impl Default for Params {
 }
 
 impl Params {
-    /// An error naming the first parameter out of range (by the command
-    /// line's flag): lengths and `cs0`, `k1` positive, `q` finite, and at
-    /// least the bins each diagnostic needs.
+    /// An error naming the first parameter out of range: lengths and
+    /// `cs0`, `k1` positive, `q` finite, and at least the bins each
+    /// diagnostic needs.
     pub fn check(&self) -> Result<()> {
-        let bad = |msg: String| Err(Error::Request(msg));
+        let bad = |param: Param, msg: String| Err(Error::param(param, msg));
         let positive = [
-            ("--dR", self.fit_dr),
-            ("--cs0", self.eos.map_or(1.0, |e| e.cs0())),
-            ("--k1", self.k1.unwrap_or(1.0)),
+            (
+                Param::AnnulusWidth,
+                "the width dR of the fit annuli",
+                self.fit_dr,
+            ),
+            (
+                Param::Cs0,
+                "the sound speed c_s0",
+                self.eos.map_or(1.0, |e| e.cs0()),
+            ),
+            (
+                Param::K1,
+                "the k_1 of the slope fit",
+                self.k1.unwrap_or(1.0),
+            ),
         ];
-        if let Some((flag, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
-            return bad(format!("{flag} {v}: must be a positive number"));
+        if let Some((param, what, v)) = positive
+            .into_iter()
+            .find(|(_, _, v)| !(v.is_finite() && *v > 0.0))
+        {
+            return bad(param, format!("{what} = {v} must be a positive number"));
         }
         if let Some(q) = self.eos.map(|e| e.q()).filter(|q| !q.is_finite()) {
-            return bad(format!("--q {q}: must be a finite number"));
+            return bad(
+                Param::Q,
+                format!("the exponent q = {q} must be a finite number"),
+            );
         }
         if !self.ring.z.is_finite() {
-            return bad(format!("--ring-z {}: must be a finite height", self.ring.z));
+            return bad(
+                Param::RingZ,
+                format!("the height z = {} of the ring must be finite", self.ring.z),
+            );
         }
-        if let Some(r) = self
-            .fit_radii
-            .iter()
-            .chain([&self.ring.r, &self.d_t_r])
-            .find(|r| !(r.is_finite() && **r > 0.0))
+        if let Some((param, what, r)) = self
+            .radii()
+            .into_iter()
+            .find(|(_, _, r)| !(r.is_finite() && *r > 0.0))
         {
-            return bad(format!(
-                "radius {r}: --R, --ring-R and --dt-R must be positive"
-            ));
+            return bad(param, format!("{what} R = {r} must be positive"));
         }
         let counts = [
-            ("--fit-nz", self.fit_nz, 3),
-            ("--ring-points", self.ring.points, 8),
-            ("--grid-nr", self.grid_nr, 1),
-            ("--grid-nz", self.grid_nz, 1),
-            ("--bins", self.r_bins, 2),
+            (Param::FitNz, "z bins of the alpha_2D fit", self.fit_nz, 3),
+            (Param::RingPoints, "points on the ring", self.ring.points, 8),
+            (
+                Param::GridNr,
+                "R bins of the fluctuation grid",
+                self.grid_nr,
+                1,
+            ),
+            (
+                Param::GridNz,
+                "z/H bins of the fluctuation grid",
+                self.grid_nz,
+                1,
+            ),
+            (Param::Bins, "radial bins", self.r_bins, 2),
         ];
-        if let Some((flag, v, min)) = counts.iter().find(|(_, v, min)| v < min) {
-            return bad(format!("{flag} {v}: must be at least {min}"));
+        if let Some((param, what, v, min)) = counts.into_iter().find(|(_, _, v, min)| v < min) {
+            return bad(param, format!("{v} {what}: at least {min} needed"));
         }
         Ok(())
     }
@@ -201,15 +229,16 @@ impl Params {
         }
     }
 
-    /// Every radius the report is asked about, with the flag that sets it.
-    pub fn radii(&self) -> Vec<(String, f64)> {
-        let mut r: Vec<(String, f64)> = self
+    /// Every radius the report is asked about, with the parameter that
+    /// sets it and what it is the radius of.
+    pub fn radii(&self) -> Vec<(Param, &'static str, f64)> {
+        let mut r: Vec<(Param, &'static str, f64)> = self
             .fit_radii
             .iter()
-            .map(|&r| ("--R".to_string(), r))
+            .map(|&r| (Param::FitRadii, "the alpha_2D fit radius", r))
             .collect();
-        r.push(("--ring-R".into(), self.ring.r));
-        r.push(("--dt-R".into(), self.d_t_r));
+        r.push((Param::RingR, "the ring's radius", self.ring.r));
+        r.push((Param::DtR, "the radius of the D_T annulus", self.d_t_r));
         r
     }
 

@@ -8,6 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
+use discdiag_analysis::Param;
 use discdiag_analysis::meta::Units;
 use discdiag_analysis::plot::figures::Scales;
 
@@ -25,8 +26,9 @@ use crate::{accuracy, averages, headlines, html, outputs};
 fn scales(p: &Params, units: Option<&Units>) -> Result<Scales> {
     match (p.physical, units) {
         (true, Some(u)) => Ok(Scales::physical(u)),
-        (true, None) => Err(Error::Request(
-            "--physical: the snapshots record no units".into(),
+        (true, None) => Err(Error::param(
+            Param::Physical,
+            "figures in physical units need the units, and the snapshots record none",
         )),
         (false, u) => Ok(Scales::code(u)),
     }
@@ -65,11 +67,14 @@ pub(crate) fn report_with(
         for f in files {
             let stem = each_dir(f);
             if let Some(other) = seen.insert(stem.clone(), f) {
-                return Err(Error::Request(format!(
-                    "--each: {} and {} would both write each/{stem}/; give snapshots with distinct names",
-                    other.display(),
-                    f.display()
-                )));
+                return Err(Error::param(
+                    Param::Each,
+                    format!(
+                        "the outputs of each snapshot of {} and {} would both go to each/{stem}/; give snapshots with distinct names",
+                        other.display(),
+                        f.display()
+                    ),
+                ));
             }
         }
     }

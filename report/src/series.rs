@@ -28,7 +28,7 @@ use discdiag_analysis::io::{self, ReadOptions};
 use discdiag_analysis::meta::Units;
 use discdiag_analysis::render::{self, Image, View};
 use discdiag_analysis::snapshot::range_of;
-use discdiag_analysis::{Meta, Snapshot};
+use discdiag_analysis::{Meta, Param, Snapshot};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -430,14 +430,15 @@ pub fn read(path: &Path, p: &Params) -> Result<Snapshot> {
 /// Checks that every radius asked about lies inside `(lo, hi)`, the
 /// radial span of the particles of the first snapshot (`path`).
 fn check_radii(lo: f64, hi: f64, path: &Path, p: &Params) -> Result<()> {
-    for (flag, r) in p.radii() {
+    for (param, what, r) in p.radii() {
         if !(r > lo && r < hi) {
-            return Err(Error::Input {
-                path: path.to_path_buf(),
-                what: format!(
-                    "{flag} {r} is outside the disc (the particles span R = {lo:.4} .. {hi:.4})"
+            return Err(Error::param_at(
+                path,
+                param,
+                format!(
+                    "{what} R = {r} is outside the disc, whose particles span R = {lo:.4} .. {hi:.4}"
                 ),
-            });
+            ));
         }
     }
     Ok(())
@@ -456,13 +457,14 @@ pub(crate) fn same_run(
     p: &Params,
 ) -> Result<()> {
     match first.conflict(&RunIdentity::of(snap)) {
-        Some(why) if !p.mixed_runs => Err(Error::Input {
-            path: path.to_path_buf(),
-            what: format!(
-                "from another run than {} ({why}); give the snapshots of one run, or --mixed-runs to accept them",
+        Some(why) if !p.mixed_runs => Err(Error::param_at(
+            path,
+            Param::MixedRuns,
+            format!(
+                "from another run than {} ({why}); give the snapshots of one run, or accept several runs",
                 first_path.display()
             ),
-        }),
+        )),
         _ => Ok(()),
     }
 }
@@ -732,7 +734,10 @@ pub(crate) fn start(files: &[PathBuf], p: &Params, progress: &dyn Progress) -> R
         return Err(Error::Request("no snapshots given".into()));
     }
     if let Some(t) = p.tmin.filter(|t| !t.is_finite()) {
-        return Err(Error::Request(format!("--tmin {t}: must be a finite time")));
+        return Err(Error::param(
+            Param::Tmin,
+            format!("the start time {t} of the time averages must be finite"),
+        ));
     }
     progress.stage("snapshots", files.len() as u64);
     let mut skipped = Vec::new();
@@ -841,9 +846,12 @@ impl<'a> Pass<'a> {
             && !self.steps.iter().any(|s| p.averaged(s.meta.time, t_first))
         {
             let t_last = self.previous.as_ref().map_or(t_first, |(t, _)| *t);
-            return Err(Error::Request(format!(
-                "--tmin {tmin}: no snapshot at t >= {tmin} to average over (the series spans t = {t_first} .. {t_last})"
-            )));
+            return Err(Error::param(
+                Param::Tmin,
+                format!(
+                    "no snapshot at t >= {tmin}, where the time averages start: the series spans t = {t_first} .. {t_last}"
+                ),
+            ));
         }
         let tracker = match self.tracker {
             #[cfg(feature = "mpi")]
@@ -872,7 +880,7 @@ impl<'a> Pass<'a> {
             tracker: match tracker {
                 Track::Running(t) => Ok(*t),
                 Track::Waiting(why) => Err(why.unwrap_or_else(|| {
-                    "no snapshot after the initial conditions (see --tmin)".into()
+                    "no snapshot after the initial conditions (see the start time tmin of the averages)".into()
                 })),
                 Track::Failed(why) => Err(why),
                 #[cfg(feature = "mpi")]

@@ -4,8 +4,8 @@
 //!
 //! The physics of the run (viscosity, equation of state, star, accretion
 //! radius) is taken from the snapshot's header where it records it and
-//! from the request's flags, which override the header. What neither
-//! gives is refused with an error naming the flag. The particles keep
+//! from the request, which overrides the header. What neither gives is
+//! refused with an error naming the parameter. The particles keep
 //! their positions, velocities, masses and smoothing lengths exactly;
 //! what the simulator needs and the file lacks is derived: ids count from
 //! 1 (Phantom's `iorig`), density, `Omega` and accelerations come from the
@@ -13,8 +13,8 @@
 
 use std::path::Path;
 
-use discdiag_analysis::Snapshot;
 use discdiag_analysis::meta::{Meta, Units};
+use discdiag_analysis::{Param, Snapshot};
 use discdiag_sim::State;
 use discdiag_sim::density::DensityParams;
 use discdiag_sim::eos::{LocallyIsothermal, RadiusGeometry};
@@ -40,6 +40,30 @@ pub struct Physics {
     pub q: Option<f64>,
     /// The radius in `c_s(R)` (`--eos-radius`).
     pub eos_radius: Option<RadiusGeometry>,
+}
+
+impl Physics {
+    /// The first parameter given, if any, with what it is.
+    pub fn given(&self) -> Option<(Param, &'static str)> {
+        [
+            (self.star_mass.is_some(), Param::StarMass, "the star mass"),
+            (
+                self.accretion_radius.is_some(),
+                Param::AccretionRadius,
+                "the accretion radius",
+            ),
+            (self.cs0.is_some(), Param::Cs0, "the sound speed c_s0"),
+            (self.q.is_some(), Param::Q, "the exponent q"),
+            (
+                self.eos_radius.is_some(),
+                Param::EosRadius,
+                "the radius of the EOS",
+            ),
+        ]
+        .into_iter()
+        .find(|(given, _, _)| *given)
+        .map(|(_, param, what)| (param, what))
+    }
 }
 
 /// The viscosity flags of a request.
@@ -73,18 +97,14 @@ pub fn origin(
     av: AvFlags,
     mode: StepMode,
 ) -> Result<Origin> {
-    let input = |what: String| Error::Input {
-        path: path.to_path_buf(),
-        what,
-    };
     let meta = &snap.meta;
     // A discdiag snapshot records every parameter of its run.
     let own = from_snapshot(path, snap).ok();
     let base = own.as_ref().map(|r| r.state.params);
-    let viscosity = viscosity(meta, base.as_ref(), av).map_err(input)?;
-    let eos = eos(meta, base.as_ref(), physics).map_err(input)?;
-    let star = star(meta, base.as_ref(), physics).map_err(input)?;
-    let accretion_radius = accretion_radius(meta, base.as_ref(), physics).map_err(input)?;
+    let viscosity = viscosity(path, meta, base.as_ref(), av)?;
+    let eos = eos(path, meta, base.as_ref(), physics)?;
+    let star = star(path, meta, base.as_ref(), physics)?;
+    let accretion_radius = accretion_radius(path, meta, base.as_ref(), physics)?;
     let d = DensityParams::default();
     let params = Params {
         eos,
@@ -106,9 +126,10 @@ pub fn origin(
     };
     const VELOCITIES: [&str; 3] = ["vx", "vy", "vz"];
     if let Some(c) = VELOCITIES.into_iter().find(|c| snap.f64s(c).is_err()) {
-        return Err(input(format!(
-            "no velocity column {c} (a small dump?): a run needs the velocities"
-        )));
+        return Err(input(
+            path,
+            format!("no velocity column {c} (a small dump?): a run needs the velocities"),
+        ));
     }
     let f = |c: &str| snap.f64s(c).map(<[f64]>::to_vec);
     let ids = match snap.ids() {
@@ -122,9 +143,9 @@ pub fn origin(
         f("m")?,
         f("h")?,
     )
-    .map_err(|e| input(format!("initial state: {e}")))?;
-    let mut state =
-        State::new(particles, 0.0, params).map_err(|e| input(format!("initial state: {e}")))?;
+    .map_err(|e| input(path, format!("initial state: {e}")))?;
+    let mut state = State::new(particles, 0.0, params)
+        .map_err(|e| input(path, format!("initial state: {e}")))?;
     state.accreted = meta.accreted;
     Ok(Origin {
         state,
@@ -133,13 +154,22 @@ pub fn origin(
     })
 }
 
+/// An error about the snapshot `path` a run starts from.
+fn input(path: &Path, what: String) -> Error {
+    Error::Input {
+        path: path.to_path_buf(),
+        what,
+    }
+}
+
 /// The viscosity: the flags over the header's scheme; a value neither
 /// gives is the scheme's default (the paper's, Sect. 2.1.1).
 fn viscosity(
+    path: &Path,
     meta: &Meta,
     base: Option<&Params>,
     av: AvFlags,
-) -> std::result::Result<ArtificialViscosity, String> {
+) -> Result<ArtificialViscosity> {
     let header = base.map(|b| b.viscosity);
     let recorded = meta.av.as_ref();
     let kind = match (av.kind, header) {
@@ -148,15 +178,18 @@ fn viscosity(
         (None, None) => match recorded.and_then(|v| v.scheme()) {
             Some(k) => k,
             None => {
-                return Err(match recorded {
+                let header = match recorded {
                     Some(v) => format!(
-                        "the header's artificial viscosity `{}` is not one the simulator implements: give --av mg83|mu96",
+                        "the header's artificial viscosity `{}` is not one the simulator implements",
                         v.kind
                     ),
-                    None => {
-                        "the header records no artificial viscosity: give --av mg83|mu96".into()
-                    }
-                });
+                    None => "the header records no artificial viscosity".into(),
+                };
+                return Err(Error::param_at(
+                    path,
+                    Param::Av,
+                    format!("{header}: give its scheme, mg83 or mu96"),
+                ));
             }
         },
     };
@@ -169,58 +202,70 @@ fn viscosity(
         .then(|| recorded.and_then(|v| v.beta))
         .flatten());
     ArtificialViscosity::with_defaults(kind, alpha, beta, header.as_ref())
-        .map_err(|e| SceneError::from(e).to_string())
+        .map_err(|e| input(path, SceneError::from(e).to_string()))
 }
 
 /// The equation of state (Eq. 12): each of `c_s0`, `q` and the radius from
 /// its flag, else the header's.
 fn eos(
+    path: &Path,
     meta: &Meta,
     base: Option<&Params>,
     physics: &Physics,
-) -> std::result::Result<LocallyIsothermal, String> {
+) -> Result<LocallyIsothermal> {
     let header = base.map(|b| b.eos).or(meta.eos);
-    let missing = |flag: &str, what: &str| {
-        format!("the header records no equation of state: give {flag} ({what})")
+    let missing = |param: Param, what: &str| {
+        Error::param_at(
+            path,
+            param,
+            format!("the header records no equation of state: give {what}"),
+        )
     };
     let cs0 = physics
         .cs0
         .or(header.map(|e| e.cs0()))
-        .ok_or_else(|| missing("--cs0", "the sound speed at R = 1, Eq. 12"))?;
+        .ok_or_else(|| missing(Param::Cs0, "the sound speed c_s0 at R = 1 of Eq. 12"))?;
     let q = physics
         .q
         .or(header.map(|e| e.q()))
-        .ok_or_else(|| missing("--q", "the temperature exponent, Eq. 11"))?;
+        .ok_or_else(|| missing(Param::Q, "the temperature exponent q of Eq. 11"))?;
     let radius = physics
         .eos_radius
         .or(header.map(|e| e.geometry()))
-        .ok_or_else(|| missing("--eos-radius", "cylindrical or spherical"))?;
+        .ok_or_else(|| missing(Param::EosRadius, "its radius, cylindrical or spherical"))?;
     let built = match header {
         Some(h) => LocallyIsothermal::new(cs0, q, h.r0(), radius, h.r_min()),
         None => LocallyIsothermal::unfloored(cs0, q, radius),
     };
-    built.map_err(|e| SceneError::from(e).to_string())
+    built.map_err(|e| input(path, SceneError::from(e).to_string()))
 }
 
 /// The star: `--star-mass` (0: none), else the header's `M_*` (a sink at
 /// the origin counts as the star). Its softening is the simulator's
 /// ([`STAR_EPSILON`] h, Eq. 1) unless the snapshot's run recorded one.
 fn star(
+    path: &Path,
     meta: &Meta,
     base: Option<&Params>,
     physics: &Physics,
-) -> std::result::Result<Option<Star>, String> {
+) -> Result<Option<Star>> {
     if meta.sinks.len() > 1 {
-        return Err(format!(
-            "{} sink particles: the simulator has one star, fixed at the origin",
-            meta.sinks.len()
+        return Err(input(
+            path,
+            format!(
+                "{} sink particles: the simulator has one star, fixed at the origin",
+                meta.sinks.len()
+            ),
         ));
     }
     if let Some(s) = meta.sinks.first() {
         let off = s.pos.iter().map(|c| c * c).sum::<f64>().sqrt();
         if off > 1e-12 {
-            return Err(format!(
-                "the sink is at distance {off} from the origin: the simulator's star is fixed there"
+            return Err(input(
+                path,
+                format!(
+                    "the sink is at distance {off} from the origin: the simulator's star is fixed there"
+                ),
             ));
         }
     }
@@ -230,7 +275,11 @@ fn star(
     {
         Some(m) => m,
         None => meta.m_star.ok_or_else(|| {
-            "the header records no star mass: give --star-mass (0 for none)".to_string()
+            Error::param_at(
+                path,
+                Param::StarMass,
+                "the header records no star mass: give it, or 0 for none",
+            )
         })?,
     };
     if mass == 0.0 {
@@ -239,29 +288,39 @@ fn star(
     let epsilon = base
         .and_then(|b| b.star)
         .map_or(STAR_EPSILON, |s| s.epsilon());
-    Star::new(mass, epsilon)
-        .map(Some)
-        .map_err(|e| format!("--star-mass {mass}: {}", SceneError::from(e)))
+    Star::new(mass, epsilon).map(Some).map_err(|e| {
+        Error::param_at(
+            path,
+            Param::StarMass,
+            format!("the star mass {mass}: {}", SceneError::from(e)),
+        )
+    })
 }
 
 /// The accretion radius: `--accretion-radius` (0: none), else the
 /// snapshot's run's, else the sink's accretion radius.
 fn accretion_radius(
+    path: &Path,
     meta: &Meta,
     base: Option<&Params>,
     physics: &Physics,
-) -> std::result::Result<Option<f64>, String> {
+) -> Result<Option<f64>> {
     let r = physics
         .accretion_radius
         .or(base.map(|b| b.accretion_radius.unwrap_or(0.0)))
         .or(meta.sinks.first().map(|s| s.h_acc))
         .ok_or_else(|| {
-            "the header records no accretion radius: give --accretion-radius (0 for none)"
-                .to_string()
+            Error::param_at(
+                path,
+                Param::AccretionRadius,
+                "the header records no accretion radius: give it, or 0 for none",
+            )
         })?;
     if !(r >= 0.0 && r.is_finite()) {
-        return Err(format!(
-            "--accretion-radius {r}: must be a radius, or 0 for none"
+        return Err(Error::param_at(
+            path,
+            Param::AccretionRadius,
+            format!("the accretion radius {r} must be a radius, or 0 for none"),
         ));
     }
     Ok((r > 0.0).then_some(r))

@@ -7,6 +7,7 @@ use std::hash::{BuildHasher, Hasher};
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
+use discdiag_analysis::Param;
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions, same_file};
 use discdiag_sim::scene::SceneError;
 use discdiag_sim::scene::SceneKind;
@@ -141,41 +142,62 @@ impl Request {
     /// Refuses, before any work, a request out of range ([`run`] calls
     /// it first).
     pub fn check(&self) -> Result<()> {
-        let bad = |msg: String| Err(Error::Request(msg));
+        let bad = |param: Param, msg: String| Err(Error::param(param, msg));
         if let Some(t) = self.tmax.filter(|t| !(*t > 0.0 && t.is_finite())) {
-            return bad(format!("--tmax {t}: must be a positive time"));
+            return bad(
+                Param::Tmax,
+                format!("the end time {t} must be a positive time"),
+            );
         }
         if let Some(d) = self.dt_out.filter(|d| d.is_nan() || *d <= 0.0) {
-            return bad(format!("--dt-out {d}: must be positive"));
+            return bad(
+                Param::DtOut,
+                format!("the time {d} between snapshots must be positive"),
+            );
         }
         if self.threads == Some(0) {
-            return bad("--threads must be at least 1".into());
+            return bad(Param::Threads, "a run needs at least 1 thread".into());
         }
         if let Some(t) = self.threads.filter(|t| *t > MAX_THREADS) {
-            return bad(format!(
-                "--threads {t}: at most {MAX_THREADS} (more threads than cores only slow a run; starting 10^5 of them takes minutes)"
-            ));
+            return bad(
+                Param::Threads,
+                format!(
+                    "{t} threads: at most {MAX_THREADS}, since more threads than cores only slow a run, and starting 10^5 of them takes minutes"
+                ),
+            );
         }
         if let Some(a) = self.alpha.filter(|a| !(0.0..=MAX_ALPHA).contains(a)) {
-            return bad(format!(
-                "--alpha {a}: must be within 0 .. {MAX_ALPHA} (the paper's runs use up to 1; beyond, the viscous time step collapses)"
-            ));
+            return bad(
+                Param::Alpha,
+                format!(
+                    "the viscosity's alpha = {a} must be within 0 .. {MAX_ALPHA}: the paper's runs use up to 1, and beyond, the viscous time step collapses"
+                ),
+            );
         }
         if let Some(b) = self.beta.filter(|b| !(0.0..=MAX_BETA).contains(b)) {
-            return bad(format!(
-                "--beta {b}: must be within 0 .. {MAX_BETA} (the paper's runs use up to 2; beyond, the viscous time step collapses)"
-            ));
+            return bad(
+                Param::Beta,
+                format!(
+                    "the viscosity's beta = {b} must be within 0 .. {MAX_BETA}: the paper's runs use up to 2, and beyond, the viscous time step collapses"
+                ),
+            );
         }
         if let Some(n) = self.n {
             check_memory(n)?;
         }
         if let Some(o) = self.relax.filter(|o| !(0.0..=MAX_ORBITS).contains(o)) {
-            return bad(format!(
-                "--relax {o}: must be a number of orbits within 0 .. {MAX_ORBITS}"
-            ));
+            return bad(
+                Param::Relax,
+                format!("the relaxation of {o} orbits must be within 0 .. {MAX_ORBITS}"),
+            );
         }
-        if !matches!(self.job, Job::From(_)) && self.physics != Physics::default() {
-            return bad("--star-mass, --accretion-radius, --cs0, --q and --eos-radius set the physics of a run --from a snapshot; a scene has its own".into());
+        if !matches!(self.job, Job::From(_))
+            && let Some((param, what)) = self.physics.given()
+        {
+            return bad(
+                param,
+                format!("{what} is for a run from a snapshot's particles; a scene sets its own"),
+            );
         }
         Ok(())
     }
@@ -301,9 +323,15 @@ impl Request {
 
     /// The ring; its viscosity is Mu96 by definition.
     pub(super) fn ring(&self, n: Option<usize>) -> Result<RingParams> {
-        if self.av.is_some_and(|k| k != AvKind::Mu96) || self.beta.is_some_and(|b| b != 0.0) {
-            return Err(Error::Request(
-                "the ring scene uses the Mu96 viscosity (beta = 0); only --alpha can be set".into(),
+        let other = if self.av.is_some_and(|k| k != AvKind::Mu96) {
+            Some(Param::Av)
+        } else {
+            self.beta.is_some_and(|b| b != 0.0).then_some(Param::Beta)
+        };
+        if let Some(param) = other {
+            return Err(Error::param(
+                param,
+                "the ring scene uses the Mu96 viscosity (beta = 0): only its alpha can be set",
             ));
         }
         let d = RingParams::default();
@@ -481,10 +509,13 @@ fn out_dir(r: &Request, marker: &str) -> Result<(PathBuf, Option<Staging>)> {
     });
     if continued {
         if r.replace {
-            return Err(Error::Request(format!(
-                "--replace: a restart continues the run in {}; nothing there is replaced",
-                out.display()
-            )));
+            return Err(Error::param(
+                Param::Replace,
+                format!(
+                    "a restart continues the run in {}: nothing there is replaced",
+                    out.display()
+                ),
+            ));
         }
         return Ok((out.clone(), None));
     }
@@ -496,10 +527,13 @@ fn out_dir(r: &Request, marker: &str) -> Result<(PathBuf, Option<Staging>)> {
         return Ok((out.clone(), None));
     }
     if !r.replace {
-        return Err(Error::Request(format!(
-            "{}: exists and is not empty; give --replace to replace an earlier run there, or another -o",
-            out.display()
-        )));
+        return Err(Error::param(
+            Param::Replace,
+            format!(
+                "{}: exists and is not empty; replace an earlier run there, or write the run elsewhere",
+                out.display()
+            ),
+        ));
     }
     let inputs: Vec<PathBuf> = inputs.iter().map(|p| p.to_path_buf()).collect();
     let staging = Staging::new(out, marker, &inputs)?;
@@ -557,11 +591,14 @@ fn check_memory(n: usize) -> Result<()> {
         })
         .map(|kb| kb * 1024.0);
     match available {
-        Some(avail) if need > avail => Err(Error::Request(format!(
-            "--n {n}: the run would need about {:.1} GB ({BYTES_PER_PARTICLE} bytes a particle), {:.1} GB are available",
-            need / 1e9,
-            avail / 1e9
-        ))),
+        Some(avail) if need > avail => Err(Error::param(
+            Param::N,
+            format!(
+                "{n} particles would need about {:.1} GB ({BYTES_PER_PARTICLE} bytes a particle), {:.1} GB are available",
+                need / 1e9,
+                avail / 1e9
+            ),
+        )),
         _ => Ok(()),
     }
 }
@@ -571,9 +608,12 @@ fn check_memory(n: usize) -> Result<()> {
 fn check_outputs(t: f64, tmax: f64, dt_out: f64) -> Result<()> {
     let count = ((tmax - t) / dt_out).ceil();
     if count > MAX_SNAPSHOTS {
-        return Err(Error::Request(format!(
-            "--dt-out {dt_out} from t = {t} to --tmax {tmax} would write {count:.0} snapshots, at most {MAX_SNAPSHOTS} allowed: give a larger --dt-out"
-        )));
+        return Err(Error::param(
+            Param::DtOut,
+            format!(
+                "a snapshot every {dt_out} from t = {t} to {tmax} would be {count:.0} snapshots, at most {MAX_SNAPSHOTS} allowed: give a longer time between them"
+            ),
+        ));
     }
     Ok(())
 }
@@ -588,11 +628,14 @@ fn start(r: &Request) -> Result<Start> {
         let (state, seed) = r.build()?;
         check_relax(r, &state)?;
         if state.particles.is_empty() {
-            return Err(Error::Request(format!(
-                "the {} scene has no particles{}: give a larger --n",
-                r.scene(),
-                r.n.map_or(String::new(), |n| format!(" at --n {n}"))
-            )));
+            return Err(Error::param(
+                Param::N,
+                format!(
+                    "the {} scene has no particles{}: give more",
+                    r.scene(),
+                    r.n.map_or(String::new(), |n| format!(" at N = {n}"))
+                ),
+            ));
         }
         return Ok(Start {
             header: RunHeader {
@@ -610,48 +653,53 @@ fn start(r: &Request) -> Result<Start> {
             fresh: true,
         });
     };
-    if r.n.is_some()
-        || r.av.is_some()
-        || r.alpha.is_some()
-        || r.beta.is_some()
-        || r.seed.is_some()
-        || r.relax.is_some()
-    {
-        return Err(Error::Request(
-            "--restart continues the run of the snapshot: --n, --av, --alpha, --beta, --seed and --relax cannot change".into(),
+    let fixed = [
+        (r.n.is_some(), Param::N, "the number of particles"),
+        (r.av.is_some(), Param::Av, "the viscosity's scheme"),
+        (r.alpha.is_some(), Param::Alpha, "the viscosity's alpha"),
+        (r.beta.is_some(), Param::Beta, "the viscosity's beta"),
+        (r.seed.is_some(), Param::Seed, "the seed"),
+        (r.relax.is_some(), Param::Relax, "the relaxation"),
+    ];
+    if let Some((_, param, what)) = fixed.into_iter().find(|(given, _, _)| *given) {
+        return Err(Error::param(
+            param,
+            format!("a restart continues the run of its snapshot: {what} cannot change"),
         ));
     }
-    let refuse = |what: String| {
-        Err(Error::Input {
-            path: path.clone(),
-            what,
-        })
-    };
+    let refuse = |param: Param, what: String| Err(Error::param_at(path, param, what));
     let snap = io::read(path, &ReadOptions::default())?;
     let rs = from_snapshot(path, &snap)?;
     let dt_out = match (rs.dt_out, r.dt_out) {
-        (Some(h), Some(given)) if given != h => return refuse(format!(
-            "--dt-out {given} contradicts the run's dt_out {h} (from the snapshot's header): a restart keeps the run's cadence; leave --dt-out out"
+        (Some(h), Some(given)) if given != h => return refuse(Param::DtOut, format!(
+            "a snapshot every {given} contradicts the run's dt_out {h} (from the snapshot's header): a restart keeps the run's cadence; leave it out"
         )),
         (Some(h), _) => h,
         (None, Some(given)) => given,
         (None, None) => return refuse(
-            "the header records no dt_out (a snapshot of an older discdiag): give the run's --dt-out".into(),
+            Param::DtOut,
+            "the header records no dt_out (a snapshot of an older discdiag): give the run's time between snapshots".into(),
         ),
     };
     let scene: SceneKind = rs.scene.parse()?;
     if let Some(asked) = r.scene.filter(|s| *s != scene) {
-        return refuse(format!(
-            "--scene {asked}: the snapshot is of a {} run, which a restart continues; leave --scene out",
-            rs.scene
-        ));
+        return refuse(
+            Param::Scene,
+            format!(
+                "the scene {asked} is not the snapshot's: it is of a {} run, which a restart continues; leave the scene out",
+                rs.scene
+            ),
+        );
     }
     let tmax = r.tmax.or(rs.tmax).unwrap_or(cadence(scene).0);
     if tmax <= rs.state.time {
-        return refuse(format!(
-            "--tmax {tmax} is not after the snapshot's time {}: nothing to continue",
-            rs.state.time
-        ));
+        return refuse(
+            Param::Tmax,
+            format!(
+                "the end time {tmax} is not after the snapshot's time {}: nothing to continue",
+                rs.state.time
+            ),
+        );
     }
     check_outputs(rs.state.time, tmax, dt_out)?;
     Ok(Start {
@@ -677,8 +725,9 @@ fn start(r: &Request) -> Result<Start> {
 /// relaxation's drag and length.
 fn check_relax(r: &Request, state: &State) -> Result<()> {
     if r.relax.is_some_and(|o| o > 0.0) && state.params.star.is_none() {
-        return Err(Error::Request(
-            "--relax damps the orbits about the star, and this run has none".into(),
+        return Err(Error::param(
+            Param::Relax,
+            "the relaxation damps the orbits about the star, and this run has none",
         ));
     }
     Ok(())
@@ -686,9 +735,14 @@ fn check_relax(r: &Request, state: &State) -> Result<()> {
 
 /// The start of a new run from the particles of the snapshot `path`.
 fn start_from(r: &Request, path: &Path) -> Result<Start> {
-    if r.n.is_some() || r.seed.is_some() {
-        return Err(Error::Request(
-            "--from takes the particles of the snapshot: --n and --seed cannot be given".into(),
+    let sampled = [
+        (r.n.is_some(), Param::N, "the number of particles"),
+        (r.seed.is_some(), Param::Seed, "the seed of a sampling"),
+    ];
+    if let Some((_, param, what)) = sampled.into_iter().find(|(given, _, _)| *given) {
+        return Err(Error::param(
+            param,
+            format!("a run from a snapshot takes its particles: {what} cannot be given"),
         ));
     }
     let snap = io::read(path, &ReadOptions::default())?;
@@ -704,10 +758,11 @@ fn start_from(r: &Request, path: &Path) -> Result<Start> {
         (Some(s), None) => s,
         (None, None) if origin.state.params.star.is_some() => SceneKind::Disc,
         (None, None) => {
-            return Err(Error::Input {
-                path: path.to_path_buf(),
-                what: "no star and no scene recorded: give --scene disc|sod|ring (its output cadence and units)".into(),
-            });
+            return Err(Error::param_at(
+                path,
+                Param::Scene,
+                "no star and no scene recorded: give the scene, disc, sod or ring, whose output cadence and units the run takes",
+            ));
         }
     };
     let (tmax, dt_out) = (
