@@ -16,7 +16,14 @@ for arg in "$@"; do
     --test) command -v chromium >/dev/null 2>&1 || want+=(chromium) ;;
     --mpi)
       { command -v mpicc && command -v mpirun; } >/dev/null 2>&1 || want+=(libopenmpi-dev openmpi-bin)
-      ls /usr/lib/llvm-*/lib/libclang*.so* >/dev/null 2>&1 || want+=(libclang-dev)
+      # libclang itself (libclang.so* or libclang-N.so*), not libclang-cpp,
+      # which other packages bring and bindgen cannot load.
+      clang=no
+      for f in /usr/lib/llvm-*/lib/libclang.so* /usr/lib/llvm-*/lib/libclang-[0-9]*.so* \
+        /usr/lib/*-linux-gnu/libclang-[0-9]*.so*; do
+        [ -e "$f" ] && clang=yes
+      done
+      [ "$clang" = yes ] || want+=(libclang-dev)
       ;;
     *) echo "deps.sh: unknown option $arg (expected --test or --mpi)" >&2; exit 2 ;;
   esac
