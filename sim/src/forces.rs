@@ -634,13 +634,26 @@ mod avx2 {
             && align_of::<FluidParticle>() >= 32
     );
 
+    /// The low 32 bits of each of the four 64-bit lanes of `v`, in order.
+    #[inline(always)]
+    fn low_halves(v: __m256d) -> __m128i {
+        // SAFETY: an `__m256d` here comes from the AVX2 loop below, so AVX2
+        // is there.
+        unsafe {
+            _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+                _mm256_castpd_si256(v),
+                _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7),
+            ))
+        }
+    }
+
     /// Hydrodynamic force of target `i` over its list `(j, dx)`, appending
     /// its interacting pairs to `pc`, as `hydro_force` with the same lists
     /// gives it, bit for bit: the pair terms of four entries at a time (the
     /// neighbours' fields loaded from `fluid` as rows and transposed),
-    /// entries beyond both
-    /// supports weighted by zero, then the sums in the list's order (an
-    /// added zero leaves a sum that starts at +0 unchanged).
+    /// entries beyond both supports weighted by zero, then the sums in the
+    /// list's order (an added zero leaves a sum that starts at +0
+    /// unchanged).
     ///
     /// # Safety
     /// The processor has AVX2, and every `j` is below `fluid.len()`.
@@ -725,10 +738,7 @@ mod avx2 {
                     inv_h,
                 };
                 // The bins are the low halves of the last column's lanes.
-                let bin_j = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
-                    _mm256_castpd_si256(bin.0),
-                    _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7),
-                ));
+                let bin_j = low_halves(bin.0);
                 let d = db.map(|d| F64x4(_mm256_loadu_pd(d.as_ptr())));
                 (pj, support2, bin_j, d)
             };
@@ -744,11 +754,8 @@ mod avx2 {
             );
             let keep = F64x4(_mm256_and_pd(mask, _mm256_set1_pd(1.0)));
             let bits = _mm256_movemask_pd(mask) as usize;
-            // The low halves of the 64-bit mask lanes, for the bins.
-            let mask32 = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
-                _mm256_castpd_si256(mask),
-                _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7),
-            ));
+            // The mask for the bins' 32-bit lanes.
+            let mask32 = low_halves(mask);
             max_bin = _mm_max_epu32(max_bin, _mm_and_si128(bin_j, mask32));
             let t = pair_term(&side_i, &pj, av, d, r2);
             let f = t.f.map(|c| c * keep);

@@ -1378,12 +1378,15 @@ mod tests {
         assert!(tree.order().iter().enumerate().all(|(k, &i)| k == i));
         let pos: Vec<[f64; 3]> = order.iter().map(|&i| pos[i]).collect();
         let h: Vec<f64> = order.iter().map(|&i| h[i]).collect();
+        // The brute-force symmetric neighbours of particle `i` at `at`.
+        let expected = |at: &[[f64; 3]], i: usize| {
+            brute_force(at, &b, at[i], |j, r2| {
+                r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
+            })
+        };
         for i in (0..pos.len()).step_by(37) {
             let s = found(|f| tree.symmetric(pos[i], h[i], f));
-            let sb = brute_force(&pos, &b, pos[i], |j, r2| {
-                r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
-            });
-            assert_eq!(s, sb, "particle {i}");
+            assert_eq!(s, expected(&pos, i), "particle {i}");
         }
         // The renumbered points' lists match the brute-force ones as well
         // (the lists read the leaves through the renumbered `leaf`), and a
@@ -1393,10 +1396,7 @@ mod tests {
         lists.fill(&tree, &pos, &h, &targets, 1.0);
         for (k, &i) in targets.iter().enumerate() {
             let listed = found(|f| lists.for_each(k, f));
-            let sb = brute_force(&pos, &b, pos[i], |j, r2| {
-                r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
-            });
-            assert_eq!(listed, sb, "target {i}");
+            assert_eq!(listed, expected(&pos, i), "target {i}");
         }
         let moved: Vec<[f64; 3]> = pos
             .iter()
@@ -1405,10 +1405,7 @@ mod tests {
         tree.refit(&moved, &h).unwrap();
         for i in (0..pos.len()).step_by(53) {
             let s = found(|f| tree.symmetric(moved[i], h[i], f));
-            let sb = brute_force(&moved, &b, moved[i], |j, r2| {
-                r2 < 4.0 * h[i].max(h[j]) * h[i].max(h[j])
-            });
-            assert_eq!(s, sb, "moved particle {i}");
+            assert_eq!(s, expected(&moved, i), "moved particle {i}");
         }
     }
 
