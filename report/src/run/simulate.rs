@@ -653,20 +653,17 @@ fn start(r: &Request) -> Result<Start> {
             fresh: true,
         });
     };
-    let fixed = [
-        (r.n.is_some(), Param::N, "the number of particles"),
-        (r.av.is_some(), Param::Av, "the viscosity's scheme"),
-        (r.alpha.is_some(), Param::Alpha, "the viscosity's alpha"),
-        (r.beta.is_some(), Param::Beta, "the viscosity's beta"),
-        (r.seed.is_some(), Param::Seed, "the seed"),
-        (r.relax.is_some(), Param::Relax, "the relaxation"),
-    ];
-    if let Some((_, param, what)) = fixed.into_iter().find(|(given, _, _)| *given) {
-        return Err(Error::param(
-            param,
-            format!("a restart continues the run of its snapshot: {what} cannot change"),
-        ));
-    }
+    refuse_given(
+        &[
+            (r.n.is_some(), Param::N, "the number of particles"),
+            (r.av.is_some(), Param::Av, "the viscosity's scheme"),
+            (r.alpha.is_some(), Param::Alpha, "the viscosity's alpha"),
+            (r.beta.is_some(), Param::Beta, "the viscosity's beta"),
+            (r.seed.is_some(), Param::Seed, "the seed"),
+            (r.relax.is_some(), Param::Relax, "the relaxation"),
+        ],
+        |what| format!("a restart continues the run of its snapshot: {what} cannot change"),
+    )?;
     let refuse = |param: Param, what: String| Err(Error::param_at(path, param, what));
     let snap = io::read(path, &ReadOptions::default())?;
     let rs = from_snapshot(path, &snap)?;
@@ -721,6 +718,16 @@ fn start(r: &Request) -> Result<Start> {
     })
 }
 
+/// Refuses the first of `requests` `(given, param, what)` that was given,
+/// naming it in `message(what)`: parameters that this kind of start takes
+/// from elsewhere.
+fn refuse_given(requests: &[(bool, Param, &str)], message: impl Fn(&str) -> String) -> Result<()> {
+    match requests.iter().find(|(given, _, _)| *given) {
+        Some(&(_, param, what)) => Err(Error::param(param, message(what))),
+        None => Ok(()),
+    }
+}
+
 /// Refuses a relaxation of a state without a star, whose orbits set the
 /// relaxation's drag and length.
 fn check_relax(r: &Request, state: &State) -> Result<()> {
@@ -735,16 +742,13 @@ fn check_relax(r: &Request, state: &State) -> Result<()> {
 
 /// The start of a new run from the particles of the snapshot `path`.
 fn start_from(r: &Request, path: &Path) -> Result<Start> {
-    let sampled = [
-        (r.n.is_some(), Param::N, "the number of particles"),
-        (r.seed.is_some(), Param::Seed, "the seed of a sampling"),
-    ];
-    if let Some((_, param, what)) = sampled.into_iter().find(|(given, _, _)| *given) {
-        return Err(Error::param(
-            param,
-            format!("a run from a snapshot takes its particles: {what} cannot be given"),
-        ));
-    }
+    refuse_given(
+        &[
+            (r.n.is_some(), Param::N, "the number of particles"),
+            (r.seed.is_some(), Param::Seed, "the seed of a sampling"),
+        ],
+        |what| format!("a run from a snapshot takes its particles: {what} cannot be given"),
+    )?;
     let snap = io::read(path, &ReadOptions::default())?;
     let av = AvFlags {
         kind: r.av,
