@@ -41,11 +41,21 @@ impl InputArgs {
         path: &Path,
         columns: Option<Vec<String>>,
     ) -> Result<(SourceFormat, Snapshot)> {
-        let opts = ReadOptions {
+        io::read_as(path, &self.options(columns)).map_err(|e| anyhow!(e))
+    }
+
+    /// The options of a read loading `columns` besides the required ones
+    /// (`None`: all the file holds).
+    pub fn options(&self, columns: Option<Vec<String>>) -> ReadOptions {
+        ReadOptions {
             format: self.format,
             columns,
             ascii_columns: self.ascii_columns.clone(),
-        };
-        io::read_as(path, &opts).map_err(|e| anyhow!(e))
+        }
+    }
+
+    /// Whether a flag of these was given.
+    pub fn given(&self) -> bool {
+        self.format.is_some() || self.ascii_columns.is_some()
     }
 }

@@ -53,11 +53,7 @@ impl Ranks {
             Ranks::One => input.read(path, Some(columns)),
             #[cfg(feature = "mpi")]
             Ranks::Mpi(mpi) => {
-                let opts = discdiag_analysis::io::ReadOptions {
-                    format: input.format,
-                    columns: Some(columns),
-                    ascii_columns: input.ascii_columns.clone(),
-                };
+                let opts = input.options(Some(columns));
                 Ok(mpi
                     .read_part(path, &opts)
                     .map_err(|e| anyhow::anyhow!(e))?

@@ -109,11 +109,7 @@ impl Args {
         let d = Params::default();
         let p = Params {
             av,
-            read: discdiag_analysis::io::ReadOptions {
-                format: self.input.format,
-                columns: None,
-                ascii_columns: self.input.ascii_columns.clone(),
-            },
+            read: self.input.options(None),
             centre: self.frame.centre,
             eos: self.frame.eos()?,
             name: self.name.clone(),

@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use discdiag_report::run::from::Physics;
 use discdiag_report::run::simulate::{self, Job, Outcome, Request};
 use discdiag_sim::eos::RadiusGeometry;
@@ -14,6 +14,7 @@ use discdiag_sim::state::StepMode;
 use serde::Deserialize;
 
 use crate::global_args::AvArgs;
+use crate::input::InputArgs;
 use crate::progress::Bars;
 
 /// Arguments of `discdiag simulate` (every key also in the `--config` TOML).
@@ -57,6 +58,9 @@ pub struct Args {
     /// is an error naming the flag.
     #[arg(long, value_name = "SNAP", conflicts_with_all = ["restart", "convergence"])]
     from: Option<PathBuf>,
+    /// With --from: how to read SNAP.
+    #[command(flatten)]
+    input: InputArgs,
     /// With --from: the star's mass G M_* (0: no star; default: the
     /// header's M_* or its sink at the origin).
     #[arg(long)]
@@ -154,8 +158,14 @@ impl Args {
             alpha: self.av.alpha.or(c.alpha),
             beta: self.av.beta.or(c.beta),
         };
+        if self.from.is_none() && self.input.given() {
+            bail!("--format and --ascii-columns name how to read the --from snapshot; give --from");
+        }
         let job = match (self.from, self.restart, self.convergence) {
-            (Some(path), _, _) => Job::From(path),
+            (Some(path), _, _) => Job::From {
+                path,
+                read: self.input.options(None),
+            },
             (None, Some(path), _) => Job::Restart(path),
             (None, None, true) => Job::Convergence,
             (None, None, false) => Job::New,

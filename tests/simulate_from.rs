@@ -234,3 +234,71 @@ fn relaxation_damps_the_meridional_motions_of_the_sampled_disc() {
         "the relaxation damps the orbits about the star, and this run has none (--relax)",
     );
 }
+
+#[test]
+fn a_run_from_an_ascii_file_reads_it_as_its_flags_say() {
+    // The Phantom dump's first 3000 particles as a headerless ASCII file
+    // with the columns in a non-canonical order: only --ascii-columns
+    // names them, and the run's t = 0 must hold the file's numbers.
+    let dump = read(&fixture("phantom/disc20k_00000"));
+    let order = ["m", "h", "vx", "vy", "vz", "x", "y", "z"];
+    let cols = order.map(|c| dump.f64s(c).unwrap());
+    let ids = dump.ids().unwrap();
+    let n = 3000;
+    let text: String = (0..n)
+        .map(|i| {
+            let row: Vec<String> = cols.iter().map(|c| format!("{:e}", c[i])).collect();
+            format!("{} {}\n", ids[i], row.join(" "))
+        })
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("particles.data");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.path().join("run");
+    let (src, d) = (file.to_str().unwrap(), out.to_str().unwrap());
+    let physics = [
+        "--av",
+        "mg83",
+        "--accretion-radius",
+        "0.1",
+        "--star-mass",
+        "1",
+        "--cs0",
+        "0.05",
+        "--q",
+        "0.75",
+        "--eos-radius",
+        "spherical",
+        "--tmax",
+        "0.002",
+        "--dt-out",
+        "0.002",
+    ];
+    let with = |extra: &[&str]| {
+        let mut args = vec!["simulate", "--from", src, "-o", d];
+        args.extend(physics);
+        args.extend(extra);
+        discdiag(&args)
+    };
+    // Without the names the reader takes the first line for a header of
+    // unknown names, and says what it lacks.
+    let err = assert_clear_error(&with(&[]), "particles.data");
+    assert!(err.contains("--ascii-columns"), "{err}");
+    // The format given is the one read: this file is not GADGET's HDF5.
+    assert_clear_error(&with(&["--format", "gadget"]), "unable to open file");
+    // The flags of the reader belong to --from.
+    assert_clear_error(
+        &discdiag(&["simulate", "--format", "ascii", "-o", d]),
+        "give --from",
+    );
+    ok(&with(&[
+        "--ascii-columns",
+        &format!("id,{}", order.join(",")),
+    ]));
+    let first = read(&out.join("snap_00000.h5"));
+    assert_eq!(first.len(), n);
+    let mut want = by_id(&dump);
+    want.retain(|id, _| ids[..n].contains(id));
+    assert_eq!(by_id(&first), want);
+    assert_eq!(read(&out.join("snap_00001.h5")).meta.time, 0.002);
+}

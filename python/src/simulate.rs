@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use discdiag_analysis::io::ReadOptions;
 use discdiag_report::Quiet;
 use discdiag_report::run::from::Physics;
 use discdiag_report::run::simulate::{Job, Request};
@@ -12,6 +13,7 @@ use discdiag_sim::state::StepMode;
 use discdiag_sim::viscosity::AvKind;
 use pyo3::prelude::*;
 
+use crate::snapshot::parse_format;
 use crate::{error, run};
 
 /// Runs the SPH simulator (the paper's Sect. 2 numerics) and writes its
@@ -29,10 +31,11 @@ use crate::{error, run};
 /// `from_` starts from the particles of any snapshot read (a Phantom
 /// dump, GADGET, a discdiag snapshot) with its header's physics, which
 /// `star_mass`, `accretion_radius`, `cs0`, `q` (Eqs. 11-12) and
-/// `eos_radius` override; `restart` continues the run of one of its
+/// `eos_radius` override, read as `format` and `ascii_columns` say (as
+/// `read` takes them); `restart` continues the run of one of its
 /// snapshots.
 #[pyfunction]
-#[pyo3(signature = (out, *, scene=None, n=None, tmax=None, dt_out=None, av=None, alpha=None, beta=None, seed=None, threads=None, global_dt=false, relax=None, from_=None, restart=None, star_mass=None, accretion_radius=None, cs0=None, q=None, eos_radius=None, replace=false))]
+#[pyo3(signature = (out, *, scene=None, n=None, tmax=None, dt_out=None, av=None, alpha=None, beta=None, seed=None, threads=None, global_dt=false, relax=None, from_=None, restart=None, star_mass=None, accretion_radius=None, cs0=None, q=None, eos_radius=None, replace=false, format=None, ascii_columns=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -56,11 +59,25 @@ pub fn simulate<'py>(
     q: Option<f64>,
     eos_radius: Option<&str>,
     replace: bool,
+    format: Option<&str>,
+    ascii_columns: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let bad = |e: &dyn std::fmt::Display| error::arg(e.to_string());
+    if from_.is_none() && (format.is_some() || ascii_columns.is_some()) {
+        return Err(error::arg(
+            "format and ascii_columns name how to read the from_ snapshot; give from_",
+        ));
+    }
     let job = match (from_, restart) {
         (Some(_), Some(_)) => return Err(error::arg("from_ and restart exclude each other")),
-        (Some(p), None) => Job::From(p),
+        (Some(path), None) => Job::From {
+            path,
+            read: ReadOptions {
+                format: format.map(parse_format).transpose()?,
+                columns: None,
+                ascii_columns,
+            },
+        },
         (None, Some(p)) => Job::Restart(p),
         (None, None) => Job::New,
     };

@@ -43,3 +43,29 @@ def test_simulate_errors_are_the_clis_with_keywords_for_flags(cli, tmp_path):
         discdiag.simulate(tmp_path / "b", scene="nope")
     with pytest.raises(OSError):
         discdiag.simulate(tmp_path / "c", from_=tmp_path / "missing.h5")
+
+
+def test_simulate_from_reads_its_snapshot_as_format_and_ascii_columns_say(
+        phantom, tmp_path):
+    # The dump's first 2000 particles as a headerless ASCII file, columns
+    # in a non-canonical order that only ascii_columns names.
+    t = phantom.to_arrow()
+    order = ["id", "m", "h", "vx", "vy", "vz", "x", "y", "z"]
+    cols = [t.column(c).to_numpy()[:2000] for c in order]
+    path = tmp_path / "particles.data"
+    with open(path, "w") as f:
+        for row in zip(*cols):
+            f.write(" ".join(repr(v.item()) for v in row) + "\n")
+    physics = dict(av="mg83", accretion_radius=0.1, star_mass=1.0, cs0=0.05,
+                   q=0.75, eos_radius="spherical", tmax=0.002, dt_out=0.002)
+    with pytest.raises(OSError, match="unable to open file"):
+        discdiag.simulate(tmp_path / "a", from_=path, format="gadget", **physics)
+    with pytest.raises(ValueError, match="give from_"):
+        discdiag.simulate(tmp_path / "a", format="ascii")
+    out = discdiag.simulate(tmp_path / "b", from_=path, ascii_columns=order,
+                            **physics)
+    first = discdiag.read(out / "snap_00000.h5").to_arrow()
+    by_id = {c: dict(zip(first.column("id").to_pylist(),
+                         first.column(c).to_pylist())) for c in order[1:]}
+    for c, col in zip(order[1:], cols[1:]):
+        assert [by_id[c][i] for i in cols[0].tolist()] == col.tolist(), c

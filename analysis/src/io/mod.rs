@@ -36,7 +36,7 @@ fn column_group(n: &str) -> &str {
 }
 
 /// How to read a snapshot file.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ReadOptions {
     /// Format to assume instead of sniffing it from the first bytes.
     pub format: Option<SourceFormat>,

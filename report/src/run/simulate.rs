@@ -34,10 +34,16 @@ pub enum Job {
     New,
     /// The run of this snapshot (written by a run), continued.
     Restart(PathBuf),
-    /// A new run from the particles of this snapshot (any format read),
-    /// with the physics of its header where the request does not set it
-    /// ([`super::from`]).
-    From(PathBuf),
+    /// A new run from the particles of the snapshot at `path` (any format
+    /// read, as `read` says), with the physics of its header where the
+    /// request does not set it ([`super::from`]).
+    From {
+        /// The snapshot.
+        path: PathBuf,
+        /// How to read it (its format, or the columns of an ASCII file);
+        /// its `columns` are ignored: a run reads every column.
+        read: ReadOptions,
+    },
     /// The error against run time of a scene with a known answer, over
     /// several resolutions (`convergence.csv` and its figure).
     Convergence,
@@ -191,7 +197,7 @@ impl Request {
                 format!("the relaxation of {o} orbits must be within 0 .. {MAX_ORBITS}"),
             );
         }
-        if !matches!(self.job, Job::From(_))
+        if !matches!(self.job, Job::From { .. })
             && let Some((param, what)) = self.physics.given()
         {
             return bad(
@@ -423,7 +429,7 @@ pub fn run(request: &Request, progress: &dyn Progress) -> Result<Outcome> {
         // Everything is checked before the output directory is touched.
         let plan = match &request.job {
             Job::Convergence => Plan::Convergence(Known::of(request.scene())?),
-            Job::New | Job::Restart(_) | Job::From(_) => Plan::Run(Box::new(start(request)?)),
+            Job::New | Job::Restart(_) | Job::From { .. } => Plan::Run(Box::new(start(request)?)),
         };
         let marker = match plan {
             Plan::Convergence(_) => convergence::FILE,
@@ -493,7 +499,7 @@ fn out_dir(r: &Request, marker: &str) -> Result<(PathBuf, Option<Staging>)> {
         _ => None,
     };
     let from = match &r.job {
-        Job::From(p) => Some(p.as_path()),
+        Job::From { path, .. } => Some(path.as_path()),
         _ => None,
     };
     let inputs: Vec<&Path> = r
@@ -620,8 +626,8 @@ fn check_outputs(t: f64, tmax: f64, dt_out: f64) -> Result<()> {
 
 /// The start of a new run, or of a run continued from a restart.
 fn start(r: &Request) -> Result<Start> {
-    if let Job::From(path) = &r.job {
-        return start_from(r, path);
+    if let Job::From { path, read } = &r.job {
+        return start_from(r, path, read);
     }
     let Job::Restart(path) = &r.job else {
         check_outputs(0.0, r.tmax(), r.dt_out())?;
@@ -741,7 +747,7 @@ fn check_relax(r: &Request, state: &State) -> Result<()> {
 }
 
 /// The start of a new run from the particles of the snapshot `path`.
-fn start_from(r: &Request, path: &Path) -> Result<Start> {
+fn start_from(r: &Request, path: &Path, read: &ReadOptions) -> Result<Start> {
     refuse_given(
         &[
             (r.n.is_some(), Param::N, "the number of particles"),
@@ -749,7 +755,11 @@ fn start_from(r: &Request, path: &Path) -> Result<Start> {
         ],
         |what| format!("a run from a snapshot takes its particles: {what} cannot be given"),
     )?;
-    let snap = io::read(path, &ReadOptions::default())?;
+    let read = ReadOptions {
+        columns: None,
+        ..read.clone()
+    };
+    let snap = io::read(path, &read)?;
     let av = AvFlags {
         kind: r.av,
         alpha: r.alpha,
