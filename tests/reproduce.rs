@@ -148,5 +148,17 @@ fn bad_requests_are_one_clear_error() {
         &discdiag(&["reproduce", "--set", "A", "--n-divisor", "0", "-o", o]),
         "--n-divisor must be at least 1",
     );
+    // Checked for every run before the first is simulated: S1's Table 1
+    // N = 2e5 over 1e6 is no particle, and 1e4 orbits at the paper's
+    // cadence of 4 snapshots an orbit are 4e4 snapshots.
+    let e = assert_clear_error(
+        &discdiag(&["reproduce", "--set", "A", "--n-divisor", "1000000", "-o", o]),
+        "run S1: a run needs at least 2 particles, 0 given (N = 200000 / 1000000: give another --n-divisor or --scale)",
+    );
+    assert!(!e.contains("(--n)"), "{e}");
+    assert_clear_error(
+        &discdiag(&["reproduce", "--set", "A", "--orbits", "10000", "-o", o]),
+        "--orbits 10000 would make every run write 40000 snapshots (one every 1.5708), at most 10000 allowed",
+    );
     assert!(!dir.path().join("x").exists());
 }

@@ -329,7 +329,11 @@ fn config_file_and_bad_input() {
     );
     bad(
         &["simulate", "--scene", "disc", "--n", "1000000000", "-o", o],
-        "1000000000 particles would need about 1200.0 GB",
+        "1000000000 particles would need about 9000.0 GB",
+    );
+    bad(
+        &["simulate", "--scene", "ring", "--n", "1", "-o", o],
+        "a run needs at least 2 particles, 1 given (--n)",
     );
     std::fs::write(&cfg, "scene = \"sod\"\nspeed = 3\n").unwrap();
     bad(

@@ -28,6 +28,7 @@ use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use discdiag_analysis::Param;
 use discdiag_sim::viscosity::ArtificialViscosity;
 use serde::{Deserialize, Serialize};
 
@@ -216,6 +217,23 @@ impl Made {
     }
 }
 
+/// `e`, the refusal of run `r`'s request, in the terms of the set's
+/// flags: its N is Table 1's over `divisor` (`--n-divisor`, or the
+/// scale's).
+fn in_set_terms(r: &PaperRun, divisor: usize, e: Error) -> Error {
+    let name = r.name;
+    match e {
+        Error::Param {
+            param: Param::N,
+            what,
+        } => Error::Request(format!(
+            "run {name}: {what} (N = {} / {divisor}: give another --n-divisor or --scale)",
+            r.n
+        )),
+        e => e,
+    }
+}
+
 /// Particle-updates of a finished simulation, from its run.json.
 fn particle_updates(run_dir: &Path) -> Option<u64> {
     let text = std::fs::read_to_string(run_dir.join(RUN_JSON)).ok()?;
@@ -301,6 +319,31 @@ pub fn reproduce(
     let divisor = a.n_divisor.unwrap_or(a.scale.divisor());
     let tmax = a.orbits.map_or(a.scale.tmax(), |o| TAU * o);
     let dt_out = table1::dt_out();
+    let snapshots = (tmax / dt_out).ceil();
+    if let Some(o) = a.orbits
+        && snapshots > simulate::MAX_SNAPSHOTS
+    {
+        return Err(Error::Request(format!(
+            "--orbits {o} would make every run write {snapshots:.0} snapshots (one every {dt_out:.4}), at most {} allowed: give fewer",
+            simulate::MAX_SNAPSHOTS
+        )));
+    }
+    let disc = |r: &PaperRun| -> Result<DiscRun> {
+        let av = ArtificialViscosity::new(r.av, r.alpha, r.beta)
+            .map_err(|e| Error::Request(format!("{}: {e}", r.name)))?;
+        Ok(DiscRun {
+            name: r.name.into(),
+            n: r.n_over(divisor),
+            tmax,
+            dt_out,
+            av: Some(av),
+            relax: None,
+            threads: a.threads,
+        })
+    };
+    for r in &runs {
+        disc(r)?.check().map_err(|e| in_set_terms(r, divisor, e))?;
+    }
     let out = a
         .output
         .clone()
@@ -392,17 +435,7 @@ pub fn reproduce(
             run_dir.display(),
             report_dir.display()
         ));
-        let av = ArtificialViscosity::new(r.av, r.alpha, r.beta)
-            .map_err(|e| Error::Request(format!("{}: {e}", r.name)))?;
-        let disc = DiscRun {
-            name: r.name.into(),
-            n,
-            tmax,
-            dt_out,
-            av: Some(av),
-            relax: None,
-            threads: a.threads,
-        };
+        let disc = disc(r)?;
         let (s, t) = pool.install(|| {
             simulate_then_report_with(&disc, &run_dir, &report_dir, &p, true, progress)
         })?;

@@ -189,7 +189,16 @@ impl Request {
             );
         }
         if let Some(n) = self.n {
+            if n < MIN_PARTICLES {
+                return bad(
+                    Param::N,
+                    format!("a run needs at least {MIN_PARTICLES} particles, {n} given"),
+                );
+            }
             check_memory(n)?;
+        }
+        if self.job == Job::New {
+            check_outputs(0.0, self.tmax(), self.dt_out())?;
         }
         if let Some(o) = self.relax.filter(|o| !(0.0..=MAX_ORBITS).contains(o)) {
             return bad(
@@ -578,10 +587,16 @@ const MAX_ALPHA: f64 = 10.0;
 const MAX_BETA: f64 = 20.0;
 /// The most snapshots one run may write (10^4 snapshots of a 1e5-particle
 /// disc are 140 GB).
-const MAX_SNAPSHOTS: f64 = 10_000.0;
-/// Memory a particle of a run takes, with its neighbour tree and the
-/// buffers of a step: measured 1.1 kB at N = 5e4, rounded up.
-const BYTES_PER_PARTICLE: f64 = 1200.0;
+pub(crate) const MAX_SNAPSHOTS: f64 = 10_000.0;
+/// The fewest particles of a run (a scene's neighbour search needs a
+/// pair).
+const MIN_PARTICLES: usize = 2;
+/// Memory a particle of a run takes at its peak, with its neighbour tree
+/// and the lists and pair records of a step with every particle active,
+/// kept for reuse: peak RSS measured 5.3 kB a particle at N = 2e4, 6.6 kB
+/// at 1e5 and 8.8 kB at 2e5 over a run to t = 100 (docs/performance.md),
+/// rounded up.
+const BYTES_PER_PARTICLE: f64 = 9000.0;
 
 /// Refuses a run of `n` particles that would need more memory than the
 /// machine has available (`MemAvailable` of /proc/meminfo), before any is
@@ -630,7 +645,6 @@ fn start(r: &Request) -> Result<Start> {
         return start_from(r, path, read);
     }
     let Job::Restart(path) = &r.job else {
-        check_outputs(0.0, r.tmax(), r.dt_out())?;
         let (state, seed) = r.build()?;
         check_relax(r, &state)?;
         if state.particles.is_empty() {
