@@ -68,9 +68,19 @@ fn named(e: &anyhow::Error) -> Option<Param> {
 }
 
 /// What follows the message of `e`: the flags of the parameter it names
-/// in parentheses, e.g. ` (--cs0, --q)`; empty when it names none.
-pub fn hint(e: &anyhow::Error) -> String {
-    named(e).map_or(String::new(), |p| format!(" ({})", flags(p).join(", ")))
+/// that the command has (`has`, by long name with its dashes) in
+/// parentheses, e.g. ` (--cs0, --q)`; empty when it names none, or none
+/// of the command's (a command that sets the parameter itself, as
+/// `reproduce` sets each run's N, says how in the message).
+pub fn hint(e: &anyhow::Error, has: impl Fn(&str) -> bool) -> String {
+    let given: Vec<&str> = named(e).map_or(Vec::new(), |p| {
+        flags(p).iter().copied().filter(|f| has(f)).collect()
+    });
+    if given.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", given.join(", "))
+    }
 }
 
 /// The library error `e` about the file `path`: its message is the file's
@@ -81,4 +91,45 @@ where
     E: std::error::Error + Send + Sync + 'static,
 {
     anyhow::Error::new(e).context(path.display().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    use super::*;
+
+    /// The long flags of subcommand `name` of the real command line.
+    fn longs(name: &str) -> Vec<String> {
+        let cli = crate::Cli::command();
+        let sub = cli.find_subcommand(name).expect("subcommand");
+        sub.get_arguments()
+            .filter_map(|a| a.get_long())
+            .map(|l| format!("--{l}"))
+            .collect()
+    }
+
+    fn hint_in(param: Param, command: &str) -> String {
+        let e = anyhow::Error::new(discdiag_analysis::Error::param(param, "bad"));
+        let has = longs(command);
+        hint(&e, |f| has.iter().any(|l| l == f))
+    }
+
+    #[test]
+    fn hints_name_only_the_flags_the_command_has() {
+        assert_eq!(hint_in(Param::Format, "sigma"), " (--format)");
+        assert_eq!(hint_in(Param::Format, "simulate"), " (--format)");
+        assert_eq!(hint_in(Param::Eos, "vertical"), " (--cs0, --q)");
+        assert_eq!(
+            hint_in(Param::Viscosity, "report"),
+            " (--av, --alpha, --beta)"
+        );
+        // reproduce sets every run's N and length itself: no flag to name.
+        assert_eq!(hint_in(Param::N, "reproduce"), "");
+        assert_eq!(hint_in(Param::DtOut, "reproduce"), "");
+        assert_eq!(hint_in(Param::N, "simulate"), " (--n)");
+        // Of the cell flags, mach-fluct has those of its grid.
+        let cells = hint_in(Param::Cells, "mach-fluct");
+        assert!(cells.contains("--nr") && cells.contains("--nz"), "{cells}");
+    }
 }

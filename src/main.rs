@@ -38,7 +38,7 @@ mod vr_map;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use crate::ranks::Ranks;
 
@@ -102,7 +102,20 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let mut cmd = Cli::command();
+    let matches = cmd.get_matches_mut();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    // The long flags of the subcommand run, which error hints may name.
+    let longs: Vec<String> = matches
+        .subcommand_name()
+        .and_then(|name| cmd.find_subcommand(name))
+        .map(|sub| {
+            sub.get_arguments()
+                .filter_map(|a| a.get_long())
+                .map(|l| format!("--{l}"))
+                .collect()
+        })
+        .unwrap_or_default();
     remove_partials_on_interrupt();
     let result = match cli.command {
         Command::Info(a) => info::run(a),
@@ -132,7 +145,8 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}{}", one_line(&e), flags::hint(&e));
+            let has = |flag: &str| longs.iter().any(|l| l == flag);
+            eprintln!("error: {}{}", one_line(&e), flags::hint(&e, has));
             ExitCode::from(2)
         }
     }

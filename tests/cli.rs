@@ -314,7 +314,11 @@ fn files_with_no_particles_are_refused_and_never_written() {
             "-o",
             run.to_str().unwrap(),
         ]);
-        assert_clear_error(&r, "no particles");
+        let why = match n {
+            "1" => "a run needs at least 2 particles, 1 given (--n)",
+            _ => "no particles",
+        };
+        assert_clear_error(&r, why);
         assert!(!run.exists(), "--n {n}: wrote {}", run.display());
     }
 }
