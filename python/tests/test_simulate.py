@@ -64,8 +64,12 @@ def test_simulate_from_reads_its_snapshot_as_format_and_ascii_columns_say(
         discdiag.simulate(tmp_path / "a", format="ascii")
     out = discdiag.simulate(tmp_path / "b", from_=path, ascii_columns=order,
                             **physics)
+    # t = 0 holds the file's particles bit for bit (h is the simulator's
+    # first density pass).
     first = discdiag.read(out / "snap_00000.h5").to_arrow()
-    by_id = {c: dict(zip(first.column("id").to_pylist(),
-                         first.column(c).to_pylist())) for c in order[1:]}
-    for c, col in zip(order[1:], cols[1:]):
-        assert [by_id[c][i] for i in cols[0].tolist()] == col.tolist(), c
+    for c, col in zip(order, cols):
+        if c in ("id", "h"):
+            continue
+        by_id = dict(zip(first.column("id").to_pylist(),
+                         first.column(c).to_pylist()))
+        assert [by_id[i] for i in cols[0].tolist()] == col.tolist(), c
