@@ -440,13 +440,24 @@ fn the_output_never_replaces_inputs_or_foreign_directories() {
         std::fs::read_to_string(other.join("keep.txt")).unwrap(),
         "mine"
     );
-    // An earlier report is replaced.
+    // An earlier report is replaced, unless it holds a file it did not
+    // write (a snapshot kept in it, a note): refused, the file kept.
     let out = tmp.path().join("rep");
     let o = out.to_str().unwrap();
     ok(&discdiag(&["report", r, "-o", o]));
-    std::fs::write(out.join("stale.txt"), "old").unwrap();
+    let before = std::fs::read(out.join("summary.json")).unwrap();
+    std::fs::create_dir(out.join("sim")).unwrap();
+    std::fs::copy(run.join("snap_00003.h5"), out.join("sim/snap_00003.h5")).unwrap();
+    let e = assert_clear_error(
+        &discdiag(&["report", r, "-o", o]),
+        "sim/snap_00003.h5, which the earlier output there did not write",
+    );
+    assert!(e.contains("choose another -o"), "{e}");
+    assert!(out.join("sim/snap_00003.h5").is_file());
+    assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), before);
+    std::fs::remove_dir_all(out.join("sim")).unwrap();
     ok(&discdiag(&["report", r, "-o", o]));
-    assert!(out.join("summary.json").is_file() && !out.join("stale.txt").exists());
+    assert!(out.join("summary.json").is_file());
 }
 
 #[test]

@@ -194,6 +194,14 @@ fn a_run_never_mixes_with_another_in_its_directory() {
     assert_clear_error(&sod("200", "0.05", &[]), "--replace");
     assert_eq!(names(&out), first);
     assert!(std::fs::read(out.join("snap_00004.h5")).unwrap() == before);
+    // --replace does not replace a directory holding a file no run wrote.
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    assert_clear_error(
+        &sod("200", "0.05", &["--replace"]),
+        "notes.txt, which the earlier output there did not write",
+    );
+    assert!(std::fs::read(out.join("snap_00004.h5")).unwrap() == before);
+    std::fs::remove_file(out.join("notes.txt")).unwrap();
     // --replace replaces the directory whole: no snapshot of the first run
     // is left, and nothing is left beside it.
     ok(&sod("200", "0.05", &["--replace"]));

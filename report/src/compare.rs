@@ -26,7 +26,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::progress::Quiet;
 use crate::run::window::Window;
-use crate::staging::Staging;
+use crate::staging::{Staging, listed_in};
 use crate::summary::{Output, Summary};
 use crate::writer::Writer;
 use tables::RunTable;
@@ -234,7 +234,7 @@ pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Compari
         notes,
     } = plan_with(&summaries, &window_refs, opts)?;
     let inputs: Vec<PathBuf> = reports.iter().map(|r| r.dir.clone()).collect();
-    Staging::new(out, FILE, &inputs)?.fill(|dir| {
+    Staging::new(out, FILE, &inputs, &listed_in(out, FILE))?.fill(|dir| {
     let w = Writer::new(dir);
     const TABLES: [&str; 3] = ["csv", "parquet", "json"];
     if let Some((r, t)) = &table3 {

@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::params::Params;
 use crate::progress::{Progress, Quiet};
 use crate::series::{self, Global, Series};
-use crate::staging::Staging;
+use crate::staging::{Staging, listed_in};
 use crate::summary::{self, Output, Summary};
 use crate::writer::{Writer, mkdir};
 use crate::{accuracy, averages, headlines, html, outputs};
@@ -78,7 +78,8 @@ pub(crate) fn report_with(
             }
         }
     }
-    Staging::new(out, summary::FILE, files)?.fill(|dir| write_report(dir, files, p, progress, pass))
+    Staging::new(out, summary::FILE, files, &listed_in(out, summary::FILE))?
+        .fill(|dir| write_report(dir, files, p, progress, pass))
 }
 
 /// Writes the report on `files` into the directory `dir`.

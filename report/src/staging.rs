@@ -4,8 +4,10 @@
 //!
 //! An existing directory at the final place is replaced only when it is
 //! empty or an earlier output of the same kind (it holds the `marker` file,
-//! such as `summary.json`) and holds none of the inputs; anything else is refused,
-//! so that `-o` can never delete a user's files.
+//! such as `summary.json`) holding none of the inputs and no file that
+//! output did not write (a snapshot kept in a report's directory, a note
+//! beside a run); anything else is refused, so that `-o` can never delete a
+//! user's files.
 //!
 //! The earlier output is moved aside (`.NAME.old-PID`) for the moment of the
 //! swap; a process killed inside that moment leaves no output and the old
@@ -61,13 +63,61 @@ fn restore_old(out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The first file (or link, not followed) under `dir/rel`, depth first,
+/// whose path relative to `dir` satisfies `pick`.
+fn first_file(dir: &Path, rel: &Path, pick: &dyn Fn(&Path) -> bool) -> Result<Option<PathBuf>> {
+    let here = dir.join(rel);
+    let mut entries: Vec<_> = std::fs::read_dir(&here)
+        .map_err(io(&here))?
+        .collect::<std::io::Result<_>>()
+        .map_err(io(&here))?;
+    entries.sort_by_key(|e| e.file_name());
+    for e in entries {
+        let path = rel.join(e.file_name());
+        let is_dir = e.file_type().map_err(io(&e.path()))?.is_dir();
+        let found = match is_dir {
+            true => first_file(dir, &path, pick)?,
+            false => pick(&path).then_some(path),
+        };
+        if found.is_some() {
+            return Ok(found);
+        }
+    }
+    Ok(None)
+}
+
+/// Whether a file, by its path relative to the output `out`, is `marker`
+/// or one of the outputs that `out/marker` lists (a JSON object whose
+/// `outputs` are objects with a `path`, as `summary.json` and
+/// `comparison.json` are): the `wrote` of [`Staging::new`] for a report
+/// or a comparison. The list is read once, here.
+pub fn listed_in(out: &Path, marker: &str) -> impl Fn(&Path) -> bool + use<> {
+    let text = std::fs::read_to_string(out.join(marker)).unwrap_or_default();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    let mut listed: std::collections::HashSet<PathBuf> = json["outputs"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|o| o["path"].as_str().map(PathBuf::from))
+        .collect();
+    listed.insert(PathBuf::from(marker));
+    move |rel| listed.contains(rel)
+}
+
 impl Staging {
     /// Starts the output `out`, which may replace an earlier output holding
-    /// `marker`, and must not hold any of `inputs`. An earlier output that a
-    /// killed run left aside is first put back; the other leftovers of runs
-    /// that were killed (`.NAME.partial-PID`, `.NAME.old-PID` of a process
-    /// that is gone) are removed.
-    pub fn new(out: &Path, marker: &str, inputs: &[PathBuf]) -> Result<Staging> {
+    /// `marker` whose every file it wrote (`wrote`, called with each file's
+    /// path relative to `out`), and must not hold any of
+    /// `inputs`. An earlier output that a killed run left aside is first put
+    /// back; the other leftovers of runs that were killed
+    /// (`.NAME.partial-PID`, `.NAME.old-PID` of a process that is gone) are
+    /// removed.
+    pub fn new(
+        out: &Path,
+        marker: &str,
+        inputs: &[PathBuf],
+        wrote: &dyn Fn(&Path) -> bool,
+    ) -> Result<Staging> {
         if out.file_name().is_none() {
             return Err(Error::Request(format!(
                 "{}: not a directory name",
@@ -98,6 +148,13 @@ impl Staging {
                 return Err(Error::Request(format!(
                     "{}: exists and is not an earlier output (no {marker}); choose another -o or remove it",
                     out.display()
+                )));
+            }
+            if let Some(f) = first_file(out, Path::new(""), &|rel| !wrote(rel))? {
+                return Err(Error::Request(format!(
+                    "{}: holds {}, which the earlier output there did not write; move it, or choose another -o",
+                    out.display(),
+                    out.join(f).display()
                 )));
             }
         }
@@ -180,7 +237,8 @@ mod tests {
         std::fs::write(aside.join("summary.json"), b"{\"old\": 1}").unwrap();
         let partial = dir.path().join(format!(".rep.partial-{DEAD}"));
         std::fs::create_dir(&partial).unwrap();
-        let staging = Staging::new(&out, "summary.json", &[]).unwrap();
+        let staging =
+            Staging::new(&out, "summary.json", &[], &listed_in(&out, "summary.json")).unwrap();
         assert!(staging.dir.is_dir());
         drop(staging);
         assert_eq!(
@@ -195,7 +253,7 @@ mod tests {
     fn errors_while_filling_name_the_output_not_the_staging_directory() {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("rep");
-        let e = Staging::new(&out, "summary.json", &[])
+        let e = Staging::new(&out, "summary.json", &[], &listed_in(&out, "summary.json"))
             .unwrap()
             .fill(|d| -> Result<()> {
                 let path = d.join("tables").join("sigma.csv");
@@ -214,7 +272,8 @@ mod tests {
         let out = dir.path().join("rep");
         std::fs::create_dir(&out).unwrap();
         std::fs::write(out.join("summary.json"), b"old").unwrap();
-        let staging = Staging::new(&out, "summary.json", &[]).unwrap();
+        let staging =
+            Staging::new(&out, "summary.json", &[], &listed_in(&out, "summary.json")).unwrap();
         std::fs::write(staging.dir.join("summary.json"), b"new").unwrap();
         staging.commit().unwrap();
         assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), b"new");

@@ -551,8 +551,26 @@ fn out_dir(r: &Request, marker: &str) -> Result<(PathBuf, Option<Staging>)> {
         ));
     }
     let inputs: Vec<PathBuf> = inputs.iter().map(|p| p.to_path_buf()).collect();
-    let staging = Staging::new(out, marker, &inputs)?;
+    let staging = Staging::new(out, marker, &inputs, &run_file)?;
     Ok((staging.dir.clone(), Some(staging)))
+}
+
+/// Whether `rel`, a file of an earlier run's directory, is one a run (or
+/// a convergence test) writes: its snapshots, time series and summary, or
+/// the convergence table and figures.
+fn run_file(rel: &Path) -> bool {
+    let Some(name) = rel.to_str().filter(|_| rel.components().count() == 1) else {
+        return false;
+    };
+    let snapshot = name
+        .strip_prefix("snap_")
+        .and_then(|n| n.strip_suffix(".h5"))
+        .is_some_and(|k| k.len() >= 5 && k.bytes().all(|b| b.is_ascii_digit()));
+    snapshot
+        || [TIMESERIES, RUN_JSON, convergence::FILE].contains(&name)
+        || ["png", "svg"]
+            .iter()
+            .any(|ext| name == format!("convergence.{ext}"))
 }
 
 /// A new run id: 16 hex digits hashed from the clock and the process with
