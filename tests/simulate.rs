@@ -166,6 +166,16 @@ fn restart_takes_the_cadence_from_the_header_and_continues_the_run_exactly() {
     }
     // The same time steps as the uninterrupted run.
     assert_eq!(steps_before + steps(part.path()), steps(full.path()));
+    // Restarted again from snapshot 2 in its directory, the run would
+    // overwrite snapshots 3 and 4: refused, naming the first, touching
+    // nothing.
+    let later = std::fs::read(part.path().join("snap_00003.h5")).unwrap();
+    assert_clear_error(
+        &again(&["--tmax", "0.2"]),
+        "holds snap_00003.h5, written after the snapshot restarted from",
+    );
+    assert!(std::fs::read(part.path().join("snap_00003.h5")).unwrap() == later);
+    assert_eq!(names(part.path()), names(full.path()));
     let (_, rows_a) = csv(&full.path().join("timeseries.csv"));
     let (_, rows_b) = csv(&part.path().join("timeseries.csv"));
     assert_eq!(rows_a.len(), rows_b.len());

@@ -445,7 +445,11 @@ pub fn run(request: &Request, progress: &dyn Progress) -> Result<Outcome> {
             Plan::Run(_) => TIMESERIES,
         };
         let fresh = !request.output.exists();
-        let (dir, staging) = out_dir(request, marker)?;
+        let restarted_at = match &plan {
+            Plan::Run(s) if matches!(request.job, Job::Restart(_)) => Some(s.output),
+            _ => None,
+        };
+        let (dir, staging) = out_dir(request, marker, restarted_at)?;
         let outcome = match plan {
             Plan::Run(start) => {
                 simulate(*start, request, &dir, pool.current_num_threads(), progress)
@@ -500,8 +504,14 @@ fn holds_other_files(dir: &Path, inputs: &[&Path]) -> Result<bool> {
 /// in the directory of its snapshot; with `replace`, a directory built
 /// beside the earlier output of the same kind (holding `marker`) and
 /// renamed over it by [`Staging::commit`]. Any other existing directory is
-/// refused, so that two runs never mix in one directory.
-fn out_dir(r: &Request, marker: &str) -> Result<(PathBuf, Option<Staging>)> {
+/// refused, so that two runs never mix in one directory; so is a restart
+/// from output `restarted_at` in a directory holding later outputs, which
+/// it would overwrite.
+fn out_dir(
+    r: &Request,
+    marker: &str,
+    restarted_at: Option<u64>,
+) -> Result<(PathBuf, Option<Staging>)> {
     let out = &r.output;
     let restart = match &r.job {
         Job::Restart(p) => Some(p.as_path()),
@@ -532,6 +542,12 @@ fn out_dir(r: &Request, marker: &str) -> Result<(PathBuf, Option<Staging>)> {
                 ),
             ));
         }
+        if let Some(later) = restarted_at.and_then(|k| first_output_after(out, k)) {
+            return Err(Error::Request(format!(
+                "{}: holds {later}, written after the snapshot restarted from; a restart there would overwrite it: restart from the run's last snapshot, or write the continued run elsewhere (-o)",
+                out.display()
+            )));
+        }
         return Ok((out.clone(), None));
     }
     if !out.exists() || (out.is_dir() && !holds_other_files(out, &inputs)?) {
@@ -555,6 +571,27 @@ fn out_dir(r: &Request, marker: &str) -> Result<(PathBuf, Option<Staging>)> {
     Ok((staging.dir.clone(), Some(staging)))
 }
 
+/// The index of a snapshot named as a run names them (`snap_KKKKK.h5`).
+fn snapshot_index(name: &str) -> Option<u64> {
+    name.strip_prefix("snap_")
+        .and_then(|n| n.strip_suffix(".h5"))
+        .filter(|k| k.len() >= 5 && k.bytes().all(|b| b.is_ascii_digit()))
+        .and_then(|k| k.parse().ok())
+}
+
+/// The name of the first snapshot of `dir` whose index is above `k`.
+fn first_output_after(dir: &Path, k: u64) -> Option<String> {
+    std::fs::read_dir(dir)
+        .ok()?
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            snapshot_index(&name).filter(|&j| j > k).map(|j| (j, name))
+        })
+        .min()
+        .map(|(_, name)| name)
+}
+
 /// Whether `rel`, a file of an earlier run's directory, is one a run (or
 /// a convergence test) writes: its snapshots, time series and summary, or
 /// the convergence table and figures.
@@ -562,11 +599,7 @@ fn run_file(rel: &Path) -> bool {
     let Some(name) = rel.to_str().filter(|_| rel.components().count() == 1) else {
         return false;
     };
-    let snapshot = name
-        .strip_prefix("snap_")
-        .and_then(|n| n.strip_suffix(".h5"))
-        .is_some_and(|k| k.len() >= 5 && k.bytes().all(|b| b.is_ascii_digit()));
-    snapshot
+    snapshot_index(name).is_some()
         || [TIMESERIES, RUN_JSON, convergence::FILE].contains(&name)
         || ["png", "svg"]
             .iter()
