@@ -103,8 +103,13 @@ enum Command {
 
 fn main() -> ExitCode {
     let mut cmd = Cli::command();
-    let matches = cmd.get_matches_mut();
-    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    let parsed = cmd
+        .try_get_matches_from_mut(std::env::args_os())
+        .and_then(|m| Cli::from_arg_matches(&m).map(|cli| (m, cli)));
+    let (matches, cli) = match parsed {
+        Ok(p) => p,
+        Err(e) => return usage_error(e),
+    };
     // The long flags of the subcommand run, which error hints may name.
     let longs: Vec<String> = matches
         .subcommand_name()
@@ -147,6 +152,31 @@ fn main() -> ExitCode {
         Err(e) => {
             let has = |flag: &str| longs.iter().any(|l| l == flag);
             eprintln!("error: {}{}", one_line(&e), flags::hint(&e, has));
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// A command line that does not parse: help and version are printed as
+/// clap prints them; any other error is one line, clap's first (e.g.
+/// `error: unexpected argument '--bogus' found`) with what it lists,
+/// exit code 2.
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+        _ => {
+            // The first paragraph: the message and what it lists below it
+            // (the missing arguments), on one line.
+            let text = e.to_string();
+            let first: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            eprintln!("{} (see --help)", first.join(" "));
             ExitCode::from(2)
         }
     }

@@ -605,3 +605,26 @@ fn an_output_with_a_name_near_the_limit_is_written() {
     }
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
 }
+
+#[test]
+fn a_command_line_that_does_not_parse_is_one_error_line() {
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    assert_clear_error(
+        &discdiag(&["sigma", s, "--bins=-1"]),
+        "invalid value '-1' for '--bins <BINS>'",
+    );
+    assert_clear_error(
+        &discdiag(&["vertical", s, "--cs0", "0.05"]),
+        "the following required arguments were not provided: --q <Q> (see --help)",
+    );
+    assert_clear_error(
+        &discdiag(&["simulate", "--bogus"]),
+        "unexpected argument '--bogus' found",
+    );
+    assert_clear_error(&discdiag(&["sigma"]), "<SNAPSHOT>");
+    // Help is still help.
+    let help = discdiag(&["sigma", "--help"]);
+    assert_eq!(help.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&help.stdout).lines().count() > 5);
+}
