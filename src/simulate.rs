@@ -106,6 +106,9 @@ pub struct Args {
     replace: bool,
 }
 
+/// The longest `--config` file read, bytes.
+const CONFIG_LIMIT: u64 = 1 << 20;
+
 /// The `--config` file.
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields, rename_all = "kebab-case")]
@@ -139,7 +142,8 @@ impl Config {
         let Some(path) = path else {
             return Ok(Config::default());
         };
-        let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+        let text = discdiag_analysis::io::read_text(path, CONFIG_LIMIT)
+            .with_context(|| format!("{}", path.display()))?;
         toml::from_str(&text)
             .map_err(|e| anyhow!("{}: {}", path.display(), e.to_string().replace('\n', " ")))
     }

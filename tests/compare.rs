@@ -137,6 +137,20 @@ fn a_malformed_summary_is_one_error_naming_the_file() {
     let line = assert_clear_error(&res, "bad/summary.json");
     assert!(line.contains("not a discdiag summary"), "{line}");
     assert!(!out.exists());
+    // A device is not read into memory; one report twice (its directory
+    // and its summary) is not two runs.
+    let o = out.to_str().unwrap();
+    let s6 = dir.path().join("S6");
+    assert_clear_error(
+        &discdiag(&["compare", "/dev/zero", "-o", o]),
+        "/dev/zero: is a device, not a text file",
+    );
+    let twice = [s6.clone(), s6.join("summary.json")].map(|p| p.to_str().unwrap().to_string());
+    assert_clear_error(
+        &discdiag(&["compare", &twice[0], &twice[1], "-o", o]),
+        "are the same report: give each run once",
+    );
+    assert!(!out.exists());
     // A missing summary names the file too.
     let empty = dir.path().join("empty");
     std::fs::create_dir(&empty).unwrap();

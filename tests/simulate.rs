@@ -353,6 +353,11 @@ fn config_file_and_bad_input() {
         &["simulate", "--scene", "ring", "--n", "1", "-o", o],
         "a run needs at least 2 particles, 1 given (--n)",
     );
+    // A device never ends: refused, not read into memory.
+    bad(
+        &["simulate", "--config", "/dev/zero", "-o", o],
+        "/dev/zero: is a device, not a text file",
+    );
     std::fs::write(&cfg, "scene = \"sod\"\nspeed = 3\n").unwrap();
     bad(
         &["simulate", "--config", cfg.to_str().unwrap(), "-o", o],

@@ -217,6 +217,21 @@ pub fn plan_with(runs: &[Summary], windows: &[Option<&Window>], opts: &Options) 
 /// `comparison.json`, written under a temporary name and renamed into
 /// place ([`Staging`]): an error leaves `out` as it was.
 pub fn compare(reports: &[Report], out: &Path, opts: &Options) -> Result<Comparison> {
+    let mut seen = std::collections::HashMap::new();
+    for r in reports {
+        let file = match r.dir.is_dir() {
+            true => r.dir.join(crate::summary::FILE),
+            false => r.dir.clone(),
+        };
+        let key = file.canonicalize().unwrap_or(file);
+        if let Some(first) = seen.insert(key, &r.dir) {
+            return Err(Error::Request(format!(
+                "{} and {} are the same report: give each run once",
+                first.display(),
+                r.dir.display()
+            )));
+        }
+    }
     let summaries: Vec<Summary> = reports.iter().map(|r| r.summary.clone()).collect();
     let windows = reports
         .iter()

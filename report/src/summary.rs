@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use discdiag_analysis::global::alpha::Form;
+use discdiag_analysis::io;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -177,6 +178,9 @@ pub struct Summary {
     pub outputs: Vec<Output>,
 }
 
+/// The longest summary read, bytes (a report's is a few tens of kB).
+const READ_LIMIT: u64 = 64 << 20;
+
 impl Summary {
     /// Reads `DIR/summary.json` (or the file itself when given a file).
     pub fn read(path: &Path) -> Result<Summary> {
@@ -185,7 +189,7 @@ impl Summary {
         } else {
             path.to_path_buf()
         };
-        let text = std::fs::read_to_string(&file).map_err(|source| Error::Io {
+        let text = io::read_text(&file, READ_LIMIT).map_err(|source| Error::Io {
             path: file.clone(),
             source,
         })?;

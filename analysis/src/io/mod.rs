@@ -83,6 +83,33 @@ pub fn read(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     read_as(path, opts).map(|(_, s)| s)
 }
 
+/// The text of a small file given by a user (a configuration, a summary),
+/// at most `limit` bytes: a directory, a device (`/dev/zero` never ends)
+/// or a longer file or stream is an error of kind `InvalidData` saying so,
+/// instead of filling the memory.
+pub fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
+    use std::io::{ErrorKind, Read};
+    use std::os::unix::fs::FileTypeExt;
+    let kind = std::fs::metadata(path)?.file_type();
+    let not = |what: &str| std::io::Error::new(ErrorKind::InvalidData, what.to_string());
+    if kind.is_dir() {
+        return Err(not("is a directory, not a text file"));
+    }
+    if kind.is_char_device() || kind.is_block_device() {
+        return Err(not("is a device, not a text file"));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(limit + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > limit {
+        return Err(not(&format!(
+            "is over {limit} bytes: not a file this reads"
+        )));
+    }
+    Ok(text)
+}
+
 /// [`read`], also returning the format the file was read as (detected, or
 /// `opts.format`), from the one opening of the file.
 pub fn read_as(path: &Path, opts: &ReadOptions) -> Result<(SourceFormat, Snapshot)> {
