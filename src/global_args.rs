@@ -197,22 +197,30 @@ impl Common {
             .as_ref()
             .map(|p| self.scales(units).map(|s| (p, s)))
             .transpose()?;
-        if let Some(out) = &self.output {
-            write(out, d).map_err(|e| anyhow!(e))?;
-            eprintln!("wrote {}", out.display());
-        }
-        if let Some((p, scales)) = scales {
-            save(p, &fig(&scales))?;
+        let fig = scales.map(|(p, scales)| (p, fig(&scales)));
+        let paths: Vec<&Path> = self
+            .output
+            .iter()
+            .chain(&self.plot)
+            .map(PathBuf::as_path)
+            .collect();
+        // Both or neither: a figure that cannot be written leaves the
+        // table as it was.
+        discdiag_analysis::io::write_together(&paths, || {
+            if let Some(out) = &self.output {
+                write(out, d)?;
+            }
+            if let Some((p, fig)) = &fig {
+                plot::save(p, fig)?;
+            }
+            Ok(())
+        })
+        .map_err(|e| anyhow!(e))?;
+        for p in paths {
+            eprintln!("wrote {}", p.display());
         }
         Ok(())
     }
-}
-
-/// Saves a figure, reporting where.
-pub fn save(path: &Path, fig: &Figure) -> Result<()> {
-    plot::save(path, fig).map_err(|e| anyhow!(e))?;
-    eprintln!("wrote {}", path.display());
-    Ok(())
 }
 
 /// Radial bins.

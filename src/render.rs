@@ -2,7 +2,7 @@
 //! line-of-sight mean or an SPH slice of any quantity) as a figure, a NumPy
 //! array or a table of pixels.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow};
 use discdiag_analysis::plot::figures::{self, Scales};
@@ -128,9 +128,15 @@ pub fn run(a: Args) -> Result<()> {
         img.dx
     );
     let scales = Scales::select(snap.meta.units.as_ref(), a.physical).map_err(fail)?;
-    for out in &a.output {
-        render::write(out, &img, || figures::image(&img, &scales, a.log))
-            .map_err(|e| anyhow!(e))?;
+    let paths: Vec<&Path> = a.output.iter().map(PathBuf::as_path).collect();
+    discdiag_analysis::io::write_together(&paths, || {
+        for out in &a.output {
+            render::write(out, &img, || figures::image(&img, &scales, a.log))?;
+        }
+        Ok(())
+    })
+    .map_err(|e| anyhow!(e))?;
+    for out in paths {
         eprintln!("wrote {}", out.display());
     }
     Ok(())

@@ -628,3 +628,56 @@ fn a_command_line_that_does_not_parse_is_one_error_line() {
     assert_eq!(help.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&help.stdout).lines().count() > 5);
 }
+
+#[test]
+fn a_table_and_its_figure_are_written_together_or_not_at_all() {
+    let snap = fixture("phantom/disc20k_00000");
+    let dir = tempfile::tempdir().unwrap();
+    let (table, fig) = (dir.path().join("s.csv"), dir.path().join("s.png"));
+    std::fs::write(&table, "earlier").unwrap();
+    // The figure's path is a directory: nothing is written, the earlier
+    // table is kept, and nothing is left beside it.
+    std::fs::create_dir(&fig).unwrap();
+    let args = |t: &Path, f: &Path| {
+        discdiag(&[
+            "sigma",
+            snap.to_str().unwrap(),
+            "-o",
+            t.to_str().unwrap(),
+            "--plot",
+            f.to_str().unwrap(),
+        ])
+    };
+    assert_clear_error(
+        &args(&table, &fig),
+        "s.png: exists and is not a regular file",
+    );
+    assert_eq!(std::fs::read_to_string(&table).unwrap(), "earlier");
+    let fresh = dir.path().join("new.csv");
+    assert_clear_error(&args(&fresh, &fig), "s.png");
+    assert!(!fresh.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    // A FIFO as the table is refused, not replaced by a file.
+    let fifo = dir.path().join("f.csv");
+    assert!(
+        std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = discdiag(&[
+        "sigma",
+        snap.to_str().unwrap(),
+        "-o",
+        fifo.to_str().unwrap(),
+    ]);
+    assert_clear_error(&out, "f.csv: exists and is not a regular file");
+    use std::os::unix::fs::FileTypeExt;
+    assert!(
+        std::fs::symlink_metadata(&fifo)
+            .unwrap()
+            .file_type()
+            .is_fifo()
+    );
+}

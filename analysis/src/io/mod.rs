@@ -19,7 +19,7 @@ pub mod phantom_h5;
 pub mod phantom_write;
 
 use std::ops::Range;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::cleanup;
 use crate::error::{Error, Result};
@@ -413,7 +413,14 @@ pub fn write(path: &Path, snap: &Snapshot, opts: &WriteOptions) -> Result<()> {
 /// ([`crate::cleanup`]). Temporary files of `path` that killed processes
 /// left are removed first. Errors that name the temporary file are
 /// re-labelled with `path`.
+///
+/// A link is written through (its target replaced, the link kept); an
+/// existing path that is not a regular file (a FIFO, a device, a
+/// directory, or a link to one) is refused, as renaming over it would
+/// replace it, not write to it.
 pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let target = written_path(path)?;
+    let path = target.as_path();
     cleanup::sweep(path, &[TMP]);
     let tmp = cleanup::partial_name(path, TMP);
     let _guard = cleanup::Partial::register(&tmp);
@@ -430,12 +437,167 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Res
     result.map_err(|e| e.moved(&tmp, path))
 }
 
+/// The file that writing `path` replaces: `path`, or the target of the
+/// link `path`; an error when that exists and is not a regular file.
+fn written_path(path: &Path) -> Result<PathBuf> {
+    let io = |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let target = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).map_err(io)?,
+        _ => path.to_path_buf(),
+    };
+    match std::fs::metadata(&target) {
+        Ok(m) if !m.is_file() => Err(Error::Invalid(format!(
+            "{}: exists and is not a regular file (a FIFO, a device or a directory): give the path of a file",
+            path.display()
+        ))),
+        _ => Ok(target),
+    }
+}
+
 /// The kind of the temporary files of [`write_atomic`].
 const TMP: &str = "tmp";
+/// The kind of the earlier files [`write_together`] keeps aside.
+const KEPT: &str = "kept";
+
+/// Runs `write`, which writes the files `paths` (each with
+/// [`write_atomic`]), so that they are written together or not at all:
+/// when `write` fails, every file of `paths` it already wrote is put back
+/// as it was (the earlier file) or removed (a new one). A table and its
+/// figure are so never left one new and one old.
+pub fn write_together(paths: &[&Path], write: impl FnOnce() -> Result<()>) -> Result<()> {
+    /// What was at a path before `write`.
+    enum Before {
+        /// Nothing.
+        Nothing,
+        /// A file, hard-linked aside here: the rename of its new version
+        /// leaves the link the old contents.
+        Kept(PathBuf),
+        /// Something that could not be kept aside: left as it is.
+        Left,
+    }
+    let targets = paths
+        .iter()
+        .map(|p| written_path(p))
+        .collect::<Result<Vec<_>>>()?;
+    let mut before = Vec::new();
+    for path in targets {
+        cleanup::sweep(&path, &[KEPT]);
+        let was = match std::fs::symlink_metadata(&path) {
+            Err(_) => Before::Nothing,
+            Ok(_) => {
+                let aside = cleanup::partial_name(&path, KEPT);
+                let _ = std::fs::remove_file(&aside);
+                match std::fs::hard_link(&path, &aside) {
+                    Ok(()) => Before::Kept(aside),
+                    Err(_) => Before::Left,
+                }
+            }
+        };
+        before.push((path, was));
+    }
+    let result = write();
+    for (path, was) in before {
+        match (&result, was) {
+            (Ok(()), Before::Kept(aside)) => {
+                let _ = std::fs::remove_file(aside);
+            }
+            (Err(_), Before::Kept(aside)) => {
+                let _ = std::fs::rename(aside, &path);
+            }
+            (Err(_), Before::Nothing) => {
+                let _ = std::fs::remove_file(&path);
+            }
+            (_, _) => {}
+        }
+    }
+    result
+}
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A failure part way leaves every file as it was: the earlier one
+    /// back, the new one gone, nothing aside.
+    #[test]
+    fn files_written_together_are_all_or_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let (old, new) = (dir.path().join("t.csv"), dir.path().join("f.png"));
+        let put = |p: &Path, b: &'static [u8]| {
+            write_atomic(p, |tmp| {
+                std::fs::write(tmp, b).map_err(|source| Error::Io {
+                    path: tmp.to_path_buf(),
+                    source,
+                })
+            })
+        };
+        std::fs::write(&old, b"earlier").unwrap();
+        let e = write_together(&[&old, &new], || {
+            put(&old, b"later")?;
+            put(&new, b"fig")?;
+            Err(Error::Invalid("the third output failed".into()))
+        });
+        assert!(e.is_err());
+        assert_eq!(std::fs::read(&old).unwrap(), b"earlier");
+        assert!(!new.exists());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        write_together(&[&old, &new], || {
+            put(&old, b"later")?;
+            put(&new, b"fig")
+        })
+        .unwrap();
+        assert_eq!(std::fs::read(&old).unwrap(), b"later");
+        assert_eq!(std::fs::read(&new).unwrap(), b"fig");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
+
+    /// A link is written through; a FIFO or a directory is refused, not
+    /// replaced.
+    #[test]
+    fn writes_go_through_links_and_refuse_what_is_not_a_file() {
+        use std::os::unix::fs::FileTypeExt;
+        let dir = tempfile::tempdir().unwrap();
+        let (target, link) = (dir.path().join("target.csv"), dir.path().join("link.csv"));
+        std::fs::write(&target, b"old").unwrap();
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        write_atomic(&link, |tmp| {
+            std::fs::write(tmp, b"new").map_err(|source| Error::Io {
+                path: tmp.to_path_buf(),
+                source,
+            })
+        })
+        .unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(std::fs::read(&target).unwrap(), b"new");
+        let sub = dir.path().join("sub.csv");
+        std::fs::create_dir(&sub).unwrap();
+        let fifo = dir.path().join("fifo.csv");
+        assert!(
+            std::process::Command::new("mkfifo")
+                .arg(&fifo)
+                .status()
+                .unwrap()
+                .success()
+        );
+        for p in [&sub, &fifo] {
+            let e = write_atomic(p, |_| unreachable!("refused before writing")).unwrap_err();
+            assert!(e.to_string().ends_with("exists and is not a regular file (a FIFO, a device or a directory): give the path of a file"), "{e}");
+        }
+        assert!(
+            std::fs::symlink_metadata(&fifo)
+                .unwrap()
+                .file_type()
+                .is_fifo()
+        );
+    }
 
     #[test]
     fn failed_write_leaves_no_file() {
