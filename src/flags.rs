@@ -50,6 +50,7 @@ fn flags(param: Param) -> &'static [&'static str] {
         Param::StarMass => &["--star-mass"],
         Param::AccretionRadius => &["--accretion-radius"],
         Param::Replace => &["--replace"],
+        Param::GlobalDt => &["--global-dt"],
     }
 }
 

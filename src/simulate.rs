@@ -91,7 +91,7 @@ pub struct Args {
     /// Continue the run of a snapshot written by `discdiag simulate`, with
     /// the run's id, output cadence (dt-out) and numbering from the
     /// snapshot's header, into the snapshot's own directory (or a new one).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "convergence")]
     restart: Option<PathBuf>,
     /// Run the scene at several resolutions and write `convergence.csv`
     /// (error against run time; sod and ring).

@@ -130,6 +130,19 @@ fn restart_takes_the_cadence_from_the_header_and_continues_the_run_exactly() {
         &again(&["--tmax", "0.1", "--scene", "sod"]),
         "the scene sod is not the snapshot's: it is of a disc run",
     );
+    // What a restart cannot change, or would do other than asked.
+    assert_clear_error(
+        &again(&["--tmax", "0.1", "--global-dt"]),
+        "the run takes block time steps, which a restart continues: leave out the one global time step (--global-dt)",
+    );
+    assert_clear_error(
+        &again(&["--tmax", "1e9"]),
+        "at most 10000 allowed: give an earlier end time (--tmax)",
+    );
+    assert_clear_error(
+        &again(&["--tmax", "0.1", "--convergence"]),
+        "cannot be used with '--convergence'",
+    );
     assert_eq!(names(part.path()).len(), 3 + 2, "{:?}", names(part.path()));
     ok(&again(&["--tmax", "0.1"]));
     assert_eq!(names(part.path()), names(full.path()));
@@ -352,6 +365,19 @@ fn config_file_and_bad_input() {
     bad(
         &["simulate", "--scene", "ring", "--n", "1", "-o", o],
         "a run needs at least 2 particles, 1 given (--n)",
+    );
+    bad(
+        &[
+            "simulate",
+            "--scene",
+            "sod",
+            "--convergence",
+            "--relax",
+            "1",
+            "-o",
+            o,
+        ],
+        "no relaxation (--relax)",
     );
     // A device never ends: refused, not read into memory.
     bad(

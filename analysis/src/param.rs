@@ -103,4 +103,6 @@ pub enum Param {
     AccretionRadius,
     /// Whether a run replaces an earlier one in its output directory.
     Replace,
+    /// One global time step instead of block steps.
+    GlobalDt,
 }

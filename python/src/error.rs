@@ -66,6 +66,7 @@ fn keywords(param: Param) -> &'static [&'static str] {
         Param::StarMass => &["star_mass"],
         Param::AccretionRadius => &["accretion_radius"],
         Param::Replace => &["replace"],
+        Param::GlobalDt => &["global_dt"],
     }
 }
 

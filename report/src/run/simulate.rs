@@ -197,8 +197,14 @@ impl Request {
             }
             check_memory(n)?;
         }
+        if self.job == Job::Convergence && self.relax.is_some() {
+            return bad(
+                Param::Relax,
+                "the convergence study starts each resolution from the scene's exact initial state: no relaxation".into(),
+            );
+        }
         if self.job == Job::New {
-            check_outputs(0.0, self.tmax(), self.dt_out())?;
+            check_outputs(0.0, self.tmax(), self.dt_out(), Param::DtOut)?;
         }
         if let Some(o) = self.relax.filter(|o| !(0.0..=MAX_ORBITS).contains(o)) {
             return bad(
@@ -676,14 +682,20 @@ fn check_memory(n: usize) -> Result<()> {
 }
 
 /// Refuses a run from `t` to `tmax` that would write more than
-/// [`MAX_SNAPSHOTS`] snapshots at `dt_out`.
-fn check_outputs(t: f64, tmax: f64, dt_out: f64) -> Result<()> {
+/// [`MAX_SNAPSHOTS`] snapshots at `dt_out`, blaming the time between
+/// snapshots, or (`Param::Tmax`, for a restart, which keeps its run's
+/// cadence) the end time.
+fn check_outputs(t: f64, tmax: f64, dt_out: f64, blame: Param) -> Result<()> {
     let count = ((tmax - t) / dt_out).ceil();
     if count > MAX_SNAPSHOTS {
+        let advice = match blame {
+            Param::Tmax => "give an earlier end time",
+            _ => "give a longer time between them",
+        };
         return Err(Error::param(
-            Param::DtOut,
+            blame,
             format!(
-                "a snapshot every {dt_out} from t = {t} to {tmax} would be {count:.0} snapshots, at most {MAX_SNAPSHOTS} allowed: give a longer time between them"
+                "a snapshot every {dt_out} from t = {t} to {tmax} would be {count:.0} snapshots, at most {MAX_SNAPSHOTS} allowed: {advice}"
             ),
         ));
     }
@@ -749,6 +761,12 @@ fn start(r: &Request) -> Result<Start> {
             "the header records no dt_out (a snapshot of an older discdiag): give the run's time between snapshots".into(),
         ),
     };
+    if r.mode == StepMode::Global && rs.state.params.timestep.mode != StepMode::Global {
+        return refuse(
+            Param::GlobalDt,
+            "the run takes block time steps, which a restart continues: leave out the one global time step".into(),
+        );
+    }
     let scene: SceneKind = rs.scene.parse()?;
     if let Some(asked) = r.scene.filter(|s| *s != scene) {
         return refuse(
@@ -769,7 +787,7 @@ fn start(r: &Request) -> Result<Start> {
             ),
         );
     }
-    check_outputs(rs.state.time, tmax, dt_out)?;
+    check_outputs(rs.state.time, tmax, dt_out, Param::Tmax)?;
     Ok(Start {
         output: rs
             .output
@@ -848,7 +866,7 @@ fn start_from(r: &Request, path: &Path, read: &ReadOptions) -> Result<Start> {
         r.tmax.unwrap_or(cadence(scene).0),
         r.dt_out.unwrap_or(cadence(scene).1),
     );
-    check_outputs(0.0, tmax, dt_out)?;
+    check_outputs(0.0, tmax, dt_out, Param::DtOut)?;
     Ok(Start {
         header: RunHeader {
             scene: scene.to_string(),
