@@ -81,6 +81,43 @@ fn a_run_from_the_phantom_dump_keeps_its_particles_and_conserved_totals() {
         &discdiag(&["simulate", "--from", src, "--n", "10", "-o", d]),
         "a run from a snapshot takes its particles: the number of particles cannot be given (--n)",
     );
+    let given = |extra: &[&str]| {
+        let mut args = vec!["simulate", "--from", src, "--av", "mg83"];
+        args.extend(["--accretion-radius", "0.1", "-o", d]);
+        args.extend(extra);
+        discdiag(&args)
+    };
+    assert_clear_error(
+        &given(&["--cs0=-1"]),
+        "cs0 = -1 is invalid (must be positive) (--cs0)",
+    );
+    assert_clear_error(&given(&["--q=nan"]), "(--q)");
+    // A GADGET box holds its disc about the box's centre, (5, 5, 5) here,
+    // away from the simulator's star at the origin.
+    let gadget = fixture("gadget/disc2k_gadget.hdf5");
+    assert_clear_error(
+        &discdiag(&[
+            "simulate",
+            "--from",
+            gadget.to_str().unwrap(),
+            "--av",
+            "mg83",
+            "--accretion-radius",
+            "0.1",
+            "--cs0",
+            "0.05",
+            "--q",
+            "0.75",
+            "--eos-radius",
+            "cylindrical",
+            "--star-mass",
+            "1",
+            "-o",
+            d,
+        ]),
+        "the particles' centre of mass is at (5.0000, 5.0000, 5.0000), 8.6603 from the star at the origin",
+    );
+    assert!(!dir.path().join("snap_00000.h5").exists());
     let tmax = 0.004;
     ok(&discdiag(&[
         "simulate",

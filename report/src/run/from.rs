@@ -17,7 +17,7 @@ use discdiag_analysis::meta::{Meta, Units};
 use discdiag_analysis::{Param, Snapshot};
 use discdiag_sim::State;
 use discdiag_sim::density::DensityParams;
-use discdiag_sim::eos::{LocallyIsothermal, RadiusGeometry};
+use discdiag_sim::eos::{EosError, LocallyIsothermal, RadiusGeometry};
 use discdiag_sim::forces::{STAR_EPSILON, Star};
 use discdiag_sim::neighbours::PeriodicBox;
 use discdiag_sim::scene::{SceneError, SceneKind};
@@ -104,6 +104,9 @@ pub fn origin(
     let viscosity = viscosity(path, meta, base.as_ref(), av)?;
     let eos = eos(path, meta, base.as_ref(), physics)?;
     let star = star(path, meta, base.as_ref(), physics)?;
+    if star.is_some() {
+        centred_on_star(path, snap)?;
+    }
     let accretion_radius = accretion_radius(path, meta, base.as_ref(), physics)?;
     let d = DensityParams::default();
     let params = Params {
@@ -237,7 +240,53 @@ fn eos(
         Some(h) => LocallyIsothermal::new(cs0, q, h.r0(), radius, h.r_min()),
         None => LocallyIsothermal::unfloored(cs0, q, radius),
     };
-    built.map_err(|e| input(path, SceneError::from(e).to_string()))
+    built.map_err(|e| {
+        let param = match &e {
+            EosError::Invalid(p) if p.name == "cs0" => Param::Cs0,
+            EosError::Invalid(p) if p.name == "q" => Param::Q,
+            _ => Param::Eos,
+        };
+        Error::param_at(path, param, SceneError::from(e).to_string())
+    })
+}
+
+/// Refuses particles whose centre of mass lies away from the star at the
+/// origin (a GADGET or SWIFT box holds its disc about the box's centre):
+/// farther than a tenth of their rms distance from that centre.
+fn centred_on_star(path: &Path, snap: &Snapshot) -> Result<()> {
+    let (Ok(x), Ok(y), Ok(z), Ok(m)) = (
+        snap.f64s("x"),
+        snap.f64s("y"),
+        snap.f64s("z"),
+        snap.f64s("m"),
+    ) else {
+        return Ok(());
+    };
+    let total: f64 = m.iter().sum();
+    let mean = |c: &[f64]| c.iter().zip(m).map(|(c, m)| c * m).sum::<f64>() / total;
+    let com = [mean(x), mean(y), mean(z)];
+    let spread = (x
+        .iter()
+        .zip(y)
+        .zip(z)
+        .zip(m)
+        .map(|(((x, y), z), m)| {
+            m * ((x - com[0]).powi(2) + (y - com[1]).powi(2) + (z - com[2]).powi(2))
+        })
+        .sum::<f64>()
+        / total)
+        .sqrt();
+    let off = com.iter().map(|c| c * c).sum::<f64>().sqrt();
+    if off > 0.1 * spread {
+        return Err(input(
+            path,
+            format!(
+                "the particles' centre of mass is at ({:.4}, {:.4}, {:.4}), {off:.4} from the star at the origin against their rms spread {spread:.4} about it: the simulator's star is fixed at the origin, so move the particles to centre them on it (as a box-centred GADGET or SWIFT disc needs)",
+                com[0], com[1], com[2]
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The star: `--star-mass` (0: none), else the header's `M_*` (a sink at
