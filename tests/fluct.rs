@@ -367,6 +367,13 @@ fn bad_input_is_one_line_and_writes_nothing() {
         &discdiag(&["spectrum", s, "--R", "1.5", "--points", "10000000", "-o", o]),
         "the ring needs 8 to 65536 points, got 10000000: 256 to 4096 resolve",
     );
+    // An eta that would make the density iteration search the disc.
+    for eta in ["1e12", "nan"] {
+        assert_clear_error(
+            &discdiag(&["spectrum", s, "--R", "1.5", "--eta", eta, "-o", o]),
+            "of h = eta (m/rho)^(1/3) must be within 0 .. 4",
+        );
+    }
     // No ids, then a repeated id.
     let noid = dir.path().join("noid.parquet");
     let snap = io::read(&fx, &ReadOptions::default()).unwrap();

@@ -126,6 +126,9 @@ pub struct Ring<'a> {
 /// beyond any SPH resolution, and more only cost time (10^7 points took
 /// 47 s and 3.4 GB).
 pub const MAX_POINTS: usize = 1 << 16;
+/// The largest eta of the ring's density iteration (Eq. A8): 2145
+/// neighbours a kernel, against 58 at the usual 1.2.
+const MAX_ETA: f64 = 4.0;
 
 /// Attempts at enlarging the particle selection before giving up.
 const MAX_WIDENING: usize = 8;
@@ -175,9 +178,9 @@ impl<'a> Ring<'a> {
             )));
         }
         let eta = p.eta.or(snap.meta.hfact).unwrap_or(ETA);
-        if !(eta.is_finite() && eta > 0.0) {
+        if !(eta > 0.0 && eta <= MAX_ETA) {
             return Err(Error::Diagnostic(format!(
-                "eta must be positive, got {eta}"
+                "eta = {eta} of h = eta (m/rho)^(1/3) must be within 0 .. {MAX_ETA}: a kernel then holds (4/3) pi (2 eta)^3 neighbours, 58 at the usual 1.2 and 2145 at {MAX_ETA}, and beyond the density iteration searches most of the disc"
             )));
         }
         let origin = parts.origin(snap, p.centre)?;
