@@ -398,6 +398,11 @@ fn bad_input_is_one_line_and_writes_nothing() {
         &discdiag(&["alpha-cont", s, "-o", o]),
         "(the header says `phantom`): give mg83 or mu96 (--av)",
     );
+    // A profile whose bins are wider than the Gaussian cannot fit it.
+    assert_clear_error(
+        &discdiag(&["vertical", s, "--R", "1", "--zmax-in-H=1e12", "-o", o]),
+        "H wide: a Gaussian of width H needs bins at most H wide",
+    );
     assert!(!out_csv.exists());
 }
 

@@ -356,6 +356,17 @@ pub(crate) fn profile_at(
         Some(h) => h,
         None => rms_height(parts, frame, ra)?,
     };
+    if !(zmax_in_h > 0.0) {
+        return Err(Error::Diagnostic(format!(
+            "the profile's extent |z| < {zmax_in_h} H must be positive"
+        )));
+    }
+    if 2.0 * zmax_in_h > nz as f64 {
+        return Err(Error::Diagnostic(format!(
+            "the profile's {nz} bins over |z| < {zmax_in_h} H are {} H wide: a Gaussian of width H needs bins at most H wide (a smaller extent in H, or more z bins)",
+            2.0 * zmax_in_h / nz as f64
+        )));
+    }
     let zmax = zmax_in_h * h_guess;
     let za = Axis::new(-zmax, zmax, nz, false)?;
     let b = parts.bin(frame.select(&[])?, ra, Some(za), &[], Weight::Mass)?;
