@@ -356,7 +356,7 @@ pub(crate) fn profile_at(
         Some(h) => h,
         None => rms_height(parts, frame, ra)?,
     };
-    if !(zmax_in_h > 0.0) {
+    if zmax_in_h.is_nan() || zmax_in_h <= 0.0 {
         return Err(Error::Diagnostic(format!(
             "the profile's extent |z| < {zmax_in_h} H must be positive"
         )));
