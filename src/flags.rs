@@ -51,6 +51,7 @@ fn flags(param: Param) -> &'static [&'static str] {
         Param::AccretionRadius => &["--accretion-radius"],
         Param::Replace => &["--replace"],
         Param::GlobalDt => &["--global-dt"],
+        Param::Name => &["--name"],
     }
 }
 

@@ -305,6 +305,45 @@ fn a_radius_outside_the_disc_is_a_clear_error() {
     );
     assert_clear_error(&r, " (--ring-R)");
     assert!(!out.exists());
+    // Counts beyond what a diagnostic takes, a radius twice and an empty
+    // name are refused before any work, not turned into notes.
+    let fixture = common::fixture("phantom/disc20k_00000");
+    for (flag, why) in [
+        (
+            "--ring-points=65537",
+            "65537 points on the ring: 8 to 65536 allowed (--ring-points)",
+        ),
+        (
+            "--fit-nz=1000000000",
+            "z bins of the alpha_2D fit: 3 to 1048576 allowed (--fit-nz)",
+        ),
+        (
+            "--bins=1000000000",
+            "1000000000 radial bins: 2 to 1048576 allowed (--bins)",
+        ),
+        ("--name=", "the run's name is empty"),
+    ] {
+        let r = discdiag(&[
+            "report",
+            fixture.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            flag,
+        ]);
+        assert_clear_error(&r, why);
+    }
+    let r = discdiag(&[
+        "report",
+        fixture.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--R",
+        "1",
+        "--R",
+        "1",
+    ]);
+    assert_clear_error(&r, "the alpha_2D fit radius R = 1 is given twice (--R)");
+    assert!(!out.exists());
 }
 
 #[test]

@@ -105,4 +105,6 @@ pub enum Param {
     Replace,
     /// One global time step instead of block steps.
     GlobalDt,
+    /// The name of a report's run.
+    Name,
 }

@@ -67,6 +67,7 @@ fn keywords(param: Param) -> &'static [&'static str] {
         Param::AccretionRadius => &["accretion_radius"],
         Param::Replace => &["replace"],
         Param::GlobalDt => &["global_dt"],
+        Param::Name => &["name"],
     }
 }
 

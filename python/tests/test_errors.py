@@ -62,7 +62,7 @@ def test_report_inputs_raise_oserror_with_the_cli_message(cli, tmp_path):
     with pytest.raises(ValueError) as e:
         discdiag.report(PHANTOM, tmp_path / "out", ring_points=4)
     cli_message = cli.error("report", PHANTOM, "-o", tmp_path / "out", "--ring-points", 4)
-    assert str(e.value) == "4 points on the ring: at least 8 needed (ring_points=)"
+    assert str(e.value) == "4 points on the ring: 8 to 65536 allowed (ring_points=)"
     assert_same_but_named(str(e.value), cli_message, ["ring_points="], ["--ring-points"])
 
 

@@ -4,12 +4,12 @@
 
 use discdiag_analysis::fluct::diffusion;
 use discdiag_analysis::fluct::pdf::{self, Quantity};
-use discdiag_analysis::fluct::ring::RingParams;
+use discdiag_analysis::fluct::ring::{MAX_POINTS, RingParams};
 use discdiag_analysis::fluct::spectrum;
 use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MeanFieldKind};
 use discdiag_analysis::global::alpha::Form;
 use discdiag_analysis::global::{alpha, alpha_cont, mach, mdot, reynolds, sigma, vertical, vrmap};
-use discdiag_analysis::grid::{Centre, DiscExtent, RSpec};
+use discdiag_analysis::grid::{Centre, DiscExtent, MAX_BINS, RSpec};
 use discdiag_analysis::io::ReadOptions;
 use discdiag_analysis::meta::LocallyIsothermal;
 use discdiag_analysis::{Param, render};
@@ -173,25 +173,60 @@ impl Params {
         {
             return bad(param, format!("{what} R = {r} must be positive"));
         }
+        if let Some((_, &r)) = self
+            .fit_radii
+            .iter()
+            .enumerate()
+            .find(|(i, r)| self.fit_radii[..*i].contains(r))
+        {
+            return bad(
+                Param::FitRadii,
+                format!("the alpha_2D fit radius R = {r} is given twice"),
+            );
+        }
         let counts = [
-            (Param::FitNz, "z bins of the alpha_2D fit", self.fit_nz, 3),
-            (Param::RingPoints, "points on the ring", self.ring.points, 8),
+            (
+                Param::FitNz,
+                "z bins of the alpha_2D fit",
+                self.fit_nz,
+                3,
+                MAX_BINS,
+            ),
+            (
+                Param::RingPoints,
+                "points on the ring",
+                self.ring.points,
+                8,
+                MAX_POINTS,
+            ),
             (
                 Param::GridNr,
                 "R bins of the fluctuation grid",
                 self.grid_nr,
                 1,
+                MAX_BINS,
             ),
             (
                 Param::GridNz,
                 "z/H bins of the fluctuation grid",
                 self.grid_nz,
                 1,
+                MAX_BINS,
             ),
-            (Param::Bins, "radial bins", self.r_bins, 2),
+            (Param::Bins, "radial bins", self.r_bins, 2, MAX_BINS),
         ];
-        if let Some((param, what, v, min)) = counts.into_iter().find(|(_, _, v, min)| v < min) {
-            return bad(param, format!("{v} {what}: at least {min} needed"));
+        if let Some((param, what, v, min, max)) = counts
+            .into_iter()
+            .find(|(_, _, v, min, max)| !(min..=max).contains(&v))
+        {
+            return bad(param, format!("{v} {what}: {min} to {max} allowed"));
+        }
+        if self.name.as_deref().is_some_and(|n| n.trim().is_empty()) {
+            return bad(
+                Param::Name,
+                "the run's name is empty: give one, or leave it out for the snapshots' directory"
+                    .into(),
+            );
         }
         Ok(())
     }
