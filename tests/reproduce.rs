@@ -161,4 +161,11 @@ fn bad_requests_are_one_clear_error() {
         "--orbits 10000 would make every run write 40000 snapshots (one every 1.5708), at most 10000 allowed",
     );
     assert!(!dir.path().join("x").exists());
+    let file = dir.path().join("file");
+    std::fs::write(&file, "mine").unwrap();
+    assert_clear_error(
+        &discdiag(&["reproduce", "--set", "A", "-o", file.to_str().unwrap()]),
+        "exists and is not a directory; give the set's directory (-o)",
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
 }

@@ -420,3 +420,40 @@ fn failed_or_impossible_runs_leave_nothing_behind() {
     );
     assert!(!out.exists(), "left {}", out.display());
 }
+
+#[test]
+fn a_restart_of_a_run_relaxed_with_accretion_writes_the_same_bytes() {
+    // The relaxation of this disc accretes two of its 500 particles; the
+    // snapshots say N = 498, and a restart from the first output writes
+    // the second byte for byte.
+    let tmp = tempfile::tempdir().unwrap();
+    let (run, again) = (tmp.path().join("run"), tmp.path().join("again"));
+    ok(&discdiag(&[
+        "simulate",
+        "--scene",
+        "disc",
+        "--n",
+        "500",
+        "--tmax",
+        "0.02",
+        "--dt-out",
+        "0.01",
+        "--relax",
+        "0.05",
+        "-o",
+        run.to_str().unwrap(),
+    ]));
+    let first = io::read(&run.join("snap_00001.h5"), &ReadOptions::default()).unwrap();
+    assert!(first.len() < 500, "no particle accreted: {}", first.len());
+    ok(&discdiag(&[
+        "simulate",
+        "--restart",
+        run.join("snap_00001.h5").to_str().unwrap(),
+        "-o",
+        again.to_str().unwrap(),
+    ]));
+    assert!(
+        std::fs::read(run.join("snap_00002.h5")).unwrap()
+            == std::fs::read(again.join("snap_00002.h5")).unwrap()
+    );
+}

@@ -348,6 +348,12 @@ pub fn reproduce(
         .output
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/reproduce").join(set.dir_name()));
+    if out.exists() && !out.is_dir() {
+        return Err(Error::Request(format!(
+            "{}: exists and is not a directory; give the set's directory (-o)",
+            out.display()
+        )));
+    }
     let t_min = window::start(tmax);
     progress.note(&format!(
         "reproduce set {set} of Arena & Gonzalez 2013 ({}): {} runs of Table 1 at the {} scale, \

@@ -968,20 +968,6 @@ fn simulate(
         output,
         fresh,
     } = start;
-    let scene = &header.scene;
-    let provenance = format!(
-        "discdiag {} simulate: scene {scene}, N = {}{}{}{}",
-        env!("CARGO_PKG_VERSION"),
-        state.particles.len(),
-        header.seed.map_or(String::new(), |s| format!(", seed {s}")),
-        header
-            .from
-            .as_ref()
-            .map_or(String::new(), |f| format!(", from {f}")),
-        header
-            .relax_orbits
-            .map_or(String::new(), |o| format!(", relaxed {o} orbits"))
-    );
     let series = dir.join(TIMESERIES);
     // A restart keeps the rows of the run up to its snapshot.
     let (mut rows, wall0) = match &r.job {
@@ -1006,6 +992,21 @@ fn simulate(
         }
         None => state,
     };
+    // After the relaxation: the particles it accreted are not the run's.
+    let scene = &header.scene;
+    let provenance = format!(
+        "discdiag {} simulate: scene {scene}, N = {}{}{}{}",
+        env!("CARGO_PKG_VERSION"),
+        state.particles.len(),
+        header.seed.map_or(String::new(), |s| format!(", seed {s}")),
+        header
+            .from
+            .as_ref()
+            .map_or(String::new(), |f| format!(", from {f}")),
+        header
+            .relax_orbits
+            .map_or(String::new(), |o| format!(", relaxed {o} orbits"))
+    );
     let start = Instant::now();
     let mut sim = Simulation::new(state)?;
     let write_snapshot = |sim: &Simulation, k: u64| -> Result<()> {
