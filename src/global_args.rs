@@ -68,7 +68,9 @@ pub struct AvArgs {
     /// run's; report and pdf: the headers'].
     #[arg(long)]
     pub av: Option<String>,
-    /// Linear AV coefficient alpha [default: the run's, else 1].
+    /// Linear AV coefficient alpha [default: the run's, else 1; alpha-cont,
+    /// whose alpha_cont is proportional to it, takes it from the header or
+    /// here only].
     #[arg(long)]
     pub alpha: Option<f64>,
     /// Quadratic AV coefficient beta [default: the run's for its own scheme,

@@ -19,10 +19,12 @@ pub struct TurbulenceArgs {
     /// More snapshots: the result is the time average over all of them,
     /// with the standard deviation over time.
     pub more: Vec<PathBuf>,
-    /// Inner edge of the grid (default: the innermost particle).
+    /// Inner edge of the grid (default: the bulk of the disc, the 0.2 %
+    /// innermost particles left out; anisotropy: 1, the paper's range).
     #[arg(long)]
     pub rmin: Option<f64>,
-    /// Outer edge of the grid (default: the outermost particle).
+    /// Outer edge of the grid (default: the bulk of the disc, the 0.2 %
+    /// outermost particles left out; anisotropy: 2.5).
     #[arg(long)]
     pub rmax: Option<f64>,
     /// Number of radial bins.

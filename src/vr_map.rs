@@ -14,10 +14,12 @@ use crate::ranks::Ranks;
 pub struct Args {
     #[command(flatten)]
     common: Common,
-    /// Inner edge of the map (default: the innermost particle).
+    /// Inner edge of the map (default: the bulk of the disc, the 0.2 %
+    /// innermost particles left out).
     #[arg(long)]
     rmin: Option<f64>,
-    /// Outer edge of the map (default: the outermost particle).
+    /// Outer edge of the map (default: the bulk of the disc, the 0.2 %
+    /// outermost particles left out).
     #[arg(long)]
     rmax: Option<f64>,
     /// Number of radial bins.
