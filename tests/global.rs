@@ -574,3 +574,40 @@ fn a_bad_output_extension_is_refused_before_anything_is_written() {
     assert_eq!(r.status.code(), Some(2));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
+
+#[test]
+fn a_box_centred_gadget_disc_needs_its_centre() {
+    // The GADGET and SWIFT fixtures hold the ASCII fixture's disc about
+    // their box's centre (5, 5, 5), in single precision: measured about
+    // the origin it would be a ring of radii 3.4 to 10.9, so the default
+    // centre is refused; about (5, 5, 5) Sigma is the ASCII disc's to
+    // single precision (over edges no particle lies within 1e-6 of; the
+    // default range ends at a particle's radius).
+    let dir = tempfile::tempdir().unwrap();
+    for f in ["gadget/disc2k_gadget.hdf5", "swift/disc2k_swift.hdf5"] {
+        let p = fixture(f);
+        assert_clear_error(
+            &discdiag(&["sigma", p.to_str().unwrap()]),
+            "the gas's centre of mass is at (5.0000, 5.0000, 5.0000), 8.6603 from the origin",
+        );
+    }
+    let table = |f: &str, extra: &[&str]| {
+        let out = dir.path().join("s.csv");
+        let mut args = vec!["sigma", f, "--rmin", "0.3", "--rmax", "3.5", "--bins", "10"];
+        args.extend(["-o", out.to_str().unwrap()]);
+        args.extend(extra);
+        ok(&discdiag(&args));
+        common::csv(&out).1
+    };
+    let ascii = table(fixture("ascii/disc2k.txt").to_str().unwrap(), &[]);
+    let gadget = table(
+        fixture("gadget/disc2k_gadget.hdf5").to_str().unwrap(),
+        &["--centre", "5,5,5"],
+    );
+    assert_eq!(ascii.len(), gadget.len());
+    for (a, g) in ascii.iter().zip(&gadget) {
+        for (x, y) in a.iter().zip(g) {
+            assert!((x - y).abs() <= 1e-5 * x.abs().max(1e-12), "{a:?} {g:?}");
+        }
+    }
+}

@@ -122,7 +122,14 @@ fn a_snapshot_without_an_eos_is_a_clear_error() {
     );
     let dir = tempfile::tempdir().unwrap();
     let o = dir.path().join("a.csv");
-    let r = discdiag(&["alpha-rs", fixture, "-o", o.to_str().unwrap()]);
+    let r = discdiag(&[
+        "alpha-rs",
+        fixture,
+        "--centre",
+        "5,5,5",
+        "-o",
+        o.to_str().unwrap(),
+    ]);
     assert_eq!(r.status.code(), Some(2));
     let err = String::from_utf8_lossy(&r.stderr);
     assert_eq!(err.lines().count(), 1, "{err}");

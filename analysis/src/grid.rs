@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::frame::{to_lazy, with_cylindrical};
+use crate::meta::SourceFormat;
 use crate::param::Param;
 use crate::snapshot::Snapshot;
 
@@ -83,14 +84,7 @@ impl Centre {
                 pos: *p,
                 vel: [0.0; 3],
             }),
-            Centre::Auto => Ok(snap
-                .meta
-                .sinks
-                .first()
-                .map_or(Origin::default(), |s| Origin {
-                    pos: s.pos,
-                    vel: s.vel,
-                })),
+            Centre::Auto => auto_origin(snap, |sums| sums),
             Centre::Sink => snap
                 .meta
                 .sinks
@@ -108,6 +102,65 @@ impl Centre {
             Centre::Com => com_origin(&com_sums(snap)?),
         }
     }
+}
+
+/// The centre `auto` resolves to: the first sink, else the origin. A
+/// GADGET or SWIFT box often holds its disc about the box's centre, so for
+/// those formats the gas must lie about the origin (its centre of mass
+/// within a tenth of its rms spread), else a disc would be measured about
+/// a point beside it; `reduce` sums the [`spread_sums`] of a snapshot split
+/// between processes.
+fn auto_origin(
+    snap: &Snapshot,
+    reduce: impl FnOnce(Result<Vec<f64>>) -> Result<Vec<f64>>,
+) -> Result<Origin> {
+    if let Some(s) = snap.meta.sinks.first() {
+        return Ok(Origin {
+            pos: s.pos,
+            vel: s.vel,
+        });
+    }
+    if matches!(
+        snap.meta.source_format,
+        SourceFormat::Gadget | SourceFormat::Swift
+    ) {
+        let s = reduce(spread_sums(snap))?;
+        let m = s[0];
+        let com = [s[1] / m, s[2] / m, s[3] / m];
+        let off2: f64 = com.iter().map(|c| c * c).sum();
+        let spread = (s[4] / m - off2).max(0.0).sqrt();
+        if m > 0.0 && off2.sqrt() > 0.1 * spread {
+            return Err(Error::param(
+                Param::Centre,
+                format!(
+                    "the gas's centre of mass is at ({:.4}, {:.4}, {:.4}), {:.4} from the origin against its rms spread {spread:.4}: a GADGET or SWIFT box often holds its disc about the box's centre; give the centre, com or the star's position",
+                    com[0],
+                    com[1],
+                    com[2],
+                    off2.sqrt(),
+                ),
+            ));
+        }
+    }
+    Ok(Origin::default())
+}
+
+/// The sums over the particles of `snap` that place the gas and its spread:
+/// sum m, the sums of m x, m y, m z, and the sum of m |r|^2.
+fn spread_sums(snap: &Snapshot) -> Result<Vec<f64>> {
+    let r2 = col("x") * col("x") + col("y") * col("y") + col("z") * col("z");
+    let exprs = vec![
+        col("m").sum().alias("m"),
+        (col("x") * col("m")).sum().alias("x"),
+        (col("y") * col("m")).sum().alias("y"),
+        (col("z") * col("m")).sum().alias("z"),
+        (r2 * col("m")).sum().alias("r2"),
+    ];
+    let df = to_lazy(&snap.project(&[])?)?.select(exprs).collect()?;
+    ["m", "x", "y", "z", "r2"]
+        .iter()
+        .map(|c| Ok(df.column(c)?.f64()?.get(0).unwrap_or(0.0)))
+        .collect()
 }
 
 /// The sums over the particles of `snap` that make the centre of mass of
@@ -793,6 +846,7 @@ pub trait Particles: std::fmt::Debug {
     fn origin(&self, snap: &Snapshot, c: Centre) -> Result<Origin> {
         match c {
             Centre::Com => com_origin(&self.sum(com_sums(snap))?),
+            Centre::Auto => auto_origin(snap, |sums| self.sum(sums)),
             c => c.resolve(snap),
         }
     }
