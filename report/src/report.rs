@@ -15,6 +15,7 @@ use discdiag_analysis::plot::figures::Scales;
 use crate::error::{Error, Result};
 use crate::params::Params;
 use crate::progress::{Progress, Quiet};
+use crate::run::window;
 use crate::series::{self, Global, Series};
 use crate::staging::{Staging, listed_in};
 use crate::summary::{self, Output, Summary};
@@ -78,7 +79,10 @@ pub(crate) fn report_with(
             }
         }
     }
-    Staging::new(out, summary::FILE, files, &listed_in(out, summary::FILE))?
+    let listed = listed_in(out, summary::FILE);
+    // reproduce keeps its Table 3 window beside a run's report.
+    let wrote = |rel: &Path| listed(rel) || rel == Path::new(window::FILE);
+    Staging::new(out, summary::FILE, files, &wrote)?
         .fill(|dir| write_report(dir, files, p, progress, pass))
 }
 
