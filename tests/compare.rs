@@ -173,7 +173,7 @@ fn a_radius_no_run_was_fitted_at_is_refused() {
     report(dir.path(), "S6", "mg83", 1.0, 200_000, 0.03, [0.05, 0.006]);
     let out = dir.path().join("cmp");
     let run = dir.path().join("S6");
-    for r in ["NaN", "100", "0"] {
+    for r in ["NaN", "100", "0", "inf"] {
         let res = discdiag(&[
             "compare",
             run.to_str().unwrap(),

@@ -92,6 +92,22 @@ fn a_run_from_the_phantom_dump_keeps_its_particles_and_conserved_totals() {
         "cs0 = -1 is invalid (must be positive) (--cs0)",
     );
     assert_clear_error(&given(&["--q=nan"]), "(--q)");
+    assert_clear_error(&given(&["--q=1e300"]), "must be within 0 .. 10) (--q)");
+    let d2 = dir.path().join("all");
+    assert_clear_error(
+        &discdiag(&[
+            "simulate",
+            "--from",
+            src,
+            "--av",
+            "mg83",
+            "--accretion-radius=1e300",
+            "-o",
+            d2.to_str().unwrap(),
+        ]),
+        "every particle lies inside the accretion radius 1e300: the run would accrete them all in its first step (--accretion-radius)",
+    );
+    assert!(!d2.exists());
     // A GADGET box holds its disc about the box's centre, (5, 5, 5) here,
     // away from the simulator's star at the origin.
     let gadget = fixture("gadget/disc2k_gadget.hdf5");

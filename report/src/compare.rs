@@ -138,7 +138,8 @@ pub fn plan_with(runs: &[Summary], windows: &[Option<&Window>], opts: &Options) 
     }
     if let Some(r) = opts.radius {
         let fitted = runs::radii(runs, |s| &s.alpha_2d);
-        if !fitted.iter().any(|&f| runs::same_radius(f, r)) {
+        // An infinite radius would be the "same" as any by relative error.
+        if !(r.is_finite() && fitted.iter().any(|&f| runs::same_radius(f, r))) {
             let list: Vec<String> = fitted.iter().map(|&f| runs::number(f)).collect();
             return Err(Error::Request(format!(
                 "--radius {r}: no run was fitted there (their fit radii: {})",

@@ -155,7 +155,7 @@ impl Request {
                 format!("the end time {t} must be a positive time"),
             );
         }
-        if let Some(d) = self.dt_out.filter(|d| d.is_nan() || *d <= 0.0) {
+        if let Some(d) = self.dt_out.filter(|d| !(d.is_finite() && *d > 0.0)) {
             return bad(
                 Param::DtOut,
                 format!("the time {d} between snapshots must be positive"),
@@ -577,6 +577,16 @@ fn out_dir(
     Ok((staging.dir.clone(), Some(staging)))
 }
 
+/// `x` for a message: as Rust prints it, or in exponent form when it is
+/// huge or tiny (`1e300`, not three hundred digits).
+fn shown(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e16).contains(&x.abs()) || !x.is_finite() {
+        x.to_string()
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// The index of a snapshot named as a run names them (`snap_KKKKK.h5`).
 fn snapshot_index(name: &str) -> Option<u64> {
     name.strip_prefix("snap_")
@@ -695,7 +705,11 @@ fn check_outputs(t: f64, tmax: f64, dt_out: f64, blame: Param) -> Result<()> {
         return Err(Error::param(
             blame,
             format!(
-                "a snapshot every {dt_out} from t = {t} to {tmax} would be {count:.0} snapshots, at most {MAX_SNAPSHOTS} allowed: {advice}"
+                "a snapshot every {} from t = {} to {} would be {} snapshots, at most {MAX_SNAPSHOTS} allowed: {advice}",
+                shown(dt_out),
+                shown(t),
+                shown(tmax),
+                shown(count)
             ),
         ));
     }
@@ -849,6 +863,22 @@ fn start_from(r: &Request, path: &Path, read: &ReadOptions) -> Result<Start> {
         beta: r.beta,
     };
     let origin = from::origin(path, &snap, &r.physics, av, r.mode)?;
+    if let Some(r_acc) = origin.state.params.accretion_radius {
+        let p = &origin.state.particles;
+        if p.pos
+            .iter()
+            .all(|x| x.iter().map(|c| c * c).sum::<f64>() < r_acc * r_acc)
+        {
+            return Err(Error::param_at(
+                path,
+                Param::AccretionRadius,
+                format!(
+                    "every particle lies inside the accretion radius {}: the run would accrete them all in its first step",
+                    shown(r_acc)
+                ),
+            ));
+        }
+    }
     check_relax(r, &origin.state)?;
     let scene = match (origin.scene, r.scene) {
         (_, Some(s)) => s,
