@@ -92,7 +92,10 @@ fn a_run_from_the_phantom_dump_keeps_its_particles_and_conserved_totals() {
         "cs0 = -1 is invalid (must be positive) (--cs0)",
     );
     assert_clear_error(&given(&["--q=nan"]), "(--q)");
-    assert_clear_error(&given(&["--q=1e300"]), "must be within 0 .. 10) (--q)");
+    assert_clear_error(
+        &given(&["--q=1e300"]),
+        "the temperature exponent q = 1e300 must be within 0 .. 10",
+    );
     let d2 = dir.path().join("all");
     assert_clear_error(
         &discdiag(&[

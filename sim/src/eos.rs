@@ -114,11 +114,6 @@ impl From<LocallyIsothermal> for Fields {
     }
 }
 
-/// The largest temperature exponent `q` of Eq. 11 taken: discs are
-/// modelled with q of 0 to 1 (the paper's 3/4); beyond 10, c_s(R) spans
-/// more than ten decades over a disc from R = 0.1 to 10.
-const MAX_Q: f64 = 10.0;
-
 impl LocallyIsothermal {
     /// The profile of Eq. 12 with sound speed `cs0` at radius `r0`,
     /// temperature exponent `q` (Eq. 11), radius `geometry`, and floor `r_min`.
@@ -133,7 +128,7 @@ impl LocallyIsothermal {
             InvalidParameter::require("equation of state", name, value, ok, reason)
         };
         check("cs0", cs0, cs0 > 0.0, "must be positive")?;
-        check("q", q, (0.0..=MAX_Q).contains(&q), "must be within 0 .. 10")?;
+        check("q", q, q >= 0.0, "must be non-negative")?;
         check("r0", r0, r0 > 0.0, "must be positive")?;
         check("r_min", r_min, r_min > 0.0, "must be positive")?;
         Ok(LocallyIsothermal {

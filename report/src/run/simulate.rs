@@ -197,6 +197,15 @@ impl Request {
             }
             check_memory(n)?;
         }
+        if let Some(q) = self.physics.q.filter(|q| !(0.0..=MAX_Q).contains(q)) {
+            return bad(
+                Param::Q,
+                format!(
+                    "the temperature exponent q = {} must be within 0 .. {MAX_Q}: discs are modelled with q of 0 to 1 (the paper's 3/4), and beyond {MAX_Q} c_s(R) spans more than ten decades over a disc from R = 0.1 to 10",
+                    shown(q)
+                ),
+            );
+        }
         if self.job == Job::Convergence && self.relax.is_some() {
             return bad(
                 Param::Relax,
@@ -655,6 +664,9 @@ const MAX_BETA: f64 = 20.0;
 /// The most snapshots one run may write (10^4 snapshots of a 1e5-particle
 /// disc are 140 GB).
 pub(crate) const MAX_SNAPSHOTS: f64 = 10_000.0;
+/// The largest temperature exponent q (Eq. 11) a run from a snapshot
+/// takes.
+const MAX_Q: f64 = 10.0;
 /// The fewest particles of a run (a scene's neighbour search needs a
 /// pair).
 const MIN_PARTICLES: usize = 2;
