@@ -120,29 +120,48 @@ fn auto_origin(
             vel: s.vel,
         });
     }
-    if matches!(
+    let boxed = matches!(
         snap.meta.source_format,
         SourceFormat::Gadget | SourceFormat::Swift
-    ) {
-        let s = reduce(spread_sums(snap))?;
-        let m = s[0];
-        let com = [s[1] / m, s[2] / m, s[3] / m];
-        let off2: f64 = com.iter().map(|c| c * c).sum();
-        let spread = (s[4] / m - off2).max(0.0).sqrt();
-        if m > 0.0 && off2.sqrt() > 0.1 * spread {
-            return Err(Error::param(
-                Param::Centre,
-                format!(
-                    "the gas's centre of mass is at ({:.4}, {:.4}, {:.4}), {:.4} from the origin against its rms spread {spread:.4}: a GADGET or SWIFT box often holds its disc about the box's centre; give the centre, com or the star's position",
-                    com[0],
-                    com[1],
-                    com[2],
-                    off2.sqrt(),
-                ),
-            ));
-        }
+    );
+    if boxed && let Some(Off { com, off, spread }) = off_origin(&reduce(spread_sums(snap))?) {
+        return Err(Error::param(
+            Param::Centre,
+            format!(
+                "the gas's centre of mass is at ({:.4}, {:.4}, {:.4}), {off:.4} from the origin against its rms spread {spread:.4}: a GADGET or SWIFT box often holds its disc about the box's centre; give the centre, com or the star's position",
+                com[0], com[1], com[2],
+            ),
+        ));
     }
     Ok(Origin::default())
+}
+
+/// Gas whose centre of mass lies away from the origin ([`gas_off_origin`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Off {
+    /// The centre of mass.
+    pub com: [f64; 3],
+    /// Its distance from the origin.
+    pub off: f64,
+    /// The gas's rms distance from its centre of mass.
+    pub spread: f64,
+}
+
+/// The gas of `snap` when its centre of mass lies farther from the origin
+/// than a tenth of its rms spread (a disc in a box about the box's
+/// centre), else `None`.
+pub fn gas_off_origin(snap: &Snapshot) -> Result<Option<Off>> {
+    Ok(off_origin(&spread_sums(snap)?))
+}
+
+/// [`gas_off_origin`] from the [`spread_sums`] of a snapshot.
+fn off_origin(s: &[f64]) -> Option<Off> {
+    let m = s[0];
+    let com = [s[1] / m, s[2] / m, s[3] / m];
+    let off2: f64 = com.iter().map(|c| c * c).sum();
+    let spread = (s[4] / m - off2).max(0.0).sqrt();
+    let off = off2.sqrt();
+    (m > 0.0 && off > 0.1 * spread).then_some(Off { com, off, spread })
 }
 
 /// The sums over the particles of `snap` that place the gas and its spread:

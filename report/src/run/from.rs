@@ -13,6 +13,7 @@
 
 use std::path::Path;
 
+use discdiag_analysis::grid::{Off, gas_off_origin};
 use discdiag_analysis::meta::{Meta, Units};
 use discdiag_analysis::{Param, Snapshot};
 use discdiag_sim::State;
@@ -254,30 +255,7 @@ fn eos(
 /// origin (a GADGET or SWIFT box holds its disc about the box's centre):
 /// farther than a tenth of their rms distance from that centre.
 fn centred_on_star(path: &Path, snap: &Snapshot) -> Result<()> {
-    let (Ok(x), Ok(y), Ok(z), Ok(m)) = (
-        snap.f64s("x"),
-        snap.f64s("y"),
-        snap.f64s("z"),
-        snap.f64s("m"),
-    ) else {
-        return Ok(());
-    };
-    let total: f64 = m.iter().sum();
-    let mean = |c: &[f64]| c.iter().zip(m).map(|(c, m)| c * m).sum::<f64>() / total;
-    let com = [mean(x), mean(y), mean(z)];
-    let spread = (x
-        .iter()
-        .zip(y)
-        .zip(z)
-        .zip(m)
-        .map(|(((x, y), z), m)| {
-            m * ((x - com[0]).powi(2) + (y - com[1]).powi(2) + (z - com[2]).powi(2))
-        })
-        .sum::<f64>()
-        / total)
-        .sqrt();
-    let off = com.iter().map(|c| c * c).sum::<f64>().sqrt();
-    if off > 0.1 * spread {
+    if let Some(Off { com, off, spread }) = gas_off_origin(snap)? {
         return Err(input(
             path,
             format!(

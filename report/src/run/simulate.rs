@@ -262,12 +262,7 @@ impl Request {
             .flatten()
             .filter_map(|e| {
                 let name = e.file_name().into_string().ok()?;
-                let k: u64 = name
-                    .strip_prefix("snap_")?
-                    .strip_suffix(".h5")?
-                    .parse()
-                    .ok()?;
-                Some((k, e.path()))
+                Some((snapshot_index(&name)?, e.path()))
             })
             .max_by_key(|(k, _)| *k);
         let Some((_, path)) = latest else {
