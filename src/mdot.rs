@@ -84,7 +84,7 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
         inner.mdot,
         unit(inner.mdot),
         m.r_t.map_or(
-            "none (no change from accretion to decretion)".into(),
+            "none (no significant accretion inside significant decretion)".into(),
             |r| format!("{r:.4}")
         )
     );

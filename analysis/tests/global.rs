@@ -433,6 +433,33 @@ fn mdot_of_a_uniform_inflow() {
 }
 
 #[test]
+fn mdot_turns_over_only_beyond_the_noise() {
+    // No net flow, v_R pure noise: the profile changes sign from annulus to
+    // annulus, and at three standard errors an annulus of 40 passes with
+    // probability 0.27 %, so none of five discs shows a turnover.
+    let noise = 1e-2;
+    for seed in 30..35 {
+        let s = disc(40_000, seed, |_, _| 0.0, noise);
+        let prof = mdot::mdot(&s, &mdot::Params::default()).unwrap();
+        let changes = prof
+            .bins
+            .windows(2)
+            .filter(|w| w[0].mdot > 0.0 && w[1].mdot <= 0.0)
+            .count();
+        assert!(changes >= 3, "seed {seed}: {changes} changes of sign");
+        assert_eq!(prof.r_t, None, "seed {seed}");
+    }
+    // The same noise over a flow turning at R = 1.5 (v_R = v0 (R - 1.5),
+    // a tenth of the noise at R = 0.5 and 3.5): R_t within a bin.
+    let v0 = 1e-3;
+    let s = disc(200_000, 36, |r, _| v0 * (r - 1.5), noise);
+    let prof = mdot::mdot(&s, &mdot::Params::default()).unwrap();
+    let rt = prof.r_t.unwrap();
+    let width = prof.bins[1].R - prof.bins[0].R;
+    assert!((rt - 1.5).abs() < width, "R_t = {rt}, bins {width} wide");
+}
+
+#[test]
 fn central_rate_from_accreted_totals() {
     let metas: Vec<Meta> = [(2.0, 3e-4), (0.0, 1e-4), (1.0, 1.5e-4)]
         .iter()

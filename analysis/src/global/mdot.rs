@@ -65,7 +65,8 @@ pub struct MdotProfile {
     /// Annuli, inside out.
     pub bins: Vec<MdotBin>,
     /// First radius where the flow turns from accretion (inside) to
-    /// decretion (outside), linearly interpolated; `None` if it does not.
+    /// decretion (outside), linearly interpolated ([`turnover`]); `None`
+    /// if it does not, or only within the errors.
     pub r_t: Option<f64>,
     /// Code-unit rate -> Msun/yr, when the snapshot has units.
     pub msun_per_yr: Option<f64>,
@@ -75,6 +76,47 @@ pub struct MdotProfile {
 /// (Sect. 3.1 (iii b)); its error propagates those of Sigma and <v_R>.
 pub fn accretion_rate(r: f64, sigma: f64, vr: f64) -> f64 {
     -2.0 * std::f64::consts::PI * r * sigma * vr
+}
+
+/// How many standard errors an annulus's Mdot must lie off zero for its
+/// sign to count in [`turnover`]: at three, an annulus of a disc without
+/// net flow passes with probability 0.3 %, so a profile of 40 annuli of
+/// noise rarely shows a turnover, while the annuli of a real flow away from
+/// R_t pass easily.
+pub const SIGNIFICANT: f64 = 3.0;
+
+/// The radius R_t where the flow turns from accretion (inside) to decretion
+/// (outside), Sect. 4.3.2: the first change of sign from `> 0` to `<= 0`
+/// of the profile, linearly interpolated, between the first annulus of
+/// significant decretion (Mdot below -[`SIGNIFICANT`] standard errors)
+/// that lies outside one of significant accretion and the last annulus of
+/// significant accretion inside it. `None` when no significant
+/// accretion is followed by significant decretion: a change of sign within
+/// the errors is noise, not a turnover.
+pub fn turnover(bins: &[MdotBin]) -> Option<f64> {
+    let sign = |b: &MdotBin| {
+        if b.mdot > SIGNIFICANT * b.mdot_err {
+            1
+        } else if b.mdot < -SIGNIFICANT * b.mdot_err {
+            -1
+        } else {
+            0
+        }
+    };
+    let mut inflow = None;
+    for (k, b) in bins.iter().enumerate() {
+        match (sign(b), inflow) {
+            (1, _) => inflow = Some(k),
+            (-1, Some(i)) => {
+                return bins[i..=k].windows(2).find_map(|w| {
+                    (w[0].mdot > 0.0 && w[1].mdot <= 0.0)
+                        .then(|| w[0].R + (w[1].R - w[0].R) * w[0].mdot / (w[0].mdot - w[1].mdot))
+                });
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 /// The radial profile Mdot(R). Every annulus needs at least 2 particles.
@@ -127,13 +169,9 @@ pub fn mdot_on(
             }
         })
         .collect();
-    let r_t = bins.windows(2).find_map(|w| {
-        (w[0].mdot > 0.0 && w[1].mdot <= 0.0)
-            .then(|| w[0].R + (w[1].R - w[0].R) * w[0].mdot / (w[0].mdot - w[1].mdot))
-    });
     Ok(MdotProfile {
+        r_t: turnover(&bins),
         bins,
-        r_t,
         msun_per_yr: meta.units.as_ref().map(msun_per_year),
     })
 }
