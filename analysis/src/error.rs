@@ -103,6 +103,31 @@ pub enum Error {
     Polars(#[from] polars::error::PolarsError),
 }
 
+/// `x` for a message: as Rust prints it, or in exponent form when it is
+/// huge or tiny (`1e300`, not three hundred digits).
+pub fn shown(x: f64) -> String {
+    if plain(x) {
+        x.to_string()
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// [`shown`] with `places` digits after the point (of the mantissa in
+/// exponent form).
+pub fn shown_to(x: f64, places: usize) -> String {
+    if plain(x) {
+        format!("{x:.places$}")
+    } else {
+        format!("{x:.places$e}")
+    }
+}
+
+/// Whether `x` reads well in positional form.
+fn plain(x: f64) -> bool {
+    x == 0.0 || (1e-4..1e16).contains(&x.abs()) || !x.is_finite()
+}
+
 /// `path` named under `to` when it is `from` or lies under it (a partial
 /// output's path as the user knows it: the final place).
 pub fn moved_path(path: PathBuf, from: &Path, to: &Path) -> PathBuf {

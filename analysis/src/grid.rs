@@ -16,7 +16,7 @@ use std::str::FromStr;
 use polars::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, shown, shown_to};
 use crate::frame::{to_lazy, with_cylindrical};
 use crate::meta::SourceFormat;
 use crate::param::Param;
@@ -424,7 +424,9 @@ impl Axis {
     pub fn new(lo: f64, hi: f64, n: usize, log: bool) -> Result<Self> {
         if !(lo.is_finite() && hi.is_finite() && lo < hi) {
             return Err(Error::Diagnostic(format!(
-                "bin range [{lo}, {hi}) is empty or not finite"
+                "bin range [{}, {}) is empty or not finite",
+                shown(lo),
+                shown(hi)
             )));
         }
         if n == 0 {
@@ -439,7 +441,8 @@ impl Axis {
         }
         if log && lo <= 0.0 {
             return Err(Error::Diagnostic(format!(
-                "logarithmic bins need a positive lower edge, got {lo}"
+                "logarithmic bins need a positive lower edge, got {}",
+                shown(lo)
             )));
         }
         Ok(Axis { lo, hi, n, log })
@@ -1299,16 +1302,18 @@ fn too_many_cells(ncells: usize, rows: usize) -> Error {
 /// The error of a range `r` (and `z`) that holds no particle of a disc
 /// whose radii span `span` (`None`: no particle at all).
 fn no_particles(span: Option<(f64, f64)>, r: Axis, z: Option<Axis>) -> Error {
+    let s = |x: f64| shown_to(x, 4);
     let zs = z.map_or(String::new(), |z| {
-        format!(", z in [{:.4}, {:.4})", z.lo, z.hi)
+        format!(", z in [{}, {})", s(z.lo), s(z.hi))
     });
     let extent = match span {
-        Some((lo, hi)) => format!("the disc spans R = {lo:.4} .. {hi:.4}"),
+        Some((lo, hi)) => format!("the disc spans R = {} .. {}", s(lo), s(hi)),
         None => "the snapshot holds no particles".to_string(),
     };
     Error::Diagnostic(format!(
-        "no particles at R in [{:.4}, {:.4}){zs}: {extent}",
-        r.lo, r.hi
+        "no particles at R in [{}, {}){zs}: {extent}",
+        s(r.lo),
+        s(r.hi)
     ))
 }
 
@@ -1441,7 +1446,18 @@ impl RSpec {
     pub fn axis_over(&self, d: Option<DiscExtent>) -> Result<Axis> {
         if let Some(lo) = self.rmin.filter(|lo| *lo < 0.0) {
             return Err(Error::Diagnostic(format!(
-                "radial range from R = {lo}: a cylindrical radius is never negative"
+                "radial range from R = {}: a cylindrical radius is never negative",
+                shown(lo)
+            )));
+        }
+        if let Some(r) = [self.rmin, self.rmax]
+            .into_iter()
+            .flatten()
+            .find(|r| r.is_finite() && !(r * r).is_finite())
+        {
+            return Err(Error::Diagnostic(format!(
+                "radial range to R = {}: the area of an annulus out there overflows",
+                shown(r)
             )));
         }
         match (self.rmin, self.rmax) {
@@ -1775,5 +1791,23 @@ mod tests {
         assert_eq!(Centre::Auto.resolve(&s).unwrap(), Origin::default());
         let c = Centre::Com.resolve(&s).unwrap();
         assert!(c.pos[2].abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_radial_range_whose_annuli_overflow_is_refused_in_short_form() {
+        let spec = |rmax| RSpec {
+            rmin: Some(0.2),
+            rmax: Some(rmax),
+            bins: 40,
+            log: false,
+        };
+        let e = spec(1e300).axis_over(None).unwrap_err().to_string();
+        assert!(e.contains("R = 1e300") && e.contains("overflows"), "{e}");
+        // 1e150^2 = 1e300 is finite: the range is a legal (if empty) one.
+        assert_eq!(spec(1e150).axis_over(None).unwrap().hi, 1e150);
+        let e = spec(f64::INFINITY).axis_over(None).unwrap_err().to_string();
+        assert!(e.contains("[0.2, inf) is empty or not finite"), "{e}");
+        assert_eq!(shown_to(1e149, 4), "1.0000e149");
+        assert_eq!(shown_to(0.20326, 4), "0.2033");
     }
 }

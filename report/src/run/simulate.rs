@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use discdiag_analysis::Param;
+use discdiag_analysis::error::shown;
 use discdiag_analysis::io::{self, ReadOptions, WriteOptions, same_file};
 use discdiag_sim::scene::SceneError;
 use discdiag_sim::scene::SceneKind;
@@ -579,16 +580,6 @@ fn out_dir(
     let inputs: Vec<PathBuf> = inputs.iter().map(|p| p.to_path_buf()).collect();
     let staging = Staging::new(out, marker, &inputs, &run_file)?;
     Ok((staging.dir.clone(), Some(staging)))
-}
-
-/// `x` for a message: as Rust prints it, or in exponent form when it is
-/// huge or tiny (`1e300`, not three hundred digits).
-fn shown(x: f64) -> String {
-    if x == 0.0 || (1e-4..1e16).contains(&x.abs()) || !x.is_finite() {
-        x.to_string()
-    } else {
-        format!("{x:e}")
-    }
 }
 
 /// The index of a snapshot named as a run names them (`snap_KKKKK.h5`).
