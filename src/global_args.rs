@@ -236,22 +236,27 @@ pub struct RArgs {
     /// 0.2 % outermost particles left out).
     #[arg(long)]
     pub rmax: Option<f64>,
-    /// Number of radial bins.
-    #[arg(long, default_value_t = 40)]
-    pub bins: usize,
+    /// Number of radial bins [default: 40, at most one per 40 particles
+    /// when both edges are defaulted; a count given is kept].
+    #[arg(long)]
+    pub bins: Option<usize>,
     /// Logarithmic radial bins (geometric bin centres).
     #[arg(long)]
     pub log: bool,
 }
 
 impl RArgs {
+    /// The default number of radial bins.
+    pub const BINS: usize = 40;
+
     /// The binning request.
     pub fn spec(&self) -> RSpec {
         RSpec {
             rmin: self.rmin,
             rmax: self.rmax,
-            bins: self.bins,
+            bins: self.bins.unwrap_or(Self::BINS),
             log: self.log,
+            exact: self.bins.is_some(),
         }
     }
 }

@@ -27,9 +27,10 @@ pub struct TurbulenceArgs {
     /// outermost particles left out; anisotropy: 2.5).
     #[arg(long)]
     pub rmax: Option<f64>,
-    /// Number of radial bins.
-    #[arg(long, default_value_t = 30)]
-    pub nr: usize,
+    /// Number of radial bins [default: 30, at most one per 40 particles
+    /// when both edges are defaulted; a count given is kept].
+    #[arg(long)]
+    pub nr: Option<usize>,
     /// Number of z/H bins.
     #[arg(long, default_value_t = 12)]
     pub nz: usize,
@@ -61,8 +62,9 @@ impl TurbulenceArgs {
             r: RSpec {
                 rmin: self.rmin.or(r.0),
                 rmax: self.rmax.or(r.1),
-                bins: self.nr,
+                bins: self.nr.unwrap_or(Params::default().r.bins),
                 log: false,
+                exact: self.nr.is_some(),
             },
             nz: self.nz,
             zmax_in_h: self.zmax_in_h,

@@ -22,9 +22,10 @@ pub struct Args {
     /// outermost particles left out).
     #[arg(long)]
     rmax: Option<f64>,
-    /// Number of radial bins.
-    #[arg(long, default_value_t = 40)]
-    nr: usize,
+    /// Number of radial bins [default: 40, at most one per 40 particles
+    /// when both edges are defaulted; a count given is kept].
+    #[arg(long)]
+    nr: Option<usize>,
     /// Number of vertical bins.
     #[arg(long, default_value_t = 30)]
     nz: usize,
@@ -51,8 +52,9 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
         r: RSpec {
             rmin: a.rmin,
             rmax: a.rmax,
-            bins: a.nr,
+            bins: a.nr.unwrap_or(vrmap::Params::default().r.bins),
             log: false,
+            exact: a.nr.is_some(),
         },
         nz: a.nz,
         zmax: a.zmax,

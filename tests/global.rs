@@ -543,6 +543,50 @@ fn default_ranges_adapt_to_a_disc_with_stragglers() {
     assert!(last[i("R_hi")] < 4.01, "outer edge {}", last[i("R_hi")]);
 }
 
+/// A default count of annuli over the bulk of a small disc is bounded (one
+/// per 40 particles), a count given is kept as asked: the 2000-particle
+/// fixture gets 40 annuli by default, 50 at most for a default count, and
+/// the 80 and 30 asked (vr-map and alpha-rs the same with `--nr`), with
+/// every particle of the range counted once.
+#[test]
+fn a_count_of_bins_given_is_kept_over_a_small_disc() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = fixture("ascii/disc2k.txt");
+    let s = snap.to_str().unwrap();
+    let rows = |args: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let mut a = args.to_vec();
+        a.extend(["-o", out.to_str().unwrap()]);
+        ok(&discdiag(&a));
+        common::csv(&out)
+    };
+    let (_, default) = rows(&["sigma", s], "default.csv");
+    assert_eq!(default.len(), 40);
+    for bins in [80, 30] {
+        let b = bins.to_string();
+        let (head, got) = rows(&["sigma", s, "--bins", &b], &format!("s{b}.csv"));
+        assert_eq!(got.len(), bins);
+        let i = |n: &str| head.iter().position(|h| h == n).unwrap();
+        let n: f64 = got.iter().map(|r| r[i("n")]).sum();
+        let n40: f64 = default.iter().map(|r| r[i("n")]).sum();
+        assert_eq!(n, n40, "{bins} annuli over the same range");
+    }
+    let (head, map) = rows(&["vr-map", s, "--nr", "60", "--nz", "4"], "vr.csv");
+    let r = head.iter().position(|h| h == "R").unwrap();
+    let mut radii: Vec<f64> = map.iter().map(|row| row[r]).collect();
+    radii.dedup();
+    assert_eq!(radii.len(), 60);
+    let eos = ["--cs0", "0.05", "--q", "0.5"];
+    let (head, cells) = rows(
+        &[&["alpha-rs", s, "--nr", "60", "--min-n", "1"], &eos[..]].concat(),
+        "a.csv",
+    );
+    let r = head.iter().position(|h| h == "R").unwrap();
+    let mut radii: Vec<f64> = cells.iter().map(|row| row[r]).collect();
+    radii.dedup();
+    assert!(radii.len() > 50, "{} radii of 60", radii.len());
+}
+
 /// Every output is checked before any work: a figure name of an unknown
 /// format stops the command before the table is written, and so does a
 /// table name of an unknown format before the figure.

@@ -1401,11 +1401,16 @@ pub struct RSpec {
     pub rmin: Option<f64>,
     /// Outer edge (default: the disc's [`DiscExtent::r_hi`]).
     pub rmax: Option<f64>,
-    /// Number of bins (with both edges defaulted, at most one per
-    /// [`DiscExtent::PER_BIN`] particles).
+    /// Number of bins (with both edges defaulted and not `exact`, at most
+    /// one per [`DiscExtent::PER_BIN`] particles).
     pub bins: usize,
     /// Logarithmic bins.
     pub log: bool,
+    /// `bins` is a count the user gave, kept as asked: an empty or sparse
+    /// annulus is then the diagnostic's error to report, not a reason to
+    /// bin differently. A default count (`false`) is bounded over the bulk
+    /// of the disc.
+    pub exact: bool,
 }
 
 impl RSpec {
@@ -1416,6 +1421,7 @@ impl RSpec {
             rmax: None,
             bins,
             log,
+            exact: false,
         }
     }
 
@@ -1427,6 +1433,7 @@ impl RSpec {
             rmax: Some(d.r_hi),
             bins: d.bins(bins),
             log,
+            exact: false,
         }
     }
 
@@ -1466,7 +1473,7 @@ impl RSpec {
                 let d = d.ok_or_else(|| {
                     Error::Diagnostic("the snapshot holds too few particles to bin".into())
                 })?;
-                let bins = if lo.is_none() && hi.is_none() {
+                let bins = if lo.is_none() && hi.is_none() && !self.exact {
                     d.bins(self.bins)
                 } else {
                     self.bins
@@ -1800,6 +1807,7 @@ mod tests {
             rmax: Some(rmax),
             bins: 40,
             log: false,
+            exact: false,
         };
         let e = spec(1e300).axis_over(None).unwrap_err().to_string();
         assert!(e.contains("R = 1e300") && e.contains("overflows"), "{e}");

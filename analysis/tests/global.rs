@@ -129,6 +129,7 @@ fn sigma_of_a_power_law_disc_matches_within_poisson_errors_and_p() {
                 rmax: Some(3.5),
                 bins: 30,
                 log: true,
+                exact: false,
             },
             fit_p: Some(2.0),
         },
@@ -410,6 +411,7 @@ fn mdot_of_a_uniform_inflow() {
                 rmax: Some(3.5),
                 bins: 20,
                 log: false,
+                exact: false,
             },
         },
     )
@@ -520,6 +522,7 @@ fn vr_map_recovers_the_tl02_pattern() {
                 rmax: Some(3.0),
                 bins: 10,
                 log: false,
+                exact: false,
             },
             nz: 40,
             ..vrmap::Params::default()
@@ -581,6 +584,7 @@ fn bad_input_gives_clear_errors() {
             rmax: Some(4.0),
             bins: 50,
             log: true,
+            exact: false,
         },
         ..sigma::Params::default()
     };
@@ -660,6 +664,7 @@ fn alpha_cont_follows_eqs_7_and_8() {
             rmax: Some(3.0),
             bins: 5,
             log: false,
+            exact: false,
         },
         ..alpha_cont::Params::default()
     };
@@ -772,6 +777,7 @@ fn profiles_of_expressions() {
                     rmax: Some(3.0),
                     bins: 10,
                     log: false,
+                    exact: false,
                 },
                 nz: 8,
                 ..profile::Params::default()
@@ -852,6 +858,7 @@ fn scale_heights_of_every_annulus_follow_eq_13() {
                 rmax: Some(3.5),
                 bins: 6,
                 log: false,
+                exact: false,
             },
             nz: 30,
             zmax_in_h: 3.0,
@@ -887,6 +894,7 @@ fn binning_over_several_slices_counts_every_particle() {
         rmax: Some(3.5),
         bins: 6,
         log: false,
+        exact: false,
     };
     let prof = mdot::mdot(
         &s,

@@ -277,6 +277,7 @@ fn the_cell_mean_counts_the_keplerian_shear_and_the_linear_mean_does_not() {
                 rmax: Some(hi),
                 bins: nr,
                 log: false,
+                exact: false,
             },
             mean_field: kind,
             ..params()

@@ -85,13 +85,21 @@ pub fn paths(obj: &Bound<'_, PyAny>) -> PyResult<Vec<PathBuf>> {
     }
 }
 
-/// Radial bins.
-pub fn rspec(rmin: Option<f64>, rmax: Option<f64>, bins: usize, log: bool) -> RSpec {
+/// Radial bins: `bins` as given (kept as asked), else `default` (over the
+/// bulk of the disc, at most one per 40 particles).
+pub fn rspec(
+    rmin: Option<f64>,
+    rmax: Option<f64>,
+    bins: Option<usize>,
+    default: usize,
+    log: bool,
+) -> RSpec {
     RSpec {
         rmin,
         rmax,
-        bins,
+        bins: bins.unwrap_or(default),
         log,
+        exact: bins.is_some(),
     }
 }
 

@@ -53,12 +53,12 @@ macro_rules! turbulence_fn {
     ($(#[$doc:meta])* $name:ident, $reduce:path, $frame:expr, $range:expr) => {
         diagnostic! {
             $(#[$doc])*
-            fn $name(py, snaps, rmin: Option<f64> = None, rmax: Option<f64> = None, nr: usize = 30, nz: usize = 12, zmax_in_H: f64 = 3.0, min_n: u64 = 10, mean_field: &str = "linear") -> $frame, c {
+            fn $name(py, snaps, rmin: Option<f64> = None, rmax: Option<f64> = None, nr: Option<usize> = None, nz: usize = 12, zmax_in_H: f64 = 3.0, min_n: u64 = 10, mean_field: &str = "linear") -> $frame, c {
                 let list = inputs(snaps)?;
                 let range: (Option<f64>, Option<f64>) = $range;
                 let p = turbulence::Params {
                     centre: c.centre,
-                    r: args::rspec(rmin.or(range.0), rmax.or(range.1), nr, false),
+                    r: args::rspec(rmin.or(range.0), rmax.or(range.1), nr, 30, false),
                     nz,
                     zmax_in_h: zmax_in_H,
                     min_n,

@@ -8,7 +8,7 @@ use discdiag_analysis::global::alpha_cont as alpha_cont_;
 use discdiag_analysis::global::vrmap;
 use discdiag_analysis::global::{mach as mach_, mdot as mdot_, profile as profile_};
 use discdiag_analysis::global::{reynolds as reynolds_, sigma as sigma_, vertical as vertical_};
-use discdiag_analysis::grid::{RSpec, Weight};
+use discdiag_analysis::grid::Weight;
 use discdiag_analysis::snapshot::OneRun;
 use discdiag_sim::viscosity::AvKind;
 use pyo3::prelude::*;
@@ -26,7 +26,9 @@ diagnostic! {
     ///
     /// Bins: `bins` annuli from `rmin` to `rmax` (default: the bulk of the
     /// disc, the 0.2 % of particles at either end left out), logarithmic with
-    /// `log`. Returns the table of `discdiag sigma -o sigma.csv`: columns
+    /// `log`. `bins` given is kept as asked; by default 40 (`nr` of the
+    /// fluctuation grids 30), at most one per 40 particles when both edges
+    /// are defaulted. The other radial diagnostics bin the same way. Returns the table of `discdiag sigma -o sigma.csv`: columns
     /// `R_lo, R_hi, R, sigma, sigma_err, n` (and `p, p_err`), Sigma in code
     /// units of mass per area.
     fn sigma(
@@ -34,13 +36,13 @@ diagnostic! {
         snap,
         rmin: Option<f64> = None,
         rmax: Option<f64> = None,
-        bins: usize = 40,
+        bins: Option<usize> = None,
         log: bool = false,
         fit_p: Option<f64> = None,
     ) -> Frame::Pyarrow, c {
         let p = sigma_::Params {
             centre: c.centre,
-            r: args::rspec(rmin, rmax, bins, log),
+            r: args::rspec(rmin, rmax, bins, 40, log),
             fit_p,
         };
         run::diagnose(py, input(snap)?, Some(&[]), c.frame, move |snap| sigma_::sigma(snap, &p))
@@ -68,7 +70,7 @@ diagnostic! {
         all_R: bool = false,
         rmin: Option<f64> = None,
         rmax: Option<f64> = None,
-        bins: usize = 40,
+        bins: Option<usize> = None,
         log: bool = false,
     ) -> Frame::Dict, c {
         let input = input(snap)?;
@@ -76,7 +78,7 @@ diagnostic! {
         if all_R {
             let p = vertical_::AllParams {
                 centre,
-                r: args::rspec(rmin, rmax, bins, log),
+                r: args::rspec(rmin, rmax, bins, 40, log),
                 nz,
                 zmax_in_h: zmax_in_H,
                 eos,
@@ -111,7 +113,7 @@ diagnostic! {
         snap,
         rmin: Option<f64> = None,
         rmax: Option<f64> = None,
-        nr: usize = 40,
+        nr: Option<usize> = None,
         nz: usize = 30,
         zmax: Option<f64> = None,
         zmax_in_H: f64 = 3.0,
@@ -120,7 +122,7 @@ diagnostic! {
         let input = input(snap)?;
         let p = vrmap::Params {
             centre: c.centre,
-            r: args::rspec(rmin, rmax, nr, false),
+            r: args::rspec(rmin, rmax, nr, 40, false),
             nz,
             zmax,
             zmax_in_h: zmax_in_H,
@@ -144,14 +146,14 @@ diagnostic! {
         snap,
         rmin: Option<f64> = None,
         rmax: Option<f64> = None,
-        bins: usize = 40,
+        bins: Option<usize> = None,
         log: bool = false,
         zmid_in_H: f64 = 0.5,
     ) -> Frame::Pyarrow, c {
         let input = input(snap)?;
         let p = mach_::Params {
             centre: c.centre,
-            r: args::rspec(rmin, rmax, bins, log),
+            r: args::rspec(rmin, rmax, bins, 40, log),
             zmid_in_h: zmid_in_H,
             eos: c.eos,
         };
@@ -175,7 +177,7 @@ diagnostic! {
         snaps,
         rmin: Option<f64> = None,
         rmax: Option<f64> = None,
-        bins: usize = 40,
+        bins: Option<usize> = None,
         log: bool = false,
         central: bool = false,
     ) -> Frame::Pyarrow, c {
@@ -196,7 +198,7 @@ diagnostic! {
             .map_err(|_| error::arg("several snapshots are only read with central=True"))?;
         let p = mdot_::Params {
             centre: c.centre,
-            r: args::rspec(rmin, rmax, bins, log),
+            r: args::rspec(rmin, rmax, bins, 40, log),
         };
         run::diagnose(py, input, Some(&["vx"]), c.frame, move |snap| {
             mdot_::mdot(snap, &p)
@@ -282,7 +284,7 @@ diagnostic! {
         snap,
         rmin: Option<f64> = None,
         rmax: Option<f64> = None,
-        bins: usize = 40,
+        bins: Option<usize> = None,
         log: bool = false,
         av: Option<&str> = None,
         alpha: Option<f64> = None,
@@ -297,7 +299,7 @@ diagnostic! {
             .transpose()?;
         let p = alpha_cont_::Params {
             centre: c.centre,
-            r: args::rspec(rmin, rmax, bins, log),
+            r: args::rspec(rmin, rmax, bins, 40, log),
             av,
             alpha,
             nz,
@@ -327,7 +329,7 @@ diagnostic! {
         weight: &str = "mass",
         rmin: Option<f64> = None,
         rmax: Option<f64> = None,
-        bins: usize = 40,
+        bins: Option<usize> = None,
         log: bool = false,
         nz: usize = 30,
         zmax: Option<f64> = None,
@@ -344,12 +346,7 @@ diagnostic! {
             quantity,
             map,
             weight,
-            r: RSpec {
-                rmin,
-                rmax,
-                bins,
-                log,
-            },
+            r: args::rspec(rmin, rmax, bins, 40, log),
             nz,
             zmax,
             zmax_in_h: zmax_in_H,

@@ -380,6 +380,7 @@ impl Params {
                 rmax: Some(r + 0.5 * self.fit_dr),
                 bins: 1,
                 log: false,
+                exact: false,
             },
             ..self.alpha_cont()
         }
