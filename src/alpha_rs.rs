@@ -7,6 +7,7 @@ use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE};
 use discdiag_analysis::plot;
 
 use crate::ranks::Ranks;
+use crate::scatter;
 use crate::turbulence_args::TurbulenceArgs;
 
 /// Arguments of `discdiag alpha-rs`.
@@ -27,14 +28,17 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     if !ranks.is_root() {
         return Ok(());
     }
-    let m = r.alpha_rs.mean;
+    let (m, n) = (r.alpha_rs.mean, fields.len());
     println!(
-        "alpha_RS ({} mean field) over {} cells, {} snapshot(s): mean {:.4e} ± {:.1e} (time std)",
+        "alpha_RS ({} mean field) over {} cells, {n} snapshot(s): mean {}{}",
         r.mean_field,
         r.alpha_rs.cells.len(),
-        fields.len(),
-        m.mean,
-        m.std
+        scatter::pm(
+            format!("{:.4e}", m.mean),
+            format!("{:.1e} (time std)", m.std),
+            n
+        ),
+        scatter::note(n)
     );
     let range = format!("R in [{}, {}]", MEAN_RANGE.0, MEAN_RANGE.1);
     if let Some(a) = r.alpha_rs_range {
@@ -59,8 +63,9 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
         .step_by((r.alpha_rs.radial.len() / 6).max(1))
     {
         println!(
-            "  R = {:.3}: alpha_RS = {:.4e} ± {:.1e}",
-            q.x, q.value, q.std
+            "  R = {:.3}: alpha_RS = {}",
+            q.x,
+            scatter::pm(format!("{:.4e}", q.value), format!("{:.1e}", q.std), n)
         );
     }
     a.grid

@@ -6,6 +6,7 @@ use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE};
 use discdiag_analysis::plot;
 
 use crate::ranks::Ranks;
+use crate::scatter;
 use crate::turbulence_args::TurbulenceArgs;
 
 /// Arguments of `discdiag anisotropy` (`--rmin`/`--rmax` default to the
@@ -27,18 +28,16 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     if !ranks.is_root() {
         return Ok(());
     }
+    let n = fields.len();
+    let delta = [d.delta_R, d.delta_theta, d.delta_z]
+        .map(|t| scatter::pm(format!("{:.3}", t.mean), format!("{:.2}", t.std), n));
     println!(
-        "delta = ({:.3} ± {:.2}, {:.3} ± {:.2}, {:.3} ± {:.2}); sigma = ({:.3e}, {:.3e}, {:.3e}) over {} snapshot(s)",
-        d.delta_R.mean,
-        d.delta_R.std,
-        d.delta_theta.mean,
-        d.delta_theta.std,
-        d.delta_z.mean,
-        d.delta_z.std,
+        "delta = ({}); sigma = ({:.3e}, {:.3e}, {:.3e}) over {n} snapshot(s){}",
+        delta.join(", "),
         d.sigma_R.mean,
         d.sigma_theta.mean,
         d.sigma_z.mean,
-        fields.len()
+        scatter::note(n)
     );
     a.grid
         .common

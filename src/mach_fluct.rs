@@ -7,6 +7,7 @@ use discdiag_analysis::fluct::turbulence::{self, MEAN_RANGE, MachKind};
 use discdiag_analysis::plot;
 
 use crate::ranks::Ranks;
+use crate::scatter;
 use crate::turbulence_args::TurbulenceArgs;
 
 /// Arguments of `discdiag mach-fluct`.
@@ -37,16 +38,19 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     if !ranks.is_root() {
         return Ok(());
     }
+    let n = fields.len();
     println!(
-        "{} ({} mean field) over {} cells, {} snapshot(s); mean over R in [{}, {}]: {:.4} ± {:.1e}; whole grid: {} {:.4}, {} {:.4}, {} {:.4}, {} {:.4}",
+        "{} ({} mean field) over {} cells, {n} snapshot(s); mean over R in [{}, {}]: {}; whole grid: {} {:.4}, {} {:.4}, {} {:.4}, {} {:.4}{}",
         m.ma_f.quantity,
         m.mean_field,
         m.ma_f.cells.len(),
-        fields.len(),
         MEAN_RANGE.0,
         MEAN_RANGE.1,
-        m.ma_f_mean.mean,
-        m.ma_f_mean.std,
+        scatter::pm(
+            format!("{:.4}", m.ma_f_mean.mean),
+            format!("{:.1e}", m.ma_f_mean.std),
+            n
+        ),
         m.ma_f.quantity,
         m.ma_f.mean.mean,
         m.ma_r.quantity,
@@ -54,7 +58,8 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
         m.ma_theta.quantity,
         m.ma_theta.mean.mean,
         m.ma_z.quantity,
-        m.ma_z.mean.mean
+        m.ma_z.mean.mean,
+        scatter::note(n)
     );
     a.grid
         .common

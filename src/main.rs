@@ -28,6 +28,7 @@ mod report;
 mod reproduce;
 mod reynolds;
 mod ring_args;
+mod scatter;
 mod sigma;
 mod simulate;
 mod spectrum;

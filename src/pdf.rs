@@ -5,7 +5,9 @@
 use crate::global_args::AvArgs;
 use crate::ranks::Ranks;
 use crate::ring_args::RingArgs;
+use crate::scatter;
 use anyhow::{Result, anyhow};
+use discdiag_analysis::fluct::TimeStat;
 use discdiag_analysis::fluct::pdf::{self, Quantity};
 use discdiag_analysis::plot;
 
@@ -61,31 +63,32 @@ pub fn run(a: Args) -> Result<()> {
         .ring
         .each(&Ranks::One, columns, |_, s| pdf::sample(s, &params))?;
     let p = pdf::pdf(&samples, &params).map_err(|e| anyhow!(e))?;
+    let n = p.times.len();
+    let pm4 = |t: &TimeStat| scatter::pm(format!("{:.4}", t.mean), format!("{:.4}", t.std), n);
     println!(
-        "PDF of {} on the ring R = {}, z = {} ({} points, {} snapshot(s)): S = {:.4} ± {:.4}, K = {:.4} ± {:.4} (Gaussian: 0, 3)",
+        "PDF of {} on the ring R = {}, z = {} ({} points, {n} snapshot(s)): S = {}, K = {} (Gaussian: 0, 3){}",
         params.quantity.name(),
         p.R,
         p.z,
         p.points,
-        p.times.len(),
-        p.S.mean,
-        p.S.std,
-        p.K.mean,
-        p.K.std
+        pm4(&p.S),
+        pm4(&p.K),
+        scatter::note(n)
     );
     if let Some(l) = &p.lognormal {
         println!(
-            "  log-normal (Eqs. 25-27, b = {}): Ma = {:.4} ± {:.1e}, sigma_p^2 = {:.4e} (measured var ln rho {:.4e}); \
-             rho/<rho>: S = {:.4} ± {:.4}, K = {:.4} ± {:.4}; Eq. 27 predicts S = {:.4}, K = {:.4}",
+            "  log-normal (Eqs. 25-27, b = {}): Ma = {}, sigma_p^2 = {:.4e} (measured var ln rho {:.4e}); \
+             rho/<rho>: S = {}, K = {}; Eq. 27 predicts S = {:.4}, K = {:.4}",
             l.b,
-            l.mach.mean,
-            l.mach.std,
+            scatter::pm(
+                format!("{:.4}", l.mach.mean),
+                format!("{:.1e}", l.mach.std),
+                n
+            ),
             l.sigma_p2,
             l.sigma2_measured.mean,
-            l.s_rho.mean,
-            l.s_rho.std,
-            l.k_rho.mean,
-            l.k_rho.std,
+            pm4(&l.s_rho),
+            pm4(&l.k_rho),
             l.predicted.s,
             l.predicted.k
         );

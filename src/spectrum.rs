@@ -7,6 +7,7 @@ use discdiag_analysis::plot;
 
 use crate::ranks::Ranks;
 use crate::ring_args::RingArgs;
+use crate::scatter;
 
 /// Arguments of `discdiag spectrum`.
 #[derive(clap::Args)]
@@ -39,16 +40,15 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
     if !ranks.is_root() {
         return Ok(());
     }
+    let n = s.times.len();
     println!(
-        "ring R = {}, z = {}, {} points, {} snapshot(s): h = {:.4e} ± {:.1e}, k_2 = 1/h = {:.4} ± {:.1e}",
+        "ring R = {}, z = {}, {} points, {n} snapshot(s): h = {}, k_2 = 1/h = {}{}",
         s.R,
         s.z,
         s.points,
-        s.times.len(),
-        s.h.mean,
-        s.h.std,
-        s.k2.mean,
-        s.k2.std
+        scatter::pm(format!("{:.4e}", s.h.mean), format!("{:.1e}", s.h.std), n),
+        scatter::pm(format!("{:.4}", s.k2.mean), format!("{:.1e}", s.k2.std), n),
+        scatter::note(n)
     );
     for (c, name) in COMPONENTS.iter().enumerate() {
         let slope = match s.slopes.as_ref().map(|v| v[c].as_ref()) {
@@ -64,9 +64,10 @@ pub fn run(a: &Args, ranks: &Ranks) -> Result<()> {
                 f.chi2_red
             ),
         };
+        let v = &s.variance[c];
         println!(
-            "  u_{name}: variance {:.4e} ± {:.1e}{slope}",
-            s.variance[c].mean, s.variance[c].std
+            "  u_{name}: variance {}{slope}",
+            scatter::pm(format!("{:.4e}", v.mean), format!("{:.1e}", v.std), n)
         );
     }
     if let Some(method) = s.fit_method {

@@ -44,7 +44,13 @@ fn fluctuation_commands_on_a_simulated_disc() {
     ] {
         let a = args(cmd, o, p);
         let a: Vec<&str> = a.iter().map(String::as_str).collect();
-        ok(&discdiag(&a));
+        let text = ok(&discdiag(&a));
+        // Two snapshots: the scatter over time is printed.
+        let first = text.lines().next().unwrap();
+        assert!(
+            first.contains(" ± ") && !first.contains("no scatter"),
+            "{text}"
+        );
         for f in [o, p] {
             assert!(
                 std::fs::metadata(d.join(f)).unwrap().len() > 100,
@@ -95,7 +101,7 @@ fn fluctuation_commands_on_a_simulated_disc() {
     }
     // Eq. 23: the components are not independent: sum_i delta_i sigma_i^2 = 0
     // for one snapshot (time means of delta and sigma need not keep it).
-    ok(&discdiag(&[
+    let one = ok(&discdiag(&[
         "anisotropy",
         &snaps[0],
         "--nr",
@@ -105,6 +111,11 @@ fn fluctuation_commands_on_a_simulated_disc() {
         "-o",
         &out("an1.json"),
     ]));
+    // One snapshot has no scatter over time: none printed, and said so.
+    assert!(
+        one.contains("one snapshot: no scatter over time") && !one.contains('±'),
+        "{one}"
+    );
     let an: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("an1.json")).unwrap()).unwrap();
     let s = |k: &str| an[k]["mean"].as_f64().unwrap();
