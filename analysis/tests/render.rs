@@ -515,3 +515,60 @@ fn the_phantom_fixture_face_on_matches_numpy() {
     let mass = expected["mass_in_image"].as_f64().unwrap();
     assert!((img.mass() - mass).abs() < 1e-6 * mass);
 }
+
+#[test]
+fn an_image_no_kernel_reaches_is_refused_and_far_extents_keep_the_mass() {
+    // One particle at the origin, h = 0.1: its kernel reaches 0.2.
+    let c = Columns {
+        x: vec![0.0],
+        y: vec![0.0],
+        z: vec![0.0],
+        h: vec![0.1],
+        m: vec![1.0],
+        rho: Some(vec![1.0]),
+        ..Columns::default()
+    };
+    let snap = Snapshot::from_columns(c, Meta::default()).unwrap();
+    let at = |extent: [f64; 4], mode: Mode| {
+        render::render(
+            &snap,
+            &Params {
+                centre: Centre::Point([0.0; 3]),
+                pixels: 64,
+                extent: Some(extent),
+                mode,
+                ..Params::default()
+            },
+        )
+    };
+    let img = at([0.19, 1.0, -1.0, 1.0], Mode::Column).unwrap();
+    assert!(img.mass() > 0.0);
+    // (The grid's pixels cover the extent asked: 24 of 1/32 from 0.25.)
+    let refused = |r: discdiag_analysis::Result<render::Image>| match r {
+        Ok(_) => panic!("an image was made"),
+        Err(e) => e.to_string(),
+    };
+    let e = refused(at([0.25, 1.0, -1.0, 1.0], Mode::Column));
+    assert!(
+        e.contains("no particle's kernel reaches the extent x 0.2500"),
+        "{e}"
+    );
+    let square = [-1.0, 1.0, -1.0, 1.0];
+    let slice = |z| Mode::Slice {
+        z,
+        normalised: true,
+    };
+    let img = at(square, slice(0.19)).unwrap();
+    assert!(img.values.iter().any(|v| v.is_finite()));
+    let e = refused(at(square, slice(0.21)));
+    assert!(
+        e.contains("reaches the slice z' = 0.2100") && e.contains("span z' = -0.2000 .. 0.2000"),
+        "{e}"
+    );
+    // f64 places a particle 1e11 from the origin to 1.5e-5, 1.5e-4 of h:
+    // the whole mass lands in the image; at 1e13 it is refused.
+    let img = at([-1e11, 1e11, -1e11, 1e11], Mode::Column).unwrap();
+    assert!((img.mass() - 1.0).abs() < 1e-9, "{}", img.mass());
+    let e = refused(at([-1e13, 1e13, -1e13, 1e13], Mode::Column));
+    assert!(e.contains("give a smaller extent"), "{e}");
+}

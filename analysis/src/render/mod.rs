@@ -35,7 +35,7 @@ use polars::prelude::DataType;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, shown_to};
 use crate::global::disc::Disc;
 use crate::global::profile;
 use crate::global::table::{Diagnostic, Table};
@@ -374,6 +374,79 @@ fn quantity(snap: &Snapshot, p: &Params, origin: grid::Origin) -> Result<Vec<f64
     Ok(v)
 }
 
+/// Checks that the image can show the particles: some particle's kernel
+/// (radius 2h) reaches the grid and, for a slice, the plane `z' = plane`
+/// (else the image is empty: a slice above the disc or an extent beside
+/// it, one error instead of a blank picture); and that at the grid's edges
+/// f64 still places a particle to a thousandth of the mean h (an extent
+/// of 1e15 about a disc of h = 0.05 moves the particles between pixels and
+/// loses mass). `shift` is the centre in image coordinates, for the
+/// messages.
+fn reached(
+    grid: &Grid,
+    [x, y, z]: [&[f64]; 3],
+    h: &[f64],
+    plane: Option<f64>,
+    shift: [f64; 3],
+) -> Result<()> {
+    let (x1, y1) = (
+        grid.x0 + grid.nx as f64 * grid.dx,
+        grid.y0 + grid.ny as f64 * grid.dx,
+    );
+    let far = [grid.x0, x1, grid.y0, y1]
+        .map(f64::abs)
+        .into_iter()
+        .fold(0.0, f64::max);
+    let mean = h.par_iter().sum::<f64>() / h.len() as f64;
+    let resolution = far * f64::EPSILON;
+    if resolution > 1e-3 * mean {
+        return Err(Error::Diagnostic(format!(
+            "the extent reaches {} from the origin, where f64 places a particle only to {}: \
+             coarser than a thousandth of the particles' mean h ({}); give a smaller extent",
+            shown_to(far, 4),
+            shown_to(resolution, 2),
+            shown_to(mean, 4)
+        )));
+    }
+    let gap = |v: f64, lo: f64, hi: f64| (lo - v).max(v - hi).max(0.0);
+    let hit = (0..h.len()).into_par_iter().any(|i| {
+        let r = 2.0 * h[i];
+        gap(x[i], grid.x0, x1) < r
+            && gap(y[i], grid.y0, y1) < r
+            && plane.is_none_or(|p| (z[i] - p).abs() < r)
+    });
+    if hit {
+        return Ok(());
+    }
+    let s = |v: f64| shown_to(v, 4);
+    let extent = format!(
+        "x {} .. {}, y {} .. {}",
+        s(grid.x0 - shift[0]),
+        s(x1 - shift[0]),
+        s(grid.y0 - shift[1]),
+        s(y1 - shift[1])
+    );
+    Err(Error::Diagnostic(match plane {
+        Some(p) => {
+            let (lo, hi) = (0..h.len())
+                .into_par_iter()
+                .map(|i| (z[i] - 2.0 * h[i], z[i] + 2.0 * h[i]))
+                .reduce(
+                    || (f64::INFINITY, f64::NEG_INFINITY),
+                    |a, b| (a.0.min(b.0), a.1.max(b.1)),
+                );
+            format!(
+                "no particle's kernel reaches the slice z' = {} within {extent}: \
+                 the kernels span z' = {} .. {}",
+                s(p - shift[2]),
+                s(lo - shift[2]),
+                s(hi - shift[2])
+            )
+        }
+        None => format!("no particle's kernel reaches the extent {extent}"),
+    }))
+}
+
 /// The image of `params.quantity` (see the module docs).
 pub fn render(snap: &Snapshot, params: &Params) -> Result<Image> {
     if snap.is_empty() {
@@ -405,6 +478,11 @@ pub fn render(snap: &Snapshot, params: &Params) -> Result<Image> {
     let mut grid = grid_of(ext, params.pixels)?;
     grid.x0 += shift[0];
     grid.y0 += shift[1];
+    let plane = match params.mode {
+        Mode::Slice { z, .. } => Some(z + shift[2]),
+        Mode::Column => None,
+    };
+    reached(&grid, [&px, &py, &pz], h, plane, shift)?;
     let rho = || {
         snap.f64s("rho").map_err(|_| {
             Error::Diagnostic(format!(
