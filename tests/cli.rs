@@ -120,6 +120,15 @@ fn convert_to_every_format_keeps_the_particles() {
         v["columns"],
         serde_json::json!(["id", "x", "y", "z", "vx", "vy", "vz", "m", "h"])
     );
+    // A column the file lacks (the dump has no accelerations) and a deflate
+    // level for a format without it are refused, writing nothing.
+    let out = dir.path().join("none.parquet");
+    let o = out.to_str().unwrap();
+    let run = discdiag(&["convert", src, "-o", o, "--columns", "x,ax"]);
+    assert_clear_error(&run, "has no column `ax`");
+    let run = discdiag(&["convert", src, "-o", o, "--compress", "4"]);
+    assert_clear_error(&run, "--compress 4: deflate applies to HDF5 output");
+    assert!(!out.exists());
 }
 
 #[test]
