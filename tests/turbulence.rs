@@ -150,3 +150,17 @@ fn a_snapshot_without_an_eos_is_a_clear_error() {
     );
     assert!(!o.exists());
 }
+
+/// Phantom's initial disc has v_z = 0 exactly: no vertical dispersion, so
+/// no anisotropy, and the error says which dispersion and why.
+#[test]
+fn a_disc_without_fluctuations_has_no_anisotropy() {
+    let r = discdiag(&[
+        "anisotropy",
+        &common::fixture("phantom/disc20k_00000").to_string_lossy(),
+    ]);
+    common::assert_clear_error(
+        &r,
+        "dispersion of u_z over the radial range is 0e0, not positive",
+    );
+}

@@ -350,7 +350,7 @@ pub fn mean_field_on(
     r_fixed: Option<Axis>,
 ) -> Result<MeanField> {
     let disc = Disc::from_meta(meta, p.eos);
-    let eos = disc.require_eos("the fluctuation diagnostics")?;
+    let eos = disc.require_eos("the fluctuation mean field")?;
     let r = match r_fixed {
         Some(r) => r,
         None => parts.axis(&p.r, &frame.select(&[])?)?,
@@ -867,14 +867,18 @@ pub fn anisotropy(grids: &[MeanField]) -> Result<Anisotropy> {
             s.map(|v| v / w)
         })
         .collect();
-    if per
-        .iter()
-        .any(|v| v.iter().any(|x| !(x.is_finite() && *x > 0.0)))
-    {
-        return Err(Error::Diagnostic(
-            "the velocity dispersions are not all positive in the radial range: no anisotropy"
-                .into(),
-        ));
+    for (k, v) in per.iter().enumerate() {
+        if let Some(a) = (0..3).find(|&a| !(v[a].is_finite() && v[a] > 0.0)) {
+            return Err(Error::Diagnostic(format!(
+                "snapshot {} of {}: the mass-weighted dispersion of u_{} over the radial range \
+                 is {:e}, not positive (a disc without fluctuations, such as initial \
+                 conditions?): no anisotropy",
+                k + 1,
+                per.len(),
+                ["R", "theta", "z"][a],
+                v[a]
+            )));
+        }
     }
     let stat = |f: &dyn Fn(&[f64; 3]) -> f64| TimeStat::of(&per.iter().map(f).collect::<Vec<_>>());
     Ok(Anisotropy {
