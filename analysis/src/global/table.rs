@@ -81,7 +81,8 @@ impl Table {
                 && let Some(i) = v.iter().position(|x| !x.is_finite())
             {
                 return Err(Error::Invalid(format!(
-                    "row {i} of column `{name}` is {}: refusing to write a non-finite value",
+                    "the result is not finite (row {i} of column `{name}` came out {}; \
+                     an input or flag out of range?): nothing written",
                     v[i]
                 )));
             }
