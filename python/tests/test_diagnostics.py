@@ -37,6 +37,17 @@ def test_sigma_equals_numpy_sums_of_the_phantom_fixture(phantom, truth):
     assert s["n"].to_numpy().sum() == np.count_nonzero((r >= 0.2) & (r < 4.0))
 
 
+def test_a_count_of_bins_given_is_kept_over_a_small_disc(cli, tmp_path):
+    # 2000 particles: a default count is bounded at one bin per 40 (50),
+    # a count given is kept, as on the command line.
+    f = PHANTOM.parent.parent / "ascii" / "disc2k.txt"
+    assert discdiag.sigma(f).num_rows == 40
+    s = discdiag.sigma(f, bins=80)
+    assert s.num_rows == 80
+    assert sum(s["n"].to_pylist()) == sum(discdiag.sigma(f)["n"].to_pylist())
+    same_table(s, cli.table(tmp_path, "sigma", f, "--bins", 80))
+
+
 @pytest.mark.parametrize(
     "kwargs, flags",
     [({}, []), ({"log": True, "bins": 20, "fit_p": 1.5}, ["--log", "--bins", 20, "--fit-p", 1.5])],
