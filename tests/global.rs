@@ -398,6 +398,11 @@ fn bad_input_is_one_line_and_writes_nothing() {
         &discdiag(&["alpha-cont", s, "-o", o]),
         "(the header says `phantom`): give mg83 or mu96 (--av)",
     );
+    // Sectors times bins past usize: refused, no overflow.
+    assert_clear_error(
+        &discdiag(&["fit-alpha", s, "--sectors", "9223372036854775807", "-o", o]),
+        "9223372036854775807 sectors of 20 bins for 20000 particles",
+    );
     // A profile whose bins are wider than the Gaussian cannot fit it.
     assert_clear_error(
         &discdiag(&["vertical", s, "--R", "1", "--zmax-in-H=1e12", "-o", o]),

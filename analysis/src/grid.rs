@@ -1042,8 +1042,15 @@ fn binned<P: Particles + ?Sized>(
     let per = r.n * z.map_or(1, |z| z.n);
     let sectors = keys.sectors();
     let rows = p.total(height(&lf))?;
-    if sectors * per > rows.max(1) {
-        return Err(too_many_cells(sectors * per, rows));
+    if sectors.saturating_mul(per) > rows.max(1) {
+        return Err(if sectors > 1 {
+            Error::Diagnostic(format!(
+                "{sectors} sectors of {per} bins for {rows} particles: more bins than particles \
+                 leave bins empty; use at most {rows} in all"
+            ))
+        } else {
+            too_many_cells(per, rows)
+        });
     }
     let mine = sums(&lf, r, z, keys, quantities, errors, weight);
     let mut cells = p.reduce(mine)?.into_cells()?;
