@@ -398,6 +398,21 @@ fn bad_input_is_one_line_and_writes_nothing() {
         &discdiag(&["alpha-cont", s, "-o", o]),
         "(the header says `phantom`): give mg83 or mu96 (--av)",
     );
+    // D_T's annulus must not reach through the centre, as a fit's must not.
+    assert_clear_error(
+        &discdiag(&[
+            "diffusion",
+            s,
+            fixture("phantom/disc20k_00000.h5").to_str().unwrap(),
+            "--R",
+            "2",
+            "--dR",
+            "10",
+            "-o",
+            o,
+        ]),
+        "annulus R = 2 ± 5: need 0 < dR < 2R",
+    );
     // Sectors times bins past usize: refused, no overflow.
     assert_clear_error(
         &discdiag(&["fit-alpha", s, "--sectors", "9223372036854775807", "-o", o]),

@@ -448,6 +448,19 @@ impl Axis {
         Ok(Axis { lo, hi, n, log })
     }
 
+    /// The annulus `r ± dr/2` as one bin: it must lie at positive radii,
+    /// `0 < dr < 2r` (an annulus through the centre is no annulus at R).
+    pub fn annulus(r: f64, dr: f64) -> Result<Self> {
+        if !(r > 0.0 && dr > 0.0 && dr < 2.0 * r) {
+            return Err(Error::Diagnostic(format!(
+                "annulus R = {} ± {}: need 0 < dR < 2R",
+                shown(r),
+                shown(dr / 2.0)
+            )));
+        }
+        Self::around(r, dr)
+    }
+
     /// A single bin `centre ± width/2`.
     pub fn around(centre: f64, width: f64) -> Result<Self> {
         Self::new(centre - 0.5 * width, centre + 0.5 * width, 1, false)

@@ -43,7 +43,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::global::disc::Disc;
 use crate::global::table::{Diagnostic, Table};
-use crate::grid::Centre;
+use crate::grid::{Axis, Centre};
 use crate::meta::LocallyIsothermal;
 use crate::snapshot::Snapshot;
 
@@ -216,12 +216,7 @@ impl Tracker {
     /// Selects the particles of the annulus in the first snapshot (needs
     /// `id`, `vz` and an equation of state).
     pub fn new(first: &Snapshot, params: &Params) -> Result<Tracker> {
-        if !(params.r.is_finite() && params.r > 0.0 && params.dr.is_finite() && params.dr > 0.0) {
-            return Err(Error::Diagnostic(format!(
-                "the annulus needs a positive R and dR, got R = {}, dR = {}",
-                params.r, params.dr
-            )));
-        }
+        Axis::annulus(params.r, params.dr)?;
         let disc = Disc::from_meta(&first.meta, params.eos);
         let eos = disc.require_eos("D_T / (c_s H)")?;
         let cs = eos.sound_speed_at_radius(params.r);

@@ -344,13 +344,7 @@ pub(crate) fn profile_at(
     nz: usize,
     zmax_in_h: f64,
 ) -> Result<VerticalProfile> {
-    if !(r > 0.0 && dr > 0.0 && dr < 2.0 * r) {
-        return Err(Error::Diagnostic(format!(
-            "annulus R = {r} ± {}: need 0 < dR < 2R",
-            dr / 2.0
-        )));
-    }
-    let ra = Axis::around(r, dr)?;
+    let ra = Axis::annulus(r, dr)?;
     let h_analytic = disc.h_analytic(r);
     let h_guess = match h_analytic {
         Some(h) => h,
