@@ -491,7 +491,7 @@ fn the_output_never_replaces_inputs_or_foreign_directories() {
         &discdiag(&["report", r, "-o", o]),
         "sim/snap_00003.h5, which the earlier output there did not write",
     );
-    assert!(e.contains("choose another -o"), "{e}");
+    assert!(e.contains("choose another output directory"), "{e}");
     assert!(out.join("sim/snap_00003.h5").is_file());
     assert_eq!(std::fs::read(out.join("summary.json")).unwrap(), before);
     std::fs::remove_dir_all(out.join("sim")).unwrap();

@@ -138,7 +138,7 @@ impl Staging {
                 .find(|i| i.canonicalize().is_ok_and(|i| i.starts_with(&canon)))
             {
                 return Err(Error::Request(format!(
-                    "{}: the output directory holds the input {}; choose another -o",
+                    "{}: the output directory holds the input {}; choose another output directory",
                     out.display(),
                     i.display()
                 )));
@@ -146,13 +146,13 @@ impl Staging {
             let empty = std::fs::read_dir(out).map_err(io(out))?.next().is_none();
             if !empty && !out.join(marker).is_file() {
                 return Err(Error::Request(format!(
-                    "{}: exists and is not an earlier output (no {marker}); choose another -o or remove it",
+                    "{}: exists and is not an earlier output (no {marker}); choose another output directory or remove it",
                     out.display()
                 )));
             }
             if let Some(f) = first_file(out, Path::new(""), &|rel| !wrote(rel))? {
                 return Err(Error::Request(format!(
-                    "{}: holds {}, which the earlier output there did not write; move it, or choose another -o",
+                    "{}: holds {}, which the earlier output there did not write; move it, or choose another output directory",
                     out.display(),
                     out.join(f).display()
                 )));
