@@ -173,6 +173,12 @@ impl Params {
         {
             return bad(param, format!("{what} R = {r} must be positive"));
         }
+        if self.fit_radii.is_empty() {
+            return bad(
+                Param::FitRadii,
+                "no alpha_2D fit radius: give at least one".into(),
+            );
+        }
         if let Some((_, &r)) = self
             .fit_radii
             .iter()
