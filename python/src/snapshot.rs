@@ -390,6 +390,7 @@ pub fn from_arrow(
     let mut fields: Vec<Field> = schema.fields().iter().map(|f| (**f).clone()).collect();
     if let Some(m) = mass {
         let has_mass = projection(&schema, &ReadOptions::default())
+            .map_err(|e| error::arg(format!("{TABLE}: {e}")))?
             .iter()
             .any(|(_, c)| *c == "m");
         if has_mass {
@@ -409,7 +410,8 @@ pub fn from_arrow(
     let json = serde_json::to_string(&meta).map_err(|e| error::arg(format!("meta: {e}")))?;
     let schema = Schema::new_with_metadata(fields, HashMap::from([(META_KEY.to_string(), json)]));
     let snap = run::compute(py, move || {
-        let proj = projection(&schema, &ReadOptions::default());
+        let proj = projection(&schema, &ReadOptions::default())
+            .map_err(|e| error::arg(format!("{TABLE}: {e}")))?;
         let idx: Vec<usize> = proj.iter().map(|(i, _)| *i).collect();
         let names: Vec<&str> = proj.iter().map(|(_, c)| *c).collect();
         let batches = batches

@@ -129,6 +129,9 @@ def test_from_arrow_refuses_what_is_not_a_snapshot(phantom):
         discdiag.from_arrow(t, mass=1.0)
     with pytest.raises(TypeError, match="not an Arrow table"):
         discdiag.from_arrow(42)
+    # Two columns for one: which holds the masses is not ours to guess.
+    with pytest.raises(ValueError, match=r"\(`m`\) and .* \(`mass`\) both stand for the column `m`"):
+        discdiag.from_arrow(t.append_column("mass", t["m"]))
     # As read() refuses a file with no particles.
     with pytest.raises(ValueError, match="^from_arrow: the table holds no particles$"):
         discdiag.from_arrow(t.slice(0, 0))

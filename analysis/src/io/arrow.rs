@@ -96,14 +96,29 @@ pub fn write_parquet(path: &Path, snap: &Snapshot) -> Result<()> {
 }
 
 /// Indices of the file columns to load, and the canonical name of each.
-pub fn projection<'a>(schema: &'a Schema, opts: &ReadOptions) -> Vec<(usize, &'a str)> {
-    schema
+/// Two columns that stand for one canonical column (`m` and `mass`, `id`
+/// and `iorig`, a name twice) are an [`Error::Invalid`] naming both: which
+/// one holds the data is not ours to guess.
+pub fn projection<'a>(schema: &'a Schema, opts: &ReadOptions) -> Result<Vec<(usize, &'a str)>> {
+    let all: Vec<(usize, &str)> = schema
         .fields()
         .iter()
         .enumerate()
         .filter_map(|(i, f)| canonical_name(f.name()).map(|c| (i, c)))
-        .filter(|(_, c)| opts.wants(c))
-        .collect()
+        .collect();
+    for (k, &(i, c)) in all.iter().enumerate() {
+        if let Some(&(j, _)) = all[..k].iter().find(|(_, d)| *d == c) {
+            let name = |i: usize| schema.field(i).name();
+            return Err(Error::Invalid(format!(
+                "columns {} (`{}`) and {} (`{}`) both stand for the column `{c}`: keep one",
+                j,
+                name(j),
+                i,
+                name(i)
+            )));
+        }
+    }
+    Ok(all.into_iter().filter(|(_, c)| opts.wants(c)).collect())
 }
 
 /// Builds the snapshot from projected batches: columns concatenated across
@@ -177,7 +192,7 @@ pub fn read_ipc(path: &Path, opts: &ReadOptions) -> Result<Snapshot> {
     let file = BufReader::new(File::open(path).map_err(io_err(path))?);
     let probe = arrow_ipc::reader::FileReader::try_new(file, None).map_err(arrow_err(path))?;
     let schema = probe.schema();
-    let proj = projection(&schema, opts);
+    let proj = projection(&schema, opts).map_err(|e| e.in_file(path))?;
     drop(probe);
     let file = BufReader::new(File::open(path).map_err(io_err(path))?);
     let idx = proj.iter().map(|(i, _)| *i).collect();
@@ -230,7 +245,7 @@ pub fn read_ipc_rows(
         )
         .map_err(arrow_err(path))?,
     );
-    let proj = projection(&schema, opts);
+    let proj = projection(&schema, opts).map_err(|e| e.in_file(path))?;
     let mut decoder = arrow_ipc::reader::FileDecoder::new(schema.clone(), footer.version())
         .with_projection(proj.iter().map(|(i, _)| *i).collect());
     let block_data = |b: &arrow_ipc::Block| -> Result<arrow_buffer::Buffer> {
@@ -295,7 +310,7 @@ pub(crate) fn read_parquet_rows(
     let file = File::open(path).map_err(io_err(path))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(parquet_err(path))?;
     let schema = builder.schema().clone();
-    let proj = projection(&schema, opts);
+    let proj = projection(&schema, opts).map_err(|e| e.in_file(path))?;
     let n = builder.metadata().file_metadata().num_rows().max(0) as usize;
     let rows = rows(n);
     let mask = ProjectionMask::roots(
@@ -395,6 +410,36 @@ mod tests {
         let s = read_parquet(&path, &ReadOptions::default()).unwrap();
         assert_eq!(s.f64s("x").unwrap(), [1.0, 2.0, 3.0]);
         assert_eq!(s.f64s("m").unwrap(), [1e-3; 3]);
+    }
+
+    /// A file whose `mass` and `m` both stand for the masses is refused
+    /// naming both columns, whichever is asked for.
+    #[test]
+    fn two_columns_for_one_canonical_column_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.parquet");
+        let f = |v: f64| -> ArrayRef { Arc::new(Float64Array::from(vec![v; 3])) };
+        let batch = RecordBatch::try_from_iter([
+            ("x", f(1.0)),
+            ("y", f(0.5)),
+            ("z", f(0.0)),
+            ("m", f(1e-3)),
+            ("h", f(0.1)),
+            ("mass", f(2e-3)),
+        ])
+        .unwrap();
+        let mut w =
+            ArrowWriter::try_new(File::create(&path).unwrap(), batch.schema(), None).unwrap();
+        w.write(&batch).unwrap();
+        w.close().unwrap();
+        let e = read_parquet(&path, &ReadOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.ends_with("columns 3 (`m`) and 5 (`mass`) both stand for the column `m`: keep one"),
+            "{e}"
+        );
+        assert!(e.starts_with(&path.display().to_string()), "{e}");
     }
 
     /// The parts of an Arrow IPC file concatenate to the whole read: of
