@@ -98,6 +98,17 @@ pub enum Error {
         /// The input it would overwrite.
         input: PathBuf,
     },
+    /// An output name whose extension names no format that output can be
+    /// written in: an argument to change, not a file to repair.
+    #[error("{}: cannot tell the {what} format from the extension (use {known})", path.display())]
+    OutputName {
+        /// The output asked for.
+        path: PathBuf,
+        /// What the output is (table, image, snapshot).
+        what: &'static str,
+        /// The extensions it may have.
+        known: &'static str,
+    },
     /// An error from polars.
     #[error("polars: {0}")]
     Polars(#[from] polars::error::PolarsError),

@@ -102,7 +102,8 @@ pub fn analysis(e: Error, what: Option<&Path>) -> PyErr {
         | Error::MissingColumn(_)
         | Error::Diagnostic(_)
         | Error::Param { .. }
-        | Error::OutputIsInput { .. } => PyValueError::new_err(msg),
+        | Error::OutputIsInput { .. }
+        | Error::OutputName { .. } => PyValueError::new_err(msg),
         Error::Polars(_) => PyRuntimeError::new_err(msg),
     }
 }

@@ -243,10 +243,11 @@ impl TableFormat {
             Some("csv") => Ok(TableFormat::Csv),
             Some("json") => Ok(TableFormat::Json),
             Some("parquet") => Ok(TableFormat::Parquet),
-            _ => Err(Error::format(
-                path,
-                "cannot tell the table format from the extension (use .csv, .json or .parquet)",
-            )),
+            _ => Err(Error::OutputName {
+                path: path.to_path_buf(),
+                what: "table",
+                known: ".csv, .json or .parquet",
+            }),
         }
     }
 }

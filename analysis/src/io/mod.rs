@@ -379,10 +379,11 @@ impl OutputFormat {
             Some("h5" | "hdf5") => Ok(OutputFormat::Native),
             Some("parquet") => Ok(OutputFormat::Parquet),
             Some("arrow" | "feather" | "ipc") => Ok(OutputFormat::Arrow),
-            _ => Err(Error::format(
-                path,
-                "cannot tell the output format from the extension (use .h5, .parquet or .arrow)",
-            )),
+            _ => Err(Error::OutputName {
+                path: path.to_path_buf(),
+                what: "snapshot",
+                known: ".h5, .parquet or .arrow",
+            }),
         }
     }
 }

@@ -247,10 +247,11 @@ impl FigureFormat {
         match crate::io::extension(path).as_deref() {
             Some("png") => Ok(FigureFormat::Png),
             Some("svg") => Ok(FigureFormat::Svg),
-            _ => Err(Error::format(
-                path,
-                "cannot tell the figure format from the extension (use .png or .svg)",
-            )),
+            _ => Err(Error::OutputName {
+                path: path.to_path_buf(),
+                what: "figure",
+                known: ".png or .svg",
+            }),
         }
     }
 }

@@ -625,10 +625,11 @@ impl Output {
             Some("png" | "svg") => Ok(Output::Figure),
             Some("npy") => Ok(Output::Npy),
             Some("csv" | "parquet" | "json") => Ok(Output::Table),
-            _ => Err(Error::format(
-                path,
-                "cannot tell the output format from the extension (use .png, .svg, .npy, .csv, .parquet or .json)",
-            )),
+            _ => Err(Error::OutputName {
+                path: path.to_path_buf(),
+                what: "output",
+                known: ".png, .svg, .npy, .csv, .parquet or .json",
+            }),
         }
     }
 }
