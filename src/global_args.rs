@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Result, anyhow};
 use discdiag_analysis::Snapshot;
 use discdiag_analysis::global::table::TableFormat;
 use discdiag_analysis::global::{Diagnostic, write};
@@ -12,7 +12,7 @@ use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::meta::{LocallyIsothermal, RadiusGeometry, Units};
 use discdiag_analysis::plot::figures::Scales;
 use discdiag_analysis::plot::{self, Figure};
-use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind, ViscosityError};
 
 use crate::input::InputArgs;
 use crate::ranks::Ranks;
@@ -93,17 +93,12 @@ impl AvArgs {
     /// without `--av`; else the scheme, with the values not given at its
     /// defaults.
     pub fn replacing_headers(&self) -> Result<Option<ArtificialViscosity>> {
-        let Some(kind) = self.kind()? else {
-            if self.alpha.is_some() || self.beta.is_some() {
-                bail!(
-                    "--alpha and --beta replace the headers' viscosity with --av: give --av mg83|mu96"
-                );
-            }
-            return Ok(None);
-        };
-        ArtificialViscosity::with_defaults(kind, self.alpha, self.beta, None)
-            .map(Some)
-            .map_err(|e| anyhow!("--av: {e}"))
+        ArtificialViscosity::replacing_headers(self.kind()?, self.alpha, self.beta).map_err(|e| match e {
+            ViscosityError::WithoutScheme => anyhow!(
+                "--alpha and --beta replace the headers' viscosity with --av: give --av mg83|mu96"
+            ),
+            e => anyhow!("--av: {e}"),
+        })
     }
 }
 

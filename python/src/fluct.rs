@@ -183,7 +183,7 @@ diagnostic_with! { ring;
         b: f64 = 0.5,
         av: Option<&str> = None,
         alpha: Option<f64> = None,
-        beta: f64 = 0.0,
+        beta: Option<f64> = None,
     ) -> Frame::Pyarrow, c, ring {
         let list = inputs(snaps)?;
         let quantity = args::choice(

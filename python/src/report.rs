@@ -34,7 +34,7 @@ use crate::{args, error, run};
 /// `beta`; the EOS `cs0`, `q`; `centre`; `format` and `ascii_columns` for
 /// reading.
 #[pyfunction]
-#[pyo3(signature = (paths, out, *, R=None, dR=0.2, fit_nz=20, fit_form="derived", ring_R=2.0, ring_z=0.0, ring_points=1024, k1=None, grid_nr=30, grid_nz=12, mean_field="linear", dt_R=2.0, bins=40, tmin=None, each=false, skip_bad=false, mixed_runs=false, av=None, alpha=None, beta=0.0, name=None, accuracy=false, centre=None, cs0=None, q=None, physical=false, format=None, ascii_columns=None))]
+#[pyo3(signature = (paths, out, *, R=None, dR=0.2, fit_nz=20, fit_form="derived", ring_R=2.0, ring_z=0.0, ring_points=1024, k1=None, grid_nr=30, grid_nz=12, mean_field="linear", dt_R=2.0, bins=40, tmin=None, each=false, skip_bad=false, mixed_runs=false, av=None, alpha=None, beta=None, name=None, accuracy=false, centre=None, cs0=None, q=None, physical=false, format=None, ascii_columns=None))]
 #[allow(non_snake_case, clippy::too_many_arguments)]
 pub fn report<'py>(
     py: Python<'py>,
@@ -59,7 +59,7 @@ pub fn report<'py>(
     mixed_runs: bool,
     av: Option<&str>,
     alpha: Option<f64>,
-    beta: f64,
+    beta: Option<f64>,
     name: Option<String>,
     accuracy: bool,
     centre: Option<&Bound<'py, PyAny>>,

@@ -25,6 +25,10 @@ pub enum ViscosityError {
     /// A parameter out of range.
     #[error(transparent)]
     Invalid(#[from] InvalidParameter),
+    /// Coefficients given to replace a snapshot's viscosity without the
+    /// scheme they belong to.
+    #[error("alpha and beta replace the headers' viscosity only with a scheme: give mg83 or mu96")]
+    WithoutScheme,
 }
 
 /// Which artificial viscosity scheme, selected by name (`mg83`, `mu96`):
@@ -165,6 +169,22 @@ impl ArtificialViscosity {
                 .map(ArtificialViscosity::beta))
             .unwrap_or(kind.default_beta());
         ArtificialViscosity::new(kind, alpha, beta)
+    }
+
+    /// The viscosity that replaces the snapshot headers' (the report's and
+    /// the a_theta PDF's): none without a scheme, and then no coefficients
+    /// either ([`ViscosityError::WithoutScheme`]); else `kind` with what is
+    /// not given at its paper defaults ([`ArtificialViscosity::with_defaults`]).
+    pub fn replacing_headers(
+        kind: Option<AvKind>,
+        alpha: Option<f64>,
+        beta: Option<f64>,
+    ) -> Result<Option<Self>, ViscosityError> {
+        match kind {
+            Some(kind) => Self::with_defaults(kind, alpha, beta, None).map(Some),
+            None if alpha.is_some() || beta.is_some() => Err(ViscosityError::WithoutScheme),
+            None => Ok(None),
+        }
     }
 
     /// The scheme's kind.
