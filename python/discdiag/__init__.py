@@ -60,6 +60,7 @@ __all__ = [
     "report",
     "reynolds",
     "sigma",
+    "simulate",
     "spectrum",
     "vertical",
     "vr_map",

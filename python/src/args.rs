@@ -7,7 +7,7 @@ use discdiag_analysis::fluct::turbulence::MeanFieldKind;
 use discdiag_analysis::global::alpha::Form;
 use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::meta::{LocallyIsothermal, RadiusGeometry};
-use discdiag_sim::viscosity::{ArtificialViscosity, AvKind};
+use discdiag_sim::viscosity::{ArtificialViscosity, AvKind, ViscosityError};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
@@ -103,23 +103,25 @@ pub fn rspec(
     }
 }
 
-/// The artificial viscosity `av` ("mg83" or "mu96") with `alpha` and
-/// `beta`, given together with `alpha` or not at all.
+/// The artificial viscosity replacing the headers': `av` ("mg83" or
+/// "mu96") with `alpha` and `beta` where given (else the scheme's
+/// defaults, as on the command line); without `av`, none, and then no
+/// `alpha` or `beta` either.
 pub fn viscosity(
     av: Option<&str>,
     alpha: Option<f64>,
-    beta: f64,
+    beta: Option<f64>,
 ) -> PyResult<Option<ArtificialViscosity>> {
-    match (av, alpha) {
-        (None, None) => Ok(None),
-        (Some(kind), Some(alpha)) => {
-            let kind: AvKind = kind.parse().map_err(|e| error::arg(format!("av: {e}")))?;
-            ArtificialViscosity::new(kind, alpha, beta)
-                .map(Some)
-                .map_err(|e| error::arg(format!("av: {e}")))
-        }
-        _ => Err(error::arg("av and alpha go together: give both")),
-    }
+    let kind = av
+        .map(str::parse::<AvKind>)
+        .transpose()
+        .map_err(|e| error::arg(format!("av: {e}")))?;
+    ArtificialViscosity::replacing_headers(kind, alpha, beta).map_err(|e| match e {
+        ViscosityError::WithoutScheme => error::arg(
+            "alpha and beta replace the headers' viscosity with av: give av=\"mg83\" or \"mu96\"",
+        ),
+        e => error::arg(format!("av: {e}")),
+    })
 }
 
 /// The radii `R` of the alpha_2D fit: one radius or a list, `None` for
@@ -173,7 +175,7 @@ impl Common {
 macro_rules! diagnostic {
     (
         $(#[$doc:meta])*
-        fn $name:ident($py:ident, $snap:ident $(, [$pos:ident : $pty:ty])* $(, $arg:ident : $ty:ty = $value:expr)* $(,)?)
+        fn $name:ident($py:ident, $snap:ident $(, [$pos:ident : $pty:ty])* $(, $arg:ident : $ty:ty = $value:tt)* $(,)?)
             -> $default:expr, $common:ident $body:block
     ) => {
         $(#[$doc])*
@@ -216,7 +218,7 @@ macro_rules! diagnostic_with {
                 form: &str = "derived",
                 joint: bool = false,
                 min_n: u64 = 10,
-                max_rel_err: f64 = 1.0/3.0,
+                max_rel_err: f64 = 0.3333333333333333,
                 min_chi2_p: f64 = 1e-3,
                 sectors: usize = 12
             ] |c| -> PyResult<discdiag_analysis::global::alpha::Params> {
@@ -260,9 +262,9 @@ macro_rules! diagnostic_with {
         }
     };
     (
-        @group [$($garg:ident : $gty:ty = $gvalue:expr),*] |$gc:ident| -> $ret:ty $parse:block
+        @group [$($garg:ident : $gty:ty = $gvalue:tt),*] |$gc:ident| -> $ret:ty $parse:block
         $(#[$doc:meta])*
-        fn $name:ident($py:ident, $snap:ident $(, $arg:ident : $ty:ty = $value:expr)* $(,)?)
+        fn $name:ident($py:ident, $snap:ident $(, $arg:ident : $ty:ty = $value:tt)* $(,)?)
             -> $default:expr, $common:ident, $bound:ident $body:block
     ) => {
         $crate::args::diagnostic! {

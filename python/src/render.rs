@@ -87,12 +87,12 @@ fn extent(obj: &Bound<'_, PyAny>) -> PyResult<[f64; 4]> {
 /// centres and values) instead, `frame="dict"` the JSON layout (time, x0,
 /// y0, dx, nx, ny, values).
 #[pyfunction]
-#[pyo3(signature = (snap, *, quantity="rho".to_string(), view=None, slice=None, column=false, normalise=false, pixels=512, extent=None, log=false, physical=false, output=None, centre=None, cs0=None, q=None, frame=None))]
+#[pyo3(signature = (snap, *, quantity="rho", view=None, slice=None, column=false, normalise=false, pixels=512, extent=None, log=false, physical=false, output=None, centre=None, cs0=None, q=None, frame=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn render<'py>(
     py: Python<'py>,
     snap: &Bound<'py, PyAny>,
-    quantity: String,
+    quantity: &str,
     view: Option<&Bound<'py, PyAny>>,
     slice: Option<&Bound<'py, PyAny>>,
     column: bool,
@@ -132,7 +132,7 @@ pub fn render<'py>(
         .map_err(|e| error::analysis(e, None))?;
     let p = render_::Params {
         centre: args::centre(centre)?,
-        quantity,
+        quantity: quantity.to_string(),
         view: self::view(view)?,
         mode,
         pixels,

@@ -120,6 +120,18 @@ def test_series_diagnostics_equal_the_cli(cli, tmp_path, series):
     )
 
 
+def test_the_viscosity_keywords_are_the_cli_flags(cli, tmp_path, series):
+    # `av` alone takes the scheme's defaults (MG83: alpha 1, beta 2), as
+    # `--av` does; `beta` without `av` is refused as `--beta` is.
+    ring = ["--R", 1.5, "--points", 256, "--quantity", "a_theta"]
+    got = discdiag.pdf(series, R=1.5, points=256, quantity="a_theta", av="mg83", frame="dict")
+    assert got == cli.json(tmp_path, "pdf", *series, *ring, "--av", "mg83")
+    with pytest.raises(ValueError, match="alpha and beta replace the headers' viscosity with av"):
+        discdiag.pdf(series, beta=5.0)
+    with pytest.raises(ValueError, match="av: unknown artificial viscosity"):
+        discdiag.report(series, tmp_path / "r", av="x")
+
+
 def test_frames_and_dicts_hold_the_same_table(phantom):
     arrow = discdiag.sigma(phantom, bins=10)
     polars = discdiag.sigma(phantom, bins=10, frame="polars")
@@ -143,3 +155,15 @@ def test_report_equals_the_cli(cli, tmp_path, series):
     for t in tables + [Path("summary.json")]:
         assert (out / t).read_text() == (tmp_path / "cli" / t).read_text(), t
     assert json.loads((out / "summary.json").read_text())["alpha_2d_form"] == "paper"
+
+
+def test_signatures_show_the_defaults():
+    import inspect
+
+    p = inspect.signature(discdiag.sigma).parameters
+    assert (p["bins"].default, p["log"].default, p["frame"].default) == (None, False, None)
+    assert inspect.signature(discdiag.fit_alpha).parameters["max_rel_err"].default == 1 / 3
+    assert inspect.signature(discdiag.render).parameters["quantity"].default == "rho"
+    assert inspect.signature(discdiag.report).parameters["beta"].default is None
+    assert "simulate" in discdiag.__all__
+    assert all(hasattr(discdiag, name) for name in discdiag.__all__)

@@ -64,6 +64,10 @@ def test_report_inputs_raise_oserror_with_the_cli_message(cli, tmp_path):
     cli_message = cli.error("report", PHANTOM, "-o", tmp_path / "out", "--ring-points", 4)
     assert str(e.value) == "4 points on the ring: 8 to 65536 allowed (ring_points=)"
     assert_same_but_named(str(e.value), cli_message, ["ring_points="], ["--ring-points"])
+    # No fit radius (the command line's empty --R is its default).
+    with pytest.raises(ValueError, match=r"no alpha_2D fit radius: give at least one \(R=\)"):
+        discdiag.report(PHANTOM, tmp_path / "out", R=[])
+    assert not (tmp_path / "out").exists()
 
 
 def test_diagnostic_errors_raise_valueerror_with_the_cli_message(cli, phantom):
@@ -181,6 +185,7 @@ def test_a_file_that_needs_its_format_or_columns_named_names_the_keyword(cli, tm
         (lambda s: discdiag.alpha_rs([]), "no snapshots given"),
         (lambda s: discdiag.read(PHANTOM, format="fits"), "unknown format `fits`"),
         (lambda s: discdiag.read(PHANTOM, columns=["temperature"]), "`temperature` is not a snapshot column"),
+        (lambda s: discdiag.render(s, output="img.xyz"), "cannot tell the output format from the extension"),
     ],
 )
 def test_bad_arguments_raise_valueerror(phantom, call, message):
