@@ -168,6 +168,10 @@ fn ascii_and_pyarrow_files() {
         "ascii/disc2k.txt",
         "arrow/disc2k_pyarrow.parquet",
         "arrow/disc2k_pyarrow.arrow",
+        // As pandas (Feather: lz4) and polars (Parquet: zstd) write them.
+        "arrow/disc2k_lz4.feather",
+        "arrow/disc2k_zstd.parquet",
+        "arrow/disc2k_zstd.arrow",
     ] {
         let s = read(file);
         assert_eq!(s.len(), 2000, "{file}");

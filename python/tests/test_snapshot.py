@@ -135,3 +135,15 @@ def test_from_arrow_refuses_what_is_not_a_snapshot(phantom):
     # As read() refuses a file with no particles.
     with pytest.raises(ValueError, match="^from_arrow: the table holds no particles$"):
         discdiag.from_arrow(t.slice(0, 0))
+
+
+def test_compressed_files_of_pyarrow_and_polars_are_read(tmp_path, phantom):
+    # Feather as pyarrow and pandas write it (lz4), Parquet as polars does (zstd).
+    import pyarrow.feather as feather
+
+    t = pa.table(phantom)
+    feather.write_feather(t, tmp_path / "a.feather")
+    pl.from_arrow(t).write_parquet(tmp_path / "b.parquet")
+    for path in (tmp_path / "a.feather", tmp_path / "b.parquet"):
+        got = pa.table(discdiag.read(path))
+        assert got["x"] == t["x"] and got["m"] == t["m"], path
