@@ -218,6 +218,63 @@ fn sigterm_during_convert_removes_the_temporary_file() {
     assert_eq!(left, ["big.h5"], "left behind: {left:?}");
 }
 
+/// A stream's copy has no name while it is made: a read of an endless
+/// FIFO killed mid-copy (SIGKILL, which no handler sees) leaves nothing in
+/// the temporary directory, where `.discdiag-stream-PID-N` was left before.
+#[test]
+fn a_killed_read_of_a_stream_leaves_no_copy() {
+    use std::io::Write;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let dir = tempfile::tempdir().unwrap();
+    let tmp = dir.path().join("tmp");
+    std::fs::create_dir(&tmp).unwrap();
+    let fifo = dir.path().join("pipe");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    assert!(made.unwrap().success());
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_discdiag"))
+        .arg("info")
+        .arg(&fifo)
+        .env("TMPDIR", &tmp)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let sent = std::sync::Arc::new(AtomicUsize::new(0));
+    let writer = {
+        let (fifo, sent) = (fifo.clone(), sent.clone());
+        std::thread::spawn(move || {
+            let mut f = std::fs::OpenOptions::new().write(true).open(fifo).unwrap();
+            let block = vec![0u8; 1 << 20];
+            while f.write_all(&block).is_ok() {
+                sent.fetch_add(1, Ordering::Relaxed);
+            }
+        })
+    };
+    let start = std::time::Instant::now();
+    while sent.load(Ordering::Relaxed) < 100 {
+        assert!(child.try_wait().unwrap().is_none(), "the read ended");
+        assert!(start.elapsed().as_secs() < 60, "the copy did not go on");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    // The copy is an open file in TMPDIR without a name.
+    let fds = std::fs::read_dir(format!("/proc/{}/fd", child.id())).unwrap();
+    let open: Vec<String> = fds
+        .filter_map(|e| std::fs::read_link(e.unwrap().path()).ok())
+        .map(|l| l.to_string_lossy().into_owned())
+        .filter(|l| l.starts_with(tmp.to_str().unwrap()))
+        .collect();
+    assert!(
+        open.len() == 1 && open[0].ends_with("(deleted)"),
+        "{open:?}"
+    );
+    assert_eq!(std::fs::read_dir(&tmp).unwrap().count(), 0);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    writer.join().unwrap();
+    let left: Vec<_> = std::fs::read_dir(&tmp).unwrap().collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
 #[test]
 fn no_command_writes_over_one_of_its_inputs() {
     let dir = tempfile::tempdir().unwrap();

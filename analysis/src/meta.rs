@@ -167,6 +167,17 @@ impl SourceFormat {
         }
     }
 
+    /// Whether files of the format are HDF5 files (read with libhdf5).
+    pub fn is_hdf5(self) -> bool {
+        matches!(
+            self,
+            SourceFormat::Native
+                | SourceFormat::PhantomHdf5
+                | SourceFormat::Gadget
+                | SourceFormat::Swift
+        )
+    }
+
     /// Parses a `--format` name.
     pub fn parse(s: &str) -> Option<Self> {
         Self::ALL

@@ -194,31 +194,69 @@ pub fn part_rows(n: usize, part: usize, parts: usize) -> Range<usize> {
 /// Reads a snapshot from a stream that can be opened only once (a FIFO,
 /// `/dev/stdin`, a process substitution): it is copied once to a file in
 /// the temporary directory, which every format can then seek in (HDF5,
-/// Parquet and Arrow need to), and removed after the read. Errors name
-/// `path`.
+/// Parquet and Arrow need to). The copy is made without a name
+/// (`O_TMPFILE`) and read through this process's descriptor of it
+/// (`/proc/self/fd/N`), so that its space returns to the filesystem when
+/// the read ends or the process does, however it ends (an interrupt, a
+/// kill): no copy is left behind. libhdf5 resolves a file's real path,
+/// which a descriptor's is not, so an HDF5 copy is given a name for the
+/// while libhdf5 reads it (removed after, and by the CLI's signal
+/// handlers). Errors name `path`.
 fn read_stream(path: &Path, opts: &ReadOptions) -> Result<(SourceFormat, Snapshot)> {
+    use rustix::fs::{AtFlags, CWD, Mode, OFlags};
+    use std::os::fd::AsRawFd;
     use std::sync::atomic::{AtomicUsize, Ordering};
     static COUNT: AtomicUsize = AtomicUsize::new(0);
     let io = |p: &Path| {
         let p = p.to_path_buf();
         move |source| Error::Io { path: p, source }
     };
-    let copy = std::env::temp_dir().join(format!(
-        ".discdiag-stream-{}-{}",
-        std::process::id(),
-        COUNT.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _guard = cleanup::Partial::register(&copy);
+    let dir = std::env::temp_dir();
+    let unnamed = rustix::fs::openat(
+        CWD,
+        &dir,
+        OFlags::TMPFILE | OFlags::RDWR | OFlags::CLOEXEC,
+        Mode::from_raw_mode(0o600),
+    )
+    .map_err(|e| {
+        Error::Invalid(format!(
+            "cannot make an unnamed copy of the stream in {} ({e}): set TMPDIR to a directory \
+             whose filesystem supports O_TMPFILE (tmpfs, ext4, xfs, btrfs), or write the \
+             snapshot to a file first",
+            dir.display()
+        ))
+    })?;
+    let mut to = std::fs::File::from(unnamed);
+    let copy = PathBuf::from(format!("/proc/self/fd/{}", to.as_raw_fd()));
     let result = (|| {
         let mut from = std::fs::File::open(path).map_err(io(path))?;
-        let mut to = std::fs::File::create_new(&copy).map_err(io(&copy))?;
-        copy_leaving_room(&mut from, &mut to, &copy, STREAM_CHUNK, stream_spare)
-            .map_err(|e| e.in_file(path))?;
-        drop(to);
-        read_as(&copy, opts)
+        copy_leaving_room(&mut from, &mut to, &dir, STREAM_CHUNK, stream_spare)?;
+        let hdf5 = match opts.format {
+            Some(f) => f.is_hdf5(),
+            None => {
+                use std::os::unix::fs::FileExt;
+                let mut head = [0u8; 8];
+                let n = to.read_at(&mut head, 0).map_err(io(&copy))?;
+                n == head.len() && head == detect::HDF5_MAGIC
+            }
+        };
+        if !hdf5 {
+            return read_as(&copy, opts);
+        }
+        let named = dir.join(format!(
+            ".discdiag-stream-{}-{}",
+            std::process::id(),
+            COUNT.fetch_add(1, Ordering::Relaxed)
+        ));
+        let _guard = cleanup::Partial::register(&named);
+        rustix::fs::linkat(CWD, &copy, CWD, &named, AtFlags::SYMLINK_FOLLOW)
+            .map_err(|e| io(&named)(e.into()))?;
+        let read = read_as(&named, opts);
+        let _ = std::fs::remove_file(&named);
+        read.map_err(|e| e.moved(&named, &copy))
     })();
-    let _ = std::fs::remove_file(&copy);
-    result.map_err(|e| e.moved(&copy, path))
+    drop(to);
+    result.map_err(|e| e.moved(&copy, path).in_file(path))
 }
 
 /// Bytes a stream's copy is made in between two looks at the free space.
@@ -230,24 +268,23 @@ fn stream_spare(total: u64) -> u64 {
     (1u64 << 30).min(total / 20)
 }
 
-/// Copies the stream `from` to `to` (the file `copy`), `chunk` bytes at a
-/// time, stopping with an error once the filesystem of `copy` has less
+/// Copies the stream `from` to `to` (a file in `dir`), `chunk` bytes at a
+/// time, stopping with an error once the filesystem of `dir` has less
 /// than `spare(its size)` bytes free: a stream that does not end (`cat
 /// /dev/zero |`) must not fill the disk, for this process or the
 /// machine's others.
 fn copy_leaving_room(
     from: &mut impl std::io::Read,
     to: &mut std::fs::File,
-    copy: &Path,
+    dir: &Path,
     chunk: u64,
     spare: fn(u64) -> u64,
 ) -> Result<()> {
     use std::io::Read;
-    let dir = copy.parent().unwrap_or(Path::new("."));
     let mut copied = 0u64;
     loop {
         let n = std::io::copy(&mut from.by_ref().take(chunk), to).map_err(|source| Error::Io {
-            path: copy.to_path_buf(),
+            path: dir.to_path_buf(),
             source,
         })?;
         if n == 0 {
@@ -638,9 +675,11 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let copy = dir.path().join("copy");
         let mut to = std::fs::File::create_new(&copy).unwrap();
-        let e = copy_leaving_room(&mut std::io::repeat(0), &mut to, &copy, 4096, |_| u64::MAX)
-            .unwrap_err()
-            .to_string();
+        let e = copy_leaving_room(&mut std::io::repeat(0), &mut to, dir.path(), 4096, |_| {
+            u64::MAX
+        })
+        .unwrap_err()
+        .to_string();
         assert!(
             e.starts_with("the stream has not ended after 0.0 GB, and its copy in "),
             "{e}"
@@ -649,7 +688,7 @@ mod tests {
         assert_eq!(std::fs::metadata(&copy).unwrap().len(), 4096);
         // With room to spare, a stream that ends is copied whole.
         let mut to = std::fs::File::create(&copy).unwrap();
-        copy_leaving_room(&mut &[7u8; 10_000][..], &mut to, &copy, 4096, |_| 0).unwrap();
+        copy_leaving_room(&mut &[7u8; 10_000][..], &mut to, dir.path(), 4096, |_| 0).unwrap();
         assert_eq!(std::fs::read(&copy).unwrap(), vec![7u8; 10_000]);
     }
 
@@ -675,6 +714,11 @@ mod tests {
         writer.join().unwrap();
         let want = read(fixture, &ReadOptions::default()).unwrap();
         assert_eq!(got.len(), 20_000);
+        assert_eq!(got.f64s("x").unwrap(), want.f64s("x").unwrap());
+        // libhdf5 opens the copy through the descriptor's path as well.
+        let writer = feed(std::fs::read(fixture.with_extension("h5")).unwrap());
+        let got = read(&fifo, &ReadOptions::default()).unwrap();
+        writer.join().unwrap();
         assert_eq!(got.f64s("x").unwrap(), want.f64s("x").unwrap());
         let writer = feed(b"not a snapshot\n".to_vec());
         let e = read(&fifo, &ReadOptions::default())
