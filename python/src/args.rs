@@ -132,9 +132,25 @@ pub fn radii(R: Option<&Bound<'_, PyAny>>, default: &[f64]) -> PyResult<Vec<f64>
         None => Ok(default.to_vec()),
         Some(r) => match r.extract::<f64>() {
             Ok(one) => Ok(vec![one]),
-            Err(_) => r.extract::<Vec<f64>>(),
+            Err(_) => r
+                .extract::<Vec<f64>>()
+                .map_err(|_| error::arg("R: expected a radius or a list of radii")),
         },
     }
+}
+
+/// The names `obj` gives for the keyword `keyword`: one name or a list of
+/// them.
+pub fn names(obj: Option<&Bound<'_, PyAny>>, keyword: &str) -> PyResult<Option<Vec<String>>> {
+    let Some(obj) = obj else {
+        return Ok(None);
+    };
+    if let Ok(one) = obj.extract::<String>() {
+        return Ok(Some(vec![one]));
+    }
+    obj.extract::<Vec<String>>()
+        .map(Some)
+        .map_err(|_| error::arg(format!("{keyword}: expected a name or a list of names")))
 }
 
 /// The keyword arguments every diagnostic shares, parsed: the centre

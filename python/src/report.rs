@@ -40,7 +40,7 @@ pub fn report<'py>(
     py: Python<'py>,
     paths: &Bound<'py, PyAny>,
     out: PathBuf,
-    R: Option<Vec<f64>>,
+    R: Option<&Bound<'py, PyAny>>,
     dR: f64,
     fit_nz: usize,
     fit_form: &str,
@@ -67,8 +67,9 @@ pub fn report<'py>(
     q: Option<f64>,
     physical: bool,
     format: Option<&str>,
-    ascii_columns: Option<Vec<String>>,
+    ascii_columns: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let ascii_columns = args::names(ascii_columns, "ascii_columns")?;
     let paths = args::paths(paths)?;
     let d = Params::default();
     let p = Params {
@@ -81,7 +82,7 @@ pub fn report<'py>(
         centre: args::centre(centre)?,
         eos: args::eos(cs0, q)?,
         name,
-        fit_radii: R.unwrap_or(d.fit_radii.clone()),
+        fit_radii: args::radii(R, &d.fit_radii)?,
         fit_dr: dR,
         fit_nz,
         fit_form: args::form("fit_form", fit_form)?,

@@ -14,7 +14,7 @@ use discdiag_sim::viscosity::AvKind;
 use pyo3::prelude::*;
 
 use crate::snapshot::parse_format;
-use crate::{error, run};
+use crate::{args, error, run};
 
 /// Runs the SPH simulator (the paper's Sect. 2 numerics) and writes its
 /// snapshots `snap_KKKKK.h5` (native HDF5, code units G = M_star = R0 = 1),
@@ -60,8 +60,9 @@ pub fn simulate<'py>(
     eos_radius: Option<&str>,
     replace: bool,
     format: Option<&str>,
-    ascii_columns: Option<Vec<String>>,
+    ascii_columns: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let ascii_columns = args::names(ascii_columns, "ascii_columns")?;
     let bad = |e: &dyn std::fmt::Display| error::arg(e.to_string());
     if from_.is_none() && (format.is_some() || ascii_columns.is_some()) {
         return Err(error::arg(

@@ -291,9 +291,11 @@ pub fn read(
     py: Python<'_>,
     path: PathBuf,
     format: Option<&str>,
-    columns: Option<Vec<String>>,
-    ascii_columns: Option<Vec<String>>,
+    columns: Option<&Bound<'_, PyAny>>,
+    ascii_columns: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<PySnapshot> {
+    let columns = crate::args::names(columns, "columns")?;
+    let ascii_columns = crate::args::names(ascii_columns, "ascii_columns")?;
     let format = format.map(parse_format).transpose()?;
     let opts = ReadOptions {
         format,

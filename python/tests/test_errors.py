@@ -186,6 +186,8 @@ def test_a_file_that_needs_its_format_or_columns_named_names_the_keyword(cli, tm
         (lambda s: discdiag.read(PHANTOM, format="fits"), "unknown format `fits`"),
         (lambda s: discdiag.read(PHANTOM, columns=["temperature"]), "`temperature` is not a snapshot column"),
         (lambda s: discdiag.render(s, output="img.xyz"), "cannot tell the output format from the extension"),
+        (lambda s: discdiag.read(PHANTOM, columns=5), "columns: expected a name or a list of names"),
+        (lambda s: discdiag.report(PHANTOM, "out", R="one"), "R: expected a radius or a list of radii"),
     ],
 )
 def test_bad_arguments_raise_valueerror(phantom, call, message):

@@ -46,6 +46,8 @@ def test_columns_are_read_on_request(truth):
     s = discdiag.read(PHANTOM, columns=["vx"])
     assert s.columns == ["x", "y", "z", "vx", "vy", "vz", "m", "h"]
     assert s.n == truth["n"]
+    # One name for one column.
+    assert discdiag.read(PHANTOM, columns="vx").columns == s.columns
 
 
 def test_pyarrow_polars_numpy_share_the_snapshot_buffers(phantom):
