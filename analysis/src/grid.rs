@@ -451,11 +451,17 @@ impl Axis {
     /// The annulus `r ± dr/2` as one bin: it must lie at positive radii,
     /// `0 < dr < 2r` (an annulus through the centre is no annulus at R).
     pub fn annulus(r: f64, dr: f64) -> Result<Self> {
+        let describe = || format!("annulus R = {} ± {}", shown(r), shown(dr / 2.0));
         if !(r > 0.0 && dr > 0.0 && dr < 2.0 * r) {
             return Err(Error::Diagnostic(format!(
-                "annulus R = {} ± {}: need 0 < dR < 2R",
-                shown(r),
-                shown(dr / 2.0)
+                "{}: need 0 < dR < 2R",
+                describe()
+            )));
+        }
+        if !(r + 0.5 * dr > r - 0.5 * dr) {
+            return Err(Error::Diagnostic(format!(
+                "{}: f64 cannot tell its edges apart at that radius",
+                describe()
             )));
         }
         Self::around(r, dr)
@@ -1835,6 +1841,17 @@ mod tests {
         assert_eq!(spec(1e150).axis_over(None).unwrap().hi, 1e150);
         let e = spec(f64::INFINITY).axis_over(None).unwrap_err().to_string();
         assert!(e.contains("[0.2, inf) is empty or not finite"), "{e}");
+        let e = Axis::annulus(1e300, 0.2).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "annulus R = 1e300 ± 0.1: f64 cannot tell its edges apart at that radius"
+        );
+        let e = Axis::annulus(2.0, 10.0).unwrap_err().to_string();
+        assert!(e.ends_with("need 0 < dR < 2R"), "{e}");
+        assert_eq!(
+            Axis::annulus(2.0, 0.2).unwrap(),
+            Axis::around(2.0, 0.2).unwrap()
+        );
         assert_eq!(shown_to(1e149, 4), "1.0000e149");
         assert_eq!(shown_to(0.20326, 4), "0.2033");
     }

@@ -47,14 +47,18 @@ pub fn to_python<'py>(py: Python<'py>, value: &impl Serialize) -> PyResult<Bound
     py.import("json")?.call_method1("loads", (text,))
 }
 
-/// A Python object (a dict of numbers, strings, lists) as JSON.
-pub fn from_python(obj: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
+/// A Python object (a dict of numbers, strings, lists) as JSON; `what`
+/// names it in errors (a NaN or infinite number is one: JSON has none).
+pub fn from_python(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<serde_json::Value> {
+    let kwargs = pyo3::types::PyDict::new(obj.py());
+    kwargs.set_item("allow_nan", false)?;
     let text: String = obj
         .py()
         .import("json")?
-        .call_method1("dumps", (obj,))?
+        .call_method("dumps", (obj,), Some(&kwargs))
+        .map_err(|e| error::arg(format!("{what}: {}", e.value(obj.py()))))?
         .extract()?;
-    serde_json::from_str(&text).map_err(|e| error::arg(format!("JSON: {e}")))
+    serde_json::from_str(&text).map_err(|e| error::arg(format!("{what}: {e}")))
 }
 
 /// The result `d` in the form `frame` asks for.

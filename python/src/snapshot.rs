@@ -339,7 +339,7 @@ fn merged_meta(base: Meta, meta: Option<&Bound<'_, PyAny>>) -> PyResult<Meta> {
     let serde_json::Value::Object(fields) = &mut value else {
         unreachable!("Meta serialises to a JSON object")
     };
-    let serde_json::Value::Object(given) = from_python(meta)? else {
+    let serde_json::Value::Object(given) = from_python(meta, "meta")? else {
         return Err(error::arg("meta: expected a dict"));
     };
     for (k, v) in given {

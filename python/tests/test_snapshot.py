@@ -123,6 +123,8 @@ def test_from_arrow_refuses_what_is_not_a_snapshot(phantom):
     bad[7] = np.nan
     with pytest.raises(ValueError, match="column `y`: particle 7 has the non-finite value NaN"):
         discdiag.from_arrow(t.set_column(2, "y", pa.array(bad)))
+    with pytest.raises(ValueError, match="meta: Out of range float values are not JSON compliant"):
+        discdiag.from_arrow(t, meta={"time": float("nan")})
     with pytest.raises(ValueError, match="meta: unknown key `tiem`"):
         discdiag.from_arrow(t, meta={"tiem": 1.0})
     with pytest.raises(ValueError, match=r"header: G \(must be positive\) is -1"):

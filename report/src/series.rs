@@ -9,6 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
+use discdiag_analysis::error::shown;
 #[cfg(feature = "mpi")]
 use discdiag_analysis::fluct::diffusion::Observation;
 use discdiag_analysis::fluct::diffusion::Tracker;
@@ -849,7 +850,10 @@ impl<'a> Pass<'a> {
             return Err(Error::param(
                 Param::Tmin,
                 format!(
-                    "no snapshot at t >= {tmin}, where the time averages start: the series spans t = {t_first} .. {t_last}"
+                    "no snapshot at t >= {}, where the time averages start: the series spans t = {} .. {}",
+                    shown(tmin),
+                    shown(t_first),
+                    shown(t_last)
                 ),
             ));
         }

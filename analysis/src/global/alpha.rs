@@ -84,7 +84,7 @@ use nalgebra::{DMatrix, DVector};
 use polars::prelude::col;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, shown};
 use crate::global::disc::Disc;
 use crate::global::fit;
 use crate::global::sigma::{self, SigmaProfile};
@@ -202,7 +202,7 @@ impl Params {
                 Param::MaxRelErr,
                 format!(
                     "the bound {} on the relative error of a meaningful fit must be a positive number",
-                    self.max_rel_err
+                    shown(self.max_rel_err)
                 ),
             ));
         }
@@ -211,7 +211,7 @@ impl Params {
                 Param::MinChi2P,
                 format!(
                     "the bound {} on the chi^2 p-value of a meaningful fit must be within [0, 1]",
-                    self.min_chi2_p
+                    shown(self.min_chi2_p)
                 ),
             ));
         }
@@ -584,7 +584,7 @@ impl At<'_> {
         let z = Axis::new(-zmax, zmax, params.nz, false)?;
         let per = self.parts.bin_sectors(
             self.frame.select(&["vR", "theta"])?,
-            Axis::around(r, params.dr)?,
+            Axis::annulus(r, params.dr)?,
             z,
             params.sectors,
             &sum_quantities(),

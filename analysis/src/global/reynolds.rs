@@ -121,7 +121,7 @@ pub fn mach_at_on(
                 parts,
                 frame,
                 &disc,
-                Axis::around(r, params.alpha.dr)?,
+                Axis::annulus(r, params.alpha.dr)?,
                 params.zmid_in_h,
             )?;
             let c = b.require(2)?[0];
