@@ -391,6 +391,10 @@ fn bad_input_is_one_line_and_writes_nothing() {
         "quantity `vR +`",
     );
     assert_clear_error(
+        &discdiag(&["profile", s, "--quantity", "1e200*R", "-o", o]),
+        "the error of the mean of `1e200*R` overflows at R = 0.2506",
+    );
+    assert_clear_error(
         &discdiag(&["sigma", s, "-o", dir.path().join("x.txt").to_str().unwrap()]),
         "use .csv, .json or .parquet",
     );

@@ -13,7 +13,7 @@
 use polars::prelude::{Expr, col, lit};
 use serde::Serialize;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, shown_to};
 use crate::global::disc::{Disc, cs_expr};
 use crate::global::table::{Diagnostic, Table};
 use crate::global::vrmap::map_height;
@@ -412,10 +412,21 @@ pub fn profile(snap: &Snapshot, params: &Params) -> Result<Profile> {
         .iter()
         .find(|b| !(b.mean.is_finite() && b.err.is_finite()))
     {
-        return Err(Error::Diagnostic(format!(
-            "`{}` is not finite at R = {}: check the expression (division by zero, log of a negative number?)",
-            params.quantity, b.R
-        )));
+        let what = if b.mean.is_finite() {
+            format!(
+                "the error of the mean of `{}` overflows at R = {} (mean {:e}): scale the expression down",
+                params.quantity,
+                shown_to(b.R, 4),
+                b.mean
+            )
+        } else {
+            format!(
+                "the mean of `{}` is not finite at R = {}: check the expression (division by zero, log of a negative number, overflow?)",
+                params.quantity,
+                shown_to(b.R, 4)
+            )
+        };
+        return Err(Error::Diagnostic(what));
     }
     Ok(Profile {
         quantity: params.quantity.clone(),
