@@ -611,6 +611,46 @@ fn a_count_of_bins_given_is_kept_over_a_small_disc() {
     assert!(radii.len() > 50, "{} radii of 60", radii.len());
 }
 
+/// The annuli of `vertical --all-R --log` are labelled at the geometric
+/// centres of their bins (and H_analytic taken there), as sigma labels the
+/// same bins: R = sqrt(R_lo R_hi).
+#[test]
+fn vertical_annuli_sit_at_the_centres_of_log_bins() {
+    let dir = tempfile::tempdir().unwrap();
+    let snap = fixture("phantom/disc20k_00000");
+    let s = snap.to_str().unwrap();
+    let bins = ["--rmin", "0.3", "--rmax", "3.8", "--bins", "6", "--log"];
+    let (sig, vert) = (dir.path().join("s.csv"), dir.path().join("v.csv"));
+    ok(&discdiag(
+        &[&["sigma", s][..], &bins, &["-o", sig.to_str().unwrap()]].concat(),
+    ));
+    let args = [
+        &["vertical", s, "--all-R"][..],
+        &bins,
+        &["-o", vert.to_str().unwrap()],
+    ];
+    ok(&discdiag(&args.concat()));
+    let (sh, srows) = common::csv(&sig);
+    let (vh, vrows) = common::csv(&vert);
+    let at = |h: &[String], n: &str| h.iter().position(|c| c == n).unwrap();
+    assert_eq!(srows.len(), 6);
+    assert_eq!(vrows.len(), 6);
+    for (a, b) in srows.iter().zip(&vrows) {
+        let geometric = (a[at(&sh, "R_lo")] * a[at(&sh, "R_hi")]).sqrt();
+        let r = b[at(&vh, "R")];
+        assert!(
+            (r - geometric).abs() < 1e-12 * geometric,
+            "{r} vs {geometric}"
+        );
+        // Eq. 13 with the fixture's H = 0.05 R^1.125 at that radius.
+        let h = b[at(&vh, "H_analytic")];
+        assert!(
+            (h - 0.05 * r.powf(1.125)).abs() < 1e-9 * h,
+            "{h} at R = {r}"
+        );
+    }
+}
+
 /// Every output is checked before any work: a figure name of an unknown
 /// format stops the command before the table is written, and so does a
 /// table name of an unknown format before the figure.

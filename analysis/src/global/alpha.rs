@@ -542,7 +542,7 @@ pub fn sample_on(
     let cs0 = match params.form {
         Form::Derived => None,
         Form::Paper => {
-            let annulus = (1.0, params.dr, Param::AnnulusWidth);
+            let annulus = (Axis::annulus(1.0, params.dr)?, 1.0, Param::AnnulusWidth);
             let v = profile_at(parts, frame, &disc, annulus, params.nz, 3.0)
                 .map_err(|e| e.within("H(R0 = 1) for the printed form"))?;
             Some(v.H * disc.omega(1.0))
@@ -577,14 +577,15 @@ impl At<'_> {
     /// The sample at radius `r`.
     fn sample(&self, r: f64) -> Result<RadiusSample> {
         let params = self.params;
-        let annulus = (r, params.dr, Param::AnnulusWidth);
+        let ring = Axis::annulus(r, params.dr)?;
+        let annulus = (ring, r, Param::AnnulusWidth);
         let vert = profile_at(self.parts, self.frame, self.disc, annulus, params.nz, 3.0)?;
         let slope = self.sig.slope_at(r, params.p_window)?;
         let zmax = params.zmax_in_h * self.eos.sound_speed_at_radius(r) / self.disc.omega(r);
         let z = Axis::new(-zmax, zmax, params.nz, false)?;
         let per = self.parts.bin_sectors(
             self.frame.select(&["vR", "theta"])?,
-            Axis::annulus(r, params.dr)?,
+            ring,
             z,
             params.sectors,
             &sum_quantities(),

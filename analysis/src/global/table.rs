@@ -274,8 +274,9 @@ mod tests {
         );
         let e = bad.check().unwrap_err().in_file(Path::new("out/bad.csv"));
         assert!(
-            e.to_string()
-                .starts_with("out/bad.csv: row 1 of column `v` is NaN"),
+            e.to_string().starts_with(
+                "out/bad.csv: the result is not finite (row 1 of column `v` came out NaN"
+            ),
             "{e}"
         );
     }

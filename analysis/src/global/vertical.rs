@@ -7,7 +7,7 @@ use nalgebra::{Matrix2, Vector2};
 use polars::prelude::col;
 use serde::Serialize;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, shown_to};
 use crate::global::disc::Disc;
 use crate::global::fit;
 use crate::global::frame_in;
@@ -304,14 +304,19 @@ pub fn vertical_on(
         parts,
         frame,
         &disc,
-        (params.r, params.dr, Param::AnnulusWidth),
+        (
+            Axis::annulus(params.r, params.dr)?,
+            params.r,
+            Param::AnnulusWidth,
+        ),
         params.nz,
         params.zmax_in_h,
     )
 }
 
-/// [`profile_at`] of the `i`-th annulus of `axis`: at its mid-radius, over
-/// its whole width.
+/// [`profile_at`] of the `i`-th annulus of `axis`: at its centre
+/// ([`Axis::centre`]: geometric for log bins, as every table of the bins
+/// gives it), over its whole width.
 pub(crate) fn annulus_profile(
     parts: &dyn Particles,
     frame: &Frame,
@@ -321,30 +326,30 @@ pub(crate) fn annulus_profile(
     nz: usize,
     zmax_in_h: f64,
 ) -> Result<VerticalProfile> {
-    let (lo, hi) = (axis.edge(i), axis.edge(i + 1));
+    let ring = Axis::new(axis.edge(i), axis.edge(i + 1), 1, false)?;
     profile_at(
         parts,
         frame,
         disc,
-        (0.5 * (lo + hi), hi - lo, Param::Bins),
+        (ring, axis.centre(i), Param::Bins),
         nz,
         zmax_in_h,
     )
 }
 
 /// [`vertical`] about a resolved centre (shared by the α diagnostics), in
-/// the annulus `(r, dr, widen)`: its radius, its width, and the parameter
+/// the annulus `(ra, r, widen)`: its one radial bin, the radius the profile
+/// is at (where the analytic H is taken, and its label), and the parameter
 /// that widens it (the width itself, or fewer radial bins) for the error
 /// of an annulus with too few particles.
 pub(crate) fn profile_at(
     parts: &dyn Particles,
     frame: &Frame,
     disc: &Disc,
-    (r, dr, widen): (f64, f64, Param),
+    (ra, r, widen): (Axis, f64, Param),
     nz: usize,
     zmax_in_h: f64,
 ) -> Result<VerticalProfile> {
-    let ra = Axis::annulus(r, dr)?;
     let h_analytic = disc.h_analytic(r);
     let h_guess = match h_analytic {
         Some(h) => h,
@@ -373,8 +378,9 @@ pub(crate) fn profile_at(
         return Err(Error::param(
             widen,
             format!(
-                "the annulus R = {r} ± {} holds {n} particles within |z| < {zmax:.4}, at least 10 needed: {how}",
-                dr / 2.0
+                "the annulus R = {} .. {} holds {n} particles within |z| < {zmax:.4}, at least 10 needed: {how}",
+                shown_to(ra.lo, 4),
+                shown_to(ra.hi, 4)
             ),
         ));
     }
