@@ -105,11 +105,12 @@ impl Centre {
 }
 
 /// The centre `auto` resolves to: the first sink, else the origin. A
-/// GADGET or SWIFT box often holds its disc about the box's centre, so for
-/// those formats the gas must lie about the origin (its centre of mass
-/// within a tenth of its rms spread), else a disc would be measured about
-/// a point beside it; `reduce` sums the [`spread_sums`] of a snapshot split
-/// between processes.
+/// GADGET or SWIFT box often holds its disc about the box's centre, and so
+/// may a foreign table (Parquet, Arrow: pandas, polars, a table made in
+/// Python, without a discdiag header), so for those the gas must lie about
+/// the origin (its centre of mass within a tenth of its rms spread), else a
+/// disc would be measured about a point beside it; `reduce` sums the
+/// [`spread_sums`] of a snapshot split between processes.
 fn auto_origin(
     snap: &Snapshot,
     reduce: impl FnOnce(Result<Vec<f64>>) -> Result<Vec<f64>>,
@@ -122,13 +123,13 @@ fn auto_origin(
     }
     let boxed = matches!(
         snap.meta.source_format,
-        SourceFormat::Gadget | SourceFormat::Swift
+        SourceFormat::Gadget | SourceFormat::Swift | SourceFormat::Parquet | SourceFormat::Arrow
     );
     if boxed && let Some(Off { com, off, spread }) = off_origin(&reduce(spread_sums(snap))?) {
         return Err(Error::param(
             Param::Centre,
             format!(
-                "the gas's centre of mass is at ({:.4}, {:.4}, {:.4}), {off:.4} from the origin against its rms spread {spread:.4}: a GADGET or SWIFT box often holds its disc about the box's centre; give the centre, com or the star's position",
+                "the gas's centre of mass is at ({:.4}, {:.4}, {:.4}), {off:.4} from the origin against its rms spread {spread:.4}: a simulation box (GADGET, SWIFT, a table made from one) often holds its disc about the box's centre; give the centre, com or the star's position",
                 com[0], com[1], com[2],
             ),
         ));

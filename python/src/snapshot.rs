@@ -384,6 +384,7 @@ pub fn from_arrow(
         Some(json) => serde_json::from_str::<Meta>(json)
             .map_err(|e| error::arg(format!("{TABLE}: schema metadata `{META_KEY}`: {e}")))?,
         None => Meta {
+            source_format: SourceFormat::Arrow,
             provenance: "Arrow table from Python".into(),
             ..Meta::default()
         },

@@ -103,7 +103,7 @@ def test_a_sarracen_like_pandas_frame_round_trips(phantom):
     meta = {"m_star": 1.0, "eos": phantom.meta["eos"], "hfact": 1.14}
     s = discdiag.from_arrow(pa.Table.from_pandas(df), meta=meta, mass=params["mass"])
     assert s.columns == ["x", "y", "z", "vx", "vy", "vz", "m", "h"]
-    assert s.meta["eos"] == phantom.meta["eos"] and s.meta["source_format"] == "memory"
+    assert s.meta["eos"] == phantom.meta["eos"] and s.meta["source_format"] == "arrow"
     back = pa.table(s).to_pandas()
     pd.testing.assert_frame_equal(back[df.columns[:-1]], df[df.columns[:-1]])
     want = discdiag.sigma(phantom, rmin=0.5, rmax=2.0, bins=6)
@@ -151,3 +151,19 @@ def test_compressed_files_of_pyarrow_and_polars_are_read(tmp_path, phantom):
     for path in (tmp_path / "a.feather", tmp_path / "b.parquet"):
         got = pa.table(discdiag.read(path))
         assert got["x"] == t["x"] and got["m"] == t["m"], path
+
+
+def test_a_box_centred_table_needs_its_centre(phantom):
+    # The fixture's disc moved to (5, 5, 5), as a simulation box holds it:
+    # measured about the origin it would be a ring, so the default centre
+    # is refused; about (5, 5, 5) Sigma is the unmoved disc's.
+    t = pa.table(phantom)
+    moved = t
+    for c in "xyz":
+        moved = moved.set_column(moved.column_names.index(c), c, pa.array(t[c].to_numpy() + 5.0))
+    s = discdiag.from_arrow(moved.replace_schema_metadata(None), meta={"eos": phantom.meta["eos"]})
+    with pytest.raises(ValueError, match=r"centre of mass is at \(5.0000, 5.0000, 5.0000\).*\(centre=\)"):
+        discdiag.sigma(s)
+    got = discdiag.sigma(s, centre=(5.0, 5.0, 5.0), rmin=0.5, rmax=2.0, bins=6)
+    want = discdiag.sigma(phantom, rmin=0.5, rmax=2.0, bins=6)
+    np.testing.assert_allclose(got["sigma"].to_numpy(), want["sigma"].to_numpy(), rtol=1e-9)
