@@ -453,13 +453,13 @@ impl Axis {
     /// `0 < dr < 2r` (an annulus through the centre is no annulus at R).
     pub fn annulus(r: f64, dr: f64) -> Result<Self> {
         let describe = || format!("annulus R = {} ± {}", shown(r), shown(dr / 2.0));
-        if !(r > 0.0 && dr > 0.0 && dr < 2.0 * r) {
+        if !(r.is_finite() && r > 0.0 && dr > 0.0 && dr < 2.0 * r) {
             return Err(Error::Diagnostic(format!(
                 "{}: need 0 < dR < 2R",
                 describe()
             )));
         }
-        if !(r + 0.5 * dr > r - 0.5 * dr) {
+        if r + 0.5 * dr <= r - 0.5 * dr {
             return Err(Error::Diagnostic(format!(
                 "{}: f64 cannot tell its edges apart at that radius",
                 describe()
