@@ -8,6 +8,7 @@ use discdiag_analysis::global::alpha::Form;
 use discdiag_analysis::grid::{Centre, RSpec};
 use discdiag_analysis::meta::{LocallyIsothermal, RadiusGeometry};
 use discdiag_sim::viscosity::{ArtificialViscosity, AvKind, ViscosityError};
+use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
@@ -77,11 +78,16 @@ pub fn form(key: &str, s: &str) -> PyResult<Form> {
         .map_err(|e: discdiag_analysis::Error| error::arg(format!("{key}: {e}")))
 }
 
-/// One path or a sequence of them.
-pub fn paths(obj: &Bound<'_, PyAny>) -> PyResult<Vec<PathBuf>> {
+/// One path or a sequence of them, for the keyword `keyword`.
+pub fn paths(obj: &Bound<'_, PyAny>, keyword: &str) -> PyResult<Vec<PathBuf>> {
     match obj.extract::<PathBuf>() {
         Ok(one) => Ok(vec![one]),
-        Err(_) => obj.extract(),
+        Err(_) => obj.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{keyword}: expected a path or a list of paths, not {}",
+                obj.get_type().name().map_or("?".into(), |n| n.to_string())
+            ))
+        }),
     }
 }
 

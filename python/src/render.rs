@@ -122,7 +122,10 @@ pub fn render<'py>(
         },
         (None, _, false) => Mode::Column,
     };
-    let outputs = output.map(args::paths).transpose()?.unwrap_or_default();
+    let outputs = output
+        .map(|o| args::paths(o, "output"))
+        .transpose()?
+        .unwrap_or_default();
     for out in &outputs {
         render_::check_output(out).map_err(|e| error::analysis(e, None))?;
     }

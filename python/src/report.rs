@@ -70,7 +70,7 @@ pub fn report<'py>(
     ascii_columns: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let ascii_columns = args::names(ascii_columns, "ascii_columns")?;
-    let paths = args::paths(paths)?;
+    let paths = args::paths(paths, "paths")?;
     let d = Params::default();
     let p = Params {
         av: args::viscosity(av, alpha, beta)?,

@@ -16,7 +16,7 @@ use discdiag_analysis::snapshot::OneRun;
 use discdiag_analysis::{Error, Snapshot};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::{PyCapsule, PyString, PyTuple};
+use pyo3::types::{PyBytes, PyCapsule, PyString, PyTuple};
 
 use crate::output::{from_python, to_python};
 use crate::{arrow, error, run};
@@ -222,6 +222,11 @@ pub fn input(obj: &Bound<'_, PyAny>) -> PyResult<Input> {
         let s = s.get();
         return Ok(Input::Snap(s.snap.clone(), s.path.clone()));
     }
+    if let Ok(b) = obj.cast::<PyBytes>() {
+        use std::os::unix::ffi::OsStrExt;
+        let path = std::ffi::OsStr::from_bytes(b.as_bytes());
+        return Ok(Input::File(PathBuf::from(path)));
+    }
     obj.extract::<PathBuf>().map(Input::File).map_err(|_| {
         PyTypeError::new_err(format!(
             "expected a discdiag.Snapshot or a path, not {}",
@@ -240,13 +245,18 @@ pub fn inputs(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Input>> {
     }
     let single = obj.cast::<PySnapshot>().is_ok()
         || obj.cast::<PyString>().is_ok()
+        || obj.cast::<PyBytes>().is_ok()
         || obj.hasattr("__fspath__")?;
     let list = if single {
         vec![input(obj)?]
     } else {
-        obj.try_iter()?
-            .map(|o| input(&o?))
-            .collect::<PyResult<Vec<_>>>()?
+        let items = obj.try_iter().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "expected a discdiag.Snapshot, a path or a sequence of them, not {}",
+                obj.get_type().name().map_or("?".into(), |n| n.to_string())
+            ))
+        })?;
+        items.map(|o| input(&o?)).collect::<PyResult<Vec<_>>>()?
     };
     if list.is_empty() {
         return Err(error::arg("no snapshots given"));

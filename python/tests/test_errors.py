@@ -200,6 +200,13 @@ def test_not_a_snapshot_raises_typeerror(phantom):
         discdiag.sigma(3.0)
     with pytest.raises(TypeError, match="make one with discdiag.from_arrow"):
         discdiag.alpha_rs(phantom.to_pandas())
+    with pytest.raises(TypeError, match="a path or a sequence of them, not NoneType"):
+        discdiag.fit_alpha(None)
+    with pytest.raises(TypeError, match="output: expected a path or a list of paths, not int"):
+        discdiag.render(phantom, output=5)
+    # A path as bytes is a path, for one snapshot and for a series.
+    assert discdiag.mach(bytes(PHANTOM)) == discdiag.mach(PHANTOM)
+    assert discdiag.fit_alpha(bytes(PHANTOM), R=1.0) == discdiag.fit_alpha(PHANTOM, R=1.0)
 
 
 def test_the_gil_is_released_while_a_diagnostic_runs(phantom):
