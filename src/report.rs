@@ -50,7 +50,8 @@ pub struct Args {
     /// kernel transfer falls to 0.9 (default: k_W / 4).
     #[arg(long, allow_negative_numbers = true)]
     pub k1: Option<f64>,
-    /// Radial bins of the R-(z/H) grid of the fluctuation diagnostics.
+    /// Radial bins of the R-(z/H) grid of the fluctuation diagnostics
+    /// (fitted to the first snapshot's disc as --bins is).
     #[arg(long = "grid-nr", default_value_t = 30)]
     pub grid_nr: usize,
     /// z/H bins of that grid.
@@ -64,7 +65,8 @@ pub struct Args {
     /// Radius of the D_T annulus.
     #[arg(long = "dt-R", default_value_t = 2.0)]
     pub dt_r: f64,
-    /// Radial bins of Sigma, Mdot and the v_R map.
+    /// Radial bins of Sigma, Mdot and the v_R map (fitted to the first
+    /// snapshot's disc: at most one per 40 of its particles).
     #[arg(long, default_value_t = 40)]
     pub bins: usize,
     /// Time averages, the alpha_2D fit and D_T start at this time
