@@ -358,3 +358,37 @@ fn a_run_from_an_ascii_file_reads_it_as_its_flags_say() {
     assert_eq!(by_id(&first), want);
     assert_eq!(read(&out.join("snap_00001.h5")).meta.time, 0.002);
 }
+
+/// A run whose first step cannot be taken (a star of 1e300 pulls the
+/// particles to a step of zero) fails naming it, and leaves no directory
+/// holding only the initial state it wrote: there is nothing to resume.
+#[test]
+fn a_run_that_cannot_take_its_first_step_leaves_no_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let ascii = fixture("ascii/disc2k.txt");
+    let args = [
+        "simulate",
+        "--from",
+        ascii.to_str().unwrap(),
+        "--cs0",
+        "0.05",
+        "--q",
+        "0.75",
+        "--eos-radius",
+        "spherical",
+        "--av",
+        "mg83",
+        "--accretion-radius",
+        "0.1",
+        "--star-mass",
+        "1e300",
+        "--tmax",
+        "0.1",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    assert_clear_error(&discdiag(&args), "step 0: particle");
+    assert!(!out.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}

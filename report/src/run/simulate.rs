@@ -471,9 +471,13 @@ pub fn run(request: &Request, progress: &dyn Progress) -> Result<Outcome> {
         };
         let outcome = outcome.inspect_err(|_| {
             // A run that fails before its first output (a density pass
-            // that does not converge) leaves no empty directory it made;
-            // one with outputs keeps them, to be resumed from.
-            if fresh {
+            // that does not converge) leaves no empty directory it made,
+            // nor one holding only the initial state (a first step that
+            // cannot be taken): the same command makes that state again,
+            // and resuming from it would fail the same way. A run with
+            // later outputs keeps them, to be resumed from.
+            if fresh && first_output_after(&dir, 0).is_none() {
+                remove_run_files(&dir);
                 let _ = std::fs::remove_dir(&dir);
             }
         })?;
@@ -615,6 +619,16 @@ fn run_file(rel: &Path) -> bool {
         || ["png", "svg"]
             .iter()
             .any(|ext| name == format!("convergence.{ext}"))
+}
+
+/// Removes the files of `dir` that a run writes ([`run_file`]), leaving
+/// any other.
+fn remove_run_files(dir: &Path) {
+    for entry in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        if run_file(Path::new(&entry.file_name())) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 /// A new run id: 16 hex digits hashed from the clock and the process with
