@@ -291,6 +291,21 @@ fn relaxation_damps_the_meridional_motions_of_the_sampled_disc() {
     );
 }
 
+/// The physics of the shared Phantom disc that an ASCII copy of it lacks:
+/// its AV scheme, accretion radius and equation of state.
+const FIXTURE_PHYSICS: [&str; 10] = [
+    "--av",
+    "mg83",
+    "--accretion-radius",
+    "0.1",
+    "--cs0",
+    "0.05",
+    "--q",
+    "0.75",
+    "--eos-radius",
+    "spherical",
+];
+
 #[test]
 fn a_run_from_an_ascii_file_reads_it_as_its_flags_say() {
     // The Phantom dump's first 3000 particles as a headerless ASCII file
@@ -312,26 +327,10 @@ fn a_run_from_an_ascii_file_reads_it_as_its_flags_say() {
     std::fs::write(&file, text).unwrap();
     let out = dir.path().join("run");
     let (src, d) = (file.to_str().unwrap(), out.to_str().unwrap());
-    let physics = [
-        "--av",
-        "mg83",
-        "--accretion-radius",
-        "0.1",
-        "--star-mass",
-        "1",
-        "--cs0",
-        "0.05",
-        "--q",
-        "0.75",
-        "--eos-radius",
-        "spherical",
-        "--tmax",
-        "0.002",
-        "--dt-out",
-        "0.002",
-    ];
+    let physics = ["--star-mass", "1", "--tmax", "0.002", "--dt-out", "0.002"];
     let with = |extra: &[&str]| {
         let mut args = vec!["simulate", "--from", src, "-o", d];
+        args.extend(FIXTURE_PHYSICS);
         args.extend(physics);
         args.extend(extra);
         discdiag(&args)
@@ -367,27 +366,16 @@ fn a_run_that_cannot_take_its_first_step_leaves_no_directory() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let ascii = fixture("ascii/disc2k.txt");
-    let args = [
-        "simulate",
-        "--from",
-        ascii.to_str().unwrap(),
-        "--cs0",
-        "0.05",
-        "--q",
-        "0.75",
-        "--eos-radius",
-        "spherical",
-        "--av",
-        "mg83",
-        "--accretion-radius",
-        "0.1",
+    let mut args = vec!["simulate", "--from", ascii.to_str().unwrap()];
+    args.extend(FIXTURE_PHYSICS);
+    args.extend([
         "--star-mass",
         "1e300",
         "--tmax",
         "0.1",
         "-o",
         out.to_str().unwrap(),
-    ];
+    ]);
     assert_clear_error(&discdiag(&args), "step 0: particle");
     assert!(!out.exists());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
