@@ -741,7 +741,8 @@ fn a_cadence_that_aliases_the_vertical_oscillation_is_warned_about() {
     let p = diffusion::Params::default();
     let coarse =
         diffusion::diffusion(ou_series(200, None, 5, 4.0, 6).into_iter().map(Ok), &p).unwrap();
-    assert_eq!(coarse.warnings.len(), 1, "{:?}", coarse.warnings);
+    // (S_zz also decays to exp(-2) within that spacing: the second warning.)
+    assert_eq!(coarse.warnings.len(), 2, "{:?}", coarse.warnings);
     let w = &coarse.warnings[0];
     assert!(
         w.contains("1.41 / Omega(R)") && w.contains("4.4 snapshots"),
@@ -761,6 +762,36 @@ fn a_cadence_that_aliases_the_vertical_oscillation_is_warned_about() {
         "{:?}",
         nyquist.warnings
     );
+}
+
+#[test]
+fn a_correlation_decaying_within_a_spacing_is_warned_about_with_its_bias() {
+    // tau = 2 sampled every 2.8 (Omega dt = 0.99: the oscillation is
+    // resolved): S_zz(dt) / S_zz(0) = exp(-1.4) = 0.247, and the trapezoidal
+    // D_T is (x/2) / tanh(x/2) = 1.164 times s2 tau. The warning says so,
+    // and the D_T measured is that much too large (its error about 2 %).
+    let p = diffusion::Params::default();
+    let d =
+        diffusion::diffusion(ou_series(20_000, None, 9, 2.8, 20).into_iter().map(Ok), &p).unwrap();
+    assert_eq!(d.warnings.len(), 1, "{:?}", d.warnings);
+    let w = &d.warnings[0];
+    assert!(w.contains("S_zz falls to 0.2") && w.contains("1.1"), "{w}");
+    let bias = 0.7 / 0.7f64.tanh();
+    assert!((diffusion::decay_bias((-1.4f64).exp()).unwrap() - bias).abs() < 1e-12);
+    let ratio = d.d_t_asymptotic / (OU_S2 * OU_TAU);
+    assert!(
+        (ratio / bias - 1.0).abs() < 0.06,
+        "D_T / (s2 tau) = {ratio}, bias {bias}"
+    );
+    // The trapezoidal sum of exp(-k x) itself: (x/2) (1 + e) / (1 - e).
+    let x: f64 = 1.4;
+    let sum: f64 = (0..2000)
+        .map(|k| 0.5 * x * ((-(k as f64) * x).exp() + (-(k as f64 + 1.0) * x).exp()))
+        .sum();
+    assert!((sum - bias).abs() < 1e-12, "{sum} against {bias}");
+    // A lag above a third is not warned about, nor one at or below zero.
+    assert_eq!(diffusion::decay_bias(0.34), None);
+    assert_eq!(diffusion::decay_bias(-0.1), None);
 }
 
 #[test]

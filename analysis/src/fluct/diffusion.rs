@@ -27,7 +27,12 @@
 //! Omega dt = 1, 0 at the Nyquist limit Omega dt = pi, beyond which the
 //! sampled oscillation aliases to a false lower frequency. A sequence with
 //! a spacing of Omega dt > [`MAX_OMEGA_DT`] (fewer than 2 pi samples per
-//! vertical period) gets a warning in [`Diffusion::warnings`].
+//! vertical period) gets a warning in [`Diffusion::warnings`]. So does a
+//! correlation that decays within the first spacing (turbulence with a
+//! correlation time shorter than the cadence): for S_zz ~ exp(-t / tau) the
+//! trapezoidal rule gives D_T times (x / 2) / tanh(x / 2), x = dt / tau,
+//! which is read off the measured first lag, S_zz(dt) / S_zz(0) = exp(-x)
+//! ([`decay_bias`]); below [`MIN_FIRST_LAG`] the bias exceeds 10 %.
 //!
 //! The computation streams: [`Tracker::new`] keeps only the selected
 //! particles' ids and initial `v_z` from the first snapshot, and
@@ -77,6 +82,23 @@ pub const GROUPS: usize = 32;
 /// The largest snapshot spacing, in units of 1 / Omega(R_s), without a
 /// warning that the cadence does not resolve the vertical oscillation.
 pub const MAX_OMEGA_DT: f64 = 1.0;
+
+/// The smallest first-lag correlation S_zz(dt) / S_zz(0) without a warning
+/// that the cadence does not resolve the correlation's decay: exp(-x) with
+/// (x / 2) / tanh(x / 2) = 1.1, a 10 % bias of the trapezoidal D_T.
+pub const MIN_FIRST_LAG: f64 = 0.33;
+
+/// The factor by which the trapezoidal rule overestimates the integral of
+/// a correlation decaying as exp(-t / tau) sampled at spacing dt, from its
+/// first lag `r1` = exp(-dt / tau): (x / 2) / tanh(x / 2), x = -ln r1;
+/// `None` for a lag of at least [`MIN_FIRST_LAG`] (bias under 10 %) or not
+/// positive (an oscillation, for the cadence warning to judge).
+pub fn decay_bias(r1: f64) -> Option<f64> {
+    (r1 > 0.0 && r1 < MIN_FIRST_LAG).then(|| {
+        let x = -r1.ln();
+        0.5 * x / (0.5 * x).tanh()
+    })
+}
 
 /// One time of the correlation.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -384,6 +406,21 @@ impl Tracker {
         })
     }
 
+    /// The warning when the correlation `szz` (at times `t`) falls below
+    /// [`MIN_FIRST_LAG`] of its start within the first spacing.
+    fn decay_warning(&self, t: &[f64], szz: &[f64]) -> Option<String> {
+        let r1 = szz[1] / szz[0];
+        decay_bias(r1).map(|bias| {
+            format!(
+                "D_T at R = {}: S_zz falls to {r1:.2} of S_zz(0) within the first snapshot \
+                 spacing dt = {:.4}: for a correlation decaying as exp(-t/tau) the trapezoidal \
+                 D_T is then {bias:.2} times the true one; write snapshots more often",
+                self.params.r,
+                t[1] - t[0]
+            )
+        })
+    }
+
     /// The result (needs at least two snapshots).
     pub fn finish(self) -> Result<Diffusion> {
         if self.samples.len() < 2 {
@@ -420,7 +457,11 @@ impl Tracker {
             d_t_asymptotic,
             d_t_asymptotic_err: self.jackknife_err(),
             d_t_asymptotic_over_csh: d_t_asymptotic / self.cs_h,
-            warnings: self.cadence_warning(dt_max).into_iter().collect(),
+            warnings: self
+                .cadence_warning(dt_max)
+                .into_iter()
+                .chain(self.decay_warning(&t, &szz))
+                .collect(),
         })
     }
 }
