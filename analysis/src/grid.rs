@@ -768,7 +768,7 @@ impl BinSums {
     fn into_cells(self) -> Result<Vec<Option<Cell>>> {
         let ncells = self.accs.len();
         if ncells > self.rows.max(1) {
-            return Err(too_many_cells(ncells, self.rows));
+            return Err(too_many_cells(&format!("{ncells} bins"), self.rows));
         }
         let mut cells: Vec<Option<Cell>> = self.accs.iter().map(Acc::cell).collect();
         for c in cells.iter_mut().flatten() {
@@ -1063,14 +1063,11 @@ fn binned<P: Particles + ?Sized>(
     let sectors = keys.sectors();
     let rows = p.total(height(&lf))?;
     if sectors.saturating_mul(per) > rows.max(1) {
-        return Err(if sectors > 1 {
-            Error::Diagnostic(format!(
-                "{sectors} sectors of {per} bins for {rows} particles: more bins than particles \
-                 leave bins empty; use at most {rows} in all"
-            ))
-        } else {
-            too_many_cells(per, rows)
-        });
+        let cells = match sectors {
+            1 => format!("{per} bins"),
+            _ => format!("{sectors} sectors of {per} bins"),
+        };
+        return Err(too_many_cells(&cells, rows));
     }
     let mine = sums(&lf, r, z, keys, quantities, errors, weight);
     let mut cells = p.reduce(mine)?.into_cells()?;
@@ -1319,10 +1316,11 @@ fn height(lf: &LazyFrame) -> Result<usize> {
         .unwrap_or(0) as usize)
 }
 
-/// The error of a grid of `ncells` cells for `rows` particles.
-fn too_many_cells(ncells: usize, rows: usize) -> Error {
+/// The error of a grid of `cells` (its count of bins, said in words) for
+/// `rows` particles.
+fn too_many_cells(cells: &str, rows: usize) -> Error {
     Error::Diagnostic(format!(
-        "{ncells} bins for {rows} particles: more bins than particles leave bins empty; use at most {rows} in all"
+        "{cells} for {rows} particles: more bins than particles leave bins empty; use at most {rows} in all"
     ))
 }
 

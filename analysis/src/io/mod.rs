@@ -715,7 +715,7 @@ mod tests {
         let want = read(fixture, &ReadOptions::default()).unwrap();
         assert_eq!(got.len(), 20_000);
         assert_eq!(got.f64s("x").unwrap(), want.f64s("x").unwrap());
-        // libhdf5 opens the copy through the descriptor's path as well.
+        // An HDF5 copy, which libhdf5 reads through a name of its own.
         let writer = feed(std::fs::read(fixture.with_extension("h5")).unwrap());
         let got = read(&fifo, &ReadOptions::default()).unwrap();
         writer.join().unwrap();
