@@ -78,17 +78,27 @@ pub fn form(key: &str, s: &str) -> PyResult<Form> {
         .map_err(|e: discdiag_analysis::Error| error::arg(format!("{key}: {e}")))
 }
 
+/// One `T` or a sequence of them, `None` when `obj` is neither: the form
+/// of every keyword that takes one value or a list.
+fn one_or_list<'py, T>(obj: &Bound<'py, PyAny>) -> Option<Vec<T>>
+where
+    T: for<'a> FromPyObject<'a, 'py>,
+    Vec<T>: for<'a> FromPyObject<'a, 'py>,
+{
+    match obj.extract::<T>() {
+        Ok(one) => Some(vec![one]),
+        Err(_) => obj.extract::<Vec<T>>().ok(),
+    }
+}
+
 /// One path or a sequence of them, for the keyword `keyword`.
 pub fn paths(obj: &Bound<'_, PyAny>, keyword: &str) -> PyResult<Vec<PathBuf>> {
-    match obj.extract::<PathBuf>() {
-        Ok(one) => Ok(vec![one]),
-        Err(_) => obj.extract().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "{keyword}: expected a path or a list of paths, not {}",
-                obj.get_type().name().map_or("?".into(), |n| n.to_string())
-            ))
-        }),
-    }
+    one_or_list(obj).ok_or_else(|| {
+        PyTypeError::new_err(format!(
+            "{keyword}: expected a path or a list of paths, not {}",
+            obj.get_type().name().map_or("?".into(), |n| n.to_string())
+        ))
+    })
 }
 
 /// Radial bins: `bins` as given (kept as asked), else `default` (over the
@@ -136,27 +146,20 @@ pub fn viscosity(
 pub fn radii(R: Option<&Bound<'_, PyAny>>, default: &[f64]) -> PyResult<Vec<f64>> {
     match R {
         None => Ok(default.to_vec()),
-        Some(r) => match r.extract::<f64>() {
-            Ok(one) => Ok(vec![one]),
-            Err(_) => r
-                .extract::<Vec<f64>>()
-                .map_err(|_| error::arg("R: expected a radius or a list of radii")),
-        },
+        Some(r) => {
+            one_or_list(r).ok_or_else(|| error::arg("R: expected a radius or a list of radii"))
+        }
     }
 }
 
 /// The names `obj` gives for the keyword `keyword`: one name or a list of
 /// them.
 pub fn names(obj: Option<&Bound<'_, PyAny>>, keyword: &str) -> PyResult<Option<Vec<String>>> {
-    let Some(obj) = obj else {
-        return Ok(None);
-    };
-    if let Ok(one) = obj.extract::<String>() {
-        return Ok(Some(vec![one]));
-    }
-    obj.extract::<Vec<String>>()
-        .map(Some)
-        .map_err(|_| error::arg(format!("{keyword}: expected a name or a list of names")))
+    obj.map(|obj| {
+        one_or_list(obj)
+            .ok_or_else(|| error::arg(format!("{keyword}: expected a name or a list of names")))
+    })
+    .transpose()
 }
 
 /// The keyword arguments every diagnostic shares, parsed: the centre
