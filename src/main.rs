@@ -103,6 +103,14 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // A reader that stops early (`discdiag sigma F | head`) closes the
+    // pipe: end quietly by SIGPIPE, as Unix tools do, instead of a panic in
+    // the next print (Rust ignores SIGPIPE by default).
+    // SAFETY: sets the default disposition of one signal, before any other
+    // thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let mut cmd = Cli::command();
     let parsed = cmd
         .try_get_matches_from_mut(std::env::args_os())

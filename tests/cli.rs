@@ -275,6 +275,33 @@ fn a_killed_read_of_a_stream_leaves_no_copy() {
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 
+/// A reader gone before the output (`| head -0`, a pager quit early) ends
+/// the command by SIGPIPE at its first print, as it ends any Unix tool,
+/// without a panic. (The pipe is closed at once, while the command still
+/// reads its snapshot; a pipe closed after some lines might find the rest
+/// already in its buffer.)
+#[test]
+fn a_closed_stdout_ends_the_command_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let snap = fixture("phantom/disc20k_00000");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_discdiag"))
+        .args(["alpha-cont", snap.to_str().unwrap(), "--av", "mg83"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let done = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&done.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(
+        done.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}",
+        done.status
+    );
+}
+
 #[test]
 fn no_command_writes_over_one_of_its_inputs() {
     let dir = tempfile::tempdir().unwrap();
